@@ -1,1 +1,21 @@
-//! placeholder
+#![doc = include_str!("../README.md")]
+#![forbid(unsafe_code)]
+// Comparisons are written `!(x <= limit)` on purpose: a NaN must fail every check.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+mod cloth;
+mod collide;
+mod error;
+mod explicit;
+mod implicit;
+pub mod stability;
+mod symplectic;
+mod system;
+
+pub use cloth::{report_cuboid, ClothBuilder, PinSet, REPORT_H};
+pub use collide::{max_penetration, Cuboid, Obstacle};
+pub use error::SpringError;
+pub use system::{
+    CgConfig, DivergenceLimits, Integrator, Particle, Spring, SpringSystem, StepStats,
+    SystemConfig,
+};

@@ -1,7 +1,227 @@
-//! Verification scenarios of this system (see `mod.rs` for the contract).
+//! Verification scenarios of the octree broad phase (see `mod.rs` for the contract): the octree's
+//! pairs and queries against the brute-force oracle of `vsim_octree::reference`.
 
-use super::Scenario;
+use super::{Check, Rows, Scenario};
+use std::path::Path;
+use vsim_math::{Aabb, Real, SplitMix64, Sphere, Vec3};
+use vsim_octree::reference::brute_force_pairs;
+use vsim_octree::{Octree, OctreeConfig, is_indexable};
 
 pub fn scenarios() -> Vec<Scenario> {
-    Vec::new()
+    vec![
+        Scenario {
+            name: "octree/report_300",
+            run: report_300,
+        },
+        Scenario {
+            name: "octree/random_sets",
+            run: random_sets,
+        },
+    ]
+}
+
+/// `n` spheres, centre uniform in `[-half, half]^3` then radius (uniform, or log-uniform when
+/// `log`), in that draw order per sphere.
+fn random_set(seed: u64, n: usize, half: Real, r: (Real, Real), log: bool) -> Vec<Sphere> {
+    let mut rng = SplitMix64::new(seed);
+    (0..n)
+        .map(|_| {
+            let c = rng.uniform_vec(Vec3::splat(-half), Vec3::splat(half));
+            let radius = if log {
+                rng.uniform(r.0.ln(), r.1.ln()).exp()
+            } else {
+                rng.uniform(r.0, r.1)
+            };
+            Sphere::new(c, radius)
+        })
+        .collect()
+}
+
+/// Entries in `got` but not in `want`, plus the reverse, plus duplicates in `got`
+/// (both lists are sorted first).
+fn mismatches<T: Ord + Copy>(mut got: Vec<T>, mut want: Vec<T>) -> usize {
+    got.sort_unstable();
+    want.sort_unstable();
+    let before = got.len();
+    got.dedup();
+    let mut bad = before - got.len();
+    let (mut i, mut j) = (0, 0);
+    while i < got.len() || j < want.len() {
+        match (got.get(i), want.get(j)) {
+            (Some(a), Some(b)) if a == b => {
+                i += 1;
+                j += 1;
+            }
+            (Some(a), Some(b)) if a < b => {
+                bad += 1;
+                i += 1;
+            }
+            (Some(_), Some(_)) | (None, Some(_)) => {
+                bad += 1;
+                j += 1;
+            }
+            (Some(_), None) => {
+                bad += 1;
+                i += 1;
+            }
+            (None, None) => break,
+        }
+    }
+    bad
+}
+
+/// Octree pairs vs brute force: (mismatches, octree pair count, brute-force pair count).
+fn pair_mismatches(tree: &mut Octree, spheres: &[Sphere]) -> (usize, usize, usize) {
+    tree.build(spheres);
+    let mut got = Vec::new();
+    tree.pairs(&mut got);
+    let mut want = Vec::new();
+    brute_force_pairs(spheres, &mut want);
+    let (g, w) = (got.len(), want.len());
+    (mismatches(got, want), g, w)
+}
+
+/// 40 random sphere and box queries vs a linear scan: total mismatches.
+fn query_mismatches(tree: &Octree, spheres: &[Sphere], seed: u64, half: Real) -> usize {
+    let mut rng = SplitMix64::new(seed ^ 0x5eed);
+    let scan = |pred: &dyn Fn(&Sphere) -> bool| -> Vec<u32> {
+        (0..spheres.len() as u32)
+            .filter(|&i| is_indexable(&spheres[i as usize]) && pred(&spheres[i as usize]))
+            .collect()
+    };
+    let mut bad = 0;
+    let mut got = Vec::new();
+    for _ in 0..40 {
+        let q = Sphere::new(
+            rng.uniform_vec(Vec3::splat(-1.2 * half), Vec3::splat(1.2 * half)),
+            rng.uniform(0.0, 0.5 * half),
+        );
+        tree.query_sphere(&q, &mut got);
+        bad += mismatches(got.clone(), scan(&|s| q.overlaps(s)));
+        let lo = rng.uniform_vec(Vec3::splat(-1.2 * half), Vec3::splat(1.2 * half));
+        let b = Aabb::new(lo, lo + rng.uniform_vec(Vec3::ZERO, Vec3::splat(0.6 * half)));
+        tree.query_aabb(&b, &mut got);
+        bad += mismatches(got.clone(), scan(&|s| s.overlaps_aabb(&b)));
+    }
+    bad
+}
+
+/// The report's scene: 300 spheres, radius uniform in [0.1, 0.3], centres uniform in
+/// [-2, 2]^3, SplitMix64 seed 300.
+fn report_300(_out: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let spheres = random_set(300, 300, 2.0, (0.1, 0.3), false);
+    let mut tree = Octree::new(OctreeConfig::default());
+    let (bad, got, want) = pair_mismatches(&mut tree, &spheres);
+    rows.check("pair mismatches vs brute force", bad as f64, 0.0, 0.0, Check::Abs);
+    rows.check("overlapping pairs", got as f64, want as f64, 0.0, Check::Abs);
+    let all = 300 * 299 / 2;
+    rows.check(
+        "narrow tests (of 44850 pairs)",
+        tree.stats().narrow_tests as f64,
+        all as f64,
+        0.0,
+        Check::AtMost,
+    );
+    // A tree with small leaves, so the ownership rule across many cells is exercised too.
+    let mut fine = Octree::new(OctreeConfig {
+        split_threshold: 4,
+        max_depth: 20,
+    });
+    let (bad, _, _) = pair_mismatches(&mut fine, &spheres);
+    rows.check(
+        "pair mismatches, split_threshold 4",
+        bad as f64,
+        0.0,
+        0.0,
+        Check::Abs,
+    );
+    rows.check(
+        "narrow tests, split_threshold 4",
+        fine.stats().narrow_tests as f64,
+        all as f64,
+        0.0,
+        Check::AtMost,
+    );
+    let q = query_mismatches(&tree, &spheres, 300, 2.0);
+    rows.check("query mismatches vs scan", q as f64, 0.0, 0.0, Check::Abs);
+    rows
+}
+
+/// Several seeds and radius spreads, plus the degenerate sets, at two split thresholds.
+fn random_sets(_out: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let mut cases: Vec<(String, Vec<Sphere>, Real)> = Vec::new();
+    for seed in 1..=3u64 {
+        cases.push((
+            format!("uniform r [0.05, 0.15], seed {seed}"),
+            random_set(seed, 3000, 2.5, (0.05, 0.15), false),
+            2.5,
+        ));
+        cases.push((
+            format!("log-uniform r [1e-3, 1], seed {seed}"),
+            random_set(100 + seed, 2000, 4.0, (1e-3, 1.0), true),
+            4.0,
+        ));
+    }
+    // Unit spheres of radius 0.5 on an integer lattice: every face neighbour touches exactly,
+    // on the root's split planes (all values dyadic, arithmetic exact).
+    let m = 10;
+    let lattice: Vec<Sphere> = (0..m * m * m)
+        .map(|i| {
+            let (x, y, z) = (i % m, (i / m) % m, i / (m * m));
+            Sphere::new(Vec3::new(x as Real, y as Real, z as Real), 0.5)
+        })
+        .collect();
+    cases.push(("touching lattice 10^3".into(), lattice, 5.0));
+    cases.push((
+        "500 spheres at one point".into(),
+        vec![Sphere::new(Vec3::new(0.25, -1.0, 3.0), 0.1); 500],
+        1.0,
+    ));
+    let mut enclosing = random_set(9, 2000, 1.0, (0.01, 0.03), false);
+    enclosing.push(Sphere::new(Vec3::ZERO, 10.0));
+    cases.push(("one sphere enclosing 2000".into(), enclosing, 1.0));
+
+    let mut total_bad = 0;
+    let mut total_pairs = 0;
+    let mut total_query_bad = 0;
+    for (name, spheres, half) in &cases {
+        for t in [4, OctreeConfig::default().split_threshold] {
+            let mut tree = Octree::new(OctreeConfig {
+                split_threshold: t,
+                ..OctreeConfig::default()
+            });
+            let (bad, _, want) = pair_mismatches(&mut tree, spheres);
+            if bad > 0 {
+                eprintln!("octree/random_sets: {name}, split_threshold {t}: {bad} mismatches");
+            }
+            total_bad += bad;
+            total_pairs += want;
+            total_query_bad += query_mismatches(&tree, spheres, 7, *half);
+        }
+    }
+    rows.check(
+        format!("pair mismatches, {} sets x 2", cases.len()),
+        total_bad as f64,
+        0.0,
+        0.0,
+        Check::Abs,
+    );
+    rows.check(
+        "query mismatches vs scan",
+        total_query_bad as f64,
+        0.0,
+        0.0,
+        Check::Abs,
+    );
+    // The sets must hold pairs for the comparison to mean anything (lattice alone: 2700 x 2).
+    rows.check(
+        "brute-force pairs compared",
+        total_pairs as f64,
+        5400.0,
+        0.0,
+        Check::AtLeast,
+    );
+    rows
 }

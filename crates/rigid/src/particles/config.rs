@@ -1,0 +1,91 @@
+use vsim_math::{Real, Vec3};
+use vsim_octree::OctreeConfig;
+
+use crate::ParticleError;
+
+/// Parameters of a [`ParticleSystem`](crate::ParticleSystem).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default))]
+pub struct ParticleConfig {
+    /// Constant gravitational acceleration `g` \[m/s²\]; default `(0, -9.81, 0)`.
+    pub gravity: Vec3,
+    /// Broad-phase parameters.
+    pub octree: OctreeConfig,
+    /// Rest speed as a multiple of `|g| h`: an impact whose normal approach speed is below
+    /// `v_rest = max(rest_speed_factor |g| h, rest_speed_min)` is treated as resting
+    /// (`e = 0`). This cuts the infinite (Zeno) cascade of a settling ball. Default 2.
+    pub rest_speed_factor: Real,
+    /// Lower bound of the rest speed \[m/s\], used when gravity is zero. Default `1e-6`.
+    pub rest_speed_min: Real,
+    /// Largest number of impulses one body takes part in within one event loop; beyond it the
+    /// body flies free for the rest of the step and the resting pass resolves what remains.
+    /// Default 32.
+    pub max_events_per_body: u32,
+    /// Gauss–Seidel sweeps of the resting-contact velocity pass. Default 20.
+    pub contact_iterations: u32,
+    /// Gauss–Seidel sweeps of the position projection. Default 8.
+    pub projection_iterations: u32,
+    /// Gap, relative to the smaller radius, under which two surfaces count as touching at the
+    /// start of an event search (then only an approach faster than the rest speed is an
+    /// impact). Default `1e-9`.
+    pub touch_tolerance: Real,
+    /// Gap, relative to the smaller radius, within which a non-touching pair at the end of the
+    /// step is still watched by the position projection (so that pushing one overlap apart
+    /// cannot silently create another). Default 0.1.
+    pub contact_margin: Real,
+}
+
+impl Default for ParticleConfig {
+    fn default() -> Self {
+        Self {
+            gravity: Vec3::new(0.0, -9.81, 0.0),
+            octree: OctreeConfig::default(),
+            rest_speed_factor: 2.0,
+            rest_speed_min: 1e-6,
+            max_events_per_body: 32,
+            contact_iterations: 20,
+            projection_iterations: 8,
+            touch_tolerance: 1e-9,
+            contact_margin: 0.1,
+        }
+    }
+}
+
+impl ParticleConfig {
+    /// The rest speed `v_rest = max(rest_speed_factor |g| h, rest_speed_min)` for step `h`.
+    #[must_use]
+    pub fn rest_speed(&self, h: Real) -> Real {
+        (self.rest_speed_factor * self.gravity.length() * h).max(self.rest_speed_min)
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`ParticleError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), ParticleError> {
+        let bad = |field, reason| Err(ParticleError::InvalidConfig { field, reason });
+        if !vsim_math::is_finite_vec(self.gravity) {
+            return bad("gravity", "must be finite");
+        }
+        if self.octree.validate().is_err() {
+            return bad("octree", "split_threshold must be >= 1 and max_depth <= 32");
+        }
+        if !(self.rest_speed_factor.is_finite() && self.rest_speed_factor >= 0.0) {
+            return bad("rest_speed_factor", "must be finite and >= 0");
+        }
+        if !(self.rest_speed_min.is_finite() && self.rest_speed_min > 0.0) {
+            return bad("rest_speed_min", "must be finite and > 0");
+        }
+        if self.max_events_per_body == 0 {
+            return bad("max_events_per_body", "must be >= 1");
+        }
+        if !(self.touch_tolerance.is_finite() && self.touch_tolerance >= 0.0) {
+            return bad("touch_tolerance", "must be finite and >= 0");
+        }
+        if !(self.contact_margin.is_finite() && self.contact_margin >= 0.0) {
+            return bad("contact_margin", "must be finite and >= 0");
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,286 @@
+//! The resting-contact pass at the end of a step.
+
+use vsim_math::{Real, Vec3};
+
+use super::impulse::{pair_friction, pair_restitution};
+use super::statics::wall_contact;
+use super::step::Ctx;
+
+/// A touching or penetrating contact at the end of the step. `wall == NO_WALL`: sphere pair
+/// `a < b`, normal from `a` to `b`; otherwise sphere `a` against wall `wall`, normal out of
+/// the wall.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Contact {
+    pub(crate) a: u32,
+    pub(crate) b: u32,
+    pub(crate) wall: u32,
+    /// Touching or penetrating when gathered (only those take velocity impulses; the others,
+    /// within the margin, are watched by the position projection).
+    active: bool,
+    n: Vec3,
+    m_eff: Real,
+    mu: Real,
+    target: Real,
+    jn: Real,
+    jt: Vec3,
+}
+
+const NO_WALL: u32 = u32::MAX;
+
+impl Contact {
+    /// Identity of the contact across steps: `(a, b, NO_WALL)` or `(a, 0, wall)`.
+    fn key(&self) -> [u32; 3] {
+        [self.a, self.b, self.wall]
+    }
+}
+
+/// Resting pass.
+///
+/// Contacts: every candidate pair and every (sphere, wall) whose gap at `t = h` is `<= 0`
+/// (active), plus those within `contact_margin` times the smaller radius (watched: the
+/// projection separates them if pushing others makes them overlap).
+///
+/// Velocities: projected Gauss–Seidel on accumulated impulses. Each contact's target normal
+/// velocity is `-e u_n0` if it approaches faster than the rest speed (an impact the event loop
+/// did not take, e.g. beyond the event cap), else 0. Per sweep and contact:
+/// `J_n <- max(J_n + m_eff (target - u_n), 0)`, then `J_t <- clamp(J_t - m_eff u_t, mu J_n)`
+/// (Coulomb's cone on the accumulated impulse). Impulses are equal and opposite, so momentum
+/// is conserved.
+///
+/// Watched contacts (gap in `(0, margin]`) that would reach contact slower than the rest speed
+/// (in free flight: `u_n^2 + 2 max(0, -n·g) gap < v_rest^2`) become
+/// speculative rows with target `u_n >= -gap/h` (they may close the gap within the next step
+/// but not overshoot it), the habit of Box2D v3 and Bullet; faster ones are left to the next
+/// step's event loop, which takes them exactly.
+///
+/// Warm start (Box2D's habit): each active contact starts from the accumulated impulses its
+/// pair had at the end of the last step's velocity pass (stored per unit time, so a changed `h`
+/// scales them), clamped to the friction cone; stacks then converge over steps instead of
+/// within one.
+///
+/// Positions: Gauss–Seidel sweeps that move each penetrating pair apart along its normal by the
+/// depth `p`, body `a` by `-p w_a/(w_a + w_b)` and `b` by `+p w_b/(w_a + w_b)`, which leaves
+/// the pair's centre of mass where it was (a wall moves only its sphere).
+pub(crate) fn resolve(ctx: &mut Ctx<'_>, m: &[Real], iterations: u32, projections: u32) {
+    gather(ctx, m);
+    let mut contacts = std::mem::take(&mut ctx.s.contacts);
+    // Targets from the approach velocities before any resting impulse.
+    let mut pre: Real = 0.0;
+    for c in &mut contacts {
+        let g = gap(ctx, c).0;
+        pre = pre.max(-g);
+        let un = rel_velocity(ctx, c).dot(c.n);
+        let e = if c.wall == NO_WALL {
+            pair_restitution(ctx.e[c.a as usize], ctx.e[c.b as usize])
+        } else {
+            ctx.e[c.a as usize]
+        };
+        if c.active {
+            c.target = if -un >= ctx.rest_speed { -e * un } else { 0.0 };
+        } else if {
+            // Approach speed it would reach at contact in free flight (gravity accelerates a
+            // sphere toward a wall; it cancels between two spheres).
+            let accel = if c.wall == NO_WALL {
+                0.0
+            } else {
+                (-ctx.g.dot(c.n)).max(0.0)
+            };
+            -un < ctx.rest_speed && un * un + 2.0 * accel * g < ctx.rest_speed * ctx.rest_speed
+        } {
+            // Speculative: a slow approach may close the gap within the next step, no more.
+            c.active = true;
+            c.target = -g / ctx.h;
+        }
+    }
+    // Warm start: last step's accumulated impulses (per unit time) of the same contacts.
+    for c in contacts.iter_mut().filter(|c| c.active) {
+        if let Ok(k) = ctx.s.warm.binary_search_by_key(&c.key(), |w| w.0) {
+            let (_, jn, jt) = ctx.s.warm[k];
+            c.jn = jn * ctx.h;
+            let mut t = jt * ctx.h;
+            t -= c.n * t.dot(c.n);
+            let bound = c.mu * c.jn;
+            if t.length_squared() > bound * bound {
+                t *= bound / t.length();
+            }
+            c.jt = t;
+            apply(ctx, c, c.n * c.jn + c.jt);
+        }
+    }
+    for _ in 0..iterations {
+        for c in contacts.iter_mut().filter(|c| c.active) {
+            let un = rel_velocity(ctx, c).dot(c.n);
+            let jn = (c.jn + c.m_eff * (c.target - un)).max(0.0);
+            let dj = jn - c.jn;
+            c.jn = jn;
+            apply(ctx, c, c.n * dj);
+            let u = rel_velocity(ctx, c);
+            let ut = u - c.n * u.dot(c.n);
+            let mut jt = c.jt - ut * c.m_eff;
+            let bound = c.mu * c.jn;
+            let len2 = jt.length_squared();
+            if len2 > bound * bound {
+                jt *= bound / len2.sqrt();
+            }
+            let djt = jt - c.jt;
+            c.jt = jt;
+            apply(ctx, c, djt);
+        }
+    }
+    ctx.stats.contacts = contacts.iter().filter(|c| c.active).count();
+    ctx.s.warm.clear();
+    for c in contacts.iter().filter(|c| c.active && c.jn > 0.0) {
+        ctx.s.warm.push((c.key(), c.jn / ctx.h, c.jt / ctx.h));
+    }
+    ctx.s.warm.sort_unstable_by_key(|w| w.0);
+    for _ in 0..projections {
+        for c in &contacts {
+            project(ctx, c);
+        }
+    }
+    let mut max_pen: Real = 0.0;
+    let mut max_ratio: Real = 0.0;
+    for c in &contacts {
+        let (gap, rmin) = gap(ctx, c);
+        if -gap > max_pen {
+            max_pen = -gap;
+        }
+        max_ratio = max_ratio.max(-gap / rmin);
+    }
+    ctx.stats.max_penetration = max_pen;
+    ctx.stats.max_penetration_before_projection = pre;
+    ctx.stats.max_penetration_ratio = max_ratio;
+    ctx.s.contacts = contacts;
+}
+
+#[inline]
+fn rel_velocity(ctx: &Ctx<'_>, c: &Contact) -> Vec3 {
+    if c.wall == NO_WALL {
+        ctx.v[c.b as usize] - ctx.v[c.a as usize]
+    } else {
+        ctx.v[c.a as usize]
+    }
+}
+
+/// Applies impulse `j` to `b` (or to the sphere of a wall contact) and `-j` to `a`.
+#[inline]
+fn apply(ctx: &mut Ctx<'_>, c: &Contact, j: Vec3) {
+    let a = c.a as usize;
+    if c.wall == NO_WALL {
+        let b = c.b as usize;
+        ctx.v[a] -= j * ctx.w[a];
+        ctx.v[b] += j * ctx.w[b];
+    } else {
+        ctx.v[a] += j * ctx.w[a];
+    }
+}
+
+/// Current gap and the smaller radius of a contact.
+fn gap(ctx: &Ctx<'_>, c: &Contact) -> (Real, Real) {
+    let a = c.a as usize;
+    if c.wall == NO_WALL {
+        let b = c.b as usize;
+        let d = ctx.x[b].distance(ctx.x[a]);
+        (d - (ctx.r[a] + ctx.r[b]), ctx.r[a].min(ctx.r[b]))
+    } else {
+        let (_, gap) = wall_contact(&ctx.walls[c.wall as usize], ctx.x[a], ctx.r[a]);
+        (gap, ctx.r[a])
+    }
+}
+
+fn project(ctx: &mut Ctx<'_>, c: &Contact) {
+    let a = c.a as usize;
+    if c.wall == NO_WALL {
+        let b = c.b as usize;
+        let d = ctx.x[b] - ctx.x[a];
+        let dist = d.length();
+        let gap = dist - (ctx.r[a] + ctx.r[b]);
+        if gap < 0.0 {
+            let n = if dist > 0.0 { d / dist } else { c.n };
+            let (wa, wb) = (ctx.w[a], ctx.w[b]);
+            let k = -gap / (wa + wb);
+            ctx.x[a] -= n * (k * wa);
+            ctx.x[b] += n * (k * wb);
+        }
+    } else {
+        let (n, gap) = wall_contact(&ctx.walls[c.wall as usize], ctx.x[a], ctx.r[a]);
+        if gap < 0.0 {
+            ctx.x[a] += n * -gap;
+        }
+    }
+}
+
+fn pair_contact(ctx: &mut Ctx<'_>, a: usize, b: usize) {
+    let (a, b) = if a < b { (a, b) } else { (b, a) };
+    let d = ctx.x[b] - ctx.x[a];
+    let big_r = ctx.r[a] + ctx.r[b];
+    let d2 = d.length_squared();
+    let reach = big_r + ctx.margin * ctx.r[a].min(ctx.r[b]);
+    if d2 > reach * reach {
+        return;
+    }
+    let dist = d2.sqrt();
+    let n = if dist > 0.0 { d / dist } else { Vec3::Y };
+    ctx.s.contacts.push(Contact {
+        a: a as u32,
+        b: b as u32,
+        wall: NO_WALL,
+        active: d2 <= big_r * big_r,
+        n,
+        m_eff: 1.0 / (ctx.w[a] + ctx.w[b]),
+        mu: pair_friction(ctx.mu[a], ctx.mu[b]),
+        target: 0.0,
+        jn: 0.0,
+        jt: Vec3::ZERO,
+    });
+}
+
+/// Collects the contacts at `t = h`. Pairs of non-escaped bodies come from the broad phase
+/// (their final spheres lie inside their swept spheres); each escaped body queries the octree
+/// with its final sphere for non-escaped partners and is tested against every later escaped
+/// body, so every touching pair is listed exactly once.
+fn gather(ctx: &mut Ctx<'_>, m: &[Real]) {
+    ctx.s.contacts.clear();
+    for k in 0..ctx.s.pairs.len() {
+        let [i, j] = ctx.s.pairs[k];
+        if !ctx.s.escaped[i as usize] && !ctx.s.escaped[j as usize] {
+            pair_contact(ctx, i as usize, j as usize);
+        }
+    }
+    for p in 0..ctx.s.escaped_list.len() {
+        let i = ctx.s.escaped_list[p] as usize;
+        let me = ctx.final_sphere(i);
+        let mut query = std::mem::take(&mut ctx.s.query);
+        ctx.tree.query_sphere(&me, &mut query);
+        for &j in &query {
+            let j = j as usize;
+            if j != i && !ctx.s.escaped[j] {
+                pair_contact(ctx, i, j);
+            }
+        }
+        ctx.s.query = query;
+        for q in p + 1..ctx.s.escaped_list.len() {
+            let j = ctx.s.escaped_list[q] as usize;
+            pair_contact(ctx, i, j);
+        }
+    }
+    for i in 0..ctx.x.len() {
+        for (k, wall) in ctx.walls.iter().enumerate() {
+            let (n, gap) = wall_contact(wall, ctx.x[i], ctx.r[i]);
+            if gap <= ctx.margin * ctx.r[i] {
+                ctx.s.contacts.push(Contact {
+                    a: i as u32,
+                    b: 0,
+                    wall: k as u32,
+                    active: gap <= 0.0,
+                    n,
+                    m_eff: m[i],
+                    mu: ctx.mu[i],
+                    target: 0.0,
+                    jn: 0.0,
+                    jt: Vec3::ZERO,
+                });
+            }
+        }
+    }
+}

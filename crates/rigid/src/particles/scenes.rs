@@ -1,0 +1,124 @@
+//! Scene builders shared by the tests, the benchmarks and `cargo xtask verify`, so each scene
+//! is written once.
+
+use vsim_math::{Aabb, Real, SplitMix64, Vec3};
+
+use crate::{ParticleConfig, ParticleError, ParticleSystem, SphereDesc, StaticShape};
+
+/// A particle scene: configuration, spheres and statics.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ParticleScene {
+    /// System parameters.
+    pub config: ParticleConfig,
+    /// The spheres.
+    pub spheres: Vec<SphereDesc>,
+    /// The static shapes.
+    pub statics: Vec<StaticShape>,
+}
+
+impl ParticleScene {
+    /// Builds the system.
+    ///
+    /// # Errors
+    /// See [`ParticleSystem::new`].
+    pub fn build(&self) -> Result<ParticleSystem, ParticleError> {
+        ParticleSystem::new(self.config, &self.spheres, &self.statics)
+    }
+}
+
+/// The report's scene, generalised: `n` spheres of radius uniform in `[r_lo, r_hi)` and mass
+/// proportional to volume (density `1000 kg/m^3 / 1000`, i.e. `m = 4/3 pi r^3`), placed on a
+/// jittered lattice (no initial overlap) inside a `BoxInside` whose floor is
+/// `[-half, half]^2` at `y = 0`, with small random velocities, falling under `g = 9.81`.
+/// Restitution 0.5, friction 0.3. Deterministic for a given `seed`.
+#[must_use]
+pub fn sphere_pit(n: usize, r_lo: Real, r_hi: Real, half: Real, seed: u64) -> ParticleScene {
+    let mut rng = SplitMix64::new(seed);
+    let pitch = 2.0 * r_hi * 1.1;
+    let per_row = ((2.0 * half / pitch).floor() as usize).max(1);
+    let per_layer = per_row * per_row;
+    let layers = n.div_ceil(per_layer);
+    let top = r_hi + pitch * layers as Real;
+    let bounds = Aabb::new(
+        Vec3::new(-half, 0.0, -half),
+        Vec3::new(half, 1.5 * top + 1.0, half),
+    );
+    let slack = 0.5 * (2.0 * half - pitch * per_row as Real);
+    let mut spheres = Vec::with_capacity(n);
+    for k in 0..n {
+        let layer = k / per_layer;
+        let ix = k % per_row;
+        let iz = (k / per_row) % per_row;
+        let radius = rng.uniform(r_lo, r_hi);
+        let room = 0.5 * pitch - radius;
+        let jitter = rng.uniform_vec(Vec3::splat(-room), Vec3::splat(room)) * 0.9;
+        let centre = Vec3::new(
+            -half + slack + pitch * (ix as Real + 0.5),
+            r_hi + 0.05 + pitch * (layer as Real + 0.5),
+            -half + slack + pitch * (iz as Real + 0.5),
+        ) + jitter;
+        spheres.push(SphereDesc {
+            position: centre,
+            velocity: rng.uniform_vec(Vec3::splat(-0.5), Vec3::splat(0.5)),
+            mass: 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3),
+            radius,
+            restitution: 0.5,
+            friction: 0.3,
+        });
+    }
+    ParticleScene {
+        config: ParticleConfig::default(),
+        spheres,
+        statics: vec![StaticShape::BoxInside(bounds)],
+    }
+}
+
+/// `n` spheres (radius uniform in `[0.05, 0.15)`, mass uniform in `[0.5, 2)`) on a jittered
+/// lattice inside a ball, no gravity and no statics, each moving toward the centre at a speed
+/// uniform in `[0.5, 1.5)` plus a random part of up to 0.3 per axis, so that many collide.
+/// Restitution `e` for all, friction `mu`. Deterministic for a given `seed`.
+#[must_use]
+pub fn converging_cloud(n: usize, e: Real, mu: Real, seed: u64) -> ParticleScene {
+    let mut rng = SplitMix64::new(seed);
+    let pitch = 0.4;
+    // Enough lattice points inside the ball of radius `side * pitch / 2`.
+    let side = ((n as Real * 6.0 / std::f64::consts::PI).cbrt().ceil() as i64 + 1).max(2);
+    let radius_ball = 0.5 * side as Real * pitch;
+    let mut spheres = Vec::with_capacity(n);
+    'fill: for ix in 0..side {
+        for iy in 0..side {
+            for iz in 0..side {
+                if spheres.len() == n {
+                    break 'fill;
+                }
+                let p = (Vec3::new(ix as Real, iy as Real, iz as Real) + 0.5 - 0.5 * side as Real)
+                    * pitch;
+                if p.length() > radius_ball {
+                    continue;
+                }
+                let radius = rng.uniform(0.05, 0.15);
+                let room = 0.5 * pitch - radius;
+                let x = p + rng.uniform_vec(Vec3::splat(-room), Vec3::splat(room)) * 0.9;
+                let inward = -x.normalize_or_zero() * rng.uniform(0.5, 1.5);
+                let v = inward + rng.uniform_vec(Vec3::splat(-0.3), Vec3::splat(0.3));
+                spheres.push(SphereDesc {
+                    position: x,
+                    velocity: v,
+                    mass: rng.uniform(0.5, 2.0),
+                    radius,
+                    restitution: e,
+                    friction: mu,
+                });
+            }
+        }
+    }
+    ParticleScene {
+        config: ParticleConfig {
+            gravity: Vec3::ZERO,
+            ..ParticleConfig::default()
+        },
+        spheres,
+        statics: Vec::new(),
+    }
+}

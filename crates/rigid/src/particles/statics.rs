@@ -1,0 +1,179 @@
+use vsim_math::{Aabb, Real, Vec3};
+
+use crate::ParticleError;
+
+/// A static (immovable, infinitely heavy) obstacle.
+///
+/// Sphere–static contacts use the sphere's own restitution and friction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum StaticShape {
+    /// Half-space wall: the free side is `normal · x >= offset`. The normal need not be unit
+    /// length (it is normalised, and the offset scaled with it) but must be finite and nonzero.
+    Plane {
+        /// Normal pointing into the free side.
+        normal: Vec3,
+        /// Offset \[m\] along the normal.
+        offset: Real,
+    },
+    /// The inside of a box as walls: spheres stay inside (six inward-facing planes).
+    BoxInside(Aabb),
+    /// A solid box obstacle: spheres stay outside.
+    BoxOutside(Aabb),
+}
+
+/// Internal form of the statics: every `BoxInside` becomes six planes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Wall {
+    /// Unit normal `n`, free side `n·x >= offset`.
+    Plane { n: Vec3, offset: Real },
+    /// Solid box.
+    Solid(Aabb),
+}
+
+impl StaticShape {
+    /// Validates the shape and returns it normalised (unit plane normal).
+    pub(crate) fn validated(&self, index: usize) -> Result<Self, ParticleError> {
+        let bad = |field, reason| Err(ParticleError::InvalidStatic {
+            index,
+            field,
+            reason,
+        });
+        match *self {
+            Self::Plane { normal, offset } => {
+                if !vsim_math::is_finite_vec(normal) {
+                    return bad("normal", "must be finite");
+                }
+                let len = normal.length();
+                if !(len > 0.0 && len.is_finite()) {
+                    return bad("normal", "must be nonzero");
+                }
+                if !offset.is_finite() {
+                    return bad("offset", "must be finite");
+                }
+                Ok(Self::Plane {
+                    normal: normal / len,
+                    offset: offset / len,
+                })
+            }
+            Self::BoxInside(b) | Self::BoxOutside(b) => {
+                if !(vsim_math::is_finite_vec(b.min) && vsim_math::is_finite_vec(b.max)) {
+                    return bad("aabb", "corners must be finite");
+                }
+                if !b.min.cmplt(b.max).all() {
+                    return bad("aabb", "min must be < max on every axis");
+                }
+                Ok(*self)
+            }
+        }
+    }
+
+    /// Appends the internal walls of this (validated) shape.
+    pub(crate) fn push_walls(&self, walls: &mut Vec<Wall>) {
+        match *self {
+            Self::Plane { normal, offset } => walls.push(Wall::Plane { n: normal, offset }),
+            Self::BoxInside(b) => {
+                for axis in 0..3 {
+                    let e = Vec3::AXES[axis];
+                    walls.push(Wall::Plane {
+                        n: e,
+                        offset: b.min[axis],
+                    });
+                    walls.push(Wall::Plane {
+                        n: -e,
+                        offset: -b.max[axis],
+                    });
+                }
+            }
+            Self::BoxOutside(b) => walls.push(Wall::Solid(b)),
+        }
+    }
+}
+
+/// Contact normal (pointing from the wall into the free side) and signed gap
+/// `distance - r` of a sphere of radius `r` centred at `x`.
+#[inline]
+pub(crate) fn wall_contact(wall: &Wall, x: Vec3, r: Real) -> (Vec3, Real) {
+    match *wall {
+        Wall::Plane { n, offset } => (n, n.dot(x) - offset - r),
+        Wall::Solid(b) => box_outside_contact(&b, x, r),
+    }
+}
+
+/// Normal and gap of a sphere against a solid box. Outside: the normal is `(x - p)/|x - p|`
+/// with `p` the closest box point, the gap `|x - p| - r`. Centre inside: the face of least
+/// depth gives the normal and the gap is `-(depth + r)`.
+pub(crate) fn box_outside_contact(b: &Aabb, x: Vec3, r: Real) -> (Vec3, Real) {
+    let p = b.closest_point(x);
+    let d = x - p;
+    let dist2 = d.length_squared();
+    if dist2 > 0.0 {
+        let dist = dist2.sqrt();
+        return (d / dist, dist - r);
+    }
+    // Centre inside (or on the surface): least-depth face, lowest axis first on ties.
+    let mut best = Real::INFINITY;
+    let mut n = Vec3::Y;
+    for axis in 0..3 {
+        let e = Vec3::AXES[axis];
+        let lo = x[axis] - b.min[axis];
+        let hi = b.max[axis] - x[axis];
+        if lo < best {
+            best = lo;
+            n = -e;
+        }
+        if hi < best {
+            best = hi;
+            n = e;
+        }
+    }
+    (n, -best - r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_outside_normals() {
+        let b = Aabb::new(Vec3::ZERO, Vec3::ONE);
+        let (n, gap) = box_outside_contact(&b, Vec3::new(0.5, 2.0, 0.5), 0.5);
+        assert_eq!(n, Vec3::Y);
+        assert_eq!(gap, 0.5);
+        let (n, gap) = box_outside_contact(&b, Vec3::new(2.0, 2.0, 0.5), 0.0);
+        assert!((n - Vec3::new(1.0, 1.0, 0.0).normalize()).length() < 1e-15);
+        assert!((gap - 2f64.sqrt()).abs() < 1e-15);
+        let (n, gap) = box_outside_contact(&b, Vec3::new(0.5, 0.9, 0.5), 0.1);
+        assert_eq!(n, Vec3::Y);
+        assert!((gap + 0.2).abs() < 1e-15);
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let p = StaticShape::Plane {
+            normal: Vec3::ZERO,
+            offset: 0.0,
+        };
+        assert!(matches!(
+            p.validated(3),
+            Err(ParticleError::InvalidStatic {
+                index: 3,
+                field: "normal",
+                ..
+            })
+        ));
+        let p = StaticShape::Plane {
+            normal: Vec3::new(0.0, 2.0, 0.0),
+            offset: 1.0,
+        };
+        assert_eq!(
+            p.validated(0).unwrap(),
+            StaticShape::Plane {
+                normal: Vec3::Y,
+                offset: 0.5
+            }
+        );
+        let b = StaticShape::BoxInside(Aabb::new(Vec3::ONE, Vec3::ONE));
+        assert!(b.validated(1).is_err());
+    }
+}

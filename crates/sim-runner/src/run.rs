@@ -1,0 +1,129 @@
+//! `vsim run`: step a scene, write its trajectory, summarise.
+
+use crate::error::RunError;
+use crate::output::CsvSink;
+use crate::{Scene, World};
+use std::path::PathBuf;
+use std::time::Instant;
+use vsim_math::Real;
+
+/// Options of one run.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Steps to run; the scene's `world.steps` when `None`.
+    pub steps: Option<u64>,
+    /// Write every k-th step (and step 0); `1` when `None`.
+    pub every: Option<u64>,
+    /// CSV trajectory to write, if any.
+    pub out: Option<PathBuf>,
+}
+
+/// What a finished run measured.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Summary {
+    /// Steps run.
+    pub steps: u64,
+    /// Simulated time at the end, s.
+    pub time: Real,
+    /// Wall-clock time of the stepping loop, s (output included).
+    pub wall_seconds: f64,
+    /// Bodies in the world.
+    pub bodies: usize,
+    /// Kinetic energy at the start, J.
+    pub kinetic_start: Real,
+    /// Kinetic energy at the end, J.
+    pub kinetic_end: Real,
+    /// Total (kinetic + gravitational) energy at the start, J.
+    pub energy_start: Real,
+    /// Total energy at the end, J.
+    pub energy_end: Real,
+    /// Contacts in the last step.
+    pub contacts_last: usize,
+    /// Largest number of contacts in any step.
+    pub contacts_max: usize,
+    /// Impacts found inside steps, summed over the run.
+    pub impacts: u64,
+    /// Largest penetration at the end of any step, m.
+    pub max_penetration: Real,
+    /// Largest penetration relative to the smaller radius, over the run.
+    pub max_penetration_ratio: Real,
+    /// Frames written to the CSV file.
+    pub frames_written: u64,
+}
+
+/// Runs `scene` as `options` say.
+///
+/// On divergence the CSV file is completed with every frame written before the failing step
+/// (none of which holds a non-finite value) and the divergence is returned.
+///
+/// # Errors
+/// [`RunError::Diverged`], [`RunError::Output`], or [`RunError::Usage`] for `every = 0`.
+pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
+    let steps = options.steps.unwrap_or(scene.steps);
+    if steps > crate::scene::MAX_STEPS {
+        return Err(RunError::Usage(format!(
+            "--steps {steps} exceeds the limit of {}",
+            crate::scene::MAX_STEPS
+        )));
+    }
+    let every = options.every.unwrap_or(1);
+    if every == 0 {
+        return Err(RunError::Usage("--every must be at least 1".into()));
+    }
+    let mut world = World::new(scene)?;
+    let out_err = |path: &std::path::Path| {
+        let path = path.to_path_buf();
+        move |source| RunError::Output { path, source }
+    };
+    let mut sink = match &options.out {
+        Some(path) => Some(CsvSink::create(path).map_err(out_err(path))?),
+        None => None,
+    };
+    let mut summary = Summary {
+        bodies: world.body_count(),
+        kinetic_start: world.kinetic_energy(),
+        energy_start: world.kinetic_energy() + world.potential_energy(),
+        ..Summary::default()
+    };
+    let t0 = Instant::now();
+    if let Some(s) = &mut sink {
+        s.write_frame(&world).map_err(out_err(s.target()))?;
+        summary.frames_written += 1;
+    }
+    let mut failure = None;
+    for _ in 0..steps {
+        match world.step() {
+            Ok(r) => {
+                summary.contacts_last = r.contacts;
+                summary.contacts_max = summary.contacts_max.max(r.contacts);
+                summary.impacts += r.impacts as u64;
+                summary.max_penetration = summary.max_penetration.max(r.max_penetration);
+                summary.max_penetration_ratio =
+                    summary.max_penetration_ratio.max(r.max_penetration_ratio);
+            }
+            Err(e) => {
+                failure = Some(e);
+                break;
+            }
+        }
+        if world.step_count() % every == 0
+            && let Some(s) = &mut sink
+        {
+            s.write_frame(&world).map_err(out_err(s.target()))?;
+            summary.frames_written += 1;
+        }
+    }
+    if let Some(s) = sink {
+        let path = s.target().to_path_buf();
+        s.finish().map_err(out_err(&path))?;
+    }
+    summary.wall_seconds = t0.elapsed().as_secs_f64();
+    summary.steps = world.step_count();
+    summary.time = world.time();
+    summary.kinetic_end = world.kinetic_energy();
+    summary.energy_end = world.kinetic_energy() + world.potential_energy();
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(summary),
+    }
+}

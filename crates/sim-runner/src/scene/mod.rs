@@ -1,0 +1,202 @@
+//! Scene files: TOML read with serde, unknown fields rejected, every value range-checked, every
+//! error located by file, line, column and field. See `docs/scenes.md` for the format.
+//!
+//! A scene names only the parts it uses (`[particles]`, `[[obstacles.planes]]`, …); the
+//! [`crate::World`] built from it holds those systems and nothing else.
+
+pub mod location;
+mod obstacles;
+mod particles;
+pub mod validate;
+
+pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacleDesc};
+pub use particles::{OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
+
+use crate::error::SceneError;
+use location::{Document, format_path, line_col, parse_path};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use validate::{Check, Invalid, invalid, positive};
+use vsim_math::{Real, Vec3};
+
+/// Largest number of steps a scene or the command line may ask for.
+pub const MAX_STEPS: u64 = 1_000_000_000;
+
+/// Largest scene file read, in bytes.
+pub const MAX_FILE_BYTES: u64 = 64 * 1024 * 1024;
+
+/// A scene file as written, before validation.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Time step, duration, gravity.
+    pub world: WorldSection,
+    /// Static geometry shared by every system.
+    #[serde(default)]
+    pub obstacles: ObstaclesSection,
+    /// Spheres moved by Newton–Coulomb impulses (`vsim-rigid`'s particle system).
+    pub particles: Option<ParticlesSection>,
+}
+
+/// `[world]`: the clock and gravity.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSection {
+    /// Time step `h`, in seconds.
+    pub dt: Real,
+    /// Steps run by `vsim run` when `--steps` is not given.
+    #[serde(default = "default_steps")]
+    pub steps: u64,
+    /// Gravity, in m/s²; default `[0, -9.81, 0]`.
+    #[serde(default = "default_gravity")]
+    pub gravity: [Real; 3],
+}
+
+fn default_steps() -> u64 {
+    600
+}
+
+fn default_gravity() -> [Real; 3] {
+    [0.0, -9.81, 0.0]
+}
+
+/// A validated scene, ready to build a [`crate::World`].
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Where it was read from (for messages).
+    pub path: PathBuf,
+    /// Time step, s.
+    pub dt: Real,
+    /// Default step count.
+    pub steps: u64,
+    /// Gravity, m/s².
+    pub gravity: Vec3,
+    /// Static shapes.
+    pub obstacles: obstacles::Obstacles,
+    /// The particle system's spheres and settings, when the scene has `[particles]`.
+    pub particles: Option<particles::Particles>,
+}
+
+impl Scene {
+    /// Reads, parses and validates the scene at `path`.
+    ///
+    /// # Errors
+    /// [`SceneError`] naming the file, line, column and field of the first problem found.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let read = |source| SceneError::Read {
+            path: path.to_path_buf(),
+            source,
+        };
+        let len = std::fs::metadata(path).map_err(read)?.len();
+        if len > MAX_FILE_BYTES {
+            return Err(SceneError::Invalid {
+                path: path.to_path_buf(),
+                line: 1,
+                col: 1,
+                field: "(file)".into(),
+                message: format!("file is {len} bytes; the limit is {MAX_FILE_BYTES}"),
+            });
+        }
+        let bytes = std::fs::read(path).map_err(read)?;
+        Self::from_bytes(path, &bytes)
+    }
+
+    /// Parses and validates scene text; `path` is used only in messages.
+    ///
+    /// # Errors
+    /// [`SceneError`] naming the file, line, column and field of the first problem found.
+    pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Self, SceneError> {
+        let src = match std::str::from_utf8(bytes) {
+            Ok(s) => s,
+            Err(e) => {
+                let offset = e.valid_up_to();
+                let valid = std::str::from_utf8(&bytes[..offset]).unwrap_or_default();
+                let lc = line_col(valid, offset);
+                return Err(SceneError::NotText {
+                    path: path.to_path_buf(),
+                    line: lc.line,
+                    col: lc.col,
+                    offset,
+                });
+            }
+        };
+        if src.contains('\0') {
+            let offset = src.find('\0').unwrap_or(0);
+            let lc = line_col(src, offset);
+            return Err(SceneError::Invalid {
+                path: path.to_path_buf(),
+                line: lc.line,
+                col: lc.col,
+                field: "(file)".into(),
+                message: "not a text file (contains a NUL byte)".into(),
+            });
+        }
+        let file: SceneFile = toml::from_str(src).map_err(|e| locate_toml_error(path, src, &e))?;
+        file.validate(path)
+            .map_err(|inv| locate_invalid(path, src, &inv))
+    }
+}
+
+impl SceneFile {
+    fn validate(self, path: &Path) -> Check<Scene> {
+        let dt = positive("world.dt", self.world.dt)?;
+        if dt > 10.0 {
+            return invalid("world.dt", format!("{dt} s is longer than the 10 s limit"));
+        }
+        if self.world.steps > MAX_STEPS {
+            return invalid(
+                "world.steps",
+                format!("{} exceeds the limit of {MAX_STEPS}", self.world.steps),
+            );
+        }
+        let gravity = validate::finite_vec("world.gravity", self.world.gravity)?;
+        let obstacles = self.obstacles.validate()?;
+        let particles = self.particles.map(|p| p.validate()).transpose()?;
+        if particles.is_none() {
+            return invalid(
+                "(document)",
+                "the scene has no system: add a [particles] section",
+            );
+        }
+        Ok(Scene {
+            path: path.to_path_buf(),
+            dt,
+            steps: self.world.steps,
+            gravity,
+            obstacles,
+            particles,
+        })
+    }
+}
+
+fn locate_toml_error(path: &Path, src: &str, e: &toml::de::Error) -> SceneError {
+    let offset = e.span().map_or(0, |s| s.start);
+    let lc = line_col(src, offset);
+    let field = Document::parse(src)
+        .map(|doc| format_path(&doc.path_at(offset)))
+        .filter(|f| !f.is_empty())
+        .unwrap_or_else(|| "(document)".into());
+    SceneError::Invalid {
+        path: path.to_path_buf(),
+        line: lc.line,
+        col: lc.col,
+        field,
+        message: e.message().trim().replace('\n', " "),
+    }
+}
+
+fn locate_invalid(path: &Path, src: &str, inv: &Invalid) -> SceneError {
+    let offset = if inv.field.starts_with('(') {
+        0
+    } else {
+        Document::parse(src).map_or(0, |doc| doc.span_of(&parse_path(&inv.field)).start)
+    };
+    let lc = line_col(src, offset);
+    SceneError::Invalid {
+        path: path.to_path_buf(),
+        line: lc.line,
+        col: lc.col,
+        field: inv.field.clone(),
+        message: inv.message.clone(),
+    }
+}

@@ -1,0 +1,114 @@
+//! `[obstacles]`: static planes, boxes and spheres, shared by every system of a scene.
+
+use super::validate::{self, Check, invalid};
+use serde::Deserialize;
+use vsim_math::{Aabb, Real, Vec3};
+
+/// `[obstacles]` as written.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstaclesSection {
+    /// `[[obstacles.planes]]`.
+    #[serde(default)]
+    pub planes: Vec<PlaneDesc>,
+    /// `[[obstacles.boxes]]`.
+    #[serde(default)]
+    pub boxes: Vec<BoxDesc>,
+    /// `[[obstacles.spheres]]`.
+    #[serde(default)]
+    pub spheres: Vec<SphereObstacleDesc>,
+}
+
+/// A static plane `normal · x = offset`; the free side is `normal · x >= offset`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneDesc {
+    /// Normal (any nonzero length; normalised), pointing to the free side.
+    pub normal: [Real; 3],
+    /// Offset along the normal, in metres.
+    #[serde(default)]
+    pub offset: Real,
+}
+
+/// Whether bodies are kept inside a box or outside it.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum BoxKind {
+    /// The box's inside is the free space: its faces are walls.
+    Walls,
+    /// The box is a solid obstacle.
+    Solid,
+}
+
+/// A static axis-aligned box.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxDesc {
+    /// Smallest corner, m.
+    pub min: [Real; 3],
+    /// Largest corner, m.
+    pub max: [Real; 3],
+    /// `"walls"` or `"solid"`.
+    pub kind: BoxKind,
+}
+
+/// A static solid sphere.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereObstacleDesc {
+    /// Centre, m.
+    pub centre: [Real; 3],
+    /// Radius, m.
+    pub radius: Real,
+}
+
+/// Validated static geometry.
+#[derive(Clone, Debug, Default)]
+pub struct Obstacles {
+    /// Planes as (unit normal, offset).
+    pub planes: Vec<(Vec3, Real)>,
+    /// Boxes and their kind.
+    pub boxes: Vec<(Aabb, BoxKind)>,
+    /// Solid spheres.
+    pub spheres: Vec<vsim_math::Sphere>,
+}
+
+impl ObstaclesSection {
+    pub(super) fn validate(self) -> Check<Obstacles> {
+        let mut out = Obstacles::default();
+        for (i, p) in self.planes.iter().enumerate() {
+            let f = format!("obstacles.planes[{i}]");
+            let n = validate::finite_vec(&format!("{f}.normal"), p.normal)?;
+            let len = n.length();
+            if !(len > 1e-12) {
+                return invalid(format!("{f}.normal"), "must be a nonzero vector");
+            }
+            let offset = validate::finite(&format!("{f}.offset"), p.offset)?;
+            out.planes.push((n / len, offset / len));
+        }
+        for (i, b) in self.boxes.iter().enumerate() {
+            let f = format!("obstacles.boxes[{i}]");
+            let min = validate::finite_vec(&format!("{f}.min"), b.min)?;
+            let max = validate::finite_vec(&format!("{f}.max"), b.max)?;
+            for axis in 0..3 {
+                if min[axis] >= max[axis] {
+                    return invalid(
+                        format!("{f}.max[{axis}]"),
+                        format!(
+                            "must be greater than min[{axis}] = {} (got {})",
+                            min[axis], max[axis]
+                        ),
+                    );
+                }
+            }
+            out.boxes.push((Aabb::new(min, max), b.kind));
+        }
+        for (i, s) in self.spheres.iter().enumerate() {
+            let f = format!("obstacles.spheres[{i}]");
+            let c = validate::finite_vec(&format!("{f}.centre"), s.centre)?;
+            let r = validate::positive(&format!("{f}.radius"), s.radius)?;
+            out.spheres.push(vsim_math::Sphere::new(c, r));
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,81 @@
+//! Range checks on scene values, each naming the field it rejects.
+
+use vsim_math::{Real, Vec3};
+
+/// A rejected field: its path (`particles.spheres[3].mass`) and what is wrong.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Invalid {
+    /// The field's path.
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+/// Result of a validation step.
+pub type Check<T = ()> = Result<T, Invalid>;
+
+/// Rejects `field` with `message`.
+pub fn invalid<T>(field: impl Into<String>, message: impl Into<String>) -> Check<T> {
+    Err(Invalid {
+        field: field.into(),
+        message: message.into(),
+    })
+}
+
+/// `x` is finite.
+pub fn finite(field: &str, x: Real) -> Check<Real> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        invalid(field, format!("must be a finite number (got {x})"))
+    }
+}
+
+/// `x` is finite and `> 0`.
+pub fn positive(field: &str, x: Real) -> Check<Real> {
+    finite(field, x)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        invalid(field, format!("must be > 0 (got {x})"))
+    }
+}
+
+/// `x` is finite and `>= 0`.
+pub fn non_negative(field: &str, x: Real) -> Check<Real> {
+    finite(field, x)?;
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        invalid(field, format!("must be >= 0 (got {x})"))
+    }
+}
+
+/// `x` is finite and in `[lo, hi]`.
+pub fn in_range(field: &str, x: Real, lo: Real, hi: Real) -> Check<Real> {
+    finite(field, x)?;
+    if (lo..=hi).contains(&x) {
+        Ok(x)
+    } else {
+        invalid(field, format!("must be in [{lo}, {hi}] (got {x})"))
+    }
+}
+
+/// Every component finite; names the component that is not.
+pub fn finite_vec(field: &str, v: [Real; 3]) -> Check<Vec3> {
+    for (i, c) in v.iter().enumerate() {
+        finite(&format!("{field}[{i}]"), *c)?;
+    }
+    Ok(Vec3::from_array(v))
+}
+
+/// A count in `1..=max`.
+pub fn count(field: &str, n: u64, max: u64) -> Check<usize> {
+    if n == 0 {
+        return invalid(field, "must be at least 1");
+    }
+    if n > max {
+        return invalid(field, format!("{n} exceeds the limit of {max}"));
+    }
+    usize::try_from(n).or_else(|_| invalid(field, format!("{n} does not fit this machine")))
+}

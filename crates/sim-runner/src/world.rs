@@ -1,0 +1,164 @@
+//! The world: the systems a scene names and nothing else, stepped together on one clock.
+
+use crate::error::RunError;
+use crate::scene::{BoxKind, Scene};
+use vsim_math::{Real, Vec3};
+use vsim_rigid::{ParticleConfig, ParticleError, ParticleSystem, StaticShape};
+
+/// What one step measured, summed over the world's systems.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepReport {
+    /// Contacts resolved in the step.
+    pub contacts: usize,
+    /// Impacts found inside the step by their time of impact.
+    pub impacts: usize,
+    /// Broad-phase candidate pairs.
+    pub candidate_pairs: usize,
+    /// Largest penetration depth at the end of the step, m.
+    pub max_penetration: Real,
+    /// Largest penetration relative to the smaller radius of the pair.
+    pub max_penetration_ratio: Real,
+}
+
+/// The running simulation of one scene.
+pub struct World {
+    dt: Real,
+    step: u64,
+    time: Real,
+    particles: Option<ParticleSystem>,
+}
+
+impl World {
+    /// Builds the systems `scene` names.
+    ///
+    /// # Errors
+    /// [`RunError::Scene`] if a system rejects the scene's data (the runner's own validation
+    /// normally catches it first).
+    pub fn new(scene: &Scene) -> Result<Self, RunError> {
+        let particles = match &scene.particles {
+            Some(p) => {
+                let mut statics: Vec<StaticShape> = Vec::new();
+                for &(normal, offset) in &scene.obstacles.planes {
+                    statics.push(StaticShape::Plane { normal, offset });
+                }
+                for &(aabb, kind) in &scene.obstacles.boxes {
+                    statics.push(match kind {
+                        BoxKind::Walls => StaticShape::BoxInside(aabb),
+                        BoxKind::Solid => StaticShape::BoxOutside(aabb),
+                    });
+                }
+                let config = ParticleConfig {
+                    gravity: scene.gravity,
+                    octree: p.octree,
+                    ..ParticleConfig::default()
+                };
+                let sys = ParticleSystem::new(config, &p.spheres, &statics).map_err(|e| {
+                    RunError::Scene(crate::error::SceneError::Invalid {
+                        path: scene.path.clone(),
+                        line: 1,
+                        col: 1,
+                        field: "particles".into(),
+                        message: e.to_string(),
+                    })
+                })?;
+                Some(sys)
+            }
+            None => None,
+        };
+        Ok(Self {
+            dt: scene.dt,
+            step: 0,
+            time: 0.0,
+            particles,
+        })
+    }
+
+    /// Advances every system by one time step.
+    ///
+    /// # Errors
+    /// [`RunError::Diverged`] naming the step, the subsystem and the quantity; the world's state
+    /// is then not to be trusted, but every frame written before is.
+    pub fn step(&mut self) -> Result<StepReport, RunError> {
+        let mut report = StepReport::default();
+        if let Some(p) = &mut self.particles {
+            let s = p
+                .step(self.dt)
+                .map_err(|e| diverged(self.step + 1, self.time, "particles", &e))?;
+            report.contacts += s.contacts;
+            report.impacts += s.impacts;
+            report.candidate_pairs += s.candidate_pairs;
+            report.max_penetration = report.max_penetration.max(s.max_penetration);
+            report.max_penetration_ratio =
+                report.max_penetration_ratio.max(s.max_penetration_ratio);
+        }
+        self.step += 1;
+        self.time = self.step as Real * self.dt;
+        Ok(report)
+    }
+
+    /// Steps taken so far.
+    #[must_use]
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulated time, s.
+    #[must_use]
+    pub fn time(&self) -> Real {
+        self.time
+    }
+
+    /// Time step, s.
+    #[must_use]
+    pub fn dt(&self) -> Real {
+        self.dt
+    }
+
+    /// Number of bodies over all systems (the ids `0..body_count()` of the frame view).
+    #[must_use]
+    pub fn body_count(&self) -> usize {
+        self.particles.as_ref().map_or(0, ParticleSystem::len)
+    }
+
+    /// Calls `f(id, position, velocity, radius)` for every body, in id order: the one frame view
+    /// that every output (CSV, frame streams, renderers) reads.
+    pub fn for_each_body(&self, mut f: impl FnMut(usize, Vec3, Vec3, Real)) {
+        if let Some(p) = &self.particles {
+            let (x, v, r) = (p.positions(), p.velocities(), p.radii());
+            for i in 0..p.len() {
+                f(i, x[i], v[i], r[i]);
+            }
+        }
+    }
+
+    /// Kinetic energy over all systems, J.
+    #[must_use]
+    pub fn kinetic_energy(&self) -> Real {
+        self.particles
+            .as_ref()
+            .map_or(0.0, ParticleSystem::kinetic_energy)
+    }
+
+    /// Gravitational potential energy over all systems, J (zero at the origin).
+    #[must_use]
+    pub fn potential_energy(&self) -> Real {
+        self.particles
+            .as_ref()
+            .map_or(0.0, ParticleSystem::potential_energy)
+    }
+
+    /// The particle system, when the scene has one.
+    #[must_use]
+    pub fn particles(&self) -> Option<&ParticleSystem> {
+        self.particles.as_ref()
+    }
+}
+
+fn diverged(step: u64, time: Real, subsystem: &'static str, e: &ParticleError) -> RunError {
+    RunError::Diverged {
+        step,
+        time,
+        subsystem,
+        reason: e.to_string(),
+    }
+}

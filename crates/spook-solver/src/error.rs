@@ -1,0 +1,63 @@
+use vsim_math::Real;
+
+/// Everything that can go wrong when building or stepping a constrained system.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SpookError {
+    /// A description or input value is out of range (named, with the offending value).
+    #[error("invalid {what}: {detail}")]
+    Invalid {
+        /// The field or argument.
+        what: &'static str,
+        /// What is wrong with it.
+        detail: String,
+    },
+    /// A constraint row references a body index that does not exist.
+    #[error("row {row} references body {body}, but there are only {bodies} bodies")]
+    BodyOutOfRange {
+        /// The row.
+        row: usize,
+        /// The body index it names.
+        body: usize,
+        /// How many bodies there are.
+        bodies: usize,
+    },
+    /// The direct solver was asked to solve rows with finite bounds (use Gauss–Seidel).
+    #[error("row {row} has bounds [{lo}, {hi}]: the direct solvers handle equality rows only")]
+    BoundedRowInDirectSolve {
+        /// The row.
+        row: usize,
+        /// Its lower bound.
+        lo: Real,
+        /// Its upper bound.
+        hi: Real,
+    },
+    /// A pivot of an LDLᵀ factorisation was not positive: the Schur complement is singular
+    /// (e.g. a row touching only pinned bodies with zero compliance, or duplicated rows).
+    #[error("Schur complement not positive definite: pivot {pivot} at row {row}")]
+    NotPositiveDefinite {
+        /// The row (in the caller's numbering).
+        row: usize,
+        /// The pivot value.
+        pivot: Real,
+    },
+    /// The rows passed to a solve differ in structure from those the solver was built for.
+    #[error("solver built for {expected} rows over {bodies} bodies, called with {got} rows")]
+    StructureMismatch {
+        /// Rows at build time.
+        expected: usize,
+        /// Bodies at build time.
+        bodies: usize,
+        /// Rows at solve time.
+        got: usize,
+    },
+    /// A simulation diverged: a state became non-finite or grew without bound.
+    #[error("diverged at step {step}: {quantity} = {value}")]
+    Diverged {
+        /// The step (counted from 0 since the system was built) at which it was detected.
+        step: u64,
+        /// The quantity that left its bounds.
+        quantity: &'static str,
+        /// Its value.
+        value: Real,
+    },
+}

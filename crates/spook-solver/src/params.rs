@@ -1,0 +1,78 @@
+use vsim_math::Real;
+
+use crate::SpookError;
+
+/// SPOOK parameters of one constraint row (Lacoursière 2007; report eq. 3.5–3.9).
+///
+/// With time step `h`, compliance `eps = 1/k` (0 = rigid) and relaxation `d = tau/h` in time
+/// steps, let `gamma = 1/(1 + 4 d)`. The discretised constraint (report eq. 3.8, corrected)
+///
+/// ```text
+/// Sigma lambda + G v = q,   q = -a g_k + b G v0,
+/// a = 4 gamma / h,  b = gamma,  Sigma = 4 gamma eps / h^2
+/// ```
+///
+/// couples the new velocity `v` to the violation `g_k` at the start of the step and the old
+/// constraint velocity `G v0`. In the increment form of cannon.js and p2.js
+/// (`Δλ` on the velocity change) the same scheme has `b' = 4d/(1+4d) = 1 - gamma`; [`Self::b`]
+/// here multiplies `G v0` in the absolute form above. Typical `d` is 3 to 5 steps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SpookParams {
+    /// Violation gain `a = 4 gamma / h` [1/s].
+    pub a: Real,
+    /// Old-velocity factor `b = gamma`.
+    pub b: Real,
+    /// Regularisation `Sigma = 4 gamma eps / h^2` (the diagonal of the Schur complement's
+    /// compliance term, report eq. 3.9).
+    pub sigma: Real,
+}
+
+impl SpookParams {
+    /// Parameters for time step `h > 0`, compliance `eps >= 0` and relaxation `d >= 0` steps
+    /// (Box2D's soft-constraint helper, in SPOOK's form).
+    ///
+    /// ```
+    /// use vsim_spook_solver::SpookParams;
+    /// let p = SpookParams::new(0.02, 0.0, 4.0).unwrap();
+    /// assert!((p.b - 1.0 / 17.0).abs() < 1e-15);
+    /// assert!((p.a - 4.0 / (0.02 * 17.0)).abs() < 1e-12);
+    /// assert_eq!(p.sigma, 0.0);
+    /// ```
+    ///
+    /// # Errors
+    /// [`SpookError::Invalid`] when `h <= 0`, `eps < 0`, `d < 0` or any is non-finite.
+    pub fn new(h: Real, eps: Real, d: Real) -> Result<Self, SpookError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(SpookError::Invalid {
+                what: "time step h",
+                detail: format!("{h} (must be finite and > 0)"),
+            });
+        }
+        if !(eps.is_finite() && eps >= 0.0) {
+            return Err(SpookError::Invalid {
+                what: "compliance eps",
+                detail: format!("{eps} (must be finite and >= 0)"),
+            });
+        }
+        if !(d.is_finite() && d >= 0.0) {
+            return Err(SpookError::Invalid {
+                what: "relaxation d",
+                detail: format!("{d} (must be finite and >= 0)"),
+            });
+        }
+        let gamma = 1.0 / (1.0 + 4.0 * d);
+        Ok(Self {
+            a: 4.0 * gamma / h,
+            b: gamma,
+            sigma: 4.0 * gamma * eps / (h * h),
+        })
+    }
+
+    /// The right-hand side `q = -a g + b (G v0)` of one row (report eq. 3.8–3.9).
+    #[inline]
+    #[must_use]
+    pub fn q(&self, g: Real, gv0: Real) -> Real {
+        -self.a * g + self.b * gv0
+    }
+}

@@ -1,0 +1,12 @@
+//! Ropes: N particles joined by distance constraints `g_k = |x_k - x_{k+1}| - l_k`, built on the
+//! SPOOK solver (report §3). A rope is a chain: its constraint graph is detected as
+//! [`crate::GraphShape::Chain`] and [`crate::SolverKind::Auto`] solves it directly in O(n).
+//!
+//! Build a [`RopeDesc`], call [`RopeDesc::build`], then [`Rope::step`].
+
+mod desc;
+pub mod scenes;
+mod step;
+
+pub use desc::{RopeDesc, RopeMethod};
+pub use step::{Rope, StepStats};

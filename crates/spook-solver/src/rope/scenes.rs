@@ -1,0 +1,109 @@
+//! The rope scenes of the report and the physics notes, written once for tests, verification,
+//! benchmarks and the runner.
+
+use vsim_math::{Real, Vec3};
+
+use crate::{GsSettings, SolverKind, SpookError, SweepOrder};
+
+use super::RopeDesc;
+
+/// The report's rope (§3): 4 particles of mass 0.5, links of 0.1 m, the top one pinned,
+/// hanging straight down at rest, the bottom particle `heavy` times heavier and nudged sideways
+/// at 0.1 m/s; fixed-count Gauss–Seidel (`iterations` sweeps, no tolerance, warm started, as
+/// the report's listing with `lambda = lambda^(0)`), relaxation `d`.
+#[must_use]
+pub fn report_rope(heavy: Real, iterations: u32, d: Real, order: SweepOrder) -> RopeDesc {
+    let mut desc = RopeDesc::straight(4, Vec3::ZERO, Vec3::new(0.0, -0.3, 0.0), 0.5);
+    desc.masses[3] = 0.5 * heavy;
+    desc.velocities = vec![Vec3::ZERO; 4];
+    desc.velocities[3] = Vec3::new(0.1, 0.0, 0.0);
+    desc.relaxation = d;
+    desc.solver = SolverKind::GaussSeidel;
+    desc.gauss_seidel = GsSettings {
+        max_iterations: iterations,
+        tolerance: 0.0,
+        order,
+        warm_start: true,
+    };
+    desc
+}
+
+/// The physics notes' stiff rope: `n` particles 0.1 m apart released horizontal, the first
+/// pinned, masses 1 and the free end `ratio` times heavier.
+#[must_use]
+pub fn heavy_end_rope(n: usize, ratio: Real) -> RopeDesc {
+    let n = n.max(2);
+    let mut desc = RopeDesc::straight(n, Vec3::ZERO, Vec3::new(0.1 * (n - 1) as Real, 0.0, 0.0), 1.0);
+    desc.masses[n - 1] = ratio;
+    desc
+}
+
+/// What [`hold_test`] measured: "the rope holds" as numbers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HoldStats {
+    /// Largest relative link violation over the second half of the run.
+    pub max_violation: Real,
+    /// Kinetic energy at the end of the run [J].
+    pub final_kinetic: Real,
+    /// Largest total energy over the second half of the run minus the initial total energy,
+    /// relative to the initial kinetic energy (> 0: the solve injected energy).
+    pub energy_growth: Real,
+    /// Largest relative violation over the last quarter divided by that over the third quarter
+    /// (> 1: growing).
+    pub violation_trend: Real,
+    /// Step at which the run diverged, if it did.
+    pub diverged_at: Option<u64>,
+}
+
+impl HoldStats {
+    /// The criterion: no divergence, largest relative violation at most 1 % and total energy
+    /// never more than 10 % of the initial kinetic energy above its initial value.
+    #[must_use]
+    pub fn holds(&self) -> bool {
+        self.diverged_at.is_none() && self.max_violation <= 0.01 && self.energy_growth <= 0.1
+    }
+}
+
+/// Runs `desc` for `steps` steps of `h` and measures [`HoldStats`].
+///
+/// # Errors
+/// Errors of [`RopeDesc::build`] (a divergence is recorded in the stats, not returned).
+pub fn hold_test(desc: &RopeDesc, h: Real, steps: u64) -> Result<HoldStats, SpookError> {
+    let mut rope = desc.build()?;
+    let e0 = rope.kinetic_energy() + rope.potential_energy();
+    let k0 = rope.kinetic_energy().max(Real::MIN_POSITIVE);
+    let mut s = HoldStats {
+        max_violation: 0.0,
+        final_kinetic: 0.0,
+        energy_growth: Real::NEG_INFINITY,
+        violation_trend: 0.0,
+        diverged_at: None,
+    };
+    let (mut q3, mut q4): (Real, Real) = (0.0, 0.0);
+    for step in 0..steps {
+        match rope.step(h) {
+            Ok(st) => {
+                if 2 * step >= steps {
+                    s.max_violation = s.max_violation.max(st.max_rel_violation);
+                    let e = st.kinetic_energy + rope.potential_energy();
+                    s.energy_growth = s.energy_growth.max((e - e0) / k0);
+                    if 4 * step >= 3 * steps {
+                        q4 = q4.max(st.max_rel_violation);
+                    } else {
+                        q3 = q3.max(st.max_rel_violation);
+                    }
+                }
+            }
+            Err(SpookError::Diverged { step, .. }) => {
+                s.diverged_at = Some(step);
+                s.max_violation = Real::INFINITY;
+                s.energy_growth = Real::INFINITY;
+                return Ok(s);
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    s.final_kinetic = rope.kinetic_energy();
+    s.violation_trend = if q3 > 0.0 { q4 / q3 } else { 1.0 };
+    Ok(s)
+}

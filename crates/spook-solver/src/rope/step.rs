@@ -1,0 +1,423 @@
+use vsim_math::{Real, Vec3, is_finite_vec};
+
+use crate::{
+    Block, Bodies, GraphShape, Row, SolveStats, Solver, SolverKind, SpookError, SpookParams,
+    StopReason,
+};
+
+use super::{RopeDesc, RopeMethod};
+
+/// Relative link stretch beyond which a step is reported as diverged (1000 %).
+const DIVERGED_STRETCH: Real = 10.0;
+
+/// What one [`Rope::step`] measured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct StepStats {
+    /// Gauss–Seidel sweeps summed over the step's velocity solves (0 for direct solves).
+    pub iterations: u32,
+    /// Residual of the last velocity solve (see [`SolveStats::residual`]).
+    pub residual: Real,
+    /// Why the last velocity solve stopped.
+    pub stop: StopReason,
+    /// Projection or implicit-Newton iterations taken in the step (linear solves each).
+    pub newton_iterations: u32,
+    /// Largest relative violation `max_k |g_k| / l_k` after the step.
+    pub max_rel_violation: Real,
+    /// Kinetic energy `sum_i m_i |v_i|^2 / 2` after the step.
+    pub kinetic_energy: Real,
+}
+
+/// A rope: particle state (SoA), its constraint rows and its solver. Built by
+/// [`RopeDesc::build`]; every buffer a step needs is allocated there.
+#[derive(Clone, Debug)]
+pub struct Rope {
+    x: Vec<Vec3>,
+    v: Vec<Vec3>,
+    mass: Vec<Real>,
+    inv_mass: Vec<Real>,
+    rest: Vec<Real>,
+    gravity: Vec3,
+    compliance: Real,
+    damping: Real,
+    relaxation: Real,
+    method: RopeMethod,
+    rows: Vec<Row>,
+    proj_rows: Vec<Row>,
+    solver: Solver,
+    // scratch
+    w_eff: Vec<Real>,
+    dx: Vec<Vec3>,
+    x_old: Vec<Vec3>,
+    lambda_acc: Vec<Real>,
+    steps: u64,
+}
+
+impl Rope {
+    pub(super) fn from_desc(d: &RopeDesc) -> Result<Self, SpookError> {
+        let n = d.positions.len();
+        let mut inv_mass: Vec<Real> = d.masses.iter().map(|m| 1.0 / m).collect();
+        for &p in &d.pinned {
+            inv_mass[p] = 0.0;
+        }
+        let rest = if d.rest_lengths.is_empty() {
+            (0..n - 1)
+                .map(|k| (d.positions[k] - d.positions[k + 1]).length())
+                .collect()
+        } else {
+            d.rest_lengths.clone()
+        };
+        let rows: Vec<Row> = (0..n - 1)
+            .map(|k| {
+                Row::new(
+                    Block::linear(k as u32, Vec3::X),
+                    Some(Block::linear(k as u32 + 1, -Vec3::X)),
+                )
+            })
+            .collect();
+        for (k, w) in inv_mass.windows(2).enumerate() {
+            if w[0] == 0.0 && w[1] == 0.0 && d.compliance == 0.0 {
+                return Err(SpookError::Invalid {
+                    what: "rope.pinned",
+                    detail: format!("link {k} joins two pinned particles"),
+                });
+            }
+        }
+        let solver = Solver::new(&rows, &inv_mass, d.solver, d.gauss_seidel)?;
+        let v = if d.velocities.is_empty() {
+            vec![Vec3::ZERO; n]
+        } else {
+            d.velocities.clone()
+        };
+        let mut rope = Self {
+            x: d.positions.clone(),
+            v,
+            mass: d.masses.clone(),
+            inv_mass: inv_mass.clone(),
+            rest,
+            gravity: d.gravity,
+            compliance: d.compliance,
+            damping: d.damping,
+            relaxation: d.relaxation,
+            method: d.method,
+            proj_rows: rows.clone(),
+            rows,
+            solver,
+            w_eff: inv_mass,
+            dx: vec![Vec3::ZERO; n],
+            x_old: vec![Vec3::ZERO; n],
+            lambda_acc: vec![0.0; n - 1],
+            steps: 0,
+        };
+        for i in 0..n {
+            if rope.inv_mass[i] == 0.0 {
+                rope.v[i] = Vec3::ZERO;
+            }
+        }
+        Ok(rope)
+    }
+
+    /// Particle positions.
+    #[must_use]
+    pub fn positions(&self) -> &[Vec3] {
+        &self.x
+    }
+
+    /// Particle velocities.
+    #[must_use]
+    pub fn velocities(&self) -> &[Vec3] {
+        &self.v
+    }
+
+    /// Particle masses as described (pinned particles have infinite effective mass).
+    #[must_use]
+    pub fn masses(&self) -> &[Real] {
+        &self.mass
+    }
+
+    /// Inverse masses (0 for pinned particles).
+    #[must_use]
+    pub fn inverse_masses(&self) -> &[Real] {
+        &self.inv_mass
+    }
+
+    /// Link rest lengths.
+    #[must_use]
+    pub fn rest_lengths(&self) -> &[Real] {
+        &self.rest
+    }
+
+    /// Link multipliers of the last velocity solve (impulses over the last substep; the link
+    /// tension is `-lambda / h_sub`, positive when pulling).
+    #[must_use]
+    pub fn lambdas(&self) -> impl ExactSizeIterator<Item = Real> + '_ {
+        self.rows.iter().map(|r| r.lambda)
+    }
+
+    /// Steps taken since the rope was built.
+    #[must_use]
+    pub fn step_count(&self) -> u64 {
+        self.steps
+    }
+
+    /// The solver in use ([`SolverKind::Direct`] or [`SolverKind::GaussSeidel`]).
+    #[must_use]
+    pub fn solver_kind(&self) -> SolverKind {
+        self.solver.kind()
+    }
+
+    /// The constraint graph's shape ([`GraphShape::Chain`] for a rope).
+    #[must_use]
+    pub fn shape(&self) -> GraphShape {
+        self.solver.shape()
+    }
+
+    /// Mutable access to the solver (e.g. to change Gauss–Seidel settings between steps).
+    pub fn solver_mut(&mut self) -> &mut Solver {
+        &mut self.solver
+    }
+
+    /// The step method.
+    #[must_use]
+    pub fn method(&self) -> RopeMethod {
+        self.method
+    }
+
+    /// Kinetic energy `sum_i m_i |v_i|^2 / 2` over particles of finite mass.
+    #[must_use]
+    pub fn kinetic_energy(&self) -> Real {
+        (0..self.x.len())
+            .filter(|&i| self.inv_mass[i] > 0.0)
+            .map(|i| 0.5 * self.mass[i] * self.v[i].length_squared())
+            .sum()
+    }
+
+    /// Gravitational potential energy `-sum_i m_i g . x_i` over particles of finite mass.
+    #[must_use]
+    pub fn potential_energy(&self) -> Real {
+        (0..self.x.len())
+            .filter(|&i| self.inv_mass[i] > 0.0)
+            .map(|i| -self.mass[i] * self.gravity.dot(self.x[i]))
+            .sum()
+    }
+
+    /// Largest relative violation `max_k | |x_k - x_{k+1}| - l_k | / l_k`.
+    #[must_use]
+    pub fn max_rel_violation(&self) -> Real {
+        max_rel_violation(&self.x, &self.rest)
+    }
+
+    /// Advances the rope by `h`: per substep of `h_s = h / substeps`, either the SPOOK velocity
+    /// step (rows `g_k = |x_k - x_{k+1}| - l_k`, `G_k = [u_k, -u_k]`, `u_k` the unit link
+    /// direction; `q_k = -a g_k + b G_k v0`; `v* = v0 + h_s g`; solve `D lambda = q - G v*`;
+    /// `v = v* + M^-1 G^T lambda`; `x += h_s v`; then the optional position projection) or the
+    /// implicit position step ([`RopeMethod`]).
+    ///
+    /// # Errors
+    /// [`SpookError::Invalid`] for `h` not finite and positive; [`SpookError::Diverged`] naming
+    /// the step and the quantity when a position or velocity becomes non-finite or a link
+    /// stretches beyond 1000 %; [`SpookError::NotPositiveDefinite`] from the direct solver.
+    pub fn step(&mut self, h: Real) -> Result<StepStats, SpookError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(SpookError::Invalid {
+                what: "time step h",
+                detail: format!("{h} (must be finite and > 0)"),
+            });
+        }
+        let hs = h / Real::from(self.method.substeps);
+        let mut stats = StepStats {
+            iterations: 0,
+            residual: 0.0,
+            stop: StopReason::Converged,
+            newton_iterations: 0,
+            max_rel_violation: 0.0,
+            kinetic_energy: 0.0,
+        };
+        for _ in 0..self.method.substeps {
+            if self.method.implicit_iterations > 0 {
+                stats.newton_iterations += self.implicit_substep(hs)?;
+            } else {
+                let s = self.spook_substep(hs)?;
+                stats.iterations += s.iterations;
+                stats.residual = s.residual;
+                stats.stop = s.stop;
+                if self.method.projection_iterations > 0 {
+                    stats.newton_iterations +=
+                        self.project(self.method.projection_iterations, 0.0, false)?;
+                }
+            }
+        }
+        let step = self.steps;
+        self.steps += 1;
+        stats.max_rel_violation = self.max_rel_violation();
+        stats.kinetic_energy = self.kinetic_energy();
+        if let Some(i) = self.x.iter().position(|p| !is_finite_vec(*p)) {
+            return Err(SpookError::Diverged {
+                step,
+                quantity: "particle position",
+                value: self.x[i].length(),
+            });
+        }
+        if let Some(i) = self.v.iter().position(|p| !is_finite_vec(*p)) {
+            return Err(SpookError::Diverged {
+                step,
+                quantity: "particle velocity",
+                value: self.v[i].length(),
+            });
+        }
+        if !(stats.max_rel_violation <= DIVERGED_STRETCH) {
+            return Err(SpookError::Diverged {
+                step,
+                quantity: "relative link stretch",
+                value: stats.max_rel_violation,
+            });
+        }
+        Ok(stats)
+    }
+
+    /// One SPOOK velocity step of size `h` (report eq. 3.8–3.12).
+    fn spook_substep(&mut self, h: Real) -> Result<SolveStats, SpookError> {
+        let p = SpookParams::new(h, self.compliance, self.relaxation)?;
+        let n = self.x.len();
+        let gs = self.method.geometric_stiffness;
+        if gs > 0.0 {
+            for i in 0..n {
+                self.w_eff[i] = 0.0;
+            }
+        }
+        for k in 0..n - 1 {
+            let r = self.x[k] - self.x[k + 1];
+            let len = r.length();
+            let u = r / len;
+            let row = &mut self.rows[k];
+            row.a.linear = u;
+            row.b = Some(Block::linear(k as u32 + 1, -u));
+            let gv0 = u.dot(self.v[k] - self.v[k + 1]);
+            row.set_spook(&p, len - self.rest[k], gv0);
+            if gs > 0.0 {
+                // |lambda| / h is the link force; its geometric stiffness is |f| / len.
+                let kg = gs * 2.0 * row.lambda.abs() / (h * len);
+                self.w_eff[k] += kg;
+                self.w_eff[k + 1] += kg;
+            }
+        }
+        let drag = 1.0 / (1.0 + h * self.damping);
+        for i in 0..n {
+            if self.inv_mass[i] == 0.0 {
+                self.v[i] = Vec3::ZERO;
+                self.w_eff[i] = 0.0;
+                continue;
+            }
+            let free = (self.v[i] + self.gravity * h) * drag;
+            if gs > 0.0 {
+                // M~ v* = M (v0 + h g) / (1 + h c)
+                let m = self.mass[i];
+                self.w_eff[i] = 1.0 / (m + h * h * self.w_eff[i]);
+                self.v[i] = free * (m * self.w_eff[i]);
+            } else {
+                self.w_eff[i] = self.inv_mass[i];
+                self.v[i] = free;
+            }
+        }
+        let stats = self.solver.solve(
+            &mut self.rows,
+            &mut Bodies {
+                inv_mass: &self.w_eff,
+                inv_inertia: &[],
+                v: &mut self.v,
+                w: &mut [],
+            },
+        )?;
+        for i in 0..n {
+            self.x[i] += self.v[i] * h;
+        }
+        Ok(stats)
+    }
+
+    /// Gauss–Newton projection onto `g(x) + sigma lambda_acc = 0` (sigma = `eps/h^2` when
+    /// `compliant`, else 0): up to `iters` solves of `(G M^-1 G^T + sigma) dl = -g - sigma
+    /// lambda_acc`, `x += M^-1 G^T dl`. Returns the iterations taken.
+    fn project(&mut self, iters: u32, sigma: Real, compliant: bool) -> Result<u32, SpookError> {
+        let n = self.x.len();
+        let tol = self.method.newton_tolerance;
+        if !compliant {
+            self.lambda_acc.fill(0.0);
+        }
+        let mut taken = 0;
+        for _ in 0..iters {
+            let mut worst: Real = 0.0;
+            for k in 0..n - 1 {
+                let r = self.x[k] - self.x[k + 1];
+                let len = r.length();
+                let u = r / len;
+                let g = len - self.rest[k];
+                worst = worst.max(g.abs() / self.rest[k]);
+                let row = &mut self.proj_rows[k];
+                row.a.linear = u;
+                row.b = Some(Block::linear(k as u32 + 1, -u));
+                row.sigma = sigma;
+                row.q = -g - sigma * self.lambda_acc[k];
+                row.lambda = 0.0;
+            }
+            if worst <= tol && (!compliant || taken > 0) {
+                break;
+            }
+            self.dx.fill(Vec3::ZERO);
+            self.solver.solve(
+                &mut self.proj_rows,
+                &mut Bodies {
+                    inv_mass: &self.inv_mass,
+                    inv_inertia: &[],
+                    v: &mut self.dx,
+                    w: &mut [],
+                },
+            )?;
+            for i in 0..n {
+                self.x[i] += self.dx[i];
+            }
+            for k in 0..n - 1 {
+                self.lambda_acc[k] += self.proj_rows[k].lambda;
+            }
+            taken += 1;
+        }
+        Ok(taken)
+    }
+
+    /// The implicit position step: `x~ = x + h v + h^2 g`, Newton on the constraints, then
+    /// `v = (x - x_old)/h`. The velocity-solve rows keep the implied impulses `lambda_acc / h`
+    /// ... reported through [`Rope::lambdas`] as `lambda_acc / h` impulses.
+    fn implicit_substep(&mut self, h: Real) -> Result<u32, SpookError> {
+        let n = self.x.len();
+        for i in 0..n {
+            self.x_old[i] = self.x[i];
+            if self.inv_mass[i] > 0.0 {
+                let drag = 1.0 / (1.0 + h * self.damping);
+                self.x[i] += (self.v[i] + self.gravity * h) * (h * drag);
+            }
+        }
+        self.lambda_acc.fill(0.0);
+        let sigma = self.compliance / (h * h);
+        let taken = self.project(self.method.implicit_iterations, sigma, true)?;
+        for i in 0..n {
+            self.v[i] = if self.inv_mass[i] > 0.0 {
+                (self.x[i] - self.x_old[i]) / h
+            } else {
+                Vec3::ZERO
+            };
+        }
+        for k in 0..n - 1 {
+            // position multiplier -> velocity impulse
+            self.rows[k].lambda = self.lambda_acc[k] / h;
+        }
+        Ok(taken)
+    }
+}
+
+/// `max_k | |x_k - x_{k+1}| - l_k | / l_k`.
+#[must_use]
+pub(crate) fn max_rel_violation(x: &[Vec3], rest: &[Real]) -> Real {
+    rest.iter()
+        .enumerate()
+        .map(|(k, l)| (((x[k] - x[k + 1]).length() - l) / l).abs())
+        .fold(0.0, Real::max)
+}

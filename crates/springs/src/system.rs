@@ -1,0 +1,681 @@
+//! The mass–spring system: descriptions, configuration, state, energies and the step.
+
+use crate::collide::Obstacle;
+use crate::implicit::ImplicitBuffers;
+use crate::SpringError;
+use vsim_math::{is_finite_vec, CompensatedSum, Real, Vec3};
+
+/// One particle as given to [`SpringSystem::new`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Particle {
+    /// Initial position.
+    pub position: Vec3,
+    /// Initial velocity (ignored, set to zero, for a pinned particle).
+    pub velocity: Vec3,
+    /// Mass, positive and finite (the report uses 0.5).
+    pub mass: Real,
+    /// A pinned particle never moves: it has infinite effective mass (inverse mass 0) and is
+    /// filtered out of the implicit solve (Baraff–Witkin's constraint filter).
+    pub pinned: bool,
+}
+
+impl Particle {
+    /// A free particle at rest.
+    #[must_use]
+    pub const fn new(position: Vec3, mass: Real) -> Self {
+        Self {
+            position,
+            velocity: Vec3::ZERO,
+            mass,
+            pinned: false,
+        }
+    }
+
+    /// A pinned particle.
+    #[must_use]
+    pub const fn pinned(position: Vec3, mass: Real) -> Self {
+        Self {
+            position,
+            velocity: Vec3::ZERO,
+            mass,
+            pinned: true,
+        }
+    }
+}
+
+/// One spring between particles `a` and `b` (report eq. 2.1–2.7, corrected).
+///
+/// With `p`, `q` the positions of `a`, `b`, `l = |p - q|` (eq. 2.2) and rest length `l0`
+/// (eq. 2.1, the distance at build time for the cloth builders):
+///
+/// - energy (eq. 2.3 with its missing square): `E = 1/2 k (|p - q| - l0)^2`;
+/// - gradient (eq. 2.4 with its missing `k`): `grad_p E = k (1 - l0/l) (p - q)`,
+///   `grad_q E = -grad_p E` (eq. 2.5–2.6);
+/// - force on `p` (eq. 2.7, correct in the report): `F = -grad_p E = k (l0 - l) (p - q)/l`;
+/// - optional axial damping `F_d = -d ((v_p - v_q) . n) n`, `n = (p - q)/l`, on `p`, and the
+///   opposite on `q`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Spring {
+    /// First particle index.
+    pub a: u32,
+    /// Second particle index.
+    pub b: u32,
+    /// Rest length `l0 >= 0`.
+    pub rest_length: Real,
+    /// Stiffness `k >= 0` (the report uses 0.5).
+    pub stiffness: Real,
+    /// Axial damping coefficient `d >= 0` (0 in the report).
+    pub damping: Real,
+}
+
+/// Time integrator of a [`SpringSystem`], chosen per system.
+///
+/// All three are first order. For a mode `x'' = -w^2 x - (c/m) x'` (undamped when `c = 0`),
+/// their linear stability is (derivations in the functions of [`crate::stability`]):
+///
+/// | integrator | order | force evaluations | stable while |
+/// |---|---|---|---|
+/// | explicit Euler | 1 | 1 | `h w^2 < c/m` (never when `c = 0`: amplification `sqrt(1 + h^2 w^2)`) |
+/// | symplectic Euler | 1 | 1 | `h w < 2 sqrt(1 - h c/(2m))` |
+/// | implicit Euler | 1 | 1 + Jacobian + CG iterations | always (for `K` positive semidefinite) |
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Integrator {
+    /// Forward Euler as in the report: `x += h v; v += h a(x, v)` (both from the old state).
+    /// Order 1, one force pass per step; amplifies every undamped mode by `sqrt(1 + h^2 w^2)`
+    /// per step, so with damping `c` it is stable only while `h w^2 < c/m`.
+    ExplicitEuler,
+    /// Semi-implicit (symplectic) Euler: `v += h a(x, v); x += h v` (new velocity).
+    /// Order 1, one force pass per step; energy stays bounded (undamped) while `h w_max < 2`.
+    #[default]
+    SymplecticEuler,
+    /// Linearised backward Euler (Baraff–Witkin 1998): solve
+    /// `(M - h D - h^2 K) dv = h (f + h K v)` by preconditioned conjugate gradients,
+    /// `v += dv; x += h v`. Order 1, unconditionally stable for springs (with the
+    /// compressed-spring clamp), numerically damped. Cost: one force + Jacobian pass and one
+    /// spring pass per CG iteration.
+    ImplicitEuler,
+}
+
+impl Integrator {
+    /// All integrators, in a fixed order (for sweeps).
+    pub const ALL: [Self; 3] = [
+        Self::ExplicitEuler,
+        Self::SymplecticEuler,
+        Self::ImplicitEuler,
+    ];
+
+    /// A short lowercase name: `explicit_euler`, `symplectic_euler`, `implicit_euler`.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::ExplicitEuler => "explicit_euler",
+            Self::SymplecticEuler => "symplectic_euler",
+            Self::ImplicitEuler => "implicit_euler",
+        }
+    }
+}
+
+/// Conjugate-gradient settings of the implicit integrator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct CgConfig {
+    /// Stop when `|r| <= tolerance * |b|` (2-norms over the free particles).
+    pub tolerance: Real,
+    /// Upper bound on iterations per step.
+    pub max_iterations: u32,
+}
+
+impl Default for CgConfig {
+    /// `tolerance = 1e-10`, `max_iterations = 500`.
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-10,
+            max_iterations: 500,
+        }
+    }
+}
+
+/// When a step counts as diverged (besides any non-finite position or velocity, which always
+/// does).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct DivergenceLimits {
+    /// Largest allowed spring strain `|l - l0| / l0` (default 100). Not 10: the report's own
+    /// cloth (k = 0.5) hung by two corners settles at a strain of 6.7 near the corners and
+    /// overshoots to 10.9 on the way (Provot's super-elastic effect), without diverging.
+    pub max_strain: Real,
+    /// Largest allowed kinetic energy (default `+inf`, not checked).
+    pub max_kinetic_energy: Real,
+}
+
+impl Default for DivergenceLimits {
+    fn default() -> Self {
+        Self {
+            max_strain: 100.0,
+            max_kinetic_energy: Real::INFINITY,
+        }
+    }
+}
+
+/// Global settings of a [`SpringSystem`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SystemConfig {
+    /// Gravitational acceleration (the report: `(0, -0.00981, 0)`).
+    pub gravity: Vec3,
+    /// Per-particle damping coefficient `c >= 0`: each free particle feels `-c v`. The report's
+    /// "damping -0.0125" is read as this force with `c = 0.0125`.
+    pub damping: Real,
+    /// The time integrator.
+    pub integrator: Integrator,
+    /// Conjugate-gradient settings (implicit integrator only).
+    pub cg: CgConfig,
+    /// Divergence detection.
+    pub limits: DivergenceLimits,
+}
+
+impl SystemConfig {
+    /// The report's values: gravity `(0, -0.00981, 0)`, damping `c = 0.0125`, explicit Euler.
+    #[must_use]
+    pub fn report() -> Self {
+        Self {
+            gravity: Vec3::new(0.0, -0.00981, 0.0),
+            damping: 0.0125,
+            integrator: Integrator::ExplicitEuler,
+            cg: CgConfig::default(),
+            limits: DivergenceLimits::default(),
+        }
+    }
+}
+
+impl Default for SystemConfig {
+    /// The report's gravity and damping with symplectic Euler.
+    fn default() -> Self {
+        Self {
+            integrator: Integrator::SymplecticEuler,
+            ..Self::report()
+        }
+    }
+}
+
+/// What one [`SpringSystem::step`] measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct StepStats {
+    /// Index of this step (0 for the first).
+    pub step: u64,
+    /// Largest spring strain `|l - l0| / l0` at the start of the step (springs with `l0 = 0`
+    /// are skipped).
+    pub max_strain: Real,
+    /// Conjugate-gradient iterations used (0 for the explicit integrators).
+    pub cg_iterations: u32,
+    /// Final relative CG residual `|r| / |b|` (0 for the explicit integrators).
+    pub cg_relative_residual: Real,
+    /// Particle–obstacle contacts resolved in this step.
+    pub contacts: u32,
+}
+
+/// A mass–spring system: particles, springs, gravity, per-particle damping, static obstacles.
+///
+/// State is stored as arrays (positions, velocities, inverse masses; spring ends, rest lengths,
+/// stiffnesses); every buffer a step needs is allocated when the system is built, so
+/// [`SpringSystem::step`] never allocates, and the same input gives bit-identical output.
+#[derive(Clone, Debug)]
+pub struct SpringSystem {
+    pub(crate) pos: Vec<Vec3>,
+    pub(crate) vel: Vec<Vec3>,
+    pub(crate) mass: Vec<Real>,
+    pub(crate) inv_mass: Vec<Real>,
+    pub(crate) force: Vec<Vec3>,
+    pub(crate) ends: Vec<[u32; 2]>,
+    pub(crate) rest: Vec<Real>,
+    pub(crate) stiff: Vec<Real>,
+    pub(crate) sdamp: Vec<Real>,
+    pub(crate) config: SystemConfig,
+    pub(crate) obstacles: Vec<Obstacle>,
+    pub(crate) triangles: Vec<[u32; 3]>,
+    pub(crate) implicit: ImplicitBuffers,
+    pub(crate) steps: u64,
+}
+
+impl SpringSystem {
+    /// Builds a system from particle and spring descriptions.
+    ///
+    /// # Errors
+    /// [`SpringError::BadParticle`] for a mass that is not positive and finite or a non-finite
+    /// position or velocity; [`SpringError::BadSpring`] for an end out of range, equal ends, or
+    /// a rest length, stiffness or damping that is negative or non-finite;
+    /// [`SpringError::BadConfig`] for non-finite gravity, negative or non-finite damping, or
+    /// unusable CG or divergence settings.
+    pub fn new(
+        particles: &[Particle],
+        springs: &[Spring],
+        config: SystemConfig,
+    ) -> Result<Self, SpringError> {
+        validate_config(&config)?;
+        let n = particles.len();
+        if u32::try_from(n).is_err() {
+            return Err(SpringError::BadConfig {
+                field: "particle count",
+                reason: "more than u32::MAX particles",
+            });
+        }
+        let mut pos = Vec::with_capacity(n);
+        let mut vel = Vec::with_capacity(n);
+        let mut mass = Vec::with_capacity(n);
+        let mut inv_mass = Vec::with_capacity(n);
+        for (index, p) in particles.iter().enumerate() {
+            if !(p.mass.is_finite() && p.mass > 0.0) {
+                return Err(SpringError::BadParticle {
+                    index,
+                    reason: "mass must be positive and finite",
+                });
+            }
+            if !is_finite_vec(p.position) || !is_finite_vec(p.velocity) {
+                return Err(SpringError::BadParticle {
+                    index,
+                    reason: "position and velocity must be finite",
+                });
+            }
+            pos.push(p.position);
+            vel.push(if p.pinned { Vec3::ZERO } else { p.velocity });
+            mass.push(p.mass);
+            inv_mass.push(if p.pinned { 0.0 } else { 1.0 / p.mass });
+        }
+        let m = springs.len();
+        let mut ends = Vec::with_capacity(m);
+        let mut rest = Vec::with_capacity(m);
+        let mut stiff = Vec::with_capacity(m);
+        let mut sdamp = Vec::with_capacity(m);
+        for (index, s) in springs.iter().enumerate() {
+            let bad = |reason| Err(SpringError::BadSpring { index, reason });
+            if s.a as usize >= n || s.b as usize >= n {
+                return bad("particle index out of range");
+            }
+            if s.a == s.b {
+                return bad("both ends are the same particle");
+            }
+            if !(s.rest_length.is_finite() && s.rest_length >= 0.0) {
+                return bad("rest length must be finite and >= 0");
+            }
+            if !(s.stiffness.is_finite() && s.stiffness >= 0.0) {
+                return bad("stiffness must be finite and >= 0");
+            }
+            if !(s.damping.is_finite() && s.damping >= 0.0) {
+                return bad("damping must be finite and >= 0");
+            }
+            ends.push([s.a, s.b]);
+            rest.push(s.rest_length);
+            stiff.push(s.stiffness);
+            sdamp.push(s.damping);
+        }
+        let implicit = if config.integrator == Integrator::ImplicitEuler {
+            ImplicitBuffers::new(n, m)
+        } else {
+            ImplicitBuffers::default()
+        };
+        Ok(Self {
+            pos,
+            vel,
+            mass,
+            inv_mass,
+            force: vec![Vec3::ZERO; n],
+            ends,
+            rest,
+            stiff,
+            sdamp,
+            config,
+            obstacles: Vec::new(),
+            triangles: Vec::new(),
+            implicit,
+            steps: 0,
+        })
+    }
+
+    /// Advances the system by one step of length `h` with its integrator, then resolves
+    /// obstacle contacts (see [`crate::Obstacle`]) and checks for divergence.
+    ///
+    /// # Errors
+    /// [`SpringError::BadTimeStep`] when `h` is not positive and finite (the state is left
+    /// untouched); [`SpringError::Diverged`] when, after the step, a position or velocity is
+    /// non-finite, or the strain at the start of the step or the kinetic energy after it passes
+    /// its [`DivergenceLimits`]. The step has still been taken; the error names its index.
+    pub fn step(&mut self, h: Real) -> Result<StepStats, SpringError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(SpringError::BadTimeStep { h });
+        }
+        let mut stats = StepStats {
+            step: self.steps,
+            ..StepStats::default()
+        };
+        match self.config.integrator {
+            Integrator::ExplicitEuler => {
+                stats.max_strain = self.accumulate_forces();
+                crate::explicit::step(self, h);
+            }
+            Integrator::SymplecticEuler => {
+                stats.max_strain = self.accumulate_forces();
+                crate::symplectic::step(self, h);
+            }
+            Integrator::ImplicitEuler => {
+                let (strain, iters, res) = crate::implicit::step(self, h);
+                stats.max_strain = strain;
+                stats.cg_iterations = iters;
+                stats.cg_relative_residual = res;
+            }
+        }
+        stats.contacts = crate::collide::resolve_all(self);
+        self.steps += 1;
+        self.check_divergence(&stats)?;
+        Ok(stats)
+    }
+
+    fn check_divergence(&self, stats: &StepStats) -> Result<(), SpringError> {
+        let step = stats.step;
+        for (p, v) in self.pos.iter().zip(&self.vel) {
+            if !is_finite_vec(*p) {
+                return Err(SpringError::Diverged {
+                    step,
+                    quantity: "position",
+                    value: first_non_finite(*p),
+                    reason: "non-finite value",
+                });
+            }
+            if !is_finite_vec(*v) {
+                return Err(SpringError::Diverged {
+                    step,
+                    quantity: "velocity",
+                    value: first_non_finite(*v),
+                    reason: "non-finite value",
+                });
+            }
+        }
+        let limits = &self.config.limits;
+        if !(stats.max_strain <= limits.max_strain) {
+            return Err(SpringError::Diverged {
+                step,
+                quantity: "strain",
+                value: stats.max_strain,
+                reason: "largest spring strain above DivergenceLimits::max_strain",
+            });
+        }
+        if limits.max_kinetic_energy.is_finite() {
+            let ke = self.kinetic_energy();
+            if !(ke <= limits.max_kinetic_energy) {
+                return Err(SpringError::Diverged {
+                    step,
+                    quantity: "kinetic energy",
+                    value: ke,
+                    reason: "kinetic energy above DivergenceLimits::max_kinetic_energy",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Adds a static obstacle that every free particle collides with.
+    ///
+    /// # Errors
+    /// [`SpringError::BadConfig`] when the obstacle is degenerate (see
+    /// [`Obstacle::validate`]).
+    pub fn add_obstacle(&mut self, obstacle: Obstacle) -> Result<(), SpringError> {
+        obstacle.validate()?;
+        self.obstacles.push(obstacle);
+        Ok(())
+    }
+
+    /// The static obstacles.
+    #[must_use]
+    pub fn obstacles(&self) -> &[Obstacle] {
+        &self.obstacles
+    }
+
+    /// Changes the integrator (allocating the implicit solver's buffers if needed; not
+    /// during a step).
+    pub fn set_integrator(&mut self, integrator: Integrator) {
+        if integrator == Integrator::ImplicitEuler && !self.implicit.is_sized(self.pos.len()) {
+            self.implicit = ImplicitBuffers::new(self.pos.len(), self.ends.len());
+        }
+        self.config.integrator = integrator;
+    }
+
+    /// Replaces the divergence limits.
+    ///
+    /// # Errors
+    /// [`SpringError::BadConfig`] when a limit is NaN or not positive.
+    pub fn set_limits(&mut self, limits: DivergenceLimits) -> Result<(), SpringError> {
+        let mut c = self.config;
+        c.limits = limits;
+        validate_config(&c)?;
+        self.config = c;
+        Ok(())
+    }
+
+    /// Sets the triangle list (for rendering; the physics does not use it).
+    ///
+    /// # Errors
+    /// [`SpringError::BadConfig`] when an index is out of range.
+    pub fn set_triangles(&mut self, triangles: Vec<[u32; 3]>) -> Result<(), SpringError> {
+        let n = self.pos.len();
+        if triangles.iter().flatten().any(|&i| i as usize >= n) {
+            return Err(SpringError::BadConfig {
+                field: "triangles",
+                reason: "particle index out of range",
+            });
+        }
+        self.triangles = triangles;
+        Ok(())
+    }
+
+    /// The configuration.
+    #[must_use]
+    pub fn config(&self) -> &SystemConfig {
+        &self.config
+    }
+
+    /// Number of steps taken.
+    #[must_use]
+    pub fn steps_taken(&self) -> u64 {
+        self.steps
+    }
+
+    /// Particle positions.
+    #[must_use]
+    pub fn positions(&self) -> &[Vec3] {
+        &self.pos
+    }
+
+    /// Particle velocities.
+    #[must_use]
+    pub fn velocities(&self) -> &[Vec3] {
+        &self.vel
+    }
+
+    /// Particle masses (as given; pinned particles keep theirs but never move).
+    #[must_use]
+    pub fn masses(&self) -> &[Real] {
+        &self.mass
+    }
+
+    /// Whether particle `i` is pinned (`None` when out of range).
+    #[must_use]
+    pub fn is_pinned(&self, i: usize) -> Option<bool> {
+        self.inv_mass.get(i).map(|&w| w == 0.0)
+    }
+
+    /// Spring end indices `[a, b]` (for drawing).
+    #[must_use]
+    pub fn springs(&self) -> &[[u32; 2]] {
+        &self.ends
+    }
+
+    /// Spring rest lengths `l0` (eq. 2.1).
+    #[must_use]
+    pub fn rest_lengths(&self) -> &[Real] {
+        &self.rest
+    }
+
+    /// Spring stiffnesses `k`.
+    #[must_use]
+    pub fn stiffnesses(&self) -> &[Real] {
+        &self.stiff
+    }
+
+    /// Multiplies every spring stiffness (and spring damping) by `factor`.
+    ///
+    /// # Errors
+    /// [`SpringError::BadConfig`] when `factor` is negative or non-finite.
+    pub fn scale_stiffness(&mut self, factor: Real) -> Result<(), SpringError> {
+        if !(factor.is_finite() && factor >= 0.0) {
+            return Err(SpringError::BadConfig {
+                field: "stiffness factor",
+                reason: "must be finite and >= 0",
+            });
+        }
+        for k in &mut self.stiff {
+            *k *= factor;
+        }
+        Ok(())
+    }
+
+    /// Triangle indices (two per grid cell for the cloth builders; empty otherwise).
+    #[must_use]
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// Kinetic energy `sum 1/2 m |v|^2` (compensated sum).
+    #[must_use]
+    pub fn kinetic_energy(&self) -> Real {
+        let mut s = CompensatedSum::new();
+        for (v, m) in self.vel.iter().zip(&self.mass) {
+            s.add(0.5 * m * v.length_squared());
+        }
+        s.value()
+    }
+
+    /// Potential energy: springs `sum 1/2 k (l - l0)^2` (eq. 2.3 corrected) plus gravity
+    /// `-sum m g . x` over the free particles (zero at the origin).
+    #[must_use]
+    pub fn potential_energy(&self) -> Real {
+        self.spring_energy() + self.gravity_energy()
+    }
+
+    /// Spring part of [`SpringSystem::potential_energy`].
+    #[must_use]
+    pub fn spring_energy(&self) -> Real {
+        let mut s = CompensatedSum::new();
+        for (i, &[a, b]) in self.ends.iter().enumerate() {
+            let l = (self.pos[a as usize] - self.pos[b as usize]).length();
+            let e = l - self.rest[i];
+            s.add(0.5 * self.stiff[i] * e * e);
+        }
+        s.value()
+    }
+
+    /// Gravity part of [`SpringSystem::potential_energy`].
+    #[must_use]
+    pub fn gravity_energy(&self) -> Real {
+        let g = self.config.gravity;
+        let mut s = CompensatedSum::new();
+        for i in 0..self.pos.len() {
+            if self.inv_mass[i] > 0.0 {
+                s.add(-self.mass[i] * g.dot(self.pos[i]));
+            }
+        }
+        s.value()
+    }
+
+    /// Total energy `kinetic + potential`.
+    #[must_use]
+    pub fn total_energy(&self) -> Real {
+        self.kinetic_energy() + self.potential_energy()
+    }
+
+    /// Largest spring strain `|l - l0| / l0` of the current positions (springs with `l0 = 0`
+    /// skipped; 0 without springs).
+    #[must_use]
+    pub fn max_strain(&self) -> Real {
+        let mut worst: Real = 0.0;
+        for (i, &[a, b]) in self.ends.iter().enumerate() {
+            let l0 = self.rest[i];
+            if l0 > 0.0 {
+                let l = (self.pos[a as usize] - self.pos[b as usize]).length();
+                let s = (l - l0).abs() / l0;
+                if !(s <= worst) {
+                    worst = s;
+                }
+            }
+        }
+        worst
+    }
+
+    /// Fills `self.force` with the total force at the current state and returns the largest
+    /// strain: springs (eq. 2.7 plus axial damping), gravity `m g` and damping `-c v` on free
+    /// particles. Pinned particles get forces too; the integrators ignore them.
+    pub(crate) fn accumulate_forces(&mut self) -> Real {
+        let g = self.config.gravity;
+        let c = self.config.damping;
+        for i in 0..self.pos.len() {
+            self.force[i] = self.mass[i] * g - c * self.vel[i];
+        }
+        let mut worst: Real = 0.0;
+        for (s, &[a, b]) in self.ends.iter().enumerate() {
+            let (a, b) = (a as usize, b as usize);
+            let d = self.pos[a] - self.pos[b];
+            let l = d.length();
+            let l0 = self.rest[s];
+            if l0 > 0.0 {
+                let strain = (l - l0).abs() / l0;
+                // `!(x <= y)` also promotes NaN, so a NaN strain is never hidden.
+                if !(strain <= worst) {
+                    worst = strain;
+                }
+            }
+            if l > 0.0 {
+                let n = d / l;
+                let mut f = self.stiff[s] * (l0 - l) * n;
+                let kd = self.sdamp[s];
+                if kd > 0.0 {
+                    f -= kd * (self.vel[a] - self.vel[b]).dot(n) * n;
+                }
+                self.force[a] += f;
+                self.force[b] -= f;
+            }
+        }
+        worst
+    }
+}
+
+fn first_non_finite(v: Vec3) -> Real {
+    [v.x, v.y, v.z]
+        .into_iter()
+        .find(|x| !x.is_finite())
+        .unwrap_or(Real::NAN)
+}
+
+fn validate_config(c: &SystemConfig) -> Result<(), SpringError> {
+    let bad = |field, reason| Err(SpringError::BadConfig { field, reason });
+    if !is_finite_vec(c.gravity) {
+        return bad("gravity", "must be finite");
+    }
+    if !(c.damping.is_finite() && c.damping >= 0.0) {
+        return bad("damping", "must be finite and >= 0");
+    }
+    if !(c.cg.tolerance.is_finite() && c.cg.tolerance > 0.0) {
+        return bad("cg.tolerance", "must be positive and finite");
+    }
+    if c.cg.max_iterations == 0 {
+        return bad("cg.max_iterations", "must be at least 1");
+    }
+    if !(c.limits.max_strain > 0.0) {
+        return bad("limits.max_strain", "must be positive (may be +inf)");
+    }
+    if !(c.limits.max_kinetic_energy > 0.0) {
+        return bad("limits.max_kinetic_energy", "must be positive (may be +inf)");
+    }
+    Ok(())
+}

@@ -1,18 +1,4 @@
-//! Scalar, vector and shape types shared by the vsim crates.
-//!
-//! Everything in vsim computes in [`Real`] (`f64`) through [`Vec3`] (glam's `DVec3`). This crate
-//! holds only what two or more crates share: the aliases, an axis-aligned box [`Aabb`], a
-//! [`Sphere`], a seeded random generator [`SplitMix64`] whose output is fixed by its definition
-//! (so scenes generated from a seed are the same on every machine and every version), and a few
-//! numeric helpers.
-//!
-//! ```
-//! use vsim_math::{Aabb, Sphere, Vec3};
-//! let s = Sphere::new(Vec3::ZERO, 1.0);
-//! let b = Aabb::new(Vec3::splat(0.5), Vec3::splat(2.0));
-//! assert!(s.overlaps_aabb(&b));
-//! assert_eq!(s.aabb(), Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0)));
-//! ```
+#![doc = include_str!("../README.md")]
 #![forbid(unsafe_code)]
 
 mod aabb;

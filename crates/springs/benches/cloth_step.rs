@@ -3,7 +3,7 @@
 //! Throughput is the spring count, so criterion prints springs per second; ns per spring-step
 //! and per particle-step are its inverse over the counts the bench prints.
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use vsim_math::Vec3;
@@ -32,7 +32,13 @@ fn cloth(n: u32, integrator: Integrator, factor: f64) -> vsim_springs::SpringSys
 }
 
 fn bench(c: &mut Criterion) {
-    for &(n, factor) in &[(21u32, 1.0), (64, 1.0), (256, 1.0), (21, 1000.0), (64, 1000.0)] {
+    for &(n, factor) in &[
+        (21u32, 1.0),
+        (64, 1.0),
+        (256, 1.0),
+        (21, 1000.0),
+        (64, 1000.0),
+    ] {
         let mut group = c.benchmark_group(format!("cloth_step/{n}x{n}/k_x{factor}"));
         if n >= 256 {
             group.sample_size(10);

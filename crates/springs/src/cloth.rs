@@ -2,7 +2,7 @@
 //! (Provot 1995), and the report's preset.
 
 use crate::{Integrator, Obstacle, Particle, Spring, SpringError, SpringSystem, SystemConfig};
-use vsim_math::{is_finite_vec, Real, Vec3};
+use vsim_math::{Real, Vec3, is_finite_vec};
 
 /// Which grid particles are pinned. Particle `(i, j)` has index `j * nu + i`; `i` runs along
 /// the `u` axis, `j` along `v`.

@@ -7,7 +7,7 @@
 //! `|v_t| <= mu |v_n|` (sticking) and slides otherwise.
 
 use crate::{SpringError, SpringSystem};
-use vsim_math::{is_finite_vec, Aabb, Real, Sphere, Vec3};
+use vsim_math::{Aabb, Real, Sphere, Vec3, is_finite_vec};
 
 /// An axis-aligned box, tested the report's way: first against its bounding sphere (a particle
 /// farther than `|half extents|` from the centre cannot touch it), then exactly.
@@ -74,11 +74,23 @@ impl Cuboid {
         let mut s = p + d * n;
         // Land exactly on the face plane.
         if n.x != 0.0 {
-            s.x = if n.x > 0.0 { self.aabb.max.x } else { self.aabb.min.x };
+            s.x = if n.x > 0.0 {
+                self.aabb.max.x
+            } else {
+                self.aabb.min.x
+            };
         } else if n.y != 0.0 {
-            s.y = if n.y > 0.0 { self.aabb.max.y } else { self.aabb.min.y };
+            s.y = if n.y > 0.0 {
+                self.aabb.max.y
+            } else {
+                self.aabb.min.y
+            };
         } else {
-            s.z = if n.z > 0.0 { self.aabb.max.z } else { self.aabb.min.z };
+            s.z = if n.z > 0.0 {
+                self.aabb.max.z
+            } else {
+                self.aabb.min.z
+            };
         }
         Some((s, n))
     }

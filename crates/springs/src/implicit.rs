@@ -142,7 +142,11 @@ pub(crate) fn step(sys: &mut SpringSystem, h: Real) -> (Real, u32, Real) {
         let kv = h2 * (ks * dv);
         buf.b[a] -= kv;
         buf.b[b] += kv;
-        let blk = iso_plus_outer(h2 * k * alpha, h2 * k * (1.0 - alpha) + h * sys.sdamp[s], nrm);
+        let blk = iso_plus_outer(
+            h2 * k * alpha,
+            h2 * k * (1.0 - alpha) + h * sys.sdamp[s],
+            nrm,
+        );
         let dg = Vec3::new(blk.x_axis.x, blk.y_axis.y, blk.z_axis.z);
         buf.diag[a] += dg;
         buf.diag[b] += dg;
@@ -268,7 +272,10 @@ mod tests {
         apply_last(&sys, h, &x, &mut ax);
         apply_last(&sys, h, &y, &mut ay);
         let (yax, xay) = (dot(&y, &ax), dot(&x, &ay));
-        assert!((yax - xay).abs() <= 1e-12 * yax.abs().max(1.0), "{yax} vs {xay}");
+        assert!(
+            (yax - xay).abs() <= 1e-12 * yax.abs().max(1.0),
+            "{yax} vs {xay}"
+        );
         assert!(dot(&x, &ax) > 0.0);
         // Residual of the last solve, recomputed independently.
         let dv = sys.implicit.x.clone();
@@ -276,10 +283,14 @@ mod tests {
         apply_last(&sys, h, &dv, &mut adv);
         let mut rr = 0.0;
         let mut bb = 0.0;
-        for i in 0..n {
-            rr += (adv[i] - sys.implicit.b[i]).length_squared();
-            bb += sys.implicit.b[i].length_squared();
+        for (a, b) in adv.iter().zip(&sys.implicit.b) {
+            rr += (*a - *b).length_squared();
+            bb += b.length_squared();
         }
-        assert!((rr / bb).sqrt() <= 1e-9, "relative residual {}", (rr / bb).sqrt());
+        assert!(
+            (rr / bb).sqrt() <= 1e-9,
+            "relative residual {}",
+            (rr / bb).sqrt()
+        );
     }
 }

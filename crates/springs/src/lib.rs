@@ -12,10 +12,9 @@ pub mod stability;
 mod symplectic;
 mod system;
 
-pub use cloth::{report_cuboid, ClothBuilder, PinSet, REPORT_H};
-pub use collide::{max_penetration, Cuboid, Obstacle};
+pub use cloth::{ClothBuilder, PinSet, REPORT_H, report_cuboid};
+pub use collide::{Cuboid, Obstacle, max_penetration};
 pub use error::SpringError;
 pub use system::{
-    CgConfig, DivergenceLimits, Integrator, Particle, Spring, SpringSystem, StepStats,
-    SystemConfig,
+    CgConfig, DivergenceLimits, Integrator, Particle, Spring, SpringSystem, StepStats, SystemConfig,
 };

@@ -119,7 +119,9 @@ pub fn gershgorin_omega_max(sys: &SpringSystem) -> Real {
 /// Undamped it is `sqrt(1 + h^2 w^2) > 1` at every `h`; the energy grows by `1 + h^2 w^2`.
 #[must_use]
 pub fn explicit_euler_amplification(h: Real, omega: Real, damping_rate: Real) -> Real {
-    (1.0 - h * damping_rate + h * h * omega * omega).max(0.0).sqrt()
+    (1.0 - h * damping_rate + h * h * omega * omega)
+        .max(0.0)
+        .sqrt()
 }
 
 /// Explicit Euler's amplitude growth rate per unit time,

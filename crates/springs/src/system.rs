@@ -1,9 +1,9 @@
 //! The mass–spring system: descriptions, configuration, state, energies and the step.
 
+use crate::SpringError;
 use crate::collide::Obstacle;
 use crate::implicit::ImplicitBuffers;
-use crate::SpringError;
-use vsim_math::{is_finite_vec, CompensatedSum, Real, Vec3};
+use vsim_math::{CompensatedSum, Real, Vec3, is_finite_vec};
 
 /// One particle as given to [`SpringSystem::new`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -675,7 +675,10 @@ fn validate_config(c: &SystemConfig) -> Result<(), SpringError> {
         return bad("limits.max_strain", "must be positive (may be +inf)");
     }
     if !(c.limits.max_kinetic_energy > 0.0) {
-        return bad("limits.max_kinetic_energy", "must be positive (may be +inf)");
+        return bad(
+            "limits.max_kinetic_energy",
+            "must be positive (may be +inf)",
+        );
     }
     Ok(())
 }

@@ -48,7 +48,10 @@ fn power_iteration_matches_fixed_free_and_fixed_fixed_chains() {
     let w = power_iteration_omega_max(&sys, 2000, 3);
     assert!((w / exact - 1.0).abs() < 1e-9, "{w} vs {exact}");
     let g = gershgorin_omega_max(&sys);
-    assert!(g >= exact && (g - (4.0 * k / m).sqrt()).abs() < 1e-12, "{g}");
+    assert!(
+        g >= exact && (g - (4.0 * k / m).sqrt()).abs() < 1e-12,
+        "{g}"
+    );
     // Fixed-fixed: w_j^2 = 4k/m sin^2(j pi / (2 (N + 1))).
     let p = chain(n, k, m, l0, Vec3::new(1.0, 2.0, 2.0) / 3.0, true);
     let sys = system(&p, k, l0, SystemConfig::default());
@@ -89,7 +92,10 @@ fn symplectic_euler_limit_is_h_w_max_equal_two() {
     let below = symplectic_run(0.97).expect("stable below h w = 2");
     // Near the limit the energy of the top mode swings by up to 1/(1 - (h w / 2)^2) around
     // the conserved shadow energy, but does not grow.
-    assert!(below < 1.0 / (1.0 - 0.97f64.powi(2)), "energy ratio {below}");
+    assert!(
+        below < 1.0 / (1.0 - 0.97f64.powi(2)),
+        "energy ratio {below}"
+    );
     match symplectic_run(1.03) {
         Err(SpringError::Diverged { step, .. }) => assert!(step < 20_000),
         other => panic!("expected divergence above h w = 2, got {other:?}"),

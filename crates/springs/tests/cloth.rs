@@ -2,8 +2,8 @@
 
 use vsim_math::{Sphere, Vec3};
 use vsim_springs::{
-    max_penetration, report_cuboid, ClothBuilder, Integrator, Obstacle, Particle, PinSet, Spring,
-    SpringError, SpringSystem, SystemConfig, REPORT_H,
+    ClothBuilder, Integrator, Obstacle, Particle, PinSet, REPORT_H, Spring, SpringError,
+    SpringSystem, SystemConfig, max_penetration, report_cuboid,
 };
 
 #[test]
@@ -33,13 +33,20 @@ fn report_cloth_comes_to_rest_on_the_cuboid_with_no_particle_inside() {
         let (g, r) = (0.00981, 0.025);
         let v = g / r * (1.0 - (-r * before.0).exp());
         let free_fall = 441.0 * 0.5 * 0.5 * v * v;
-        assert!((before.1 / free_fall - 1.0).abs() < 0.01, "{before:?} vs {free_fall}");
+        assert!(
+            (before.1 / free_fall - 1.0).abs() < 0.01,
+            "{before:?} vs {free_fall}"
+        );
         // The fall ends after the 1 m gap to the top face, within two steps' travel (one for
         // the step that lands, one for the integrator's first-order position error).
         let fallen = g / r * (before.0 - (1.0 - (-r * before.0).exp()) / r);
         assert!((fallen - 1.0).abs() < 2.0 * v * REPORT_H, "{fallen}");
         assert_eq!(worst, 0.0, "{}", integrator.name());
-        assert!(sys.kinetic_energy() < 1e-3 * ke0, "{}", sys.kinetic_energy());
+        assert!(
+            sys.kinetic_energy() < 1e-3 * ke0,
+            "{}",
+            sys.kinetic_energy()
+        );
         // Middle particle rests on the top face y = 4.
         assert!((sys.positions()[220].y - 4.0).abs() < 1e-6);
     }
@@ -76,14 +83,25 @@ fn grid_has_the_expected_springs_and_triangles() {
     // 21x21: structural 2*20*21, shear 2*20*20.
     assert_eq!(sys.springs().len(), 2 * 20 * 21 + 2 * 20 * 20);
     assert_eq!(sys.triangles().len(), 2 * 20 * 20);
-    assert_eq!(sys.positions()[b.index(20, 20) as usize], Vec3::new(2.0, 5.0, 4.0));
-    assert_eq!(sys.positions()[b.index(20, 0) as usize], Vec3::new(2.0, 5.0, 0.0));
+    assert_eq!(
+        sys.positions()[b.index(20, 20) as usize],
+        Vec3::new(2.0, 5.0, 4.0)
+    );
+    assert_eq!(
+        sys.positions()[b.index(20, 0) as usize],
+        Vec3::new(2.0, 5.0, 0.0)
+    );
     let bend = ClothBuilder::report().bend(Some(0.1)).build().unwrap();
     assert_eq!(bend.springs().len(), sys.springs().len() + 2 * 19 * 21);
     assert_eq!(sys.max_strain(), 0.0);
     assert_eq!(sys.spring_energy(), 0.0);
     let edge = ClothBuilder::report().pins(PinSet::Edge).build().unwrap();
-    assert_eq!((0..441).filter(|&i| edge.is_pinned(i) == Some(true)).count(), 21);
+    assert_eq!(
+        (0..441)
+            .filter(|&i| edge.is_pinned(i) == Some(true))
+            .count(),
+        21
+    );
 }
 
 #[test]
@@ -102,7 +120,11 @@ fn cloth_falls_onto_a_sphere_and_the_ground() {
     }
     assert!(max_penetration(&sys) < 1e-12);
     // The middle of the cloth lies on top of the sphere.
-    assert!((sys.positions()[220].y - 4.0).abs() < 1e-3, "{}", sys.positions()[220]);
+    assert!(
+        (sys.positions()[220].y - 4.0).abs() < 1e-3,
+        "{}",
+        sys.positions()[220]
+    );
     assert!(sys.positions().iter().all(|p| p.y >= 2.5));
 }
 
@@ -155,15 +177,28 @@ fn bad_input_is_an_error() {
     bad_c.damping = -1.0;
     assert!(SpringSystem::new(&p, &[], bad_c).is_err());
     let mut sys = SpringSystem::new(&p, &[s(0, 1, 1.0, 1.0)], c).unwrap();
-    assert!(matches!(sys.step(0.0), Err(SpringError::BadTimeStep { .. })));
+    assert!(matches!(
+        sys.step(0.0),
+        Err(SpringError::BadTimeStep { .. })
+    ));
     assert!(sys.step(f64::NAN).is_err());
     assert_eq!(sys.steps_taken(), 0);
-    assert!(sys
-        .add_obstacle(Obstacle::Sphere {
+    assert!(
+        sys.add_obstacle(Obstacle::Sphere {
             sphere: Sphere::new(Vec3::ZERO, -1.0),
             friction: 0.0
         })
-        .is_err());
-    assert!(ClothBuilder::grid(1, 5, Vec3::ZERO, Vec3::X, Vec3::Z).build().is_err());
-    assert!(ClothBuilder::report().pins(PinSet::Indices(vec![441])).build().is_err());
+        .is_err()
+    );
+    assert!(
+        ClothBuilder::grid(1, 5, Vec3::ZERO, Vec3::X, Vec3::Z)
+            .build()
+            .is_err()
+    );
+    assert!(
+        ClothBuilder::report()
+            .pins(PinSet::Indices(vec![441]))
+            .build()
+            .is_err()
+    );
 }

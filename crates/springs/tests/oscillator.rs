@@ -145,8 +145,7 @@ fn symplectic_euler_energy_stays_bounded_and_period_matches_closed_form() {
     // Discrete period: the step matrix rotates by theta with cos theta = 1 - h^2 w^2 / 2.
     let theta = (1.0 - 0.5 * hw * hw).acos();
     let period_h = 2.0 * PI * h / theta;
-    let measured =
-        (crossings.last().unwrap() - crossings[0]) / (crossings.len() - 1) as f64;
+    let measured = (crossings.last().unwrap() - crossings[0]) / (crossings.len() - 1) as f64;
     assert!(
         (measured / period_h - 1.0).abs() < 1e-5,
         "{measured} vs {period_h}"
@@ -164,7 +163,10 @@ fn damped_explicit_euler_is_stable_exactly_while_h_w2_below_c_over_m() {
     // oscillator has w^2 = 4: unstable at h = 0.05, stable at h = 0.02 (h w^2 = 0.08).
     // Amplitudes and lengths keep the unstable run's amplitude below l0; many periods make
     // the measured rate insensitive to where in the period the run stops.
-    for (h, stable, amplitude, n, tol) in [(0.05, false, 1e-4, 3000, 0.03), (0.02, true, A, 20_000, 0.03)] {
+    for (h, stable, amplitude, n, tol) in [
+        (0.05, false, 1e-4, 3000, 0.03),
+        (0.02, true, A, 20_000, 0.03),
+    ] {
         let mut s = oscillator(Integrator::ExplicitEuler, 0.05, amplitude);
         let amp = |s: &SpringSystem| {
             let x = s.positions()[1].x - L0;

@@ -11,7 +11,7 @@
 //! - `cloth/cuboid`: the report's scene comes to rest on the cuboid with no particle inside.
 //!   CSV `cloth_cuboid.csv`.
 //! - `cloth/strain`: largest spring strain of the cloth hung by two corners, per integrator
-//!   (Provot's super-elastic effect). CSV `cloth_strain.csv`.
+//!   (Provot's super-elastic effect), and the static drape after 600 s. CSV `cloth_strain.csv`.
 
 use super::{Check, Rows, Scenario};
 use std::fmt::Write as _;
@@ -23,8 +23,8 @@ use vsim_springs::stability::{
     power_iteration_omega_max, stiffness_factor_limit, symplectic_euler_max_omega,
 };
 use vsim_springs::{
-    max_penetration, report_cuboid, ClothBuilder, DivergenceLimits, Integrator, PinSet,
-    SpringError, SpringSystem, REPORT_H,
+    ClothBuilder, DivergenceLimits, Integrator, PinSet, REPORT_H, SpringError, SpringSystem,
+    max_penetration, report_cuboid,
 };
 
 pub fn scenarios() -> Vec<Scenario> {
@@ -122,9 +122,7 @@ fn run_clip(sys: &mut SpringSystem, h: f64, t_end: f64) -> Outcome {
                     out.contact_at = Some((n + 1) as f64 * h);
                 }
             }
-            Err(SpringError::Diverged {
-                step, quantity, ..
-            }) => {
+            Err(SpringError::Diverged { step, quantity, .. }) => {
                 out.diverged_at = Some((step + 1) as f64 * h);
                 out.quantity = quantity;
                 break;
@@ -206,8 +204,7 @@ fn stability_map(dir: &Path) -> Rows {
     for (i, f, o) in &results {
         let (pred_t, pred_lim, g_lim, lin) = match i {
             Integrator::ExplicitEuler => (
-                o.contact_at
-                    .map_or(f64::NAN, |c| predicted_tdiv(*f, c)),
+                o.contact_at.map_or(f64::NAN, |c| predicted_tdiv(*f, c)),
                 expl_clip,
                 f64::NAN,
                 expl_lin,
@@ -221,7 +218,8 @@ fn stability_map(dir: &Path) -> Rows {
             i.name(),
             f,
             o.diverged_at.is_none(),
-            o.diverged_at.map_or(String::from("survived 60"), |t| format!("{t}")),
+            o.diverged_at
+                .map_or(String::from("survived 60"), |t| format!("{t}")),
             o.contact_at.unwrap_or(f64::NAN),
             o.quantity,
             o.max_strain,
@@ -343,7 +341,11 @@ fn stability_map(dir: &Path) -> Rows {
 
 /// RMS over particles of the position difference.
 fn rms_diff(a: &[Vec3], b: &[Vec3]) -> f64 {
-    let s: f64 = a.iter().zip(b).map(|(p, q)| (*p - *q).length_squared()).sum();
+    let s: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| (*p - *q).length_squared())
+        .sum();
     (s / a.len() as f64).sqrt()
 }
 
@@ -504,14 +506,16 @@ fn strain(dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let h = REPORT_H;
     let mut csv =
-        String::from("integrator,k_factor,max_strain_60s,strain_at_60s,strain_at_600s,diverged\n");
+        String::from("integrator,k_factor,max_strain_60s,strain_at_60s,strain_at_end,diverged\n");
     for f in [1.0, 30.0] {
         let mut finals = Vec::new();
         for integrator in Integrator::ALL {
             let mut sys = hanging(integrator, f);
             let clip = run_clip(&mut sys, h, CLIP);
             let at_clip = sys.max_strain();
-            let rest = run_clip(&mut sys, h, 600.0 - CLIP);
+            // 600 s: long enough to settle (300 s is not: strains still differ by 2e-4).
+            let t_long = 600.0;
+            let rest = run_clip(&mut sys, h, t_long - CLIP);
             let diverged = clip.diverged_at.or(rest.diverged_at.map(|t| t + CLIP));
             let at_end = if diverged.is_some() {
                 f64::NAN

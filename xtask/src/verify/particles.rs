@@ -1,7 +1,300 @@
-//! Verification scenarios of this system (see `mod.rs` for the contract).
+//! Verification scenarios of the particle system (see `mod.rs` for the contract).
 
-use super::Scenario;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use vsim_math::{CompensatedSum, Real, Vec3};
+use vsim_rigid::scenes::{converging_cloud, sphere_pit};
+use vsim_rigid::{ParticleConfig, ParticleSystem, SphereDesc, StaticShape};
+
+use super::{Check, Rows, Scenario};
+
+const G: Real = 9.81;
+const H: Real = 1.0 / 60.0;
 
 pub fn scenarios() -> Vec<Scenario> {
-    Vec::new()
+    vec![
+        Scenario {
+            name: "particles/bounce_e0.3",
+            run: |d| bounce(d, 0.3),
+        },
+        Scenario {
+            name: "particles/bounce_e0.5",
+            run: |d| bounce(d, 0.5),
+        },
+        Scenario {
+            name: "particles/bounce_e0.9",
+            run: |d| bounce(d, 0.9),
+        },
+        Scenario {
+            name: "particles/head_on",
+            run: head_on,
+        },
+        Scenario {
+            name: "particles/momentum_300",
+            run: momentum_300,
+        },
+        Scenario {
+            name: "particles/friction_sliding",
+            run: |_| oblique(0.2),
+        },
+        Scenario {
+            name: "particles/friction_sticking",
+            run: |_| oblique(1.5),
+        },
+        Scenario {
+            name: "particles/box_300",
+            run: box_300,
+        },
+    ]
+}
+
+fn floor() -> StaticShape {
+    StaticShape::Plane {
+        normal: Vec3::Y,
+        offset: 0.0,
+    }
+}
+
+fn ball(x: Vec3, v: Vec3, r: Real, m: Real, e: Real, mu: Real) -> SphereDesc {
+    SphereDesc {
+        position: x,
+        velocity: v,
+        mass: m,
+        radius: r,
+        restitution: e,
+        friction: mu,
+    }
+}
+
+/// Ball dropped from h0 = 1 m on a plane at h = 1/60. Apex of each flight from the trajectory:
+/// `E = y + v^2/(2g)` is constant in free flight and equals the flight's apex; a step end where
+/// it changes is the first sample of a new flight (every flight checked here is longer than a
+/// step).
+fn bounce(dir: &Path, e: Real) -> Rows {
+    let mut rows = Rows::default();
+    let (h0, r) = (1.0, 0.1);
+    let Ok(mut sys) = ParticleSystem::new(
+        ParticleConfig::default(),
+        &[ball(Vec3::new(0.0, r + h0, 0.0), Vec3::ZERO, r, 1.0, e, 0.3)],
+        &[floor()],
+    ) else {
+        rows.check_true("system builds", false);
+        return rows;
+    };
+    let mut csv = String::from("t,y,vy\n");
+    let mut apexes = Vec::new();
+    let mut e_prev = h0;
+    for _ in 0..400 {
+        if sys.step(H).is_err() {
+            rows.check_true("no divergence", false);
+            return rows;
+        }
+        let (y, v) = (sys.positions()[0].y - r, sys.velocities()[0].y);
+        let _ = writeln!(csv, "{},{y},{v}", sys.time());
+        let en = y + v * v / (2.0 * G);
+        if (en - e_prev).abs() > 1e-9 * h0 && apexes.len() < 3 {
+            apexes.push(en);
+        }
+        e_prev = en;
+    }
+    let _ = super::write_atomic(&dir.join(format!("particles_bounce_e{e}.csv")), csv.as_bytes());
+    for n in 0..3 {
+        let exact = e.powi(2 * (n as i32 + 1)) * h0;
+        let got = apexes.get(n).copied().unwrap_or(Real::NAN);
+        rows.check(
+            format!("apex {} height [m]", n + 1),
+            got,
+            exact,
+            1e-6,
+            Check::Rel,
+        );
+    }
+    rows
+}
+
+/// Two spheres of masses 1 and 3, speeds 2 and -1, for e in {0, 0.5, 1}.
+fn head_on(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let (m1, m2, u1, u2) = (1.0, 3.0, 2.0, -1.0);
+    for e in [0.0, 0.5, 1.0] {
+        let cfg = ParticleConfig {
+            gravity: Vec3::ZERO,
+            ..ParticleConfig::default()
+        };
+        let a = ball(Vec3::new(-1.0, 0.0, 0.0), Vec3::X * u1, 0.5, m1, e, 0.4);
+        let b = ball(Vec3::new(1.0, 0.0, 0.0), Vec3::X * u2, 0.5, m2, e, 0.4);
+        let mut sys = ParticleSystem::new(cfg, &[a, b], &[]).expect("valid scene");
+        for _ in 0..10 {
+            sys.step(0.1).expect("no divergence");
+        }
+        let p = m1 * u1 + m2 * u2;
+        let v1 = (p - m2 * e * (u1 - u2)) / (m1 + m2);
+        let v2 = (p + m1 * e * (u1 - u2)) / (m1 + m2);
+        let v = sys.velocities();
+        rows.check(format!("e={e}: v1' [m/s]"), v[0].x, v1, 1e-12, Check::Abs);
+        rows.check(format!("e={e}: v2' [m/s]"), v[1].x, v2, 1e-12, Check::Abs);
+    }
+    rows
+}
+
+fn momentum_scale(sys: &ParticleSystem) -> Real {
+    let mut s = CompensatedSum::new();
+    for (v, m) in sys.velocities().iter().zip(sys.masses()) {
+        s.add(m * v.length());
+    }
+    s.value()
+}
+
+/// 300 spheres converging, no gravity, e = 0.7, mu = 0.5: |P(t) - P(0)| / sum m|v(0)|.
+fn momentum_300(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let mut sys = converging_cloud(300, 0.7, 0.5, 11)
+        .build()
+        .expect("valid scene");
+    let p0 = sys.momentum();
+    let scale = momentum_scale(&sys);
+    let mut impacts = 0;
+    for _ in 0..600 {
+        impacts += sys.step(H).expect("no divergence").impacts;
+    }
+    rows.check(
+        "impacts over 600 steps",
+        impacts as f64,
+        300.0,
+        0.0,
+        Check::AtLeast,
+    );
+    rows.check(
+        "relative momentum drift",
+        (sys.momentum() - p0).length() / scale,
+        1e-13,
+        0.0,
+        Check::AtMost,
+    );
+    // Elastic, frictionless: kinetic energy too.
+    let mut sys = converging_cloud(300, 1.0, 0.0, 12)
+        .build()
+        .expect("valid scene");
+    let k0 = sys.kinetic_energy();
+    for _ in 0..600 {
+        sys.step(H).expect("no divergence");
+    }
+    rows.check(
+        "e=1, mu=0: relative kinetic energy drift",
+        vsim_math::rel_diff(sys.kinetic_energy(), k0),
+        1e-9,
+        0.0,
+        Check::AtMost,
+    );
+    rows
+}
+
+/// Oblique impact on the floor without gravity, u = (3, -2, 0), e = 0.5, m = 2: J_n = 6,
+/// sticking iff mu >= 1; sliding: u'_t = 3 - mu J_n / m.
+fn oblique(mu: Real) -> Rows {
+    let mut rows = Rows::default();
+    let cfg = ParticleConfig {
+        gravity: Vec3::ZERO,
+        ..ParticleConfig::default()
+    };
+    let b = ball(
+        Vec3::new(0.0, 0.3, 0.0),
+        Vec3::new(3.0, -2.0, 0.0),
+        0.1,
+        2.0,
+        0.5,
+        mu,
+    );
+    let mut sys = ParticleSystem::new(cfg, &[b], &[floor()]).expect("valid scene");
+    for _ in 0..12 {
+        sys.step(H).expect("no divergence");
+    }
+    let v = sys.velocities()[0];
+    let vt = if mu >= 1.0 { 0.0 } else { 3.0 - mu * 6.0 / 2.0 };
+    rows.check("tangential velocity after [m/s]", v.x, vt, 1e-12, Check::Abs);
+    rows.check("normal velocity after [m/s]", v.y, 1.0, 1e-12, Check::Abs);
+    if mu < 1.0 {
+        // Sliding friction stop distance v0^2/(2 mu g) with gravity, tolerance v0 h.
+        let (v0, mu, r) = (2.0, 0.4, 0.1);
+        let b = ball(Vec3::new(0.0, r, 0.0), Vec3::X * v0, r, 1.0, 0.5, mu);
+        let mut sys = ParticleSystem::new(ParticleConfig::default(), &[b], &[floor()])
+            .expect("valid scene");
+        let mut n = 0;
+        while sys.velocities()[0].x > 0.0 && n < 10_000 {
+            sys.step(H).expect("no divergence");
+            n += 1;
+        }
+        rows.check(
+            "slide distance v0=2, mu=0.4 [m]",
+            sys.positions()[0].x,
+            v0 * v0 / (2.0 * mu * G),
+            v0 * H,
+            Check::Abs,
+        );
+    }
+    rows
+}
+
+/// The report's scene: 300 spheres, radii uniform in [0.1, 0.3], dropped into a 3 m wide box;
+/// after 10 s: penetration by brute force over all pairs and walls, none escaped.
+fn box_300(dir: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let scene = sphere_pit(300, 0.1, 0.3, 1.5, 7);
+    let StaticShape::BoxInside(bounds) = scene.statics[0] else {
+        unreachable!("sphere_pit has one BoxInside")
+    };
+    let mut sys = scene.build().expect("valid scene");
+    let mut csv = String::from("step,t,kinetic,max_penetration,contacts,impacts\n");
+    for k in 0..600 {
+        match sys.step(H) {
+            Ok(st) => {
+                let _ = writeln!(
+                    csv,
+                    "{k},{},{},{},{},{}",
+                    sys.time(),
+                    sys.kinetic_energy(),
+                    st.max_penetration,
+                    st.contacts,
+                    st.impacts
+                );
+            }
+            Err(_) => {
+                rows.check_true("no divergence", false);
+                return rows;
+            }
+        }
+    }
+    let _ = super::write_atomic(&dir.join("particles_box_300.csv"), csv.as_bytes());
+    let (x, r) = (sys.positions(), sys.radii());
+    let mut ratio: Real = 0.0;
+    let mut depth: Real = 0.0;
+    let mut outside = 0;
+    for i in 0..x.len() {
+        for j in i + 1..x.len() {
+            let p = r[i] + r[j] - x[i].distance(x[j]);
+            depth = depth.max(p);
+            ratio = ratio.max(p / r[i].min(r[j]));
+        }
+        let p = -(x[i] - r[i] - bounds.min)
+            .min(bounds.max - x[i] - r[i])
+            .min_element();
+        depth = depth.max(p);
+        ratio = ratio.max(p / r[i]);
+        if !bounds.contains_point(x[i]) {
+            outside += 1;
+        }
+    }
+    let mean_v = sys.velocities().iter().map(|v| v.length()).sum::<Real>() / x.len() as Real;
+    rows.check("spheres outside the box", outside as f64, 0.0, 0.0, Check::Abs);
+    rows.check("max penetration [m]", depth, 0.015, 0.0, Check::AtMost);
+    rows.check(
+        "max penetration / smaller radius",
+        ratio,
+        0.15,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check("mean speed after 10 s [m/s]", mean_v, 0.02, 0.0, Check::AtMost);
+    rows
 }

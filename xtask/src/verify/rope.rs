@@ -126,14 +126,18 @@ fn hanging(n: usize, ratio: Real, solver: SolverKind, iterations: u32, tol: Real
 const H_STUDY: Real = 1.0 / 60.0;
 const GS_CAP: u32 = 4000;
 
-/// Smallest fixed GS iteration count in 1..=cap at which the hanging rope holds, by bisection
-/// (holding is taken as monotone in the count), `None` when even `cap` does not hold.
+/// Smallest fixed GS iteration count in 1..=GS_CAP at which the hanging rope holds: doubling,
+/// then bisection (holding is taken as monotone in the count); `None` when the cap does not hold.
 fn min_iters_bisect(n: usize, ratio: Real, stiff: bool, steps: u64) -> Option<u32> {
     let holds = |it: u32| hold_test(&hanging(n, ratio, SolverKind::GaussSeidel, it, 0.0, stiff), H_STUDY, steps).expect("scene").holds();
-    if !holds(GS_CAP) {
-        return None;
+    let mut hi = 1u32;
+    while !holds(hi) {
+        if hi >= GS_CAP {
+            return None;
+        }
+        hi = (hi * 2).min(GS_CAP);
     }
-    let (mut lo, mut hi) = (0u32, GS_CAP); // lo fails (or 0), hi holds
+    let mut lo = hi / 2; // fails (or 0)
     while hi - lo > 1 {
         let mid = (lo + hi) / 2;
         if holds(mid) { hi = mid } else { lo = mid }
@@ -150,12 +154,12 @@ struct Study {
 }
 
 /// Gauss–Seidel and direct on the hanging rope, plain SPOOK and with geometric stiffness; and
-/// the mean GS sweeps per step to reach 1e-9 m/s (cap 50 000) over 30 steps (with geometric
+/// the mean GS sweeps per step to reach 1e-9 m/s (cap 50 000) over 30 steps (10 from n = 100) (with geometric
 /// stiffness, which holds at every ratio, so the count measures the linear solve alone).
 fn study(n: usize, ratio: Real, steps: u64) -> Study {
     let mut rope = hanging(n, ratio, SolverKind::GaussSeidel, 50_000, 1e-9, true).build().expect("scene");
     let mut sweeps = 0u64;
-    let tol_steps = 30;
+    let tol_steps = if n >= 100 { 10 } else { 30 };
     for _ in 0..tol_steps {
         sweeps += u64::from(rope.step(H_STUDY).map_or(50_000, |s| s.iterations));
     }

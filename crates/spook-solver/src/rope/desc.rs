@@ -69,7 +69,8 @@ pub struct RopeDesc {
     /// Compliance `eps = 1/k` of every link (0 = inextensible).
     pub compliance: Real,
     /// Viscous drag rate `c` [1/s] on every particle: the unconstrained velocity of a step is
-    /// `v* = (v + h g) / (1 + h c)` (implicit drag; 0 = none). Statics are unaffected.
+    /// `v* = v / (1 + h c) + h g` (implicit drag; 0 = none). Statics (positions and tensions at
+    /// rest) are unaffected.
     pub damping: Real,
     /// SPOOK relaxation `d` in time steps.
     pub relaxation: Real,

@@ -308,9 +308,9 @@ impl Rope {
                 self.w_eff[i] = 0.0;
                 continue;
             }
-            let free = (self.v[i] + self.gravity * h) * drag;
+            let free = self.v[i] * drag + self.gravity * h;
             if gs > 0.0 {
-                // M~ v* = M (v0 + h g) / (1 + h c)
+                // M~ v* = M (v0 / (1 + h c) + h g)
                 let m = self.mass[i];
                 self.w_eff[i] = 1.0 / (m + h * h * self.w_eff[i]);
                 self.v[i] = free * (m * self.w_eff[i]);
@@ -392,7 +392,7 @@ impl Rope {
             self.x_old[i] = self.x[i];
             if self.inv_mass[i] > 0.0 {
                 let drag = 1.0 / (1.0 + h * self.damping);
-                self.x[i] += (self.v[i] + self.gravity * h) * (h * drag);
+                self.x[i] += (self.v[i] * drag + self.gravity * h) * h;
             }
         }
         self.lambda_acc.fill(0.0);

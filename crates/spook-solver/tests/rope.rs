@@ -1,0 +1,218 @@
+//! Ropes against closed forms, the report's claims and each other.
+
+use vsim_math::{Real, Vec3};
+use vsim_spook_solver::rope::scenes::{heavy_end_rope, hold_test, report_rope};
+use vsim_spook_solver::{GraphShape, GsSettings, RopeDesc, RopeMethod, SolverKind, SpookError, SweepOrder};
+
+/// K(k) by the arithmetic-geometric mean.
+fn elliptic_k(k: Real) -> Real {
+    let (mut a, mut b) = (1.0 as Real, (1.0 - k * k).sqrt());
+    for _ in 0..40 {
+        let an = 0.5 * (a + b);
+        b = (a * b).sqrt();
+        a = an;
+    }
+    std::f64::consts::PI / (2.0 * a)
+}
+
+fn period_ratio(theta0: Real, h: Real, periods: usize) -> Real {
+    let (l, g) = (1.0, 9.81);
+    let mut r = RopeDesc::straight(2, Vec3::ZERO, Vec3::new(l * theta0.sin(), -l * theta0.cos(), 0.0), 1.0)
+        .build()
+        .unwrap();
+    assert_eq!(r.shape(), GraphShape::Chain);
+    let (mut prev, mut t, mut c) = (r.positions()[1].x, 0.0, Vec::new());
+    while c.len() <= periods {
+        r.step(h).unwrap();
+        t += h;
+        let x = r.positions()[1].x;
+        if prev < 0.0 && x >= 0.0 {
+            c.push(t - h * x / (x - prev));
+        }
+        prev = x;
+    }
+    (c[periods] - c[0]) / periods as Real / (2.0 * std::f64::consts::PI * (l / g).sqrt())
+}
+
+#[test]
+fn pendulum_period_matches_the_elliptic_integral() {
+    let th = (30.0 as Real).to_radians();
+    let exact = 2.0 * elliptic_k((th / 2.0).sin()) / std::f64::consts::PI;
+    assert!((exact - 1.017409).abs() < 1e-6, "{exact}");
+    // The period error is second order in h (measured 5.4e-4 at 1/60, 8e-6 at 1/600). At
+    // h = 1/600 the O(h^2) scaling of the 1/60 error gives ~5e-6; allow 5e-5.
+    let r600 = period_ratio(th, 1.0 / 600.0, 5);
+    assert!((r600 / exact - 1.0).abs() < 5e-5, "h=1/600: {r600} vs {exact}");
+    let r60 = period_ratio(th, 1.0 / 60.0, 5);
+    assert!((r60 / exact - 1.0).abs() < 5e-3, "h=1/60: {r60} vs {exact}");
+    // and the error shrinks by more than 10x for a 10x smaller step (better than first order)
+    assert!((r600 - exact).abs() * 10.0 < (r60 - exact).abs());
+}
+
+/// Discrete catenary from the statics of massless links and point masses (independent of the
+/// solver): constant horizontal tension H, vertical tension stepping by m g per node.
+fn discrete_catenary(links: usize, l: Real, span: Real, m: Real, g: Real) -> Vec<Vec3> {
+    let vert = |k: usize| m * g * (k as Real - (links as Real - 1.0) / 2.0);
+    let span_of = |hz: Real| (0..links).map(|k| l * hz / (hz * hz + vert(k) * vert(k)).sqrt()).sum::<Real>();
+    let (mut lo, mut hi): (Real, Real) = (1e-9, 1e9);
+    for _ in 0..200 {
+        let mid = (lo * hi).sqrt();
+        if span_of(mid) < span { lo = mid } else { hi = mid }
+    }
+    let hz = 0.5 * (lo + hi);
+    let mut p = vec![Vec3::ZERO];
+    for k in 0..links {
+        let t = (hz * hz + vert(k) * vert(k)).sqrt();
+        let last = p[k];
+        p.push(last + Vec3::new(l * hz / t, l * vert(k) / t, 0.0));
+    }
+    p
+}
+
+#[test]
+fn chain_pinned_at_both_ends_settles_onto_the_discrete_catenary() {
+    let (links, l, span, m, g) = (30usize, 0.1, 2.2, 0.3, 9.81);
+    let reference = discrete_catenary(links, l, span, m, g);
+    assert!((reference[links] - Vec3::new(span, 0.0, 0.0)).length() < 1e-9);
+    let ca = span / (links as Real * l);
+    let sa = (1.0 - ca * ca).sqrt();
+    let mut desc = RopeDesc::straight(links + 1, Vec3::ZERO, Vec3::X, m);
+    desc.positions = (0..=links)
+        .map(|i| Vec3::new(i as Real * l * ca, -(i.min(links - i) as Real) * l * sa, 0.0))
+        .collect();
+    desc.pinned = vec![0, links];
+    desc.damping = 2.0;
+    for solver in [SolverKind::Direct, SolverKind::GaussSeidel] {
+        desc.solver = solver;
+        desc.gauss_seidel = GsSettings { max_iterations: 5000, tolerance: 1e-12, ..GsSettings::default() };
+        let mut rope = desc.build().unwrap();
+        for _ in 0..1500 {
+            rope.step(1.0 / 60.0).unwrap();
+        }
+        let err = rope.positions().iter().zip(&reference).map(|(a, b)| (*a - *b).length()).fold(0.0, Real::max);
+        assert!(err < 1e-4 * span, "{solver:?}: max deviation {err:.3e}");
+        // Tension: the horizontal component is the same in every link.
+        let t: Vec<Vec3> = rope
+            .lambdas()
+            .zip(rope.positions().windows(2))
+            .map(|(lam, w)| (w[1] - w[0]).normalize() * lam)
+            .collect();
+        let hx = t[0].x;
+        assert!(t.iter().all(|v| (v.x - hx).abs() < 1e-6 * hx.abs()), "constant horizontal tension");
+        // Vertical tension steps by one link weight m g h (impulses over one step).
+        for k in 1..links {
+            let dv = (t[k].y - t[k - 1].y).abs();
+            assert!((dv - m * g / 60.0).abs() < 1e-6 * m * g / 60.0, "link {k}: step {dv}");
+        }
+    }
+}
+
+#[test]
+fn report_claims_hold_at_d_075() {
+    let d = 0.75;
+    let run = |heavy, it, order| hold_test(&report_rope(heavy, it, d, order), 0.02, 1000).unwrap();
+    for order in [SweepOrder::Forward, SweepOrder::Backward] {
+        let equal = run(1.0, 10, order);
+        assert!(equal.holds(), "{order:?} equal 10: {equal:?}");
+        assert!(equal.max_violation < 1e-3);
+        let shaky = run(30.0, 10, order);
+        assert!(!shaky.holds() && shaky.max_violation > 0.1, "{order:?} 30x 10: {shaky:?}");
+        let held = run(30.0, 65, order);
+        assert!(held.holds(), "{order:?} 30x 65: {held:?}");
+    }
+}
+
+#[test]
+fn direct_and_converged_gauss_seidel_give_the_same_motion() {
+    let mut desc = heavy_end_rope(10, 3.0);
+    desc.method.geometric_stiffness = 0.0;
+    let mut a = desc.build().unwrap();
+    desc.solver = SolverKind::GaussSeidel;
+    desc.gauss_seidel = GsSettings { max_iterations: 100_000, tolerance: 1e-13, order: SweepOrder::Symmetric, warm_start: true };
+    let mut b = desc.build().unwrap();
+    assert_eq!((a.solver_kind(), b.solver_kind()), (SolverKind::Direct, SolverKind::GaussSeidel));
+    for _ in 0..30 {
+        a.step(1.0 / 60.0).unwrap();
+        b.step(1.0 / 60.0).unwrap();
+    }
+    let diff = a.positions().iter().zip(b.positions()).map(|(p, q)| (*p - *q).length()).fold(0.0, Real::max);
+    assert!(diff < 1e-9, "{diff:.3e}");
+}
+
+#[test]
+fn stepping_is_deterministic() {
+    let mut desc = heavy_end_rope(20, 1000.0);
+    desc.method = RopeMethod { geometric_stiffness: 1.0, projection_iterations: 2, ..RopeMethod::default() };
+    let run = || {
+        let mut r = desc.build().unwrap();
+        for _ in 0..200 {
+            r.step(1.0 / 60.0).unwrap();
+        }
+        r.positions().iter().flat_map(|p| p.to_array()).map(Real::to_bits).collect::<Vec<u64>>()
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn heavy_end_plain_spook_diverges_with_an_error_naming_the_step() {
+    let mut r = heavy_end_rope(20, 1000.0).build().unwrap();
+    let err = (0..1000).find_map(|_| r.step(1.0 / 60.0).err()).expect("plain SPOOK diverges");
+    match err {
+        SpookError::Diverged { step, quantity, value } => {
+            assert!(step < 200, "step {step}");
+            assert!(!quantity.is_empty() && (value > 10.0 || !value.is_finite()));
+        }
+        e => panic!("unexpected {e}"),
+    }
+}
+
+#[test]
+fn geometric_stiffness_with_projection_meets_the_heavy_end_targets() {
+    let mut desc = heavy_end_rope(20, 1000.0);
+    desc.method = RopeMethod { geometric_stiffness: 1.0, projection_iterations: 3, newton_tolerance: 1e-9, ..RopeMethod::default() };
+    let mut r = desc.build().unwrap();
+    for _ in 0..600 {
+        let s = r.step(1.0 / 60.0).unwrap();
+        assert!(s.max_rel_violation < 0.01);
+    }
+    desc.positions = (0..20).map(|i| Vec3::new(0.0, -0.1 * i as Real, 0.0)).collect();
+    let mut rest = desc.build().unwrap();
+    for _ in 0..300 {
+        assert!(rest.step(1.0 / 60.0).unwrap().max_rel_violation < 1e-6);
+    }
+}
+
+#[test]
+fn energy_accessors_agree_with_definitions() {
+    let mut desc = RopeDesc::straight(3, Vec3::ZERO, Vec3::new(0.0, -2.0, 0.0), 2.0);
+    desc.velocities = vec![Vec3::ZERO, Vec3::X, Vec3::new(0.0, 0.0, 2.0)];
+    let r = desc.build().unwrap();
+    assert_eq!(r.kinetic_energy(), 0.5 * 2.0 * 1.0 + 0.5 * 2.0 * 4.0);
+    // pinned particle 0 excluded; y = -1, -2
+    assert!((r.potential_energy() - (2.0 * 9.81 * -1.0 + 2.0 * 9.81 * -2.0)).abs() < 1e-12);
+}
+
+#[test]
+fn bad_descriptions_are_errors_not_panics() {
+    let good = RopeDesc::straight(4, Vec3::ZERO, Vec3::X, 1.0);
+    assert!(good.build().is_ok());
+    let cases: Vec<(&str, Box<dyn Fn(&mut RopeDesc)>)> = vec![
+        ("one particle", Box::new(|d| d.positions.truncate(1))),
+        ("masses", Box::new(|d| d.masses.pop().map(|_| ()).unwrap_or(()))),
+        ("zero mass", Box::new(|d| d.masses[2] = 0.0)),
+        ("nan position", Box::new(|d| d.positions[1].x = Real::NAN)),
+        ("pin", Box::new(|d| d.pinned = vec![9])),
+        ("rest", Box::new(|d| d.rest_lengths = vec![0.1; 2])),
+        ("coincide", Box::new(|d| d.positions[2] = d.positions[1])),
+        ("substeps", Box::new(|d| d.method.substeps = 0)),
+        ("compliance", Box::new(|d| d.compliance = -1.0)),
+        ("two pinned", Box::new(|d| d.pinned = vec![0, 1])),
+    ];
+    for (name, f) in cases {
+        let mut d = good.clone();
+        f(&mut d);
+        assert!(matches!(d.build(), Err(SpookError::Invalid { .. })), "{name}");
+    }
+    let mut r = good.build().unwrap();
+    assert!(r.step(0.0).is_err() && r.step(Real::NAN).is_err());
+}

@@ -6,7 +6,9 @@ use std::path::Path;
 use vsim::runner::{Scene, World};
 
 fn scene(name: &str) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name);
     Scene::load(&path).expect("shipped scene loads")
 }
 

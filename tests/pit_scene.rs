@@ -25,7 +25,11 @@ fn pit_300_pairs_match_brute_force_and_the_pile_settles_inside_the_box() {
     let potential_drop_scale = {
         let p = world.particles().expect("particles");
         let g = scene.gravity.length();
-        p.masses().iter().zip(p.positions()).map(|(m, x)| m * g * (x.y - walls.min.y)).sum::<Real>()
+        p.masses()
+            .iter()
+            .zip(p.positions())
+            .map(|(m, x)| m * g * (x.y - walls.min.y))
+            .sum::<Real>()
     };
     for step in 1..=600 {
         world.step().expect("no divergence");
@@ -36,18 +40,30 @@ fn pit_300_pairs_match_brute_force_and_the_pile_settles_inside_the_box() {
             reference::brute_force_pairs(&s, &mut want);
             got.sort_unstable();
             want.sort_unstable();
-            assert_eq!(got, want, "octree pairs differ from brute force at step {step}");
+            assert_eq!(
+                got, want,
+                "octree pairs differ from brute force at step {step}"
+            );
             checked_pairs += want.len();
         }
     }
-    assert!(checked_pairs > 100, "the pile is in contact, so pairs exist ({checked_pairs})");
+    assert!(
+        checked_pairs > 100,
+        "the pile is in contact, so pairs exist ({checked_pairs})"
+    );
     // Every sphere inside the walls, to within 5 % of its radius.
     world.for_each_body(|id, x, _, r| {
         let lo = x - walls.min - vsim::math::Vec3::splat(r * 0.95);
         let hi = walls.max - x - vsim::math::Vec3::splat(r * 0.95);
-        assert!(lo.min_element() >= 0.0 && hi.min_element() >= 0.0, "sphere {id} at {x} left the box");
+        assert!(
+            lo.min_element() >= 0.0 && hi.min_element() >= 0.0,
+            "sphere {id} at {x} left the box"
+        );
     });
     // Settled: kinetic energy after 10 s is a small fraction of the potential energy released.
     let ke = world.kinetic_energy();
-    assert!(ke < 1e-3 * potential_drop_scale, "kinetic {ke} vs potential scale {potential_drop_scale}");
+    assert!(
+        ke < 1e-3 * potential_drop_scale,
+        "kinetic {ke} vs potential scale {potential_drop_scale}"
+    );
 }

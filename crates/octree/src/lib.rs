@@ -41,18 +41,25 @@ pub fn is_indexable(s: &Sphere) -> bool {
         && s.radius <= MAX_COORDINATE
 }
 
-/// The box the tree stores for an indexable sphere: its bounding box grown by a margin
-/// `m = (max_k |c_k| + r) * 2^-40` on every side.
+/// Smallest padding of a stored box, absolute: below about `1e-154` the squares in
+/// [`Sphere::overlaps`] underflow (to subnormals or 0, where e.g. `0 <= 0` makes two distinct
+/// points "overlap"); an absolute pad of `1e-150` keeps every pair the float predicate can accept
+/// among the candidates at any scale.
+pub const MIN_PADDING: Real = 1e-150;
+
+/// The box the tree stores for an indexable sphere: its bounding box grown on every side by
+/// `m = max((max_k |c_k| + r) * 2^-40, MIN_PADDING)`.
 ///
-/// The margin (about 8000 units of rounding) absorbs the rounding of `c ± r` and of the closed
-/// test [`Sphere::overlaps`] / [`Sphere::overlaps_aabb`], so that whenever the float predicate
-/// says "overlap" the float boxes overlap too. That makes the octree's candidate set a superset
-/// of the predicate's true set, and the final answer bit-identical to a brute-force oracle.
+/// The relative part (about 8000 units of rounding) absorbs the rounding of `c ± r` and of the
+/// closed tests [`Sphere::overlaps`] / [`Sphere::overlaps_aabb`], and [`MIN_PADDING`] their
+/// underflow, so that whenever the float predicate says "overlap" the float boxes overlap too.
+/// That makes the octree's candidate set a superset of the predicate's true set, and the final
+/// answer bit-identical to a brute-force oracle.
 #[inline]
 #[must_use]
 pub fn padded_aabb(s: &Sphere) -> Aabb {
     let c = s.centre;
-    let m = (c.abs().max_element() + s.radius) * (1.0 / (1u64 << 40) as Real);
+    let m = ((c.abs().max_element() + s.radius) * (1.0 / (1u64 << 40) as Real)).max(MIN_PADDING);
     let h = Vec3::splat(s.radius + m);
     Aabb::new(c - h, c + h)
 }

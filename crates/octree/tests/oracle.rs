@@ -93,9 +93,13 @@ fn check_queries(tree: &Octree, spheres: &[Sphere], seed: u64, half: Real) {
     }
 }
 
-fn configs() -> [OctreeConfig; 3] {
+fn configs() -> [OctreeConfig; 4] {
     [
         OctreeConfig::default(),
+        OctreeConfig {
+            split_threshold: 8,
+            max_depth: 0,
+        },
         OctreeConfig {
             split_threshold: 1,
             max_depth: 8,
@@ -402,4 +406,28 @@ fn repeated_builds_allocate_nothing() {
     tree.pairs(&mut out);
     assert_eq!(tree.heap_bytes(), bytes, "a smaller set grew a buffer");
     assert_eq!(out.capacity(), cap);
+}
+
+/// Sets scaled to extreme magnitudes (1e140 and 1e-140): the padding keeps the candidate set a
+/// superset of the float predicate's pairs at any scale.
+#[test]
+fn extreme_scales_match_brute_force() {
+    for scale in [1e140, 1e-140, 1e-300] {
+        let s: Vec<Sphere> = random_set(77, 800, 2.0, 0.05, 0.3, false)
+            .into_iter()
+            .map(|x| Sphere::new(x.centre * scale, x.radius * scale))
+            .collect();
+        let mut tree = Octree::new(OctreeConfig {
+            split_threshold: 4,
+            max_depth: 32,
+        });
+        let n = check_pairs(&mut tree, &s);
+        assert!(n > 100, "scale {scale}: {n}");
+        if scale == 1e-300 {
+            // Squares underflow to 0: the float predicate calls every pair overlapping, and the
+            // contract is that predicate.
+            assert_eq!(n, 800 * 799 / 2);
+        }
+        assert_eq!(tree.stats().skipped, 0);
+    }
 }

@@ -14,7 +14,9 @@ use vsim_rigid::{ParticleSystem, swept_sphere};
 const H: f64 = 1.0 / 60.0;
 
 fn settled(n: usize, r_lo: f64, r_hi: f64, half: f64, steps: usize) -> ParticleSystem {
-    let mut sys = sphere_pit(n, r_lo, r_hi, half, 7).build().expect("valid scene");
+    let mut sys = sphere_pit(n, r_lo, r_hi, half, 7)
+        .build()
+        .expect("valid scene");
     for _ in 0..steps {
         sys.step(H).expect("no divergence");
     }
@@ -30,7 +32,15 @@ fn bench(c: &mut Criterion) {
     ] {
         let g = sys.config().gravity;
         let swept: Vec<Sphere> = (0..sys.len())
-            .map(|i| swept_sphere(sys.positions()[i], sys.velocities()[i], g, sys.radii()[i], H))
+            .map(|i| {
+                swept_sphere(
+                    sys.positions()[i],
+                    sys.velocities()[i],
+                    g,
+                    sys.radii()[i],
+                    H,
+                )
+            })
             .collect();
         let mut tree = Octree::new(sys.config().octree);
         let mut pairs = Vec::new();

@@ -31,7 +31,14 @@ fn drop_trajectory(e: Real, h0: Real, steps: usize) -> Vec<(Real, Real, Real)> {
     let r = 0.1;
     let mut sys = ParticleSystem::new(
         ParticleConfig::default(),
-        &[ball(Vec3::new(0.0, r + h0, 0.0), Vec3::ZERO, r, 1.0, e, 0.3)],
+        &[ball(
+            Vec3::new(0.0, r + h0, 0.0),
+            Vec3::ZERO,
+            r,
+            1.0,
+            e,
+            0.3,
+        )],
         &[floor()],
     )
     .unwrap();
@@ -207,7 +214,14 @@ fn oblique(mu: Real) -> Vec3 {
         gravity: Vec3::ZERO,
         ..ParticleConfig::default()
     };
-    let b = ball(Vec3::new(0.0, 0.3, 0.0), Vec3::new(3.0, -2.0, 0.0), 0.1, 2.0, 0.5, mu);
+    let b = ball(
+        Vec3::new(0.0, 0.3, 0.0),
+        Vec3::new(3.0, -2.0, 0.0),
+        0.1,
+        2.0,
+        0.5,
+        mu,
+    );
     let mut sys = ParticleSystem::new(cfg, &[b], &[floor()]).unwrap();
     for _ in 0..12 {
         sys.step(H).unwrap();
@@ -259,10 +273,20 @@ fn sliding_sphere_stops_after_v0_squared_over_2_mu_g() {
 fn sphere_stays_inside_box_inside() {
     let bounds = Aabb::new(Vec3::ZERO, Vec3::new(2.0, 3.0, 1.5));
     let r = 0.2;
-    let b = ball(Vec3::new(1.0, 1.5, 0.7), Vec3::new(3.1, 4.2, -2.3), r, 1.0, 1.0, 0.0);
-    let mut sys =
-        ParticleSystem::new(ParticleConfig::default(), &[b], &[StaticShape::BoxInside(bounds)])
-            .unwrap();
+    let b = ball(
+        Vec3::new(1.0, 1.5, 0.7),
+        Vec3::new(3.1, 4.2, -2.3),
+        r,
+        1.0,
+        1.0,
+        0.0,
+    );
+    let mut sys = ParticleSystem::new(
+        ParticleConfig::default(),
+        &[b],
+        &[StaticShape::BoxInside(bounds)],
+    )
+    .unwrap();
     let e0 = sys.kinetic_energy() + sys.potential_energy();
     let mut impacts = 0;
     for _ in 0..6000 {
@@ -302,7 +326,10 @@ fn sphere_dropped_on_box_outside_rests_on_top() {
     assert!(rel_diff(apex, 0.36 * 1.75) < 1e-9, "{apex}");
     let x = sys.positions()[0];
     assert!((x.y - (1.0 + r)).abs() < 1e-9, "{x}");
-    assert!((x.x - 0.3).abs() < 1e-12 && (x.z + 0.2).abs() < 1e-12, "{x}");
+    assert!(
+        (x.x - 0.3).abs() < 1e-12 && (x.z + 0.2).abs() < 1e-12,
+        "{x}"
+    );
     assert!(sys.velocities()[0].length() < 1e-9);
 }
 
@@ -312,7 +339,14 @@ fn sphere_dropped_on_a_box_edge_never_enters_it() {
     // edge cylinder, slides off (particles do not rotate) and lands on the floor.
     let block = Aabb::new(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 1.0, 1.0));
     let r = 0.25;
-    let b = ball(Vec3::new(1.0 + 0.9 * r, 2.0, 0.0), Vec3::ZERO, r, 1.0, 0.3, 0.2);
+    let b = ball(
+        Vec3::new(1.0 + 0.9 * r, 2.0, 0.0),
+        Vec3::ZERO,
+        r,
+        1.0,
+        0.3,
+        0.2,
+    );
     let statics = [floor(), StaticShape::BoxOutside(block)];
     let mut sys = ParticleSystem::new(ParticleConfig::default(), &[b], &statics).unwrap();
     let mut worst: Real = 0.0;
@@ -395,7 +429,11 @@ fn sphere_pit_settles_without_escape() {
     // Measured: about 7 % of the smaller radius (see the README); the step's own figure covers
     // the contacts it gathered, the brute force every pair.
     assert!(last.max_penetration <= depth + 1e-12);
-    assert!(ratio < 0.15, "largest penetration {:.3} % of the radius", ratio * 100.0);
+    assert!(
+        ratio < 0.15,
+        "largest penetration {:.3} % of the radius",
+        ratio * 100.0
+    );
     assert!(mean_v < 0.02, "not settled: mean speed {mean_v}");
 }
 
@@ -406,21 +444,51 @@ fn invalid_input_is_rejected_with_index_and_field() {
     let cases: [(SphereDesc, &str); 6] = [
         (SphereDesc { mass: 0.0, ..ok }, "mass"),
         (SphereDesc { radius: -1.0, ..ok }, "radius"),
-        (SphereDesc { restitution: 1.5, ..ok }, "restitution"),
-        (SphereDesc { friction: -0.1, ..ok }, "friction"),
-        (SphereDesc { position: Vec3::NAN, ..ok }, "position"),
-        (SphereDesc { velocity: Vec3::INFINITY, ..ok }, "velocity"),
+        (
+            SphereDesc {
+                restitution: 1.5,
+                ..ok
+            },
+            "restitution",
+        ),
+        (
+            SphereDesc {
+                friction: -0.1,
+                ..ok
+            },
+            "friction",
+        ),
+        (
+            SphereDesc {
+                position: Vec3::NAN,
+                ..ok
+            },
+            "position",
+        ),
+        (
+            SphereDesc {
+                velocity: Vec3::INFINITY,
+                ..ok
+            },
+            "velocity",
+        ),
     ];
     for (bad, name) in cases {
         match ParticleSystem::new(cfg, &[ok, bad], &[]) {
-            Err(ParticleError::InvalidSphere { index: 1, field, .. }) => assert_eq!(field, name),
+            Err(ParticleError::InvalidSphere {
+                index: 1, field, ..
+            }) => assert_eq!(field, name),
             other => panic!("{name}: {other:?}"),
         }
     }
     let bad_box = StaticShape::BoxOutside(Aabb::new(Vec3::ONE, Vec3::ZERO));
     assert!(matches!(
         ParticleSystem::new(cfg, &[ok], &[floor(), bad_box]),
-        Err(ParticleError::InvalidStatic { index: 1, field: "aabb", .. })
+        Err(ParticleError::InvalidStatic {
+            index: 1,
+            field: "aabb",
+            ..
+        })
     ));
     let bad_cfg = ParticleConfig {
         max_events_per_body: 0,
@@ -428,11 +496,20 @@ fn invalid_input_is_rejected_with_index_and_field() {
     };
     assert!(matches!(
         ParticleSystem::new(bad_cfg, &[ok], &[]),
-        Err(ParticleError::InvalidConfig { field: "max_events_per_body", .. })
+        Err(ParticleError::InvalidConfig {
+            field: "max_events_per_body",
+            ..
+        })
     ));
     let mut sys = ParticleSystem::new(cfg, &[ok], &[]).unwrap();
-    assert!(matches!(sys.step(0.0), Err(ParticleError::InvalidStep { .. })));
-    assert!(matches!(sys.step(Real::NAN), Err(ParticleError::InvalidStep { .. })));
+    assert!(matches!(
+        sys.step(0.0),
+        Err(ParticleError::InvalidStep { .. })
+    ));
+    assert!(matches!(
+        sys.step(Real::NAN),
+        Err(ParticleError::InvalidStep { .. })
+    ));
     assert!(sys.set_velocity(1, Vec3::ZERO).is_err());
     assert!(sys.set_position(0, Vec3::NAN).is_err());
 }
@@ -441,8 +518,8 @@ fn invalid_input_is_rejected_with_index_and_field() {
 fn overflow_is_reported_as_divergence() {
     let fast = ball(Vec3::ZERO, Vec3::new(1e308, 0.0, 0.0), 0.1, 1.0, 0.5, 0.3);
     let still = ball(Vec3::new(0.0, 5.0, 0.0), Vec3::ZERO, 0.1, 1.0, 0.5, 0.3);
-    let mut sys = ParticleSystem::new(ParticleConfig::default(), &[still, fast], &[floor()])
-        .unwrap();
+    let mut sys =
+        ParticleSystem::new(ParticleConfig::default(), &[still, fast], &[floor()]).unwrap();
     match sys.step(1e3) {
         Err(ParticleError::Diverged {
             step: 1,

@@ -10,4 +10,4 @@ mod world;
 pub use error::{EXIT_DIVERGED, EXIT_INVALID, EXIT_IO, EXIT_OK, RunError, SceneError};
 pub use run::{RunOptions, Summary, run};
 pub use scene::Scene;
-pub use world::{StepReport, World};
+pub use world::{MeshView, PolylineView, StepReport, World};

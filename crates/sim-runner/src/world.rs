@@ -20,8 +20,29 @@ pub struct StepReport {
     pub max_penetration_ratio: Real,
 }
 
+/// A triangle mesh of the frame view (a cloth): vertex positions and triangles.
+#[derive(Clone, Copy, Debug)]
+pub struct MeshView<'a> {
+    /// The subsystem it belongs to (`cloth`).
+    pub subsystem: &'static str,
+    /// Vertex positions, m.
+    pub positions: &'a [Vec3],
+    /// Triangles as vertex indices, counter-clockwise seen from the front.
+    pub triangles: &'a [[u32; 3]],
+}
+
+/// A polyline of the frame view (a rope): its particle positions in order.
+#[derive(Clone, Copy, Debug)]
+pub struct PolylineView<'a> {
+    /// The subsystem it belongs to (`rope`).
+    pub subsystem: &'static str,
+    /// Particle positions along the line, m.
+    pub positions: &'a [Vec3],
+}
+
 /// The running simulation of one scene.
 pub struct World {
+    obstacles: crate::scene::obstacles::Obstacles,
     dt: Real,
     step: u64,
     time: Real,
@@ -66,6 +87,7 @@ impl World {
             None => None,
         };
         Ok(Self {
+            obstacles: scene.obstacles.clone(),
             dt: scene.dt,
             step: 0,
             time: 0.0,
@@ -92,7 +114,7 @@ impl World {
                 report.max_penetration_ratio.max(s.max_penetration_ratio);
         }
         self.step += 1;
-        self.time = self.step as Real * self.dt;
+        self.time += self.dt;
         Ok(report)
     }
 
@@ -129,6 +151,36 @@ impl World {
                 f(i, x[i], v[i], r[i]);
             }
         }
+    }
+
+    /// Calls `f` for every triangle mesh (cloth) of the frame view.
+    pub fn for_each_mesh(&self, f: impl FnMut(MeshView<'_>)) {
+        let _ = f;
+    }
+
+    /// Calls `f` for every polyline (rope) of the frame view.
+    pub fn for_each_polyline(&self, f: impl FnMut(PolylineView<'_>)) {
+        let _ = f;
+    }
+
+    /// The scene's static geometry (planes, boxes, spheres), for drawing.
+    #[must_use]
+    pub fn obstacles(&self) -> &crate::scene::obstacles::Obstacles {
+        &self.obstacles
+    }
+
+    /// Changes the time step from the next step on (live tuning).
+    ///
+    /// # Errors
+    /// [`RunError::Usage`] when `dt` is not finite and positive.
+    pub fn set_dt(&mut self, dt: Real) -> Result<(), RunError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(RunError::Usage(format!(
+                "dt must be finite and > 0 (got {dt})"
+            )));
+        }
+        self.dt = dt;
+        Ok(())
     }
 
     /// Kinetic energy over all systems, J.

@@ -27,100 +27,39 @@ fn repo(rel: &str) -> PathBuf {
 
 const BALL: &str = "[world]\ndt = 0.01\nsteps = 50\n\n[[obstacles.planes]]\nnormal = [0.0, 1.0, 0.0]\n\n[[particles.spheres]]\nposition = [0.0, 1.0, 0.0]\nmass = 1.0\nradius = 0.1\n";
 
-/// (scene text, expected `line:col: field `name``) for malformed scenes.
-const BAD: &[(&str, &str, &str)] = &[
-    ("syntax", "[world\ndt = 0.01\n", ":1:"),
-    (
-        "unknown_field",
-        "[world]\ndt = 0.01\nstepz = 5\n",
-        ":3:1: field `world.stepz`",
-    ),
-    (
-        "missing_dt",
-        "[world]\nsteps = 5\n[[particles.spheres]]\nposition=[0.0,0.0,0.0]\nmass=1.0\nradius=1.0\n",
-        "field `world`",
-    ),
-    (
-        "wrong_type",
-        "[world]\ndt = \"fast\"\n",
-        ":2:6: field `world.dt`",
-    ),
-    (
-        "negative_dt",
-        "[world]\ndt = -0.01\n[[particles.spheres]]\nposition=[0.0,0.0,0.0]\nmass=1.0\nradius=1.0\n",
-        ":2:6: field `world.dt`: must be > 0",
-    ),
-    (
-        "nan_mass",
-        "[world]\ndt = 0.01\n[[particles.spheres]]\nposition=[0.0,0.0,0.0]\nmass=nan\nradius=1.0\n",
-        ":5:6: field `particles.spheres[0].mass`: must be a finite number",
-    ),
-    (
-        "zero_radius",
-        "[world]\ndt = 0.01\n[[particles.spheres]]\nposition=[0.0,0.0,0.0]\nmass=1.0\nradius=0.0\n",
-        ":6:8: field `particles.spheres[0].radius`: must be > 0",
-    ),
-    (
-        "inf_position",
-        "[world]\ndt = 0.01\n[[particles.spheres]]\nposition=[0.0,inf,0.0]\nmass=1.0\nradius=1.0\n",
-        ":4:15: field `particles.spheres[0].position[1]`",
-    ),
-    (
-        "restitution_above_one",
-        "[world]\ndt = 0.01\n[[particles.spheres]]\nposition=[0.0,0.0,0.0]\nmass=1.0\nradius=1.0\nrestitution=1.5\n",
-        ":7:13: field `particles.spheres[0].restitution`",
-    ),
-    (
-        "no_system",
-        "[world]\ndt = 0.01\n",
-        "field `(document)`: the scene has no system",
-    ),
-    (
-        "zero_plane_normal",
-        "[world]\ndt = 0.01\n[[obstacles.planes]]\nnormal=[0.0,0.0,0.0]\n[[particles.spheres]]\nposition=[0.0,0.0,0.0]\nmass=1.0\nradius=1.0\n",
-        ":4:8: field `obstacles.planes[0].normal`",
-    ),
-    (
-        "inverted_box",
-        "[world]\ndt = 0.01\n[[obstacles.boxes]]\nmin=[0.0,0.0,0.0]\nmax=[1.0,-1.0,1.0]\nkind=\"walls\"\n[[particles.spheres]]\nposition=[0.0,0.0,0.0]\nmass=1.0\nradius=1.0\n",
-        ":5:10: field `obstacles.boxes[0].max[1]`",
-    ),
-    (
-        "bad_box_kind",
-        "[world]\ndt = 0.01\n[[obstacles.boxes]]\nmin=[0.0,0.0,0.0]\nmax=[1.0,1.0,1.0]\nkind=\"glass\"\n",
-        ":6:6: field `obstacles.boxes[0].kind`",
-    ),
-    (
-        "absurd_count",
-        "[world]\ndt = 0.01\n[[particles.random]]\ncount=1000000000000\nmin=[0.0,0.0,0.0]\nmax=[1.0,1.0,1.0]\nradius=[0.1,0.1]\nmass=1.0\n",
-        ":4:7: field `particles.random[0].count`: 1000000000000 exceeds the limit",
-    ),
-    (
-        "count_does_not_fit",
-        "[world]\ndt = 0.01\n[[particles.random]]\ncount=100\nmin=[0.0,0.0,0.0]\nmax=[1.0,1.0,1.0]\nradius=[0.1,0.2]\nmass=1.0\n",
-        ":4:7: field `particles.random[0].count`: 100 spheres",
-    ),
-    ("empty", "", "field `world`"),
-];
-
 #[test]
-fn malformed_scenes_exit_2_with_located_messages() {
-    for (name, text, expected) in BAD {
-        let path = write(&format!("{name}.toml"), text.as_bytes());
-        let out = vsim().arg("check").arg(&path).output().unwrap();
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
-        let located = format!("{}{}", path.display(), expected);
-        assert!(
-            stderr.contains(&located)
-                || (expected.starts_with("field") && stderr.contains(expected)),
-            "{name}: expected `{located}` in:\n{stderr}"
-        );
-        assert!(!stderr.contains("panicked"), "{name}: {stderr}");
-        // `run` rejects the same way.
-        let out = vsim().arg("run").arg(&path).output().unwrap();
-        assert_eq!(out.status.code(), Some(2), "{name} (run)");
+fn malformed_corpus_exits_2_with_one_located_message() {
+    // The corpus and its expected positions live in the workspace's tests/bad_scenes; here the
+    // binary's side: exit code 2, one `error:` line naming the file, no panic, for check and run.
+    let dir = repo("tests/bad_scenes");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        for cmd in ["check", "run"] {
+            let out = vsim().arg(cmd).arg(&path).output().unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(
+                out.status.code(),
+                Some(2),
+                "{} ({cmd}): {stderr}",
+                path.display()
+            );
+            assert!(
+                stderr.starts_with(&format!("error: {}:", path.display())),
+                "{stderr}"
+            );
+            assert_eq!(stderr.lines().count(), 1, "{stderr}");
+            assert!(
+                out.stdout.is_empty(),
+                "nothing on stdout for a refused scene"
+            );
+        }
+        n += 1;
     }
+    assert!(n >= 40, "{n} corpus files");
 }
 
 #[test]

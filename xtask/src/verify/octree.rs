@@ -3,7 +3,7 @@
 
 use super::{Check, Rows, Scenario};
 use std::path::Path;
-use vsim_math::{Aabb, Real, SplitMix64, Sphere, Vec3};
+use vsim_math::{Aabb, Real, Sphere, SplitMix64, Vec3};
 use vsim_octree::reference::brute_force_pairs;
 use vsim_octree::{Octree, OctreeConfig, is_indexable};
 
@@ -99,7 +99,10 @@ fn query_mismatches(tree: &Octree, spheres: &[Sphere], seed: u64, half: Real) ->
         tree.query_sphere(&q, &mut got);
         bad += mismatches(got.clone(), scan(&|s| q.overlaps(s)));
         let lo = rng.uniform_vec(Vec3::splat(-1.2 * half), Vec3::splat(1.2 * half));
-        let b = Aabb::new(lo, lo + rng.uniform_vec(Vec3::ZERO, Vec3::splat(0.6 * half)));
+        let b = Aabb::new(
+            lo,
+            lo + rng.uniform_vec(Vec3::ZERO, Vec3::splat(0.6 * half)),
+        );
         tree.query_aabb(&b, &mut got);
         bad += mismatches(got.clone(), scan(&|s| s.overlaps_aabb(&b)));
     }
@@ -113,8 +116,20 @@ fn report_300(_out: &Path) -> Rows {
     let spheres = random_set(300, 300, 2.0, (0.1, 0.3), false);
     let mut tree = Octree::new(OctreeConfig::default());
     let (bad, got, want) = pair_mismatches(&mut tree, &spheres);
-    rows.check("pair mismatches vs brute force", bad as f64, 0.0, 0.0, Check::Abs);
-    rows.check("overlapping pairs", got as f64, want as f64, 0.0, Check::Abs);
+    rows.check(
+        "pair mismatches vs brute force",
+        bad as f64,
+        0.0,
+        0.0,
+        Check::Abs,
+    );
+    rows.check(
+        "overlapping pairs",
+        got as f64,
+        want as f64,
+        0.0,
+        Check::Abs,
+    );
     let all = 300 * 299 / 2;
     rows.check(
         "narrow tests (of 44850 pairs)",

@@ -76,7 +76,14 @@ fn bounce(dir: &Path, e: Real) -> Rows {
     let (h0, r) = (1.0, 0.1);
     let Ok(mut sys) = ParticleSystem::new(
         ParticleConfig::default(),
-        &[ball(Vec3::new(0.0, r + h0, 0.0), Vec3::ZERO, r, 1.0, e, 0.3)],
+        &[ball(
+            Vec3::new(0.0, r + h0, 0.0),
+            Vec3::ZERO,
+            r,
+            1.0,
+            e,
+            0.3,
+        )],
         &[floor()],
     ) else {
         rows.check_true("system builds", false);
@@ -98,7 +105,10 @@ fn bounce(dir: &Path, e: Real) -> Rows {
         }
         e_prev = en;
     }
-    let _ = super::write_atomic(&dir.join(format!("particles_bounce_e{e}.csv")), csv.as_bytes());
+    let _ = super::write_atomic(
+        &dir.join(format!("particles_bounce_e{e}.csv")),
+        csv.as_bytes(),
+    );
     for n in 0..3 {
         let exact = e.powi(2 * (n as i32 + 1)) * h0;
         let got = apexes.get(n).copied().unwrap_or(Real::NAN);
@@ -212,14 +222,20 @@ fn oblique(mu: Real) -> Rows {
     }
     let v = sys.velocities()[0];
     let vt = if mu >= 1.0 { 0.0 } else { 3.0 - mu * 6.0 / 2.0 };
-    rows.check("tangential velocity after [m/s]", v.x, vt, 1e-12, Check::Abs);
+    rows.check(
+        "tangential velocity after [m/s]",
+        v.x,
+        vt,
+        1e-12,
+        Check::Abs,
+    );
     rows.check("normal velocity after [m/s]", v.y, 1.0, 1e-12, Check::Abs);
     if mu < 1.0 {
         // Sliding friction stop distance v0^2/(2 mu g) with gravity, tolerance v0 h.
         let (v0, mu, r) = (2.0, 0.4, 0.1);
         let b = ball(Vec3::new(0.0, r, 0.0), Vec3::X * v0, r, 1.0, 0.5, mu);
-        let mut sys = ParticleSystem::new(ParticleConfig::default(), &[b], &[floor()])
-            .expect("valid scene");
+        let mut sys =
+            ParticleSystem::new(ParticleConfig::default(), &[b], &[floor()]).expect("valid scene");
         let mut n = 0;
         while sys.velocities()[0].x > 0.0 && n < 10_000 {
             sys.step(H).expect("no divergence");
@@ -286,7 +302,13 @@ fn box_300(dir: &Path) -> Rows {
         }
     }
     let mean_v = sys.velocities().iter().map(|v| v.length()).sum::<Real>() / x.len() as Real;
-    rows.check("spheres outside the box", outside as f64, 0.0, 0.0, Check::Abs);
+    rows.check(
+        "spheres outside the box",
+        outside as f64,
+        0.0,
+        0.0,
+        Check::Abs,
+    );
     rows.check("max penetration [m]", depth, 0.015, 0.0, Check::AtMost);
     rows.check(
         "max penetration / smaller radius",
@@ -295,6 +317,12 @@ fn box_300(dir: &Path) -> Rows {
         0.0,
         Check::AtMost,
     );
-    rows.check("mean speed after 10 s [m/s]", mean_v, 0.02, 0.0, Check::AtMost);
+    rows.check(
+        "mean speed after 10 s [m/s]",
+        mean_v,
+        0.02,
+        0.0,
+        Check::AtMost,
+    );
     rows
 }

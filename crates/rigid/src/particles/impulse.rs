@@ -1,5 +1,9 @@
 //! The Newton–Coulomb impulse law (report eq. 1.1–1.3, corrected in physics-notes §1).
 
+// `!(x < y)` is deliberate throughout: it is also true for NaN, which must not schedule or
+// apply anything.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use vsim_math::{Real, Vec3};
 
 /// Result of [`newton_coulomb`].

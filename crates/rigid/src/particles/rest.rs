@@ -75,18 +75,18 @@ pub(crate) fn resolve(ctx: &mut Ctx<'_>, m: &[Real], iterations: u32, projection
         } else {
             ctx.e[c.a as usize]
         };
+        // Approach speed it would reach at contact in free flight (gravity accelerates a
+        // sphere toward a wall; it cancels between two spheres).
+        let accel = if c.wall == NO_WALL {
+            0.0
+        } else {
+            (-ctx.g.dot(c.n)).max(0.0)
+        };
+        let slow =
+            -un < ctx.rest_speed && un * un + 2.0 * accel * g < ctx.rest_speed * ctx.rest_speed;
         if c.active {
             c.target = if -un >= ctx.rest_speed { -e * un } else { 0.0 };
-        } else if {
-            // Approach speed it would reach at contact in free flight (gravity accelerates a
-            // sphere toward a wall; it cancels between two spheres).
-            let accel = if c.wall == NO_WALL {
-                0.0
-            } else {
-                (-ctx.g.dot(c.n)).max(0.0)
-            };
-            -un < ctx.rest_speed && un * un + 2.0 * accel * g < ctx.rest_speed * ctx.rest_speed
-        } {
+        } else if slow {
             // Speculative: a slow approach may close the gap within the next step, no more.
             c.active = true;
             c.target = -g / ctx.h;
@@ -264,7 +264,7 @@ fn gather(ctx: &mut Ctx<'_>, m: &[Real]) {
             pair_contact(ctx, i, j);
         }
     }
-    for i in 0..ctx.x.len() {
+    for (i, &mass) in m.iter().enumerate() {
         for (k, wall) in ctx.walls.iter().enumerate() {
             let (n, gap) = wall_contact(wall, ctx.x[i], ctx.r[i]);
             if gap <= ctx.margin * ctx.r[i] {
@@ -274,7 +274,7 @@ fn gather(ctx: &mut Ctx<'_>, m: &[Real]) {
                     wall: k as u32,
                     active: gap <= 0.0,
                     n,
-                    m_eff: m[i],
+                    m_eff: mass,
                     mu: ctx.mu[i],
                     target: 0.0,
                     jn: 0.0,

@@ -34,11 +34,13 @@ pub(crate) enum Wall {
 impl StaticShape {
     /// Validates the shape and returns it normalised (unit plane normal).
     pub(crate) fn validated(&self, index: usize) -> Result<Self, ParticleError> {
-        let bad = |field, reason| Err(ParticleError::InvalidStatic {
-            index,
-            field,
-            reason,
-        });
+        let bad = |field, reason| {
+            Err(ParticleError::InvalidStatic {
+                index,
+                field,
+                reason,
+            })
+        };
         match *self {
             Self::Plane { normal, offset } => {
                 if !vsim_math::is_finite_vec(normal) {

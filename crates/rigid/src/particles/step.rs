@@ -1,5 +1,9 @@
 //! One time step: broad phase on swept spheres, time-ordered impact events, resting pass.
 
+// `!(x < y)` is deliberate throughout: it is also true for NaN, which must not schedule or
+// apply anything.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use vsim_math::{Real, Sphere, Vec3};
 use vsim_octree::Octree;
 
@@ -395,4 +399,3 @@ mod tests {
         assert_eq!(&adj[5..6], &[0]);
     }
 }
-

@@ -1,5 +1,9 @@
 //! Exact free flight and times of impact.
 
+// `!(x < y)` is deliberate throughout: it is also true for NaN, which must not schedule or
+// apply anything.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use vsim_math::{Aabb, Real, Sphere, Vec3};
 
 use super::statics::box_outside_contact;
@@ -129,6 +133,7 @@ const NEWTON_ITERATIONS: usize = 8;
 /// rounding (distance to a convex set is C¹ outside it, so the polish crosses feature
 /// boundaries smoothly). If the advancement runs out of iterations (a grazing path) the last
 /// conservative time is returned; the impulse is then applied only if the sphere approaches.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn box_toi(
     b: &Aabb,
     x: Vec3,
@@ -214,10 +219,7 @@ mod tests {
         );
         assert_eq!(s, Some(0.5));
         // Receding: none.
-        assert_eq!(
-            pair_toi(Vec3::X * 3.0, Vec3::X, 1.0, 1e-12, 0.0, 1.0),
-            None
-        );
+        assert_eq!(pair_toi(Vec3::X * 3.0, Vec3::X, 1.0, 1e-12, 0.0, 1.0), None);
         // Missing (offset by 2 sideways): none.
         assert_eq!(
             pair_toi(Vec3::new(3.0, 2.0, 0.0), -Vec3::X, 1.0, 1e-12, 0.0, 10.0),
@@ -244,8 +246,17 @@ mod tests {
         let b = Aabb::new(Vec3::ZERO, Vec3::ONE);
         let g = Vec3::new(0.0, -9.81, 0.0);
         // Face: dropped from 1 above the top face.
-        let s = box_toi(&b, Vec3::new(0.5, 2.2, 0.5), Vec3::ZERO, g, 0.2, 1e-12, 0.0, 1.0)
-            .unwrap();
+        let s = box_toi(
+            &b,
+            Vec3::new(0.5, 2.2, 0.5),
+            Vec3::ZERO,
+            g,
+            0.2,
+            1e-12,
+            0.0,
+            1.0,
+        )
+        .unwrap();
         assert!((s - (2.0 / 9.81f64).sqrt()).abs() < 1e-12, "{s}");
         // Corner: moving straight at the corner (1,1,1) along the diagonal, no gravity.
         let dir = Vec3::ONE.normalize();

@@ -84,13 +84,28 @@ pub fn parse_path(path: &str) -> Vec<Segment> {
 /// A parsed document that answers span questions.
 pub struct Document<'a> {
     root: Spanned<DeTable<'a>>,
+    src: &'a str,
 }
 
 impl<'a> Document<'a> {
-    /// Parses `src`; `None` when it is not valid TOML (the deserialiser reports that error).
+    /// Parses `src`, recovering what it can around syntax errors (so a duplicate key can still
+    /// be named by its path).
     #[must_use]
-    pub fn parse(src: &'a str) -> Option<Self> {
-        DeTable::parse(src).ok().map(|root| Self { root })
+    pub fn parse(src: &'a str) -> Self {
+        Self {
+            root: DeTable::parse_recoverable(src).0,
+            src,
+        }
+    }
+
+    /// The path of the field an error spanning `span` is about: empty when the span is the
+    /// whole document (a field missing at the top level).
+    #[must_use]
+    pub fn path_of_span(&self, span: Range<usize>) -> Vec<Segment> {
+        if span.start == 0 && span.end == 0 {
+            return Vec::new();
+        }
+        self.path_at(span.start)
     }
 
     /// The span of the value at `path`, or of the deepest existing ancestor when the path is
@@ -131,10 +146,39 @@ impl<'a> Document<'a> {
     }
 
     /// The path of the innermost key or value whose span holds byte `offset`.
+    ///
+    /// A key the parse could not keep (a duplicate) is named by the nearest table header before
+    /// it and the key text at `offset`.
     #[must_use]
     pub fn path_at(&self, offset: usize) -> Vec<Segment> {
         let mut path = Vec::new();
-        descend_table(self.root.get_ref(), offset, &mut path);
+        if descend_table(self.root.get_ref(), offset, &mut path) {
+            return path;
+        }
+        let mut best = (0, Vec::new());
+        last_header_before(self.root.get_ref(), offset, &mut Vec::new(), &mut best);
+        let mut path = best.1;
+        let ident = |s: &str| -> String {
+            s.chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == '-')
+                .collect()
+        };
+        let mut key = ident(self.src.get(offset..).unwrap_or(""));
+        if key.is_empty() {
+            // A value missing after `key =`: name the key at the start of the line.
+            let line_start = self
+                .src
+                .get(..offset)
+                .and_then(|s| s.rfind('\n'))
+                .map_or(0, |i| i + 1);
+            let line = self.src.get(line_start..offset).unwrap_or("").trim_start();
+            if line.contains('=') {
+                key = ident(line);
+            }
+        }
+        if !key.is_empty() {
+            path.push(Segment::Key(key));
+        }
         path
     }
 }
@@ -178,6 +222,42 @@ fn descend_table(t: &DeTable<'_>, offset: usize, path: &mut Vec<Segment>) -> boo
     false
 }
 
+/// The path of the table whose header starts last before `offset`.
+fn last_header_before(
+    t: &DeTable<'_>,
+    offset: usize,
+    path: &mut Vec<Segment>,
+    best: &mut (usize, Vec<Segment>),
+) {
+    for (key, v) in t {
+        path.push(Segment::Key(key.get_ref().to_string()));
+        match v.get_ref() {
+            DeValue::Table(inner) => {
+                let start = key.span().start;
+                if start < offset && start >= best.0 {
+                    *best = (start, path.clone());
+                }
+                last_header_before(inner, offset, path, best);
+            }
+            DeValue::Array(items) => {
+                for (i, item) in items.iter().enumerate() {
+                    if let DeValue::Table(inner) = item.get_ref() {
+                        path.push(Segment::Index(i));
+                        let start = item.span().start;
+                        if start < offset && start >= best.0 {
+                            *best = (start, path.clone());
+                        }
+                        last_header_before(inner, offset, path, best);
+                        path.pop();
+                    }
+                }
+            }
+            _ => {}
+        }
+        path.pop();
+    }
+}
+
 fn descend_value(v: &DeValue<'_>, offset: usize, path: &mut Vec<Segment>) {
     match v {
         DeValue::Table(t) => {
@@ -217,7 +297,7 @@ mod tests {
 
     #[test]
     fn span_of_finds_array_of_tables_fields() {
-        let doc = Document::parse(SRC).unwrap();
+        let doc = Document::parse(SRC);
         let span = doc.span_of(&parse_path("particles.spheres[1].mass"));
         assert_eq!(&SRC[span.clone()], "-2.0");
         assert_eq!(line_col(SRC, span.start), LineCol { line: 9, col: 8 });
@@ -229,7 +309,7 @@ mod tests {
 
     #[test]
     fn path_at_inverts_span_of() {
-        let doc = Document::parse(SRC).unwrap();
+        let doc = Document::parse(SRC);
         for p in [
             "world.dt",
             "particles.spheres[0].radius",

@@ -4,8 +4,9 @@
 //! A scene names only the parts it uses (`[particles]`, `[[obstacles.planes]]`, …); the
 //! [`crate::World`] built from it holds those systems and nothing else.
 
+mod fixed;
 pub mod location;
-mod obstacles;
+pub mod obstacles;
 mod particles;
 pub mod validate;
 
@@ -13,6 +14,7 @@ pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacl
 pub use particles::{OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
 
 use crate::error::SceneError;
+use fixed::Fixed;
 use location::{Document, format_path, line_col, parse_path};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -49,15 +51,15 @@ pub struct WorldSection {
     pub steps: u64,
     /// Gravity, in m/s²; default `[0, -9.81, 0]`.
     #[serde(default = "default_gravity")]
-    pub gravity: [Real; 3],
+    pub gravity: Fixed<3>,
 }
 
 fn default_steps() -> u64 {
     600
 }
 
-fn default_gravity() -> [Real; 3] {
-    [0.0, -9.81, 0.0]
+fn default_gravity() -> Fixed<3> {
+    Fixed([0.0, -9.81, 0.0])
 }
 
 /// A validated scene, ready to build a [`crate::World`].
@@ -149,7 +151,7 @@ impl SceneFile {
                 format!("{} exceeds the limit of {MAX_STEPS}", self.world.steps),
             );
         }
-        let gravity = validate::finite_vec("world.gravity", self.world.gravity)?;
+        let gravity = validate::finite_vec("world.gravity", self.world.gravity.0)?;
         let obstacles = self.obstacles.validate()?;
         let particles = self.particles.map(|p| p.validate()).transpose()?;
         if particles.is_none() {
@@ -170,12 +172,14 @@ impl SceneFile {
 }
 
 fn locate_toml_error(path: &Path, src: &str, e: &toml::de::Error) -> SceneError {
-    let offset = e.span().map_or(0, |s| s.start);
-    let lc = line_col(src, offset);
-    let field = Document::parse(src)
-        .map(|doc| format_path(&doc.path_at(offset)))
-        .filter(|f| !f.is_empty())
-        .unwrap_or_else(|| "(document)".into());
+    let span = e.span().unwrap_or(0..0);
+    let lc = line_col(src, span.start);
+    let field = format_path(&Document::parse(src).path_of_span(span));
+    let field = if field.is_empty() {
+        "(document)".into()
+    } else {
+        field
+    };
     SceneError::Invalid {
         path: path.to_path_buf(),
         line: lc.line,
@@ -189,7 +193,7 @@ fn locate_invalid(path: &Path, src: &str, inv: &Invalid) -> SceneError {
     let offset = if inv.field.starts_with('(') {
         0
     } else {
-        Document::parse(src).map_or(0, |doc| doc.span_of(&parse_path(&inv.field)).start)
+        Document::parse(src).span_of(&parse_path(&inv.field)).start
     };
     let lc = line_col(src, offset);
     SceneError::Invalid {

@@ -1,5 +1,6 @@
 //! `[obstacles]`: static planes, boxes and spheres, shared by every system of a scene.
 
+use super::fixed::Fixed;
 use super::validate::{self, Check, invalid};
 use serde::Deserialize;
 use vsim_math::{Aabb, Real, Vec3};
@@ -24,7 +25,7 @@ pub struct ObstaclesSection {
 #[serde(deny_unknown_fields)]
 pub struct PlaneDesc {
     /// Normal (any nonzero length; normalised), pointing to the free side.
-    pub normal: [Real; 3],
+    pub normal: Fixed<3>,
     /// Offset along the normal, in metres.
     #[serde(default)]
     pub offset: Real,
@@ -45,9 +46,9 @@ pub enum BoxKind {
 #[serde(deny_unknown_fields)]
 pub struct BoxDesc {
     /// Smallest corner, m.
-    pub min: [Real; 3],
+    pub min: Fixed<3>,
     /// Largest corner, m.
-    pub max: [Real; 3],
+    pub max: Fixed<3>,
     /// `"walls"` or `"solid"`.
     pub kind: BoxKind,
 }
@@ -57,7 +58,7 @@ pub struct BoxDesc {
 #[serde(deny_unknown_fields)]
 pub struct SphereObstacleDesc {
     /// Centre, m.
-    pub centre: [Real; 3],
+    pub centre: Fixed<3>,
     /// Radius, m.
     pub radius: Real,
 }
@@ -78,7 +79,7 @@ impl ObstaclesSection {
         let mut out = Obstacles::default();
         for (i, p) in self.planes.iter().enumerate() {
             let f = format!("obstacles.planes[{i}]");
-            let n = validate::finite_vec(&format!("{f}.normal"), p.normal)?;
+            let n = validate::finite_vec(&format!("{f}.normal"), p.normal.0)?;
             let len = n.length();
             if !(len > 1e-12) {
                 return invalid(format!("{f}.normal"), "must be a nonzero vector");
@@ -88,8 +89,8 @@ impl ObstaclesSection {
         }
         for (i, b) in self.boxes.iter().enumerate() {
             let f = format!("obstacles.boxes[{i}]");
-            let min = validate::finite_vec(&format!("{f}.min"), b.min)?;
-            let max = validate::finite_vec(&format!("{f}.max"), b.max)?;
+            let min = validate::finite_vec(&format!("{f}.min"), b.min.0)?;
+            let max = validate::finite_vec(&format!("{f}.max"), b.max.0)?;
             for axis in 0..3 {
                 if min[axis] >= max[axis] {
                     return invalid(
@@ -105,7 +106,7 @@ impl ObstaclesSection {
         }
         for (i, s) in self.spheres.iter().enumerate() {
             let f = format!("obstacles.spheres[{i}]");
-            let c = validate::finite_vec(&format!("{f}.centre"), s.centre)?;
+            let c = validate::finite_vec(&format!("{f}.centre"), s.centre.0)?;
             let r = validate::positive(&format!("{f}.radius"), s.radius)?;
             out.spheres.push(vsim_math::Sphere::new(c, r));
         }

@@ -1,5 +1,6 @@
 //! `[particles]`: spheres listed one by one and spheres generated from a seed.
 
+use super::fixed::Fixed;
 use super::validate::{self, Check, invalid};
 use serde::Deserialize;
 use vsim_math::{Real, SplitMix64, Vec3};
@@ -28,10 +29,10 @@ pub struct ParticlesSection {
 #[serde(deny_unknown_fields)]
 pub struct SphereEntry {
     /// Centre at t = 0, m.
-    pub position: [Real; 3],
+    pub position: Fixed<3>,
     /// Velocity at t = 0, m/s; default 0.
     #[serde(default)]
-    pub velocity: [Real; 3],
+    pub velocity: Fixed<3>,
     /// Mass, kg, > 0.
     pub mass: Real,
     /// Radius, m, > 0.
@@ -55,11 +56,11 @@ pub struct RandomSpheres {
     #[serde(default)]
     pub seed: u64,
     /// Smallest corner of the region the spheres are placed in, m.
-    pub min: [Real; 3],
+    pub min: Fixed<3>,
     /// Largest corner of that region, m.
-    pub max: [Real; 3],
+    pub max: Fixed<3>,
     /// Radius range `[lo, hi]`, m, `0 < lo <= hi`.
-    pub radius: [Real; 2],
+    pub radius: Fixed<2>,
     /// Mass of every sphere, kg.
     pub mass: Real,
     /// Speed of each sphere in a random direction, m/s; default 0.
@@ -67,7 +68,7 @@ pub struct RandomSpheres {
     pub speed: Real,
     /// Velocity added to every sphere, m/s; default 0.
     #[serde(default)]
-    pub velocity: [Real; 3],
+    pub velocity: Fixed<3>,
     /// Coefficient of restitution in [0, 1]; default 0.5.
     #[serde(default = "default_restitution")]
     pub restitution: Real,
@@ -130,8 +131,8 @@ impl ParticlesSection {
         for (i, s) in self.spheres.iter().enumerate() {
             let f = format!("particles.spheres[{i}]");
             spheres.push(SphereDesc {
-                position: validate::finite_vec(&format!("{f}.position"), s.position)?,
-                velocity: validate::finite_vec(&format!("{f}.velocity"), s.velocity)?,
+                position: validate::finite_vec(&format!("{f}.position"), s.position.0)?,
+                velocity: validate::finite_vec(&format!("{f}.velocity"), s.velocity.0)?,
                 mass: validate::positive(&format!("{f}.mass"), s.mass)?,
                 radius: validate::positive(&format!("{f}.radius"), s.radius)?,
                 restitution: validate::in_range(
@@ -168,10 +169,10 @@ impl ParticlesSection {
 
 impl RandomSpheres {
     fn generate(&self, f: &str, out: &mut Vec<SphereDesc>) -> Check {
-        let min = validate::finite_vec(&format!("{f}.min"), self.min)?;
-        let max = validate::finite_vec(&format!("{f}.max"), self.max)?;
-        let lo = validate::positive(&format!("{f}.radius[0]"), self.radius[0])?;
-        let hi = validate::positive(&format!("{f}.radius[1]"), self.radius[1])?;
+        let min = validate::finite_vec(&format!("{f}.min"), self.min.0)?;
+        let max = validate::finite_vec(&format!("{f}.max"), self.max.0)?;
+        let lo = validate::positive(&format!("{f}.radius[0]"), self.radius.0[0])?;
+        let hi = validate::positive(&format!("{f}.radius[1]"), self.radius.0[1])?;
         if hi < lo {
             return invalid(
                 format!("{f}.radius[1]"),
@@ -180,7 +181,7 @@ impl RandomSpheres {
         }
         let mass = validate::positive(&format!("{f}.mass"), self.mass)?;
         let speed = validate::non_negative(&format!("{f}.speed"), self.speed)?;
-        let velocity = validate::finite_vec(&format!("{f}.velocity"), self.velocity)?;
+        let velocity = validate::finite_vec(&format!("{f}.velocity"), self.velocity.0)?;
         let restitution =
             validate::in_range(&format!("{f}.restitution"), self.restitution, 0.0, 1.0)?;
         let friction = validate::non_negative(&format!("{f}.friction"), self.friction)?;

@@ -4,6 +4,7 @@ use crate::error::RunError;
 use crate::scene::{BoxKind, Scene};
 use vsim_math::{Real, Vec3};
 use vsim_rigid::{ParticleConfig, ParticleError, ParticleSystem, StaticShape};
+use vsim_springs::{Cuboid, Obstacle, SpringError, SpringSystem};
 
 /// What one step measured, summed over the world's systems.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -46,7 +47,12 @@ pub struct World {
     dt: Real,
     step: u64,
     time: Real,
+    /// Time and step at the last change of `dt`, so `time = time_base + (step - step_base) dt`
+    /// is exact to one rounding instead of accumulating.
+    time_base: Real,
+    step_base: u64,
     particles: Option<ParticleSystem>,
+    cloth: Option<SpringSystem>,
 }
 
 impl World {
@@ -73,24 +79,50 @@ impl World {
                     octree: p.octree,
                     ..ParticleConfig::default()
                 };
-                let sys = ParticleSystem::new(config, &p.spheres, &statics).map_err(|e| {
-                    RunError::Scene(crate::error::SceneError::Invalid {
-                        path: scene.path.clone(),
-                        line: 1,
-                        col: 1,
-                        field: "particles".into(),
-                        message: e.to_string(),
-                    })
-                })?;
+                let sys = ParticleSystem::new(config, &p.spheres, &statics)
+                    .map_err(|e| rejected(scene, "particles", &e))?;
                 Some(sys)
             }
             None => None,
         };
+        let cloth = match &scene.cloth {
+            Some(c) => {
+                let mut b = c.builder.clone();
+                b.config.gravity = scene.gravity;
+                for &(normal, offset) in &scene.obstacles.planes {
+                    b.obstacles.push(Obstacle::Plane {
+                        normal,
+                        offset,
+                        friction: c.friction,
+                    });
+                }
+                for &(aabb, kind) in &scene.obstacles.boxes {
+                    if kind == BoxKind::Solid {
+                        b.obstacles.push(Obstacle::Cuboid(Cuboid::new(
+                            aabb.centre(),
+                            aabb.half_extents(),
+                            c.friction,
+                        )));
+                    }
+                }
+                for &sphere in &scene.obstacles.spheres {
+                    b.obstacles.push(Obstacle::Sphere {
+                        sphere,
+                        friction: c.friction,
+                    });
+                }
+                Some(b.build().map_err(|e| rejected(scene, "cloth", &e))?)
+            }
+            None => None,
+        };
         Ok(Self {
+            cloth,
             obstacles: scene.obstacles.clone(),
             dt: scene.dt,
             step: 0,
             time: 0.0,
+            time_base: 0.0,
+            step_base: 0,
             particles,
         })
     }
@@ -102,10 +134,21 @@ impl World {
     /// is then not to be trusted, but every frame written before is.
     pub fn step(&mut self) -> Result<StepReport, RunError> {
         let mut report = StepReport::default();
+        let (step, time) = (self.step + 1, self.time);
+        let diverged = |subsystem, reason| RunError::Diverged {
+            step,
+            time,
+            subsystem,
+            reason,
+        };
         if let Some(p) = &mut self.particles {
-            let s = p
-                .step(self.dt)
-                .map_err(|e| diverged(self.step + 1, self.time, "particles", &e))?;
+            let s = p.step(self.dt).map_err(|e| match e {
+                ParticleError::Diverged { quantity, body, .. } => diverged(
+                    "particles",
+                    format!("{quantity} of sphere {body} is not finite"),
+                ),
+                other => diverged("particles", other.to_string()),
+            })?;
             report.contacts += s.contacts;
             report.impacts += s.impacts;
             report.candidate_pairs += s.candidate_pairs;
@@ -113,8 +156,20 @@ impl World {
             report.max_penetration_ratio =
                 report.max_penetration_ratio.max(s.max_penetration_ratio);
         }
+        if let Some(c) = &mut self.cloth {
+            let s = c.step(self.dt).map_err(|e| match e {
+                SpringError::Diverged {
+                    quantity,
+                    value,
+                    reason,
+                    ..
+                } => diverged("cloth", format!("{quantity} = {value} ({reason})")),
+                other => diverged("cloth", other.to_string()),
+            })?;
+            report.contacts += s.contacts as usize;
+        }
         self.step += 1;
-        self.time += self.dt;
+        self.time = self.time_base + (self.step - self.step_base) as Real * self.dt;
         Ok(report)
     }
 
@@ -140,6 +195,7 @@ impl World {
     #[must_use]
     pub fn body_count(&self) -> usize {
         self.particles.as_ref().map_or(0, ParticleSystem::len)
+            + self.cloth.as_ref().map_or(0, |c| c.positions().len())
     }
 
     /// Calls `f(id, position, velocity, radius)` for every body, in id order: the one frame view
@@ -151,11 +207,23 @@ impl World {
                 f(i, x[i], v[i], r[i]);
             }
         }
+        let offset = self.particles.as_ref().map_or(0, ParticleSystem::len);
+        if let Some(c) = &self.cloth {
+            for (i, (x, v)) in c.positions().iter().zip(c.velocities()).enumerate() {
+                f(offset + i, *x, *v, 0.0);
+            }
+        }
     }
 
     /// Calls `f` for every triangle mesh (cloth) of the frame view.
-    pub fn for_each_mesh(&self, f: impl FnMut(MeshView<'_>)) {
-        let _ = f;
+    pub fn for_each_mesh(&self, mut f: impl FnMut(MeshView<'_>)) {
+        if let Some(c) = &self.cloth {
+            f(MeshView {
+                subsystem: "cloth",
+                positions: c.positions(),
+                triangles: c.triangles(),
+            });
+        }
     }
 
     /// Calls `f` for every polyline (rope) of the frame view.
@@ -179,6 +247,8 @@ impl World {
                 "dt must be finite and > 0 (got {dt})"
             )));
         }
+        self.time_base = self.time;
+        self.step_base = self.step;
         self.dt = dt;
         Ok(())
     }
@@ -189,14 +259,22 @@ impl World {
         self.particles
             .as_ref()
             .map_or(0.0, ParticleSystem::kinetic_energy)
+            + self
+                .cloth
+                .as_ref()
+                .map_or(0.0, SpringSystem::kinetic_energy)
     }
 
-    /// Gravitational potential energy over all systems, J (zero at the origin).
+    /// Potential energy over all systems (gravity, zero at the origin, plus spring energy), J.
     #[must_use]
     pub fn potential_energy(&self) -> Real {
         self.particles
             .as_ref()
             .map_or(0.0, ParticleSystem::potential_energy)
+            + self
+                .cloth
+                .as_ref()
+                .map_or(0.0, SpringSystem::potential_energy)
     }
 
     /// The particle system, when the scene has one.
@@ -204,13 +282,20 @@ impl World {
     pub fn particles(&self) -> Option<&ParticleSystem> {
         self.particles.as_ref()
     }
+
+    /// The cloth system, when the scene has one.
+    #[must_use]
+    pub fn cloth(&self) -> Option<&SpringSystem> {
+        self.cloth.as_ref()
+    }
 }
 
-fn diverged(step: u64, time: Real, subsystem: &'static str, e: &ParticleError) -> RunError {
-    RunError::Diverged {
-        step,
-        time,
-        subsystem,
-        reason: e.to_string(),
-    }
+fn rejected(scene: &Scene, field: &str, e: &dyn std::fmt::Display) -> RunError {
+    RunError::Scene(crate::error::SceneError::Invalid {
+        path: scene.path.clone(),
+        line: 1,
+        col: 1,
+        field: field.into(),
+        message: e.to_string(),
+    })
 }

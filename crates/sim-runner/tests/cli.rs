@@ -181,6 +181,30 @@ fn divergence_exits_3_names_step_and_keeps_finite_frames() {
 }
 
 #[test]
+fn cloth_divergence_exits_3_naming_cloth_and_the_quantity() {
+    // Explicit Euler at 50 x the report's stiffness: linearly unstable, it blows up in seconds.
+    let text = "[world]\ndt = 0.0166\nsteps = 3615\ngravity = [0.0, -0.00981, 0.0]\n[cloth]\nstiffness_factor = 50.0\nintegrator = \"explicit_euler\"\npins = \"two_corners\"\n";
+    let scene = write("cloth_x50.toml", text.as_bytes());
+    let csv = scratch("cloth_x50.csv");
+    let out = vsim()
+        .arg("run")
+        .arg(&scene)
+        .args(["--every", "100", "--out"])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{stderr}");
+    assert!(stderr.contains("in cloth: strain ="), "{stderr}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(
+        text.lines().count() > 441,
+        "frames before the blow-up are kept"
+    );
+    assert!(!text.contains("NaN") && !text.contains("inf"));
+}
+
+#[test]
 fn shipped_scenes_validate() {
     for entry in std::fs::read_dir(repo("scenes")).unwrap() {
         let path = entry.unwrap().path();

@@ -1,4 +1,5 @@
 //! Rope and solver speed: one rope step (direct vs Gauss–Seidel to tolerance), one Gauss–Seidel
+#![allow(clippy::needless_range_loop, missing_docs)]
 //! sweep per row, one direct chain solve per link, and the heavy-end remedies' cost per step.
 //!
 //! `CARGO_TARGET_DIR=/work/target-spook cargo bench -p vsim-spook-solver --bench rope`
@@ -18,9 +19,19 @@ const H: Real = 1.0 / 60.0;
 fn swinging(n: usize, solver: SolverKind) -> Rope {
     let len = 0.1 * (n - 1) as Real;
     let th = (10.0 as Real).to_radians();
-    let mut d = RopeDesc::straight(n, Vec3::ZERO, Vec3::new(len * th.sin(), -len * th.cos(), 0.0), 0.5);
+    let mut d = RopeDesc::straight(
+        n,
+        Vec3::ZERO,
+        Vec3::new(len * th.sin(), -len * th.cos(), 0.0),
+        0.5,
+    );
     d.solver = solver;
-    d.gauss_seidel = GsSettings { max_iterations: 1_000_000, tolerance: 1e-6, order: SweepOrder::Forward, warm_start: true };
+    d.gauss_seidel = GsSettings {
+        max_iterations: 1_000_000,
+        tolerance: 1e-6,
+        order: SweepOrder::Forward,
+        warm_start: true,
+    };
     d.method.geometric_stiffness = 1.0;
     let mut r = d.build().expect("scene");
     for _ in 0..20 {
@@ -33,11 +44,18 @@ fn rope_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("rope_step");
     g.sample_size(10);
     for n in [10usize, 100, 1000] {
-        for (kind, name) in [(SolverKind::Direct, "direct"), (SolverKind::GaussSeidel, "gs_tol_1e-6")] {
+        for (kind, name) in [
+            (SolverKind::Direct, "direct"),
+            (SolverKind::GaussSeidel, "gs_tol_1e-6"),
+        ] {
             let rope = swinging(n, kind);
             g.throughput(Throughput::Elements(n as u64));
             g.bench_function(format!("{name}/{n}"), |b| {
-                b.iter_batched_ref(|| rope.clone(), |r| black_box(r.step(H).expect("step")), BatchSize::SmallInput)
+                b.iter_batched_ref(
+                    || rope.clone(),
+                    |r| black_box(r.step(H).expect("step")),
+                    BatchSize::SmallInput,
+                )
             });
         }
     }
@@ -50,7 +68,10 @@ fn chain_rows(n: usize) -> (Vec<Row>, Vec<Real>, Vec<Vec3>) {
     let rows = (0..n)
         .map(|k| {
             let u = Vec3::new((k as Real * 0.1).sin(), 1.0, 0.0).normalize();
-            let mut r = Row::new(Block::linear(k as u32, u), Some(Block::linear(k as u32 + 1, -u)));
+            let mut r = Row::new(
+                Block::linear(k as u32, u),
+                Some(Block::linear(k as u32 + 1, -u)),
+            );
             r.q = 0.01;
             r
         })
@@ -63,13 +84,25 @@ fn direct_chain_solve(c: &mut Criterion) {
     let mut g = c.benchmark_group("direct_chain_solve");
     for n in [10usize, 1000, 10_000, 100_000] {
         let (mut rows, im, v0) = chain_rows(n);
-        let mut s = Solver::new(&rows, &im, SolverKind::Direct, GsSettings::default()).expect("solver");
+        let mut s =
+            Solver::new(&rows, &im, SolverKind::Direct, GsSettings::default()).expect("solver");
         let mut v = v0.clone();
         g.throughput(Throughput::Elements(n as u64));
         g.bench_function(format!("{n}"), |b| {
             b.iter(|| {
                 v.copy_from_slice(&v0);
-                black_box(s.solve(&mut rows, &mut Bodies { inv_mass: &im, inv_inertia: &[], v: &mut v, w: &mut [] }).expect("solve"))
+                black_box(
+                    s.solve(
+                        &mut rows,
+                        &mut Bodies {
+                            inv_mass: &im,
+                            inv_inertia: &[],
+                            v: &mut v,
+                            w: &mut [],
+                        },
+                    )
+                    .expect("solve"),
+                )
             })
         });
     }
@@ -80,14 +113,30 @@ fn gs_sweep(c: &mut Criterion) {
     let mut g = c.benchmark_group("gs_sweep");
     for n in [10usize, 1000, 100_000] {
         let (mut rows, im, v0) = chain_rows(n);
-        let gs = GsSettings { max_iterations: 1, tolerance: 0.0, order: SweepOrder::Forward, warm_start: false };
+        let gs = GsSettings {
+            max_iterations: 1,
+            tolerance: 0.0,
+            order: SweepOrder::Forward,
+            warm_start: false,
+        };
         let mut s = Solver::new(&rows, &im, SolverKind::GaussSeidel, gs).expect("solver");
         let mut v = v0.clone();
         g.throughput(Throughput::Elements(n as u64));
         g.bench_function(format!("{n}"), |b| {
             b.iter(|| {
                 v.copy_from_slice(&v0);
-                black_box(s.solve(&mut rows, &mut Bodies { inv_mass: &im, inv_inertia: &[], v: &mut v, w: &mut [] }).expect("solve"))
+                black_box(
+                    s.solve(
+                        &mut rows,
+                        &mut Bodies {
+                            inv_mass: &im,
+                            inv_inertia: &[],
+                            v: &mut v,
+                            w: &mut [],
+                        },
+                    )
+                    .expect("solve"),
+                )
             })
         });
     }
@@ -96,14 +145,38 @@ fn gs_sweep(c: &mut Criterion) {
 
 fn heavy_end_methods(c: &mut Criterion) {
     let mut g = c.benchmark_group("heavy_end_step");
-    let base = RopeMethod { newton_tolerance: 1e-9, ..RopeMethod::default() };
-    let gs = RopeMethod { geometric_stiffness: 1.0, ..base };
+    let base = RopeMethod {
+        newton_tolerance: 1e-9,
+        ..RopeMethod::default()
+    };
+    let gs = RopeMethod {
+        geometric_stiffness: 1.0,
+        ..base
+    };
     for (name, m) in [
         ("plain", base),
         ("geometric_stiffness", gs),
-        ("gs+projection1", RopeMethod { projection_iterations: 1, ..gs }),
-        ("gs+projection3", RopeMethod { projection_iterations: 3, ..gs }),
-        ("substeps10", RopeMethod { substeps: 10, ..base }),
+        (
+            "gs+projection1",
+            RopeMethod {
+                projection_iterations: 1,
+                ..gs
+            },
+        ),
+        (
+            "gs+projection3",
+            RopeMethod {
+                projection_iterations: 3,
+                ..gs
+            },
+        ),
+        (
+            "substeps10",
+            RopeMethod {
+                substeps: 10,
+                ..base
+            },
+        ),
     ] {
         let mut d = heavy_end_rope(20, 1000.0);
         d.method = m;
@@ -111,10 +184,22 @@ fn heavy_end_methods(c: &mut Criterion) {
         for _ in 0..30 {
             r.step(H).expect("warm-up");
         }
-        g.bench_function(name, |b| b.iter_batched_ref(|| r.clone(), |r| black_box(r.step(H).expect("step")), BatchSize::SmallInput));
+        g.bench_function(name, |b| {
+            b.iter_batched_ref(
+                || r.clone(),
+                |r| black_box(r.step(H).expect("step")),
+                BatchSize::SmallInput,
+            )
+        });
     }
     g.finish();
 }
 
-criterion_group!(benches, rope_step, direct_chain_solve, gs_sweep, heavy_end_methods);
+criterion_group!(
+    benches,
+    rope_step,
+    direct_chain_solve,
+    gs_sweep,
+    heavy_end_methods
+);
 criterion_main!(benches);

@@ -74,9 +74,8 @@ pub(crate) fn analyse(rows: &[Row], inv_mass: &[Real], dyn_mask: &[bool]) -> Ana
             fill[b] += 1;
         }
     }
-    let eliminable = |k: usize, deg: &[u32]| {
-        n_dyn[k] < 2 || (0..2).any(|s| deg[dyn_bodies[k][s] as usize] == 1)
-    };
+    let eliminable =
+        |k: usize, deg: &[u32]| n_dyn[k] < 2 || (0..2).any(|s| deg[dyn_bodies[k][s] as usize] == 1);
     let mut done = vec![false; n];
     let mut order = Vec::with_capacity(n);
     let mut queue = std::collections::VecDeque::new();

@@ -1,5 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![forbid(unsafe_code)]
+// Index loops over parallel SoA arrays read closer to the math than zipped iterators.
+#![allow(clippy::needless_range_loop)]
 
 mod dense;
 mod error;
@@ -17,6 +19,6 @@ pub use gauss_seidel::{GsSettings, SweepOrder, projected_residual, residual};
 pub use graph::GraphShape;
 pub use params::SpookParams;
 
+pub use rope::{Rope, RopeDesc, RopeMethod, StepStats};
 pub use row::{Block, Bodies, Row};
 pub use solver::{SolveStats, Solver, SolverKind, StopReason};
-pub use rope::{Rope, RopeDesc, RopeMethod, StepStats};

@@ -113,7 +113,7 @@ impl Solver {
                 detail: format!("body {i}: {}", inv_mass[i]),
             });
         }
-        if !(gs.tolerance >= 0.0) {
+        if gs.tolerance.is_nan() || gs.tolerance < 0.0 {
             return Err(SpookError::Invalid {
                 what: "Gauss-Seidel tolerance",
                 detail: format!("{} (must be >= 0)", gs.tolerance),

@@ -48,7 +48,11 @@ pub(crate) struct TreeLdl {
 
 #[inline]
 fn slot(row: &Row, s: u8) -> &Block {
-    if s == 0 { &row.a } else { row.b.as_ref().unwrap_or(&row.a) }
+    if s == 0 {
+        &row.a
+    } else {
+        row.b.as_ref().unwrap_or(&row.a)
+    }
 }
 
 impl TreeLdl {
@@ -220,4 +224,3 @@ impl TreeLdl {
         }
     }
 }
-

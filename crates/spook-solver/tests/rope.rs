@@ -1,8 +1,11 @@
 //! Ropes against closed forms, the report's claims and each other.
+#![allow(clippy::needless_range_loop, clippy::type_complexity, missing_docs)]
 
 use vsim_math::{Real, Vec3};
 use vsim_spook_solver::rope::scenes::{heavy_end_rope, hold_test, report_rope};
-use vsim_spook_solver::{GraphShape, GsSettings, RopeDesc, RopeMethod, SolverKind, SpookError, SweepOrder};
+use vsim_spook_solver::{
+    GraphShape, GsSettings, RopeDesc, RopeMethod, SolverKind, SpookError, SweepOrder,
+};
 
 /// K(k) by the arithmetic-geometric mean.
 fn elliptic_k(k: Real) -> Real {
@@ -17,9 +20,14 @@ fn elliptic_k(k: Real) -> Real {
 
 fn period_ratio(theta0: Real, h: Real, periods: usize) -> Real {
     let (l, g) = (1.0, 9.81);
-    let mut r = RopeDesc::straight(2, Vec3::ZERO, Vec3::new(l * theta0.sin(), -l * theta0.cos(), 0.0), 1.0)
-        .build()
-        .unwrap();
+    let mut r = RopeDesc::straight(
+        2,
+        Vec3::ZERO,
+        Vec3::new(l * theta0.sin(), -l * theta0.cos(), 0.0),
+        1.0,
+    )
+    .build()
+    .unwrap();
     assert_eq!(r.shape(), GraphShape::Chain);
     let (mut prev, mut t, mut c) = (r.positions()[1].x, 0.0, Vec::new());
     while c.len() <= periods {
@@ -42,7 +50,10 @@ fn pendulum_period_matches_the_elliptic_integral() {
     // The period error is second order in h (measured 5.4e-4 at 1/60, 8e-6 at 1/600). At
     // h = 1/600 the O(h^2) scaling of the 1/60 error gives ~5e-6; allow 5e-5.
     let r600 = period_ratio(th, 1.0 / 600.0, 5);
-    assert!((r600 / exact - 1.0).abs() < 5e-5, "h=1/600: {r600} vs {exact}");
+    assert!(
+        (r600 / exact - 1.0).abs() < 5e-5,
+        "h=1/600: {r600} vs {exact}"
+    );
     let r60 = period_ratio(th, 1.0 / 60.0, 5);
     assert!((r60 / exact - 1.0).abs() < 5e-3, "h=1/60: {r60} vs {exact}");
     // and the error shrinks by more than 10x for a 10x smaller step (better than first order)
@@ -53,11 +64,19 @@ fn pendulum_period_matches_the_elliptic_integral() {
 /// solver): constant horizontal tension H, vertical tension stepping by m g per node.
 fn discrete_catenary(links: usize, l: Real, span: Real, m: Real, g: Real) -> Vec<Vec3> {
     let vert = |k: usize| m * g * (k as Real - (links as Real - 1.0) / 2.0);
-    let span_of = |hz: Real| (0..links).map(|k| l * hz / (hz * hz + vert(k) * vert(k)).sqrt()).sum::<Real>();
+    let span_of = |hz: Real| {
+        (0..links)
+            .map(|k| l * hz / (hz * hz + vert(k) * vert(k)).sqrt())
+            .sum::<Real>()
+    };
     let (mut lo, mut hi): (Real, Real) = (1e-9, 1e9);
     for _ in 0..200 {
         let mid = (lo * hi).sqrt();
-        if span_of(mid) < span { lo = mid } else { hi = mid }
+        if span_of(mid) < span {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     let hz = 0.5 * (lo + hi);
     let mut p = vec![Vec3::ZERO];
@@ -78,18 +97,33 @@ fn chain_pinned_at_both_ends_settles_onto_the_discrete_catenary() {
     let sa = (1.0 - ca * ca).sqrt();
     let mut desc = RopeDesc::straight(links + 1, Vec3::ZERO, Vec3::X, m);
     desc.positions = (0..=links)
-        .map(|i| Vec3::new(i as Real * l * ca, -(i.min(links - i) as Real) * l * sa, 0.0))
+        .map(|i| {
+            Vec3::new(
+                i as Real * l * ca,
+                -(i.min(links - i) as Real) * l * sa,
+                0.0,
+            )
+        })
         .collect();
     desc.pinned = vec![0, links];
     desc.damping = 2.0;
     for solver in [SolverKind::Direct, SolverKind::GaussSeidel] {
         desc.solver = solver;
-        desc.gauss_seidel = GsSettings { max_iterations: 5000, tolerance: 1e-12, ..GsSettings::default() };
+        desc.gauss_seidel = GsSettings {
+            max_iterations: 5000,
+            tolerance: 1e-12,
+            ..GsSettings::default()
+        };
         let mut rope = desc.build().unwrap();
         for _ in 0..1500 {
             rope.step(1.0 / 60.0).unwrap();
         }
-        let err = rope.positions().iter().zip(&reference).map(|(a, b)| (*a - *b).length()).fold(0.0, Real::max);
+        let err = rope
+            .positions()
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, Real::max);
         assert!(err < 1e-4 * span, "{solver:?}: max deviation {err:.3e}");
         // Tension: the horizontal component is the same in every link.
         let t: Vec<Vec3> = rope
@@ -98,11 +132,17 @@ fn chain_pinned_at_both_ends_settles_onto_the_discrete_catenary() {
             .map(|(lam, w)| (w[1] - w[0]).normalize() * lam)
             .collect();
         let hx = t[0].x;
-        assert!(t.iter().all(|v| (v.x - hx).abs() < 1e-6 * hx.abs()), "constant horizontal tension");
+        assert!(
+            t.iter().all(|v| (v.x - hx).abs() < 1e-6 * hx.abs()),
+            "constant horizontal tension"
+        );
         // Vertical tension steps by one link weight m g h (impulses over one step).
         for k in 1..links {
             let dv = (t[k].y - t[k - 1].y).abs();
-            assert!((dv - m * g / 60.0).abs() < 1e-6 * m * g / 60.0, "link {k}: step {dv}");
+            assert!(
+                (dv - m * g / 60.0).abs() < 1e-6 * m * g / 60.0,
+                "link {k}: step {dv}"
+            );
         }
     }
 }
@@ -116,7 +156,10 @@ fn report_claims_hold_at_d_075() {
         assert!(equal.holds(), "{order:?} equal 10: {equal:?}");
         assert!(equal.max_violation < 1e-3);
         let shaky = run(30.0, 10, order);
-        assert!(!shaky.holds() && shaky.max_violation > 0.1, "{order:?} 30x 10: {shaky:?}");
+        assert!(
+            !shaky.holds() && shaky.max_violation > 0.1,
+            "{order:?} 30x 10: {shaky:?}"
+        );
         let held = run(30.0, 65, order);
         assert!(held.holds(), "{order:?} 30x 65: {held:?}");
     }
@@ -128,27 +171,48 @@ fn direct_and_converged_gauss_seidel_give_the_same_motion() {
     desc.method.geometric_stiffness = 0.0;
     let mut a = desc.build().unwrap();
     desc.solver = SolverKind::GaussSeidel;
-    desc.gauss_seidel = GsSettings { max_iterations: 100_000, tolerance: 1e-13, order: SweepOrder::Symmetric, warm_start: true };
+    desc.gauss_seidel = GsSettings {
+        max_iterations: 100_000,
+        tolerance: 1e-13,
+        order: SweepOrder::Symmetric,
+        warm_start: true,
+    };
     let mut b = desc.build().unwrap();
-    assert_eq!((a.solver_kind(), b.solver_kind()), (SolverKind::Direct, SolverKind::GaussSeidel));
+    assert_eq!(
+        (a.solver_kind(), b.solver_kind()),
+        (SolverKind::Direct, SolverKind::GaussSeidel)
+    );
     for _ in 0..30 {
         a.step(1.0 / 60.0).unwrap();
         b.step(1.0 / 60.0).unwrap();
     }
-    let diff = a.positions().iter().zip(b.positions()).map(|(p, q)| (*p - *q).length()).fold(0.0, Real::max);
+    let diff = a
+        .positions()
+        .iter()
+        .zip(b.positions())
+        .map(|(p, q)| (*p - *q).length())
+        .fold(0.0, Real::max);
     assert!(diff < 1e-9, "{diff:.3e}");
 }
 
 #[test]
 fn stepping_is_deterministic() {
     let mut desc = heavy_end_rope(20, 1000.0);
-    desc.method = RopeMethod { geometric_stiffness: 1.0, projection_iterations: 2, ..RopeMethod::default() };
+    desc.method = RopeMethod {
+        geometric_stiffness: 1.0,
+        projection_iterations: 2,
+        ..RopeMethod::default()
+    };
     let run = || {
         let mut r = desc.build().unwrap();
         for _ in 0..200 {
             r.step(1.0 / 60.0).unwrap();
         }
-        r.positions().iter().flat_map(|p| p.to_array()).map(Real::to_bits).collect::<Vec<u64>>()
+        r.positions()
+            .iter()
+            .flat_map(|p| p.to_array())
+            .map(Real::to_bits)
+            .collect::<Vec<u64>>()
     };
     assert_eq!(run(), run());
 }
@@ -156,9 +220,15 @@ fn stepping_is_deterministic() {
 #[test]
 fn heavy_end_plain_spook_diverges_with_an_error_naming_the_step() {
     let mut r = heavy_end_rope(20, 1000.0).build().unwrap();
-    let err = (0..1000).find_map(|_| r.step(1.0 / 60.0).err()).expect("plain SPOOK diverges");
+    let err = (0..1000)
+        .find_map(|_| r.step(1.0 / 60.0).err())
+        .expect("plain SPOOK diverges");
     match err {
-        SpookError::Diverged { step, quantity, value } => {
+        SpookError::Diverged {
+            step,
+            quantity,
+            value,
+        } => {
             assert!(step < 200, "step {step}");
             assert!(!quantity.is_empty() && (value > 10.0 || !value.is_finite()));
         }
@@ -169,13 +239,20 @@ fn heavy_end_plain_spook_diverges_with_an_error_naming_the_step() {
 #[test]
 fn geometric_stiffness_with_projection_meets_the_heavy_end_targets() {
     let mut desc = heavy_end_rope(20, 1000.0);
-    desc.method = RopeMethod { geometric_stiffness: 1.0, projection_iterations: 3, newton_tolerance: 1e-9, ..RopeMethod::default() };
+    desc.method = RopeMethod {
+        geometric_stiffness: 1.0,
+        projection_iterations: 3,
+        newton_tolerance: 1e-9,
+        ..RopeMethod::default()
+    };
     let mut r = desc.build().unwrap();
     for _ in 0..600 {
         let s = r.step(1.0 / 60.0).unwrap();
         assert!(s.max_rel_violation < 0.01);
     }
-    desc.positions = (0..20).map(|i| Vec3::new(0.0, -0.1 * i as Real, 0.0)).collect();
+    desc.positions = (0..20)
+        .map(|i| Vec3::new(0.0, -0.1 * i as Real, 0.0))
+        .collect();
     let mut rest = desc.build().unwrap();
     for _ in 0..300 {
         assert!(rest.step(1.0 / 60.0).unwrap().max_rel_violation < 1e-6);
@@ -189,7 +266,7 @@ fn energy_accessors_agree_with_definitions() {
     let r = desc.build().unwrap();
     assert_eq!(r.kinetic_energy(), 0.5 * 2.0 * 1.0 + 0.5 * 2.0 * 4.0);
     // pinned particle 0 excluded; y = -1, -2
-    assert!((r.potential_energy() - (2.0 * 9.81 * -1.0 + 2.0 * 9.81 * -2.0)).abs() < 1e-12);
+    assert!((r.potential_energy() - (-2.0 * 9.81 - 2.0 * 2.0 * 9.81)).abs() < 1e-12);
 }
 
 #[test]
@@ -198,7 +275,10 @@ fn bad_descriptions_are_errors_not_panics() {
     assert!(good.build().is_ok());
     let cases: Vec<(&str, Box<dyn Fn(&mut RopeDesc)>)> = vec![
         ("one particle", Box::new(|d| d.positions.truncate(1))),
-        ("masses", Box::new(|d| d.masses.pop().map(|_| ()).unwrap_or(()))),
+        (
+            "masses",
+            Box::new(|d| d.masses.pop().map(|_| ()).unwrap_or(())),
+        ),
         ("zero mass", Box::new(|d| d.masses[2] = 0.0)),
         ("nan position", Box::new(|d| d.positions[1].x = Real::NAN)),
         ("pin", Box::new(|d| d.pinned = vec![9])),
@@ -211,7 +291,10 @@ fn bad_descriptions_are_errors_not_panics() {
     for (name, f) in cases {
         let mut d = good.clone();
         f(&mut d);
-        assert!(matches!(d.build(), Err(SpookError::Invalid { .. })), "{name}");
+        assert!(
+            matches!(d.build(), Err(SpookError::Invalid { .. })),
+            "{name}"
+        );
     }
     let mut r = good.build().unwrap();
     assert!(r.step(0.0).is_err() && r.step(Real::NAN).is_err());

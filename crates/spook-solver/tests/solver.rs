@@ -1,4 +1,5 @@
 //! The solvers against each other and against brute force.
+#![allow(clippy::needless_range_loop, clippy::type_complexity, missing_docs)]
 
 use vsim_math::{Mat3, Real, SplitMix64, Vec3};
 use vsim_spook_solver::{
@@ -17,7 +18,13 @@ fn unit(rng: &mut SplitMix64) -> Vec3 {
 }
 
 /// Dense reference: lambda = D^-1 (q - G v*), with v* the unconstrained velocity.
-fn dense_lambda(rows: &[Row], inv_mass: &[Real], inv_inertia: &[Mat3], v: &[Vec3], w: &[Vec3]) -> Vec<Real> {
+fn dense_lambda(
+    rows: &[Row],
+    inv_mass: &[Real],
+    inv_inertia: &[Mat3],
+    v: &[Vec3],
+    w: &[Vec3],
+) -> Vec<Real> {
     let n = rows.len();
     let d = schur_matrix(rows, inv_mass, inv_inertia);
     let f = DenseLdl::factor(&d, n).expect("SPD");
@@ -43,7 +50,11 @@ fn dense_lambda(rows: &[Row], inv_mass: &[Real], inv_inertia: &[Mat3], v: &[Vec3
 
 fn max_rel(a: &[Real], b: &[Real]) -> Real {
     let scale = b.iter().fold(0.0 as Real, |m, x| m.max(x.abs()));
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, Real::max) / scale
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, Real::max)
+        / scale
 }
 
 #[test]
@@ -74,8 +85,14 @@ fn random_system(
     } else {
         Vec::new()
     };
-    let v: Vec<Vec3> = (0..bodies).map(|_| rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))).collect();
-    let w: Vec<Vec3> = if angular { v.iter().map(|x| Vec3::new(x.z, x.y, x.x)).collect() } else { Vec::new() };
+    let v: Vec<Vec3> = (0..bodies)
+        .map(|_| rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0)))
+        .collect();
+    let w: Vec<Vec3> = if angular {
+        v.iter().map(|x| Vec3::new(x.z, x.y, x.x)).collect()
+    } else {
+        Vec::new()
+    };
     let mut out = Vec::new();
     for _ in 0..rows {
         let i = rng.below(bodies as u64) as u32;
@@ -108,15 +125,36 @@ fn gauss_seidel_converges_to_the_dense_solve_on_random_spd_systems() {
         let nr = 1 + rng.below(12) as usize;
         let (rows0, im, ii, v0, w0) = random_system(&mut rng, nb, nr, angular);
         let reference = dense_lambda(&rows0, &im, &ii, &v0, &w0);
-        for order in [SweepOrder::Forward, SweepOrder::Backward, SweepOrder::Symmetric] {
+        for order in [
+            SweepOrder::Forward,
+            SweepOrder::Backward,
+            SweepOrder::Symmetric,
+        ] {
             let mut rows = rows0.clone();
-            let gs = GsSettings { max_iterations: 200_000, tolerance: 1e-13, order, warm_start: false };
+            let gs = GsSettings {
+                max_iterations: 200_000,
+                tolerance: 1e-13,
+                order,
+                warm_start: false,
+            };
             let mut s = Solver::new(&rows, &im, SolverKind::GaussSeidel, gs).unwrap();
             let (mut v, mut w) = (v0.clone(), w0.clone());
             let st = s
-                .solve(&mut rows, &mut Bodies { inv_mass: &im, inv_inertia: &ii, v: &mut v, w: &mut w })
+                .solve(
+                    &mut rows,
+                    &mut Bodies {
+                        inv_mass: &im,
+                        inv_inertia: &ii,
+                        v: &mut v,
+                        w: &mut w,
+                    },
+                )
                 .unwrap();
-            assert_eq!(st.stop, StopReason::Converged, "case {case} {order:?}: {st:?}");
+            assert_eq!(
+                st.stop,
+                StopReason::Converged,
+                "case {case} {order:?}: {st:?}"
+            );
             let lam: Vec<Real> = rows.iter().map(|r| r.lambda).collect();
             let e = max_rel(&lam, &reference);
             assert!(e < 1e-8, "case {case} {order:?}: rel error {e:.3e}");
@@ -126,11 +164,22 @@ fn gauss_seidel_converges_to_the_dense_solve_on_random_spd_systems() {
         let mut s = Solver::new(&rows, &im, SolverKind::Direct, GsSettings::default()).unwrap();
         let (mut v, mut w) = (v0.clone(), w0.clone());
         let st = s
-            .solve(&mut rows, &mut Bodies { inv_mass: &im, inv_inertia: &ii, v: &mut v, w: &mut w })
+            .solve(
+                &mut rows,
+                &mut Bodies {
+                    inv_mass: &im,
+                    inv_inertia: &ii,
+                    v: &mut v,
+                    w: &mut w,
+                },
+            )
             .unwrap();
         assert_eq!(st.stop, StopReason::Direct);
         let lam: Vec<Real> = rows.iter().map(|r| r.lambda).collect();
-        assert!(max_rel(&lam, &reference) < 1e-11, "case {case}: direct vs dense");
+        assert!(
+            max_rel(&lam, &reference) < 1e-11,
+            "case {case}: direct vs dense"
+        );
         assert!(st.residual < 1e-11, "case {case}: residual {}", st.residual);
     }
 }
@@ -144,16 +193,48 @@ fn warm_start_from_the_solution_converges_in_one_sweep() {
     for (r, l) in rows.iter_mut().zip(&reference) {
         r.lambda = *l;
     }
-    let gs = GsSettings { max_iterations: 100, tolerance: 1e-12, order: SweepOrder::Forward, warm_start: true };
+    let gs = GsSettings {
+        max_iterations: 100,
+        tolerance: 1e-12,
+        order: SweepOrder::Forward,
+        warm_start: true,
+    };
     let mut s = Solver::new(&rows, &im, SolverKind::GaussSeidel, gs).unwrap();
     let mut v = v0.clone();
-    let st = s.solve(&mut rows, &mut Bodies { inv_mass: &im, inv_inertia: &[], v: &mut v, w: &mut [] }).unwrap();
-    assert_eq!((st.iterations, st.stop), (1, StopReason::Converged), "{st:?}");
+    let st = s
+        .solve(
+            &mut rows,
+            &mut Bodies {
+                inv_mass: &im,
+                inv_inertia: &[],
+                v: &mut v,
+                w: &mut [],
+            },
+        )
+        .unwrap();
+    assert_eq!(
+        (st.iterations, st.stop),
+        (1, StopReason::Converged),
+        "{st:?}"
+    );
     // and a cold start on the same problem needs more
     let mut rows = rows0.clone();
-    s.set_gs_settings(GsSettings { warm_start: false, ..gs });
+    s.set_gs_settings(GsSettings {
+        warm_start: false,
+        ..gs
+    });
     let mut v = v0.clone();
-    let cold = s.solve(&mut rows, &mut Bodies { inv_mass: &im, inv_inertia: &[], v: &mut v, w: &mut [] }).unwrap();
+    let cold = s
+        .solve(
+            &mut rows,
+            &mut Bodies {
+                inv_mass: &im,
+                inv_inertia: &[],
+                v: &mut v,
+                w: &mut [],
+            },
+        )
+        .unwrap();
     assert!(cold.iterations > 1, "{cold:?}");
 }
 
@@ -161,27 +242,64 @@ fn warm_start_from_the_solution_converges_in_one_sweep() {
 fn iteration_cap_is_reported() {
     let mut rng = SplitMix64::new(3);
     let (mut rows, im, _, mut v, _) = random_system(&mut rng, 5, 10, false);
-    let gs = GsSettings { max_iterations: 2, tolerance: 1e-14, order: SweepOrder::Forward, warm_start: false };
+    let gs = GsSettings {
+        max_iterations: 2,
+        tolerance: 1e-14,
+        order: SweepOrder::Forward,
+        warm_start: false,
+    };
     let mut s = Solver::new(&rows, &im, SolverKind::GaussSeidel, gs).unwrap();
-    let st = s.solve(&mut rows, &mut Bodies { inv_mass: &im, inv_inertia: &[], v: &mut v, w: &mut [] }).unwrap();
+    let st = s
+        .solve(
+            &mut rows,
+            &mut Bodies {
+                inv_mass: &im,
+                inv_inertia: &[],
+                v: &mut v,
+                w: &mut [],
+            },
+        )
+        .unwrap();
     assert_eq!((st.iterations, st.stop), (2, StopReason::IterationCap));
     assert!(st.residual > 1e-14);
 }
 
 /// A chain (pinned at one or both ends) or a random tree over bodies with masses log-uniform in
 /// [1, 1e6]; rigid rows (Sigma = 0).
-fn tree_system(rng: &mut SplitMix64, n: usize, chain: bool, pin_both: bool) -> (Vec<Row>, Vec<Real>, Vec<Vec3>) {
-    let mut inv_mass: Vec<Real> = (0..n).map(|_| 1.0 / (10.0 as Real).powf(rng.uniform(0.0, 6.0))).collect();
+fn tree_system(
+    rng: &mut SplitMix64,
+    n: usize,
+    chain: bool,
+    pin_both: bool,
+) -> (Vec<Row>, Vec<Real>, Vec<Vec3>) {
+    let mut inv_mass: Vec<Real> = (0..n)
+        .map(|_| 1.0 / (10.0 as Real).powf(rng.uniform(0.0, 6.0)))
+        .collect();
     inv_mass[0] = 0.0;
     if pin_both {
         inv_mass[n - 1] = 0.0;
     }
-    let v: Vec<Vec3> = (0..n).map(|i| if inv_mass[i] > 0.0 { rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0)) } else { Vec3::ZERO }).collect();
+    let v: Vec<Vec3> = (0..n)
+        .map(|i| {
+            if inv_mass[i] > 0.0 {
+                rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))
+            } else {
+                Vec3::ZERO
+            }
+        })
+        .collect();
     let mut rows = Vec::new();
     for i in 1..n {
-        let parent = if chain { i - 1 } else { rng.below(i as u64) as usize };
+        let parent = if chain {
+            i - 1
+        } else {
+            rng.below(i as u64) as usize
+        };
         let u = unit(rng);
-        let mut r = Row::new(Block::linear(parent as u32, u), Some(Block::linear(i as u32, -u)));
+        let mut r = Row::new(
+            Block::linear(parent as u32, u),
+            Some(Block::linear(i as u32, -u)),
+        );
         r.q = rng.uniform(-1.0, 1.0);
         rows.push(r);
     }
@@ -200,33 +318,66 @@ fn chain_and_tree_solver_equals_dense_solve_at_wide_mass_ratios() {
         let mut rows = rows0.clone();
         let mut s = Solver::new(&rows, &im, SolverKind::Auto, GsSettings::default()).unwrap();
         assert_eq!(s.kind(), SolverKind::Direct);
-        assert_eq!(s.fill_in(), 0, "case {case}: a loop-free graph factors with no fill-in");
+        assert_eq!(
+            s.fill_in(),
+            0,
+            "case {case}: a loop-free graph factors with no fill-in"
+        );
         if chain {
             assert_eq!(s.shape(), GraphShape::Chain);
         } else {
             assert!(matches!(s.shape(), GraphShape::Tree | GraphShape::Chain));
         }
         let mut v = v0.clone();
-        let st = s.solve(&mut rows, &mut Bodies { inv_mass: &im, inv_inertia: &[], v: &mut v, w: &mut [] }).unwrap();
+        let st = s
+            .solve(
+                &mut rows,
+                &mut Bodies {
+                    inv_mass: &im,
+                    inv_inertia: &[],
+                    v: &mut v,
+                    w: &mut [],
+                },
+            )
+            .unwrap();
         let lam: Vec<Real> = rows.iter().map(|r| r.lambda).collect();
         let e = max_rel(&lam, &reference);
         // Condition number of D is up to ~1e6-1e8 here; both solves are backward stable.
-        assert!(e < 1e-8, "case {case} (n {n}, chain {chain}): rel diff {e:.3e}");
+        assert!(
+            e < 1e-8,
+            "case {case} (n {n}, chain {chain}): rel diff {e:.3e}"
+        );
         let vscale = v0.iter().fold(0.0 as Real, |m, x| m.max(x.length()));
-        assert!(st.residual < 1e-9 * vscale.max(1.0), "case {case}: residual {}", st.residual);
+        assert!(
+            st.residual < 1e-9 * vscale.max(1.0),
+            "case {case}: residual {}",
+            st.residual
+        );
     }
 }
 
 #[test]
 fn graph_shapes_are_detected() {
     let im = [1.0; 4];
-    let link = |i: u32, j: u32| Row::new(Block::linear(i, Vec3::X), Some(Block::linear(j, -Vec3::X)));
-    let s = |rows: &[Row], im: &[Real]| Solver::new(rows, im, SolverKind::Auto, GsSettings::default()).unwrap();
-    assert_eq!(s(&[link(0, 1), link(1, 2), link(2, 3)], &im).shape(), GraphShape::Chain);
+    let link =
+        |i: u32, j: u32| Row::new(Block::linear(i, Vec3::X), Some(Block::linear(j, -Vec3::X)));
+    let s = |rows: &[Row], im: &[Real]| {
+        Solver::new(rows, im, SolverKind::Auto, GsSettings::default()).unwrap()
+    };
+    assert_eq!(
+        s(&[link(0, 1), link(1, 2), link(2, 3)], &im).shape(),
+        GraphShape::Chain
+    );
     let star = s(&[link(0, 1), link(0, 2), link(0, 3)], &im);
-    assert_eq!((star.shape(), star.kind(), star.fill_in()), (GraphShape::Tree, SolverKind::Direct, 0));
+    assert_eq!(
+        (star.shape(), star.kind(), star.fill_in()),
+        (GraphShape::Tree, SolverKind::Direct, 0)
+    );
     let ring = s(&[link(0, 1), link(1, 2), link(2, 3), link(3, 0)], &im);
-    assert_eq!((ring.shape(), ring.kind()), (GraphShape::Loops, SolverKind::GaussSeidel));
+    assert_eq!(
+        (ring.shape(), ring.kind()),
+        (GraphShape::Loops, SolverKind::GaussSeidel)
+    );
     // A pinned body does not close a loop.
     let pinned = [0.0, 1.0, 1.0, 1.0];
     let tri = s(&[link(0, 1), link(1, 2), link(2, 0)], &pinned);
@@ -250,12 +401,20 @@ fn brute_force_mlcp(d: &[Real], b: &[Real], lo: &[Real], hi: &[Real]) -> Vec<Rea
             *s = (c % 3) as u8;
             c /= 3;
         }
-        if state.iter().enumerate().any(|(i, &s)| (s == 1 && lo[i].is_infinite()) || (s == 2 && hi[i].is_infinite())) {
+        if state
+            .iter()
+            .enumerate()
+            .any(|(i, &s)| (s == 1 && lo[i].is_infinite()) || (s == 2 && hi[i].is_infinite()))
+        {
             continue;
         }
         let mut lam = vec![0.0; n];
         for i in 0..n {
-            lam[i] = match state[i] { 1 => lo[i], 2 => hi[i], _ => 0.0 };
+            lam[i] = match state[i] {
+                1 => lo[i],
+                2 => hi[i],
+                _ => 0.0,
+            };
         }
         let free: Vec<usize> = (0..n).filter(|&i| state[i] == 0).collect();
         if !free.is_empty() {
@@ -318,23 +477,61 @@ fn projected_gauss_seidel_solves_bounded_problems_like_brute_force() {
         let d = schur_matrix(&rows, &im, &[]);
         let b: Vec<Real> = rows
             .iter()
-            .map(|r| r.q - r.a.linear.dot(v0[r.a.body as usize]) - r.b.map_or(0.0, |bb| bb.linear.dot(v0[bb.body as usize])))
+            .map(|r| {
+                r.q - r.a.linear.dot(v0[r.a.body as usize])
+                    - r.b.map_or(0.0, |bb| bb.linear.dot(v0[bb.body as usize]))
+            })
             .collect();
         let lo: Vec<Real> = rows.iter().map(|r| r.lo).collect();
         let hi: Vec<Real> = rows.iter().map(|r| r.hi).collect();
         let reference = brute_force_mlcp(&d, &b, &lo, &hi);
-        active_seen += reference.iter().zip(lo.iter().zip(&hi)).filter(|(l, (a, c))| *l == *a || *l == *c).count();
-        let gs = GsSettings { max_iterations: 100_000, tolerance: 1e-13, order: SweepOrder::Symmetric, warm_start: false };
+        active_seen += reference
+            .iter()
+            .zip(lo.iter().zip(&hi))
+            .filter(|(l, (a, c))| *l == *a || *l == *c)
+            .count();
+        let gs = GsSettings {
+            max_iterations: 100_000,
+            tolerance: 1e-13,
+            order: SweepOrder::Symmetric,
+            warm_start: false,
+        };
         let mut s = Solver::new(&rows, &im, SolverKind::GaussSeidel, gs).unwrap();
         let mut v = v0.clone();
-        let st = s.solve(&mut rows, &mut Bodies { inv_mass: &im, inv_inertia: &[], v: &mut v, w: &mut [] }).unwrap();
+        let st = s
+            .solve(
+                &mut rows,
+                &mut Bodies {
+                    inv_mass: &im,
+                    inv_inertia: &[],
+                    v: &mut v,
+                    w: &mut [],
+                },
+            )
+            .unwrap();
         assert_eq!(st.stop, StopReason::Converged, "case {case}");
         for (k, r) in rows.iter().enumerate() {
             assert!(r.lambda >= r.lo && r.lambda <= r.hi, "case {case}: bounds");
-            assert!((r.lambda - reference[k]).abs() < 1e-8 * (1.0 + reference[k].abs()), "case {case} row {k}: {} vs {}", r.lambda, reference[k]);
+            assert!(
+                (r.lambda - reference[k]).abs() < 1e-8 * (1.0 + reference[k].abs()),
+                "case {case} row {k}: {} vs {}",
+                r.lambda,
+                reference[k]
+            );
         }
-        let pr = projected_residual(&rows, &Bodies { inv_mass: &im, inv_inertia: &[], v: &mut v, w: &mut [] });
+        let pr = projected_residual(
+            &rows,
+            &Bodies {
+                inv_mass: &im,
+                inv_inertia: &[],
+                v: &mut v,
+                w: &mut [],
+            },
+        );
         assert!(pr < 1e-9, "case {case}: complementarity residual {pr:.3e}");
     }
-    assert!(active_seen > 50, "the cases exercise active bounds ({active_seen})");
+    assert!(
+        active_seen > 50,
+        "the cases exercise active bounds ({active_seen})"
+    );
 }

@@ -28,14 +28,38 @@ const ORDERS: [(SweepOrder, &str); 3] = [
 
 pub fn scenarios() -> Vec<Scenario> {
     vec![
-        Scenario { name: "rope/report_4_equal", run: report_4_equal },
-        Scenario { name: "rope/report_4_heavy30", run: report_4_heavy30 },
-        Scenario { name: "rope/iterations_vs_mass_ratio", run: iterations_vs_mass_ratio },
-        Scenario { name: "rope/iterations_vs_length", run: iterations_vs_length },
-        Scenario { name: "rope/convergence", run: convergence },
-        Scenario { name: "rope/pendulum_period", run: pendulum_period },
-        Scenario { name: "rope/catenary_50", run: catenary_50 },
-        Scenario { name: "rope/heavy_end_1000", run: heavy_end_1000 },
+        Scenario {
+            name: "rope/report_4_equal",
+            run: report_4_equal,
+        },
+        Scenario {
+            name: "rope/report_4_heavy30",
+            run: report_4_heavy30,
+        },
+        Scenario {
+            name: "rope/iterations_vs_mass_ratio",
+            run: iterations_vs_mass_ratio,
+        },
+        Scenario {
+            name: "rope/iterations_vs_length",
+            run: iterations_vs_length,
+        },
+        Scenario {
+            name: "rope/convergence",
+            run: convergence,
+        },
+        Scenario {
+            name: "rope/pendulum_period",
+            run: pendulum_period,
+        },
+        Scenario {
+            name: "rope/catenary_50",
+            run: catenary_50,
+        },
+        Scenario {
+            name: "rope/heavy_end_1000",
+            run: heavy_end_1000,
+        },
     ]
 }
 
@@ -55,10 +79,28 @@ fn min_hold_iterations(heavy: Real, d: Real, order: SweepOrder, cap: u32) -> Opt
 
 fn record_hold(rows: &mut Rows, label: &str, s: &HoldStats, expect: bool) {
     if expect {
-        rows.check(format!("{label} max rel violation"), s.max_violation, 0.01, 0.0, Check::AtMost);
-        rows.check(format!("{label} energy growth / KE0"), s.energy_growth, 0.1, 0.0, Check::AtMost);
+        rows.check(
+            format!("{label} max rel violation"),
+            s.max_violation,
+            0.01,
+            0.0,
+            Check::AtMost,
+        );
+        rows.check(
+            format!("{label} energy growth / KE0"),
+            s.energy_growth,
+            0.1,
+            0.0,
+            Check::AtMost,
+        );
     } else {
-        rows.check(format!("{label} max rel violation"), s.max_violation, 0.01, 0.0, Check::AtLeast);
+        rows.check(
+            format!("{label} max rel violation"),
+            s.max_violation,
+            0.01,
+            0.0,
+            Check::AtLeast,
+        );
     }
     rows.check_true(format!("{label} holds == {expect}"), s.holds() == expect);
 }
@@ -69,17 +111,30 @@ fn report_4_equal(dir: &Path) -> Rows {
         let s = hold(1.0, 10, D_REPORT, order);
         record_hold(&mut rows, &format!("m=0.5, 10 it, {name}:"), &s, true);
     }
-    let min = min_hold_iterations(1.0, D_REPORT, SweepOrder::Forward, 120).map_or(Real::NAN, Real::from);
-    rows.check(format!("min iterations to hold (d = {D_REPORT})"), min, 10.0, 0.0, Check::AtMost);
+    let min =
+        min_hold_iterations(1.0, D_REPORT, SweepOrder::Forward, 120).map_or(Real::NAN, Real::from);
+    rows.check(
+        format!("min iterations to hold (d = {D_REPORT})"),
+        min,
+        10.0,
+        0.0,
+        Check::AtMost,
+    );
     // The d sweep: minimal iterations for equal masses and for the 30x bottom, every order.
-    let mut csv = String::from("d,gamma,order,min_iters_equal,min_iters_heavy30,heavy30_10it_violation,heavy30_65it_violation\n");
+    let mut csv = String::from(
+        "d,gamma,order,min_iters_equal,min_iters_heavy30,heavy30_10it_violation,heavy30_65it_violation\n",
+    );
     for d in [1.0 / 16.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 4.0, 8.0] {
         for (order, name) in ORDERS {
             let me = min_hold_iterations(1.0, d, order, 120).map_or(-1, i64::from);
             let mh = min_hold_iterations(30.0, d, order, 150).map_or(-1, i64::from);
             let v10 = hold(30.0, 10, d, order).max_violation;
             let v65 = hold(30.0, 65, d, order).max_violation;
-            let _ = writeln!(csv, "{d},{},{name},{me},{mh},{v10:.4e},{v65:.4e}", 1.0 / (1.0 + 4.0 * d));
+            let _ = writeln!(
+                csv,
+                "{d},{},{name},{me},{mh},{v10:.4e},{v65:.4e}",
+                1.0 / (1.0 + 4.0 * d)
+            );
         }
     }
     write_csv(dir, "rope_report_d_sweep.csv", &csv, &mut rows);
@@ -97,26 +152,62 @@ fn report_4_heavy30(_dir: &Path) -> Rows {
         record_hold(&mut rows, &format!("30x, 65 it, {name}:"), &s65, true);
         let min = min_hold_iterations(30.0, D_REPORT, *order, 150).map_or(Real::NAN, Real::from);
         mins.push(min);
-        rows.check(format!("30x min iterations to hold, {name}"), min, 65.0, 0.15, Check::Rel);
+        rows.check(
+            format!("30x min iterations to hold, {name}"),
+            min,
+            65.0,
+            0.15,
+            Check::Rel,
+        );
     }
-    rows.check("min iterations: |forward - backward| / forward", (mins[0] - mins[1]).abs() / mins[0], 0.1, 0.0, Check::AtMost);
+    rows.check(
+        "min iterations: |forward - backward| / forward",
+        (mins[0] - mins[1]).abs() / mins[0],
+        0.1,
+        0.0,
+        Check::AtMost,
+    );
     // Symmetric (alternating) sweeps are a different iteration, recorded beside.
     let s10 = hold(30.0, 10, D_REPORT, SweepOrder::Symmetric);
     record_hold(&mut rows, "30x, 10 it, symmetric:", &s10, false);
-    let min = min_hold_iterations(30.0, D_REPORT, SweepOrder::Symmetric, 150).map_or(Real::NAN, Real::from);
-    rows.check("30x min iterations to hold, symmetric (alternating)", min, mins[0], 0.0, Check::AtLeast);
+    let min = min_hold_iterations(30.0, D_REPORT, SweepOrder::Symmetric, 150)
+        .map_or(Real::NAN, Real::from);
+    rows.check(
+        "30x min iterations to hold, symmetric (alternating)",
+        min,
+        mins[0],
+        0.0,
+        Check::AtLeast,
+    );
     rows
 }
 
 /// A hanging rope of `n` particles (links 0.1 m, masses 0.5, top pinned), the bottom `ratio`
 /// times heavier and nudged sideways at 0.1 m/s; h = 1/60; `stiff` adds geometric stiffness.
-fn hanging(n: usize, ratio: Real, solver: SolverKind, iterations: u32, tol: Real, stiff: bool) -> RopeDesc {
-    let mut d = RopeDesc::straight(n, Vec3::ZERO, Vec3::new(0.0, -0.1 * (n - 1) as Real, 0.0), 0.5);
+fn hanging(
+    n: usize,
+    ratio: Real,
+    solver: SolverKind,
+    iterations: u32,
+    tol: Real,
+    stiff: bool,
+) -> RopeDesc {
+    let mut d = RopeDesc::straight(
+        n,
+        Vec3::ZERO,
+        Vec3::new(0.0, -0.1 * (n - 1) as Real, 0.0),
+        0.5,
+    );
     d.masses[n - 1] = 0.5 * ratio;
     d.velocities = vec![Vec3::ZERO; n];
     d.velocities[n - 1] = Vec3::new(0.1, 0.0, 0.0);
     d.solver = solver;
-    d.gauss_seidel = GsSettings { max_iterations: iterations, tolerance: tol, order: SweepOrder::Forward, warm_start: true };
+    d.gauss_seidel = GsSettings {
+        max_iterations: iterations,
+        tolerance: tol,
+        order: SweepOrder::Forward,
+        warm_start: true,
+    };
     if stiff {
         d.method.geometric_stiffness = 1.0;
     }
@@ -129,7 +220,15 @@ const GS_CAP: u32 = 4000;
 /// Smallest fixed GS iteration count in 1..=GS_CAP at which the hanging rope holds: doubling,
 /// then bisection (holding is taken as monotone in the count); `None` when the cap does not hold.
 fn min_iters_bisect(n: usize, ratio: Real, stiff: bool, steps: u64) -> Option<u32> {
-    let holds = |it: u32| hold_test(&hanging(n, ratio, SolverKind::GaussSeidel, it, 0.0, stiff), H_STUDY, steps).expect("scene").holds();
+    let holds = |it: u32| {
+        hold_test(
+            &hanging(n, ratio, SolverKind::GaussSeidel, it, 0.0, stiff),
+            H_STUDY,
+            steps,
+        )
+        .expect("scene")
+        .holds()
+    };
     let mut hi = 1u32;
     while !holds(hi) {
         if hi >= GS_CAP {
@@ -157,18 +256,26 @@ struct Study {
 /// the mean GS sweeps per step to reach 1e-9 m/s (cap 50 000) over 30 steps (10 from n = 100) (with geometric
 /// stiffness, which holds at every ratio, so the count measures the linear solve alone).
 fn study(n: usize, ratio: Real, steps: u64) -> Study {
-    let mut rope = hanging(n, ratio, SolverKind::GaussSeidel, 50_000, 1e-9, true).build().expect("scene");
+    let mut rope = hanging(n, ratio, SolverKind::GaussSeidel, 50_000, 1e-9, true)
+        .build()
+        .expect("scene");
     let mut sweeps = 0u64;
     let tol_steps = if n >= 100 { 10 } else { 30 };
     for _ in 0..tol_steps {
         sweeps += u64::from(rope.step(H_STUDY).map_or(50_000, |s| s.iterations));
     }
-    let hold_of = |solver, stiff| hold_test(&hanging(n, ratio, solver, 1, 0.0, stiff), H_STUDY, steps).expect("scene");
+    let hold_of = |solver, stiff| {
+        hold_test(&hanging(n, ratio, solver, 1, 0.0, stiff), H_STUDY, steps).expect("scene")
+    };
     let direct = hold_of(SolverKind::Direct, false);
     Study {
         // Where the exact solve of plain SPOOK fails, the linearisation is the limit and the
         // search is skipped (-2 in the CSV); every such run with Gauss-Seidel failed too.
-        gs_min: if direct.holds() { min_iters_bisect(n, ratio, false, steps) } else { Some(0) },
+        gs_min: if direct.holds() {
+            min_iters_bisect(n, ratio, false, steps)
+        } else {
+            Some(0)
+        },
         gs_min_stiff: min_iters_bisect(n, ratio, true, steps),
         mean_sweeps: sweeps as Real / tol_steps as Real,
         direct,
@@ -180,7 +287,16 @@ const STUDY_HEADER: &str = "gs_min_iters_to_hold,gs_min_iters_to_hold_geometric_
 
 fn study_csv(s: &Study) -> String {
     let m = |x: Option<u32>| x.map_or(-1, |v| if v == 0 { -2 } else { i64::from(v) });
-    format!("{},{},{GS_CAP},{:.1},{},{:.3e},{},{:.3e}\n", m(s.gs_min), m(s.gs_min_stiff), s.mean_sweeps, s.direct.holds(), s.direct.max_violation, s.direct_stiff.holds(), s.direct_stiff.max_violation)
+    format!(
+        "{},{},{GS_CAP},{:.1},{},{:.3e},{},{:.3e}\n",
+        m(s.gs_min),
+        m(s.gs_min_stiff),
+        s.mean_sweeps,
+        s.direct.holds(),
+        s.direct.max_violation,
+        s.direct_stiff.holds(),
+        s.direct_stiff.max_violation
+    )
 }
 
 /// The physics notes' estimate of the fastest transverse mode a linearised step misses: a light
@@ -196,7 +312,10 @@ fn h_omega(n: usize, ratio: Real) -> Real {
 fn check_plain(rows: &mut Rows, what: &str, n: usize, ratio: Real, s: &HoldStats) {
     let ho = h_omega(n, ratio);
     let expect = ho < 1.4;
-    rows.check_true(format!("direct plain SPOOK holds == (h omega = {ho:.2} < 1.4), {what}"), s.holds() == expect);
+    rows.check_true(
+        format!("direct plain SPOOK holds == (h omega = {ho:.2} < 1.4), {what}"),
+        s.holds() == expect,
+    );
 }
 
 fn iterations_vs_mass_ratio(dir: &Path) -> Rows {
@@ -206,11 +325,25 @@ fn iterations_vs_mass_ratio(dir: &Path) -> Rows {
     let mut prev = 0;
     for ratio in [1.0, 10.0, 100.0, 1000.0, 10000.0] {
         let s = study(n, ratio, 300);
-        let _ = write!(csv, "{ratio},{n},{:.3},{}", h_omega(n, ratio), study_csv(&s));
-        rows.check_true(format!("direct + geometric stiffness holds, ratio {ratio}"), s.direct_stiff.holds());
+        let _ = write!(
+            csv,
+            "{ratio},{n},{:.3},{}",
+            h_omega(n, ratio),
+            study_csv(&s)
+        );
+        rows.check_true(
+            format!("direct + geometric stiffness holds, ratio {ratio}"),
+            s.direct_stiff.holds(),
+        );
         check_plain(&mut rows, &format!("ratio {ratio}"), n, ratio, &s.direct);
         let m = s.gs_min_stiff.unwrap_or(GS_CAP + 1);
-        rows.check(format!("GS + geometric stiffness min iterations to hold, ratio {ratio}"), Real::from(m), Real::from(prev), 0.0, Check::AtLeast);
+        rows.check(
+            format!("GS + geometric stiffness min iterations to hold, ratio {ratio}"),
+            Real::from(m),
+            Real::from(prev),
+            0.0,
+            Check::AtLeast,
+        );
         prev = m;
     }
     write_csv(dir, "rope_iters_mass_ratio.csv", &csv, &mut rows);
@@ -225,10 +358,19 @@ fn iterations_vs_length(dir: &Path) -> Rows {
         let steps = if n <= 20 { 300 } else { 120 };
         let s = study(n, 1.0, steps);
         let _ = write!(csv, "{n},1,{:.3},{}", h_omega(n, 1.0), study_csv(&s));
-        rows.check_true(format!("direct + geometric stiffness holds, n = {n}"), s.direct_stiff.holds());
+        rows.check_true(
+            format!("direct + geometric stiffness holds, n = {n}"),
+            s.direct_stiff.holds(),
+        );
         check_plain(&mut rows, &format!("n = {n}"), n, 1.0, &s.direct);
         let m = s.gs_min_stiff.unwrap_or(GS_CAP + 1);
-        rows.check(format!("GS + geometric stiffness min iterations to hold, n = {n}"), Real::from(m), Real::from(prev), 0.0, Check::AtLeast);
+        rows.check(
+            format!("GS + geometric stiffness min iterations to hold, n = {n}"),
+            Real::from(m),
+            Real::from(prev),
+            0.0,
+            Check::AtLeast,
+        );
         prev = m;
     }
     write_csv(dir, "rope_iters_length.csv", &csv, &mut rows);
@@ -249,35 +391,95 @@ fn convergence(dir: &Path) -> Rows {
         inv_mass[n - 1] = 2.0 / ratio;
         let mut rows_c: Vec<Row> = (0..n - 1)
             .map(|k| {
-                let mut r = Row::new(Block::linear(k as u32, Vec3::Y), Some(Block::linear(k as u32 + 1, -Vec3::Y)));
+                let mut r = Row::new(
+                    Block::linear(k as u32, Vec3::Y),
+                    Some(Block::linear(k as u32 + 1, -Vec3::Y)),
+                );
                 r.set_spook(&p, 0.0, 0.0);
                 r
             })
             .collect();
-        let vstar: Vec<Vec3> = (0..n).map(|i| if i == 0 { Vec3::ZERO } else { Vec3::new(0.0, -9.81 * h, 0.0) }).collect();
+        let vstar: Vec<Vec3> = (0..n)
+            .map(|i| {
+                if i == 0 {
+                    Vec3::ZERO
+                } else {
+                    Vec3::new(0.0, -9.81 * h, 0.0)
+                }
+            })
+            .collect();
         let mut direct_rows = rows_c.clone();
-        let mut ds = Solver::new(&direct_rows, &inv_mass, SolverKind::Direct, GsSettings::default()).expect("solver");
+        let mut ds = Solver::new(
+            &direct_rows,
+            &inv_mass,
+            SolverKind::Direct,
+            GsSettings::default(),
+        )
+        .expect("solver");
         let mut v = vstar.clone();
-        ds.solve(&mut direct_rows, &mut Bodies { inv_mass: &inv_mass, inv_inertia: &[], v: &mut v, w: &mut [] }).expect("direct");
+        ds.solve(
+            &mut direct_rows,
+            &mut Bodies {
+                inv_mass: &inv_mass,
+                inv_inertia: &[],
+                v: &mut v,
+                w: &mut [],
+            },
+        )
+        .expect("direct");
         let exact: Vec<Real> = direct_rows.iter().map(|r| r.lambda).collect();
         let scale = exact.iter().fold(0.0 as Real, |m, x| m.max(x.abs()));
-        let gs = GsSettings { max_iterations: 1, tolerance: 0.0, order: SweepOrder::Forward, warm_start: true };
+        let gs = GsSettings {
+            max_iterations: 1,
+            tolerance: 0.0,
+            order: SweepOrder::Forward,
+            warm_start: true,
+        };
         let mut s = Solver::new(&rows_c, &inv_mass, SolverKind::GaussSeidel, gs).expect("solver");
         let mut last = Real::NAN;
         let sweeps = 2000;
         for sweep in 1..=sweeps {
             let mut v = vstar.clone();
-            let st = s.solve(&mut rows_c, &mut Bodies { inv_mass: &inv_mass, inv_inertia: &[], v: &mut v, w: &mut [] }).expect("gs");
-            let err = rows_c.iter().zip(&exact).map(|(r, e)| (r.lambda - e).abs()).fold(0.0, Real::max) / scale;
+            let st = s
+                .solve(
+                    &mut rows_c,
+                    &mut Bodies {
+                        inv_mass: &inv_mass,
+                        inv_inertia: &[],
+                        v: &mut v,
+                        w: &mut [],
+                    },
+                )
+                .expect("gs");
+            let err = rows_c
+                .iter()
+                .zip(&exact)
+                .map(|(r, e)| (r.lambda - e).abs())
+                .fold(0.0, Real::max)
+                / scale;
             last = err;
             if sweep <= 100 || sweep % 20 == 0 {
                 let _ = writeln!(csv, "{ratio},{sweep},{:.6e},{err:.6e}", st.residual);
             }
         }
         if ratio == 1.0 {
-            rows.check(format!("GS rel error after {sweeps} sweeps, ratio 1"), last, 1e-5, 0.0, Check::AtMost);
+            rows.check(
+                format!("GS rel error after {sweeps} sweeps, ratio 1"),
+                last,
+                1e-5,
+                0.0,
+                Check::AtMost,
+            );
         } else {
-            rows.check(format!("GS rel error after {sweeps} sweeps, ratio {ratio} (worse than {prev_ratio})"), last, prev_err, 0.0, Check::AtLeast);
+            rows.check(
+                format!(
+                    "GS rel error after {sweeps} sweeps, ratio {ratio} (worse than {prev_ratio})"
+                ),
+                last,
+                prev_err,
+                0.0,
+                Check::AtLeast,
+            );
         }
         prev_err = last;
         prev_ratio = ratio;
@@ -302,11 +504,17 @@ fn elliptic_k(k: Real) -> Real {
 fn pendulum(theta0: Real, h: Real, periods: usize) -> (Real, Real, Real) {
     let l = 1.0;
     let g = 9.81;
-    let desc = RopeDesc::straight(2, Vec3::ZERO, Vec3::new(l * theta0.sin(), -l * theta0.cos(), 0.0), 1.0);
+    let desc = RopeDesc::straight(
+        2,
+        Vec3::ZERO,
+        Vec3::new(l * theta0.sin(), -l * theta0.cos(), 0.0),
+        1.0,
+    );
     let mut r = desc.build().expect("scene");
     let e0 = r.kinetic_energy() + r.potential_energy();
     let swing = g * l * (1.0 - theta0.cos());
-    let (mut prev, mut t, mut dev, mut crossings): (Real, Real, Real, Vec<Real>) = (r.positions()[1].x, 0.0, 0.0, Vec::new());
+    let (mut prev, mut t, mut dev, mut crossings): (Real, Real, Real, Vec<Real>) =
+        (r.positions()[1].x, 0.0, 0.0, Vec::new());
     while crossings.len() <= periods {
         r.step(h).expect("pendulum step");
         t += h;
@@ -318,7 +526,13 @@ fn pendulum(theta0: Real, h: Real, periods: usize) -> (Real, Real, Real) {
         dev = dev.max((r.kinetic_energy() + r.potential_energy() - e0) / swing);
     }
     let drift = (r.kinetic_energy() + r.potential_energy() - e0) / swing;
-    ((crossings[periods] - crossings[0]) / periods as Real / (2.0 * std::f64::consts::PI * (l / g).sqrt()), dev, drift)
+    (
+        (crossings[periods] - crossings[0])
+            / periods as Real
+            / (2.0 * std::f64::consts::PI * (l / g).sqrt()),
+        dev,
+        drift,
+    )
 }
 
 fn pendulum_period(_dir: &Path) -> Rows {
@@ -327,15 +541,45 @@ fn pendulum_period(_dir: &Path) -> Rows {
     let exact = 2.0 * elliptic_k((th / 2.0).sin()) / std::f64::consts::PI;
     rows.check("T/T0 closed form (AGM)", exact, 1.017409, 1e-6, Check::Abs);
     let (r60, gain60, drift60) = pendulum(th, 1.0 / 60.0, 10);
-    rows.check("T/T0 at h = 1/60 (10 periods)", r60, exact, 0.005, Check::Rel);
+    rows.check(
+        "T/T0 at h = 1/60 (10 periods)",
+        r60,
+        exact,
+        0.005,
+        Check::Rel,
+    );
     let (r600, gain600, drift600) = pendulum(th, 1.0 / 600.0, 10);
     rows.check("T/T0 at h = 1/600", r600, exact, 5e-5, Check::Rel);
     // The energy error vanishes with h: at a ten times smaller step the change over ten
     // periods and the largest excursion above the start are both at least ten times smaller.
-    rows.check("energy change over 10 periods / swing, h = 1/60", drift60, -0.05, 0.0, Check::AtLeast);
-    rows.check("largest energy excursion above start / swing, h = 1/60", gain60, 0.05, 0.0, Check::AtMost);
-    rows.check("|drift(1/600)| * 10 <= |drift(1/60)|", drift600.abs() * 10.0, drift60.abs(), 0.0, Check::AtMost);
-    rows.check("excursion(1/600) * 5 <= excursion(1/60)", gain600 * 5.0, gain60, 0.0, Check::AtMost);
+    rows.check(
+        "energy change over 10 periods / swing, h = 1/60",
+        drift60,
+        -0.05,
+        0.0,
+        Check::AtLeast,
+    );
+    rows.check(
+        "largest energy excursion above start / swing, h = 1/60",
+        gain60,
+        0.05,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "|drift(1/600)| * 10 <= |drift(1/60)|",
+        drift600.abs() * 10.0,
+        drift60.abs(),
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "excursion(1/600) * 5 <= excursion(1/60)",
+        gain600 * 5.0,
+        gain60,
+        0.0,
+        Check::AtMost,
+    );
     rows
 }
 
@@ -344,11 +588,19 @@ fn pendulum_period(_dir: &Path) -> Rows {
 /// tension stepping by m g per node, H from bisection on the span.
 fn discrete_catenary(links: usize, l: Real, span: Real, m: Real, g: Real) -> Vec<Vec3> {
     let vert = |k: usize| m * g * (k as Real - (links as Real - 1.0) / 2.0);
-    let span_of = |hz: Real| (0..links).map(|k| l * hz / (hz * hz + vert(k) * vert(k)).sqrt()).sum::<Real>();
+    let span_of = |hz: Real| {
+        (0..links)
+            .map(|k| l * hz / (hz * hz + vert(k) * vert(k)).sqrt())
+            .sum::<Real>()
+    };
     let (mut lo, mut hi): (Real, Real) = (1e-12, 1e12);
     for _ in 0..300 {
         let mid = (lo * hi).sqrt();
-        if span_of(mid) < span { lo = mid } else { hi = mid }
+        if span_of(mid) < span {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     let hz = 0.5 * (lo + hi);
     let mut p = vec![Vec3::ZERO];
@@ -364,8 +616,20 @@ fn catenary_50(_dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let (links, l, span, m, g) = (50usize, 0.1, 4.0, 0.5, 9.81);
     let reference = discrete_catenary(links, l, span, m, g);
-    rows.check("closed form: right end x", reference[links].x, span, 1e-9, Check::Abs);
-    rows.check("closed form: right end y", reference[links].y, 0.0, 1e-9, Check::Abs);
+    rows.check(
+        "closed form: right end x",
+        reference[links].x,
+        span,
+        1e-9,
+        Check::Abs,
+    );
+    rows.check(
+        "closed form: right end y",
+        reference[links].y,
+        0.0,
+        1e-9,
+        Check::Abs,
+    );
     // Start: a V of the right link length; pin both ends; settle with drag.
     let ca = span / (links as Real * l);
     let sa = (1.0 - ca * ca).sqrt();
@@ -383,9 +647,26 @@ fn catenary_50(_dir: &Path) -> Rows {
     for _ in 0..1800 {
         rope.step(1.0 / 60.0).expect("catenary step");
     }
-    let err = rope.positions().iter().zip(&reference).map(|(a, b)| (*a - *b).length()).fold(0.0, Real::max);
-    rows.check("max |x - x_catenary| / span after 30 s", err / span, 1e-4, 0.0, Check::AtMost);
-    rows.check("kinetic energy after 30 s [J]", rope.kinetic_energy(), 1e-8, 0.0, Check::AtMost);
+    let err = rope
+        .positions()
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0.0, Real::max);
+    rows.check(
+        "max |x - x_catenary| / span after 30 s",
+        err / span,
+        1e-4,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "kinetic energy after 30 s [J]",
+        rope.kinetic_energy(),
+        1e-8,
+        0.0,
+        Check::AtMost,
+    );
     rows
 }
 
@@ -403,7 +684,13 @@ fn run_method(method: RopeMethod) -> MethodResult {
     desc.method = method;
     let mut rope = desc.build().expect("scene");
     let e0 = rope.potential_energy();
-    let mut out = MethodResult { swing_max: 0.0, swing_end_energy: Real::NAN, rest_max: Real::NAN, solves_per_step: 0.0, diverged_step: None };
+    let mut out = MethodResult {
+        swing_max: 0.0,
+        swing_end_energy: Real::NAN,
+        rest_max: Real::NAN,
+        solves_per_step: 0.0,
+        diverged_step: None,
+    };
     let steps = 600; // 10 s of swing
     let mut solves = 0u64;
     let mut taken = 0u64;
@@ -411,7 +698,11 @@ fn run_method(method: RopeMethod) -> MethodResult {
         match rope.step(h) {
             Ok(s) => {
                 out.swing_max = out.swing_max.max(s.max_rel_violation);
-                let vel = if method.implicit_iterations > 0 { 0 } else { method.substeps };
+                let vel = if method.implicit_iterations > 0 {
+                    0
+                } else {
+                    method.substeps
+                };
                 solves += u64::from(vel) + u64::from(s.newton_iterations);
                 taken += 1;
             }
@@ -427,11 +718,14 @@ fn run_method(method: RopeMethod) -> MethodResult {
     }
     out.solves_per_step = solves as Real / taken.max(1) as Real;
     if out.diverged_step.is_none() {
-        out.swing_end_energy = (rope.kinetic_energy() + rope.potential_energy() - e0) / (e0 - hanging_potential(&desc)).abs();
+        out.swing_end_energy = (rope.kinetic_energy() + rope.potential_energy() - e0)
+            / (e0 - hanging_potential(&desc)).abs();
     }
     // At rest: the same rope hanging straight down from the start, 5 s.
     let mut rest = desc.clone();
-    rest.positions = (0..n).map(|i| Vec3::new(0.0, -0.1 * i as Real, 0.0)).collect();
+    rest.positions = (0..n)
+        .map(|i| Vec3::new(0.0, -0.1 * i as Real, 0.0))
+        .collect();
     let mut rope = rest.build().expect("scene");
     let mut worst: Real = 0.0;
     for _ in 0..300 {
@@ -450,7 +744,9 @@ fn run_method(method: RopeMethod) -> MethodResult {
 fn hanging_potential(desc: &RopeDesc) -> Real {
     // potential of the rope hanging straight down (the lowest state)
     let g = desc.gravity;
-    (1..desc.positions.len()).map(|i| -desc.masses[i] * g.dot(Vec3::new(0.0, -0.1 * i as Real, 0.0))).sum()
+    (1..desc.positions.len())
+        .map(|i| -desc.masses[i] * g.dot(Vec3::new(0.0, -0.1 * i as Real, 0.0)))
+        .sum()
 }
 
 /// What a method is expected to do on the heavy-end rope: the physics notes' numpy figures for
@@ -470,38 +766,142 @@ enum Expect {
 fn heavy_end_1000(dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let tol = 1e-9;
-    let base = RopeMethod { newton_tolerance: tol, ..RopeMethod::default() };
-    let gs = RopeMethod { geometric_stiffness: 1.0, ..base };
+    let base = RopeMethod {
+        newton_tolerance: tol,
+        ..RopeMethod::default()
+    };
+    let gs = RopeMethod {
+        geometric_stiffness: 1.0,
+        ..base
+    };
     let methods: [(&str, RopeMethod, Expect); 9] = [
         ("plain SPOOK", base, Expect::Diverges),
-        ("10 substeps", RopeMethod { substeps: 10, ..base }, Expect::Stretches),
-        ("projection x3", RopeMethod { projection_iterations: 3, ..base }, Expect::Diverges),
-        ("10 substeps + projection x3", RopeMethod { substeps: 10, projection_iterations: 3, ..base }, Expect::TooCostly),
+        (
+            "10 substeps",
+            RopeMethod {
+                substeps: 10,
+                ..base
+            },
+            Expect::Stretches,
+        ),
+        (
+            "projection x3",
+            RopeMethod {
+                projection_iterations: 3,
+                ..base
+            },
+            Expect::Diverges,
+        ),
+        (
+            "10 substeps + projection x3",
+            RopeMethod {
+                substeps: 10,
+                projection_iterations: 3,
+                ..base
+            },
+            Expect::TooCostly,
+        ),
         ("geometric stiffness", gs, Expect::Stretches),
-        ("geometric stiffness + projection x1", RopeMethod { projection_iterations: 1, ..gs }, Expect::Meets),
-        ("geometric stiffness + projection x3", RopeMethod { projection_iterations: 3, ..gs }, Expect::Meets),
-        ("implicit Gauss-Newton <=10", RopeMethod { implicit_iterations: 10, ..base }, Expect::Diverges),
-        ("implicit Gauss-Newton <=100", RopeMethod { implicit_iterations: 100, ..base }, Expect::TooCostly),
+        (
+            "geometric stiffness + projection x1",
+            RopeMethod {
+                projection_iterations: 1,
+                ..gs
+            },
+            Expect::Meets,
+        ),
+        (
+            "geometric stiffness + projection x3",
+            RopeMethod {
+                projection_iterations: 3,
+                ..gs
+            },
+            Expect::Meets,
+        ),
+        (
+            "implicit Gauss-Newton <=10",
+            RopeMethod {
+                implicit_iterations: 10,
+                ..base
+            },
+            Expect::Diverges,
+        ),
+        (
+            "implicit Gauss-Newton <=100",
+            RopeMethod {
+                implicit_iterations: 100,
+                ..base
+            },
+            Expect::TooCostly,
+        ),
     ];
-    let mut csv = String::from("method,swing_max_rel_stretch,rest_max_rel_stretch,linear_solves_per_step,swing_energy_change_rel,meets_all,diverged\n");
+    let mut csv = String::from(
+        "method,swing_max_rel_stretch,rest_max_rel_stretch,linear_solves_per_step,swing_energy_change_rel,meets_all,diverged\n",
+    );
     for (name, m, expect) in methods {
         let r = run_method(m);
-        let meets = r.diverged_step.is_none() && r.swing_max <= 0.01 && r.rest_max <= 1e-6 && r.solves_per_step <= 10.0;
-        let _ = writeln!(csv, "{name},{:.4e},{:.4e},{:.3},{:.4e},{meets},{}", r.swing_max, r.rest_max, r.solves_per_step, r.swing_end_energy, r.diverged_step.map_or(String::new(), |s| format!("step {s}")));
+        let meets = r.diverged_step.is_none()
+            && r.swing_max <= 0.01
+            && r.rest_max <= 1e-6
+            && r.solves_per_step <= 10.0;
+        let _ = writeln!(
+            csv,
+            "{name},{:.4e},{:.4e},{:.3},{:.4e},{meets},{}",
+            r.swing_max,
+            r.rest_max,
+            r.solves_per_step,
+            r.swing_end_energy,
+            r.diverged_step
+                .map_or(String::new(), |s| format!("step {s}"))
+        );
         match expect {
             Expect::Diverges => {
                 let at = r.diverged_step.map_or(Real::INFINITY, |s| s as Real);
-                rows.check(format!("{name}: diverges by step"), at, 100.0, 0.0, Check::AtMost);
+                rows.check(
+                    format!("{name}: diverges by step"),
+                    at,
+                    100.0,
+                    0.0,
+                    Check::AtMost,
+                );
             }
             Expect::Stretches => {
                 rows.check_true(format!("{name}: survives 10 s"), r.diverged_step.is_none());
-                rows.check(format!("{name}: swing max rel stretch (> 1 %)"), r.swing_max, 0.01, 0.0, Check::AtLeast);
+                rows.check(
+                    format!("{name}: swing max rel stretch (> 1 %)"),
+                    r.swing_max,
+                    0.01,
+                    0.0,
+                    Check::AtLeast,
+                );
             }
             Expect::TooCostly | Expect::Meets => {
-                rows.check(format!("{name}: swing max rel stretch"), r.swing_max, 0.01, 0.0, Check::AtMost);
-                rows.check(format!("{name}: at-rest max rel stretch"), r.rest_max, 1e-6, 0.0, Check::AtMost);
-                let how = if expect == Expect::Meets { Check::AtMost } else { Check::AtLeast };
-                rows.check(format!("{name}: linear solves per step"), r.solves_per_step, 10.0, 0.0, how);
+                rows.check(
+                    format!("{name}: swing max rel stretch"),
+                    r.swing_max,
+                    0.01,
+                    0.0,
+                    Check::AtMost,
+                );
+                rows.check(
+                    format!("{name}: at-rest max rel stretch"),
+                    r.rest_max,
+                    1e-6,
+                    0.0,
+                    Check::AtMost,
+                );
+                let how = if expect == Expect::Meets {
+                    Check::AtMost
+                } else {
+                    Check::AtLeast
+                };
+                rows.check(
+                    format!("{name}: linear solves per step"),
+                    r.solves_per_step,
+                    10.0,
+                    0.0,
+                    how,
+                );
             }
         }
     }

@@ -4,12 +4,14 @@
 //! A scene names only the parts it uses (`[particles]`, `[[obstacles.planes]]`, …); the
 //! [`crate::World`] built from it holds those systems and nothing else.
 
+mod cloth;
 mod fixed;
 pub mod location;
 pub mod obstacles;
 mod particles;
 pub mod validate;
 
+pub use cloth::{ClothSection, MAX_CLOTH_PARTICLES};
 pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacleDesc};
 pub use particles::{OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
 
@@ -38,6 +40,8 @@ pub struct SceneFile {
     pub obstacles: ObstaclesSection,
     /// Spheres moved by Newton–Coulomb impulses (`vsim-rigid`'s particle system).
     pub particles: Option<ParticlesSection>,
+    /// A mass–spring cloth (`vsim-springs`).
+    pub cloth: Option<ClothSection>,
 }
 
 /// `[world]`: the clock and gravity.
@@ -77,6 +81,8 @@ pub struct Scene {
     pub obstacles: obstacles::Obstacles,
     /// The particle system's spheres and settings, when the scene has `[particles]`.
     pub particles: Option<particles::Particles>,
+    /// The cloth grid and its settings, when the scene has `[cloth]`.
+    pub cloth: Option<cloth::Cloth>,
 }
 
 impl Scene {
@@ -154,10 +160,11 @@ impl SceneFile {
         let gravity = validate::finite_vec("world.gravity", self.world.gravity.0)?;
         let obstacles = self.obstacles.validate()?;
         let particles = self.particles.map(|p| p.validate()).transpose()?;
-        if particles.is_none() {
+        let cloth = self.cloth.map(|c| c.validate()).transpose()?;
+        if particles.is_none() && cloth.is_none() {
             return invalid(
                 "(document)",
-                "the scene has no system: add a [particles] section",
+                "the scene has no system: add a [particles] or [cloth] section",
             );
         }
         Ok(Scene {
@@ -167,6 +174,7 @@ impl SceneFile {
             gravity,
             obstacles,
             particles,
+            cloth,
         })
     }
 }

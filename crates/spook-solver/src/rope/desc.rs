@@ -137,7 +137,11 @@ impl RopeDesc {
         if let Some(i) = self.velocities.iter().position(|p| !is_finite_vec(*p)) {
             return bad("rope.velocities", format!("particle {i} is not finite"));
         }
-        if let Some(i) = self.masses.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
+        if let Some(i) = self
+            .masses
+            .iter()
+            .position(|m| !(m.is_finite() && *m > 0.0))
+        {
             return bad(
                 "rope.masses",
                 format!("particle {i}: {} (must be finite and > 0)", self.masses[i]),
@@ -174,13 +178,19 @@ impl RopeDesc {
             return bad("rope.gravity", "not finite".into());
         }
         if !(self.compliance.is_finite() && self.compliance >= 0.0) {
-            return bad("rope.compliance", format!("{} (must be >= 0)", self.compliance));
+            return bad(
+                "rope.compliance",
+                format!("{} (must be >= 0)", self.compliance),
+            );
         }
         if !(self.damping.is_finite() && self.damping >= 0.0) {
             return bad("rope.damping", format!("{} (must be >= 0)", self.damping));
         }
         if !(self.relaxation.is_finite() && self.relaxation >= 0.0) {
-            return bad("rope.relaxation", format!("{} (must be >= 0)", self.relaxation));
+            return bad(
+                "rope.relaxation",
+                format!("{} (must be >= 0)", self.relaxation),
+            );
         }
         let m = &self.method;
         if m.substeps == 0 {

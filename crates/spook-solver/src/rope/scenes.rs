@@ -33,7 +33,12 @@ pub fn report_rope(heavy: Real, iterations: u32, d: Real, order: SweepOrder) -> 
 #[must_use]
 pub fn heavy_end_rope(n: usize, ratio: Real) -> RopeDesc {
     let n = n.max(2);
-    let mut desc = RopeDesc::straight(n, Vec3::ZERO, Vec3::new(0.1 * (n - 1) as Real, 0.0, 0.0), 1.0);
+    let mut desc = RopeDesc::straight(
+        n,
+        Vec3::ZERO,
+        Vec3::new(0.1 * (n - 1) as Real, 0.0, 0.0),
+        1.0,
+    );
     desc.masses[n - 1] = ratio;
     desc
 }

@@ -265,7 +265,7 @@ impl Rope {
                 value: self.v[i].length(),
             });
         }
-        if !(stats.max_rel_violation <= DIVERGED_STRETCH) {
+        if stats.max_rel_violation.is_nan() || stats.max_rel_violation > DIVERGED_STRETCH {
             return Err(SpookError::Diverged {
                 step,
                 quantity: "relative link stretch",

@@ -23,8 +23,8 @@ use vsim_springs::stability::{
     power_iteration_omega_max, stiffness_factor_limit, symplectic_euler_max_omega,
 };
 use vsim_springs::{
-    ClothBuilder, DivergenceLimits, Integrator, PinSet, REPORT_H, SpringError, SpringSystem,
-    max_penetration, report_cuboid,
+    ClothBuilder, Integrator, PinSet, REPORT_H, SpringError, SpringSystem, max_penetration,
+    report_cuboid,
 };
 
 pub fn scenarios() -> Vec<Scenario> {

@@ -81,7 +81,7 @@ impl ObstaclesSection {
             let f = format!("obstacles.planes[{i}]");
             let n = validate::finite_vec(&format!("{f}.normal"), p.normal.0)?;
             let len = n.length();
-            if !(len > 1e-12) {
+            if len <= 1e-12 {
                 return invalid(format!("{f}.normal"), "must be a nonzero vector");
             }
             let offset = validate::finite(&format!("{f}.offset"), p.offset)?;

@@ -190,7 +190,7 @@ impl RandomSpheres {
         let extent = max - min;
         let cells = |axis: usize, name: &str| -> Check<u64> {
             let n = (extent[axis] / cell).floor();
-            if !(n >= 1.0) {
+            if n < 1.0 {
                 return invalid(
                     format!("{f}.max[{axis}]"),
                     format!(

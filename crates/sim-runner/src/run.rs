@@ -49,6 +49,12 @@ pub struct Summary {
     pub max_penetration_ratio: Real,
     /// Frames written to the CSV file.
     pub frames_written: u64,
+    /// Systems in the world, by name (`particles`, `cloth`, `rope`).
+    pub systems: Vec<&'static str>,
+    /// Largest relative constraint violation of the ropes over the run.
+    pub max_rel_violation: Real,
+    /// Gauss–Seidel sweeps of the ropes' solves, summed over the run.
+    pub iterations: u64,
 }
 
 /// Runs `scene` as `options` say.
@@ -81,6 +87,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
     };
     let mut summary = Summary {
         bodies: world.body_count(),
+        systems: world.systems(),
         kinetic_start: world.kinetic_energy(),
         energy_start: world.kinetic_energy() + world.potential_energy(),
         ..Summary::default()
@@ -100,6 +107,8 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
                 summary.max_penetration = summary.max_penetration.max(r.max_penetration);
                 summary.max_penetration_ratio =
                     summary.max_penetration_ratio.max(r.max_penetration_ratio);
+                summary.max_rel_violation = summary.max_rel_violation.max(r.max_rel_violation);
+                summary.iterations += u64::from(r.iterations);
             }
             Err(e) => {
                 failure = Some(e);

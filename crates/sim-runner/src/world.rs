@@ -4,6 +4,7 @@ use crate::error::RunError;
 use crate::scene::{BoxKind, Scene};
 use vsim_math::{Real, Vec3};
 use vsim_rigid::{ParticleConfig, ParticleError, ParticleSystem, StaticShape};
+use vsim_spook_solver::{Rope, SpookError};
 use vsim_springs::{Cuboid, Obstacle, SpringError, SpringSystem};
 
 /// What one step measured, summed over the world's systems.
@@ -19,6 +20,10 @@ pub struct StepReport {
     pub max_penetration: Real,
     /// Largest penetration relative to the smaller radius of the pair.
     pub max_penetration_ratio: Real,
+    /// Largest relative constraint violation `|g| / l` of the ropes after the step.
+    pub max_rel_violation: Real,
+    /// Gauss–Seidel sweeps of the ropes' solves in the step.
+    pub iterations: u32,
 }
 
 /// A triangle mesh of the frame view (a cloth): vertex positions and triangles.
@@ -53,6 +58,7 @@ pub struct World {
     step_base: u64,
     particles: Option<ParticleSystem>,
     cloth: Option<SpringSystem>,
+    ropes: Vec<Rope>,
 }
 
 impl World {
@@ -115,8 +121,15 @@ impl World {
             }
             None => None,
         };
+        let mut ropes = Vec::with_capacity(scene.ropes.len());
+        for (i, desc) in scene.ropes.iter().enumerate() {
+            let mut d = desc.clone();
+            d.gravity = scene.gravity;
+            ropes.push(d.build().map_err(|e| rejected(scene, &format!("ropes[{i}]"), &e))?);
+        }
         Ok(Self {
             cloth,
+            ropes,
             obstacles: scene.obstacles.clone(),
             dt: scene.dt,
             step: 0,
@@ -168,6 +181,16 @@ impl World {
             })?;
             report.contacts += s.contacts as usize;
         }
+        for (i, r) in self.ropes.iter_mut().enumerate() {
+            let s = r.step(self.dt).map_err(|e| match e {
+                SpookError::Diverged { quantity, value, .. } => {
+                    diverged("rope", format!("rope {i}: {quantity} = {value}"))
+                }
+                other => diverged("rope", format!("rope {i}: {other}")),
+            })?;
+            report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);
+            report.iterations += s.iterations;
+        }
         self.step += 1;
         self.time = self.time_base + (self.step - self.step_base) as Real * self.dt;
         Ok(report)
@@ -196,6 +219,7 @@ impl World {
     pub fn body_count(&self) -> usize {
         self.particles.as_ref().map_or(0, ParticleSystem::len)
             + self.cloth.as_ref().map_or(0, |c| c.positions().len())
+            + self.ropes.iter().map(|r| r.positions().len()).sum::<usize>()
     }
 
     /// Calls `f(id, position, velocity, radius)` for every body, in id order: the one frame view
@@ -207,11 +231,18 @@ impl World {
                 f(i, x[i], v[i], r[i]);
             }
         }
-        let offset = self.particles.as_ref().map_or(0, ParticleSystem::len);
+        let mut offset = self.particles.as_ref().map_or(0, ParticleSystem::len);
         if let Some(c) = &self.cloth {
             for (i, (x, v)) in c.positions().iter().zip(c.velocities()).enumerate() {
                 f(offset + i, *x, *v, 0.0);
             }
+            offset += c.positions().len();
+        }
+        for r in &self.ropes {
+            for (i, (x, v)) in r.positions().iter().zip(r.velocities()).enumerate() {
+                f(offset + i, *x, *v, 0.0);
+            }
+            offset += r.positions().len();
         }
     }
 
@@ -227,8 +258,10 @@ impl World {
     }
 
     /// Calls `f` for every polyline (rope) of the frame view.
-    pub fn for_each_polyline(&self, f: impl FnMut(PolylineView<'_>)) {
-        let _ = f;
+    pub fn for_each_polyline(&self, mut f: impl FnMut(PolylineView<'_>)) {
+        for r in &self.ropes {
+            f(PolylineView { subsystem: "rope", positions: r.positions() });
+        }
     }
 
     /// The scene's static geometry (planes, boxes, spheres), for drawing.
@@ -263,6 +296,7 @@ impl World {
                 .cloth
                 .as_ref()
                 .map_or(0.0, SpringSystem::kinetic_energy)
+            + self.ropes.iter().map(Rope::kinetic_energy).sum::<Real>()
     }
 
     /// Potential energy over all systems (gravity, zero at the origin, plus spring energy), J.
@@ -275,12 +309,35 @@ impl World {
                 .cloth
                 .as_ref()
                 .map_or(0.0, SpringSystem::potential_energy)
+            + self.ropes.iter().map(Rope::potential_energy).sum::<Real>()
     }
 
     /// The particle system, when the scene has one.
     #[must_use]
     pub fn particles(&self) -> Option<&ParticleSystem> {
         self.particles.as_ref()
+    }
+
+    /// The names of the systems this world holds, in stepping order.
+    #[must_use]
+    pub fn systems(&self) -> Vec<&'static str> {
+        let mut v = Vec::new();
+        if self.particles.is_some() {
+            v.push("particles");
+        }
+        if self.cloth.is_some() {
+            v.push("cloth");
+        }
+        if !self.ropes.is_empty() {
+            v.push("rope");
+        }
+        v
+    }
+
+    /// The scene's ropes.
+    #[must_use]
+    pub fn ropes(&self) -> &[Rope] {
+        &self.ropes
     }
 
     /// The cloth system, when the scene has one.

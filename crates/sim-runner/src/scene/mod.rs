@@ -9,10 +9,12 @@ mod fixed;
 pub mod location;
 pub mod obstacles;
 mod particles;
+mod rope;
 pub mod validate;
 
 pub use cloth::{ClothSection, MAX_CLOTH_PARTICLES};
 pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacleDesc};
+pub use rope::{MAX_ROPE_PARTICLES, RopeSection};
 pub use particles::{OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
 
 use crate::error::SceneError;
@@ -42,6 +44,9 @@ pub struct SceneFile {
     pub particles: Option<ParticlesSection>,
     /// A mass–spring cloth (`vsim-springs`).
     pub cloth: Option<ClothSection>,
+    /// Ropes held by SPOOK distance constraints (`vsim-spook-solver`).
+    #[serde(default)]
+    pub ropes: Vec<RopeSection>,
 }
 
 /// `[world]`: the clock and gravity.
@@ -83,6 +88,8 @@ pub struct Scene {
     pub particles: Option<particles::Particles>,
     /// The cloth grid and its settings, when the scene has `[cloth]`.
     pub cloth: Option<cloth::Cloth>,
+    /// Rope descriptions (gravity set by the world), one per `[[ropes]]` entry.
+    pub ropes: Vec<vsim_spook_solver::RopeDesc>,
 }
 
 impl Scene {
@@ -161,10 +168,11 @@ impl SceneFile {
         let obstacles = self.obstacles.validate()?;
         let particles = self.particles.map(|p| p.validate()).transpose()?;
         let cloth = self.cloth.map(|c| c.validate()).transpose()?;
-        if particles.is_none() && cloth.is_none() {
+        let ropes = self.ropes.iter().enumerate().map(|(i, r)| r.validate(i)).collect::<Check<Vec<_>>>()?;
+        if particles.is_none() && cloth.is_none() && ropes.is_empty() {
             return invalid(
                 "(document)",
-                "the scene has no system: add a [particles] or [cloth] section",
+                "the scene has no system: add a [particles], [cloth] or [[ropes]] section",
             );
         }
         Ok(Scene {
@@ -175,6 +183,7 @@ impl SceneFile {
             obstacles,
             particles,
             cloth,
+            ropes,
         })
     }
 }

@@ -205,6 +205,39 @@ fn cloth_divergence_exits_3_naming_cloth_and_the_quantity() {
 }
 
 #[test]
+fn a_killed_run_leaves_no_file_or_a_whole_one() {
+    // Kill `vsim run` at several moments; the target is either absent or a complete CSV whose
+    // every line has the header's 9 fields (the temporary file is never renamed half-written).
+    let scene = repo("scenes/pit_300.toml");
+    for (k, delay_ms) in [5u64, 40, 150, 400].into_iter().enumerate() {
+        let csv = scratch(&format!("killed_{k}.csv"));
+        let _ = std::fs::remove_file(&csv);
+        let mut child = vsim()
+            .arg("run")
+            .arg(&scene)
+            .args(["--steps", "100000", "--out"])
+            .arg(&csv)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        if let Ok(text) = std::fs::read_to_string(&csv) {
+            assert!(text.starts_with("step,t,id,x,y,z,vx,vy,vz\n"), "{k}");
+            assert!(text.ends_with('\n'), "{k}: torn file");
+            assert!(text.lines().all(|l| l.split(',').count() == 9), "{k}: torn line");
+        }
+    }
+    // And a run that finishes leaves a whole file with every frame.
+    let csv = scratch("whole.csv");
+    let out = vsim().arg("run").arg(&scene).args(["--steps", "30", "--out"]).arg(&csv).output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 1 + 31 * 300);
+}
+
+#[test]
 fn shipped_scenes_validate() {
     for entry in std::fs::read_dir(repo("scenes")).unwrap() {
         let path = entry.unwrap().path();

@@ -1,0 +1,54 @@
+//! No heap allocation inside a step once a scene is built and warmed up: every shipped scene,
+//! through the runner, counted by a counting global allocator.
+//!
+//! One test in this binary, so no other test's allocations are counted with it.
+
+use std::path::Path;
+use vsim::runner::{Scene, World};
+
+#[test]
+fn shipped_scenes_step_without_allocating() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 4);
+    // The counter is live: an allocation is seen.
+    let probe = allocation_counter::measure(|| {
+        std::hint::black_box(vec![1u8; 64]);
+    });
+    assert_eq!(probe.count_total, 1);
+    let mut report = Vec::new();
+    for path in &names {
+        let scene = Scene::load(path).expect("shipped scene");
+        let mut world = World::new(&scene).expect("builds");
+        // Warm-up: buffers grow to the scene's working size (a pile's contact count rises while
+        // it forms), then stay.
+        for _ in 0..240 {
+            world.step().expect("no divergence in a shipped scene");
+        }
+        let info = allocation_counter::measure(|| {
+            for _ in 0..60 {
+                world.step().expect("no divergence in a shipped scene");
+            }
+        });
+        report.push(format!(
+            "{}: {} allocations, {} bytes over 60 steps",
+            path.file_name().unwrap().to_string_lossy(),
+            info.count_total,
+            info.bytes_total
+        ));
+    }
+    let bad: Vec<_> = report
+        .iter()
+        .filter(|r| !r.contains(": 0 allocations"))
+        .collect();
+    assert!(
+        bad.is_empty(),
+        "allocations inside steps:\n{}",
+        report.join("\n")
+    );
+}

@@ -9,6 +9,7 @@
 mod cloth;
 mod octree;
 mod particles;
+mod rigid;
 mod rope;
 
 use serde::Serialize;
@@ -103,6 +104,7 @@ fn all_scenarios() -> Vec<Scenario> {
     v.extend(particles::scenarios());
     v.extend(cloth::scenarios());
     v.extend(rope::scenarios());
+    v.extend(rigid::scenarios());
     v
 }
 

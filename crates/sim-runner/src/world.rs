@@ -5,7 +5,7 @@ use crate::scene::{BoxKind, Scene};
 use vsim_math::{Real, Vec3};
 use vsim_rigid::{ParticleConfig, ParticleError, ParticleSystem, StaticShape};
 use vsim_spook_solver::{Rope, SpookError};
-use vsim_springs::{Cuboid, Obstacle, SpringError, SpringSystem};
+use vsim_springs::{Cuboid, Obstacle, SpringError, SpringSystem, SystemConfig};
 
 /// What one step measured, summed over the world's systems.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -59,6 +59,7 @@ pub struct World {
     particles: Option<ParticleSystem>,
     cloth: Option<SpringSystem>,
     ropes: Vec<Rope>,
+    springs: Option<SpringSystem>,
 }
 
 impl World {
@@ -95,29 +96,24 @@ impl World {
             Some(c) => {
                 let mut b = c.builder.clone();
                 b.config.gravity = scene.gravity;
-                for &(normal, offset) in &scene.obstacles.planes {
-                    b.obstacles.push(Obstacle::Plane {
-                        normal,
-                        offset,
-                        friction: c.friction,
-                    });
-                }
-                for &(aabb, kind) in &scene.obstacles.boxes {
-                    if kind == BoxKind::Solid {
-                        b.obstacles.push(Obstacle::Cuboid(Cuboid::new(
-                            aabb.centre(),
-                            aabb.half_extents(),
-                            c.friction,
-                        )));
-                    }
-                }
-                for &sphere in &scene.obstacles.spheres {
-                    b.obstacles.push(Obstacle::Sphere {
-                        sphere,
-                        friction: c.friction,
-                    });
-                }
+                b.obstacles.extend(cloth_obstacles(scene, c.friction));
                 Some(b.build().map_err(|e| rejected(scene, "cloth", &e))?)
+            }
+            None => None,
+        };
+        let springs = match &scene.springs {
+            Some(s) => {
+                let config = SystemConfig {
+                    gravity: scene.gravity,
+                    ..s.config
+                };
+                let mut sys = SpringSystem::new(&s.particles, &s.springs, config)
+                    .map_err(|e| rejected(scene, "springs", &e))?;
+                for o in cloth_obstacles(scene, 0.5) {
+                    sys.add_obstacle(o)
+                        .map_err(|e| rejected(scene, "obstacles", &e))?;
+                }
+                Some(sys)
             }
             None => None,
         };
@@ -125,11 +121,15 @@ impl World {
         for (i, desc) in scene.ropes.iter().enumerate() {
             let mut d = desc.clone();
             d.gravity = scene.gravity;
-            ropes.push(d.build().map_err(|e| rejected(scene, &format!("ropes[{i}]"), &e))?);
+            ropes.push(
+                d.build()
+                    .map_err(|e| rejected(scene, &format!("ropes[{i}]"), &e))?,
+            );
         }
         Ok(Self {
             cloth,
             ropes,
+            springs,
             obstacles: scene.obstacles.clone(),
             dt: scene.dt,
             step: 0,
@@ -181,11 +181,23 @@ impl World {
             })?;
             report.contacts += s.contacts as usize;
         }
+        if let Some(sp) = &mut self.springs {
+            let s = sp.step(self.dt).map_err(|e| match e {
+                SpringError::Diverged {
+                    quantity,
+                    value,
+                    reason,
+                    ..
+                } => diverged("springs", format!("{quantity} = {value} ({reason})")),
+                other => diverged("springs", other.to_string()),
+            })?;
+            report.contacts += s.contacts as usize;
+        }
         for (i, r) in self.ropes.iter_mut().enumerate() {
             let s = r.step(self.dt).map_err(|e| match e {
-                SpookError::Diverged { quantity, value, .. } => {
-                    diverged("rope", format!("rope {i}: {quantity} = {value}"))
-                }
+                SpookError::Diverged {
+                    quantity, value, ..
+                } => diverged("rope", format!("rope {i}: {quantity} = {value}")),
                 other => diverged("rope", format!("rope {i}: {other}")),
             })?;
             report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);
@@ -219,7 +231,12 @@ impl World {
     pub fn body_count(&self) -> usize {
         self.particles.as_ref().map_or(0, ParticleSystem::len)
             + self.cloth.as_ref().map_or(0, |c| c.positions().len())
-            + self.ropes.iter().map(|r| r.positions().len()).sum::<usize>()
+            + self
+                .ropes
+                .iter()
+                .map(|r| r.positions().len())
+                .sum::<usize>()
+            + self.springs.as_ref().map_or(0, |s| s.positions().len())
     }
 
     /// Calls `f(id, position, velocity, radius)` for every body, in id order: the one frame view
@@ -244,6 +261,11 @@ impl World {
             }
             offset += r.positions().len();
         }
+        if let Some(sp) = &self.springs {
+            for (i, (x, v)) in sp.positions().iter().zip(sp.velocities()).enumerate() {
+                f(offset + i, *x, *v, 0.0);
+            }
+        }
     }
 
     /// Calls `f` for every triangle mesh (cloth) of the frame view.
@@ -260,7 +282,10 @@ impl World {
     /// Calls `f` for every polyline (rope) of the frame view.
     pub fn for_each_polyline(&self, mut f: impl FnMut(PolylineView<'_>)) {
         for r in &self.ropes {
-            f(PolylineView { subsystem: "rope", positions: r.positions() });
+            f(PolylineView {
+                subsystem: "rope",
+                positions: r.positions(),
+            });
         }
     }
 
@@ -297,6 +322,10 @@ impl World {
                 .as_ref()
                 .map_or(0.0, SpringSystem::kinetic_energy)
             + self.ropes.iter().map(Rope::kinetic_energy).sum::<Real>()
+            + self
+                .springs
+                .as_ref()
+                .map_or(0.0, SpringSystem::kinetic_energy)
     }
 
     /// Potential energy over all systems (gravity, zero at the origin, plus spring energy), J.
@@ -310,6 +339,10 @@ impl World {
                 .as_ref()
                 .map_or(0.0, SpringSystem::potential_energy)
             + self.ropes.iter().map(Rope::potential_energy).sum::<Real>()
+            + self
+                .springs
+                .as_ref()
+                .map_or(0.0, SpringSystem::potential_energy)
     }
 
     /// The particle system, when the scene has one.
@@ -331,6 +364,9 @@ impl World {
         if !self.ropes.is_empty() {
             v.push("rope");
         }
+        if self.springs.is_some() {
+            v.push("springs");
+        }
         v
     }
 
@@ -345,6 +381,29 @@ impl World {
     pub fn cloth(&self) -> Option<&SpringSystem> {
         self.cloth.as_ref()
     }
+}
+
+/// The scene's obstacles as mass–spring obstacles: planes, solid boxes (the report's cuboid) and
+/// spheres; `walls` boxes are for the particle system only.
+fn cloth_obstacles(scene: &Scene, friction: Real) -> Vec<Obstacle> {
+    let o = &scene.obstacles;
+    let planes = o.planes.iter().map(|&(normal, offset)| Obstacle::Plane {
+        normal,
+        offset,
+        friction,
+    });
+    let boxes = o
+        .boxes
+        .iter()
+        .filter(|(_, kind)| *kind == BoxKind::Solid)
+        .map(|(aabb, _)| {
+            Obstacle::Cuboid(Cuboid::new(aabb.centre(), aabb.half_extents(), friction))
+        });
+    let spheres = o
+        .spheres
+        .iter()
+        .map(|&sphere| Obstacle::Sphere { sphere, friction });
+    planes.chain(boxes).chain(spheres).collect()
 }
 
 fn rejected(scene: &Scene, field: &str, e: &dyn std::fmt::Display) -> RunError {

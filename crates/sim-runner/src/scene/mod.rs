@@ -10,12 +10,14 @@ pub mod location;
 pub mod obstacles;
 mod particles;
 mod rope;
+mod springs;
 pub mod validate;
 
 pub use cloth::{ClothSection, MAX_CLOTH_PARTICLES};
 pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacleDesc};
-pub use rope::{MAX_ROPE_PARTICLES, RopeSection};
 pub use particles::{OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
+pub use rope::{MAX_ROPE_PARTICLES, RopeSection};
+pub use springs::{MAX_SPRING_ITEMS, SpringsSection};
 
 use crate::error::SceneError;
 use fixed::Fixed;
@@ -47,6 +49,8 @@ pub struct SceneFile {
     /// Ropes held by SPOOK distance constraints (`vsim-spook-solver`).
     #[serde(default)]
     pub ropes: Vec<RopeSection>,
+    /// A general mass–spring system given particle by particle (`vsim-springs`).
+    pub springs: Option<SpringsSection>,
 }
 
 /// `[world]`: the clock and gravity.
@@ -90,6 +94,8 @@ pub struct Scene {
     pub cloth: Option<cloth::Cloth>,
     /// Rope descriptions (gravity set by the world), one per `[[ropes]]` entry.
     pub ropes: Vec<vsim_spook_solver::RopeDesc>,
+    /// The general spring system, when the scene has `[springs]`.
+    pub springs: Option<springs::Springs>,
 }
 
 impl Scene {
@@ -168,11 +174,17 @@ impl SceneFile {
         let obstacles = self.obstacles.validate()?;
         let particles = self.particles.map(|p| p.validate()).transpose()?;
         let cloth = self.cloth.map(|c| c.validate()).transpose()?;
-        let ropes = self.ropes.iter().enumerate().map(|(i, r)| r.validate(i)).collect::<Check<Vec<_>>>()?;
-        if particles.is_none() && cloth.is_none() && ropes.is_empty() {
+        let ropes = self
+            .ropes
+            .iter()
+            .enumerate()
+            .map(|(i, r)| r.validate(i))
+            .collect::<Check<Vec<_>>>()?;
+        let springs = self.springs.map(|s| s.validate()).transpose()?;
+        if particles.is_none() && cloth.is_none() && ropes.is_empty() && springs.is_none() {
             return invalid(
                 "(document)",
-                "the scene has no system: add a [particles], [cloth] or [[ropes]] section",
+                "the scene has no system: add a [particles], [cloth], [[ropes]] or [springs] section",
             );
         }
         Ok(Scene {
@@ -184,6 +196,7 @@ impl SceneFile {
             particles,
             cloth,
             ropes,
+            springs,
         })
     }
 }

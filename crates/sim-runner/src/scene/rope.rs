@@ -105,7 +105,12 @@ impl RopeSection {
             "first" => vec![0],
             "both" => vec![0, n - 1],
             "none" => Vec::new(),
-            other => return invalid(f("pinned"), format!("unknown pin set `{other}`, expected one of `first`, `both`, `none`")),
+            other => {
+                return invalid(
+                    f("pinned"),
+                    format!("unknown pin set `{other}`, expected one of `first`, `both`, `none`"),
+                );
+            }
         };
         d.compliance = validate::non_negative(&f("compliance"), self.compliance)?;
         d.relaxation = validate::non_negative(&f("relaxation"), self.relaxation)?;
@@ -115,7 +120,12 @@ impl RopeSection {
             "direct" => SolverKind::Direct,
             "gauss_seidel" => SolverKind::GaussSeidel,
             other => {
-                return invalid(f("solver"), format!("unknown solver `{other}`, expected one of `auto`, `direct`, `gauss_seidel`"));
+                return invalid(
+                    f("solver"),
+                    format!(
+                        "unknown solver `{other}`, expected one of `auto`, `direct`, `gauss_seidel`"
+                    ),
+                );
             }
         };
         if self.iterations == 0 {
@@ -128,16 +138,27 @@ impl RopeSection {
             "backward" => SweepOrder::Backward,
             "symmetric" => SweepOrder::Symmetric,
             other => {
-                return invalid(f("sweep"), format!("unknown sweep order `{other}`, expected one of `forward`, `backward`, `symmetric`"));
+                return invalid(
+                    f("sweep"),
+                    format!(
+                        "unknown sweep order `{other}`, expected one of `forward`, `backward`, `symmetric`"
+                    ),
+                );
             }
         };
         if self.substeps == 0 || self.substeps > 10_000 {
-            return invalid(f("substeps"), format!("must be in 1..=10000 (got {})", self.substeps));
+            return invalid(
+                f("substeps"),
+                format!("must be in 1..=10000 (got {})", self.substeps),
+            );
         }
         d.method = RopeMethod {
             substeps: self.substeps,
             projection_iterations: self.projection_iterations,
-            geometric_stiffness: validate::non_negative(&f("geometric_stiffness"), self.geometric_stiffness)?,
+            geometric_stiffness: validate::non_negative(
+                &f("geometric_stiffness"),
+                self.geometric_stiffness,
+            )?,
             implicit_newton: self.implicit_newton,
             ..RopeMethod::default()
         };

@@ -5,7 +5,7 @@ use crate::scene::{BoxKind, Scene};
 use vsim_math::{Real, Vec3};
 use vsim_rigid::{ParticleConfig, ParticleError, ParticleSystem, StaticShape};
 use vsim_spook_solver::{Rope, SpookError};
-use vsim_springs::{Cuboid, Obstacle, SpringError, SpringSystem, SystemConfig};
+use vsim_springs::{Cuboid, Integrator, Obstacle, SpringError, SpringSystem, SystemConfig};
 
 /// What one step measured, summed over the world's systems.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -46,6 +46,23 @@ pub struct PolylineView<'a> {
     pub positions: &'a [Vec3],
 }
 
+/// A parameter of a running world that can be changed between steps (the viewer's sliders).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Param {
+    /// Name, `system.quantity` (`dt`, `cloth.stiffness_factor`, `rope.iterations`).
+    pub name: &'static str,
+    /// Current value.
+    pub value: Real,
+    /// Smallest allowed value.
+    pub min: Real,
+    /// Largest allowed value.
+    pub max: Real,
+    /// Whether a slider should move on a logarithmic scale.
+    pub log: bool,
+    /// Whether only whole numbers are meaningful (the value is rounded when set).
+    pub integer: bool,
+}
+
 /// The running simulation of one scene.
 pub struct World {
     obstacles: crate::scene::obstacles::Obstacles,
@@ -60,6 +77,12 @@ pub struct World {
     cloth: Option<SpringSystem>,
     ropes: Vec<Rope>,
     springs: Option<SpringSystem>,
+    /// The scene's own time step, the centre of the `dt` parameter's range.
+    dt0: Real,
+    /// The cloth's stiffness relative to the scene's.
+    cloth_factor: Real,
+    /// The ropes' Gauss–Seidel iteration cap (the first rope's, set on all).
+    rope_iterations: u32,
 }
 
 impl World {
@@ -130,6 +153,12 @@ impl World {
             cloth,
             ropes,
             springs,
+            dt0: scene.dt,
+            cloth_factor: 1.0,
+            rope_iterations: scene
+                .ropes
+                .first()
+                .map_or(0, |r| r.gauss_seidel.max_iterations),
             obstacles: scene.obstacles.clone(),
             dt: scene.dt,
             step: 0,
@@ -309,6 +338,122 @@ impl World {
         self.step_base = self.step;
         self.dt = dt;
         Ok(())
+    }
+
+    /// The parameters that can be changed while the world runs, with their ranges and values:
+    /// `dt` always; `cloth.stiffness_factor` and `cloth.integrator` (0 explicit, 1 symplectic,
+    /// 2 implicit Euler) with a cloth; `rope.iterations` (the Gauss–Seidel cap) with ropes.
+    #[must_use]
+    pub fn params(&self) -> Vec<Param> {
+        let mut v = vec![Param {
+            name: "dt",
+            value: self.dt,
+            min: self.dt0 / 20.0,
+            max: self.dt0 * 4.0,
+            log: true,
+            integer: false,
+        }];
+        if let Some(c) = &self.cloth {
+            v.push(Param {
+                name: "cloth.stiffness_factor",
+                value: self.cloth_factor,
+                min: 0.01,
+                max: 5000.0,
+                log: true,
+                integer: false,
+            });
+            let current = Integrator::ALL
+                .iter()
+                .position(|&i| i == c.config().integrator)
+                .unwrap_or(0);
+            v.push(Param {
+                name: "cloth.integrator",
+                value: current as Real,
+                min: 0.0,
+                max: (Integrator::ALL.len() - 1) as Real,
+                log: false,
+                integer: true,
+            });
+        }
+        if !self.ropes.is_empty() {
+            v.push(Param {
+                name: "rope.iterations",
+                value: Real::from(self.rope_iterations),
+                min: 1.0,
+                max: 1000.0,
+                log: true,
+                integer: true,
+            });
+        }
+        v
+    }
+
+    /// Sets the parameter `name` (one of [`World::params`]) from the next step on.
+    ///
+    /// # Errors
+    /// [`RunError::Usage`] for an unknown name or a value outside the parameter's range.
+    pub fn set_param(&mut self, name: &str, value: Real) -> Result<(), RunError> {
+        let Some(p) = self.params().into_iter().find(|p| p.name == name) else {
+            return Err(RunError::Usage(format!(
+                "no parameter `{name}` in this scene"
+            )));
+        };
+        if !(value.is_finite() && value >= p.min && value <= p.max) {
+            return Err(RunError::Usage(format!(
+                "{name} = {value} is outside [{}, {}]",
+                p.min, p.max
+            )));
+        }
+        let value = if p.integer { value.round() } else { value };
+        match name {
+            "dt" => self.set_dt(value),
+            "cloth.stiffness_factor" => {
+                let c = self.cloth.as_mut().expect("listed only with a cloth");
+                c.scale_stiffness(value / self.cloth_factor)
+                    .map_err(|e| RunError::Usage(e.to_string()))?;
+                self.cloth_factor = value;
+                Ok(())
+            }
+            "cloth.integrator" => {
+                let c = self.cloth.as_mut().expect("listed only with a cloth");
+                c.set_integrator(Integrator::ALL[value as usize]);
+                Ok(())
+            }
+            "rope.iterations" => {
+                for r in &mut self.ropes {
+                    let mut gs = r.solver_mut().gs_settings();
+                    gs.max_iterations = value as u32;
+                    r.solver_mut().set_gs_settings(gs);
+                }
+                self.rope_iterations = value as u32;
+                Ok(())
+            }
+            _ => Err(RunError::Usage(format!("parameter `{name}` cannot be set"))),
+        }
+    }
+
+    /// Pulls body `id` toward `target` (the viewer's mouse drag): its velocity is set to cover
+    /// the distance in 0.1 s, at most 20 m/s. Only particle-system spheres can be dragged.
+    ///
+    /// # Errors
+    /// [`RunError::Usage`] when `id` is not a particle-system sphere or `target` is not finite.
+    pub fn drag(&mut self, id: usize, target: Vec3) -> Result<(), RunError> {
+        let Some(p) = self.particles.as_mut().filter(|p| id < p.len()) else {
+            return Err(RunError::Usage(format!(
+                "body {id} is not a sphere that can be dragged"
+            )));
+        };
+        if !vsim_math::is_finite_vec(target) {
+            return Err(RunError::Usage("drag target must be finite".into()));
+        }
+        let v = (target - p.positions()[id]) / 0.1;
+        let v = if v.length() > 20.0 {
+            v.normalize() * 20.0
+        } else {
+            v
+        };
+        p.set_velocity(id, v)
+            .map_err(|e| RunError::Usage(e.to_string()))
     }
 
     /// Kinetic energy over all systems, J.

@@ -227,14 +227,26 @@ fn a_killed_run_leaves_no_file_or_a_whole_one() {
         if let Ok(text) = std::fs::read_to_string(&csv) {
             assert!(text.starts_with("step,t,id,x,y,z,vx,vy,vz\n"), "{k}");
             assert!(text.ends_with('\n'), "{k}: torn file");
-            assert!(text.lines().all(|l| l.split(',').count() == 9), "{k}: torn line");
+            assert!(
+                text.lines().all(|l| l.split(',').count() == 9),
+                "{k}: torn line"
+            );
         }
     }
     // And a run that finishes leaves a whole file with every frame.
     let csv = scratch("whole.csv");
-    let out = vsim().arg("run").arg(&scene).args(["--steps", "30", "--out"]).arg(&csv).output().unwrap();
+    let out = vsim()
+        .arg("run")
+        .arg(&scene)
+        .args(["--steps", "30", "--out"])
+        .arg(&csv)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(0));
-    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 1 + 31 * 300);
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap().lines().count(),
+        1 + 31 * 300
+    );
 }
 
 #[test]

@@ -149,7 +149,13 @@ mod tests {
         let c = Camera::parse("1,2,3:0,0.5,-1").unwrap();
         assert_eq!(c.eye, Vec3::new(1.0, 2.0, 3.0));
         assert_eq!(c.target, Vec3::new(0.0, 0.5, -1.0));
-        for bad in ["1,2,3", "1,2:3,4,5", "a,b,c:1,2,3", "1,2,3:1,2,3", "1,2,inf:0,0,0"] {
+        for bad in [
+            "1,2,3",
+            "1,2:3,4,5",
+            "a,b,c:1,2,3",
+            "1,2,3:1,2,3",
+            "1,2,inf:0,0,0",
+        ] {
             assert!(Camera::parse(bad).is_err(), "{bad}");
         }
     }
@@ -168,7 +174,10 @@ mod tests {
                 if i & 4 == 0 { -2.0 } else { 2.0 },
             );
             let (x, y) = view.to_screen(view.to_camera(corner));
-            assert!((0.0..640.0).contains(&x) && (0.0..480.0).contains(&y), "{corner}");
+            assert!(
+                (0.0..640.0).contains(&x) && (0.0..480.0).contains(&y),
+                "{corner}"
+            );
         }
     }
 }

@@ -1,0 +1,409 @@
+// vsim view: the page side of the viewer. Speaks the binary protocol of
+// crates/sim-runner/src/view/protocol.rs (version 1, little-endian) over a WebSocket at /ws,
+// draws with three.js, plots energy and penetration. window.vsimStatus (mirrored into
+// <pre id="status">) is the hook the browser test reads.
+import * as THREE from 'three';
+import { OrbitControls } from '/OrbitControls.js';
+
+const VERSION = 1;
+const KIND = { SCENE: 1, FRAME: 2, NOTICE: 3 };
+const CMD = { PLAY: 1, PAUSE: 2, STEP: 3, RESET: 4, SPEED: 5, SET_PARAM: 6, DRAG: 7, RELEASE: 8 };
+
+const status = {
+  connected: false, webgl: false, scenes: 0, frames: 0, step: 0, time: 0, running: false,
+  speed: 1, params: {}, bodies: 0, notices: [], renders: 0,
+};
+window.vsimStatus = status;
+const statusEl = document.getElementById('status');
+function publish() { statusEl.textContent = JSON.stringify(status); }
+
+// ---------------------------------------------------------------- decoding
+class Reader {
+  constructor(buf) { this.v = new DataView(buf); this.at = 0; }
+  u8() { const x = this.v.getUint8(this.at); this.at += 1; return x; }
+  u16() { const x = this.v.getUint16(this.at, true); this.at += 2; return x; }
+  u32() { const x = this.v.getUint32(this.at, true); this.at += 4; return x; }
+  u64() { const x = this.v.getBigUint64(this.at, true); this.at += 8; return Number(x); }
+  f32() { const x = this.v.getFloat32(this.at, true); this.at += 4; return x; }
+  f64() { const x = this.v.getFloat64(this.at, true); this.at += 8; return x; }
+  v3() { return [this.f32(), this.f32(), this.f32()]; }
+  f32s(n) { // n vec3s as a fresh Float32Array
+    const out = new Float32Array(3 * n);
+    for (let i = 0; i < 3 * n; i++) out[i] = this.f32();
+    return out;
+  }
+}
+
+function decodeScene(r) {
+  const s = { planes: [], boxes: [], spheres: [], radii: [], meshes: [], polylines: [], params: [] };
+  for (let n = r.u32(); n > 0; n--) s.planes.push({ normal: r.v3(), offset: r.f32() });
+  for (let n = r.u32(); n > 0; n--) s.boxes.push({ min: r.v3(), max: r.v3(), solid: r.u8() !== 0 });
+  for (let n = r.u32(); n > 0; n--) s.spheres.push({ centre: r.v3(), radius: r.f32() });
+  for (let n = r.u32(); n > 0; n--) s.radii.push(r.f32());
+  for (let n = r.u32(); n > 0; n--) {
+    const vertices = r.u32(); const t = r.u32(); const index = new Uint32Array(3 * t);
+    for (let i = 0; i < 3 * t; i++) index[i] = r.u32();
+    s.meshes.push({ vertices, index });
+  }
+  for (let n = r.u32(); n > 0; n--) s.polylines.push(r.u32());
+  const dec = new TextDecoder();
+  for (let n = r.u16(); n > 0; n--) {
+    const len = r.u8();
+    const name = dec.decode(new Uint8Array(r.v.buffer, r.at, len)); r.at += len;
+    s.params.push({ name, value: r.f64(), min: r.f64(), max: r.f64(), log: (r.u8() & 1) !== 0 });
+  }
+  return s;
+}
+
+function decodeFrame(r) {
+  const f = {
+    step: r.u64(), time: r.f64(), kinetic: r.f64(), potential: r.f64(), contacts: r.u32(),
+    maxPen: r.f64(), maxPenRatio: r.f64(), running: r.u8() !== 0, speed: r.f64(), params: [],
+  };
+  for (let n = r.u16(); n > 0; n--) f.params.push(r.f64());
+  f.bodies = r.f32s(r.u32());
+  f.meshes = []; for (let n = r.u32(); n > 0; n--) f.meshes.push(r.f32s(r.u32()));
+  f.polylines = []; for (let n = r.u32(); n > 0; n--) f.polylines.push(r.f32s(r.u32()));
+  return f;
+}
+
+// ---------------------------------------------------------------- commands
+let ws = null;
+function send(kind, fill, bytes = 2) {
+  if (!ws || ws.readyState !== WebSocket.OPEN) return;
+  const buf = new ArrayBuffer(bytes); const v = new DataView(buf);
+  v.setUint8(0, VERSION); v.setUint8(1, kind);
+  if (fill) fill(v);
+  ws.send(buf);
+}
+const commands = {
+  play: () => send(CMD.PLAY),
+  pause: () => send(CMD.PAUSE),
+  step: () => send(CMD.STEP),
+  reset: () => send(CMD.RESET),
+  speed: (s) => send(CMD.SPEED, (v) => v.setFloat64(2, s, true), 10),
+  setParam: (i, x) => send(CMD.SET_PARAM, (v) => { v.setUint16(2, i, true); v.setFloat64(4, x, true); }, 12),
+  drag: (id, p) => send(CMD.DRAG, (v) => {
+    v.setUint32(2, id, true); v.setFloat64(6, p.x, true); v.setFloat64(14, p.y, true); v.setFloat64(22, p.z, true);
+  }, 30),
+  release: () => send(CMD.RELEASE),
+  raw: (bytes) => ws && ws.readyState === WebSocket.OPEN && ws.send(bytes),
+};
+window.vsimCommands = commands;
+
+// ---------------------------------------------------------------- three.js scene
+const container = document.getElementById('view');
+let renderer = null;
+try {
+  renderer = new THREE.WebGLRenderer({ antialias: true });
+  renderer.setPixelRatio(window.devicePixelRatio);
+  container.appendChild(renderer.domElement);
+  status.webgl = true;
+} catch (e) {
+  document.getElementById('nowebgl').style.display = 'block';
+  status.webglError = String(e);
+}
+const scene3 = new THREE.Scene();
+scene3.background = new THREE.Color(0xdde5ee);
+const camera = new THREE.PerspectiveCamera(40, 1, 0.01, 1000);
+camera.position.set(3, 3, 5);
+scene3.add(new THREE.HemisphereLight(0xffffff, 0x8a8f96, 1.6));
+const sun = new THREE.DirectionalLight(0xffffff, 2.0);
+sun.position.set(-0.35, 1.0, 0.55);
+scene3.add(sun);
+const controls = renderer ? new OrbitControls(camera, renderer.domElement) : null;
+let world = new THREE.Group();
+scene3.add(world);
+let bodies = null;          // InstancedMesh
+let meshes = [];            // [{ geometry }]
+let lines = [];             // [{ line, points }]
+let sceneMsg = null;
+let fitted = false;
+
+function bodyColor(id) {
+  // Same hues as the renderer: golden-angle spacing.
+  const h = ((id * 0.618033988749895) % 1);
+  return new THREE.Color().setHSL(h, 0.6, 0.56);
+}
+
+function resize() {
+  if (!renderer) return;
+  const w = container.clientWidth, h = container.clientHeight;
+  renderer.setSize(w, h, false);
+  camera.aspect = w / Math.max(h, 1); camera.updateProjectionMatrix();
+}
+window.addEventListener('resize', resize);
+
+function buildScene(s) {
+  scene3.remove(world);
+  world.traverse((o) => { if (o.geometry) o.geometry.dispose(); });
+  world = new THREE.Group(); scene3.add(world);
+  sceneMsg = s;
+  const stone = new THREE.MeshStandardMaterial({ color: 0x9ea2a8, roughness: 0.8 });
+  // Extent of the static scene, for the planes' size.
+  const box = new THREE.Box3();
+  for (const b of s.boxes) box.expandByPoint(new THREE.Vector3(...b.min)).expandByPoint(new THREE.Vector3(...b.max));
+  for (const sp of s.spheres) box.expandByPoint(new THREE.Vector3(...sp.centre));
+  const size = box.isEmpty() ? 4 : Math.max(2, box.getSize(new THREE.Vector3()).length() * 1.5);
+  for (const p of s.planes) {
+    const n = new THREE.Vector3(...p.normal);
+    const q = new THREE.Quaternion().setFromUnitVectors(new THREE.Vector3(0, 1, 0), n);
+    const g = new THREE.Group();
+    const ground = new THREE.Mesh(new THREE.PlaneGeometry(size, size).rotateX(-Math.PI / 2),
+      new THREE.MeshStandardMaterial({ color: 0xc4c7c0, roughness: 1, side: THREE.DoubleSide }));
+    const grid = new THREE.GridHelper(size, 20, 0x6d726c, 0x8e938c);
+    grid.position.y = 1e-3;
+    g.add(ground, grid);
+    g.quaternion.copy(q);
+    g.position.copy(n.clone().multiplyScalar(p.offset));
+    world.add(g);
+  }
+  for (const b of s.boxes) {
+    const min = new THREE.Vector3(...b.min), max = new THREE.Vector3(...b.max);
+    const dim = max.clone().sub(min), c = min.clone().add(max).multiplyScalar(0.5);
+    const geo = new THREE.BoxGeometry(dim.x, dim.y, dim.z);
+    const edges = new THREE.LineSegments(new THREE.EdgesGeometry(geo), new THREE.LineBasicMaterial({ color: 0x38404a }));
+    edges.position.copy(c); world.add(edges);
+    const faces = new THREE.Mesh(geo, b.solid ? stone : new THREE.MeshStandardMaterial({
+      color: 0xb8bec4, transparent: true, opacity: 0.35, side: THREE.BackSide, depthWrite: false }));
+    faces.position.copy(c); world.add(faces);
+  }
+  for (const sp of s.spheres) {
+    const m = new THREE.Mesh(new THREE.SphereGeometry(sp.radius, 32, 20), stone);
+    m.position.set(...sp.centre); world.add(m);
+  }
+  bodies = null;
+  if (s.radii.length > 0) {
+    bodies = new THREE.InstancedMesh(new THREE.SphereGeometry(1, 24, 16),
+      new THREE.MeshStandardMaterial({ roughness: 0.45, metalness: 0.05 }), s.radii.length);
+    for (let i = 0; i < s.radii.length; i++) bodies.setColorAt(i, bodyColor(i));
+    bodies.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
+    bodies.frustumCulled = false;
+    world.add(bodies);
+  }
+  meshes = s.meshes.map((m) => {
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3 * m.vertices), 3));
+    geometry.setIndex(new THREE.BufferAttribute(m.index, 1));
+    const mesh = new THREE.Mesh(geometry, new THREE.MeshStandardMaterial({
+      color: 0xe58533, side: THREE.DoubleSide, roughness: 0.9 }));
+    mesh.frustumCulled = false; world.add(mesh);
+    return { geometry };
+  });
+  lines = s.polylines.map((n) => {
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3 * n), 3));
+    const line = new THREE.Line(geometry, new THREE.LineBasicMaterial({ color: 0x40301f }));
+    const points = new THREE.Points(geometry, new THREE.PointsMaterial({ color: 0x40301f, size: 6, sizeAttenuation: false }));
+    line.frustumCulled = false; points.frustumCulled = false;
+    world.add(line, points);
+    return { geometry };
+  });
+  buildParams(s.params);
+  status.scenes += 1;
+}
+
+function fitCamera(f) {
+  // Like the renderer's default camera: the bounding sphere of everything, seen from the
+  // front, a little from the right and above.
+  const box = new THREE.Box3();
+  const p = new THREE.Vector3();
+  for (let i = 0; i < f.bodies.length / 3; i++) {
+    const r = sceneMsg.radii[i] || 0;
+    p.set(f.bodies[3 * i], f.bodies[3 * i + 1], f.bodies[3 * i + 2]);
+    box.expandByPoint(p.clone().addScalar(r)).expandByPoint(p.clone().addScalar(-r));
+  }
+  for (const b of sceneMsg.boxes) box.expandByPoint(new THREE.Vector3(...b.min)).expandByPoint(new THREE.Vector3(...b.max));
+  for (const sp of sceneMsg.spheres) box.expandByPoint(new THREE.Vector3(...sp.centre));
+  for (const list of [...f.meshes, ...f.polylines])
+    for (let i = 0; i < list.length; i += 3) box.expandByPoint(p.set(list[i], list[i + 1], list[i + 2]));
+  if (box.isEmpty()) box.set(new THREE.Vector3(-1, -1, -1), new THREE.Vector3(1, 1, 1));
+  for (const pl of sceneMsg.planes) { // include the ground under the bodies
+    const n = new THREE.Vector3(...pl.normal);
+    for (const c of [box.min.clone(), box.max.clone()]) box.expandByPoint(c.sub(n.clone().multiplyScalar(n.dot(c) - pl.offset)));
+  }
+  const centre = box.getCenter(new THREE.Vector3());
+  const radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 1e-3);
+  const half = Math.min(THREE.MathUtils.degToRad(20), Math.atan(Math.tan(THREE.MathUtils.degToRad(20)) * camera.aspect));
+  const dist = 1.1 * radius / Math.sin(half);
+  camera.position.copy(centre).add(new THREE.Vector3(0.55, 0.5, 1.0).normalize().multiplyScalar(dist));
+  camera.near = dist / 1000; camera.far = dist * 20; camera.updateProjectionMatrix();
+  if (controls) { controls.target.copy(centre); controls.update(); }
+}
+
+const mat = new THREE.Matrix4();
+function applyFrame(f) {
+  if (!sceneMsg) return;
+  if (bodies) {
+    const n = Math.min(f.bodies.length / 3, sceneMsg.radii.length);
+    for (let i = 0; i < n; i++) {
+      const r = sceneMsg.radii[i];
+      mat.makeScale(r, r, r).setPosition(f.bodies[3 * i], f.bodies[3 * i + 1], f.bodies[3 * i + 2]);
+      bodies.setMatrixAt(i, mat);
+    }
+    bodies.count = n;
+    bodies.instanceMatrix.needsUpdate = true;
+  }
+  f.meshes.forEach((pos, k) => {
+    const m = meshes[k]; if (!m) return;
+    const attr = m.geometry.getAttribute('position');
+    if (attr.array.length === pos.length) { attr.array.set(pos); attr.needsUpdate = true; m.geometry.computeVertexNormals(); }
+  });
+  f.polylines.forEach((pos, k) => {
+    const l = lines[k]; if (!l) return;
+    const attr = l.geometry.getAttribute('position');
+    if (attr.array.length === pos.length) { attr.array.set(pos); attr.needsUpdate = true; }
+  });
+  if (!fitted) { resize(); fitCamera(f); fitted = true; }
+}
+
+// ---------------------------------------------------------------- parameters
+let paramRows = [];
+function buildParams(list) {
+  const root = document.getElementById('params');
+  root.textContent = '';
+  paramRows = list.map((p, i) => {
+    const row = document.createElement('div'); row.className = 'row param';
+    const label = document.createElement('label'); label.textContent = p.name;
+    const slider = document.createElement('input'); slider.type = 'range'; slider.min = 0; slider.max = 1000;
+    const number = document.createElement('input'); number.type = 'number'; number.id = `param-${p.name}`;
+    number.step = 'any'; number.min = p.min; number.max = p.max;
+    const now = document.createElement('div'); now.className = 'now';
+    const toSlider = (x) => p.log ? 1000 * Math.log(x / p.min) / Math.log(p.max / p.min) : 1000 * (x - p.min) / (p.max - p.min);
+    const fromSlider = (t) => p.log ? p.min * Math.pow(p.max / p.min, t / 1000) : p.min + (p.max - p.min) * t / 1000;
+    slider.value = toSlider(p.value); number.value = Number(p.value.toPrecision(6));
+    slider.addEventListener('input', () => { const x = fromSlider(Number(slider.value)); number.value = Number(x.toPrecision(6)); commands.setParam(i, x); });
+    number.addEventListener('change', () => { const x = Number(number.value); if (Number.isFinite(x)) { slider.value = toSlider(x); commands.setParam(i, x); } });
+    row.append(label, slider, number, now);
+    root.append(row);
+    return { p, now, slider, number, toSlider };
+  });
+}
+
+// ---------------------------------------------------------------- plots
+const HISTORY = 600;
+const series = { kinetic: [], potential: [], total: [], pen: [] };
+function plot(canvas, lists, colors) {
+  const g = canvas.getContext('2d'), w = canvas.width, h = canvas.height;
+  g.clearRect(0, 0, w, h);
+  let lo = Infinity, hi = -Infinity;
+  for (const l of lists) for (const x of l) if (Number.isFinite(x)) { lo = Math.min(lo, x); hi = Math.max(hi, x); }
+  if (!(hi >= lo)) return;
+  if (hi - lo < 1e-12) { hi += 0.5; lo -= 0.5; }
+  const pad = 0.08 * (hi - lo); lo -= pad; hi += pad;
+  g.font = '20px ui-monospace, monospace'; g.fillStyle = '#5a6573';
+  g.fillText(hi.toPrecision(4), 6, 22); g.fillText(lo.toPrecision(4), 6, h - 8);
+  if (lo < 0 && hi > 0) { const y0 = h * (hi / (hi - lo)); g.strokeStyle = '#dde'; g.beginPath(); g.moveTo(0, y0); g.lineTo(w, y0); g.stroke(); }
+  lists.forEach((l, k) => {
+    g.strokeStyle = colors[k]; g.lineWidth = 2; g.beginPath();
+    l.forEach((x, i) => { const px = w * i / (HISTORY - 1), py = h * (hi - x) / (hi - lo); i ? g.lineTo(px, py) : g.moveTo(px, py); });
+    g.stroke();
+  });
+}
+
+// ---------------------------------------------------------------- connection
+const readout = document.getElementById('readout');
+const notices = document.getElementById('notices');
+let lastStep = -1;
+function onFrame(f) {
+  status.frames += 1; status.step = f.step; status.time = f.time; status.running = f.running;
+  status.speed = f.speed; status.bodies = f.bodies.length / 3;
+  if (sceneMsg) sceneMsg.params.forEach((p, i) => { status.params[p.name] = f.params[i]; });
+  applyFrame(f);
+  paramRows.forEach((r, i) => { r.now.textContent = `simulation uses ${r.p.name} = ${f.params[i]}`; });
+  document.getElementById('play').classList.toggle('on', f.running);
+  document.getElementById('pause').classList.toggle('on', !f.running);
+  if (f.step !== lastStep) {
+    lastStep = f.step;
+    for (const [k, x] of [['kinetic', f.kinetic], ['potential', f.potential], ['total', f.kinetic + f.potential], ['pen', f.maxPenRatio]]) {
+      series[k].push(x); if (series[k].length > HISTORY) series[k].shift();
+    }
+    plot(document.getElementById('plot-energy'), [series.kinetic, series.potential, series.total], ['#c0392b', '#2f6fb5', '#222']);
+    plot(document.getElementById('plot-pen'), [series.pen], ['#8e44ad']);
+  }
+  readout.textContent =
+    `step      ${f.step}\ntime      ${f.time.toFixed(4)} s\nbodies    ${status.bodies}\n` +
+    `energy    ${(f.kinetic + f.potential).toPrecision(7)} J\ncontacts  ${f.contacts}\n` +
+    `max pen.  ${f.maxPen.toExponential(3)} m (${(100 * f.maxPenRatio).toFixed(3)} %)\n` +
+    `${f.running ? 'running' : 'paused'} at ${f.speed}× real time`;
+  publish();
+}
+
+function connect() {
+  ws = new WebSocket(`ws://${location.host}/ws`);
+  ws.binaryType = 'arraybuffer';
+  ws.onopen = () => { status.connected = true; document.getElementById('conn').textContent = `connected to ${location.host}`; publish(); };
+  ws.onclose = () => {
+    status.connected = false; document.getElementById('conn').textContent = 'disconnected; reconnecting…'; publish();
+    setTimeout(connect, 1000);
+  };
+  ws.onmessage = (ev) => {
+    if (!(ev.data instanceof ArrayBuffer)) return;
+    const r = new Reader(ev.data);
+    if (r.u8() !== VERSION) { notices.textContent = 'server speaks another protocol version'; return; }
+    const kind = r.u8();
+    if (kind === KIND.SCENE) { buildScene(decodeScene(r)); fitted = fitted && true; }
+    else if (kind === KIND.FRAME) onFrame(decodeFrame(r));
+    else if (kind === KIND.NOTICE) {
+      const level = r.u8();
+      const text = new TextDecoder().decode(new Uint8Array(ev.data, 3));
+      notices.textContent = text; notices.className = level >= 2 ? 'error' : '';
+      status.notices.push(text); if (status.notices.length > 20) status.notices.shift();
+      publish();
+    }
+  };
+}
+
+// ---------------------------------------------------------------- controls
+document.getElementById('play').onclick = commands.play;
+document.getElementById('pause').onclick = commands.pause;
+document.getElementById('step').onclick = commands.step;
+document.getElementById('reset').onclick = () => { for (const k in series) series[k].length = 0; lastStep = -1; commands.reset(); };
+document.getElementById('speed').onchange = (e) => commands.speed(Number(e.target.value));
+window.addEventListener('keydown', (e) => {
+  if (e.target.tagName === 'INPUT') return;
+  if (e.key === ' ') { status.running ? commands.pause() : commands.play(); e.preventDefault(); }
+  else if (e.key === 's') commands.step();
+  else if (e.key === 'r') document.getElementById('reset').click();
+});
+
+// Shift + drag a sphere: pull it towards the pointer on the plane through it facing the camera.
+const raycaster = new THREE.Raycaster();
+let dragging = null;
+function pointerRay(e) {
+  const rect = renderer.domElement.getBoundingClientRect();
+  const ndc = new THREE.Vector2(((e.clientX - rect.left) / rect.width) * 2 - 1, -((e.clientY - rect.top) / rect.height) * 2 + 1);
+  raycaster.setFromCamera(ndc, camera);
+}
+if (renderer) {
+  renderer.domElement.addEventListener('pointerdown', (e) => {
+    if (!e.shiftKey || !bodies) return;
+    pointerRay(e);
+    const hit = raycaster.intersectObject(bodies)[0];
+    if (!hit) return;
+    const normal = camera.getWorldDirection(new THREE.Vector3()).negate();
+    dragging = { id: hit.instanceId, plane: new THREE.Plane().setFromNormalAndCoplanarPoint(normal, hit.point) };
+    controls.enabled = false;
+    renderer.domElement.setPointerCapture(e.pointerId);
+    commands.drag(dragging.id, hit.point);
+  });
+  renderer.domElement.addEventListener('pointermove', (e) => {
+    if (!dragging) return;
+    pointerRay(e);
+    const p = raycaster.ray.intersectPlane(dragging.plane, new THREE.Vector3());
+    if (p) commands.drag(dragging.id, p);
+  });
+  renderer.domElement.addEventListener('pointerup', () => {
+    if (!dragging) return;
+    dragging = null; controls.enabled = true; commands.release();
+  });
+}
+
+function animate() {
+  requestAnimationFrame(animate);
+  if (renderer) { controls.update(); renderer.render(scene3, camera); status.renders += 1; }
+}
+resize();
+connect();
+animate();
+publish();

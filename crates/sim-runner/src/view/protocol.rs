@@ -1,0 +1,670 @@
+//! The viewer's wire protocol: binary WebSocket messages, little-endian throughout.
+//!
+//! Every message starts with two bytes: the protocol [`VERSION`] and a kind.
+//!
+//! ## Server → page
+//!
+//! **Scene** (kind [`KIND_SCENE`]), sent on connecting and after every reset:
+//!
+//! ```text
+//! u32 planes    then per plane:   f32 nx, ny, nz, offset            (normal · x = offset)
+//! u32 boxes     then per box:     f32 min[3], max[3]; u8 kind        (0 walls, 1 solid)
+//! u32 spheres   then per sphere:  f32 centre[3], radius              (static spheres)
+//! u32 bodies    then per body:    f32 radius                         (ids 0..n)
+//! u32 meshes    then per mesh:    u32 vertices, u32 triangles, u32 [3] per triangle
+//! u32 polylines then per line:    u32 points
+//! u16 params    then per param:   u8 name length, name (UTF-8), f64 value, min, max, u8 flags
+//!                                 (flag bit 0: logarithmic slider)
+//! ```
+//!
+//! **Frame** (kind [`KIND_FRAME`]), about 60 per second while running:
+//!
+//! ```text
+//! u64 step, f64 time, kinetic, potential, u32 contacts, f64 max_penetration,
+//! f64 max_penetration_ratio, u8 running, f64 speed,
+//! u16 params   then f64 value per param (the values the simulation uses now)
+//! u32 bodies   then f32 x, y, z per body
+//! u32 meshes   then per mesh: u32 vertices, then f32 x, y, z per vertex
+//! u32 polylines then per line: u32 points, then f32 x, y, z per point
+//! ```
+//!
+//! **Notice** (kind [`KIND_NOTICE`]): `u8 level` (0 info, 1 refused, 2 error), then UTF-8 text.
+//!
+//! ## Page → server
+//!
+//! Fixed-length commands of at most [`MAX_COMMAND_BYTES`] bytes: play, pause, step, reset,
+//! release (no payload); speed (`f64`); set parameter (`u16 index, f64 value`); drag
+//! (`u32 body, f64 x, y, z`). Anything else — a wrong version or kind, a wrong length, a text
+//! message, a non-finite number — is refused by [`decode_command`] with a reason, and the
+//! simulation never sees it.
+
+use vsim_math::Real;
+
+/// Protocol version, the first byte of every message.
+pub const VERSION: u8 = 1;
+/// Kind byte of a scene message.
+pub const KIND_SCENE: u8 = 1;
+/// Kind byte of a frame message.
+pub const KIND_FRAME: u8 = 2;
+/// Kind byte of a notice message.
+pub const KIND_NOTICE: u8 = 3;
+/// Largest command the page may send, bytes.
+pub const MAX_COMMAND_BYTES: usize = 64;
+
+/// Command kind bytes.
+mod kind {
+    pub const PLAY: u8 = 1;
+    pub const PAUSE: u8 = 2;
+    pub const STEP: u8 = 3;
+    pub const RESET: u8 = 4;
+    pub const SPEED: u8 = 5;
+    pub const SET_PARAM: u8 = 6;
+    pub const DRAG: u8 = 7;
+    pub const RELEASE: u8 = 8;
+}
+
+/// A command from the page.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Command {
+    /// Run in real time.
+    Play,
+    /// Stop stepping.
+    Pause,
+    /// Take one step (pauses first).
+    Step,
+    /// Rebuild the world from the scene (keeping the parameters and the speed).
+    Reset,
+    /// Simulated seconds per wall-clock second.
+    Speed(f64),
+    /// Set parameter `index` (of the scene message's list) to `value`.
+    SetParam(u16, f64),
+    /// Pull body `id` towards a point, m.
+    Drag(u32, [f64; 3]),
+    /// Let go of the dragged body.
+    Release,
+}
+
+/// Why a command was refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum Refusal {
+    /// Longer than [`MAX_COMMAND_BYTES`].
+    #[error("message of {0} bytes is longer than the {MAX_COMMAND_BYTES}-byte limit")]
+    TooLong(usize),
+    /// Shorter than its header.
+    #[error("message of {0} bytes is shorter than its 2-byte header")]
+    TooShort(usize),
+    /// Wrong protocol version.
+    #[error("protocol version {0}, expected {VERSION}")]
+    Version(u8),
+    /// Unknown kind byte.
+    #[error("unknown command kind {0}")]
+    Kind(u8),
+    /// Right kind, wrong length.
+    #[error("command kind {kind} must be {expected} bytes, got {got}")]
+    Length {
+        /// The command kind.
+        kind: u8,
+        /// Its length.
+        expected: usize,
+        /// The message's length.
+        got: usize,
+    },
+    /// A number that is NaN or infinite.
+    #[error("command kind {0} carries a non-finite number")]
+    NotFinite(u8),
+    /// A text message (commands are binary).
+    #[error("text messages are not commands")]
+    Text,
+}
+
+fn f64_at(b: &[u8], at: usize) -> f64 {
+    f64::from_le_bytes(b[at..at + 8].try_into().unwrap_or([0; 8]))
+}
+
+/// Decodes one command.
+///
+/// # Errors
+/// A [`Refusal`] naming what is wrong with the message.
+pub fn decode_command(b: &[u8]) -> Result<Command, Refusal> {
+    if b.len() > MAX_COMMAND_BYTES {
+        return Err(Refusal::TooLong(b.len()));
+    }
+    if b.len() < 2 {
+        return Err(Refusal::TooShort(b.len()));
+    }
+    if b[0] != VERSION {
+        return Err(Refusal::Version(b[0]));
+    }
+    let k = b[1];
+    let expected = match k {
+        kind::PLAY | kind::PAUSE | kind::STEP | kind::RESET | kind::RELEASE => 2,
+        kind::SPEED => 10,
+        kind::SET_PARAM => 12,
+        kind::DRAG => 30,
+        _ => return Err(Refusal::Kind(k)),
+    };
+    if b.len() != expected {
+        return Err(Refusal::Length {
+            kind: k,
+            expected,
+            got: b.len(),
+        });
+    }
+    let finite = |x: f64| {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(Refusal::NotFinite(k))
+        }
+    };
+    Ok(match k {
+        kind::PLAY => Command::Play,
+        kind::PAUSE => Command::Pause,
+        kind::STEP => Command::Step,
+        kind::RESET => Command::Reset,
+        kind::RELEASE => Command::Release,
+        kind::SPEED => Command::Speed(finite(f64_at(b, 2))?),
+        kind::SET_PARAM => {
+            Command::SetParam(u16::from_le_bytes([b[2], b[3]]), finite(f64_at(b, 4))?)
+        }
+        _ => {
+            let id = u32::from_le_bytes([b[2], b[3], b[4], b[5]]);
+            let p = [f64_at(b, 6), f64_at(b, 14), f64_at(b, 22)];
+            for x in p {
+                finite(x)?;
+            }
+            Command::Drag(id, p)
+        }
+    })
+}
+
+/// Encodes one command (what the page sends; used by tests and Rust clients).
+#[must_use]
+pub fn encode_command(c: &Command) -> Vec<u8> {
+    let mut b = vec![VERSION];
+    match *c {
+        Command::Play => b.push(kind::PLAY),
+        Command::Pause => b.push(kind::PAUSE),
+        Command::Step => b.push(kind::STEP),
+        Command::Reset => b.push(kind::RESET),
+        Command::Release => b.push(kind::RELEASE),
+        Command::Speed(s) => {
+            b.push(kind::SPEED);
+            b.extend_from_slice(&s.to_le_bytes());
+        }
+        Command::SetParam(i, v) => {
+            b.push(kind::SET_PARAM);
+            b.extend_from_slice(&i.to_le_bytes());
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        Command::Drag(id, p) => {
+            b.push(kind::DRAG);
+            b.extend_from_slice(&id.to_le_bytes());
+            for x in p {
+                b.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+    }
+    b
+}
+
+/// A named numeric parameter the page shows as a slider.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamInfo {
+    /// Its name (`dt`, …); at most 255 bytes.
+    pub name: String,
+    /// Current value.
+    pub value: f64,
+    /// Smallest accepted value.
+    pub min: f64,
+    /// Largest accepted value.
+    pub max: f64,
+    /// Whether the slider is logarithmic.
+    pub log: bool,
+}
+
+/// A box of the scene message.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoxInfo {
+    /// Smallest corner, m.
+    pub min: [f32; 3],
+    /// Largest corner, m.
+    pub max: [f32; 3],
+    /// `true` for a solid box, `false` for walls.
+    pub solid: bool,
+}
+
+/// The static part of the scene: everything the page builds once.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneMsg {
+    /// Planes as (unit normal, offset).
+    pub planes: Vec<([f32; 3], f32)>,
+    /// Boxes.
+    pub boxes: Vec<BoxInfo>,
+    /// Static spheres as (centre, radius).
+    pub spheres: Vec<([f32; 3], f32)>,
+    /// Radius of each body, m.
+    pub body_radii: Vec<f32>,
+    /// Each mesh: vertex count and triangles.
+    pub meshes: Vec<(u32, Vec<[u32; 3]>)>,
+    /// Point count of each polyline.
+    pub polylines: Vec<u32>,
+    /// The tunable parameters.
+    pub params: Vec<ParamInfo>,
+}
+
+/// One frame of the moving state.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameMsg {
+    /// Steps taken.
+    pub step: u64,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Kinetic energy, J.
+    pub kinetic: f64,
+    /// Potential energy, J.
+    pub potential: f64,
+    /// Contacts in the last step.
+    pub contacts: u32,
+    /// Largest penetration in the last step, m.
+    pub max_penetration: f64,
+    /// Largest penetration over the smaller radius, in the last step.
+    pub max_penetration_ratio: f64,
+    /// Whether the simulation is running.
+    pub running: bool,
+    /// Simulated seconds per wall-clock second.
+    pub speed: f64,
+    /// Current parameter values, in the scene message's order.
+    pub params: Vec<f64>,
+    /// Body centres, m.
+    pub bodies: Vec<[f32; 3]>,
+    /// Mesh vertex positions, m.
+    pub meshes: Vec<Vec<[f32; 3]>>,
+    /// Polyline points, m.
+    pub polylines: Vec<Vec<[f32; 3]>>,
+}
+
+/// A message from the server, decoded (for tests and Rust clients).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ServerMsg {
+    /// The static scene.
+    Scene(SceneMsg),
+    /// A frame.
+    Frame(FrameMsg),
+    /// A notice: level (0 info, 1 refused, 2 error) and text.
+    Notice(u8, String),
+}
+
+fn put_u32(b: &mut Vec<u8>, x: usize) {
+    b.extend_from_slice(&u32::try_from(x).unwrap_or(u32::MAX).to_le_bytes());
+}
+
+fn put_v3(b: &mut Vec<u8>, v: [f32; 3]) {
+    for x in v {
+        b.extend_from_slice(&x.to_le_bytes());
+    }
+}
+
+impl SceneMsg {
+    /// Encodes the message (into `out`, cleared first).
+    pub fn encode(&self, out: &mut Vec<u8>) {
+        out.clear();
+        out.extend_from_slice(&[VERSION, KIND_SCENE]);
+        put_u32(out, self.planes.len());
+        for &(n, d) in &self.planes {
+            put_v3(out, n);
+            out.extend_from_slice(&d.to_le_bytes());
+        }
+        put_u32(out, self.boxes.len());
+        for b in &self.boxes {
+            put_v3(out, b.min);
+            put_v3(out, b.max);
+            out.push(u8::from(b.solid));
+        }
+        put_u32(out, self.spheres.len());
+        for &(c, r) in &self.spheres {
+            put_v3(out, c);
+            out.extend_from_slice(&r.to_le_bytes());
+        }
+        put_u32(out, self.body_radii.len());
+        for r in &self.body_radii {
+            out.extend_from_slice(&r.to_le_bytes());
+        }
+        put_u32(out, self.meshes.len());
+        for (n, tris) in &self.meshes {
+            put_u32(out, *n as usize);
+            put_u32(out, tris.len());
+            for t in tris {
+                for i in t {
+                    out.extend_from_slice(&i.to_le_bytes());
+                }
+            }
+        }
+        put_u32(out, self.polylines.len());
+        for &n in &self.polylines {
+            put_u32(out, n as usize);
+        }
+        out.extend_from_slice(&(self.params.len().min(u16::MAX as usize) as u16).to_le_bytes());
+        for p in self.params.iter().take(u16::MAX as usize) {
+            let name = &p.name.as_bytes()[..p.name.len().min(255)];
+            out.push(name.len() as u8);
+            out.extend_from_slice(name);
+            for x in [p.value, p.min, p.max] {
+                out.extend_from_slice(&x.to_le_bytes());
+            }
+            out.push(u8::from(p.log));
+        }
+    }
+}
+
+impl FrameMsg {
+    /// Encodes the message (into `out`, cleared first, so a buffer is reused).
+    pub fn encode(&self, out: &mut Vec<u8>) {
+        out.clear();
+        out.extend_from_slice(&[VERSION, KIND_FRAME]);
+        out.extend_from_slice(&self.step.to_le_bytes());
+        for x in [self.time, self.kinetic, self.potential] {
+            out.extend_from_slice(&x.to_le_bytes());
+        }
+        out.extend_from_slice(&self.contacts.to_le_bytes());
+        for x in [self.max_penetration, self.max_penetration_ratio] {
+            out.extend_from_slice(&x.to_le_bytes());
+        }
+        out.push(u8::from(self.running));
+        out.extend_from_slice(&self.speed.to_le_bytes());
+        out.extend_from_slice(&(self.params.len().min(u16::MAX as usize) as u16).to_le_bytes());
+        for v in self.params.iter().take(u16::MAX as usize) {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        put_u32(out, self.bodies.len());
+        for &p in &self.bodies {
+            put_v3(out, p);
+        }
+        for lists in [&self.meshes, &self.polylines] {
+            put_u32(out, lists.len());
+            for l in lists {
+                put_u32(out, l.len());
+                for &p in l {
+                    put_v3(out, p);
+                }
+            }
+        }
+    }
+}
+
+/// Encodes a notice.
+#[must_use]
+pub fn encode_notice(level: u8, text: &str) -> Vec<u8> {
+    let mut b = vec![VERSION, KIND_NOTICE, level];
+    b.extend_from_slice(text.as_bytes());
+    b
+}
+
+/// A truncated or malformed server message.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("malformed server message: {0}")]
+pub struct Malformed(pub &'static str);
+
+struct Reader<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl Reader<'_> {
+    fn take(&mut self, n: usize) -> Result<&[u8], Malformed> {
+        let end = self.at.checked_add(n).ok_or(Malformed("length overflow"))?;
+        let s = self.b.get(self.at..end).ok_or(Malformed("truncated"))?;
+        self.at = end;
+        Ok(s)
+    }
+    fn u8(&mut self) -> Result<u8, Malformed> {
+        Ok(self.take(1)?[0])
+    }
+    fn u16(&mut self) -> Result<u16, Malformed> {
+        Ok(u16::from_le_bytes(
+            self.take(2)?.try_into().map_err(|_| Malformed("u16"))?,
+        ))
+    }
+    fn u32(&mut self) -> Result<u32, Malformed> {
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().map_err(|_| Malformed("u32"))?,
+        ))
+    }
+    fn u64(&mut self) -> Result<u64, Malformed> {
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().map_err(|_| Malformed("u64"))?,
+        ))
+    }
+    fn f32(&mut self) -> Result<f32, Malformed> {
+        Ok(f32::from_bits(self.u32()?))
+    }
+    fn f64(&mut self) -> Result<f64, Malformed> {
+        Ok(f64::from_bits(self.u64()?))
+    }
+    fn v3(&mut self) -> Result<[f32; 3], Malformed> {
+        Ok([self.f32()?, self.f32()?, self.f32()?])
+    }
+    /// A count whose items need at least `each` bytes: refuses counts the rest cannot hold.
+    fn count(&mut self, each: usize) -> Result<usize, Malformed> {
+        let n = self.u32()? as usize;
+        if n.saturating_mul(each) > self.b.len() - self.at {
+            return Err(Malformed("count larger than the message"));
+        }
+        Ok(n)
+    }
+}
+
+/// Decodes a server message.
+///
+/// # Errors
+/// [`Malformed`] when it is truncated, has trailing bytes, or a wrong version or kind.
+pub fn decode_server(b: &[u8]) -> Result<ServerMsg, Malformed> {
+    let mut r = Reader { b, at: 0 };
+    if r.u8()? != VERSION {
+        return Err(Malformed("version"));
+    }
+    let msg = match r.u8()? {
+        KIND_SCENE => {
+            let mut s = SceneMsg::default();
+            for _ in 0..r.count(16)? {
+                s.planes.push((r.v3()?, r.f32()?));
+            }
+            for _ in 0..r.count(25)? {
+                s.boxes.push(BoxInfo {
+                    min: r.v3()?,
+                    max: r.v3()?,
+                    solid: r.u8()? != 0,
+                });
+            }
+            for _ in 0..r.count(16)? {
+                s.spheres.push((r.v3()?, r.f32()?));
+            }
+            for _ in 0..r.count(4)? {
+                s.body_radii.push(r.f32()?);
+            }
+            for _ in 0..r.count(8)? {
+                let n = r.u32()?;
+                let mut tris = Vec::new();
+                for _ in 0..r.count(12)? {
+                    tris.push([r.u32()?, r.u32()?, r.u32()?]);
+                }
+                s.meshes.push((n, tris));
+            }
+            for _ in 0..r.count(4)? {
+                s.polylines.push(r.u32()?);
+            }
+            for _ in 0..r.u16()? {
+                let len = r.u8()? as usize;
+                let name =
+                    String::from_utf8(r.take(len)?.to_vec()).map_err(|_| Malformed("name"))?;
+                s.params.push(ParamInfo {
+                    name,
+                    value: r.f64()?,
+                    min: r.f64()?,
+                    max: r.f64()?,
+                    log: r.u8()? & 1 != 0,
+                });
+            }
+            ServerMsg::Scene(s)
+        }
+        KIND_FRAME => {
+            let mut f = FrameMsg {
+                step: r.u64()?,
+                time: r.f64()?,
+                kinetic: r.f64()?,
+                potential: r.f64()?,
+                contacts: r.u32()?,
+                max_penetration: r.f64()?,
+                max_penetration_ratio: r.f64()?,
+                running: r.u8()? != 0,
+                speed: r.f64()?,
+                ..FrameMsg::default()
+            };
+            for _ in 0..r.u16()? {
+                f.params.push(r.f64()?);
+            }
+            for _ in 0..r.count(12)? {
+                f.bodies.push(r.v3()?);
+            }
+            for target in [&mut f.meshes, &mut f.polylines] {
+                for _ in 0..r.count(4)? {
+                    let mut l = Vec::new();
+                    for _ in 0..r.count(12)? {
+                        l.push(r.v3()?);
+                    }
+                    target.push(l);
+                }
+            }
+            ServerMsg::Frame(f)
+        }
+        KIND_NOTICE => {
+            let level = r.u8()?;
+            let text = String::from_utf8_lossy(&b[r.at..]).into_owned();
+            r.at = b.len();
+            ServerMsg::Notice(level, text)
+        }
+        _ => return Err(Malformed("kind")),
+    };
+    if r.at != b.len() {
+        return Err(Malformed("trailing bytes"));
+    }
+    Ok(msg)
+}
+
+/// `f64` → `f32` for the wire (positions are drawn, not integrated, by the page).
+#[must_use]
+pub fn v3(p: vsim_math::Vec3) -> [f32; 3] {
+    [p.x as f32, p.y as f32, p.z as f32]
+}
+
+/// `Some(x)` when `x` lies in the parameter's `[min, max]`, `None` otherwise (such values are
+/// refused, not clamped).
+#[must_use]
+pub fn in_range(p: &ParamInfo, x: Real) -> Option<Real> {
+    (x >= p.min && x <= p.max).then_some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_command_round_trips_and_has_its_fixed_length() {
+        let all = [
+            Command::Play,
+            Command::Pause,
+            Command::Step,
+            Command::Reset,
+            Command::Release,
+            Command::Speed(0.25),
+            Command::SetParam(3, 1e-3),
+            Command::Drag(7, [1.0, -2.0, 0.5]),
+        ];
+        for c in all {
+            let b = encode_command(&c);
+            assert!(b.len() <= MAX_COMMAND_BYTES);
+            assert_eq!(decode_command(&b), Ok(c));
+            // One byte more or less is refused.
+            let mut longer = b.clone();
+            longer.push(0);
+            assert!(matches!(
+                decode_command(&longer),
+                Err(Refusal::Length { .. })
+            ));
+            if b.len() > 2 {
+                assert!(matches!(
+                    decode_command(&b[..b.len() - 1]),
+                    Err(Refusal::Length { .. })
+                ));
+            }
+        }
+    }
+
+    #[test]
+    fn malformed_commands_are_refused_with_their_reason() {
+        assert_eq!(decode_command(&[]), Err(Refusal::TooShort(0)));
+        assert_eq!(decode_command(&[2, 1]), Err(Refusal::Version(2)));
+        assert_eq!(decode_command(&[VERSION, 99]), Err(Refusal::Kind(99)));
+        assert_eq!(decode_command(&[VERSION; 65]), Err(Refusal::TooLong(65)));
+        let nan = encode_command(&Command::Speed(f64::NAN));
+        assert_eq!(decode_command(&nan), Err(Refusal::NotFinite(5)));
+        let inf = encode_command(&Command::Drag(0, [0.0, f64::INFINITY, 0.0]));
+        assert_eq!(decode_command(&inf), Err(Refusal::NotFinite(7)));
+    }
+
+    #[test]
+    fn server_messages_round_trip_and_truncations_are_caught() {
+        let scene = SceneMsg {
+            planes: vec![([0.0, 1.0, 0.0], 0.5)],
+            boxes: vec![BoxInfo {
+                min: [-1.0; 3],
+                max: [1.0; 3],
+                solid: false,
+            }],
+            spheres: vec![([0.0, 2.0, 0.0], 0.3)],
+            body_radii: vec![0.1, 0.2],
+            meshes: vec![(4, vec![[0, 1, 2], [2, 1, 3]])],
+            polylines: vec![5],
+            params: vec![ParamInfo {
+                name: "dt".into(),
+                value: 0.01,
+                min: 0.001,
+                max: 0.04,
+                log: true,
+            }],
+        };
+        let frame = FrameMsg {
+            step: 12,
+            time: 0.2,
+            kinetic: 1.5,
+            potential: -3.0,
+            contacts: 4,
+            max_penetration: 1e-4,
+            max_penetration_ratio: 1e-3,
+            running: true,
+            speed: 0.5,
+            params: vec![0.01],
+            bodies: vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
+            meshes: vec![vec![[0.0; 3]; 4]],
+            polylines: vec![vec![[1.0; 3]; 5]],
+        };
+        let mut buf = Vec::new();
+        scene.encode(&mut buf);
+        assert_eq!(decode_server(&buf), Ok(ServerMsg::Scene(scene)));
+        for cut in 0..buf.len() {
+            assert!(decode_server(&buf[..cut]).is_err(), "scene cut at {cut}");
+        }
+        frame.encode(&mut buf);
+        assert_eq!(decode_server(&buf), Ok(ServerMsg::Frame(frame)));
+        for cut in 0..buf.len() {
+            assert!(decode_server(&buf[..cut]).is_err(), "frame cut at {cut}");
+        }
+        buf.push(0);
+        assert!(decode_server(&buf).is_err());
+        let n = encode_notice(1, "refused: x");
+        assert_eq!(
+            decode_server(&n),
+            Ok(ServerMsg::Notice(1, "refused: x".into()))
+        );
+    }
+}

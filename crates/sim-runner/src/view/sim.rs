@@ -1,0 +1,306 @@
+//! The simulation thread: owns the [`World`], steps it in real time, applies the page's
+//! commands, and hands every client the encoded frames.
+//!
+//! Real time: each tick (60 per second) adds `wall time × speed` to a budget of simulated time
+//! and takes steps of `dt` while the budget lasts, for at most 12 ms of wall time per tick (a
+//! scene too heavy for real time then runs slower instead of falling ever further behind). The
+//! viewer only decides *when* `World::step` is called; the steps themselves are the same as in
+//! `vsim run`, so the simulation's results do not depend on the viewer.
+
+use super::params;
+use super::protocol::{BoxInfo, Command, FrameMsg, ParamInfo, SceneMsg, encode_notice, v3};
+use crate::scene::BoxKind;
+use crate::{Scene, StepReport, World};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::time::{Duration, Instant};
+
+/// One tick of the real-time loop.
+const TICK: Duration = Duration::from_micros(16_667);
+/// Wall time a tick may spend stepping.
+const STEP_BUDGET: Duration = Duration::from_millis(12);
+/// A frame is sent at least this often even when nothing changed.
+const HEARTBEAT: Duration = Duration::from_millis(500);
+/// Speeds the page may ask for.
+pub const SPEED_RANGE: (f64, f64) = (1.0 / 64.0, 16.0);
+
+/// A message for one client.
+#[derive(Clone, Debug)]
+pub enum Outgoing {
+    /// A frame: a client that is behind may skip all but the newest.
+    Frame(Arc<Vec<u8>>),
+    /// A scene or notice: always delivered, in order.
+    Other(Arc<Vec<u8>>),
+}
+
+/// What the connections tell the simulation thread.
+pub enum ToSim {
+    /// A client connected; frames go to the sender.
+    Join(u64, Sender<Outgoing>),
+    /// A client left.
+    Leave(u64),
+    /// A command of client `id`.
+    Command(u64, Command),
+    /// A refusal to tell client `id` about (sent through the sim thread to keep order).
+    Refused(u64, String),
+    /// Stop the thread.
+    Shutdown,
+}
+
+struct Sim {
+    scene: Scene,
+    world: World,
+    params: Vec<ParamInfo>,
+    running: bool,
+    diverged: bool,
+    speed: f64,
+    budget: f64,
+    last: StepReport,
+    clients: Vec<(u64, Sender<Outgoing>)>,
+    frame: FrameMsg,
+    dirty: bool,
+}
+
+impl Sim {
+    fn scene_msg(&self) -> Arc<Vec<u8>> {
+        let o = self.world.obstacles();
+        let mut msg = SceneMsg {
+            planes: o.planes.iter().map(|&(n, d)| (v3(n), d as f32)).collect(),
+            boxes: o
+                .boxes
+                .iter()
+                .map(|&(b, k)| BoxInfo {
+                    min: v3(b.min),
+                    max: v3(b.max),
+                    solid: k == BoxKind::Solid,
+                })
+                .collect(),
+            spheres: o
+                .spheres
+                .iter()
+                .map(|s| (v3(s.centre), s.radius as f32))
+                .collect(),
+            params: self.params.clone(),
+            ..SceneMsg::default()
+        };
+        for (p, v) in msg.params.iter_mut().zip(self.current_params()) {
+            p.value = v;
+        }
+        self.world
+            .for_each_body(|_, _, _, r| msg.body_radii.push(r as f32));
+        self.world.for_each_mesh(|m| {
+            msg.meshes
+                .push((m.positions.len() as u32, m.triangles.to_vec()))
+        });
+        self.world
+            .for_each_polyline(|l| msg.polylines.push(l.positions.len() as u32));
+        let mut out = Vec::new();
+        msg.encode(&mut out);
+        Arc::new(out)
+    }
+
+    fn current_params(&self) -> Vec<f64> {
+        let mut v = Vec::new();
+        params::values(&self.world, &mut v);
+        v
+    }
+
+    fn frame_msg(&mut self) -> Arc<Vec<u8>> {
+        let f = &mut self.frame;
+        f.step = self.world.step_count();
+        f.time = self.world.time();
+        f.kinetic = self.world.kinetic_energy();
+        f.potential = self.world.potential_energy();
+        f.contacts = u32::try_from(self.last.contacts).unwrap_or(u32::MAX);
+        f.max_penetration = self.last.max_penetration;
+        f.max_penetration_ratio = self.last.max_penetration_ratio;
+        f.running = self.running;
+        f.speed = self.speed;
+        params::values(&self.world, &mut f.params);
+        f.bodies.clear();
+        self.world.for_each_body(|_, x, _, _| f.bodies.push(v3(x)));
+        f.meshes.clear();
+        self.world
+            .for_each_mesh(|m| f.meshes.push(m.positions.iter().map(|&p| v3(p)).collect()));
+        f.polylines.clear();
+        self.world.for_each_polyline(|l| {
+            f.polylines
+                .push(l.positions.iter().map(|&p| v3(p)).collect())
+        });
+        let mut out = Vec::new();
+        f.encode(&mut out);
+        Arc::new(out)
+    }
+
+    fn send(&mut self, to: Option<u64>, msg: Outgoing) {
+        // A client whose receiver is gone is dropped.
+        self.clients.retain(|(id, tx)| {
+            if to.is_some_and(|t| t != *id) {
+                return true;
+            }
+            tx.send(msg.clone()).is_ok()
+        });
+    }
+
+    fn notice(&mut self, to: Option<u64>, level: u8, text: &str) {
+        self.send(to, Outgoing::Other(Arc::new(encode_notice(level, text))));
+    }
+
+    fn step_once(&mut self) -> bool {
+        match self.world.step() {
+            Ok(r) => {
+                self.last = r;
+                self.dirty = true;
+                true
+            }
+            Err(e) => {
+                self.running = false;
+                self.diverged = true;
+                self.dirty = true;
+                let text = format!("{e}; press reset to start again");
+                self.notice(None, 2, &text);
+                false
+            }
+        }
+    }
+
+    fn command(&mut self, from: u64, c: Command) {
+        self.dirty = true;
+        match c {
+            Command::Play | Command::Step if self.diverged => {
+                self.notice(
+                    Some(from),
+                    1,
+                    "refused: the simulation diverged; reset first",
+                );
+            }
+            Command::Play => {
+                self.running = true;
+                self.budget = 0.0;
+            }
+            Command::Pause => self.running = false,
+            Command::Step => {
+                self.running = false;
+                self.step_once();
+            }
+            Command::Reset => match World::new(&self.scene) {
+                Ok(mut w) => {
+                    let values = self.current_params();
+                    for (i, v) in values.into_iter().enumerate() {
+                        let _ = params::set(&mut w, &self.params, i as u16, v);
+                    }
+                    self.world = w;
+                    self.diverged = false;
+                    self.last = StepReport::default();
+                    self.budget = 0.0;
+                    let msg = self.scene_msg();
+                    self.send(None, Outgoing::Other(msg));
+                }
+                Err(e) => self.notice(None, 2, &e.to_string()),
+            },
+            Command::Speed(s) => {
+                if (SPEED_RANGE.0..=SPEED_RANGE.1).contains(&s) {
+                    self.speed = s;
+                } else {
+                    let text = format!(
+                        "refused: speed {s} is outside [{}, {}]",
+                        SPEED_RANGE.0, SPEED_RANGE.1
+                    );
+                    self.notice(Some(from), 1, &text);
+                }
+            }
+            Command::SetParam(i, v) => {
+                if let Err(why) = params::set(&mut self.world, &self.params, i, v) {
+                    self.notice(Some(from), 1, &format!("refused: {why}"));
+                }
+            }
+            Command::Drag(id, target) => {
+                if let Err(e) = self
+                    .world
+                    .drag(id as usize, vsim_math::Vec3::from_array(target))
+                {
+                    self.notice(Some(from), 1, &format!("refused: {e}"));
+                }
+            }
+            Command::Release => {}
+        }
+    }
+
+    fn tick(&mut self, wall: Duration) {
+        if !self.running {
+            return;
+        }
+        let dt = self.world.dt();
+        // At most a quarter of a second of catching up.
+        self.budget =
+            (self.budget + wall.as_secs_f64() * self.speed).min(0.25 * self.speed.max(1.0));
+        let start = Instant::now();
+        while self.budget >= dt && self.running {
+            if !self.step_once() {
+                break;
+            }
+            self.budget -= dt;
+            if start.elapsed() > STEP_BUDGET {
+                self.budget = 0.0;
+                break;
+            }
+        }
+    }
+}
+
+/// Runs the simulation thread until [`ToSim::Shutdown`] or until every sender is gone.
+///
+/// # Errors
+/// [`crate::RunError`] when the world cannot be built.
+pub fn run(scene: Scene, rx: &Receiver<ToSim>) -> Result<(), crate::RunError> {
+    let world = World::new(&scene)?;
+    let params = params::describe(&scene, &world);
+    let mut sim = Sim {
+        scene,
+        world,
+        params,
+        running: true,
+        diverged: false,
+        speed: 1.0,
+        budget: 0.0,
+        last: StepReport::default(),
+        clients: Vec::new(),
+        frame: FrameMsg::default(),
+        dirty: true,
+    };
+    let mut last_tick = Instant::now();
+    let mut next = last_tick + TICK;
+    let mut last_sent = last_tick;
+    loop {
+        let timeout = next.saturating_duration_since(Instant::now());
+        match rx.recv_timeout(timeout) {
+            Ok(ToSim::Join(id, tx)) => {
+                let scene = sim.scene_msg();
+                let frame = sim.frame_msg();
+                if tx.send(Outgoing::Other(scene)).is_ok()
+                    && tx.send(Outgoing::Frame(frame)).is_ok()
+                {
+                    sim.clients.push((id, tx));
+                }
+            }
+            Ok(ToSim::Leave(id)) => sim.clients.retain(|(c, _)| *c != id),
+            Ok(ToSim::Command(id, c)) => sim.command(id, c),
+            Ok(ToSim::Refused(id, why)) => sim.notice(Some(id), 1, &format!("refused: {why}")),
+            Ok(ToSim::Shutdown) | Err(RecvTimeoutError::Disconnected) => return Ok(()),
+            Err(RecvTimeoutError::Timeout) => {}
+        }
+        let now = Instant::now();
+        if now < next {
+            continue;
+        }
+        sim.tick(now - last_tick);
+        last_tick = now;
+        next = now + TICK;
+        if (sim.dirty || now - last_sent >= HEARTBEAT) && !sim.clients.is_empty() {
+            let frame = sim.frame_msg();
+            sim.send(None, Outgoing::Frame(frame));
+            sim.dirty = false;
+            last_sent = now;
+        }
+    }
+}

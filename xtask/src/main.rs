@@ -4,9 +4,17 @@
 //!   writes `target/verify/results.json`; exits 1 when any scenario fails.
 //! - `cargo xtask fuzz [--cases N] [--seed S]` fuzzes scene parsing and the first steps.
 //! - `cargo xtask soak [--steps N]` runs a rope, a cloth and a pit for 10^6 steps each.
-//! - `cargo xtask bench [CRITERION ARGS]` runs the criterion benchmarks in release mode.
+//! - `cargo xtask report [--publish]` redraws `target/verify/report.md` (which `verify` also
+//!   writes) from the CSVs without physics; `--publish` copies the key charts to `docs/charts/`.
+//! - `cargo xtask bench [--quick]` runs the scaling benchmarks (fitted exponents, CSV and charts
+//!   under `target/bench/`); `cargo bench` keeps the criterion micro benchmarks.
+//! - `cargo xtask compare` builds and runs `peer/rapier-compare` (vsim against Rapier 0.36).
 
+mod bench;
+mod compare;
 mod fuzz;
+mod pictures;
+mod report;
 mod soak;
 mod verify;
 
@@ -49,15 +57,36 @@ enum Command {
         #[arg(long, default_value_t = 5000)]
         limit_ms: u64,
     },
+    /// Render every shipped scene to docs/img/ (PNG; with --gif also an animation).
+    Pictures {
+        /// Also write an animated GIF per scene.
+        #[arg(long)]
+        gif: bool,
+    },
     /// Long runs of a rope, a cloth and a pit, reporting memory and drift (not part of CI).
     Soak {
         /// Steps per scene.
         #[arg(long, default_value_t = 1_000_000)]
         steps: u64,
     },
-    /// Run the criterion benchmarks (`cargo bench --workspace`); extra arguments go to criterion.
+    /// Redraw target/verify/report.md and its charts from the CSVs (no physics).
+    Report {
+        /// Also copy the key charts to docs/charts/.
+        #[arg(long)]
+        publish: bool,
+    },
+    /// Scaling benchmarks with fitted exponents; CSV, charts and bench.md under target/bench/.
     Bench {
-        /// Arguments passed to criterion after `--` (for example a benchmark name filter).
+        /// Smaller sizes and fewer repetitions (about a minute).
+        #[arg(long)]
+        quick: bool,
+        /// Run only the benchmarks whose name contains this text (octree, cloth, rope, pit).
+        #[arg(long)]
+        only: Option<String>,
+    },
+    /// Run the same scenes in vsim and in Rapier 0.36 (builds peer/rapier-compare).
+    Compare {
+        /// Extra arguments for the peer (for example `--quick`).
         #[arg(trailing_var_arg = true)]
         args: Vec<String>,
     },
@@ -67,8 +96,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Verify { only, list } => verify::main(only.as_deref(), list),
-        Command::Bench { args } => bench(&args),
+        Command::Report { publish } => report::main(publish),
+        Command::Bench { quick, only } => bench::main(quick, only.as_deref()),
+        Command::Compare { args } => compare::main(&args),
         Command::Soak { steps } => soak::main(steps),
+        Command::Pictures { gif } => pictures::main(gif),
         Command::Fuzz {
             cases,
             seed,
@@ -80,22 +112,5 @@ fn main() -> ExitCode {
             steps,
             case_limit: std::time::Duration::from_millis(limit_ms),
         }),
-    }
-}
-
-fn bench(args: &[String]) -> ExitCode {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut cmd = std::process::Command::new(cargo);
-    cmd.args(["bench", "--workspace", "--benches"]);
-    if !args.is_empty() {
-        cmd.arg("--").args(args);
-    }
-    match cmd.status() {
-        Ok(s) if s.success() => ExitCode::SUCCESS,
-        Ok(_) => ExitCode::FAILURE,
-        Err(e) => {
-            eprintln!("xtask bench: could not run cargo: {e}");
-            ExitCode::FAILURE
-        }
     }
 }

@@ -1,0 +1,71 @@
+//! `cargo xtask pictures`: renders every shipped scene to `docs/img/<scene>.png` (its last
+//! frame) and `docs/img/<scene>.gif` for the README, with `vsim render`'s library entry point.
+//! Rendering is deterministic, so rerunning it changes no byte unless a scene or the renderer
+//! changed.
+
+use std::path::Path;
+use std::process::ExitCode;
+use vsim_sim_runner::Scene;
+use vsim_sim_runner::render::{RenderOptions, render};
+
+pub fn main(gif: bool) -> ExitCode {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root")
+        .to_path_buf();
+    let out_dir = root.join("docs/img");
+    if let Err(e) = std::fs::create_dir_all(&out_dir) {
+        eprintln!("xtask pictures: cannot create {}: {e}", out_dir.display());
+        return ExitCode::FAILURE;
+    }
+    let mut paths: Vec<_> = match std::fs::read_dir(root.join("scenes")) {
+        Ok(rd) => rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect(),
+        Err(e) => {
+            eprintln!("xtask pictures: cannot list scenes/: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    paths.sort();
+    let mut ok = true;
+    for path in paths {
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let scene = match Scene::load(&path) {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("xtask pictures: {e}");
+                ok = false;
+                continue;
+            }
+        };
+        let mut formats = vec!["png"];
+        if gif {
+            formats.push("gif");
+        }
+        for ext in formats {
+            let out = out_dir.join(format!("{stem}.{ext}"));
+            let options = RenderOptions {
+                width: 480,
+                height: 360,
+                ..RenderOptions::default()
+            };
+            match render(&scene, &options, &out) {
+                Ok(_) => println!("wrote {}", out.display()),
+                Err(e) => {
+                    eprintln!("xtask pictures: {}: {e}", path.display());
+                    ok = false;
+                }
+            }
+        }
+    }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}

@@ -416,6 +416,11 @@ impl Drop for Chromium {
 #[test]
 fn browser_end_to_end_in_headless_chromium() {
     let Some(chromium) = find_chromium() else {
+        // CI installs Chromium and sets VSIM_REQUIRE_BROWSER, so there a missing browser fails.
+        assert!(
+            std::env::var_os("VSIM_REQUIRE_BROWSER").is_none(),
+            "VSIM_REQUIRE_BROWSER is set but Chromium was not found"
+        );
         eprintln!(
             "SKIP browser_end_to_end_in_headless_chromium: Chromium not found \
              (apt-get install -y chromium, or set VSIM_CHROMIUM)"

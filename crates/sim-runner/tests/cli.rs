@@ -250,6 +250,47 @@ fn a_killed_run_leaves_no_file_or_a_whole_one() {
 }
 
 #[test]
+fn rope_and_spring_divergence_exit_3_naming_the_subsystem() {
+    // Plain SPOOK on a rope with a 1000x heavy end at h = 1/60 diverges (physics notes §3);
+    // an explicit-Euler spring far past its stability limit blows up.
+    let cases = [
+        (
+            "rope_plain.toml",
+            "[world]\ndt = 0.016666666666666666\nsteps = 2000\n[[ropes]]\nparticles = 20\nstart = [0.0, 2.0, 0.0]\nend = [1.9, 2.0, 0.0]\nmass = 0.01\nend_mass = 10.0\nsolver = \"direct\"\n",
+            "in rope: rope 0:",
+        ),
+        (
+            "spring_explicit.toml",
+            "[world]\ndt = 0.01\nsteps = 100000\n[springs]\nintegrator = \"explicit_euler\"\n[[springs.particles]]\nposition = [0.0, 0.0, 0.0]\nmass = 1.0\npinned = true\n[[springs.particles]]\nposition = [0.0, -1.0, 0.0]\nmass = 1.0\n[[springs.links]]\na = 0\nb = 1\nstiffness = 1e6\n",
+            "in springs:",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let scene = write(name, text.as_bytes());
+        let csv = scratch(&format!("{name}.csv"));
+        let out = vsim()
+            .arg("run")
+            .arg(&scene)
+            .arg("--out")
+            .arg(&csv)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(3), "{name}: {stderr}");
+        assert!(
+            stderr.contains("diverged at step") && stderr.contains(needle),
+            "{name}: {stderr}"
+        );
+        let text = std::fs::read_to_string(&csv).unwrap();
+        assert!(
+            text.lines().count() >= 2,
+            "{name}: frames before the failure are kept"
+        );
+        assert!(!text.contains("NaN") && !text.contains("inf"), "{name}");
+    }
+}
+
+#[test]
 fn shipped_scenes_validate() {
     for entry in std::fs::read_dir(repo("scenes")).unwrap() {
         let path = entry.unwrap().path();

@@ -177,6 +177,27 @@ fn heavy_end_methods(c: &mut Criterion) {
                 ..base
             },
         ),
+        (
+            "implicit_newton2",
+            RopeMethod {
+                implicit_newton: 2,
+                ..base
+            },
+        ),
+        (
+            "implicit_newton5",
+            RopeMethod {
+                implicit_newton: 5,
+                ..base
+            },
+        ),
+        (
+            "implicit_gauss_newton100",
+            RopeMethod {
+                implicit_iterations: 100,
+                ..base
+            },
+        ),
     ] {
         let mut d = heavy_end_rope(20, 1000.0);
         d.method = m;

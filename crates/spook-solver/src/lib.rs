@@ -3,6 +3,7 @@
 // Index loops over parallel SoA arrays read closer to the math than zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
+mod band;
 mod dense;
 mod error;
 mod gauss_seidel;

@@ -76,3 +76,25 @@ impl SpookParams {
         -self.a * g + self.b * gv0
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spook_params_follow_gamma_and_reject_bad_input() {
+        // d = 0.75 -> gamma = 1/4; eps = 1e-3, h = 0.02 -> Sigma = 4 * 0.25 * 1e-3 / 4e-4 = 2.5
+        let p = SpookParams::new(0.02, 1e-3, 0.75).unwrap();
+        assert!((p.b - 0.25).abs() < 1e-15 && (p.a - 50.0).abs() < 1e-12);
+        assert!((p.sigma - 2.5).abs() < 1e-12);
+        assert!((p.q(0.01, 2.0) - (-0.5 + 0.5)).abs() < 1e-15);
+        for (h, e, d) in [
+            (0.0, 0.0, 1.0),
+            (0.1, -1.0, 1.0),
+            (0.1, 0.0, -1.0),
+            (f64::NAN, 0.0, 1.0),
+        ] {
+            assert!(SpookParams::new(h, e, d).is_err());
+        }
+    }
+}

@@ -299,3 +299,57 @@ fn bad_descriptions_are_errors_not_panics() {
     let mut r = good.build().unwrap();
     assert!(r.step(0.0).is_err() && r.step(Real::NAN).is_err());
 }
+
+#[test]
+fn implicit_steps_of_one_link_are_the_radial_projection_of_the_free_prediction() {
+    // For a single particle on a pinned link the implicit step's constraint force is radial at
+    // the new position, so x_{n+1} = L x~ / |x~| with x~ = x_n + h v_n + h^2 g exactly.
+    let (l, h) = (0.7, 0.05);
+    let x0 = Vec3::new(0.3, -0.5, 0.1).normalize() * l;
+    let v0 = Vec3::new(1.0, 0.4, -0.3);
+    for method in [
+        RopeMethod {
+            implicit_newton: 20,
+            newton_tolerance: 1e-13,
+            ..RopeMethod::default()
+        },
+        RopeMethod {
+            implicit_iterations: 50,
+            newton_tolerance: 1e-13,
+            ..RopeMethod::default()
+        },
+    ] {
+        let mut d = RopeDesc::straight(2, Vec3::ZERO, x0, 2.0);
+        d.velocities = vec![Vec3::ZERO, v0];
+        d.method = method;
+        let mut r = d.build().unwrap();
+        let xt = x0 + (v0 + d.gravity * h) * h;
+        let expect = xt * (l / xt.length());
+        r.step(h).unwrap();
+        assert!(
+            (r.positions()[1] - expect).length() < 1e-12,
+            "{method:?}: {:?} vs {expect:?}",
+            r.positions()[1]
+        );
+        assert!((r.velocities()[1] - (expect - x0) / h).length() < 1e-10);
+    }
+}
+
+#[test]
+fn implicit_newton_meets_the_heavy_end_accuracy_targets_in_few_iterations() {
+    let mut desc = heavy_end_rope(20, 1000.0);
+    desc.method = RopeMethod {
+        implicit_newton: 5,
+        newton_tolerance: 1e-9,
+        ..RopeMethod::default()
+    };
+    let mut r = desc.build().unwrap();
+    let mut iters = 0;
+    for _ in 0..600 {
+        let s = r.step(1.0 / 60.0).unwrap();
+        assert!(s.max_rel_violation < 1e-6, "{s:?}");
+        iters += s.newton_iterations;
+    }
+    // Newton converges quadratically: a few iterations per step on average.
+    assert!(iters < 4 * 600, "{iters}");
+}

@@ -698,7 +698,7 @@ fn run_method(method: RopeMethod) -> MethodResult {
         match rope.step(h) {
             Ok(s) => {
                 out.swing_max = out.swing_max.max(s.max_rel_violation);
-                let vel = if method.implicit_iterations > 0 {
+                let vel = if method.implicit_iterations > 0 || method.implicit_newton > 0 {
                     0
                 } else {
                     method.substeps
@@ -761,6 +761,9 @@ enum Expect {
     TooCostly,
     /// Meets all three targets.
     Meets,
+    /// Holds 1 % during the swing and 1e-6 at rest; its linear solves are banded KKT solves,
+    /// dearer than a chain Schur solve, so its cost is judged by the benchmark, not here.
+    Accurate,
 }
 
 fn heavy_end_1000(dir: &Path) -> Rows {
@@ -774,7 +777,7 @@ fn heavy_end_1000(dir: &Path) -> Rows {
         geometric_stiffness: 1.0,
         ..base
     };
-    let methods: [(&str, RopeMethod, Expect); 9] = [
+    let methods: [(&str, RopeMethod, Expect); 11] = [
         ("plain SPOOK", base, Expect::Diverges),
         (
             "10 substeps",
@@ -834,19 +837,37 @@ fn heavy_end_1000(dir: &Path) -> Rows {
             },
             Expect::TooCostly,
         ),
+        (
+            "implicit Newton (KKT) <=2",
+            RopeMethod {
+                implicit_newton: 2,
+                ..base
+            },
+            Expect::Accurate,
+        ),
+        (
+            "implicit Newton (KKT) <=5",
+            RopeMethod {
+                implicit_newton: 5,
+                ..base
+            },
+            Expect::Accurate,
+        ),
     ];
     let mut csv = String::from(
-        "method,swing_max_rel_stretch,rest_max_rel_stretch,linear_solves_per_step,swing_energy_change_rel,meets_all,diverged\n",
+        "method,swing_max_rel_stretch,rest_max_rel_stretch,linear_solves_per_step,solve_kind,swing_energy_change_rel,meets_accuracy,diverged\n",
     );
     for (name, m, expect) in methods {
         let r = run_method(m);
-        let meets = r.diverged_step.is_none()
-            && r.swing_max <= 0.01
-            && r.rest_max <= 1e-6
-            && r.solves_per_step <= 10.0;
+        let meets = r.diverged_step.is_none() && r.swing_max <= 0.01 && r.rest_max <= 1e-6;
+        let kind = if m.implicit_newton > 0 {
+            "banded KKT (time: bench)"
+        } else {
+            "chain Schur"
+        };
         let _ = writeln!(
             csv,
-            "{name},{:.4e},{:.4e},{:.3},{:.4e},{meets},{}",
+            "{name},{:.4e},{:.4e},{:.3},{kind},{:.4e},{meets},{}",
             r.swing_max,
             r.rest_max,
             r.solves_per_step,
@@ -873,6 +894,22 @@ fn heavy_end_1000(dir: &Path) -> Rows {
                     0.01,
                     0.0,
                     Check::AtLeast,
+                );
+            }
+            Expect::Accurate => {
+                rows.check(
+                    format!("{name}: swing max rel stretch"),
+                    r.swing_max,
+                    0.01,
+                    0.0,
+                    Check::AtMost,
+                );
+                rows.check(
+                    format!("{name}: at-rest max rel stretch"),
+                    r.rest_max,
+                    1e-6,
+                    0.0,
+                    Check::AtMost,
                 );
             }
             Expect::TooCostly | Expect::Meets => {

@@ -21,7 +21,10 @@ use super::Rope;
 ///   `x~ = x + h v + h^2 g`, then Newton iterations on `g(x) + (eps/h^2) lambda = 0`,
 ///   `x = x~ + M^-1 sum_j G(x_j)^T dl_j` (each a direct O(n) chain solve with the Jacobian at the
 ///   current iterate: Gauss–Newton / Goldenthal et al. 2007's fast projection, XPBD's compliance
-///   term), and set `v = (x - x_old) / h`.
+///   term), and set `v = (x - x_old) / h`;
+/// - `implicit_newton > 0`: the same implicit step solved by full Newton iterations on the KKT
+///   system of positions and multipliers, including the geometric stiffness of the constraint
+///   forces (each iteration a banded O(n) `L D Lᵀ`; see `Rope::step`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RopeMethod {
@@ -33,6 +36,10 @@ pub struct RopeMethod {
     pub geometric_stiffness: Real,
     /// Newton iterations of the implicit position step (0 = SPOOK velocity step).
     pub implicit_iterations: u32,
+    /// Newton iterations of the nonlinear implicit step on the full KKT system (with the
+    /// constraints' geometric stiffness; each a banded O(n) solve). 0 = off; takes precedence
+    /// over `implicit_iterations`.
+    pub implicit_newton: u32,
     /// Relative violation at which projection / Newton iterations stop early.
     pub newton_tolerance: Real,
 }
@@ -44,6 +51,7 @@ impl Default for RopeMethod {
             projection_iterations: 0,
             geometric_stiffness: 0.0,
             implicit_iterations: 0,
+            implicit_newton: 0,
             newton_tolerance: 1e-10,
         }
     }

@@ -5,6 +5,7 @@
 //! Build a [`RopeDesc`], call [`RopeDesc::build`], then [`Rope::step`].
 
 mod desc;
+mod implicit;
 pub mod scenes;
 mod step;
 

@@ -48,7 +48,7 @@ pub fn heavy_end_rope(n: usize, ratio: Real) -> RopeDesc {
 pub struct HoldStats {
     /// Largest relative link violation over the second half of the run.
     pub max_violation: Real,
-    /// Kinetic energy at the end of the run [J].
+    /// Kinetic energy at the end of the run (J).
     pub final_kinetic: Real,
     /// Largest total energy over the second half of the run minus the initial total energy,
     /// relative to the initial kinetic energy (> 0: the solve injected energy).

@@ -5,6 +5,7 @@ use crate::{
     StopReason,
 };
 
+use super::implicit::KktLayout;
 use super::{RopeDesc, RopeMethod};
 
 /// Relative link stretch beyond which a step is reported as diverged (1000 %).
@@ -32,25 +33,26 @@ pub struct StepStats {
 /// [`RopeDesc::build`]; every buffer a step needs is allocated there.
 #[derive(Clone, Debug)]
 pub struct Rope {
-    x: Vec<Vec3>,
-    v: Vec<Vec3>,
-    mass: Vec<Real>,
-    inv_mass: Vec<Real>,
-    rest: Vec<Real>,
-    gravity: Vec3,
-    compliance: Real,
-    damping: Real,
-    relaxation: Real,
-    method: RopeMethod,
-    rows: Vec<Row>,
-    proj_rows: Vec<Row>,
-    solver: Solver,
+    pub(super) x: Vec<Vec3>,
+    pub(super) v: Vec<Vec3>,
+    pub(super) mass: Vec<Real>,
+    pub(super) inv_mass: Vec<Real>,
+    pub(super) rest: Vec<Real>,
+    pub(super) gravity: Vec3,
+    pub(super) compliance: Real,
+    pub(super) damping: Real,
+    pub(super) relaxation: Real,
+    pub(super) method: RopeMethod,
+    pub(super) rows: Vec<Row>,
+    pub(super) proj_rows: Vec<Row>,
+    pub(super) solver: Solver,
     // scratch
-    w_eff: Vec<Real>,
-    dx: Vec<Vec3>,
-    x_old: Vec<Vec3>,
-    lambda_acc: Vec<Real>,
-    steps: u64,
+    pub(super) w_eff: Vec<Real>,
+    pub(super) dx: Vec<Vec3>,
+    pub(super) x_old: Vec<Vec3>,
+    pub(super) lambda_acc: Vec<Real>,
+    pub(super) kkt: KktLayout,
+    pub(super) steps: u64,
 }
 
 impl Rope {
@@ -84,6 +86,7 @@ impl Rope {
             }
         }
         let solver = Solver::new(&rows, &inv_mass, d.solver, d.gauss_seidel)?;
+        let inv_mass_kkt = inv_mass.clone();
         let v = if d.velocities.is_empty() {
             vec![Vec3::ZERO; n]
         } else {
@@ -107,6 +110,7 @@ impl Rope {
             dx: vec![Vec3::ZERO; n],
             x_old: vec![Vec3::ZERO; n],
             lambda_acc: vec![0.0; n - 1],
+            kkt: KktLayout::new(&inv_mass_kkt),
             steps: 0,
         };
         for i in 0..n {
@@ -234,7 +238,9 @@ impl Rope {
             kinetic_energy: 0.0,
         };
         for _ in 0..self.method.substeps {
-            if self.method.implicit_iterations > 0 {
+            if self.method.implicit_newton > 0 {
+                stats.newton_iterations += self.newton_substep(hs)?;
+            } else if self.method.implicit_iterations > 0 {
                 stats.newton_iterations += self.implicit_substep(hs)?;
             } else {
                 let s = self.spook_substep(hs)?;

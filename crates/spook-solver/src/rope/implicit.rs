@@ -1,0 +1,184 @@
+use vsim_math::{Mat3, Real, Vec3};
+
+use crate::SpookError;
+use crate::band::BandLdl;
+
+use super::Rope;
+
+/// Unknown layout of the rope's KKT system: `x_i` (3 slots, dynamic particles only) followed by
+/// the multiplier of link `i-1`, so every link's multiplier comes after both its particles and
+/// the half bandwidth stays at 7 whatever is pinned.
+#[derive(Clone, Debug)]
+pub(super) struct KktLayout {
+    pub slot_x: Vec<usize>,
+    pub slot_mu: Vec<usize>,
+    pub band: BandLdl,
+    pub rhs: Vec<Real>,
+    pub mu: Vec<Real>,
+}
+
+impl KktLayout {
+    pub(super) fn new(inv_mass: &[Real]) -> Self {
+        let n = inv_mass.len();
+        let mut slot_x = vec![usize::MAX; n];
+        let mut slot_mu = vec![0; n - 1];
+        let mut next = 0;
+        for i in 0..n {
+            if inv_mass[i] > 0.0 {
+                slot_x[i] = next;
+                next += 3;
+            }
+            if i >= 1 {
+                slot_mu[i - 1] = next;
+                next += 1;
+            }
+        }
+        let mut bw = 0;
+        for k in 0..n - 1 {
+            for i in [k, k + 1] {
+                if slot_x[i] != usize::MAX {
+                    bw = bw.max(slot_mu[k] - slot_x[i]);
+                }
+            }
+            if slot_x[k] != usize::MAX && slot_x[k + 1] != usize::MAX {
+                bw = bw.max(slot_x[k + 1] + 2 - slot_x[k]);
+            }
+        }
+        Self {
+            slot_x,
+            slot_mu,
+            band: BandLdl::new(next, bw.max(1)),
+            rhs: vec![0.0; next],
+            mu: vec![0.0; n - 1],
+        }
+    }
+}
+
+impl Rope {
+    /// The nonlinear implicit step, solved by Newton's method on the full KKT system, each
+    /// iteration one banded O(n) factorisation.
+    ///
+    /// Unknowns: new positions `x` and position multipliers `mu` (`mu / h` is the link
+    /// impulse). With `x~ = x_n + h v_n + h^2 g` and `alpha = eps / h^2`:
+    ///
+    /// ```text
+    /// F(x, mu) = M (x - x~) - G(x)^T mu = 0,      C(x, mu) = g(x) + alpha mu = 0
+    /// [ K   -G^T   ] [dx ]   [ -F ]      K = M - sum_k mu_k d^2 g_k / dx^2
+    /// [ -G  -alpha ] [dmu] = [  C ]        = M + sum_k max(-mu_k, 0) / |r_k| (I - u_k u_k^T) (blocks)
+    /// ```
+    ///
+    /// (tension has `mu < 0`; compressed links drop their geometric term, keeping `K` positive
+    /// definite, so the system is quasi-definite and factors without pivoting). Iterates from
+    /// `x = x~` and the previous step's `mu` until the largest relative violation and the
+    /// largest position residual `|F_i| / (m_i l)` are below `newton_tolerance`; then
+    /// `v = (x - x_n) / h`. Returns the iterations.
+    pub(super) fn newton_substep(&mut self, h: Real) -> Result<u32, SpookError> {
+        let n = self.x.len();
+        let tol = self.method.newton_tolerance;
+        let alpha = self.compliance / (h * h);
+        let drag = 1.0 / (1.0 + h * self.damping);
+        for i in 0..n {
+            self.x_old[i] = self.x[i];
+            if self.inv_mass[i] > 0.0 {
+                // x~ kept in dx during the iteration
+                self.dx[i] = self.x[i] + (self.v[i] * drag + self.gravity * h) * h;
+                self.x[i] = self.dx[i];
+            } else {
+                self.dx[i] = self.x[i];
+            }
+        }
+        let lmin = self.rest.iter().copied().fold(Real::INFINITY, Real::min);
+        let mut taken = 0;
+        for _ in 0..self.method.implicit_newton {
+            let kkt = &mut self.kkt;
+            kkt.band.clear();
+            kkt.rhs.fill(0.0);
+            let mut worst: Real = 0.0;
+            // M (x - x~) part of F and K
+            for i in 0..n {
+                let s = kkt.slot_x[i];
+                if s == usize::MAX {
+                    continue;
+                }
+                let m = self.mass[i];
+                let f = (self.x[i] - self.dx[i]) * m;
+                for c in 0..3 {
+                    kkt.rhs[s + c] -= f[c];
+                    kkt.band.add(s + c, s + c, m);
+                }
+            }
+            for k in 0..n - 1 {
+                let r = self.x[k] - self.x[k + 1];
+                let len = r.length();
+                let u = r / len;
+                let g = len - self.rest[k];
+                let mu = kkt.mu[k];
+                let c = g + alpha * mu;
+                worst = worst.max(c.abs() / self.rest[k]);
+                let sm = kkt.slot_mu[k];
+                kkt.rhs[sm] += c;
+                kkt.band.add(sm, sm, -alpha - 1e-14 * h * h);
+                let p = (Mat3::IDENTITY - Mat3::from_cols(u * u.x, u * u.y, u * u.z))
+                    * ((-mu).max(0.0) / len);
+                let ends = [(k, u), (k + 1, -u)];
+                for (i, gi) in ends {
+                    let s = kkt.slot_x[i];
+                    if s == usize::MAX {
+                        continue;
+                    }
+                    for a in 0..3 {
+                        // -F gets +G^T mu
+                        kkt.rhs[s + a] += gi[a] * mu;
+                        kkt.band.add(sm, s + a, -gi[a]);
+                        for b in 0..3 {
+                            if s + b <= s + a {
+                                kkt.band.add(s + a, s + b, p.col(b)[a]);
+                            }
+                        }
+                    }
+                }
+                let (sa, sb) = (kkt.slot_x[k], kkt.slot_x[k + 1]);
+                if sa != usize::MAX && sb != usize::MAX {
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            kkt.band.add(sb + a, sa + b, -p.col(b)[a]);
+                        }
+                    }
+                }
+            }
+            let fres = (0..n)
+                .filter(|&i| kkt.slot_x[i] != usize::MAX)
+                .map(|i| {
+                    let s = kkt.slot_x[i];
+                    Vec3::new(kkt.rhs[s], kkt.rhs[s + 1], kkt.rhs[s + 2]).length() / self.mass[i]
+                })
+                .fold(0.0, Real::max);
+            if worst <= tol && fres <= tol * lmin {
+                break;
+            }
+            kkt.band.factor()?;
+            kkt.band.solve(&mut kkt.rhs);
+            for i in 0..n {
+                let s = kkt.slot_x[i];
+                if s != usize::MAX {
+                    self.x[i] += Vec3::new(kkt.rhs[s], kkt.rhs[s + 1], kkt.rhs[s + 2]);
+                }
+            }
+            for k in 0..n - 1 {
+                kkt.mu[k] += kkt.rhs[kkt.slot_mu[k]];
+            }
+            taken += 1;
+        }
+        for i in 0..n {
+            self.v[i] = if self.inv_mass[i] > 0.0 {
+                (self.x[i] - self.x_old[i]) / h
+            } else {
+                Vec3::ZERO
+            };
+        }
+        for k in 0..n - 1 {
+            self.rows[k].lambda = self.kkt.mu[k] / h;
+        }
+        Ok(taken)
+    }
+}

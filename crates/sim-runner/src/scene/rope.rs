@@ -19,8 +19,15 @@ pub struct RopeSection {
     pub start: Fixed<3>,
     /// Position of the last particle, m; the others are evenly spaced between.
     pub end: Fixed<3>,
+    /// A point the rope passes through between `start` and `end`, m: the particles are evenly
+    /// spaced along the two segments `start -> via -> end` (a V that a chain pinned at both ends
+    /// relaxes into a catenary).
+    pub via: Option<Fixed<3>>,
     /// Mass of every particle, kg.
     pub mass: Real,
+    /// Rest length of every link, m; default: the initial spacing. Longer than the spacing,
+    /// a rope pinned at both ends sags (a catenary).
+    pub link_length: Option<Real>,
     /// Mass of the last particle, kg (a heavy end); default: `mass`.
     pub end_mass: Option<Real>,
     /// `"first"`, `"both"` or `"none"`; default `"first"`.
@@ -98,6 +105,21 @@ impl RopeSection {
         }
         let mass = validate::positive(&f("mass"), self.mass)?;
         let mut d = RopeDesc::straight(n, start, end, mass);
+        if let Some(via) = self.via {
+            let via = validate::finite_vec(&f("via"), via.0)?;
+            let (l1, l2) = (start.distance(via), via.distance(end));
+            if l1 <= 0.0 || l2 <= 0.0 {
+                return invalid(f("via"), "must differ from start and end");
+            }
+            let total = l1 + l2;
+            for (i, x) in d.positions.iter_mut().enumerate() {
+                let s = total * i as Real / (n - 1) as Real;
+                *x = if s <= l1 { start.lerp(via, s / l1) } else { via.lerp(end, (s - l1) / l2) };
+            }
+        }
+        if let Some(l) = self.link_length {
+            d.rest_lengths = vec![validate::positive(&f("link_length"), l)?; n - 1];
+        }
         if let Some(m) = self.end_mass {
             d.masses[n - 1] = validate::positive(&f("end_mass"), m)?;
         }

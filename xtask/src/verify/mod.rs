@@ -188,6 +188,13 @@ pub fn main(only: Option<&str>, list: bool) -> ExitCode {
         eprintln!("xtask verify: cannot write {}: {e}", path.display());
         return ExitCode::FAILURE;
     }
+    match crate::report::write(&dir, &all) {
+        Ok((report, drawn, skipped)) => println!(
+            "report: {} ({drawn} charts, {skipped} skipped)",
+            report.display()
+        ),
+        Err(e) => eprintln!("xtask verify: cannot write the report: {e}"),
+    }
     let failed = all.iter().filter(|m| !m.passed).count();
     let empty = scenarios.len()
         - all

@@ -1,0 +1,632 @@
+//! The same scenes in vsim and in Rapier 0.36 (`rapier3d`, f32), side by side in one process:
+//! step time and each scene's quality figure, with ratios. Run by `cargo xtask compare`;
+//! writes `<out>/compare.md` and `<out>/compare.csv`.
+//!
+//! Scenes: the sphere pit (1k, 10k), the heavy-topped column, the rope with a 1000x heavy end
+//! (Rapier impulse and multibody spherical joints), the bouncing ball, the pinned cloth.
+//! Both engines step at h = 1/60 s with their default solver settings unless stated. Rapier is
+//! built in f32 (the `rapier3d` crate); vsim is f64.
+
+use rapier3d::prelude::*;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+use vsim_math::Vec3 as DV;
+use vsim_octree::{Octree, OctreeConfig};
+use vsim_rigid::scenes::sphere_pit;
+use vsim_rigid::{ParticleConfig, ParticleSystem, SphereDesc, StaticShape};
+use vsim_spook_solver::RopeMethod;
+use vsim_spook_solver::rope::scenes::heavy_end_rope;
+use vsim_springs::{ClothBuilder, DivergenceLimits, Integrator, PinSet};
+
+const H: f64 = 1.0 / 60.0;
+
+fn v32(v: DV) -> Vector {
+    Vector::new(v.x as f32, v.y as f32, v.z as f32)
+}
+fn v64(v: Vector) -> DV {
+    DV::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
+}
+
+fn rapier_world() -> PhysicsWorld {
+    let mut w = PhysicsWorld::default();
+    w.integration_parameters.dt = H as f32;
+    w
+}
+
+/// One engine's result on a scene.
+struct Run {
+    engine: String,
+    /// Mean wall time per step [s].
+    step_s: f64,
+    /// The quality figure (smaller is better), in the scene's unit.
+    quality: f64,
+    /// Other figures, as text.
+    note: String,
+}
+
+struct Scene {
+    name: String,
+    setup: String,
+    quality: String,
+    runs: Vec<Run>,
+}
+
+/// Penetration depths [m] of every overlapping sphere pair and sphere-wall contact.
+fn penetrations(p: &[DV], r: &[f64], bounds: Option<(DV, DV)>) -> Vec<f64> {
+    let spheres: Vec<vsim_math::Sphere> = p
+        .iter()
+        .zip(r)
+        .map(|(c, r)| vsim_math::Sphere::new(*c, *r))
+        .collect();
+    let mut tree = Octree::new(OctreeConfig::default());
+    tree.build(&spheres);
+    let mut pairs = Vec::new();
+    tree.pairs(&mut pairs);
+    let mut d: Vec<f64> = pairs
+        .iter()
+        .map(|&[a, b]| r[a as usize] + r[b as usize] - (p[a as usize] - p[b as usize]).length())
+        .filter(|x| *x > 0.0)
+        .collect();
+    if let Some((lo, hi)) = bounds {
+        for (c, r) in p.iter().zip(r) {
+            for k in 0..3 {
+                d.push(r - (c[k] - lo[k]));
+                d.push(r - (hi[k] - c[k]));
+            }
+        }
+        d.retain(|x| *x > 0.0);
+    }
+    d.sort_by(f64::total_cmp);
+    d
+}
+
+fn pct(d: &[f64], q: f64) -> f64 {
+    if d.is_empty() {
+        0.0
+    } else {
+        d[((d.len() - 1) as f64 * q).round() as usize]
+    }
+}
+
+fn pit(n: usize, seconds: f64) -> Scene {
+    let half = 5.0 * (n as f64 / 10_000.0).sqrt();
+    let scene = sphere_pit(n, 0.05, 0.15, half, 7);
+    let StaticShape::BoxInside(bounds) = scene.statics[0] else {
+        panic!("sphere_pit has one BoxInside")
+    };
+    let steps = (seconds / H).round() as usize;
+    let radii: Vec<f64> = scene.spheres.iter().map(|s| s.radius).collect();
+    let min_r = 0.05;
+    // vsim.
+    let mut sys = scene.build().expect("valid scene");
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        sys.step(H).expect("no divergence");
+    }
+    let vs = t0.elapsed().as_secs_f64() / steps as f64;
+    let d = penetrations(sys.positions(), &radii, Some((bounds.min, bounds.max)));
+    let mut runs = vec![Run {
+        engine: "vsim".into(),
+        step_s: vs,
+        quality: pct(&d, 0.99) / min_r,
+        note: format!(
+            "contacts {}, p50 {:.2e} m, p99 {:.2e} m, max {:.2e} m",
+            d.len(),
+            pct(&d, 0.5),
+            pct(&d, 0.99),
+            pct(&d, 1.0)
+        ),
+    }];
+    // Rapier: the same spheres (position, velocity, radius, mass, restitution, friction) in a
+    // box of six thick fixed cuboids.
+    let mut w = rapier_world();
+    let (lo, hi) = (bounds.min, bounds.max);
+    let c = (lo + hi) * 0.5;
+    let e = (hi - lo) * 0.5;
+    let t = 1.0;
+    let e0 = scene.spheres[0].restitution as f32;
+    let mu0 = scene.spheres[0].friction as f32;
+    for k in 0..3 {
+        for s in [-1.0, 1.0] {
+            let mut he = e + DV::splat(t);
+            he[k] = t * 0.5;
+            let mut pos = c;
+            pos[k] += s * (e[k] + t * 0.5);
+            w.insert(
+                RigidBodyBuilder::fixed().translation(v32(pos)),
+                ColliderBuilder::cuboid(he.x as f32, he.y as f32, he.z as f32)
+                    .restitution(e0)
+                    .friction(mu0),
+            );
+        }
+    }
+    let handles: Vec<RigidBodyHandle> = scene
+        .spheres
+        .iter()
+        .map(|s| {
+            w.insert(
+                RigidBodyBuilder::dynamic()
+                    .translation(v32(s.position))
+                    .linvel(v32(s.velocity)),
+                ColliderBuilder::ball(s.radius as f32)
+                    .mass(s.mass as f32)
+                    .restitution(s.restitution as f32)
+                    .friction(s.friction as f32),
+            )
+            .0
+        })
+        .collect();
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        w.step();
+    }
+    let rs = t0.elapsed().as_secs_f64() / steps as f64;
+    let p: Vec<DV> = handles
+        .iter()
+        .map(|h| v64(w.bodies[*h].translation()))
+        .collect();
+    let d = penetrations(&p, &radii, Some((lo, hi)));
+    runs.push(Run {
+        engine: "Rapier".into(),
+        step_s: rs,
+        quality: pct(&d, 0.99) / min_r,
+        note: format!(
+            "contacts {}, p50 {:.2e} m, p99 {:.2e} m, max {:.2e} m",
+            d.len(),
+            pct(&d, 0.5),
+            pct(&d, 0.99),
+            pct(&d, 1.0)
+        ),
+    });
+    Scene {
+        name: format!("sphere pit {n}"),
+        setup: format!(
+            "sphere_pit({n}, radii 0.05..0.15 m, seed 7) in a box {:.1} m wide, e = 0.5, \
+             mu = 0.3, {seconds} s at h = 1/60",
+            2.0 * half
+        ),
+        quality: "p99 penetration / smallest radius at the end".into(),
+        runs,
+    }
+}
+
+fn column(seconds: f64) -> Scene {
+    let (n, r, heavy) = (10usize, 0.5, 1000.0);
+    let steps = (seconds / H).round() as usize;
+    let top0 = r + 2.0 * r * (n - 1) as f64;
+    let spheres: Vec<SphereDesc> = (0..n)
+        .map(|i| {
+            let mut s = SphereDesc::new(
+                DV::new(0.0, r + 2.0 * r * i as f64, 0.0),
+                r,
+                if i == n - 1 { heavy } else { 1.0 },
+            );
+            s.restitution = 0.0;
+            s.friction = 0.3;
+            s
+        })
+        .collect();
+    let floor = StaticShape::Plane {
+        normal: DV::Y,
+        offset: 0.0,
+    };
+    let mut sys =
+        ParticleSystem::new(ParticleConfig::default(), &spheres, &[floor]).expect("valid column");
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        sys.step(H).expect("no divergence");
+    }
+    let vs = t0.elapsed().as_secs_f64() / steps as f64;
+    let sink_v = top0 - sys.positions()[n - 1].y;
+    let mut w = rapier_world();
+    w.insert(
+        RigidBodyBuilder::fixed().translation(Vector::new(0.0, -0.5, 0.0)),
+        ColliderBuilder::cuboid(5.0, 0.5, 5.0)
+            .friction(0.3)
+            .restitution(0.0),
+    );
+    let hs: Vec<RigidBodyHandle> = spheres
+        .iter()
+        .map(|s| {
+            w.insert(
+                RigidBodyBuilder::dynamic().translation(v32(s.position)),
+                ColliderBuilder::ball(r as f32)
+                    .mass(s.mass as f32)
+                    .restitution(0.0)
+                    .friction(0.3),
+            )
+            .0
+        })
+        .collect();
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        w.step();
+    }
+    let rs = t0.elapsed().as_secs_f64() / steps as f64;
+    let top = v64(w.bodies[hs[n - 1]].translation());
+    let sink_r = top0 - top.y;
+    let lateral = |x: f64, z: f64| (x * x + z * z).sqrt();
+    Scene {
+        name: "heavy-topped column".into(),
+        setup: format!(
+            "{n} spheres r = {r} m (mass 1 kg, the top one {heavy} kg) stacked on the floor, \
+             e = 0, mu = 0.3, {seconds} s at h = 1/60"
+        ),
+        quality: "sink of the top sphere [m]".into(),
+        runs: vec![
+            Run {
+                engine: "vsim".into(),
+                step_s: vs,
+                quality: sink_v,
+                note: format!(
+                    "top lateral drift {:.2e} m",
+                    lateral(sys.positions()[n - 1].x, sys.positions()[n - 1].z)
+                ),
+            },
+            Run {
+                engine: "Rapier".into(),
+                step_s: rs,
+                quality: sink_r,
+                note: format!("top lateral drift {:.2e} m", lateral(top.x, top.z)),
+            },
+        ],
+    }
+}
+
+fn max_stretch(p: &[DV], l0: f64) -> f64 {
+    p.windows(2)
+        .map(|w| ((w[1] - w[0]).length() - l0).abs() / l0)
+        .fold(0.0, f64::max)
+}
+
+fn rope(seconds: f64) -> Scene {
+    let (n, ratio, l0) = (20usize, 1000.0, 0.1);
+    let steps = (seconds / H).round() as usize;
+    let mut runs = Vec::new();
+    let base = RopeMethod::default();
+    for (label, method) in [
+        ("vsim plain SPOOK", base),
+        (
+            "vsim geometric stiffness + projection x1",
+            RopeMethod {
+                geometric_stiffness: 1.0,
+                projection_iterations: 1,
+                ..base
+            },
+        ),
+    ] {
+        let mut d = heavy_end_rope(n, ratio);
+        d.method = method;
+        let mut r = d.build().expect("scene");
+        let mut worst: f64 = 0.0;
+        let mut failed = None;
+        let t0 = Instant::now();
+        let mut done = 0;
+        for k in 0..steps {
+            if r.step(H).is_err() {
+                failed = Some(k);
+                break;
+            }
+            done += 1;
+            worst = worst.max(max_stretch(r.positions(), l0));
+        }
+        runs.push(Run {
+            engine: label.into(),
+            step_s: t0.elapsed().as_secs_f64() / done.max(1) as f64,
+            quality: if failed.is_some() {
+                f64::INFINITY
+            } else {
+                worst
+            },
+            note: failed.map_or(String::new(), |k| format!("diverged at step {k}")),
+        });
+    }
+    for multibody in [false, true] {
+        let mut w = rapier_world();
+        let mut hs = Vec::new();
+        for i in 0..n {
+            let m = if i == n - 1 { ratio } else { 1.0 };
+            let b = if i == 0 {
+                RigidBodyBuilder::fixed()
+            } else {
+                RigidBodyBuilder::dynamic()
+            }
+            .translation(Vector::new((l0 * i as f64) as f32, 0.0, 0.0))
+            // A point mass needs some rotational inertia for a spherical joint: a solid sphere
+            // of radius 0.02 m.
+            .additional_mass_properties(MassProperties::new(
+                Vector::ZERO,
+                m as f32,
+                Vector::splat((0.4 * m * 0.02 * 0.02) as f32),
+            ))
+            .can_sleep(false);
+            hs.push(w.insert_body(b));
+        }
+        for i in 0..n - 1 {
+            let j = SphericalJointBuilder::new()
+                .local_anchor1(Vector::new(l0 as f32, 0.0, 0.0))
+                .local_anchor2(Vector::ZERO);
+            if multibody {
+                w.insert_multibody_joint(hs[i], hs[i + 1], j);
+            } else {
+                w.insert_impulse_joint(hs[i], hs[i + 1], j);
+            }
+        }
+        let mut worst: f64 = 0.0;
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            w.step();
+            let p: Vec<DV> = hs.iter().map(|h| v64(w.bodies[*h].translation())).collect();
+            worst = worst.max(max_stretch(&p, l0));
+        }
+        runs.push(Run {
+            engine: if multibody {
+                "Rapier multibody spherical joints".into()
+            } else {
+                "Rapier impulse spherical joints".into()
+            },
+            step_s: t0.elapsed().as_secs_f64() / steps as f64,
+            quality: worst,
+            note: String::new(),
+        });
+    }
+    Scene {
+        name: "rope, 1000x heavy end".into(),
+        setup: format!(
+            "{n} particles, links {l0} m, masses 1 kg, the end {ratio} kg, first pinned, \
+             released horizontal, {seconds} s at h = 1/60 (Rapier: bodies with point-like \
+             inertia joined by spherical joints anchored one link apart)"
+        ),
+        quality: "max relative link stretch over the run".into(),
+        runs,
+    }
+}
+
+fn bounce() -> Scene {
+    let (h0, r, e) = (1.0, 0.1, 0.5);
+    let steps = 240;
+    let floor = StaticShape::Plane {
+        normal: DV::Y,
+        offset: 0.0,
+    };
+    let mut s = SphereDesc::new(DV::new(0.0, r + h0, 0.0), r, 1.0);
+    s.restitution = e;
+    s.friction = 0.3;
+    let mut sys = ParticleSystem::new(ParticleConfig::default(), &[s], &[floor]).expect("ball");
+    // The first rebound apex: the highest point after the first upward velocity.
+    let apex = |ys: &[f64], vs: &[f64]| {
+        let up = vs.iter().position(|v| *v > 0.0).unwrap_or(vs.len());
+        ys[up..]
+            .iter()
+            .zip(&vs[up..])
+            .take_while(|(_, v)| **v > -1e-9)
+            .map(|(y, _)| *y)
+            .fold(f64::NAN, f64::max)
+    };
+    let (mut ys, mut vs) = (Vec::new(), Vec::new());
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        sys.step(H).expect("no divergence");
+        ys.push(sys.positions()[0].y - r);
+        vs.push(sys.velocities()[0].y);
+    }
+    let vt = t0.elapsed().as_secs_f64() / steps as f64;
+    let a_v = apex(&ys, &vs);
+    let mut w = rapier_world();
+    w.insert(
+        RigidBodyBuilder::fixed().translation(Vector::new(0.0, -0.5, 0.0)),
+        ColliderBuilder::cuboid(5.0, 0.5, 5.0)
+            .restitution(e as f32)
+            .friction(0.3),
+    );
+    let (hb, _) = w.insert(
+        RigidBodyBuilder::dynamic().translation(Vector::new(0.0, (r + h0) as f32, 0.0)),
+        ColliderBuilder::ball(r as f32)
+            .mass(1.0)
+            .restitution(e as f32)
+            .friction(0.3),
+    );
+    let (mut ys, mut vs) = (Vec::new(), Vec::new());
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        w.step();
+        ys.push(f64::from(w.bodies[hb].translation().y) - r);
+        vs.push(f64::from(w.bodies[hb].linvel().y));
+    }
+    let rt = t0.elapsed().as_secs_f64() / steps as f64;
+    let a_r = apex(&ys, &vs);
+    let want = e * e * h0;
+    Scene {
+        name: "bouncing ball".into(),
+        setup: format!(
+            "sphere r = {r} m dropped from {h0} m (lowest point) onto the floor, e = {e}, \
+             h = 1/60; expected first rebound apex e^2 h0 = {want} m (sampled at steps)"
+        ),
+        quality: "|first rebound apex - e^2 h0| / (e^2 h0)".into(),
+        runs: vec![
+            Run {
+                engine: "vsim".into(),
+                step_s: vt,
+                quality: (a_v - want).abs() / want,
+                note: format!("apex {a_v:.4} m"),
+            },
+            Run {
+                engine: "Rapier".into(),
+                step_s: rt,
+                quality: (a_r - want).abs() / want,
+                note: format!("apex {a_r:.4} m"),
+            },
+        ],
+    }
+}
+
+/// Largest relative stretch of the structural edges of an `n x n` grid (index `i * n + j`).
+fn grid_strain(p: &[DV], p0: &[DV], n: usize) -> f64 {
+    let mut worst: f64 = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            let a = i * n + j;
+            for b in [(i + 1 < n).then(|| a + n), (j + 1 < n).then(|| a + 1)]
+                .into_iter()
+                .flatten()
+            {
+                let l0 = (p0[a] - p0[b]).length();
+                worst = worst.max(((p[a] - p[b]).length() - l0) / l0);
+            }
+        }
+    }
+    worst
+}
+
+fn cloth(seconds: f64) -> Scene {
+    let n = 21usize;
+    let steps = (seconds / H).round() as usize;
+    let mut runs = Vec::new();
+    let mut geometry = None;
+    for (integrator, factor) in [
+        (Integrator::SymplecticEuler, 1.0),
+        (Integrator::ImplicitEuler, 1.0),
+        (Integrator::ImplicitEuler, 1000.0),
+    ] {
+        let mut b = ClothBuilder::report()
+            .integrator(integrator)
+            .stiffness_factor(factor)
+            .pins(PinSet::TwoCorners);
+        b.v_extent = DV::new(0.0, -4.0, 0.0);
+        let mut sys = b.build().expect("cloth");
+        sys.set_limits(DivergenceLimits {
+            max_strain: f64::INFINITY,
+            max_kinetic_energy: f64::INFINITY,
+        })
+        .expect("limits");
+        let p0 = sys.positions().to_vec();
+        let pins: Vec<u32> = (0..p0.len())
+            .filter(|&i| sys.is_pinned(i) == Some(true))
+            .map(|i| i as u32)
+            .collect();
+        geometry.get_or_insert((p0.clone(), pins));
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            let _ = sys.step(H);
+        }
+        runs.push(Run {
+            engine: format!("vsim {} k x{factor}", integrator.name()),
+            step_s: t0.elapsed().as_secs_f64() / steps as f64,
+            quality: grid_strain(sys.positions(), &p0, n),
+            note: String::new(),
+        });
+    }
+    let (p0, pins) = geometry.expect("one cloth ran");
+    let mut w = rapier_world();
+    let (o, du, dv) = (p0[0], p0[n] - p0[0], p0[1] - p0[0]);
+    let h = w.insert_soft_body(
+        SoftBodyBuilder::cloth(v32(o), v32(du), v32(dv), n, n)
+            .mass(0.5)
+            .pinned_particles(pins.iter().copied()),
+    );
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        w.step();
+    }
+    let rt = t0.elapsed().as_secs_f64() / steps as f64;
+    let p: Vec<DV> = w.soft_bodies[h].particle_positions().map(v64).collect();
+    runs.push(Run {
+        engine: "Rapier soft-body cloth (default material)".into(),
+        step_s: rt,
+        quality: grid_strain(&p, &p0, n),
+        note: format!("{} particles", p.len()),
+    });
+    Scene {
+        name: "pinned cloth".into(),
+        setup: format!(
+            "the report's cloth, {n} x {n} particles over 2 m x 4 m, mass 0.5 kg, hung by two \
+             corners, {seconds} s at h = 1/60 (vsim: mass-spring, k = 0.5 x factor; Rapier: its \
+             soft-body cloth with the same particles, pins and mass, default material: the \
+             material models differ, so the strain compares what each gives by default)"
+        ),
+        quality: "max structural-edge strain at the end".into(),
+        runs,
+    }
+}
+
+fn main() {
+    let mut out = PathBuf::from("target/compare");
+    let mut quick = false;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--out" => out = args.next().map(PathBuf::from).unwrap_or(out),
+            "--quick" => quick = true,
+            other => {
+                eprintln!("rapier-compare: unknown argument {other:?} (use --out DIR, --quick)");
+                std::process::exit(2);
+            }
+        }
+    }
+    std::fs::create_dir_all(&out).expect("output folder");
+    let t0 = Instant::now();
+    let mut scenes = Vec::new();
+    eprintln!("pit 1k ...");
+    scenes.push(pit(1_000, 5.0));
+    if !quick {
+        eprintln!("pit 10k ...");
+        scenes.push(pit(10_000, 3.0));
+    }
+    eprintln!("column ...");
+    scenes.push(column(10.0));
+    eprintln!("rope ...");
+    scenes.push(rope(10.0));
+    eprintln!("bounce ...");
+    scenes.push(bounce());
+    eprintln!("cloth ...");
+    scenes.push(cloth(10.0));
+
+    let mut csv = String::from("scene,engine,step_ms,quality,quality_measure,note\n");
+    let mut md = String::from("# vsim against Rapier 0.36, side by side\n\n");
+    let _ = writeln!(
+        md,
+        "Written by `cargo xtask compare` (peer/rapier-compare) in {:.0} s, both engines in one \
+         process, one thread each (Rapier's default features, f32; vsim f64). Step time: mean \
+         wall time per step over the run. Ratios are vsim / Rapier (time: < 1 means vsim is \
+         faster; quality: < 1 means vsim's error is smaller).\n",
+        t0.elapsed().as_secs_f64()
+    );
+    for s in &scenes {
+        let _ = writeln!(
+            md,
+            "## {}\n\n{}. Quality: {}.\n\n| engine | step [ms] | quality | time / Rapier | quality / Rapier | notes |\n|---|---:|---:|---:|---:|---|",
+            s.name, s.setup, s.quality
+        );
+        let rapier = s.runs.iter().find(|r| r.engine.starts_with("Rapier"));
+        for r in &s.runs {
+            let (tr, qr) = rapier.map_or((f64::NAN, f64::NAN), |p| {
+                (r.step_s / p.step_s, r.quality / p.quality)
+            });
+            let _ = writeln!(
+                md,
+                "| {} | {:.4} | {:.3e} | {:.3} | {:.3e} | {} |",
+                r.engine,
+                r.step_s * 1e3,
+                r.quality,
+                tr,
+                qr,
+                r.note
+            );
+            let _ = writeln!(
+                csv,
+                "{},{},{:.6},{:.6e},{},{}",
+                s.name,
+                r.engine,
+                r.step_s * 1e3,
+                r.quality,
+                s.quality.replace(',', ";"),
+                r.note.replace(',', ";")
+            );
+        }
+        md.push('\n');
+    }
+    std::fs::write(out.join("compare.md"), &md).expect("write compare.md");
+    std::fs::write(out.join("compare.csv"), &csv).expect("write compare.csv");
+    println!("{md}");
+}

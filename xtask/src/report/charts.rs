@@ -1,0 +1,469 @@
+//! The report's charts, each drawn from a CSV that a verification scenario (or `cargo xtask
+//! bench`) wrote. A chart whose CSV is missing (its scenario was filtered out with `--only`)
+//! comes back as `Err(note)`, and the report says so instead of drawing it.
+
+use super::chart::{Axis, Chart, Legend, Series, Style};
+use super::csv::Table;
+use std::path::Path;
+
+/// A chart builder: the system it belongs to and the function that draws it from a folder.
+pub struct Spec {
+    /// System heading the chart goes under (`cloth`, `rope`, `particles`).
+    pub system: &'static str,
+    /// CSV files it reads (relative to `target/verify/`), for the skip note.
+    pub csv: &'static str,
+    /// Builds the chart from the CSVs under the folder.
+    pub build: fn(&Path) -> Result<Chart, String>,
+}
+
+/// Every chart of the verification report, in order.
+pub fn all() -> Vec<Spec> {
+    vec![
+        Spec {
+            system: "cloth",
+            csv: "cloth_accuracy.csv",
+            build: cloth_work_precision,
+        },
+        Spec {
+            system: "cloth",
+            csv: "cloth_stability.csv",
+            build: cloth_stability,
+        },
+        Spec {
+            system: "rope",
+            csv: "../bench/rope_work_precision.csv",
+            build: rope_work_precision,
+        },
+        Spec {
+            system: "rope",
+            csv: "rope_iters_mass_ratio.csv",
+            build: rope_iters_mass_ratio,
+        },
+        Spec {
+            system: "rope",
+            csv: "rope_iters_length.csv",
+            build: rope_iters_length,
+        },
+        Spec {
+            system: "rope",
+            csv: "rope_convergence.csv",
+            build: rope_convergence,
+        },
+        Spec {
+            system: "particles",
+            csv: "particles_bounce_e*.csv",
+            build: particles_bounce,
+        },
+        Spec {
+            system: "particles",
+            csv: "particles_box_300.csv",
+            build: particles_box,
+        },
+    ]
+}
+
+/// The CSV files the charts read (every other CSV in the folder is listed as a table).
+pub fn charted(name: &str) -> bool {
+    matches!(
+        name,
+        "cloth_accuracy.csv"
+            | "cloth_stability.csv"
+            | "rope_convergence.csv"
+            | "particles_box_300.csv"
+    ) || (name.starts_with("particles_bounce_e") && name.ends_with(".csv"))
+}
+
+fn read(dir: &Path, name: &str) -> Result<Table, String> {
+    let t = Table::read(&dir.join(name)).ok_or_else(|| format!("`{name}` not found"))?;
+    if t.rows.is_empty() {
+        return Err(format!("`{name}` has no rows"));
+    }
+    Ok(t)
+}
+
+fn pretty(name: &str) -> String {
+    name.replace('_', " ")
+}
+
+fn cloth_work_precision(dir: &Path) -> Result<Chart, String> {
+    let t = read(dir, "cloth_accuracy.csv")?;
+    let mut c = Chart::new(
+        "cloth_work_precision",
+        "Cloth integrators: work-precision",
+        "Measured: max over 10 samples (1 s apart) of the RMS particle position error against \
+         a converged reference (symplectic Euler at h/256), against the wall time of the 10 s run \
+         (one thread, release build). Scene: the report's 2 m x 4 m cloth, 21 x 21 particles, \
+         mass 0.5 kg, k = 0.5, hung by two corners under gravity. Settings: h = 0.0166 s / d, \
+         d = 1, 2, 4, 8, 16 (points labelled by h). Down-left is better.",
+        Axis::log("wall time of the 10 s run [ms]"),
+        Axis::log("max RMS position error [m]"),
+    );
+    let mut reference = None;
+    for (k, name) in t.distinct("integrator").iter().enumerate() {
+        if name.starts_with("reference") {
+            reference = t
+                .rows
+                .iter()
+                .find(|r| t.s(r, "integrator") == name)
+                .and_then(|r| t.f(r, "error"));
+            continue;
+        }
+        let mut s = Series::new(pretty(name), Style::LineMarkers, k);
+        for r in t.rows.iter().filter(|r| t.s(r, "integrator") == name) {
+            if let (Some(w), Some(e), Some(h)) = (t.f(r, "wall_ms"), t.f(r, "error"), t.f(r, "h")) {
+                s.points.push((w, e));
+                s.labels.push(format!("h={h:.3e}"));
+            }
+        }
+        c.series.push(s);
+    }
+    if let Some(e) = reference {
+        let (lo, hi) = span(&c, |p| p.0);
+        let mut s = Series::new("reference's own error (h/128 vs h/256)", Style::Dashed, 7);
+        s.points = vec![(lo, e), (hi, e)];
+        c.series.push(s);
+    }
+    Ok(c)
+}
+
+/// Smallest and largest finite positive coordinate (by `f`) over the chart's points.
+fn span(c: &Chart, f: impl Fn(&(f64, f64)) -> f64) -> (f64, f64) {
+    c.series
+        .iter()
+        .flat_map(|s| &s.points)
+        .map(f)
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .fold((f64::INFINITY, 0.0), |(lo, hi), v| (lo.min(v), hi.max(v)))
+}
+
+fn cloth_stability(dir: &Path) -> Result<Chart, String> {
+    let t = read(dir, "cloth_stability.csv")?;
+    const CLIP: f64 = 60.0;
+    let mut c = Chart::new(
+        "cloth_stability",
+        "Cloth integrators: stability map",
+        "Measured: simulated time until the run diverges (a spring strain > 100 or non-finite \
+         state), per integrator and stiffness factor; a point at 60 s survived the whole 60 s \
+         clip. Scene: the report's cloth (21 x 21, 2 m x 4 m, mass 0.5 kg, k = 0.5 x factor) \
+         falling onto the cuboid, h = 0.0166 s. Dashed: the prediction from the largest \
+         eigenfrequency (explicit Euler: growth rate h w^2 - c/m after contact; symplectic \
+         Euler: limit h w < 2, power iteration, and its Gershgorin bound; implicit Euler: no \
+         limit).",
+        Axis::log("stiffness factor (k / 0.5) [-]"),
+        Axis::lin("time to divergence [s] (60 = survived the clip)"),
+    );
+    c.legend = Legend::LowerLeft;
+    let contact = t.rows.first().and_then(|r| t.f(r, "contact_time"));
+    for (k, name) in t.distinct("integrator").iter().enumerate() {
+        let rows: Vec<&Vec<String>> = t
+            .rows
+            .iter()
+            .filter(|r| t.s(r, "integrator") == name)
+            .collect();
+        let mut s = Series::new(format!("{}: measured", pretty(name)), Style::LineMarkers, k);
+        let mut pred = Series::new(
+            format!("{}: predicted time", pretty(name)),
+            Style::Dashed,
+            k,
+        );
+        for r in &rows {
+            let Some(f) = t.f(r, "k_factor") else {
+                continue;
+            };
+            let td = t.f(r, "time_to_divergence").unwrap_or(CLIP);
+            s.points.push((f, td));
+            if let Some(p) = t
+                .f(r, "predicted_time_to_divergence")
+                .filter(|p| *p <= CLIP)
+            {
+                pred.points.push((f, p));
+            }
+        }
+        c.series.push(s);
+        if !pred.points.is_empty() {
+            c.series.push(pred);
+        }
+        let first = rows.first().copied();
+        for (col, what) in [
+            ("predicted_limit_factor", "predicted limit"),
+            ("gershgorin_limit_factor", "Gershgorin bound"),
+        ] {
+            let Some(lim) = first
+                .and_then(|r| t.f(r, col))
+                .filter(|v| v.is_finite() && *v > 0.0)
+            else {
+                continue;
+            };
+            // For explicit Euler the predicted limit is the largest factor that survives the
+            // clip (its linear limit is below every factor run).
+            let label = if name.starts_with("explicit") && col == "predicted_limit_factor" {
+                format!(
+                    "{}: predicted to survive 60 s up to x{lim:.3}",
+                    pretty(name)
+                )
+            } else {
+                format!("{}: {what} x{lim:.0}", pretty(name))
+            };
+            let mut v = Series::new(label, Style::Dashed, k);
+            v.points = vec![(lim, 0.0), (lim, CLIP)];
+            c.series.push(v);
+        }
+    }
+    if let Some(tc) = contact {
+        let (lo, hi) = span(&c, |p| p.0);
+        let mut s = Series::new(
+            format!("the cloth reaches the cuboid ({tc:.1} s)"),
+            Style::Dashed,
+            7,
+        );
+        s.points = vec![(lo, tc), (hi, tc)];
+        c.series.push(s);
+    }
+    Ok(c)
+}
+
+/// Iterations chart of the rope studies: `x` is the swept column.
+fn rope_iters(dir: &Path, csv: &str, x: &str, fixed: &str) -> Result<Chart, String> {
+    let t = read(dir, csv)?;
+    let by_ratio = x == "mass_ratio";
+    let (file, title, xaxis) = if by_ratio {
+        (
+            "rope_iters_mass_ratio",
+            "Rope solvers: iterations needed against mass ratio",
+            Axis::log("mass ratio of the bottom particle [-]"),
+        )
+    } else {
+        (
+            "rope_iters_length",
+            "Rope solvers: iterations needed against chain length",
+            Axis::log("particles in the chain [-]"),
+        )
+    };
+    let cap = t
+        .rows
+        .first()
+        .and_then(|r| t.f(r, "gs_cap"))
+        .unwrap_or(4000.0);
+    let mut c = Chart::new(
+        file,
+        title,
+        &format!(
+            "Measured: the smallest fixed Gauss-Seidel iteration count (1..{cap}) at which the \
+             hanging rope holds (no link stretched past the hold limit over the run), plain \
+             SPOOK and with geometric stiffness; and the mean GS sweeps per step to reach a \
+             1e-9 m/s residual. The direct (banded, exact) solver needs one factorisation per \
+             step: marked at 1, labelled holds/fails. Scene: a rope of links 0.1 m, masses \
+             0.5 kg, top pinned, bottom particle heavier ({fixed}), nudged at 0.1 m/s; \
+             h = 1/60 s. Points labelled with h*omega, the stiffest transverse mode. Missing \
+             plain-SPOOK GS points: the direct solve of plain SPOOK fails too (linearisation \
+             limit)."
+        ),
+        xaxis,
+        Axis::log("iterations (sweeps) per step [-]"),
+    );
+    c.legend = Legend::UpperLeft;
+    let mut plain = Series::new(
+        "GS min iterations to hold (plain SPOOK)",
+        Style::LineMarkers,
+        0,
+    );
+    let mut stiff = Series::new(
+        "GS min iterations to hold (geometric stiffness)",
+        Style::LineMarkers,
+        1,
+    );
+    let mut tol = Series::new(
+        "GS mean sweeps to 1e-9 m/s (geometric stiffness)",
+        Style::LineMarkers,
+        2,
+    );
+    let mut direct = Series::new("direct: 1 solve per step (plain SPOOK)", Style::Markers, 3);
+    for r in &t.rows {
+        let Some(xv) = t.f(r, x) else { continue };
+        let ho = t
+            .f(r, "h_omega")
+            .map_or(String::new(), |v| format!("hw={v:.2}"));
+        let push = |s: &mut Series, v: Option<f64>, label: String| match v {
+            Some(v) if v > 0.0 => {
+                s.points.push((xv, v));
+                s.labels.push(label);
+            }
+            Some(-1.0) => {
+                s.points.push((xv, cap));
+                s.labels.push(format!("> cap {cap}"));
+            }
+            _ => {}
+        };
+        push(&mut plain, t.f(r, "gs_min_iters_to_hold"), ho.clone());
+        push(
+            &mut stiff,
+            t.f(r, "gs_min_iters_to_hold_geometric_stiffness"),
+            String::new(),
+        );
+        let sweeps = t.f(r, "gs_mean_sweeps_to_1e-9_geometric_stiffness");
+        push(
+            &mut tol,
+            sweeps,
+            if sweeps.is_some_and(|v| v >= 50_000.0) {
+                "at the 50000 cap".into()
+            } else {
+                String::new()
+            },
+        );
+        let holds = t.s(r, "direct_holds") == "true";
+        direct.points.push((xv, 1.0));
+        direct
+            .labels
+            .push(if holds { "holds" } else { "fails" }.to_string());
+    }
+    c.series.extend([plain, stiff, tol, direct]);
+    Ok(c)
+}
+
+fn rope_iters_mass_ratio(dir: &Path) -> Result<Chart, String> {
+    rope_iters(dir, "rope_iters_mass_ratio.csv", "mass_ratio", "n = 20")
+}
+
+fn rope_iters_length(dir: &Path) -> Result<Chart, String> {
+    rope_iters(dir, "rope_iters_length.csv", "n", "mass ratio 1")
+}
+
+fn rope_convergence(dir: &Path) -> Result<Chart, String> {
+    let t = read(dir, "rope_convergence.csv")?;
+    let mut c = Chart::new(
+        "rope_convergence",
+        "Rope: Gauss-Seidel convergence at several mass ratios",
+        "Measured: max relative error of the Gauss-Seidel multipliers against the direct \
+         solve, after each forward sweep (warm-started from the previous sweep's result). Scene: \
+         one step's Schur system of a 20-particle vertical rope at rest (links along y, masses \
+         0.5 kg, top pinned, bottom particle mass-ratio times heavier), SPOOK h = 1/60 s, \
+         relaxation 4 steps.",
+        Axis::log("Gauss-Seidel sweeps [-]"),
+        Axis::log("max |lambda_GS - lambda_direct| / max |lambda_direct| [-]"),
+    );
+    c.legend = Legend::LowerLeft;
+    for (k, ratio) in t.distinct("mass_ratio").iter().enumerate() {
+        let mut s = Series::new(format!("mass ratio {ratio}"), Style::Line, k);
+        for r in t.rows.iter().filter(|r| t.s(r, "mass_ratio") == ratio) {
+            if let (Some(x), Some(y)) = (t.f(r, "sweep"), t.f(r, "rel_error_vs_direct")) {
+                s.points.push((x, y));
+            }
+        }
+        c.series.push(s);
+    }
+    Ok(c)
+}
+
+fn rope_work_precision(dir: &Path) -> Result<Chart, String> {
+    let bench = dir.parent().map(|p| p.join("bench")).unwrap_or_default();
+    let t = read(&bench, "rope_work_precision.csv")
+        .map_err(|e| format!("{e} (written by `cargo xtask bench`)"))?;
+    let mut c = Chart::new(
+        "rope_work_precision",
+        "Rope: Gauss-Seidel against the direct solver, work-precision",
+        "Measured: max relative error of the link multipliers against the direct (banded) \
+         solve of the same system, against the wall time of one solve (median of repetitions, \
+         one thread, release; written by `cargo xtask bench`). System: one step's Schur system \
+         of a vertical rope of n particles at rest (links 0.1 m, 0.5 kg, top pinned, the \
+         bottom particle mass-ratio times heavier), SPOOK h = 1/60 s, relaxation 4 steps. GS: \
+         forward sweeps from zero (cold start), points labelled by the sweep count; the direct \
+         solve is exact (its error drawn at 1e-16).",
+        Axis::log("wall time per solve [us]"),
+        Axis::log("max relative multiplier error [-]"),
+    );
+    c.legend = Legend::LowerRight;
+    let mut cases: Vec<(String, String)> = Vec::new();
+    for r in &t.rows {
+        let key = (t.s(r, "n").to_string(), t.s(r, "mass_ratio").to_string());
+        if !cases.contains(&key) {
+            cases.push(key);
+        }
+    }
+    for (k, (n, ratio)) in cases.iter().enumerate() {
+        let what = format!("n = {n}, mass ratio {ratio}");
+        let mut gs = Series::new(format!("Gauss-Seidel, {what}"), Style::LineMarkers, k);
+        let mut d = Series::new(format!("direct, {what}"), Style::Markers, k);
+        for r in t
+            .rows
+            .iter()
+            .filter(|r| t.s(r, "n") == n && t.s(r, "mass_ratio") == ratio)
+        {
+            let (Some(us), Some(e)) = (t.f(r, "step_us"), t.f(r, "rel_error")) else {
+                continue;
+            };
+            if t.s(r, "solver") == "direct" {
+                d.points.push((us, e.max(1e-16)));
+                d.labels.push("direct".into());
+            } else {
+                gs.points.push((us, e.max(1e-16)));
+                gs.labels.push(t.s(r, "iterations").to_string());
+            }
+        }
+        c.series.push(gs);
+        c.series.push(d);
+    }
+    Ok(c)
+}
+
+fn particles_bounce(dir: &Path) -> Result<Chart, String> {
+    let mut files: Vec<(String, Table)> = std::fs::read_dir(dir)
+        .map_err(|e| e.to_string())?
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().to_string_lossy().to_string();
+            (name.starts_with("particles_bounce_e") && name.ends_with(".csv"))
+                .then(|| Some((name.clone(), Table::read(&dir.join(&name))?)))?
+        })
+        .collect();
+    if files.is_empty() {
+        return Err("no `particles_bounce_e*.csv` found".into());
+    }
+    files.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut c = Chart::new(
+        "particles_bounce",
+        "Particles: bouncing ball height",
+        "Measured: height of a sphere dropped onto the floor, per coefficient of restitution e. \
+         Scene: the bouncing-ball scenario (one sphere, dropped from rest), h = 1/60 s. The \
+         apex after each bounce should be e^2 times the previous apex.",
+        Axis::lin("time [s]"),
+        Axis::lin("height y [m]"),
+    );
+    for (k, (name, t)) in files.iter().enumerate() {
+        let e = name
+            .trim_start_matches("particles_bounce_e")
+            .trim_end_matches(".csv");
+        let mut s = Series::new(format!("e = {e}"), Style::Line, k);
+        for r in &t.rows {
+            if let (Some(x), Some(y)) = (t.f(r, "t"), t.f(r, "y")) {
+                s.points.push((x, y));
+            }
+        }
+        c.series.push(s);
+    }
+    Ok(c)
+}
+
+fn particles_box(dir: &Path) -> Result<Chart, String> {
+    let t = read(dir, "particles_box_300.csv")?;
+    let mut c = Chart::new(
+        "particles_box_300",
+        "Particles: 300 spheres in a box, penetration and kinetic energy",
+        "Measured: the deepest sphere-sphere or sphere-wall overlap and the total kinetic \
+         energy at each step. Scene: the report's 300 spheres (radii 0.1..0.3 m) dropped into a \
+         box, h = 1/60 s, 10 s.",
+        Axis::lin("time [s]"),
+        Axis::log("max penetration [m]; kinetic energy [J]"),
+    );
+    let mut pen = Series::new("max penetration [m]", Style::Line, 0);
+    let mut ke = Series::new("kinetic energy [J]", Style::Line, 1);
+    for r in &t.rows {
+        let Some(x) = t.f(r, "t") else { continue };
+        if let Some(p) = t.f(r, "max_penetration") {
+            pen.points.push((x, p));
+        }
+        if let Some(k) = t.f(r, "kinetic") {
+            ke.points.push((x, k));
+        }
+    }
+    c.series.extend([pen, ke]);
+    Ok(c)
+}

@@ -1,6 +1,8 @@
 #![doc = include_str!("../README.md")]
 #![forbid(unsafe_code)]
 
+pub mod contact;
 pub mod particles;
 
+pub use contact::{PenetrationStats, RigidConfig, RigidError, RigidSpheres, RigidStats};
 pub use particles::*;

@@ -232,6 +232,8 @@ pub struct SpringSystem {
     pub(crate) force: Vec<Vec3>,
     pub(crate) ends: Vec<[u32; 2]>,
     pub(crate) rest: Vec<Real>,
+    /// `1 / rest` (0 where the rest length is 0), so the hot loop multiplies instead of divides.
+    pub(crate) inv_rest: Vec<Real>,
     pub(crate) stiff: Vec<Real>,
     pub(crate) sdamp: Vec<Real>,
     pub(crate) config: SystemConfig,
@@ -324,6 +326,7 @@ impl SpringSystem {
             inv_mass,
             force: vec![Vec3::ZERO; n],
             ends,
+            inv_rest: rest.iter().map(|&l| if l > 0.0 { 1.0 / l } else { 0.0 }).collect(),
             rest,
             stiff,
             sdamp,
@@ -628,16 +631,17 @@ impl SpringSystem {
             let d = self.pos[a] - self.pos[b];
             let l = d.length();
             let l0 = self.rest[s];
-            if l0 > 0.0 {
-                let strain = (l - l0).abs() / l0;
-                // `!(x <= y)` also promotes NaN, so a NaN strain is never hidden.
-                if !(strain <= worst) {
-                    worst = strain;
-                }
+            // Strain |l - l0| / l0 (0 for a zero rest length); `!(x <= y)` also promotes NaN, so
+            // a NaN strain is never hidden.
+            let strain = (l - l0).abs() * self.inv_rest[s];
+            if !(strain <= worst) {
+                worst = strain;
             }
             if l > 0.0 {
-                let n = d / l;
-                let mut f = self.stiff[s] * (l0 - l) * n;
+                // One division per spring: n = d / l, f = k (l0 - l) n (eq. 2.7).
+                let inv_l = 1.0 / l;
+                let n = d * inv_l;
+                let mut f = (self.stiff[s] * (l0 - l)) * n;
                 let kd = self.sdamp[s];
                 if kd > 0.0 {
                     f -= kd * (self.vel[a] - self.vel[b]).dot(n) * n;

@@ -1,7 +1,493 @@
-//! Verification scenarios of this system (see `mod.rs` for the contract).
+//! Verification scenarios of the rigid spheres with SPOOK contacts (`vsim_rigid::contact`).
+//!
+//! "Stable" is defined as numbers: a run holds when it does not diverge, its largest
+//! penetration stays below `HOLD_PEN` of the smallest radius and its kinetic energy over the
+//! last 10 % of the run stays below `HOLD_KE` of the potential-energy scale.
 
-use super::Scenario;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use vsim_math::{Real, Vec3};
+use vsim_rigid::contact::scenes::{RigidScene, column, gas, pit, random_stack};
+use vsim_rigid::contact::{RunOutcome, run_scene};
+use vsim_rigid::{RigidConfig, RigidSpheres, SphereDesc, StaticShape};
+
+use super::{Check, Rows, Scenario};
+
+const HOLD_PEN: Real = 0.02;
+const HOLD_KE: Real = 1e-6;
+const STACK_SECONDS: Real = 5.0;
+const STACK_N: usize = 10;
+const CAP: u32 = 2048;
+/// Run length of the sweep points (the largest penetration is the transient of the first
+/// second; the settled energy is read over the last 10 %).
+const SWEEP_SECONDS: Real = 3.0;
 
 pub fn scenarios() -> Vec<Scenario> {
-    Vec::new()
+    vec![
+        Scenario {
+            name: "rigid/stack_report",
+            run: stack_report,
+        },
+        Scenario {
+            name: "rigid/iterations_vs_mass_ratio",
+            run: vs_mass_ratio,
+        },
+        Scenario {
+            name: "rigid/iterations_vs_height",
+            run: vs_height,
+        },
+        Scenario {
+            name: "rigid/column_1000",
+            run: column_1000,
+        },
+        Scenario {
+            name: "rigid/pit_1000",
+            run: pit_1000,
+        },
+        Scenario {
+            name: "rigid/gas_1000",
+            run: gas_1000,
+        },
+        Scenario {
+            name: "rigid/slide_to_roll",
+            run: slide_to_roll,
+        },
+    ]
+}
+
+/// The solver variants compared.
+#[derive(Clone, Copy)]
+enum Method {
+    /// The report's: cold-started projected Gauss–Seidel, one step.
+    Plain,
+    /// Warm-started projected Gauss–Seidel.
+    Warm,
+    /// Warm-started, 4 substeps (iterations counted over all substeps).
+    Substep4,
+    /// Exact chain solve of the normal rows, then warm-started Gauss–Seidel.
+    Direct,
+}
+
+const METHODS: [(Method, &str); 4] = [
+    (Method::Plain, "plain_pgs"),
+    (Method::Warm, "warm_pgs"),
+    (Method::Substep4, "warm_pgs_4_substeps"),
+    (Method::Direct, "direct_chain"),
+];
+
+impl Method {
+    fn config(self, iterations: u32) -> RigidConfig {
+        let plain = RigidConfig::plain(iterations);
+        match self {
+            Self::Plain => plain,
+            Self::Warm => RigidConfig {
+                warm_start: true,
+                ..plain
+            },
+            Self::Substep4 => RigidConfig {
+                warm_start: true,
+                substeps: 4,
+                ..plain
+            },
+            Self::Direct => RigidConfig {
+                warm_start: true,
+                direct_chains: true,
+                ..plain
+            },
+        }
+    }
+
+    /// Sweeps per step of `iterations` per substep.
+    fn sweeps(self, iterations: u32) -> u32 {
+        match self {
+            Self::Substep4 => 4 * iterations,
+            _ => iterations,
+        }
+    }
+}
+
+fn stack(n: usize, ratio: Real, cfg: RigidConfig) -> RigidScene {
+    let heavy = (ratio != 1.0).then_some((n - 1, ratio));
+    random_stack(n, 0.5, heavy, cfg, 1)
+}
+
+fn outcome(scene: &RigidScene, seconds: Real) -> RunOutcome {
+    run_scene(scene, seconds).expect("scene builds")
+}
+
+/// Fewest iterations per substep (0 allowed) at which the stack holds: doubling, then
+/// bisection (holding is monotone in the iteration count on these scenes). `None` past `CAP`.
+fn needed(method: Method, n: usize, ratio: Real, seconds: Real) -> Option<u32> {
+    let holds =
+        |it: u32| outcome(&stack(n, ratio, method.config(it)), seconds).holds(HOLD_PEN, HOLD_KE);
+    if holds(0) {
+        return Some(0);
+    }
+    let (mut lo, mut hi) = (0u32, 1u32);
+    while !holds(hi) {
+        lo = hi;
+        hi *= 2;
+        if hi > CAP {
+            return None;
+        }
+    }
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if holds(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(hi)
+}
+
+fn stack_report(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let eq = outcome(&stack(STACK_N, 1.0, RigidConfig::plain(100)), STACK_SECONDS);
+    rows.check(
+        "m=0.5, plain PGS 100 it: max penetration / r_min",
+        eq.max_penetration,
+        HOLD_PEN,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "m=0.5, plain PGS 100 it: settled KE / PE scale",
+        eq.settled_kinetic,
+        HOLD_KE,
+        0.0,
+        Check::AtMost,
+    );
+    let h100 = outcome(
+        &stack(STACK_N, 30.0, RigidConfig::plain(100)),
+        STACK_SECONDS,
+    );
+    rows.check(
+        "top 30x, plain PGS 100 it: max pen / r_min (fails)",
+        h100.max_penetration,
+        HOLD_PEN,
+        0.0,
+        Check::AtLeast,
+    );
+    let h260 = outcome(
+        &stack(STACK_N, 30.0, RigidConfig::plain(260)),
+        STACK_SECONDS,
+    );
+    rows.check(
+        "top 30x, plain PGS 260 it: max pen / r_min",
+        h260.max_penetration,
+        HOLD_PEN,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "top 30x, plain PGS 260 it: settled KE / PE scale",
+        h260.settled_kinetic,
+        HOLD_KE,
+        0.0,
+        Check::AtMost,
+    );
+    let cap = Real::from(CAP) + 1.0;
+    for (m, name) in METHODS {
+        for (ratio, label) in [(1.0, "m=0.5"), (30.0, "top 30x")] {
+            let need =
+                needed(m, STACK_N, ratio, STACK_SECONDS).map_or(cap, |it| Real::from(m.sweeps(it)));
+            let (reference, how) = match (m, ratio == 1.0) {
+                (Method::Plain, true) => (100.0, Check::AtMost),
+                (Method::Plain, false) => (260.0, Check::AtMost),
+                (Method::Direct, _) => (1.0, Check::AtMost),
+                // Warm starting must need no more sweeps than the report's solver.
+                (Method::Warm, true) => (100.0, Check::AtMost),
+                (Method::Warm, false) => (260.0, Check::AtMost),
+                // Substepping: measured, checked only to hold within the cap.
+                (Method::Substep4, _) => (4.0 * Real::from(CAP), Check::AtMost),
+            };
+            rows.check(
+                format!("{label}: sweeps needed, {name}"),
+                need,
+                reference,
+                0.0,
+                how,
+            );
+            if matches!(m, Method::Plain) && ratio != 1.0 {
+                rows.check(
+                    format!("{label}: sweeps needed, {name} (> 100)"),
+                    need,
+                    101.0,
+                    0.0,
+                    Check::AtLeast,
+                );
+            }
+        }
+    }
+    rows
+}
+
+fn sweep_csv(out: &Path, file: &str, var: &str, points: &[(usize, Real)], xs: &[Real]) -> Rows {
+    let mut rows = Rows::default();
+    let mut csv = format!("{var},method,sweeps_needed\n");
+    let mut table = vec![Vec::new(); METHODS.len()];
+    for (&(n, ratio), &x) in points.iter().zip(xs) {
+        for (k, (m, name)) in METHODS.iter().enumerate() {
+            let need = needed(*m, n, ratio, SWEEP_SECONDS).map(|it| m.sweeps(it));
+            let _ = writeln!(
+                csv,
+                "{x},{name},{}",
+                need.map_or_else(|| format!(">{}", m.sweeps(CAP)), |v| v.to_string())
+            );
+            table[k].push(need.map_or(Real::from(4 * CAP + 1), Real::from));
+        }
+    }
+    let path = out.join(file);
+    rows.check_true(
+        format!("wrote {file}"),
+        super::write_atomic(&path, csv.as_bytes()).is_ok(),
+    );
+    // Plain PGS needs more sweeps at the hardest point than at the easiest.
+    let plain = &table[0];
+    rows.check(
+        format!(
+            "plain PGS: sweeps at {var}={} / at {var}={}",
+            xs[xs.len() - 1],
+            xs[0]
+        ),
+        plain[plain.len() - 1] / plain[0].max(1.0),
+        1.0,
+        0.0,
+        Check::AtLeast,
+    );
+    // The chain solver needs at most one sweep everywhere.
+    let direct = &table[3];
+    rows.check(
+        "direct chain: most sweeps needed over the sweep",
+        direct.iter().copied().fold(0.0, Real::max),
+        1.0,
+        0.0,
+        Check::AtMost,
+    );
+    rows
+}
+
+fn vs_mass_ratio(out: &Path) -> Rows {
+    let ratios = [1.0, 10.0, 100.0, 1e3, 1e4];
+    let points: Vec<(usize, Real)> = ratios.iter().map(|&r| (STACK_N, r)).collect();
+    sweep_csv(
+        out,
+        "rigid_iterations_vs_mass_ratio.csv",
+        "mass_ratio",
+        &points,
+        &ratios,
+    )
+}
+
+fn vs_height(out: &Path) -> Rows {
+    let heights = [2usize, 5, 10, 20, 50];
+    let points: Vec<(usize, Real)> = heights.iter().map(|&n| (n, 1.0)).collect();
+    let xs: Vec<Real> = heights.iter().map(|&n| n as Real).collect();
+    sweep_csv(
+        out,
+        "rigid_iterations_vs_height.csv",
+        "height",
+        &points,
+        &xs,
+    )
+}
+
+fn column_1000(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let sc = column(10, 1000.0, RigidConfig::default());
+    let o = run_scene(&sc, 10.0).expect("scene builds");
+    rows.check(
+        "default: top sink over 10 s / r",
+        o.top_sink,
+        0.01,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "default: KE over the last 1 s / PE scale",
+        o.settled_kinetic,
+        1e-8,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check_true("default: no divergence", o.error.is_none());
+    let plain = run_scene(&column(10, 1000.0, RigidConfig::plain(20)), 10.0).expect("builds");
+    rows.check(
+        "plain PGS 20 it: top sink / r (fails)",
+        plain.top_sink,
+        0.01,
+        0.0,
+        Check::AtLeast,
+    );
+    let warm = RigidConfig {
+        direct_chains: false,
+        ..RigidConfig::default()
+    };
+    let w = run_scene(&column(10, 1000.0, warm), 10.0).expect("builds");
+    rows.check(
+        "warm PGS 20 it, no chain solve: top sink / r",
+        w.top_sink,
+        0.01,
+        0.0,
+        Check::AtLeast,
+    );
+    rows
+}
+
+fn pit_1000(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let cfg = RigidConfig {
+        iterations: 20,
+        ..RigidConfig::default()
+    };
+    let sc = pit(1000, 0.05, 0.15, 1.5, 0.5, cfg, 7);
+    let mut sys = sc.build().expect("pit builds");
+    let steps = (5.0 / sc.h) as usize;
+    let (mut p99, mut max, mut median) = (0.0, 0.0, 0.0);
+    let mut err = None;
+    for k in 0..steps {
+        if let Err(e) = sys.step(sc.h) {
+            err = Some(e);
+            break;
+        }
+        // The worst figures over the last second, sampled every 6 steps.
+        if k + 60 >= steps && k % 6 == 0 {
+            let p = sys.penetration_stats();
+            p99 = Real::max(p99, p.p99);
+            max = Real::max(max, p.max);
+            median = Real::max(median, p.median);
+        }
+    }
+    rows.check_true("no divergence", err.is_none());
+    rows.check(
+        "median penetration / r_min (last 1 s)",
+        median,
+        0.02,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "p99 penetration / r_min (last 1 s)",
+        p99,
+        0.02,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "max penetration / r_min (last 1 s)",
+        max,
+        0.05,
+        0.0,
+        Check::AtMost,
+    );
+    let contained = sys
+        .positions()
+        .iter()
+        .all(|x| x.y > 0.0 && x.x.abs() < 1.5 && x.z.abs() < 1.5);
+    rows.check_true("all spheres inside the box", contained);
+    rows
+}
+
+fn gas_1000(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let sc = gas(1000, 1.0, RigidConfig::default(), 3);
+    let mut sys = sc.build().expect("gas builds");
+    let ke0 = sys.kinetic_energy();
+    let mut worst: Real = 0.0;
+    for _ in 0..1000 {
+        sys.step(sc.h).expect("gas steps");
+        worst = worst.max((sys.kinetic_energy() - ke0).abs() / ke0);
+    }
+    rows.check(
+        "e=1, mu=0: max |KE - KE0| / KE0 over 1000 steps",
+        worst,
+        1e-3,
+        0.0,
+        Check::AtMost,
+    );
+    let sc = gas(1000, 0.5, RigidConfig::default(), 3);
+    let mut sys = sc.build().expect("gas builds");
+    let mut prev = sys.kinetic_energy();
+    let ke0 = prev;
+    let mut rise: Real = 0.0;
+    for _ in 0..1000 {
+        sys.step(sc.h).expect("gas steps");
+        let ke = sys.kinetic_energy();
+        rise = rise.max((ke - prev) / ke0);
+        prev = ke;
+    }
+    rows.check(
+        "e=0.5: largest one-step KE rise / KE0",
+        rise,
+        0.0,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "e=0.5: KE after 1000 steps / KE0",
+        prev / ke0,
+        1.0,
+        0.0,
+        Check::AtMost,
+    );
+    rows
+}
+
+/// A sphere sliding without spin on a rough floor: friction `mu m g` decelerates the centre and
+/// spins the sphere up until `v = w r`; with `I = 2/5 m r^2` that happens at `v = 5/7 v0`,
+/// after `t = 2 v0 / (7 mu g)`, and it then rolls at constant speed.
+fn slide_to_roll(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let (r, v0, mu, g) = (0.5, 3.0, 0.3, 9.81);
+    let ball = SphereDesc {
+        velocity: Vec3::new(v0, 0.0, 0.0),
+        restitution: 0.0,
+        friction: mu,
+        ..SphereDesc::new(Vec3::new(0.0, r, 0.0), r, 2.0)
+    };
+    let floor = StaticShape::Plane {
+        normal: Vec3::Y,
+        offset: 0.0,
+    };
+    let cfg = RigidConfig {
+        rotation: true,
+        ..RigidConfig::default()
+    };
+    let mut sys = RigidSpheres::new(cfg, &[ball], &[floor]).expect("builds");
+    let h = 1.0 / 240.0;
+    let t_roll = 2.0 * v0 / (7.0 * mu * g);
+    let mut t_measured = None;
+    for k in 0..480 {
+        sys.step(h).expect("steps");
+        let v = sys.velocities()[0].x;
+        let w = sys.angular_velocities()[0].z;
+        if t_measured.is_none() && (v + w * r).abs() < 1e-9 {
+            t_measured = Some((k + 1) as Real * h);
+        }
+    }
+    rows.check(
+        "rolling speed / v0",
+        sys.velocities()[0].x / v0,
+        5.0 / 7.0,
+        1e-9,
+        Check::Rel,
+    );
+    rows.check(
+        "spin -w r / v at the end",
+        -sys.angular_velocities()[0].z * r / sys.velocities()[0].x,
+        1.0,
+        1e-9,
+        Check::Rel,
+    );
+    rows.check(
+        "time to rolling [s]",
+        t_measured.unwrap_or(Real::INFINITY),
+        t_roll,
+        h,
+        Check::Abs,
+    );
+    rows
 }

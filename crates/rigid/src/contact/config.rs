@@ -1,0 +1,122 @@
+use vsim_math::{Real, Vec3};
+use vsim_octree::OctreeConfig;
+
+use super::RigidError;
+
+/// Parameters of a [`RigidSpheres`](crate::RigidSpheres) system.
+///
+/// The solver toggles compose: the report's plain projected Gauss–Seidel is
+/// `warm_start = false, substeps = 1, direct_chains = false` at a fixed `iterations`
+/// ([`RigidConfig::plain`]); the defaults are the best settings measured (see the crate README).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default))]
+pub struct RigidConfig {
+    /// Constant gravitational acceleration `g` \[m/s²\]; default `(0, -9.81, 0)`.
+    pub gravity: Vec3,
+    /// Broad-phase parameters.
+    pub octree: OctreeConfig,
+    /// Whether the spheres rotate (inertia `2/5 m r^2`, angular velocity; friction then makes
+    /// them roll). Without it no angular array is allocated and the friction rows act on the
+    /// centres only. Default `false`.
+    pub rotation: bool,
+    /// Projected Gauss–Seidel sweeps per (sub)step. Default 20.
+    pub iterations: u32,
+    /// Substeps per step: the whole narrow phase + solve + integration runs `substeps` times
+    /// with `h / substeps` (the broad phase once, with a margin covering the whole step).
+    /// Default 1.
+    pub substeps: u32,
+    /// Start each solve from the impulses of the same contacts (keyed by pair) at the previous
+    /// (sub)step. Default `true`.
+    pub warm_start: bool,
+    /// Solve the normal rows of every contact island whose row graph is a chain (each body in
+    /// at most two active contacts, no cycle: a column) exactly by a tridiagonal LDLᵀ
+    /// factorisation with an active-set loop for `lambda >= 0`, before the Gauss–Seidel sweeps
+    /// (which then handle friction and the other islands). Default `true`.
+    pub direct_chains: bool,
+    /// SPOOK relaxation `d = tau / h` in (sub)steps (physics-notes §3). Default 2.
+    pub relaxation: Real,
+    /// SPOOK compliance `eps = 1/k` of the normal rows \[m/N\]; 0 is rigid. Default 0.
+    pub compliance: Real,
+    /// Restitution applies only to contacts approaching faster than this \[m/s\] before the
+    /// solve. Default 1.
+    pub restitution_threshold: Real,
+    /// Sweeps of the restitution pass (velocity target `-e u_n0`). Default 4.
+    pub restitution_iterations: u32,
+    /// Speculative margin relative to the radius: pairs closer than
+    /// `margin (r_a + r_b) + (|v_a| + |v_b| + 2 |g| h) h` get a row (a gap `> 0` row only keeps
+    /// the gap from closing within the step). Default 0.05.
+    pub margin: Real,
+    /// A step whose total energy `E = KE + PE` exceeds the largest energy seen so far (at build
+    /// time or after a setter) by more than `max_energy_growth` times the energy scale
+    /// returns [`RigidError::Diverged`] with quantity `energy`. Default 1.
+    pub max_energy_growth: Real,
+}
+
+impl Default for RigidConfig {
+    fn default() -> Self {
+        Self {
+            gravity: Vec3::new(0.0, -9.81, 0.0),
+            octree: OctreeConfig::default(),
+            rotation: false,
+            iterations: 20,
+            substeps: 1,
+            warm_start: true,
+            direct_chains: true,
+            relaxation: 2.0,
+            compliance: 0.0,
+            restitution_threshold: 1.0,
+            restitution_iterations: 4,
+            margin: 0.05,
+            max_energy_growth: 1.0,
+        }
+    }
+}
+
+impl RigidConfig {
+    /// The report's solver: cold-started projected Gauss–Seidel at `iterations` sweeps, one
+    /// step, no direct solve.
+    #[must_use]
+    pub fn plain(iterations: u32) -> Self {
+        Self {
+            iterations,
+            warm_start: false,
+            substeps: 1,
+            direct_chains: false,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`RigidError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), RigidError> {
+        let bad = |field, reason| Err(RigidError::InvalidConfig { field, reason });
+        if !vsim_math::is_finite_vec(self.gravity) {
+            return bad("gravity", "must be finite");
+        }
+        if self.octree.validate().is_err() {
+            return bad("octree", "split_threshold must be >= 1 and max_depth <= 32");
+        }
+        if self.substeps == 0 || self.substeps > 1000 {
+            return bad("substeps", "must be in 1..=1000");
+        }
+        if !(self.relaxation.is_finite() && self.relaxation >= 0.0) {
+            return bad("relaxation", "must be finite and >= 0");
+        }
+        if !(self.compliance.is_finite() && self.compliance >= 0.0) {
+            return bad("compliance", "must be finite and >= 0");
+        }
+        if !(self.restitution_threshold.is_finite() && self.restitution_threshold >= 0.0) {
+            return bad("restitution_threshold", "must be finite and >= 0");
+        }
+        if !(self.margin.is_finite() && self.margin >= 0.0) {
+            return bad("margin", "must be finite and >= 0");
+        }
+        if !(self.max_energy_growth.is_finite() && self.max_energy_growth > 0.0) {
+            return bad("max_energy_growth", "must be finite and > 0");
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,43 @@
+//! Rigid spheres with SPOOK contact constraints (report §4, as corrected in physics-notes §4).
+//!
+//! # One step `h`
+//!
+//! 1. **Broad phase** ([`vsim_octree::Octree`]) once per step over the spheres inflated by the
+//!    distance they can close within the step plus a speculative margin: candidate pairs.
+//! 2. Per substep `h_s = h / substeps`:
+//!    - **Narrow phase**: exact sphere–sphere and sphere–wall (plane, inside of a box, outside
+//!      of a box) gaps; each pair closer than the margin becomes a contact, sorted by its key
+//!      `(i, j)`; the previous substep's impulses of the same keys warm-start it.
+//!    - **Solve**: each contact is a non-penetration row `g = |x_b - x_a| - r_a - r_b >= 0`
+//!      with `lambda_n >= 0` and SPOOK stabilisation (report eq. 3.8–3.11 with the contact
+//!      Jacobian `G = [-n^T, n^T]` of eq. 4.2–4.5 as they are meant), plus a friction block of
+//!      two tangent rows bounded by `mu lambda_n`; restitution is a velocity target
+//!      `G v = -e G v0` for fast impacts. Projected Gauss–Seidel on the Schur complement
+//!      (report §3.3) and, optionally, an exact tridiagonal solve of the normal rows of chain
+//!      islands.
+//!    - **Integration**: symplectic Euler, `x += h_s v`.
+//! 3. **Divergence**: a non-finite state or an energy growth beyond the configured bound is an
+//!    error naming the step and the quantity.
+//!
+//! Rotation (inertia `2/5 m r^2`) is optional: without it no angular array exists and the
+//! friction rows act on the centres only.
+
+mod bodies;
+mod chain;
+mod config;
+mod contacts;
+mod error;
+mod measure;
+mod narrow;
+pub mod scenes;
+mod solve;
+mod statics;
+mod stats;
+mod step;
+mod system;
+
+pub use config::RigidConfig;
+pub use error::RigidError;
+pub use measure::{PenetrationStats, RunOutcome, run_scene};
+pub use stats::RigidStats;
+pub use system::RigidSpheres;

@@ -1,0 +1,184 @@
+//! Rigid-sphere scene builders shared by the tests, the benchmarks and `cargo xtask verify`,
+//! so each scene is written once.
+
+use vsim_math::{Aabb, Real, SplitMix64, Vec3};
+
+use crate::{RigidConfig, RigidError, RigidSpheres, SphereDesc, StaticShape};
+
+/// A rigid-sphere scene: configuration, spheres, statics and the time step it is meant for.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RigidScene {
+    /// System parameters.
+    pub config: RigidConfig,
+    /// The spheres.
+    pub spheres: Vec<SphereDesc>,
+    /// The static shapes.
+    pub statics: Vec<StaticShape>,
+    /// Time step \[s\].
+    pub h: Real,
+}
+
+impl RigidScene {
+    /// Builds the system.
+    ///
+    /// # Errors
+    /// See [`RigidSpheres::new`].
+    pub fn build(&self) -> Result<RigidSpheres, RigidError> {
+        RigidSpheres::new(self.config, &self.spheres, &self.statics)
+    }
+
+    /// Potential-energy scale `sum m_i |g| y_i` above the lowest point of any sphere \[J\]:
+    /// the reference of "kinetic energy after settling".
+    #[must_use]
+    pub fn potential_scale(&self) -> Real {
+        let g = self.config.gravity.length();
+        let low = self
+            .spheres
+            .iter()
+            .map(|s| s.position.y - s.radius)
+            .fold(Real::INFINITY, Real::min);
+        self.spheres
+            .iter()
+            .map(|s| s.mass * g * (s.position.y - low))
+            .sum()
+    }
+}
+
+/// A vertical stack (column) of `n` spheres touching one another, radius uniform in
+/// `[0.1, 0.3)`, every mass `mass` except sphere `heavy.0` whose mass is `heavy.1 * mass`
+/// (index 0 is the bottom), resting at `t = 0` on the floor of a 4 m wide `BoxInside`
+/// (report §4's random-radius stack). Restitution 0, friction 0.5, `h = 0.02` (report §3.1).
+/// Deterministic for a given `seed`.
+#[must_use]
+pub fn random_stack(
+    n: usize,
+    mass: Real,
+    heavy: Option<(usize, Real)>,
+    config: RigidConfig,
+    seed: u64,
+) -> RigidScene {
+    let mut rng = SplitMix64::new(seed);
+    let mut y = 0.0;
+    let mut spheres = Vec::with_capacity(n);
+    for i in 0..n {
+        let r = rng.uniform(0.1, 0.3);
+        let m = match heavy {
+            Some((k, f)) if k == i => f * mass,
+            _ => mass,
+        };
+        spheres.push(SphereDesc {
+            restitution: 0.0,
+            friction: 0.5,
+            ..SphereDesc::new(Vec3::new(0.0, y + r, 0.0), r, m)
+        });
+        y += 2.0 * r;
+    }
+    RigidScene {
+        config,
+        spheres,
+        statics: vec![StaticShape::BoxInside(Aabb::new(
+            Vec3::new(-2.0, 0.0, -2.0),
+            Vec3::new(2.0, y + 10.0, 2.0),
+        ))],
+        h: 0.02,
+    }
+}
+
+/// A column of `n` unit-radius spheres of mass 1 touching one another on a floor plane, the
+/// top one `top_ratio` times heavier; `h = 1/60`. Restitution 0, friction 0.5.
+#[must_use]
+pub fn column(n: usize, top_ratio: Real, config: RigidConfig) -> RigidScene {
+    let spheres = (0..n)
+        .map(|i| SphereDesc {
+            restitution: 0.0,
+            friction: 0.5,
+            ..SphereDesc::new(
+                Vec3::new(0.0, 1.0 + 2.0 * i as Real, 0.0),
+                1.0,
+                if i + 1 == n { top_ratio } else { 1.0 },
+            )
+        })
+        .collect();
+    RigidScene {
+        config,
+        spheres,
+        statics: vec![StaticShape::Plane {
+            normal: Vec3::Y,
+            offset: 0.0,
+        }],
+        h: 1.0 / 60.0,
+    }
+}
+
+/// A pit: `n` spheres of radius uniform in `[r_lo, r_hi)`, mass `4/3 pi r^3` (density 1),
+/// friction `mu`, restitution 0, on a jittered lattice with small random velocities above the
+/// floor of a `BoxInside` of half-width `half` (the particle system's
+/// [`sphere_pit`](crate::scenes::sphere_pit) layout), falling under `g = 9.81`; `h = 1/60`.
+#[must_use]
+pub fn pit(
+    n: usize,
+    r_lo: Real,
+    r_hi: Real,
+    half: Real,
+    mu: Real,
+    config: RigidConfig,
+    seed: u64,
+) -> RigidScene {
+    let p = crate::scenes::sphere_pit(n, r_lo, r_hi, half, seed);
+    RigidScene {
+        config,
+        spheres: p
+            .spheres
+            .iter()
+            .map(|s| SphereDesc {
+                restitution: 0.0,
+                friction: mu,
+                ..*s
+            })
+            .collect(),
+        statics: p.statics,
+        h: 1.0 / 60.0,
+    }
+}
+
+/// A gas: `n` spheres (radius uniform in `[0.05, 0.15)`, mass uniform in `[0.5, 2)`) on a
+/// jittered lattice filling a cubic `BoxInside` at about 5 % volume fraction, velocities
+/// uniform in `[-1, 1)^3`, no gravity, restitution `e`, friction 0, restitution for every
+/// approach (`restitution_threshold = 0`); `h = 1/60`. Deterministic for a given `seed`.
+#[must_use]
+pub fn gas(n: usize, e: Real, config: RigidConfig, seed: u64) -> RigidScene {
+    let mut rng = SplitMix64::new(seed);
+    let pitch = 0.6;
+    let side = ((n as Real).cbrt().ceil() as usize).max(1);
+    let half = 0.5 * pitch * side as Real;
+    let mut spheres = Vec::with_capacity(n);
+    for k in 0..n {
+        let (ix, iy, iz) = (k % side, (k / side) % side, k / (side * side));
+        let c = Vec3::new(ix as Real + 0.5, iy as Real + 0.5, iz as Real + 0.5) * pitch
+            - Vec3::splat(half);
+        let r = rng.uniform(0.05, 0.15);
+        let room = 0.5 * pitch - r;
+        spheres.push(SphereDesc {
+            position: c + rng.uniform_vec(Vec3::splat(-room), Vec3::splat(room)) * 0.9,
+            velocity: rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0)),
+            mass: rng.uniform(0.5, 2.0),
+            radius: r,
+            restitution: e,
+            friction: 0.0,
+        });
+    }
+    RigidScene {
+        config: RigidConfig {
+            gravity: Vec3::ZERO,
+            restitution_threshold: 0.0,
+            ..config
+        },
+        spheres,
+        statics: vec![StaticShape::BoxInside(Aabb::new(
+            Vec3::splat(-half),
+            Vec3::splat(half),
+        ))],
+        h: 1.0 / 60.0,
+    }
+}

@@ -1,0 +1,25 @@
+use vsim_math::Real;
+
+/// What one [`RigidSpheres::step`](crate::RigidSpheres::step) did: counters only, no timings
+/// (time the phases with [`RigidSpheres::broad_phase`](crate::RigidSpheres::broad_phase),
+/// [`narrow_phase`](crate::RigidSpheres::narrow_phase) and
+/// [`solve_phase`](crate::RigidSpheres::solve_phase)).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RigidStats {
+    /// Candidate pairs from the broad phase.
+    pub candidate_pairs: usize,
+    /// Contact rows (sphere pairs plus sphere–wall) of the last substep.
+    pub contacts: usize,
+    /// Contacts of the last substep that found last substep's impulse (warm started).
+    pub warm_started: usize,
+    /// Gauss–Seidel sweeps run in the step (all substeps).
+    pub iterations: u32,
+    /// Normal rows solved exactly by the chain solver in the last substep.
+    pub direct_rows: usize,
+    /// `sqrt(sum_k (D_kk dlambda_k)^2)` over the normal rows in the last sweep of the last
+    /// substep (zero at a fixed point of the projected Gauss–Seidel map).
+    pub residual: Real,
+    /// Largest penetration (`-gap`, \[m\]) seen by the narrow phase of the last substep.
+    pub max_penetration: Real,
+}

@@ -1,0 +1,374 @@
+use vsim_math::{CompensatedSum, Quat, Real, Sphere, Vec3};
+use vsim_octree::Octree;
+
+use super::bodies::Bodies;
+use super::chain::ChainScratch;
+use super::contacts::Contact;
+use super::statics::{Wall, push_walls};
+use crate::{RigidConfig, RigidError, RigidStats, SphereDesc, StaticShape};
+
+/// Rigid spheres with SPOOK contact constraints (report §4; see the [module docs](crate::contact)).
+///
+/// State is structure-of-arrays; every buffer is allocated when the system is built (contact
+/// lists with room for `8 n` pair and `n` wall contacts; they grow only if a scene exceeds
+/// that) and reused by [`step`](Self::step).
+///
+/// ```
+/// use vsim_math::Vec3;
+/// use vsim_rigid::{RigidConfig, RigidSpheres, SphereDesc, StaticShape};
+/// // Two spheres stacked on a floor stay put.
+/// let s = [
+///     SphereDesc::new(Vec3::new(0.0, 0.5, 0.0), 0.5, 1.0),
+///     SphereDesc::new(Vec3::new(0.0, 1.5, 0.0), 0.5, 1.0),
+/// ];
+/// let floor = StaticShape::Plane { normal: Vec3::Y, offset: 0.0 };
+/// let mut sys = RigidSpheres::new(RigidConfig::default(), &s, &[floor])?;
+/// for _ in 0..120 {
+///     sys.step(1.0 / 60.0)?;
+/// }
+/// assert!((sys.positions()[1].y - 1.5).abs() < 1e-6);
+/// # Ok::<(), vsim_rigid::RigidError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct RigidSpheres {
+    pub(crate) config: RigidConfig,
+    pub(crate) shapes: Vec<StaticShape>,
+    pub(crate) walls: Vec<Wall>,
+    pub(crate) b: Bodies,
+    pub(crate) time: Real,
+    pub(crate) steps: u64,
+    pub(crate) tree: Octree,
+    pub(crate) s: Scratch,
+    /// Energy reference `E_ref` and scale `S` of the growth check.
+    pub(crate) energy_ref: Real,
+    pub(crate) energy_scale: Real,
+}
+
+/// Per-step working buffers, allocated once.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Scratch {
+    /// Broad-phase spheres (radius inflated by the step's margin).
+    pub inflated: Vec<Sphere>,
+    /// Candidate pairs `i < j`.
+    pub pairs: Vec<[u32; 2]>,
+    /// Contacts of this substep and of the previous one (sorted by key).
+    pub contacts: Vec<Contact>,
+    pub prev: Vec<Contact>,
+    /// Substep length of `prev` (for scaling warm-start impulses).
+    pub prev_h: Real,
+    pub chain: ChainScratch,
+    pub stats: RigidStats,
+    /// Step length of the broad phase in progress.
+    pub h: Real,
+}
+
+fn check_sphere(i: usize, s: &SphereDesc) -> Result<(), RigidError> {
+    let bad = |field, reason| {
+        Err(RigidError::InvalidSphere {
+            index: i,
+            field,
+            reason,
+        })
+    };
+    if !vsim_math::is_finite_vec(s.position) {
+        return bad("position", "must be finite");
+    }
+    if !vsim_math::is_finite_vec(s.velocity) {
+        return bad("velocity", "must be finite");
+    }
+    if !(s.mass.is_finite() && s.mass > 0.0) {
+        return bad("mass", "must be finite and > 0");
+    }
+    if !(s.radius.is_finite() && s.radius > 0.0) {
+        return bad("radius", "must be finite and > 0");
+    }
+    if !(0.0..=1.0).contains(&s.restitution) {
+        return bad("restitution", "must be in [0, 1]");
+    }
+    if !(s.friction.is_finite() && s.friction >= 0.0) {
+        return bad("friction", "must be finite and >= 0");
+    }
+    Ok(())
+}
+
+impl RigidSpheres {
+    /// Builds a system from sphere descriptions (the particle system's [`SphereDesc`]; the
+    /// initial angular velocity is 0) and static shapes.
+    ///
+    /// # Errors
+    /// [`RigidError::InvalidConfig`], [`RigidError::InvalidSphere`] (index and field) or
+    /// [`RigidError::InvalidStatic`].
+    pub fn new(
+        config: RigidConfig,
+        spheres: &[SphereDesc],
+        statics: &[StaticShape],
+    ) -> Result<Self, RigidError> {
+        config.validate()?;
+        if spheres.len() >= (u32::MAX / 2) as usize || statics.len() * 6 >= (u32::MAX / 2) as usize
+        {
+            return Err(RigidError::InvalidConfig {
+                field: "spheres",
+                reason: "too many bodies (at most 2^31 - 2)",
+            });
+        }
+        for (i, s) in spheres.iter().enumerate() {
+            check_sphere(i, s)?;
+        }
+        let mut shapes = Vec::with_capacity(statics.len());
+        let mut walls = Vec::with_capacity(statics.len() * 6);
+        for (i, s) in statics.iter().enumerate() {
+            shapes.push(push_walls(s, i, &mut walls)?);
+        }
+        let n = spheres.len();
+        let mut b = Bodies {
+            x: spheres.iter().map(|s| s.position).collect(),
+            v: spheres.iter().map(|s| s.velocity).collect(),
+            m: spheres.iter().map(|s| s.mass).collect(),
+            w: spheres.iter().map(|s| 1.0 / s.mass).collect(),
+            r: spheres.iter().map(|s| s.radius).collect(),
+            e: spheres.iter().map(|s| s.restitution).collect(),
+            mu: spheres.iter().map(|s| s.friction).collect(),
+            ..Bodies::default()
+        };
+        // The static anchor.
+        b.x.push(Vec3::ZERO);
+        b.v.push(Vec3::ZERO);
+        b.m.push(Real::INFINITY);
+        b.w.push(0.0);
+        b.r.push(0.0);
+        b.e.push(0.0);
+        b.mu.push(0.0);
+        if config.rotation {
+            b.omega = vec![Vec3::ZERO; n + 1];
+            b.inv_inertia = spheres
+                .iter()
+                .map(|s| 1.0 / (0.4 * s.mass * s.radius * s.radius))
+                .chain([0.0])
+                .collect();
+            b.orientation = vec![Quat::IDENTITY; n];
+        }
+        let cap = 8 * n + 64;
+        let s = Scratch {
+            inflated: vec![Sphere::new(Vec3::ZERO, 0.0); n],
+            pairs: Vec::with_capacity(cap),
+            contacts: Vec::with_capacity(cap + n),
+            prev: Vec::with_capacity(cap + n),
+            prev_h: 0.0,
+            chain: ChainScratch::with_capacity(n, cap + n),
+            stats: RigidStats::default(),
+            h: 0.0,
+        };
+        let mut sys = Self {
+            config,
+            shapes,
+            walls,
+            b,
+            time: 0.0,
+            steps: 0,
+            tree: Octree::new(config.octree),
+            s,
+            energy_ref: 0.0,
+            energy_scale: 0.0,
+        };
+        sys.reset_energy_reference();
+        Ok(sys)
+    }
+
+    /// Sets the reference of the energy-growth check to the current state: `E_ref = KE + PE`
+    /// and the scale `S = KE + sum m_i |g| (H + 2 r_i)`, `H` the spread of the centres along
+    /// `g` (the potential energy the spheres could release), floored at `1e-300`.
+    pub(crate) fn reset_energy_reference(&mut self) {
+        let e = self.kinetic_energy() + self.potential_energy();
+        let g = self.config.gravity;
+        let gl = g.length();
+        let n = self.len();
+        let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
+        if gl > 0.0 {
+            let gh = g / gl;
+            for x in &self.b.x[..n] {
+                let y = -gh.dot(*x);
+                lo = lo.min(y);
+                hi = hi.max(y);
+            }
+        }
+        let spread = if hi > lo { hi - lo } else { 0.0 };
+        let mut s = CompensatedSum::new();
+        s.add(self.kinetic_energy());
+        for i in 0..n {
+            s.add(self.b.m[i] * gl * (spread + 2.0 * self.b.r[i]));
+        }
+        self.energy_ref = e;
+        self.energy_scale = s.value().max(1e-300);
+    }
+
+    /// Number of spheres.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.b.len()
+    }
+
+    /// `true` when the system has no spheres.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The configuration.
+    #[must_use]
+    pub fn config(&self) -> &RigidConfig {
+        &self.config
+    }
+
+    /// Changes the solver settings (iterations, substeps, toggles) between steps; the state
+    /// and the contact cache are kept.
+    ///
+    /// # Errors
+    /// [`RigidError::InvalidConfig`]; `rotation` cannot be changed after build.
+    pub fn set_config(&mut self, config: RigidConfig) -> Result<(), RigidError> {
+        config.validate()?;
+        if config.rotation != self.config.rotation {
+            return Err(RigidError::InvalidConfig {
+                field: "rotation",
+                reason: "cannot change after the system is built",
+            });
+        }
+        self.config = config;
+        self.reset_energy_reference();
+        Ok(())
+    }
+
+    /// The static shapes (plane normals normalised).
+    #[must_use]
+    pub fn statics(&self) -> &[StaticShape] {
+        &self.shapes
+    }
+
+    /// Sphere centres \[m\].
+    #[must_use]
+    pub fn positions(&self) -> &[Vec3] {
+        &self.b.x[..self.len()]
+    }
+
+    /// Sphere velocities \[m/s\].
+    #[must_use]
+    pub fn velocities(&self) -> &[Vec3] {
+        &self.b.v[..self.len()]
+    }
+
+    /// Angular velocities \[rad/s\]; empty unless the system rotates.
+    #[must_use]
+    pub fn angular_velocities(&self) -> &[Vec3] {
+        let n = self.len().min(self.b.omega.len());
+        &self.b.omega[..n]
+    }
+
+    /// Orientations (integrated from the angular velocity, for display); empty unless the
+    /// system rotates.
+    #[must_use]
+    pub fn orientations(&self) -> &[Quat] {
+        &self.b.orientation
+    }
+
+    /// Sphere radii \[m\].
+    #[must_use]
+    pub fn radii(&self) -> &[Real] {
+        &self.b.r[..self.len()]
+    }
+
+    /// Sphere masses \[kg\].
+    #[must_use]
+    pub fn masses(&self) -> &[Real] {
+        &self.b.m[..self.len()]
+    }
+
+    /// Simulated time \[s\].
+    #[must_use]
+    pub fn time(&self) -> Real {
+        self.time
+    }
+
+    /// Number of steps taken.
+    #[must_use]
+    pub fn step_count(&self) -> u64 {
+        self.steps
+    }
+
+    /// Statistics of the last step.
+    #[must_use]
+    pub fn stats(&self) -> RigidStats {
+        self.s.stats
+    }
+
+    /// Kinetic energy `sum m |v|^2 / 2 + sum I |w|^2 / 2` \[J\] (compensated sum).
+    #[must_use]
+    pub fn kinetic_energy(&self) -> Real {
+        let n = self.len();
+        let mut s = CompensatedSum::new();
+        for i in 0..n {
+            s.add(0.5 * self.b.m[i] * self.b.v[i].length_squared());
+        }
+        for i in 0..n.min(self.b.omega.len()) {
+            s.add(0.5 / self.b.inv_inertia[i] * self.b.omega[i].length_squared());
+        }
+        s.value()
+    }
+
+    /// Gravitational potential energy `-sum m g·x` \[J\] (zero at the origin; compensated sum).
+    #[must_use]
+    pub fn potential_energy(&self) -> Real {
+        let g = self.config.gravity;
+        let mut s = CompensatedSum::new();
+        for i in 0..self.len() {
+            s.add(-self.b.m[i] * g.dot(self.b.x[i]));
+        }
+        s.value()
+    }
+
+    /// Linear momentum `sum m v` \[kg m/s\].
+    #[must_use]
+    pub fn momentum(&self) -> Vec3 {
+        let mut s = [CompensatedSum::new(); 3];
+        for i in 0..self.len() {
+            for (k, sk) in s.iter_mut().enumerate() {
+                sk.add(self.b.m[i] * self.b.v[i][k]);
+            }
+        }
+        Vec3::new(s[0].value(), s[1].value(), s[2].value())
+    }
+
+    fn check(&self, i: usize, x: Vec3, field: &'static str) -> Result<(), RigidError> {
+        if i >= self.len() {
+            return Err(RigidError::IndexOutOfRange {
+                index: i,
+                len: self.len(),
+            });
+        }
+        if !vsim_math::is_finite_vec(x) {
+            return Err(RigidError::NonFinite { index: i, field });
+        }
+        Ok(())
+    }
+
+    /// Sets the velocity of sphere `i` (interactive dragging; resets the energy reference).
+    ///
+    /// # Errors
+    /// [`RigidError::IndexOutOfRange`] or [`RigidError::NonFinite`].
+    pub fn set_velocity(&mut self, i: usize, v: Vec3) -> Result<(), RigidError> {
+        self.check(i, v, "velocity")?;
+        self.b.v[i] = v;
+        self.reset_energy_reference();
+        Ok(())
+    }
+
+    /// Moves sphere `i` to `x` (interactive dragging; resets the energy reference). An overlap
+    /// this creates is pushed apart by the SPOOK stabilisation over the next steps.
+    ///
+    /// # Errors
+    /// [`RigidError::IndexOutOfRange`] or [`RigidError::NonFinite`].
+    pub fn set_position(&mut self, i: usize, x: Vec3) -> Result<(), RigidError> {
+        self.check(i, x, "position")?;
+        self.b.x[i] = x;
+        self.reset_energy_reference();
+        Ok(())
+    }
+}

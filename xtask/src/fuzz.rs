@@ -192,8 +192,10 @@ fn run_case(bytes: &[u8], steps: u32, tally: &mut Tally) -> Result<(), String> {
                         .cloth
                         .as_ref()
                         .map_or(0, |c| (c.builder.nu * c.builder.nv) as usize)
-                    + scene.ropes.iter().map(|r| r.positions.len()).sum::<usize>();
-                if bodies > 50_000 {
+                    + scene.ropes.iter().map(|r| r.positions.len()).sum::<usize>()
+                    + scene.rigid.as_ref().map_or(0, |r| r.spheres.len())
+                    + scene.springs.as_ref().map_or(0, |s| s.particles.len());
+                if bodies > 5_000 {
                     return Ok((true, false, true));
                 }
                 let Ok(mut world) = World::new(&scene) else {

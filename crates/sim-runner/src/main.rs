@@ -214,20 +214,21 @@ fn print_summary(
         "energy       {:.6e} J -> {:.6e} J (kinetic {:.6e} J -> {:.6e} J)",
         s.energy_start, s.energy_end, s.kinetic_start, s.kinetic_end
     );
-    if s.systems.contains(&"particles") || s.systems.contains(&"cloth") {
+    let has = |name| s.systems.contains(&name);
+    if has("particles") || has("rigid") || has("cloth") || has("springs") {
         println!(
             "contacts     {} in the last step, {} at most; {} impacts",
             s.contacts_last, s.contacts_max, s.impacts
         );
     }
-    if s.systems.contains(&"particles") {
+    if has("particles") || has("rigid") {
         println!(
             "penetration  {:.3e} m at most ({:.3} % of the smaller radius)",
             s.max_penetration,
             100.0 * s.max_penetration_ratio
         );
     }
-    if s.systems.contains(&"rope") {
+    if has("rope") {
         println!(
             "rope stretch {:.3e} at most (|g| / l); {} Gauss-Seidel sweeps",
             s.max_rel_violation, s.iterations

@@ -3,7 +3,9 @@
 use crate::error::RunError;
 use crate::scene::{BoxKind, Scene};
 use vsim_math::{Real, Vec3};
-use vsim_rigid::{ParticleConfig, ParticleError, ParticleSystem, StaticShape};
+use vsim_rigid::{
+    ParticleConfig, ParticleError, ParticleSystem, RigidError, RigidSpheres, StaticShape,
+};
 use vsim_spook_solver::{Rope, SpookError};
 use vsim_springs::{Cuboid, Integrator, Obstacle, SpringError, SpringSystem, SystemConfig};
 
@@ -74,6 +76,9 @@ pub struct World {
     time_base: Real,
     step_base: u64,
     particles: Option<ParticleSystem>,
+    rigid: Option<RigidSpheres>,
+    /// Smallest radius of the rigid spheres (penetration is reported relative to it).
+    rigid_min_radius: Real,
     cloth: Option<SpringSystem>,
     ropes: Vec<Rope>,
     springs: Option<SpringSystem>,
@@ -94,16 +99,7 @@ impl World {
     pub fn new(scene: &Scene) -> Result<Self, RunError> {
         let particles = match &scene.particles {
             Some(p) => {
-                let mut statics: Vec<StaticShape> = Vec::new();
-                for &(normal, offset) in &scene.obstacles.planes {
-                    statics.push(StaticShape::Plane { normal, offset });
-                }
-                for &(aabb, kind) in &scene.obstacles.boxes {
-                    statics.push(match kind {
-                        BoxKind::Walls => StaticShape::BoxInside(aabb),
-                        BoxKind::Solid => StaticShape::BoxOutside(aabb),
-                    });
-                }
+                let statics = static_shapes(scene);
                 let config = ParticleConfig {
                     gravity: scene.gravity,
                     octree: p.octree,
@@ -115,6 +111,25 @@ impl World {
             }
             None => None,
         };
+        let rigid = match &scene.rigid {
+            Some(r) => {
+                let config = vsim_rigid::RigidConfig {
+                    gravity: scene.gravity,
+                    ..r.config
+                };
+                Some(
+                    RigidSpheres::new(config, &r.spheres, &static_shapes(scene))
+                        .map_err(|e| rejected(scene, "rigid", &e))?,
+                )
+            }
+            None => None,
+        };
+        let rigid_min_radius = scene.rigid.as_ref().map_or(1.0, |r| {
+            r.spheres
+                .iter()
+                .map(|s| s.radius)
+                .fold(Real::INFINITY, Real::min)
+        });
         let cloth = match &scene.cloth {
             Some(c) => {
                 let mut b = c.builder.clone();
@@ -150,6 +165,8 @@ impl World {
             );
         }
         Ok(Self {
+            rigid,
+            rigid_min_radius,
             cloth,
             ropes,
             springs,
@@ -197,6 +214,24 @@ impl World {
             report.max_penetration = report.max_penetration.max(s.max_penetration);
             report.max_penetration_ratio =
                 report.max_penetration_ratio.max(s.max_penetration_ratio);
+        }
+        if let Some(r) = &mut self.rigid {
+            let s = r.step(self.dt).map_err(|e| match e {
+                RigidError::Diverged {
+                    quantity,
+                    body,
+                    value,
+                    ..
+                } => diverged("rigid", format!("{quantity} of sphere {body} = {value}")),
+                other => diverged("rigid", other.to_string()),
+            })?;
+            report.contacts += s.contacts;
+            report.candidate_pairs += s.candidate_pairs;
+            report.iterations += s.iterations;
+            report.max_penetration = report.max_penetration.max(s.max_penetration);
+            report.max_penetration_ratio = report
+                .max_penetration_ratio
+                .max(s.max_penetration / self.rigid_min_radius);
         }
         if let Some(c) = &mut self.cloth {
             let s = c.step(self.dt).map_err(|e| match e {
@@ -259,6 +294,7 @@ impl World {
     #[must_use]
     pub fn body_count(&self) -> usize {
         self.particles.as_ref().map_or(0, ParticleSystem::len)
+            + self.rigid.as_ref().map_or(0, RigidSpheres::len)
             + self.cloth.as_ref().map_or(0, |c| c.positions().len())
             + self
                 .ropes
@@ -278,6 +314,13 @@ impl World {
             }
         }
         let mut offset = self.particles.as_ref().map_or(0, ParticleSystem::len);
+        if let Some(rb) = &self.rigid {
+            let (x, v, r) = (rb.positions(), rb.velocities(), rb.radii());
+            for i in 0..rb.len() {
+                f(offset + i, x[i], v[i], r[i]);
+            }
+            offset += rb.len();
+        }
         if let Some(c) = &self.cloth {
             for (i, (x, v)) in c.positions().iter().zip(c.velocities()).enumerate() {
                 f(offset + i, *x, *v, 0.0);
@@ -468,6 +511,10 @@ impl World {
                 .map_or(0.0, SpringSystem::kinetic_energy)
             + self.ropes.iter().map(Rope::kinetic_energy).sum::<Real>()
             + self
+                .rigid
+                .as_ref()
+                .map_or(0.0, RigidSpheres::kinetic_energy)
+            + self
                 .springs
                 .as_ref()
                 .map_or(0.0, SpringSystem::kinetic_energy)
@@ -484,6 +531,10 @@ impl World {
                 .as_ref()
                 .map_or(0.0, SpringSystem::potential_energy)
             + self.ropes.iter().map(Rope::potential_energy).sum::<Real>()
+            + self
+                .rigid
+                .as_ref()
+                .map_or(0.0, RigidSpheres::potential_energy)
             + self
                 .springs
                 .as_ref()
@@ -503,6 +554,9 @@ impl World {
         if self.particles.is_some() {
             v.push("particles");
         }
+        if self.rigid.is_some() {
+            v.push("rigid");
+        }
         if self.cloth.is_some() {
             v.push("cloth");
         }
@@ -521,11 +575,31 @@ impl World {
         &self.ropes
     }
 
+    /// The rigid-sphere system, when the scene has one.
+    #[must_use]
+    pub fn rigid(&self) -> Option<&RigidSpheres> {
+        self.rigid.as_ref()
+    }
+
     /// The cloth system, when the scene has one.
     #[must_use]
     pub fn cloth(&self) -> Option<&SpringSystem> {
         self.cloth.as_ref()
     }
+}
+
+/// The scene's planes and boxes as static shapes of the sphere systems.
+fn static_shapes(scene: &Scene) -> Vec<StaticShape> {
+    let o = &scene.obstacles;
+    let planes = o
+        .planes
+        .iter()
+        .map(|&(normal, offset)| StaticShape::Plane { normal, offset });
+    let boxes = o.boxes.iter().map(|&(aabb, kind)| match kind {
+        BoxKind::Walls => StaticShape::BoxInside(aabb),
+        BoxKind::Solid => StaticShape::BoxOutside(aabb),
+    });
+    planes.chain(boxes).collect()
 }
 
 /// The scene's obstacles as mass–spring obstacles: planes, solid boxes (the report's cuboid) and

@@ -326,7 +326,10 @@ impl SpringSystem {
             inv_mass,
             force: vec![Vec3::ZERO; n],
             ends,
-            inv_rest: rest.iter().map(|&l| if l > 0.0 { 1.0 / l } else { 0.0 }).collect(),
+            inv_rest: rest
+                .iter()
+                .map(|&l| if l > 0.0 { 1.0 / l } else { 0.0 })
+                .collect(),
             rest,
             stiff,
             sdamp,

@@ -9,6 +9,7 @@ mod fixed;
 pub mod location;
 pub mod obstacles;
 mod particles;
+mod rigid;
 mod rope;
 mod springs;
 pub mod validate;
@@ -16,6 +17,7 @@ pub mod validate;
 pub use cloth::{ClothSection, MAX_CLOTH_PARTICLES};
 pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacleDesc};
 pub use particles::{OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
+pub use rigid::RigidSection;
 pub use rope::{MAX_ROPE_PARTICLES, RopeSection};
 pub use springs::{MAX_SPRING_ITEMS, SpringsSection};
 
@@ -51,6 +53,8 @@ pub struct SceneFile {
     pub ropes: Vec<RopeSection>,
     /// A general mass–spring system given particle by particle (`vsim-springs`).
     pub springs: Option<SpringsSection>,
+    /// Rigid spheres with SPOOK contacts (`vsim-rigid`'s contact module).
+    pub rigid: Option<RigidSection>,
 }
 
 /// `[world]`: the clock and gravity.
@@ -96,6 +100,8 @@ pub struct Scene {
     pub ropes: Vec<vsim_spook_solver::RopeDesc>,
     /// The general spring system, when the scene has `[springs]`.
     pub springs: Option<springs::Springs>,
+    /// Rigid spheres and their solver settings, when the scene has `[rigid]`.
+    pub rigid: Option<rigid::Rigid>,
 }
 
 impl Scene {
@@ -181,10 +187,16 @@ impl SceneFile {
             .map(|(i, r)| r.validate(i))
             .collect::<Check<Vec<_>>>()?;
         let springs = self.springs.map(|s| s.validate()).transpose()?;
-        if particles.is_none() && cloth.is_none() && ropes.is_empty() && springs.is_none() {
+        let rigid = self.rigid.map(|r| r.validate()).transpose()?;
+        if particles.is_none()
+            && cloth.is_none()
+            && ropes.is_empty()
+            && springs.is_none()
+            && rigid.is_none()
+        {
             return invalid(
                 "(document)",
-                "the scene has no system: add a [particles], [cloth], [[ropes]] or [springs] section",
+                "the scene has no system: add a [particles], [rigid], [cloth], [[ropes]] or [springs] section",
             );
         }
         Ok(Scene {
@@ -197,6 +209,7 @@ impl SceneFile {
             cloth,
             ropes,
             springs,
+            rigid,
         })
     }
 }

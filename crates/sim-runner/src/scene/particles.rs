@@ -106,30 +106,35 @@ pub struct Particles {
 
 impl ParticlesSection {
     pub(super) fn validate(self) -> Check<Particles> {
+        self.validate_as("particles")
+    }
+
+    /// Validates the section as if it stood under `[section]` (field paths name that section).
+    pub(super) fn validate_as(self, section: &str) -> Check<Particles> {
         let mut total = self.spheres.len() as u64;
         for (i, b) in self.random.iter().enumerate() {
             validate::count(
-                &format!("particles.random[{i}].count"),
+                &format!("{section}.random[{i}].count"),
                 b.count,
                 MAX_SPHERES,
             )?;
             total = total.saturating_add(b.count);
             if total > MAX_SPHERES {
                 return invalid(
-                    format!("particles.random[{i}].count"),
+                    format!("{section}.random[{i}].count"),
                     format!("the scene would hold {total} spheres; the limit is {MAX_SPHERES}"),
                 );
             }
         }
         if total == 0 {
             return invalid(
-                "particles",
-                "holds no sphere: add [[particles.spheres]] or [[particles.random]]",
+                section,
+                format!("holds no sphere: add [[{section}.spheres]] or [[{section}.random]]"),
             );
         }
         let mut spheres = Vec::with_capacity(usize::try_from(total).unwrap_or(0));
         for (i, s) in self.spheres.iter().enumerate() {
-            let f = format!("particles.spheres[{i}]");
+            let f = format!("{section}.spheres[{i}]");
             spheres.push(SphereDesc {
                 position: validate::finite_vec(&format!("{f}.position"), s.position.0)?,
                 velocity: validate::finite_vec(&format!("{f}.velocity"), s.velocity.0)?,
@@ -145,18 +150,18 @@ impl ParticlesSection {
             });
         }
         for (i, b) in self.random.iter().enumerate() {
-            b.generate(&format!("particles.random[{i}]"), &mut spheres)?;
+            b.generate(&format!("{section}.random[{i}]"), &mut spheres)?;
         }
         let mut octree = OctreeConfig::default();
         if let Some(o) = self.octree {
             if let Some(t) = o.split_threshold {
                 octree.split_threshold =
-                    validate::count("particles.octree.split_threshold", t, 1 << 20)?;
+                    validate::count(&format!("{section}.octree.split_threshold"), t, 1 << 20)?;
             }
             if let Some(d) = o.max_depth {
                 if d == 0 || d > 32 {
                     return invalid(
-                        "particles.octree.max_depth",
+                        format!("{section}.octree.max_depth"),
                         format!("must be in 1..=32 (got {d})"),
                     );
                 }

@@ -114,7 +114,11 @@ impl RopeSection {
             let total = l1 + l2;
             for (i, x) in d.positions.iter_mut().enumerate() {
                 let s = total * i as Real / (n - 1) as Real;
-                *x = if s <= l1 { start.lerp(via, s / l1) } else { via.lerp(end, (s - l1) / l2) };
+                *x = if s <= l1 {
+                    start.lerp(via, s / l1)
+                } else {
+                    via.lerp(end, (s - l1) / l2)
+                };
             }
         }
         if let Some(l) = self.link_length {

@@ -1,0 +1,102 @@
+//! `[rigid]`: rigid spheres with SPOOK contact constraints solved by projected Gauss–Seidel
+//! (`vsim-rigid`'s contact module). Spheres are given as in `[particles]`.
+
+use super::particles::{OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
+use super::validate::{self, Check, invalid};
+use serde::Deserialize;
+use vsim_math::Real;
+use vsim_rigid::SphereDesc;
+use vsim_rigid::contact::RigidConfig;
+
+/// `[rigid]` as written. Solver defaults are the best method measured (warm start, the exact
+/// chain solve on chain islands, 20 sweeps); `iterations = 100, warm_start = false,
+/// direct_chains = false` is the report's plain projected Gauss–Seidel.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigidSection {
+    /// `[[rigid.spheres]]`: spheres given one by one (fields as `[[particles.spheres]]`).
+    #[serde(default)]
+    pub spheres: Vec<SphereEntry>,
+    /// `[[rigid.random]]`: generated blocks (fields as `[[particles.random]]`).
+    #[serde(default)]
+    pub random: Vec<RandomSpheres>,
+    /// `[rigid.octree]`: broad-phase settings.
+    pub octree: Option<OctreeSection>,
+    /// Integrate rotation (inertia 2/5 m r^2; friction makes spheres roll); default false.
+    #[serde(default)]
+    pub rotation: bool,
+    /// Gauss–Seidel sweeps per solve; default 20.
+    pub iterations: Option<u32>,
+    /// Substeps per step; default 1.
+    pub substeps: Option<u32>,
+    /// Warm-start the impulses from the previous step's contacts; default true.
+    pub warm_start: Option<bool>,
+    /// Solve the normal rows of chain-shaped contact islands exactly; default true.
+    pub direct_chains: Option<bool>,
+    /// SPOOK relaxation `d` in steps; default 2.
+    pub relaxation: Option<Real>,
+    /// Contact compliance, m/N; default 0.
+    pub compliance: Option<Real>,
+    /// Approach speed above which restitution applies, m/s; default 1.
+    pub restitution_threshold: Option<Real>,
+}
+
+/// Validated rigid input.
+#[derive(Clone, Debug)]
+pub struct Rigid {
+    /// Every sphere, listed ones first.
+    pub spheres: Vec<SphereDesc>,
+    /// Solver settings (gravity set by the world).
+    pub config: RigidConfig,
+}
+
+impl RigidSection {
+    pub(super) fn validate(self) -> Check<Rigid> {
+        let mut config = RigidConfig {
+            rotation: self.rotation,
+            ..RigidConfig::default()
+        };
+        if let Some(n) = self.iterations {
+            if n == 0 || n > 100_000 {
+                return invalid(
+                    "rigid.iterations",
+                    format!("must be in 1..=100000 (got {n})"),
+                );
+            }
+            config.iterations = n;
+        }
+        if let Some(n) = self.substeps {
+            if n == 0 || n > 1000 {
+                return invalid("rigid.substeps", format!("must be in 1..=1000 (got {n})"));
+            }
+            config.substeps = n;
+        }
+        if let Some(b) = self.warm_start {
+            config.warm_start = b;
+        }
+        if let Some(b) = self.direct_chains {
+            config.direct_chains = b;
+        }
+        if let Some(d) = self.relaxation {
+            config.relaxation = validate::non_negative("rigid.relaxation", d)?;
+        }
+        if let Some(c) = self.compliance {
+            config.compliance = validate::non_negative("rigid.compliance", c)?;
+        }
+        if let Some(t) = self.restitution_threshold {
+            config.restitution_threshold =
+                validate::non_negative("rigid.restitution_threshold", t)?;
+        }
+        let p = ParticlesSection {
+            spheres: self.spheres,
+            random: self.random,
+            octree: self.octree,
+        }
+        .validate_as("rigid")?;
+        config.octree = p.octree;
+        Ok(Rigid {
+            spheres: p.spheres,
+            config,
+        })
+    }
+}

@@ -264,6 +264,11 @@ fn rope_and_spring_divergence_exit_3_naming_the_subsystem() {
             "[world]\ndt = 0.01\nsteps = 100000\n[springs]\nintegrator = \"explicit_euler\"\n[[springs.particles]]\nposition = [0.0, 0.0, 0.0]\nmass = 1.0\npinned = true\n[[springs.particles]]\nposition = [0.0, -1.0, 0.0]\nmass = 1.0\n[[springs.links]]\na = 0\nb = 1\nstiffness = 1e6\n",
             "in springs:",
         ),
+        (
+            "rigid_overflow.toml",
+            "[world]\ndt = 1.0\nsteps = 50\ngravity = [0.0, -1e306, 0.0]\n[[rigid.spheres]]\nposition = [0.0, 1.0, 0.0]\nmass = 1.0\nradius = 0.1\n",
+            "in rigid:",
+        ),
     ];
     for (name, text, needle) in cases {
         let scene = write(name, text.as_bytes());

@@ -14,7 +14,9 @@ use std::time::Instant;
 use vsim_math::Vec3 as DV;
 use vsim_octree::{Octree, OctreeConfig};
 use vsim_rigid::scenes::sphere_pit;
-use vsim_rigid::{ParticleConfig, ParticleSystem, SphereDesc, StaticShape};
+use vsim_rigid::{
+    ParticleConfig, ParticleSystem, RigidConfig, RigidSpheres, SphereDesc, StaticShape,
+};
 use vsim_spook_solver::RopeMethod;
 use vsim_spook_solver::rope::scenes::heavy_end_rope;
 use vsim_springs::{ClothBuilder, DivergenceLimits, Integrator, PinSet};
@@ -107,7 +109,7 @@ fn pit(n: usize, seconds: f64) -> Scene {
     let vs = t0.elapsed().as_secs_f64() / steps as f64;
     let d = penetrations(sys.positions(), &radii, Some((bounds.min, bounds.max)));
     let mut runs = vec![Run {
-        engine: "vsim".into(),
+        engine: "vsim impulses".into(),
         step_s: vs,
         quality: pct(&d, 0.99) / min_r,
         note: format!(
@@ -118,6 +120,27 @@ fn pit(n: usize, seconds: f64) -> Scene {
             pct(&d, 1.0)
         ),
     }];
+    // vsim's SPOOK contacts (warm-started projected Gauss-Seidel, 20 sweeps), same spheres.
+    let mut rb = RigidSpheres::new(RigidConfig::default(), &scene.spheres, &scene.statics)
+        .expect("valid scene");
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        rb.step(H).expect("no divergence");
+    }
+    let vr = t0.elapsed().as_secs_f64() / steps as f64;
+    let d = penetrations(rb.positions(), &radii, Some((bounds.min, bounds.max)));
+    runs.push(Run {
+        engine: "vsim SPOOK contacts".into(),
+        step_s: vr,
+        quality: pct(&d, 0.99) / min_r,
+        note: format!(
+            "contacts {}, p50 {:.2e} m, p99 {:.2e} m, max {:.2e} m",
+            d.len(),
+            pct(&d, 0.5),
+            pct(&d, 0.99),
+            pct(&d, 1.0)
+        ),
+    });
     // Rapier: the same spheres (position, velocity, radius, mass, restitution, friction) in a
     // box of six thick fixed cuboids.
     let mut w = rapier_world();
@@ -192,7 +215,7 @@ fn pit(n: usize, seconds: f64) -> Scene {
 }
 
 fn column(seconds: f64) -> Scene {
-    let (n, r, heavy) = (10usize, 0.5, 1000.0);
+    let (n, r, heavy) = (10usize, 1.0, 1000.0);
     let steps = (seconds / H).round() as usize;
     let top0 = r + 2.0 * r * (n - 1) as f64;
     let spheres: Vec<SphereDesc> = (0..n)
@@ -219,6 +242,14 @@ fn column(seconds: f64) -> Scene {
     }
     let vs = t0.elapsed().as_secs_f64() / steps as f64;
     let sink_v = top0 - sys.positions()[n - 1].y;
+    // vsim's SPOOK contacts with the exact chain solve of the normal rows.
+    let mut rb = RigidSpheres::new(RigidConfig::default(), &spheres, &[floor]).expect("column");
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        rb.step(H).expect("no divergence");
+    }
+    let vr = t0.elapsed().as_secs_f64() / steps as f64;
+    let sink_rb = top0 - rb.positions()[n - 1].y;
     let mut w = rapier_world();
     w.insert(
         RigidBodyBuilder::fixed().translation(Vector::new(0.0, -0.5, 0.0)),
@@ -256,7 +287,16 @@ fn column(seconds: f64) -> Scene {
         quality: "sink of the top sphere [m]".into(),
         runs: vec![
             Run {
-                engine: "vsim".into(),
+                engine: "vsim SPOOK contacts".into(),
+                step_s: vr,
+                quality: sink_rb,
+                note: format!(
+                    "top lateral drift {:.2e} m",
+                    lateral(rb.positions()[n - 1].x, rb.positions()[n - 1].z)
+                ),
+            },
+            Run {
+                engine: "vsim impulses".into(),
                 step_s: vs,
                 quality: sink_v,
                 note: format!(

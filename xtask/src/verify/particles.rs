@@ -15,6 +15,10 @@ const H: Real = 1.0 / 60.0;
 pub fn scenarios() -> Vec<Scenario> {
     vec![
         Scenario {
+            name: "particles/elastic_gas_1000",
+            run: elastic_gas,
+        },
+        Scenario {
             name: "particles/bounce_e0.3",
             run: |d| bounce(d, 0.3),
         },
@@ -324,5 +328,62 @@ fn box_300(dir: &Path) -> Rows {
         0.0,
         Check::AtMost,
     );
+    rows
+}
+
+/// The energy figure for the impulse model: an elastic (e = 1), frictionless gas of
+/// 1 000 spheres in a box without gravity (the same spheres as the rigid-contact gas) keeps its
+/// kinetic energy over 10 000 steps; with e = 0.5 the energy never rises in a step.
+fn elastic_gas(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    for (e, steps) in [(1.0, 10_000), (0.5, 2_000)] {
+        let g = vsim_rigid::contact::scenes::gas(1000, e, vsim_rigid::RigidConfig::default(), 3);
+        let config = ParticleConfig {
+            gravity: Vec3::ZERO,
+            ..ParticleConfig::default()
+        };
+        let mut sys = ParticleSystem::new(config, &g.spheres, &g.statics).expect("valid scene");
+        let k0 = sys.kinetic_energy();
+        let (mut prev, mut rises, mut impacts) = (k0, 0_u32, 0_usize);
+        for _ in 0..steps {
+            impacts += sys.step(H).expect("no divergence").impacts;
+            let k = sys.kinetic_energy();
+            if k > prev * (1.0 + 1e-12) {
+                rises += 1;
+            }
+            prev = k;
+        }
+        if e == 1.0 {
+            rows.check(
+                "e=1: impacts over 10 000 steps",
+                impacts as f64,
+                10_000.0,
+                0.0,
+                Check::AtLeast,
+            );
+            rows.check(
+                "e=1: relative kinetic energy drift over 10 000 steps",
+                (sys.kinetic_energy() - k0).abs() / k0,
+                1e-6,
+                0.0,
+                Check::AtMost,
+            );
+        } else {
+            rows.check(
+                "e=0.5: steps in which kinetic energy rose",
+                f64::from(rises),
+                0.0,
+                0.0,
+                Check::Abs,
+            );
+            rows.check(
+                "e=0.5: kinetic energy lost [fraction]",
+                1.0 - sys.kinetic_energy() / k0,
+                0.0,
+                0.0,
+                Check::AtLeast,
+            );
+        }
+    }
     rows
 }

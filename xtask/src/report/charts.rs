@@ -50,6 +50,16 @@ pub fn all() -> Vec<Spec> {
             build: rope_convergence,
         },
         Spec {
+            system: "rigid",
+            csv: "rigid_iterations_vs_mass_ratio.csv",
+            build: rigid_iters_mass_ratio,
+        },
+        Spec {
+            system: "rigid",
+            csv: "rigid_iterations_vs_height.csv",
+            build: rigid_iters_height,
+        },
+        Spec {
             system: "particles",
             csv: "particles_bounce_e*.csv",
             build: particles_bounce,
@@ -70,6 +80,8 @@ pub fn charted(name: &str) -> bool {
             | "cloth_stability.csv"
             | "rope_convergence.csv"
             | "particles_box_300.csv"
+            | "rigid_iterations_vs_mass_ratio.csv"
+            | "rigid_iterations_vs_height.csv"
     ) || (name.starts_with("particles_bounce_e") && name.ends_with(".csv"))
 }
 
@@ -466,4 +478,67 @@ fn particles_box(dir: &Path) -> Result<Chart, String> {
     }
     c.series.extend([pen, ke]);
     Ok(c)
+}
+
+/// Sweeps a contact solver needs to hold a stack, against mass ratio or stack height, one line
+/// per method; `>N` (never held within N sweeps) is drawn at N, the exact chain solve (0 sweeps)
+/// at 1.
+fn rigid_iters(dir: &Path, csv: &str, x: &str) -> Result<Chart, String> {
+    let t = read(dir, csv)?;
+    let by_ratio = x == "mass_ratio";
+    let (file, title, xaxis, scene) = if by_ratio {
+        (
+            "rigid_iters_mass_ratio",
+            "Contact solvers: sweeps needed against mass ratio",
+            Axis::log("mass ratio of the top sphere [-]"),
+            "a column of 10 spheres (radii 0.1-0.3 m, mass 0.5 kg) on a box floor, the top one heavier",
+        )
+    } else {
+        (
+            "rigid_iters_height",
+            "Contact solvers: sweeps needed against stack height",
+            Axis::log("spheres in the stack [-]"),
+            "a column of n spheres (radii 0.1-0.3 m, mass 0.5 kg) on a box floor",
+        )
+    };
+    let mut c = Chart::new(
+        file,
+        title,
+        &format!(
+            "Measured: the smallest Gauss-Seidel sweep count per step at which the stack holds \
+             (no divergence, largest penetration below 2 % of the smallest radius, kinetic \
+             energy over the last 10 % of the run below 1e-6 of sum m g y). Scene: {scene}; \
+             h = 0.02 s, 5 s. Substepping counts sweeps over all substeps. A point at the top \
+             labelled > N never held within N sweeps; the exact chain solve of the normal rows \
+             needs no sweep (drawn at 1)."
+        ),
+        xaxis,
+        Axis::log("Gauss-Seidel sweeps per step [-]"),
+    );
+    c.legend = Legend::UpperLeft;
+    let methods = t.distinct("method");
+    for (k, m) in methods.iter().enumerate() {
+        let mut series = Series::new(pretty(m), Style::LineMarkers, k);
+        for r in t.rows.iter().filter(|r| t.s(r, "method") == m.as_str()) {
+            let Some(xv) = t.f(r, x) else { continue };
+            let raw = t.s(r, "sweeps_needed");
+            if let Some(cap) = raw.strip_prefix('>').and_then(|v| v.parse::<f64>().ok()) {
+                series.points.push((xv, cap));
+                series.labels.push(format!("> {cap}"));
+            } else if let Ok(v) = raw.parse::<f64>() {
+                series.points.push((xv, v.max(1.0)));
+                series.labels.push(if v == 0.0 { "exact".into() } else { String::new() });
+            }
+        }
+        c.series.push(series);
+    }
+    Ok(c)
+}
+
+fn rigid_iters_mass_ratio(dir: &Path) -> Result<Chart, String> {
+    rigid_iters(dir, "rigid_iterations_vs_mass_ratio.csv", "mass_ratio")
+}
+
+fn rigid_iters_height(dir: &Path) -> Result<Chart, String> {
+    rigid_iters(dir, "rigid_iterations_vs_height.csv", "height")
 }

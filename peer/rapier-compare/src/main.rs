@@ -120,27 +120,34 @@ fn pit(n: usize, seconds: f64) -> Scene {
             pct(&d, 1.0)
         ),
     }];
-    // vsim's SPOOK contacts (warm-started projected Gauss-Seidel, 20 sweeps), same spheres.
-    let mut rb = RigidSpheres::new(RigidConfig::default(), &scene.spheres, &scene.statics)
-        .expect("valid scene");
-    let t0 = Instant::now();
-    for _ in 0..steps {
-        rb.step(H).expect("no divergence");
+    // vsim's SPOOK contacts (warm-started projected Gauss-Seidel), same spheres, at the default
+    // 20 sweeps, at 8 and at 4.
+    for sweeps in [20, 8, 4] {
+        let config = RigidConfig {
+            iterations: sweeps,
+            ..RigidConfig::default()
+        };
+        let mut rb =
+            RigidSpheres::new(config, &scene.spheres, &scene.statics).expect("valid scene");
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            rb.step(H).expect("no divergence");
+        }
+        let vr = t0.elapsed().as_secs_f64() / steps as f64;
+        let d = penetrations(rb.positions(), &radii, Some((bounds.min, bounds.max)));
+        runs.push(Run {
+            engine: format!("vsim SPOOK contacts, {sweeps} sweeps"),
+            step_s: vr,
+            quality: pct(&d, 0.99) / min_r,
+            note: format!(
+                "contacts {}, p50 {:.2e} m, p99 {:.2e} m, max {:.2e} m",
+                d.len(),
+                pct(&d, 0.5),
+                pct(&d, 0.99),
+                pct(&d, 1.0)
+            ),
+        });
     }
-    let vr = t0.elapsed().as_secs_f64() / steps as f64;
-    let d = penetrations(rb.positions(), &radii, Some((bounds.min, bounds.max)));
-    runs.push(Run {
-        engine: "vsim SPOOK contacts".into(),
-        step_s: vr,
-        quality: pct(&d, 0.99) / min_r,
-        note: format!(
-            "contacts {}, p50 {:.2e} m, p99 {:.2e} m, max {:.2e} m",
-            d.len(),
-            pct(&d, 0.5),
-            pct(&d, 0.99),
-            pct(&d, 1.0)
-        ),
-    });
     // Rapier: the same spheres (position, velocity, radius, mass, restitution, friction) in a
     // box of six thick fixed cuboids.
     let mut w = rapier_world();

@@ -527,7 +527,11 @@ fn rigid_iters(dir: &Path, csv: &str, x: &str) -> Result<Chart, String> {
                 series.labels.push(format!("> {cap}"));
             } else if let Ok(v) = raw.parse::<f64>() {
                 series.points.push((xv, v.max(1.0)));
-                series.labels.push(if v == 0.0 { "exact".into() } else { String::new() });
+                series.labels.push(if v == 0.0 {
+                    "exact".into()
+                } else {
+                    String::new()
+                });
             }
         }
         c.series.push(series);

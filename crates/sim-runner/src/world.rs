@@ -147,10 +147,8 @@ impl World {
                 };
                 let mut sys = SpringSystem::new(&s.particles, &s.springs, config)
                     .map_err(|e| rejected(scene, "springs", &e))?;
-                for o in cloth_obstacles(scene, 0.5) {
-                    sys.add_obstacle(o)
-                        .map_err(|e| rejected(scene, "obstacles", &e))?;
-                }
+                sys.add_obstacles(&cloth_obstacles(scene, 0.5))
+                    .map_err(|e| rejected(scene, "obstacles", &e))?;
                 Some(sys)
             }
             None => None,

@@ -1,4 +1,5 @@
-//! One step of a cloth grid per integrator (21×21, 64×64, 256×256).
+//! One step of a cloth grid per integrator (21×21, 64×64, 256×256), and a 64×64 cloth resting
+//! on a field of 1000 obstacles, octree against the plain loop (`cloth_obstacles/…`).
 //!
 //! Throughput is the spring count, so criterion prints springs per second; ns per spring-step
 //! and per particle-step are its inverse over the counts the bench prints.
@@ -6,8 +7,10 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
-use vsim_math::Vec3;
-use vsim_springs::{ClothBuilder, DivergenceLimits, Integrator, PinSet, REPORT_H};
+use vsim_math::{Sphere, SplitMix64, Vec3};
+use vsim_springs::{
+    ClothBuilder, Cuboid, DivergenceLimits, Integrator, Obstacle, PinSet, REPORT_H, SpringSystem,
+};
 
 fn cloth(n: u32, integrator: Integrator, factor: f64) -> vsim_springs::SpringSystem {
     // The report's cloth (2 × 4, mass 0.5, k = 0.5 × factor) hung vertically by its top edge.
@@ -83,5 +86,98 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// `count` small cuboids and spheres (alternating, bounding spheres at least 0.005 apart) under
+/// a horizontal 2 × 4 cloth at `y = 5`.
+fn obstacle_field(count: usize) -> Vec<Obstacle> {
+    let bounds = |o: &Obstacle| match *o {
+        Obstacle::Cuboid(c) => c.bounding_sphere(),
+        Obstacle::Sphere { sphere, .. } => sphere,
+        Obstacle::Plane { .. } => unreachable!(),
+    };
+    let mut rng = SplitMix64::new(7);
+    let mut out: Vec<Obstacle> = Vec::with_capacity(count);
+    while out.len() < count {
+        let c = rng.uniform_vec(Vec3::new(-0.1, 4.6, -0.1), Vec3::new(2.1, 4.9, 4.1));
+        let o = if out.len() % 2 == 0 {
+            let h = rng.uniform_vec(Vec3::splat(0.02), Vec3::splat(0.05));
+            Obstacle::Cuboid(Cuboid::new(c, h, 0.5))
+        } else {
+            Obstacle::Sphere {
+                sphere: Sphere::new(c, rng.uniform(0.02, 0.05)),
+                friction: 0.5,
+            }
+        };
+        let s = bounds(&o);
+        if out.iter().all(|q| {
+            let t = bounds(q);
+            (s.centre - t.centre).length() > s.radius + t.radius + 0.005
+        }) {
+            out.push(o);
+        }
+    }
+    out.push(Obstacle::ground(0.0, 0.5));
+    out
+}
+
+/// A 64×64 cloth over 1000 obstacles and a ground plane, one symplectic step, octree against
+/// the plain loop (bit-identical results, tested in `tests/obstacles.rs`).
+fn bench_obstacles(c: &mut Criterion) {
+    // 1000 obstacles: the headline ratio; 8 … 64: where the default threshold (8) sits.
+    for count in [1000usize, 8, 16, 32, 64] {
+        bench_obstacle_count(c, count);
+    }
+}
+
+fn bench_obstacle_count(c: &mut Criterion, count: usize) {
+    let mut b = ClothBuilder::grid(
+        64,
+        64,
+        Vec3::new(0.0, 5.0, 0.0),
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 4.0),
+    );
+    b.obstacles = obstacle_field(count);
+    b.config.obstacle_octree_threshold = 0;
+    let mut base = b.build().expect("valid cloth");
+    assert!(base.uses_obstacle_octree());
+    // Let the cloth fall onto the field (it lands at about 4.5 s) so that the measured steps
+    // have contacts.
+    let mut contacts = 0;
+    for _ in 0..600 {
+        contacts = base.step(REPORT_H).expect("stable").contacts;
+    }
+    println!(
+        "# cloth_obstacles: 64x64 cloth ({} particles), {} obstacles, {contacts} contacts per step",
+        base.positions().len(),
+        base.obstacles().len()
+    );
+    let mut plain = base.clone();
+    plain.set_obstacle_octree_threshold(usize::MAX);
+    let mut group = c.benchmark_group(format!("cloth_obstacles/64x64/{count}"));
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(3));
+    group.warm_up_time(Duration::from_millis(500));
+    group.throughput(Throughput::Elements(base.positions().len() as u64));
+    for (name, sys0) in [("octree", &base), ("plain_loop", &plain)] {
+        group.bench_function(BenchmarkId::from_parameter(name), |bch| {
+            bch.iter_custom(|iters| {
+                let mut sys: SpringSystem = sys0.clone();
+                let mut total = Duration::ZERO;
+                for i in 0..iters {
+                    if i % 500 == 499 {
+                        sys = sys0.clone();
+                    }
+                    let t = Instant::now();
+                    let r = sys.step(black_box(REPORT_H));
+                    total += t.elapsed();
+                    black_box(r.ok());
+                }
+                total
+            });
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_obstacles);
 criterion_main!(benches);

@@ -254,9 +254,7 @@ impl ClothBuilder {
             }
         }
         sys.set_triangles(tris)?;
-        for o in &self.obstacles {
-            sys.add_obstacle(*o)?;
-        }
+        sys.add_obstacles(&self.obstacles)?;
         Ok(sys)
     }
 }

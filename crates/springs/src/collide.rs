@@ -196,7 +196,7 @@ impl Obstacle {
 
     /// Projects `p` out and applies the velocity response; `true` when there was a contact.
     #[inline]
-    fn resolve(&self, p: &mut Vec3, v: &mut Vec3) -> bool {
+    pub(crate) fn resolve(&self, p: &mut Vec3, v: &mut Vec3) -> bool {
         let (surface, n, mu) = match *self {
             Self::Cuboid(c) => {
                 let bs = c.bounding_sphere();
@@ -246,8 +246,35 @@ impl Obstacle {
     }
 }
 
-/// Resolves every free particle against every obstacle (in order); returns the contact count.
+/// Resolves every free particle against every obstacle (in obstacle order); returns the
+/// contact count.
+///
+/// With more than [`crate::SystemConfig::obstacle_octree_threshold`] bounded obstacles the
+/// candidates come from the octree (see the rule in `obstacle_index.rs`, which gives results
+/// bit-identical to this plain loop); otherwise every obstacle is tested against every particle.
 pub(crate) fn resolve_all(sys: &mut SpringSystem) -> u32 {
+    let mut contacts = 0u32;
+    if sys.obstacle_index.active {
+        let SpringSystem {
+            pos,
+            vel,
+            inv_mass,
+            obstacles,
+            obstacle_index,
+            ..
+        } = sys;
+        for ((p, v), &w) in pos.iter_mut().zip(vel.iter_mut()).zip(inv_mass.iter()) {
+            if w > 0.0 {
+                contacts += obstacle_index.resolve_particle(obstacles, p, v);
+            }
+        }
+        return contacts;
+    }
+    plain_loop(sys)
+}
+
+/// The plain loop: every obstacle against every free particle.
+fn plain_loop(sys: &mut SpringSystem) -> u32 {
     let mut contacts = 0u32;
     for o in &sys.obstacles {
         for i in 0..sys.pos.len() {

@@ -8,6 +8,7 @@ mod collide;
 mod error;
 mod explicit;
 mod implicit;
+mod obstacle_index;
 pub mod stability;
 mod symplectic;
 mod system;
@@ -15,6 +16,7 @@ mod system;
 pub use cloth::{ClothBuilder, PinSet, REPORT_H, report_cuboid};
 pub use collide::{Cuboid, Obstacle, max_penetration};
 pub use error::SpringError;
+pub use obstacle_index::DEFAULT_OBSTACLE_OCTREE_THRESHOLD;
 pub use system::{
     CgConfig, DivergenceLimits, Integrator, Particle, Spring, SpringSystem, StepStats, SystemConfig,
 };

@@ -3,6 +3,7 @@
 use crate::SpringError;
 use crate::collide::Obstacle;
 use crate::implicit::ImplicitBuffers;
+use crate::obstacle_index::{DEFAULT_OBSTACLE_OCTREE_THRESHOLD, ObstacleIndex};
 use vsim_math::{CompensatedSum, Real, Vec3, is_finite_vec};
 
 /// One particle as given to [`SpringSystem::new`].
@@ -175,6 +176,20 @@ pub struct SystemConfig {
     pub cg: CgConfig,
     /// Divergence detection.
     pub limits: DivergenceLimits,
+    /// Collisions go through an octree over the obstacles' bounding spheres when the system
+    /// holds more than this many bounded obstacles (cuboids and spheres; planes are always
+    /// tested), and through the plain loop (every obstacle against every particle) otherwise.
+    /// Both give bit-identical results; the octree costs one query per particle (plus one per
+    /// contact) instead of one test per obstacle. Default
+    /// [`DEFAULT_OBSTACLE_OCTREE_THRESHOLD`] (8); `usize::MAX` never uses the octree, 0
+    /// always does.
+    #[cfg_attr(feature = "serde", serde(default = "default_octree_threshold"))]
+    pub obstacle_octree_threshold: usize,
+}
+
+#[cfg(feature = "serde")]
+fn default_octree_threshold() -> usize {
+    DEFAULT_OBSTACLE_OCTREE_THRESHOLD
 }
 
 impl SystemConfig {
@@ -187,6 +202,7 @@ impl SystemConfig {
             integrator: Integrator::ExplicitEuler,
             cg: CgConfig::default(),
             limits: DivergenceLimits::default(),
+            obstacle_octree_threshold: DEFAULT_OBSTACLE_OCTREE_THRESHOLD,
         }
     }
 }
@@ -238,6 +254,7 @@ pub struct SpringSystem {
     pub(crate) sdamp: Vec<Real>,
     pub(crate) config: SystemConfig,
     pub(crate) obstacles: Vec<Obstacle>,
+    pub(crate) obstacle_index: ObstacleIndex,
     pub(crate) triangles: Vec<[u32; 3]>,
     pub(crate) implicit: ImplicitBuffers,
     pub(crate) steps: u64,
@@ -335,6 +352,7 @@ impl SpringSystem {
             sdamp,
             config,
             obstacles: Vec::new(),
+            obstacle_index: ObstacleIndex::default(),
             triangles: Vec::new(),
             implicit,
             steps: 0,
@@ -422,15 +440,54 @@ impl SpringSystem {
         Ok(())
     }
 
-    /// Adds a static obstacle that every free particle collides with.
+    /// Adds a static obstacle that every free particle collides with (and rebuilds the
+    /// obstacle octree when the system holds more than
+    /// [`SystemConfig::obstacle_octree_threshold`] bounded obstacles; to add many, use
+    /// [`SpringSystem::add_obstacles`], which builds it once).
     ///
     /// # Errors
     /// [`SpringError::BadConfig`] when the obstacle is degenerate (see
-    /// [`Obstacle::validate`]).
+    /// [`Obstacle::validate`]) or the system would hold more than `u32::MAX` obstacles.
     pub fn add_obstacle(&mut self, obstacle: Obstacle) -> Result<(), SpringError> {
-        obstacle.validate()?;
-        self.obstacles.push(obstacle);
+        self.add_obstacles(&[obstacle])
+    }
+
+    /// Adds static obstacles, then builds the obstacle octree once if the system holds more
+    /// than [`SystemConfig::obstacle_octree_threshold`] bounded obstacles. All or nothing: on
+    /// an error no obstacle is added.
+    ///
+    /// # Errors
+    /// [`SpringError::BadConfig`] when an obstacle is degenerate (see [`Obstacle::validate`])
+    /// or the system would hold more than `u32::MAX` obstacles.
+    pub fn add_obstacles(&mut self, obstacles: &[Obstacle]) -> Result<(), SpringError> {
+        for o in obstacles {
+            o.validate()?;
+        }
+        if u32::try_from(self.obstacles.len() + obstacles.len()).is_err() {
+            return Err(SpringError::BadConfig {
+                field: "obstacle count",
+                reason: "more than u32::MAX obstacles",
+            });
+        }
+        self.obstacles.extend_from_slice(obstacles);
+        self.obstacle_index
+            .rebuild(&self.obstacles, self.config.obstacle_octree_threshold);
         Ok(())
+    }
+
+    /// Sets [`SystemConfig::obstacle_octree_threshold`] and rebuilds (or drops) the obstacle
+    /// octree accordingly (allocates; not during a step). Results do not depend on it.
+    pub fn set_obstacle_octree_threshold(&mut self, threshold: usize) {
+        self.config.obstacle_octree_threshold = threshold;
+        self.obstacle_index.rebuild(&self.obstacles, threshold);
+    }
+
+    /// `true` when contacts go through the obstacle octree (more than
+    /// [`SystemConfig::obstacle_octree_threshold`] bounded obstacles), `false` for the plain
+    /// loop.
+    #[must_use]
+    pub fn uses_obstacle_octree(&self) -> bool {
+        self.obstacle_index.active
     }
 
     /// The static obstacles.

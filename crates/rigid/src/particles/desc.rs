@@ -34,3 +34,32 @@ impl SphereDesc {
         }
     }
 }
+
+impl SphereDesc {
+    /// Checks the description: finite position and velocity, finite `mass > 0` and
+    /// `radius > 0`, `restitution` in `[0, 1]`, finite `friction >= 0`. The error names the
+    /// field and what is wrong. Shared by the particle system and the rigid spheres.
+    pub(crate) fn check(&self) -> Result<(), (&'static str, &'static str)> {
+        let s = self;
+        let bad = |field, reason| Err((field, reason));
+        if !vsim_math::is_finite_vec(s.position) {
+            return bad("position", "must be finite");
+        }
+        if !vsim_math::is_finite_vec(s.velocity) {
+            return bad("velocity", "must be finite");
+        }
+        if !(s.mass.is_finite() && s.mass > 0.0) {
+            return bad("mass", "must be finite and > 0");
+        }
+        if !(s.radius.is_finite() && s.radius > 0.0) {
+            return bad("radius", "must be finite and > 0");
+        }
+        if !(0.0..=1.0).contains(&s.restitution) {
+            return bad("restitution", "must be in [0, 1]");
+        }
+        if !(s.friction.is_finite() && s.friction >= 0.0) {
+            return bad("friction", "must be finite and >= 0");
+        }
+        Ok(())
+    }
+}

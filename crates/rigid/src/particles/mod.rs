@@ -30,7 +30,7 @@ mod events;
 mod impulse;
 mod rest;
 pub mod scenes;
-mod statics;
+pub(crate) mod statics;
 mod stats;
 mod step;
 mod system;

@@ -94,32 +94,12 @@ impl Scratch {
 }
 
 fn check_sphere(i: usize, s: &SphereDesc) -> Result<(), ParticleError> {
-    let bad = |field, reason| {
-        Err(ParticleError::InvalidSphere {
+    s.check()
+        .map_err(|(field, reason)| ParticleError::InvalidSphere {
             index: i,
             field,
             reason,
         })
-    };
-    if !vsim_math::is_finite_vec(s.position) {
-        return bad("position", "must be finite");
-    }
-    if !vsim_math::is_finite_vec(s.velocity) {
-        return bad("velocity", "must be finite");
-    }
-    if !(s.mass.is_finite() && s.mass > 0.0) {
-        return bad("mass", "must be finite and > 0");
-    }
-    if !(s.radius.is_finite() && s.radius > 0.0) {
-        return bad("radius", "must be finite and > 0");
-    }
-    if !(0.0..=1.0).contains(&s.restitution) {
-        return bad("restitution", "must be in [0, 1]");
-    }
-    if !(s.friction.is_finite() && s.friction >= 0.0) {
-        return bad("friction", "must be finite and >= 0");
-    }
-    Ok(())
 }
 
 impl ParticleSystem {

@@ -355,8 +355,28 @@ pub fn draw(
             for (face, n) in BOX_FACES {
                 let centre = (c[face[0]] + c[face[2]]) / 2.0;
                 if n.dot(view.eye - centre) > 0.0 {
-                    let pts = [c[face[0]], c[face[1]], c[face[2]], c[face[3]]];
-                    p.polygon(&pts, STONE, STONE, 1.0);
+                    // Split the face into a grid of small quads, so the painter's depth order
+                    // holds against what lies on it (a cloth draped over the top face).
+                    const SPLIT: usize = 8;
+                    let (o, du, dv) =
+                        (c[face[0]], c[face[1]] - c[face[0]], c[face[3]] - c[face[0]]);
+                    for a in 0..SPLIT {
+                        for b in 0..SPLIT {
+                            let at = |i: usize, j: usize| {
+                                o + du * (i as Real / SPLIT as Real)
+                                    + dv * (j as Real / SPLIT as Real)
+                            };
+                            let pts = [at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1)];
+                            let before = p.items.len();
+                            p.polygon(&pts, STONE, STONE, 1.0);
+                            // Sort the face a little behind its true depth (half a cell), so
+                            // what rests on it is painted over it.
+                            if p.items.len() > before {
+                                let bias = 0.5 * (du.length() + dv.length()) / SPLIT as Real;
+                                p.items[before].0 += bias;
+                            }
+                        }
+                    }
                 }
             }
         }

@@ -2,7 +2,7 @@
 #![allow(clippy::needless_range_loop, clippy::type_complexity, missing_docs)]
 
 use vsim_math::{Real, Vec3};
-use vsim_spook_solver::rope::scenes::{heavy_end_rope, hold_test, report_rope};
+use vsim_spook_solver::rope::scenes::{discrete_catenary, heavy_end_rope, hold_test, report_rope};
 use vsim_spook_solver::{
     GraphShape, GsSettings, RopeDesc, RopeMethod, SolverKind, SpookError, SweepOrder,
 };
@@ -58,34 +58,6 @@ fn pendulum_period_matches_the_elliptic_integral() {
     assert!((r60 / exact - 1.0).abs() < 5e-3, "h=1/60: {r60} vs {exact}");
     // and the error shrinks by more than 10x for a 10x smaller step (better than first order)
     assert!((r600 - exact).abs() * 10.0 < (r60 - exact).abs());
-}
-
-/// Discrete catenary from the statics of massless links and point masses (independent of the
-/// solver): constant horizontal tension H, vertical tension stepping by m g per node.
-fn discrete_catenary(links: usize, l: Real, span: Real, m: Real, g: Real) -> Vec<Vec3> {
-    let vert = |k: usize| m * g * (k as Real - (links as Real - 1.0) / 2.0);
-    let span_of = |hz: Real| {
-        (0..links)
-            .map(|k| l * hz / (hz * hz + vert(k) * vert(k)).sqrt())
-            .sum::<Real>()
-    };
-    let (mut lo, mut hi): (Real, Real) = (1e-9, 1e9);
-    for _ in 0..200 {
-        let mid = (lo * hi).sqrt();
-        if span_of(mid) < span {
-            lo = mid
-        } else {
-            hi = mid
-        }
-    }
-    let hz = 0.5 * (lo + hi);
-    let mut p = vec![Vec3::ZERO];
-    for k in 0..links {
-        let t = (hz * hz + vert(k) * vert(k)).sqrt();
-        let last = p[k];
-        p.push(last + Vec3::new(l * hz / t, l * vert(k) / t, 0.0));
-    }
-    p
 }
 
 #[test]

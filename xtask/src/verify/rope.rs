@@ -6,7 +6,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use vsim_math::{Real, Vec3};
-use vsim_spook_solver::rope::scenes::{HoldStats, heavy_end_rope, hold_test, report_rope};
+use vsim_spook_solver::rope::scenes::{
+    HoldStats, discrete_catenary, heavy_end_rope, hold_test, report_rope,
+};
 use vsim_spook_solver::{
     Block, Bodies, GsSettings, RopeDesc, RopeMethod, Row, Solver, SolverKind, SpookParams,
     SweepOrder,
@@ -581,35 +583,6 @@ fn pendulum_period(_dir: &Path) -> Rows {
         Check::AtMost,
     );
     rows
-}
-
-/// Discrete catenary of `links` massless links of length `l` with point masses `m` at the
-/// interior nodes, ends pinned at (0,0) and (span,0): horizontal tension H constant, vertical
-/// tension stepping by m g per node, H from bisection on the span.
-fn discrete_catenary(links: usize, l: Real, span: Real, m: Real, g: Real) -> Vec<Vec3> {
-    let vert = |k: usize| m * g * (k as Real - (links as Real - 1.0) / 2.0);
-    let span_of = |hz: Real| {
-        (0..links)
-            .map(|k| l * hz / (hz * hz + vert(k) * vert(k)).sqrt())
-            .sum::<Real>()
-    };
-    let (mut lo, mut hi): (Real, Real) = (1e-12, 1e12);
-    for _ in 0..300 {
-        let mid = (lo * hi).sqrt();
-        if span_of(mid) < span {
-            lo = mid
-        } else {
-            hi = mid
-        }
-    }
-    let hz = 0.5 * (lo + hi);
-    let mut p = vec![Vec3::ZERO];
-    for k in 0..links {
-        let t = (hz * hz + vert(k) * vert(k)).sqrt();
-        let last = p[k];
-        p.push(last + Vec3::new(l * hz / t, l * vert(k) / t, 0.0));
-    }
-    p
 }
 
 fn catenary_50(_dir: &Path) -> Rows {

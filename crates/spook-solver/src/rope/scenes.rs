@@ -112,3 +112,36 @@ pub fn hold_test(desc: &RopeDesc, h: Real, steps: u64) -> Result<HoldStats, Spoo
     s.violation_trend = if q3 > 0.0 { q4 / q3 } else { 1.0 };
     Ok(s)
 }
+
+/// The discrete catenary, from the statics of `links` massless links of length `l` with point
+/// masses `m` at the interior nodes and the ends pinned at `(0, 0)` and `(span, 0)`: the
+/// horizontal tension `H` is the same in every link and the vertical tension steps by `m g` per
+/// node, so link `k` has direction `(H, V_k) / sqrt(H^2 + V_k^2)` with
+/// `V_k = m g (k - (links - 1)/2)`; `H` is found by bisection on the span. Independent of the
+/// solver: the reference a settled chain is checked against.
+#[must_use]
+pub fn discrete_catenary(links: usize, l: Real, span: Real, m: Real, g: Real) -> Vec<Vec3> {
+    let vert = |k: usize| m * g * (k as Real - (links as Real - 1.0) / 2.0);
+    let span_of = |hz: Real| {
+        (0..links)
+            .map(|k| l * hz / (hz * hz + vert(k) * vert(k)).sqrt())
+            .sum::<Real>()
+    };
+    let (mut lo, mut hi): (Real, Real) = (1e-12, 1e12);
+    for _ in 0..300 {
+        let mid = (lo * hi).sqrt();
+        if span_of(mid) < span {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let hz = 0.5 * (lo + hi);
+    let mut p = vec![Vec3::ZERO];
+    for k in 0..links {
+        let t = (hz * hz + vert(k) * vert(k)).sqrt();
+        let last = p[k];
+        p.push(last + Vec3::new(l * hz / t, l * vert(k) / t, 0.0));
+    }
+    p
+}

@@ -208,21 +208,9 @@ fn elastic_frictionless_cloud_conserves_kinetic_energy() {
     assert!(dp < 1e-13, "momentum relative drift {dp:e}");
 }
 
-/// One oblique impact on the floor without gravity: `u = (3, -2, 0)`, `e = 0.5`.
+/// One oblique impact on the floor without gravity (`scenes::oblique_impact`).
 fn oblique(mu: Real) -> Vec3 {
-    let cfg = ParticleConfig {
-        gravity: Vec3::ZERO,
-        ..ParticleConfig::default()
-    };
-    let b = ball(
-        Vec3::new(0.0, 0.3, 0.0),
-        Vec3::new(3.0, -2.0, 0.0),
-        0.1,
-        2.0,
-        0.5,
-        mu,
-    );
-    let mut sys = ParticleSystem::new(cfg, &[b], &[floor()]).unwrap();
+    let mut sys = vsim_rigid::scenes::oblique_impact(mu).build().unwrap();
     for _ in 0..12 {
         sys.step(H).unwrap();
     }

@@ -208,19 +208,9 @@ fn momentum_300(_: &Path) -> Rows {
 /// sticking iff mu >= 1; sliding: u'_t = 3 - mu J_n / m.
 fn oblique(mu: Real) -> Rows {
     let mut rows = Rows::default();
-    let cfg = ParticleConfig {
-        gravity: Vec3::ZERO,
-        ..ParticleConfig::default()
-    };
-    let b = ball(
-        Vec3::new(0.0, 0.3, 0.0),
-        Vec3::new(3.0, -2.0, 0.0),
-        0.1,
-        2.0,
-        0.5,
-        mu,
-    );
-    let mut sys = ParticleSystem::new(cfg, &[b], &[floor()]).expect("valid scene");
+    let mut sys = vsim_rigid::scenes::oblique_impact(mu)
+        .build()
+        .expect("valid scene");
     for _ in 0..12 {
         sys.step(H).expect("no divergence");
     }

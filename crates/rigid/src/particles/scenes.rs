@@ -122,3 +122,30 @@ pub fn converging_cloud(n: usize, e: Real, mu: Real, seed: u64) -> ParticleScene
         statics: Vec::new(),
     }
 }
+
+/// One oblique impact on the floor plane `y = 0` without gravity: a ball of radius 0.1 and
+/// mass 2 at height 0.3 moving with `u = (3, -2, 0)`, `e = 0.5`, friction `mu`. The closed
+/// form: `J_n = (1 + e) m |u_n| = 6`; sticking (`u'_t = 0`) iff `m |u_t| <= mu J_n`, i.e.
+/// `mu >= 1`; sliding `u'_t = 3 - mu J_n / m`; `u'_n = e |u_n| = 1`. The impact happens within
+/// the first 12 steps of 1/60 s.
+#[must_use]
+pub fn oblique_impact(mu: Real) -> ParticleScene {
+    ParticleScene {
+        config: ParticleConfig {
+            gravity: Vec3::ZERO,
+            ..ParticleConfig::default()
+        },
+        spheres: vec![SphereDesc {
+            position: Vec3::new(0.0, 0.3, 0.0),
+            velocity: Vec3::new(3.0, -2.0, 0.0),
+            mass: 2.0,
+            radius: 0.1,
+            restitution: 0.5,
+            friction: mu,
+        }],
+        statics: vec![StaticShape::Plane {
+            normal: Vec3::Y,
+            offset: 0.0,
+        }],
+    }
+}

@@ -41,19 +41,30 @@ pub fn write(dir: &Path, measurements: &[Measurement]) -> std::io::Result<(PathB
     std::fs::create_dir_all(&charts_dir)?;
     let mut md = String::new();
     let _ = writeln!(md, "# vsim verification report\n");
-    let passed = measurements.iter().filter(|m| m.passed).count();
+    let checks = measurements.iter().filter(|m| m.is_check()).count();
+    let passed = measurements
+        .iter()
+        .filter(|m| m.is_check() && m.passed)
+        .count();
+    let recorded = measurements.len() - checks;
     let scenarios: std::collections::BTreeSet<&str> =
         measurements.iter().map(|m| m.name.as_str()).collect();
     let _ = writeln!(
         md,
-        "{} checks in {} scenarios: **{} passed, {} failed**. Written by `cargo xtask verify` \
+        "{checks} checks in {} scenarios: **{passed} passed, {} failed**; {recorded} figures \
+         recorded, not checked. Written by `cargo xtask verify` \
          (physics) and redrawn by `cargo xtask report` (charts from the CSVs in this folder, no \
          physics). Wall times are of one scenario run on this machine, single thread, release \
-         build: compare them only within one run.\n",
-        measurements.len(),
+         build: compare them only within one run.\n\n\
+         Each row states its comparison (`abs`: |measured − reference| ≤ tolerance; `rel`: \
+         |measured − reference| ≤ tolerance·|reference|; `at_most`/`at_least`: the reference is \
+         the bound; `exact`: equal; `bool`: a yes/no property; `recorded`: a figure kept, not \
+         checked) and its reference's kind (`closed_form`, `conserved`, `oracle`, `converged` \
+         with its step, `literature` with its source, `report`: the course report's claim, \
+         `regression`: a value pinned from an earlier run, `fitted`: fitted on the data, with \
+         what).\n",
         scenarios.len(),
-        passed,
-        measurements.len() - passed
+        checks - passed
     );
     let _ = writeln!(md, "Other outputs:\n");
     let target = dir.parent().unwrap_or(dir);
@@ -132,19 +143,27 @@ pub fn write(dir: &Path, measurements: &[Measurement]) -> std::io::Result<(PathB
 /// The markdown table of one system's checks.
 fn table(rows: &[&Measurement]) -> String {
     let mut s = String::from(
-        "| scenario | quantity | measured | reference | tolerance | pass | wall ms |\n\
-         |---|---|---:|---:|---:|:-:|---:|\n",
+        "| scenario | quantity | measured | reference | tolerance | comparison | reference kind | pass | wall ms |\n\
+         |---|---|---:|---:|---:|---|---|:-:|---:|\n",
     );
     for m in rows {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {:.1} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} |",
             m.name,
             m.quantity.replace('|', "\\|"),
             num(m.measured),
-            num(m.reference),
-            num(m.tolerance),
-            if m.passed { "ok" } else { "**FAIL**" },
+            m.reference.map_or_else(|| "–".into(), num),
+            m.tolerance.map_or_else(|| "–".into(), num),
+            m.comparison_label(),
+            m.kind_label().replace('|', "\\|"),
+            if !m.passed {
+                "**FAIL**"
+            } else if m.is_check() {
+                "ok"
+            } else {
+                "recorded"
+            },
             m.wall_ms
         );
     }
@@ -200,6 +219,9 @@ struct Stored {
     measured: Option<f64>,
     reference: Option<f64>,
     tolerance: Option<f64>,
+    comparison: crate::verify::Comparison,
+    reference_kind: Option<crate::verify::ReferenceKind>,
+    reference_source: Option<String>,
     passed: bool,
     wall_ms: f64,
 }
@@ -220,8 +242,11 @@ pub fn main(publish: bool) -> ExitCode {
                 quantity: s.quantity,
                 // serde_json writes non-finite numbers as null.
                 measured: s.measured.unwrap_or(f64::NAN),
-                reference: s.reference.unwrap_or(f64::NAN),
-                tolerance: s.tolerance.unwrap_or(f64::NAN),
+                reference: s.reference,
+                tolerance: s.tolerance,
+                comparison: s.comparison,
+                reference_kind: s.reference_kind,
+                reference_source: s.reference_source,
                 passed: s.passed,
                 wall_ms: s.wall_ms,
             })
@@ -300,8 +325,11 @@ mod tests {
             name: name.into(),
             quantity: "a | b".into(),
             measured: 1.0,
-            reference: 2.0,
-            tolerance: 0.5,
+            reference: Some(2.0),
+            tolerance: Some(0.5),
+            comparison: crate::verify::Comparison::Abs,
+            reference_kind: Some(crate::verify::ReferenceKind::ClosedForm),
+            reference_source: None,
             passed,
             wall_ms: 3.0,
         }

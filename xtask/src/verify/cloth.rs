@@ -58,7 +58,7 @@ const DAMPING_RATE: f64 = 0.0125 / 0.5;
 
 fn write_csv(dir: &Path, name: &str, text: &str, rows: &mut Rows) {
     let ok = super::write_atomic(&dir.join(name), text.as_bytes()).is_ok();
-    rows.check_true(format!("{name} written"), ok);
+    rows.wrote(format!("{name} written"), ok);
 }
 
 /// The report's scene: its cloth above the cuboid.
@@ -143,9 +143,9 @@ fn stability_map(dir: &Path) -> Rows {
         "w_max^2 at k x1, power iteration",
         w_p * w_p,
         w_g * w_g,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     let symp_p = stiffness_factor_limit(w_p, symplectic_euler_max_omega(h, DAMPING_RATE));
     let symp_g = stiffness_factor_limit(w_g, symplectic_euler_max_omega(h, DAMPING_RATE));
     let expl_lin = stiffness_factor_limit(w_p, explicit_euler_max_omega(h, DAMPING_RATE));
@@ -177,9 +177,9 @@ fn stability_map(dir: &Path) -> Rows {
         "explicit: calibrated ln(blow-up factor), x10",
         ln_b,
         0.0,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .fitted("ln B on the x10 run");
     let predicted_tdiv = |f: f64, contact: f64| contact + ln_b / sigma(f);
     // Clip-survival limit: the factor whose predicted time to divergence equals the clip
     // (contact time taken from the x10 run), by bisection on log f.
@@ -256,31 +256,31 @@ fn stability_map(dir: &Path) -> Rows {
         "symplectic: largest surviving k factor >= Gershgorin limit",
         s_ok,
         symp_g,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .closed_form();
     rows.check(
         "symplectic: largest surviving k factor <= power-iteration limit",
         s_ok,
         symp_p,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     rows.check(
         "symplectic: first diverging k factor >= power-iteration limit",
         s_bad,
         symp_p,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .closed_form();
     // Explicit Euler.
     rows.check(
         "explicit: linear stability limit factor (h w^2 < c/m)",
         expl_lin,
         1.0,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     let (e_ok, e_bad) = (
         largest_survivor(Integrator::ExplicitEuler),
         first_failure(Integrator::ExplicitEuler),
@@ -289,16 +289,16 @@ fn stability_map(dir: &Path) -> Rows {
         "explicit: largest k factor surviving 60 s <= predicted",
         e_ok,
         expl_clip,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .fitted("ln B on the x10 run");
     rows.check(
         "explicit: first k factor diverging in 60 s >= predicted",
         e_bad,
         expl_clip,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .fitted("ln B on the x10 run");
     for f in [5.0, 20.0, 30.0, 50.0] {
         let o = find(Integrator::ExplicitEuler, f);
         let ratio = match (o.diverged_at, o.contact_at) {
@@ -309,9 +309,9 @@ fn stability_map(dir: &Path) -> Rows {
             format!("explicit x{f}: (t_div - t_contact) measured/predicted"),
             ratio,
             1.0,
-            0.5,
-            Check::Abs,
-        );
+            Check::Abs(0.5),
+        )
+        .fitted("ln B on the x10 run");
     }
     let t30 = find(Integrator::ExplicitEuler, 30.0).diverged_at;
     let t50 = find(Integrator::ExplicitEuler, 50.0).diverged_at;
@@ -319,23 +319,23 @@ fn stability_map(dir: &Path) -> Rows {
         "explicit x30: time to divergence [s]",
         t30.unwrap_or(CLIP),
         CLIP,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .report();
     rows.check(
         "explicit x50: time to divergence [s]",
         t50.unwrap_or(CLIP),
         t30.unwrap_or(CLIP),
-        0.0,
         Check::AtMost,
-    );
+    )
+    .report();
     rows.check(
         "implicit: largest surviving k factor",
         largest_survivor(Integrator::ImplicitEuler),
         5000.0,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .regression();
     rows
 }
 
@@ -411,9 +411,9 @@ fn accuracy(dir: &Path) -> Rows {
             format!("{}: observed order", integrator.name()),
             num / den,
             1.0,
-            0.3,
-            Check::Abs,
-        );
+            Check::Abs(0.3),
+        )
+        .closed_form();
     }
     let _ = writeln!(csv, "reference_symplectic_h/128_vs_h/256,,,,{ref_err}");
     write_csv(dir, "cloth_accuracy.csv", &csv, &mut rows);
@@ -421,9 +421,9 @@ fn accuracy(dir: &Path) -> Rows {
         "reference error estimate (h/128 vs h/256)",
         ref_err,
         smallest / 3.0,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .converged("h/256");
     rows
 }
 
@@ -473,29 +473,30 @@ fn cuboid(dir: &Path) -> Rows {
             sys.max_strain()
         );
         let name = integrator.name();
-        rows.check_true(format!("{name}: no divergence in {t_end} s"), ok);
+        rows.check_true(format!("{name}: no divergence in {t_end} s"), ok)
+            .closed_form();
         rows.check(
             format!("{name}: max inside-depth over the run"),
             pen,
             0.0,
-            0.0,
             Check::AtMost,
-        );
+        )
+        .closed_form();
         if t_end > CLIP {
             rows.check(
                 format!("{name}: final KE / KE at contact"),
                 ke / ke_contact,
                 1e-3,
-                0.0,
                 Check::AtMost,
-            );
+            )
+            .regression();
             rows.check(
                 format!("{name}: centre particle height (top face 4)"),
                 centre.y,
                 4.0,
-                1e-6,
-                Check::Abs,
-            );
+                Check::Abs(1e-6),
+            )
+            .closed_form();
         }
     }
     write_csv(dir, "cloth_cuboid.csv", &csv, &mut rows);
@@ -538,26 +539,28 @@ fn strain(dir: &Path) -> Rows {
                 rows.check_true(
                     format!("{name} x{f}: diverges within 600 s (h w^2 > c/m)"),
                     diverged.is_some(),
-                );
+                )
+                .closed_form();
                 rows.check(
                     format!("{name} x{f}: time to divergence [s]"),
                     diverged.unwrap_or(f64::NAN),
                     600.0,
-                    0.0,
                     Check::AtMost,
-                );
+                )
+                .closed_form();
             } else {
                 rows.check(
                     format!("{name} x{f}: largest strain in 60 s (limit 100)"),
                     clip.max_strain,
                     100.0,
-                    0.0,
                     Check::AtMost,
-                );
+                )
+                .regression();
                 rows.check_true(
                     format!("{name} x{f}: most strained spring ends at a pinned corner"),
                     diverged.is_none() && worst_spring_at_pin(&sys),
-                );
+                )
+                .regression();
                 finals.push(at_end);
             }
         }
@@ -566,9 +569,9 @@ fn strain(dir: &Path) -> Rows {
             format!("x{f}: static strain, symplectic vs implicit"),
             finals[0],
             finals[1],
-            1e-4,
-            Check::Rel,
-        );
+            Check::Rel(1e-4),
+        )
+        .oracle();
     }
     write_csv(dir, "cloth_strain.csv", &csv, &mut rows);
     rows

@@ -120,24 +120,19 @@ fn report_300(_out: &Path) -> Rows {
         "pair mismatches vs brute force",
         bad as f64,
         0.0,
-        0.0,
-        Check::Abs,
-    );
-    rows.check(
-        "overlapping pairs",
-        got as f64,
-        want as f64,
-        0.0,
-        Check::Abs,
-    );
+        Check::Exact,
+    )
+    .oracle();
+    rows.check("overlapping pairs", got as f64, want as f64, Check::Exact)
+        .oracle();
     let all = 300 * 299 / 2;
     rows.check(
         "narrow tests (of 44850 pairs)",
         tree.stats().narrow_tests as f64,
         all as f64,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     // A tree with small leaves, so the ownership rule across many cells is exercised too.
     let mut fine = Octree::new(OctreeConfig {
         split_threshold: 4,
@@ -148,18 +143,19 @@ fn report_300(_out: &Path) -> Rows {
         "pair mismatches, split_threshold 4",
         bad as f64,
         0.0,
-        0.0,
-        Check::Abs,
-    );
+        Check::Exact,
+    )
+    .oracle();
     rows.check(
         "narrow tests, split_threshold 4",
         fine.stats().narrow_tests as f64,
         all as f64,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     let q = query_mismatches(&tree, &spheres, 300, 2.0);
-    rows.check("query mismatches vs scan", q as f64, 0.0, 0.0, Check::Abs);
+    rows.check("query mismatches vs scan", q as f64, 0.0, Check::Exact)
+        .oracle();
     rows
 }
 
@@ -220,23 +216,23 @@ fn random_sets(_out: &Path) -> Rows {
         format!("pair mismatches, {} sets x 2", cases.len()),
         total_bad as f64,
         0.0,
-        0.0,
-        Check::Abs,
-    );
+        Check::Exact,
+    )
+    .oracle();
     rows.check(
         "query mismatches vs scan",
         total_query_bad as f64,
         0.0,
-        0.0,
-        Check::Abs,
-    );
+        Check::Exact,
+    )
+    .oracle();
     // The sets must hold pairs for the comparison to mean anything (lattice alone: 2700 x 2).
     rows.check(
         "brute-force pairs compared",
         total_pairs as f64,
         5400.0,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .regression();
     rows
 }

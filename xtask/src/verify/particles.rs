@@ -90,7 +90,7 @@ fn bounce(dir: &Path, e: Real) -> Rows {
         )],
         &[floor()],
     ) else {
-        rows.check_true("system builds", false);
+        rows.check_true("system builds", false).closed_form();
         return rows;
     };
     let mut csv = String::from("t,y,vy\n");
@@ -98,7 +98,7 @@ fn bounce(dir: &Path, e: Real) -> Rows {
     let mut e_prev = h0;
     for _ in 0..400 {
         if sys.step(H).is_err() {
-            rows.check_true("no divergence", false);
+            rows.check_true("no divergence", false).closed_form();
             return rows;
         }
         let (y, v) = (sys.positions()[0].y - r, sys.velocities()[0].y);
@@ -120,9 +120,9 @@ fn bounce(dir: &Path, e: Real) -> Rows {
             format!("apex {} height [m]", n + 1),
             got,
             exact,
-            1e-6,
-            Check::Rel,
-        );
+            Check::Rel(1e-6),
+        )
+        .closed_form();
     }
     rows
 }
@@ -146,8 +146,10 @@ fn head_on(_: &Path) -> Rows {
         let v1 = (p - m2 * e * (u1 - u2)) / (m1 + m2);
         let v2 = (p + m1 * e * (u1 - u2)) / (m1 + m2);
         let v = sys.velocities();
-        rows.check(format!("e={e}: v1' [m/s]"), v[0].x, v1, 1e-12, Check::Abs);
-        rows.check(format!("e={e}: v2' [m/s]"), v[1].x, v2, 1e-12, Check::Abs);
+        rows.check(format!("e={e}: v1' [m/s]"), v[0].x, v1, Check::Abs(1e-12))
+            .closed_form();
+        rows.check(format!("e={e}: v2' [m/s]"), v[1].x, v2, Check::Abs(1e-12))
+            .closed_form();
     }
     rows
 }
@@ -176,16 +178,16 @@ fn momentum_300(_: &Path) -> Rows {
         "impacts over 600 steps",
         impacts as f64,
         300.0,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .regression();
     rows.check(
         "relative momentum drift",
         (sys.momentum() - p0).length() / scale,
         1e-13,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .conserved();
     // Elastic, frictionless: kinetic energy too.
     let mut sys = converging_cloud(300, 1.0, 0.0, 12)
         .build()
@@ -198,9 +200,9 @@ fn momentum_300(_: &Path) -> Rows {
         "e=1, mu=0: relative kinetic energy drift",
         vsim_math::rel_diff(sys.kinetic_energy(), k0),
         1e-9,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .conserved();
     rows
 }
 
@@ -220,10 +222,11 @@ fn oblique(mu: Real) -> Rows {
         "tangential velocity after [m/s]",
         v.x,
         vt,
-        1e-12,
-        Check::Abs,
-    );
-    rows.check("normal velocity after [m/s]", v.y, 1.0, 1e-12, Check::Abs);
+        Check::Abs(1e-12),
+    )
+    .closed_form();
+    rows.check("normal velocity after [m/s]", v.y, 1.0, Check::Abs(1e-12))
+        .closed_form();
     if mu < 1.0 {
         // Sliding friction stop distance v0^2/(2 mu g) with gravity, tolerance v0 h.
         let (v0, mu, r) = (2.0, 0.4, 0.1);
@@ -239,9 +242,9 @@ fn oblique(mu: Real) -> Rows {
             "slide distance v0=2, mu=0.4 [m]",
             sys.positions()[0].x,
             v0 * v0 / (2.0 * mu * G),
-            v0 * H,
-            Check::Abs,
-        );
+            Check::Abs(v0 * H),
+        )
+        .closed_form();
     }
     rows
 }
@@ -270,7 +273,7 @@ fn box_300(dir: &Path) -> Rows {
                 );
             }
             Err(_) => {
-                rows.check_true("no divergence", false);
+                rows.check_true("no divergence", false).closed_form();
                 return rows;
             }
         }
@@ -296,28 +299,19 @@ fn box_300(dir: &Path) -> Rows {
         }
     }
     let mean_v = sys.velocities().iter().map(|v| v.length()).sum::<Real>() / x.len() as Real;
-    rows.check(
-        "spheres outside the box",
-        outside as f64,
-        0.0,
-        0.0,
-        Check::Abs,
-    );
-    rows.check("max penetration [m]", depth, 0.015, 0.0, Check::AtMost);
+    rows.check("spheres outside the box", outside as f64, 0.0, Check::Exact)
+        .closed_form();
+    rows.check("max penetration [m]", depth, 0.015, Check::AtMost)
+        .regression();
     rows.check(
         "max penetration / smaller radius",
         ratio,
         0.15,
-        0.0,
         Check::AtMost,
-    );
-    rows.check(
-        "mean speed after 10 s [m/s]",
-        mean_v,
-        0.02,
-        0.0,
-        Check::AtMost,
-    );
+    )
+    .regression();
+    rows.check("mean speed after 10 s [m/s]", mean_v, 0.02, Check::AtMost)
+        .regression();
     rows
 }
 
@@ -348,31 +342,31 @@ fn elastic_gas(_: &Path) -> Rows {
                 "e=1: impacts over 10 000 steps",
                 impacts as f64,
                 10_000.0,
-                0.0,
                 Check::AtLeast,
-            );
+            )
+            .regression();
             rows.check(
                 "e=1: relative kinetic energy drift over 10 000 steps",
                 (sys.kinetic_energy() - k0).abs() / k0,
                 1e-6,
-                0.0,
                 Check::AtMost,
-            );
+            )
+            .conserved();
         } else {
             rows.check(
                 "e=0.5: steps in which kinetic energy rose",
                 f64::from(rises),
                 0.0,
-                0.0,
-                Check::Abs,
-            );
+                Check::Exact,
+            )
+            .closed_form();
             rows.check(
                 "e=0.5: kinetic energy lost [fraction]",
                 1.0 - sys.kinetic_energy() / k0,
                 0.0,
-                0.0,
                 Check::AtLeast,
-            );
+            )
+            .closed_form();
         }
     }
     rows

@@ -150,16 +150,16 @@ fn stack_report(_: &Path) -> Rows {
         "m=0.5, plain PGS 100 it: max penetration / r_min",
         eq.max_penetration,
         HOLD_PEN,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .report();
     rows.check(
         "m=0.5, plain PGS 100 it: settled KE / PE scale",
         eq.settled_kinetic,
         HOLD_KE,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .report();
     let h100 = outcome(
         &stack(STACK_N, 30.0, RigidConfig::plain(100)),
         STACK_SECONDS,
@@ -168,9 +168,9 @@ fn stack_report(_: &Path) -> Rows {
         "top 30x, plain PGS 100 it: max pen / r_min (fails)",
         h100.max_penetration,
         HOLD_PEN,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .report();
     let h260 = outcome(
         &stack(STACK_N, 30.0, RigidConfig::plain(260)),
         STACK_SECONDS,
@@ -179,16 +179,16 @@ fn stack_report(_: &Path) -> Rows {
         "top 30x, plain PGS 260 it: max pen / r_min",
         h260.max_penetration,
         HOLD_PEN,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .report();
     rows.check(
         "top 30x, plain PGS 260 it: settled KE / PE scale",
         h260.settled_kinetic,
         HOLD_KE,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .report();
     let cap = Real::from(CAP) + 1.0;
     for (m, name) in METHODS {
         for (ratio, label) in [(1.0, "m=0.5"), (30.0, "top 30x")] {
@@ -204,21 +204,25 @@ fn stack_report(_: &Path) -> Rows {
                 // Substepping: measured, checked only to hold within the cap.
                 (Method::Substep4, _) => (4.0 * Real::from(CAP), Check::AtMost),
             };
-            rows.check(
+            let row = rows.check(
                 format!("{label}: sweeps needed, {name}"),
                 need,
                 reference,
-                0.0,
                 how,
             );
+            match m {
+                Method::Direct => row.closed_form(),
+                Method::Substep4 => row.regression(),
+                Method::Plain | Method::Warm => row.report(),
+            }
             if matches!(m, Method::Plain) && ratio != 1.0 {
                 rows.check(
                     format!("{label}: sweeps needed, {name} (> 100)"),
                     need,
                     101.0,
-                    0.0,
                     Check::AtLeast,
-                );
+                )
+                .report();
             }
         }
     }
@@ -241,7 +245,7 @@ fn sweep_csv(out: &Path, file: &str, var: &str, points: &[(usize, Real)], xs: &[
         }
     }
     let path = out.join(file);
-    rows.check_true(
+    rows.wrote(
         format!("wrote {file}"),
         super::write_atomic(&path, csv.as_bytes()).is_ok(),
     );
@@ -255,18 +259,18 @@ fn sweep_csv(out: &Path, file: &str, var: &str, points: &[(usize, Real)], xs: &[
         ),
         plain[plain.len() - 1] / plain[0].max(1.0),
         1.0,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .regression();
     // The chain solver needs at most one sweep everywhere.
     let direct = &table[3];
     rows.check(
         "direct chain: most sweeps needed over the sweep",
         direct.iter().copied().fold(0.0, Real::max),
         1.0,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     rows
 }
 
@@ -303,25 +307,26 @@ fn column_1000(_: &Path) -> Rows {
         "default: top sink over 10 s / r",
         o.top_sink,
         0.01,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     rows.check(
         "default: KE over the last 1 s / PE scale",
         o.settled_kinetic,
         1e-8,
-        0.0,
         Check::AtMost,
-    );
-    rows.check_true("default: no divergence", o.error.is_none());
+    )
+    .closed_form();
+    rows.check_true("default: no divergence", o.error.is_none())
+        .closed_form();
     let plain = run_scene(&column(10, 1000.0, RigidConfig::plain(20)), 10.0).expect("builds");
     rows.check(
         "plain PGS 20 it: top sink / r (fails)",
         plain.top_sink,
         0.01,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .regression();
     let warm = RigidConfig {
         direct_chains: false,
         ..RigidConfig::default()
@@ -331,9 +336,9 @@ fn column_1000(_: &Path) -> Rows {
         "warm PGS 20 it, no chain solve: top sink / r",
         w.top_sink,
         0.01,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .regression();
     rows
 }
 
@@ -361,33 +366,35 @@ fn pit_1000(_: &Path) -> Rows {
             median = Real::max(median, p.median);
         }
     }
-    rows.check_true("no divergence", err.is_none());
+    rows.check_true("no divergence", err.is_none())
+        .closed_form();
     rows.check(
         "median penetration / r_min (last 1 s)",
         median,
         0.02,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .regression();
     rows.check(
         "p99 penetration / r_min (last 1 s)",
         p99,
         0.02,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .regression();
     rows.check(
         "max penetration / r_min (last 1 s)",
         max,
         0.05,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .regression();
     let contained = sys
         .positions()
         .iter()
         .all(|x| x.y > 0.0 && x.x.abs() < 1.5 && x.z.abs() < 1.5);
-    rows.check_true("all spheres inside the box", contained);
+    rows.check_true("all spheres inside the box", contained)
+        .closed_form();
     rows
 }
 
@@ -405,9 +412,9 @@ fn gas_1000(_: &Path) -> Rows {
         "e=1, mu=0: max |KE - KE0| / KE0 over 1000 steps",
         worst,
         1e-3,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .conserved();
     let sc = gas(1000, 0.5, RigidConfig::default(), 3);
     let mut sys = sc.build().expect("gas builds");
     let mut prev = sys.kinetic_energy();
@@ -423,16 +430,16 @@ fn gas_1000(_: &Path) -> Rows {
         "e=0.5: largest one-step KE rise / KE0",
         rise,
         0.0,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     rows.check(
         "e=0.5: KE after 1000 steps / KE0",
         prev / ke0,
         1.0,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     rows
 }
 
@@ -472,22 +479,22 @@ fn slide_to_roll(_: &Path) -> Rows {
         "rolling speed / v0",
         sys.velocities()[0].x / v0,
         5.0 / 7.0,
-        1e-9,
-        Check::Rel,
-    );
+        Check::Rel(1e-9),
+    )
+    .closed_form();
     rows.check(
         "spin -w r / v at the end",
         -sys.angular_velocities()[0].z * r / sys.velocities()[0].x,
         1.0,
-        1e-9,
-        Check::Rel,
-    );
+        Check::Rel(1e-9),
+    )
+    .closed_form();
     rows.check(
         "time to rolling [s]",
         t_measured.unwrap_or(Real::INFINITY),
         t_roll,
-        h,
-        Check::Abs,
-    );
+        Check::Abs(h),
+    )
+    .closed_form();
     rows
 }

@@ -67,7 +67,7 @@ pub fn scenarios() -> Vec<Scenario> {
 
 fn write_csv(dir: &Path, name: &str, text: &str, rows: &mut Rows) {
     let ok = super::write_atomic(&dir.join(name), text.as_bytes()).is_ok();
-    rows.check_true(format!("wrote {name}"), ok);
+    rows.wrote(format!("wrote {name}"), ok);
 }
 
 fn hold(heavy: Real, it: u32, d: Real, order: SweepOrder) -> HoldStats {
@@ -85,26 +85,27 @@ fn record_hold(rows: &mut Rows, label: &str, s: &HoldStats, expect: bool) {
             format!("{label} max rel violation"),
             s.max_violation,
             0.01,
-            0.0,
             Check::AtMost,
-        );
+        )
+        .report();
         rows.check(
             format!("{label} energy growth / KE0"),
             s.energy_growth,
             0.1,
-            0.0,
             Check::AtMost,
-        );
+        )
+        .report();
     } else {
         rows.check(
             format!("{label} max rel violation"),
             s.max_violation,
             0.01,
-            0.0,
             Check::AtLeast,
-        );
+        )
+        .report();
     }
-    rows.check_true(format!("{label} holds == {expect}"), s.holds() == expect);
+    rows.check_true(format!("{label} holds == {expect}"), s.holds() == expect)
+        .report();
 }
 
 fn report_4_equal(dir: &Path) -> Rows {
@@ -119,9 +120,9 @@ fn report_4_equal(dir: &Path) -> Rows {
         format!("min iterations to hold (d = {D_REPORT})"),
         min,
         10.0,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .report();
     // The d sweep: minimal iterations for equal masses and for the 30x bottom, every order.
     let mut csv = String::from(
         "d,gamma,order,min_iters_equal,min_iters_heavy30,heavy30_10it_violation,heavy30_65it_violation\n",
@@ -158,17 +159,17 @@ fn report_4_heavy30(_dir: &Path) -> Rows {
             format!("30x min iterations to hold, {name}"),
             min,
             65.0,
-            0.15,
-            Check::Rel,
-        );
+            Check::Rel(0.15),
+        )
+        .report();
     }
     rows.check(
         "min iterations: |forward - backward| / forward",
         (mins[0] - mins[1]).abs() / mins[0],
         0.1,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .report();
     // Symmetric (alternating) sweeps are a different iteration, recorded beside.
     let s10 = hold(30.0, 10, D_REPORT, SweepOrder::Symmetric);
     record_hold(&mut rows, "30x, 10 it, symmetric:", &s10, false);
@@ -178,9 +179,9 @@ fn report_4_heavy30(_dir: &Path) -> Rows {
         "30x min iterations to hold, symmetric (alternating)",
         min,
         mins[0],
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .regression();
     rows
 }
 
@@ -317,7 +318,8 @@ fn check_plain(rows: &mut Rows, what: &str, n: usize, ratio: Real, s: &HoldStats
     rows.check_true(
         format!("direct plain SPOOK holds == (h omega = {ho:.2} < 1.4), {what}"),
         s.holds() == expect,
-    );
+    )
+    .fitted("the 1.4 split placed in the gap of the observed h omega");
 }
 
 fn iterations_vs_mass_ratio(dir: &Path) -> Rows {
@@ -336,16 +338,17 @@ fn iterations_vs_mass_ratio(dir: &Path) -> Rows {
         rows.check_true(
             format!("direct + geometric stiffness holds, ratio {ratio}"),
             s.direct_stiff.holds(),
-        );
+        )
+        .regression();
         check_plain(&mut rows, &format!("ratio {ratio}"), n, ratio, &s.direct);
         let m = s.gs_min_stiff.unwrap_or(GS_CAP + 1);
         rows.check(
             format!("GS + geometric stiffness min iterations to hold, ratio {ratio}"),
             Real::from(m),
             Real::from(prev),
-            0.0,
             Check::AtLeast,
-        );
+        )
+        .regression();
         prev = m;
     }
     write_csv(dir, "rope_iters_mass_ratio.csv", &csv, &mut rows);
@@ -363,16 +366,17 @@ fn iterations_vs_length(dir: &Path) -> Rows {
         rows.check_true(
             format!("direct + geometric stiffness holds, n = {n}"),
             s.direct_stiff.holds(),
-        );
+        )
+        .regression();
         check_plain(&mut rows, &format!("n = {n}"), n, 1.0, &s.direct);
         let m = s.gs_min_stiff.unwrap_or(GS_CAP + 1);
         rows.check(
             format!("GS + geometric stiffness min iterations to hold, n = {n}"),
             Real::from(m),
             Real::from(prev),
-            0.0,
             Check::AtLeast,
-        );
+        )
+        .regression();
         prev = m;
     }
     write_csv(dir, "rope_iters_length.csv", &csv, &mut rows);
@@ -469,9 +473,9 @@ fn convergence(dir: &Path) -> Rows {
                 format!("GS rel error after {sweeps} sweeps, ratio 1"),
                 last,
                 1e-5,
-                0.0,
                 Check::AtMost,
-            );
+            )
+            .oracle();
         } else {
             rows.check(
                 format!(
@@ -479,9 +483,9 @@ fn convergence(dir: &Path) -> Rows {
                 ),
                 last,
                 prev_err,
-                0.0,
                 Check::AtLeast,
-            );
+            )
+            .regression();
         }
         prev_err = last;
         prev_ratio = ratio;
@@ -541,47 +545,49 @@ fn pendulum_period(_dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let th = (30.0 as Real).to_radians();
     let exact = 2.0 * elliptic_k((th / 2.0).sin()) / std::f64::consts::PI;
-    rows.check("T/T0 closed form (AGM)", exact, 1.017409, 1e-6, Check::Abs);
+    rows.check("T/T0 closed form (AGM)", exact, 1.017409, Check::Abs(1e-6))
+        .literature("tabulated T/T0 of a 30 degree pendulum, physics notes");
     let (r60, gain60, drift60) = pendulum(th, 1.0 / 60.0, 10);
     rows.check(
         "T/T0 at h = 1/60 (10 periods)",
         r60,
         exact,
-        0.005,
-        Check::Rel,
-    );
+        Check::Rel(0.005),
+    )
+    .closed_form();
     let (r600, gain600, drift600) = pendulum(th, 1.0 / 600.0, 10);
-    rows.check("T/T0 at h = 1/600", r600, exact, 5e-5, Check::Rel);
+    rows.check("T/T0 at h = 1/600", r600, exact, Check::Rel(5e-5))
+        .closed_form();
     // The energy error vanishes with h: at a ten times smaller step the change over ten
     // periods and the largest excursion above the start are both at least ten times smaller.
     rows.check(
         "energy change over 10 periods / swing, h = 1/60",
         drift60,
         -0.05,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .conserved();
     rows.check(
         "largest energy excursion above start / swing, h = 1/60",
         gain60,
         0.05,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .conserved();
     rows.check(
         "|drift(1/600)| * 10 <= |drift(1/60)|",
         drift600.abs() * 10.0,
         drift60.abs(),
-        0.0,
         Check::AtMost,
-    );
+    )
+    .conserved();
     rows.check(
         "excursion(1/600) * 5 <= excursion(1/60)",
         gain600 * 5.0,
         gain60,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .conserved();
     rows
 }
 
@@ -593,16 +599,16 @@ fn catenary_50(_dir: &Path) -> Rows {
         "closed form: right end x",
         reference[links].x,
         span,
-        1e-9,
-        Check::Abs,
-    );
+        Check::Abs(1e-9),
+    )
+    .closed_form();
     rows.check(
         "closed form: right end y",
         reference[links].y,
         0.0,
-        1e-9,
-        Check::Abs,
-    );
+        Check::Abs(1e-9),
+    )
+    .closed_form();
     // Start: a V of the right link length; pin both ends; settle with drag.
     let ca = span / (links as Real * l);
     let sa = (1.0 - ca * ca).sqrt();
@@ -630,16 +636,16 @@ fn catenary_50(_dir: &Path) -> Rows {
         "max |x - x_catenary| / span after 30 s",
         err / span,
         1e-4,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .oracle();
     rows.check(
         "kinetic energy after 30 s [J]",
         rope.kinetic_energy(),
         1e-8,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     rows
 }
 
@@ -848,6 +854,12 @@ fn heavy_end_1000(dir: &Path) -> Rows {
             r.diverged_step
                 .map_or(String::new(), |s| format!("step {s}"))
         );
+        if r.diverged_step.is_none() {
+            rows.record(
+                format!("{name}: swing energy change / swing energy"),
+                r.swing_end_energy,
+            );
+        }
         match expect {
             Expect::Diverges => {
                 let at = r.diverged_step.map_or(Real::INFINITY, |s| s as Real);
@@ -855,51 +867,52 @@ fn heavy_end_1000(dir: &Path) -> Rows {
                     format!("{name}: diverges by step"),
                     at,
                     100.0,
-                    0.0,
                     Check::AtMost,
-                );
+                )
+                .regression();
             }
             Expect::Stretches => {
-                rows.check_true(format!("{name}: survives 10 s"), r.diverged_step.is_none());
+                rows.check_true(format!("{name}: survives 10 s"), r.diverged_step.is_none())
+                    .regression();
                 rows.check(
                     format!("{name}: swing max rel stretch (> 1 %)"),
                     r.swing_max,
                     0.01,
-                    0.0,
                     Check::AtLeast,
-                );
+                )
+                .report();
             }
             Expect::Accurate => {
                 rows.check(
                     format!("{name}: swing max rel stretch"),
                     r.swing_max,
                     0.01,
-                    0.0,
                     Check::AtMost,
-                );
+                )
+                .report();
                 rows.check(
                     format!("{name}: at-rest max rel stretch"),
                     r.rest_max,
                     1e-6,
-                    0.0,
                     Check::AtMost,
-                );
+                )
+                .report();
             }
             Expect::TooCostly | Expect::Meets => {
                 rows.check(
                     format!("{name}: swing max rel stretch"),
                     r.swing_max,
                     0.01,
-                    0.0,
                     Check::AtMost,
-                );
+                )
+                .report();
                 rows.check(
                     format!("{name}: at-rest max rel stretch"),
                     r.rest_max,
                     1e-6,
-                    0.0,
                     Check::AtMost,
-                );
+                )
+                .report();
                 let how = if expect == Expect::Meets {
                     Check::AtMost
                 } else {
@@ -909,9 +922,9 @@ fn heavy_end_1000(dir: &Path) -> Rows {
                     format!("{name}: linear solves per step"),
                     r.solves_per_step,
                     10.0,
-                    0.0,
                     how,
-                );
+                )
+                .regression();
             }
         }
     }

@@ -2,6 +2,8 @@
 #![forbid(unsafe_code)]
 
 mod aabb;
+#[cfg(feature = "mutation")]
+pub mod mutation;
 mod rng;
 mod sphere;
 

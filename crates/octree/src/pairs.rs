@@ -73,6 +73,14 @@ impl Octree {
                 one_against(out, a, ia, &sph[i + 1..e[7]], &ids[i + 1..e[7]]);
                 one_against(out, a, ia, &sph[start..e[6]], &ids[start..e[6]]);
             }
+            // Mutant `octree_no_ownership`: the entries straddling into this leaf are tested
+            // among themselves too, so pairs are reported by every leaf they share.
+            #[cfg(feature = "mutation")]
+            if vsim_math::mutation::is("octree_no_ownership") {
+                for i in start..e[6] {
+                    one_against(out, &sph[i], ids[i], &sph[i + 1..e[6]], &ids[i + 1..e[6]]);
+                }
+            }
             for &(ca, cb) in &CROSS {
                 let ra = class_start(ca)..e[ca];
                 let rb = class_start(cb)..e[cb];

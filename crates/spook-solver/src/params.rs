@@ -73,6 +73,11 @@ impl SpookParams {
     #[inline]
     #[must_use]
     pub fn q(&self, g: Real, gv0: Real) -> Real {
+        // Mutant `spook_velocity_sign`: the old-velocity term with the wrong sign.
+        #[cfg(feature = "mutation")]
+        if vsim_math::mutation::is("spook_velocity_sign") {
+            return -self.a * g - self.b * gv0;
+        }
         -self.a * g + self.b * gv0
     }
 }

@@ -204,6 +204,12 @@ impl Obstacle {
                     return false;
                 }
                 match c.nearest_face(*p) {
+                    // Mutant `cuboid_projection_off`: the velocity response without moving the
+                    // particle out of the box.
+                    #[cfg(feature = "mutation")]
+                    Some((_, n)) if vsim_math::mutation::is("cuboid_projection_off") => {
+                        (*p, n, c.friction)
+                    }
                     Some((s, n)) => (s, n, c.friction),
                     None => return false,
                 }
@@ -241,6 +247,14 @@ impl Obstacle {
             } else {
                 vt * (1.0 - cut / t)
             };
+            // Mutant `friction_box`: each tangential component cut by `cut` on its own (a box,
+            // the pyramid model) instead of the tangential velocity as a vector (a disc).
+            #[cfg(feature = "mutation")]
+            if vsim_math::mutation::is("friction_box") {
+                let (t1, t2) = n.any_orthonormal_pair();
+                let cut1 = |x: Real| x.signum() * (x.abs() - cut).max(0.0);
+                *v = t1 * cut1(vt.dot(t1)) + t2 * cut1(vt.dot(t2));
+            }
         }
         true
     }

@@ -702,6 +702,11 @@ impl SpringSystem {
                 let inv_l = 1.0 / l;
                 let n = d * inv_l;
                 let mut f = (self.stiff[s] * (l0 - l)) * n;
+                // Mutant `spring_force_sign`: the spring pushes where it should pull.
+                #[cfg(feature = "mutation")]
+                if vsim_math::mutation::is("spring_force_sign") {
+                    f = -f;
+                }
                 let kd = self.sdamp[s];
                 if kd > 0.0 {
                     f -= kd * (self.vel[a] - self.vel[b]).dot(n) * n;

@@ -40,6 +40,12 @@ pub fn newton_coulomb(u: Vec3, n: Vec3, m_eff: Real, e: Real, mu: Real) -> Optio
     if !(un < 0.0) {
         return None;
     }
+    #[cfg(feature = "mutation")]
+    let e = if vsim_math::mutation::is("restitution_squared") {
+        e * e
+    } else {
+        e
+    };
     let jn = -(1.0 + e) * m_eff * un;
     let ut = u - n * un;
     let stick = -ut * m_eff;
@@ -49,11 +55,26 @@ pub fn newton_coulomb(u: Vec3, n: Vec3, m_eff: Real, e: Real, mu: Real) -> Optio
     } else {
         (-ut.normalize_or_zero() * bound, true)
     };
+    #[cfg(feature = "mutation")]
+    let jt = mutant_friction(jt, stick, n, bound);
     Some(NewtonCoulomb {
         impulse: n * jn + jt,
         normal: jn,
         sliding,
     })
+}
+
+/// Mutant `friction_box`: the tangential impulse `wanted` clamped component by component in a
+/// tangent basis of `n` (a box, the pyramid friction model) instead of to the disc `|J_t| <=
+/// bound`; otherwise `disc`, unchanged.
+#[cfg(feature = "mutation")]
+pub(crate) fn mutant_friction(disc: Vec3, wanted: Vec3, n: Vec3, bound: Real) -> Vec3 {
+    if !vsim_math::mutation::is("friction_box") {
+        return disc;
+    }
+    let (t1, t2) = n.any_orthonormal_pair();
+    let c = |t: Vec3| wanted.dot(t).clamp(-bound, bound);
+    t1 * c(t1) + t2 * c(t2)
 }
 
 /// Pair friction `sqrt(mu_a mu_b)` (Box2D's mixing rule: either surface being frictionless

@@ -119,9 +119,13 @@ pub(crate) fn resolve(ctx: &mut Ctx<'_>, m: &[Real], iterations: u32, projection
             let mut jt = c.jt - ut * c.m_eff;
             let bound = c.mu * c.jn;
             let len2 = jt.length_squared();
+            #[cfg(feature = "mutation")]
+            let wanted = jt;
             if len2 > bound * bound {
                 jt *= bound / len2.sqrt();
             }
+            #[cfg(feature = "mutation")]
+            let jt = super::impulse::mutant_friction(jt, wanted, c.n, bound);
             let djt = jt - c.jt;
             c.jt = jt;
             apply(ctx, c, djt);

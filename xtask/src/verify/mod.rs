@@ -7,6 +7,7 @@
 //! another's file.
 
 mod cloth;
+mod friction;
 mod octree;
 mod particles;
 mod rigid;
@@ -309,6 +310,7 @@ fn all_scenarios() -> Vec<Scenario> {
     v.extend(cloth::scenarios());
     v.extend(rope::scenarios());
     v.extend(rigid::scenarios());
+    v.extend(friction::scenarios());
     v
 }
 

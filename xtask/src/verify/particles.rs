@@ -228,7 +228,10 @@ fn oblique(mu: Real) -> Rows {
     rows.check("normal velocity after [m/s]", v.y, 1.0, Check::Abs(1e-12))
         .closed_form();
     if mu < 1.0 {
-        // Sliding friction stop distance v0^2/(2 mu g) with gravity, tolerance v0 h.
+        // Sliding friction on a floor under gravity: each step advances the sphere by h v_k
+        // and friction then takes mu g h off its speed, v_k = v0 - k mu g h, until the step
+        // that would reverse it sticks. The stop distance is the discrete sum
+        // h sum_{v_k > 0} v_k (the continuous v0^2/(2 mu g) is v0 h/2 short of it).
         let (v0, mu, r) = (2.0, 0.4, 0.1);
         let b = ball(Vec3::new(0.0, r, 0.0), Vec3::X * v0, r, 1.0, 0.5, mu);
         let mut sys =
@@ -238,11 +241,17 @@ fn oblique(mu: Real) -> Rows {
             sys.step(H).expect("no divergence");
             n += 1;
         }
+        let mut discrete = 0.0;
+        let mut k = 0.0;
+        while v0 - k * mu * G * H > 0.0 {
+            discrete += H * (v0 - k * mu * G * H);
+            k += 1.0;
+        }
         rows.check(
-            "slide distance v0=2, mu=0.4 [m]",
+            "slide distance v0=2, mu=0.4 [m] (h sum v_k)",
             sys.positions()[0].x,
-            v0 * v0 / (2.0 * mu * G),
-            Check::Abs(v0 * H),
+            discrete,
+            Check::Rel(1e-12),
         )
         .closed_form();
     }

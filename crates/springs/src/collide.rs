@@ -194,14 +194,15 @@ impl Obstacle {
         }
     }
 
-    /// Projects `p` out and applies the velocity response; `true` when there was a contact.
+    /// Projects `p` out and applies the velocity response; the depth `p` had inside (the
+    /// distance it was moved) when there was a contact, `None` otherwise.
     #[inline]
-    pub(crate) fn resolve(&self, p: &mut Vec3, v: &mut Vec3) -> bool {
+    pub(crate) fn resolve(&self, p: &mut Vec3, v: &mut Vec3) -> Option<Real> {
         let (surface, n, mu) = match *self {
             Self::Cuboid(c) => {
                 let bs = c.bounding_sphere();
                 if (*p - bs.centre).length_squared() > bs.radius * bs.radius {
-                    return false;
+                    return None;
                 }
                 match c.nearest_face(*p) {
                     // Mutant `cuboid_projection_off`: the velocity response without moving the
@@ -211,14 +212,14 @@ impl Obstacle {
                         (*p, n, c.friction)
                     }
                     Some((s, n)) => (s, n, c.friction),
-                    None => return false,
+                    None => return None,
                 }
             }
             Self::Sphere { sphere, friction } => {
                 let d = *p - sphere.centre;
                 let l2 = d.length_squared();
                 if !(l2 < sphere.radius * sphere.radius) {
-                    return false;
+                    return None;
                 }
                 let l = l2.sqrt();
                 let n = if l > 0.0 { d / l } else { Vec3::Y };
@@ -231,11 +232,12 @@ impl Obstacle {
             } => {
                 let d = normal.dot(*p) - offset;
                 if !(d < 0.0) {
-                    return false;
+                    return None;
                 }
                 (*p - d * normal, normal, friction)
             }
         };
+        let depth = (surface - *p).length();
         *p = surface;
         let vn = v.dot(n);
         if vn < 0.0 {
@@ -256,18 +258,20 @@ impl Obstacle {
                 *v = t1 * cut1(vt.dot(t1)) + t2 * cut1(vt.dot(t2));
             }
         }
-        true
+        Some(depth)
     }
 }
 
 /// Resolves every free particle against every obstacle (in obstacle order); returns the
-/// contact count.
+/// contact count and the largest depth a particle had inside an obstacle before it was moved
+/// out.
 ///
 /// With more than [`crate::SystemConfig::obstacle_octree_threshold`] bounded obstacles the
 /// candidates come from the octree (see the rule in `obstacle_index.rs`, which gives results
 /// bit-identical to this plain loop); otherwise every obstacle is tested against every particle.
-pub(crate) fn resolve_all(sys: &mut SpringSystem) -> u32 {
+pub(crate) fn resolve_all(sys: &mut SpringSystem) -> (u32, Real) {
     let mut contacts = 0u32;
+    let mut depth: Real = 0.0;
     if sys.obstacle_index.active {
         let SpringSystem {
             pos,
@@ -279,25 +283,29 @@ pub(crate) fn resolve_all(sys: &mut SpringSystem) -> u32 {
         } = sys;
         for ((p, v), &w) in pos.iter_mut().zip(vel.iter_mut()).zip(inv_mass.iter()) {
             if w > 0.0 {
-                contacts += obstacle_index.resolve_particle(obstacles, p, v);
+                contacts += obstacle_index.resolve_particle(obstacles, p, v, &mut depth);
             }
         }
-        return contacts;
+        return (contacts, depth);
     }
     plain_loop(sys)
 }
 
 /// The plain loop: every obstacle against every free particle.
-fn plain_loop(sys: &mut SpringSystem) -> u32 {
+fn plain_loop(sys: &mut SpringSystem) -> (u32, Real) {
     let mut contacts = 0u32;
+    let mut depth: Real = 0.0;
     for o in &sys.obstacles {
         for i in 0..sys.pos.len() {
-            if sys.inv_mass[i] > 0.0 && o.resolve(&mut sys.pos[i], &mut sys.vel[i]) {
-                contacts += 1;
+            if sys.inv_mass[i] > 0.0 {
+                if let Some(d) = o.resolve(&mut sys.pos[i], &mut sys.vel[i]) {
+                    contacts += 1;
+                    depth = depth.max(d);
+                }
             }
         }
     }
-    contacts
+    (contacts, depth)
 }
 
 /// Largest inside-depth of any particle in any obstacle of `sys` (0 when none is inside).

@@ -38,7 +38,7 @@
 //! step allocates nothing.
 
 use crate::collide::Obstacle;
-use vsim_math::{Sphere, Vec3};
+use vsim_math::{Real, Sphere, Vec3};
 use vsim_octree::{Octree, OctreeConfig, is_indexable};
 
 /// Default of [`crate::SystemConfig::obstacle_octree_threshold`]: the octree is used when a
@@ -115,12 +115,14 @@ impl ObstacleIndex {
     }
 
     /// Resolves one free particle against `obstacles` through the tree, with exactly the
-    /// contacts (in the same order) as the plain loop; returns the contact count.
+    /// contacts (in the same order) as the plain loop; returns the contact count and raises
+    /// `depth` to the largest depth resolved.
     pub(crate) fn resolve_particle(
         &mut self,
         obstacles: &[Obstacle],
         p: &mut Vec3,
         v: &mut Vec3,
+        depth: &mut Real,
     ) -> u32 {
         let mut contacts = 0u32;
         // Lowest obstacle index not yet passed in the plain loop's order.
@@ -130,8 +132,9 @@ impl ObstacleIndex {
             if !is_indexable(&query) {
                 // The tree finds nothing for such a query: do the plain loop for the rest.
                 for o in &obstacles[next as usize..] {
-                    if o.resolve(p, v) {
+                    if let Some(d) = o.resolve(p, v) {
                         contacts += 1;
+                        *depth = depth.max(d);
                     }
                 }
                 return contacts;
@@ -152,8 +155,9 @@ impl ObstacleIndex {
             self.candidates.sort_unstable();
             let mut moved = None;
             for &j in &self.candidates {
-                if obstacles[j as usize].resolve(p, v) {
+                if let Some(d) = obstacles[j as usize].resolve(p, v) {
                     contacts += 1;
+                    *depth = depth.max(d);
                     moved = Some(j);
                     break;
                 }

@@ -232,6 +232,9 @@ pub struct StepStats {
     pub cg_relative_residual: Real,
     /// Particle–obstacle contacts resolved in this step.
     pub contacts: u32,
+    /// The largest depth \[m\] a particle had inside an obstacle after the integration, before
+    /// the collision pass moved it out (0 without contacts): how far the step let it in.
+    pub max_contact_depth: Real,
 }
 
 /// A mass–spring system: particles, springs, gravity, per-particle damping, static obstacles.
@@ -391,7 +394,7 @@ impl SpringSystem {
                 stats.cg_relative_residual = res;
             }
         }
-        stats.contacts = crate::collide::resolve_all(self);
+        (stats.contacts, stats.max_contact_depth) = crate::collide::resolve_all(self);
         self.steps += 1;
         self.check_divergence(&stats)?;
         Ok(stats)

@@ -23,8 +23,8 @@ use vsim_springs::stability::{
     power_iteration_omega_max, stiffness_factor_limit, symplectic_euler_max_omega,
 };
 use vsim_springs::{
-    ClothBuilder, Integrator, PinSet, REPORT_H, SpringError, SpringSystem, max_penetration,
-    report_cuboid,
+    ClothBuilder, Cuboid, Integrator, Obstacle, Particle, PinSet, REPORT_H, Spring, SpringError,
+    SpringSystem, SystemConfig, max_penetration, report_cuboid,
 };
 
 pub fn scenarios() -> Vec<Scenario> {
@@ -44,6 +44,14 @@ pub fn scenarios() -> Vec<Scenario> {
         Scenario {
             name: "cloth/strain",
             run: strain,
+        },
+        Scenario {
+            name: "cloth/cuboid_contact",
+            run: cuboid_contact,
+        },
+        Scenario {
+            name: "cloth/spring_column",
+            run: spring_column,
         },
     ]
 }
@@ -444,12 +452,22 @@ fn cuboid(dir: &Path) -> Rows {
         let mut pen: f64 = 0.0;
         let mut ke_contact = f64::NAN;
         let mut ok = true;
-        for _ in 0..steps {
+        // Depth before projection against the step-travel bound, over the first 60 s (the
+        // fall and the impact; the bound costs a pass over the springs).
+        let (mut pre_ratio, mut pre_depth) = (0.0f64, 0.0f64);
+        for k in 0..steps {
+            let bound = if (k as f64) * h < CLIP {
+                step_travel_bound(&sys, h)
+            } else {
+                f64::INFINITY
+            };
             match sys.step(h) {
                 Ok(s) => {
                     if s.contacts > 0 && ke_contact.is_nan() {
                         ke_contact = sys.kinetic_energy();
                     }
+                    pre_depth = pre_depth.max(s.max_contact_depth);
+                    pre_ratio = pre_ratio.max(s.max_contact_depth / bound);
                 }
                 Err(_) => {
                     ok = false;
@@ -476,12 +494,27 @@ fn cuboid(dir: &Path) -> Rows {
         rows.check_true(format!("{name}: no divergence in {t_end} s"), ok)
             .closed_form();
         rows.check(
-            format!("{name}: max inside-depth over the run"),
+            format!("{name}: max inside-depth after the collision pass"),
             pen,
             0.0,
-            Check::AtMost,
+            Check::Exact,
         )
         .closed_form();
+        rows.record(
+            format!("{name}: deepest particle before projection [m]"),
+            pre_depth,
+        );
+        if integrator != Integrator::ImplicitEuler {
+            // Explicit steps move a particle by h v with v bounded by the state before the
+            // step; implicit Euler's v_new solves a linear system, so the bound does not hold.
+            rows.check(
+                format!("{name}: depth before projection / step travel bound (first 60 s)"),
+                pre_ratio,
+                1.0,
+                Check::AtMost,
+            )
+            .closed_form();
+        }
         if t_end > CLIP {
             rows.check(
                 format!("{name}: final KE / KE at contact"),
@@ -490,13 +523,9 @@ fn cuboid(dir: &Path) -> Rows {
                 Check::AtMost,
             )
             .regression();
-            rows.check(
-                format!("{name}: centre particle height (top face 4)"),
-                centre.y,
-                4.0,
-                Check::Abs(1e-6),
-            )
-            .closed_form();
+            // The centre particle sits on the top face (y = 4) by the projection itself, so its
+            // height is a figure, not a check.
+            rows.record(format!("{name}: centre particle height [m]"), centre.y);
         }
     }
     write_csv(dir, "cloth_cuboid.csv", &csv, &mut rows);
@@ -574,5 +603,170 @@ fn strain(dir: &Path) -> Rows {
         .oracle();
     }
     write_csv(dir, "cloth_strain.csv", &csv, &mut rows);
+    rows
+}
+
+/// A bound on how far any free particle can move in the next symplectic or explicit step of
+/// length `h`: `h (|v| + h |a|)`, with `|a| <= |g| + (c |v| + sum_springs k |l - l0|) / m` at the
+/// current state (the spring sum over the springs at the particle). A particle outside every
+/// obstacle at the step's start cannot be deeper than this before the collision pass.
+fn step_travel_bound(sys: &SpringSystem, h: f64) -> f64 {
+    let (x, v, m) = (sys.positions(), sys.velocities(), sys.masses());
+    let mut force = vec![0.0; x.len()];
+    for (s, &[a, b]) in sys.springs().iter().enumerate() {
+        let (a, b) = (a as usize, b as usize);
+        let f = sys.stiffnesses()[s] * ((x[a] - x[b]).length() - sys.rest_lengths()[s]).abs();
+        force[a] += f;
+        force[b] += f;
+    }
+    let (g, c) = (sys.config().gravity.length(), sys.config().damping);
+    (0..x.len())
+        .filter(|&i| sys.is_pinned(i) == Some(false))
+        .map(|i| {
+            let speed = v[i].length();
+            h * (speed + h * (g + (c * speed + force[i]) / m[i]))
+        })
+        .fold(0.0, f64::max)
+}
+
+/// A 9×9 cloth (0.8 m square, 10 g particles, k = 20 N/m) dropped from 0.1 m onto a 0.4 m
+/// cube under full gravity, symplectic Euler at h = 1/600 for 2 s. A step moves a particle by
+/// `h v_new`, so none can enter the cube deeper than [`step_travel_bound`] before the collision
+/// pass (the depth before projection, `StepStats::max_contact_depth`); after the pass none is
+/// inside. The cloth's edges hang over the cube's edges: how deep a spring's midpoint lies
+/// inside (a particle-only collision lets edges cut corners) is recorded.
+fn cuboid_contact(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let (h, g) = (1.0 / 600.0, 9.81);
+    let cube = Cuboid::new(Vec3::ZERO, Vec3::splat(0.2), 0.5);
+    let mut b = ClothBuilder::grid(
+        9,
+        9,
+        Vec3::new(-0.4, 0.3, -0.4),
+        Vec3::new(0.8, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 0.8),
+    )
+    .obstacle(Obstacle::Cuboid(cube));
+    b.particle_mass = 0.01;
+    b.structural_stiffness = 20.0;
+    b.shear_stiffness = Some(20.0);
+    b.config = SystemConfig {
+        gravity: Vec3::new(0.0, -g, 0.0),
+        damping: 0.001,
+        ..SystemConfig::default()
+    };
+    let mut sys = b.build().expect("valid cloth");
+    let (mut worst_ratio, mut worst_pre, mut inside_after, mut contacts) =
+        (0.0f64, 0.0f64, 0.0f64, 0u64);
+    let mut ok = true;
+    for _ in 0..1200 {
+        let bound = step_travel_bound(&sys, h);
+        match sys.step(h) {
+            Ok(st) => {
+                contacts += u64::from(st.contacts);
+                worst_pre = worst_pre.max(st.max_contact_depth);
+                worst_ratio = worst_ratio.max(st.max_contact_depth / bound);
+                inside_after = inside_after.max(max_penetration(&sys));
+            }
+            Err(_) => {
+                ok = false;
+                break;
+            }
+        }
+    }
+    let p = sys.positions();
+    let edge_depth = sys
+        .springs()
+        .iter()
+        .map(|&[a, c]| Obstacle::Cuboid(cube).depth(0.5 * (p[a as usize] + p[c as usize])))
+        .fold(0.0, f64::max);
+    rows.record("deepest particle before projection [m]", worst_pre);
+    rows.check_true("no divergence in 2 s", ok).closed_form();
+    rows.check(
+        "contacts resolved over the run",
+        contacts as f64,
+        1.0,
+        Check::AtLeast,
+    )
+    .closed_form();
+    rows.check(
+        "depth before projection / step travel bound, worst step",
+        worst_ratio,
+        1.0,
+        Check::AtMost,
+    )
+    .closed_form();
+    rows.check(
+        "max inside-depth after the collision pass [m]",
+        inside_after,
+        0.0,
+        Check::Exact,
+    )
+    .closed_form();
+    rows.record(
+        "deepest spring midpoint inside the cube at 2 s [m]",
+        edge_depth,
+    );
+    rows
+}
+
+/// A column of 10 particles (0.1 kg, 0.1 m apart) hung from a pin by springs of k = 100 N/m
+/// under gravity 9.81, damped (c = 0.5 N s/m per particle) to rest over 30 s at h = 0.01. The
+/// static solution is independent of any integrator: spring j carries the weight of the
+/// particles below it, `T_j = (n - j) m g`, and stretches by `T_j / k`, so particle i hangs at
+/// `y_i = -sum_{j <= i} (l0 + T_j / k)`.
+fn spring_column(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let (n, m, l0, k, g, c) = (10usize, 0.1, 0.1, 100.0, 9.81, 0.5);
+    let mut y_static = vec![0.0; n];
+    for i in 1..n {
+        let tension = (n - i) as f64 * m * g;
+        y_static[i] = y_static[i - 1] - (l0 + tension / k);
+    }
+    for integrator in [Integrator::SymplecticEuler, Integrator::ImplicitEuler] {
+        let particles: Vec<Particle> = (0..n)
+            .map(|i| {
+                let x = Vec3::new(0.0, -(i as f64) * l0, 0.0);
+                if i == 0 {
+                    Particle::pinned(x, m)
+                } else {
+                    Particle::new(x, m)
+                }
+            })
+            .collect();
+        let springs: Vec<Spring> = (1..n as u32)
+            .map(|i| Spring {
+                a: i - 1,
+                b: i,
+                rest_length: l0,
+                stiffness: k,
+                damping: 0.0,
+            })
+            .collect();
+        let config = SystemConfig {
+            gravity: Vec3::new(0.0, -g, 0.0),
+            damping: c,
+            integrator,
+            ..SystemConfig::default()
+        };
+        let mut sys = SpringSystem::new(&particles, &springs, config).expect("valid column");
+        let ok = (0..3000).all(|_| sys.step(0.01).is_ok());
+        let err = sys
+            .positions()
+            .iter()
+            .zip(&y_static)
+            .map(|(p, y)| (p.y - y).abs() + p.x.abs() + p.z.abs())
+            .fold(0.0, f64::max);
+        let name = integrator.name();
+        rows.check_true(format!("{name}: no divergence in 30 s"), ok)
+            .closed_form();
+        rows.check(
+            format!("{name}: max |x - x_static| at rest [m]"),
+            if ok { err } else { f64::NAN },
+            0.0,
+            Check::Abs(1e-9),
+        )
+        .closed_form();
+    }
     rows
 }

@@ -8,6 +8,8 @@
 
 mod cloth;
 mod friction;
+#[cfg(all(test, feature = "mutation"))]
+mod mutation;
 mod octree;
 mod particles;
 mod rigid;
@@ -287,6 +289,7 @@ impl Rows {
     }
 
     /// The rows whose reference kind was never labelled (their quantities).
+    #[cfg(test)]
     fn unlabelled(&self) -> impl Iterator<Item = &str> {
         self.rows
             .iter()
@@ -340,6 +343,24 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
+/// Runs one scenario: its rows, named, timed, and an unlabelled check marked failed.
+fn run_scenario(s: &Scenario, dir: &Path) -> Vec<Measurement> {
+    let t0 = Instant::now();
+    let rows = (s.run)(dir);
+    let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+    rows.rows
+        .into_iter()
+        .map(|mut m| {
+            m.name = s.name.to_string();
+            m.wall_ms = wall_ms;
+            if m.is_check() && m.reference_kind.is_none() {
+                m.passed = false;
+            }
+            m
+        })
+        .collect()
+}
+
 pub fn main(only: Option<&str>, list: bool) -> ExitCode {
     let scenarios: Vec<Scenario> = all_scenarios()
         .into_iter()
@@ -375,26 +396,20 @@ pub fn main(only: Option<&str>, list: bool) -> ExitCode {
     );
     let mut unlabelled = 0;
     for s in &scenarios {
-        let t0 = Instant::now();
-        let rows = (s.run)(&dir);
-        let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-        if rows.rows.is_empty() {
+        let rows = run_scenario(s, &dir);
+        if rows.is_empty() {
             eprintln!("xtask verify: scenario {} measured nothing", s.name);
         }
-        for q in rows.unlabelled() {
-            eprintln!(
-                "xtask verify: scenario {}: row `{q}` has no reference kind (label it with \
-                 .closed_form(), .conserved(), .oracle(), .converged(step), .literature(source), \
-                 .report(), .regression() or .fitted(on)); counted as failed",
-                s.name
-            );
-            unlabelled += 1;
-        }
-        for mut m in rows.rows {
-            m.name = s.name.to_string();
-            m.wall_ms = wall_ms;
+        for m in rows {
             if m.is_check() && m.reference_kind.is_none() {
-                m.passed = false;
+                eprintln!(
+                    "xtask verify: scenario {}: row `{}` has no reference kind (label it with \
+                     .closed_form(), .conserved(), .oracle(), .converged(step), \
+                     .literature(source), .report(), .regression() or .fitted(on)); counted \
+                     as failed",
+                    s.name, m.quantity
+                );
+                unlabelled += 1;
             }
             println!(
                 "{:<36} {:<44} {:>14} {:>14} {:>10} {:<8} {:<14} {:>5} {:>9.1}",

@@ -1,0 +1,90 @@
+//! The mutation test: each physics broken on purpose (the `mutation` feature's named mutants,
+//! see `vsim_math::mutation`) must make at least one verification check fail, and the same
+//! scenarios must pass unbroken. Run with `cargo test -p xtask --features mutation` (about
+//! a minute on 2 loaded cores; `.ci/run` runs it).
+
+use super::{Measurement, all_scenarios, run_scenario};
+
+/// Each mutant, what it breaks, and the (cheap) scenarios that must catch it.
+const MUTANTS: &[(&str, &str, &[&str])] = &[
+    (
+        "friction_box",
+        "friction clamped per tangent axis (a box) instead of to the disc",
+        &["friction/diagonal_slip"],
+    ),
+    (
+        "restitution_squared",
+        "the particles' impulse law with e^2 instead of e",
+        &["particles/bounce_e0.5", "particles/head_on"],
+    ),
+    (
+        "cuboid_projection_off",
+        "cloth particles inside the cuboid are not moved out",
+        &["cloth/cuboid_contact"],
+    ),
+    (
+        "spring_force_sign",
+        "the spring force with the wrong sign",
+        &["cloth/spring_column"],
+    ),
+    (
+        "octree_no_ownership",
+        "pairs reported by every leaf two spheres share",
+        &["octree/report_300"],
+    ),
+    (
+        "spook_velocity_sign",
+        "SPOOK's old-velocity term with the wrong sign",
+        &["rope/pendulum_period"],
+    ),
+];
+
+fn run(names: &[&str]) -> Vec<Measurement> {
+    let dir = std::env::temp_dir().join(format!("vsim-mutation-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let mut out = Vec::new();
+    for name in names {
+        let s = all_scenarios()
+            .into_iter()
+            .find(|s| s.name == *name)
+            .unwrap_or_else(|| panic!("no scenario {name}"));
+        out.extend(run_scenario(&s, &dir));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    out
+}
+
+#[test]
+fn every_mutant_fails_a_verify_check_its_scenarios_pass_unbroken() {
+    let mut escaped = Vec::new();
+    for &(mutant, what, scenarios) in MUTANTS {
+        let clean = run(scenarios);
+        let failing: Vec<String> = clean
+            .iter()
+            .filter(|m| !m.passed)
+            .map(|m| format!("{}: {}", m.name, m.quantity))
+            .collect();
+        assert!(
+            failing.is_empty(),
+            "unbroken, {scenarios:?} fail: {failing:?}"
+        );
+        let broken = vsim_math::mutation::with(mutant, || run(scenarios));
+        let caught: Vec<String> = broken
+            .iter()
+            .filter(|m| m.is_check() && !m.passed)
+            .map(|m| format!("{}: {}", m.name, m.quantity))
+            .collect();
+        eprintln!(
+            "mutant {mutant} ({what}): {} checks fail, e.g. {:?}",
+            caught.len(),
+            caught.first()
+        );
+        if caught.is_empty() {
+            escaped.push(mutant);
+        }
+    }
+    assert!(
+        escaped.is_empty(),
+        "mutants no verify check caught: {escaped:?}"
+    );
+}

@@ -14,6 +14,7 @@ mod octree;
 mod particles;
 mod rigid;
 mod rope;
+mod spook;
 
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -314,6 +315,7 @@ fn all_scenarios() -> Vec<Scenario> {
     v.extend(rope::scenarios());
     v.extend(rigid::scenarios());
     v.extend(friction::scenarios());
+    v.extend(spook::scenarios());
     v
 }
 

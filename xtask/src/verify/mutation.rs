@@ -35,7 +35,7 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
     (
         "spook_velocity_sign",
         "SPOOK's old-velocity term with the wrong sign",
-        &["rope/pendulum_period"],
+        &["spook/relaxation"],
     ),
 ];
 

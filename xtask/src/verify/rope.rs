@@ -558,36 +558,53 @@ fn pendulum_period(_dir: &Path) -> Rows {
     let (r600, gain600, drift600) = pendulum(th, 1.0 / 600.0, 10);
     rows.check("T/T0 at h = 1/600", r600, exact, Check::Rel(5e-5))
         .closed_form();
-    // The energy error vanishes with h: at a ten times smaller step the change over ten
-    // periods and the largest excursion above the start are both at least ten times smaller.
+    // Convergence: the period and energy errors at h = 1/60, 1/600, 1/6000; the observed
+    // order between the two finer steps, where the error is asymptotic.
+    let (r6000, gain6000, drift6000) = pendulum(th, 1.0 / 6000.0, 10);
+    let (e60, e600, e6000) = (r60 - exact, r600 - exact, r6000 - exact);
+    for (what, a, b, c) in [
+        ("period error", e60, e600, e6000),
+        ("energy excursion", gain60, gain600, gain6000),
+        (
+            "energy change over 10 periods",
+            drift60,
+            drift600,
+            drift6000,
+        ),
+    ] {
+        rows.record(format!("{what}: h = 1/60 over h = 1/600"), a / b);
+        rows.record(format!("{what}: h = 1/600 over h = 1/6000"), b / c);
+    }
+    // Symplectic Euler, which SPOOK reduces to on a pendulum, has a phase error of order 2
+    // (`w_h = (2/h) asin(w h / 2)`) and an energy oscillation of order 1.
+    rows.check(
+        "period error: observed order (1/600 to 1/6000)",
+        (e600 / e6000).abs().log10(),
+        2.0,
+        Check::Abs(0.1),
+    )
+    .closed_form();
+    rows.check(
+        "energy excursion: observed order (1/600 to 1/6000)",
+        (gain600 / gain6000).abs().log10(),
+        1.0,
+        Check::Abs(0.1),
+    )
+    .closed_form();
     rows.check(
         "energy change over 10 periods / swing, h = 1/60",
         drift60,
         -0.05,
         Check::AtLeast,
     )
-    .conserved();
+    .regression();
     rows.check(
         "largest energy excursion above start / swing, h = 1/60",
         gain60,
         0.05,
         Check::AtMost,
     )
-    .conserved();
-    rows.check(
-        "|drift(1/600)| * 10 <= |drift(1/60)|",
-        drift600.abs() * 10.0,
-        drift60.abs(),
-        Check::AtMost,
-    )
-    .conserved();
-    rows.check(
-        "excursion(1/600) * 5 <= excursion(1/60)",
-        gain600 * 5.0,
-        gain60,
-        Check::AtMost,
-    )
-    .conserved();
+    .regression();
     rows
 }
 

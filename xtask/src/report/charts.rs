@@ -158,9 +158,10 @@ fn cloth_stability(dir: &Path) -> Result<Chart, String> {
          state), per integrator and stiffness factor; a point at 60 s survived the whole 60 s \
          clip. Scene: the report's cloth (21 x 21, 2 m x 4 m, mass 0.5 kg, k = 0.5 x factor) \
          falling onto the cuboid, h = 0.0166 s. Dashed: the prediction from the largest \
-         eigenfrequency (explicit Euler: growth rate h w^2 - c/m after contact; symplectic \
-         Euler: limit h w < 2, power iteration, and its Gershgorin bound; implicit Euler: no \
-         limit).",
+         eigenfrequency (explicit Euler: growth rate h w^2 - c/m after contact, times ln B, the \
+         blow-up factor FITTED on the x10 run, so the dashed explicit curve passes through the \
+         x10 point by construction and only the other factors test it; symplectic Euler: limit \
+         h w < 2, power iteration, and its Gershgorin bound; implicit Euler: no limit).",
         Axis::log("stiffness factor (k / 0.5) [-]"),
         Axis::lin("time to divergence [s] (60 = survived the clip)"),
     );
@@ -174,7 +175,11 @@ fn cloth_stability(dir: &Path) -> Result<Chart, String> {
             .collect();
         let mut s = Series::new(format!("{}: measured", pretty(name)), Style::LineMarkers, k);
         let mut pred = Series::new(
-            format!("{}: predicted time", pretty(name)),
+            if name.starts_with("explicit") {
+                format!("{}: fitted on x10 (ln B)", pretty(name))
+            } else {
+                format!("{}: predicted time", pretty(name))
+            },
             Style::Dashed,
             k,
         );
@@ -210,7 +215,7 @@ fn cloth_stability(dir: &Path) -> Result<Chart, String> {
             // clip (its linear limit is below every factor run).
             let label = if name.starts_with("explicit") && col == "predicted_limit_factor" {
                 format!(
-                    "{}: predicted to survive 60 s up to x{lim:.3}",
+                    "{}: fitted (ln B on x10) to survive 60 s up to x{lim:.3}",
                     pretty(name)
                 )
             } else {

@@ -147,11 +147,38 @@ fn stability_map(dir: &Path) -> Rows {
     let base = report_scene(Integrator::ExplicitEuler, 1.0);
     let w_p = power_iteration_omega_max(&base, 3000, 1);
     let w_g = gershgorin_omega_max(&base);
+    rows.record("w_max at k x1, power iteration [rad/s]", w_p);
+    rows.record("w_max at k x1, Gershgorin bound [rad/s]", w_g);
+    // The power iteration against a closed form: a straight chain of 20 free particles
+    // (m = 1) between two pins, springs k = 1 at rest length, has axial eigenfrequencies
+    // w_j = 2 sqrt(k/m) sin(j pi / (2 (n + 1))), the largest at j = n.
+    let n = 20usize;
+    let chain: Vec<Particle> = (0..n + 2)
+        .map(|i| {
+            let x = Vec3::new(i as f64, 0.0, 0.0);
+            if i == 0 || i == n + 1 {
+                Particle::pinned(x, 1.0)
+            } else {
+                Particle::new(x, 1.0)
+            }
+        })
+        .collect();
+    let links: Vec<Spring> = (1..=(n + 1) as u32)
+        .map(|i| Spring {
+            a: i - 1,
+            b: i,
+            rest_length: 1.0,
+            stiffness: 1.0,
+            damping: 0.0,
+        })
+        .collect();
+    let chain = SpringSystem::new(&chain, &links, SystemConfig::default()).expect("valid chain");
+    let exact = 2.0 * (n as f64 * std::f64::consts::PI / (2.0 * (n as f64 + 1.0))).sin();
     rows.check(
-        "w_max^2 at k x1, power iteration",
-        w_p * w_p,
-        w_g * w_g,
-        Check::AtMost,
+        "chain of 20: w_max by power iteration (3000 it) [rad/s]",
+        power_iteration_omega_max(&chain, 3000, 1),
+        exact,
+        Check::Rel(1e-9),
     )
     .closed_form();
     let symp_p = stiffness_factor_limit(w_p, symplectic_euler_max_omega(h, DAMPING_RATE));

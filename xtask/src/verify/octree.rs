@@ -125,14 +125,10 @@ fn report_300(_out: &Path) -> Rows {
     .oracle();
     rows.check("overlapping pairs", got as f64, want as f64, Check::Exact)
         .oracle();
-    let all = 300 * 299 / 2;
-    rows.check(
-        "narrow tests (of 44850 pairs)",
-        tree.stats().narrow_tests as f64,
-        all as f64,
-        Check::AtMost,
-    )
-    .closed_form();
+    rows.record(
+        "narrow tests per sphere",
+        tree.stats().narrow_tests as f64 / 300.0,
+    );
     // A tree with small leaves, so the ownership rule across many cells is exercised too.
     let mut fine = Octree::new(OctreeConfig {
         split_threshold: 4,
@@ -146,11 +142,32 @@ fn report_300(_out: &Path) -> Rows {
         Check::Exact,
     )
     .oracle();
+    rows.record(
+        "narrow tests per sphere, split_threshold 4",
+        fine.stats().narrow_tests as f64 / 300.0,
+    );
+    // A broad phase is only one if its candidate tests grow like n at fixed density: 8x the
+    // spheres in 8x the volume must cost about the same tests per sphere (an all-pairs "broad
+    // phase" costs 8x more per sphere and fails).
+    let per_sphere = |n: usize, half: Real| {
+        let set = random_set(301, n, half, (0.1, 0.3), false);
+        let mut t = Octree::new(OctreeConfig::default());
+        let mut out = Vec::new();
+        t.build(&set);
+        t.pairs(&mut out);
+        t.stats().narrow_tests as f64 / n as f64
+    };
+    let (small, large) = (per_sphere(2000, 4.0), per_sphere(16_000, 8.0));
+    rows.record("narrow tests per sphere, 2000 spheres", small);
+    rows.record(
+        "narrow tests per sphere, 16000 spheres in 8x the volume",
+        large,
+    );
     rows.check(
-        "narrow tests, split_threshold 4",
-        fine.stats().narrow_tests as f64,
-        all as f64,
-        Check::AtMost,
+        "narrow tests per sphere: 16000 / 2000 spheres at equal density",
+        large / small,
+        1.0,
+        Check::Abs(0.25),
     )
     .closed_form();
     let q = query_mismatches(&tree, &spheres, 300, 2.0);

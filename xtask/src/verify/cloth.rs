@@ -605,13 +605,18 @@ fn strain(dir: &Path) -> Rows {
                 )
                 .closed_form();
             } else {
-                rows.check(
-                    format!("{name} x{f}: largest strain in 60 s (limit 100)"),
-                    clip.max_strain,
-                    100.0,
-                    Check::AtMost,
+                // Below the power-iteration limit (x1408 for symplectic Euler; implicit Euler
+                // has none) the run must not diverge; the largest strain is a figure (the
+                // divergence threshold is 100, so "strain <= 100" would only restate it).
+                rows.check_true(
+                    format!("{name} x{f}: no divergence in 600 s (below the stability limit)"),
+                    diverged.is_none(),
                 )
-                .regression();
+                .closed_form();
+                rows.record(
+                    format!("{name} x{f}: largest strain in 60 s"),
+                    clip.max_strain,
+                );
                 rows.check_true(
                     format!("{name} x{f}: most strained spring ends at a pinned corner"),
                     diverged.is_none() && worst_spring_at_pin(&sys),

@@ -612,20 +612,6 @@ fn catenary_50(_dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let (links, l, span, m, g) = (50usize, 0.1, 4.0, 0.5, 9.81);
     let reference = discrete_catenary(links, l, span, m, g);
-    rows.check(
-        "closed form: right end x",
-        reference[links].x,
-        span,
-        Check::Abs(1e-9),
-    )
-    .closed_form();
-    rows.check(
-        "closed form: right end y",
-        reference[links].y,
-        0.0,
-        Check::Abs(1e-9),
-    )
-    .closed_form();
     // Start: a V of the right link length; pin both ends; settle with drag.
     let ca = span / (links as Real * l);
     let sa = (1.0 - ca * ca).sqrt();
@@ -649,11 +635,34 @@ fn catenary_50(_dir: &Path) -> Rows {
         .zip(&reference)
         .map(|(a, b)| (*a - *b).length())
         .fold(0.0, Real::max);
+    // The link tensions against the statics of the catenary shape (not the shape itself):
+    // horizontal tension H = m g / (tan phi_{k+1} - tan phi_k), the same for every node, and
+    // T_k = H / cos phi_k; the rope's tension is -lambda_k / h.
+    let dirs: Vec<Vec3> = reference.windows(2).map(|w| (w[1] - w[0]) / l).collect();
+    let hz = dirs
+        .windows(2)
+        .map(|d| m * g / (d[1].y / d[1].x - d[0].y / d[0].x))
+        .sum::<Real>()
+        / (links - 1) as Real;
+    let tension_err = rope
+        .lambdas()
+        .zip(&dirs)
+        .map(|(lam, d)| ((-lam * 60.0) / (hz / d.x) - 1.0).abs())
+        .fold(0.0, Real::max);
+    rows.check(
+        "max |T_k / T_k statics - 1| after 30 s",
+        tension_err,
+        0.0,
+        Check::Abs(1e-10),
+    )
+    .oracle();
+    // Settled for 30 s with drag, the chain is at its static solution to rounding (both
+    // figures are ~1e-14); 1e-10 leaves room for rounding only.
     rows.check(
         "max |x - x_catenary| / span after 30 s",
         err / span,
-        1e-4,
-        Check::AtMost,
+        0.0,
+        Check::Abs(1e-10),
     )
     .oracle();
     rows.check(

@@ -189,40 +189,43 @@ fn stack_report(_: &Path) -> Rows {
         Check::AtMost,
     )
     .report();
-    let cap = Real::from(CAP) + 1.0;
-    for (m, name) in METHODS {
-        for (ratio, label) in [(1.0, "m=0.5"), (30.0, "top 30x")] {
-            let need =
-                needed(m, STACK_N, ratio, STACK_SECONDS).map_or(cap, |it| Real::from(m.sweeps(it)));
-            let (reference, how) = match (m, ratio == 1.0) {
-                (Method::Plain, true) => (100.0, Check::AtMost),
-                (Method::Plain, false) => (260.0, Check::AtMost),
-                (Method::Direct, _) => (1.0, Check::AtMost),
-                // Warm starting must need no more sweeps than the report's solver.
-                (Method::Warm, true) => (100.0, Check::AtMost),
-                (Method::Warm, false) => (260.0, Check::AtMost),
-                // Substepping: measured, checked only to hold within the cap.
-                (Method::Substep4, _) => (4.0 * Real::from(CAP), Check::AtMost),
-            };
-            let row = rows.check(
-                format!("{label}: sweeps needed, {name}"),
-                need,
-                reference,
-                how,
-            );
-            match m {
-                Method::Direct => row.closed_form(),
-                Method::Substep4 => row.regression(),
-                Method::Plain | Method::Warm => row.report(),
-            }
-            if matches!(m, Method::Plain) && ratio != 1.0 {
-                rows.check(
-                    format!("{label}: sweeps needed, {name} (> 100)"),
-                    need,
-                    101.0,
-                    Check::AtLeast,
+    for (ratio, label) in [(1.0, "m=0.5"), (30.0, "top 30x")] {
+        let mut plain_need = None;
+        for (m, name) in METHODS {
+            let need = needed(m, STACK_N, ratio, STACK_SECONDS).map(|it| Real::from(m.sweeps(it)));
+            let Some(need) = need else {
+                // A method that never holds within the cap is recorded as such, not as a number.
+                rows.check_true(
+                    format!("{label}: {name} holds within {} sweeps", m.sweeps(CAP)),
+                    false,
                 )
-                .report();
+                .regression();
+                continue;
+            };
+            let q = format!("{label}: sweeps needed, {name}");
+            match m {
+                Method::Plain => {
+                    plain_need = Some(need);
+                    let report = if ratio == 1.0 { 100.0 } else { 260.0 };
+                    rows.check(q, need, report, Check::AtMost).report();
+                    if ratio != 1.0 {
+                        rows.check(
+                            format!("{label}: sweeps needed, {name} (> 100)"),
+                            need,
+                            101.0,
+                            Check::AtLeast,
+                        )
+                        .report();
+                    }
+                }
+                // The exact chain solve needs no sweep for the normals.
+                Method::Direct => rows.check(q, need, 1.0, Check::AtMost).closed_form(),
+                // Warm starting against the plain PGS measured here, not the report's numbers.
+                Method::Warm => match plain_need {
+                    Some(p) => rows.check(q, need, p, Check::AtMost).oracle(),
+                    None => rows.record(q, need),
+                },
+                Method::Substep4 => rows.record(q, need),
             }
         }
     }
@@ -241,7 +244,7 @@ fn sweep_csv(out: &Path, file: &str, var: &str, points: &[(usize, Real)], xs: &[
                 "{x},{name},{}",
                 need.map_or_else(|| format!(">{}", m.sweeps(CAP)), |v| v.to_string())
             );
-            table[k].push(need.map_or(Real::from(4 * CAP + 1), Real::from));
+            table[k].push(need.map(Real::from));
         }
     }
     let path = out.join(file);
@@ -249,24 +252,38 @@ fn sweep_csv(out: &Path, file: &str, var: &str, points: &[(usize, Real)], xs: &[
         format!("wrote {file}"),
         super::write_atomic(&path, csv.as_bytes()).is_ok(),
     );
-    // Plain PGS needs more sweeps at the hardest point than at the easiest.
+    // Plain PGS needs more sweeps at the hardest point than at the easiest; a point where it
+    // never held is recorded as that, not as a number of sweeps.
     let plain = &table[0];
-    rows.check(
-        format!(
-            "plain PGS: sweeps at {var}={} / at {var}={}",
-            xs[xs.len() - 1],
-            xs[0]
-        ),
-        plain[plain.len() - 1] / plain[0].max(1.0),
-        1.0,
-        Check::AtLeast,
-    )
-    .regression();
+    let (first, last) = (xs[0], xs[xs.len() - 1]);
+    match (plain[0], plain[plain.len() - 1]) {
+        (Some(easy), Some(hard)) => rows
+            .check(
+                format!("plain PGS: sweeps at {var}={last} / at {var}={first}"),
+                hard / easy.max(1.0),
+                1.0,
+                Check::AtLeast,
+            )
+            .regression(),
+        (easy, hard) => rows
+            .check_true(
+                format!(
+                    "plain PGS: holds at {var}={first}, did not hold within {} sweeps at \
+                     {var}={last}",
+                    CAP
+                ),
+                easy.is_some() && hard.is_none(),
+            )
+            .regression(),
+    }
     // The chain solver needs at most one sweep everywhere.
     let direct = &table[3];
     rows.check(
         "direct chain: most sweeps needed over the sweep",
-        direct.iter().copied().fold(0.0, Real::max),
+        direct
+            .iter()
+            .map(|d| d.unwrap_or(Real::INFINITY))
+            .fold(0.0, Real::max),
         1.0,
         Check::AtMost,
     )

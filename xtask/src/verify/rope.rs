@@ -18,6 +18,8 @@ use super::{Check, Rows, Scenario};
 
 /// The relaxation (in steps) that reproduces the report's claims (see `report_d_sweep`).
 const D_REPORT: Real = 0.75;
+/// How the report's rope claims are reproduced: with a relaxation chosen for them.
+const FIT_D: &str = "d = 0.75, tuned to reproduce the report's claims";
 /// The report's step.
 const H_REPORT: Real = 0.02;
 /// 20 s at the report's step.
@@ -87,14 +89,14 @@ fn record_hold(rows: &mut Rows, label: &str, s: &HoldStats, expect: bool) {
             0.01,
             Check::AtMost,
         )
-        .report();
+        .fitted(FIT_D);
         rows.check(
             format!("{label} energy growth / KE0"),
             s.energy_growth,
             0.1,
             Check::AtMost,
         )
-        .report();
+        .fitted(FIT_D);
     } else {
         rows.check(
             format!("{label} max rel violation"),
@@ -102,10 +104,10 @@ fn record_hold(rows: &mut Rows, label: &str, s: &HoldStats, expect: bool) {
             0.01,
             Check::AtLeast,
         )
-        .report();
+        .fitted(FIT_D);
     }
     rows.check_true(format!("{label} holds == {expect}"), s.holds() == expect)
-        .report();
+        .fitted(FIT_D);
 }
 
 fn report_4_equal(dir: &Path) -> Rows {
@@ -122,7 +124,7 @@ fn report_4_equal(dir: &Path) -> Rows {
         10.0,
         Check::AtMost,
     )
-    .report();
+    .fitted(FIT_D);
     // The d sweep: minimal iterations for equal masses and for the 30x bottom, every order.
     let mut csv = String::from(
         "d,gamma,order,min_iters_equal,min_iters_heavy30,heavy30_10it_violation,heavy30_65it_violation\n",
@@ -133,6 +135,26 @@ fn report_4_equal(dir: &Path) -> Rows {
             let mh = min_hold_iterations(30.0, d, order, 150).map_or(-1, i64::from);
             let v10 = hold(30.0, 10, d, order).max_violation;
             let v65 = hold(30.0, 65, d, order).max_violation;
+            if d == 1.0 / 16.0 && order == SweepOrder::Forward {
+                // The report's own gamma = 0.8 (d = 1/16): its claims do not hold there.
+                rows.record(
+                    "gamma = 0.8 (d = 1/16), forward: min iterations to hold, equal masses \
+                     (report: 10)",
+                    me as f64,
+                );
+                match mh {
+                    -1 => rows.record(
+                        "gamma = 0.8 (d = 1/16), forward: 30x bottom holds within 150 \
+                         iterations (0 = did not; report: 65)",
+                        0.0,
+                    ),
+                    _ => rows.record(
+                        "gamma = 0.8 (d = 1/16), forward: min iterations to hold, 30x bottom \
+                         (report: 65)",
+                        mh as f64,
+                    ),
+                }
+            }
             let _ = writeln!(
                 csv,
                 "{d},{},{name},{me},{mh},{v10:.4e},{v65:.4e}",
@@ -161,7 +183,7 @@ fn report_4_heavy30(_dir: &Path) -> Rows {
             65.0,
             Check::Rel(0.15),
         )
-        .report();
+        .fitted(FIT_D);
     }
     rows.check(
         "min iterations: |forward - backward| / forward",
@@ -169,7 +191,7 @@ fn report_4_heavy30(_dir: &Path) -> Rows {
         0.1,
         Check::AtMost,
     )
-    .report();
+    .fitted(FIT_D);
     // Symmetric (alternating) sweeps are a different iteration, recorded beside.
     let s10 = hold(30.0, 10, D_REPORT, SweepOrder::Symmetric);
     record_hold(&mut rows, "30x, 10 it, symmetric:", &s10, false);
@@ -305,21 +327,22 @@ fn study_csv(s: &Study) -> String {
 /// The physics notes' estimate of the fastest transverse mode a linearised step misses: a light
 /// particle of mass `m` between links of length `l` under the top tension `T` has
 /// `omega = sqrt(2 T / (m l))`. Plain SPOOK held in every run here with `h omega <= 1.23` and
-/// failed in every run with `h omega >= 1.65`; 1.4 is the split the checks use.
+/// failed in every run with `h omega >= 1.65` (a split read off these runs: recorded, not checked).
 fn h_omega(n: usize, ratio: Real) -> Real {
     let (m, l, g) = (0.5, 0.1, 9.81);
     let tension = ((n - 2) as Real * m + m * ratio) * g;
     H_STUDY * (2.0 * tension / (m * l)).sqrt()
 }
 
+/// Whether plain SPOOK (exact solve) held, recorded beside `h omega`. The split at
+/// `h omega ~ 1.4` between the runs that hold and those that fail was read off these same runs
+/// (a fit, not a prediction), so it is not a check.
 fn check_plain(rows: &mut Rows, what: &str, n: usize, ratio: Real, s: &HoldStats) {
     let ho = h_omega(n, ratio);
-    let expect = ho < 1.4;
-    rows.check_true(
-        format!("direct plain SPOOK holds == (h omega = {ho:.2} < 1.4), {what}"),
-        s.holds() == expect,
-    )
-    .fitted("the 1.4 split placed in the gap of the observed h omega");
+    rows.record(
+        format!("direct plain SPOOK holds (1) or not (0) at h omega = {ho:.2}, {what}"),
+        if s.holds() { 1.0 } else { 0.0 },
+    );
 }
 
 fn iterations_vs_mass_ratio(dir: &Path) -> Rows {
@@ -764,8 +787,9 @@ enum Expect {
     Stretches,
     /// Holds 1 % during the swing and 1e-6 at rest, but at more than 10 linear solves a step.
     TooCostly,
-    /// Meets all three targets.
-    Meets,
+    /// Meets the stretch and cost targets (1 % swing, 1e-6 at rest, <= 10 linear solves a
+    /// step); not an energy target: geometric stiffness damps the swing (recorded per method).
+    MeetsStretchAndCost,
     /// Holds 1 % during the swing and 1e-6 at rest; its linear solves are banded KKT solves,
     /// dearer than a chain Schur solve, so its cost is judged by the benchmark, not here.
     Accurate,
@@ -816,7 +840,7 @@ fn heavy_end_1000(dir: &Path) -> Rows {
                 projection_iterations: 1,
                 ..gs
             },
-            Expect::Meets,
+            Expect::MeetsStretchAndCost,
         ),
         (
             "geometric stiffness + projection x3",
@@ -824,7 +848,7 @@ fn heavy_end_1000(dir: &Path) -> Rows {
                 projection_iterations: 3,
                 ..gs
             },
-            Expect::Meets,
+            Expect::MeetsStretchAndCost,
         ),
         (
             "implicit Gauss-Newton <=10",
@@ -860,7 +884,7 @@ fn heavy_end_1000(dir: &Path) -> Rows {
         ),
     ];
     let mut csv = String::from(
-        "method,swing_max_rel_stretch,rest_max_rel_stretch,linear_solves_per_step,solve_kind,swing_energy_change_rel,meets_accuracy,diverged\n",
+        "method,swing_max_rel_stretch,rest_max_rel_stretch,linear_solves_per_step,solve_kind,swing_energy_change_rel,meets_stretch_and_cost,diverged\n",
     );
     for (name, m, expect) in methods {
         let r = run_method(m);
@@ -881,10 +905,15 @@ fn heavy_end_1000(dir: &Path) -> Rows {
                 .map_or(String::new(), |s| format!("step {s}"))
         );
         if r.diverged_step.is_none() {
-            rows.record(
-                format!("{name}: swing energy change / swing energy"),
+            // The exact motion keeps its energy; every step method here may only lose it
+            // (numerical dissipation: the measured figure), never gain it.
+            rows.check(
+                format!("{name}: swing energy change over 10 s / swing energy (no gain)"),
                 r.swing_end_energy,
-            );
+                0.0,
+                Check::AtMost,
+            )
+            .conserved();
         }
         match expect {
             Expect::Diverges => {
@@ -924,7 +953,7 @@ fn heavy_end_1000(dir: &Path) -> Rows {
                 )
                 .report();
             }
-            Expect::TooCostly | Expect::Meets => {
+            Expect::TooCostly | Expect::MeetsStretchAndCost => {
                 rows.check(
                     format!("{name}: swing max rel stretch"),
                     r.swing_max,
@@ -939,7 +968,7 @@ fn heavy_end_1000(dir: &Path) -> Rows {
                     Check::AtMost,
                 )
                 .report();
-                let how = if expect == Expect::Meets {
+                let how = if expect == Expect::MeetsStretchAndCost {
                     Check::AtMost
                 } else {
                     Check::AtLeast

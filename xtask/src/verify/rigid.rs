@@ -420,15 +420,24 @@ fn gas_1000(_: &Path) -> Rows {
     let sc = gas(1000, 1.0, RigidConfig::default(), 3);
     let mut sys = sc.build().expect("gas builds");
     let ke0 = sys.kinetic_energy();
-    let mut worst: Real = 0.0;
-    for _ in 0..1000 {
+    let (mut worst, mut gain, mut at_1000): (Real, Real, Real) = (0.0, 0.0, 0.0);
+    for k in 0..10_000 {
         sys.step(sc.h).expect("gas steps");
-        worst = worst.max((sys.kinetic_energy() - ke0).abs() / ke0);
+        let rel = (sys.kinetic_energy() - ke0) / ke0;
+        worst = worst.max(rel.abs());
+        gain = gain.max(rel);
+        if k == 999 {
+            at_1000 = worst;
+        }
     }
+    // The true figure over 10 000 steps (the 1000-step one beside it): SPOOK's elastic
+    // contacts lose energy slowly; they must never add any.
+    rows.record("e=1, mu=0: max |KE - KE0| / KE0 over 1000 steps", at_1000);
+    rows.record("e=1, mu=0: max |KE - KE0| / KE0 over 10 000 steps", worst);
     rows.check(
-        "e=1, mu=0: max |KE - KE0| / KE0 over 1000 steps",
-        worst,
-        1e-3,
+        "e=1, mu=0: max (KE - KE0) / KE0 over 10 000 steps (no gain)",
+        gain,
+        0.0,
         Check::AtMost,
     )
     .conserved();

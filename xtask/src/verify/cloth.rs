@@ -53,6 +53,10 @@ pub fn scenarios() -> Vec<Scenario> {
             name: "cloth/spring_column",
             run: spring_column,
         },
+        Scenario {
+            name: "cloth/energy",
+            run: energy,
+        },
     ]
 }
 
@@ -82,10 +86,16 @@ fn report_scene(integrator: Integrator, factor: f64) -> SpringSystem {
 /// The report's cloth turned vertical (2 wide, 4 tall, in the x–y plane) and hung by its two
 /// top corners, with the default divergence limits (strain 100).
 fn hanging(integrator: Integrator, factor: f64) -> SpringSystem {
+    hanging_damped(integrator, factor, SystemConfig::report().damping)
+}
+
+/// [`hanging`] with per-particle damping `c`.
+fn hanging_damped(integrator: Integrator, factor: f64, c: f64) -> SpringSystem {
     let mut b = ClothBuilder::report()
         .integrator(integrator)
         .stiffness_factor(factor)
         .pins(PinSet::TwoCorners);
+    b.config.damping = c;
     b.v_extent = Vec3::new(0.0, -4.0, 0.0);
     b.build().expect("the hanging cloth is valid")
 }
@@ -799,6 +809,76 @@ fn spring_column(_: &Path) -> Rows {
             Check::Abs(1e-9),
         )
         .closed_form();
+    }
+    rows
+}
+
+/// Energy of the undamped hanging cloth (the report's cloth hung by two corners, k x1, c = 0)
+/// over the 60 s clip at h = 0.0166, per integrator, against the integrators' closed-form
+/// energy behaviour on a linear(ised) spring system: explicit Euler multiplies every mode's
+/// energy by `1 + h^2 w^2` per step (the energy never falls), symplectic Euler conserves a
+/// modified energy (its error stays bounded: no growth between the two halves of the run),
+/// implicit Euler divides it by `1 + h^2 w^2` (the energy never rises).
+fn energy(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let h = REPORT_H;
+    for integrator in Integrator::ALL {
+        let mut sys = hanging_damped(integrator, 1.0, 0.0);
+        let e0 = sys.total_energy();
+        let (mut rises, mut falls, mut prev) = (0u32, 0u32, e0);
+        let (mut dev1, mut dev2): (f64, f64) = (0.0, 0.0);
+        let steps = (CLIP / h).round() as usize;
+        let mut ok = true;
+        for k in 0..steps {
+            if sys.step(h).is_err() {
+                ok = false;
+                break;
+            }
+            let e = sys.total_energy();
+            // Changes below rounding of the total are neither.
+            if e > prev + 1e-12 * prev.abs() {
+                rises += 1;
+            }
+            if e < prev - 1e-12 * prev.abs() {
+                falls += 1;
+            }
+            prev = e;
+            if k < steps / 2 {
+                dev1 = dev1.max((e - e0).abs());
+            } else {
+                dev2 = dev2.max((e - e0).abs());
+            }
+        }
+        let name = integrator.name();
+        rows.check_true(format!("{name}: no divergence in 60 s"), ok)
+            .closed_form();
+        rows.record(format!("{name}: (E(60 s) - E0) / E0"), (prev - e0) / e0);
+        match integrator {
+            Integrator::ExplicitEuler => rows
+                .check(
+                    format!("{name}: steps in which the energy fell"),
+                    f64::from(falls),
+                    0.0,
+                    Check::Exact,
+                )
+                .closed_form(),
+            Integrator::SymplecticEuler => rows
+                .check(
+                    format!("{name}: max |E - E0|, second half / first half"),
+                    dev2 / dev1,
+                    1.0,
+                    Check::Abs(0.25),
+                )
+                .closed_form(),
+            Integrator::ImplicitEuler => rows
+                .check(
+                    format!("{name}: steps in which the energy rose"),
+                    f64::from(rises),
+                    0.0,
+                    Check::Exact,
+                )
+                .closed_form(),
+        }
     }
     rows
 }

@@ -7,6 +7,7 @@
 //! another's file.
 
 mod cloth;
+mod contact;
 mod friction;
 #[cfg(all(test, feature = "mutation"))]
 mod mutation;
@@ -316,6 +317,7 @@ fn all_scenarios() -> Vec<Scenario> {
     v.extend(rigid::scenarios());
     v.extend(friction::scenarios());
     v.extend(spook::scenarios());
+    v.extend(contact::scenarios());
     v
 }
 

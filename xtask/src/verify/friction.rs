@@ -89,12 +89,15 @@ impl Body {
         }
     }
     fn step(&mut self) {
+        self.step_h(H);
+    }
+    fn step_h(&mut self, h: Real) {
         match self {
             Self::P(p) => {
-                p.step(H).expect("no divergence");
+                p.step(h).expect("no divergence");
             }
             Self::R(r) => {
-                r.step(H).expect("no divergence");
+                r.step(h).expect("no divergence");
             }
         }
     }
@@ -175,6 +178,27 @@ fn incline(sys: System) -> Rows {
             )
             .closed_form();
             if sys == System::Rigid {
+                // Convergence order of the contact step on this closed-form case: the distance
+                // error against a t^2 / 2 at t = 2 s, at h and h/2 (symplectic Euler: a h t / 2,
+                // first order).
+                let err = |h: Real| {
+                    let mut b = Body::new(sys, false, sphere(n * r, Vec3::ZERO, r, mu), &[plane]);
+                    let x0 = b.x();
+                    let k = (2.0 / h).round() as usize;
+                    for _ in 0..k {
+                        b.step_h(h);
+                    }
+                    ((b.x() - x0).dot(down) - 0.5 * a * 4.0).abs()
+                };
+                rows.check(
+                    format!(
+                        "tan {deg}° > mu: observed order of the distance error (h = 1/60, 1/120)"
+                    ),
+                    (err(H) / err(H / 2.0)).log2(),
+                    1.0,
+                    Check::Abs(0.05),
+                )
+                .closed_form();
                 // Symplectic Euler: x_n = a h^2 n (n + 1) / 2.
                 let n = steps as Real;
                 rows.check(

@@ -17,6 +17,14 @@ pub(crate) fn step(sys: &mut SpringSystem, h: Real) {
     for i in 0..sys.pos.len() {
         let w = sys.inv_mass[i];
         if w > 0.0 {
+            // Mutant `symplectic_position_first`: the position moved with the old velocity
+            // (explicit Euler under symplectic Euler's name).
+            #[cfg(feature = "mutation")]
+            if vsim_math::mutation::is("symplectic_position_first") {
+                sys.pos[i] += h * sys.vel[i];
+                sys.vel[i] += h * (sys.force[i] * w);
+                continue;
+            }
             sys.vel[i] += h * (sys.force[i] * w);
             sys.pos[i] += h * sys.vel[i];
         }

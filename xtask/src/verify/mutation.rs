@@ -28,6 +28,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["cloth/spring_column"],
     ),
     (
+        "symplectic_position_first",
+        "symplectic Euler moving positions with the old velocity (explicit Euler)",
+        &["cloth/energy"],
+    ),
+    (
         "octree_no_ownership",
         "pairs reported by every leaf two spheres share",
         &["octree/report_300"],
@@ -37,6 +42,12 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         "SPOOK's old-velocity term with the wrong sign",
         &["spook/relaxation"],
     ),
+];
+
+/// Mutants hooked into several systems, and a row name part per system that must fail.
+const MUST_CATCH: &[(&str, &str)] = &[
+    ("friction_box", "particles: slip direction"),
+    ("friction_box", "cloth particle: slip direction"),
 ];
 
 fn run(names: &[&str]) -> Vec<Measurement> {
@@ -80,7 +91,13 @@ fn every_mutant_fails_a_verify_check_its_scenarios_pass_unbroken() {
             caught.first()
         );
         if caught.is_empty() {
-            escaped.push(mutant);
+            escaped.push(mutant.to_string());
+        }
+        // Where one mutant breaks several systems, each system must catch it.
+        for &(m, part) in MUST_CATCH {
+            if m == mutant && !caught.iter().any(|c| c.contains(part)) {
+                escaped.push(format!("{mutant} in `{part}`"));
+            }
         }
     }
     assert!(

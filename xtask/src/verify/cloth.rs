@@ -456,7 +456,7 @@ fn accuracy(dir: &Path) -> Rows {
             format!("{}: observed order", integrator.name()),
             num / den,
             1.0,
-            Check::Abs(0.3),
+            Check::Abs(0.1),
         )
         .closed_form();
     }

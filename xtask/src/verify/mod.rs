@@ -1,6 +1,11 @@
 //! Verification scenarios: each builds a scene, runs it and compares what it measured with a
 //! closed form, a conserved quantity, a brute-force oracle or a converged reference run.
 //!
+//! Every row states how it is compared ([`Comparison`]) and where its reference comes from
+//! ([`ReferenceKind`]): [`Rows::check`] returns a [`Label`] to name it, and a row left
+//! unlabelled fails. Figures kept without a check go through [`Rows::record`] and are not
+//! counted as checks.
+//!
 //! A scenario module exposes `scenarios() -> Vec<Scenario>`; this file only collects them, runs
 //! them, prints the table and writes `target/verify/results.json` (and any CSV a scenario
 //! produces, under `target/verify/`). One module per system, so work on one system never touches

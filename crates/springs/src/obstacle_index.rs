@@ -5,7 +5,7 @@
 //!
 //! The plain loop resolves a particle against every obstacle `0, 1, …, N-1` in order, and an
 //! obstacle can move the particle (and change its velocity) before the next one is tested.
-//! [`Obstacle::resolve`] changes nothing and returns `false` unless the particle's current
+//! [`Obstacle::resolve`] changes nothing and returns `None` unless the particle's current
 //! position `p` lies in the obstacle's bounding sphere `S` (closed: a cuboid first tests
 //! `|p - c|^2 > r^2` on its [`Cuboid::bounding_sphere`](crate::Cuboid::bounding_sphere), a
 //! sphere needs `|p - c|^2 < r^2`). The octree query `query_sphere(Sphere::new(p, 0), …)` reports

@@ -10,7 +10,7 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
     (
         "friction_box",
         "friction clamped per tangent axis (a box) instead of to the disc",
-        &["friction/diagonal_slip"],
+        &["friction/diagonal_slip", "particles/box_300"],
     ),
     (
         "restitution_squared",
@@ -48,6 +48,7 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
 const MUST_CATCH: &[(&str, &str)] = &[
     ("friction_box", "particles: slip direction"),
     ("friction_box", "cloth particle: slip direction"),
+    ("friction_box", "mu J_n"),
 ];
 
 fn run(names: &[&str]) -> Vec<Measurement> {

@@ -308,6 +308,20 @@ fn box_300(dir: &Path) -> Rows {
         }
     }
     let mean_v = sys.velocities().iter().map(|v| v.length()).sum::<Real>() / x.len() as Real;
+    // Coulomb's cone on every resting contact of the settled pit: |J_t| <= mu J_n.
+    let (mut cone, mut resting) = (0.0f64, 0usize);
+    for (jn, jt, mu) in sys.resting_impulses() {
+        resting += 1;
+        cone = cone.max(jt.length() / (mu * jn));
+    }
+    rows.record("resting contacts at 10 s", resting as f64);
+    rows.check(
+        "max |J_t| / (mu J_n) over the resting contacts at 10 s",
+        cone,
+        1.0 + 1e-12,
+        Check::AtMost,
+    )
+    .closed_form();
     rows.check("spheres outside the box", outside as f64, 0.0, Check::Exact)
         .closed_form();
     rows.check("max penetration [m]", depth, 0.015, Check::AtMost)

@@ -287,4 +287,19 @@ impl ParticleSystem {
         self.x[i] = x;
         Ok(())
     }
+
+    /// The resting pass's accumulated contact impulses of the last step, per unit time: for
+    /// every active contact with `J_n > 0`, `(J_n / h, J_t / h, mu)` with the contact's friction
+    /// coefficient (`sqrt(mu_a mu_b)` for a pair, the sphere's own for a wall). Coulomb's law
+    /// requires `|J_t| <= mu J_n` on each.
+    pub fn resting_impulses(&self) -> impl Iterator<Item = (Real, Vec3, Real)> + '_ {
+        self.s.warm.iter().map(|&([a, b, wall], jn, jt)| {
+            let mu = if wall == u32::MAX {
+                super::impulse::pair_friction(self.mu[a as usize], self.mu[b as usize])
+            } else {
+                self.mu[a as usize]
+            };
+            (jn, jt, mu)
+        })
+    }
 }

@@ -12,6 +12,11 @@
 //!   CSV `cloth_cuboid.csv`.
 //! - `cloth/strain`: largest spring strain of the cloth hung by two corners, per integrator
 //!   (Provot's super-elastic effect), and the static drape after 600 s. CSV `cloth_strain.csv`.
+//! - `cloth/cuboid_contact`: a small cloth dropped on a cube: depth before projection within
+//!   one step's travel, none inside after the collision pass.
+//! - `cloth/spring_column`: a hanging spring column against its static solution.
+//! - `cloth/energy`: the undamped hanging cloth's energy per integrator over the 60 s clip.
+//! - `cloth/sphere_drape`: a cloth at rest on a sphere against static equilibrium and symmetry.
 
 use super::{Check, Rows, Scenario};
 use std::fmt::Write as _;
@@ -56,6 +61,10 @@ pub fn scenarios() -> Vec<Scenario> {
         Scenario {
             name: "cloth/energy",
             run: energy,
+        },
+        Scenario {
+            name: "cloth/sphere_drape",
+            run: sphere_drape,
         },
     ]
 }
@@ -880,5 +889,113 @@ fn energy(_: &Path) -> Rows {
                 .closed_form(),
         }
     }
+    rows
+}
+
+/// A cloth draped on a sphere against its static equilibrium, not another integrator: an
+/// 11×11 cloth (1 m square, 10 g particles, k = 20 N/m, damping 0.05 N s/m) dropped centred
+/// onto a sphere of radius 0.3 (friction 0.5) under full gravity, symplectic Euler at
+/// h = 1/600 for 10 s. At rest the net static force (gravity + springs, from the positions
+/// alone) vanishes on every free particle, presses every particle on the sphere into it
+/// (`F·n <= 0`) within Coulomb's cone (`|F_t| <= mu |F·n|`), and the drape keeps the problem's
+/// mirror symmetry `x -> -x`.
+fn sphere_drape(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let (h, g, radius) = (1.0 / 600.0, 9.81, 0.3);
+    let ball = vsim_math::Sphere::new(Vec3::ZERO, radius);
+    let mut b = ClothBuilder::grid(
+        11,
+        11,
+        Vec3::new(-0.5, 0.35, -0.5),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 1.0),
+    )
+    .obstacle(Obstacle::Sphere {
+        sphere: ball,
+        friction: 0.5,
+    });
+    b.particle_mass = 0.01;
+    b.structural_stiffness = 20.0;
+    b.shear_stiffness = Some(20.0);
+    b.config = SystemConfig {
+        gravity: Vec3::new(0.0, -g, 0.0),
+        damping: 0.05,
+        ..SystemConfig::default()
+    };
+    let mut sys = b.build().expect("valid cloth");
+    let ok = (0..6000).all(|_| sys.step(h).is_ok());
+    rows.check_true("no divergence in 10 s", ok).closed_form();
+    if !ok {
+        return rows;
+    }
+    let p = sys.positions();
+    // Mirror symmetry x -> -x: particle (i, j) against (10 - i, j).
+    let mut asym: f64 = 0.0;
+    for j in 0..11 {
+        for i in 0..11 {
+            let (a, c) = (p[j * 11 + i], p[j * 11 + 10 - i]);
+            asym = asym.max((a.x + c.x).abs() + (a.y - c.y).abs() + (a.z - c.z).abs());
+        }
+    }
+    let on = p
+        .iter()
+        .filter(|x| (x.length() - radius).abs() < 1e-9)
+        .count();
+    // Net static force per particle: gravity + springs.
+    let mut f: Vec<Vec3> = sys
+        .masses()
+        .iter()
+        .map(|m| Vec3::new(0.0, -g, 0.0) * *m)
+        .collect();
+    for (s, &[a, c]) in sys.springs().iter().enumerate() {
+        let (a, c) = (a as usize, c as usize);
+        let d = p[a] - p[c];
+        let l = d.length();
+        let fs = sys.stiffnesses()[s] * (sys.rest_lengths()[s] - l) * d / l;
+        f[a] += fs;
+        f[c] -= fs;
+    }
+    let mg = 0.01 * g;
+    let (mut free_res, mut cone, mut pull): (f64, f64, f64) = (0.0, 0.0, f64::NEG_INFINITY);
+    for (x, fi) in p.iter().zip(&f) {
+        if (x.length() - radius).abs() < 1e-9 {
+            let n = *x / x.length();
+            let fnn = fi.dot(n);
+            pull = pull.max(fnn / mg);
+            cone = cone.max((*fi - fnn * n).length() / (0.5 * (-fnn)).max(1e-300));
+        } else {
+            free_res = free_res.max(fi.length() / mg);
+        }
+    }
+    rows.record("particles on the sphere at 10 s", on as f64);
+    rows.record("kinetic energy at 10 s [J]", sys.kinetic_energy());
+    rows.check(
+        "mirror asymmetry x -> -x at 10 s [m]",
+        asym,
+        0.0,
+        Check::Abs(1e-10),
+    )
+    .closed_form();
+    rows.check(
+        "free particles: max |net static force| / m g at 10 s",
+        free_res,
+        0.0,
+        Check::Abs(1e-5),
+    )
+    .closed_form();
+    rows.check(
+        "particles on the sphere: max F·n / m g (pressed, not pulled)",
+        pull,
+        0.0,
+        Check::AtMost,
+    )
+    .closed_form();
+    rows.check(
+        "particles on the sphere: max |F_t| / (mu |F·n|)",
+        cone,
+        1.0,
+        Check::AtMost,
+    )
+    .closed_form();
     rows
 }

@@ -172,6 +172,26 @@ impl Solver {
         self.tree.as_ref().map_or(0, |t| t.fill_in)
     }
 
+    /// Rows the last direct factorisation found dependent on others (zero pivots: a singular
+    /// `D`, e.g. a chain laid straight between two pins); 0 for Gauss–Seidel.
+    #[must_use]
+    pub fn dependent_rows(&self) -> usize {
+        self.tree.as_ref().map_or(0, TreeLdl::null_count)
+    }
+
+    /// Solves `D x = rhs` (row numbering) with the factor of the last direct [`Solver::solve`],
+    /// in place; `false` (and `rhs` untouched) when the solver is Gauss–Seidel. For a second
+    /// right-hand side at the cost of one back-substitution (the rope's stabilisation limiter).
+    pub fn resolve(&mut self, rhs: &mut [Real]) -> bool {
+        match (&mut self.tree, self.kind) {
+            (Some(tree), SolverKind::Direct) if rhs.len() == self.n_rows => {
+                tree.solve(rhs);
+                true
+            }
+            _ => false,
+        }
+    }
+
     /// The Gauss–Seidel settings.
     #[must_use]
     pub fn gs_settings(&self) -> GsSettings {
@@ -192,7 +212,9 @@ impl Solver {
     /// # Errors
     /// [`SpookError::StructureMismatch`] if the row count differs from build time;
     /// [`SpookError::Invalid`] for inconsistent body slices;
-    /// [`SpookError::NotPositiveDefinite`] if the direct factorisation meets a singular `D`.
+    /// [`SpookError::NotPositiveDefinite`] if the direct factorisation meets a negative or
+    /// non-finite pivot (a singular `D` is not an error: dependent rows get the minimum-norm
+    /// least-squares multipliers, see [`Solver::dependent_rows`]).
     pub fn solve(
         &mut self,
         rows: &mut [Row],

@@ -43,8 +43,27 @@ pub(crate) struct TreeLdl {
     upd_start: Vec<u32>,
     updates: Vec<[u32; 3]>,
     work: Vec<Real>,
+    /// `D_jj` as assembled (before elimination), per position: the scale of the pivot floor.
+    diag0: Vec<Real>,
     pub fill_in: usize,
+    /// Zero pivots of the last factorisation (elimination positions; capacity `n`, so
+    /// recording them never allocates).
+    null_pivots: Vec<u32>,
+    /// Scratch for a null vector.
+    zbuf: Vec<Real>,
 }
+
+/// Relative pivot below which a row counts as dependent: `d_j <= PIVOT_TOL D_jj`, `D_jj` the
+/// row's own diagonal before elimination.
+///
+/// `d_j / D_jj` is the squared sine of the angle between row `j` and the span of the rows
+/// eliminated before it (in the `M^-1` metric). Rounding leaves it near `1e-16` on a truly
+/// dependent row (a chain laid straight between two pins); a stiff but regular island, a chain
+/// ending on a mass `R` times its links', has `d_j / D_jj ~ 1/(2R)`, above the threshold for
+/// every `R < 5e11`. A floor (raising the pivot to a small compliance instead) does not work
+/// here: the regularised solve's multiplier grows as `1/floor` along the null vector and its
+/// rounding error as `eps_mach / floor^2`, which moves bodies for any floor below ~1e-6.
+pub(crate) const PIVOT_TOL: Real = 1e-12;
 
 #[inline]
 fn slot(row: &Row, s: u8) -> &Block {
@@ -149,11 +168,18 @@ impl TreeLdl {
             upd_start,
             updates,
             work: vec![0.0; n],
+            diag0: vec![0.0; n],
             fill_in,
+            null_pivots: Vec::with_capacity(n),
+            zbuf: vec![0.0; n],
         }
     }
 
     /// Assembles `D` from the rows and factors it.
+    ///
+    /// A pivot `d_j <= PIVOT_TOL D_jj` (rounding level: row `j` depends on the rows eliminated
+    /// before it) is taken as exactly zero: its column of `L` is dropped and its position is
+    /// recorded, so that [`TreeLdl::solve`] returns the minimum-norm least-squares solution.
     pub(crate) fn factor(
         &mut self,
         rows: &[Row],
@@ -162,7 +188,9 @@ impl TreeLdl {
     ) -> Result<(), SpookError> {
         for (p, &k) in self.order.iter().enumerate() {
             self.dval[p] = row_diag(&rows[k as usize], inv_mass, inv_inertia);
+            self.diag0[p] = self.dval[p];
         }
+        self.null_pivots.clear();
         self.lval.fill(0.0);
         for c in &self.couplings {
             let x = slot(&rows[c.ra as usize], c.sa);
@@ -172,13 +200,20 @@ impl TreeLdl {
         let n = self.dval.len();
         for j in 0..n {
             let dj = self.dval[j];
+            let (s, e) = (self.col_start[j] as usize, self.col_start[j + 1] as usize);
+            if dj.is_finite() && self.diag0[j] > 0.0 && dj <= PIVOT_TOL * self.diag0[j] {
+                // Dependent row: PSD means its whole remaining column is rounding too.
+                self.dval[j] = 0.0;
+                self.lval[s..e].fill(0.0);
+                self.null_pivots.push(j as u32);
+                continue;
+            }
             if !(dj.is_finite() && dj > 0.0) {
                 return Err(SpookError::NotPositiveDefinite {
                     row: self.order[j] as usize,
                     pivot: dj,
                 });
             }
-            let (s, e) = (self.col_start[j] as usize, self.col_start[j + 1] as usize);
             for idx in s..e {
                 let a = self.lval[idx];
                 let l = a / dj;
@@ -194,11 +229,55 @@ impl TreeLdl {
         Ok(())
     }
 
+    /// Rows found dependent in the last factorisation (zero pivots; 0 when `D` is definite).
+    pub(crate) fn null_count(&self) -> usize {
+        self.null_pivots.len()
+    }
+
+    /// The null vector `z = L^-T e_j` of zero pivot `j` (elimination numbering) into `zbuf`:
+    /// `D z = L diag(d) L^T z = L d_j e_j = 0`. Returns `|z|^2`.
+    fn null_vector(&mut self, j: usize) -> Real {
+        let z = &mut self.zbuf;
+        z.fill(0.0);
+        z[j] = 1.0;
+        for i in (0..j).rev() {
+            let (s, e) = (self.col_start[i] as usize, self.col_start[i + 1] as usize);
+            let mut acc = 0.0;
+            for idx in s..e {
+                acc -= self.lval[idx] * z[self.col_rows[idx] as usize];
+            }
+            z[i] = acc;
+        }
+        z.iter().map(|x| x * x).sum()
+    }
+
+    /// Removes from `w` (elimination numbering) its component along each zero pivot's null
+    /// vector, one after the other (exact when the null vectors are orthogonal, as on a chain,
+    /// where each lies on its own segment between pins).
+    fn project_out_null(&mut self) {
+        for t in 0..self.null_pivots.len() {
+            let j = self.null_pivots[t] as usize;
+            let zz = self.null_vector(j);
+            let zw: Real = self.zbuf.iter().zip(&self.work).map(|(a, b)| a * b).sum();
+            let c = zw / zz;
+            for (w, z) in self.work.iter_mut().zip(&self.zbuf) {
+                *w -= c * z;
+            }
+        }
+    }
+
     /// Solves `D x = b` with the current factor; `b` and the result are in row numbering.
+    ///
+    /// When `D` is singular (zero pivots), `b` is first projected onto the range of `D` and the
+    /// result onto its complement: `x` is the minimum-norm least-squares solution (for
+    /// orthogonal null vectors), and `G^T x` is what a consistent `b` would give.
     pub(crate) fn solve(&mut self, b: &mut [Real]) {
         let n = self.dval.len();
         for (p, &k) in self.order.iter().enumerate() {
             self.work[p] = b[k as usize];
+        }
+        if !self.null_pivots.is_empty() {
+            self.project_out_null();
         }
         let w = &mut self.work;
         for j in 0..n {
@@ -209,7 +288,11 @@ impl TreeLdl {
             }
         }
         for j in 0..n {
-            w[j] /= self.dval[j];
+            w[j] = if self.dval[j] == 0.0 {
+                0.0
+            } else {
+                w[j] / self.dval[j]
+            };
         }
         for j in (0..n).rev() {
             let (s, e) = (self.col_start[j] as usize, self.col_start[j + 1] as usize);
@@ -219,8 +302,11 @@ impl TreeLdl {
             }
             w[j] = acc;
         }
+        if !self.null_pivots.is_empty() {
+            self.project_out_null();
+        }
         for (p, &k) in self.order.iter().enumerate() {
-            b[k as usize] = w[p];
+            b[k as usize] = self.work[p];
         }
     }
 }

@@ -325,3 +325,46 @@ fn implicit_newton_meets_the_heavy_end_accuracy_targets_in_few_iterations() {
     // Newton converges quadratically: a few iterations per step on average.
     assert!(iters < 4 * 600, "{iters}");
 }
+
+/// Issue 11: a chain laid straight between two pins with links 25 % longer than the spacing.
+/// Its `D` is singular at the start; the direct solve keeps the minimum-norm multipliers and
+/// the stabilisation limiter keeps the first steps from jumping, so it settles on the
+/// independent discrete catenary.
+#[test]
+fn slack_chain_between_pins_settles_on_the_discrete_catenary_with_the_direct_solve() {
+    use vsim_spook_solver::rope::scenes::slack_chain;
+    let (links, l, span, m, g) = (50usize, 0.1, 4.0, 0.1, 9.81);
+    let desc = slack_chain(links, l, span, m, 2.0);
+    let mut rope = desc.build().unwrap();
+    assert_eq!(rope.solver_kind(), SolverKind::Direct);
+    rope.step(1.0 / 60.0).unwrap();
+    assert_eq!(
+        rope.solver_mut().dependent_rows(),
+        1,
+        "straight: one dependent row"
+    );
+    for _ in 1..1800 {
+        rope.step(1.0 / 60.0).unwrap();
+    }
+    let reference = discrete_catenary(links, l, span, m, g);
+    let err = rope
+        .positions()
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0.0, Real::max);
+    assert!(err / span < 1e-4, "{:.3e}", err / span);
+    assert!(rope.kinetic_energy() < 1e-8);
+    // Without the limiter the second step jumps (the linearised solve asks for a correction
+    // ~ 1/theta along the nearly straight chain).
+    let mut off = desc.clone();
+    off.method.stabilisation_trust = Real::INFINITY;
+    let mut rope = off.build().unwrap();
+    let first = rope.step(1.0 / 60.0).unwrap();
+    assert!(first.max_rel_violation < 0.21, "{first:?}");
+    let second = rope.step(1.0 / 60.0);
+    assert!(
+        matches!(second, Err(SpookError::Diverged { step: 1, .. })),
+        "{second:?}"
+    );
+}

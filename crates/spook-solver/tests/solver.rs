@@ -535,3 +535,77 @@ fn projected_gauss_seidel_solves_bounded_problems_like_brute_force() {
         "the cases exercise active bounds ({active_seen})"
     );
 }
+
+/// A chain laid straight between two pins: every row along one line, so `D = G M^-1 G^T` is
+/// singular with the null vector `z = (1, ..., 1)` (equal tension everywhere: `G^T z = 0`).
+/// The direct solve must return the minimum-norm least-squares multipliers; the oracle is the
+/// dense SPD solve of `(D + z z^T) x = b - z (z.b)/(z.z)` (for `b` orthogonal to `z` its
+/// solution is orthogonal to `z` and solves `D x = b`), written without the tree solver.
+#[test]
+fn singular_straight_chain_gives_the_minimum_norm_least_squares_multipliers() {
+    let mut rng = SplitMix64::new(11);
+    for links in [2usize, 3, 10, 40] {
+        let mut inv_mass: Vec<Real> = (0..=links).map(|_| rng.uniform(0.1, 10.0)).collect();
+        inv_mass[0] = 0.0;
+        inv_mass[links] = 0.0;
+        let mut rows: Vec<Row> = (0..links)
+            .map(|k| {
+                let mut r = Row::new(
+                    Block::linear(k as u32, Vec3::X),
+                    Some(Block::linear(k as u32 + 1, -Vec3::X)),
+                );
+                r.q = rng.uniform(-1.0, 1.0); // inconsistent in general
+                r
+            })
+            .collect();
+        let v0: Vec<Vec3> = (0..=links)
+            .map(|i| {
+                if inv_mass[i] > 0.0 {
+                    rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))
+                } else {
+                    Vec3::ZERO
+                }
+            })
+            .collect();
+        let mut s =
+            Solver::new(&rows, &inv_mass, SolverKind::Auto, GsSettings::default()).expect("solver");
+        assert_eq!(s.kind(), SolverKind::Direct);
+        let mut v = v0.clone();
+        s.solve(
+            &mut rows,
+            &mut Bodies {
+                inv_mass: &inv_mass,
+                inv_inertia: &[],
+                v: &mut v,
+                w: &mut [],
+            },
+        )
+        .expect("a singular D is not an error");
+        assert_eq!(s.dependent_rows(), 1, "{links} links");
+        // Oracle.
+        let n = links;
+        let mut d = schur_matrix(&rows, &inv_mass, &[]);
+        for i in 0..n {
+            for j in 0..n {
+                d[i * n + j] += 1.0;
+            }
+        }
+        let f = DenseLdl::factor(&d, n).expect("D + z z^T is SPD");
+        let mut b: Vec<Real> = rows
+            .iter()
+            .map(|r| r.q - (v0[r.a.body as usize].x - v0[r.a.body as usize + 1].x))
+            .collect();
+        let mean = b.iter().sum::<Real>() / n as Real;
+        for x in &mut b {
+            *x -= mean;
+        }
+        f.solve(&mut b);
+        let lam: Vec<Real> = rows.iter().map(|r| r.lambda).collect();
+        let err = max_rel(&lam, &b);
+        assert!(err < 1e-10, "{links} links: {err:.3e}");
+        // Only x moves, and only by the least-squares amount: y, z untouched.
+        for i in 0..=links {
+            assert_eq!((v[i].y, v[i].z), (v0[i].y, v0[i].z));
+        }
+    }
+}

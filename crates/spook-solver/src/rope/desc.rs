@@ -42,6 +42,10 @@ pub struct RopeMethod {
     pub implicit_newton: u32,
     /// Relative violation at which projection / Newton iterations stop early.
     pub newton_tolerance: Real,
+    /// Trust region of the SPOOK stabilisation term in the direct velocity solve: the
+    /// violation-correcting part of the impulses moves no particle by more than this fraction
+    /// of the shortest link per (sub)step (see `Rope::step`); `INFINITY` = no limit.
+    pub stabilisation_trust: Real,
 }
 
 impl Default for RopeMethod {
@@ -53,6 +57,7 @@ impl Default for RopeMethod {
             implicit_iterations: 0,
             implicit_newton: 0,
             newton_tolerance: 1e-10,
+            stabilisation_trust: 0.1,
         }
     }
 }
@@ -208,6 +213,12 @@ impl RopeDesc {
             return bad(
                 "rope.method.geometric_stiffness",
                 format!("{} (must be >= 0)", m.geometric_stiffness),
+            );
+        }
+        if m.stabilisation_trust.is_nan() || m.stabilisation_trust <= 0.0 {
+            return bad(
+                "rope.method.stabilisation_trust",
+                format!("{} (must be > 0; infinity = off)", m.stabilisation_trust),
             );
         }
         if !(m.newton_tolerance.is_finite() && m.newton_tolerance >= 0.0) {

@@ -145,3 +145,17 @@ pub fn discrete_catenary(links: usize, l: Real, span: Real, m: Real, g: Real) ->
     }
     p
 }
+
+/// The slack chain of issue 11: `links` links of length `l` laid straight (spacing
+/// `span / links < l`) between two pins at `(0, 0)` and `(span, 0)`, masses `m`, drag `damping`,
+/// automatic solver, default method. At rest its `D` is singular (every row along one line) and
+/// the right-hand side is not in its range; it must sag onto [`discrete_catenary`].
+#[must_use]
+pub fn slack_chain(links: usize, l: Real, span: Real, m: Real, damping: Real) -> RopeDesc {
+    let links = links.max(2);
+    let mut desc = RopeDesc::straight(links + 1, Vec3::ZERO, Vec3::new(span, 0.0, 0.0), m);
+    desc.rest_lengths = vec![l; links];
+    desc.pinned = vec![0, links];
+    desc.damping = damping;
+    desc
+}

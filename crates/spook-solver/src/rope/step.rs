@@ -52,6 +52,8 @@ pub struct Rope {
     pub(super) x_old: Vec<Vec3>,
     pub(super) lambda_acc: Vec<Real>,
     pub(super) kkt: KktLayout,
+    pub(super) stab_rhs: Vec<Real>,
+    pub(super) stab_dv: Vec<Vec3>,
     pub(super) steps: u64,
 }
 
@@ -111,6 +113,8 @@ impl Rope {
             x_old: vec![Vec3::ZERO; n],
             lambda_acc: vec![0.0; n - 1],
             kkt: KktLayout::new(&inv_mass_kkt),
+            stab_rhs: vec![0.0; n - 1],
+            stab_dv: vec![Vec3::ZERO; n],
             steps: 0,
         };
         for i in 0..n {
@@ -300,6 +304,7 @@ impl Rope {
             row.b = Some(Block::linear(k as u32 + 1, -u));
             let gv0 = u.dot(self.v[k] - self.v[k + 1]);
             row.set_spook(&p, len - self.rest[k], gv0);
+            self.stab_rhs[k] = -p.a * (len - self.rest[k]);
             if gs > 0.0 {
                 // |lambda| / h is the link force; its geometric stiffness is |f| / len.
                 let kg = gs * 2.0 * row.lambda.abs() / (h * len);
@@ -334,10 +339,54 @@ impl Rope {
                 w: &mut [],
             },
         )?;
+        self.limit_stabilisation(h);
         for i in 0..n {
             self.x[i] += self.v[i] * h;
         }
         Ok(stats)
+    }
+
+    /// The stabilisation limiter of the direct velocity solve.
+    ///
+    /// The solve's multipliers split linearly as `lambda = lambda_v + lambda_g`, with
+    /// `D lambda_g = -a g` the part that corrects the violation `g`. The velocity part
+    /// `M^-1 G^T lambda_v` is an `M`-orthogonal projection of the velocity and never grows
+    /// kinetic energy; the correction `dv_g = M^-1 G^T lambda_g` is bounded by the violation
+    /// only while `D` is well conditioned. On a nearly degenerate chain (nearly straight
+    /// between two pins with links longer than the span) `D` has an eigenvalue `~ theta^2`
+    /// and `dv_g ~ a g / theta`: the linearised constraint asks for a jump its curvature does
+    /// not allow. The limiter scales `lambda_g` (and `dv_g`) by `s = min(1, rho l_min / (h
+    /// max_i |dv_g,i|))`, `rho` = [`RopeMethod::stabilisation_trust`], so the correction moves
+    /// no particle by more than `rho` of the shortest link per step (the idea of Box2D v3's
+    /// cap on the contact push-out speed). It costs one more back-substitution with the same
+    /// factor. No rope test or verify scenario other than the slack chain reaches it at
+    /// `rho = 0.1`; the slack-chain verify scenario sweeps `rho`.
+    fn limit_stabilisation(&mut self, h: Real) {
+        let n = self.x.len();
+        if !self.method.stabilisation_trust.is_finite() || !self.solver.resolve(&mut self.stab_rhs)
+        {
+            return;
+        }
+        self.stab_dv.fill(Vec3::ZERO);
+        for k in 0..n - 1 {
+            let u = self.rows[k].a.linear;
+            let lg = self.stab_rhs[k];
+            self.stab_dv[k] += u * (lg * self.w_eff[k]);
+            self.stab_dv[k + 1] -= u * (lg * self.w_eff[k + 1]);
+        }
+        let worst = self.stab_dv.iter().map(|d| d.length()).fold(0.0, Real::max) * h;
+        let lmin = self.rest.iter().copied().fold(Real::INFINITY, Real::min);
+        let cap = self.method.stabilisation_trust * lmin;
+        if !(worst > cap) {
+            return;
+        }
+        let cut = 1.0 - cap / worst;
+        for k in 0..n - 1 {
+            self.rows[k].lambda -= cut * self.stab_rhs[k];
+        }
+        for i in 0..n {
+            self.v[i] -= self.stab_dv[i] * cut;
+        }
     }
 
     /// Gauss–Newton projection onto `g(x) + sigma lambda_acc = 0` (sigma = `eps/h^2` when

@@ -24,7 +24,11 @@ use super::Rope;
 ///   term), and set `v = (x - x_old) / h`;
 /// - `implicit_newton > 0`: the same implicit step solved by full Newton iterations on the KKT
 ///   system of positions and multipliers, including the geometric stiffness of the constraint
-///   forces (each iteration a banded O(n) `L D Lᵀ`; see `Rope::step`).
+///   forces (each iteration a banded O(n) `L D Lᵀ`; see `Rope::step`);
+/// - `implicit_midpoint > 0`: the implicit midpoint rule with discrete-gradient constraints,
+///   solved the same way: it conserves the energy of an inextensible rope to the Newton
+///   tolerance instead of damping it (backward-Euler-like steps above lose most of a heavy
+///   swing's energy).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RopeMethod {
@@ -40,6 +44,10 @@ pub struct RopeMethod {
     /// constraints' geometric stiffness; each a banded O(n) solve). 0 = off; takes precedence
     /// over `implicit_iterations`.
     pub implicit_newton: u32,
+    /// Newton iterations of the energy-conserving implicit midpoint step with discrete-gradient
+    /// constraints (see `Rope::step`; each a banded O(n) solve). 0 = off; takes precedence over
+    /// `implicit_newton` and `implicit_iterations`.
+    pub implicit_midpoint: u32,
     /// Relative violation at which projection / Newton iterations stop early.
     pub newton_tolerance: Real,
     /// Trust region of the SPOOK stabilisation term in the direct velocity solve: the
@@ -56,6 +64,7 @@ impl Default for RopeMethod {
             geometric_stiffness: 0.0,
             implicit_iterations: 0,
             implicit_newton: 0,
+            implicit_midpoint: 0,
             newton_tolerance: 1e-10,
             stabilisation_trust: 0.1,
         }

@@ -72,16 +72,34 @@ impl Rope {
     /// `x = x~` and the previous step's `mu` until the largest relative violation and the
     /// largest position residual `|F_i| / (m_i l)` are below `newton_tolerance`; then
     /// `v = (x - x_n) / h`. Returns the iterations.
-    pub(super) fn newton_substep(&mut self, h: Real) -> Result<u32, SpookError> {
+    ///
+    /// With `midpoint` the step is the energy-conserving implicit midpoint rule with the
+    /// discrete gradient of the constraints (Gonzalez 1996): `M (v' - v) = h M g + G~^T lambda`,
+    /// `x' - x = h (v + v') / 2`, `g(x') = 0`, where link `k`'s row is the discrete gradient
+    /// `d_k = (r_k' + r_k) / (|r_k'| + |r_k|)` (`r` the link vector before, `r'` after the step),
+    /// which satisfies `d_k . (r_k' - r_k) = |r_k'| - |r_k|` exactly. Dotting the momentum
+    /// equation with `(v + v')/2 = (x' - x)/h` gives `KE' + PE' = KE + PE + sum_k lambda_k
+    /// (g_k' - g_k) / h`: with every link at its length before and after, the discrete energy is
+    /// conserved to the Newton tolerance, whatever `h` (the method is A-stable and does not damp;
+    /// the stiff transverse modes of light links are resolved as undamped aliased oscillations).
+    /// In the same unknowns: `x~ = x_n + h v_n + h^2 g / 2`, `mu = h lambda / 2`,
+    /// `F = M (x - x~) - G~(x)^T mu`, `C = g(x)` (with compliance `eps > 0`:
+    /// `(g(x_n) + g(x)) / 2 + 2 eps mu / h^2`, the discrete gradient of the spring energy), and
+    /// `v' = 2 (x - x_n) / h - v_n`. Newton uses the symmetric part of the Jacobian (`d_k` in
+    /// both off-diagonal blocks, geometric term `max(-mu_k, 0) / (|r_k'| + |r_k|) (I - d^ d^T)`);
+    /// the residuals are exact, so it converges to the exact midpoint step, linearly at a rate
+    /// set by the links' rotation over the step.
+    pub(super) fn newton_substep(&mut self, h: Real, midpoint: bool) -> Result<u32, SpookError> {
         let n = self.x.len();
         let tol = self.method.newton_tolerance;
-        let alpha = self.compliance / (h * h);
+        let alpha = if midpoint { 2.0 } else { 1.0 } * self.compliance / (h * h);
+        let gfac = if midpoint { 0.5 } else { 1.0 };
         let drag = 1.0 / (1.0 + h * self.damping);
         for i in 0..n {
             self.x_old[i] = self.x[i];
             if self.inv_mass[i] > 0.0 {
                 // x~ kept in dx during the iteration
-                self.dx[i] = self.x[i] + (self.v[i] * drag + self.gravity * h) * h;
+                self.dx[i] = self.x[i] + (self.v[i] * drag + self.gravity * (h * gfac)) * h;
                 self.x[i] = self.dx[i];
             } else {
                 self.dx[i] = self.x[i];
@@ -89,7 +107,12 @@ impl Rope {
         }
         let lmin = self.rest.iter().copied().fold(Real::INFINITY, Real::min);
         let mut taken = 0;
-        for _ in 0..self.method.implicit_newton {
+        let cap = if midpoint {
+            self.method.implicit_midpoint
+        } else {
+            self.method.implicit_newton
+        };
+        for _ in 0..cap {
             let kkt = &mut self.kkt;
             kkt.band.clear();
             kkt.rhs.fill(0.0);
@@ -110,16 +133,28 @@ impl Rope {
             for k in 0..n - 1 {
                 let r = self.x[k] - self.x[k + 1];
                 let len = r.length();
-                let u = r / len;
                 let g = len - self.rest[k];
                 let mu = kkt.mu[k];
-                let c = g + alpha * mu;
-                worst = worst.max(c.abs() / self.rest[k]);
+                let (u, c, geo) = if midpoint {
+                    let r0 = self.x_old[k] - self.x_old[k + 1];
+                    let len0 = r0.length();
+                    let s = len + len0;
+                    let c = if self.compliance > 0.0 {
+                        0.5 * (g + len0 - self.rest[k]) + alpha * mu
+                    } else {
+                        g
+                    };
+                    ((r + r0) / s, c, s)
+                } else {
+                    (r / len, g + alpha * mu, len)
+                };
+                worst = worst.max(if midpoint { g } else { c }.abs() / self.rest[k]);
                 let sm = kkt.slot_mu[k];
                 kkt.rhs[sm] += c;
                 kkt.band.add(sm, sm, -alpha - 1e-14 * h * h);
-                let p = (Mat3::IDENTITY - Mat3::from_cols(u * u.x, u * u.y, u * u.z))
-                    * ((-mu).max(0.0) / len);
+                let uh = u.normalize_or_zero();
+                let p = (Mat3::IDENTITY - Mat3::from_cols(uh * uh.x, uh * uh.y, uh * uh.z))
+                    * ((-mu).max(0.0) / geo);
                 let ends = [(k, u), (k + 1, -u)];
                 for (i, gi) in ends {
                     let s = kkt.slot_x[i];
@@ -170,14 +205,16 @@ impl Rope {
             taken += 1;
         }
         for i in 0..n {
-            self.v[i] = if self.inv_mass[i] > 0.0 {
-                (self.x[i] - self.x_old[i]) / h
-            } else {
+            self.v[i] = if self.inv_mass[i] == 0.0 {
                 Vec3::ZERO
+            } else if midpoint {
+                (self.x[i] - self.x_old[i]) * (2.0 / h) - self.v[i] * drag
+            } else {
+                (self.x[i] - self.x_old[i]) / h
             };
         }
         for k in 0..n - 1 {
-            self.rows[k].lambda = self.kkt.mu[k] / h;
+            self.rows[k].lambda = self.kkt.mu[k] / (h * gfac);
         }
         Ok(taken)
     }

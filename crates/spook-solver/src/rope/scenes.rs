@@ -159,3 +159,25 @@ pub fn slack_chain(links: usize, l: Real, span: Real, m: Real, damping: Real) ->
     desc.damping = damping;
     desc
 }
+
+/// Two balls of mass `ratio` joined by a chain of `links` links of 0.1 m (link particles of
+/// mass 1), laid straight along x and thrown: the whole chain translates at `throw` and spins
+/// at `spin` rad/s about z around the centre (a rigid motion, so the initial velocities satisfy
+/// the constraints), no pins, gravity `-9.81 y`.
+#[must_use]
+pub fn two_ball_chain(links: usize, ratio: Real, throw: Vec3, spin: Real) -> RopeDesc {
+    let links = links.max(1);
+    let len = 0.1 * links as Real;
+    let mut desc = RopeDesc::straight(
+        links + 1,
+        Vec3::new(-0.5 * len, 0.0, 0.0),
+        Vec3::new(0.5 * len, 0.0, 0.0),
+        1.0,
+    );
+    desc.masses[0] = ratio;
+    desc.masses[links] = ratio;
+    desc.pinned = Vec::new();
+    let w = Vec3::new(0.0, 0.0, spin);
+    desc.velocities = desc.positions.iter().map(|x| throw + w.cross(*x)).collect();
+    desc
+}

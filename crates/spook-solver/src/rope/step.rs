@@ -242,8 +242,10 @@ impl Rope {
             kinetic_energy: 0.0,
         };
         for _ in 0..self.method.substeps {
-            if self.method.implicit_newton > 0 {
-                stats.newton_iterations += self.newton_substep(hs)?;
+            if self.method.implicit_midpoint > 0 {
+                stats.newton_iterations += self.newton_substep(hs, true)?;
+            } else if self.method.implicit_newton > 0 {
+                stats.newton_iterations += self.newton_substep(hs, false)?;
             } else if self.method.implicit_iterations > 0 {
                 stats.newton_iterations += self.implicit_substep(hs)?;
             } else {

@@ -48,6 +48,10 @@ pub struct RopeMethod {
     /// constraints (see `Rope::step`; each a banded O(n) solve). 0 = off; takes precedence over
     /// `implicit_newton` and `implicit_iterations`.
     pub implicit_midpoint: u32,
+    /// Newton iterations of the BDF2 implicit step (second-order backward differentiation,
+    /// the first step backward Euler; each a banded O(n) solve). 0 = off; after
+    /// `implicit_midpoint`, before `implicit_newton`.
+    pub implicit_bdf2: u32,
     /// Relative violation at which projection / Newton iterations stop early.
     pub newton_tolerance: Real,
     /// Trust region of the SPOOK stabilisation term in the direct velocity solve: the
@@ -65,6 +69,7 @@ impl Default for RopeMethod {
             implicit_iterations: 0,
             implicit_newton: 0,
             implicit_midpoint: 0,
+            implicit_bdf2: 0,
             newton_tolerance: 1e-10,
             stabilisation_trust: 0.1,
         }

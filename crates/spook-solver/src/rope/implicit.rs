@@ -54,6 +54,19 @@ impl KktLayout {
     }
 }
 
+/// The time discretisation of [`Rope::newton_substep`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Scheme {
+    /// Backward Euler in positions (`implicit_newton`): strongly damping.
+    BackwardEuler,
+    /// Implicit midpoint with discrete-gradient constraints (`implicit_midpoint`): conserves
+    /// energy.
+    Midpoint,
+    /// Second-order backward differentiation (`implicit_bdf2`): L-stable, damps the stiff
+    /// modes, `O((h omega)^3)` per step on the slow ones.
+    Bdf2,
+}
+
 impl Rope {
     /// The nonlinear implicit step, solved by Newton's method on the full KKT system, each
     /// iteration one banded O(n) factorisation.
@@ -89,17 +102,36 @@ impl Rope {
     /// both off-diagonal blocks, geometric term `max(-mu_k, 0) / (|r_k'| + |r_k|) (I - d^ d^T)`);
     /// the residuals are exact, so it converges to the exact midpoint step, linearly at a rate
     /// set by the links' rotation over the step.
-    pub(super) fn newton_substep(&mut self, h: Real, midpoint: bool) -> Result<u32, SpookError> {
+    pub(super) fn newton_substep(&mut self, h: Real, scheme: Scheme) -> Result<u32, SpookError> {
         let n = self.x.len();
         let tol = self.method.newton_tolerance;
-        let alpha = if midpoint { 2.0 } else { 1.0 } * self.compliance / (h * h);
-        let gfac = if midpoint { 0.5 } else { 1.0 };
+        // BDF2 needs the previous (sub)step; its first step is backward Euler.
+        let scheme = if scheme == Scheme::Bdf2 && !self.has_prev {
+            Scheme::BackwardEuler
+        } else {
+            scheme
+        };
+        let midpoint = scheme == Scheme::Midpoint;
+        // x~ = x_n + h v_n + (h^2 / gfac_inv) g and mu = h^2 force * gfac (see the docs)
+        let gfac = match scheme {
+            Scheme::BackwardEuler => 1.0,
+            Scheme::Midpoint => 0.5,
+            Scheme::Bdf2 => 4.0 / 9.0,
+        };
+        let alpha = self.compliance / (h * h * gfac);
         let drag = 1.0 / (1.0 + h * self.damping);
         for i in 0..n {
             self.x_old[i] = self.x[i];
             if self.inv_mass[i] > 0.0 {
                 // x~ kept in dx during the iteration
-                self.dx[i] = self.x[i] + (self.v[i] * drag + self.gravity * (h * gfac)) * h;
+                self.dx[i] = if scheme == Scheme::Bdf2 {
+                    let v = (self.v[i] * (4.0 / 3.0) - self.v_prev[i] * (1.0 / 3.0)) * drag;
+                    self.x[i] * (4.0 / 3.0) - self.x_prev[i] * (1.0 / 3.0)
+                        + v * (2.0 * h / 3.0)
+                        + self.gravity * (h * h * gfac)
+                } else {
+                    self.x[i] + (self.v[i] * drag + self.gravity * (h * gfac)) * h
+                };
                 self.x[i] = self.dx[i];
             } else {
                 self.dx[i] = self.x[i];
@@ -107,10 +139,11 @@ impl Rope {
         }
         let lmin = self.rest.iter().copied().fold(Real::INFINITY, Real::min);
         let mut taken = 0;
-        let cap = if midpoint {
-            self.method.implicit_midpoint
-        } else {
-            self.method.implicit_newton
+        let cap = match scheme {
+            Scheme::Midpoint => self.method.implicit_midpoint,
+            Scheme::Bdf2 => self.method.implicit_bdf2,
+            Scheme::BackwardEuler if self.method.implicit_bdf2 > 0 => self.method.implicit_bdf2,
+            Scheme::BackwardEuler => self.method.implicit_newton,
         };
         for _ in 0..cap {
             let kkt = &mut self.kkt;
@@ -205,15 +238,24 @@ impl Rope {
             taken += 1;
         }
         for i in 0..n {
-            self.v[i] = if self.inv_mass[i] == 0.0 {
+            let v = if self.inv_mass[i] == 0.0 {
                 Vec3::ZERO
-            } else if midpoint {
-                (self.x[i] - self.x_old[i]) * (2.0 / h) - self.v[i] * drag
             } else {
-                (self.x[i] - self.x_old[i]) / h
+                match scheme {
+                    Scheme::Midpoint => (self.x[i] - self.x_old[i]) * (2.0 / h) - self.v[i] * drag,
+                    Scheme::BackwardEuler => (self.x[i] - self.x_old[i]) / h,
+                    Scheme::Bdf2 => {
+                        (self.x[i] * 3.0 - self.x_old[i] * 4.0 + self.x_prev[i]) / (2.0 * h)
+                    }
+                }
             };
+            self.x_prev[i] = self.x_old[i];
+            self.v_prev[i] = self.v[i];
+            self.v[i] = v;
         }
+        self.has_prev = true;
         for k in 0..n - 1 {
+            // mu = h^2 gfac f, impulse h f
             self.rows[k].lambda = self.kkt.mu[k] / (h * gfac);
         }
         Ok(taken)

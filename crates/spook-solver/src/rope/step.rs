@@ -5,7 +5,7 @@ use crate::{
     StopReason,
 };
 
-use super::implicit::KktLayout;
+use super::implicit::{KktLayout, Scheme};
 use super::{RopeDesc, RopeMethod};
 
 /// Relative link stretch beyond which a step is reported as diverged (1000 %).
@@ -27,6 +27,8 @@ pub struct StepStats {
     pub max_rel_violation: Real,
     /// Kinetic energy `sum_i m_i |v_i|^2 / 2` after the step.
     pub kinetic_energy: Real,
+    /// Substeps in which the stabilisation limiter cut the correction (see [`Rope::step`]).
+    pub stabilisation_limited: u32,
 }
 
 /// A rope: particle state (SoA), its constraint rows and its solver. Built by
@@ -54,6 +56,9 @@ pub struct Rope {
     pub(super) kkt: KktLayout,
     pub(super) stab_rhs: Vec<Real>,
     pub(super) stab_dv: Vec<Vec3>,
+    pub(super) x_prev: Vec<Vec3>,
+    pub(super) v_prev: Vec<Vec3>,
+    pub(super) has_prev: bool,
     pub(super) steps: u64,
 }
 
@@ -115,6 +120,9 @@ impl Rope {
             kkt: KktLayout::new(&inv_mass_kkt),
             stab_rhs: vec![0.0; n - 1],
             stab_dv: vec![Vec3::ZERO; n],
+            x_prev: vec![Vec3::ZERO; n],
+            v_prev: vec![Vec3::ZERO; n],
+            has_prev: false,
             steps: 0,
         };
         for i in 0..n {
@@ -240,16 +248,20 @@ impl Rope {
             newton_iterations: 0,
             max_rel_violation: 0.0,
             kinetic_energy: 0.0,
+            stabilisation_limited: 0,
         };
         for _ in 0..self.method.substeps {
             if self.method.implicit_midpoint > 0 {
-                stats.newton_iterations += self.newton_substep(hs, true)?;
+                stats.newton_iterations += self.newton_substep(hs, Scheme::Midpoint)?;
+            } else if self.method.implicit_bdf2 > 0 {
+                stats.newton_iterations += self.newton_substep(hs, Scheme::Bdf2)?;
             } else if self.method.implicit_newton > 0 {
-                stats.newton_iterations += self.newton_substep(hs, false)?;
+                stats.newton_iterations += self.newton_substep(hs, Scheme::BackwardEuler)?;
             } else if self.method.implicit_iterations > 0 {
                 stats.newton_iterations += self.implicit_substep(hs)?;
             } else {
-                let s = self.spook_substep(hs)?;
+                let (s, limited) = self.spook_substep(hs)?;
+                stats.stabilisation_limited += u32::from(limited);
                 stats.iterations += s.iterations;
                 stats.residual = s.residual;
                 stats.stop = s.stop;
@@ -288,7 +300,7 @@ impl Rope {
     }
 
     /// One SPOOK velocity step of size `h` (report eq. 3.8–3.12).
-    fn spook_substep(&mut self, h: Real) -> Result<SolveStats, SpookError> {
+    fn spook_substep(&mut self, h: Real) -> Result<(SolveStats, bool), SpookError> {
         let p = SpookParams::new(h, self.compliance, self.relaxation)?;
         let n = self.x.len();
         let gs = self.method.geometric_stiffness;
@@ -341,11 +353,11 @@ impl Rope {
                 w: &mut [],
             },
         )?;
-        self.limit_stabilisation(h);
+        let limited = self.limit_stabilisation(h);
         for i in 0..n {
             self.x[i] += self.v[i] * h;
         }
-        Ok(stats)
+        Ok((stats, limited))
     }
 
     /// The stabilisation limiter of the direct velocity solve.
@@ -363,11 +375,11 @@ impl Rope {
     /// cap on the contact push-out speed). It costs one more back-substitution with the same
     /// factor. No rope test or verify scenario other than the slack chain reaches it at
     /// `rho = 0.1`; the slack-chain verify scenario sweeps `rho`.
-    fn limit_stabilisation(&mut self, h: Real) {
+    fn limit_stabilisation(&mut self, h: Real) -> bool {
         let n = self.x.len();
         if !self.method.stabilisation_trust.is_finite() || !self.solver.resolve(&mut self.stab_rhs)
         {
-            return;
+            return false;
         }
         self.stab_dv.fill(Vec3::ZERO);
         for k in 0..n - 1 {
@@ -380,7 +392,7 @@ impl Rope {
         let lmin = self.rest.iter().copied().fold(Real::INFINITY, Real::min);
         let cap = self.method.stabilisation_trust * lmin;
         if !(worst > cap) {
-            return;
+            return false;
         }
         let cut = 1.0 - cap / worst;
         for k in 0..n - 1 {
@@ -389,6 +401,7 @@ impl Rope {
         for i in 0..n {
             self.v[i] -= self.stab_dv[i] * cut;
         }
+        true
     }
 
     /// Gauss–Newton projection onto `g(x) + sigma lambda_acc = 0` (sigma = `eps/h^2` when

@@ -368,3 +368,115 @@ fn slack_chain_between_pins_settles_on_the_discrete_catenary_with_the_direct_sol
         "{second:?}"
     );
 }
+
+/// Potential of the heavy-end rope hanging straight down (links of 0.1 m from the pin).
+fn hanging_potential(desc: &RopeDesc) -> Real {
+    (1..desc.positions.len())
+        .map(|i| -desc.masses[i] * desc.gravity.dot(Vec3::new(0.0, -0.1 * i as Real, 0.0)))
+        .sum()
+}
+
+/// Issue 11: 50 links, end mass 1e5 times a link's, released horizontal at h = 1/60. The
+/// physics conserves energy; BDF2 (L-stable, second order) holds the links to 0.1 % and loses
+/// under 1 % of the swing energy in 10 s (the geometric-stiffness remedy loses over 40 %).
+#[test]
+fn bdf2_holds_the_1e5_chain_and_keeps_its_swing_energy() {
+    let swing = |method: RopeMethod| {
+        let mut desc = heavy_end_rope(51, 1e5);
+        desc.method = method;
+        let mut rope = desc.build().unwrap();
+        let e0 = rope.potential_energy();
+        let scale = e0 - hanging_potential(&desc);
+        let mut worst: Real = 0.0;
+        for _ in 0..600 {
+            worst = worst.max(rope.step(1.0 / 60.0).unwrap().max_rel_violation);
+        }
+        (
+            worst,
+            (rope.kinetic_energy() + rope.potential_energy() - e0) / scale,
+        )
+    };
+    let base = RopeMethod {
+        newton_tolerance: 1e-9,
+        ..RopeMethod::default()
+    };
+    let (stretch, de) = swing(RopeMethod {
+        implicit_bdf2: 20,
+        ..base
+    });
+    assert!(stretch < 1e-3, "{stretch:.3e}");
+    assert!(de < 0.0 && de > -0.01, "{de:.3e}");
+    let (_, de_gs) = swing(RopeMethod {
+        geometric_stiffness: 1.0,
+        projection_iterations: 1,
+        ..base
+    });
+    assert!(de_gs < -0.4, "{de_gs:.3e}");
+}
+
+/// The implicit midpoint step with discrete-gradient constraints conserves the energy of a
+/// rigid pendulum to the Newton tolerance at any step, and its period converges to the
+/// elliptic-integral closed form at second order.
+#[test]
+fn implicit_midpoint_conserves_the_pendulum_energy_and_converges_at_second_order() {
+    let th = (60.0 as Real).to_radians();
+    let exact = 2.0 * elliptic_k((th / 2.0).sin()) / std::f64::consts::PI;
+    let run = |h: Real| {
+        let mut desc = RopeDesc::straight(
+            2,
+            Vec3::ZERO,
+            Vec3::new(th.sin(), -th.cos(), 0.0),
+            1.0,
+        );
+        desc.method.implicit_midpoint = 50;
+        desc.method.newton_tolerance = 1e-12;
+        let mut r = desc.build().unwrap();
+        let e0 = r.kinetic_energy() + r.potential_energy();
+        let (mut prev, mut t, mut drift, mut cross) = (r.positions()[1].x, 0.0, 0.0 as Real, vec![]);
+        while cross.len() < 6 {
+            r.step(h).unwrap();
+            t += h;
+            let x = r.positions()[1].x;
+            if prev < 0.0 && x >= 0.0 {
+                cross.push(t - h * x / (x - prev));
+            }
+            prev = x;
+            drift = drift.max((r.kinetic_energy() + r.potential_energy() - e0).abs());
+        }
+        let period = (cross[5] - cross[0]) / 5.0 / (2.0 * std::f64::consts::PI * (1.0 / 9.81 as Real).sqrt());
+        (period / exact - 1.0, drift / (9.81 * (1.0 - th.cos())))
+    };
+    let (e1, d1) = run(1.0 / 30.0);
+    let (e2, d2) = run(1.0 / 60.0);
+    assert!(d1 < 1e-9 && d2 < 1e-9, "{d1:.3e} {d2:.3e}");
+    let order = (e1 / e2).abs().log2();
+    assert!((order - 2.0).abs() < 0.3, "period errors {e1:.3e} {e2:.3e}: order {order:.2}");
+}
+
+/// Issue 11: two balls 1000 times a link's mass joined by 50 links, thrown spinning at
+/// 10 rad/s: no link over 0.1 % in 3 s with BDF2; plain SPOOK tears.
+#[test]
+fn thrown_two_ball_chain_holds_with_bdf2() {
+    use vsim_spook_solver::rope::scenes::two_ball_chain;
+    let run = |method: RopeMethod| {
+        let mut desc = two_ball_chain(50, 1000.0, Vec3::new(2.0, 8.0, 0.0), 10.0);
+        desc.velocities[25] += Vec3::new(0.0, 0.0, 1.0);
+        desc.method = method;
+        let mut rope = desc.build().unwrap();
+        let mut worst: Real = 0.0;
+        for _ in 0..180 {
+            match rope.step(1.0 / 60.0) {
+                Ok(s) => worst = worst.max(s.max_rel_violation),
+                Err(_) => return Real::INFINITY,
+            }
+        }
+        worst
+    };
+    let bdf2 = run(RopeMethod {
+        implicit_bdf2: 20,
+        newton_tolerance: 1e-9,
+        ..RopeMethod::default()
+    });
+    assert!(bdf2 < 1e-3, "{bdf2:.3e}");
+    assert!(run(RopeMethod::default()) > 0.1);
+}

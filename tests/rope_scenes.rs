@@ -78,3 +78,31 @@ fn catenary_settles_symmetric_with_constant_horizontal_tension() {
         "slope steps vary by {worst} around {mean}"
     );
 }
+
+#[test]
+fn slack_chain_scene_settles_on_the_discrete_catenary() {
+    // scenes/rope_slack.toml: 50 links of 0.1 m laid straight between pins 4 m apart.
+    let mut w = load("rope_slack.toml");
+    for _ in 0..1800 {
+        w.step().unwrap();
+    }
+    let reference = vsim::spook::rope::scenes::discrete_catenary(50, 0.1, 4.0, 0.1, 9.81);
+    let origin = vsim::math::Vec3::new(-2.0, 3.0, 0.0);
+    let err = (0..51)
+        .map(|i| (body(&w, i) - (reference[i] + origin)).length())
+        .fold(0.0, f64::max);
+    assert!(err / 4.0 < 1e-4, "{:.3e}", err / 4.0);
+}
+
+#[test]
+fn heavy_1e5_and_two_ball_scenes_hold_their_links() {
+    // Both run the BDF2 implicit step: no link over 0.1 % (issue 11).
+    for (name, steps) in [("rope_heavy_1e5.toml", 600), ("rope_two_balls.toml", 180)] {
+        let mut w = load(name);
+        let mut worst: f64 = 0.0;
+        for _ in 0..steps {
+            worst = worst.max(w.step().unwrap().max_rel_violation);
+        }
+        assert!(worst < 1e-3, "{name}: {worst:.3e}");
+    }
+}

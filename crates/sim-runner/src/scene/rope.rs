@@ -30,6 +30,14 @@ pub struct RopeSection {
     pub link_length: Option<Real>,
     /// Mass of the last particle, kg (a heavy end); default: `mass`.
     pub end_mass: Option<Real>,
+    /// Mass of the first particle, kg (with `end_mass`: two heavy ends); default: `mass`.
+    pub start_mass: Option<Real>,
+    /// Initial velocity of every particle, m/s; default 0.
+    pub velocity: Option<Fixed<3>>,
+    /// Initial angular velocity of the whole rope about its centre of mass, rad/s (a rigid
+    /// spin added to `velocity`, so the links start neither stretching nor shrinking);
+    /// default 0.
+    pub spin: Option<Fixed<3>>,
     /// `"first"`, `"both"` or `"none"`; default `"first"`.
     #[serde(default = "d_pinned")]
     pub pinned: String,
@@ -66,6 +74,12 @@ pub struct RopeSection {
     /// Newton iterations of the nonlinear implicit step; default 0 (plain SPOOK).
     #[serde(default)]
     pub implicit_newton: u32,
+    /// Newton iterations of the BDF2 implicit step; default 0 (off).
+    #[serde(default)]
+    pub implicit_bdf2: u32,
+    /// Newton iterations of the energy-conserving implicit midpoint step; default 0 (off).
+    #[serde(default)]
+    pub implicit_midpoint: u32,
 }
 
 fn d_pinned() -> String {
@@ -127,6 +141,31 @@ impl RopeSection {
         if let Some(m) = self.end_mass {
             d.masses[n - 1] = validate::positive(&f("end_mass"), m)?;
         }
+        if let Some(m) = self.start_mass {
+            d.masses[0] = validate::positive(&f("start_mass"), m)?;
+        }
+        let v0 = match self.velocity {
+            Some(v) => validate::finite_vec(&f("velocity"), v.0)?,
+            None => vsim_math::Vec3::ZERO,
+        };
+        let spin = match self.spin {
+            Some(w) => validate::finite_vec(&f("spin"), w.0)?,
+            None => vsim_math::Vec3::ZERO,
+        };
+        if self.velocity.is_some() || self.spin.is_some() {
+            let total: Real = d.masses.iter().sum();
+            let centre = d
+                .positions
+                .iter()
+                .zip(&d.masses)
+                .fold(vsim_math::Vec3::ZERO, |c, (x, m)| c + *x * *m)
+                / total;
+            d.velocities = d
+                .positions
+                .iter()
+                .map(|x| v0 + spin.cross(*x - centre))
+                .collect();
+        }
         d.pinned = match self.pinned.as_str() {
             "first" => vec![0],
             "both" => vec![0, n - 1],
@@ -186,6 +225,8 @@ impl RopeSection {
                 self.geometric_stiffness,
             )?,
             implicit_newton: self.implicit_newton,
+            implicit_bdf2: self.implicit_bdf2,
+            implicit_midpoint: self.implicit_midpoint,
             ..RopeMethod::default()
         };
         Ok(d)

@@ -192,6 +192,20 @@ fn heavy_end_methods(c: &mut Criterion) {
             },
         ),
         (
+            "implicit_bdf2_20",
+            RopeMethod {
+                implicit_bdf2: 20,
+                ..base
+            },
+        ),
+        (
+            "implicit_midpoint50",
+            RopeMethod {
+                implicit_midpoint: 50,
+                ..base
+            },
+        ),
+        (
             "implicit_gauss_newton100",
             RopeMethod {
                 implicit_iterations: 100,

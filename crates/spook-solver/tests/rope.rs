@@ -422,17 +422,13 @@ fn implicit_midpoint_conserves_the_pendulum_energy_and_converges_at_second_order
     let th = (60.0 as Real).to_radians();
     let exact = 2.0 * elliptic_k((th / 2.0).sin()) / std::f64::consts::PI;
     let run = |h: Real| {
-        let mut desc = RopeDesc::straight(
-            2,
-            Vec3::ZERO,
-            Vec3::new(th.sin(), -th.cos(), 0.0),
-            1.0,
-        );
+        let mut desc = RopeDesc::straight(2, Vec3::ZERO, Vec3::new(th.sin(), -th.cos(), 0.0), 1.0);
         desc.method.implicit_midpoint = 50;
         desc.method.newton_tolerance = 1e-12;
         let mut r = desc.build().unwrap();
         let e0 = r.kinetic_energy() + r.potential_energy();
-        let (mut prev, mut t, mut drift, mut cross) = (r.positions()[1].x, 0.0, 0.0 as Real, vec![]);
+        let (mut prev, mut t, mut drift, mut cross) =
+            (r.positions()[1].x, 0.0, 0.0 as Real, vec![]);
         while cross.len() < 6 {
             r.step(h).unwrap();
             t += h;
@@ -443,14 +439,19 @@ fn implicit_midpoint_conserves_the_pendulum_energy_and_converges_at_second_order
             prev = x;
             drift = drift.max((r.kinetic_energy() + r.potential_energy() - e0).abs());
         }
-        let period = (cross[5] - cross[0]) / 5.0 / (2.0 * std::f64::consts::PI * (1.0 / 9.81 as Real).sqrt());
+        let period = (cross[5] - cross[0])
+            / 5.0
+            / (2.0 * std::f64::consts::PI * (1.0 / 9.81 as Real).sqrt());
         (period / exact - 1.0, drift / (9.81 * (1.0 - th.cos())))
     };
     let (e1, d1) = run(1.0 / 30.0);
     let (e2, d2) = run(1.0 / 60.0);
     assert!(d1 < 1e-9 && d2 < 1e-9, "{d1:.3e} {d2:.3e}");
     let order = (e1 / e2).abs().log2();
-    assert!((order - 2.0).abs() < 0.3, "period errors {e1:.3e} {e2:.3e}: order {order:.2}");
+    assert!(
+        (order - 2.0).abs() < 0.3,
+        "period errors {e1:.3e} {e2:.3e}: order {order:.2}"
+    );
 }
 
 /// Issue 11: two balls 1000 times a link's mass joined by 50 links, thrown spinning at

@@ -391,7 +391,7 @@ impl Rope {
         let worst = self.stab_dv.iter().map(|d| d.length()).fold(0.0, Real::max) * h;
         let lmin = self.rest.iter().copied().fold(Real::INFINITY, Real::min);
         let cap = self.method.stabilisation_trust * lmin;
-        if !(worst > cap) {
+        if worst.is_nan() || worst <= cap {
             return false;
         }
         let cut = 1.0 - cap / worst;

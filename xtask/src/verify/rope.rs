@@ -1380,6 +1380,31 @@ fn slack_chain_settles(dir: &Path) -> Rows {
             rows.record(format!("trust {rho}: max |x - x_catenary| / span"), err);
         }
     }
+    // The second failure: with compliance 1e-9 the direct solve blew up at step 2.
+    // Compliant links settle stretched (by eps times the tension), so this is recorded, not
+    // compared with the inextensible catenary.
+    let mut desc = slack_chain(links, l, span, m, 2.0);
+    desc.compliance = 1e-9;
+    let mut rope = desc.build().expect("scene");
+    let mut ok = true;
+    for _ in 0..1800 {
+        ok &= rope.step(1.0 / 60.0).is_ok();
+    }
+    rows.check_true("compliance 1e-9: runs 30 s without divergence", ok)
+        .closed_form();
+    rows.record(
+        "compliance 1e-9: max |x - x_catenary(inextensible)| / span after 30 s",
+        rope.positions()
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, Real::max)
+            / span,
+    );
+    rows.record(
+        "compliance 1e-9: kinetic energy after 30 s [J]",
+        rope.kinetic_energy(),
+    );
     write_csv(dir, "rope_slack_chain.csv", &csv, &mut rows);
     rows
 }

@@ -850,7 +850,7 @@ fn heavy_end_1000(dir: &Path) -> Rows {
     let tol = 1e-9;
     // The physics notes' methods as they define them, without this crate's stabilisation
     // limiter (it never engages on the methods that hold; on the failing plain ones it delays
-    // the divergence: see the row "plain SPOOK, stabilisation limiter").
+    // the divergence: see the row "plain SPOOK + stabilisation limiter").
     let base = RopeMethod {
         newton_tolerance: tol,
         stabilisation_trust: Real::INFINITY,
@@ -863,7 +863,7 @@ fn heavy_end_1000(dir: &Path) -> Rows {
     let methods: [(&str, RopeMethod, Expect); 14] = [
         ("plain SPOOK", base, Expect::Diverges),
         (
-            "plain SPOOK, stabilisation limiter",
+            "plain SPOOK + stabilisation limiter",
             RopeMethod {
                 stabilisation_trust: RopeMethod::default().stabilisation_trust,
                 ..base
@@ -1120,7 +1120,7 @@ fn heavy_end_1e5(dir: &Path) -> Rows {
         ),
         ("implicit midpoint (discrete gradient) <=50", midpoint),
         (
-            "implicit midpoint (discrete gradient) <=50, 2 substeps",
+            "implicit midpoint (discrete gradient) <=50 x 2 substeps",
             RopeMethod {
                 substeps: 2,
                 ..midpoint

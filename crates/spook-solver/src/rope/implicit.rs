@@ -181,7 +181,7 @@ impl Rope {
                 } else {
                     (r / len, g + alpha * mu, len)
                 };
-                worst = worst.max(if midpoint { g } else { c }.abs() / self.rest[k]);
+                worst = worst.max(c.abs() / self.rest[k]);
                 let sm = kkt.slot_mu[k];
                 kkt.rhs[sm] += c;
                 kkt.band.add(sm, sm, -alpha - 1e-14 * h * h);

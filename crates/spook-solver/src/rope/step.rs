@@ -373,8 +373,10 @@ impl Rope {
     /// max_i |dv_g,i|))`, `rho` = [`RopeMethod::stabilisation_trust`], so the correction moves
     /// no particle by more than `rho` of the shortest link per step (the idea of Box2D v3's
     /// cap on the contact push-out speed). It costs one more back-substitution with the same
-    /// factor. No rope test or verify scenario other than the slack chain reaches it at
-    /// `rho = 0.1`; the slack-chain verify scenario sweeps `rho`.
+    /// factor. At `rho = 0.1` it engages on the slack chain (whose verify scenario sweeps
+    /// `rho`) and on plain SPOOK steps that are failing anyway (the 1000x heavy-end rope, where
+    /// it delays the divergence from step 76 to 102; `limiter_steps` in `rope_heavy_end.csv`),
+    /// never on a rope test or verify method that holds its links.
     fn limit_stabilisation(&mut self, h: Real) -> bool {
         let n = self.x.len();
         if !self.method.stabilisation_trust.is_finite() || !self.solver.resolve(&mut self.stab_rhs)

@@ -50,6 +50,11 @@ pub fn all() -> Vec<Spec> {
             build: rope_convergence,
         },
         Spec {
+            system: "rope",
+            csv: "rope_heavy_end.csv",
+            build: rope_heavy_end_damping,
+        },
+        Spec {
             system: "rigid",
             csv: "rigid_iterations_vs_mass_ratio.csv",
             build: rigid_iters_mass_ratio,
@@ -79,6 +84,7 @@ pub fn charted(name: &str) -> bool {
         "cloth_accuracy.csv"
             | "cloth_stability.csv"
             | "rope_convergence.csv"
+            | "rope_heavy_end.csv"
             | "particles_box_300.csv"
             | "rigid_iterations_vs_mass_ratio.csv"
             | "rigid_iterations_vs_height.csv"
@@ -362,6 +368,47 @@ fn rope_convergence(dir: &Path) -> Result<Chart, String> {
             }
         }
         c.series.push(s);
+    }
+    Ok(c)
+}
+
+/// Numerical damping against cost of every heavy-end rope method that survives its 10 s swing.
+fn rope_heavy_end_damping(dir: &Path) -> Result<Chart, String> {
+    let t = read(dir, "rope_heavy_end.csv")?;
+    let mut c = Chart::new(
+        "rope_heavy_end_damping",
+        "Heavy-end rope: numerical damping against cost, per method",
+        "Measured: the swing energy each method loses in 10 s beyond a converged reference \
+         (over the swing energy; floored at 1e-5), against its linear solves per step (chain \
+         Schur solves, or banded KKT solves for the implicit Newton, BDF2 and midpoint steps). \
+         Scenes: a rope of links 0.1 m released horizontal at h = 1/60 s, the first particle \
+         pinned; 20 particles with a 1000x end (reference: implicit midpoint at h/100) and 51 \
+         particles with a 1e5x end (reference: BDF2 at h/20). Methods that diverge are left out \
+         (see the CSV tables).",
+        Axis::log("linear solves per step [-]"),
+        Axis::log("energy lost beyond the reference / swing energy [-]"),
+    );
+    c.legend = Legend::LowerRight;
+    let mut add = |t: &Table, name: &str, k: usize| {
+        let mut sr = Series::new(name.to_string(), Style::Markers, k);
+        for r in &t.rows {
+            let (Some(x), Some(y)) = (
+                t.f(r, "linear_solves_per_step"),
+                t.f(r, "energy_lost_vs_reference"),
+            ) else {
+                continue;
+            };
+            if !y.is_finite() {
+                continue;
+            }
+            sr.points.push((x, y.max(1e-5)));
+            sr.labels.push(t.s(r, "method").to_string());
+        }
+        c.series.push(sr);
+    };
+    add(&t, "20 particles, 1000x end", 0);
+    if let Ok(t5) = read(dir, "rope_heavy_end_1e5.csv") {
+        add(&t5, "51 particles, 1e5x end", 1);
     }
     Ok(c)
 }

@@ -18,12 +18,13 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Charts copied to `docs/charts/` by `--publish`: (folder under target/, file).
-const PUBLISHED: [(&str, &str); 10] = [
+const PUBLISHED: [(&str, &str); 11] = [
     ("verify/charts", "cloth_work_precision.svg"),
     ("verify/charts", "cloth_stability.svg"),
     ("verify/charts", "rope_work_precision.svg"),
     ("verify/charts", "rope_iters_mass_ratio.svg"),
     ("verify/charts", "rope_convergence.svg"),
+    ("verify/charts", "rope_heavy_end_damping.svg"),
     ("verify/charts", "rigid_iters_mass_ratio.svg"),
     ("verify/charts", "rigid_iters_height.svg"),
     ("bench", "bench_octree.svg"),

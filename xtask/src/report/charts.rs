@@ -84,7 +84,6 @@ pub fn charted(name: &str) -> bool {
         "cloth_accuracy.csv"
             | "cloth_stability.csv"
             | "rope_convergence.csv"
-            | "rope_heavy_end.csv"
             | "particles_box_300.csv"
             | "rigid_iterations_vs_mass_ratio.csv"
             | "rigid_iterations_vs_height.csv"
@@ -372,7 +371,8 @@ fn rope_convergence(dir: &Path) -> Result<Chart, String> {
     Ok(c)
 }
 
-/// Numerical damping against cost of every heavy-end rope method that survives its 10 s swing.
+/// Numerical damping against cost of every heavy-end rope method that survives its 10 s swing
+/// (the CSV is also listed as a table in the report, for its other columns).
 fn rope_heavy_end_damping(dir: &Path) -> Result<Chart, String> {
     let t = read(dir, "rope_heavy_end.csv")?;
     let mut c = Chart::new(
@@ -409,6 +409,9 @@ fn rope_heavy_end_damping(dir: &Path) -> Result<Chart, String> {
     add(&t, "20 particles, 1000x end", 0);
     if let Ok(t5) = read(dir, "rope_heavy_end_1e5.csv") {
         add(&t5, "51 particles, 1e5x end", 1);
+    }
+    if c.drawable_points() == 0 {
+        return Err("no method with a finite energy loss in `rope_heavy_end.csv`".into());
     }
     Ok(c)
 }

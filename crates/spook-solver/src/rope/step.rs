@@ -5,7 +5,7 @@ use crate::{
     StopReason,
 };
 
-use super::implicit::KktLayout;
+use super::implicit::{KktLayout, Scheme};
 use super::{RopeDesc, RopeMethod};
 
 /// Relative link stretch beyond which a step is reported as diverged (1000 %).
@@ -27,6 +27,8 @@ pub struct StepStats {
     pub max_rel_violation: Real,
     /// Kinetic energy `sum_i m_i |v_i|^2 / 2` after the step.
     pub kinetic_energy: Real,
+    /// Substeps in which the stabilisation limiter cut the correction (see [`Rope::step`]).
+    pub stabilisation_limited: u32,
 }
 
 /// A rope: particle state (SoA), its constraint rows and its solver. Built by
@@ -52,6 +54,11 @@ pub struct Rope {
     pub(super) x_old: Vec<Vec3>,
     pub(super) lambda_acc: Vec<Real>,
     pub(super) kkt: KktLayout,
+    pub(super) stab_rhs: Vec<Real>,
+    pub(super) stab_dv: Vec<Vec3>,
+    pub(super) x_prev: Vec<Vec3>,
+    pub(super) v_prev: Vec<Vec3>,
+    pub(super) has_prev: bool,
     pub(super) steps: u64,
 }
 
@@ -111,6 +118,11 @@ impl Rope {
             x_old: vec![Vec3::ZERO; n],
             lambda_acc: vec![0.0; n - 1],
             kkt: KktLayout::new(&inv_mass_kkt),
+            stab_rhs: vec![0.0; n - 1],
+            stab_dv: vec![Vec3::ZERO; n],
+            x_prev: vec![Vec3::ZERO; n],
+            v_prev: vec![Vec3::ZERO; n],
+            has_prev: false,
             steps: 0,
         };
         for i in 0..n {
@@ -236,14 +248,20 @@ impl Rope {
             newton_iterations: 0,
             max_rel_violation: 0.0,
             kinetic_energy: 0.0,
+            stabilisation_limited: 0,
         };
         for _ in 0..self.method.substeps {
-            if self.method.implicit_newton > 0 {
-                stats.newton_iterations += self.newton_substep(hs)?;
+            if self.method.implicit_midpoint > 0 {
+                stats.newton_iterations += self.newton_substep(hs, Scheme::Midpoint)?;
+            } else if self.method.implicit_bdf2 > 0 {
+                stats.newton_iterations += self.newton_substep(hs, Scheme::Bdf2)?;
+            } else if self.method.implicit_newton > 0 {
+                stats.newton_iterations += self.newton_substep(hs, Scheme::BackwardEuler)?;
             } else if self.method.implicit_iterations > 0 {
                 stats.newton_iterations += self.implicit_substep(hs)?;
             } else {
-                let s = self.spook_substep(hs)?;
+                let (s, limited) = self.spook_substep(hs)?;
+                stats.stabilisation_limited += u32::from(limited);
                 stats.iterations += s.iterations;
                 stats.residual = s.residual;
                 stats.stop = s.stop;
@@ -282,7 +300,7 @@ impl Rope {
     }
 
     /// One SPOOK velocity step of size `h` (report eq. 3.8–3.12).
-    fn spook_substep(&mut self, h: Real) -> Result<SolveStats, SpookError> {
+    fn spook_substep(&mut self, h: Real) -> Result<(SolveStats, bool), SpookError> {
         let p = SpookParams::new(h, self.compliance, self.relaxation)?;
         let n = self.x.len();
         let gs = self.method.geometric_stiffness;
@@ -300,6 +318,7 @@ impl Rope {
             row.b = Some(Block::linear(k as u32 + 1, -u));
             let gv0 = u.dot(self.v[k] - self.v[k + 1]);
             row.set_spook(&p, len - self.rest[k], gv0);
+            self.stab_rhs[k] = -p.a * (len - self.rest[k]);
             if gs > 0.0 {
                 // |lambda| / h is the link force; its geometric stiffness is |f| / len.
                 let kg = gs * 2.0 * row.lambda.abs() / (h * len);
@@ -334,10 +353,57 @@ impl Rope {
                 w: &mut [],
             },
         )?;
+        let limited = self.limit_stabilisation(h);
         for i in 0..n {
             self.x[i] += self.v[i] * h;
         }
-        Ok(stats)
+        Ok((stats, limited))
+    }
+
+    /// The stabilisation limiter of the direct velocity solve.
+    ///
+    /// The solve's multipliers split linearly as `lambda = lambda_v + lambda_g`, with
+    /// `D lambda_g = -a g` the part that corrects the violation `g`. The velocity part
+    /// `M^-1 G^T lambda_v` is an `M`-orthogonal projection of the velocity and never grows
+    /// kinetic energy; the correction `dv_g = M^-1 G^T lambda_g` is bounded by the violation
+    /// only while `D` is well conditioned. On a nearly degenerate chain (nearly straight
+    /// between two pins with links longer than the span) `D` has an eigenvalue `~ theta^2`
+    /// and `dv_g ~ a g / theta`: the linearised constraint asks for a jump its curvature does
+    /// not allow. The limiter scales `lambda_g` (and `dv_g`) by `s = min(1, rho l_min / (h
+    /// max_i |dv_g,i|))`, `rho` = [`RopeMethod::stabilisation_trust`], so the correction moves
+    /// no particle by more than `rho` of the shortest link per step (the idea of Box2D v3's
+    /// cap on the contact push-out speed). It costs one more back-substitution with the same
+    /// factor. At `rho = 0.1` it engages on the slack chain (whose verify scenario sweeps
+    /// `rho`) and on plain SPOOK steps that are failing anyway (the 1000x heavy-end rope, where
+    /// it delays the divergence from step 76 to 102; `limiter_steps` in `rope_heavy_end.csv`),
+    /// never on a rope test or verify method that holds its links.
+    fn limit_stabilisation(&mut self, h: Real) -> bool {
+        let n = self.x.len();
+        if !self.method.stabilisation_trust.is_finite() || !self.solver.resolve(&mut self.stab_rhs)
+        {
+            return false;
+        }
+        self.stab_dv.fill(Vec3::ZERO);
+        for k in 0..n - 1 {
+            let u = self.rows[k].a.linear;
+            let lg = self.stab_rhs[k];
+            self.stab_dv[k] += u * (lg * self.w_eff[k]);
+            self.stab_dv[k + 1] -= u * (lg * self.w_eff[k + 1]);
+        }
+        let worst = self.stab_dv.iter().map(|d| d.length()).fold(0.0, Real::max) * h;
+        let lmin = self.rest.iter().copied().fold(Real::INFINITY, Real::min);
+        let cap = self.method.stabilisation_trust * lmin;
+        if worst.is_nan() || worst <= cap {
+            return false;
+        }
+        let cut = 1.0 - cap / worst;
+        for k in 0..n - 1 {
+            self.rows[k].lambda -= cut * self.stab_rhs[k];
+        }
+        for i in 0..n {
+            self.v[i] -= self.stab_dv[i] * cut;
+        }
+        true
     }
 
     /// Gauss–Newton projection onto `g(x) + sigma lambda_acc = 0` (sigma = `eps/h^2` when

@@ -1,9 +1,17 @@
-//! The `vsim` command line: `vsim run`, `vsim check`.
+//! The `vsim` command line: `vsim run`, `vsim check`, `vsim render`, `vsim view`.
+//!
+//! Standard output and standard error are written without `println!`: a write that fails never
+//! panics. A closed pipe on stdout (`vsim run … | head`) is the reader's choice: the command
+//! goes on (its files are still written) and exits with its own status. Any other write error
+//! on stdout (`> /dev/full`) is reported on stderr with exit code 1. Messages to stderr that
+//! cannot be written are dropped.
 
 use clap::{Parser, Subcommand};
+use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use vsim_sim_runner::{EXIT_INVALID, RunError, RunOptions, Scene, run};
+use vsim_sim_runner::{EXIT_INVALID, EXIT_IO, RunError, RunOptions, Scene, run};
 
 #[derive(Parser)]
 #[command(name = "vsim", version, about = "Run and check vsim scenes", after_help = EXIT_CODES)]
@@ -52,22 +60,58 @@ enum Command {
     },
 }
 
+/// Writes `text` to stdout: `Ok` when written or when the reader closed the pipe (its choice);
+/// otherwise the message is on stderr and the error is exit code 1.
+fn print_out(text: &str) -> Result<(), ExitCode> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => {
+            print_err(&format!("error: cannot write to standard output: {e}"));
+            Err(ExitCode::from(EXIT_IO))
+        }
+    }
+}
+
+/// Writes one line to stderr; a stderr that cannot be written is ignored (nowhere to say it).
+fn print_err(line: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = writeln!(err, "{line}");
+}
+
+/// `code`, unless writing `text` to stdout failed for a reason other than a closed pipe.
+fn finish(text: &str, code: ExitCode) -> ExitCode {
+    match print_out(text) {
+        Ok(()) => code,
+        Err(io) if code == ExitCode::SUCCESS => io,
+        Err(_) => code,
+    }
+}
+
+fn load(scene: &std::path::Path) -> Result<Scene, ExitCode> {
+    Scene::load(scene).map_err(|e| {
+        print_err(&format!("error: {e}"));
+        ExitCode::from(EXIT_INVALID)
+    })
+}
+
 fn view_command(scene: &std::path::Path, port: u16, host: std::net::IpAddr) -> ExitCode {
     use vsim_sim_runner::view::{Server, ViewOptions};
-    let loaded = match Scene::load(scene) {
+    let loaded = match load(scene) {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_INVALID);
-        }
+        Err(code) => return code,
     };
     match Server::start(loaded, ViewOptions { host, port }) {
         Ok(server) => {
-            println!(
-                "vsim view: {} — open {} (Ctrl-C to stop)",
+            let banner = format!(
+                "vsim view: {} — open {} (Ctrl-C to stop)\n",
                 scene.display(),
                 server.url()
             );
+            if let Err(code) = print_out(&banner) {
+                return code;
+            }
             match server.wait() {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => report(&e),
@@ -102,12 +146,9 @@ struct RenderArgs {
 
 fn render_command(a: &RenderArgs) -> ExitCode {
     use vsim_sim_runner::render::{Camera, RenderOptions, parse_size, render};
-    let loaded = match Scene::load(&a.scene) {
+    let loaded = match load(&a.scene) {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_INVALID);
-        }
+        Err(code) => return code,
     };
     let options = (|| -> Result<RenderOptions, RunError> {
         let (width, height) = parse_size(&a.size)?;
@@ -123,8 +164,8 @@ fn render_command(a: &RenderArgs) -> ExitCode {
     match options.and_then(|o| render(&loaded, &o, &a.out)) {
         Ok(s) => {
             let (e, t) = (s.camera.eye, s.camera.target);
-            println!(
-                "wrote {} ({} frame(s), {} steps, {} bytes; camera {},{},{}:{},{},{})",
+            let text = format!(
+                "wrote {} ({} frame(s), {} steps, {} bytes; camera {},{},{}:{},{},{})\n",
                 a.out.display(),
                 s.frames,
                 s.steps,
@@ -136,7 +177,7 @@ fn render_command(a: &RenderArgs) -> ExitCode {
                 t.y,
                 t.z
             );
-            ExitCode::SUCCESS
+            finish(&text, ExitCode::SUCCESS)
         }
         Err(e) => report(&e),
     }
@@ -144,48 +185,46 @@ fn render_command(a: &RenderArgs) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = vsim_sim_runner::output::cleanup::install() {
+        print_err(&format!(
+            "warning: no signal handler, temporary files may be left: {e}"
+        ));
+    }
     match cli.command {
         Command::Render(a) => render_command(&a),
         Command::View { scene, port, host } => view_command(&scene, port, host),
-        Command::Check { scene } => match Scene::load(&scene) {
-            Ok(s) => {
-                let n = s.particles.as_ref().map_or(0, |p| p.spheres.len());
-                println!(
-                    "{}: ok ({n} spheres, dt = {} s, {} steps)",
-                    scene.display(),
-                    s.dt,
-                    s.steps
-                );
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(EXIT_INVALID)
-            }
-        },
+        Command::Check { scene } => {
+            let loaded = match load(&scene) {
+                Ok(s) => s,
+                Err(code) => return code,
+            };
+            let n = loaded.particles.as_ref().map_or(0, |p| p.spheres.len());
+            let text = format!(
+                "{}: ok ({n} spheres, dt = {} s, {} steps)\n",
+                scene.display(),
+                loaded.dt,
+                loaded.steps
+            );
+            finish(&text, ExitCode::SUCCESS)
+        }
         Command::Run {
             scene,
             steps,
             every,
             out,
         } => {
-            let loaded = match Scene::load(&scene) {
+            let loaded = match load(&scene) {
                 Ok(s) => s,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(EXIT_INVALID);
-                }
+                Err(code) => return code,
             };
             let options = RunOptions {
                 steps,
                 every,
                 out: out.clone(),
+                progress: true,
             };
             match run(&loaded, &options) {
-                Ok(s) => {
-                    print_summary(&scene, &s, out.as_deref());
-                    ExitCode::SUCCESS
-                }
+                Ok(s) => finish(&summary(&scene, &s, out.as_deref()), ExitCode::SUCCESS),
                 Err(e) => report(&e),
             }
         }
@@ -193,52 +232,60 @@ fn main() -> ExitCode {
 }
 
 fn report(e: &RunError) -> ExitCode {
-    eprintln!("error: {e}");
+    print_err(&format!("error: {e}"));
     ExitCode::from(e.exit_code())
 }
 
-fn print_summary(
+fn summary(
     scene: &std::path::Path,
     s: &vsim_sim_runner::Summary,
     out: Option<&std::path::Path>,
-) {
-    println!("scene        {}", scene.display());
-    println!("bodies       {} ({})", s.bodies, s.systems.join(", "));
-    println!("steps        {} (t = {:.4} s)", s.steps, s.time);
-    println!(
+) -> String {
+    let mut o = String::new();
+    let _ = writeln!(o, "scene        {}", scene.display());
+    let _ = writeln!(o, "bodies       {} ({})", s.bodies, s.systems.join(", "));
+    let _ = writeln!(o, "steps        {} (t = {:.4} s)", s.steps, s.time);
+    let _ = writeln!(
+        o,
         "wall time    {:.3} s ({:.3} ms/step)",
         s.wall_seconds,
         1e3 * s.wall_seconds / s.steps.max(1) as f64
     );
-    println!(
+    let _ = writeln!(
+        o,
         "energy       {:.6e} J -> {:.6e} J (kinetic {:.6e} J -> {:.6e} J)",
         s.energy_start, s.energy_end, s.kinetic_start, s.kinetic_end
     );
     let has = |name| s.systems.contains(&name);
     if has("particles") || has("rigid") || has("cloth") || has("springs") {
-        println!(
+        let _ = writeln!(
+            o,
             "contacts     {} in the last step, {} at most; {} impacts",
             s.contacts_last, s.contacts_max, s.impacts
         );
     }
     if has("particles") || has("rigid") {
-        println!(
+        let _ = writeln!(
+            o,
             "penetration  {:.3e} m at most ({:.3} % of the smaller radius)",
             s.max_penetration,
             100.0 * s.max_penetration_ratio
         );
     }
     if has("rope") {
-        println!(
+        let _ = writeln!(
+            o,
             "rope stretch {:.3e} at most (|g| / l); {} Gauss-Seidel sweeps",
             s.max_rel_violation, s.iterations
         );
     }
     if let Some(path) = out {
-        println!(
+        let _ = writeln!(
+            o,
             "wrote        {} ({} frames)",
             path.display(),
             s.frames_written
         );
     }
+    o
 }

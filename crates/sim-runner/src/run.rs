@@ -1,7 +1,7 @@
 //! `vsim run`: step a scene, write its trajectory, summarise.
 
 use crate::error::RunError;
-use crate::output::CsvSink;
+use crate::output::{CsvSink, OutputFile};
 use crate::{Scene, World};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -16,6 +16,9 @@ pub struct RunOptions {
     pub every: Option<u64>,
     /// CSV trajectory to write, if any.
     pub out: Option<PathBuf>,
+    /// Show a progress bar (steps per second, time left) on stderr; drawn only when stderr is
+    /// a terminal.
+    pub progress: bool,
 }
 
 /// What a finished run measured.
@@ -62,8 +65,13 @@ pub struct Summary {
 /// On divergence the CSV file is completed with every frame written before the failing step
 /// (none of which holds a non-finite value) and the divergence is returned.
 ///
+/// The output is checked and opened before the world is built ([`OutputFile::open`]), so a
+/// directory, a missing parent, a missing permission or the scene file itself as `--out` fail
+/// before the first step.
+///
 /// # Errors
-/// [`RunError::Diverged`], [`RunError::Output`], or [`RunError::Usage`] for `every = 0`.
+/// [`RunError::Diverged`], [`RunError::Output`], or [`RunError::Usage`] for `every = 0` and
+/// an output that is the scene file.
 pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
     let steps = options.steps.unwrap_or(scene.steps);
     if steps > crate::scene::MAX_STEPS {
@@ -76,15 +84,23 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
     if every == 0 {
         return Err(RunError::Usage("--every must be at least 1".into()));
     }
-    let mut world = World::new(scene)?;
     let out_err = |path: &std::path::Path| {
         let path = path.to_path_buf();
         move |source| RunError::Output { path, source }
     };
-    let mut sink = match &options.out {
-        Some(path) => Some(CsvSink::create(path).map_err(out_err(path))?),
+    let file = match &options.out {
+        Some(path) => Some(OutputFile::open(path, Some(&scene.path))?),
         None => None,
     };
+    let mut world = World::new(scene)?;
+    let mut sink = match file {
+        Some(f) => {
+            let path = f.path().to_path_buf();
+            Some(CsvSink::new(f).map_err(out_err(&path))?)
+        }
+        None => None,
+    };
+    let bar = progress_bar(options.progress, steps);
     let mut summary = Summary {
         bodies: world.body_count(),
         systems: world.systems(),
@@ -99,6 +115,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
     }
     let mut failure = None;
     for _ in 0..steps {
+        bar.inc(1);
         match world.step() {
             Ok(r) => {
                 summary.contacts_last = r.contacts;
@@ -122,6 +139,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
             summary.frames_written += 1;
         }
     }
+    bar.finish_and_clear();
     if let Some(s) = sink {
         let path = s.target().to_path_buf();
         s.finish().map_err(out_err(&path))?;
@@ -135,4 +153,20 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
         Some(e) => Err(e),
         None => Ok(summary),
     }
+}
+
+/// A progress bar on stderr with steps per second and the time left; hidden when `show` is
+/// false or stderr is not a terminal (indicatif draws nothing then).
+fn progress_bar(show: bool, steps: u64) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !show || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(steps).with_finish(indicatif::ProgressFinish::AndClear);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{bar:30} {pos}/{len} steps  {per_sec}  {elapsed} elapsed, {eta} left",
+    ) {
+        bar.set_style(style);
+    }
+    bar
 }

@@ -1,8 +1,6 @@
-//! PNG and GIF encoding, and the atomic write (temporary file beside the target, then rename).
+//! PNG and GIF encoding (the file itself is written by [`crate::output::OutputFile`]).
 
 use color_quant::NeuQuant;
-use std::io::Write;
-use std::path::Path;
 
 /// Encodes one RGB8 image as PNG.
 ///
@@ -130,23 +128,4 @@ fn changed_rect(
         });
     }
     r
-}
-
-/// Writes `bytes` to a temporary file beside `target`, syncs it and renames it into place,
-/// so the target is either absent, the old file, or the whole new one.
-///
-/// # Errors
-/// The I/O error of writing or renaming; the temporary file is removed then.
-pub fn write_atomic(target: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let name = target
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = target.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    let result = std::fs::File::create(&tmp)
-        .and_then(|mut f| f.write_all(bytes).and_then(|()| f.sync_all()))
-        .and_then(|()| std::fs::rename(&tmp, target));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
 }

@@ -235,21 +235,28 @@ pub fn render_bytes(
     Ok((bytes, summary))
 }
 
-/// Renders `scene` into `out` (`.png`: the last frame; `.gif`: the animation), written to a
-/// temporary file and renamed into place.
+/// Renders `scene` into `out` (`.png`: the last frame; `.gif`: the animation). The output is
+/// checked and opened before the first step ([`crate::output::file`]): a regular file is
+/// written to a temporary file and renamed into place, a FIFO or a character device written
+/// through.
 ///
 /// # Errors
-/// As [`render_bytes`], and [`RunError::Output`] when the file cannot be written.
+/// As [`render_bytes`]; [`RunError::Usage`] when `out` is the scene file; [`RunError::Output`]
+/// when the file cannot be opened or written.
 pub fn render(
     scene: &Scene,
     options: &RenderOptions,
     out: &Path,
 ) -> Result<RenderSummary, RunError> {
+    use std::io::Write;
     let format = Format::of(out)?;
+    let mut file = crate::output::OutputFile::open(out, Some(&scene.path))?;
     let (bytes, summary) = render_bytes(scene, options, format)?;
-    encode::write_atomic(out, &bytes).map_err(|source| RunError::Output {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    file.write_all(&bytes)
+        .and_then(|()| file.commit())
+        .map_err(|source| RunError::Output {
+            path: out.to_path_buf(),
+            source,
+        })?;
     Ok(summary)
 }

@@ -107,24 +107,15 @@ pub struct Scene {
 impl Scene {
     /// Reads, parses and validates the scene at `path`.
     ///
+    /// Only a regular file (or a symbolic link to one) is read, and at most [`MAX_FILE_BYTES`]
+    /// of it: a FIFO, a device or a socket is refused before it is opened (so `/dev/zero` is not
+    /// read forever and a FIFO without a writer does not block), and a file that grows past the
+    /// limit while it is read is refused when the limit is reached.
+    ///
     /// # Errors
     /// [`SceneError`] naming the file, line, column and field of the first problem found.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let read = |source| SceneError::Read {
-            path: path.to_path_buf(),
-            source,
-        };
-        let len = std::fs::metadata(path).map_err(read)?.len();
-        if len > MAX_FILE_BYTES {
-            return Err(SceneError::Invalid {
-                path: path.to_path_buf(),
-                line: 1,
-                col: 1,
-                field: "(file)".into(),
-                message: format!("file is {len} bytes; the limit is {MAX_FILE_BYTES}"),
-            });
-        }
-        let bytes = std::fs::read(path).map_err(read)?;
+        let bytes = read_bounded(path)?;
         Self::from_bytes(path, &bytes)
     }
 
@@ -212,6 +203,64 @@ impl SceneFile {
             rigid,
         })
     }
+}
+
+/// Reads at most [`MAX_FILE_BYTES`] of the regular file at `path`.
+fn read_bounded(path: &Path) -> Result<Vec<u8>, SceneError> {
+    use std::io::Read;
+    use std::os::unix::fs::FileTypeExt;
+    let read = |source| SceneError::Read {
+        path: path.to_path_buf(),
+        source,
+    };
+    let refuse = |message: String| SceneError::Invalid {
+        path: path.to_path_buf(),
+        line: 1,
+        col: 1,
+        field: "(file)".into(),
+        message,
+    };
+    let kind = |t: std::fs::FileType| {
+        if t.is_dir() {
+            "a directory"
+        } else if t.is_fifo() {
+            "a FIFO"
+        } else if t.is_char_device() {
+            "a character device"
+        } else if t.is_block_device() {
+            "a block device"
+        } else if t.is_socket() {
+            "a socket"
+        } else {
+            "not a regular file"
+        }
+    };
+    let not_regular = |t| {
+        refuse(format!(
+            "is {}; scenes are read from regular files only",
+            kind(t)
+        ))
+    };
+    let meta = std::fs::metadata(path).map_err(read)?;
+    if !meta.is_file() {
+        return Err(not_regular(meta.file_type()));
+    }
+    let file = std::fs::File::open(path).map_err(read)?;
+    // The name may have been replaced between the two looks: check what was opened.
+    let meta = file.metadata().map_err(read)?;
+    if !meta.is_file() {
+        return Err(not_regular(meta.file_type()));
+    }
+    let mut bytes = Vec::with_capacity(usize::try_from(meta.len().min(MAX_FILE_BYTES)).unwrap_or(0));
+    file.take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(read)?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(refuse(format!(
+            "file has more than {MAX_FILE_BYTES} bytes, the limit"
+        )));
+    }
+    Ok(bytes)
 }
 
 fn locate_toml_error(path: &Path, src: &str, e: &toml::de::Error) -> SceneError {

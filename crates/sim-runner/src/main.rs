@@ -198,6 +198,10 @@ fn main() -> ExitCode {
                 Ok(s) => s,
                 Err(code) => return code,
             };
+            // Every check `run` makes: the systems are built too (and dropped).
+            if let Err(e) = vsim_sim_runner::World::new(&loaded) {
+                return report(&e);
+            }
             let n = loaded.particles.as_ref().map_or(0, |p| p.spheres.len());
             let text = format!(
                 "{}: ok ({n} spheres, dt = {} s, {} steps)\n",

@@ -265,9 +265,40 @@ impl World {
             report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);
             report.iterations += s.iterations;
         }
+        self.check_energy().map_err(|(subsystem, reason)| diverged(subsystem, reason))?;
         self.step += 1;
         self.time = self.time_base + (self.step - self.step_base) as Real * self.dt;
         Ok(report)
+    }
+
+    /// A finite state can still hold an energy that overflows (`m g y` with masses, gravity
+    /// and heights of 1e300): every system's kinetic and potential energy must be finite after
+    /// a step, else the step diverged. The rigid system checks its own energy inside its step.
+    fn check_energy(&self) -> Result<(), (&'static str, String)> {
+        let check = |subsystem: &'static str, kinetic: Real, potential: Real| {
+            if (kinetic + potential).is_finite() {
+                Ok(())
+            } else {
+                Err((
+                    subsystem,
+                    format!("energy is not finite (kinetic {kinetic} J, potential {potential} J)"),
+                ))
+            }
+        };
+        if let Some(p) = &self.particles {
+            check("particles", p.kinetic_energy(), p.potential_energy())?;
+        }
+        if let Some(c) = &self.cloth {
+            check("cloth", c.kinetic_energy(), c.potential_energy())?;
+        }
+        if let Some(sp) = &self.springs {
+            check("springs", sp.kinetic_energy(), sp.potential_energy())?;
+        }
+        for (i, r) in self.ropes.iter().enumerate() {
+            check("rope", r.kinetic_energy(), r.potential_energy())
+                .map_err(|(s, reason)| (s, format!("rope {i}: {reason}")))?;
+        }
+        Ok(())
     }
 
     /// Steps taken so far.
@@ -623,12 +654,15 @@ fn cloth_obstacles(scene: &Scene, friction: Real) -> Vec<Obstacle> {
     planes.chain(boxes).chain(spheres).collect()
 }
 
+/// A system's refusal of validated data, located at the header of the scene section it came
+/// from (validation catches every refusal known; this is the fallback that still names the
+/// section rather than `1:1`).
 fn rejected(scene: &Scene, field: &str, e: &dyn std::fmt::Display) -> RunError {
     RunError::Scene(crate::error::SceneError::Invalid {
         path: scene.path.clone(),
-        line: 1,
+        line: scene.section_line(field),
         col: 1,
         field: field.into(),
-        message: e.to_string(),
+        message: format!("{e} (found while building the world)"),
     })
 }

@@ -152,6 +152,26 @@ impl ClothSection {
         let origin = validate::finite_vec("cloth.origin", self.origin.0)?;
         let u = validate::finite_vec("cloth.u_extent", self.u_extent.0)?;
         let v = validate::finite_vec("cloth.v_extent", self.v_extent.0)?;
+        for (field, e) in [("cloth.u_extent", u), ("cloth.v_extent", v)] {
+            if !e.length().is_finite() {
+                return invalid(
+                    field,
+                    format!(
+                        "the length of {} overflows; the grid must be smaller than about 1e154 m",
+                        validate::vec(e)
+                    ),
+                );
+            }
+        }
+        if !vsim_math::is_finite_vec(origin + u + v) {
+            return invalid(
+                "cloth.origin",
+                format!(
+                    "origin + u_extent + v_extent overflows (origin {})",
+                    validate::vec(origin)
+                ),
+            );
+        }
         if u.cross(v).length() <= 1e-12 * (u.length() * v.length()).max(1e-300) {
             return invalid(
                 "cloth.v_extent",

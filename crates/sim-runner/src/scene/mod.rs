@@ -102,6 +102,54 @@ pub struct Scene {
     pub springs: Option<springs::Springs>,
     /// Rigid spheres and their solver settings, when the scene has `[rigid]`.
     pub rigid: Option<rigid::Rigid>,
+    /// The line of each section's header (`particles`, `ropes[2]`, …), so that an error found
+    /// while building the world points at the section it came from.
+    pub sections: Vec<(String, usize)>,
+}
+
+impl Scene {
+    /// The line of `section`'s header (`particles`, `ropes[2]`, `obstacles`), or 1.
+    #[must_use]
+    pub fn section_line(&self, section: &str) -> usize {
+        self.sections
+            .iter()
+            .find(|(name, _)| name == section)
+            .map_or(1, |&(_, line)| line)
+    }
+}
+
+/// The first header line of every top-level section (`[particles]`, `[[particles.spheres]]`
+/// count as `particles`), and of each `[[ropes]]` entry as `ropes[i]`: a scan of the lines,
+/// cheap even on a 64 MiB file.
+fn section_lines(src: &str) -> Vec<(String, usize)> {
+    let mut out: Vec<(String, usize)> = Vec::new();
+    let mut ropes = 0;
+    for (i, line) in src.lines().enumerate() {
+        let t = line.trim_start();
+        let Some(header) = t.strip_prefix('[') else {
+            continue;
+        };
+        let array = header.starts_with('[');
+        let name: String = header
+            .trim_start_matches('[')
+            .trim_start()
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect();
+        if name.is_empty() {
+            continue;
+        }
+        let key = if name == "ropes" && array {
+            ropes += 1;
+            format!("ropes[{}]", ropes - 1)
+        } else {
+            name
+        };
+        if !out.iter().any(|(k, _)| *k == key) {
+            out.push((key, i + 1));
+        }
+    }
+    out
 }
 
 impl Scene {
@@ -150,8 +198,11 @@ impl Scene {
             });
         }
         let file: SceneFile = toml::from_str(src).map_err(|e| locate_toml_error(path, src, &e))?;
-        file.validate(path)
-            .map_err(|inv| locate_invalid(path, src, &inv))
+        let mut scene = file
+            .validate(path)
+            .map_err(|inv| locate_invalid(path, src, &inv))?;
+        scene.sections = section_lines(src);
+        Ok(scene)
     }
 }
 
@@ -201,6 +252,7 @@ impl SceneFile {
             ropes,
             springs,
             rigid,
+            sections: Vec::new(),
         })
     }
 }

@@ -80,12 +80,26 @@ impl ObstaclesSection {
         for (i, p) in self.planes.iter().enumerate() {
             let f = format!("obstacles.planes[{i}]");
             let n = validate::finite_vec(&format!("{f}.normal"), p.normal.0)?;
-            let len = n.length();
-            if len <= 1e-12 {
+            // Normalise without overflow or underflow: scale by the largest component first,
+            // so a normal of 1e200 (whose squared length overflows) is still a direction.
+            let scale = n.abs().max_element();
+            if scale == 0.0 {
                 return invalid(format!("{f}.normal"), "must be a nonzero vector");
             }
+            let len = scale * (n / scale).length();
             let offset = validate::finite(&format!("{f}.offset"), p.offset)?;
-            out.planes.push((n / len, offset / len));
+            let unit_offset = offset / scale / (n / scale).length();
+            if !unit_offset.is_finite() {
+                return invalid(
+                    format!("{f}.offset"),
+                    format!(
+                        "offset / |normal| = {} / {} overflows; the plane's distance from the origin must be a finite number",
+                        validate::num(offset),
+                        validate::num(len)
+                    ),
+                );
+            }
+            out.planes.push(((n / scale).normalize(), unit_offset));
         }
         for (i, b) in self.boxes.iter().enumerate() {
             let f = format!("obstacles.boxes[{i}]");
@@ -101,6 +115,16 @@ impl ObstaclesSection {
                         ),
                     );
                 }
+            }
+            if !vsim_math::is_finite_vec(max - min) {
+                return invalid(
+                    format!("{f}.max"),
+                    format!(
+                        "the box's size max - min overflows (min {}, max {}); corners must be closer than the float range",
+                        validate::vec(min),
+                        validate::vec(max)
+                    ),
+                );
             }
             out.boxes.push((Aabb::new(min, max), b.kind));
         }

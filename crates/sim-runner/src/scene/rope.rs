@@ -100,7 +100,17 @@ impl RopeSection {
         }
         let start = validate::finite_vec(&f("start"), self.start.0)?;
         let end = validate::finite_vec(&f("end"), self.end.0)?;
-        if start.distance(end) <= 0.0 {
+        let span = start.distance(end);
+        if !span.is_finite() {
+            return invalid(
+                f("end"),
+                format!(
+                    "the distance from start {} overflows; bring the ends closer",
+                    validate::vec(start)
+                ),
+            );
+        }
+        if span <= 0.0 {
             return invalid(f("end"), "must differ from start (links of zero length)");
         }
         let mass = validate::positive(&f("mass"), self.mass)?;
@@ -108,6 +118,15 @@ impl RopeSection {
         if let Some(via) = self.via {
             let via = validate::finite_vec(&f("via"), via.0)?;
             let (l1, l2) = (start.distance(via), via.distance(end));
+            if !(l1 + l2).is_finite() {
+                return invalid(
+                    f("via"),
+                    format!(
+                        "the path start -> via -> end is too long to represent (via {}); bring via closer",
+                        validate::vec(via)
+                    ),
+                );
+            }
             if l1 <= 0.0 || l2 <= 0.0 {
                 return invalid(f("via"), "must differ from start and end");
             }

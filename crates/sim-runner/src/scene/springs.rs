@@ -152,6 +152,18 @@ impl SpringsSection {
                 Some(l) => validate::positive(&format!("{f}.rest_length"), l)?,
                 None => {
                     let l = pa.distance(pb);
+                    if !l.is_finite() {
+                        return invalid(
+                            format!("{f}.b"),
+                            format!(
+                                "the distance between particles {} and {} overflows (positions {} and {}); give rest_length or bring them closer",
+                                s.a,
+                                s.b,
+                                validate::vec(pa),
+                                validate::vec(pb)
+                            ),
+                        );
+                    }
                     if l <= 0.0 {
                         return invalid(
                             format!("{f}.b"),

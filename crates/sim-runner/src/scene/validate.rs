@@ -79,3 +79,20 @@ pub fn count(field: &str, n: u64, max: u64) -> Check<usize> {
     }
     usize::try_from(n).or_else(|_| invalid(field, format!("{n} does not fit this machine")))
 }
+
+/// A number for a message: plain when of ordinary size, in exponent form otherwise (`1e308`
+/// rather than 309 digits).
+#[must_use]
+pub fn num(x: Real) -> String {
+    if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// A vector for a message, each component as [`num`].
+#[must_use]
+pub fn vec(v: Vec3) -> String {
+    format!("[{}, {}, {}]", num(v.x), num(v.y), num(v.z))
+}

@@ -11,6 +11,7 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use vsim_sim_runner::scene::MemoryLimit;
 use vsim_sim_runner::{EXIT_INVALID, EXIT_IO, RunError, RunOptions, Scene, run};
 
 #[derive(Parser)]
@@ -18,6 +19,10 @@ use vsim_sim_runner::{EXIT_INVALID, EXIT_IO, RunError, RunOptions, Scene, run};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Memory a scene may be estimated to need (8G, 512M, bytes); default: the machine's
+    /// available memory. A scene over it is refused before anything is allocated.
+    #[arg(long, global = true, value_name = "SIZE", value_parser = vsim_sim_runner::scene::MemoryLimit::parse)]
+    memory_limit: Option<u64>,
 }
 
 const EXIT_CODES: &str = "Exit codes: 0 success, 1 output could not be written, 2 invalid input \
@@ -89,16 +94,21 @@ fn finish(text: &str, code: ExitCode) -> ExitCode {
     }
 }
 
-fn load(scene: &std::path::Path) -> Result<Scene, ExitCode> {
-    Scene::load(scene).map_err(|e| {
+fn load(scene: &std::path::Path, limit: MemoryLimit) -> Result<Scene, ExitCode> {
+    Scene::load_with(scene, limit).map_err(|e| {
         print_err(&format!("error: {e}"));
         ExitCode::from(EXIT_INVALID)
     })
 }
 
-fn view_command(scene: &std::path::Path, port: u16, host: std::net::IpAddr) -> ExitCode {
+fn view_command(
+    scene: &std::path::Path,
+    port: u16,
+    host: std::net::IpAddr,
+    limit: MemoryLimit,
+) -> ExitCode {
     use vsim_sim_runner::view::{Server, ViewOptions};
-    let loaded = match load(scene) {
+    let loaded = match load(scene, limit) {
         Ok(s) => s,
         Err(code) => return code,
     };
@@ -144,9 +154,9 @@ struct RenderArgs {
     camera: Option<String>,
 }
 
-fn render_command(a: &RenderArgs) -> ExitCode {
+fn render_command(a: &RenderArgs, limit: MemoryLimit) -> ExitCode {
     use vsim_sim_runner::render::{Camera, RenderOptions, parse_size, render};
-    let loaded = match load(&a.scene) {
+    let loaded = match load(&a.scene, limit) {
         Ok(s) => s,
         Err(code) => return code,
     };
@@ -190,11 +200,14 @@ fn main() -> ExitCode {
             "warning: no signal handler, temporary files may be left: {e}"
         ));
     }
+    let limit = cli
+        .memory_limit
+        .map_or_else(MemoryLimit::available, MemoryLimit::given);
     match cli.command {
-        Command::Render(a) => render_command(&a),
-        Command::View { scene, port, host } => view_command(&scene, port, host),
+        Command::Render(a) => render_command(&a, limit),
+        Command::View { scene, port, host } => view_command(&scene, port, host, limit),
         Command::Check { scene } => {
-            let loaded = match load(&scene) {
+            let loaded = match load(&scene, limit) {
                 Ok(s) => s,
                 Err(code) => return code,
             };
@@ -204,10 +217,14 @@ fn main() -> ExitCode {
             }
             let n = loaded.particles.as_ref().map_or(0, |p| p.spheres.len());
             let text = format!(
-                "{}: ok ({n} spheres, dt = {} s, {} steps)\n",
+                "{}: ok ({n} spheres, dt = {} s, {} steps)\nmemory: about {} ({}); the limit is {} ({})\n",
                 scene.display(),
                 loaded.dt,
-                loaded.steps
+                loaded.steps,
+                vsim_sim_runner::scene::budget::bytes(loaded.memory.total()),
+                loaded.memory,
+                vsim_sim_runner::scene::budget::bytes(limit.bytes),
+                limit.source
             );
             finish(&text, ExitCode::SUCCESS)
         }
@@ -217,7 +234,7 @@ fn main() -> ExitCode {
             every,
             out,
         } => {
-            let loaded = match load(&scene) {
+            let loaded = match load(&scene, limit) {
                 Ok(s) => s,
                 Err(code) => return code,
             };

@@ -265,7 +265,8 @@ impl World {
             report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);
             report.iterations += s.iterations;
         }
-        self.check_energy().map_err(|(subsystem, reason)| diverged(subsystem, reason))?;
+        self.check_energy()
+            .map_err(|(subsystem, reason)| diverged(subsystem, reason))?;
         self.step += 1;
         self.time = self.time_base + (self.step - self.step_base) as Real * self.dt;
         Ok(report)

@@ -4,6 +4,7 @@
 //! A scene names only the parts it uses (`[particles]`, `[[obstacles.planes]]`, …); the
 //! [`crate::World`] built from it holds those systems and nothing else.
 
+pub mod budget;
 mod cloth;
 mod fixed;
 pub mod location;
@@ -14,9 +15,10 @@ mod rope;
 mod springs;
 pub mod validate;
 
+pub use budget::{MemoryEstimate, MemoryLimit};
 pub use cloth::{ClothSection, MAX_CLOTH_PARTICLES};
 pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacleDesc};
-pub use particles::{OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
+pub use particles::{MAX_SPHERES, OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
 pub use rigid::RigidSection;
 pub use rope::{MAX_ROPE_PARTICLES, RopeSection};
 pub use springs::{MAX_SPRING_ITEMS, SpringsSection};
@@ -105,6 +107,9 @@ pub struct Scene {
     /// The line of each section's header (`particles`, `ropes[2]`, …), so that an error found
     /// while building the world points at the section it came from.
     pub sections: Vec<(String, usize)>,
+    /// The memory the scene was estimated to need before anything was allocated
+    /// ([`budget`]).
+    pub memory: MemoryEstimate,
 }
 
 impl Scene {
@@ -163,8 +168,17 @@ impl Scene {
     /// # Errors
     /// [`SceneError`] naming the file, line, column and field of the first problem found.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
+        Self::load_with(path, MemoryLimit::available())
+    }
+
+    /// As [`Scene::load`], with the memory estimate held to `limit` instead of the machine's
+    /// available memory.
+    ///
+    /// # Errors
+    /// [`SceneError`] naming the file, line, column and field of the first problem found.
+    pub fn load_with(path: &Path, limit: MemoryLimit) -> Result<Self, SceneError> {
         let bytes = read_bounded(path)?;
-        Self::from_bytes(path, &bytes)
+        Self::from_bytes_with(path, &bytes, limit)
     }
 
     /// Parses and validates scene text; `path` is used only in messages.
@@ -172,6 +186,36 @@ impl Scene {
     /// # Errors
     /// [`SceneError`] naming the file, line, column and field of the first problem found.
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Self, SceneError> {
+        Self::from_bytes_with(path, bytes, MemoryLimit::available())
+    }
+
+    /// As [`Scene::from_bytes`], with the memory estimate held to `limit`: the parse's share is
+    /// checked before parsing, the world's (from the scene's counts) before anything of it is
+    /// allocated; a scene over the limit is refused with the estimate.
+    ///
+    /// # Errors
+    /// [`SceneError`] naming the file, line, column and field of the first problem found.
+    pub fn from_bytes_with(
+        path: &Path,
+        bytes: &[u8],
+        limit: MemoryLimit,
+    ) -> Result<Self, SceneError> {
+        let parse = (bytes.len() as u64).saturating_mul(budget::PARSE_BYTES_PER_BYTE);
+        if parse > limit.bytes {
+            return Err(SceneError::Invalid {
+                path: path.to_path_buf(),
+                line: 1,
+                col: 1,
+                field: "(file)".into(),
+                message: format!(
+                    "parsing {} bytes of scene needs about {}; the limit is {} ({}); raise it with --memory-limit",
+                    bytes.len(),
+                    budget::bytes(parse),
+                    budget::bytes(limit.bytes),
+                    limit.source
+                ),
+            });
+        }
         let src = match std::str::from_utf8(bytes) {
             Ok(s) => s,
             Err(e) => {
@@ -199,7 +243,7 @@ impl Scene {
         }
         let file: SceneFile = toml::from_str(src).map_err(|e| locate_toml_error(path, src, &e))?;
         let mut scene = file
-            .validate(path)
+            .validate(path, parse, limit)
             .map_err(|inv| locate_invalid(path, src, &inv))?;
         scene.sections = section_lines(src);
         Ok(scene)
@@ -207,7 +251,80 @@ impl Scene {
 }
 
 impl SceneFile {
-    fn validate(self, path: &Path) -> Check<Scene> {
+    /// The memory estimate from the counts as written, and whether every count is within its
+    /// cap (a count over its cap is refused by validation with its own message).
+    fn estimate(&self, parse: u64) -> (MemoryEstimate, bool) {
+        let mut e = MemoryEstimate {
+            parse,
+            parts: Vec::new(),
+        };
+        let mut capped = true;
+        let spheres =
+            |e: &mut MemoryEstimate, sec: &str, listed: usize, random: &[RandomSpheres], each| {
+                e.add(format!("{sec}.spheres"), listed as u64, each);
+                let mut total = listed as u64;
+                for (i, b) in random.iter().enumerate() {
+                    e.add(format!("{sec}.random[{i}].count"), b.count, each);
+                    total = total.saturating_add(b.count);
+                }
+                total <= MAX_SPHERES
+            };
+        if let Some(p) = &self.particles {
+            capped &= spheres(
+                &mut e,
+                "particles",
+                p.spheres.len(),
+                &p.random,
+                budget::PARTICLE_BYTES,
+            );
+        }
+        if let Some(r) = &self.rigid {
+            capped &= spheres(
+                &mut e,
+                "rigid",
+                r.spheres.len(),
+                &r.random,
+                budget::RIGID_BYTES,
+            );
+        }
+        if let Some(c) = &self.cloth {
+            let n = c.nu.saturating_mul(c.nv);
+            let each = if c.integrator == "implicit_euler" {
+                budget::CLOTH_IMPLICIT_BYTES
+            } else {
+                budget::CLOTH_EXPLICIT_BYTES
+            };
+            e.add("cloth.nv", n, each);
+            capped &= n <= MAX_CLOTH_PARTICLES;
+        }
+        for (i, r) in self.ropes.iter().enumerate() {
+            e.add(
+                format!("ropes[{i}].particles"),
+                r.particles,
+                budget::ROPE_BYTES,
+            );
+            capped &= r.particles <= MAX_ROPE_PARTICLES;
+        }
+        if let Some(s) = &self.springs {
+            e.add(
+                "springs.particles",
+                s.particles.len() as u64,
+                budget::SPRING_ITEM_BYTES,
+            );
+            e.add(
+                "springs.links",
+                s.links.len() as u64,
+                budget::SPRING_ITEM_BYTES,
+            );
+        }
+        (e, capped)
+    }
+
+    fn validate(self, path: &Path, parse: u64, limit: MemoryLimit) -> Check<Scene> {
+        let (memory, capped) = self.estimate(parse);
+        if capped {
+            memory.check(limit)?;
+        }
         let dt = positive("world.dt", self.world.dt)?;
         if dt > 10.0 {
             return invalid("world.dt", format!("{dt} s is longer than the 10 s limit"));
@@ -253,6 +370,7 @@ impl SceneFile {
             springs,
             rigid,
             sections: Vec::new(),
+            memory,
         })
     }
 }
@@ -303,7 +421,8 @@ fn read_bounded(path: &Path) -> Result<Vec<u8>, SceneError> {
     if !meta.is_file() {
         return Err(not_regular(meta.file_type()));
     }
-    let mut bytes = Vec::with_capacity(usize::try_from(meta.len().min(MAX_FILE_BYTES)).unwrap_or(0));
+    let mut bytes =
+        Vec::with_capacity(usize::try_from(meta.len().min(MAX_FILE_BYTES)).unwrap_or(0));
     file.take(MAX_FILE_BYTES + 1)
         .read_to_end(&mut bytes)
         .map_err(read)?;

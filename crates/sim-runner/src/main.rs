@@ -94,11 +94,16 @@ fn finish(text: &str, code: ExitCode) -> ExitCode {
     }
 }
 
+/// Loads the scene and prints its warnings on stderr.
 fn load(scene: &std::path::Path, limit: MemoryLimit) -> Result<Scene, ExitCode> {
-    Scene::load_with(scene, limit).map_err(|e| {
+    let loaded = Scene::load_with(scene, limit).map_err(|e| {
         print_err(&format!("error: {e}"));
         ExitCode::from(EXIT_INVALID)
-    })
+    })?;
+    for w in &loaded.warnings {
+        print_err(&format!("warning: {}: {w}", scene.display()));
+    }
+    Ok(loaded)
 }
 
 fn view_command(

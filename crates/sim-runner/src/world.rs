@@ -206,6 +206,7 @@ impl World {
                 ),
                 other => diverged("particles", other.to_string()),
             })?;
+            check_pairs(s.candidate_pairs, p.len()).map_err(|r| diverged("particles", r))?;
             report.contacts += s.contacts;
             report.impacts += s.impacts;
             report.candidate_pairs += s.candidate_pairs;
@@ -223,6 +224,7 @@ impl World {
                 } => diverged("rigid", format!("{quantity} of sphere {body} = {value}")),
                 other => diverged("rigid", other.to_string()),
             })?;
+            check_pairs(s.candidate_pairs, r.len()).map_err(|r| diverged("rigid", r))?;
             report.contacts += s.contacts;
             report.candidate_pairs += s.candidate_pairs;
             report.iterations += s.iterations;
@@ -615,6 +617,29 @@ impl World {
     #[must_use]
     pub fn cloth(&self) -> Option<&SpringSystem> {
         self.cloth.as_ref()
+    }
+}
+
+/// Broad-phase candidate pairs allowed in one step per sphere, plus [`PAIRS_FLOOR`].
+pub const PAIRS_PER_SPHERE: usize = 256;
+
+/// Candidate pairs allowed in one step whatever the count of spheres.
+pub const PAIRS_FLOOR: usize = 1 << 16;
+
+/// A step whose candidate pairs exceed `PAIRS_PER_SPHERE n + PAIRS_FLOOR` is stopped: the
+/// spheres overlap far more than at load, or sweep far past their size in one step (the
+/// particle system's exact free flight sweeps `|v| h + |g| h^2 / 2`), and the pairs would grow
+/// as n². Non-overlapping spheres whose reach is bounded by their size stay far below it.
+fn check_pairs(pairs: usize, n: usize) -> Result<(), String> {
+    let budget = PAIRS_PER_SPHERE
+        .saturating_mul(n)
+        .saturating_add(PAIRS_FLOOR);
+    if pairs > budget {
+        Err(format!(
+            "{pairs} broad-phase candidate pairs exceed the budget of {budget} ({PAIRS_PER_SPHERE} per sphere): the spheres move far past their size in one step or overlap heavily; reduce dt"
+        ))
+    } else {
+        Ok(())
     }
 }
 

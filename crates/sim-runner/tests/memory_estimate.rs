@@ -36,7 +36,12 @@ fn pit(section: &str, n: u64, extra: &str) -> String {
 #[test]
 fn estimate_covers_the_measured_peak_within_2x() {
     let mut cases: Vec<(String, String, u32, bool)> = Vec::new();
-    cases.push(("particles 5000".into(), pit("particles", 5000, ""), 30, true));
+    cases.push((
+        "particles 5000".into(),
+        pit("particles", 5000, ""),
+        30,
+        true,
+    ));
     cases.push((
         "rigid 5000, rotation".into(),
         pit("rigid", 5000, "rotation = true"),
@@ -78,7 +83,10 @@ fn estimate_covers_the_measured_peak_within_2x() {
         );
     }
     for k in 1..n {
-        chain += &format!("[[springs.links]]\na = {}\nb = {k}\nstiffness = 10.0\n", k - 1);
+        chain += &format!(
+            "[[springs.links]]\na = {}\nb = {k}\nstiffness = 10.0\n",
+            k - 1
+        );
     }
     cases.push(("springs chain 2500".into(), chain, 3, true));
     cases.push(("2500 listed spheres".into(), listed, 3, true));

@@ -44,8 +44,11 @@ pub struct RigidConfig {
     /// Sweeps of the restitution pass (velocity target `-e u_n0`). Default 4.
     pub restitution_iterations: u32,
     /// Speculative margin relative to the radius: pairs closer than
-    /// `margin (r_a + r_b) + (|v_a| + |v_b| + 2 |g| h) h` get a row (a gap `> 0` row only keeps
-    /// the gap from closing within the step). Default 0.05.
+    /// `margin (r_a + r_b) + reach_a + reach_b` get a row, where
+    /// `reach = min((|v| + |g| h) h, MAX_REACH r)` is how far a sphere can close the gap within
+    /// the step, capped by its size ([`MAX_REACH`](super::MAX_REACH)) so that a long step does
+    /// not make every pair a candidate (a gap `> 0` row only keeps the gap from closing within
+    /// the step). Default 0.05.
     pub margin: Real,
     /// A step whose total energy `E = KE + PE` exceeds the largest energy seen so far (at build
     /// time or after a setter) by more than `max_energy_growth` times the energy scale

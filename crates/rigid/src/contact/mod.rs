@@ -37,6 +37,7 @@ mod step;
 mod system;
 
 pub use config::RigidConfig;
+pub use narrow::MAX_REACH;
 pub use error::RigidError;
 pub use measure::{PenetrationStats, RunOutcome, run_scene};
 pub use stats::RigidStats;

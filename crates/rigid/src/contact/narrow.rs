@@ -6,10 +6,40 @@ use super::contacts::{Contact, key, warm_merge};
 use super::statics::wall_contact;
 use crate::RigidSpheres;
 
+/// Largest distance a sphere's speculative margin reaches for the motion within a step,
+/// relative to its radius: the closing term `(|v| + |g| h) h` is capped at `MAX_REACH r`.
+///
+/// Without the cap the margin grows as `|g| h^2` and at `h = 10` every pair of a pit is a
+/// candidate (n² rows). With it each sphere's inflated radius is at most
+/// `(1 + 2 margin + 2 MAX_REACH) r`, so the candidates of non-overlapping spheres are bounded
+/// by packing, whatever `h`. A sphere that moves further than its radius in one step is
+/// beyond what a speculative row can hold anyway.
+pub const MAX_REACH: Real = 1.0;
+
+/// How far sphere `r` moving at speed `v` can close a gap within a step `h` under gravity
+/// `g`, capped at [`MAX_REACH`]` r`.
+#[inline]
+fn reach(v: Real, g: Real, h: Real, r: Real) -> Real {
+    ((v + g * h) * h).min(MAX_REACH * r)
+}
+
+/// `|d|` without underflow: for tiny vectors (radii of 1e-300) the squared length underflows
+/// to 0 and every pair would look coincident; scaling by the largest component first keeps it.
+#[inline]
+fn length(d: vsim_math::Vec3) -> Real {
+    let l = d.length();
+    if l >= 1e-150 {
+        return l;
+    }
+    let s = d.abs().max_element();
+    if s == 0.0 { 0.0 } else { s * (d / s).length() }
+}
+
 impl RigidSpheres {
     /// Broad phase of a step of length `h`: the octree over every sphere inflated by
-    /// `2 (margin r + (|v| + |g| h) h)` (twice the distance it can close on its own within the
-    /// step, plus the speculative margin) returns the candidate pairs, once per step.
+    /// `2 (margin r + min((|v| + |g| h) h, MAX_REACH r))` (twice the distance it can close on
+    /// its own within the step, capped by its size ([`MAX_REACH`]), plus the speculative
+    /// margin) returns the candidate pairs, once per step.
     ///
     /// [`step`](Self::step) is exactly `broad_phase(h)` followed by `substeps` times
     /// [`narrow_phase`](Self::narrow_phase) and [`solve_phase`](Self::solve_phase) with
@@ -21,7 +51,7 @@ impl RigidSpheres {
         let s = &mut self.s;
         for i in 0..n {
             let r = self.b.r[i];
-            let pad = 2.0 * (m * r + (self.b.v[i].length() + g * h) * h);
+            let pad = 2.0 * (m * r + reach(self.b.v[i].length(), g, h, r));
             s.inflated[i] = Sphere::new(self.b.x[i], r + pad);
         }
         self.tree.build(&s.inflated);
@@ -30,8 +60,9 @@ impl RigidSpheres {
         s.h = h;
     }
 
-    /// Narrow phase of a substep of length `h`: every candidate pair and every (sphere, wall)
-    /// whose signed gap is below `margin (r_a + r_b) + (|v_a| + |v_b| + 2 |g| h) h` becomes a
+    /// Narrow phase of a substep of length `h`: every candidate pair whose signed gap is below
+    /// `margin (r_a + r_b) + reach_a + reach_b`, `reach = min((|v| + |g| h) h, MAX_REACH r)`,
+    /// and every (sphere, wall) whose gap is below `margin r + (|v| + 2 |g| h) h` becomes a
     /// contact (normal from `a` to `b`, gap, material `mu = sqrt(mu_a mu_b)`,
     /// `e = max(e_a, e_b)`; a wall contact uses the sphere's own), sorted by key; the impulses
     /// of the previous substep's contacts with the same key are copied over (scaled by the
@@ -49,10 +80,12 @@ impl RigidSpheres {
         for &[i, j] in &s.pairs {
             let (iu, ju) = (i as usize, j as usize);
             let d = b.x[ju] - b.x[iu];
-            let dist = d.length();
+            let dist = length(d);
             let (ri, rj) = (b.r[iu], b.r[ju]);
             let gap = dist - ri - rj;
-            let tol = m * (ri + rj) + (b.v[iu].length() + b.v[ju].length() + 2.0 * g * h) * h;
+            let tol = m * (ri + rj)
+                + reach(b.v[iu].length(), g, h, ri)
+                + reach(b.v[ju].length(), g, h, rj);
             if gap >= tol {
                 continue;
             }

@@ -7,6 +7,7 @@
 pub mod budget;
 mod cloth;
 mod fixed;
+pub mod inspect;
 pub mod location;
 pub mod obstacles;
 mod particles;
@@ -110,6 +111,9 @@ pub struct Scene {
     /// The memory the scene was estimated to need before anything was allocated
     /// ([`budget`]).
     pub memory: MemoryEstimate,
+    /// What will run, but badly: spheres outside their walls, heavy overlaps, boxes too thin
+    /// ([`inspect`]); one line each, for stderr.
+    pub warnings: Vec<String>,
 }
 
 impl Scene {
@@ -246,6 +250,7 @@ impl Scene {
             .validate(path, parse, limit)
             .map_err(|inv| locate_invalid(path, src, &inv))?;
         scene.sections = section_lines(src);
+        scene.warnings = inspect::inspect(&scene).map_err(|inv| locate_invalid(path, src, &inv))?;
         Ok(scene)
     }
 }
@@ -371,6 +376,7 @@ impl SceneFile {
             rigid,
             sections: Vec::new(),
             memory,
+            warnings: Vec::new(),
         })
     }
 }

@@ -102,6 +102,26 @@ pub struct Particles {
     pub spheres: Vec<SphereDesc>,
     /// Broad-phase settings.
     pub octree: OctreeConfig,
+    /// Index of the first sphere of each `random` block (the listed ones come before).
+    pub block_starts: Vec<usize>,
+}
+
+impl Particles {
+    /// The field that sphere `i` comes from, under `section` (`particles.spheres[3]`,
+    /// `rigid.random[1]`).
+    #[must_use]
+    pub fn field_of(&self, section: &str, i: usize) -> String {
+        field_of(section, &self.block_starts, i)
+    }
+}
+
+/// The field that sphere `i` comes from, given the first index of each random block.
+#[must_use]
+pub fn field_of(section: &str, block_starts: &[usize], i: usize) -> String {
+    match block_starts.iter().rposition(|&start| start <= i) {
+        Some(k) => format!("{section}.random[{k}]"),
+        None => format!("{section}.spheres[{i}]"),
+    }
 }
 
 impl ParticlesSection {
@@ -139,7 +159,7 @@ impl ParticlesSection {
                 position: validate::finite_vec(&format!("{f}.position"), s.position.0)?,
                 velocity: validate::finite_vec(&format!("{f}.velocity"), s.velocity.0)?,
                 mass: validate::positive(&format!("{f}.mass"), s.mass)?,
-                radius: validate::positive(&format!("{f}.radius"), s.radius)?,
+                radius: validate::radius(&format!("{f}.radius"), s.radius)?,
                 restitution: validate::in_range(
                     &format!("{f}.restitution"),
                     s.restitution,
@@ -149,7 +169,9 @@ impl ParticlesSection {
                 friction: validate::non_negative(&format!("{f}.friction"), s.friction)?,
             });
         }
+        let mut block_starts = Vec::with_capacity(self.random.len());
         for (i, b) in self.random.iter().enumerate() {
+            block_starts.push(spheres.len());
             b.generate(&format!("{section}.random[{i}]"), &mut spheres)?;
         }
         let mut octree = OctreeConfig::default();
@@ -168,7 +190,11 @@ impl ParticlesSection {
                 octree.max_depth = d;
             }
         }
-        Ok(Particles { spheres, octree })
+        Ok(Particles {
+            spheres,
+            octree,
+            block_starts,
+        })
     }
 }
 
@@ -176,8 +202,8 @@ impl RandomSpheres {
     fn generate(&self, f: &str, out: &mut Vec<SphereDesc>) -> Check {
         let min = validate::finite_vec(&format!("{f}.min"), self.min.0)?;
         let max = validate::finite_vec(&format!("{f}.max"), self.max.0)?;
-        let lo = validate::positive(&format!("{f}.radius[0]"), self.radius.0[0])?;
-        let hi = validate::positive(&format!("{f}.radius[1]"), self.radius.0[1])?;
+        let lo = validate::radius(&format!("{f}.radius[0]"), self.radius.0[0])?;
+        let hi = validate::radius(&format!("{f}.radius[1]"), self.radius.0[1])?;
         if hi < lo {
             return invalid(
                 format!("{f}.radius[1]"),

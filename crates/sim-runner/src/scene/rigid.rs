@@ -46,6 +46,8 @@ pub struct RigidSection {
 pub struct Rigid {
     /// Every sphere, listed ones first.
     pub spheres: Vec<SphereDesc>,
+    /// Index of the first sphere of each `random` block.
+    pub block_starts: Vec<usize>,
     /// Solver settings (gravity set by the world).
     pub config: RigidConfig,
 }
@@ -96,6 +98,7 @@ impl RigidSection {
         config.octree = p.octree;
         Ok(Rigid {
             spheres: p.spheres,
+            block_starts: p.block_starts,
             config,
         })
     }

@@ -41,6 +41,24 @@ pub fn positive(field: &str, x: Real) -> Check<Real> {
     }
 }
 
+/// Smallest sphere radius, m: below it `r^2` (inertia, squared distances) underflows.
+pub const MIN_RADIUS: Real = 1e-150;
+
+/// A sphere radius: finite and at least [`MIN_RADIUS`].
+pub fn radius(field: &str, r: Real) -> Check<Real> {
+    positive(field, r)?;
+    if r < MIN_RADIUS {
+        return invalid(
+            field,
+            format!(
+                "{} m is below the smallest radius, {MIN_RADIUS:e} m (its square would underflow)",
+                num(r)
+            ),
+        );
+    }
+    Ok(r)
+}
+
 /// `x` is finite and `>= 0`.
 pub fn non_negative(field: &str, x: Real) -> Check<Real> {
     finite(field, x)?;

@@ -37,8 +37,8 @@ mod step;
 mod system;
 
 pub use config::RigidConfig;
-pub use narrow::MAX_REACH;
 pub use error::RigidError;
 pub use measure::{PenetrationStats, RunOutcome, run_scene};
+pub use narrow::MAX_REACH;
 pub use stats::RigidStats;
 pub use system::RigidSpheres;

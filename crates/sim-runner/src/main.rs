@@ -27,7 +27,8 @@ struct Cli {
 
 const EXIT_CODES: &str = "Exit codes: 0 success, 1 output could not be written, 2 invalid input \
                           (the message names file, line, column and field), 3 the simulation diverged \
-                          (the message names the step, subsystem and reason).";
+                          (the message names the step, subsystem and reason), 128+n stopped by signal n (temporary files \
+                          removed).";
 
 #[derive(Subcommand)]
 enum Command {

@@ -84,6 +84,8 @@ pub struct World {
     springs: Option<SpringSystem>,
     /// The scene's own time step, the centre of the `dt` parameter's range.
     dt0: Real,
+    /// Gravity, m/s² (for the energy check).
+    gravity: Vec3,
     /// The cloth's stiffness relative to the scene's.
     cloth_factor: Real,
     /// The ropes' Gauss–Seidel iteration cap (the first rope's, set on all).
@@ -169,6 +171,7 @@ impl World {
             ropes,
             springs,
             dt0: scene.dt,
+            gravity: scene.gravity,
             cloth_factor: 1.0,
             rope_iterations: scene
                 .ropes
@@ -275,31 +278,44 @@ impl World {
     }
 
     /// A finite state can still hold an energy that overflows (`m g y` with masses, gravity
-    /// and heights of 1e300): every system's kinetic and potential energy must be finite after
-    /// a step, else the step diverged. The rigid system checks its own energy inside its step.
+    /// and heights of 1e300): every system's kinetic and gravitational energy must be finite
+    /// after a step, else the step diverged. The check is one plain pass per system
+    /// (`sum m (v.v / 2 - g.x)`, no square root, no compensated sum: only finiteness is asked);
+    /// the reported figures are the systems' own energies. The rigid system checks its energy
+    /// inside its step; a spring whose own energy overflows is stopped by the springs crate's
+    /// strain limit.
     fn check_energy(&self) -> Result<(), (&'static str, String)> {
-        let check = |subsystem: &'static str, kinetic: Real, potential: Real| {
-            if (kinetic + potential).is_finite() {
-                Ok(())
-            } else {
-                Err((
-                    subsystem,
-                    format!("energy is not finite (kinetic {kinetic} J, potential {potential} J)"),
-                ))
+        fn finite(m: &[Real], x: &[Vec3], v: &[Vec3], g: Vec3) -> bool {
+            let mut e = 0.0;
+            for ((m, x), v) in m.iter().zip(x).zip(v) {
+                e += m * (0.5 * v.length_squared() - g.dot(*x));
             }
+            e.is_finite()
+        }
+        let fail = |subsystem: &'static str, kinetic: Real, potential: Real| {
+            Err((
+                subsystem,
+                format!("energy is not finite (kinetic {kinetic} J, potential {potential} J)"),
+            ))
         };
-        if let Some(p) = &self.particles {
-            check("particles", p.kinetic_energy(), p.potential_energy())?;
+        let g = self.gravity;
+        if let Some(p) = &self.particles
+            && !finite(p.masses(), p.positions(), p.velocities(), g)
+        {
+            return fail("particles", p.kinetic_energy(), p.potential_energy());
         }
-        if let Some(c) = &self.cloth {
-            check("cloth", c.kinetic_energy(), c.potential_energy())?;
-        }
-        if let Some(sp) = &self.springs {
-            check("springs", sp.kinetic_energy(), sp.potential_energy())?;
+        for (name, sys) in [("cloth", &self.cloth), ("springs", &self.springs)] {
+            if let Some(c) = sys
+                && !finite(c.masses(), c.positions(), c.velocities(), g)
+            {
+                return fail(name, c.kinetic_energy(), c.potential_energy());
+            }
         }
         for (i, r) in self.ropes.iter().enumerate() {
-            check("rope", r.kinetic_energy(), r.potential_energy())
-                .map_err(|(s, reason)| (s, format!("rope {i}: {reason}")))?;
+            if !finite(r.masses(), r.positions(), r.velocities(), g) {
+                return fail("rope", r.kinetic_energy(), r.potential_energy())
+                    .map_err(|(s, reason)| (s, format!("rope {i}: {reason}")));
+            }
         }
         Ok(())
     }

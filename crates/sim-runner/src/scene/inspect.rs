@@ -1,6 +1,9 @@
 //! Checks of a validated scene's initial geometry: warnings for what will run but badly
 //! (spheres that start outside their walls or inside a solid, heavy overlaps, boxes too thin
-//! for the spheres), and a refusal for overlaps so many that the broad phase would grow as n².
+//! for the spheres), and refusals where the broad phase would grow as n²: overlaps past a
+//! budget of pairs at t = 0, and a `dt` at which the particle system's swept spheres of the
+//! first step pair past the same budget. Both counts stop at the budget, so the checks stay
+//! linear in the number of spheres.
 //!
 //! "Heavy" is a penetration deeper than [`HEAVY`] of the (smaller) radius: the solver then
 //! pushes the spheres apart at the first step, far faster than anything in the scene moves.

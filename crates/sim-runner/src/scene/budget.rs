@@ -18,6 +18,14 @@
 //! the sizes named; `tests/memory_estimate.rs` checks the estimate against the measured peak on
 //! other sizes and on the shipped scenes). A step allocates nothing, so the peak is reached
 //! when the world is built and the first steps have grown the contact buffers.
+//!
+//! The estimate is of heap allocated, which bounds the resident set from above: reserved but
+//! untouched capacity is not resident. Peak RSS of `vsim run --steps 5` (release build, loaded
+//! 2-core machine), against the estimate: 3 ropes of 10^6, 1.68 GiB for 3.49 GiB (2.1×);
+//! a 300×300 implicit cloth, 83 MiB for 138 MiB (1.7×); `rigid_pit_10k`, 14 MiB for 48 MiB
+//! (3.5×); a 200 000-sphere particle pit, 104 MiB for 763 MiB (7.4×: the particle system
+//! reserves far more than it touches). A limit set from the available memory is therefore
+//! conservative; `--memory-limit` raises it.
 
 use super::validate::Invalid;
 use std::fmt;

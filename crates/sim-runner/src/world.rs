@@ -288,7 +288,10 @@ impl World {
         fn finite(m: &[Real], x: &[Vec3], v: &[Vec3], g: Vec3) -> bool {
             let mut e = 0.0;
             for ((m, x), v) in m.iter().zip(x).zip(v) {
-                e += m * (0.5 * v.length_squared() - g.dot(*x));
+                // A pinned particle may carry an infinite mass; it neither moves nor counts.
+                if m.is_finite() {
+                    e += m * (0.5 * v.length_squared() - g.dot(*x));
+                }
             }
             e.is_finite()
         }

@@ -24,7 +24,11 @@ use super::Rope;
 ///   term), and set `v = (x - x_old) / h`;
 /// - `implicit_newton > 0`: the same implicit step solved by full Newton iterations on the KKT
 ///   system of positions and multipliers, including the geometric stiffness of the constraint
-///   forces (each iteration a banded O(n) `L D Lᵀ`; see `Rope::step`).
+///   forces (each iteration a banded O(n) `L D Lᵀ`; see `Rope::step`);
+/// - `implicit_midpoint > 0`: the implicit midpoint rule with discrete-gradient constraints,
+///   solved the same way: it conserves the energy of an inextensible rope to the Newton
+///   tolerance instead of damping it (backward-Euler-like steps above lose most of a heavy
+///   swing's energy).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RopeMethod {
@@ -40,8 +44,20 @@ pub struct RopeMethod {
     /// constraints' geometric stiffness; each a banded O(n) solve). 0 = off; takes precedence
     /// over `implicit_iterations`.
     pub implicit_newton: u32,
+    /// Newton iterations of the energy-conserving implicit midpoint step with discrete-gradient
+    /// constraints (see `Rope::step`; each a banded O(n) solve). 0 = off; takes precedence over
+    /// `implicit_newton` and `implicit_iterations`.
+    pub implicit_midpoint: u32,
+    /// Newton iterations of the BDF2 implicit step (second-order backward differentiation,
+    /// the first step backward Euler; each a banded O(n) solve). 0 = off; after
+    /// `implicit_midpoint`, before `implicit_newton`.
+    pub implicit_bdf2: u32,
     /// Relative violation at which projection / Newton iterations stop early.
     pub newton_tolerance: Real,
+    /// Trust region of the SPOOK stabilisation term in the direct velocity solve: the
+    /// violation-correcting part of the impulses moves no particle by more than this fraction
+    /// of the shortest link per (sub)step (see `Rope::step`); `INFINITY` = no limit.
+    pub stabilisation_trust: Real,
 }
 
 impl Default for RopeMethod {
@@ -52,7 +68,10 @@ impl Default for RopeMethod {
             geometric_stiffness: 0.0,
             implicit_iterations: 0,
             implicit_newton: 0,
+            implicit_midpoint: 0,
+            implicit_bdf2: 0,
             newton_tolerance: 1e-10,
+            stabilisation_trust: 0.1,
         }
     }
 }
@@ -208,6 +227,12 @@ impl RopeDesc {
             return bad(
                 "rope.method.geometric_stiffness",
                 format!("{} (must be >= 0)", m.geometric_stiffness),
+            );
+        }
+        if m.stabilisation_trust.is_nan() || m.stabilisation_trust <= 0.0 {
+            return bad(
+                "rope.method.stabilisation_trust",
+                format!("{} (must be > 0; infinity = off)", m.stabilisation_trust),
             );
         }
         if !(m.newton_tolerance.is_finite() && m.newton_tolerance >= 0.0) {

@@ -68,6 +68,16 @@ fn estimate_covers_the_measured_peak_within_2x() {
             true,
         ));
     }
+    for method in ["implicit_newton = 2", "implicit_bdf2 = 2"] {
+        cases.push((
+            format!("rope 5000 {method}"),
+            format!(
+                "[world]\ndt = 0.01\n[[ropes]]\nparticles = 5000\nstart = [0.0, 0.0, 0.0]\nend = [5.0, 0.0, 0.0]\nmass = 0.1\nend_mass = 100.0\n{method}\n"
+            ),
+            2,
+            true,
+        ));
+    }
     let n = 2500;
     let mut chain = String::from("[world]\ndt = 0.001\n[springs]\n");
     let mut listed = String::from("[world]\ndt = 0.01\n");

@@ -369,6 +369,33 @@ echo files="$(ls -A | grep -v -e '^ball.toml$' -e '^err$' | wc -l)"
     assert_eq!(field(&o, "files"), "0", "no temp, no torn target");
 }
 
+#[test]
+fn errors_after_the_output_is_opened_leave_no_temp() {
+    // The output is opened before the first step, so every later failure must remove the
+    // temporary file: here a divergence while rendering (exit 3), for both formats.
+    let d = dir("error_temps");
+    let scene = d.join("overflow.toml");
+    std::fs::write(
+        &scene,
+        "[world]\ndt = 1.0\nsteps = 50\ngravity = [0.0, -1e306, 0.0]\n[[particles.spheres]]\nposition = [0.0, 1.0, 0.0]\nmass = 1.0\nradius = 0.1\n",
+    )
+    .unwrap();
+    for out in ["x.png", "x.gif"] {
+        let o = vsim()
+            .arg("render")
+            .arg(&scene)
+            .arg("--out")
+            .arg(d.join(out))
+            .args(["--size", "32x24"])
+            .output()
+            .unwrap();
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+        assert!(!d.join(out).exists(), "no image of a diverged run");
+    }
+    assert!(temps(&d).is_empty(), "left {:?}", temps(&d));
+}
+
 /// Waits until a file named like `.NAME.*.tmp` exists in `d`.
 fn wait_for_temp(d: &Path, name: &str) -> PathBuf {
     let t = Instant::now();

@@ -1,37 +1,72 @@
-//! `cargo xtask compare [ARGS]`: builds and runs `peer/rapier-compare`, which runs the same
-//! scenes in vsim and in Rapier 0.36 in one process and writes `target/compare/compare.md` and
-//! `compare.csv`. The peer crate is outside the workspace members (the root `Cargo.toml`
-//! excludes `peer/`), so `cargo test` and CI never build Rapier.
+//! `cargo xtask compare [--quick] [--no-parallel]`: builds and runs `peer/rapier-compare`, which
+//! runs the same scenes in vsim and in Rapier 0.36 in one process and writes
+//! `target/compare/compare.md`, `compare.csv` (every scene but the pits), `pits.csv` (every pit
+//! run: rotation, settings, threads, penetration at the end and over the run, settled) and
+//! `rapier_best.csv` (Rapier's fastest settled settings per pit and rotation mode).
+//!
+//! Then, unless `--no-parallel`, a second build of the peer with Rapier's `parallel` feature (in
+//! its own target folder, so neither build invalidates the other) reruns those best settings on
+//! a 2-thread pool and appends its table to `compare.md` and its rows to `pits.csv`.
+//!
+//! The peer crate is outside the workspace members (the root `Cargo.toml` excludes `peer/`), so
+//! `cargo test` and CI never build Rapier.
 
+use std::path::Path;
 use std::process::ExitCode;
 
-/// Runs the peer in release mode with `args`, output under `<target>/compare/`.
-pub fn main(args: &[String]) -> ExitCode {
-    let root = crate::report::workspace_root();
-    let target = crate::report::target_dir();
-    let out = target.join("compare");
+/// Runs the peer in release mode (optionally with `features`) with `args`.
+fn run_peer(root: &Path, target: &Path, features: Option<&str>, args: &[String]) -> bool {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = std::process::Command::new(cargo);
-    cmd.args(["run", "--release", "--manifest-path"])
+    cmd.args(["run", "--release", "--locked", "--manifest-path"])
         .arg(root.join("peer/rapier-compare/Cargo.toml"))
-        // The peer is its own workspace; give it its own target folder inside ours.
-        .env("CARGO_TARGET_DIR", target.join("peer"))
-        .arg("--")
-        .arg("--out")
-        .arg(&out)
-        .args(args);
+        // The peer is its own workspace; give each build its own target folder inside ours.
+        .env("CARGO_TARGET_DIR", target);
+    if let Some(f) = features {
+        cmd.args(["--features", f]);
+    }
+    cmd.arg("--").args(args);
     match cmd.status() {
-        Ok(s) if s.success() => {
-            println!("compare: {}", out.join("compare.md").display());
-            ExitCode::SUCCESS
-        }
+        Ok(s) if s.success() => true,
         Ok(s) => {
             eprintln!("xtask compare: peer/rapier-compare failed ({s})");
-            ExitCode::FAILURE
+            false
         }
         Err(e) => {
             eprintln!("xtask compare: could not run cargo: {e}");
-            ExitCode::FAILURE
+            false
         }
     }
+}
+
+/// Runs the comparison; `extra` goes to the peer as is.
+pub fn main(quick: bool, parallel: bool, extra: &[String]) -> ExitCode {
+    let root = crate::report::workspace_root();
+    let target = crate::report::target_dir();
+    let out = target.join("compare");
+    let mut args = vec!["--out".to_string(), out.display().to_string()];
+    if quick {
+        args.push("--quick".into());
+    }
+    args.extend(extra.iter().cloned());
+    if !run_peer(&root, &target.join("peer"), None, &args) {
+        return ExitCode::FAILURE;
+    }
+    if parallel {
+        let mut pargs = args.clone();
+        pargs.push("--parallel-from".into());
+        pargs.push(out.join("rapier_best.csv").display().to_string());
+        pargs.push("--threads".into());
+        pargs.push("2".into());
+        if !run_peer(
+            &root,
+            &target.join("peer-parallel"),
+            Some("parallel"),
+            &pargs,
+        ) {
+            return ExitCode::FAILURE;
+        }
+    }
+    println!("compare: {}", out.join("compare.md").display());
+    ExitCode::SUCCESS
 }

@@ -8,7 +8,8 @@
 //!   writes) from the CSVs without physics; `--publish` copies the key charts to `docs/charts/`.
 //! - `cargo xtask bench [--quick]` runs the scaling benchmarks (fitted exponents, CSV and charts
 //!   under `target/bench/`); `cargo bench` keeps the criterion micro benchmarks.
-//! - `cargo xtask compare` builds and runs `peer/rapier-compare` (vsim against Rapier 0.36).
+//! - `cargo xtask compare [--quick] [--no-parallel]` builds and runs `peer/rapier-compare`
+//!   (vsim against Rapier 0.36, like for like; Rapier's `parallel` build on 2 threads).
 
 mod bench;
 mod compare;
@@ -86,8 +87,14 @@ enum Command {
     },
     /// Run the same scenes in vsim and in Rapier 0.36 (builds peer/rapier-compare).
     Compare {
-        /// Extra arguments for the peer (for example `--quick`).
-        #[arg(trailing_var_arg = true)]
+        /// Only the 1k pit and a 10k-sphere broad phase (a few minutes once built).
+        #[arg(long)]
+        quick: bool,
+        /// Skip the second build with Rapier's `parallel` feature (2 threads).
+        #[arg(long)]
+        no_parallel: bool,
+        /// Further arguments passed to the peer as they are.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
 }
@@ -98,7 +105,11 @@ fn main() -> ExitCode {
         Command::Verify { only, list } => verify::main(only.as_deref(), list),
         Command::Report { publish } => report::main(publish),
         Command::Bench { quick, only } => bench::main(quick, only.as_deref()),
-        Command::Compare { args } => compare::main(&args),
+        Command::Compare {
+            quick,
+            no_parallel,
+            args,
+        } => compare::main(quick, !no_parallel, &args),
         Command::Soak { steps } => soak::main(steps),
         Command::Pictures { gif } => pictures::main(gif),
         Command::Fuzz {

@@ -8,12 +8,14 @@
 //! built in f32 (the `rapier3d` crate); vsim is f64.
 
 use rapier3d::prelude::*;
+mod broad;
+mod pit;
+
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 use vsim_math::Vec3 as DV;
 use vsim_octree::{Octree, OctreeConfig};
-use vsim_rigid::scenes::sphere_pit;
 use vsim_rigid::{
     ParticleConfig, ParticleSystem, RigidConfig, RigidSpheres, SphereDesc, StaticShape,
 };
@@ -23,10 +25,10 @@ use vsim_springs::{ClothBuilder, DivergenceLimits, Integrator, PinSet};
 
 const H: f64 = 1.0 / 60.0;
 
-fn v32(v: DV) -> Vector {
+pub(crate) fn v32(v: DV) -> Vector {
     Vector::new(v.x as f32, v.y as f32, v.z as f32)
 }
-fn v64(v: Vector) -> DV {
+pub(crate) fn v64(v: Vector) -> DV {
     DV::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
 }
 
@@ -55,7 +57,7 @@ struct Scene {
 }
 
 /// Penetration depths [m] of every overlapping sphere pair and sphere-wall contact.
-fn penetrations(p: &[DV], r: &[f64], bounds: Option<(DV, DV)>) -> Vec<f64> {
+pub(crate) fn penetrations(p: &[DV], r: &[f64], bounds: Option<(DV, DV)>) -> Vec<f64> {
     let spheres: Vec<vsim_math::Sphere> = p
         .iter()
         .zip(r)
@@ -83,141 +85,11 @@ fn penetrations(p: &[DV], r: &[f64], bounds: Option<(DV, DV)>) -> Vec<f64> {
     d
 }
 
-fn pct(d: &[f64], q: f64) -> f64 {
+pub(crate) fn pct(d: &[f64], q: f64) -> f64 {
     if d.is_empty() {
         0.0
     } else {
         d[((d.len() - 1) as f64 * q).round() as usize]
-    }
-}
-
-fn pit(n: usize, seconds: f64) -> Scene {
-    let half = 5.0 * (n as f64 / 10_000.0).sqrt();
-    let scene = sphere_pit(n, 0.05, 0.15, half, 7);
-    let StaticShape::BoxInside(bounds) = scene.statics[0] else {
-        panic!("sphere_pit has one BoxInside")
-    };
-    let steps = (seconds / H).round() as usize;
-    let radii: Vec<f64> = scene.spheres.iter().map(|s| s.radius).collect();
-    let min_r = 0.05;
-    // vsim.
-    let mut sys = scene.build().expect("valid scene");
-    let t0 = Instant::now();
-    for _ in 0..steps {
-        sys.step(H).expect("no divergence");
-    }
-    let vs = t0.elapsed().as_secs_f64() / steps as f64;
-    let d = penetrations(sys.positions(), &radii, Some((bounds.min, bounds.max)));
-    let mut runs = vec![Run {
-        engine: "vsim impulses".into(),
-        step_s: vs,
-        quality: pct(&d, 0.99) / min_r,
-        note: format!(
-            "contacts {}, p50 {:.2e} m, p99 {:.2e} m, max {:.2e} m",
-            d.len(),
-            pct(&d, 0.5),
-            pct(&d, 0.99),
-            pct(&d, 1.0)
-        ),
-    }];
-    // vsim's SPOOK contacts (warm-started projected Gauss-Seidel), same spheres, at the default
-    // 20 sweeps, at 8 and at 4.
-    for sweeps in [20, 8, 4] {
-        let config = RigidConfig {
-            iterations: sweeps,
-            ..RigidConfig::default()
-        };
-        let mut rb =
-            RigidSpheres::new(config, &scene.spheres, &scene.statics).expect("valid scene");
-        let t0 = Instant::now();
-        for _ in 0..steps {
-            rb.step(H).expect("no divergence");
-        }
-        let vr = t0.elapsed().as_secs_f64() / steps as f64;
-        let d = penetrations(rb.positions(), &radii, Some((bounds.min, bounds.max)));
-        runs.push(Run {
-            engine: format!("vsim SPOOK contacts, {sweeps} sweeps"),
-            step_s: vr,
-            quality: pct(&d, 0.99) / min_r,
-            note: format!(
-                "contacts {}, p50 {:.2e} m, p99 {:.2e} m, max {:.2e} m",
-                d.len(),
-                pct(&d, 0.5),
-                pct(&d, 0.99),
-                pct(&d, 1.0)
-            ),
-        });
-    }
-    // Rapier: the same spheres (position, velocity, radius, mass, restitution, friction) in a
-    // box of six thick fixed cuboids.
-    let mut w = rapier_world();
-    let (lo, hi) = (bounds.min, bounds.max);
-    let c = (lo + hi) * 0.5;
-    let e = (hi - lo) * 0.5;
-    let t = 1.0;
-    let e0 = scene.spheres[0].restitution as f32;
-    let mu0 = scene.spheres[0].friction as f32;
-    for k in 0..3 {
-        for s in [-1.0, 1.0] {
-            let mut he = e + DV::splat(t);
-            he[k] = t * 0.5;
-            let mut pos = c;
-            pos[k] += s * (e[k] + t * 0.5);
-            w.insert(
-                RigidBodyBuilder::fixed().translation(v32(pos)),
-                ColliderBuilder::cuboid(he.x as f32, he.y as f32, he.z as f32)
-                    .restitution(e0)
-                    .friction(mu0),
-            );
-        }
-    }
-    let handles: Vec<RigidBodyHandle> = scene
-        .spheres
-        .iter()
-        .map(|s| {
-            w.insert(
-                RigidBodyBuilder::dynamic()
-                    .translation(v32(s.position))
-                    .linvel(v32(s.velocity)),
-                ColliderBuilder::ball(s.radius as f32)
-                    .mass(s.mass as f32)
-                    .restitution(s.restitution as f32)
-                    .friction(s.friction as f32),
-            )
-            .0
-        })
-        .collect();
-    let t0 = Instant::now();
-    for _ in 0..steps {
-        w.step();
-    }
-    let rs = t0.elapsed().as_secs_f64() / steps as f64;
-    let p: Vec<DV> = handles
-        .iter()
-        .map(|h| v64(w.bodies[*h].translation()))
-        .collect();
-    let d = penetrations(&p, &radii, Some((lo, hi)));
-    runs.push(Run {
-        engine: "Rapier".into(),
-        step_s: rs,
-        quality: pct(&d, 0.99) / min_r,
-        note: format!(
-            "contacts {}, p50 {:.2e} m, p99 {:.2e} m, max {:.2e} m",
-            d.len(),
-            pct(&d, 0.5),
-            pct(&d, 0.99),
-            pct(&d, 1.0)
-        ),
-    });
-    Scene {
-        name: format!("sphere pit {n}"),
-        setup: format!(
-            "sphere_pit({n}, radii 0.05..0.15 m, seed 7) in a box {:.1} m wide, e = 0.5, \
-             mu = 0.3, {seconds} s at h = 1/60",
-            2.0 * half
-        ),
-        quality: "p99 penetration / smallest radius at the end".into(),
-        runs,
     }
 }
 
@@ -597,29 +469,161 @@ fn cloth(seconds: f64) -> Scene {
     }
 }
 
+/// One CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180).
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// One CSV line from fields.
+fn csv_line(fields: &[String]) -> String {
+    let mut l = fields
+        .iter()
+        .map(|f| csv_field(f))
+        .collect::<Vec<_>>()
+        .join(",");
+    l.push('\n');
+    l
+}
+
+const PIT_HEADER: &str = "scene,engine,rotation,settings,threads,step_ms,p99_end,max_end,p99_run,max_run,moving_end,settled\n";
+
+fn pit_csv(file: &str, r: &pit::PitRun) -> String {
+    csv_line(&[
+        file.to_string(),
+        r.engine.clone(),
+        r.rotation.to_string(),
+        r.settings.clone(),
+        r.threads.to_string(),
+        format!("{:.6}", r.step_s * 1e3),
+        format!("{:.6e}", r.p99_end),
+        format!("{:.6e}", r.max_end),
+        format!("{:.6e}", r.p99_run),
+        format!("{:.6e}", r.max_run),
+        r.moving.to_string(),
+        r.settled().to_string(),
+    ])
+}
+
+/// The markdown table of one pit's runs, with ratios to Rapier's defaults and best settled
+/// single-thread run of the same rotation mode.
+fn pit_md(md: &mut String, s: &pit::PitScene, runs: &[pit::PitRun]) {
+    let _ = writeln!(
+        md,
+        "## {} ({} spheres, {} steps at h = 1/60)\n\n\
+         Penetration relative to the smallest radius ({} m); \"run\" is the largest over the \
+         sampled steps; settled: every sphere below {} m/s at the end (count of those still \
+         moving otherwise). Best: the fastest settled single-thread Rapier run of the same \
+         rotation mode. The bar of today's 20 sweeps: p99 at the end at most {} %.\n\n\
+         | engine | rotation | settings | threads | step [ms] | p99 end | max end | p99 run | max run | settled | / Rapier defaults | / Rapier best |\n\
+         |---|---|---|---:|---:|---:|---:|---:|---:|---|---:|---:|",
+        s.file,
+        s.spheres.len(),
+        s.steps,
+        s.min_r,
+        pit::SETTLED_SPEED,
+        pit::P99_BAR * 100.0
+    );
+    for r in runs {
+        // The particle system does not rotate: its like-for-like peer is the locked Rapier.
+        let def = pit::rapier_default(runs, r.rotation);
+        let best = pit::rapier_best(runs, r.rotation);
+        let ratio = |p: Option<&pit::PitRun>| {
+            p.map_or("–".to_string(), |p| format!("{:.2}", r.step_s / p.step_s))
+        };
+        let pc = |x: f64| format!("{:.3} %", x * 100.0);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.3} | {} | {} | {} | {} | {} | {} | {} |",
+            r.engine,
+            if r.rotation { "on" } else { "off" },
+            r.settings,
+            r.threads,
+            r.step_s * 1e3,
+            pc(r.p99_end),
+            pc(r.max_end),
+            pc(r.p99_run),
+            pc(r.max_run),
+            if r.settled() {
+                "yes".to_string()
+            } else {
+                format!("no ({} moving)", r.moving)
+            },
+            ratio(def),
+            ratio(best),
+        );
+    }
+    md.push('\n');
+}
+
+/// Reads the best Rapier settings written by the single-thread run (`rapier_best.csv`).
+#[cfg(feature = "parallel")]
+fn read_best(path: &std::path::Path) -> Vec<(String, bool, usize, f32)> {
+    let text =
+        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+    text.lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Some((
+                f.first()?.to_string(),
+                f.get(1)?.parse().ok()?,
+                f.get(2)?.parse().ok()?,
+                f.get(3)?.parse().ok()?,
+            ))
+        })
+        .collect()
+}
+
 fn main() {
     let mut out = PathBuf::from("target/compare");
     let mut quick = false;
+    let mut parallel_from: Option<PathBuf> = None;
+    let mut threads = 2usize;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--out" => out = args.next().map(PathBuf::from).unwrap_or(out),
             "--quick" => quick = true,
+            "--parallel-from" => parallel_from = args.next().map(PathBuf::from),
+            "--threads" => threads = args.next().and_then(|t| t.parse().ok()).unwrap_or(2),
             other => {
-                eprintln!("rapier-compare: unknown argument {other:?} (use --out DIR, --quick)");
+                eprintln!(
+                    "rapier-compare: unknown argument {other:?} (use --out DIR, --quick, \
+                     --parallel-from FILE, --threads N)"
+                );
                 std::process::exit(2);
             }
         }
     }
     std::fs::create_dir_all(&out).expect("output folder");
-    let t0 = Instant::now();
-    let mut scenes = Vec::new();
-    eprintln!("pit 1k ...");
-    scenes.push(pit(1_000, 5.0));
-    if !quick {
-        eprintln!("pit 10k ...");
-        scenes.push(pit(10_000, 3.0));
+    let scenes_dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes"));
+    let pit_files: &[&str] = if quick {
+        &["rigid_pit_1k.toml"]
+    } else {
+        &["rigid_pit_1k.toml", "rigid_pit_10k.toml"]
+    };
+
+    if let Some(best) = parallel_from {
+        parallel_main(&out, &scenes_dir, &best, threads);
+        return;
     }
+
+    let t0 = Instant::now();
+    let mut pits = Vec::new();
+    for f in pit_files {
+        eprintln!("{f} ...");
+        let s = pit::PitScene::load(&scenes_dir, f);
+        let runs = pit::all_runs(&s, &pit::RAPIER_GRID);
+        pits.push((s, runs));
+    }
+    eprintln!("broad phase ...");
+    let broad_n = if quick { 10_000 } else { 100_000 };
+    let broad = broad::run(broad_n, if quick { 5 } else { 11 });
+    let mut scenes = Vec::new();
     eprintln!("column ...");
     scenes.push(column(10.0));
     eprintln!("rope ...");
@@ -633,12 +637,56 @@ fn main() {
     let mut md = String::from("# vsim against Rapier 0.36, side by side\n\n");
     let _ = writeln!(
         md,
-        "Written by `cargo xtask compare` (peer/rapier-compare) in {:.0} s, both engines in one \
-         process, one thread each (Rapier's default features, f32; vsim f64). Step time: mean \
-         wall time per step over the run. Ratios are vsim / Rapier (time: < 1 means vsim is \
-         faster; quality: < 1 means vsim's error is smaller).\n",
+        "Written by `cargo xtask compare{}` (peer/rapier-compare) in {:.0} s, both engines in \
+         one process, one thread each (Rapier's default features, f32; vsim f64), on a shared \
+         machine whose load this run does not control: compare ratios within this file, not \
+         absolute times across runs. Step time: mean wall time of the step calls. Time ratios \
+         are vsim / Rapier (< 1: vsim is faster).\n",
+        if quick { " --quick" } else { "" },
         t0.elapsed().as_secs_f64()
     );
+    let mut pit_rows = String::from(PIT_HEADER);
+    let mut best_rows = String::from("scene,rotation,iterations,length_unit\n");
+    for (s, runs) in &pits {
+        pit_md(&mut md, s, runs);
+        for r in runs {
+            pit_rows += &pit_csv(&s.file, r);
+        }
+        for rotation in [true, false] {
+            if let Some(b) = pit::rapier_best(runs, rotation) {
+                let (it, lu) = b.rapier.expect("a Rapier run");
+                best_rows += &format!("{},{rotation},{it},{lu}\n", s.file);
+            }
+        }
+    }
+    let _ = writeln!(
+        md,
+        "## Broad phase, {broad_n} spheres (30 % volume fraction)\n\n\
+         The octree benchmark's set (radii 0.05–0.15 m, uniform in a cube, seed 1); build and \
+         all overlapping pairs, median of the repetitions, single thread. parry's boxes are f32 \
+         (vsim f64) and its pairs get the same exact sphere test.\n\n\
+         | method | ms | ns/sphere | pairs | / vsim octree |\n|---|---:|---:|---:|---:|"
+    );
+    for b in &broad {
+        let _ = writeln!(
+            md,
+            "| {} | {:.3} | {:.1} | {} | {:.2} |",
+            b.method,
+            b.s * 1e3,
+            b.s * 1e9 / broad_n as f64,
+            b.pairs,
+            b.s / broad[0].s
+        );
+        csv += &csv_line(&[
+            format!("broad phase {broad_n}"),
+            b.method.clone(),
+            format!("{:.6}", b.s * 1e3),
+            format!("{:.6e}", b.s * 1e9 / broad_n as f64),
+            "ns per sphere".into(),
+            format!("{} pairs", b.pairs),
+        ]);
+    }
+    md.push('\n');
     for s in &scenes {
         let _ = writeln!(
             md,
@@ -660,20 +708,104 @@ fn main() {
                 qr,
                 r.note
             );
-            let _ = writeln!(
-                csv,
-                "{},{},{:.6},{:.6e},{},{}",
-                s.name,
-                r.engine,
-                r.step_s * 1e3,
-                r.quality,
-                s.quality.replace(',', ";"),
-                r.note.replace(',', ";")
-            );
+            csv += &csv_line(&[
+                s.name.clone(),
+                r.engine.clone(),
+                format!("{:.6}", r.step_s * 1e3),
+                format!("{:.6e}", r.quality),
+                s.quality.clone(),
+                r.note.clone(),
+            ]);
         }
         md.push('\n');
     }
     std::fs::write(out.join("compare.md"), &md).expect("write compare.md");
     std::fs::write(out.join("compare.csv"), &csv).expect("write compare.csv");
+    std::fs::write(out.join("pits.csv"), &pit_rows).expect("write pits.csv");
+    std::fs::write(out.join("rapier_best.csv"), &best_rows).expect("write rapier_best.csv");
     println!("{md}");
+}
+
+/// The `parallel` build: Rapier's best single-thread settings (from `best`) on a pool of
+/// `threads` threads, appended to `compare.md` and `pits.csv`.
+#[cfg(feature = "parallel")]
+fn parallel_main(
+    out: &std::path::Path,
+    scenes: &std::path::Path,
+    best: &std::path::Path,
+    threads: usize,
+) {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global()
+        .expect("rayon pool");
+    let mut md = format!(
+        "## Rapier with its `parallel` feature, {threads} threads\n\n\
+         A second build of the peer (`--features parallel`), run right after the table above: \
+         Rapier's best settled single-thread settings of each pit and rotation mode, on a \
+         {threads}-thread rayon pool. Ratio: to the same settings on one thread above.\n\n\
+         | scene | rotation | settings | threads | step [ms] | p99 end | max end | settled | / 1 thread |\n\
+         |---|---|---|---:|---:|---:|---:|---|---:|\n"
+    );
+    let one: Vec<(String, String, bool, f64)> = std::fs::read_to_string(out.join("pits.csv"))
+        .unwrap_or_default()
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            // scene,engine,rotation,settings,threads,step_ms,...: settings may be quoted but
+            // holds no comma.
+            let f: Vec<&str> = l.split(',').collect();
+            Some((
+                f.first()?.to_string(),
+                f.get(3)?.to_string(),
+                f.get(2)?.parse().ok()?,
+                f.get(5)?.parse().ok()?,
+            ))
+        })
+        .collect();
+    let mut rows = String::new();
+    let mut loaded: Vec<pit::PitScene> = Vec::new();
+    for (file, rotation, it, lu) in read_best(best) {
+        if !loaded.iter().any(|s| s.file == file) {
+            loaded.push(pit::PitScene::load(scenes, &file));
+        }
+        let s = loaded.iter().find(|s| s.file == file).expect("loaded");
+        eprintln!("  {file} Rapier parallel rotation {rotation} iterations {it} length_unit {lu}");
+        let r = pit::rapier(s, rotation, it, lu, threads);
+        let base = one
+            .iter()
+            .find(|(f, set, rot, _)| *f == file && *set == r.settings && *rot == rotation)
+            .map(|x| x.3);
+        let _ = writeln!(
+            md,
+            "| {file} | {} | {} | {threads} | {:.3} | {:.3} % | {:.3} % | {} | {} |",
+            if rotation { "on" } else { "off" },
+            r.settings,
+            r.step_s * 1e3,
+            r.p99_end * 100.0,
+            r.max_end * 100.0,
+            if r.settled() {
+                "yes".to_string()
+            } else {
+                format!("no ({} moving)", r.moving)
+            },
+            base.map_or("–".into(), |b| format!("{:.2}", r.step_s * 1e3 / b)),
+        );
+        rows += &pit_csv(&file, &r);
+    }
+    md.push('\n');
+    let mut all = std::fs::read_to_string(out.join("compare.md")).unwrap_or_default();
+    all += &md;
+    std::fs::write(out.join("compare.md"), all).expect("write compare.md");
+    let mut csv =
+        std::fs::read_to_string(out.join("pits.csv")).unwrap_or_else(|_| PIT_HEADER.into());
+    csv += &rows;
+    std::fs::write(out.join("pits.csv"), csv).expect("write pits.csv");
+    println!("{md}");
+}
+
+#[cfg(not(feature = "parallel"))]
+fn parallel_main(_: &std::path::Path, _: &std::path::Path, _: &std::path::Path, _: usize) {
+    eprintln!("rapier-compare: --parallel-from needs the build with `--features parallel`");
+    std::process::exit(2);
 }

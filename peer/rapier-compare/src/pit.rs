@@ -1,0 +1,340 @@
+//! The shipped sphere pits (`scenes/rigid_pit_1k.toml`, `scenes/rigid_pit_10k.toml`), read
+//! through the runner's own scene loader, in vsim and in Rapier, like for like.
+//!
+//! Every run gets the same spheres (position, radius, mass, restitution 0, friction 0.5), the
+//! same walls, the same `h = 1/60` and the scene's step count (600 steps, 10 s). Rotation is
+//! either on in both engines (vsim `rotation = true`, Rapier's default rotating bodies) or off
+//! in both (vsim's default, Rapier's `lock_rotations`). Rapier runs at its defaults and over a
+//! small grid (solver iterations 1, 2, 4, 8; `length_unit` 1 and 0.1), single thread; the
+//! fastest *settled* grid point is "Rapier best". With `--parallel-from FILE` (the binary built
+//! with the `parallel` feature) only the best points named in FILE run, on a 2-thread pool.
+//!
+//! Quality: penetration depth of every sphere pair and sphere–wall contact, as p99 and max
+//! relative to the smallest radius, at the end and over the run (the largest p99 and the
+//! largest depth seen at any sampled step: every 10th step and the last). Settled: every sphere
+//! below 0.1 m/s at the end. Only settled runs count as "best". Step time is the mean wall time
+//! of the step calls alone (sampling is outside the timed region).
+
+use crate::{pct, penetrations, v32, v64};
+use rapier3d::prelude::*;
+use std::path::Path;
+use std::time::Instant;
+use vsim_math::{Aabb, Vec3 as DV};
+use vsim_rigid::{ParticleConfig, ParticleSystem, RigidConfig, RigidSpheres, SphereDesc};
+
+/// Settled threshold: every sphere slower than this at the end [m/s].
+pub const SETTLED_SPEED: f64 = 0.1;
+/// The quality bar of today's 20 sweeps: p99 at the end at most this fraction of the smallest
+/// radius.
+pub const P99_BAR: f64 = 0.0025;
+/// Penetration is sampled every this many steps (and at the last).
+const SAMPLE_EVERY: usize = 10;
+
+/// One pit scene as loaded.
+pub struct PitScene {
+    /// Scene file name.
+    pub file: String,
+    pub spheres: Vec<SphereDesc>,
+    pub walls: Aabb,
+    pub gravity: DV,
+    pub h: f64,
+    pub steps: usize,
+    pub config: RigidConfig,
+    pub min_r: f64,
+}
+
+impl PitScene {
+    /// Loads `scenes/<file>` with the runner's loader (the same validation as `vsim run`).
+    pub fn load(scenes: &Path, file: &str) -> Self {
+        let scene = vsim_sim_runner::Scene::load(&scenes.join(file))
+            .unwrap_or_else(|e| panic!("loading {file}: {e}"));
+        let rigid = scene.rigid.as_ref().expect("a [rigid] scene");
+        let walls = scene
+            .obstacles
+            .boxes
+            .first()
+            .map(|b| b.0)
+            .expect("one walls box");
+        let min_r = rigid
+            .spheres
+            .iter()
+            .map(|s| s.radius)
+            .fold(f64::INFINITY, f64::min);
+        Self {
+            file: file.into(),
+            spheres: rigid.spheres.clone(),
+            walls,
+            gravity: scene.gravity,
+            h: scene.dt,
+            steps: scene.steps as usize,
+            config: RigidConfig {
+                gravity: scene.gravity,
+                ..rigid.config
+            },
+            min_r,
+        }
+    }
+
+    fn radii(&self) -> Vec<f64> {
+        self.spheres.iter().map(|s| s.radius).collect()
+    }
+}
+
+/// One engine configuration's result on a pit.
+#[derive(Clone, Debug)]
+pub struct PitRun {
+    pub engine: String,
+    /// `true` when the bodies rotate.
+    pub rotation: bool,
+    /// Settings in words (sweeps, iterations, length unit).
+    pub settings: String,
+    pub threads: usize,
+    /// Mean wall time per step [s].
+    pub step_s: f64,
+    /// Penetration relative to the smallest radius.
+    pub p99_end: f64,
+    pub max_end: f64,
+    pub p99_run: f64,
+    pub max_run: f64,
+    /// Spheres at or above [`SETTLED_SPEED`] at the end.
+    pub moving: usize,
+    /// Rapier grid parameters (iterations, length unit), for `--parallel-from`.
+    pub rapier: Option<(usize, f32)>,
+}
+
+impl PitRun {
+    pub fn settled(&self) -> bool {
+        self.moving == 0
+    }
+}
+
+/// Penetration sampler: p99 and max over the run.
+struct Track {
+    p99: f64,
+    max: f64,
+}
+
+impl Track {
+    fn new() -> Self {
+        Self { p99: 0.0, max: 0.0 }
+    }
+    fn sample(&mut self, p: &[DV], r: &[f64], walls: Aabb, min_r: f64) -> (f64, f64) {
+        let d = penetrations(p, r, Some((walls.min, walls.max)));
+        let (a, b) = (pct(&d, 0.99) / min_r, pct(&d, 1.0) / min_r);
+        self.p99 = self.p99.max(a);
+        self.max = self.max.max(b);
+        (a, b)
+    }
+}
+
+fn moving(v: impl Iterator<Item = DV>) -> usize {
+    v.filter(|v| v.length() >= SETTLED_SPEED).count()
+}
+
+/// vsim's SPOOK contacts at the scene's settings, rotation on or off.
+pub fn vsim_rigid(s: &PitScene, rotation: bool) -> PitRun {
+    let config = RigidConfig {
+        rotation,
+        ..s.config
+    };
+    let walls = [vsim_rigid::StaticShape::BoxInside(s.walls)];
+    let mut sys = RigidSpheres::new(config, &s.spheres, &walls).expect("valid scene");
+    let r = s.radii();
+    let mut track = Track::new();
+    let mut t = 0.0;
+    for k in 0..s.steps {
+        let t0 = Instant::now();
+        sys.step(s.h).expect("no divergence");
+        t += t0.elapsed().as_secs_f64();
+        if k % SAMPLE_EVERY == 0 && k + 1 < s.steps {
+            track.sample(sys.positions(), &r, s.walls, s.min_r);
+        }
+    }
+    let (p99_end, max_end) = track.sample(sys.positions(), &r, s.walls, s.min_r);
+    PitRun {
+        engine: "vsim SPOOK contacts".into(),
+        rotation,
+        settings: format!("{} sweeps + warm start", config.iterations),
+        threads: 1,
+        step_s: t / s.steps as f64,
+        p99_end,
+        max_end,
+        p99_run: track.p99,
+        max_run: track.max,
+        moving: moving(sys.velocities().iter().copied()),
+        rapier: None,
+    }
+}
+
+/// vsim's particle system (Newton–Coulomb impulses, no rotation) on the same spheres.
+pub fn vsim_particles(s: &PitScene) -> PitRun {
+    let config = ParticleConfig {
+        gravity: s.gravity,
+        ..ParticleConfig::default()
+    };
+    let walls = [vsim_rigid::StaticShape::BoxInside(s.walls)];
+    let mut sys = ParticleSystem::new(config, &s.spheres, &walls).expect("valid scene");
+    let r = s.radii();
+    let mut track = Track::new();
+    let mut t = 0.0;
+    for k in 0..s.steps {
+        let t0 = Instant::now();
+        sys.step(s.h).expect("no divergence");
+        t += t0.elapsed().as_secs_f64();
+        if k % SAMPLE_EVERY == 0 && k + 1 < s.steps {
+            track.sample(sys.positions(), &r, s.walls, s.min_r);
+        }
+    }
+    let (p99_end, max_end) = track.sample(sys.positions(), &r, s.walls, s.min_r);
+    PitRun {
+        engine: "vsim [particles] impulses".into(),
+        rotation: false,
+        settings: "defaults".into(),
+        threads: 1,
+        step_s: t / s.steps as f64,
+        p99_end,
+        max_end,
+        p99_run: track.p99,
+        max_run: track.max,
+        moving: moving(sys.velocities().iter().copied()),
+        rapier: None,
+    }
+}
+
+/// Rapier on the same spheres in a box of six thick fixed cuboids.
+pub fn rapier(
+    s: &PitScene,
+    rotation: bool,
+    iterations: usize,
+    length_unit: f32,
+    threads: usize,
+) -> PitRun {
+    let mut w = PhysicsWorld::default();
+    w.integration_parameters.dt = s.h as f32;
+    w.integration_parameters.num_solver_iterations = iterations;
+    w.integration_parameters.length_unit = length_unit;
+    w.gravity = v32(s.gravity);
+    let (lo, hi) = (s.walls.min, s.walls.max);
+    let c = (lo + hi) * 0.5;
+    let e = (hi - lo) * 0.5;
+    let t = 1.0;
+    let e0 = s.spheres[0].restitution as f32;
+    let mu0 = s.spheres[0].friction as f32;
+    for k in 0..3 {
+        for sign in [-1.0, 1.0] {
+            let mut he = e + DV::splat(t);
+            he[k] = t * 0.5;
+            let mut pos = c;
+            pos[k] += sign * (e[k] + t * 0.5);
+            w.insert(
+                RigidBodyBuilder::fixed().translation(v32(pos)),
+                ColliderBuilder::cuboid(he.x as f32, he.y as f32, he.z as f32)
+                    .restitution(e0)
+                    .friction(mu0),
+            );
+        }
+    }
+    let handles: Vec<RigidBodyHandle> = s
+        .spheres
+        .iter()
+        .map(|b| {
+            let mut body = RigidBodyBuilder::dynamic()
+                .translation(v32(b.position))
+                .linvel(v32(b.velocity));
+            if !rotation {
+                body = body.lock_rotations();
+            }
+            w.insert(
+                body,
+                ColliderBuilder::ball(b.radius as f32)
+                    .mass(b.mass as f32)
+                    .restitution(b.restitution as f32)
+                    .friction(b.friction as f32),
+            )
+            .0
+        })
+        .collect();
+    let r = s.radii();
+    let pos = |w: &PhysicsWorld| -> Vec<DV> {
+        handles
+            .iter()
+            .map(|h| v64(w.bodies[*h].translation()))
+            .collect()
+    };
+    let mut track = Track::new();
+    let mut tsum = 0.0;
+    for k in 0..s.steps {
+        let t0 = Instant::now();
+        w.step();
+        tsum += t0.elapsed().as_secs_f64();
+        if k % SAMPLE_EVERY == 0 && k + 1 < s.steps {
+            track.sample(&pos(&w), &r, s.walls, s.min_r);
+        }
+    }
+    let (p99_end, max_end) = track.sample(&pos(&w), &r, s.walls, s.min_r);
+    let mv = moving(handles.iter().map(|h| v64(w.bodies[*h].linvel())));
+    PitRun {
+        engine: "Rapier 0.36".into(),
+        rotation,
+        settings: format!(
+            "{iterations} iterations, length_unit {length_unit}{}",
+            if iterations == 4 && length_unit == 1.0 {
+                " (defaults)"
+            } else {
+                ""
+            }
+        ),
+        threads,
+        step_s: tsum / s.steps as f64,
+        p99_end,
+        max_end,
+        p99_run: track.p99,
+        max_run: track.max,
+        moving: mv,
+        rapier: Some((iterations, length_unit)),
+    }
+}
+
+/// The Rapier search grid: (solver iterations, length unit).
+pub const RAPIER_GRID: [(usize, f32); 8] = [
+    (4, 1.0),
+    (1, 1.0),
+    (2, 1.0),
+    (8, 1.0),
+    (1, 0.1),
+    (2, 0.1),
+    (4, 0.1),
+    (8, 0.1),
+];
+
+/// Every run on one pit (single thread), in a fixed order.
+pub fn all_runs(s: &PitScene, grid: &[(usize, f32)]) -> Vec<PitRun> {
+    let mut runs = Vec::new();
+    for rotation in [true, false] {
+        eprintln!("  {} vsim SPOOK rotation {rotation}", s.file);
+        runs.push(vsim_rigid(s, rotation));
+        for &(it, lu) in grid {
+            eprintln!(
+                "  {} Rapier rotation {rotation} iterations {it} length_unit {lu}",
+                s.file
+            );
+            runs.push(rapier(s, rotation, it, lu, 1));
+        }
+    }
+    eprintln!("  {} vsim [particles]", s.file);
+    runs.push(vsim_particles(s));
+    runs
+}
+
+/// The fastest settled single-thread Rapier run with the given rotation.
+pub fn rapier_best(runs: &[PitRun], rotation: bool) -> Option<&PitRun> {
+    runs.iter()
+        .filter(|r| r.rapier.is_some() && r.threads == 1 && r.rotation == rotation && r.settled())
+        .min_by(|a, b| a.step_s.total_cmp(&b.step_s))
+}
+
+/// Rapier at its defaults with the given rotation.
+pub fn rapier_default(runs: &[PitRun], rotation: bool) -> Option<&PitRun> {
+    runs.iter()
+        .find(|r| r.rapier == Some((4, 1.0)) && r.threads == 1 && r.rotation == rotation)
+}

@@ -15,7 +15,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 use vsim_math::SplitMix64;
 use vsim_octree::reference::{SweepAndPrune, brute_force_pairs};
-use vsim_octree::{Octree, OctreeConfig, Real, Sphere, Vec3};
+use vsim_octree::{CoherentPairs, Octree, OctreeConfig, Real, Sphere, Vec3};
 
 const R_LO: Real = 0.05;
 const R_HI: Real = 0.15;
@@ -155,6 +155,49 @@ fn thresholds(c: &mut Criterion) {
     g.finish();
 }
 
+/// Frame coherence at 100k: [`CoherentPairs`] on a resting set (two copies jittered by 1 % of
+/// the margin alternate, so every call reuses the tree) against the rebuild.
+fn coherent(c: &mut Criterion) {
+    let n = 100_000;
+    let spheres = bench_set(n);
+    let margin = 0.25 * R_LO;
+    let mut rng = SplitMix64::new(2);
+    let jittered: Vec<Vec<Sphere>> = (0..2)
+        .map(|_| {
+            spheres
+                .iter()
+                .map(|s| {
+                    let d = rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0));
+                    Sphere::new(s.centre + d * (0.01 * margin / 3f64.sqrt()), s.radius)
+                })
+                .collect()
+        })
+        .collect();
+    let mut g = c.benchmark_group("coherent_100k");
+    g.sample_size(10);
+    g.warm_up_time(Duration::from_millis(300));
+    g.measurement_time(Duration::from_secs(2));
+    let mut bp = CoherentPairs::new(OctreeConfig::default(), margin);
+    let mut out = Vec::new();
+    bp.pairs(&spheres, &mut out);
+    let mut k = 0;
+    g.bench_function("reuse", |b| {
+        b.iter_custom(|iters| {
+            let t = Instant::now();
+            for _ in 0..iters {
+                k += 1;
+                let rebuilt = bp.pairs(black_box(&jittered[k % 2]), &mut out);
+                assert!(!rebuilt);
+                black_box(out.len());
+            }
+            let d = t.elapsed();
+            record("coherent/reuse", iters, d);
+            d
+        });
+    });
+    g.finish();
+}
+
 fn summary() {
     println!("\nbroad phase summary (median of criterion samples, single thread)");
     println!(
@@ -216,12 +259,21 @@ fn summary() {
     if !line.is_empty() {
         println!("ns/sphere at 100k by split_threshold:{line}");
     }
+    if let (Some(reuse), Some(rebuild)) = (median("coherent/reuse"), median("octree/100000")) {
+        println!(
+            "coherent at 100k, resting set: reuse {:.1} ns/sphere, rebuild {:.1} ns/sphere ({:.1}x)",
+            reuse * 1e9 / 100_000.0,
+            rebuild * 1e9 / 100_000.0,
+            rebuild / reuse
+        );
+    }
 }
 
 fn main() {
     let mut c = Criterion::default().configure_from_args();
     broad_phase(&mut c);
     thresholds(&mut c);
+    coherent(&mut c);
     c.final_summary();
     summary();
 }

@@ -2,11 +2,13 @@
 #![forbid(unsafe_code)]
 
 mod build;
+mod coherent;
 mod order;
 mod pairs;
 mod query;
 pub mod reference;
 
+pub use coherent::CoherentPairs;
 pub use vsim_math::{Aabb, Real, Sphere, Vec3};
 
 /// Largest `max_depth` the tree accepts; [`Octree::new`] clamps larger values to it.

@@ -11,7 +11,7 @@ use rapier3d::prelude::Vector;
 use std::hint::black_box;
 use std::time::Instant;
 use vsim_math::{Real, Sphere, SplitMix64, Vec3};
-use vsim_octree::{Octree, OctreeConfig};
+use vsim_octree::{CoherentPairs, Octree, OctreeConfig};
 
 /// The benchmark set of `n` spheres (the same as `crates/octree/benches/broad_phase.rs`).
 pub fn bench_set(n: usize) -> Vec<Sphere> {
@@ -57,6 +57,36 @@ pub fn run(n: usize, reps: usize) -> Vec<BroadRun> {
     }
     runs.push(BroadRun {
         method: "vsim octree: build + pairs".into(),
+        s: median(t),
+        pairs: out.len(),
+    });
+    // vsim frame-coherent broad phase on a resting set: two copies jittered by 1 % of the
+    // margin (0.25 of the smallest radius) alternate, so every call checks drift and filters
+    // the cached candidates without a rebuild.
+    let margin = 0.25 * 0.05;
+    let mut rng = SplitMix64::new(2);
+    let jittered: Vec<Vec<Sphere>> = (0..2)
+        .map(|_| {
+            spheres
+                .iter()
+                .map(|s| {
+                    let d = rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0));
+                    Sphere::new(s.centre + d * (0.01 * margin / 3f64.sqrt()), s.radius)
+                })
+                .collect()
+        })
+        .collect();
+    let mut bp = CoherentPairs::new(OctreeConfig::default(), margin);
+    bp.pairs(&spheres, &mut out);
+    let mut t = Vec::new();
+    for k in 0..reps {
+        let t0 = Instant::now();
+        let rebuilt = bp.pairs(black_box(&jittered[k % 2]), &mut out);
+        t.push(t0.elapsed().as_secs_f64());
+        assert!(!rebuilt, "a 1 % jitter must not rebuild");
+    }
+    runs.push(BroadRun {
+        method: "vsim CoherentPairs, resting set (reuse: drift check + candidate filter)".into(),
         s: median(t),
         pairs: out.len(),
     });

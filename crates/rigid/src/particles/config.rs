@@ -34,6 +34,12 @@ pub struct ParticleConfig {
     /// step is still watched by the position projection (so that pushing one overlap apart
     /// cannot silently create another). Default 0.1.
     pub contact_margin: Real,
+    /// Frame coherence of the broad phase, relative to the smallest radius: the octree is
+    /// built over the swept spheres grown by `broad_phase_margin * r_min` and reused while no
+    /// swept sphere drifts further than that (see [`vsim_octree::CoherentPairs`]); the
+    /// candidate pairs are the same set either way. 0 rebuilds whenever anything moved.
+    /// Default 0.25.
+    pub broad_phase_margin: Real,
 }
 
 impl Default for ParticleConfig {
@@ -48,6 +54,7 @@ impl Default for ParticleConfig {
             projection_iterations: 8,
             touch_tolerance: 1e-9,
             contact_margin: 0.1,
+            broad_phase_margin: 0.25,
         }
     }
 }
@@ -85,6 +92,9 @@ impl ParticleConfig {
         }
         if !(self.contact_margin.is_finite() && self.contact_margin >= 0.0) {
             return bad("contact_margin", "must be finite and >= 0");
+        }
+        if !(self.broad_phase_margin.is_finite() && self.broad_phase_margin >= 0.0) {
+            return bad("broad_phase_margin", "must be finite and >= 0");
         }
         Ok(())
     }

@@ -251,7 +251,7 @@ fn gather(ctx: &mut Ctx<'_>, m: &[Real]) {
         let i = ctx.s.escaped_list[p] as usize;
         let me = ctx.final_sphere(i);
         let mut query = std::mem::take(&mut ctx.s.query);
-        ctx.tree.query_sphere(&me, &mut query);
+        ctx.tree.query_sphere(&ctx.s.swept, &me, &mut query);
         for &j in &query {
             let j = j as usize;
             if j != i && !ctx.s.escaped[j] {

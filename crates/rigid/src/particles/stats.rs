@@ -6,6 +6,10 @@ use vsim_math::Real;
 pub struct StepStats {
     /// Candidate pairs of the broad phase over the swept spheres.
     pub candidate_pairs: usize,
+    /// `true` when the broad phase rebuilt its octree this step, `false` when it reused the
+    /// previous one (frame coherence, see
+    /// [`broad_phase_margin`](crate::ParticleConfig::broad_phase_margin)).
+    pub broad_phase_rebuilt: bool,
     /// Contacts (touching or penetrating sphere–sphere and sphere–static pairs) handled by the
     /// resting-contact pass at the end of the step.
     pub contacts: usize,

@@ -5,7 +5,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use vsim_math::{Real, Sphere, Vec3};
-use vsim_octree::Octree;
+use vsim_octree::CoherentPairs;
 
 use super::events::{Event, STATIC};
 use super::impulse::{newton_coulomb, pair_friction, pair_restitution};
@@ -24,7 +24,7 @@ pub(crate) struct Ctx<'a> {
     pub e: &'a [Real],
     pub mu: &'a [Real],
     pub walls: &'a [Wall],
-    pub tree: &'a Octree,
+    pub tree: &'a CoherentPairs,
     pub s: &'a mut Scratch,
     pub g: Vec3,
     pub h: Real,
@@ -39,7 +39,9 @@ impl ParticleSystem {
     /// Advances the system by `h` seconds.
     ///
     /// 1. Broad phase: the octree over each sphere's [`swept_sphere`](crate::swept_sphere) over
-    ///    `[0, h]` gives the candidate pairs.
+    ///    `[0, h]` gives the candidate pairs; it is frame-coherent (reused while the swept
+    ///    spheres stay within [`broad_phase_margin`](crate::ParticleConfig::broad_phase_margin),
+    ///    the same pair set as a rebuild).
     /// 2. Event loop: exact free flight `x += v t + g t^2/2`, `v += g t` between impacts; each
     ///    impact at its time of impact (a quadratic root for sphere pairs and planes) gets the
     ///    Newton–Coulomb impulse ([`newton_coulomb`](crate::newton_coulomb), eq. 1.1–1.3) with
@@ -64,8 +66,7 @@ impl ParticleSystem {
         for i in 0..n {
             s.swept[i] = swept_sphere(self.x[i], self.v[i], g, self.r[i], h);
         }
-        self.tree.build(&s.swept);
-        self.tree.pairs(&mut s.pairs);
+        let rebuilt = self.tree.pairs(&s.swept, &mut s.pairs);
         build_adjacency(n, &s.pairs, &mut s.offsets, &mut s.adj);
         s.tb.fill(0.0);
         s.count.fill(0);
@@ -92,6 +93,7 @@ impl ParticleSystem {
             stats: StepStats::default(),
         };
         ctx.stats.candidate_pairs = ctx.s.pairs.len();
+        ctx.stats.broad_phase_rebuilt = rebuilt;
 
         // 2. Event loop.
         for k in 0..ctx.s.pairs.len() {
@@ -258,7 +260,7 @@ impl Ctx<'_> {
         s.cand.clear();
         let me = if s.escaped[i] {
             let me = s.esc_sphere[i];
-            self.tree.query_sphere(&me, &mut s.query);
+            self.tree.query_sphere(&s.swept, &me, &mut s.query);
             for &j in &s.query {
                 if j as usize != i && !s.escaped[j as usize] {
                     s.cand.push(j);
@@ -385,6 +387,34 @@ impl Ctx<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A pit settling under gravity: at every step the frame-coherent candidate set equals
+    /// brute force over that step's swept spheres, and once the pile rests the tree is reused.
+    #[test]
+    fn coherent_broad_phase_equals_brute_force_on_a_settling_pit() {
+        let scene = crate::scenes::sphere_pit(300, 0.05, 0.15, 1.0, 3);
+        let mut sys = scene.build().expect("scene");
+        let (mut rebuilt, mut reused_late) = (0, 0);
+        let mut want = Vec::new();
+        for step in 0..240 {
+            let st = sys.step(1.0 / 60.0).expect("step");
+            vsim_octree::reference::brute_force_pairs(&sys.s.swept, &mut want);
+            let mut got = sys.s.pairs.clone();
+            got.sort_unstable();
+            want.sort_unstable();
+            assert_eq!(got, want, "step {step}");
+            if st.broad_phase_rebuilt {
+                rebuilt += 1;
+            } else if step >= 180 {
+                reused_late += 1;
+            }
+        }
+        assert!(rebuilt >= 1);
+        assert!(
+            reused_late >= 30,
+            "reused {reused_late} of the last 60 steps"
+        );
+    }
 
     #[test]
     fn adjacency_lists_both_ends() {

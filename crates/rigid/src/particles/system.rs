@@ -1,7 +1,7 @@
 use std::collections::BinaryHeap;
 
 use vsim_math::{CompensatedSum, Real, Sphere, Vec3};
-use vsim_octree::Octree;
+use vsim_octree::CoherentPairs;
 
 use super::events::Event;
 use super::rest::Contact;
@@ -40,7 +40,8 @@ pub struct ParticleSystem {
     pub(crate) mu: Vec<Real>,
     pub(crate) time: Real,
     pub(crate) steps: u64,
-    pub(crate) tree: Octree,
+    /// Broad phase over the swept spheres, reused while they stay within its margin.
+    pub(crate) tree: CoherentPairs,
     pub(crate) s: Scratch,
 }
 
@@ -145,7 +146,14 @@ impl ParticleSystem {
             mu: spheres.iter().map(|s| s.friction).collect(),
             time: 0.0,
             steps: 0,
-            tree: Octree::new(config.octree),
+            tree: CoherentPairs::new(
+                config.octree,
+                config.broad_phase_margin
+                    * spheres
+                        .iter()
+                        .map(|s| s.radius)
+                        .fold(Real::INFINITY, Real::min),
+            ),
             s: Scratch::with_capacity(n, walls.len()),
             walls,
         })

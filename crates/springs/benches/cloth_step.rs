@@ -179,5 +179,49 @@ fn bench_obstacle_count(c: &mut Criterion, count: usize) {
     group.finish();
 }
 
-criterion_group!(benches, bench, bench_obstacles);
+/// Threads (feature `parallel`): the 256x256 cloth, symplectic Euler, serial loop against the
+/// parallel pass on rayon pools of 1 and 2 threads (bit-identical results; see
+/// `tests/threads.rs`). `cargo bench -p vsim-springs --features parallel --bench cloth_step --
+/// cloth_threads`.
+#[cfg(feature = "parallel")]
+fn bench_threads(c: &mut Criterion) {
+    let base = cloth(256, Integrator::SymplecticEuler, 1.0);
+    let mut group = c.benchmark_group("cloth_threads/256x256/symplectic_euler");
+    group.sample_size(10);
+    group.warm_up_time(Duration::from_millis(500));
+    group.measurement_time(Duration::from_secs(4));
+    group.throughput(Throughput::Elements(base.springs().len() as u64));
+    let time = |sys0: &SpringSystem, iters: u64| {
+        let mut sys = sys0.clone();
+        let mut total = Duration::ZERO;
+        for i in 0..iters {
+            if i % 2000 == 1999 {
+                sys = sys0.clone();
+            }
+            let t = Instant::now();
+            let r = sys.step(black_box(REPORT_H));
+            total += t.elapsed();
+            black_box(r.ok());
+        }
+        total
+    };
+    group.bench_function("serial", |b| b.iter_custom(|iters| time(&base, iters)));
+    let mut par = base.clone();
+    par.set_parallel(true);
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        group.bench_function(BenchmarkId::new("parallel", threads), |b| {
+            b.iter_custom(|iters| pool.install(|| time(&par, iters)))
+        });
+    }
+    group.finish();
+}
+
+#[cfg(not(feature = "parallel"))]
+fn bench_threads(_: &mut Criterion) {}
+
+criterion_group!(benches, bench, bench_obstacles, bench_threads);
 criterion_main!(benches);

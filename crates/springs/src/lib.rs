@@ -9,6 +9,8 @@ mod error;
 mod explicit;
 mod implicit;
 mod obstacle_index;
+#[cfg(feature = "parallel")]
+mod parallel;
 pub mod stability;
 mod symplectic;
 mod system;

@@ -257,6 +257,9 @@ pub struct SpringSystem {
     pub(crate) obstacle_index: ObstacleIndex,
     pub(crate) triangles: Vec<[u32; 3]>,
     pub(crate) implicit: ImplicitBuffers,
+    /// Threads: the parallel pass's buffers, when [`SpringSystem::set_parallel`] turned it on.
+    #[cfg(feature = "parallel")]
+    pub(crate) par: Option<crate::parallel::ParallelBuffers>,
     pub(crate) steps: u64,
 }
 
@@ -355,8 +358,51 @@ impl SpringSystem {
             obstacle_index: ObstacleIndex::default(),
             triangles: Vec::new(),
             implicit,
+            #[cfg(feature = "parallel")]
+            par: None,
             steps: 0,
         })
+    }
+
+    /// Runs the force pass and the explicit integrators on rayon's current thread pool (the
+    /// global one, or the one a caller `install`s), or back on the calling thread.
+    ///
+    /// The results are bit-identical to the serial loop at every thread count (see the
+    /// `parallel` module's documentation; tested at 1, 2, 4 and 8 threads). Turning it on
+    /// allocates the incidence lists and per-spring buffers once (about 32 bytes per spring);
+    /// steps allocate nothing. The implicit integrator and the obstacle pass stay serial.
+    /// Off by default: on one thread the serial loop is faster (see the crate README).
+    #[cfg(feature = "parallel")]
+    pub fn set_parallel(&mut self, on: bool) {
+        self.par = on.then(|| crate::parallel::ParallelBuffers::new(self.pos.len(), &self.ends));
+    }
+
+    /// `true` when [`SpringSystem::set_parallel`] turned threads on.
+    #[cfg(feature = "parallel")]
+    #[must_use]
+    pub fn is_parallel(&self) -> bool {
+        self.par.is_some()
+    }
+
+    /// The force pass and the update of an explicit integrator, on threads when turned on.
+    fn explicit_step(&mut self, h: Real, symplectic: bool) -> Real {
+        #[cfg(feature = "parallel")]
+        if self.par.is_some() {
+            let strain = crate::parallel::accumulate_forces(self);
+            if symplectic {
+                crate::parallel::symplectic(self, h);
+            } else {
+                crate::parallel::explicit(self, h);
+            }
+            return strain;
+        }
+        let strain = self.accumulate_forces();
+        if symplectic {
+            crate::symplectic::step(self, h);
+        } else {
+            crate::explicit::step(self, h);
+        }
+        strain
     }
 
     /// Advances the system by one step of length `h` with its integrator, then resolves
@@ -376,14 +422,8 @@ impl SpringSystem {
             ..StepStats::default()
         };
         match self.config.integrator {
-            Integrator::ExplicitEuler => {
-                stats.max_strain = self.accumulate_forces();
-                crate::explicit::step(self, h);
-            }
-            Integrator::SymplecticEuler => {
-                stats.max_strain = self.accumulate_forces();
-                crate::symplectic::step(self, h);
-            }
+            Integrator::ExplicitEuler => stats.max_strain = self.explicit_step(h, false),
+            Integrator::SymplecticEuler => stats.max_strain = self.explicit_step(h, true),
             Integrator::ImplicitEuler => {
                 let (strain, iters, res) = crate::implicit::step(self, h);
                 stats.max_strain = strain;
@@ -691,10 +731,10 @@ impl SpringSystem {
             let d = self.pos[a] - self.pos[b];
             let l = d.length();
             let l0 = self.rest[s];
-            // Strain |l - l0| / l0 (0 for a zero rest length); `!(x <= y)` also promotes NaN, so
-            // a NaN strain is never hidden.
+            // Strain |l - l0| / l0 (0 for a zero rest length); `!(x <= y)` also promotes NaN and
+            // a NaN once found stays, so a NaN strain is never hidden.
             let strain = (l - l0).abs() * self.inv_rest[s];
-            if !(strain <= worst) {
+            if !(strain <= worst) && !worst.is_nan() {
                 worst = strain;
             }
             if l > 0.0 {

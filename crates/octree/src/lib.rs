@@ -5,6 +5,8 @@ mod build;
 mod coherent;
 mod order;
 mod pairs;
+#[cfg(feature = "parallel")]
+mod parallel;
 mod query;
 pub mod reference;
 
@@ -211,6 +213,12 @@ pub struct Octree {
     pub(crate) scratch_ids: Vec<u32>,
     /// Build scratch: per-entry child bits, parallel to `scratch_ids`.
     pub(crate) scratch_bits: Vec<u8>,
+    /// Threads on for [`Octree::pairs`] (feature `parallel`).
+    #[cfg(feature = "parallel")]
+    pub(crate) parallel: bool,
+    /// Per-task pair buffers of the threaded pair loop, kept between calls.
+    #[cfg(feature = "parallel")]
+    pub(crate) task_pairs: Vec<Vec<[u32; 2]>>,
 }
 
 impl Default for Octree {
@@ -245,7 +253,18 @@ impl Octree {
             leaves: Vec::new(),
             scratch_ids: Vec::new(),
             scratch_bits: Vec::new(),
+            #[cfg(feature = "parallel")]
+            parallel: false,
+            #[cfg(feature = "parallel")]
+            task_pairs: Vec::new(),
         }
+    }
+
+    /// Runs [`Octree::pairs`] on rayon's current thread pool (feature `parallel`): the same
+    /// pairs in the same order as one thread, at any thread count. Off by default.
+    #[cfg(feature = "parallel")]
+    pub fn set_parallel(&mut self, on: bool) {
+        self.parallel = on;
     }
 
     /// An empty octree, rejecting an invalid configuration.
@@ -292,6 +311,22 @@ impl Octree {
             + self.leaf_masks.capacity()
             + self.scratch_bits.capacity()
             + self.leaves.capacity() * size_of::<Leaf>()
+            + self.task_pair_bytes()
+    }
+
+    #[cfg(feature = "parallel")]
+    fn task_pair_bytes(&self) -> usize {
+        self.task_pairs.capacity() * std::mem::size_of::<Vec<[u32; 2]>>()
+            + self
+                .task_pairs
+                .iter()
+                .map(|b| b.capacity() * std::mem::size_of::<[u32; 2]>())
+                .sum::<usize>()
+    }
+
+    #[cfg(not(feature = "parallel"))]
+    fn task_pair_bytes(&self) -> usize {
+        0
     }
 
     /// Shape and work figures of the current tree.

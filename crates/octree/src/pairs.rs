@@ -1,6 +1,6 @@
 //! All overlapping pairs, each reported in exactly one leaf.
 
-use crate::{Octree, Sphere};
+use crate::{Leaf, Octree, Sphere};
 
 /// Mask value of an entry whose box minimum lies in the leaf's cell on all three axes.
 pub(crate) const HOME: u8 = 0b111;
@@ -54,38 +54,52 @@ impl Octree {
     /// Order: leaves in depth-first (Z) order, within a leaf by class couple; the same input
     /// gives the same order. The list is not sorted.
     ///
-    /// Allocation: none beyond `out` growing (reuse `out` between calls).
+    /// Allocation: none beyond `out` growing (reuse `out` between calls); with threads on
+    /// (feature `parallel`, [`Octree::set_parallel`]) the per-task buffers grow to their
+    /// largest size once and are kept.
     pub fn pairs(&mut self, out: &mut Vec<[u32; 2]>) {
         out.clear();
+        #[cfg(feature = "parallel")]
+        if self.parallel {
+            self.narrow_tests = crate::parallel::pairs(self, out);
+            return;
+        }
         let mut tests = 0usize;
-        let sph = &self.leaf_spheres;
-        let ids = &self.leaf_ids;
         for leaf in &self.leaves {
-            let e = leaf.ends.map(|x| x as usize);
-            let start = leaf.start as usize;
-            let class_start = |k: usize| if k == 0 { start } else { e[k - 1] };
-            // Home entries against each other and against every other entry of the leaf.
-            let home = e[6]..e[7];
-            let nh = home.len();
-            tests += nh * (nh.saturating_sub(1)) / 2 + nh * (e[6] - start);
-            for i in home {
-                let (a, ia) = (&sph[i], ids[i]);
-                one_against(out, a, ia, &sph[i + 1..e[7]], &ids[i + 1..e[7]]);
-                one_against(out, a, ia, &sph[start..e[6]], &ids[start..e[6]]);
-            }
-            for &(ca, cb) in &CROSS {
-                let ra = class_start(ca)..e[ca];
-                let rb = class_start(cb)..e[cb];
-                if ra.is_empty() || rb.is_empty() {
-                    continue;
-                }
-                tests += ra.len() * rb.len();
-                let (bs, ibs) = (&sph[rb.clone()], &ids[rb]);
-                for i in ra {
-                    one_against(out, &sph[i], ids[i], bs, ibs);
-                }
-            }
+            tests += self.leaf_pairs(leaf, out);
         }
         self.narrow_tests = tests;
+    }
+
+    /// The owned pairs of one leaf, appended to `out`; returns the exact tests done.
+    pub(crate) fn leaf_pairs(&self, leaf: &Leaf, out: &mut Vec<[u32; 2]>) -> usize {
+        let sph = &self.leaf_spheres;
+        let ids = &self.leaf_ids;
+        let mut tests = 0usize;
+        let e = leaf.ends.map(|x| x as usize);
+        let start = leaf.start as usize;
+        let class_start = |k: usize| if k == 0 { start } else { e[k - 1] };
+        // Home entries against each other and against every other entry of the leaf.
+        let home = e[6]..e[7];
+        let nh = home.len();
+        tests += nh * (nh.saturating_sub(1)) / 2 + nh * (e[6] - start);
+        for i in home {
+            let (a, ia) = (&sph[i], ids[i]);
+            one_against(out, a, ia, &sph[i + 1..e[7]], &ids[i + 1..e[7]]);
+            one_against(out, a, ia, &sph[start..e[6]], &ids[start..e[6]]);
+        }
+        for &(ca, cb) in &CROSS {
+            let ra = class_start(ca)..e[ca];
+            let rb = class_start(cb)..e[cb];
+            if ra.is_empty() || rb.is_empty() {
+                continue;
+            }
+            tests += ra.len() * rb.len();
+            let (bs, ibs) = (&sph[rb.clone()], &ids[rb]);
+            for i in ra {
+                one_against(out, &sph[i], ids[i], bs, ibs);
+            }
+        }
+        tests
     }
 }

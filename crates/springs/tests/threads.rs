@@ -28,8 +28,11 @@ fn cloth(n: u32, integrator: Integrator, factor: f64) -> SpringSystem {
     sys
 }
 
-/// Every step's bits: positions, velocities, strain.
-fn run(mut sys: SpringSystem, steps: usize, h: f64) -> Vec<(Vec<[u64; 3]>, Vec<[u64; 3]>, u64)> {
+/// One step's bits: positions, velocities, strain.
+type StepBits = (Vec<[u64; 3]>, Vec<[u64; 3]>, u64);
+
+/// Every step's bits.
+fn run(mut sys: SpringSystem, steps: usize, h: f64) -> Vec<StepBits> {
     let bits = |v: &[Vec3]| -> Vec<[u64; 3]> {
         v.iter()
             .map(|p| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()])

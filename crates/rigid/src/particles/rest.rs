@@ -107,26 +107,32 @@ pub(crate) fn resolve(ctx: &mut Ctx<'_>, m: &[Real], iterations: u32, projection
             apply(ctx, c, c.n * c.jn + c.jt);
         }
     }
-    for _ in 0..iterations {
-        for c in contacts.iter_mut().filter(|c| c.active) {
-            let un = rel_velocity(ctx, c).dot(c.n);
-            let jn = (c.jn + c.m_eff * (c.target - un)).max(0.0);
-            let dj = jn - c.jn;
-            c.jn = jn;
-            apply(ctx, c, c.n * dj);
-            let u = rel_velocity(ctx, c);
-            let ut = u - c.n * u.dot(c.n);
-            let mut jt = c.jt - ut * c.m_eff;
-            let bound = c.mu * c.jn;
-            let len2 = jt.length_squared();
-            if len2 > bound * bound {
-                jt *= bound / len2.sqrt();
-            }
-            let djt = jt - c.jt;
-            c.jt = jt;
-            apply(ctx, c, djt);
-        }
+    // The sweeps run on a compact copy of the active rows (hot data only: bodies, inverse
+    // masses, normal, effective mass, bounds, impulses), then the impulses go back.
+    let mut rows = std::mem::take(&mut ctx.s.rows);
+    rows.clear();
+    rows.extend(contacts.iter().filter(|c| c.active).map(|c| Row {
+        a: c.a,
+        b: if c.wall == NO_WALL { c.b } else { NO_WALL },
+        wa: ctx.w[c.a as usize],
+        wb: if c.wall == NO_WALL {
+            ctx.w[c.b as usize]
+        } else {
+            0.0
+        },
+        n: c.n,
+        m_eff: c.m_eff,
+        mu: c.mu,
+        target: c.target,
+        jn: c.jn,
+        jt: c.jt,
+    }));
+    pgs_sweeps(&mut rows, ctx.v, iterations);
+    for (c, r) in contacts.iter_mut().filter(|c| c.active).zip(&rows) {
+        c.jn = r.jn;
+        c.jt = r.jt;
     }
+    ctx.s.rows = rows;
     ctx.stats.contacts = contacts.iter().filter(|c| c.active).count();
     ctx.s.warm.clear();
     for c in contacts.iter().filter(|c| c.active && c.jn > 0.0) {
@@ -151,6 +157,90 @@ pub(crate) fn resolve(ctx: &mut Ctx<'_>, m: &[Real], iterations: u32, projection
     ctx.stats.max_penetration_before_projection = pre;
     ctx.stats.max_penetration_ratio = max_ratio;
     ctx.s.contacts = contacts;
+}
+
+/// One row of the velocity pass: the hot data of an active contact. `b == NO_WALL` for a
+/// sphere–wall row (then `wb` is unused).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Row {
+    a: u32,
+    b: u32,
+    wa: Real,
+    wb: Real,
+    n: Vec3,
+    m_eff: Real,
+    mu: Real,
+    target: Real,
+    jn: Real,
+    jt: Vec3,
+}
+
+/// Projected Gauss–Seidel on the rows, `iterations` sweeps in row order, on the velocities
+/// `v`. Per row: `J_n <- max(J_n + m_eff (target - u_n), 0)` and the normal impulse applied,
+/// then `J_t <- clamp(J_t - m_eff u_t, mu J_n)` on the updated relative velocity and the
+/// friction impulse applied. Self-contained (rows and velocities only) so that it can be
+/// swapped for the SPOOK solver crate's kernel.
+///
+/// The operations and their order are those of the per-contact loop this replaced (the
+/// velocities of a row's two bodies are held in registers between its two updates), so the
+/// results are the same bits.
+pub(crate) fn pgs_sweeps(rows: &mut [Row], v: &mut [Vec3], iterations: u32) {
+    for _ in 0..iterations {
+        for r in rows.iter_mut() {
+            if r.b == NO_WALL {
+                wall_row(r, v);
+            } else {
+                pair_row(r, v);
+            }
+        }
+    }
+}
+
+/// The Coulomb update of a row's accumulated friction impulse for tangential velocity `ut`;
+/// returns the increment.
+#[inline(always)]
+fn friction(r: &mut Row, ut: Vec3) -> Vec3 {
+    let mut jt = r.jt - ut * r.m_eff;
+    let bound = r.mu * r.jn;
+    let len2 = jt.length_squared();
+    if len2 > bound * bound {
+        jt *= bound / len2.sqrt();
+    }
+    let djt = jt - r.jt;
+    r.jt = jt;
+    djt
+}
+
+#[inline(always)]
+fn pair_row(r: &mut Row, v: &mut [Vec3]) {
+    let (a, b) = (r.a as usize, r.b as usize);
+    let (mut va, mut vb) = (v[a], v[b]);
+    let un = (vb - va).dot(r.n);
+    let jn = (r.jn + r.m_eff * (r.target - un)).max(0.0);
+    let j = r.n * (jn - r.jn);
+    r.jn = jn;
+    va -= j * r.wa;
+    vb += j * r.wb;
+    let u = vb - va;
+    let djt = friction(r, u - r.n * u.dot(r.n));
+    va -= djt * r.wa;
+    vb += djt * r.wb;
+    v[a] = va;
+    v[b] = vb;
+}
+
+#[inline(always)]
+fn wall_row(r: &mut Row, v: &mut [Vec3]) {
+    let a = r.a as usize;
+    let mut va = v[a];
+    let un = va.dot(r.n);
+    let jn = (r.jn + r.m_eff * (r.target - un)).max(0.0);
+    let j = r.n * (jn - r.jn);
+    r.jn = jn;
+    va += j * r.wa;
+    let djt = friction(r, va - r.n * va.dot(r.n));
+    va += djt * r.wa;
+    v[a] = va;
 }
 
 #[inline]
@@ -193,8 +283,13 @@ fn project(ctx: &mut Ctx<'_>, c: &Contact) {
     if c.wall == NO_WALL {
         let b = c.b as usize;
         let d = ctx.x[b] - ctx.x[a];
+        let big_r = ctx.r[a] + ctx.r[b];
+        // Clearly apart (by far more than rounding): `dist - big_r >= 0` below, skip the root.
+        if d.length_squared() > big_r * big_r * (1.0 + 1e-12) {
+            return;
+        }
         let dist = d.length();
-        let gap = dist - (ctx.r[a] + ctx.r[b]);
+        let gap = dist - big_r;
         if gap < 0.0 {
             let n = if dist > 0.0 { d / dist } else { c.n };
             let (wa, wb) = (ctx.w[a], ctx.w[b]);

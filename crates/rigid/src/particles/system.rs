@@ -4,7 +4,7 @@ use vsim_math::{CompensatedSum, Real, Sphere, Vec3};
 use vsim_octree::CoherentPairs;
 
 use super::events::Event;
-use super::rest::Contact;
+use super::rest::{Contact, Row};
 use super::statics::Wall;
 use crate::{ParticleConfig, ParticleError, SphereDesc, StaticShape};
 
@@ -68,6 +68,8 @@ pub(crate) struct Scratch {
     pub cand: Vec<u32>,
     pub query: Vec<u32>,
     pub contacts: Vec<Contact>,
+    /// The resting pass's compact rows (active contacts).
+    pub rows: Vec<Row>,
     /// Warm-start cache: contact key, normal and friction impulse per unit time, sorted.
     pub warm: Vec<([u32; 3], Real, Vec3)>,
 }
@@ -89,6 +91,7 @@ impl Scratch {
             cand: Vec::with_capacity(64),
             query: Vec::with_capacity(64),
             contacts: Vec::with_capacity(8 * n + walls * n.min(1024)),
+            rows: Vec::with_capacity(8 * n + walls * n.min(1024)),
             warm: Vec::with_capacity(8 * n + walls * n.min(1024)),
         }
     }

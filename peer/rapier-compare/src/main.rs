@@ -617,7 +617,12 @@ fn main() {
     for f in pit_files {
         eprintln!("{f} ...");
         let s = pit::PitScene::load(&scenes_dir, f);
-        let runs = pit::all_runs(&s, &pit::RAPIER_GRID);
+        let grid: &[(usize, f32)] = if s.spheres.len() > 5_000 {
+            &pit::RAPIER_GRID_10K
+        } else {
+            &pit::RAPIER_GRID
+        };
+        let runs = pit::all_runs(&s, grid);
         pits.push((s, runs));
     }
     eprintln!("broad phase ...");

@@ -5,7 +5,8 @@
 //! same walls, the same `h = 1/60` and the scene's step count (600 steps, 10 s). Rotation is
 //! either on in both engines (vsim `rotation = true`, Rapier's default rotating bodies) or off
 //! in both (vsim's default, Rapier's `lock_rotations`). Rapier runs at its defaults and over a
-//! small grid (solver iterations 1, 2, 4, 8; `length_unit` 1 and 0.1), single thread; the
+//! small grid (solver iterations 1, 2, 4, 8; `length_unit` 1 and 0.1; five of those points at
+//! 10k), single thread; the
 //! fastest *settled* grid point is "Rapier best". With `--parallel-from FILE` (the binary built
 //! with the `parallel` feature) only the best points named in FILE run, on a 2-thread pool.
 //!
@@ -307,22 +308,38 @@ pub const RAPIER_GRID: [(usize, f32); 8] = [
     (8, 0.1),
 ];
 
+/// The 10k pit's grid: the defaults and the four points nearest the 1k pit's best (a 10k run
+/// costs ten 1k runs).
+pub const RAPIER_GRID_10K: [(usize, f32); 5] = [(4, 1.0), (1, 1.0), (2, 1.0), (1, 0.1), (2, 0.1)];
+
+/// One line per finished run, on stderr (a long run shows its progress and keeps its figures
+/// if stopped).
+fn log(file: &str, r: &PitRun) {
+    eprintln!(
+        "    {file} | {} | rotation {} | {} | {:.3} ms/step | p99 end {:.3} % | max run {:.3} % | moving {}",
+        r.engine,
+        r.rotation,
+        r.settings,
+        r.step_s * 1e3,
+        r.p99_end * 100.0,
+        r.max_run * 100.0,
+        r.moving
+    );
+}
+
 /// Every run on one pit (single thread), in a fixed order.
 pub fn all_runs(s: &PitScene, grid: &[(usize, f32)]) -> Vec<PitRun> {
     let mut runs = Vec::new();
     for rotation in [true, false] {
-        eprintln!("  {} vsim SPOOK rotation {rotation}", s.file);
         runs.push(vsim_rigid(s, rotation));
+        log(&s.file, runs.last().expect("a run"));
         for &(it, lu) in grid {
-            eprintln!(
-                "  {} Rapier rotation {rotation} iterations {it} length_unit {lu}",
-                s.file
-            );
             runs.push(rapier(s, rotation, it, lu, 1));
+            log(&s.file, runs.last().expect("a run"));
         }
     }
-    eprintln!("  {} vsim [particles]", s.file);
     runs.push(vsim_particles(s));
+    log(&s.file, runs.last().expect("a run"));
     runs
 }
 

@@ -218,6 +218,54 @@ fn bench_threads(c: &mut Criterion) {
         });
     }
     group.finish();
+    interleaved(&base);
+}
+
+/// On a shared machine whose load drifts, criterion's groups run one after the other and see
+/// different loads; this alternates the three configurations in 15 rounds of 20 steps and
+/// prints each one's fastest round, so the ratios compare like with like.
+#[cfg(feature = "parallel")]
+fn interleaved(base: &SpringSystem) {
+    let pools: Vec<rayon::ThreadPool> = [1usize, 2]
+        .iter()
+        .map(|&t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .expect("pool")
+        })
+        .collect();
+    let mut serial = base.clone();
+    let mut par = [base.clone(), base.clone()];
+    for p in &mut par {
+        p.set_parallel(true);
+    }
+    let mut best = [f64::INFINITY; 3];
+    let round = |sys: &mut SpringSystem| {
+        let t = Instant::now();
+        for _ in 0..20 {
+            black_box(sys.step(REPORT_H).ok());
+        }
+        t.elapsed().as_secs_f64() / 20.0
+    };
+    for _ in 0..15 {
+        best[0] = best[0].min(round(&mut serial));
+        for (k, pool) in pools.iter().enumerate() {
+            let sys = &mut par[k];
+            best[k + 1] = best[k + 1].min(pool.install(|| round(sys)));
+        }
+    }
+    println!(
+        "cloth_threads 256x256 symplectic, interleaved, fastest of 15 rounds of 20 steps: \
+         serial {:.3} ms, parallel 1 thread {:.3} ms ({:.2}x serial), 2 threads {:.3} ms \
+         ({:.2}x faster than serial, {:.2}x than 1 thread)",
+        best[0] * 1e3,
+        best[1] * 1e3,
+        best[1] / best[0],
+        best[2] * 1e3,
+        best[0] / best[2],
+        best[1] / best[2]
+    );
 }
 
 #[cfg(not(feature = "parallel"))]

@@ -369,9 +369,10 @@ impl SpringSystem {
     ///
     /// The results are bit-identical to the serial loop at every thread count (see the
     /// `parallel` module's documentation; tested at 1, 2, 4 and 8 threads). Turning it on
-    /// allocates the incidence lists and per-spring buffers once (about 32 bytes per spring);
-    /// steps allocate nothing. The implicit integrator and the obstacle pass stay serial.
-    /// Off by default: on one thread the serial loop is faster (see the crate README).
+    /// allocates the per-range spring lists once (4 bytes per spring, a little more for the
+    /// springs across ranges); steps allocate nothing. The implicit integrator and the
+    /// obstacle pass stay serial. Off by default: measure before turning it on (see the crate
+    /// README).
     #[cfg(feature = "parallel")]
     pub fn set_parallel(&mut self, on: bool) {
         self.par = on.then(|| crate::parallel::ParallelBuffers::new(self.pos.len(), &self.ends));

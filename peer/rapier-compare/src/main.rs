@@ -776,7 +776,7 @@ fn parallel_main(
         }
         let s = loaded.iter().find(|s| s.file == file).expect("loaded");
         eprintln!("  {file} Rapier parallel rotation {rotation} iterations {it} length_unit {lu}");
-        let r = pit::rapier(s, rotation, it, lu, threads);
+        let r = pit::run_interleaved(s, vec![pit::rapier(s, rotation, it, lu, threads)]).remove(0);
         let base = one
             .iter()
             .find(|(f, set, rot, _)| *f == file && *set == r.settings && *rot == rotation)

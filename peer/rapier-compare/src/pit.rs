@@ -14,7 +14,9 @@
 //! relative to the smallest radius, at the end and over the run (the largest p99 and the
 //! largest depth seen at any sampled step: every 10th step and the last). Settled: every sphere
 //! below 0.1 m/s at the end. Only settled runs count as "best". Step time is the mean wall time
-//! of the step calls alone (sampling is outside the timed region).
+//! of the step calls alone (sampling is outside the timed region). All configurations of a pit
+//! are built at once and stepped interleaved, in rounds of 20 steps each in turn, so that a
+//! drift of the shared machine's load reaches every configuration alike.
 
 use crate::{pct, penetrations, v32, v64};
 use rapier3d::prelude::*;
@@ -132,73 +134,93 @@ fn moving(v: impl Iterator<Item = DV>) -> usize {
     v.filter(|v| v.length() >= SETTLED_SPEED).count()
 }
 
+/// One engine configuration, built and ready to step.
+enum Sim {
+    Rigid(Box<RigidSpheres>),
+    Particles(Box<ParticleSystem>),
+    Rapier(Box<PhysicsWorld>, Vec<RigidBodyHandle>),
+}
+
+impl Sim {
+    fn step(&mut self, h: f64) {
+        match self {
+            Sim::Rigid(sys) => {
+                sys.step(h).expect("no divergence");
+            }
+            Sim::Particles(sys) => {
+                sys.step(h).expect("no divergence");
+            }
+            Sim::Rapier(w, _) => w.step(),
+        }
+    }
+    fn positions(&self) -> Vec<DV> {
+        match self {
+            Sim::Rigid(sys) => sys.positions().to_vec(),
+            Sim::Particles(sys) => sys.positions().to_vec(),
+            Sim::Rapier(w, hs) => hs.iter().map(|h| v64(w.bodies[*h].translation())).collect(),
+        }
+    }
+    fn moving(&self) -> usize {
+        match self {
+            Sim::Rigid(sys) => moving(sys.velocities().iter().copied()),
+            Sim::Particles(sys) => moving(sys.velocities().iter().copied()),
+            Sim::Rapier(w, hs) => moving(hs.iter().map(|h| v64(w.bodies[*h].linvel()))),
+        }
+    }
+}
+
+/// A configuration to run: the engine and its row's labels.
+pub struct Config {
+    sim: Sim,
+    run: PitRun,
+}
+
+fn row(engine: &str, rotation: bool, settings: String, threads: usize) -> PitRun {
+    PitRun {
+        engine: engine.into(),
+        rotation,
+        settings,
+        threads,
+        step_s: 0.0,
+        p99_end: 0.0,
+        max_end: 0.0,
+        p99_run: 0.0,
+        max_run: 0.0,
+        moving: 0,
+        rapier: None,
+    }
+}
+
 /// vsim's SPOOK contacts at the scene's settings, rotation on or off.
-pub fn vsim_rigid(s: &PitScene, rotation: bool) -> PitRun {
+pub fn vsim_rigid(s: &PitScene, rotation: bool) -> Config {
     let config = RigidConfig {
         rotation,
         ..s.config
     };
     let walls = [vsim_rigid::StaticShape::BoxInside(s.walls)];
-    let mut sys = RigidSpheres::new(config, &s.spheres, &walls).expect("valid scene");
-    let r = s.radii();
-    let mut track = Track::new();
-    let mut t = 0.0;
-    for k in 0..s.steps {
-        let t0 = Instant::now();
-        sys.step(s.h).expect("no divergence");
-        t += t0.elapsed().as_secs_f64();
-        if k % SAMPLE_EVERY == 0 && k + 1 < s.steps {
-            track.sample(sys.positions(), &r, s.walls, s.min_r);
-        }
-    }
-    let (p99_end, max_end) = track.sample(sys.positions(), &r, s.walls, s.min_r);
-    PitRun {
-        engine: "vsim SPOOK contacts".into(),
-        rotation,
-        settings: format!("{} sweeps + warm start", config.iterations),
-        threads: 1,
-        step_s: t / s.steps as f64,
-        p99_end,
-        max_end,
-        p99_run: track.p99,
-        max_run: track.max,
-        moving: moving(sys.velocities().iter().copied()),
-        rapier: None,
+    let sys = RigidSpheres::new(config, &s.spheres, &walls).expect("valid scene");
+    Config {
+        sim: Sim::Rigid(Box::new(sys)),
+        run: row(
+            "vsim SPOOK contacts",
+            rotation,
+            format!("{} sweeps + warm start", config.iterations),
+            1,
+        ),
     }
 }
 
 /// vsim's particle system (Newton–Coulomb impulses, no rotation) on the same spheres.
-pub fn vsim_particles(s: &PitScene) -> PitRun {
+pub fn vsim_particles(s: &PitScene) -> Config {
     let config = ParticleConfig {
         gravity: s.gravity,
         ..ParticleConfig::default()
     };
     let walls = [vsim_rigid::StaticShape::BoxInside(s.walls)];
-    let mut sys = ParticleSystem::new(config, &s.spheres, &walls).expect("valid scene");
-    let r = s.radii();
-    let mut track = Track::new();
-    let mut t = 0.0;
-    for k in 0..s.steps {
-        let t0 = Instant::now();
-        sys.step(s.h).expect("no divergence");
-        t += t0.elapsed().as_secs_f64();
-        if k % SAMPLE_EVERY == 0 && k + 1 < s.steps {
-            track.sample(sys.positions(), &r, s.walls, s.min_r);
-        }
-    }
-    let (p99_end, max_end) = track.sample(sys.positions(), &r, s.walls, s.min_r);
-    PitRun {
-        engine: "vsim [particles] impulses".into(),
-        rotation: false,
-        settings: "defaults".into(),
-        threads: 1,
-        step_s: t / s.steps as f64,
-        p99_end,
-        max_end,
-        p99_run: track.p99,
-        max_run: track.max,
-        moving: moving(sys.velocities().iter().copied()),
-        rapier: None,
+    let sys = ParticleSystem::new(config, &s.spheres, &walls).expect("valid scene");
+    Config {
+        sim: Sim::Particles(Box::new(sys)),
+        run: row("vsim [particles] impulses", false, "defaults".into(), 1),
     }
 }
 
@@ -209,7 +231,7 @@ pub fn rapier(
     iterations: usize,
     length_unit: f32,
     threads: usize,
-) -> PitRun {
+) -> Config {
     let mut w = PhysicsWorld::default();
     w.integration_parameters.dt = s.h as f32;
     w.integration_parameters.num_solver_iterations = iterations;
@@ -255,30 +277,11 @@ pub fn rapier(
             .0
         })
         .collect();
-    let r = s.radii();
-    let pos = |w: &PhysicsWorld| -> Vec<DV> {
-        handles
-            .iter()
-            .map(|h| v64(w.bodies[*h].translation()))
-            .collect()
-    };
-    let mut track = Track::new();
-    let mut tsum = 0.0;
-    for k in 0..s.steps {
-        let t0 = Instant::now();
-        w.step();
-        tsum += t0.elapsed().as_secs_f64();
-        if k % SAMPLE_EVERY == 0 && k + 1 < s.steps {
-            track.sample(&pos(&w), &r, s.walls, s.min_r);
-        }
-    }
-    let (p99_end, max_end) = track.sample(&pos(&w), &r, s.walls, s.min_r);
-    let mv = moving(handles.iter().map(|h| v64(w.bodies[*h].linvel())));
-    PitRun {
-        engine: "Rapier 0.36".into(),
+    let mut run = row(
+        "Rapier 0.36",
         rotation,
-        settings: format!(
-            "{iterations} iterations, length_unit {length_unit}{}",
+        format!(
+            "{iterations} iterations; length_unit {length_unit}{}",
             if iterations == 4 && length_unit == 1.0 {
                 " (defaults)"
             } else {
@@ -286,15 +289,59 @@ pub fn rapier(
             }
         ),
         threads,
-        step_s: tsum / s.steps as f64,
-        p99_end,
-        max_end,
-        p99_run: track.p99,
-        max_run: track.max,
-        moving: mv,
-        rapier: Some((iterations, length_unit)),
+    );
+    run.rapier = Some((iterations, length_unit));
+    Config {
+        sim: Sim::Rapier(Box::new(w), handles),
+        run,
     }
 }
+
+/// Steps every configuration through the scene, interleaved: rounds of [`ROUND`] steps, each
+/// configuration in turn, so that a drift in the machine's load reaches them all alike.
+/// Penetration is sampled every [`SAMPLE_EVERY`] steps outside the timed calls.
+pub fn run_interleaved(s: &PitScene, mut configs: Vec<Config>) -> Vec<PitRun> {
+    let r = s.radii();
+    let mut tracks: Vec<Track> = configs.iter().map(|_| Track::new()).collect();
+    let mut times = vec![0.0f64; configs.len()];
+    let mut k0 = 0;
+    while k0 < s.steps {
+        let k1 = (k0 + ROUND).min(s.steps);
+        for ((c, t), tr) in configs.iter_mut().zip(&mut times).zip(&mut tracks) {
+            for k in k0..k1 {
+                let t0 = Instant::now();
+                c.sim.step(s.h);
+                *t += t0.elapsed().as_secs_f64();
+                if k % SAMPLE_EVERY == 0 && k + 1 < s.steps {
+                    tr.sample(&c.sim.positions(), &r, s.walls, s.min_r);
+                }
+            }
+        }
+        k0 = k1;
+        eprint!("\r  {}: {k0}/{} steps", s.file, s.steps);
+    }
+    eprintln!();
+    configs
+        .into_iter()
+        .zip(tracks)
+        .zip(times)
+        .map(|((c, mut tr), t)| {
+            let (p99_end, max_end) = tr.sample(&c.sim.positions(), &r, s.walls, s.min_r);
+            let mut run = c.run;
+            run.step_s = t / s.steps as f64;
+            run.p99_end = p99_end;
+            run.max_end = max_end;
+            run.p99_run = tr.p99;
+            run.max_run = tr.max;
+            run.moving = c.sim.moving();
+            log(&s.file, &run);
+            run
+        })
+        .collect()
+}
+
+/// Steps per configuration per round of [`run_interleaved`].
+const ROUND: usize = 20;
 
 /// The Rapier search grid: (solver iterations, length unit).
 pub const RAPIER_GRID: [(usize, f32); 8] = [
@@ -329,18 +376,15 @@ fn log(file: &str, r: &PitRun) {
 
 /// Every run on one pit (single thread), in a fixed order.
 pub fn all_runs(s: &PitScene, grid: &[(usize, f32)]) -> Vec<PitRun> {
-    let mut runs = Vec::new();
+    let mut configs = Vec::new();
     for rotation in [true, false] {
-        runs.push(vsim_rigid(s, rotation));
-        log(&s.file, runs.last().expect("a run"));
+        configs.push(vsim_rigid(s, rotation));
         for &(it, lu) in grid {
-            runs.push(rapier(s, rotation, it, lu, 1));
-            log(&s.file, runs.last().expect("a run"));
+            configs.push(rapier(s, rotation, it, lu, 1));
         }
     }
-    runs.push(vsim_particles(s));
-    log(&s.file, runs.last().expect("a run"));
-    runs
+    configs.push(vsim_particles(s));
+    run_interleaved(s, configs)
 }
 
 /// The fastest settled single-thread Rapier run with the given rotation.

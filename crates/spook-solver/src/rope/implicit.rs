@@ -54,6 +54,19 @@ impl KktLayout {
     }
 }
 
+/// The time discretisation of [`Rope::newton_substep`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Scheme {
+    /// Backward Euler in positions (`implicit_newton`): strongly damping.
+    BackwardEuler,
+    /// Implicit midpoint with discrete-gradient constraints (`implicit_midpoint`): conserves
+    /// energy.
+    Midpoint,
+    /// Second-order backward differentiation (`implicit_bdf2`): L-stable, damps the stiff
+    /// modes, `O((h omega)^3)` per step on the slow ones.
+    Bdf2,
+}
+
 impl Rope {
     /// The nonlinear implicit step, solved by Newton's method on the full KKT system, each
     /// iteration one banded O(n) factorisation.
@@ -72,16 +85,53 @@ impl Rope {
     /// `x = x~` and the previous step's `mu` until the largest relative violation and the
     /// largest position residual `|F_i| / (m_i l)` are below `newton_tolerance`; then
     /// `v = (x - x_n) / h`. Returns the iterations.
-    pub(super) fn newton_substep(&mut self, h: Real) -> Result<u32, SpookError> {
+    ///
+    /// With `midpoint` the step is the energy-conserving implicit midpoint rule with the
+    /// discrete gradient of the constraints (Gonzalez 1996): `M (v' - v) = h M g + G~^T lambda`,
+    /// `x' - x = h (v + v') / 2`, `g(x') = 0`, where link `k`'s row is the discrete gradient
+    /// `d_k = (r_k' + r_k) / (|r_k'| + |r_k|)` (`r` the link vector before, `r'` after the step),
+    /// which satisfies `d_k . (r_k' - r_k) = |r_k'| - |r_k|` exactly. Dotting the momentum
+    /// equation with `(v + v')/2 = (x' - x)/h` gives `KE' + PE' = KE + PE + sum_k lambda_k
+    /// (g_k' - g_k) / h`: with every link at its length before and after, the discrete energy is
+    /// conserved to the Newton tolerance, whatever `h` (the method is A-stable and does not damp;
+    /// the stiff transverse modes of light links are resolved as undamped aliased oscillations).
+    /// In the same unknowns: `x~ = x_n + h v_n + h^2 g / 2`, `mu = h lambda / 2`,
+    /// `F = M (x - x~) - G~(x)^T mu`, `C = g(x)` (with compliance `eps > 0`:
+    /// `(g(x_n) + g(x)) / 2 + 2 eps mu / h^2`, the discrete gradient of the spring energy), and
+    /// `v' = 2 (x - x_n) / h - v_n`. Newton uses the symmetric part of the Jacobian (`d_k` in
+    /// both off-diagonal blocks, geometric term `max(-mu_k, 0) / (|r_k'| + |r_k|) (I - d^ d^T)`);
+    /// the residuals are exact, so it converges to the exact midpoint step, linearly at a rate
+    /// set by the links' rotation over the step.
+    pub(super) fn newton_substep(&mut self, h: Real, scheme: Scheme) -> Result<u32, SpookError> {
         let n = self.x.len();
         let tol = self.method.newton_tolerance;
-        let alpha = self.compliance / (h * h);
+        // BDF2 needs the previous (sub)step; its first step is backward Euler.
+        let scheme = if scheme == Scheme::Bdf2 && !self.has_prev {
+            Scheme::BackwardEuler
+        } else {
+            scheme
+        };
+        let midpoint = scheme == Scheme::Midpoint;
+        // x~ = x_n + h v_n + (h^2 / gfac_inv) g and mu = h^2 force * gfac (see the docs)
+        let gfac = match scheme {
+            Scheme::BackwardEuler => 1.0,
+            Scheme::Midpoint => 0.5,
+            Scheme::Bdf2 => 4.0 / 9.0,
+        };
+        let alpha = self.compliance / (h * h * gfac);
         let drag = 1.0 / (1.0 + h * self.damping);
         for i in 0..n {
             self.x_old[i] = self.x[i];
             if self.inv_mass[i] > 0.0 {
                 // x~ kept in dx during the iteration
-                self.dx[i] = self.x[i] + (self.v[i] * drag + self.gravity * h) * h;
+                self.dx[i] = if scheme == Scheme::Bdf2 {
+                    let v = (self.v[i] * (4.0 / 3.0) - self.v_prev[i] * (1.0 / 3.0)) * drag;
+                    self.x[i] * (4.0 / 3.0) - self.x_prev[i] * (1.0 / 3.0)
+                        + v * (2.0 * h / 3.0)
+                        + self.gravity * (h * h * gfac)
+                } else {
+                    self.x[i] + (self.v[i] * drag + self.gravity * (h * gfac)) * h
+                };
                 self.x[i] = self.dx[i];
             } else {
                 self.dx[i] = self.x[i];
@@ -89,7 +139,13 @@ impl Rope {
         }
         let lmin = self.rest.iter().copied().fold(Real::INFINITY, Real::min);
         let mut taken = 0;
-        for _ in 0..self.method.implicit_newton {
+        let cap = match scheme {
+            Scheme::Midpoint => self.method.implicit_midpoint,
+            Scheme::Bdf2 => self.method.implicit_bdf2,
+            Scheme::BackwardEuler if self.method.implicit_bdf2 > 0 => self.method.implicit_bdf2,
+            Scheme::BackwardEuler => self.method.implicit_newton,
+        };
+        for _ in 0..cap {
             let kkt = &mut self.kkt;
             kkt.band.clear();
             kkt.rhs.fill(0.0);
@@ -110,16 +166,28 @@ impl Rope {
             for k in 0..n - 1 {
                 let r = self.x[k] - self.x[k + 1];
                 let len = r.length();
-                let u = r / len;
                 let g = len - self.rest[k];
                 let mu = kkt.mu[k];
-                let c = g + alpha * mu;
+                let (u, c, geo) = if midpoint {
+                    let r0 = self.x_old[k] - self.x_old[k + 1];
+                    let len0 = r0.length();
+                    let s = len + len0;
+                    let c = if self.compliance > 0.0 {
+                        0.5 * (g + len0 - self.rest[k]) + alpha * mu
+                    } else {
+                        g
+                    };
+                    ((r + r0) / s, c, s)
+                } else {
+                    (r / len, g + alpha * mu, len)
+                };
                 worst = worst.max(c.abs() / self.rest[k]);
                 let sm = kkt.slot_mu[k];
                 kkt.rhs[sm] += c;
                 kkt.band.add(sm, sm, -alpha - 1e-14 * h * h);
-                let p = (Mat3::IDENTITY - Mat3::from_cols(u * u.x, u * u.y, u * u.z))
-                    * ((-mu).max(0.0) / len);
+                let uh = u.normalize_or_zero();
+                let p = (Mat3::IDENTITY - Mat3::from_cols(uh * uh.x, uh * uh.y, uh * uh.z))
+                    * ((-mu).max(0.0) / geo);
                 let ends = [(k, u), (k + 1, -u)];
                 for (i, gi) in ends {
                     let s = kkt.slot_x[i];
@@ -170,14 +238,25 @@ impl Rope {
             taken += 1;
         }
         for i in 0..n {
-            self.v[i] = if self.inv_mass[i] > 0.0 {
-                (self.x[i] - self.x_old[i]) / h
-            } else {
+            let v = if self.inv_mass[i] == 0.0 {
                 Vec3::ZERO
+            } else {
+                match scheme {
+                    Scheme::Midpoint => (self.x[i] - self.x_old[i]) * (2.0 / h) - self.v[i] * drag,
+                    Scheme::BackwardEuler => (self.x[i] - self.x_old[i]) / h,
+                    Scheme::Bdf2 => {
+                        (self.x[i] * 3.0 - self.x_old[i] * 4.0 + self.x_prev[i]) / (2.0 * h)
+                    }
+                }
             };
+            self.x_prev[i] = self.x_old[i];
+            self.v_prev[i] = self.v[i];
+            self.v[i] = v;
         }
+        self.has_prev = true;
         for k in 0..n - 1 {
-            self.rows[k].lambda = self.kkt.mu[k] / h;
+            // mu = h^2 gfac f, impulse h f
+            self.rows[k].lambda = self.kkt.mu[k] / (h * gfac);
         }
         Ok(taken)
     }

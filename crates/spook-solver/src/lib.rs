@@ -4,6 +4,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod band;
+pub mod contact;
 mod dense;
 mod error;
 mod gauss_seidel;
@@ -14,6 +15,10 @@ mod row;
 mod solver;
 mod tree;
 
+pub use contact::{
+    AutoRule, ContactBodies, ContactMethod, ContactRow, ContactRows, ContactSettings,
+    ContactSolver, ContactStats, IslandInfo, contact_rhs,
+};
 pub use dense::{DenseLdl, schur_matrix};
 pub use error::SpookError;
 pub use gauss_seidel::{GsSettings, SweepOrder, projected_residual, residual};

@@ -1,12 +1,13 @@
 use vsim_math::{Real, Vec3};
 use vsim_octree::OctreeConfig;
+use vsim_spook_solver::ContactMethod;
 
 use super::RigidError;
 
 /// Parameters of a [`RigidSpheres`](crate::RigidSpheres) system.
 ///
 /// The solver toggles compose: the report's plain projected Gauss–Seidel is
-/// `warm_start = false, substeps = 1, direct_chains = false` at a fixed `iterations`
+/// `warm_start = false, substeps = 1, solver = Pgs, direct_chains = false` at a fixed `iterations`
 /// ([`RigidConfig::plain`]); the defaults are the best settings measured (see the crate README).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -29,10 +30,16 @@ pub struct RigidConfig {
     /// Start each solve from the impulses of the same contacts (keyed by pair) at the previous
     /// (sub)step. Default `true`.
     pub warm_start: bool,
-    /// Solve the normal rows of every contact island whose row graph is a chain (each body in
-    /// at most two active contacts, no cycle: a column) exactly by a tridiagonal LDLᵀ
-    /// factorisation with an active-set loop for `lambda >= 0`, before the Gauss–Seidel sweeps
-    /// (which then handle friction and the other islands). Default `true`.
+    /// How each contact island is solved ([`ContactMethod`]): `Auto` (default) decides per
+    /// island by its shape, size and mass ratio
+    /// ([`AutoRule`](vsim_spook_solver::AutoRule)); `Pgs` is projected Gauss–Seidel
+    /// everywhere (with `direct_chains`, chain islands exactly); `Direct` solves the normal
+    /// rows of every island exactly (sparse `L D Lᵀ`, active set) with friction by
+    /// Gauss–Seidel around them.
+    pub solver: ContactMethod,
+    /// With `solver = Pgs`: also solve the normal rows of chain islands (each body in at most
+    /// two contacts, no cycle: a column) exactly. Ignored by the other methods. Default
+    /// `true`.
     pub direct_chains: bool,
     /// SPOOK relaxation `d = tau / h` in (sub)steps (physics-notes §3). Default 2.
     pub relaxation: Real,
@@ -62,6 +69,7 @@ impl Default for RigidConfig {
             iterations: 20,
             substeps: 1,
             warm_start: true,
+            solver: ContactMethod::Auto,
             direct_chains: true,
             relaxation: 2.0,
             compliance: 0.0,
@@ -82,8 +90,19 @@ impl RigidConfig {
             iterations,
             warm_start: false,
             substeps: 1,
+            solver: ContactMethod::Pgs,
             direct_chains: false,
             ..Self::default()
+        }
+    }
+
+    /// The method the contact solver is given: `solver`, with `Pgs` and `direct_chains`
+    /// meaning [`ContactMethod::PgsDirectChains`].
+    #[must_use]
+    pub fn method(&self) -> ContactMethod {
+        match self.solver {
+            ContactMethod::Pgs if self.direct_chains => ContactMethod::PgsDirectChains,
+            m => m,
         }
     }
 

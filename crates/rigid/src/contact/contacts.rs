@@ -22,13 +22,6 @@ pub(crate) struct Contact {
     /// Lever lengths (contact point at `r_a n` from `a`, `-r_b n` from `b`).
     pub ra: Real,
     pub rb: Real,
-    /// `1 / D_kk` of the normal row, `D = w_a + w_b + Sigma`.
-    pub inv_dn: Real,
-    /// `1 / K_t` of the friction block, `K_t = w_a + w_b + r_a^2/I_a + r_b^2/I_b`.
-    pub inv_kt: Real,
-    /// Normal row target `q` (SPOOK) and its compliance `Sigma`.
-    pub q: Real,
-    pub sigma: Real,
     /// Normal relative velocity `G v0` at the start of the substep.
     pub vn0: Real,
     pub mu: Real,

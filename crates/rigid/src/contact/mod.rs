@@ -12,9 +12,11 @@
 //!      with `lambda_n >= 0` and SPOOK stabilisation (report eq. 3.8–3.11 with the contact
 //!      Jacobian `G = [-n^T, n^T]` of eq. 4.2–4.5 as they are meant), plus a friction block of
 //!      two tangent rows bounded by `mu lambda_n`; restitution is a velocity target
-//!      `G v = -e G v0` for fast impacts. Projected Gauss–Seidel on the Schur complement
-//!      (report §3.3) and, optionally, an exact tridiagonal solve of the normal rows of chain
-//!      islands.
+//!      `G v = -e G v0` for fast impacts. The rows go to `vsim-spook-solver`'s
+//!      [`ContactSolver`](vsim_spook_solver::ContactSolver), which solves each island by
+//!      projected Gauss–Seidel on the Schur complement (report §3.3) or exactly (sparse
+//!      `L D Lᵀ` of the normal rows with an active set, friction by Gauss–Seidel around them),
+//!      as [`RigidConfig::solver`] says.
 //!    - **Integration**: symplectic Euler, `x += h_s v`.
 //! 3. **Divergence**: a non-finite state or an energy growth beyond the configured bound is an
 //!    error naming the step and the quantity.
@@ -23,7 +25,6 @@
 //! friction rows act on the centres only.
 
 mod bodies;
-mod chain;
 mod config;
 mod contacts;
 mod error;
@@ -41,3 +42,4 @@ pub use error::RigidError;
 pub use measure::{PenetrationStats, RunOutcome, run_scene};
 pub use stats::RigidStats;
 pub use system::RigidSpheres;
+pub use vsim_spook_solver::{AutoRule, ContactMethod, ContactStats, IslandInfo};

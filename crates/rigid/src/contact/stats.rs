@@ -1,4 +1,5 @@
 use vsim_math::Real;
+use vsim_spook_solver::ContactStats;
 
 /// What one [`RigidSpheres::step`](crate::RigidSpheres::step) did: counters only, no timings
 /// (time the phases with [`RigidSpheres::broad_phase`](crate::RigidSpheres::broad_phase),
@@ -15,10 +16,13 @@ pub struct RigidStats {
     pub warm_started: usize,
     /// Gauss–Seidel sweeps run in the step (all substeps).
     pub iterations: u32,
-    /// Normal rows solved exactly by the chain solver in the last substep.
+    /// Normal rows solved exactly (direct islands) in the last substep.
     pub direct_rows: usize,
-    /// `sqrt(sum_k (D_kk dlambda_k)^2)` over the normal rows in the last sweep of the last
-    /// substep (zero at a fixed point of the projected Gauss–Seidel map).
+    /// What the contact solver did in the last substep: islands, which were solved directly,
+    /// symbolic analyses, factorisations, dependent rows, fallbacks.
+    pub solve: ContactStats,
+    /// `sqrt(sum_k (D_kk dlambda_k)^2)` over the normal rows of the Gauss–Seidel islands in
+    /// the last sweep of the last substep (zero at a fixed point of the projected map).
     pub residual: Real,
     /// Largest penetration (`-gap`, \[m\]) seen by the narrow phase of the last substep.
     pub max_penetration: Real,

@@ -1,8 +1,8 @@
 use vsim_math::{CompensatedSum, Quat, Real, Sphere, Vec3};
 use vsim_octree::Octree;
+use vsim_spook_solver::{ContactRows, ContactSolver};
 
 use super::bodies::Bodies;
-use super::chain::ChainScratch;
 use super::contacts::Contact;
 use super::statics::{Wall, push_walls};
 use crate::{RigidConfig, RigidError, RigidStats, SphereDesc, StaticShape};
@@ -56,7 +56,9 @@ pub(crate) struct Scratch {
     pub prev: Vec<Contact>,
     /// Substep length of `prev` (for scaling warm-start impulses).
     pub prev_h: Real,
-    pub chain: ChainScratch,
+    /// The contacts as solver rows, and the solver (islands, cached factorisations).
+    pub rows: ContactRows,
+    pub solver: ContactSolver,
     pub stats: RigidStats,
     /// Step length of the broad phase in progress.
     pub h: Real,
@@ -134,7 +136,8 @@ impl RigidSpheres {
             contacts: Vec::with_capacity(cap + n),
             prev: Vec::with_capacity(cap + n),
             prev_h: 0.0,
-            chain: ChainScratch::with_capacity(n, cap + n),
+            rows: ContactRows::with_capacity(cap + n),
+            solver: ContactSolver::new(),
             stats: RigidStats::default(),
             h: 0.0,
         };

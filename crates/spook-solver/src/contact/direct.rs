@@ -1,0 +1,300 @@
+//! Exact normal impulses of one island: the Schur complement of its normal rows in sparse
+//! `L D Lᵀ`, complementarity by an active set.
+//!
+//! For the island's normal rows (local numbering `j`),
+//!
+//! ```text
+//! D_jj = w_a + w_b + Sigma_j,      D_jl = sum_{s shared} w_s (J_j,s · J_l,s),   J_j,b = n_j, J_j,a = -n_j
+//! b_j  = q_j - G_j v               (v without the island's normal impulses)
+//! ```
+//!
+//! and the contact conditions are the linear complementarity problem
+//! `0 <= lambda ⟂ D lambda - b >= 0`. The active-set loop: start from the rows that carried an
+//! impulse at the last step or are violated without one; factor `D` with the inactive rows
+//! replaced by the identity (same pattern, so the symbolic analysis stands); solve; drop every
+//! active row whose multiplier came out negative; if none, add every inactive row whose
+//! velocity `(D lambda)_j - b_j` is below `-tol`; repeat until nothing changes (at most
+//! [`MAX_ROUNDS`] factorisations). A loop that has not settled by then keeps the clamped
+//! multipliers and hands the island to projected Gauss–Seidel, which converges from there.
+
+use vsim_math::{Real, Vec3};
+
+use super::pgs::apply_normal;
+use super::rows::{ContactBodies, ContactRows};
+use super::sparse::{SparseLdl, SymCsc};
+
+/// Largest number of numeric factorisations per active-set solve.
+pub const MAX_ROUNDS: u32 = 16;
+
+/// The cached analysis of one island pattern.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct IslandFactor {
+    /// `(a, b)` of each row, in island order: the pattern the analysis is valid for.
+    key: Vec<[u32; 2]>,
+    a: SymCsc,
+    ldl: SparseLdl,
+    /// Active set of the last factorisation, valid while `factored` (values unchanged since).
+    factored_active: Vec<bool>,
+    factored: bool,
+}
+
+impl IslandFactor {
+    /// Nonzeros of `L`.
+    pub fn factor_nnz(&self) -> usize {
+        self.ldl.factor_nnz()
+    }
+}
+
+/// Working buffers shared by every island's solve.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct DirectScratch {
+    local: Vec<u32>,
+    body_start: Vec<usize>,
+    body_rows: Vec<u32>,
+    cursor: Vec<usize>,
+    mark: Vec<u32>,
+    bodies: Vec<u32>,
+    b: Vec<Real>,
+    x: Vec<Real>,
+    y: Vec<Real>,
+    active: Vec<bool>,
+}
+
+/// What one island's direct solve did.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct DirectOutcome {
+    pub analysed: bool,
+    pub factorisations: u32,
+    pub converged: bool,
+    pub dependent: usize,
+}
+
+const NONE: u32 = u32::MAX;
+
+#[inline]
+fn jac(r: &ContactRows, k: usize, body: u32) -> Vec3 {
+    if body == r.b[k] { r.n[k] } else { -r.n[k] }
+}
+
+impl IslandFactor {
+    /// Rebuilds the pattern of `D` and the symbolic analysis if the island's rows differ from
+    /// the cached ones; returns whether it did.
+    fn ensure_pattern(
+        &mut self,
+        r: &ContactRows,
+        w: &[Real],
+        isl: &[u32],
+        s: &mut DirectScratch,
+    ) -> bool {
+        let same = self.key.len() == isl.len()
+            && isl
+                .iter()
+                .zip(&self.key)
+                .all(|(&k, key)| *key == [r.a[k as usize], r.b[k as usize]]);
+        if same {
+            return false;
+        }
+        self.key.clear();
+        self.key
+            .extend(isl.iter().map(|&k| [r.a[k as usize], r.b[k as usize]]));
+        let m = isl.len();
+        // Local dynamic bodies and their rows (CSR).
+        let nb = w.len();
+        s.local.clear();
+        s.local.resize(nb, NONE);
+        s.bodies.clear();
+        for &k in isl {
+            for body in [r.a[k as usize], r.b[k as usize]] {
+                if w[body as usize] > 0.0 && s.local[body as usize] == NONE {
+                    s.local[body as usize] = s.bodies.len() as u32;
+                    s.bodies.push(body);
+                }
+            }
+        }
+        let nl = s.bodies.len();
+        s.body_start.clear();
+        s.body_start.resize(nl + 1, 0);
+        for &k in isl {
+            for body in [r.a[k as usize], r.b[k as usize]] {
+                if w[body as usize] > 0.0 {
+                    s.body_start[s.local[body as usize] as usize + 1] += 1;
+                }
+            }
+        }
+        for i in 0..nl {
+            s.body_start[i + 1] += s.body_start[i];
+        }
+        s.body_rows.clear();
+        s.body_rows.resize(s.body_start[nl], 0);
+        s.cursor.clear();
+        s.cursor.extend_from_slice(&s.body_start[..nl]);
+        for (j, &k) in isl.iter().enumerate() {
+            for body in [r.a[k as usize], r.b[k as usize]] {
+                if w[body as usize] > 0.0 {
+                    let l = s.local[body as usize] as usize;
+                    s.body_rows[s.cursor[l]] = j as u32;
+                    s.cursor[l] += 1;
+                }
+            }
+        }
+        // Pattern of D: rows sharing a dynamic body, and the diagonal.
+        let a = &mut self.a;
+        a.n = m;
+        a.col_start.clear();
+        a.col_start.push(0);
+        a.row_idx.clear();
+        s.mark.clear();
+        s.mark.resize(m, NONE);
+        for (j, &k) in isl.iter().enumerate() {
+            let c0 = a.row_idx.len();
+            a.row_idx.push(j as u32);
+            s.mark[j] = j as u32;
+            for body in [r.a[k as usize], r.b[k as usize]] {
+                if w[body as usize] > 0.0 {
+                    let l = s.local[body as usize] as usize;
+                    for &i in &s.body_rows[s.body_start[l]..s.body_start[l + 1]] {
+                        if s.mark[i as usize] != j as u32 {
+                            s.mark[i as usize] = j as u32;
+                            a.row_idx.push(i);
+                        }
+                    }
+                }
+            }
+            a.row_idx[c0..].sort_unstable();
+            a.col_start.push(a.row_idx.len());
+        }
+        a.val.clear();
+        a.val.resize(a.row_idx.len(), 0.0);
+        self.ldl.analyse(a);
+        true
+    }
+
+    /// Fills the values of `D` from the rows' normals and inverse masses.
+    fn fill(&mut self, r: &ContactRows, w: &[Real], isl: &[u32]) {
+        let a = &mut self.a;
+        for j in 0..a.n {
+            let kj = isl[j] as usize;
+            for p in a.col_start[j]..a.col_start[j + 1] {
+                let i = a.row_idx[p] as usize;
+                let ki = isl[i] as usize;
+                a.val[p] = if i == j {
+                    r.wa[kj] + r.wb[kj] + r.sigma[kj]
+                } else {
+                    let mut s = 0.0;
+                    for body in [r.a[kj], r.b[kj]] {
+                        if w[body as usize] > 0.0 && (body == r.a[ki] || body == r.b[ki]) {
+                            s += w[body as usize] * jac(r, kj, body).dot(jac(r, ki, body));
+                        }
+                    }
+                    s
+                };
+            }
+        }
+        self.factored = false;
+    }
+
+    fn factor_for(&mut self, active: &[bool]) -> usize {
+        if self.is_factored_for(active) {
+            return self.ldl.dependent;
+        }
+        let dep = self.ldl.factor(&self.a, active);
+        self.factored_active.clear();
+        self.factored_active.extend_from_slice(active);
+        self.factored = true;
+        dep
+    }
+
+    fn is_factored_for(&self, active: &[bool]) -> bool {
+        self.factored && self.factored_active == active
+    }
+}
+
+/// Solves the normal rows `isl` of one island exactly (module docs). With `refill`, the
+/// pattern is checked (re-analysed if changed) and the values of `D` are recomputed; without
+/// it the factor of the previous call on the same island is reused (only the right-hand side
+/// changed, e.g. after friction sweeps).
+pub(crate) fn solve_normals(
+    r: &mut ContactRows,
+    bodies: &mut ContactBodies<'_>,
+    isl: &[u32],
+    f: &mut IslandFactor,
+    s: &mut DirectScratch,
+    refill: bool,
+) -> DirectOutcome {
+    let mut out = DirectOutcome::default();
+    if refill {
+        out.analysed = f.ensure_pattern(r, bodies.inv_mass, isl, s);
+        f.fill(r, bodies.inv_mass, isl);
+    }
+    let m = isl.len();
+    // Remove the island's normal impulses: v becomes M⁻¹ p plus friction and other rows.
+    s.b.clear();
+    s.b.resize(m, 0.0);
+    for &k in isl {
+        let k = k as usize;
+        apply_normal(r, bodies.v, k, -r.lambda_n[k]);
+    }
+    let mut scale: Real = 0.0;
+    for (j, &k) in isl.iter().enumerate() {
+        let k = k as usize;
+        let (a, b) = (r.a[k] as usize, r.b[k] as usize);
+        s.b[j] = r.q[k] - r.n[k].dot(bodies.v[b] - bodies.v[a]);
+        scale = scale.max(s.b[j].abs());
+    }
+    if refill || s.active.len() != m {
+        s.active.clear();
+        for (j, &k) in isl.iter().enumerate() {
+            s.active.push(r.lambda_n[k as usize] > 0.0 || s.b[j] > 0.0);
+        }
+    }
+    let tol = 1e-10 * scale + 1e-300;
+    s.x.clear();
+    s.x.resize(m, 0.0);
+    s.y.clear();
+    s.y.resize(m, 0.0);
+    for _ in 0..MAX_ROUNDS {
+        let fresh = !f.is_factored_for(&s.active);
+        out.dependent = f.factor_for(&s.active);
+        out.factorisations += u32::from(fresh);
+        for j in 0..m {
+            s.x[j] = if s.active[j] { s.b[j] } else { 0.0 };
+        }
+        f.ldl.solve(&mut s.x);
+        let mut changed = false;
+        for j in 0..m {
+            if s.active[j] && s.x[j] < 0.0 {
+                s.active[j] = false;
+                changed = true;
+            }
+        }
+        if !changed {
+            for j in 0..m {
+                if !s.active[j] {
+                    s.x[j] = 0.0;
+                }
+            }
+            f.a.mul(&s.x, &mut s.y);
+            for j in 0..m {
+                if !s.active[j] && s.y[j] - s.b[j] < -tol {
+                    s.active[j] = true;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            out.converged = true;
+            break;
+        }
+    }
+    for (j, &k) in isl.iter().enumerate() {
+        let k = k as usize;
+        let lam = if s.active[j] && s.x[j].is_finite() {
+            s.x[j].max(0.0)
+        } else {
+            0.0
+        };
+        r.lambda_n[k] = lam;
+        apply_normal(r, bodies.v, k, lam);
+    }
+    out
+}

@@ -1,0 +1,279 @@
+//! Contact constraints: normal rows bounded below, friction discs bounded by their normal
+//! row's multiplier, solved per island by projected Gauss–Seidel or exactly.
+//!
+//! # The interface
+//!
+//! A caller (the rigid spheres of `vsim-rigid`, any other contact system) fills
+//! [`ContactRows`] with one [`ContactRow`] per contact, in a deterministic order, with the
+//! warm-start impulses of the same contacts at the previous step, and calls
+//! [`ContactSolver::solve`] with its [`ContactBodies`] holding `M⁻¹ p` (velocities after the
+//! external impulse). On return the velocities are `M⁻¹ (Gᵀ lambda + p)` and the rows hold the
+//! new impulses (to store for the next warm start).
+//!
+//! # One solve
+//!
+//! 1. [`ContactRows::prepare`]: inverse masses next to the rows, `1/D_kk`, `1/K_t` (once).
+//! 2. Warm start: the given impulses, clamped to their bounds, are applied (else zeroed).
+//! 3. Islands (union–find over dynamic bodies) and, per island, the method
+//!    ([`ContactMethod`]; `Auto` by [`AutoRule`]).
+//! 4. **Direct islands** (the split solver of AGX Dynamics): the normal rows' Schur complement
+//!    `D = G M⁻¹ Gᵀ + Sigma` in sparse `L D Lᵀ` with a minimum-degree ordering, the symbolic
+//!    analysis reused while the island's rows are the same pairs; `lambda_n >= 0` by an active
+//!    set; then `iterations` projected Gauss–Seidel sweeps of the friction discs around those
+//!    fixed normals; then the normals again with the same factor (new right-hand side), and
+//!    the friction impulses clamped to the new discs. Dependent rows (a singular `D`) are
+//!    handled by the factorisation's pivot threshold ([`PIVOT_TOL`]).
+//! 5. **Gauss–Seidel islands**: `iterations` projected sweeps over their rows in row order,
+//!    normals and friction together (report §3.3), with the residual of the last sweep.
+//! 6. Restitution sweeps toward `G v = bounce` on the rows that have a target.
+
+mod direct;
+mod island;
+mod pgs;
+mod rows;
+mod sparse;
+
+pub use direct::MAX_ROUNDS;
+pub use island::IslandInfo;
+pub use rows::{ContactBodies, ContactRow, ContactRows, contact_rhs};
+pub use sparse::{PIVOT_TOL, SparseLdl, SymCsc};
+
+use vsim_math::Real;
+
+use direct::{DirectScratch, IslandFactor};
+use island::Islands;
+
+/// How an island's normal rows are solved.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum ContactMethod {
+    /// Per island by [`AutoRule`].
+    #[default]
+    Auto,
+    /// Projected Gauss–Seidel on every island.
+    Pgs,
+    /// Projected Gauss–Seidel, except chain islands (exact, as `Direct`).
+    PgsDirectChains,
+    /// Sparse `L D Lᵀ` with an active set on every island, friction by PGS around it.
+    Direct,
+}
+
+/// The rule of [`ContactMethod::Auto`]: an island is solved directly when it is a chain (its
+/// `D` is tridiagonal: exact in O(n)), or small (at most `small_rows` rows: a factorisation
+/// costs about what a few sweeps do), or holds a mass ratio of at least `mass_ratio` with at
+/// most `max_rows` rows (where Gauss–Seidel's convergence collapses). Everything else (big,
+/// nearly uniform piles) keeps projected Gauss–Seidel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct AutoRule {
+    /// Islands with at most this many rows are solved directly. Default 64.
+    pub small_rows: usize,
+    /// Largest/smallest mass at or above which an island is solved directly. Default 100.
+    pub mass_ratio: Real,
+    /// Islands above this many rows keep Gauss–Seidel unless they are chains. Default 8192.
+    pub max_rows: usize,
+}
+
+impl Default for AutoRule {
+    fn default() -> Self {
+        Self {
+            small_rows: 64,
+            mass_ratio: 100.0,
+            max_rows: 8192,
+        }
+    }
+}
+
+impl AutoRule {
+    /// Whether `info`'s island is solved directly.
+    #[must_use]
+    pub fn direct(&self, info: &IslandInfo) -> bool {
+        info.chain
+            || info.rows <= self.small_rows
+            || (info.mass_ratio >= self.mass_ratio && info.rows <= self.max_rows)
+    }
+}
+
+/// Settings of a contact solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ContactSettings {
+    /// Method per island.
+    pub method: ContactMethod,
+    /// The rule of `Auto`.
+    pub auto: AutoRule,
+    /// Projected Gauss–Seidel sweeps (Gauss–Seidel islands: normals and friction; direct
+    /// islands: friction only).
+    pub iterations: u32,
+    /// Start from the rows' given impulses (else from 0).
+    pub warm_start: bool,
+    /// Restitution sweeps.
+    pub restitution_iterations: u32,
+}
+
+impl Default for ContactSettings {
+    fn default() -> Self {
+        Self {
+            method: ContactMethod::Auto,
+            auto: AutoRule::default(),
+            iterations: 20,
+            warm_start: true,
+            restitution_iterations: 4,
+        }
+    }
+}
+
+/// What a contact solve did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ContactStats {
+    /// Islands.
+    pub islands: usize,
+    /// Islands solved directly, and their rows.
+    pub direct_islands: usize,
+    /// Rows of the direct islands.
+    pub direct_rows: usize,
+    /// Rows of the Gauss–Seidel islands.
+    pub pgs_rows: usize,
+    /// Symbolic analyses run (an island whose pattern changed, or a new one).
+    pub analyses: usize,
+    /// Numeric factorisations (active-set rounds) over all direct islands.
+    pub factorisations: usize,
+    /// Direct islands whose active set did not settle within [`MAX_ROUNDS`] and were handed
+    /// to Gauss–Seidel.
+    pub fallbacks: usize,
+    /// Rows found dependent by the factorisations (pivot threshold).
+    pub dependent_rows: usize,
+    /// Nonzeros of the direct islands' factors `L`.
+    pub factor_nnz: usize,
+    /// Gauss–Seidel sweeps run over the rows (`iterations` when any row was swept: the
+    /// Gauss–Seidel islands' sweeps and the direct islands' friction sweeps, else 0).
+    pub sweeps: u32,
+    /// `sqrt(sum (D_kk dlambda_n)^2)` of the last normal sweep of the Gauss–Seidel islands.
+    pub residual: Real,
+}
+
+/// The contact solver: its scratch and the cached factorisations, reused from solve to solve
+/// (no allocation in steady state: buffers only grow).
+#[derive(Clone, Debug, Default)]
+pub struct ContactSolver {
+    islands: Islands,
+    factors: Vec<IslandFactor>,
+    scratch: DirectScratch,
+    pgs_idx: Vec<u32>,
+    direct_of_island: Vec<bool>,
+}
+
+impl ContactSolver {
+    /// A solver with empty buffers.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The islands of the last solve with their shape, and whether each was solved directly.
+    pub fn islands(&self) -> impl Iterator<Item = (IslandInfo, bool)> + '_ {
+        self.islands
+            .info
+            .iter()
+            .copied()
+            .zip(self.direct_of_island.iter().copied())
+    }
+
+    /// Solves the contact rows (module docs). `rows` must not be prepared yet.
+    pub fn solve(
+        &mut self,
+        rows: &mut ContactRows,
+        bodies: &mut ContactBodies<'_>,
+        settings: &ContactSettings,
+    ) -> ContactStats {
+        let mut st = ContactStats::default();
+        let m = rows.len();
+        rows.prepare(bodies);
+        self.pgs_idx.clear();
+        if settings.warm_start {
+            self.pgs_idx.extend(0..m as u32);
+            pgs::warm(rows, bodies, &self.pgs_idx);
+            self.pgs_idx.clear();
+        } else {
+            rows.lambda_n.fill(0.0);
+            rows.lambda_t.fill(vsim_math::Vec3::ZERO);
+        }
+        let need_islands = settings.method != ContactMethod::Pgs;
+        self.direct_of_island.clear();
+        if need_islands {
+            self.islands.build(rows, bodies);
+        } else {
+            self.islands.info.clear();
+        }
+        let ni = self.islands.len();
+        st.islands = ni;
+        let mut slot = 0;
+        let mut swept = false;
+        for i in 0..ni {
+            let info = self.islands.info[i];
+            let direct = match settings.method {
+                ContactMethod::Auto => settings.auto.direct(&info),
+                ContactMethod::Direct => true,
+                ContactMethod::PgsDirectChains => info.chain,
+                ContactMethod::Pgs => false,
+            };
+            self.direct_of_island.push(direct);
+            if !direct {
+                continue;
+            }
+            if self.factors.len() <= slot {
+                self.factors.push(IslandFactor::default());
+            }
+            let f = &mut self.factors[slot];
+            slot += 1;
+            let isl = self.islands.rows_of(i);
+            let o = direct::solve_normals(rows, bodies, isl, f, &mut self.scratch, true);
+            let mut converged = o.converged;
+            let mut facts = o.factorisations;
+            st.analyses += usize::from(o.analysed);
+            st.dependent_rows += o.dependent;
+            st.direct_islands += 1;
+            st.direct_rows += isl.len();
+            st.factor_nnz += f.factor_nnz();
+            if isl.iter().any(|&k| rows.mu[k as usize] > 0.0) {
+                for _ in 0..settings.iterations {
+                    pgs::sweep(rows, bodies, isl, false);
+                }
+                swept = true;
+                let o2 = direct::solve_normals(rows, bodies, isl, f, &mut self.scratch, false);
+                converged &= o2.converged;
+                facts += o2.factorisations;
+                pgs::clamp_friction(rows, bodies, isl);
+            }
+            st.factorisations += facts as usize;
+            if !converged {
+                st.fallbacks += 1;
+                for _ in 0..settings.iterations {
+                    pgs::sweep(rows, bodies, isl, true);
+                }
+                swept = true;
+            }
+        }
+        // Gauss–Seidel rows, in row order.
+        for k in 0..m {
+            let direct = need_islands && self.direct_of_island[self.islands.row_island[k] as usize];
+            if !direct {
+                self.pgs_idx.push(k as u32);
+            }
+        }
+        st.pgs_rows = self.pgs_idx.len();
+        st.direct_rows = m - st.pgs_rows;
+        if !self.pgs_idx.is_empty() {
+            for _ in 0..settings.iterations {
+                st.residual = pgs::sweep(rows, bodies, &self.pgs_idx, true);
+            }
+            swept = true;
+        }
+        if swept {
+            st.sweeps = settings.iterations;
+        }
+        pgs::restitution(rows, bodies.v, settings.restitution_iterations);
+        st
+    }
+}

@@ -1,0 +1,463 @@
+//! Sparse `L D Lᵀ` of a symmetric matrix given in compressed columns: a minimum-degree
+//! ordering, the elimination tree and column counts (symbolic analysis, reusable while the
+//! pattern is unchanged), and an up-looking numeric factorisation with a pivot threshold.
+//!
+//! The numeric phase is T. A. Davis's LDL algorithm (*Algorithm 849: a concise sparse
+//! Cholesky factorization package*, ACM TOMS 31(4), 2005): row `k` of `L` is found by walking
+//! the elimination tree from the nonzeros of column `k` of the permuted upper triangle, and
+//! computed by one sparse triangular solve,
+//!
+//! ```text
+//! y        = A(0..k, k)                         (permuted)
+//! solve    L(0..k,0..k) D z = y   over the row pattern of L(k, :)
+//! L(k, i)  = z_i,   d_k = A_kk - sum_i L(k,i)² d_i
+//! ```
+//!
+//! **Pivot threshold.** A pivot `d_k <= tau A_kk` (`tau` = [`PIVOT_TOL`]) marks row `k` as
+//! linearly dependent on the rows eliminated before it (redundant contacts: a sphere squeezed
+//! between more walls than it has degrees of freedom; a straight chain between pins). Its
+//! inverse pivot is set to 0: the dependent row's own multiplier gets no independent part
+//! (the solve returns the solution in which that row's multiplier is carried by the rows it
+//! depends on), so a singular `D` never stops a run. With a consistent right-hand side every
+//! row, the dependent ones included, is still satisfied.
+//!
+//! **Ordering.** Greedy minimum degree on the explicit elimination graph (Tinney–Walker /
+//! George–Liu): eliminate a node of least current degree, join its neighbours into a clique.
+//! Ties break by the lowest index, so the ordering is deterministic. On a chain or a tree of
+//! contacts it finds an ordering with no fill; on a pyramid or a pile it keeps the fill near
+//! that of AMD at the sizes we use (a few thousand rows). Buffers are kept between analyses
+//! and only grow, so a re-analysis in steady state does not allocate either.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use vsim_math::Real;
+
+/// Relative pivot threshold: a pivot at most `PIVOT_TOL` times its row's diagonal is treated
+/// as zero (a dependent row).
+pub const PIVOT_TOL: Real = 1e-10;
+
+/// A symmetric matrix in compressed sparse columns, both triangles and the diagonal stored.
+#[derive(Clone, Debug, Default)]
+pub struct SymCsc {
+    /// Order.
+    pub n: usize,
+    /// Column starts (`n + 1`).
+    pub col_start: Vec<usize>,
+    /// Row indices, sorted within each column.
+    pub row_idx: Vec<u32>,
+    /// Values.
+    pub val: Vec<Real>,
+}
+
+impl SymCsc {
+    /// `y = A x`.
+    pub fn mul(&self, x: &[Real], y: &mut [Real]) {
+        for j in 0..self.n {
+            let mut s = 0.0;
+            for p in self.col_start[j]..self.col_start[j + 1] {
+                s += self.val[p] * x[self.row_idx[p] as usize];
+            }
+            y[j] = s;
+        }
+    }
+
+    /// The diagonal entry of column `j` (0 if absent).
+    #[must_use]
+    pub fn diag(&self, j: usize) -> Real {
+        for p in self.col_start[j]..self.col_start[j + 1] {
+            if self.row_idx[p] as usize == j {
+                return self.val[p];
+            }
+        }
+        0.0
+    }
+}
+
+/// Symbolic analysis and numeric factor of one pattern; every buffer is reused.
+#[derive(Clone, Debug, Default)]
+pub struct SparseLdl {
+    n: usize,
+    /// `perm[k]`: the original index eliminated `k`-th; `inv[perm[k]] = k`.
+    perm: Vec<u32>,
+    inv: Vec<u32>,
+    parent: Vec<u32>,
+    /// Column starts of `L` (strictly lower part), `n + 1`.
+    lp: Vec<usize>,
+    li: Vec<u32>,
+    lx: Vec<Real>,
+    /// `1/d_k` (0 for a dependent row).
+    inv_d: Vec<Real>,
+    /// Rows found dependent by the last factorisation.
+    pub dependent: usize,
+    // Scratch.
+    lnz: Vec<usize>,
+    flag: Vec<u32>,
+    y: Vec<Real>,
+    pattern: Vec<u32>,
+    work: Vec<Real>,
+    // Minimum-degree scratch.
+    adj: Vec<Vec<u32>>,
+    mark: Vec<u32>,
+    done: Vec<bool>,
+    heap: BinaryHeap<Reverse<(u32, u32)>>,
+}
+
+const NONE: u32 = u32::MAX;
+
+impl SparseLdl {
+    /// Order of the last analysed pattern.
+    #[must_use]
+    pub fn order(&self) -> usize {
+        self.n
+    }
+
+    /// Nonzeros of the strictly lower factor `L`.
+    #[must_use]
+    pub fn factor_nnz(&self) -> usize {
+        self.lp.get(self.n).copied().unwrap_or(0)
+    }
+
+    /// Symbolic analysis of the pattern of `a` (values unused): minimum-degree ordering,
+    /// elimination tree, column counts of `L`.
+    pub fn analyse(&mut self, a: &SymCsc) {
+        let n = a.n;
+        self.n = n;
+        self.min_degree(a);
+        // Elimination tree and column counts (Davis, ldl_symbolic).
+        self.parent.clear();
+        self.parent.resize(n, NONE);
+        self.lnz.clear();
+        self.lnz.resize(n, 0);
+        self.flag.clear();
+        self.flag.resize(n, NONE);
+        for k in 0..n {
+            self.flag[k] = k as u32;
+            let kk = self.perm[k] as usize;
+            for p in a.col_start[kk]..a.col_start[kk + 1] {
+                let mut i = self.inv[a.row_idx[p] as usize] as usize;
+                if i >= k {
+                    continue;
+                }
+                while self.flag[i] != k as u32 {
+                    if self.parent[i] == NONE {
+                        self.parent[i] = k as u32;
+                    }
+                    self.lnz[i] += 1;
+                    self.flag[i] = k as u32;
+                    i = self.parent[i] as usize;
+                }
+            }
+        }
+        self.lp.clear();
+        self.lp.resize(n + 1, 0);
+        for k in 0..n {
+            self.lp[k + 1] = self.lp[k] + self.lnz[k];
+        }
+        let nnz = self.lp[n];
+        self.li.clear();
+        self.li.resize(nnz, 0);
+        self.lx.clear();
+        self.lx.resize(nnz, 0.0);
+        self.inv_d.clear();
+        self.inv_d.resize(n, 0.0);
+        self.y.clear();
+        self.y.resize(n, 0.0);
+        self.pattern.clear();
+        self.pattern.resize(n, 0);
+        self.work.clear();
+        self.work.resize(n, 0.0);
+    }
+
+    /// Greedy minimum degree on the explicit elimination graph; fills `perm` and `inv`.
+    fn min_degree(&mut self, a: &SymCsc) {
+        let n = a.n;
+        if self.adj.len() < n {
+            self.adj.resize_with(n, Vec::new);
+        }
+        for j in 0..n {
+            let row = &mut self.adj[j];
+            row.clear();
+            for p in a.col_start[j]..a.col_start[j + 1] {
+                let i = a.row_idx[p];
+                if i as usize != j {
+                    row.push(i);
+                }
+            }
+        }
+        self.mark.clear();
+        self.mark.resize(n, NONE);
+        self.done.clear();
+        self.done.resize(n, false);
+        self.heap.clear();
+        for j in 0..n {
+            self.heap
+                .push(Reverse((self.adj[j].len() as u32, j as u32)));
+        }
+        self.perm.clear();
+        self.inv.clear();
+        self.inv.resize(n, 0);
+        let mut nbrs = std::mem::take(&mut self.pattern);
+        while let Some(Reverse((deg, p))) = self.heap.pop() {
+            let pu = p as usize;
+            if self.done[pu] || self.adj[pu].len() as u32 != deg {
+                continue; // stale entry
+            }
+            self.done[pu] = true;
+            self.inv[pu] = self.perm.len() as u32;
+            self.perm.push(p);
+            nbrs.clear();
+            nbrs.extend(
+                self.adj[pu]
+                    .iter()
+                    .copied()
+                    .filter(|&u| !self.done[u as usize]),
+            );
+            // Join the neighbours into a clique: adj(u) <- adj(u) ∪ nbrs \ {p, u}.
+            for &u in &nbrs {
+                let uu = u as usize;
+                let row = &mut self.adj[uu];
+                row.retain(|&x| x != p);
+                for &x in row.iter() {
+                    self.mark[x as usize] = u;
+                }
+                for &x in &nbrs {
+                    if x != u && self.mark[x as usize] != u {
+                        row.push(x);
+                    }
+                }
+                // Eliminated nodes never come back: drop them as we go.
+                let done = &self.done;
+                row.retain(|&x| !done[x as usize]);
+                self.heap.push(Reverse((row.len() as u32, u)));
+            }
+            self.adj[pu].clear();
+        }
+        self.pattern = nbrs;
+    }
+
+    /// Numeric `L D Lᵀ` of `a` (same pattern as analysed). Rows with `active[k] == false` are
+    /// replaced by the identity (their couplings dropped) without changing the pattern, which
+    /// is how the active-set loop removes a row. Returns the number of dependent rows.
+    pub fn factor(&mut self, a: &SymCsc, active: &[bool]) -> usize {
+        let n = self.n;
+        let mut dependent = 0;
+        for k in 0..n {
+            self.y[k] = 0.0;
+            let mut top = n;
+            self.flag[k] = k as u32;
+            self.lnz[k] = 0;
+            let kk = self.perm[k] as usize;
+            let act_k = active[kk];
+            let mut akk = 1.0;
+            for p in a.col_start[kk]..a.col_start[kk + 1] {
+                let orig = a.row_idx[p] as usize;
+                let mut i = self.inv[orig] as usize;
+                if i > k {
+                    continue;
+                }
+                let v = if i == k {
+                    if act_k {
+                        akk = a.val[p];
+                        a.val[p]
+                    } else {
+                        1.0
+                    }
+                } else if act_k && active[orig] {
+                    a.val[p]
+                } else {
+                    0.0
+                };
+                self.y[i] += v;
+                let mut len = 0;
+                while self.flag[i] != k as u32 {
+                    self.pattern[len] = i as u32;
+                    len += 1;
+                    self.flag[i] = k as u32;
+                    i = self.parent[i] as usize;
+                }
+                while len > 0 {
+                    top -= 1;
+                    len -= 1;
+                    self.pattern[top] = self.pattern[len];
+                }
+            }
+            let mut dk = self.y[k];
+            self.y[k] = 0.0;
+            for t in top..n {
+                let i = self.pattern[t] as usize;
+                let yi = self.y[i];
+                self.y[i] = 0.0;
+                let p2 = self.lp[i] + self.lnz[i];
+                for p in self.lp[i]..p2 {
+                    self.y[self.li[p] as usize] -= self.lx[p] * yi;
+                }
+                let l_ki = yi * self.inv_d[i];
+                dk -= l_ki * yi;
+                self.li[p2] = k as u32;
+                self.lx[p2] = l_ki;
+                self.lnz[i] += 1;
+            }
+            // Pivot threshold (see the module docs); NaN counts as dependent too.
+            if dk > PIVOT_TOL * akk.abs() {
+                self.inv_d[k] = 1.0 / dk;
+            } else {
+                self.inv_d[k] = 0.0;
+                dependent += 1;
+            }
+        }
+        self.dependent = dependent;
+        dependent
+    }
+
+    /// Solves `L D Lᵀ x = b` in place (`b` in the original numbering).
+    pub fn solve(&mut self, b: &mut [Real]) {
+        let n = self.n;
+        let x = &mut self.work;
+        for k in 0..n {
+            x[k] = b[self.perm[k] as usize];
+        }
+        for j in 0..n {
+            let xj = x[j];
+            for p in self.lp[j]..self.lp[j + 1] {
+                x[self.li[p] as usize] -= self.lx[p] * xj;
+            }
+        }
+        for j in 0..n {
+            x[j] *= self.inv_d[j];
+        }
+        for j in (0..n).rev() {
+            let mut s = x[j];
+            for p in self.lp[j]..self.lp[j + 1] {
+                s -= self.lx[p] * x[self.li[p] as usize];
+            }
+            x[j] = s;
+        }
+        for k in 0..n {
+            b[self.perm[k] as usize] = x[k];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vsim_math::SplitMix64;
+
+    /// Dense symmetric matrix -> SymCsc (entries with |a| > 0).
+    fn csc(a: &[Vec<Real>]) -> SymCsc {
+        let n = a.len();
+        let mut m = SymCsc {
+            n,
+            col_start: vec![0],
+            ..SymCsc::default()
+        };
+        for j in 0..n {
+            for i in 0..n {
+                if a[i][j] != 0.0 {
+                    m.row_idx.push(i as u32);
+                    m.val.push(a[i][j]);
+                }
+            }
+            m.col_start.push(m.row_idx.len());
+        }
+        m
+    }
+
+    /// A random sparse SPD matrix: a graph Laplacian plus a positive diagonal.
+    fn random_spd(n: usize, seed: u64) -> Vec<Vec<Real>> {
+        let mut rng = SplitMix64::new(seed);
+        let mut a = vec![vec![0.0; n]; n];
+        for _ in 0..3 * n {
+            let i = (rng.next_u64() % n as u64) as usize;
+            let j = (rng.next_u64() % n as u64) as usize;
+            if i == j {
+                continue;
+            }
+            let w = rng.uniform(0.1, 2.0);
+            a[i][j] -= w;
+            a[j][i] -= w;
+            a[i][i] += w;
+            a[j][j] += w;
+        }
+        for (i, row) in a.iter_mut().enumerate() {
+            row[i] += rng.uniform(0.01, 1.0);
+        }
+        a
+    }
+
+    #[test]
+    fn solves_random_spd_to_rounding_against_dense_product() {
+        for seed in 0..5 {
+            let n = 60;
+            let a = random_spd(n, seed);
+            let m = csc(&a);
+            let mut ldl = SparseLdl::default();
+            ldl.analyse(&m);
+            assert_eq!(ldl.factor(&m, &vec![true; n]), 0);
+            let mut rng = SplitMix64::new(100 + seed);
+            let x: Vec<Real> = (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+            let mut b = vec![0.0; n];
+            m.mul(&x, &mut b);
+            ldl.solve(&mut b);
+            let err = x
+                .iter()
+                .zip(&b)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, Real::max);
+            assert!(err < 1e-10, "seed {seed}: {err}");
+            // The ordering is a permutation.
+            let mut seen = ldl.perm.clone();
+            seen.sort_unstable();
+            assert!(seen.iter().enumerate().all(|(k, &p)| p as usize == k));
+        }
+    }
+
+    #[test]
+    fn tridiagonal_has_no_fill() {
+        let n = 50;
+        let mut a = vec![vec![0.0; n]; n];
+        for i in 0..n {
+            a[i][i] = 2.0;
+            if i + 1 < n {
+                a[i][i + 1] = -1.0;
+                a[i + 1][i] = -1.0;
+            }
+        }
+        let mut ldl = SparseLdl::default();
+        ldl.analyse(&csc(&a));
+        assert_eq!(ldl.factor_nnz(), n - 1);
+    }
+
+    #[test]
+    fn inactive_rows_decouple_and_dependent_rows_are_dropped() {
+        // Rows 0 and 1 identical (rank one): the second is dependent.
+        let a = vec![
+            vec![2.0, 2.0, 1.0],
+            vec![2.0, 2.0, 1.0],
+            vec![1.0, 1.0, 3.0],
+        ];
+        let m = csc(&a);
+        let mut ldl = SparseLdl::default();
+        ldl.analyse(&m);
+        assert_eq!(ldl.factor(&m, &[true; 3]), 1);
+        // A consistent right-hand side is met by every row.
+        let x = [0.5, 0.25, -1.0];
+        let mut b = vec![0.0; 3];
+        m.mul(&x, &mut b);
+        let b0 = b.clone();
+        ldl.solve(&mut b);
+        let mut r = vec![0.0; 3];
+        m.mul(&b, &mut r);
+        for k in 0..3 {
+            assert!((r[k] - b0[k]).abs() < 1e-12, "{r:?} vs {b0:?}");
+            assert!(b[k].is_finite());
+        }
+        // Dropping row 2 leaves the identity there.
+        assert_eq!(ldl.factor(&m, &[true, false, true]), 0);
+        let mut b = vec![4.0, 7.0, 3.0];
+        ldl.solve(&mut b);
+        assert!((b[1] - 7.0).abs() < 1e-14);
+        assert!((2.0 * b[0] + b[2] - 4.0).abs() < 1e-12 && (b[0] + 3.0 * b[2] - 3.0).abs() < 1e-12);
+    }
+}

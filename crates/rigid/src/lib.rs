@@ -4,5 +4,7 @@
 pub mod contact;
 pub mod particles;
 
-pub use contact::{PenetrationStats, RigidConfig, RigidError, RigidSpheres, RigidStats};
+pub use contact::{
+    ContactMethod, PenetrationStats, RigidConfig, RigidError, RigidSpheres, RigidStats,
+};
 pub use particles::*;

@@ -8,9 +8,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use vsim_math::{Real, Vec3};
-use vsim_rigid::contact::scenes::{RigidScene, column, gas, pit, random_stack};
+use vsim_rigid::contact::scenes::{
+    RigidScene, column, gas, heavy_on_pile, pit, pyramid_3d, pyramid_321, random_stack,
+};
 use vsim_rigid::contact::{RunOutcome, run_scene};
-use vsim_rigid::{RigidConfig, RigidSpheres, SphereDesc, StaticShape};
+use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres, SphereDesc, StaticShape};
 
 use super::{Check, Rows, Scenario};
 
@@ -53,6 +55,22 @@ pub fn scenarios() -> Vec<Scenario> {
             name: "rigid/slide_to_roll",
             run: slide_to_roll,
         },
+        Scenario {
+            name: "rigid/pyramid_321",
+            run: pyramid_321_holds,
+        },
+        Scenario {
+            name: "rigid/pyramid_321_sweeps_vs_mass_ratio",
+            run: pyramid_sweeps_vs_ratio,
+        },
+        Scenario {
+            name: "rigid/pyramid_3d_1000",
+            run: pyramid_3d_1000,
+        },
+        Scenario {
+            name: "rigid/heavy_on_pile",
+            run: heavy_on_pile_1000,
+        },
     ]
 }
 
@@ -67,6 +85,8 @@ enum Method {
     Substep4,
     /// Exact chain solve of the normal rows, then warm-started Gauss–Seidel.
     Direct,
+    /// Exact sparse `L D Lᵀ` of every island's normal rows, friction sweeps around them.
+    Exact,
 }
 
 const METHODS: [(Method, &str); 4] = [
@@ -93,6 +113,11 @@ impl Method {
             Self::Direct => RigidConfig {
                 warm_start: true,
                 direct_chains: true,
+                ..plain
+            },
+            Self::Exact => RigidConfig {
+                warm_start: true,
+                solver: ContactMethod::Direct,
                 ..plain
             },
         }
@@ -197,7 +222,7 @@ fn stack_report(_: &Path) -> Rows {
             let (reference, how) = match (m, ratio == 1.0) {
                 (Method::Plain, true) => (100.0, Check::AtMost),
                 (Method::Plain, false) => (260.0, Check::AtMost),
-                (Method::Direct, _) => (1.0, Check::AtMost),
+                (Method::Direct | Method::Exact, _) => (1.0, Check::AtMost),
                 // Warm starting must need no more sweeps than the report's solver.
                 (Method::Warm, true) => (100.0, Check::AtMost),
                 (Method::Warm, false) => (260.0, Check::AtMost),
@@ -323,6 +348,7 @@ fn column_1000(_: &Path) -> Rows {
         Check::AtLeast,
     );
     let warm = RigidConfig {
+        solver: ContactMethod::Pgs,
         direct_chains: false,
         ..RigidConfig::default()
     };
@@ -488,6 +514,236 @@ fn slide_to_roll(_: &Path) -> Rows {
         t_roll,
         h,
         Check::Abs,
+    );
+    rows
+}
+
+/// Top sink and settling limits of the pyramid and pile scenarios (issue 11).
+const PYR_SINK: Real = 0.01;
+const PYR_KE: Real = 1e-8;
+const PYR_SECONDS: Real = 60.0;
+const PYR_RATIOS: [Real; 4] = [1.0, 30.0, 1000.0, 1e4];
+
+/// The 3-2-1 frictionless pyramid at the shipped defaults (`solver = auto`): the top sinks less
+/// than 1 % of its radius over 60 s and the kinetic energy over the last 6 s stays below 1e-8 of
+/// the potential-energy scale, at top-mass ratios 1 to 10^4. Warm projected Gauss–Seidel at the
+/// default 20 sweeps is run beside it at 30× as the failing reference.
+fn pyramid_321_holds(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    for ratio in PYR_RATIOS {
+        let sc = pyramid_321(ratio, RigidConfig::default());
+        let o = outcome(&sc, PYR_SECONDS);
+        rows.check_true(
+            format!("top {ratio}x, auto: no divergence"),
+            o.error.is_none(),
+        );
+        rows.check(
+            format!("top {ratio}x, auto: top sink over 60 s / r"),
+            o.top_sink,
+            PYR_SINK,
+            0.0,
+            Check::AtMost,
+        );
+        rows.check(
+            format!("top {ratio}x, auto: KE over the last 6 s / PE scale"),
+            o.settled_kinetic,
+            PYR_KE,
+            0.0,
+            Check::AtMost,
+        );
+        // Auto chose the direct solve for the one island (6 spheres, 14 rows).
+        let mut sys = sc.build().expect("builds");
+        let st = sys.step(sc.h).expect("steps");
+        rows.check(
+            format!("top {ratio}x, auto: rows solved directly / rows"),
+            st.solve.direct_rows as Real / st.contacts.max(1) as Real,
+            1.0,
+            0.0,
+            Check::Abs,
+        );
+    }
+    let pgs = RigidConfig {
+        solver: ContactMethod::Pgs,
+        ..RigidConfig::default()
+    };
+    let o = outcome(&pyramid_321(30.0, pgs), 10.0);
+    rows.check(
+        "top 30x, warm PGS 20 sweeps: top sink over 10 s / r (fails)",
+        o.top_sink,
+        PYR_SINK,
+        0.0,
+        Check::AtLeast,
+    );
+    rows
+}
+
+/// Fewest sweeps per step at which the 3-2-1 pyramid holds over 10 s (top sink < 1 % of r,
+/// KE over the last second < 1e-8 of the PE scale), per method and top-mass ratio; written to
+/// `rigid_pyramid_sweeps_vs_mass_ratio.csv` for the chart.
+fn pyramid_sweeps_vs_ratio(out: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let methods = [
+        (Method::Plain, "plain_pgs"),
+        (Method::Warm, "warm_pgs"),
+        (Method::Exact, "direct_ldlt"),
+    ];
+    let holds = |m: Method, ratio: Real, it: u32| {
+        let o = outcome(&pyramid_321(ratio, m.config(it)), 10.0);
+        o.error.is_none() && o.top_sink < PYR_SINK && o.settled_kinetic < PYR_KE
+    };
+    let mut csv = String::from("mass_ratio,method,sweeps_needed\n");
+    let mut worst_direct: Real = 0.0;
+    let mut pgs_first = 0.0;
+    let mut pgs_last = 0.0;
+    for (k, ratio) in PYR_RATIOS.iter().copied().enumerate() {
+        for (m, name) in methods {
+            let need = if holds(m, ratio, 0) {
+                Some(0)
+            } else {
+                let (mut lo, mut hi) = (0u32, 1u32);
+                loop {
+                    if holds(m, ratio, hi) {
+                        break;
+                    }
+                    lo = hi;
+                    hi *= 2;
+                    if hi > CAP {
+                        break;
+                    }
+                }
+                if hi > CAP {
+                    None
+                } else {
+                    while hi - lo > 1 {
+                        let mid = (lo + hi) / 2;
+                        if holds(m, ratio, mid) {
+                            hi = mid;
+                        } else {
+                            lo = mid;
+                        }
+                    }
+                    Some(hi)
+                }
+            };
+            let _ = writeln!(
+                csv,
+                "{ratio},{name},{}",
+                need.map_or_else(|| format!(">{CAP}"), |v| v.to_string())
+            );
+            let v = need.map_or(Real::from(CAP) + 1.0, Real::from);
+            match m {
+                Method::Exact => worst_direct = worst_direct.max(v),
+                Method::Warm if k == 0 => pgs_first = v,
+                Method::Warm if k + 1 == PYR_RATIOS.len() => pgs_last = v,
+                _ => {}
+            }
+        }
+    }
+    let file = "rigid_pyramid_sweeps_vs_mass_ratio.csv";
+    rows.check_true(
+        format!("wrote {file}"),
+        super::write_atomic(&out.join(file), csv.as_bytes()).is_ok(),
+    );
+    rows.check(
+        "direct LDLT: most sweeps needed over ratios 1..1e4",
+        worst_direct,
+        0.0,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "warm PGS: sweeps needed at 1e4 / at 1",
+        pgs_last / pgs_first.max(1.0),
+        10.0,
+        0.0,
+        Check::AtLeast,
+    );
+    rows
+}
+
+/// A 5-layer square pyramid (55 spheres, friction 0.5) on the floor of a box exactly five
+/// diameters wide, the top sphere 1000× heavier, shipped defaults, 60 s.
+fn pyramid_3d_1000(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let sc = pyramid_3d(5, 0.5, 1000.0, RigidConfig::default());
+    let o = outcome(&sc, PYR_SECONDS);
+    rows.check_true("no divergence", o.error.is_none());
+    rows.check(
+        "top sink over 60 s / r",
+        o.top_sink,
+        PYR_SINK,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "KE over the last 6 s / PE scale",
+        o.settled_kinetic,
+        PYR_KE,
+        0.0,
+        Check::AtMost,
+    );
+    rows
+}
+
+/// One sphere 1000× the mean mass put on a pile of 1000 random spheres (the 1k pit after 4 s),
+/// shipped defaults: after 1 s to settle into its hollow, its sink over the next 5 s stays
+/// below 1 % of its radius and the kinetic energy over the last 0.5 s below 1e-8 of the
+/// potential-energy scale.
+fn heavy_on_pile_1000(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let pile = pit(1000, 0.05, 0.15, 1.5, 0.5, RigidConfig::default(), 7);
+    let mut sys = pile.build().expect("pile builds");
+    for _ in 0..240 {
+        sys.step(pile.h).expect("pile settles");
+    }
+    let sc = heavy_on_pile(&pile, sys.positions(), 1000.0, RigidConfig::default());
+    let mut sys = sc.build().expect("builds");
+    let top = sc.spheres.len() - 1;
+    let r = sc.spheres[top].radius;
+    let scale = sc.potential_scale();
+    let mut err = None;
+    let (mut y_ref, mut sink, mut ke): (Real, Real, Real) = (0.0, 0.0, 0.0);
+    let mut direct_rows = 0;
+    let steps = 360;
+    for k in 0..steps {
+        match sys.step(sc.h) {
+            Ok(st) => direct_rows = direct_rows.max(st.solve.direct_rows),
+            Err(e) => {
+                err = Some(e);
+                break;
+            }
+        }
+        let y = sys.positions()[top].y;
+        if k == 59 {
+            y_ref = y;
+        } else if k > 59 {
+            sink = sink.max((y_ref - y) / r);
+        }
+        if k + 30 >= steps {
+            ke = ke.max(sys.kinetic_energy() / scale);
+        }
+    }
+    rows.check_true("no divergence", err.is_none());
+    rows.check(
+        "heavy sphere sink over 5 s / r",
+        sink,
+        PYR_SINK,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "KE over the last 0.5 s / PE scale",
+        ke,
+        PYR_KE,
+        0.0,
+        Check::AtMost,
+    );
+    rows.check(
+        "auto: rows solved directly (the pile's island)",
+        direct_rows as Real,
+        1000.0,
+        0.0,
+        Check::AtLeast,
     );
     rows
 }

@@ -182,3 +182,127 @@ pub fn gas(n: usize, e: Real, config: RigidConfig, seed: u64) -> RigidScene {
         h: 1.0 / 60.0,
     }
 }
+
+/// The 3-2-1 pyramid: six frictionless spheres of radius 0.5 and mass 1 in a `BoxInside` whose
+/// floor is exactly three diameters wide (`x` in `[0, 3]`): three on the floor touching one
+/// another and the side walls, two on them touching each other, one on top, `top_ratio` times
+/// heavier. Statically determinate: it must stand. Restitution 0, `h = 1/60`.
+#[must_use]
+pub fn pyramid_321(top_ratio: Real, config: RigidConfig) -> RigidScene {
+    let r = 0.5;
+    let dy = 3.0_f64.sqrt() * r;
+    let mut spheres = Vec::with_capacity(6);
+    let mut add = |x: Real, y: Real, m: Real| {
+        spheres.push(SphereDesc {
+            restitution: 0.0,
+            friction: 0.0,
+            ..SphereDesc::new(Vec3::new(x, y, 0.0), r, m)
+        });
+    };
+    for x in [0.5, 1.5, 2.5] {
+        add(x, r, 1.0);
+    }
+    for x in [1.0, 2.0] {
+        add(x, r + dy, 1.0);
+    }
+    add(1.5, r + 2.0 * dy, top_ratio);
+    RigidScene {
+        config,
+        spheres,
+        statics: vec![StaticShape::BoxInside(Aabb::new(
+            Vec3::new(0.0, 0.0, -1.5),
+            Vec3::new(3.0, 10.0, 1.5),
+        ))],
+        h: 1.0 / 60.0,
+    }
+}
+
+/// A square pyramid of `layers` layers of spheres (radius 0.5, mass 1, friction `mu`,
+/// restitution 0): the bottom layer a `layers × layers` touching grid on the floor of a
+/// `BoxInside` exactly `layers` diameters wide in `x` and `z` (the side walls touch it), each
+/// layer above in the hollows of the one below (`√2 r` higher), the single top sphere
+/// `top_ratio` times heavier. `h = 1/60`.
+#[must_use]
+pub fn pyramid_3d(layers: usize, mu: Real, top_ratio: Real, config: RigidConfig) -> RigidScene {
+    let r = 0.5;
+    let dy = 2.0_f64.sqrt() * r;
+    let mut spheres = Vec::new();
+    for k in 0..layers {
+        let side = layers - k;
+        for i in 0..side {
+            for j in 0..side {
+                let off = r * (k as Real + 1.0);
+                let c = Vec3::new(
+                    off + 2.0 * r * i as Real,
+                    r + dy * k as Real,
+                    off + 2.0 * r * j as Real,
+                );
+                spheres.push(SphereDesc {
+                    restitution: 0.0,
+                    friction: mu,
+                    ..SphereDesc::new(c, r, if side == 1 { top_ratio } else { 1.0 })
+                });
+            }
+        }
+    }
+    let w = 2.0 * r * layers as Real;
+    RigidScene {
+        config,
+        spheres,
+        statics: vec![StaticShape::BoxInside(Aabb::new(
+            Vec3::ZERO,
+            Vec3::new(w, 4.0 * w, w),
+        ))],
+        h: 1.0 / 60.0,
+    }
+}
+
+/// One sphere `ratio` times the mean mass of a pile, of the pile's largest radius, put on
+/// that pile: `positions` is a settled state of the pile scene `pile` (say, [`pit`] after a few
+/// seconds), whose spheres keep those positions at rest; the heavy sphere is placed above the
+/// centre of the box (`x = z = 0`) at the lowest height at which it overlaps no pile sphere, so
+/// it touches the pile from above. The pile's statics and step are kept, with `config`.
+#[must_use]
+pub fn heavy_on_pile(
+    pile: &RigidScene,
+    positions: &[Vec3],
+    ratio: Real,
+    config: RigidConfig,
+) -> RigidScene {
+    let mut spheres: Vec<SphereDesc> = pile
+        .spheres
+        .iter()
+        .zip(positions)
+        .map(|(s, &x)| SphereDesc {
+            position: x,
+            velocity: Vec3::ZERO,
+            ..*s
+        })
+        .collect();
+    let n = spheres.len().max(1) as Real;
+    let mean = spheres.iter().map(|s| s.mass).sum::<Real>() / n;
+    let r = spheres.iter().map(|s| s.radius).fold(0.0, Real::max);
+    let mut y: Real = r;
+    for s in &spheres {
+        let d2 = s.position.x * s.position.x + s.position.z * s.position.z;
+        let reach = r + s.radius;
+        if d2 < reach * reach {
+            y = y.max(s.position.y + (reach * reach - d2).sqrt());
+        }
+    }
+    let friction = spheres.first().map_or(0.5, |s| s.friction);
+    spheres.push(SphereDesc {
+        position: Vec3::new(0.0, y, 0.0),
+        velocity: Vec3::ZERO,
+        mass: ratio * mean,
+        radius: r,
+        restitution: 0.0,
+        friction,
+    });
+    RigidScene {
+        config,
+        spheres,
+        statics: pile.statics.clone(),
+        h: pile.h,
+    }
+}

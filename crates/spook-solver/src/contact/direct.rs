@@ -9,22 +9,32 @@
 //! ```
 //!
 //! and the contact conditions are the linear complementarity problem
-//! `0 <= lambda ⟂ D lambda - b >= 0`. The active-set loop: start from the rows that carried an
-//! impulse at the last step or are violated without one; factor `D` with the inactive rows
-//! replaced by the identity (same pattern, so the symbolic analysis stands); solve; drop every
-//! active row whose multiplier came out negative; if none, add every inactive row whose
-//! velocity `(D lambda)_j - b_j` is below `-tol`; repeat until nothing changes (at most
-//! [`MAX_ROUNDS`] factorisations). A loop that has not settled by then keeps the clamped
-//! multipliers and hands the island to projected Gauss–Seidel, which converges from there.
+//! `0 <= lambda ⟂ D lambda - b >= 0`, the optimality conditions of the bound-constrained
+//! convex quadratic program `min ½ λᵀ D λ - bᵀ λ, λ >= 0` (`D` is positive definite with the
+//! compliance floor). It is solved by the **primal active-set method** for that program
+//! (Nocedal & Wright, *Numerical Optimization*, §16.5), which decreases the objective at every
+//! step and so cannot cycle, unlike block principal pivoting (which we measured cycling on the
+//! redundant square packing of the 3-D pyramid):
+//!
+//! 1. start from the feasible `λ` of the last step (or of the previous call), free set `F` =
+//!    rows with `λ > 0`;
+//! 2. factor `D` with the rows outside `F` replaced by the identity (same pattern, so the
+//!    symbolic analysis stands) and solve for the free set's optimum `z`;
+//! 3. if some `z_j < 0`: step `λ += α (z - λ)` with the largest `α < 1` that keeps `λ >= 0`,
+//!    drop the rows that reached 0 from `F`, go to 2;
+//! 4. else `λ = z`; add to `F` every row outside it whose velocity `(D λ - b)_j < -tol`
+//!    (all at once, which is what makes a cold start take few rounds; once an addition made
+//!    no progress, only the most violated row per round, the textbook rule); if none, `λ`
+//!    solves the LCP.
+//!
+//! An island that has not settled after `max_rounds` rounds keeps its feasible `λ` and is
+//! handed to projected Gauss–Seidel, which converges from there.
 
 use vsim_math::{Real, Vec3};
 
 use super::pgs::apply_normal;
 use super::rows::{ContactBodies, ContactRows};
 use super::sparse::{SparseLdl, SymCsc};
-
-/// Largest number of numeric factorisations per active-set solve.
-pub const MAX_ROUNDS: u32 = 16;
 
 /// The cached analysis of one island pattern.
 #[derive(Clone, Debug, Default)]
@@ -58,6 +68,7 @@ pub(crate) struct DirectScratch {
     x: Vec<Real>,
     y: Vec<Real>,
     active: Vec<bool>,
+    lam: Vec<Real>,
 }
 
 /// What one island's direct solve did.
@@ -170,7 +181,7 @@ impl IslandFactor {
     }
 
     /// Fills the values of `D` from the rows' normals and inverse masses.
-    fn fill(&mut self, r: &ContactRows, w: &[Real], isl: &[u32]) {
+    fn fill(&mut self, r: &ContactRows, w: &[Real], isl: &[u32], floor: Real) {
         let a = &mut self.a;
         for j in 0..a.n {
             let kj = isl[j] as usize;
@@ -178,7 +189,8 @@ impl IslandFactor {
                 let i = a.row_idx[p] as usize;
                 let ki = isl[i] as usize;
                 a.val[p] = if i == j {
-                    r.wa[kj] + r.wb[kj] + r.sigma[kj]
+                    let wsum = r.wa[kj] + r.wb[kj];
+                    wsum + r.sigma[kj].max(floor * wsum)
                 } else {
                     let mut s = 0.0;
                     for body in [r.a[kj], r.b[kj]] {
@@ -220,11 +232,13 @@ pub(crate) fn solve_normals(
     f: &mut IslandFactor,
     s: &mut DirectScratch,
     refill: bool,
+    floor: Real,
+    max_rounds: u32,
 ) -> DirectOutcome {
     let mut out = DirectOutcome::default();
     if refill {
         out.analysed = f.ensure_pattern(r, bodies.inv_mass, isl, s);
-        f.fill(r, bodies.inv_mass, isl);
+        f.fill(r, bodies.inv_mass, isl, floor);
     }
     let m = isl.len();
     // Remove the island's normal impulses: v becomes M⁻¹ p plus friction and other rows.
@@ -241,18 +255,23 @@ pub(crate) fn solve_normals(
         s.b[j] = r.q[k] - r.n[k].dot(bodies.v[b] - bodies.v[a]);
         scale = scale.max(s.b[j].abs());
     }
-    if refill || s.active.len() != m {
-        s.active.clear();
-        for (j, &k) in isl.iter().enumerate() {
-            s.active.push(r.lambda_n[k as usize] > 0.0 || s.b[j] > 0.0);
-        }
+    // Feasible start: the given impulses (last step's, or the previous call's).
+    s.lam.clear();
+    s.active.clear();
+    for &k in isl {
+        let l = r.lambda_n[k as usize].max(0.0);
+        s.lam.push(if l.is_finite() { l } else { 0.0 });
+        s.active.push(l > 0.0);
     }
     let tol = 1e-10 * scale + 1e-300;
     s.x.clear();
     s.x.resize(m, 0.0);
     s.y.clear();
     s.y.resize(m, 0.0);
-    for _ in 0..MAX_ROUNDS {
+    // After a block of additions that made no progress (a just-added row blocked at once),
+    // add one row at a time, the most violated: the textbook primal step, which descends.
+    let mut single = false;
+    for _ in 0..max_rounds {
         let fresh = !f.is_factored_for(&s.active);
         out.dependent = f.factor_for(&s.active);
         out.factorisations += u32::from(fresh);
@@ -260,25 +279,55 @@ pub(crate) fn solve_normals(
             s.x[j] = if s.active[j] { s.b[j] } else { 0.0 };
         }
         f.ldl.solve(&mut s.x);
-        let mut changed = false;
+        // Ratio test: step from the feasible lambda toward the free set's optimum z until
+        // the first multiplier reaches 0.
+        let z_max = s.x.iter().fold(0.0, |a: Real, &x| a.max(x.abs()));
+        let z_tol = 1e-12 * z_max;
+        let mut alpha: Real = 1.0;
         for j in 0..m {
-            if s.active[j] && s.x[j] < 0.0 {
-                s.active[j] = false;
-                changed = true;
+            if s.active[j] && s.x[j] < -z_tol {
+                alpha = alpha.min(s.lam[j] / (s.lam[j] - s.x[j]));
             }
         }
-        if !changed {
+        let mut changed = false;
+        if alpha < 1.0 {
+            if alpha <= 0.0 {
+                single = true;
+            }
             for j in 0..m {
-                if !s.active[j] {
-                    s.x[j] = 0.0;
+                if s.active[j] {
+                    let l = s.lam[j] + alpha * (s.x[j] - s.lam[j]);
+                    if l <= 0.0 || (s.x[j] < -z_tol && l <= z_tol) {
+                        s.lam[j] = 0.0;
+                        s.active[j] = false;
+                    } else {
+                        s.lam[j] = l;
+                    }
                 }
             }
-            f.a.mul(&s.x, &mut s.y);
+            changed = true;
+        } else {
             for j in 0..m {
-                if !s.active[j] && s.y[j] - s.b[j] < -tol {
-                    s.active[j] = true;
-                    changed = true;
+                s.lam[j] = if s.active[j] { s.x[j].max(0.0) } else { 0.0 };
+            }
+            f.a.mul(&s.lam, &mut s.y);
+            let mut worst = (-tol, usize::MAX);
+            for j in 0..m {
+                let w = s.y[j] - s.b[j];
+                if !s.active[j] && w < -tol {
+                    if single {
+                        if w < worst.0 {
+                            worst = (w, j);
+                        }
+                    } else {
+                        s.active[j] = true;
+                        changed = true;
+                    }
                 }
+            }
+            if worst.1 != usize::MAX {
+                s.active[worst.1] = true;
+                changed = true;
             }
         }
         if !changed {
@@ -288,11 +337,7 @@ pub(crate) fn solve_normals(
     }
     for (j, &k) in isl.iter().enumerate() {
         let k = k as usize;
-        let lam = if s.active[j] && s.x[j].is_finite() {
-            s.x[j].max(0.0)
-        } else {
-            0.0
-        };
+        let lam = if s.lam[j].is_finite() { s.lam[j] } else { 0.0 };
         r.lambda_n[k] = lam;
         apply_normal(r, bodies.v, k, lam);
     }

@@ -33,7 +33,6 @@ mod pgs;
 mod rows;
 mod sparse;
 
-pub use direct::MAX_ROUNDS;
 pub use island::IslandInfo;
 pub use rows::{ContactBodies, ContactRow, ContactRows, contact_rhs};
 pub use sparse::{PIVOT_TOL, SparseLdl, SymCsc};
@@ -109,6 +108,19 @@ pub struct ContactSettings {
     pub warm_start: bool,
     /// Restitution sweeps.
     pub restitution_iterations: u32,
+    /// Compliance floor of the direct solve, relative to each row's own scale: the normal
+    /// row's `Sigma` is at least `sigma_floor (w_a + w_b)`. It bounds the condition number
+    /// of `D` by `~ 1/sigma_floor`, so redundant contacts (a square packing, a sphere squeezed
+    /// between many) give bounded multipliers and the active set settles; the price is a
+    /// relative softening of the normal rows by `sigma_floor`. Default `1e-8` (measured: 0 lets the
+    /// 5-layer pyramid's active set stall, 1e-6 softens the 3-2-1 pyramid at 10^4 out of its
+    /// basin of stability, about 4e-5 m wide, and it collapses).
+    pub sigma_floor: Real,
+    /// Largest number of active-set rounds (each one solve, with a numeric factorisation when
+    /// the active set changed) per normal solve of a direct island; an island that has not
+    /// settled by then keeps its feasible multipliers and gets `iterations` Gauss–Seidel
+    /// sweeps. Default 64.
+    pub max_rounds: u32,
 }
 
 impl Default for ContactSettings {
@@ -119,6 +131,8 @@ impl Default for ContactSettings {
             iterations: 20,
             warm_start: true,
             restitution_iterations: 4,
+            sigma_floor: 1e-8,
+            max_rounds: 64,
         }
     }
 }
@@ -139,7 +153,7 @@ pub struct ContactStats {
     pub analyses: usize,
     /// Numeric factorisations (active-set rounds) over all direct islands.
     pub factorisations: usize,
-    /// Direct islands whose active set did not settle within [`MAX_ROUNDS`] and were handed
+    /// Direct islands whose active set did not settle within `max_rounds` and were handed
     /// to Gauss–Seidel.
     pub fallbacks: usize,
     /// Rows found dependent by the factorisations (pivot threshold).
@@ -228,7 +242,16 @@ impl ContactSolver {
             let f = &mut self.factors[slot];
             slot += 1;
             let isl = self.islands.rows_of(i);
-            let o = direct::solve_normals(rows, bodies, isl, f, &mut self.scratch, true);
+            let o = direct::solve_normals(
+                rows,
+                bodies,
+                isl,
+                f,
+                &mut self.scratch,
+                true,
+                settings.sigma_floor,
+                settings.max_rounds,
+            );
             let mut converged = o.converged;
             let mut facts = o.factorisations;
             st.analyses += usize::from(o.analysed);
@@ -241,7 +264,16 @@ impl ContactSolver {
                     pgs::sweep(rows, bodies, isl, false);
                 }
                 swept = true;
-                let o2 = direct::solve_normals(rows, bodies, isl, f, &mut self.scratch, false);
+                let o2 = direct::solve_normals(
+                    rows,
+                    bodies,
+                    isl,
+                    f,
+                    &mut self.scratch,
+                    false,
+                    settings.sigma_floor,
+                    settings.max_rounds,
+                );
                 converged &= o2.converged;
                 facts += o2.factorisations;
                 pgs::clamp_friction(rows, bodies, isl);

@@ -10,6 +10,6 @@ pub mod view;
 mod world;
 
 pub use error::{EXIT_DIVERGED, EXIT_INVALID, EXIT_IO, EXIT_OK, RunError, SceneError};
-pub use run::{RunOptions, Summary, run};
+pub use run::{RigidSolverSummary, RunOptions, Summary, run};
 pub use scene::Scene;
 pub use world::{MeshView, Param, PolylineView, StepReport, World};

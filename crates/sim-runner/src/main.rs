@@ -228,6 +228,19 @@ fn print_summary(
             100.0 * s.max_penetration_ratio
         );
     }
+    if let Some(r) = &s.rigid_solver {
+        println!(
+            "solver       {}: {} of {} islands direct ({} rows), {} rows Gauss-Seidel in the last step; \
+             {} analyses, {} fallbacks over the run",
+            r.method,
+            r.last.direct_islands,
+            r.last.islands,
+            r.last.direct_rows,
+            r.last.pgs_rows,
+            r.analyses,
+            r.fallbacks
+        );
+    }
     if has("rope") {
         println!(
             "rope stretch {:.3e} at most (|g| / l); {} Gauss-Seidel sweeps",

@@ -55,6 +55,23 @@ pub struct Summary {
     pub max_rel_violation: Real,
     /// Gauss–Seidel sweeps of the ropes' solves, summed over the run.
     pub iterations: u64,
+    /// The rigid spheres' contact solver, when the scene has `[rigid]`.
+    pub rigid_solver: Option<RigidSolverSummary>,
+}
+
+/// What `solver` chose for the rigid spheres' contact islands.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RigidSolverSummary {
+    /// The configured method (`auto`, `pgs`, `direct`).
+    pub method: &'static str,
+    /// The last step's solve: islands, direct islands and rows, Gauss–Seidel rows.
+    pub last: vsim_spook_solver::ContactStats,
+    /// Largest number of islands solved directly in one step.
+    pub max_direct_islands: usize,
+    /// Symbolic analyses over the run (a direct island whose contact pattern changed).
+    pub analyses: u64,
+    /// Direct islands handed to Gauss–Seidel because the active set had not settled.
+    pub fallbacks: u64,
 }
 
 /// Runs `scene` as `options` say.
@@ -77,6 +94,14 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
         return Err(RunError::Usage("--every must be at least 1".into()));
     }
     let mut world = World::new(scene)?;
+    let rigid_method = scene
+        .rigid
+        .as_ref()
+        .map_or("auto", |r| match r.config.solver {
+            vsim_rigid::ContactMethod::Auto => "auto",
+            vsim_rigid::ContactMethod::Direct => "direct",
+            _ => "pgs",
+        });
     let out_err = |path: &std::path::Path| {
         let path = path.to_path_buf();
         move |source| RunError::Output { path, source }
@@ -109,6 +134,18 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
                     summary.max_penetration_ratio.max(r.max_penetration_ratio);
                 summary.max_rel_violation = summary.max_rel_violation.max(r.max_rel_violation);
                 summary.iterations += u64::from(r.iterations);
+                if let Some(c) = r.rigid_solve {
+                    let rs = summary
+                        .rigid_solver
+                        .get_or_insert_with(|| RigidSolverSummary {
+                            method: rigid_method,
+                            ..RigidSolverSummary::default()
+                        });
+                    rs.last = c;
+                    rs.max_direct_islands = rs.max_direct_islands.max(c.direct_islands);
+                    rs.analyses += c.analyses as u64;
+                    rs.fallbacks += c.fallbacks as u64;
+                }
             }
             Err(e) => {
                 failure = Some(e);

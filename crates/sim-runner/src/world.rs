@@ -26,6 +26,9 @@ pub struct StepReport {
     pub max_rel_violation: Real,
     /// Gauss–Seidel sweeps of the ropes' solves in the step.
     pub iterations: u32,
+    /// What the rigid spheres' contact solver did in the step's last substep (islands, which
+    /// were solved directly), when the scene has `[rigid]`.
+    pub rigid_solve: Option<vsim_spook_solver::ContactStats>,
 }
 
 /// A triangle mesh of the frame view (a cloth): vertex positions and triangles.
@@ -226,6 +229,7 @@ impl World {
             report.contacts += s.contacts;
             report.candidate_pairs += s.candidate_pairs;
             report.iterations += s.iterations;
+            report.rigid_solve = Some(s.solve);
             report.max_penetration = report.max_penetration.max(s.max_penetration);
             report.max_penetration_ratio = report
                 .max_penetration_ratio

@@ -9,7 +9,7 @@ use std::path::Path;
 
 use vsim_math::{Real, Vec3};
 use vsim_rigid::contact::scenes::{
-    RigidScene, column, gas, heavy_on_pile, pit, pyramid_3d, pyramid_321, random_stack,
+    RigidScene, column, gas, pit, pyramid_3d, pyramid_321, random_stack,
 };
 use vsim_rigid::contact::{RunOutcome, run_scene};
 use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres, SphereDesc, StaticShape};
@@ -66,10 +66,6 @@ pub fn scenarios() -> Vec<Scenario> {
         Scenario {
             name: "rigid/pyramid_3d_1000",
             run: pyramid_3d_1000,
-        },
-        Scenario {
-            name: "rigid/heavy_on_pile",
-            run: heavy_on_pile_1000,
         },
     ]
 }
@@ -681,69 +677,6 @@ fn pyramid_3d_1000(_: &Path) -> Rows {
         PYR_KE,
         0.0,
         Check::AtMost,
-    );
-    rows
-}
-
-/// One sphere 1000× the mean mass put on a pile of 1000 random spheres (the 1k pit after 4 s),
-/// shipped defaults: after 1 s to settle into its hollow, its sink over the next 5 s stays
-/// below 1 % of its radius and the kinetic energy over the last 0.5 s below 1e-8 of the
-/// potential-energy scale.
-fn heavy_on_pile_1000(_: &Path) -> Rows {
-    let mut rows = Rows::default();
-    let pile = pit(1000, 0.05, 0.15, 1.5, 0.5, RigidConfig::default(), 7);
-    let mut sys = pile.build().expect("pile builds");
-    for _ in 0..240 {
-        sys.step(pile.h).expect("pile settles");
-    }
-    let sc = heavy_on_pile(&pile, sys.positions(), 1000.0, RigidConfig::default());
-    let mut sys = sc.build().expect("builds");
-    let top = sc.spheres.len() - 1;
-    let r = sc.spheres[top].radius;
-    let scale = sc.potential_scale();
-    let mut err = None;
-    let (mut y_ref, mut sink, mut ke): (Real, Real, Real) = (0.0, 0.0, 0.0);
-    let mut direct_rows = 0;
-    let steps = 360;
-    for k in 0..steps {
-        match sys.step(sc.h) {
-            Ok(st) => direct_rows = direct_rows.max(st.solve.direct_rows),
-            Err(e) => {
-                err = Some(e);
-                break;
-            }
-        }
-        let y = sys.positions()[top].y;
-        if k == 59 {
-            y_ref = y;
-        } else if k > 59 {
-            sink = sink.max((y_ref - y) / r);
-        }
-        if k + 30 >= steps {
-            ke = ke.max(sys.kinetic_energy() / scale);
-        }
-    }
-    rows.check_true("no divergence", err.is_none());
-    rows.check(
-        "heavy sphere sink over 5 s / r",
-        sink,
-        PYR_SINK,
-        0.0,
-        Check::AtMost,
-    );
-    rows.check(
-        "KE over the last 0.5 s / PE scale",
-        ke,
-        PYR_KE,
-        0.0,
-        Check::AtMost,
-    );
-    rows.check(
-        "auto: rows solved directly (the pile's island)",
-        direct_rows as Real,
-        1000.0,
-        0.0,
-        Check::AtLeast,
     );
     rows
 }

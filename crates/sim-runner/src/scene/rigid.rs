@@ -31,7 +31,12 @@ pub struct RigidSection {
     pub substeps: Option<u32>,
     /// Warm-start the impulses from the previous step's contacts; default true.
     pub warm_start: Option<bool>,
-    /// Solve the normal rows of chain-shaped contact islands exactly; default true.
+    /// How each contact island is solved: `"auto"` (default: per island by shape, size and
+    /// mass ratio), `"pgs"` (projected Gauss–Seidel; chains exactly with `direct_chains`),
+    /// `"direct"` (every island's normal rows exactly, friction by Gauss–Seidel around them).
+    pub solver: Option<String>,
+    /// With `solver = "pgs"`: solve the normal rows of chain-shaped islands exactly; default
+    /// true.
     pub direct_chains: Option<bool>,
     /// SPOOK relaxation `d` in steps; default 2.
     pub relaxation: Option<Real>,
@@ -73,6 +78,21 @@ impl RigidSection {
         }
         if let Some(b) = self.warm_start {
             config.warm_start = b;
+        }
+        if let Some(m) = &self.solver {
+            config.solver = match m.as_str() {
+                "auto" => vsim_rigid::ContactMethod::Auto,
+                "pgs" => vsim_rigid::ContactMethod::Pgs,
+                "direct" => vsim_rigid::ContactMethod::Direct,
+                other => {
+                    return invalid(
+                        "rigid.solver",
+                        format!(
+                            "unknown solver `{other}`, expected one of `auto`, `pgs`, `direct`"
+                        ),
+                    );
+                }
+            };
         }
         if let Some(b) = self.direct_chains {
             config.direct_chains = b;

@@ -65,20 +65,21 @@ pub enum ContactMethod {
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AutoRule {
-    /// Islands with at most this many rows are solved directly. Default 64.
+    /// Islands with at most this many rows are solved directly. Default 16.
     pub small_rows: usize,
     /// Largest/smallest mass at or above which an island is solved directly. Default 100.
     pub mass_ratio: Real,
-    /// Islands above this many rows keep Gauss–Seidel unless they are chains. Default 8192.
+    /// Islands above this many rows keep Gauss–Seidel unless they are chains. Default 1024
+    /// (a 2 700-row pile island with a heavy sphere costs ~100× a 20-sweep Gauss–Seidel step).
     pub max_rows: usize,
 }
 
 impl Default for AutoRule {
     fn default() -> Self {
         Self {
-            small_rows: 64,
+            small_rows: 16,
             mass_ratio: 100.0,
-            max_rows: 8192,
+            max_rows: 1024,
         }
     }
 }

@@ -1,0 +1,218 @@
+//! The contact solver against oracles: the direct island solve agrees with a converged
+//! projected Gauss–Seidel (the LCP's unique solution on a positive definite `D`), meets the
+//! complementarity conditions to rounding, and survives redundant rows.
+
+use vsim_math::{Real, SplitMix64, Vec3};
+use vsim_spook_solver::{
+    ContactBodies, ContactMethod, ContactRow, ContactRows, ContactSettings, ContactSolver,
+};
+
+/// A random frictionless island: `n` bodies (masses 1..1000), contacts between random pairs
+/// with random normals and targets, and a few rows against the static body `n`.
+fn random_island(n: usize, m: usize, seed: u64) -> (Vec<Real>, Vec<Vec3>, Vec<ContactRow>) {
+    let mut rng = SplitMix64::new(seed);
+    let mut inv_mass: Vec<Real> = (0..n).map(|_| 1.0 / rng.uniform(1.0, 1000.0)).collect();
+    inv_mass.push(0.0);
+    let v: Vec<Vec3> = (0..=n)
+        .map(|i| {
+            if i == n {
+                Vec3::ZERO
+            } else {
+                rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))
+            }
+        })
+        .collect();
+    let mut rows = Vec::new();
+    for k in 0..m {
+        let a = if k % 5 == 0 {
+            n as u32
+        } else {
+            (rng.next_u64() % n as u64) as u32
+        };
+        let mut b = (rng.next_u64() % n as u64) as u32;
+        if a == b {
+            b = (b + 1) % n as u32;
+        }
+        let nrm = rng
+            .uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))
+            .normalize();
+        rows.push(ContactRow {
+            a,
+            b,
+            n: nrm,
+            q: rng.uniform(-0.5, 1.0),
+            ..ContactRow::default()
+        });
+    }
+    (inv_mass, v, rows)
+}
+
+fn solve(
+    inv_mass: &[Real],
+    v0: &[Vec3],
+    rows: &[ContactRow],
+    method: ContactMethod,
+    iterations: u32,
+) -> (Vec<Real>, Vec<Vec3>, vsim_spook_solver::ContactStats) {
+    let mut r = ContactRows::with_capacity(rows.len());
+    for c in rows {
+        r.push(c);
+    }
+    let mut v = v0.to_vec();
+    let mut omega = Vec::new();
+    let mut bodies = ContactBodies {
+        v: &mut v,
+        inv_mass,
+        omega: &mut omega,
+        inv_inertia: &[],
+    };
+    let settings = ContactSettings {
+        method,
+        iterations,
+        sigma_floor: 0.0,
+        ..ContactSettings::default()
+    };
+    let st = ContactSolver::new().solve(&mut r, &mut bodies, &settings);
+    (r.lambda_n.clone(), v, st)
+}
+
+#[test]
+fn direct_island_matches_converged_gauss_seidel_and_complementarity() {
+    for seed in 0..4 {
+        // 12 bodies, 14 rows: D (14 x 14, rank <= 36) is positive definite for random normals.
+        let (w, v0, rows) = random_island(12, 14, seed);
+        let (lam_d, v_d, st) = solve(&w, &v0, &rows, ContactMethod::Direct, 0);
+        assert_eq!(st.fallbacks, 0);
+        assert_eq!(st.direct_rows, rows.len());
+        let (lam_g, _, _) = solve(&w, &v0, &rows, ContactMethod::Pgs, 20_000);
+        let scale = lam_g.iter().fold(0.0, |a: Real, &l| a.max(l)).max(1e-12);
+        for (k, (d, g)) in lam_d.iter().zip(&lam_g).enumerate() {
+            assert!(
+                (d - g).abs() <= 1e-6 * scale,
+                "seed {seed} row {k}: {d} vs {g}"
+            );
+        }
+        // Complementarity: lambda >= 0, velocity >= target, and one of them tight.
+        for (k, c) in rows.iter().enumerate() {
+            let (a, b) = (c.a as usize, c.b as usize);
+            let vn = c.n.dot(v_d[b] - v_d[a]);
+            let slack = vn - c.q;
+            assert!(lam_d[k] >= 0.0);
+            assert!(slack >= -1e-9, "seed {seed} row {k}: slack {slack}");
+            assert!(
+                (lam_d[k] * slack).abs() <= 1e-9 * scale,
+                "row {k}: {} * {slack}",
+                lam_d[k]
+            );
+        }
+    }
+}
+
+/// A sphere squeezed between the six walls of a box it fills (six rows on one body of three
+/// degrees of freedom: `D` has rank 3) and penetrating all of them (an inconsistent right-hand
+/// side): the solve runs, every multiplier is finite and non-negative, and the velocity comes
+/// out finite and bounded by the targets.
+#[test]
+fn redundant_rows_on_one_body_never_stop_the_solve() {
+    let w = [1.0, 0.0];
+    let v0 = [Vec3::new(0.3, -1.0, 0.2), Vec3::ZERO];
+    let mut rows = Vec::new();
+    for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+        for s in [1.0, -1.0] {
+            rows.push(ContactRow {
+                a: 1,
+                b: 0,
+                n: s * axis,
+                q: 0.1,
+                ..ContactRow::default()
+            });
+        }
+    }
+    for floor in [0.0, 1e-8] {
+        let mut r = ContactRows::with_capacity(6);
+        for c in &rows {
+            r.push(c);
+        }
+        let mut v = v0.to_vec();
+        let mut bodies = ContactBodies {
+            v: &mut v,
+            inv_mass: &w,
+            omega: &mut [],
+            inv_inertia: &[],
+        };
+        let settings = ContactSettings {
+            method: ContactMethod::Direct,
+            sigma_floor: floor,
+            ..ContactSettings::default()
+        };
+        let st = ContactSolver::new().solve(&mut r, &mut bodies, &settings);
+        assert!(
+            r.lambda_n.iter().all(|l| l.is_finite() && *l >= 0.0),
+            "{:?}",
+            r.lambda_n
+        );
+        assert!(
+            v[0].is_finite() && v[0].length() < 1.0,
+            "floor {floor}: {:?} {st:?}",
+            v[0]
+        );
+    }
+    // With consistent targets (q = 0: stay put) the sphere stops exactly.
+    let mut r = ContactRows::with_capacity(6);
+    for c in &rows {
+        r.push(&ContactRow { q: 0.0, ..*c });
+    }
+    let mut v = v0.to_vec();
+    let mut bodies = ContactBodies {
+        v: &mut v,
+        inv_mass: &w,
+        omega: &mut [],
+        inv_inertia: &[],
+    };
+    let st = ContactSolver::new().solve(
+        &mut r,
+        &mut bodies,
+        &ContactSettings {
+            method: ContactMethod::Direct,
+            ..ContactSettings::default()
+        },
+    );
+    assert!(v[0].length() < 1e-6, "{:?} {st:?}", v[0]);
+}
+
+/// Auto sends a heavy-topped chain and a small island to the direct solve and keeps a big
+/// uniform island on Gauss–Seidel.
+#[test]
+fn auto_chooses_by_shape_size_and_mass_ratio() {
+    let (w, v0, rows) = random_island(12, 14, 7);
+    let (_, _, st) = solve(&w, &v0, &rows, ContactMethod::Auto, 20);
+    assert_eq!((st.direct_islands, st.pgs_rows), (1, 0));
+    // A big uniform island (mass ratio 1, hundreds of rows, not a chain) stays on
+    // Gauss–Seidel; the same island with one body 1000x heavier and at most 1024 rows goes direct.
+    for (heavy, want_direct) in [(1.0, false), (1e-3, true)] {
+        let (mut w, v0, rows) = random_island(200, 400, 8);
+        for x in w.iter_mut().take(200) {
+            *x = 1.0;
+        }
+        w[0] = heavy;
+        let mut r = ContactRows::with_capacity(rows.len());
+        for c in &rows {
+            r.push(c);
+        }
+        let mut v = v0.clone();
+        let mut bodies = ContactBodies {
+            v: &mut v,
+            inv_mass: &w,
+            omega: &mut [],
+            inv_inertia: &[],
+        };
+        let mut solver = ContactSolver::new();
+        solver.solve(&mut r, &mut bodies, &ContactSettings::default());
+        let (info, direct) = solver
+            .islands()
+            .max_by_key(|(i, _)| i.rows)
+            .expect("an island");
+        assert!(info.rows > 300 && !info.chain, "{info:?}");
+        assert_eq!(direct, want_direct, "{info:?}");
+    }
+}

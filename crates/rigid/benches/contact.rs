@@ -10,8 +10,9 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use vsim_rigid::contact::scenes::pit;
-use vsim_rigid::{RigidConfig, RigidSpheres};
+use vsim_rigid::contact::scenes::{pit, pyramid_2d};
+use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres};
+use vsim_spook_solver::{ContactBodies, ContactRows, ContactSettings, ContactSolver};
 
 fn settled(n: usize, half: f64, seconds: f64) -> (RigidSpheres, f64) {
     let cfg = RigidConfig {
@@ -63,5 +64,94 @@ fn pits(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, pits);
+/// One direct solve of the normal rows (no friction sweeps) of the contact problem
+/// `(rows, v, w)`: with `cold`, a fresh solver (symbolic analysis included), else the same
+/// solver again (the analysis reused: factorisation and solve only).
+fn direct_solve(
+    solver: &mut ContactSolver,
+    rows: &ContactRows,
+    v: &[vsim_math::Vec3],
+    w: &[f64],
+    cold: bool,
+) -> vsim_spook_solver::ContactStats {
+    if cold {
+        *solver = ContactSolver::new();
+    }
+    let mut r = rows.clone();
+    solve_rows(solver, &mut r, v, w)
+}
+
+fn solve_rows(
+    solver: &mut ContactSolver,
+    r: &mut ContactRows,
+    v: &[vsim_math::Vec3],
+    w: &[f64],
+) -> vsim_spook_solver::ContactStats {
+    let mut vel = v.to_vec();
+    let mut bodies = ContactBodies {
+        v: &mut vel,
+        inv_mass: w,
+        omega: &mut [],
+        inv_inertia: &[],
+    };
+    let settings = ContactSettings {
+        method: ContactMethod::Direct,
+        iterations: 0,
+        ..ContactSettings::default()
+    };
+    black_box(solver.solve(r, &mut bodies, &settings))
+}
+
+/// The direct island solve against island size: plane triangular pyramids of 3 to 50 layers
+/// (one island each, after 10 steps) and the settled 1k and 10k pits (4 s), warm-started from
+/// their own converged solution; `cold` includes the symbolic analysis (minimum degree,
+/// elimination tree) and the buffers' first allocation, `warm` reuses them. Time per contact
+/// row = time / rows (rows, active-set rounds and factor size printed once per problem).
+fn direct_islands(c: &mut Criterion) {
+    let mut problems = Vec::new();
+    for layers in [3usize, 10, 20, 50] {
+        let sc = pyramid_2d(layers, 1000.0, RigidConfig::default());
+        let mut sys = sc.build().expect("pyramid builds");
+        for _ in 0..10 {
+            sys.step(sc.h).expect("pyramid steps");
+        }
+        problems.push((format!("pyramid_{layers}"), sys.contact_problem(sc.h)));
+    }
+    for (name, n, half) in [("pit_1k", 1000, 1.5), ("pit_10k", 10_000, 5.0)] {
+        let (mut sys, h) = settled(n, half, 4.0);
+        problems.push((name.to_string(), sys.contact_problem(h)));
+    }
+    // Steady state: warm-start every problem from its own converged direct solution, as a
+    // step after a step solved the same way (the active set then settles in one round).
+    for (_, (rows, v, w)) in &mut problems {
+        let mut r = rows.clone();
+        solve_rows(&mut ContactSolver::new(), &mut r, v, w);
+        rows.lambda_n.clone_from(&r.lambda_n);
+    }
+    let mut g = c.benchmark_group("direct_island");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(2));
+    for (name, (rows, v, w)) in &problems {
+        for cold in [true, false] {
+            let mut solver = ContactSolver::new();
+            let st = direct_solve(&mut solver, rows, v, w, true);
+            if cold {
+                eprintln!(
+                    "direct_island/{name}: {} contact rows, {} factorisations (active-set \
+                     rounds), factor nnz {}",
+                    rows.len(),
+                    st.factorisations,
+                    st.factor_nnz
+                );
+            }
+            let label = format!("{name}/{}", if cold { "cold" } else { "warm" });
+            g.bench_function(label, |b| {
+                b.iter(|| direct_solve(&mut solver, rows, v, w, cold));
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, pits, direct_islands);
 criterion_main!(benches);

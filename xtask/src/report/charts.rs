@@ -60,6 +60,11 @@ pub fn all() -> Vec<Spec> {
             build: rigid_iters_height,
         },
         Spec {
+            system: "rigid",
+            csv: "rigid_pyramid_sweeps_vs_mass_ratio.csv",
+            build: rigid_pyramid_sweeps,
+        },
+        Spec {
             system: "particles",
             csv: "particles_bounce_e*.csv",
             build: particles_bounce,
@@ -82,6 +87,7 @@ pub fn charted(name: &str) -> bool {
             | "particles_box_300.csv"
             | "rigid_iterations_vs_mass_ratio.csv"
             | "rigid_iterations_vs_height.csv"
+            | "rigid_pyramid_sweeps_vs_mass_ratio.csv"
     ) || (name.starts_with("particles_bounce_e") && name.ends_with(".csv"))
 }
 
@@ -545,4 +551,44 @@ fn rigid_iters_mass_ratio(dir: &Path) -> Result<Chart, String> {
 
 fn rigid_iters_height(dir: &Path) -> Result<Chart, String> {
     rigid_iters(dir, "rigid_iterations_vs_height.csv", "height")
+}
+
+/// Sweeps each method needs to hold the 3-2-1 pyramid, against the top sphere's mass ratio.
+fn rigid_pyramid_sweeps(dir: &Path) -> Result<Chart, String> {
+    let t = read(dir, "rigid_pyramid_sweeps_vs_mass_ratio.csv")?;
+    let mut c = Chart::new(
+        "rigid_pyramid_sweeps",
+        "3-2-1 pyramid: sweeps needed against the top's mass ratio",
+        "Measured: the smallest Gauss-Seidel sweep count per step at which the pyramid holds \
+         over 10 s (no divergence, top sink below 1 % of its radius, kinetic energy over the \
+         last second below 1e-8 of sum m g y). Scene: six frictionless spheres (r = 0.5 m, \
+         mass 1 kg) in a box whose floor is exactly three diameters wide, the top one heavier; \
+         h = 1/60 s. A point at the top labelled > N never held within N sweeps; the direct \
+         sparse LDLT of the normal rows with an active set needs no sweep (drawn at 1).",
+        Axis::log("mass ratio of the top sphere [-]"),
+        Axis::log("Gauss-Seidel sweeps per step [-]"),
+    );
+    c.legend = Legend::UpperLeft;
+    for (k, m) in t.distinct("method").iter().enumerate() {
+        let mut series = Series::new(pretty(m), Style::LineMarkers, k);
+        for r in t.rows.iter().filter(|r| t.s(r, "method") == m.as_str()) {
+            let Some(xv) = t.f(r, "mass_ratio") else {
+                continue;
+            };
+            let raw = t.s(r, "sweeps_needed");
+            if let Some(cap) = raw.strip_prefix('>').and_then(|v| v.parse::<f64>().ok()) {
+                series.points.push((xv, cap));
+                series.labels.push(format!("> {cap}"));
+            } else if let Ok(v) = raw.parse::<f64>() {
+                series.points.push((xv, v.max(1.0)));
+                series.labels.push(if v == 0.0 {
+                    "exact".into()
+                } else {
+                    String::new()
+                });
+            }
+        }
+        c.series.push(series);
+    }
+    Ok(c)
 }

@@ -18,13 +18,14 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Charts copied to `docs/charts/` by `--publish`: (folder under target/, file).
-const PUBLISHED: [(&str, &str); 10] = [
+const PUBLISHED: [(&str, &str); 11] = [
     ("verify/charts", "cloth_work_precision.svg"),
     ("verify/charts", "cloth_stability.svg"),
     ("verify/charts", "rope_work_precision.svg"),
     ("verify/charts", "rope_iters_mass_ratio.svg"),
     ("verify/charts", "rope_convergence.svg"),
     ("verify/charts", "rigid_iters_mass_ratio.svg"),
+    ("verify/charts", "rigid_pyramid_sweeps.svg"),
     ("verify/charts", "rigid_iters_height.svg"),
     ("bench", "bench_octree.svg"),
     ("bench", "bench_cloth.svg"),

@@ -189,29 +189,41 @@ pub fn gas(n: usize, e: Real, config: RigidConfig, seed: u64) -> RigidScene {
 /// heavier. Statically determinate: it must stand. Restitution 0, `h = 1/60`.
 #[must_use]
 pub fn pyramid_321(top_ratio: Real, config: RigidConfig) -> RigidScene {
+    pyramid_2d(3, top_ratio, config)
+}
+
+/// A plane triangular pyramid of `layers` layers of frictionless spheres (radius 0.5, mass 1,
+/// restitution 0): `layers` touching spheres on the floor of a `BoxInside` exactly `layers`
+/// diameters wide in `x` (the side walls touch the end spheres), each layer above one sphere
+/// shorter and in the hollows of the one below (`√3 r` higher), the top sphere `top_ratio`
+/// times heavier; `h = 1/60`. Three layers are the 3-2-1 pyramid.
+#[must_use]
+pub fn pyramid_2d(layers: usize, top_ratio: Real, config: RigidConfig) -> RigidScene {
     let r = 0.5;
     let dy = 3.0_f64.sqrt() * r;
-    let mut spheres = Vec::with_capacity(6);
-    let mut add = |x: Real, y: Real, m: Real| {
-        spheres.push(SphereDesc {
-            restitution: 0.0,
-            friction: 0.0,
-            ..SphereDesc::new(Vec3::new(x, y, 0.0), r, m)
-        });
-    };
-    for x in [0.5, 1.5, 2.5] {
-        add(x, r, 1.0);
+    let mut spheres = Vec::with_capacity(layers * (layers + 1) / 2);
+    for k in 0..layers {
+        let count = layers - k;
+        for i in 0..count {
+            let x = r * (k as Real + 1.0) + 2.0 * r * i as Real;
+            spheres.push(SphereDesc {
+                restitution: 0.0,
+                friction: 0.0,
+                ..SphereDesc::new(
+                    Vec3::new(x, r + dy * k as Real, 0.0),
+                    r,
+                    if count == 1 { top_ratio } else { 1.0 },
+                )
+            });
+        }
     }
-    for x in [1.0, 2.0] {
-        add(x, r + dy, 1.0);
-    }
-    add(1.5, r + 2.0 * dy, top_ratio);
+    let w = 2.0 * r * layers as Real;
     RigidScene {
         config,
         spheres,
         statics: vec![StaticShape::BoxInside(Aabb::new(
             Vec3::new(0.0, 0.0, -1.5),
-            Vec3::new(3.0, 10.0, 1.5),
+            Vec3::new(w, 2.0 * w + 10.0, 1.5),
         ))],
         h: 1.0 / 60.0,
     }

@@ -2,8 +2,10 @@
 //! the solver's [`ContactSolver`](vsim_spook_solver::ContactSolver) solves them, the impulses
 //! are kept for the next warm start, the spheres are integrated.
 
-use vsim_math::{Quat, Real};
-use vsim_spook_solver::{ContactBodies, ContactRow, ContactSettings, SpookParams, contact_rhs};
+use vsim_math::{Quat, Real, Vec3};
+use vsim_spook_solver::{
+    ContactBodies, ContactRow, ContactRows, ContactSettings, SpookParams, contact_rhs,
+};
 
 use crate::RigidSpheres;
 
@@ -35,23 +37,8 @@ impl RigidSpheres {
         for v in &mut self.b.v[..n] {
             *v += h * g;
         }
+        self.fill_rows(h, &p);
         let s = &mut self.s;
-        s.rows.clear();
-        for c in &s.contacts {
-            s.rows.push(&ContactRow {
-                a: c.a,
-                b: c.b,
-                n: c.n,
-                ra: c.ra,
-                rb: c.rb,
-                q: contact_rhs(&p, h, c.gap, c.vn0),
-                sigma: p.sigma,
-                mu: c.mu,
-                bounce: (c.e > 0.0 && c.vn0 < -cfg.restitution_threshold).then(|| -c.e * c.vn0),
-                lambda_n: c.lambda_n,
-                lambda_t: c.lambda_t,
-            });
-        }
         let mut bodies = ContactBodies {
             v: &mut self.b.v,
             inv_mass: &self.b.w,
@@ -86,5 +73,52 @@ impl RigidSpheres {
                 self.b.orientation[i] = (q + dq * (0.5 * h)).normalize();
             }
         }
+    }
+
+    /// Fills the solver rows from the contacts of the substep.
+    fn fill_rows(&mut self, h: Real, p: &SpookParams) {
+        let thr = self.config.restitution_threshold;
+        let s = &mut self.s;
+        s.rows.clear();
+        for c in &s.contacts {
+            s.rows.push(&ContactRow {
+                a: c.a,
+                b: c.b,
+                n: c.n,
+                ra: c.ra,
+                rb: c.rb,
+                q: contact_rhs(p, h, c.gap, c.vn0),
+                sigma: p.sigma,
+                mu: c.mu,
+                bounce: (c.e > 0.0 && c.vn0 < -thr).then(|| -c.e * c.vn0),
+                lambda_n: c.lambda_n,
+                lambda_t: c.lambda_t,
+            });
+        }
+    }
+
+    /// The contact problem of a step of length `h` from the current state, as the solver
+    /// receives it: the rows (after [`broad_phase`](Self::broad_phase) and
+    /// [`narrow_phase`](Self::narrow_phase), with the warm-start impulses), the velocities
+    /// `v + h g` and the inverse masses (the static anchor last). For benchmarks of the
+    /// solver alone; allocates, and advances the contact cache like a step's first substep.
+    pub fn contact_problem(&mut self, h: Real) -> (ContactRows, Vec<Vec3>, Vec<Real>) {
+        let p = SpookParams::new(h, self.config.compliance, self.config.relaxation).unwrap_or(
+            SpookParams {
+                a: 0.0,
+                b: 0.0,
+                sigma: 0.0,
+            },
+        );
+        self.broad_phase(h);
+        self.narrow_phase(h);
+        self.fill_rows(h, &p);
+        let n = self.len();
+        let g = self.config.gravity;
+        let mut v = self.b.v.clone();
+        for x in &mut v[..n] {
+            *x += h * g;
+        }
+        (self.s.rows.clone(), v, self.b.w.clone())
     }
 }

@@ -17,6 +17,8 @@ pub struct IslandInfo {
     pub chain: bool,
     /// Largest over smallest mass of the island's dynamic bodies.
     pub mass_ratio: Real,
+    /// Some row has a restitution target (an impact in progress).
+    pub bouncing: bool,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -120,8 +122,10 @@ impl Islands {
             let mut nbod = 0;
             let mut two = 0;
             let mut max_deg = 0;
+            let mut bouncing = false;
             for &k in &self.rows[self.start[i]..self.start[i + 1]] {
                 let k = k as usize;
+                bouncing |= !r.bounce[k].is_nan();
                 let mut dyn_count = 0;
                 for body in [r.a[k] as usize, r.b[k] as usize] {
                     if !dynamic(bodies, body) {
@@ -146,6 +150,7 @@ impl Islands {
             }
             let info = &mut self.info[i];
             info.bodies = nbod;
+            info.bouncing = bouncing;
             // Connected by construction: a forest iff edges = nodes - 1.
             info.chain = max_deg <= 2 && two + 1 == nbod;
             info.mass_ratio = if lo > 0.0 && lo.is_finite() {

@@ -57,11 +57,14 @@ pub enum ContactMethod {
     Direct,
 }
 
-/// The rule of [`ContactMethod::Auto`]: an island is solved directly when it is a chain (its
-/// `D` is tridiagonal: exact in O(n)), or small (at most `small_rows` rows: a factorisation
-/// costs about what a few sweeps do), or holds a mass ratio of at least `mass_ratio` with at
-/// most `max_rows` rows (where Gauss–Seidel's convergence collapses). Everything else (big,
-/// nearly uniform piles) keeps projected Gauss–Seidel.
+/// The rule of [`ContactMethod::Auto`]: an island in an impact (a row with a restitution
+/// target) keeps projected Gauss–Seidel (measured on the elastic 1000-sphere gas: sequential
+/// impulses keep `|KE - KE0| / KE0` at 0.99e-3 over 1000 steps, the exact normal solve
+/// followed by the restitution sweeps at 1.2e-3). Any other island is solved directly when it
+/// is a chain (its `D` is tridiagonal: exact in O(n)), or small (at most `small_rows` rows: a
+/// factorisation costs about what a few sweeps do), or holds a mass ratio of at least
+/// `mass_ratio` with at most `max_rows` rows (where Gauss–Seidel's convergence collapses).
+/// Everything else (big, nearly uniform piles) keeps projected Gauss–Seidel.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AutoRule {
@@ -88,9 +91,10 @@ impl AutoRule {
     /// Whether `info`'s island is solved directly.
     #[must_use]
     pub fn direct(&self, info: &IslandInfo) -> bool {
-        info.chain
-            || info.rows <= self.small_rows
-            || (info.mass_ratio >= self.mass_ratio && info.rows <= self.max_rows)
+        !info.bouncing
+            && (info.chain
+                || info.rows <= self.small_rows
+                || (info.mass_ratio >= self.mass_ratio && info.rows <= self.max_rows))
     }
 }
 

@@ -46,6 +46,9 @@ pub(crate) struct IslandFactor {
     /// Active set of the last factorisation, valid while `factored` (values unchanged since).
     factored_active: Vec<bool>,
     factored: bool,
+    /// This pattern needed the compliance floor (an exact solve stalled or met a dependent
+    /// row); kept until the pattern changes.
+    pub floored: bool,
 }
 
 impl IslandFactor {
@@ -105,6 +108,7 @@ impl IslandFactor {
         if same {
             return false;
         }
+        self.floored = false;
         self.key.clear();
         self.key
             .extend(isl.iter().map(|&k| [r.a[k as usize], r.b[k as usize]]));

@@ -42,6 +42,9 @@ use vsim_math::Real;
 use direct::{DirectScratch, IslandFactor};
 use island::Islands;
 
+/// Active-set rounds of the exact (unfloored) attempt before the compliance floor is tried.
+const EXACT_ROUNDS: u32 = 16;
+
 /// How an island's normal rows are solved.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -113,13 +116,16 @@ pub struct ContactSettings {
     pub warm_start: bool,
     /// Restitution sweeps.
     pub restitution_iterations: u32,
-    /// Compliance floor of the direct solve, relative to each row's own scale: the normal
-    /// row's `Sigma` is at least `sigma_floor (w_a + w_b)`. It bounds the condition number
-    /// of `D` by `~ 1/sigma_floor`, so redundant contacts (a square packing, a sphere squeezed
-    /// between many) give bounded multipliers and the active set settles; the price is a
-    /// relative softening of the normal rows by `sigma_floor`. Default `1e-8` (measured: 0 lets the
-    /// 5-layer pyramid's active set stall, 1e-6 softens the 3-2-1 pyramid at 10^4 out of its
-    /// basin of stability, about 4e-5 m wide, and it collapses).
+    /// Compliance floor of the direct solve, relative to each row's own scale: an island
+    /// whose exact solve (no floor) has not settled within 16 active-set rounds or met a
+    /// dependent row is solved again with every normal row's `Sigma` at least
+    /// `sigma_floor (w_a + w_b)`, and keeps the floor while its contact pattern is unchanged.
+    /// The floor bounds the condition number of `D` by `~ 1/sigma_floor`, so redundant
+    /// contacts (a square packing, a sphere squeezed between many) give bounded multipliers
+    /// and the active set settles; the price is a relative softening of those islands' normal
+    /// rows by `sigma_floor`. Default `1e-8` (measured: without it the 5-layer pyramid's
+    /// active set stalls; at 1e-6 the 3-2-1 pyramid with a 10^4 top is softened out of its
+    /// basin of stability, about 4e-5 m wide, and collapses).
     pub sigma_floor: Real,
     /// Largest number of active-set rounds (each one solve, with a numeric factorisation when
     /// the active set changed) per normal solve of a direct island; an island that has not
@@ -247,16 +253,23 @@ impl ContactSolver {
             let f = &mut self.factors[slot];
             slot += 1;
             let isl = self.islands.rows_of(i);
-            let o = direct::solve_normals(
-                rows,
-                bodies,
-                isl,
-                f,
-                &mut self.scratch,
-                true,
-                settings.sigma_floor,
-                settings.max_rounds,
-            );
+            // Exact first (no floor, a few rounds); an island whose solve stalls or meets a
+            // dependent row is solved again with the compliance floor, and keeps it while its
+            // pattern stays the same.
+            let sf = settings.sigma_floor;
+            let (floor, rounds) = if f.floored {
+                (sf, settings.max_rounds)
+            } else {
+                (0.0, settings.max_rounds.min(EXACT_ROUNDS))
+            };
+            let sc = &mut self.scratch;
+            let mut o = direct::solve_normals(rows, bodies, isl, f, sc, true, floor, rounds);
+            if !f.floored && sf > 0.0 && (!o.converged || o.dependent > 0) {
+                f.floored = true;
+                let first = o.factorisations;
+                o = direct::solve_normals(rows, bodies, isl, f, sc, true, sf, settings.max_rounds);
+                o.factorisations += first;
+            }
             let mut converged = o.converged;
             let mut facts = o.factorisations;
             st.analyses += usize::from(o.analysed);
@@ -276,7 +289,7 @@ impl ContactSolver {
                     f,
                     &mut self.scratch,
                     false,
-                    settings.sigma_floor,
+                    0.0,
                     settings.max_rounds,
                 );
                 converged &= o2.converged;

@@ -266,9 +266,10 @@ impl ContactSolver {
             let mut o = direct::solve_normals(rows, bodies, isl, f, sc, true, floor, rounds);
             if !f.floored && sf > 0.0 && (!o.converged || o.dependent > 0) {
                 f.floored = true;
-                let first = o.factorisations;
+                let (first, analysed) = (o.factorisations, o.analysed);
                 o = direct::solve_normals(rows, bodies, isl, f, sc, true, sf, settings.max_rounds);
                 o.factorisations += first;
+                o.analysed |= analysed;
             }
             let mut converged = o.converged;
             let mut facts = o.factorisations;

@@ -74,6 +74,15 @@ pub(crate) struct DirectScratch {
     lam: Vec<Real>,
 }
 
+/// How one normal solve runs: with `refill`, the pattern is checked (re-analysed if changed)
+/// and `D` refilled with the compliance `floor`; at most `max_rounds` active-set rounds.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Attempt {
+    pub refill: bool,
+    pub floor: Real,
+    pub max_rounds: u32,
+}
+
 /// What one island's direct solve did.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct DirectOutcome {
@@ -235,10 +244,13 @@ pub(crate) fn solve_normals(
     isl: &[u32],
     f: &mut IslandFactor,
     s: &mut DirectScratch,
-    refill: bool,
-    floor: Real,
-    max_rounds: u32,
+    how: Attempt,
 ) -> DirectOutcome {
+    let Attempt {
+        refill,
+        floor,
+        max_rounds,
+    } = how;
     let mut out = DirectOutcome::default();
     if refill {
         out.analysed = f.ensure_pattern(r, bodies.inv_mass, isl, s);

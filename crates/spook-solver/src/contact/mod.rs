@@ -39,7 +39,7 @@ pub use sparse::{PIVOT_TOL, SparseLdl, SymCsc};
 
 use vsim_math::Real;
 
-use direct::{DirectScratch, IslandFactor};
+use direct::{Attempt, DirectScratch, IslandFactor};
 use island::Islands;
 
 /// Active-set rounds of the exact (unfloored) attempt before the compliance floor is tried.
@@ -263,11 +263,21 @@ impl ContactSolver {
                 (0.0, settings.max_rounds.min(EXACT_ROUNDS))
             };
             let sc = &mut self.scratch;
-            let mut o = direct::solve_normals(rows, bodies, isl, f, sc, true, floor, rounds);
+            let how = Attempt {
+                refill: true,
+                floor,
+                max_rounds: rounds,
+            };
+            let mut o = direct::solve_normals(rows, bodies, isl, f, sc, how);
             if !f.floored && sf > 0.0 && (!o.converged || o.dependent > 0) {
                 f.floored = true;
                 let (first, analysed) = (o.factorisations, o.analysed);
-                o = direct::solve_normals(rows, bodies, isl, f, sc, true, sf, settings.max_rounds);
+                let how = Attempt {
+                    refill: true,
+                    floor: sf,
+                    max_rounds: settings.max_rounds,
+                };
+                o = direct::solve_normals(rows, bodies, isl, f, sc, how);
                 o.factorisations += first;
                 o.analysed |= analysed;
             }
@@ -283,16 +293,12 @@ impl ContactSolver {
                     pgs::sweep(rows, bodies, isl, false);
                 }
                 swept = true;
-                let o2 = direct::solve_normals(
-                    rows,
-                    bodies,
-                    isl,
-                    f,
-                    &mut self.scratch,
-                    false,
-                    0.0,
-                    settings.max_rounds,
-                );
+                let how = Attempt {
+                    refill: false,
+                    floor: 0.0,
+                    max_rounds: settings.max_rounds,
+                };
+                let o2 = direct::solve_normals(rows, bodies, isl, f, &mut self.scratch, how);
                 converged &= o2.converged;
                 facts += o2.factorisations;
                 pgs::clamp_friction(rows, bodies, isl);

@@ -232,7 +232,7 @@ fn stack_report(_: &Path) -> Rows {
                 how,
             );
             match m {
-                Method::Direct => row.closed_form(),
+                Method::Direct | Method::Exact => row.closed_form(),
                 Method::Substep4 => row.regression(),
                 Method::Plain | Method::Warm => row.report(),
             }
@@ -539,21 +539,22 @@ fn pyramid_321_holds(_: &Path) -> Rows {
         rows.check_true(
             format!("top {ratio}x, auto: no divergence"),
             o.error.is_none(),
-        );
+        )
+        .closed_form();
         rows.check(
             format!("top {ratio}x, auto: top sink over 60 s / r"),
             o.top_sink,
             PYR_SINK,
-            0.0,
             Check::AtMost,
-        );
+        )
+        .closed_form();
         rows.check(
             format!("top {ratio}x, auto: KE over the last 6 s / PE scale"),
             o.settled_kinetic,
             PYR_KE,
-            0.0,
             Check::AtMost,
-        );
+        )
+        .closed_form();
         // Auto chose the direct solve for the one island (6 spheres, 14 rows).
         let mut sys = sc.build().expect("builds");
         let st = sys.step(sc.h).expect("steps");
@@ -561,9 +562,9 @@ fn pyramid_321_holds(_: &Path) -> Rows {
             format!("top {ratio}x, auto: rows solved directly / rows"),
             st.solve.direct_rows as Real / st.contacts.max(1) as Real,
             1.0,
-            0.0,
-            Check::Abs,
-        );
+            Check::Exact,
+        )
+        .closed_form();
     }
     let pgs = RigidConfig {
         solver: ContactMethod::Pgs,
@@ -574,9 +575,9 @@ fn pyramid_321_holds(_: &Path) -> Rows {
         "top 30x, warm PGS 20 sweeps: top sink over 10 s / r (fails)",
         o.top_sink,
         PYR_SINK,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .regression();
     rows
 }
 
@@ -643,7 +644,7 @@ fn pyramid_sweeps_vs_ratio(out: &Path) -> Rows {
         }
     }
     let file = "rigid_pyramid_sweeps_vs_mass_ratio.csv";
-    rows.check_true(
+    rows.wrote(
         format!("wrote {file}"),
         super::write_atomic(&out.join(file), csv.as_bytes()).is_ok(),
     );
@@ -651,16 +652,16 @@ fn pyramid_sweeps_vs_ratio(out: &Path) -> Rows {
         "direct LDLT: most sweeps needed over ratios 1..1e4",
         worst_direct,
         0.0,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     rows.check(
         "warm PGS: sweeps needed at 1e4 / at 1",
         pgs_last / pgs_first.max(1.0),
         10.0,
-        0.0,
         Check::AtLeast,
-    );
+    )
+    .regression();
     rows
 }
 
@@ -670,20 +671,21 @@ fn pyramid_3d_1000(_: &Path) -> Rows {
     let mut rows = Rows::default();
     let sc = pyramid_3d(5, 0.5, 1000.0, RigidConfig::default());
     let o = outcome(&sc, PYR_SECONDS);
-    rows.check_true("no divergence", o.error.is_none());
+    rows.check_true("no divergence", o.error.is_none())
+        .closed_form();
     rows.check(
         "top sink over 60 s / r",
         o.top_sink,
         PYR_SINK,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     rows.check(
         "KE over the last 6 s / PE scale",
         o.settled_kinetic,
         PYR_KE,
-        0.0,
         Check::AtMost,
-    );
+    )
+    .closed_form();
     rows
 }

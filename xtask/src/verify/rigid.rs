@@ -555,13 +555,14 @@ fn pyramid_321_holds(_: &Path) -> Rows {
             Check::AtMost,
         )
         .closed_form();
-        // Auto chose the direct solve for the one island (6 spheres, 14 rows).
+        // Auto chose the direct solve for the one island (6 spheres, 14 rows) when the mass
+        // ratio is at least 10 (its rule), Gauss–Seidel at ratio 1.
         let mut sys = sc.build().expect("builds");
         let st = sys.step(sc.h).expect("steps");
         rows.check(
             format!("top {ratio}x, auto: rows solved directly / rows"),
             st.solve.direct_rows as Real / st.contacts.max(1) as Real,
-            1.0,
+            if ratio >= 10.0 { 1.0 } else { 0.0 },
             Check::Exact,
         )
         .closed_form();

@@ -64,16 +64,19 @@ pub enum ContactMethod {
 /// target) keeps projected Gauss–Seidel (measured on the elastic 1000-sphere gas: sequential
 /// impulses keep `|KE - KE0| / KE0` at 0.99e-3 over 1000 steps, the exact normal solve
 /// followed by the restitution sweeps at 1.2e-3). Any other island is solved directly when it
-/// is a chain (its `D` is tridiagonal: exact in O(n)), or small (at most `small_rows` rows: a
-/// factorisation costs about what a few sweeps do), or holds a mass ratio of at least
-/// `mass_ratio` with at most `max_rows` rows (where Gauss–Seidel's convergence collapses).
+/// is a chain (its `D` is tridiagonal: exact in O(n)), or small (at most `small_rows` rows;
+/// off by default), or holds a mass ratio of at least `mass_ratio` with at most `max_rows` rows
+/// (where Gauss–Seidel's convergence collapses: the 3-2-1 pyramid needs 64 warm sweeps at 30×,
+/// more than 2048 at 1000×).
 /// Everything else (big, nearly uniform piles) keeps projected Gauss–Seidel.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AutoRule {
-    /// Islands with at most this many rows are solved directly. Default 16.
+    /// Islands with at most this many rows are solved directly. Default 0 (off: measured on
+    /// the 1k pit, 5th second, solving its small light islands exactly at 16 rows raised the
+    /// p99 penetration from 0.085 % to 0.165 % of the smallest radius).
     pub small_rows: usize,
-    /// Largest/smallest mass at or above which an island is solved directly. Default 100.
+    /// Largest/smallest mass at or above which an island is solved directly. Default 10.
     pub mass_ratio: Real,
     /// Islands above this many rows keep Gauss–Seidel unless they are chains. Default 1024
     /// (a 2 700-row pile island with a heavy sphere costs ~100× a 20-sweep Gauss–Seidel step).
@@ -83,8 +86,8 @@ pub struct AutoRule {
 impl Default for AutoRule {
     fn default() -> Self {
         Self {
-            small_rows: 16,
-            mass_ratio: 100.0,
+            small_rows: 0,
+            mass_ratio: 10.0,
             max_rows: 1024,
         }
     }

@@ -24,6 +24,7 @@ const PUBLISHED: [(&str, &str); 11] = [
     ("verify/charts", "rope_work_precision.svg"),
     ("verify/charts", "rope_iters_mass_ratio.svg"),
     ("verify/charts", "rope_convergence.svg"),
+    ("verify/charts", "rope_heavy_end_damping.svg"),
     ("verify/charts", "rigid_iters_mass_ratio.svg"),
     ("verify/charts", "rigid_pyramid_sweeps.svg"),
     ("verify/charts", "rigid_iters_height.svg"),

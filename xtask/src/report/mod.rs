@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Charts copied to `docs/charts/` by `--publish`: (folder under target/, file).
-const PUBLISHED: [(&str, &str); 11] = [
+const PUBLISHED: [(&str, &str); 12] = [
     ("verify/charts", "cloth_work_precision.svg"),
     ("verify/charts", "cloth_stability.svg"),
     ("verify/charts", "rope_work_precision.svg"),

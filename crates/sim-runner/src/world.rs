@@ -26,6 +26,9 @@ pub struct StepReport {
     pub max_rel_violation: Real,
     /// Gauss–Seidel sweeps of the ropes' solves in the step.
     pub iterations: u32,
+    /// What the rigid spheres' contact solver did in the step's last substep (islands, which
+    /// were solved directly), when the scene has `[rigid]`.
+    pub rigid_solve: Option<vsim_spook_solver::ContactStats>,
 }
 
 /// A triangle mesh of the frame view (a cloth): vertex positions and triangles.
@@ -84,6 +87,8 @@ pub struct World {
     springs: Option<SpringSystem>,
     /// The scene's own time step, the centre of the `dt` parameter's range.
     dt0: Real,
+    /// Gravity, m/s² (for the energy check).
+    gravity: Vec3,
     /// The cloth's stiffness relative to the scene's.
     cloth_factor: Real,
     /// The ropes' Gauss–Seidel iteration cap (the first rope's, set on all).
@@ -169,6 +174,7 @@ impl World {
             ropes,
             springs,
             dt0: scene.dt,
+            gravity: scene.gravity,
             cloth_factor: 1.0,
             rope_iterations: scene
                 .ropes
@@ -206,6 +212,7 @@ impl World {
                 ),
                 other => diverged("particles", other.to_string()),
             })?;
+            check_pairs(s.candidate_pairs, p.len()).map_err(|r| diverged("particles", r))?;
             report.contacts += s.contacts;
             report.impacts += s.impacts;
             report.candidate_pairs += s.candidate_pairs;
@@ -223,9 +230,11 @@ impl World {
                 } => diverged("rigid", format!("{quantity} of sphere {body} = {value}")),
                 other => diverged("rigid", other.to_string()),
             })?;
+            check_pairs(s.candidate_pairs, r.len()).map_err(|r| diverged("rigid", r))?;
             report.contacts += s.contacts;
             report.candidate_pairs += s.candidate_pairs;
             report.iterations += s.iterations;
+            report.rigid_solve = Some(s.solve);
             report.max_penetration = report.max_penetration.max(s.max_penetration);
             report.max_penetration_ratio = report
                 .max_penetration_ratio
@@ -265,9 +274,57 @@ impl World {
             report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);
             report.iterations += s.iterations;
         }
+        self.check_energy()
+            .map_err(|(subsystem, reason)| diverged(subsystem, reason))?;
         self.step += 1;
         self.time = self.time_base + (self.step - self.step_base) as Real * self.dt;
         Ok(report)
+    }
+
+    /// A finite state can still hold an energy that overflows (`m g y` with masses, gravity
+    /// and heights of 1e300): every system's kinetic and gravitational energy must be finite
+    /// after a step, else the step diverged. The check is one plain pass per system
+    /// (`sum m (v.v / 2 - g.x)`, no square root, no compensated sum: only finiteness is asked);
+    /// the reported figures are the systems' own energies. The rigid system checks its energy
+    /// inside its step; a spring whose own energy overflows is stopped by the springs crate's
+    /// strain limit.
+    fn check_energy(&self) -> Result<(), (&'static str, String)> {
+        fn finite(m: &[Real], x: &[Vec3], v: &[Vec3], g: Vec3) -> bool {
+            let mut e = 0.0;
+            for ((m, x), v) in m.iter().zip(x).zip(v) {
+                // A pinned particle may carry an infinite mass; it neither moves nor counts.
+                if m.is_finite() {
+                    e += m * (0.5 * v.length_squared() - g.dot(*x));
+                }
+            }
+            e.is_finite()
+        }
+        let fail = |subsystem: &'static str, kinetic: Real, potential: Real| {
+            Err((
+                subsystem,
+                format!("energy is not finite (kinetic {kinetic} J, potential {potential} J)"),
+            ))
+        };
+        let g = self.gravity;
+        if let Some(p) = &self.particles
+            && !finite(p.masses(), p.positions(), p.velocities(), g)
+        {
+            return fail("particles", p.kinetic_energy(), p.potential_energy());
+        }
+        for (name, sys) in [("cloth", &self.cloth), ("springs", &self.springs)] {
+            if let Some(c) = sys
+                && !finite(c.masses(), c.positions(), c.velocities(), g)
+            {
+                return fail(name, c.kinetic_energy(), c.potential_energy());
+            }
+        }
+        for (i, r) in self.ropes.iter().enumerate() {
+            if !finite(r.masses(), r.positions(), r.velocities(), g) {
+                return fail("rope", r.kinetic_energy(), r.potential_energy())
+                    .map_err(|(s, reason)| (s, format!("rope {i}: {reason}")));
+            }
+        }
+        Ok(())
     }
 
     /// Steps taken so far.
@@ -586,6 +643,29 @@ impl World {
     }
 }
 
+/// Broad-phase candidate pairs allowed in one step per sphere, plus [`PAIRS_FLOOR`].
+pub const PAIRS_PER_SPHERE: usize = 256;
+
+/// Candidate pairs allowed in one step whatever the count of spheres.
+pub const PAIRS_FLOOR: usize = 1 << 16;
+
+/// A step whose candidate pairs exceed `PAIRS_PER_SPHERE n + PAIRS_FLOOR` is stopped: the
+/// spheres overlap far more than at load, or sweep far past their size in one step (the
+/// particle system's exact free flight sweeps `|v| h + |g| h^2 / 2`), and the pairs would grow
+/// as n². Non-overlapping spheres whose reach is bounded by their size stay far below it.
+fn check_pairs(pairs: usize, n: usize) -> Result<(), String> {
+    let budget = PAIRS_PER_SPHERE
+        .saturating_mul(n)
+        .saturating_add(PAIRS_FLOOR);
+    if pairs > budget {
+        Err(format!(
+            "{pairs} broad-phase candidate pairs exceed the budget of {budget} ({PAIRS_PER_SPHERE} per sphere): the spheres move far past their size in one step or overlap heavily; reduce dt"
+        ))
+    } else {
+        Ok(())
+    }
+}
+
 /// The scene's planes and boxes as static shapes of the sphere systems.
 fn static_shapes(scene: &Scene) -> Vec<StaticShape> {
     let o = &scene.obstacles;
@@ -623,12 +703,15 @@ fn cloth_obstacles(scene: &Scene, friction: Real) -> Vec<Obstacle> {
     planes.chain(boxes).chain(spheres).collect()
 }
 
+/// A system's refusal of validated data, located at the header of the scene section it came
+/// from (validation catches every refusal known; this is the fallback that still names the
+/// section rather than `1:1`).
 fn rejected(scene: &Scene, field: &str, e: &dyn std::fmt::Display) -> RunError {
     RunError::Scene(crate::error::SceneError::Invalid {
         path: scene.path.clone(),
-        line: 1,
+        line: scene.section_line(field),
         col: 1,
         field: field.into(),
-        message: e.to_string(),
+        message: format!("{e} (found while building the world)"),
     })
 }

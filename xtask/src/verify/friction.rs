@@ -65,17 +65,17 @@ fn sphere(x: Vec3, v: Vec3, r: Real, mu: Real) -> SphereDesc {
 
 /// A sphere of either system; positions and velocities after each step.
 enum Body {
-    P(ParticleSystem),
-    R(RigidSpheres),
+    P(Box<ParticleSystem>),
+    R(Box<RigidSpheres>),
 }
 
 impl Body {
     fn new(sys: System, rotation: bool, s: SphereDesc, statics: &[StaticShape]) -> Self {
         match sys {
-            System::Particles => Self::P(
+            System::Particles => Self::P(Box::new(
                 ParticleSystem::new(ParticleConfig::default(), &[s], statics).expect("valid"),
-            ),
-            System::Rigid => Self::R(
+            )),
+            System::Rigid => Self::R(Box::new(
                 RigidSpheres::new(
                     RigidConfig {
                         rotation,
@@ -85,7 +85,7 @@ impl Body {
                     statics,
                 )
                 .expect("valid"),
-            ),
+            )),
         }
     }
     fn step(&mut self) {

@@ -14,8 +14,12 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
     ),
     (
         "restitution_squared",
-        "the particles' impulse law with e^2 instead of e",
-        &["particles/bounce_e0.5", "particles/head_on"],
+        "restitution e^2 instead of e (particles' impulse law, rigid contacts' bounce target)",
+        &[
+            "particles/bounce_e0.5",
+            "particles/head_on",
+            "rigid/restitution_head_on",
+        ],
     ),
     (
         "cuboid_projection_off",
@@ -49,6 +53,9 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("friction_box", "particles: slip direction"),
     ("friction_box", "cloth particle: slip direction"),
     ("friction_box", "mu J_n"),
+    ("friction_box", "rigid: slip direction"),
+    ("restitution_squared", "particles/"),
+    ("restitution_squared", "rigid/restitution_head_on"),
 ];
 
 fn run(names: &[&str]) -> Vec<Measurement> {

@@ -1,10 +1,10 @@
 use std::collections::BinaryHeap;
 
 use vsim_math::{CompensatedSum, Real, Sphere, Vec3};
-use vsim_octree::Octree;
+use vsim_octree::CoherentPairs;
 
 use super::events::Event;
-use super::rest::Contact;
+use super::rest::{Contact, Row};
 use super::statics::Wall;
 use crate::{ParticleConfig, ParticleError, SphereDesc, StaticShape};
 
@@ -40,7 +40,8 @@ pub struct ParticleSystem {
     pub(crate) mu: Vec<Real>,
     pub(crate) time: Real,
     pub(crate) steps: u64,
-    pub(crate) tree: Octree,
+    /// Broad phase over the swept spheres, reused while they stay within its margin.
+    pub(crate) tree: CoherentPairs,
     pub(crate) s: Scratch,
 }
 
@@ -67,6 +68,8 @@ pub(crate) struct Scratch {
     pub cand: Vec<u32>,
     pub query: Vec<u32>,
     pub contacts: Vec<Contact>,
+    /// The resting pass's compact rows (active contacts).
+    pub rows: Vec<Row>,
     /// Warm-start cache: contact key, normal and friction impulse per unit time, sorted.
     pub warm: Vec<([u32; 3], Real, Vec3)>,
 }
@@ -88,6 +91,7 @@ impl Scratch {
             cand: Vec::with_capacity(64),
             query: Vec::with_capacity(64),
             contacts: Vec::with_capacity(8 * n + walls * n.min(1024)),
+            rows: Vec::with_capacity(8 * n + walls * n.min(1024)),
             warm: Vec::with_capacity(8 * n + walls * n.min(1024)),
         }
     }
@@ -145,7 +149,14 @@ impl ParticleSystem {
             mu: spheres.iter().map(|s| s.friction).collect(),
             time: 0.0,
             steps: 0,
-            tree: Octree::new(config.octree),
+            tree: CoherentPairs::new(
+                config.octree,
+                config.broad_phase_margin
+                    * spheres
+                        .iter()
+                        .map(|s| s.radius)
+                        .fold(Real::INFINITY, Real::min),
+            ),
             s: Scratch::with_capacity(n, walls.len()),
             walls,
         })

@@ -4,8 +4,10 @@
 //! A scene names only the parts it uses (`[particles]`, `[[obstacles.planes]]`, …); the
 //! [`crate::World`] built from it holds those systems and nothing else.
 
+pub mod budget;
 mod cloth;
 mod fixed;
+pub mod inspect;
 pub mod location;
 pub mod obstacles;
 mod particles;
@@ -14,9 +16,10 @@ mod rope;
 mod springs;
 pub mod validate;
 
+pub use budget::{MemoryEstimate, MemoryLimit};
 pub use cloth::{ClothSection, MAX_CLOTH_PARTICLES};
 pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacleDesc};
-pub use particles::{OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
+pub use particles::{MAX_SPHERES, OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
 pub use rigid::RigidSection;
 pub use rope::{MAX_ROPE_PARTICLES, RopeSection};
 pub use springs::{MAX_SPRING_ITEMS, SpringsSection};
@@ -102,30 +105,84 @@ pub struct Scene {
     pub springs: Option<springs::Springs>,
     /// Rigid spheres and their solver settings, when the scene has `[rigid]`.
     pub rigid: Option<rigid::Rigid>,
+    /// The line of each section's header (`particles`, `ropes[2]`, …), so that an error found
+    /// while building the world points at the section it came from.
+    pub sections: Vec<(String, usize)>,
+    /// The memory the scene was estimated to need before anything was allocated
+    /// ([`budget`]).
+    pub memory: MemoryEstimate,
+    /// What will run, but badly: spheres outside their walls, heavy overlaps, boxes too thin
+    /// ([`inspect`]); one line each, for stderr.
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    /// The line of `section`'s header (`particles`, `ropes[2]`, `obstacles`), or 1.
+    #[must_use]
+    pub fn section_line(&self, section: &str) -> usize {
+        self.sections
+            .iter()
+            .find(|(name, _)| name == section)
+            .map_or(1, |&(_, line)| line)
+    }
+}
+
+/// The first header line of every top-level section (`[particles]`, `[[particles.spheres]]`
+/// count as `particles`), and of each `[[ropes]]` entry as `ropes[i]`: a scan of the lines,
+/// cheap even on a 64 MiB file.
+fn section_lines(src: &str) -> Vec<(String, usize)> {
+    let mut out: Vec<(String, usize)> = Vec::new();
+    let mut ropes = 0;
+    for (i, line) in src.lines().enumerate() {
+        let t = line.trim_start();
+        let Some(header) = t.strip_prefix('[') else {
+            continue;
+        };
+        let array = header.starts_with('[');
+        let name: String = header
+            .trim_start_matches('[')
+            .trim_start()
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect();
+        if name.is_empty() {
+            continue;
+        }
+        let key = if name == "ropes" && array {
+            ropes += 1;
+            format!("ropes[{}]", ropes - 1)
+        } else {
+            name
+        };
+        if !out.iter().any(|(k, _)| *k == key) {
+            out.push((key, i + 1));
+        }
+    }
+    out
 }
 
 impl Scene {
     /// Reads, parses and validates the scene at `path`.
     ///
+    /// Only a regular file (or a symbolic link to one) is read, and at most [`MAX_FILE_BYTES`]
+    /// of it: a FIFO, a device or a socket is refused before it is opened (so `/dev/zero` is not
+    /// read forever and a FIFO without a writer does not block), and a file that grows past the
+    /// limit while it is read is refused when the limit is reached.
+    ///
     /// # Errors
     /// [`SceneError`] naming the file, line, column and field of the first problem found.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let read = |source| SceneError::Read {
-            path: path.to_path_buf(),
-            source,
-        };
-        let len = std::fs::metadata(path).map_err(read)?.len();
-        if len > MAX_FILE_BYTES {
-            return Err(SceneError::Invalid {
-                path: path.to_path_buf(),
-                line: 1,
-                col: 1,
-                field: "(file)".into(),
-                message: format!("file is {len} bytes; the limit is {MAX_FILE_BYTES}"),
-            });
-        }
-        let bytes = std::fs::read(path).map_err(read)?;
-        Self::from_bytes(path, &bytes)
+        Self::load_with(path, MemoryLimit::available())
+    }
+
+    /// As [`Scene::load`], with the memory estimate held to `limit` instead of the machine's
+    /// available memory.
+    ///
+    /// # Errors
+    /// [`SceneError`] naming the file, line, column and field of the first problem found.
+    pub fn load_with(path: &Path, limit: MemoryLimit) -> Result<Self, SceneError> {
+        let bytes = read_bounded(path)?;
+        Self::from_bytes_with(path, &bytes, limit)
     }
 
     /// Parses and validates scene text; `path` is used only in messages.
@@ -133,6 +190,36 @@ impl Scene {
     /// # Errors
     /// [`SceneError`] naming the file, line, column and field of the first problem found.
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Self, SceneError> {
+        Self::from_bytes_with(path, bytes, MemoryLimit::available())
+    }
+
+    /// As [`Scene::from_bytes`], with the memory estimate held to `limit`: the parse's share is
+    /// checked before parsing, the world's (from the scene's counts) before anything of it is
+    /// allocated; a scene over the limit is refused with the estimate.
+    ///
+    /// # Errors
+    /// [`SceneError`] naming the file, line, column and field of the first problem found.
+    pub fn from_bytes_with(
+        path: &Path,
+        bytes: &[u8],
+        limit: MemoryLimit,
+    ) -> Result<Self, SceneError> {
+        let parse = (bytes.len() as u64).saturating_mul(budget::PARSE_BYTES_PER_BYTE);
+        if parse > limit.bytes {
+            return Err(SceneError::Invalid {
+                path: path.to_path_buf(),
+                line: 1,
+                col: 1,
+                field: "(file)".into(),
+                message: format!(
+                    "parsing {} bytes of scene needs about {}; the limit is {} ({}); raise it with --memory-limit",
+                    bytes.len(),
+                    budget::bytes(parse),
+                    budget::bytes(limit.bytes),
+                    limit.source
+                ),
+            });
+        }
         let src = match std::str::from_utf8(bytes) {
             Ok(s) => s,
             Err(e) => {
@@ -159,13 +246,90 @@ impl Scene {
             });
         }
         let file: SceneFile = toml::from_str(src).map_err(|e| locate_toml_error(path, src, &e))?;
-        file.validate(path)
-            .map_err(|inv| locate_invalid(path, src, &inv))
+        let mut scene = file
+            .validate(path, parse, limit)
+            .map_err(|inv| locate_invalid(path, src, &inv))?;
+        scene.sections = section_lines(src);
+        scene.warnings = inspect::inspect(&scene).map_err(|inv| locate_invalid(path, src, &inv))?;
+        Ok(scene)
     }
 }
 
 impl SceneFile {
-    fn validate(self, path: &Path) -> Check<Scene> {
+    /// The memory estimate from the counts as written, and whether every count is within its
+    /// cap (a count over its cap is refused by validation with its own message).
+    fn estimate(&self, parse: u64) -> (MemoryEstimate, bool) {
+        let mut e = MemoryEstimate {
+            parse,
+            parts: Vec::new(),
+        };
+        let mut capped = true;
+        let spheres =
+            |e: &mut MemoryEstimate, sec: &str, listed: usize, random: &[RandomSpheres], each| {
+                e.add(format!("{sec}.spheres"), listed as u64, each);
+                let mut total = listed as u64;
+                for (i, b) in random.iter().enumerate() {
+                    e.add(format!("{sec}.random[{i}].count"), b.count, each);
+                    total = total.saturating_add(b.count);
+                }
+                total <= MAX_SPHERES
+            };
+        if let Some(p) = &self.particles {
+            capped &= spheres(
+                &mut e,
+                "particles",
+                p.spheres.len(),
+                &p.random,
+                budget::PARTICLE_BYTES,
+            );
+        }
+        if let Some(r) = &self.rigid {
+            capped &= spheres(
+                &mut e,
+                "rigid",
+                r.spheres.len(),
+                &r.random,
+                budget::RIGID_BYTES,
+            );
+        }
+        if let Some(c) = &self.cloth {
+            let n = c.nu.saturating_mul(c.nv);
+            let each = if c.integrator == "implicit_euler" {
+                budget::CLOTH_IMPLICIT_BYTES
+            } else {
+                budget::CLOTH_EXPLICIT_BYTES
+            };
+            e.add("cloth.nv", n, each);
+            capped &= n <= MAX_CLOTH_PARTICLES;
+        }
+        for (i, r) in self.ropes.iter().enumerate() {
+            e.add(
+                format!("ropes[{i}].particles"),
+                r.particles,
+                budget::ROPE_BYTES,
+            );
+            capped &= r.particles <= MAX_ROPE_PARTICLES;
+        }
+        if let Some(s) = &self.springs {
+            e.add(
+                "springs.particles",
+                s.particles.len() as u64,
+                budget::SPRING_ITEM_BYTES,
+            );
+            e.add(
+                "springs.links",
+                s.links.len() as u64,
+                budget::SPRING_ITEM_BYTES,
+            );
+        }
+        (e, capped)
+    }
+
+    fn validate(self, path: &Path, parse: u64, limit: MemoryLimit) -> Check<Scene> {
+        let (memory, capped) = self.estimate(parse);
+        if capped {
+            memory.check(limit)?;
+        }
         let dt = positive("world.dt", self.world.dt)?;
         if dt > 10.0 {
             return invalid("world.dt", format!("{dt} s is longer than the 10 s limit"));
@@ -210,8 +374,70 @@ impl SceneFile {
             ropes,
             springs,
             rigid,
+            sections: Vec::new(),
+            memory,
+            warnings: Vec::new(),
         })
     }
+}
+
+/// Reads at most [`MAX_FILE_BYTES`] of the regular file at `path`.
+fn read_bounded(path: &Path) -> Result<Vec<u8>, SceneError> {
+    use std::io::Read;
+    use std::os::unix::fs::FileTypeExt;
+    let read = |source| SceneError::Read {
+        path: path.to_path_buf(),
+        source,
+    };
+    let refuse = |message: String| SceneError::Invalid {
+        path: path.to_path_buf(),
+        line: 1,
+        col: 1,
+        field: "(file)".into(),
+        message,
+    };
+    let kind = |t: std::fs::FileType| {
+        if t.is_dir() {
+            "a directory"
+        } else if t.is_fifo() {
+            "a FIFO"
+        } else if t.is_char_device() {
+            "a character device"
+        } else if t.is_block_device() {
+            "a block device"
+        } else if t.is_socket() {
+            "a socket"
+        } else {
+            "not a regular file"
+        }
+    };
+    let not_regular = |t| {
+        refuse(format!(
+            "is {}; scenes are read from regular files only",
+            kind(t)
+        ))
+    };
+    let meta = std::fs::metadata(path).map_err(read)?;
+    if !meta.is_file() {
+        return Err(not_regular(meta.file_type()));
+    }
+    let file = std::fs::File::open(path).map_err(read)?;
+    // The name may have been replaced between the two looks: check what was opened.
+    let meta = file.metadata().map_err(read)?;
+    if !meta.is_file() {
+        return Err(not_regular(meta.file_type()));
+    }
+    let mut bytes =
+        Vec::with_capacity(usize::try_from(meta.len().min(MAX_FILE_BYTES)).unwrap_or(0));
+    file.take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(read)?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(refuse(format!(
+            "file has more than {MAX_FILE_BYTES} bytes, the limit"
+        )));
+    }
+    Ok(bytes)
 }
 
 fn locate_toml_error(path: &Path, src: &str, e: &toml::de::Error) -> SceneError {

@@ -31,7 +31,12 @@ pub struct RigidSection {
     pub substeps: Option<u32>,
     /// Warm-start the impulses from the previous step's contacts; default true.
     pub warm_start: Option<bool>,
-    /// Solve the normal rows of chain-shaped contact islands exactly; default true.
+    /// How each contact island is solved: `"auto"` (default: per island by shape, size and
+    /// mass ratio), `"pgs"` (projected Gauss–Seidel; chains exactly with `direct_chains`),
+    /// `"direct"` (every island's normal rows exactly, friction by Gauss–Seidel around them).
+    pub solver: Option<String>,
+    /// With `solver = "pgs"`: solve the normal rows of chain-shaped islands exactly; default
+    /// true.
     pub direct_chains: Option<bool>,
     /// SPOOK relaxation `d` in steps; default 2.
     pub relaxation: Option<Real>,
@@ -46,6 +51,8 @@ pub struct RigidSection {
 pub struct Rigid {
     /// Every sphere, listed ones first.
     pub spheres: Vec<SphereDesc>,
+    /// Index of the first sphere of each `random` block.
+    pub block_starts: Vec<usize>,
     /// Solver settings (gravity set by the world).
     pub config: RigidConfig,
 }
@@ -74,6 +81,21 @@ impl RigidSection {
         if let Some(b) = self.warm_start {
             config.warm_start = b;
         }
+        if let Some(m) = &self.solver {
+            config.solver = match m.as_str() {
+                "auto" => vsim_rigid::ContactMethod::Auto,
+                "pgs" => vsim_rigid::ContactMethod::Pgs,
+                "direct" => vsim_rigid::ContactMethod::Direct,
+                other => {
+                    return invalid(
+                        "rigid.solver",
+                        format!(
+                            "unknown solver `{other}`, expected one of `auto`, `pgs`, `direct`"
+                        ),
+                    );
+                }
+            };
+        }
         if let Some(b) = self.direct_chains {
             config.direct_chains = b;
         }
@@ -96,6 +118,7 @@ impl RigidSection {
         config.octree = p.octree;
         Ok(Rigid {
             spheres: p.spheres,
+            block_starts: p.block_starts,
             config,
         })
     }

@@ -41,6 +41,24 @@ pub fn positive(field: &str, x: Real) -> Check<Real> {
     }
 }
 
+/// Smallest sphere radius, m: below it `r^2` (inertia, squared distances) underflows.
+pub const MIN_RADIUS: Real = 1e-150;
+
+/// A sphere radius: finite and at least [`MIN_RADIUS`].
+pub fn radius(field: &str, r: Real) -> Check<Real> {
+    positive(field, r)?;
+    if r < MIN_RADIUS {
+        return invalid(
+            field,
+            format!(
+                "{} m is below the smallest radius, {MIN_RADIUS:e} m (its square would underflow)",
+                num(r)
+            ),
+        );
+    }
+    Ok(r)
+}
+
 /// `x` is finite and `>= 0`.
 pub fn non_negative(field: &str, x: Real) -> Check<Real> {
     finite(field, x)?;
@@ -78,4 +96,21 @@ pub fn count(field: &str, n: u64, max: u64) -> Check<usize> {
         return invalid(field, format!("{n} exceeds the limit of {max}"));
     }
     usize::try_from(n).or_else(|_| invalid(field, format!("{n} does not fit this machine")))
+}
+
+/// A number for a message: plain when of ordinary size, in exponent form otherwise (`1e308`
+/// rather than 309 digits).
+#[must_use]
+pub fn num(x: Real) -> String {
+    if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// A vector for a message, each component as [`num`].
+#[must_use]
+pub fn vec(v: Vec3) -> String {
+    format!("[{}, {}, {}]", num(v.x), num(v.y), num(v.z))
 }

@@ -61,7 +61,12 @@ fn view_command(scene: &std::path::Path, port: u16, host: std::net::IpAddr) -> E
             return ExitCode::from(EXIT_INVALID);
         }
     };
-    match Server::start(loaded, ViewOptions { host, port }) {
+    let options = ViewOptions {
+        host,
+        port,
+        ..ViewOptions::default()
+    };
+    match Server::start(loaded, options) {
         Ok(server) => {
             println!(
                 "vsim view: {} — open {} (Ctrl-C to stop)",

@@ -301,6 +301,262 @@ fn the_page_and_its_scripts_are_served_and_foreign_origins_refused() {
     server.shutdown();
 }
 
+// ------------------------------------------------------------------ the viewer under abuse
+
+fn start_with(scene: Scene, request_deadline: Duration) -> Server {
+    let options = ViewOptions {
+        port: 0,
+        request_deadline,
+        ..ViewOptions::default()
+    };
+    Server::start(scene, options).unwrap()
+}
+
+/// A cloth of 150 × 150 particles: frames of about 540 KB, 32 MB/s at 60 frames per second.
+fn big_cloth() -> Scene {
+    let text = "[world]\ndt = 0.016666666666666666\nsteps = 100000\ngravity = [0.0, -9.81, 0.0]\n\
+                [cloth]\nnu = 150\nnv = 150\nintegrator = \"symplectic_euler\"\npins = \"edge\"\n";
+    Scene::from_bytes(Path::new("big_cloth.toml"), text.as_bytes()).unwrap()
+}
+
+#[test]
+fn a_client_that_stops_reading_holds_bounded_memory_and_the_others_keep_their_frames() {
+    // Cost: about 4 s (longer under load).
+    let server = start_with(big_cloth(), Duration::from_secs(5));
+    // The stalled client: it completes the handshake and never reads again.
+    let mut stalled = Client::connect(&server);
+    let mut live = Client::connect(&server);
+    let mut scene_bytes = Vec::new();
+    live.scene().encode(&mut scene_bytes);
+    let first = live.frame_where(|_| true);
+    let mut frame_bytes = Vec::new();
+    first.encode(&mut frame_bytes);
+    // Per client: a scene, one frame queued and one in flight, the notices (none here).
+    let bound = 2 * (scene_bytes.len() + 2 * frame_bytes.len());
+
+    // Run until the frames produced are far more than the stalled socket's kernel buffers
+    // could absorb (a few MB on loopback): 6 × the bound (about 4 s here, more under load).
+    let t0 = Instant::now();
+    let (mut max_queued, mut frames, mut last_step) = (0usize, 0u64, first.step);
+    while frames * (frame_bytes.len() as u64) < 6 * bound as u64 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "only {frames} new frames in 20 s"
+        );
+        if let ServerMsg::Frame(f) = live.next() {
+            assert!(f.step >= last_step, "frames out of order");
+            if f.step > last_step {
+                frames += 1;
+            }
+            last_step = f.step;
+        }
+        max_queued = max_queued.max(server.queued_bytes());
+    }
+    eprintln!(
+        "stalled client: {frames} frames of {} bytes in {:.1} s, {} bytes queued at most \
+         (bound {bound}), {} messages dropped",
+        frame_bytes.len(),
+        t0.elapsed().as_secs_f64(),
+        max_queued,
+        server.dropped_messages()
+    );
+    // The live client kept getting fresh frames, the server held a bounded amount for the
+    // stalled one,
+    assert!(max_queued <= bound, "{max_queued} bytes queued > {bound}");
+    // because the stalled client's stale frames were dropped, not queued.
+    assert!(server.dropped_messages() > 10);
+
+    // When it reads again it is still served and catches up with the live state.
+    let t1 = Instant::now();
+    loop {
+        if let ServerMsg::Frame(f) = stalled.next()
+            && f.step >= last_step
+        {
+            break;
+        }
+        assert!(
+            t1.elapsed() < Duration::from_secs(10),
+            "the stalled client did not catch up"
+        );
+    }
+    server.shutdown();
+}
+
+/// A connection that has sent part of a request head; `trickle` sends one more byte of an
+/// endless header.
+struct Slow(TcpStream);
+
+impl Slow {
+    fn open(server: &Server) -> Self {
+        use std::io::Write;
+        let mut s = TcpStream::connect(server.addr()).unwrap();
+        s.write_all(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ")
+            .unwrap();
+        Self(s)
+    }
+
+    fn trickle(&mut self) {
+        use std::io::Write;
+        let _ = self.0.write_all(b"a");
+    }
+
+    /// What the server answered before it closed (within 5 s).
+    fn answer(&mut self) -> String {
+        use std::io::Read;
+        self.0
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .unwrap();
+        let mut out = Vec::new();
+        let _ = self.0.read_to_end(&mut out);
+        String::from_utf8_lossy(&out).into_owned()
+    }
+}
+
+/// A browser's visit: the page, then a WebSocket that gets the scene and a frame. Returns how
+/// long it took.
+fn visit(server: &Server) -> Duration {
+    use std::io::{Read, Write};
+    let t0 = Instant::now();
+    let mut s = TcpStream::connect(server.addr()).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    write!(s, "GET / HTTP/1.1\r\nHost: {}\r\n\r\n", server.addr()).unwrap();
+    let mut page = Vec::new();
+    s.read_to_end(&mut page).unwrap();
+    assert!(page.starts_with(b"HTTP/1.1 200"), "the page was not served");
+    let mut c = Client::connect(server);
+    c.scene();
+    c.frame_where(|_| true);
+    t0.elapsed()
+}
+
+#[test]
+fn slow_request_heads_do_not_lock_a_browser_out_and_each_head_has_a_deadline() {
+    // Cost: about 5 s, 140 loopback connections.
+    let deadline = Duration::from_millis(1500);
+    let server = start_with(Scene::load(&repo("scenes/bounce.toml")).unwrap(), deadline);
+
+    // 40 connections that send a byte of their head every 100 ms: each read succeeds, so
+    // only a deadline for the whole head ends them.
+    let mut attack: Vec<Slow> = (0..40).map(|_| Slow::open(&server)).collect();
+    let t0 = Instant::now();
+    let mut visited = false;
+    while t0.elapsed() < deadline + Duration::from_millis(700) {
+        for a in &mut attack {
+            a.trickle();
+        }
+        if !visited && t0.elapsed() > Duration::from_millis(300) {
+            // During the attack a browser is served at once.
+            let took = visit(&server);
+            assert!(took < Duration::from_secs(2), "a visit took {took:?}");
+            visited = true;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // Past the deadline every slow head has been answered 408 and closed.
+    for a in &mut attack {
+        let answer = a.answer();
+        assert!(answer.starts_with("HTTP/1.1 408"), "{answer:?}");
+    }
+    assert_eq!(server.stats().timed_out, 40);
+
+    // More slow connections than the server keeps: the oldest are closed to make room, and a
+    // browser is still served.
+    let mut attack: Vec<Slow> = (0..100).map(|_| Slow::open(&server)).collect();
+    for a in &mut attack {
+        a.trickle();
+    }
+    let took = visit(&server);
+    assert!(took < Duration::from_secs(2), "a visit took {took:?}");
+    let stats = server.stats();
+    assert!(stats.short <= vsim_sim_runner::view::MAX_SHORT, "{stats:?}");
+    assert!(
+        stats.evicted >= 100 - vsim_sim_runner::view::MAX_SHORT,
+        "{stats:?}"
+    );
+    drop(attack);
+    server.shutdown();
+}
+
+#[test]
+fn oversized_heads_get_their_431_before_the_close() {
+    use std::io::{Read, Write};
+    // Cost: well under a second; 1.1 MB over loopback.
+    let server = start_with(
+        Scene::load(&repo("scenes/bounce.toml")).unwrap(),
+        Duration::from_secs(5),
+    );
+    let big_header = format!(
+        "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: {}\r\n\r\n",
+        "a".repeat(100 * 1024)
+    );
+    let big_line = format!(
+        "GET /{} HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
+        "a".repeat(1 << 20)
+    );
+    for request in [big_header, big_line] {
+        let mut s = TcpStream::connect(server.addr()).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        // The whole request is written, as a client would, before reading the answer: the
+        // server must read and discard the rest instead of resetting the connection.
+        s.write_all(request.as_bytes())
+            .expect("the server reset the connection while the request was sent");
+        let mut out = Vec::new();
+        s.read_to_end(&mut out)
+            .expect("the server reset the connection instead of closing it");
+        let out = String::from_utf8_lossy(&out);
+        assert!(
+            out.starts_with("HTTP/1.1 431 Request Header Fields Too Large"),
+            "{out:?}"
+        );
+    }
+    assert_eq!(server.stats().too_large, 2);
+    // The server is unharmed.
+    assert!(visit(&server) < Duration::from_secs(2));
+    server.shutdown();
+}
+
+#[test]
+fn viewers_beyond_the_session_limit_get_503_and_the_others_stay() {
+    use std::io::{Read, Write};
+    use vsim_sim_runner::view::MAX_SESSIONS;
+    // Cost: about a second; 33 loopback WebSockets.
+    let (server, _) = start("scenes/bounce.toml");
+    let mut clients: Vec<Client> = (0..MAX_SESSIONS)
+        .map(|_| Client::connect(&server))
+        .collect();
+    for c in &mut clients {
+        c.scene();
+    }
+    let mut s = TcpStream::connect(server.addr()).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    write!(
+        s,
+        "GET /ws HTTP/1.1\r\nHost: {}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n\
+         Sec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n\r\n",
+        server.addr()
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    s.read_to_end(&mut out).unwrap();
+    let out = String::from_utf8_lossy(&out);
+    assert!(out.starts_with("HTTP/1.1 503"), "{out:?}");
+    assert_eq!(server.stats().sessions, MAX_SESSIONS);
+    // One leaves: a new viewer gets its place.
+    let last = clients.pop().unwrap();
+    drop(last);
+    let t0 = Instant::now();
+    while server.stats().sessions == MAX_SESSIONS {
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "the session was not freed"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut c = Client::connect(&server);
+    c.scene();
+    server.shutdown();
+}
+
 // ------------------------------------------------------------------ the browser test
 
 fn find_chromium() -> Option<PathBuf> {

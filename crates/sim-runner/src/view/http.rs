@@ -1,18 +1,27 @@
 //! The viewer's HTTP side: the embedded page and scripts, and the WebSocket upgrade at `/ws`.
 //! A deliberately small HTTP/1.1 subset: `GET` only, one request per connection, heads of at
-//! most 8 KiB.
+//! most 8 KiB read within a deadline for the whole head (see the module [`super`] for what
+//! keeps it serving under abuse).
 
+use super::Shared;
+use super::mailbox::Mailbox;
 use super::protocol::{MAX_COMMAND_BYTES, Refusal, decode_command};
-use super::sim::{Outgoing, ToSim};
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
-use std::sync::mpsc::{self, Sender};
-use std::time::Duration;
+use super::sim::ToSim;
+use std::io::{Read, Write};
+use std::net::{Shutdown, TcpStream};
+use std::sync::Arc;
+use std::sync::mpsc::Sender;
+use std::time::{Duration, Instant};
 use tungstenite::protocol::{Role, WebSocketConfig};
 use tungstenite::{Message, WebSocket};
 
 /// Largest request head, bytes.
 const MAX_HEAD: usize = 8 * 1024;
+/// After refusing a request, how long and how much of the rest is read and discarded.
+const LINGER: Duration = Duration::from_secs(2);
+const LINGER_BYTES: usize = 4 << 20;
+/// A session's read and write timeout: the longest a turn of its loop waits on the socket.
+const POLL: Duration = Duration::from_millis(5);
 /// Largest WebSocket message the server reads at all; longer ones close the connection.
 /// Between [`MAX_COMMAND_BYTES`] and this, a message is refused with a notice.
 pub const MAX_WS_MESSAGE: usize = 4096;
@@ -52,15 +61,109 @@ const ASSETS: &[Asset] = &[
     },
 ];
 
-fn respond(stream: &mut TcpStream, status: &str, mime: &str, body: &[u8]) {
+/// Writes a whole response, within `deadline` for all of it.
+fn respond(stream: &mut TcpStream, status: &str, mime: &str, body: &[u8], deadline: Instant) {
     let head = format!(
         "HTTP/1.1 {status}\r\nContent-Type: {mime}\r\nContent-Length: {}\r\n\
          Cache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n\r\n",
         body.len()
     );
-    let _ = stream.write_all(head.as_bytes());
-    let _ = stream.write_all(body);
+    let _ =
+        write_by(stream, head.as_bytes(), deadline).and_then(|()| write_by(stream, body, deadline));
     let _ = stream.flush();
+}
+
+/// Writes `bytes` in pieces, each write given only the time left until `deadline`.
+fn write_by(stream: &mut TcpStream, mut bytes: &[u8], deadline: Instant) -> std::io::Result<()> {
+    while !bytes.is_empty() {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(std::io::ErrorKind::TimedOut.into());
+        }
+        stream.set_write_timeout(Some(left))?;
+        let n = stream.write(&bytes[..bytes.len().min(64 * 1024)])?;
+        if n == 0 {
+            return Err(std::io::ErrorKind::WriteZero.into());
+        }
+        bytes = &bytes[n..];
+    }
+    Ok(())
+}
+
+/// Answers an error and closes gracefully: the write side is shut (the client reads the answer
+/// and an end of stream), and what the client still sends is read and discarded for a while,
+/// so the close does not turn into a reset that would destroy the answer in flight.
+fn refuse_and_linger(stream: &mut TcpStream, status: &str, body: &[u8], deadline: Instant) {
+    respond(stream, status, "text/plain; charset=utf-8", body, deadline);
+    let _ = stream.shutdown(Shutdown::Write);
+    let until = Instant::now() + LINGER;
+    let mut sink = [0u8; 16 * 1024];
+    let mut drained = 0usize;
+    while drained < LINGER_BYTES {
+        let left = until.saturating_duration_since(Instant::now());
+        if left.is_zero() || stream.set_read_timeout(Some(left)).is_err() {
+            break;
+        }
+        match stream.read(&mut sink) {
+            Ok(0) | Err(_) => break,
+            Ok(n) => drained += n,
+        }
+    }
+}
+
+/// Reads a request head (up to its blank line) within `deadline` for the whole of it.
+enum Head {
+    /// The head, and any bytes read after it.
+    Complete(Vec<u8>, Vec<u8>),
+    /// Longer than [`MAX_HEAD`].
+    TooLarge,
+    /// The deadline passed first.
+    TimedOut,
+    /// The client closed or the socket failed (or it was evicted).
+    Gone,
+}
+
+fn read_head(stream: &mut TcpStream, deadline: Instant) -> Head {
+    let mut head = Vec::with_capacity(1024);
+    let mut chunk = [0u8; 1024];
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() || stream.set_read_timeout(Some(left)).is_err() {
+            return Head::TimedOut;
+        }
+        let n = match stream.read(&mut chunk) {
+            Ok(0) => return Head::Gone,
+            Ok(n) => n,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                return Head::TimedOut;
+            }
+            Err(_) => return Head::Gone,
+        };
+        let from = head.len().saturating_sub(3);
+        head.extend_from_slice(&chunk[..n]);
+        let end = head[from..]
+            .windows(4)
+            .position(|w| w == b"\r\n\r\n")
+            .map(|i| from + i + 4)
+            .or_else(|| {
+                head[from..]
+                    .windows(2)
+                    .position(|w| w == b"\n\n")
+                    .map(|i| from + i + 2)
+            });
+        if let Some(end) = end.filter(|&e| e <= MAX_HEAD) {
+            let rest = head.split_off(end);
+            return Head::Complete(head, rest);
+        }
+        if head.len() > MAX_HEAD {
+            return Head::TooLarge;
+        }
+    }
 }
 
 /// Whether an `Origin` (or `Host`) names this machine's loopback: pages from anywhere else may
@@ -80,40 +183,47 @@ fn is_local(value: &str) -> bool {
 }
 
 /// Serves one connection: a file, or a WebSocket session until the page leaves.
-pub fn serve(mut stream: TcpStream, client: u64, to_sim: &Sender<ToSim>) {
-    let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
-    let mut head = Vec::new();
-    {
-        let mut reader = BufReader::new((&stream).take(MAX_HEAD as u64 + 1));
-        loop {
-            let mut line = Vec::new();
-            match reader.read_until(b'\n', &mut line) {
-                Ok(0) | Err(_) => return,
-                Ok(_) => {}
-            }
-            head.extend_from_slice(&line);
-            if head.len() > MAX_HEAD {
-                respond(
-                    &mut stream,
-                    "431 Request Header Fields Too Large",
-                    "text/plain",
-                    b"too large\n",
-                );
-                return;
-            }
-            if line == b"\r\n" || line == b"\n" {
-                break;
-            }
+pub(crate) fn serve(
+    mut stream: TcpStream,
+    client: u64,
+    to_sim: &Sender<ToSim>,
+    shared: &Shared,
+    deadline: Duration,
+) {
+    let _ = stream.set_nodelay(true);
+    let head_by = Instant::now() + deadline;
+    let (head, early) = match read_head(&mut stream, head_by) {
+        Head::Complete(h, rest) => (h, rest),
+        Head::TooLarge => {
+            shared.count_too_large();
+            let by = Instant::now() + deadline;
+            refuse_and_linger(
+                &mut stream,
+                "431 Request Header Fields Too Large",
+                b"request head larger than 8 KiB\n",
+                by,
+            );
+            return;
         }
-        // A GET has no body; anything the reader buffered beyond the head is ignored.
-    }
+        Head::TimedOut => {
+            shared.count_timeout();
+            let by = Instant::now() + deadline;
+            refuse_and_linger(
+                &mut stream,
+                "408 Request Timeout",
+                b"request head not complete in time\n",
+                by,
+            );
+            return;
+        }
+        Head::Gone => return,
+    };
+    let reply_by = Instant::now() + deadline;
+    let mut respond = |status: &str, mime: &str, body: &[u8]| {
+        respond(&mut stream, status, mime, body, reply_by);
+    };
     let Ok(text) = std::str::from_utf8(&head) else {
-        respond(
-            &mut stream,
-            "400 Bad Request",
-            "text/plain",
-            b"bad request\n",
-        );
+        respond("400 Bad Request", "text/plain", b"bad request\n");
         return;
     };
     let mut lines = text.lines();
@@ -129,12 +239,7 @@ pub fn serve(mut stream: TcpStream, client: u64, to_sim: &Sender<ToSim>) {
         })
     };
     if method != "GET" {
-        respond(
-            &mut stream,
-            "405 Method Not Allowed",
-            "text/plain",
-            b"GET only\n",
-        );
+        respond("405 Method Not Allowed", "text/plain", b"GET only\n");
         return;
     }
     let path = target.split('?').next().unwrap_or("");
@@ -145,25 +250,30 @@ pub fn serve(mut stream: TcpStream, client: u64, to_sim: &Sender<ToSim>) {
         let host_ok = header("Host").is_some_and(|h| is_local(&h));
         match key {
             Some(key) if upgrade && origin_ok && host_ok => {
+                let mailbox = Mailbox::new();
+                if !shared.begin_session(client, &mailbox) {
+                    respond(
+                        "503 Service Unavailable",
+                        "text/plain",
+                        b"too many viewers connected\n",
+                    );
+                    return;
+                }
+                shared.leave_short(client);
                 let accept = tungstenite::handshake::derive_accept_key(key.as_bytes());
                 let reply = format!(
                     "HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\n\
                      Connection: Upgrade\r\nSec-WebSocket-Accept: {accept}\r\n\r\n"
                 );
-                if stream.write_all(reply.as_bytes()).is_ok() {
-                    session(stream, client, to_sim);
+                if write_by(&mut stream, reply.as_bytes(), reply_by).is_ok() {
+                    session(stream, early, client, to_sim, &mailbox);
                 }
+                shared.end_session(client);
             }
             _ if !(origin_ok && host_ok) => {
-                respond(
-                    &mut stream,
-                    "403 Forbidden",
-                    "text/plain",
-                    b"local pages only\n",
-                );
+                respond("403 Forbidden", "text/plain", b"local pages only\n");
             }
             _ => respond(
-                &mut stream,
                 "400 Bad Request",
                 "text/plain",
                 b"WebSocket upgrade expected\n",
@@ -175,25 +285,37 @@ pub fn serve(mut stream: TcpStream, client: u64, to_sim: &Sender<ToSim>) {
         .iter()
         .find(|a| a.path == path || (a.path == "/" && path == "/index.html"))
     {
-        Some(a) => respond(&mut stream, "200 OK", a.mime, a.body),
-        None => respond(&mut stream, "404 Not Found", "text/plain", b"not found\n"),
+        Some(a) => respond("200 OK", a.mime, a.body),
+        None => respond("404 Not Found", "text/plain", b"not found\n"),
     }
 }
 
-/// The WebSocket session: commands in, frames out, on one thread (reads time out every 5 ms
-/// so frames keep flowing).
-fn session(stream: TcpStream, client: u64, to_sim: &Sender<ToSim>) {
-    let _ = stream.set_read_timeout(Some(Duration::from_millis(5)));
-    let _ = stream.set_nodelay(true);
+/// The WebSocket session: commands in, the mailbox's messages out, on one thread. Reads time
+/// out every 5 ms so messages keep flowing; a message is handed to the socket only once the
+/// previous one is fully written (writes time out after 5 ms too and resume on the next turn),
+/// so a client that reads slowly holds one message in the socket and the mailbox's bounded
+/// few, and skips frames.
+fn session(
+    stream: TcpStream,
+    early: Vec<u8>,
+    client: u64,
+    to_sim: &Sender<ToSim>,
+    mailbox: &Arc<Mailbox>,
+) {
+    let _ = stream.set_read_timeout(Some(POLL));
+    let _ = stream.set_write_timeout(Some(POLL));
     let config = WebSocketConfig::default()
         .max_message_size(Some(MAX_WS_MESSAGE))
         .max_frame_size(Some(MAX_WS_MESSAGE));
-    let mut ws = WebSocket::from_raw_socket(stream, Role::Server, Some(config));
-    let (tx, rx) = mpsc::channel::<Outgoing>();
-    if to_sim.send(ToSim::Join(client, tx)).is_err() {
+    let mut ws = WebSocket::from_partially_read(stream, early, Role::Server, Some(config));
+    if to_sim
+        .send(ToSim::Join(client, Arc::clone(mailbox)))
+        .is_err()
+    {
         return;
     }
     let refuse = |why: String| to_sim.send(ToSim::Refused(client, why)).is_ok();
+    let mut writing = false;
     'session: loop {
         match ws.read() {
             Ok(Message::Binary(b)) => {
@@ -212,11 +334,7 @@ fn session(stream: TcpStream, client: u64, to_sim: &Sender<ToSim>) {
             }
             Ok(Message::Close(_)) => break,
             Ok(_) => {}
-            Err(tungstenite::Error::Io(e))
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) => {}
+            Err(tungstenite::Error::Io(e)) if would_block(&e) => {}
             Err(tungstenite::Error::Capacity(e)) => {
                 // Longer than MAX_WS_MESSAGE: the framing can no longer be trusted; close.
                 let _ = refuse(format!(
@@ -226,37 +344,43 @@ fn session(stream: TcpStream, client: u64, to_sim: &Sender<ToSim>) {
             }
             Err(_) => break,
         }
-        // Send everything queued, but of the frames only the newest.
-        let mut pending: Vec<Outgoing> = rx.try_iter().collect();
-        if let Some(last_frame) = pending
-            .iter()
-            .rposition(|m| matches!(m, Outgoing::Frame(_)))
-        {
-            let mut k = 0;
-            pending.retain(|m| {
-                let keep = !matches!(m, Outgoing::Frame(_)) || k == last_frame;
-                k += 1;
-                keep
-            });
-        }
-        for m in pending {
-            let (Outgoing::Frame(b) | Outgoing::Other(b)) = m;
-            if ws.send(Message::binary(b.as_ref().clone())).is_err() {
-                break 'session;
+        // Write: finish the message in flight, then the next ones, until the socket is full.
+        loop {
+            if writing {
+                match ws.flush() {
+                    Ok(()) => {
+                        writing = false;
+                        mailbox.set_in_flight(0);
+                    }
+                    Err(tungstenite::Error::Io(e)) if would_block(&e) => break,
+                    Err(_) => break 'session,
+                }
+            }
+            let Some(m) = mailbox.take() else { break };
+            mailbox.set_in_flight(m.len());
+            writing = true;
+            match ws.write(Message::binary(m.as_ref().clone())) {
+                Ok(()) => {}
+                Err(tungstenite::Error::Io(e)) if would_block(&e) => break,
+                Err(_) => break 'session,
             }
         }
     }
-    // A refusal queued just before closing is delivered if the socket still takes it.
-    for m in rx.try_iter() {
-        if let Outgoing::Other(b) = m
-            && ws.send(Message::binary(b.as_ref().clone())).is_err()
-        {
-            break;
-        }
-    }
+    mailbox.close();
+    mailbox.set_in_flight(0);
+    let _ = ws
+        .get_ref()
+        .set_write_timeout(Some(Duration::from_millis(200)));
     let _ = ws.close(None);
     let _ = ws.flush();
     let _ = to_sim.send(ToSim::Leave(client));
+}
+
+fn would_block(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+    )
 }
 
 #[cfg(test)]

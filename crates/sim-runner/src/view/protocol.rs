@@ -48,6 +48,8 @@ pub const KIND_SCENE: u8 = 1;
 pub const KIND_FRAME: u8 = 2;
 /// Kind byte of a notice message.
 pub const KIND_NOTICE: u8 = 3;
+/// Longest notice text, bytes (the whole message fits a mailbox's notice slot).
+pub const MAX_NOTICE_TEXT: usize = super::mailbox::MAX_NOTICE_BYTES - 3;
 /// Largest command the page may send, bytes.
 pub const MAX_COMMAND_BYTES: usize = 64;
 
@@ -392,11 +394,15 @@ impl FrameMsg {
     }
 }
 
-/// Encodes a notice.
+/// Encodes a notice; text beyond [`MAX_NOTICE_TEXT`] bytes is cut at a character boundary.
 #[must_use]
 pub fn encode_notice(level: u8, text: &str) -> Vec<u8> {
+    let mut end = text.len().min(MAX_NOTICE_TEXT);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
     let mut b = vec![VERSION, KIND_NOTICE, level];
-    b.extend_from_slice(text.as_bytes());
+    b.extend_from_slice(&text.as_bytes()[..end]);
     b
 }
 

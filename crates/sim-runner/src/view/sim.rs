@@ -7,12 +7,13 @@
 //! viewer only decides *when* `World::step` is called; the steps themselves are the same as in
 //! `vsim run`, so the simulation's results do not depend on the viewer.
 
+use super::mailbox::{Kind, Mailbox};
 use super::params;
 use super::protocol::{BoxInfo, Command, FrameMsg, ParamInfo, SceneMsg, encode_notice, v3};
 use crate::scene::BoxKind;
 use crate::{Scene, StepReport, World};
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
 /// One tick of the real-time loop.
@@ -24,19 +25,10 @@ const HEARTBEAT: Duration = Duration::from_millis(500);
 /// Speeds the page may ask for.
 pub const SPEED_RANGE: (f64, f64) = (1.0 / 64.0, 16.0);
 
-/// A message for one client.
-#[derive(Clone, Debug)]
-pub enum Outgoing {
-    /// A frame: a client that is behind may skip all but the newest.
-    Frame(Arc<Vec<u8>>),
-    /// A scene or notice: always delivered, in order.
-    Other(Arc<Vec<u8>>),
-}
-
 /// What the connections tell the simulation thread.
 pub enum ToSim {
-    /// A client connected; frames go to the sender.
-    Join(u64, Sender<Outgoing>),
+    /// A client connected; its messages go to the mailbox.
+    Join(u64, Arc<Mailbox>),
     /// A client left.
     Leave(u64),
     /// A command of client `id`.
@@ -56,7 +48,7 @@ struct Sim {
     speed: f64,
     budget: f64,
     last: StepReport,
-    clients: Vec<(u64, Sender<Outgoing>)>,
+    clients: Vec<(u64, Arc<Mailbox>)>,
     frame: FrameMsg,
     dirty: bool,
 }
@@ -132,18 +124,19 @@ impl Sim {
         Arc::new(out)
     }
 
-    fn send(&mut self, to: Option<u64>, msg: Outgoing) {
-        // A client whose receiver is gone is dropped.
-        self.clients.retain(|(id, tx)| {
-            if to.is_some_and(|t| t != *id) {
-                return true;
+    /// Posts `msg` to client `to` (or every client): never blocks, whatever the client does.
+    fn send(&mut self, to: Option<u64>, kind: Kind, msg: &Arc<Vec<u8>>) {
+        // A client whose connection has ended is forgotten.
+        self.clients.retain(|(_, m)| !m.is_closed());
+        for (id, m) in &self.clients {
+            if to.is_none_or(|t| t == *id) {
+                m.post(kind, Arc::clone(msg));
             }
-            tx.send(msg.clone()).is_ok()
-        });
+        }
     }
 
     fn notice(&mut self, to: Option<u64>, level: u8, text: &str) {
-        self.send(to, Outgoing::Other(Arc::new(encode_notice(level, text))));
+        self.send(to, Kind::Notice, &Arc::new(encode_notice(level, text)));
     }
 
     fn step_once(&mut self) -> bool {
@@ -194,7 +187,7 @@ impl Sim {
                     self.last = StepReport::default();
                     self.budget = 0.0;
                     let msg = self.scene_msg();
-                    self.send(None, Outgoing::Other(msg));
+                    self.send(None, Kind::Scene, &msg);
                 }
                 Err(e) => self.notice(None, 2, &e.to_string()),
             },
@@ -274,14 +267,10 @@ pub fn run(scene: Scene, rx: &Receiver<ToSim>) -> Result<(), crate::RunError> {
     loop {
         let timeout = next.saturating_duration_since(Instant::now());
         match rx.recv_timeout(timeout) {
-            Ok(ToSim::Join(id, tx)) => {
-                let scene = sim.scene_msg();
-                let frame = sim.frame_msg();
-                if tx.send(Outgoing::Other(scene)).is_ok()
-                    && tx.send(Outgoing::Frame(frame)).is_ok()
-                {
-                    sim.clients.push((id, tx));
-                }
+            Ok(ToSim::Join(id, mailbox)) => {
+                mailbox.post(Kind::Scene, sim.scene_msg());
+                mailbox.post(Kind::Frame, sim.frame_msg());
+                sim.clients.push((id, mailbox));
             }
             Ok(ToSim::Leave(id)) => sim.clients.retain(|(c, _)| *c != id),
             Ok(ToSim::Command(id, c)) => sim.command(id, c),
@@ -298,7 +287,7 @@ pub fn run(scene: Scene, rx: &Receiver<ToSim>) -> Result<(), crate::RunError> {
         next = now + TICK;
         if (sim.dirty || now - last_sent >= HEARTBEAT) && !sim.clients.is_empty() {
             let frame = sim.frame_msg();
-            sim.send(None, Outgoing::Frame(frame));
+            sim.send(None, Kind::Frame, &frame);
             sim.dirty = false;
             last_sent = now;
         }

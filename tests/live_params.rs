@@ -123,3 +123,38 @@ fn drag_pulls_a_sphere_toward_the_target() {
     assert!(w.drag(5, target).is_err());
     assert!(w.drag(0, Vec3::new(f64::NAN, 0.0, 0.0)).is_err());
 }
+
+#[test]
+fn rigid_solver_and_sweeps_equal_a_scene_built_with_them() {
+    // The report's stack (plain projected Gauss–Seidel, 100 sweeps), switched live to the
+    // exact chain solve at 20 sweeps, follows the scene written with those settings.
+    let scene = load("rigid_stack.toml");
+    let mut plain = World::new(&scene).unwrap();
+    let mut a = World::new(&scene).unwrap();
+    let solver = a
+        .params()
+        .into_iter()
+        .find(|p| p.name == "rigid.solver")
+        .unwrap();
+    assert_eq!(solver.value, 0.0, "the scene says direct_chains = false");
+    assert_eq!(solver.choices.len(), 2);
+    a.set_param("rigid.solver", 1.0).unwrap();
+    a.set_param("rigid.iterations", 20.0).unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/rigid_stack.toml"),
+    )
+    .unwrap()
+    .replace("direct_chains = false", "direct_chains = true")
+    .replace("iterations = 100", "iterations = 20");
+    let mut b =
+        World::new(&Scene::from_bytes("x.toml".as_ref(), text.as_bytes()).unwrap()).unwrap();
+    for _ in 0..100 {
+        plain.step().unwrap();
+        a.step().unwrap();
+        b.step().unwrap();
+    }
+    assert_eq!(positions(&a), positions(&b));
+    assert_ne!(positions(&a), positions(&plain));
+    assert!(a.set_param("rigid.iterations", 0.0).is_err());
+    assert!(a.set_param("rigid.solver", 2.0).is_err());
+}

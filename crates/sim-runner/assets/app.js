@@ -1,17 +1,19 @@
 // vsim view: the page side of the viewer. Speaks the binary protocol of
-// crates/sim-runner/src/view/protocol.rs (version 1, little-endian) over a WebSocket at /ws,
-// draws with three.js, plots energy and penetration. window.vsimStatus (mirrored into
-// <pre id="status">) is the hook the browser test reads.
+// crates/sim-runner/src/view/protocol.rs (version 2, little-endian) over a WebSocket at /ws,
+// draws with three.js, plots against time the quantities that mean something for the scene.
+// window.vsimStatus (mirrored into <pre id="status">) is the hook the browser test reads.
 import * as THREE from 'three';
 import { OrbitControls } from '/OrbitControls.js';
 
-const VERSION = 1;
-const KIND = { SCENE: 1, FRAME: 2, NOTICE: 3 };
-const CMD = { PLAY: 1, PAUSE: 2, STEP: 3, RESET: 4, SPEED: 5, SET_PARAM: 6, DRAG: 7, RELEASE: 8 };
+const VERSION = 2;
+const KIND = { SCENE: 1, FRAME: 2, NOTICE: 3, CATALOG: 4 };
+const CMD = { PLAY: 1, PAUSE: 2, STEP: 3, RESET: 4, SPEED: 5, SET_PARAM: 6, DRAG: 7, RELEASE: 8, LOAD: 9 };
+const QUANTITY = { PENETRATION: 1, ROPE: 2 };
 
 const status = {
   connected: false, webgl: false, scenes: 0, frames: 0, step: 0, time: 0, running: false,
-  speed: 1, params: {}, bodies: 0, notices: [], renders: 0,
+  speed: 1, params: {}, bodies: 0, notices: [], renders: 0, scene: '', catalog: [], plots: [],
+  shortcuts: [], plotted: {},
 };
 window.vsimStatus = status;
 const statusEl = document.getElementById('status');
@@ -27,6 +29,9 @@ class Reader {
   f32() { const x = this.v.getFloat32(this.at, true); this.at += 4; return x; }
   f64() { const x = this.v.getFloat64(this.at, true); this.at += 8; return x; }
   v3() { return [this.f32(), this.f32(), this.f32()]; }
+  str(n) { const x = new TextDecoder().decode(new Uint8Array(this.v.buffer, this.at, n)); this.at += n; return x; }
+  str8() { return this.str(this.u8()); }
+  str16() { return this.str(this.u16()); }
   f32s(n) { // n vec3s as a fresh Float32Array
     const out = new Float32Array(3 * n);
     for (let i = 0; i < 3 * n; i++) out[i] = this.f32();
@@ -34,8 +39,14 @@ class Reader {
   }
 }
 
+function decodeCatalog(r) {
+  const current = r.u16(); const names = [];
+  for (let n = r.u16(); n > 0; n--) names.push(r.str16());
+  return { current, names };
+}
+
 function decodeScene(r) {
-  const s = { planes: [], boxes: [], spheres: [], radii: [], meshes: [], polylines: [], params: [] };
+  const s = { name: r.str16(), quantities: r.u8(), planes: [], boxes: [], spheres: [], radii: [], meshes: [], polylines: [], params: [] };
   for (let n = r.u32(); n > 0; n--) s.planes.push({ normal: r.v3(), offset: r.f32() });
   for (let n = r.u32(); n > 0; n--) s.boxes.push({ min: r.v3(), max: r.v3(), solid: r.u8() !== 0 });
   for (let n = r.u32(); n > 0; n--) s.spheres.push({ centre: r.v3(), radius: r.f32() });
@@ -46,11 +57,10 @@ function decodeScene(r) {
     s.meshes.push({ vertices, index });
   }
   for (let n = r.u32(); n > 0; n--) s.polylines.push(r.u32());
-  const dec = new TextDecoder();
   for (let n = r.u16(); n > 0; n--) {
-    const len = r.u8();
-    const name = dec.decode(new Uint8Array(r.v.buffer, r.at, len)); r.at += len;
-    s.params.push({ name, value: r.f64(), min: r.f64(), max: r.f64(), log: (r.u8() & 1) !== 0 });
+    const name = r.str8(); const value = r.f64(), min = r.f64(), max = r.f64(); const flags = r.u8();
+    const choices = []; for (let c = r.u8(); c > 0; c--) choices.push(r.str8());
+    s.params.push({ name, value, min, max, log: (flags & 1) !== 0, integer: (flags & 2) !== 0, choices });
   }
   return s;
 }
@@ -58,7 +68,7 @@ function decodeScene(r) {
 function decodeFrame(r) {
   const f = {
     step: r.u64(), time: r.f64(), kinetic: r.f64(), potential: r.f64(), contacts: r.u32(),
-    maxPen: r.f64(), maxPenRatio: r.f64(), running: r.u8() !== 0, speed: r.f64(), params: [],
+    maxPen: r.f64(), maxPenRatio: r.f64(), maxRelViolation: r.f64(), running: r.u8() !== 0, speed: r.f64(), params: [],
   };
   for (let n = r.u16(); n > 0; n--) f.params.push(r.f64());
   f.bodies = r.f32s(r.u32());
@@ -87,6 +97,7 @@ const commands = {
     v.setUint32(2, id, true); v.setFloat64(6, p.x, true); v.setFloat64(14, p.y, true); v.setFloat64(22, p.z, true);
   }, 30),
   release: () => send(CMD.RELEASE),
+  load: (i) => send(CMD.LOAD, (v) => v.setUint16(2, i, true), 4),
   raw: (bytes) => ws && ws.readyState === WebSocket.OPEN && ws.send(bytes),
 };
 window.vsimCommands = commands;
@@ -258,73 +269,171 @@ function applyFrame(f) {
 }
 
 // ---------------------------------------------------------------- parameters
+// A number gets a slider and a number field (whole steps for an integer); a choice gets a
+// select widget naming each value. The name sits on its own line above the control.
 let paramRows = [];
+function showValue(p, x) { return p.integer ? String(Math.round(x)) : String(Number(x.toPrecision(6))); }
 function buildParams(list) {
   const root = document.getElementById('params');
   root.textContent = '';
   paramRows = list.map((p, i) => {
-    const row = document.createElement('div'); row.className = 'row param';
+    const row = document.createElement('div'); row.className = 'param';
     const label = document.createElement('label'); label.textContent = p.name;
-    const slider = document.createElement('input'); slider.type = 'range'; slider.min = 0; slider.max = 1000;
-    const number = document.createElement('input'); number.type = 'number'; number.id = `param-${p.name}`;
-    number.step = 'any'; number.min = p.min; number.max = p.max;
+    const control = document.createElement('div'); control.className = 'control';
     const now = document.createElement('div'); now.className = 'now';
-    const toSlider = (x) => p.log ? 1000 * Math.log(x / p.min) / Math.log(p.max / p.min) : 1000 * (x - p.min) / (p.max - p.min);
-    const fromSlider = (t) => p.log ? p.min * Math.pow(p.max / p.min, t / 1000) : p.min + (p.max - p.min) * t / 1000;
-    slider.value = toSlider(p.value); number.value = Number(p.value.toPrecision(6));
-    slider.addEventListener('input', () => { const x = fromSlider(Number(slider.value)); number.value = Number(x.toPrecision(6)); commands.setParam(i, x); });
-    number.addEventListener('change', () => { const x = Number(number.value); if (Number.isFinite(x)) { slider.value = toSlider(x); commands.setParam(i, x); } });
-    row.append(label, slider, number, now);
+    const id = `param-${p.name}`; label.htmlFor = id;
+    let set;
+    if (p.choices.length > 0) {
+      const select = document.createElement('select'); select.id = id;
+      p.choices.forEach((c, k) => { const o = document.createElement('option'); o.value = String(k); o.textContent = c; select.append(o); });
+      select.value = String(Math.round(p.value));
+      select.addEventListener('change', () => commands.setParam(i, Number(select.value)));
+      control.append(select);
+      set = (x) => { if (document.activeElement !== select) select.value = String(Math.round(x)); };
+    } else {
+      const slider = document.createElement('input'); slider.type = 'range'; slider.id = `${id}-slider`;
+      const number = document.createElement('input'); number.type = 'number'; number.id = id;
+      number.min = p.min; number.max = p.max;
+      // An integer moves in whole steps (a logarithmic integer slider is rounded).
+      number.step = p.integer ? '1' : 'any';
+      const linearInt = p.integer && !p.log && p.max - p.min <= 1000;
+      slider.min = linearInt ? p.min : 0; slider.max = linearInt ? p.max : 1000; slider.step = 1;
+      const toSlider = (x) => linearInt ? x : p.log ? 1000 * Math.log(x / p.min) / Math.log(p.max / p.min) : 1000 * (x - p.min) / (p.max - p.min);
+      const fromSlider = (t) => { const x = linearInt ? t : p.log ? p.min * Math.pow(p.max / p.min, t / 1000) : p.min + (p.max - p.min) * t / 1000; return p.integer ? Math.round(x) : x; };
+      slider.value = toSlider(p.value); number.value = showValue(p, p.value);
+      slider.addEventListener('input', () => { const x = fromSlider(Number(slider.value)); number.value = showValue(p, x); commands.setParam(i, x); });
+      number.addEventListener('change', () => {
+        let x = Number(number.value); if (!Number.isFinite(x)) return;
+        if (p.integer) { x = Math.round(x); number.value = String(x); }
+        slider.value = toSlider(x); commands.setParam(i, x);
+      });
+      control.append(slider, number);
+      set = (x) => { if (document.activeElement !== number && document.activeElement !== slider) { number.value = showValue(p, x); slider.value = toSlider(x); } };
+    }
+    row.append(label, control, now);
     root.append(row);
-    return { p, now, slider, number, toSlider };
+    return { p, now, set };
   });
 }
+function describeValue(p, x) {
+  if (p.choices.length > 0) return p.choices[Math.round(x)] ?? String(x);
+  return showValue(p, x);
+}
+
+// ---------------------------------------------------------------- scene picker
+const picker = document.getElementById('scene-picker');
+function buildCatalog(c) {
+  picker.textContent = '';
+  c.names.forEach((n, i) => { const o = document.createElement('option'); o.value = String(i); o.textContent = n; picker.append(o); });
+  picker.value = String(c.current);
+  picker.disabled = c.names.length < 2;
+  status.catalog = c.names; status.current = c.current;
+  publish();
+}
+picker.addEventListener('change', () => commands.load(Number(picker.value)));
 
 // ---------------------------------------------------------------- plots
+// Each plot draws its quantities against simulated time, with labelled axes; only the plots
+// that mean something for the scene are shown (penetration with spheres, stretch with ropes).
 const HISTORY = 600;
-const series = { kinetic: [], potential: [], total: [], pen: [] };
-function plot(canvas, lists, colors) {
+const PLOTS = [
+  { id: 'energy', box: 'plot-energy-box', unit: 'J', always: true,
+    lines: [['kinetic', '#c0392b', (f) => f.kinetic], ['potential', '#2f6fb5', (f) => f.potential], ['total', '#222', (f) => f.kinetic + f.potential]] },
+  { id: 'pen', box: 'plot-pen-box', unit: '%', quantity: QUANTITY.PENETRATION,
+    lines: [['penetration', '#8e44ad', (f) => 100 * f.maxPenRatio]] },
+  { id: 'rope', box: 'plot-rope-box', unit: '%', quantity: QUANTITY.ROPE,
+    lines: [['stretch', '#2c7a3f', (f) => 100 * f.maxRelViolation]] },
+];
+const history = { t: [], values: {} };
+function clearHistory() { history.t.length = 0; for (const k in history.values) history.values[k].length = 0; }
+function shownPlots() { return PLOTS.filter((p) => p.always || (sceneMsg && (sceneMsg.quantities & p.quantity))); }
+function layoutPlots() {
+  const shown = shownPlots();
+  for (const p of PLOTS) document.getElementById(p.box).style.display = shown.includes(p) ? '' : 'none';
+  status.plots = shown.map((p) => p.id);
+}
+function niceStep(range, ticks) {
+  const raw = range / ticks, mag = Math.pow(10, Math.floor(Math.log10(raw)));
+  for (const m of [1, 2, 5, 10]) if (m * mag >= raw) return m * mag;
+  return 10 * mag;
+}
+function fmt(x) { return Math.abs(x) >= 1e4 || (Math.abs(x) < 1e-2 && x !== 0) ? x.toExponential(1) : String(Number(x.toPrecision(3))); }
+function drawPlot(p) {
+  const canvas = document.getElementById(`plot-${p.id}`);
   const g = canvas.getContext('2d'), w = canvas.width, h = canvas.height;
+  const left = 96, right = 12, top = 14, bottom = 46;
   g.clearRect(0, 0, w, h);
+  const ts = history.t; if (ts.length === 0) return;
+  const lists = p.lines.map(([name]) => history.values[name] || []);
   let lo = Infinity, hi = -Infinity;
   for (const l of lists) for (const x of l) if (Number.isFinite(x)) { lo = Math.min(lo, x); hi = Math.max(hi, x); }
   if (!(hi >= lo)) return;
-  if (hi - lo < 1e-12) { hi += 0.5; lo -= 0.5; }
-  const pad = 0.08 * (hi - lo); lo -= pad; hi += pad;
-  g.font = '20px ui-monospace, monospace'; g.fillStyle = '#5a6573';
-  g.fillText(hi.toPrecision(4), 6, 22); g.fillText(lo.toPrecision(4), 6, h - 8);
-  if (lo < 0 && hi > 0) { const y0 = h * (hi / (hi - lo)); g.strokeStyle = '#dde'; g.beginPath(); g.moveTo(0, y0); g.lineTo(w, y0); g.stroke(); }
+  if (hi - lo < 1e-12 * Math.max(1, Math.abs(hi))) { hi += 0.5 * Math.max(1e-9, Math.abs(hi) * 0.1); lo -= 0.5 * Math.max(1e-9, Math.abs(lo) * 0.1); }
+  const pad = 0.06 * (hi - lo); lo -= pad; hi += pad;
+  let t0 = ts[0], t1 = ts[ts.length - 1]; if (t1 - t0 < 1e-9) t1 = t0 + 1e-9;
+  const X = (t) => left + (w - left - right) * (t - t0) / (t1 - t0);
+  const Y = (x) => top + (h - top - bottom) * (hi - x) / (hi - lo);
+  g.font = '18px ui-monospace, monospace'; g.fillStyle = '#5a6573'; g.strokeStyle = '#e3e8ee'; g.lineWidth = 1;
+  // Value axis: ticks at round values, labelled with the unit.
+  const ys = niceStep(hi - lo, 4);
+  g.textAlign = 'right'; g.textBaseline = 'middle';
+  for (let v = Math.ceil(lo / ys) * ys; v <= hi; v += ys) {
+    const y = Y(v); g.beginPath(); g.moveTo(left, y); g.lineTo(w - right, y); g.stroke();
+    g.fillText(`${fmt(v)} ${p.unit}`, left - 6, y);
+  }
+  // Time axis: ticks at round times in seconds.
+  const xs = niceStep(t1 - t0, 5);
+  g.textAlign = 'center'; g.textBaseline = 'top';
+  for (let t = Math.ceil(t0 / xs) * xs; t <= t1 + 1e-12; t += xs) {
+    const x = X(t); g.beginPath(); g.moveTo(x, top); g.lineTo(x, h - bottom); g.stroke();
+    g.fillText(fmt(t), x, h - bottom + 4);
+  }
+  g.textAlign = 'right'; g.fillText('t (s)', w - right, h - 20);
+  g.strokeStyle = '#9aa6b4'; g.strokeRect(left, top, w - left - right, h - top - bottom);
   lists.forEach((l, k) => {
-    g.strokeStyle = colors[k]; g.lineWidth = 2; g.beginPath();
-    l.forEach((x, i) => { const px = w * i / (HISTORY - 1), py = h * (hi - x) / (hi - lo); i ? g.lineTo(px, py) : g.moveTo(px, py); });
+    g.strokeStyle = p.lines[k][1]; g.lineWidth = 2; g.beginPath();
+    l.forEach((x, i) => { const px = X(ts[i]), py = Y(x); i ? g.lineTo(px, py) : g.moveTo(px, py); });
     g.stroke();
   });
+  status.plotted[p.id] = { points: ts.length, t0, t1, unit: p.unit };
+}
+function record(f) {
+  if (history.t.length > 0 && f.time < history.t[history.t.length - 1]) clearHistory();
+  history.t.push(f.time);
+  for (const p of shownPlots()) for (const [name, , get] of p.lines) (history.values[name] ||= []).push(get(f));
+  if (history.t.length > HISTORY) { history.t.shift(); for (const k in history.values) history.values[k].shift(); }
+  for (const p of shownPlots()) drawPlot(p);
 }
 
 // ---------------------------------------------------------------- connection
 const readout = document.getElementById('readout');
 const notices = document.getElementById('notices');
 let lastStep = -1;
+function onScene(s) {
+  const other = !sceneMsg || sceneMsg.name !== s.name;
+  buildScene(s);
+  clearHistory(); status.plotted = {}; lastStep = -1;
+  layoutPlots();
+  if (other) fitted = false; // a different scene: fit the camera to it
+  status.scene = s.name;
+  publish();
+}
 function onFrame(f) {
+  if (status.frames === 0) status.firstStep = f.step;
   status.frames += 1; status.step = f.step; status.time = f.time; status.running = f.running;
   status.speed = f.speed; status.bodies = f.bodies.length / 3;
   if (sceneMsg) sceneMsg.params.forEach((p, i) => { status.params[p.name] = f.params[i]; });
   applyFrame(f);
-  paramRows.forEach((r, i) => { r.now.textContent = `simulation uses ${r.p.name} = ${f.params[i]}`; });
+  paramRows.forEach((r, i) => { r.now.textContent = `simulation uses ${describeValue(r.p, f.params[i])}`; r.set(f.params[i]); });
   document.getElementById('play').classList.toggle('on', f.running);
   document.getElementById('pause').classList.toggle('on', !f.running);
-  if (f.step !== lastStep) {
-    lastStep = f.step;
-    for (const [k, x] of [['kinetic', f.kinetic], ['potential', f.potential], ['total', f.kinetic + f.potential], ['pen', f.maxPenRatio]]) {
-      series[k].push(x); if (series[k].length > HISTORY) series[k].shift();
-    }
-    plot(document.getElementById('plot-energy'), [series.kinetic, series.potential, series.total], ['#c0392b', '#2f6fb5', '#222']);
-    plot(document.getElementById('plot-pen'), [series.pen], ['#8e44ad']);
-  }
+  if (f.step !== lastStep) { lastStep = f.step; record(f); }
+  const q = sceneMsg ? sceneMsg.quantities : 0;
   readout.textContent =
     `step      ${f.step}\ntime      ${f.time.toFixed(4)} s\nbodies    ${status.bodies}\n` +
-    `energy    ${(f.kinetic + f.potential).toPrecision(7)} J\ncontacts  ${f.contacts}\n` +
-    `max pen.  ${f.maxPen.toExponential(3)} m (${(100 * f.maxPenRatio).toFixed(3)} %)\n` +
+    `energy    ${(f.kinetic + f.potential).toPrecision(7)} J\n` +
+    (q & QUANTITY.PENETRATION ? `contacts  ${f.contacts}\nmax pen.  ${f.maxPen.toExponential(3)} m (${(100 * f.maxPenRatio).toFixed(3)} %)\n` : '') +
+    (q & QUANTITY.ROPE ? `stretch   ${(100 * f.maxRelViolation).toExponential(3)} %\n` : '') +
     `${f.running ? 'running' : 'paused'} at ${f.speed}× real time`;
   publish();
 }
@@ -342,8 +451,9 @@ function connect() {
     const r = new Reader(ev.data);
     if (r.u8() !== VERSION) { notices.textContent = 'server speaks another protocol version'; return; }
     const kind = r.u8();
-    if (kind === KIND.SCENE) { buildScene(decodeScene(r)); fitted = fitted && true; }
+    if (kind === KIND.SCENE) onScene(decodeScene(r));
     else if (kind === KIND.FRAME) onFrame(decodeFrame(r));
+    else if (kind === KIND.CATALOG) buildCatalog(decodeCatalog(r));
     else if (kind === KIND.NOTICE) {
       const level = r.u8();
       const text = new TextDecoder().decode(new Uint8Array(ev.data, 3));
@@ -355,16 +465,49 @@ function connect() {
 }
 
 // ---------------------------------------------------------------- controls
+// One list of keyboard shortcuts: it drives the handler and the table on the page.
+const SPEEDS = [...document.getElementById('speed').options].map((o) => Number(o.value));
+function changeSpeed(dir) {
+  const sel = document.getElementById('speed');
+  const k = Math.min(SPEEDS.length - 1, Math.max(0, sel.selectedIndex + dir));
+  sel.selectedIndex = k; commands.speed(SPEEDS[k]);
+}
+function changeScene(dir) {
+  const n = status.catalog.length; if (n < 2) return;
+  commands.load(((status.current ?? 0) + dir + n) % n);
+}
+const SHORTCUTS = [
+  { keys: [' '], label: 'Space', what: 'play / pause', run: () => (status.running ? commands.pause() : commands.play()) },
+  { keys: ['s'], label: 'S', what: 'one step (pauses)', run: () => commands.step() },
+  { keys: ['r'], label: 'R', what: 'reset the scene and its parameters', run: () => document.getElementById('reset').click() },
+  { keys: ['+', '='], label: '+', what: 'faster', run: () => changeSpeed(1) },
+  { keys: ['-'], label: '−', what: 'slower', run: () => changeSpeed(-1) },
+  { keys: ['f'], label: 'F', what: 'fit the camera to the scene', run: () => { fitted = false; } },
+  { keys: ['n'], label: 'N', what: 'next scene of the folder', run: () => changeScene(1) },
+  { keys: ['p'], label: 'P', what: 'previous scene of the folder', run: () => changeScene(-1) },
+];
+(function listShortcuts() {
+  const table = document.getElementById('shortcuts');
+  for (const s of SHORTCUTS) {
+    const tr = document.createElement('tr');
+    const k = document.createElement('td'); const kbd = document.createElement('kbd'); kbd.textContent = s.label; k.append(kbd);
+    const w = document.createElement('td'); w.textContent = s.what;
+    tr.append(k, w); table.append(tr);
+  }
+  const extra = document.createElement('tr');
+  extra.innerHTML = '<td><kbd>Shift</kbd>+drag</td><td>pull a sphere</td>';
+  table.append(extra);
+  status.shortcuts = SHORTCUTS.map((s) => s.keys[0]);
+})();
 document.getElementById('play').onclick = commands.play;
 document.getElementById('pause').onclick = commands.pause;
 document.getElementById('step').onclick = commands.step;
-document.getElementById('reset').onclick = () => { for (const k in series) series[k].length = 0; lastStep = -1; commands.reset(); };
+document.getElementById('reset').onclick = () => { clearHistory(); lastStep = -1; commands.reset(); };
 document.getElementById('speed').onchange = (e) => commands.speed(Number(e.target.value));
 window.addEventListener('keydown', (e) => {
-  if (e.target.tagName === 'INPUT') return;
-  if (e.key === ' ') { status.running ? commands.pause() : commands.play(); e.preventDefault(); }
-  else if (e.key === 's') commands.step();
-  else if (e.key === 'r') document.getElementById('reset').click();
+  if (['INPUT', 'SELECT', 'TEXTAREA'].includes(e.target.tagName) || e.ctrlKey || e.metaKey || e.altKey) return;
+  const s = SHORTCUTS.find((s) => s.keys.includes(e.key.toLowerCase()));
+  if (s) { s.run(); e.preventDefault(); }
 });
 
 // Shift + drag a sphere: pull it towards the pointer on the plane through it facing the camera.

@@ -41,7 +41,7 @@ enum Command {
     Render(RenderArgs),
     /// Watch and play with a scene in the browser: serves a page and streams the simulation.
     View {
-        /// The scene file.
+        /// The scene file, or a folder: every *.toml scene in it, picked from the page.
         scene: PathBuf,
         /// Port to listen on (0 picks a free one).
         #[arg(long, default_value_t = 8080)]
@@ -53,12 +53,29 @@ enum Command {
 }
 
 fn view_command(scene: &std::path::Path, port: u16, host: std::net::IpAddr) -> ExitCode {
-    use vsim_sim_runner::view::{Server, ViewOptions};
-    let loaded = match Scene::load(scene) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_INVALID);
+    use vsim_sim_runner::view::{Catalog, Server, ViewOptions};
+    let catalog = if scene.is_dir() {
+        match Catalog::from_dir(scene) {
+            Ok((catalog, refused)) => {
+                for e in refused {
+                    eprintln!("warning: left out: {e}");
+                }
+                catalog
+            }
+            Err(e) => return report(&e),
+        }
+    } else {
+        match Scene::load(scene) {
+            Ok(s) => {
+                let name = scene
+                    .file_name()
+                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+                Catalog::single(name, s)
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(EXIT_INVALID);
+            }
         }
     };
     let options = ViewOptions {
@@ -66,7 +83,7 @@ fn view_command(scene: &std::path::Path, port: u16, host: std::net::IpAddr) -> E
         port,
         ..ViewOptions::default()
     };
-    match Server::start(loaded, options) {
+    match Server::start_catalog(catalog, options) {
         Ok(server) => {
             println!(
                 "vsim view: {} — open {} (Ctrl-C to stop)",

@@ -63,7 +63,21 @@ pub struct Param {
     pub log: bool,
     /// Whether only whole numbers are meaningful (the value is rounded when set).
     pub integer: bool,
+    /// For a choice, the name of each value `0, 1, …` (then `integer`, `min = 0`,
+    /// `max = choices.len() - 1`); empty for a number.
+    pub choices: &'static [&'static str],
 }
+
+/// The cloth integrators by name, in [`Integrator::ALL`]'s order (the `cloth.integrator` values).
+const INTEGRATOR_CHOICES: [&str; 3] = [
+    Integrator::ALL[0].name(),
+    Integrator::ALL[1].name(),
+    Integrator::ALL[2].name(),
+];
+
+/// The rigid contact solvers (the `rigid.solver` values): projected Gauss–Seidel alone, or
+/// with the exact solve of chain-shaped islands first (`direct_chains`).
+const RIGID_SOLVER_CHOICES: [&str; 2] = ["gauss_seidel", "gauss_seidel+direct_chains"];
 
 /// The running simulation of one scene.
 pub struct World {
@@ -393,6 +407,7 @@ impl World {
             max: self.dt0 * 4.0,
             log: true,
             integer: false,
+            choices: &[],
         }];
         if let Some(c) = &self.cloth {
             v.push(Param {
@@ -402,6 +417,7 @@ impl World {
                 max: 5000.0,
                 log: true,
                 integer: false,
+                choices: &[],
             });
             let current = Integrator::ALL
                 .iter()
@@ -414,6 +430,7 @@ impl World {
                 max: (Integrator::ALL.len() - 1) as Real,
                 log: false,
                 integer: true,
+                choices: &INTEGRATOR_CHOICES,
             });
         }
         if !self.ropes.is_empty() {
@@ -424,6 +441,28 @@ impl World {
                 max: 1000.0,
                 log: true,
                 integer: true,
+                choices: &[],
+            });
+        }
+        if let Some(rb) = &self.rigid {
+            let c = rb.config();
+            v.push(Param {
+                name: "rigid.iterations",
+                value: Real::from(c.iterations),
+                min: 1.0,
+                max: 1e5,
+                log: true,
+                integer: true,
+                choices: &[],
+            });
+            v.push(Param {
+                name: "rigid.solver",
+                value: Real::from(u8::from(c.direct_chains)),
+                min: 0.0,
+                max: 1.0,
+                log: false,
+                integer: true,
+                choices: &RIGID_SOLVER_CHOICES,
             });
         }
         v
@@ -468,6 +507,16 @@ impl World {
                 }
                 self.rope_iterations = value as u32;
                 Ok(())
+            }
+            "rigid.iterations" | "rigid.solver" => {
+                let rb = self.rigid.as_mut().expect("listed only with rigid spheres");
+                let mut c = *rb.config();
+                if name == "rigid.iterations" {
+                    c.iterations = value as u32;
+                } else {
+                    c.direct_chains = value != 0.0;
+                }
+                rb.set_config(c).map_err(|e| RunError::Usage(e.to_string()))
             }
             _ => Err(RunError::Usage(format!("parameter `{name}` cannot be set"))),
         }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use tungstenite::{Message, WebSocket};
 use vsim_sim_runner::view::protocol::{
-    Command, FrameMsg, SceneMsg, ServerMsg, decode_server, encode_command,
+    Command, FrameMsg, SceneMsg, ServerMsg, VERSION, decode_server, encode_command,
 };
 use vsim_sim_runner::view::{Server, ViewOptions};
 use vsim_sim_runner::{Scene, World};
@@ -163,21 +163,169 @@ fn a_client_round_trip_over_a_real_websocket() {
     let half = scene.dt / 2.0;
     c.send(&Command::SetParam(0, half));
     c.frame_where(|f| f.params[0] == half);
+    for _ in 0..4 {
+        c.send(&Command::Step);
+    }
+    let f9 = c.frame_where(|f| f.step == 9);
+    assert!((f9.time - (5.0 * scene.dt + 4.0 * half)).abs() < 1e-12);
+    // Reset restores the scene's parameters too: dt is the scene's again, and the steps
+    // after it equal a run of the scene without the viewer.
     c.send(&Command::Reset);
-    c.scene();
-    c.frame_where(|f| f.step == 0);
+    let s = c.scene();
+    assert_eq!(
+        s.params[0].value, scene.dt,
+        "the scene message after a reset"
+    );
+    let f0 = c.frame_where(|f| f.step == 0);
+    assert_eq!(f0.params[0], scene.dt, "reset kept the changed dt");
     for _ in 0..4 {
         c.send(&Command::Step);
     }
     let f4 = c.frame_where(|f| f.step == 4);
-    assert_eq!(f4.params[0], half, "reset keeps the parameters");
-    assert_eq!(f4.bodies, reference(&scene, 4, Some(half)));
-    assert!((f4.time - 4.0 * half).abs() < 1e-15);
+    assert_eq!(f4.bodies, reference(&scene, 4, None));
+    assert!((f4.time - 4.0 * scene.dt).abs() < 1e-15);
 
     // Speed is accepted and reported.
     c.send(&Command::Speed(0.25));
     c.frame_where(|f| f.speed == 0.25);
     server.shutdown();
+}
+
+#[test]
+fn the_simulation_waits_for_the_first_page_then_runs() {
+    let (server, _) = start("scenes/bounce.toml");
+    // No page yet: nothing steps (a started simulation would be ~25 steps on by now).
+    std::thread::sleep(Duration::from_millis(400));
+    let mut c = Client::connect(&server);
+    c.scene();
+    let first = c.frame_where(|_| true);
+    // Step 0, or a step or two on when the first ticks' frames replaced it before it was read.
+    assert!(
+        first.step <= 3,
+        "the simulation ran before any page connected: step {}",
+        first.step
+    );
+    // The page's arrival starts it.
+    let f = c.frame_where(|f| f.step > 5);
+    assert!(f.running);
+    server.shutdown();
+}
+
+#[test]
+fn choices_are_named_and_integers_are_flagged() {
+    // Cloth: the integrator is a choice of three named values, the stiffness a number.
+    let (server, _) = start("scenes/cloth_hanging.toml");
+    let mut c = Client::connect(&server);
+    let s = c.scene();
+    let integrator = s
+        .params
+        .iter()
+        .position(|p| p.name == "cloth.integrator")
+        .unwrap();
+    let p = &s.params[integrator];
+    assert_eq!(
+        p.choices,
+        ["explicit_euler", "symplectic_euler", "implicit_euler"]
+    );
+    assert!(p.integer && p.min == 0.0 && p.max == 2.0);
+    // The scene file says `integrator = "implicit_euler"`: the value names it.
+    assert_eq!(p.choices[p.value as usize], "implicit_euler");
+    let k = s
+        .params
+        .iter()
+        .find(|p| p.name == "cloth.stiffness_factor")
+        .unwrap();
+    assert!(!k.integer && k.choices.is_empty());
+    // Choosing symplectic Euler reaches the world.
+    c.send(&Command::SetParam(integrator as u16, 1.0));
+    c.frame_where(|f| f.params[integrator] == 1.0);
+    server.shutdown();
+
+    // Rigid spheres: the sweeps are an integer, the solver a choice; a fraction is rounded.
+    let (server, _) = start("scenes/rigid_stack.toml");
+    let mut c = Client::connect(&server);
+    let s = c.scene();
+    let names: Vec<&str> = s.params.iter().map(|p| p.name.as_str()).collect();
+    let it = names.iter().position(|&n| n == "rigid.iterations").unwrap();
+    let solver = names.iter().position(|&n| n == "rigid.solver").unwrap();
+    assert!(s.params[it].integer && s.params[it].choices.is_empty());
+    assert_eq!(s.params[solver].choices.len(), 2);
+    assert_eq!(
+        s.quantities & 1,
+        1,
+        "penetration means something for spheres"
+    );
+    c.send(&Command::SetParam(it as u16, 7.4));
+    c.frame_where(|f| f.params[it] == 7.0);
+    c.send(&Command::SetParam(solver as u16, 0.0));
+    c.frame_where(|f| f.params[solver] == 0.0);
+    server.shutdown();
+}
+
+#[test]
+fn a_folder_is_served_as_a_catalog_and_the_page_picks_a_scene() {
+    use vsim_sim_runner::view::Catalog;
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("catalog-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(repo("scenes/bounce.toml"), dir.join("a_bounce.toml")).unwrap();
+    std::fs::copy(repo("scenes/rope_report.toml"), dir.join("b_rope.toml")).unwrap();
+    std::fs::write(dir.join("c_bad.toml"), "[world]\ndt = -1.0\n").unwrap();
+    std::fs::write(dir.join("notes.txt"), "not a scene").unwrap();
+    let (catalog, refused) = Catalog::from_dir(&dir).unwrap();
+    assert_eq!(catalog.len(), 2);
+    assert_eq!(refused.len(), 1);
+    assert!(
+        refused[0].to_string().contains("c_bad.toml"),
+        "{}",
+        refused[0]
+    );
+    let options = ViewOptions {
+        port: 0,
+        ..ViewOptions::default()
+    };
+    let server = Server::start_catalog(catalog, options).unwrap();
+    let mut c = Client::connect(&server);
+    let ServerMsg::Catalog(cat) = c.next() else {
+        panic!("the catalog comes first")
+    };
+    assert_eq!(
+        (cat.current, cat.names.clone()),
+        (
+            0,
+            vec!["a_bounce.toml".to_string(), "b_rope.toml".to_string()]
+        )
+    );
+    let s = c.scene();
+    assert_eq!(s.name, "a_bounce.toml");
+    assert_eq!(s.quantities, 1, "a ball: penetration, no rope");
+
+    // The page picks the rope: a new catalog (current 1), its scene and its frames.
+    c.send(&Command::Load(1));
+    loop {
+        if let ServerMsg::Catalog(cat) = c.next() {
+            assert_eq!(cat.current, 1);
+            break;
+        }
+    }
+    let s = c.scene();
+    assert_eq!(s.name, "b_rope.toml");
+    assert_eq!(s.quantities, 2, "a rope: its violation, no penetration");
+    assert_eq!(s.polylines.len(), 1);
+    let rope = Scene::load(&repo("scenes/rope_report.toml")).unwrap();
+    let f = c.frame_where(|f| f.step > 2);
+    assert_eq!(f.polylines.len(), 1);
+    assert_eq!(f.params[0], rope.dt);
+    assert!(f.max_rel_violation.is_finite());
+    // Out of range: refused, the rope stays.
+    c.send(&Command::Load(7));
+    let (level, text) = c.notice();
+    assert_eq!(level, 1);
+    assert!(text.contains("no scene 7"), "{text}");
+    c.frame_where(|f| f.polylines.len() == 1);
+    server.shutdown();
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -190,9 +338,9 @@ fn malformed_and_oversized_messages_are_refused_and_the_simulation_goes_on() {
 
     let refusals: Vec<(Message, &str)> = vec![
         (Message::binary(vec![9u8, 1]), "version"),
-        (Message::binary(vec![1u8, 99]), "unknown command"),
+        (Message::binary(vec![VERSION, 99]), "unknown command"),
         (Message::binary(vec![1u8]), "shorter"),
-        (Message::binary(vec![1u8, 5, 0]), "must be 10 bytes"),
+        (Message::binary(vec![VERSION, 5, 0]), "must be 10 bytes"),
         (Message::binary(vec![1u8; 100]), "longer than"),
         (Message::text("play"), "text"),
         (
@@ -321,7 +469,7 @@ fn big_cloth() -> Scene {
 
 #[test]
 fn a_client_that_stops_reading_holds_bounded_memory_and_the_others_keep_their_frames() {
-    // Cost: about 4 s (longer under load).
+    // Cost: 1–2 s on a quiet machine (up to 15 s under heavy load).
     let server = start_with(big_cloth(), Duration::from_secs(5));
     // The stalled client: it completes the handshake and never reads again.
     let mut stalled = Client::connect(&server);
@@ -335,13 +483,15 @@ fn a_client_that_stops_reading_holds_bounded_memory_and_the_others_keep_their_fr
     let bound = 2 * (scene_bytes.len() + 2 * frame_bytes.len());
 
     // Run until the frames produced are far more than the stalled socket's kernel buffers
-    // could absorb (a few MB on loopback): 6 × the bound (about 4 s here, more under load).
+    // could absorb (about 4.5 MB on loopback here: a 4 MiB send buffer, a receive window that
+    // does not grow while nothing is read) plus the bound: 4 × the bound, 13.6 MB (about 1 s
+    // on a quiet machine, 10–15 s when it is loaded).
     let t0 = Instant::now();
     let (mut max_queued, mut frames, mut last_step) = (0usize, 0u64, first.step);
-    while frames * (frame_bytes.len() as u64) < 6 * bound as u64 {
+    while frames * (frame_bytes.len() as u64) < 4 * bound as u64 {
         assert!(
-            t0.elapsed() < Duration::from_secs(20),
-            "only {frames} new frames in 20 s"
+            t0.elapsed() < Duration::from_secs(40),
+            "only {frames} new frames in 40 s"
         );
         if let ServerMsg::Frame(f) = live.next() {
             assert!(f.step >= last_step, "frames out of order");
@@ -644,6 +794,27 @@ impl Devtools {
         serde_json::from_str(s.as_str().unwrap_or("null")).unwrap_or(Value::Null)
     }
 
+    /// A key press on the page (as the keyboard sends it).
+    fn key(&mut self, key: &str) {
+        for kind in ["keyDown", "keyUp"] {
+            self.call(
+                "Input.dispatchKeyEvent",
+                json!({ "type": kind, "key": key, "text": if kind == "keyDown" { key } else { "" } }),
+                true,
+            );
+        }
+    }
+
+    /// A screenshot of the page, kept as `target/NAME`; returns the PNG.
+    fn screenshot(&mut self, tmp: &Path, name: &str) -> Vec<u8> {
+        let shot = self.call("Page.captureScreenshot", json!({ "format": "png" }), true);
+        let png_bytes = base64_decode(shot["data"].as_str().unwrap());
+        let out = tmp.parent().unwrap_or(tmp).join(name);
+        std::fs::write(&out, &png_bytes).unwrap();
+        eprintln!("browser screenshot: {}", out.display());
+        png_bytes
+    }
+
     fn wait_for(&mut self, what: &str, pred: impl Fn(&Value) -> bool) -> Value {
         let t0 = Instant::now();
         loop {
@@ -683,8 +854,30 @@ fn browser_end_to_end_in_headless_chromium() {
         );
         return;
     };
-    let (server, scene) = start("scenes/pit_300.toml");
+    // A folder of three scenes: the page shows the first and picks the others.
     let target = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let folder = target.join(format!("browser-scenes-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).unwrap();
+    for (from, to) in [
+        ("scenes/pit_300.toml", "a_pit_300.toml"),
+        ("scenes/cloth_hanging.toml", "b_cloth_hanging.toml"),
+        ("scenes/rope_report.toml", "c_rope_report.toml"),
+    ] {
+        std::fs::copy(repo(from), folder.join(to)).unwrap();
+    }
+    let (catalog, refused) = vsim_sim_runner::view::Catalog::from_dir(&folder).unwrap();
+    assert!(refused.is_empty());
+    let scene = catalog.get(0).unwrap().scene.clone();
+    let server = Server::start_catalog(
+        catalog,
+        ViewOptions {
+            port: 0,
+            ..ViewOptions::default()
+        },
+    )
+    .unwrap();
+    // Chromium takes seconds to start: a simulation that did not wait would be far along.
     let profile = target.join(format!("chromium-profile-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&profile);
     std::fs::create_dir_all(&profile).unwrap();
@@ -753,16 +946,25 @@ fn browser_end_to_end_in_headless_chromium() {
     });
     assert_eq!(s["webgl"], json!(true), "no WebGL in this Chromium: {s}");
     assert_eq!(s["bodies"], json!(300));
+    // The page's first frame is step 0, or a step or two later when the first ticks' frames
+    // replaced it before the page read it (a started simulation would be past step 100).
+    assert!(
+        s["firstStep"].as_u64() <= Some(3),
+        "the simulation started before the page: {s}"
+    );
+    assert_eq!(s["scene"], json!("a_pit_300.toml"));
+    assert_eq!(s["catalog"].as_array().map(Vec::len), Some(3));
+    assert_eq!(
+        s["plots"],
+        json!(["energy", "pen"]),
+        "spheres: energy and penetration"
+    );
     let step0 = s["step"].as_u64().unwrap();
     dt.wait_for("steps advancing", |s| s["step"].as_u64() > Some(step0 + 10));
     std::thread::sleep(Duration::from_millis(500));
 
     // The canvas draws a picture: many colours where the balls are, not one background.
-    let shot = dt.call("Page.captureScreenshot", json!({ "format": "png" }), true);
-    let png_bytes = base64_decode(shot["data"].as_str().unwrap());
-    let out = target.parent().unwrap_or(target).join("vsim-view-e2e.png");
-    std::fs::write(&out, &png_bytes).unwrap();
-    eprintln!("browser screenshot: {}", out.display());
+    let png_bytes = dt.screenshot(target, "vsim-view-e2e.png");
     let mut reader = png::Decoder::new(std::io::Cursor::new(&png_bytes))
         .read_info()
         .unwrap();
@@ -827,7 +1029,102 @@ fn browser_end_to_end_in_headless_chromium() {
         "{s}"
     );
 
+    // The plots run against simulated time, with units.
+    let s = dt.status();
+    let energy = &s["plotted"]["energy"];
+    assert_eq!(energy["unit"], json!("J"), "{s}");
+    assert!(
+        energy["t1"].as_f64().unwrap() > energy["t0"].as_f64().unwrap(),
+        "{s}"
+    );
+
+    // No parameter's name overlaps its control, and every control is inside the panel.
+    let layout = dt.eval(
+        "JSON.stringify((() => { const bad = []; const panel = document.getElementById('panel').getBoundingClientRect();
+           const hit = (a, b) => a.left < b.right && b.left < a.right && a.top < b.bottom && b.top < a.bottom;
+           for (const row of document.querySelectorAll('.param')) {
+             const l = row.querySelector('label').getBoundingClientRect();
+             for (const c of row.querySelectorAll('input, select')) {
+               const r = c.getBoundingClientRect();
+               if (hit(l, r)) bad.push(row.querySelector('label').textContent + ' overlaps ' + c.type);
+               if (r.left < panel.left || r.right > panel.right) bad.push(c.id + ' outside the panel');
+             }
+           }
+           return { rows: document.querySelectorAll('.param').length, bad }; })())",
+    );
+    let layout: Value = serde_json::from_str(layout.as_str().unwrap()).unwrap();
+    assert!(layout["rows"].as_u64() >= Some(1), "{layout}");
+    assert_eq!(layout["bad"], json!([]), "{layout}");
+
+    // Every keyboard shortcut is listed on the page, and the keys work: S steps, Space plays.
+    let listed = dt.eval("document.querySelectorAll('#shortcuts tr').length");
+    let keys = dt.status()["shortcuts"].as_array().unwrap().len();
+    assert!(
+        keys >= 8 && listed.as_u64() > Some(keys as u64 - 1),
+        "{listed} rows for {keys} keys"
+    );
+    let before = dt.status()["step"].as_u64().unwrap();
+    dt.key("s");
+    dt.wait_for("S steps", |s| s["step"].as_u64() == Some(before + 1));
+    dt.key(" ");
+    dt.wait_for("Space plays", |s| s["running"] == json!(true));
+    dt.key(" ");
+    dt.wait_for("Space pauses", |s| s["running"] == json!(false));
+
+    // Pick the cloth from the page: its integrator is a select widget naming the three.
+    dt.eval(
+        "(() => { const e = document.getElementById('scene-picker'); e.value = '1'; \
+         e.dispatchEvent(new Event('change')); })()",
+    );
+    let s = dt.wait_for("the cloth", |s| {
+        s["scene"] == json!("b_cloth_hanging.toml") && s["frames"].as_u64() > Some(0)
+    });
+    assert_eq!(
+        s["plots"],
+        json!(["energy"]),
+        "a cloth alone: no penetration: {s}"
+    );
+    let select = dt.eval(
+        "(() => { const e = document.getElementById('param-cloth.integrator'); \
+         return e.tagName + ':' + [...e.options].map((o) => o.textContent).join(','); })()",
+    );
+    assert_eq!(
+        select,
+        json!("SELECT:explicit_euler,symplectic_euler,implicit_euler")
+    );
+    assert_eq!(
+        s["params"]["cloth.integrator"].as_f64(),
+        Some(2.0),
+        "the scene's implicit Euler"
+    );
+    dt.eval(
+        "(() => { const e = document.getElementById('param-cloth.integrator'); e.value = '1'; \
+         e.dispatchEvent(new Event('change')); })()",
+    );
+    dt.wait_for("symplectic Euler", |s| {
+        s["params"]["cloth.integrator"].as_f64() == Some(1.0)
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    dt.screenshot(target, "vsim-view-e2e-cloth.png");
+    // Reset restores the scene's integrator.
+    dt.eval("document.getElementById('reset').click()");
+    dt.wait_for("reset restores the integrator", |s| {
+        s["params"]["cloth.integrator"].as_f64() == Some(2.0)
+    });
+
+    // The rope: its stretch is plotted, not a penetration.
+    dt.key("n");
+    let s = dt.wait_for("the rope", |s| {
+        s["scene"] == json!("c_rope_report.toml") && s["frames"].as_u64() > Some(0)
+    });
+    assert_eq!(s["plots"], json!(["energy", "rope"]), "{s}");
+    let it = dt.eval("document.getElementById('param-rope.iterations').step");
+    assert_eq!(it, json!("1"), "an integer parameter moves in whole steps");
+    std::thread::sleep(Duration::from_millis(300));
+    dt.screenshot(target, "vsim-view-e2e-rope.png");
+
     let _ = dt.call("Browser.close", json!({}), false);
     server.shutdown();
     let _ = std::fs::remove_dir_all(&profile);
+    let _ = std::fs::remove_dir_all(&folder);
 }

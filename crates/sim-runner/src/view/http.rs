@@ -10,7 +10,7 @@ use super::sim::ToSim;
 use std::io::{Read, Write};
 use std::net::{Shutdown, TcpStream};
 use std::sync::Arc;
-use std::sync::mpsc::Sender;
+use std::sync::mpsc::SyncSender;
 use std::time::{Duration, Instant};
 use tungstenite::protocol::{Role, WebSocketConfig};
 use tungstenite::{Message, WebSocket};
@@ -186,7 +186,7 @@ fn is_local(value: &str) -> bool {
 pub(crate) fn serve(
     mut stream: TcpStream,
     client: u64,
-    to_sim: &Sender<ToSim>,
+    to_sim: &SyncSender<ToSim>,
     shared: &Shared,
     deadline: Duration,
 ) {
@@ -299,7 +299,7 @@ fn session(
     stream: TcpStream,
     early: Vec<u8>,
     client: u64,
-    to_sim: &Sender<ToSim>,
+    to_sim: &SyncSender<ToSim>,
     mailbox: &Arc<Mailbox>,
 ) {
     let _ = stream.set_read_timeout(Some(POLL));

@@ -21,6 +21,7 @@
 //! - A head longer than 8 KiB gets `431` and the rest of the request is read and discarded
 //!   (up to 4 MiB or 2 s) before the close, so the client sees the answer and not a reset.
 
+pub mod catalog;
 pub mod http;
 pub mod mailbox;
 pub mod params;
@@ -29,6 +30,7 @@ pub mod sim;
 
 use crate::Scene;
 use crate::error::RunError;
+pub use catalog::Catalog;
 use mailbox::Mailbox;
 use std::collections::VecDeque;
 use std::net::{IpAddr, Ipv4Addr, Shutdown, SocketAddr, TcpListener, TcpStream};
@@ -39,6 +41,8 @@ use std::time::Duration;
 
 /// WebSocket sessions served at once; a further upgrade is answered `503`.
 pub const MAX_SESSIONS: usize = 32;
+/// Commands (from all clients) waiting for the simulation thread; a sender beyond this waits.
+pub const COMMAND_QUEUE: usize = 256;
 /// Short-lived connections (reading a request head, writing a file) at once; a new one beyond
 /// this closes the oldest.
 pub const MAX_SHORT: usize = 64;
@@ -148,7 +152,7 @@ impl Shared {
 /// A running viewer.
 pub struct Server {
     addr: SocketAddr,
-    to_sim: mpsc::Sender<sim::ToSim>,
+    to_sim: mpsc::SyncSender<sim::ToSim>,
     stop: Arc<AtomicBool>,
     shared: Arc<Shared>,
     acceptor: Option<JoinHandle<()>>,
@@ -156,14 +160,27 @@ pub struct Server {
 }
 
 impl Server {
-    /// Builds the world, binds the listener and starts the threads.
+    /// Builds the world, binds the listener and starts the threads, for one scene.
     ///
     /// # Errors
     /// [`RunError::Scene`] when the world cannot be built, [`RunError::Usage`] when the address
     /// cannot be bound.
     pub fn start(scene: Scene, options: ViewOptions) -> Result<Self, RunError> {
+        Self::start_catalog(Catalog::single("scene", scene), options)
+    }
+
+    /// Like [`Server::start`], for the scenes of a catalog (the first is shown first; the page
+    /// picks among them).
+    ///
+    /// # Errors
+    /// As [`Server::start`], for the first scene (the others are built when picked, and a
+    /// failure then is a notice).
+    pub fn start_catalog(catalog: Catalog, options: ViewOptions) -> Result<Self, RunError> {
         // Build once here so a bad scene fails before anything listens.
-        drop(crate::World::new(&scene)?);
+        let first = catalog
+            .get(0)
+            .ok_or_else(|| RunError::Usage("no scene to view".into()))?;
+        drop(crate::World::new(&first.scene)?);
         let listener = TcpListener::bind((options.host, options.port)).map_err(|e| {
             RunError::Usage(format!(
                 "cannot listen on {}:{}: {e}",
@@ -173,10 +190,12 @@ impl Server {
         let addr = listener
             .local_addr()
             .map_err(|e| RunError::Usage(format!("cannot read the bound address: {e}")))?;
-        let (to_sim, rx) = mpsc::channel();
+        // Bounded: a client that floods commands waits for the simulation (its own connection
+        // stalls), instead of growing the queue.
+        let (to_sim, rx) = mpsc::sync_channel(COMMAND_QUEUE);
         let sim = std::thread::Builder::new()
             .name("vsim-sim".into())
-            .spawn(move || sim::run(scene, &rx))
+            .spawn(move || sim::run(catalog, &rx))
             .map_err(|e| RunError::Usage(format!("cannot start the simulation thread: {e}")))?;
         let stop = Arc::new(AtomicBool::new(false));
         let shared = Arc::new(Shared::default());
@@ -278,7 +297,7 @@ impl Server {
 fn accept(
     listener: &TcpListener,
     stop: &AtomicBool,
-    to_sim: &mpsc::Sender<sim::ToSim>,
+    to_sim: &mpsc::SyncSender<sim::ToSim>,
     shared: &Arc<Shared>,
     deadline: Duration,
 ) {

@@ -2,8 +2,9 @@
 //! parameter of any system appears in the page as one more slider.
 //!
 //! Today: `dt` (from `dt₀ / 20` to `4 dt₀`, logarithmic), and with a cloth its stiffness factor
-//! and integrator (0 explicit, 1 symplectic, 2 implicit Euler), with ropes the Gauss–Seidel
-//! iteration cap. Ranges are fixed when the viewer starts.
+//! and integrator (a choice: explicit, symplectic, implicit Euler), with ropes the Gauss–Seidel
+//! iteration cap (an integer), with rigid spheres the sweeps (an integer) and the solver (a
+//! choice: Gauss–Seidel alone or with exact chains). Ranges are fixed when a scene is loaded.
 
 use super::protocol::ParamInfo;
 use crate::{Scene, World};
@@ -20,6 +21,8 @@ pub fn describe(_scene: &Scene, world: &World) -> Vec<ParamInfo> {
             min: p.min,
             max: p.max,
             log: p.log,
+            integer: p.integer,
+            choices: p.choices.iter().map(|&c| c.to_string()).collect(),
         })
         .collect()
 }

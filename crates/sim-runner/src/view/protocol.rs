@@ -4,9 +4,19 @@
 //!
 //! ## Server → page
 //!
-//! **Scene** (kind [`KIND_SCENE`]), sent on connecting and after every reset:
+//! **Catalog** (kind [`KIND_CATALOG`]), sent on connecting and when the scene changes: the
+//! scenes the page may pick from (one unless the viewer serves a folder).
 //!
 //! ```text
+//! u16 current (index into the list), u16 count, then per scene: u16 name length, name (UTF-8)
+//! ```
+//!
+//! **Scene** (kind [`KIND_SCENE`]), sent on connecting, after every reset and scene change:
+//!
+//! ```text
+//! u16 name length, name (UTF-8; the scene file's name)
+//! u8 quantities                   bit 0: penetration is meaningful (spheres in contact),
+//!                                 bit 1: rope constraint violation is meaningful
 //! u32 planes    then per plane:   f32 nx, ny, nz, offset            (normal · x = offset)
 //! u32 boxes     then per box:     f32 min[3], max[3]; u8 kind        (0 walls, 1 solid)
 //! u32 spheres   then per sphere:  f32 centre[3], radius              (static spheres)
@@ -14,14 +24,16 @@
 //! u32 meshes    then per mesh:    u32 vertices, u32 triangles, u32 [3] per triangle
 //! u32 polylines then per line:    u32 points
 //! u16 params    then per param:   u8 name length, name (UTF-8), f64 value, min, max, u8 flags
-//!                                 (flag bit 0: logarithmic slider)
+//!                                 (bit 0: logarithmic slider, bit 1: whole numbers only),
+//!                                 u8 choices, then per choice: u8 length, name (UTF-8)
+//!                                 (a choice parameter's values are 0, 1, …: a select widget)
 //! ```
 //!
 //! **Frame** (kind [`KIND_FRAME`]), about 60 per second while running:
 //!
 //! ```text
 //! u64 step, f64 time, kinetic, potential, u32 contacts, f64 max_penetration,
-//! f64 max_penetration_ratio, u8 running, f64 speed,
+//! f64 max_penetration_ratio, f64 max_rel_violation, u8 running, f64 speed,
 //! u16 params   then f64 value per param (the values the simulation uses now)
 //! u32 bodies   then f32 x, y, z per body
 //! u32 meshes   then per mesh: u32 vertices, then f32 x, y, z per vertex
@@ -34,20 +46,23 @@
 //!
 //! Fixed-length commands of at most [`MAX_COMMAND_BYTES`] bytes: play, pause, step, reset,
 //! release (no payload); speed (`f64`); set parameter (`u16 index, f64 value`); drag
-//! (`u32 body, f64 x, y, z`). Anything else — a wrong version or kind, a wrong length, a text
+//! (`u32 body, f64 x, y, z`); load scene (`u16 index` into the catalog). Anything else — a wrong version or kind, a wrong length, a text
 //! message, a non-finite number — is refused by [`decode_command`] with a reason, and the
 //! simulation never sees it.
 
 use vsim_math::Real;
 
-/// Protocol version, the first byte of every message.
-pub const VERSION: u8 = 1;
+/// Protocol version, the first byte of every message. 2: the catalog, the load command,
+/// integer and choice parameters, the scene's name and quantities, the rope violation.
+pub const VERSION: u8 = 2;
 /// Kind byte of a scene message.
 pub const KIND_SCENE: u8 = 1;
 /// Kind byte of a frame message.
 pub const KIND_FRAME: u8 = 2;
 /// Kind byte of a notice message.
 pub const KIND_NOTICE: u8 = 3;
+/// Kind byte of a catalog message.
+pub const KIND_CATALOG: u8 = 4;
 /// Longest notice text, bytes (the whole message fits a mailbox's notice slot).
 pub const MAX_NOTICE_TEXT: usize = super::mailbox::MAX_NOTICE_BYTES - 3;
 /// Largest command the page may send, bytes.
@@ -63,6 +78,7 @@ mod kind {
     pub const SET_PARAM: u8 = 6;
     pub const DRAG: u8 = 7;
     pub const RELEASE: u8 = 8;
+    pub const LOAD: u8 = 9;
 }
 
 /// A command from the page.
@@ -84,6 +100,8 @@ pub enum Command {
     Drag(u32, [f64; 3]),
     /// Let go of the dragged body.
     Release,
+    /// Switch to scene `index` of the catalog.
+    Load(u16),
 }
 
 /// Why a command was refused.
@@ -143,6 +161,7 @@ pub fn decode_command(b: &[u8]) -> Result<Command, Refusal> {
         kind::SPEED => 10,
         kind::SET_PARAM => 12,
         kind::DRAG => 30,
+        kind::LOAD => 4,
         _ => return Err(Refusal::Kind(k)),
     };
     if b.len() != expected {
@@ -169,6 +188,7 @@ pub fn decode_command(b: &[u8]) -> Result<Command, Refusal> {
         kind::SET_PARAM => {
             Command::SetParam(u16::from_le_bytes([b[2], b[3]]), finite(f64_at(b, 4))?)
         }
+        kind::LOAD => Command::Load(u16::from_le_bytes([b[2], b[3]])),
         _ => {
             let id = u32::from_le_bytes([b[2], b[3], b[4], b[5]]);
             let p = [f64_at(b, 6), f64_at(b, 14), f64_at(b, 22)];
@@ -199,6 +219,10 @@ pub fn encode_command(c: &Command) -> Vec<u8> {
             b.extend_from_slice(&i.to_le_bytes());
             b.extend_from_slice(&v.to_le_bytes());
         }
+        Command::Load(i) => {
+            b.push(kind::LOAD);
+            b.extend_from_slice(&i.to_le_bytes());
+        }
         Command::Drag(id, p) => {
             b.push(kind::DRAG);
             b.extend_from_slice(&id.to_le_bytes());
@@ -223,6 +247,10 @@ pub struct ParamInfo {
     pub max: f64,
     /// Whether the slider is logarithmic.
     pub log: bool,
+    /// Whether only whole numbers are meaningful.
+    pub integer: bool,
+    /// For a choice, the name of each value `0, 1, …`; empty for a number.
+    pub choices: Vec<String>,
 }
 
 /// A box of the scene message.
@@ -236,9 +264,27 @@ pub struct BoxInfo {
     pub solid: bool,
 }
 
+/// Bit of [`SceneMsg::quantities`]: penetration is meaningful (spheres in contact).
+pub const QUANTITY_PENETRATION: u8 = 1;
+/// Bit of [`SceneMsg::quantities`]: rope constraint violation is meaningful.
+pub const QUANTITY_ROPE_VIOLATION: u8 = 2;
+
+/// The scenes the page may pick from.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct CatalogMsg {
+    /// Index of the scene shown now.
+    pub current: u16,
+    /// Scene names (file names).
+    pub names: Vec<String>,
+}
+
 /// The static part of the scene: everything the page builds once.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SceneMsg {
+    /// The scene's name (its file name).
+    pub name: String,
+    /// Which quantities mean something here ([`QUANTITY_PENETRATION`], …).
+    pub quantities: u8,
     /// Planes as (unit normal, offset).
     pub planes: Vec<([f32; 3], f32)>,
     /// Boxes.
@@ -272,6 +318,8 @@ pub struct FrameMsg {
     pub max_penetration: f64,
     /// Largest penetration over the smaller radius, in the last step.
     pub max_penetration_ratio: f64,
+    /// Largest relative rope constraint violation `|g| / l` after the last step.
+    pub max_rel_violation: f64,
     /// Whether the simulation is running.
     pub running: bool,
     /// Simulated seconds per wall-clock second.
@@ -295,10 +343,32 @@ pub enum ServerMsg {
     Frame(FrameMsg),
     /// A notice: level (0 info, 1 refused, 2 error) and text.
     Notice(u8, String),
+    /// The scenes to pick from.
+    Catalog(CatalogMsg),
 }
 
 fn put_u32(b: &mut Vec<u8>, x: usize) {
     b.extend_from_slice(&u32::try_from(x).unwrap_or(u32::MAX).to_le_bytes());
+}
+
+/// A string with a `u8` length (cut at a character boundary beyond 255 bytes).
+fn put_str8(b: &mut Vec<u8>, s: &str) {
+    let mut end = s.len().min(255);
+    while !s.is_char_boundary(end) {
+        end -= 1;
+    }
+    b.push(end as u8);
+    b.extend_from_slice(&s.as_bytes()[..end]);
+}
+
+/// A string with a `u16` length (cut at a character boundary beyond 65 535 bytes).
+fn put_str16(b: &mut Vec<u8>, s: &str) {
+    let mut end = s.len().min(usize::from(u16::MAX));
+    while !s.is_char_boundary(end) {
+        end -= 1;
+    }
+    b.extend_from_slice(&(end as u16).to_le_bytes());
+    b.extend_from_slice(&s.as_bytes()[..end]);
 }
 
 fn put_v3(b: &mut Vec<u8>, v: [f32; 3]) {
@@ -312,6 +382,8 @@ impl SceneMsg {
     pub fn encode(&self, out: &mut Vec<u8>) {
         out.clear();
         out.extend_from_slice(&[VERSION, KIND_SCENE]);
+        put_str16(out, &self.name);
+        out.push(self.quantities);
         put_u32(out, self.planes.len());
         for &(n, d) in &self.planes {
             put_v3(out, n);
@@ -348,13 +420,30 @@ impl SceneMsg {
         }
         out.extend_from_slice(&(self.params.len().min(u16::MAX as usize) as u16).to_le_bytes());
         for p in self.params.iter().take(u16::MAX as usize) {
-            let name = &p.name.as_bytes()[..p.name.len().min(255)];
-            out.push(name.len() as u8);
-            out.extend_from_slice(name);
+            put_str8(out, &p.name);
             for x in [p.value, p.min, p.max] {
                 out.extend_from_slice(&x.to_le_bytes());
             }
-            out.push(u8::from(p.log));
+            out.push(u8::from(p.log) | (u8::from(p.integer) << 1));
+            let n = p.choices.len().min(255);
+            out.push(n as u8);
+            for c in &p.choices[..n] {
+                put_str8(out, c);
+            }
+        }
+    }
+}
+
+impl CatalogMsg {
+    /// Encodes the message (into `out`, cleared first).
+    pub fn encode(&self, out: &mut Vec<u8>) {
+        out.clear();
+        out.extend_from_slice(&[VERSION, KIND_CATALOG]);
+        out.extend_from_slice(&self.current.to_le_bytes());
+        let n = self.names.len().min(usize::from(u16::MAX));
+        out.extend_from_slice(&(n as u16).to_le_bytes());
+        for name in &self.names[..n] {
+            put_str16(out, name);
         }
     }
 }
@@ -369,7 +458,11 @@ impl FrameMsg {
             out.extend_from_slice(&x.to_le_bytes());
         }
         out.extend_from_slice(&self.contacts.to_le_bytes());
-        for x in [self.max_penetration, self.max_penetration_ratio] {
+        for x in [
+            self.max_penetration,
+            self.max_penetration_ratio,
+            self.max_rel_violation,
+        ] {
             out.extend_from_slice(&x.to_le_bytes());
         }
         out.push(u8::from(self.running));
@@ -447,6 +540,14 @@ impl Reader<'_> {
     fn f64(&mut self) -> Result<f64, Malformed> {
         Ok(f64::from_bits(self.u64()?))
     }
+    fn str8(&mut self) -> Result<String, Malformed> {
+        let len = usize::from(self.u8()?);
+        String::from_utf8(self.take(len)?.to_vec()).map_err(|_| Malformed("string"))
+    }
+    fn str16(&mut self) -> Result<String, Malformed> {
+        let len = usize::from(self.u16()?);
+        String::from_utf8(self.take(len)?.to_vec()).map_err(|_| Malformed("string"))
+    }
     fn v3(&mut self) -> Result<[f32; 3], Malformed> {
         Ok([self.f32()?, self.f32()?, self.f32()?])
     }
@@ -470,8 +571,20 @@ pub fn decode_server(b: &[u8]) -> Result<ServerMsg, Malformed> {
         return Err(Malformed("version"));
     }
     let msg = match r.u8()? {
+        KIND_CATALOG => {
+            let current = r.u16()?;
+            let mut names = Vec::new();
+            for _ in 0..r.u16()? {
+                names.push(r.str16()?);
+            }
+            ServerMsg::Catalog(CatalogMsg { current, names })
+        }
         KIND_SCENE => {
-            let mut s = SceneMsg::default();
+            let mut s = SceneMsg {
+                name: r.str16()?,
+                quantities: r.u8()?,
+                ..SceneMsg::default()
+            };
             for _ in 0..r.count(16)? {
                 s.planes.push((r.v3()?, r.f32()?));
             }
@@ -500,15 +613,21 @@ pub fn decode_server(b: &[u8]) -> Result<ServerMsg, Malformed> {
                 s.polylines.push(r.u32()?);
             }
             for _ in 0..r.u16()? {
-                let len = r.u8()? as usize;
-                let name =
-                    String::from_utf8(r.take(len)?.to_vec()).map_err(|_| Malformed("name"))?;
+                let name = r.str8()?;
+                let (value, min, max) = (r.f64()?, r.f64()?, r.f64()?);
+                let flags = r.u8()?;
+                let mut choices = Vec::new();
+                for _ in 0..r.u8()? {
+                    choices.push(r.str8()?);
+                }
                 s.params.push(ParamInfo {
                     name,
-                    value: r.f64()?,
-                    min: r.f64()?,
-                    max: r.f64()?,
-                    log: r.u8()? & 1 != 0,
+                    value,
+                    min,
+                    max,
+                    log: flags & 1 != 0,
+                    integer: flags & 2 != 0,
+                    choices,
                 });
             }
             ServerMsg::Scene(s)
@@ -522,6 +641,7 @@ pub fn decode_server(b: &[u8]) -> Result<ServerMsg, Malformed> {
                 contacts: r.u32()?,
                 max_penetration: r.f64()?,
                 max_penetration_ratio: r.f64()?,
+                max_rel_violation: r.f64()?,
                 running: r.u8()? != 0,
                 speed: r.f64()?,
                 ..FrameMsg::default()
@@ -585,6 +705,7 @@ mod tests {
             Command::Speed(0.25),
             Command::SetParam(3, 1e-3),
             Command::Drag(7, [1.0, -2.0, 0.5]),
+            Command::Load(3),
         ];
         for c in all {
             let b = encode_command(&c);
@@ -609,7 +730,12 @@ mod tests {
     #[test]
     fn malformed_commands_are_refused_with_their_reason() {
         assert_eq!(decode_command(&[]), Err(Refusal::TooShort(0)));
-        assert_eq!(decode_command(&[2, 1]), Err(Refusal::Version(2)));
+        assert_eq!(decode_command(&[9, 1]), Err(Refusal::Version(9)));
+        assert_eq!(
+            decode_command(&[1, 1]),
+            Err(Refusal::Version(1)),
+            "version 1 is gone"
+        );
         assert_eq!(decode_command(&[VERSION, 99]), Err(Refusal::Kind(99)));
         assert_eq!(decode_command(&[VERSION; 65]), Err(Refusal::TooLong(65)));
         let nan = encode_command(&Command::Speed(f64::NAN));
@@ -621,6 +747,8 @@ mod tests {
     #[test]
     fn server_messages_round_trip_and_truncations_are_caught() {
         let scene = SceneMsg {
+            name: "bounce.toml".into(),
+            quantities: QUANTITY_PENETRATION,
             planes: vec![([0.0, 1.0, 0.0], 0.5)],
             boxes: vec![BoxInfo {
                 min: [-1.0; 3],
@@ -631,13 +759,26 @@ mod tests {
             body_radii: vec![0.1, 0.2],
             meshes: vec![(4, vec![[0, 1, 2], [2, 1, 3]])],
             polylines: vec![5],
-            params: vec![ParamInfo {
-                name: "dt".into(),
-                value: 0.01,
-                min: 0.001,
-                max: 0.04,
-                log: true,
-            }],
+            params: vec![
+                ParamInfo {
+                    name: "dt".into(),
+                    value: 0.01,
+                    min: 0.001,
+                    max: 0.04,
+                    log: true,
+                    integer: false,
+                    choices: vec![],
+                },
+                ParamInfo {
+                    name: "cloth.integrator".into(),
+                    value: 1.0,
+                    min: 0.0,
+                    max: 2.0,
+                    log: false,
+                    integer: true,
+                    choices: vec!["a".into(), "b".into(), "c".into()],
+                },
+            ],
         };
         let frame = FrameMsg {
             step: 12,
@@ -647,6 +788,7 @@ mod tests {
             contacts: 4,
             max_penetration: 1e-4,
             max_penetration_ratio: 1e-3,
+            max_rel_violation: 2e-3,
             running: true,
             speed: 0.5,
             params: vec![0.01],
@@ -667,6 +809,15 @@ mod tests {
         }
         buf.push(0);
         assert!(decode_server(&buf).is_err());
+        let catalog = CatalogMsg {
+            current: 1,
+            names: vec!["a.toml".into(), "b.toml".into()],
+        };
+        catalog.encode(&mut buf);
+        assert_eq!(decode_server(&buf), Ok(ServerMsg::Catalog(catalog)));
+        for cut in 0..buf.len() {
+            assert!(decode_server(&buf[..cut]).is_err(), "catalog cut at {cut}");
+        }
         let n = encode_notice(1, "refused: x");
         assert_eq!(
             decode_server(&n),

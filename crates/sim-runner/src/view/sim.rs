@@ -6,10 +6,19 @@
 //! scene too heavy for real time then runs slower instead of falling ever further behind). The
 //! viewer only decides *when* `World::step` is called; the steps themselves are the same as in
 //! `vsim run`, so the simulation's results do not depend on the viewer.
+//!
+//! The simulation waits for its first page: it starts running when the first client connects
+//! (or on Play), so a page opened late still sees the scene from step 0. Reset rebuilds the
+//! world from the scene, parameters included (the speed, a viewer setting, is kept). Loading
+//! another scene of the catalog does the same with that scene, and starts it.
 
+use super::catalog::Catalog;
 use super::mailbox::{Kind, Mailbox};
 use super::params;
-use super::protocol::{BoxInfo, Command, FrameMsg, ParamInfo, SceneMsg, encode_notice, v3};
+use super::protocol::{
+    BoxInfo, CatalogMsg, Command, FrameMsg, ParamInfo, QUANTITY_PENETRATION,
+    QUANTITY_ROPE_VIOLATION, SceneMsg, encode_notice, v3,
+};
 use crate::scene::BoxKind;
 use crate::{Scene, StepReport, World};
 use std::sync::Arc;
@@ -40,8 +49,12 @@ pub enum ToSim {
 }
 
 struct Sim {
+    catalog: Catalog,
+    current: usize,
     scene: Scene,
     world: World,
+    /// Whether a page has connected (or Play was pressed) once: the simulation waits for it.
+    started: bool,
     params: Vec<ParamInfo>,
     running: bool,
     diverged: bool,
@@ -73,6 +86,10 @@ impl Sim {
                 .map(|s| (v3(s.centre), s.radius as f32))
                 .collect(),
             params: self.params.clone(),
+            name: self
+                .catalog
+                .get(self.current)
+                .map_or_else(String::new, |e| e.name.clone()),
             ..SceneMsg::default()
         };
         for (p, v) in msg.params.iter_mut().zip(self.current_params()) {
@@ -86,9 +103,55 @@ impl Sim {
         });
         self.world
             .for_each_polyline(|l| msg.polylines.push(l.positions.len() as u32));
+        if msg.body_radii.iter().any(|&r| r > 0.0) {
+            msg.quantities |= QUANTITY_PENETRATION;
+        }
+        if !msg.polylines.is_empty() {
+            msg.quantities |= QUANTITY_ROPE_VIOLATION;
+        }
         let mut out = Vec::new();
         msg.encode(&mut out);
         Arc::new(out)
+    }
+
+    fn catalog_msg(&self) -> Arc<Vec<u8>> {
+        let msg = CatalogMsg {
+            current: u16::try_from(self.current).unwrap_or(u16::MAX),
+            names: self
+                .catalog
+                .entries()
+                .iter()
+                .map(|e| e.name.clone())
+                .collect(),
+        };
+        let mut out = Vec::new();
+        msg.encode(&mut out);
+        Arc::new(out)
+    }
+
+    /// Replaces the world by a fresh one of scene `index` (parameters from the scene) and
+    /// tells every client.
+    fn load(&mut self, index: usize) -> Result<(), String> {
+        let entry = self
+            .catalog
+            .get(index)
+            .ok_or_else(|| format!("no scene {index} (there are {})", self.catalog.len()))?;
+        let world = World::new(&entry.scene).map_err(|e| e.to_string())?;
+        let changed = index != self.current;
+        self.scene = entry.scene.clone();
+        self.params = params::describe(&self.scene, &world);
+        self.world = world;
+        self.current = index;
+        self.diverged = false;
+        self.last = StepReport::default();
+        self.budget = 0.0;
+        if changed {
+            let catalog = self.catalog_msg();
+            self.send(None, Kind::Catalog, &catalog);
+        }
+        let msg = self.scene_msg();
+        self.send(None, Kind::Scene, &msg);
+        Ok(())
     }
 
     fn current_params(&self) -> Vec<f64> {
@@ -106,6 +169,7 @@ impl Sim {
         f.contacts = u32::try_from(self.last.contacts).unwrap_or(u32::MAX);
         f.max_penetration = self.last.max_penetration;
         f.max_penetration_ratio = self.last.max_penetration_ratio;
+        f.max_rel_violation = self.last.max_rel_violation;
         f.running = self.running;
         f.speed = self.speed;
         params::values(&self.world, &mut f.params);
@@ -169,6 +233,7 @@ impl Sim {
             }
             Command::Play => {
                 self.running = true;
+                self.started = true;
                 self.budget = 0.0;
             }
             Command::Pause => self.running = false,
@@ -176,20 +241,17 @@ impl Sim {
                 self.running = false;
                 self.step_once();
             }
-            Command::Reset => match World::new(&self.scene) {
-                Ok(mut w) => {
-                    let values = self.current_params();
-                    for (i, v) in values.into_iter().enumerate() {
-                        let _ = params::set(&mut w, &self.params, i as u16, v);
-                    }
-                    self.world = w;
-                    self.diverged = false;
-                    self.last = StepReport::default();
-                    self.budget = 0.0;
-                    let msg = self.scene_msg();
-                    self.send(None, Kind::Scene, &msg);
+            Command::Reset => {
+                if let Err(e) = self.load(self.current) {
+                    self.notice(None, 2, &e);
                 }
-                Err(e) => self.notice(None, 2, &e.to_string()),
+            }
+            Command::Load(i) => match self.load(usize::from(i)) {
+                Ok(()) => {
+                    self.running = true;
+                    self.started = true;
+                }
+                Err(e) => self.notice(Some(from), 1, &format!("refused: {e}")),
             },
             Command::Speed(s) => {
                 if (SPEED_RANGE.0..=SPEED_RANGE.1).contains(&s) {
@@ -245,14 +307,22 @@ impl Sim {
 ///
 /// # Errors
 /// [`crate::RunError`] when the world cannot be built.
-pub fn run(scene: Scene, rx: &Receiver<ToSim>) -> Result<(), crate::RunError> {
+pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), crate::RunError> {
+    let scene = catalog
+        .get(0)
+        .ok_or_else(|| crate::RunError::Usage("no scene to view".into()))?
+        .scene
+        .clone();
     let world = World::new(&scene)?;
     let params = params::describe(&scene, &world);
     let mut sim = Sim {
+        catalog,
+        current: 0,
         scene,
         world,
+        started: false,
         params,
-        running: true,
+        running: false,
         diverged: false,
         speed: 1.0,
         budget: 0.0,
@@ -268,6 +338,14 @@ pub fn run(scene: Scene, rx: &Receiver<ToSim>) -> Result<(), crate::RunError> {
         let timeout = next.saturating_duration_since(Instant::now());
         match rx.recv_timeout(timeout) {
             Ok(ToSim::Join(id, mailbox)) => {
+                if !sim.started {
+                    // The first page starts the simulation, from step 0.
+                    sim.started = true;
+                    sim.running = true;
+                    sim.budget = 0.0;
+                    last_tick = Instant::now();
+                }
+                mailbox.post(Kind::Catalog, sim.catalog_msg());
                 mailbox.post(Kind::Scene, sim.scene_msg());
                 mailbox.post(Kind::Frame, sim.frame_msg());
                 sim.clients.push((id, mailbox));

@@ -7,7 +7,7 @@ import { OrbitControls } from '/OrbitControls.js';
 
 const VERSION = 2;
 const KIND = { SCENE: 1, FRAME: 2, NOTICE: 3, CATALOG: 4 };
-const CMD = { PLAY: 1, PAUSE: 2, STEP: 3, RESET: 4, SPEED: 5, SET_PARAM: 6, DRAG: 7, RELEASE: 8, LOAD: 9 };
+const CMD = { PLAY: 1, PAUSE: 2, STEP: 3, RESET: 4, SPEED: 5, SET_PARAM: 6, DRAG: 7, RELEASE: 8, LOAD: 9, ACK: 10 };
 const QUANTITY = { PENETRATION: 1, ROPE: 2 };
 
 const status = {
@@ -52,11 +52,16 @@ function decodeScene(r) {
   for (let n = r.u32(); n > 0; n--) s.spheres.push({ centre: r.v3(), radius: r.f32() });
   for (let n = r.u32(); n > 0; n--) s.radii.push(r.f32());
   for (let n = r.u32(); n > 0; n--) {
-    const vertices = r.u32(); const t = r.u32(); const index = new Uint32Array(3 * t);
+    const first = r.u32(); const vertices = r.u32(); const t = r.u32(); const index = new Uint32Array(3 * t);
     for (let i = 0; i < 3 * t; i++) index[i] = r.u32();
-    s.meshes.push({ vertices, index });
+    s.meshes.push({ first, vertices, index });
   }
-  for (let n = r.u32(); n > 0; n--) s.polylines.push(r.u32());
+  for (let n = r.u32(); n > 0; n--) {
+    const first = r.u32(); const points = r.u32(); const masses = new Float32Array(points);
+    for (let i = 0; i < points; i++) masses[i] = r.f32();
+    s.polylines.push({ first, points, masses });
+  }
+  s.pinned = []; for (let n = r.u32(); n > 0; n--) s.pinned.push(r.u32());
   for (let n = r.u16(); n > 0; n--) {
     const name = r.str8(); const value = r.f64(), min = r.f64(), max = r.f64(); const flags = r.u8();
     const choices = []; for (let c = r.u8(); c > 0; c--) choices.push(r.str8());
@@ -98,6 +103,7 @@ const commands = {
   }, 30),
   release: () => send(CMD.RELEASE),
   load: (i) => send(CMD.LOAD, (v) => v.setUint16(2, i, true), 4),
+  ack: () => send(CMD.ACK),
   raw: (bytes) => ws && ws.readyState === WebSocket.OPEN && ws.send(bytes),
 };
 window.vsimCommands = commands;
@@ -128,13 +134,26 @@ scene3.add(world);
 let bodies = null;          // InstancedMesh
 let meshes = [];            // [{ geometry }]
 let lines = [];             // [{ line, points }]
+let pins = null;            // InstancedMesh of the pinned bodies
+let markerSize = 0.05;      // m, for pins and heavy particles
 let sceneMsg = null;
+let lastFrame = null;
 let fitted = false;
 
+// The renderer's palette (crates/sim-runner/src/render/draw.rs), sRGB; the browser test checks
+// that the page's materials carry these colours.
+const PALETTE = {
+  ground: [0.78, 0.79, 0.76], grid: [0.45, 0.47, 0.45], edge: [0.22, 0.24, 0.28], stone: [0.62, 0.62, 0.64],
+  clothFront: [0.90, 0.52, 0.20], clothBack: [0.55, 0.62, 0.85], rope: [0.25, 0.18, 0.12],
+};
+const srgb = (c) => new THREE.Color().setRGB(c[0], c[1], c[2], THREE.SRGBColorSpace);
 function bodyColor(id) {
-  // Same hues as the renderer: golden-angle spacing.
-  const h = ((id * 0.618033988749895) % 1);
-  return new THREE.Color().setHSL(h, 0.6, 0.56);
+  // render::draw::body_color: hues spaced by the golden angle, HSV with s = 0.55, v = 0.92.
+  const h = ((id * 0.618033988749895) % 1) * 6, s = 0.55, v = 0.92;
+  const i = Math.floor(h), f = h - i;
+  const p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
+  const rgb = [[v, t, p], [q, v, p], [p, v, t], [p, q, v], [t, p, v], [v, p, q]][Math.min(i, 5)];
+  return srgb(rgb);
 }
 
 function resize() {
@@ -150,7 +169,11 @@ function buildScene(s) {
   world.traverse((o) => { if (o.geometry) o.geometry.dispose(); });
   world = new THREE.Group(); scene3.add(world);
   sceneMsg = s;
-  const stone = new THREE.MeshStandardMaterial({ color: 0x9ea2a8, roughness: 0.8 });
+  const stone = new THREE.MeshStandardMaterial({ color: srgb(PALETTE.stone), roughness: 0.8 });
+  // A solid box's faces are pushed back in depth, so a cloth lying on a face is drawn over it
+  // instead of fighting it pixel by pixel.
+  const solid = new THREE.MeshStandardMaterial({ color: srgb(PALETTE.stone), roughness: 0.8,
+    polygonOffset: true, polygonOffsetFactor: 2, polygonOffsetUnits: 2 });
   // Extent of the static scene, for the planes' size.
   const box = new THREE.Box3();
   for (const b of s.boxes) box.expandByPoint(new THREE.Vector3(...b.min)).expandByPoint(new THREE.Vector3(...b.max));
@@ -161,8 +184,10 @@ function buildScene(s) {
     const q = new THREE.Quaternion().setFromUnitVectors(new THREE.Vector3(0, 1, 0), n);
     const g = new THREE.Group();
     const ground = new THREE.Mesh(new THREE.PlaneGeometry(size, size).rotateX(-Math.PI / 2),
-      new THREE.MeshStandardMaterial({ color: 0xc4c7c0, roughness: 1, side: THREE.DoubleSide }));
-    const grid = new THREE.GridHelper(size, 20, 0x6d726c, 0x8e938c);
+      new THREE.MeshStandardMaterial({ color: srgb(PALETTE.ground), roughness: 1, side: THREE.DoubleSide,
+        polygonOffset: true, polygonOffsetFactor: 2, polygonOffsetUnits: 2 }));
+    ground.name = 'ground';
+    const grid = new THREE.GridHelper(size, 20, srgb(PALETTE.grid), srgb(PALETTE.grid));
     grid.position.y = 1e-3;
     g.add(ground, grid);
     g.quaternion.copy(q);
@@ -173,9 +198,9 @@ function buildScene(s) {
     const min = new THREE.Vector3(...b.min), max = new THREE.Vector3(...b.max);
     const dim = max.clone().sub(min), c = min.clone().add(max).multiplyScalar(0.5);
     const geo = new THREE.BoxGeometry(dim.x, dim.y, dim.z);
-    const edges = new THREE.LineSegments(new THREE.EdgesGeometry(geo), new THREE.LineBasicMaterial({ color: 0x38404a }));
+    const edges = new THREE.LineSegments(new THREE.EdgesGeometry(geo), new THREE.LineBasicMaterial({ color: srgb(PALETTE.edge) }));
     edges.position.copy(c); world.add(edges);
-    const faces = new THREE.Mesh(geo, b.solid ? stone : new THREE.MeshStandardMaterial({
+    const faces = new THREE.Mesh(geo, b.solid ? solid : new THREE.MeshStandardMaterial({
       color: 0xb8bec4, transparent: true, opacity: 0.35, side: THREE.BackSide, depthWrite: false }));
     faces.position.copy(c); world.add(faces);
   }
@@ -192,24 +217,48 @@ function buildScene(s) {
     bodies.frustumCulled = false;
     world.add(bodies);
   }
+  // A cloth: the renderer's front and back colours, one mesh per side over one geometry.
   meshes = s.meshes.map((m) => {
     const geometry = new THREE.BufferGeometry();
     geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3 * m.vertices), 3));
     geometry.setIndex(new THREE.BufferAttribute(m.index, 1));
-    const mesh = new THREE.Mesh(geometry, new THREE.MeshStandardMaterial({
-      color: 0xe58533, side: THREE.DoubleSide, roughness: 0.9 }));
-    mesh.frustumCulled = false; world.add(mesh);
-    return { geometry };
+    const front = new THREE.Mesh(geometry, new THREE.MeshStandardMaterial({
+      color: srgb(PALETTE.clothFront), side: THREE.FrontSide, roughness: 0.9 }));
+    const back = new THREE.Mesh(geometry, new THREE.MeshStandardMaterial({
+      color: srgb(PALETTE.clothBack), side: THREE.BackSide, roughness: 0.9 }));
+    front.frustumCulled = false; back.frustumCulled = false; world.add(front, back);
+    return { geometry, front, back, first: m.first, vertices: m.vertices };
   });
-  lines = s.polylines.map((n) => {
+  // A rope: its links, its particles, and each heavy particle (over twice the rope's median
+  // mass) as a ball whose volume grows with its mass.
+  lines = s.polylines.map((pl) => {
     const geometry = new THREE.BufferGeometry();
-    geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3 * n), 3));
-    const line = new THREE.Line(geometry, new THREE.LineBasicMaterial({ color: 0x40301f }));
-    const points = new THREE.Points(geometry, new THREE.PointsMaterial({ color: 0x40301f, size: 6, sizeAttenuation: false }));
+    geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3 * pl.points), 3));
+    const material = new THREE.LineBasicMaterial({ color: srgb(PALETTE.rope) });
+    const line = new THREE.Line(geometry, material);
+    const points = new THREE.Points(geometry, new THREE.PointsMaterial({ color: srgb(PALETTE.rope), size: 6, sizeAttenuation: false }));
     line.frustumCulled = false; points.frustumCulled = false;
     world.add(line, points);
-    return { geometry };
+    const sorted = [...pl.masses].sort((a, b) => a - b), median = sorted[Math.floor(sorted.length / 2)] || 1;
+    const heavy = [];
+    pl.masses.forEach((m, i) => { if (m > 2 * median) heavy.push({ i, ratio: m / median }); });
+    let balls = null;
+    if (heavy.length > 0) {
+      balls = new THREE.InstancedMesh(new THREE.SphereGeometry(1, 20, 14),
+        new THREE.MeshStandardMaterial({ color: srgb(PALETTE.rope), roughness: 0.6 }), heavy.length);
+      balls.frustumCulled = false; world.add(balls);
+    }
+    return { geometry, points, first: pl.first, count: pl.points, heavy, balls };
   });
+  // Pins: a small dark octahedron on every pinned body.
+  pins = null;
+  if (s.pinned.length > 0) {
+    pins = new THREE.InstancedMesh(new THREE.OctahedronGeometry(1), new THREE.MeshStandardMaterial({ color: srgb(PALETTE.edge) }), s.pinned.length);
+    pins.frustumCulled = false; world.add(pins);
+  }
+  markerSize = 0.012 * size;
+  status.pins = s.pinned.length;
+  status.heavy = lines.reduce((n, l) => n + l.heavy.length, 0);
   buildParams(s.params);
   status.scenes += 1;
 }
@@ -264,7 +313,22 @@ function applyFrame(f) {
     const l = lines[k]; if (!l) return;
     const attr = l.geometry.getAttribute('position');
     if (attr.array.length === pos.length) { attr.array.set(pos); attr.needsUpdate = true; }
+    if (l.balls) l.heavy.forEach((h, j) => {
+      const r = markerSize * Math.min(Math.cbrt(h.ratio), 6) / 2;
+      mat.makeScale(r, r, r).setPosition(pos[3 * h.i], pos[3 * h.i + 1], pos[3 * h.i + 2]);
+      l.balls.setMatrixAt(j, mat);
+    });
+    if (l.balls) l.balls.instanceMatrix.needsUpdate = true;
   });
+  if (pins) {
+    sceneMsg.pinned.forEach((id, j) => {
+      const r = markerSize;
+      mat.makeScale(r, r, r).setPosition(f.bodies[3 * id], f.bodies[3 * id + 1], f.bodies[3 * id + 2]);
+      pins.setMatrixAt(j, mat);
+    });
+    pins.instanceMatrix.needsUpdate = true;
+  }
+  lastFrame = f;
   if (!fitted) { resize(); fitCamera(f); fitted = true; }
 }
 
@@ -452,7 +516,7 @@ function connect() {
     if (r.u8() !== VERSION) { notices.textContent = 'server speaks another protocol version'; return; }
     const kind = r.u8();
     if (kind === KIND.SCENE) onScene(decodeScene(r));
-    else if (kind === KIND.FRAME) onFrame(decodeFrame(r));
+    else if (kind === KIND.FRAME) { onFrame(decodeFrame(r)); commands.ack(); } // flow control: ask for the next
     else if (kind === KIND.CATALOG) buildCatalog(decodeCatalog(r));
     else if (kind === KIND.NOTICE) {
       const level = r.u8();
@@ -495,7 +559,7 @@ const SHORTCUTS = [
     tr.append(k, w); table.append(tr);
   }
   const extra = document.createElement('tr');
-  extra.innerHTML = '<td><kbd>Shift</kbd>+drag</td><td>pull a sphere</td>';
+  extra.innerHTML = '<td><kbd>Shift</kbd>+drag</td><td>pull a body (sphere, cloth or rope particle)</td>';
   table.append(extra);
   status.shortcuts = SHORTCUTS.map((s) => s.keys[0]);
 })();
@@ -510,7 +574,8 @@ window.addEventListener('keydown', (e) => {
   if (s) { s.run(); e.preventDefault(); }
 });
 
-// Shift + drag a sphere: pull it towards the pointer on the plane through it facing the camera.
+// Shift + drag any body: a sphere, a cloth vertex (the nearest corner of the face hit) or a
+// rope particle; it is pulled towards the pointer on the plane through it facing the camera.
 const raycaster = new THREE.Raycaster();
 let dragging = null;
 function pointerRay(e) {
@@ -518,29 +583,77 @@ function pointerRay(e) {
   const ndc = new THREE.Vector2(((e.clientX - rect.left) / rect.width) * 2 - 1, -((e.clientY - rect.top) / rect.height) * 2 + 1);
   raycaster.setFromCamera(ndc, camera);
 }
+function bodyAt(id) {
+  if (!lastFrame || 3 * id + 2 >= lastFrame.bodies.length) return null;
+  return new THREE.Vector3(lastFrame.bodies[3 * id], lastFrame.bodies[3 * id + 1], lastFrame.bodies[3 * id + 2]);
+}
+function pick() {
+  const hits = [];
+  if (bodies) for (const h of raycaster.intersectObject(bodies)) if (sceneMsg.radii[h.instanceId] > 0) { hits.push({ id: h.instanceId, d: h.distance, point: h.point }); break; }
+  for (const m of meshes) {
+    m.geometry.computeBoundingSphere();
+    const h2 = raycaster.intersectObjects([m.front, m.back], false)[0];
+    if (!h2) continue;
+    const pos = m.geometry.getAttribute('position');
+    let best = null;
+    for (const v of [h2.face.a, h2.face.b, h2.face.c]) {
+      const p = new THREE.Vector3().fromBufferAttribute(pos, v), d = p.distanceTo(h2.point);
+      if (!best || d < best.dd) best = { v, dd: d, p };
+    }
+    hits.push({ id: m.first + best.v, d: h2.distance, point: best.p });
+  }
+  raycaster.params.Points.threshold = 2 * markerSize;
+  for (const l of lines) {
+    l.geometry.computeBoundingSphere();
+    const h = raycaster.intersectObject(l.points)[0];
+    if (h) hits.push({ id: l.first + h.index, d: h.distance, point: h.point });
+  }
+  hits.sort((a, b) => a.d - b.d);
+  return hits[0] || null;
+}
+function startDrag(hit, pointerId) {
+  const normal = camera.getWorldDirection(new THREE.Vector3()).negate();
+  dragging = { id: hit.id, plane: new THREE.Plane().setFromNormalAndCoplanarPoint(normal, hit.point) };
+  if (controls) controls.enabled = false;
+  if (pointerId !== undefined) renderer.domElement.setPointerCapture(pointerId);
+  status.lastDrag = hit.id;
+  commands.drag(dragging.id, hit.point);
+}
 if (renderer) {
   renderer.domElement.addEventListener('pointerdown', (e) => {
-    if (!e.shiftKey || !bodies) return;
+    if (!e.shiftKey || !sceneMsg) return;
     pointerRay(e);
-    const hit = raycaster.intersectObject(bodies)[0];
-    if (!hit) return;
-    const normal = camera.getWorldDirection(new THREE.Vector3()).negate();
-    dragging = { id: hit.instanceId, plane: new THREE.Plane().setFromNormalAndCoplanarPoint(normal, hit.point) };
-    controls.enabled = false;
-    renderer.domElement.setPointerCapture(e.pointerId);
-    commands.drag(dragging.id, hit.point);
+    const hit = pick();
+    if (hit) startDrag(hit, e.pointerId);
   });
   renderer.domElement.addEventListener('pointermove', (e) => {
     if (!dragging) return;
     pointerRay(e);
     const p = raycaster.ray.intersectPlane(dragging.plane, new THREE.Vector3());
-    if (p) commands.drag(dragging.id, p);
+    if (p) { commands.drag(dragging.id, p); }
   });
   renderer.domElement.addEventListener('pointerup', () => {
     if (!dragging) return;
-    dragging = null; controls.enabled = true; commands.release();
+    dragging = null; if (controls) controls.enabled = true; commands.release();
   });
 }
+// Hooks for the browser test: where a body is on screen and in the world, and the colours the
+// page's materials really carry (sRGB).
+window.vsimProject = (id) => {
+  const p = bodyAt(id); if (!p || !renderer) return null;
+  const rect = renderer.domElement.getBoundingClientRect(); p.project(camera);
+  return { x: rect.left + (p.x + 1) / 2 * rect.width, y: rect.top + (1 - p.y) / 2 * rect.height };
+};
+window.vsimBody = (id) => { const p = bodyAt(id); return p ? [p.x, p.y, p.z] : null; };
+window.vsimColors = () => {
+  const rgb = (c) => { const o = {}; c.getRGB(o, THREE.SRGBColorSpace); return [o.r, o.g, o.b]; };
+  const out = { bodies: [] };
+  if (bodies) for (let i = 0; i < Math.min(8, sceneMsg.radii.length); i++) { const c = new THREE.Color(); bodies.getColorAt(i, c); out.bodies.push(rgb(c)); }
+  if (meshes[0]) { out.clothFront = rgb(meshes[0].front.material.color); }
+  if (lines[0]) out.rope = rgb(lines[0].points.material.color);
+  world.traverse((o) => { if (o.name === 'ground') out.ground = rgb(o.material.color); });
+  return out;
+};
 
 function animate() {
   requestAnimationFrame(animate);

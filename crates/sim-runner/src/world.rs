@@ -33,6 +33,9 @@ pub struct StepReport {
 pub struct MeshView<'a> {
     /// The subsystem it belongs to (`cloth`).
     pub subsystem: &'static str,
+    /// Id of its first vertex in [`World::for_each_body`]'s numbering (vertex `i` is body
+    /// `first_body + i`).
+    pub first_body: usize,
     /// Vertex positions, m.
     pub positions: &'a [Vec3],
     /// Triangles as vertex indices, counter-clockwise seen from the front.
@@ -44,6 +47,8 @@ pub struct MeshView<'a> {
 pub struct PolylineView<'a> {
     /// The subsystem it belongs to (`rope`).
     pub subsystem: &'static str,
+    /// Id of its first particle in [`World::for_each_body`]'s numbering.
+    pub first_body: usize,
     /// Particle positions along the line, m.
     pub positions: &'a [Vec3],
 }
@@ -352,11 +357,54 @@ impl World {
         }
     }
 
+    /// Id of the first body after the particle and rigid spheres (the cloth's first vertex).
+    fn spheres_len(&self) -> usize {
+        self.particles.as_ref().map_or(0, ParticleSystem::len)
+            + self.rigid.as_ref().map_or(0, RigidSpheres::len)
+    }
+
+    /// Calls `f(id, mass, pinned)` for every body, in [`World::for_each_body`]'s order (for
+    /// drawing pins and heavy particles). Masses in kg; a pinned body keeps its given mass.
+    pub fn for_each_body_mass(&self, mut f: impl FnMut(usize, Real, bool)) {
+        let mut id = 0;
+        if let Some(p) = &self.particles {
+            for &m in p.masses() {
+                f(id, m, false);
+                id += 1;
+            }
+        }
+        if let Some(rb) = &self.rigid {
+            for &m in rb.masses() {
+                f(id, m, false);
+                id += 1;
+            }
+        }
+        if let Some(c) = &self.cloth {
+            for (i, &m) in c.masses().iter().enumerate() {
+                f(id, m, c.is_pinned(i) == Some(true));
+                id += 1;
+            }
+        }
+        for r in &self.ropes {
+            for (&m, &w) in r.masses().iter().zip(r.inverse_masses()) {
+                f(id, m, w == 0.0);
+                id += 1;
+            }
+        }
+        if let Some(sp) = &self.springs {
+            for (i, &m) in sp.masses().iter().enumerate() {
+                f(id, m, sp.is_pinned(i) == Some(true));
+                id += 1;
+            }
+        }
+    }
+
     /// Calls `f` for every triangle mesh (cloth) of the frame view.
     pub fn for_each_mesh(&self, mut f: impl FnMut(MeshView<'_>)) {
         if let Some(c) = &self.cloth {
             f(MeshView {
                 subsystem: "cloth",
+                first_body: self.spheres_len(),
                 positions: c.positions(),
                 triangles: c.triangles(),
             });
@@ -365,9 +413,13 @@ impl World {
 
     /// Calls `f` for every polyline (rope) of the frame view.
     pub fn for_each_polyline(&self, mut f: impl FnMut(PolylineView<'_>)) {
+        let mut first = self.spheres_len() + self.cloth.as_ref().map_or(0, |c| c.positions().len());
         for r in &self.ropes {
+            let first_body = first;
+            first += r.positions().len();
             f(PolylineView {
                 subsystem: "rope",
+                first_body,
                 positions: r.positions(),
             });
         }
@@ -522,28 +574,68 @@ impl World {
         }
     }
 
-    /// Pulls body `id` toward `target` (the viewer's mouse drag): its velocity is set to cover
-    /// the distance in 0.1 s, at most 20 m/s. Only particle-system spheres can be dragged.
+    /// Pulls body `id` (in [`World::for_each_body`]'s numbering: particle spheres, rigid
+    /// spheres, cloth, ropes, springs) toward `target` (the viewer's mouse drag): its velocity
+    /// is set to cover the distance in 0.1 s, at most 20 m/s, and the next step integrates from
+    /// there as from any other state (a cloth's springs and a rope's links pull the rest
+    /// along). Pinned particles cannot be dragged.
     ///
     /// # Errors
-    /// [`RunError::Usage`] when `id` is not a particle-system sphere or `target` is not finite.
+    /// [`RunError::Usage`] when `id` is no body, is pinned, or `target` is not finite.
     pub fn drag(&mut self, id: usize, target: Vec3) -> Result<(), RunError> {
-        let Some(p) = self.particles.as_mut().filter(|p| id < p.len()) else {
-            return Err(RunError::Usage(format!(
-                "body {id} is not a sphere that can be dragged"
-            )));
-        };
         if !vsim_math::is_finite_vec(target) {
             return Err(RunError::Usage("drag target must be finite".into()));
         }
-        let v = (target - p.positions()[id]) / 0.1;
-        let v = if v.length() > 20.0 {
-            v.normalize() * 20.0
-        } else {
-            v
+        let pull = |x: Vec3| {
+            let v = (target - x) / 0.1;
+            if v.length() > 20.0 {
+                v.normalize() * 20.0
+            } else {
+                v
+            }
         };
-        p.set_velocity(id, v)
-            .map_err(|e| RunError::Usage(e.to_string()))
+        let refused = |e: &dyn std::fmt::Display| {
+            RunError::Usage(format!("body {id} cannot be dragged: {e}"))
+        };
+        let mut k = id;
+        if let Some(p) = self.particles.as_mut() {
+            if k < p.len() {
+                let v = pull(p.positions()[k]);
+                return p.set_velocity(k, v).map_err(|e| refused(&e));
+            }
+            k -= p.len();
+        }
+        if let Some(rb) = self.rigid.as_mut() {
+            if k < rb.len() {
+                let v = pull(rb.positions()[k]);
+                return rb.set_velocity(k, v).map_err(|e| refused(&e));
+            }
+            k -= rb.len();
+        }
+        if let Some(c) = self.cloth.as_mut() {
+            if k < c.positions().len() {
+                let v = pull(c.positions()[k]);
+                return c.set_velocity(k, v).map_err(|e| refused(&e));
+            }
+            k -= c.positions().len();
+        }
+        for r in &mut self.ropes {
+            if k < r.positions().len() {
+                let v = pull(r.positions()[k]);
+                return r.set_velocity(k, v).map_err(|e| refused(&e));
+            }
+            k -= r.positions().len();
+        }
+        if let Some(sp) = self.springs.as_mut()
+            && k < sp.positions().len()
+        {
+            let v = pull(sp.positions()[k]);
+            return sp.set_velocity(k, v).map_err(|e| refused(&e));
+        }
+        Err(RunError::Usage(format!(
+            "body {id} cannot be dragged: it does not exist (there are {})",
+            self.body_count()
+        )))
     }
 
     /// Kinetic energy over all systems, J.

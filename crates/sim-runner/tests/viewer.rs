@@ -52,8 +52,11 @@ impl Client {
             match self.ws.read().unwrap() {
                 Message::Binary(b) => {
                     let m = decode_server(&b).unwrap();
-                    if let ServerMsg::Notice(level, text) = &m {
-                        self.notices.push((*level, text.clone()));
+                    match &m {
+                        ServerMsg::Notice(level, text) => self.notices.push((*level, text.clone())),
+                        // Like the page: ack every frame taken, or the server stops sending.
+                        ServerMsg::Frame(_) => self.send(&Command::Ack),
+                        _ => {}
                     }
                     return m;
                 }
@@ -328,6 +331,101 @@ fn a_folder_is_served_as_a_catalog_and_the_page_picks_a_scene() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Drags body `id` towards `target` for `steps` single steps; returns its position before and
+/// after, read from the frames.
+fn drag_for(c: &mut Client, id: u32, target: [f64; 3], steps: u64) -> ([f32; 3], [f32; 3]) {
+    c.send(&Command::Pause);
+    let f = c.frame_where(|f| !f.running);
+    let body = |f: &FrameMsg| f.bodies[id as usize];
+    let before = body(&f);
+    for _ in 0..steps {
+        c.send(&Command::Drag(id, target));
+        c.send(&Command::Step);
+    }
+    c.send(&Command::Release);
+    let end = f.step + steps;
+    let after = c.frame_where(|g| g.step == end);
+    (before, body(&after))
+}
+
+fn dist(a: [f32; 3], b: [f64; 3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(&x, y)| (f64::from(x) - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+#[test]
+fn cloth_rope_and_rigid_bodies_can_be_dragged_and_pins_are_named() {
+    // The cloth hung by two corners: its vertices are bodies 0.. (no spheres before it), the
+    // two corners are pinned; the free far corner follows a drag, a pinned one refuses it.
+    let (server, _) = start("scenes/cloth_hanging.toml");
+    let mut c = Client::connect(&server);
+    let s = c.scene();
+    assert_eq!(s.meshes[0].first_body, 0);
+    assert_eq!(s.meshes[0].vertices, 441);
+    assert_eq!(s.pinned, vec![0, 20], "particles 0 and nu-1 are pinned");
+    let far = 440;
+    let f = c.frame_where(|_| true);
+    let p0 = f.bodies[far as usize];
+    let target = [f64::from(p0[0]), f64::from(p0[1]) + 1.0, f64::from(p0[2])];
+    let (before, after) = drag_for(&mut c, far, target, 10);
+    // Halfway to a target 1 m away in 10 steps (0.17 s): without the drag the corner could
+    // fall 0.14 mm under this scene's g = 0.00981 m/s^2.
+    assert!(
+        dist(after, target) < 0.5 * dist(before, target),
+        "the dragged corner went from {before:?} to {after:?}, target {target:?}"
+    );
+    c.send(&Command::Drag(0, target));
+    let (level, text) = c.notice();
+    assert_eq!(level, 1);
+    assert!(text.contains("pinned"), "{text}");
+    server.shutdown();
+
+    // The heavy-end rope: its points carry their masses (the end is 1000× the rest), the
+    // first is pinned; the heavy end follows a drag. (A drag sets a velocity, so a light
+    // particle between heavy ones barely moves: the links share its momentum out.)
+    let (server, _) = start("scenes/rope_heavy_end.toml");
+    let mut c = Client::connect(&server);
+    let s = c.scene();
+    let rope = &s.polylines[0];
+    assert_eq!(rope.masses.len(), 20);
+    assert_eq!(rope.masses[19], 10.0);
+    assert!(rope.masses[..19].iter().all(|&m| m == 0.01));
+    assert_eq!(s.pinned, vec![rope.first_body]);
+    let end = rope.first_body + 19;
+    let f = c.frame_where(|_| true);
+    let p = f.bodies[end as usize];
+    let target = [
+        f64::from(p[0]) - 0.5,
+        f64::from(p[1]) + 0.5,
+        f64::from(p[2]),
+    ];
+    let (before, after) = drag_for(&mut c, end, target, 10);
+    assert!(
+        dist(after, target) < 0.5 * dist(before, target),
+        "rope particle from {before:?} to {after:?}, target {target:?}"
+    );
+    server.shutdown();
+
+    // A rigid sphere (refused before issue 17): the top of the stack is pulled sideways.
+    let (server, _) = start("scenes/rigid_stack.toml");
+    let mut c = Client::connect(&server);
+    c.scene();
+    let f = c.frame_where(|_| true);
+    let top = 9;
+    let p = f.bodies[top];
+    let target = [f64::from(p[0]) + 1.0, f64::from(p[1]), f64::from(p[2])];
+    let (before, after) = drag_for(&mut c, top as u32, target, 10);
+    assert!(
+        dist(after, target) < 0.5 * dist(before, target),
+        "rigid sphere from {before:?} to {after:?}, target {target:?}"
+    );
+    assert!(c.notices.is_empty(), "{:?}", c.notices);
+    server.shutdown();
+}
+
 #[test]
 fn malformed_and_oversized_messages_are_refused_and_the_simulation_goes_on() {
     let (server, scene) = start("scenes/bounce.toml");
@@ -529,6 +627,47 @@ fn a_client_that_stops_reading_holds_bounded_memory_and_the_others_keep_their_fr
             "the stalled client did not catch up"
         );
     }
+    server.shutdown();
+}
+
+#[test]
+fn a_page_that_does_not_ack_gets_at_most_two_frames_then_the_newest() {
+    // Flow control: without acks the server stops after MAX_UNACKED_FRAMES frames (so a slow
+    // page never has a backlog of stale frames in the socket buffers); one ack later, the next
+    // frame is the newest, many steps on.
+    use vsim_sim_runner::view::protocol::MAX_UNACKED_FRAMES;
+    let (server, _) = start("scenes/bounce.toml");
+    let stream = TcpStream::connect(server.addr()).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_millis(600)))
+        .unwrap();
+    let url = format!("ws://{}/ws", server.addr());
+    let (mut ws, _) = tungstenite::client(url.as_str(), stream).unwrap();
+    let mut frames = Vec::new();
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(1500) {
+        match ws.read() {
+            Ok(Message::Binary(b)) => {
+                if let Ok(ServerMsg::Frame(f)) = decode_server(&b) {
+                    frames.push(f.step);
+                }
+            }
+            Ok(_) => {}
+            Err(_) => break, // 600 ms without a message: the server waits for an ack
+        }
+    }
+    assert_eq!(frames.len(), MAX_UNACKED_FRAMES as usize, "{frames:?}");
+    ws.send(Message::binary(encode_command(&Command::Ack)))
+        .unwrap();
+    let next = loop {
+        if let Message::Binary(b) = ws.read().unwrap()
+            && let Ok(ServerMsg::Frame(f)) = decode_server(&b)
+        {
+            break f.step;
+        }
+    };
+    // 600 ms at 60 steps per second went by: the frame after the ack is that far on.
+    assert!(next > frames[1] + 20, "{frames:?} then {next}");
     server.shutdown();
 }
 
@@ -805,6 +944,17 @@ impl Devtools {
         }
     }
 
+    /// A mouse event with Shift held (the viewer's drag), left button.
+    fn mouse(&mut self, kind: &str, x: f64, y: f64) {
+        self.call(
+            "Input.dispatchMouseEvent",
+            json!({ "type": kind, "x": x, "y": y, "button": "left",
+                    "buttons": if kind == "mouseReleased" { 0 } else { 1 },
+                    "clickCount": 1, "modifiers": 8 }),
+            true,
+        );
+    }
+
     /// A screenshot of the page, kept as `target/NAME`; returns the PNG.
     fn screenshot(&mut self, tmp: &Path, name: &str) -> Vec<u8> {
         let shot = self.call("Page.captureScreenshot", json!({ "format": "png" }), true);
@@ -862,7 +1012,7 @@ fn browser_end_to_end_in_headless_chromium() {
     for (from, to) in [
         ("scenes/pit_300.toml", "a_pit_300.toml"),
         ("scenes/cloth_hanging.toml", "b_cloth_hanging.toml"),
-        ("scenes/rope_report.toml", "c_rope_report.toml"),
+        ("scenes/rope_heavy_end.toml", "c_rope_heavy_end.toml"),
     ] {
         std::fs::copy(repo(from), folder.join(to)).unwrap();
     }
@@ -1029,6 +1179,26 @@ fn browser_end_to_end_in_headless_chromium() {
         "{s}"
     );
 
+    // The same colours as `vsim render`: the bodies' hues and the palette.
+    let colours = dt.eval("JSON.stringify(window.vsimColors())");
+    let colours: Value = serde_json::from_str(colours.as_str().unwrap()).unwrap();
+    let close = |v: &Value, want: [f32; 3]| {
+        v.as_array().is_some_and(|a| {
+            a.len() == 3
+                && a.iter()
+                    .zip(want)
+                    .all(|(x, w)| (x.as_f64().unwrap_or(-1.0) - f64::from(w)).abs() < 2e-3)
+        })
+    };
+    for i in 0..8 {
+        let want = vsim_sim_runner::render::draw::body_color(i);
+        assert!(
+            close(&colours["bodies"][i], want),
+            "body {i}: page {} render {want:?}",
+            colours["bodies"][i]
+        );
+    }
+
     // The plots run against simulated time, with units.
     let s = dt.status();
     let energy = &s["plotted"]["energy"];
@@ -1108,16 +1278,77 @@ fn browser_end_to_end_in_headless_chromium() {
     dt.screenshot(target, "vsim-view-e2e-cloth.png");
     // Reset restores the scene's integrator.
     dt.eval("document.getElementById('reset').click()");
-    dt.wait_for("reset restores the integrator", |s| {
+    let s = dt.wait_for("reset restores the integrator", |s| {
         s["params"]["cloth.integrator"].as_f64() == Some(2.0)
     });
+    assert_eq!(s["pins"], json!(2), "two pinned corners drawn: {s}");
+    let colours = dt.eval("JSON.stringify(window.vsimColors())");
+    let colours: Value = serde_json::from_str(colours.as_str().unwrap()).unwrap();
+    assert!(
+        close(
+            &colours["clothFront"],
+            vsim_sim_runner::render::draw::CLOTH_FRONT
+        ),
+        "{colours}"
+    );
+
+    // Shift-drag the cloth's free far corner (particle 440 of 21 × 21) upwards on screen: the
+    // page picks that vertex and the simulation pulls it up (alone, under this scene's
+    // g = 0.00981 m/s^2, it only sags, by about 0.5 g t^2: centimetres in a few seconds).
+    let corner = 440;
+    let at = dt.eval(&format!("JSON.stringify(window.vsimProject({corner}))"));
+    let at: Value = serde_json::from_str(at.as_str().unwrap()).unwrap();
+    let (x, y) = (at["x"].as_f64().unwrap(), at["y"].as_f64().unwrap());
+    let before = dt.eval(&format!("JSON.stringify(window.vsimBody({corner}))"));
+    let before: Vec<f64> = serde_json::from_str(before.as_str().unwrap()).unwrap();
+    dt.mouse("mousePressed", x, y);
+    // Up the screen, then held there (each move is one drag command).
+    for k in 1..=12 {
+        dt.mouse("mouseMoved", x, y - 8.0 * f64::from(k));
+        std::thread::sleep(Duration::from_millis(30));
+    }
+    // Held still: the simulation keeps pulling it (about 0.5 s of simulated time).
+    let t_hold = dt.status()["time"].as_f64().unwrap();
+    dt.wait_for("half a second held", |s| {
+        s["time"].as_f64() > Some(t_hold + 0.5)
+    });
+    let after = dt.eval(&format!("JSON.stringify(window.vsimBody({corner}))"));
+    let after: Vec<f64> = serde_json::from_str(after.as_str().unwrap()).unwrap();
+    dt.mouse("mouseReleased", x, y - 96.0);
+    let s = dt.status();
+    assert_eq!(
+        s["lastDrag"],
+        json!(corner),
+        "the page did not pick the corner: {s}"
+    );
+    let moved = before
+        .iter()
+        .zip(&after)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        moved > 0.05 && after[1] > before[1],
+        "the dragged corner moved {moved} m: {before:?} -> {after:?}; {}",
+        s["notices"]
+    );
+    assert!(
+        !s["notices"].to_string().contains("cannot be dragged"),
+        "{s}"
+    );
+    dt.screenshot(target, "vsim-view-e2e-cloth-drag.png");
 
     // The rope: its stretch is plotted, not a penetration.
     dt.key("n");
     let s = dt.wait_for("the rope", |s| {
-        s["scene"] == json!("c_rope_report.toml") && s["frames"].as_u64() > Some(0)
+        s["scene"] == json!("c_rope_heavy_end.toml") && s["frames"].as_u64() > Some(0)
     });
     assert_eq!(s["plots"], json!(["energy", "rope"]), "{s}");
+    assert_eq!(
+        (s["pins"].clone(), s["heavy"].clone()),
+        (json!(1), json!(1)),
+        "the pin and the 1000× end: {s}"
+    );
     let it = dt.eval("document.getElementById('param-rope.iterations').step");
     assert_eq!(it, json!("1"), "an integer parameter moves in whole steps");
     std::thread::sleep(Duration::from_millis(300));

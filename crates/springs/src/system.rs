@@ -563,6 +563,27 @@ impl SpringSystem {
         &self.mass
     }
 
+    /// Sets the velocity of free particle `i` between steps (interactive dragging); the next
+    /// step integrates from it like from any other state.
+    ///
+    /// # Errors
+    /// [`SpringError::BadParticle`] when `i` is out of range or pinned (a pinned particle never
+    /// moves), or `v` is not finite.
+    pub fn set_velocity(&mut self, i: usize, v: Vec3) -> Result<(), SpringError> {
+        let bad = |reason| Err(SpringError::BadParticle { index: i, reason });
+        match self.inv_mass.get(i) {
+            None => bad("index out of range"),
+            Some(0.0) => bad("pinned particles cannot be moved"),
+            Some(_) if !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite()) => {
+                bad("velocity must be finite")
+            }
+            Some(_) => {
+                self.vel[i] = v;
+                Ok(())
+            }
+        }
+    }
+
     /// Whether particle `i` is pinned (`None` when out of range).
     #[must_use]
     pub fn is_pinned(&self, i: usize) -> Option<bool> {

@@ -9,25 +9,25 @@ use crate::scene::obstacles::Obstacles;
 use vsim_math::{Aabb, Real, Vec3};
 
 /// Background at the top of the image.
-const SKY_TOP: Rgb = [0.80, 0.85, 0.91];
+pub const SKY_TOP: Rgb = [0.80, 0.85, 0.91];
 /// Background at the bottom of the image.
-const SKY_BOTTOM: Rgb = [0.95, 0.96, 0.97];
+pub const SKY_BOTTOM: Rgb = [0.95, 0.96, 0.97];
 /// Fill of planes.
-const GROUND: Rgb = [0.78, 0.79, 0.76];
+pub const GROUND: Rgb = [0.78, 0.79, 0.76];
 /// Grid lines on planes.
-const GRID: Rgb = [0.45, 0.47, 0.45];
+pub const GRID: Rgb = [0.45, 0.47, 0.45];
 /// Contact shadows.
-const SHADOW: Rgb = [0.2, 0.2, 0.22];
+pub const SHADOW: Rgb = [0.2, 0.2, 0.22];
 /// Box edges.
-const EDGE: Rgb = [0.22, 0.24, 0.28];
+pub const EDGE: Rgb = [0.22, 0.24, 0.28];
 /// Static spheres and solid boxes.
-const STONE: Rgb = [0.62, 0.62, 0.64];
+pub const STONE: Rgb = [0.62, 0.62, 0.64];
 /// Front of a cloth.
-const CLOTH_FRONT: Rgb = [0.90, 0.52, 0.20];
+pub const CLOTH_FRONT: Rgb = [0.90, 0.52, 0.20];
 /// Back of a cloth.
-const CLOTH_BACK: Rgb = [0.55, 0.62, 0.85];
+pub const CLOTH_BACK: Rgb = [0.55, 0.62, 0.85];
 /// Ropes.
-const ROPE: Rgb = [0.25, 0.18, 0.12];
+pub const ROPE: Rgb = [0.25, 0.18, 0.12];
 
 /// Direction towards the light in world coordinates (above, in front, a little to the left).
 const LIGHT_DIR: Vec3 = Vec3::new(-0.35, 1.0, 0.55);

@@ -5,7 +5,7 @@
 
 use super::Shared;
 use super::mailbox::Mailbox;
-use super::protocol::{MAX_COMMAND_BYTES, Refusal, decode_command};
+use super::protocol::{Command, MAX_COMMAND_BYTES, MAX_UNACKED_FRAMES, Refusal, decode_command};
 use super::sim::ToSim;
 use std::io::{Read, Write};
 use std::net::{Shutdown, TcpStream};
@@ -293,8 +293,9 @@ pub(crate) fn serve(
 /// The WebSocket session: commands in, the mailbox's messages out, on one thread. Reads time
 /// out every 5 ms so messages keep flowing; a message is handed to the socket only once the
 /// previous one is fully written (writes time out after 5 ms too and resume on the next turn),
-/// so a client that reads slowly holds one message in the socket and the mailbox's bounded
-/// few, and skips frames.
+/// and a frame only while fewer than [`MAX_UNACKED_FRAMES`] are unacked, so a client that
+/// reads slowly holds at most that many frames in the socket buffers (the view lags by at most
+/// two frames, not by seconds of backlog) plus the mailbox's bounded few, and skips frames.
 fn session(
     stream: TcpStream,
     early: Vec<u8>,
@@ -316,10 +317,16 @@ fn session(
     }
     let refuse = |why: String| to_sim.send(ToSim::Refused(client, why)).is_ok();
     let mut writing = false;
+    // Frames sent and not yet acked by the page.
+    let mut unacked = 0u32;
     'session: loop {
         match ws.read() {
             Ok(Message::Binary(b)) => {
                 let ok = match decode_command(&b) {
+                    Ok(Command::Ack) => {
+                        unacked = unacked.saturating_sub(1);
+                        true
+                    }
                     Ok(c) => to_sim.send(ToSim::Command(client, c)).is_ok(),
                     Err(r) => refuse(r.to_string()),
                 };
@@ -356,7 +363,10 @@ fn session(
                     Err(_) => break 'session,
                 }
             }
-            let Some(m) = mailbox.take() else { break };
+            let Some((m, is_frame)) = mailbox.take(unacked < MAX_UNACKED_FRAMES) else {
+                break;
+            };
+            unacked += u32::from(is_frame);
             mailbox.set_in_flight(m.len());
             writing = true;
             match ws.write(Message::binary(m.as_ref().clone())) {

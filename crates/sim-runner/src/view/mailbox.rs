@@ -114,15 +114,24 @@ impl Mailbox {
     }
 
     /// Takes the next message to send: the catalog, the scene, the notices in order, then the
-    /// frame.
+    /// frame (only when `frame_ok`: the client has acked enough of the frames sent before; a
+    /// frame left here keeps being replaced by newer ones). The flag says whether it is a frame.
     #[must_use]
-    pub fn take(&self) -> Option<Arc<Vec<u8>>> {
+    pub fn take(&self, frame_ok: bool) -> Option<(Arc<Vec<u8>>, bool)> {
         let mut s = self.lock();
-        s.catalog
+        if let Some(m) = s
+            .catalog
             .take()
             .or_else(|| s.scene.take())
             .or_else(|| s.notices.pop_front())
-            .or_else(|| s.frame.take())
+        {
+            return Some((m, false));
+        }
+        if frame_ok {
+            s.frame.take().map(|m| (m, true))
+        } else {
+            None
+        }
     }
 
     /// Records the size of the message being written to the socket (0 once it is written).
@@ -173,14 +182,17 @@ mod tests {
             assert!(m.queued_bytes() <= 100 + 1000 + MAX_NOTICES * 10);
         }
         assert_eq!(m.dropped(), 9_999 + (10_000 - MAX_NOTICES));
-        // Order: the scene, the notices, then only the newest frame.
-        assert_eq!(m.take().unwrap()[0], 1);
+        // Order: the scene, the notices, then only the newest frame, and that only when the
+        // client may take one.
+        assert_eq!(m.take(false).unwrap().0[0], 1);
         for _ in 0..MAX_NOTICES {
-            assert_eq!(m.take().unwrap().len(), 10);
+            assert_eq!(m.take(false).unwrap().0.len(), 10);
         }
-        let last = m.take().unwrap();
+        assert!(m.take(false).is_none(), "a frame taken while not allowed");
+        let (last, is_frame) = m.take(true).unwrap();
+        assert!(is_frame);
         assert_eq!((last[0], last.len()), ((9_999 % 200) as u8 + 2, 1000));
-        assert!(m.take().is_none());
+        assert!(m.take(true).is_none());
         assert_eq!(m.queued_bytes(), 0);
     }
 
@@ -190,16 +202,16 @@ mod tests {
         m.post(Kind::Scene, msg(1, 10));
         m.post(Kind::Frame, msg(2, 10));
         m.post(Kind::Scene, msg(3, 10));
-        assert_eq!(m.take().unwrap()[0], 3);
-        assert!(m.take().is_none(), "a frame of the old scene was kept");
+        assert_eq!(m.take(true).unwrap().0[0], 3);
+        assert!(m.take(true).is_none(), "a frame of the old scene was kept");
         m.post(Kind::Frame, msg(4, 10));
-        assert_eq!(m.take().unwrap()[0], 4);
+        assert_eq!(m.take(true).unwrap().0[0], 4);
     }
 
     #[test]
     fn long_notices_are_cut() {
         let m = Mailbox::new();
         m.post(Kind::Notice, msg(0, 10 * MAX_NOTICE_BYTES));
-        assert_eq!(m.take().unwrap().len(), MAX_NOTICE_BYTES);
+        assert_eq!(m.take(true).unwrap().0.len(), MAX_NOTICE_BYTES);
     }
 }

@@ -21,8 +21,10 @@
 //! u32 boxes     then per box:     f32 min[3], max[3]; u8 kind        (0 walls, 1 solid)
 //! u32 spheres   then per sphere:  f32 centre[3], radius              (static spheres)
 //! u32 bodies    then per body:    f32 radius                         (ids 0..n)
-//! u32 meshes    then per mesh:    u32 vertices, u32 triangles, u32 [3] per triangle
-//! u32 polylines then per line:    u32 points
+//! u32 meshes    then per mesh:    u32 first body, u32 vertices, u32 triangles, u32 [3] per
+//!                                 triangle (vertex i is body first + i)
+//! u32 polylines then per line:    u32 first body, u32 points, f32 mass per point (kg)
+//! u32 pinned    then u32 body id per pinned body
 //! u16 params    then per param:   u8 name length, name (UTF-8), f64 value, min, max, u8 flags
 //!                                 (bit 0: logarithmic slider, bit 1: whole numbers only),
 //!                                 u8 choices, then per choice: u8 length, name (UTF-8)
@@ -46,7 +48,10 @@
 //!
 //! Fixed-length commands of at most [`MAX_COMMAND_BYTES`] bytes: play, pause, step, reset,
 //! release (no payload); speed (`f64`); set parameter (`u16 index, f64 value`); drag
-//! (`u32 body, f64 x, y, z`); load scene (`u16 index` into the catalog). Anything else — a wrong version or kind, a wrong length, a text
+//! (`u32 body, f64 x, y, z`); load scene (`u16 index` into the catalog); ack (no payload: the
+//! page has taken a frame; the server keeps at most [`MAX_UNACKED_FRAMES`] frames unacked in
+//! flight, so a page that falls behind gets the newest frame next instead of a backlog held in
+//! socket buffers). Anything else — a wrong version or kind, a wrong length, a text
 //! message, a non-finite number — is refused by [`decode_command`] with a reason, and the
 //! simulation never sees it.
 
@@ -65,6 +70,8 @@ pub const KIND_NOTICE: u8 = 3;
 pub const KIND_CATALOG: u8 = 4;
 /// Longest notice text, bytes (the whole message fits a mailbox's notice slot).
 pub const MAX_NOTICE_TEXT: usize = super::mailbox::MAX_NOTICE_BYTES - 3;
+/// Frames a client may have in flight (sent, not yet acked) before the server waits for an ack.
+pub const MAX_UNACKED_FRAMES: u32 = 2;
 /// Largest command the page may send, bytes.
 pub const MAX_COMMAND_BYTES: usize = 64;
 
@@ -79,6 +86,7 @@ mod kind {
     pub const DRAG: u8 = 7;
     pub const RELEASE: u8 = 8;
     pub const LOAD: u8 = 9;
+    pub const ACK: u8 = 10;
 }
 
 /// A command from the page.
@@ -96,12 +104,15 @@ pub enum Command {
     Speed(f64),
     /// Set parameter `index` (of the scene message's list) to `value`.
     SetParam(u16, f64),
-    /// Pull body `id` towards a point, m.
+    /// Pull body `id` towards a point, m: before every step until [`Command::Release`] (or
+    /// a newer drag).
     Drag(u32, [f64; 3]),
     /// Let go of the dragged body.
     Release,
     /// Switch to scene `index` of the catalog.
     Load(u16),
+    /// The page has taken a frame (flow control, handled by the connection).
+    Ack,
 }
 
 /// Why a command was refused.
@@ -157,7 +168,7 @@ pub fn decode_command(b: &[u8]) -> Result<Command, Refusal> {
     }
     let k = b[1];
     let expected = match k {
-        kind::PLAY | kind::PAUSE | kind::STEP | kind::RESET | kind::RELEASE => 2,
+        kind::PLAY | kind::PAUSE | kind::STEP | kind::RESET | kind::RELEASE | kind::ACK => 2,
         kind::SPEED => 10,
         kind::SET_PARAM => 12,
         kind::DRAG => 30,
@@ -184,6 +195,7 @@ pub fn decode_command(b: &[u8]) -> Result<Command, Refusal> {
         kind::STEP => Command::Step,
         kind::RESET => Command::Reset,
         kind::RELEASE => Command::Release,
+        kind::ACK => Command::Ack,
         kind::SPEED => Command::Speed(finite(f64_at(b, 2))?),
         kind::SET_PARAM => {
             Command::SetParam(u16::from_le_bytes([b[2], b[3]]), finite(f64_at(b, 4))?)
@@ -210,6 +222,7 @@ pub fn encode_command(c: &Command) -> Vec<u8> {
         Command::Step => b.push(kind::STEP),
         Command::Reset => b.push(kind::RESET),
         Command::Release => b.push(kind::RELEASE),
+        Command::Ack => b.push(kind::ACK),
         Command::Speed(s) => {
             b.push(kind::SPEED);
             b.extend_from_slice(&s.to_le_bytes());
@@ -269,6 +282,26 @@ pub const QUANTITY_PENETRATION: u8 = 1;
 /// Bit of [`SceneMsg::quantities`]: rope constraint violation is meaningful.
 pub const QUANTITY_ROPE_VIOLATION: u8 = 2;
 
+/// A mesh of the scene message.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeshInfo {
+    /// Body id of vertex 0 (vertex `i` is body `first_body + i`; the page drags by it).
+    pub first_body: u32,
+    /// Vertex count.
+    pub vertices: u32,
+    /// Triangles as vertex indices.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// A polyline of the scene message.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PolylineInfo {
+    /// Body id of point 0.
+    pub first_body: u32,
+    /// Mass of each point, kg (the page draws heavy ones larger); its length is the point count.
+    pub masses: Vec<f32>,
+}
+
 /// The scenes the page may pick from.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct CatalogMsg {
@@ -293,10 +326,12 @@ pub struct SceneMsg {
     pub spheres: Vec<([f32; 3], f32)>,
     /// Radius of each body, m.
     pub body_radii: Vec<f32>,
-    /// Each mesh: vertex count and triangles.
-    pub meshes: Vec<(u32, Vec<[u32; 3]>)>,
-    /// Point count of each polyline.
-    pub polylines: Vec<u32>,
+    /// The meshes (cloths).
+    pub meshes: Vec<MeshInfo>,
+    /// The polylines (ropes).
+    pub polylines: Vec<PolylineInfo>,
+    /// Ids of the pinned bodies.
+    pub pinned: Vec<u32>,
     /// The tunable parameters.
     pub params: Vec<ParamInfo>,
 }
@@ -405,18 +440,27 @@ impl SceneMsg {
             out.extend_from_slice(&r.to_le_bytes());
         }
         put_u32(out, self.meshes.len());
-        for (n, tris) in &self.meshes {
-            put_u32(out, *n as usize);
-            put_u32(out, tris.len());
-            for t in tris {
+        for m in &self.meshes {
+            out.extend_from_slice(&m.first_body.to_le_bytes());
+            out.extend_from_slice(&m.vertices.to_le_bytes());
+            put_u32(out, m.triangles.len());
+            for t in &m.triangles {
                 for i in t {
                     out.extend_from_slice(&i.to_le_bytes());
                 }
             }
         }
         put_u32(out, self.polylines.len());
-        for &n in &self.polylines {
-            put_u32(out, n as usize);
+        for l in &self.polylines {
+            out.extend_from_slice(&l.first_body.to_le_bytes());
+            put_u32(out, l.masses.len());
+            for m in &l.masses {
+                out.extend_from_slice(&m.to_le_bytes());
+            }
+        }
+        put_u32(out, self.pinned.len());
+        for id in &self.pinned {
+            out.extend_from_slice(&id.to_le_bytes());
         }
         out.extend_from_slice(&(self.params.len().min(u16::MAX as usize) as u16).to_le_bytes());
         for p in self.params.iter().take(u16::MAX as usize) {
@@ -601,16 +645,28 @@ pub fn decode_server(b: &[u8]) -> Result<ServerMsg, Malformed> {
             for _ in 0..r.count(4)? {
                 s.body_radii.push(r.f32()?);
             }
-            for _ in 0..r.count(8)? {
-                let n = r.u32()?;
-                let mut tris = Vec::new();
+            for _ in 0..r.count(12)? {
+                let (first_body, vertices) = (r.u32()?, r.u32()?);
+                let mut triangles = Vec::new();
                 for _ in 0..r.count(12)? {
-                    tris.push([r.u32()?, r.u32()?, r.u32()?]);
+                    triangles.push([r.u32()?, r.u32()?, r.u32()?]);
                 }
-                s.meshes.push((n, tris));
+                s.meshes.push(MeshInfo {
+                    first_body,
+                    vertices,
+                    triangles,
+                });
+            }
+            for _ in 0..r.count(8)? {
+                let first_body = r.u32()?;
+                let mut masses = Vec::new();
+                for _ in 0..r.count(4)? {
+                    masses.push(r.f32()?);
+                }
+                s.polylines.push(PolylineInfo { first_body, masses });
             }
             for _ in 0..r.count(4)? {
-                s.polylines.push(r.u32()?);
+                s.pinned.push(r.u32()?);
             }
             for _ in 0..r.u16()? {
                 let name = r.str8()?;
@@ -706,6 +762,7 @@ mod tests {
             Command::SetParam(3, 1e-3),
             Command::Drag(7, [1.0, -2.0, 0.5]),
             Command::Load(3),
+            Command::Ack,
         ];
         for c in all {
             let b = encode_command(&c);
@@ -757,8 +814,16 @@ mod tests {
             }],
             spheres: vec![([0.0, 2.0, 0.0], 0.3)],
             body_radii: vec![0.1, 0.2],
-            meshes: vec![(4, vec![[0, 1, 2], [2, 1, 3]])],
-            polylines: vec![5],
+            meshes: vec![MeshInfo {
+                first_body: 2,
+                vertices: 4,
+                triangles: vec![[0, 1, 2], [2, 1, 3]],
+            }],
+            polylines: vec![PolylineInfo {
+                first_body: 6,
+                masses: vec![0.5; 5],
+            }],
+            pinned: vec![2, 6],
             params: vec![
                 ParamInfo {
                     name: "dt".into(),

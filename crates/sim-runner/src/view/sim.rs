@@ -16,8 +16,8 @@ use super::catalog::Catalog;
 use super::mailbox::{Kind, Mailbox};
 use super::params;
 use super::protocol::{
-    BoxInfo, CatalogMsg, Command, FrameMsg, ParamInfo, QUANTITY_PENETRATION,
-    QUANTITY_ROPE_VIOLATION, SceneMsg, encode_notice, v3,
+    BoxInfo, CatalogMsg, Command, FrameMsg, MeshInfo, ParamInfo, PolylineInfo,
+    QUANTITY_PENETRATION, QUANTITY_ROPE_VIOLATION, SceneMsg, encode_notice, v3,
 };
 use crate::scene::BoxKind;
 use crate::{Scene, StepReport, World};
@@ -55,6 +55,8 @@ struct Sim {
     world: World,
     /// Whether a page has connected (or Play was pressed) once: the simulation waits for it.
     started: bool,
+    /// The body being dragged and its target: pulled before every step until released.
+    held: Option<(u32, [f64; 3])>,
     params: Vec<ParamInfo>,
     running: bool,
     diverged: bool,
@@ -97,12 +99,28 @@ impl Sim {
         }
         self.world
             .for_each_body(|_, _, _, r| msg.body_radii.push(r as f32));
+        let id32 = |i: usize| u32::try_from(i).unwrap_or(u32::MAX);
         self.world.for_each_mesh(|m| {
-            msg.meshes
-                .push((m.positions.len() as u32, m.triangles.to_vec()))
+            msg.meshes.push(MeshInfo {
+                first_body: id32(m.first_body),
+                vertices: id32(m.positions.len()),
+                triangles: m.triangles.to_vec(),
+            });
         });
-        self.world
-            .for_each_polyline(|l| msg.polylines.push(l.positions.len() as u32));
+        let mut masses = Vec::new();
+        self.world.for_each_body_mass(|id, m, pinned| {
+            masses.push(m as f32);
+            if pinned {
+                msg.pinned.push(id32(id));
+            }
+        });
+        self.world.for_each_polyline(|l| {
+            let ids = l.first_body..l.first_body + l.positions.len();
+            msg.polylines.push(PolylineInfo {
+                first_body: id32(l.first_body),
+                masses: masses.get(ids).map_or_else(Vec::new, <[f32]>::to_vec),
+            });
+        });
         if msg.body_radii.iter().any(|&r| r > 0.0) {
             msg.quantities |= QUANTITY_PENETRATION;
         }
@@ -143,6 +161,7 @@ impl Sim {
         self.world = world;
         self.current = index;
         self.diverged = false;
+        self.held = None;
         self.last = StepReport::default();
         self.budget = 0.0;
         if changed {
@@ -204,6 +223,14 @@ impl Sim {
     }
 
     fn step_once(&mut self) -> bool {
+        if let Some((id, target)) = self.held
+            && self
+                .world
+                .drag(id as usize, vsim_math::Vec3::from_array(target))
+                .is_err()
+        {
+            self.held = None;
+        }
         match self.world.step() {
             Ok(r) => {
                 self.last = r;
@@ -270,14 +297,22 @@ impl Sim {
                 }
             }
             Command::Drag(id, target) => {
-                if let Err(e) = self
+                // Checked now (a refusal is answered at once), then held: the body is pulled
+                // before every step, also while the pointer rests, until Release.
+                match self
                     .world
                     .drag(id as usize, vsim_math::Vec3::from_array(target))
                 {
-                    self.notice(Some(from), 1, &format!("refused: {e}"));
+                    Ok(()) => self.held = Some((id, target)),
+                    Err(e) => {
+                        self.held = None;
+                        self.notice(Some(from), 1, &format!("refused: {e}"));
+                    }
                 }
             }
-            Command::Release => {}
+            Command::Release => self.held = None,
+            // Flow control between the page and its connection; never reaches here.
+            Command::Ack => {}
         }
     }
 
@@ -321,6 +356,7 @@ pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), crate::RunError
         scene,
         world,
         started: false,
+        held: None,
         params,
         running: false,
         diverged: false,

@@ -145,6 +145,31 @@ impl Rope {
         &self.inv_mass
     }
 
+    /// Sets the velocity of free particle `i` between steps (interactive dragging); the next
+    /// step's constraint solve keeps the links, as for any other state.
+    ///
+    /// # Errors
+    /// [`SpookError::Invalid`] when `i` is out of range or pinned, or `v` is not finite.
+    pub fn set_velocity(&mut self, i: usize, v: Vec3) -> Result<(), SpookError> {
+        let bad = |detail: String| {
+            Err(SpookError::Invalid {
+                what: "rope.velocity",
+                detail,
+            })
+        };
+        match self.inv_mass.get(i) {
+            None => bad(format!("particle {i} of {} does not exist", self.x.len())),
+            Some(0.0) => bad(format!("particle {i} is pinned")),
+            Some(_) if !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite()) => {
+                bad(format!("velocity of particle {i} must be finite"))
+            }
+            Some(_) => {
+                self.v[i] = v;
+                Ok(())
+            }
+        }
+    }
+
     /// Link rest lengths.
     #[must_use]
     pub fn rest_lengths(&self) -> &[Real] {

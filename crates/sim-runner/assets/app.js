@@ -73,7 +73,7 @@ function decodeScene(r) {
 function decodeFrame(r) {
   const f = {
     step: r.u64(), time: r.f64(), kinetic: r.f64(), potential: r.f64(), contacts: r.u32(),
-    maxPen: r.f64(), maxPenRatio: r.f64(), maxRelViolation: r.f64(), running: r.u8() !== 0, speed: r.f64(), params: [],
+    maxPen: r.f64(), maxPenRatio: r.f64(), maxRelViolation: r.f64(), stepSeconds: r.f64(), running: r.u8() !== 0, speed: r.f64(), params: [],
   };
   for (let n = r.u16(); n > 0; n--) f.params.push(r.f64());
   f.bodies = r.f32s(r.u32());
@@ -314,7 +314,7 @@ function applyFrame(f) {
     const attr = l.geometry.getAttribute('position');
     if (attr.array.length === pos.length) { attr.array.set(pos); attr.needsUpdate = true; }
     if (l.balls) l.heavy.forEach((h, j) => {
-      const r = markerSize * Math.min(Math.cbrt(h.ratio), 6) / 2;
+      const r = markerSize * Math.min(Math.cbrt(h.ratio), 6) / 4;
       mat.makeScale(r, r, r).setPosition(pos[3 * h.i], pos[3 * h.i + 1], pos[3 * h.i + 2]);
       l.balls.setMatrixAt(j, mat);
     });
@@ -498,7 +498,9 @@ function onFrame(f) {
     `energy    ${(f.kinetic + f.potential).toPrecision(7)} J\n` +
     (q & QUANTITY.PENETRATION ? `contacts  ${f.contacts}\nmax pen.  ${f.maxPen.toExponential(3)} m (${(100 * f.maxPenRatio).toFixed(3)} %)\n` : '') +
     (q & QUANTITY.ROPE ? `stretch   ${(100 * f.maxRelViolation).toExponential(3)} %\n` : '') +
+    `step took ${(1e3 * f.stepSeconds).toPrecision(3)} ms (wall)\n` +
     `${f.running ? 'running' : 'paused'} at ${f.speed}× real time`;
+  status.stepSeconds = f.stepSeconds;
   publish();
 }
 

@@ -160,6 +160,11 @@ fn a_client_round_trip_over_a_real_websocket() {
     let f5 = c.frame_where(|f| f.step == 5);
     assert_eq!(f5.bodies, reference(&scene, 5, None));
     assert!(!f5.running);
+    assert!(
+        f5.step_seconds > 0.0 && f5.step_seconds < 1.0,
+        "{}",
+        f5.step_seconds
+    );
 
     // A parameter change reaches the simulation: the frames report the new dt, and the
     // next steps use it.

@@ -35,7 +35,8 @@
 //!
 //! ```text
 //! u64 step, f64 time, kinetic, potential, u32 contacts, f64 max_penetration,
-//! f64 max_penetration_ratio, f64 max_rel_violation, u8 running, f64 speed,
+//! f64 max_penetration_ratio, f64 max_rel_violation, f64 step_seconds (wall time of the last
+//! step, measured by the viewer), u8 running, f64 speed,
 //! u16 params   then f64 value per param (the values the simulation uses now)
 //! u32 bodies   then f32 x, y, z per body
 //! u32 meshes   then per mesh: u32 vertices, then f32 x, y, z per vertex
@@ -355,6 +356,8 @@ pub struct FrameMsg {
     pub max_penetration_ratio: f64,
     /// Largest relative rope constraint violation `|g| / l` after the last step.
     pub max_rel_violation: f64,
+    /// Wall time of the last step, s (what the viewer measured; the whole step, not per phase).
+    pub step_seconds: f64,
     /// Whether the simulation is running.
     pub running: bool,
     /// Simulated seconds per wall-clock second.
@@ -506,6 +509,7 @@ impl FrameMsg {
             self.max_penetration,
             self.max_penetration_ratio,
             self.max_rel_violation,
+            self.step_seconds,
         ] {
             out.extend_from_slice(&x.to_le_bytes());
         }
@@ -698,6 +702,7 @@ pub fn decode_server(b: &[u8]) -> Result<ServerMsg, Malformed> {
                 max_penetration: r.f64()?,
                 max_penetration_ratio: r.f64()?,
                 max_rel_violation: r.f64()?,
+                step_seconds: r.f64()?,
                 running: r.u8()? != 0,
                 speed: r.f64()?,
                 ..FrameMsg::default()
@@ -854,6 +859,7 @@ mod tests {
             max_penetration: 1e-4,
             max_penetration_ratio: 1e-3,
             max_rel_violation: 2e-3,
+            step_seconds: 1e-4,
             running: true,
             speed: 0.5,
             params: vec![0.01],

@@ -57,6 +57,8 @@ struct Sim {
     started: bool,
     /// The body being dragged and its target: pulled before every step until released.
     held: Option<(u32, [f64; 3])>,
+    /// Wall time of the last step, s.
+    step_seconds: f64,
     params: Vec<ParamInfo>,
     running: bool,
     diverged: bool,
@@ -189,6 +191,7 @@ impl Sim {
         f.max_penetration = self.last.max_penetration;
         f.max_penetration_ratio = self.last.max_penetration_ratio;
         f.max_rel_violation = self.last.max_rel_violation;
+        f.step_seconds = self.step_seconds;
         f.running = self.running;
         f.speed = self.speed;
         params::values(&self.world, &mut f.params);
@@ -231,7 +234,10 @@ impl Sim {
         {
             self.held = None;
         }
-        match self.world.step() {
+        let t0 = Instant::now();
+        let stepped = self.world.step();
+        self.step_seconds = t0.elapsed().as_secs_f64();
+        match stepped {
             Ok(r) => {
                 self.last = r;
                 self.dirty = true;
@@ -357,6 +363,7 @@ pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), crate::RunError
         world,
         started: false,
         held: None,
+        step_seconds: 0.0,
         params,
         running: false,
         diverged: false,

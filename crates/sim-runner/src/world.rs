@@ -448,8 +448,11 @@ impl World {
     }
 
     /// The parameters that can be changed while the world runs, with their ranges and values:
-    /// `dt` always; `cloth.stiffness_factor` and `cloth.integrator` (0 explicit, 1 symplectic,
-    /// 2 implicit Euler) with a cloth; `rope.iterations` (the Gauss–Seidel cap) with ropes.
+    /// `dt` always; `cloth.stiffness_factor` and `cloth.integrator` (a choice: 0 explicit,
+    /// 1 symplectic, 2 implicit Euler) with a cloth; `rope.iterations` (the Gauss–Seidel cap, an
+    /// integer) with ropes; `rigid.iterations` (sweeps, an integer) and `rigid.solver` (a choice:
+    /// 0 projected Gauss–Seidel alone, 1 with the exact solve of chain-shaped islands) with
+    /// rigid spheres.
     #[must_use]
     pub fn params(&self) -> Vec<Param> {
         let mut v = vec![Param {

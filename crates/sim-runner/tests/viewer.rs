@@ -1,6 +1,8 @@
 //! `vsim view`: the protocol over a real local WebSocket, refusals that leave the simulation
-//! unharmed, and the page end to end in headless Chromium (skipped, with a message, when
-//! Chromium is not installed).
+//! unharmed, the server under abuse (a client that stops reading, slow request heads, oversized
+//! heads, too many viewers; loopback only, each test a few seconds), the catalog, parameters,
+//! dragging, and the page end to end in headless Chromium (skipped, with a message, when
+//! Chromium is not installed unless `VSIM_REQUIRE_BROWSER` is set).
 
 use serde_json::{Value, json};
 use std::net::TcpStream;

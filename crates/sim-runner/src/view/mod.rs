@@ -78,7 +78,7 @@ pub struct Stats {
     pub sessions: usize,
     /// Short-lived connections closed to make room for a newer one.
     pub evicted: usize,
-    /// Requests closed because their head (or response) missed the deadline.
+    /// Requests answered `408` because their head missed the deadline.
     pub timed_out: usize,
     /// Requests answered `431` (head too large).
     pub too_large: usize,

@@ -109,15 +109,22 @@ impl Sim {
                 triangles: m.triangles.to_vec(),
             });
         });
+        // Masses are kept only from the first rope particle on (the page needs them there).
+        let mut rope_from = usize::MAX;
+        self.world
+            .for_each_polyline(|l| rope_from = rope_from.min(l.first_body));
         let mut masses = Vec::new();
         self.world.for_each_body_mass(|id, m, pinned| {
-            masses.push(m as f32);
+            if id >= rope_from {
+                masses.push(m as f32);
+            }
             if pinned {
                 msg.pinned.push(id32(id));
             }
         });
         self.world.for_each_polyline(|l| {
-            let ids = l.first_body..l.first_body + l.positions.len();
+            let from = l.first_body - rope_from;
+            let ids = from..from + l.positions.len();
             msg.polylines.push(PolylineInfo {
                 first_body: id32(l.first_body),
                 masses: masses.get(ids).map_or_else(Vec::new, <[f32]>::to_vec),

@@ -774,9 +774,9 @@ fn slow_request_heads_do_not_lock_a_browser_out_and_each_head_has_a_deadline() {
 }
 
 #[test]
-fn oversized_heads_get_their_431_before_the_close() {
+fn oversized_heads_and_unwanted_bodies_get_their_answer_before_the_close() {
     use std::io::{Read, Write};
-    // Cost: well under a second; 1.1 MB over loopback.
+    // Cost: well under a second; 2.1 MB over loopback.
     let server = start_with(
         Scene::load(&repo("scenes/bounce.toml")).unwrap(),
         Duration::from_secs(5),
@@ -789,7 +789,17 @@ fn oversized_heads_get_their_431_before_the_close() {
         "GET /{} HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
         "a".repeat(1 << 20)
     );
-    for request in [big_header, big_line] {
+    // Not a head too large, but a 1 MB body the server does not want: its 405, then the close.
+    let big_body = format!(
+        "POST / HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: {}\r\n\r\n{}",
+        1 << 20,
+        "b".repeat(1 << 20)
+    );
+    for (request, answer) in [
+        (big_header, "HTTP/1.1 431 Request Header Fields Too Large"),
+        (big_line, "HTTP/1.1 431 Request Header Fields Too Large"),
+        (big_body, "HTTP/1.1 405 Method Not Allowed"),
+    ] {
         let mut s = TcpStream::connect(server.addr()).unwrap();
         s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
         // The whole request is written, as a client would, before reading the answer: the
@@ -800,10 +810,7 @@ fn oversized_heads_get_their_431_before_the_close() {
         s.read_to_end(&mut out)
             .expect("the server reset the connection instead of closing it");
         let out = String::from_utf8_lossy(&out);
-        assert!(
-            out.starts_with("HTTP/1.1 431 Request Header Fields Too Large"),
-            "{out:?}"
-        );
+        assert!(out.starts_with(answer), "{out:?}");
     }
     assert_eq!(server.stats().too_large, 2);
     // The server is unharmed.

@@ -219,8 +219,14 @@ pub(crate) fn serve(
         Head::Gone => return,
     };
     let reply_by = Instant::now() + deadline;
+    // A file is answered and closed; a refusal closes gracefully (the client may still be
+    // sending a body or more headers, which must not turn the close into a reset).
     let mut respond = |status: &str, mime: &str, body: &[u8]| {
-        respond(&mut stream, status, mime, body, reply_by);
+        if status.starts_with("200") {
+            respond(&mut stream, status, mime, body, reply_by);
+        } else {
+            refuse_and_linger(&mut stream, status, body, reply_by);
+        }
     };
     let Ok(text) = std::str::from_utf8(&head) else {
         respond("400 Bad Request", "text/plain", b"bad request\n");

@@ -18,8 +18,9 @@
 //!   [`MAX_SHORT`]; a new one beyond that closes the *oldest*, so connections that send their
 //!   head slowly cannot lock a browser out, which sends its head at once. Sessions are at most
 //!   [`MAX_SESSIONS`]; a further upgrade gets `503`.
-//! - A head longer than 8 KiB gets `431` and the rest of the request is read and discarded
-//!   (up to 4 MiB or 2 s) before the close, so the client sees the answer and not a reset.
+//! - A head longer than 8 KiB gets `431`, a late one `408`, any other refusal its 4xx/5xx, and
+//!   the rest of the request is read and discarded (up to 4 MiB or 2 s) before the close, so
+//!   the client sees the answer and not a reset.
 
 pub mod catalog;
 pub mod http;

@@ -401,7 +401,67 @@ fn would_block(e: &std::io::Error) -> bool {
 
 #[cfg(test)]
 mod tests {
-    use super::is_local;
+    use super::{Head, MAX_HEAD, is_local, read_head};
+    use std::io::Write;
+    use std::net::{TcpListener, TcpStream};
+    use std::time::{Duration, Instant};
+
+    /// Sends `pieces` (with `pause` between) to a fresh loopback connection and reads its head
+    /// with `deadline`.
+    fn head_of(pieces: &[&[u8]], pause: Duration, deadline: Duration) -> Head {
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = listener.local_addr().unwrap();
+        let owned: Vec<Vec<u8>> = pieces.iter().map(|p| p.to_vec()).collect();
+        let writer = std::thread::spawn(move || {
+            let mut c = TcpStream::connect(addr).unwrap();
+            for p in owned {
+                let _ = c.write_all(&p);
+                std::thread::sleep(pause);
+            }
+            // Held open a moment after the last piece (an end of stream is not a timeout).
+            std::thread::sleep(Duration::from_millis(50));
+        });
+        let (mut s, _) = listener.accept().unwrap();
+        let head = read_head(&mut s, Instant::now() + deadline);
+        drop(s);
+        writer.join().unwrap();
+        head
+    }
+
+    #[test]
+    fn a_head_in_pieces_is_whole_and_what_follows_is_kept() {
+        let pieces: [&[u8]; 3] = [b"GET / HT", b"TP/1.1\r\nHost: x\r", b"\n\r\nEARLY"];
+        match head_of(&pieces, Duration::from_millis(30), Duration::from_secs(2)) {
+            Head::Complete(h, rest) => {
+                assert_eq!(h, b"GET / HTTP/1.1\r\nHost: x\r\n\r\n");
+                assert_eq!(rest, b"EARLY");
+            }
+            _ => panic!("not complete"),
+        }
+        // Bare LF line ends are accepted too.
+        let lf: [&[u8]; 1] = [b"GET / HTTP/1.1\nHost: x\n\n"];
+        assert!(matches!(
+            head_of(&lf, Duration::ZERO, Duration::from_secs(2)),
+            Head::Complete(..)
+        ));
+    }
+
+    #[test]
+    fn a_long_or_slow_head_is_refused() {
+        let long = vec![b'a'; MAX_HEAD + 1];
+        assert!(matches!(
+            head_of(&[&long], Duration::ZERO, Duration::from_secs(2)),
+            Head::TooLarge
+        ));
+        // A byte every 50 ms: every read succeeds, the whole head misses its 300 ms.
+        let t0 = Instant::now();
+        let drip: Vec<&[u8]> = vec![b"G"; 20];
+        assert!(matches!(
+            head_of(&drip, Duration::from_millis(50), Duration::from_millis(300)),
+            Head::TimedOut
+        ));
+        assert!(t0.elapsed() < Duration::from_secs(3));
+    }
 
     #[test]
     fn only_loopback_origins_are_local() {

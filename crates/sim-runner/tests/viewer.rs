@@ -743,6 +743,7 @@ fn slow_request_heads_do_not_lock_a_browser_out_and_each_head_has_a_deadline() {
         if !visited && t0.elapsed() > Duration::from_millis(300) {
             // During the attack a browser is served at once.
             let took = visit(&server);
+            eprintln!("visit during 40 slow heads: {took:?}");
             assert!(took < Duration::from_secs(2), "a visit took {took:?}");
             visited = true;
         }
@@ -762,8 +763,9 @@ fn slow_request_heads_do_not_lock_a_browser_out_and_each_head_has_a_deadline() {
         a.trickle();
     }
     let took = visit(&server);
-    assert!(took < Duration::from_secs(2), "a visit took {took:?}");
     let stats = server.stats();
+    eprintln!("visit during 100 more slow heads: {took:?}; {stats:?}");
+    assert!(took < Duration::from_secs(2), "a visit took {took:?}");
     assert!(stats.short <= vsim_sim_runner::view::MAX_SHORT, "{stats:?}");
     assert!(
         stats.evicted >= 100 - vsim_sim_runner::view::MAX_SHORT,

@@ -218,6 +218,20 @@ fn the_simulation_waits_for_the_first_page_then_runs() {
     // The page's arrival starts it.
     let f = c.frame_where(|f| f.step > 5);
     assert!(f.running);
+    // The page leaves: the simulation waits (400 ms would be ~25 steps), and the next page
+    // resumes it from where it stopped.
+    let left_at = c.frame_where(|_| true).step;
+    drop(c);
+    std::thread::sleep(Duration::from_millis(400));
+    let mut c = Client::connect(&server);
+    c.scene();
+    let back = c.frame_where(|_| true);
+    assert!(
+        back.step <= left_at + 6,
+        "ran with nobody watching: left at {left_at}, back at {}",
+        back.step
+    );
+    c.frame_where(|f| f.step > back.step + 5 && f.running);
     server.shutdown();
 }
 

@@ -8,7 +8,8 @@
 //! `vsim run`, so the simulation's results do not depend on the viewer.
 //!
 //! The simulation waits for its first page: it starts running when the first client connects
-//! (or on Play), so a page opened late still sees the scene from step 0. Reset rebuilds the
+//! (or on Play), so a page opened late still sees the scene from step 0. When the last page
+//! leaves a running simulation, it pauses until the next page connects (nobody watches it). Reset rebuilds the
 //! world from the scene, parameters included (the speed, a viewer setting, is kept). Loading
 //! another scene of the catalog does the same with that scene, and starts it.
 
@@ -55,6 +56,8 @@ struct Sim {
     world: World,
     /// Whether a page has connected (or Play was pressed) once: the simulation waits for it.
     started: bool,
+    /// Paused because the last page left while it ran (the next page resumes it).
+    idle: bool,
     /// The body being dragged and its target: pulled before every step until released.
     held: Option<(u32, [f64; 3])>,
     /// Wall time of the last step, s.
@@ -369,6 +372,7 @@ pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), crate::RunError
         scene,
         world,
         started: false,
+        idle: false,
         held: None,
         step_seconds: 0.0,
         params,
@@ -388,9 +392,11 @@ pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), crate::RunError
         let timeout = next.saturating_duration_since(Instant::now());
         match rx.recv_timeout(timeout) {
             Ok(ToSim::Join(id, mailbox)) => {
-                if !sim.started {
-                    // The first page starts the simulation, from step 0.
+                if !sim.started || sim.idle {
+                    // The first page starts the simulation, from step 0; a page arriving after
+                    // all had left resumes it where it stopped.
                     sim.started = true;
+                    sim.idle = false;
                     sim.running = true;
                     sim.budget = 0.0;
                     last_tick = Instant::now();
@@ -400,7 +406,14 @@ pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), crate::RunError
                 mailbox.post(Kind::Frame, sim.frame_msg());
                 sim.clients.push((id, mailbox));
             }
-            Ok(ToSim::Leave(id)) => sim.clients.retain(|(c, _)| *c != id),
+            Ok(ToSim::Leave(id)) => {
+                sim.clients.retain(|(c, m)| *c != id && !m.is_closed());
+                if sim.clients.is_empty() && sim.running {
+                    // Nobody watches: wait (without spending the machine) for the next page.
+                    sim.running = false;
+                    sim.idle = true;
+                }
+            }
             Ok(ToSim::Command(id, c)) => sim.command(id, c),
             Ok(ToSim::Refused(id, why)) => sim.notice(Some(id), 1, &format!("refused: {why}")),
             Ok(ToSim::Shutdown) | Err(RecvTimeoutError::Disconnected) => return Ok(()),

@@ -476,7 +476,7 @@ let lastStep = -1;
 function onScene(s) {
   const other = !sceneMsg || sceneMsg.name !== s.name;
   buildScene(s);
-  clearHistory(); status.plotted = {}; lastStep = -1;
+  clearHistory(); status.plotted = {}; status.params = {}; lastStep = -1;
   layoutPlots();
   if (other) fitted = false; // a different scene: fit the camera to it
   status.scene = s.name;
@@ -619,6 +619,7 @@ function startDrag(hit, pointerId) {
   if (controls) controls.enabled = false;
   if (pointerId !== undefined) renderer.domElement.setPointerCapture(pointerId);
   status.lastDrag = hit.id;
+  const from = bodyAt(hit.id); status.dragFrom = from ? [from.x, from.y, from.z] : null;
   commands.drag(dragging.id, hit.point);
 }
 if (renderer) {

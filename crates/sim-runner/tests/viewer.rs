@@ -1277,7 +1277,7 @@ fn browser_end_to_end_in_headless_chromium() {
          e.dispatchEvent(new Event('change')); })()",
     );
     let s = dt.wait_for("the cloth", |s| {
-        s["scene"] == json!("b_cloth_hanging.toml") && s["frames"].as_u64() > Some(0)
+        s["scene"] == json!("b_cloth_hanging.toml") && s["params"]["cloth.integrator"].is_number()
     });
     assert_eq!(
         s["plots"],
@@ -1322,35 +1322,40 @@ fn browser_end_to_end_in_headless_chromium() {
         "{colours}"
     );
 
-    // Shift-drag the cloth's free far corner (particle 440 of 21 × 21) upwards on screen: the
-    // page picks that vertex and the simulation pulls it up (alone, under this scene's
-    // g = 0.00981 m/s^2, it only sags, by about 0.5 g t^2: centimetres in a few seconds).
-    let corner = 440;
-    let at = dt.eval(&format!("JSON.stringify(window.vsimProject({corner}))"));
-    let at: Value = serde_json::from_str(at.as_str().unwrap()).unwrap();
-    let (x, y) = (at["x"].as_f64().unwrap(), at["y"].as_f64().unwrap());
-    let before = dt.eval(&format!("JSON.stringify(window.vsimBody({corner}))"));
-    let before: Vec<f64> = serde_json::from_str(before.as_str().unwrap()).unwrap();
+    // Shift-drag a free cloth vertex upwards on screen: the page picks it and the simulation
+    // pulls it up (alone, under this scene's g = 0.00981 m/s^2, it only sags, by about
+    // 0.5 g t^2: centimetres in a few seconds). Aim a quarter of the way from the free far
+    // corner (particle 440 of 21 × 21) towards its diagonal neighbour (418), inside the cloth;
+    // the page picks the nearest vertex of the face hit.
+    let screen = |dt: &mut Devtools, id: u32| {
+        let at = dt.eval(&format!("JSON.stringify(window.vsimProject({id}))"));
+        let at: Value = serde_json::from_str(at.as_str().unwrap()).unwrap();
+        (at["x"].as_f64().unwrap(), at["y"].as_f64().unwrap())
+    };
+    let (cx, cy) = screen(&mut dt, 440);
+    let (nx, ny) = screen(&mut dt, 418);
+    let (x, y) = (cx + 0.25 * (nx - cx), cy + 0.25 * (ny - cy));
     dt.mouse("mousePressed", x, y);
-    // Up the screen, then held there (each move is one drag command).
+    let s = dt.status();
+    let picked = s["lastDrag"].as_u64().unwrap_or(u64::MAX);
+    assert!(
+        picked < 441 && picked != 0 && picked != 20,
+        "the page did not pick a free cloth vertex: {s}"
+    );
+    let before: Vec<f64> = serde_json::from_value(s["dragFrom"].clone()).unwrap();
+    // Up the screen, then held there (the simulation keeps pulling while the pointer rests).
     for k in 1..=12 {
         dt.mouse("mouseMoved", x, y - 8.0 * f64::from(k));
         std::thread::sleep(Duration::from_millis(30));
     }
-    // Held still: the simulation keeps pulling it (about 0.5 s of simulated time).
     let t_hold = dt.status()["time"].as_f64().unwrap();
     dt.wait_for("half a second held", |s| {
         s["time"].as_f64() > Some(t_hold + 0.5)
     });
-    let after = dt.eval(&format!("JSON.stringify(window.vsimBody({corner}))"));
+    let after = dt.eval(&format!("JSON.stringify(window.vsimBody({picked}))"));
     let after: Vec<f64> = serde_json::from_str(after.as_str().unwrap()).unwrap();
     dt.mouse("mouseReleased", x, y - 96.0);
     let s = dt.status();
-    assert_eq!(
-        s["lastDrag"],
-        json!(corner),
-        "the page did not pick the corner: {s}"
-    );
     let moved = before
         .iter()
         .zip(&after)
@@ -1359,7 +1364,7 @@ fn browser_end_to_end_in_headless_chromium() {
         .sqrt();
     assert!(
         moved > 0.05 && after[1] > before[1],
-        "the dragged corner moved {moved} m: {before:?} -> {after:?}; {}",
+        "the dragged vertex {picked} moved {moved} m: {before:?} -> {after:?}; {}",
         s["notices"]
     );
     assert!(
@@ -1371,7 +1376,7 @@ fn browser_end_to_end_in_headless_chromium() {
     // The rope: its stretch is plotted, not a penetration.
     dt.key("n");
     let s = dt.wait_for("the rope", |s| {
-        s["scene"] == json!("c_rope_heavy_end.toml") && s["frames"].as_u64() > Some(0)
+        s["scene"] == json!("c_rope_heavy_end.toml") && s["params"]["rope.iterations"].is_number()
     });
     assert_eq!(s["plots"], json!(["energy", "rope"]), "{s}");
     assert_eq!(

@@ -351,7 +351,7 @@ function buildParams(list) {
       const select = document.createElement('select'); select.id = id;
       p.choices.forEach((c, k) => { const o = document.createElement('option'); o.value = String(k); o.textContent = c; select.append(o); });
       select.value = String(Math.round(p.value));
-      select.addEventListener('change', () => commands.setParam(i, Number(select.value)));
+      select.addEventListener('change', () => { commands.setParam(i, Number(select.value)); select.blur(); });
       control.append(select);
       set = (x) => { if (document.activeElement !== select) select.value = String(Math.round(x)); };
     } else {
@@ -394,7 +394,8 @@ function buildCatalog(c) {
   status.catalog = c.names; status.current = c.current;
   publish();
 }
-picker.addEventListener('change', () => commands.load(Number(picker.value)));
+// Blurred after a pick, so the keyboard shortcuts work again at once.
+picker.addEventListener('change', () => { commands.load(Number(picker.value)); picker.blur(); });
 
 // ---------------------------------------------------------------- plots
 // Each plot draws its quantities against simulated time, with labelled axes; only the plots

@@ -277,6 +277,22 @@ function fitCamera(f) {
   for (const sp of sceneMsg.spheres) box.expandByPoint(new THREE.Vector3(...sp.centre));
   for (const list of [...f.meshes, ...f.polylines])
     for (let i = 0; i < list.length; i += 3) box.expandByPoint(p.set(list[i], list[i + 1], list[i + 2]));
+  // A rope (or cloth) hanging from a pin can swing anywhere within its reach of the pin: frame
+  // that whole sphere, not only where it starts.
+  const pinned = new Set(sceneMsg.pinned);
+  const parts = [...sceneMsg.meshes.map((m, k) => [m.first, f.meshes[k]]), ...sceneMsg.polylines.map((l, k) => [l.first, f.polylines[k]])];
+  for (const [first, pos] of parts) {
+    if (!pos) continue;
+    let seen = 0;
+    for (let i = 0; i < pos.length / 3 && seen < 8; i++) { // a few pins bound the reach well enough
+      if (!pinned.has(first + i)) continue;
+      seen += 1;
+      const pin = new THREE.Vector3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
+      let reach = 0;
+      for (let j = 0; j < pos.length; j += 3) reach = Math.max(reach, pin.distanceTo(p.set(pos[j], pos[j + 1], pos[j + 2])));
+      box.expandByPoint(pin.clone().addScalar(reach)).expandByPoint(pin.clone().addScalar(-reach));
+    }
+  }
   if (box.isEmpty()) box.set(new THREE.Vector3(-1, -1, -1), new THREE.Vector3(1, 1, 1));
   for (const pl of sceneMsg.planes) { // include the ground under the bodies
     const n = new THREE.Vector3(...pl.normal);

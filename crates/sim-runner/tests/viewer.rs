@@ -288,6 +288,7 @@ fn choices_are_named_and_integers_are_flagged() {
 
 #[test]
 fn a_folder_is_served_as_a_catalog_and_the_page_picks_a_scene() {
+    use vsim_sim_runner::scene::MemoryLimit;
     use vsim_sim_runner::view::Catalog;
     let dir =
         Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("catalog-{}", std::process::id()));
@@ -297,7 +298,9 @@ fn a_folder_is_served_as_a_catalog_and_the_page_picks_a_scene() {
     std::fs::copy(repo("scenes/rope_report.toml"), dir.join("b_rope.toml")).unwrap();
     std::fs::write(dir.join("c_bad.toml"), "[world]\ndt = -1.0\n").unwrap();
     std::fs::write(dir.join("notes.txt"), "not a scene").unwrap();
-    let (catalog, refused) = Catalog::from_dir(&dir).unwrap();
+    // Each scene is held to the memory limit, as a single one is: at 1 byte none is left.
+    assert!(Catalog::from_dir(&dir, MemoryLimit::given(1)).is_err());
+    let (catalog, refused) = Catalog::from_dir(&dir, MemoryLimit::available()).unwrap();
     assert_eq!(catalog.len(), 2);
     assert_eq!(refused.len(), 1);
     assert!(
@@ -1046,7 +1049,11 @@ fn browser_end_to_end_in_headless_chromium() {
     ] {
         std::fs::copy(repo(from), folder.join(to)).unwrap();
     }
-    let (catalog, refused) = vsim_sim_runner::view::Catalog::from_dir(&folder).unwrap();
+    let (catalog, refused) = vsim_sim_runner::view::Catalog::from_dir(
+        &folder,
+        vsim_sim_runner::scene::MemoryLimit::available(),
+    )
+    .unwrap();
     assert!(refused.is_empty());
     let scene = catalog.get(0).unwrap().scene.clone();
     let server = Server::start_catalog(

@@ -39,5 +39,6 @@ mod system;
 pub use config::RigidConfig;
 pub use error::RigidError;
 pub use measure::{PenetrationStats, RunOutcome, run_scene};
+pub use narrow::MAX_REACH;
 pub use stats::RigidStats;
 pub use system::RigidSpheres;

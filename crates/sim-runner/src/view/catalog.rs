@@ -3,6 +3,7 @@
 
 use crate::Scene;
 use crate::error::{RunError, SceneError};
+use crate::scene::MemoryLimit;
 use std::path::Path;
 
 /// A named, validated scene.
@@ -35,12 +36,13 @@ impl Catalog {
         }
     }
 
-    /// Every `*.toml` file of `dir` that loads, sorted by name (at most [`MAX_SCENES`]), with
+    /// Every `*.toml` file of `dir` that loads within `limit` (each scene's memory estimate is
+    /// held to it, as `vsim view FILE` holds one), sorted by name (at most [`MAX_SCENES`]), with
     /// the errors of those that do not (each names its file, line, column and field).
     ///
     /// # Errors
     /// [`RunError::Usage`] when the folder cannot be read or holds no scene that loads.
-    pub fn from_dir(dir: &Path) -> Result<(Self, Vec<SceneError>), RunError> {
+    pub fn from_dir(dir: &Path, limit: MemoryLimit) -> Result<(Self, Vec<SceneError>), RunError> {
         let read = std::fs::read_dir(dir)
             .map_err(|e| RunError::Usage(format!("cannot read {}: {e}", dir.display())))?;
         let mut paths: Vec<_> = read
@@ -52,7 +54,7 @@ impl Catalog {
         paths.truncate(MAX_SCENES);
         let (mut entries, mut errors) = (Vec::new(), Vec::new());
         for p in paths {
-            match Scene::load(&p) {
+            match Scene::load_with(&p, limit) {
                 Ok(scene) => entries.push(Entry {
                     name: p
                         .file_name()

@@ -8,9 +8,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use vsim_math::{Real, Vec3};
-use vsim_rigid::contact::scenes::{RigidScene, column, gas, pit, random_stack};
+use vsim_rigid::contact::scenes::{
+    RigidScene, column, gas, pit, pyramid_3d, pyramid_321, random_stack,
+};
 use vsim_rigid::contact::{RunOutcome, run_scene};
-use vsim_rigid::{RigidConfig, RigidSpheres, SphereDesc, StaticShape};
+use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres, SphereDesc, StaticShape};
 
 use super::{Check, Rows, Scenario};
 
@@ -53,6 +55,18 @@ pub fn scenarios() -> Vec<Scenario> {
             name: "rigid/slide_to_roll",
             run: slide_to_roll,
         },
+        Scenario {
+            name: "rigid/pyramid_321",
+            run: pyramid_321_holds,
+        },
+        Scenario {
+            name: "rigid/pyramid_321_sweeps_vs_mass_ratio",
+            run: pyramid_sweeps_vs_ratio,
+        },
+        Scenario {
+            name: "rigid/pyramid_3d_1000",
+            run: pyramid_3d_1000,
+        },
     ]
 }
 
@@ -67,6 +81,8 @@ enum Method {
     Substep4,
     /// Exact chain solve of the normal rows, then warm-started Gauss–Seidel.
     Direct,
+    /// Exact sparse `L D Lᵀ` of every island's normal rows, friction sweeps around them.
+    Exact,
 }
 
 const METHODS: [(Method, &str); 4] = [
@@ -93,6 +109,11 @@ impl Method {
             Self::Direct => RigidConfig {
                 warm_start: true,
                 direct_chains: true,
+                ..plain
+            },
+            Self::Exact => RigidConfig {
+                warm_start: true,
+                solver: ContactMethod::Direct,
                 ..plain
             },
         }
@@ -197,7 +218,7 @@ fn stack_report(_: &Path) -> Rows {
             let (reference, how) = match (m, ratio == 1.0) {
                 (Method::Plain, true) => (100.0, Check::AtMost),
                 (Method::Plain, false) => (260.0, Check::AtMost),
-                (Method::Direct, _) => (1.0, Check::AtMost),
+                (Method::Direct | Method::Exact, _) => (1.0, Check::AtMost),
                 // Warm starting must need no more sweeps than the report's solver.
                 (Method::Warm, true) => (100.0, Check::AtMost),
                 (Method::Warm, false) => (260.0, Check::AtMost),
@@ -211,7 +232,7 @@ fn stack_report(_: &Path) -> Rows {
                 how,
             );
             match m {
-                Method::Direct => row.closed_form(),
+                Method::Direct | Method::Exact => row.closed_form(),
                 Method::Substep4 => row.regression(),
                 Method::Plain | Method::Warm => row.report(),
             }
@@ -328,6 +349,7 @@ fn column_1000(_: &Path) -> Rows {
     )
     .regression();
     let warm = RigidConfig {
+        solver: ContactMethod::Pgs,
         direct_chains: false,
         ..RigidConfig::default()
     };
@@ -494,6 +516,176 @@ fn slide_to_roll(_: &Path) -> Rows {
         t_measured.unwrap_or(Real::INFINITY),
         t_roll,
         Check::Abs(h),
+    )
+    .closed_form();
+    rows
+}
+
+/// Top sink and settling limits of the pyramid and pile scenarios (issue 11).
+const PYR_SINK: Real = 0.01;
+const PYR_KE: Real = 1e-8;
+const PYR_SECONDS: Real = 60.0;
+const PYR_RATIOS: [Real; 4] = [1.0, 30.0, 1000.0, 1e4];
+
+/// The 3-2-1 frictionless pyramid at the shipped defaults (`solver = auto`): the top sinks less
+/// than 1 % of its radius over 60 s and the kinetic energy over the last 6 s stays below 1e-8 of
+/// the potential-energy scale, at top-mass ratios 1 to 10^4. Warm projected Gauss–Seidel at the
+/// default 20 sweeps is run beside it at 30× as the failing reference.
+fn pyramid_321_holds(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    for ratio in PYR_RATIOS {
+        let sc = pyramid_321(ratio, RigidConfig::default());
+        let o = outcome(&sc, PYR_SECONDS);
+        rows.check_true(
+            format!("top {ratio}x, auto: no divergence"),
+            o.error.is_none(),
+        )
+        .closed_form();
+        rows.check(
+            format!("top {ratio}x, auto: top sink over 60 s / r"),
+            o.top_sink,
+            PYR_SINK,
+            Check::AtMost,
+        )
+        .closed_form();
+        rows.check(
+            format!("top {ratio}x, auto: KE over the last 6 s / PE scale"),
+            o.settled_kinetic,
+            PYR_KE,
+            Check::AtMost,
+        )
+        .closed_form();
+        // Auto chose the direct solve for the one island (6 spheres, 14 rows) when the mass
+        // ratio is at least 10 (its rule), Gauss–Seidel at ratio 1.
+        let mut sys = sc.build().expect("builds");
+        let st = sys.step(sc.h).expect("steps");
+        rows.check(
+            format!("top {ratio}x, auto: rows solved directly / rows"),
+            st.solve.direct_rows as Real / st.contacts.max(1) as Real,
+            if ratio >= 10.0 { 1.0 } else { 0.0 },
+            Check::Exact,
+        )
+        .closed_form();
+    }
+    let pgs = RigidConfig {
+        solver: ContactMethod::Pgs,
+        ..RigidConfig::default()
+    };
+    let o = outcome(&pyramid_321(30.0, pgs), 10.0);
+    rows.check(
+        "top 30x, warm PGS 20 sweeps: top sink over 10 s / r (fails)",
+        o.top_sink,
+        PYR_SINK,
+        Check::AtLeast,
+    )
+    .regression();
+    rows
+}
+
+/// Fewest sweeps per step at which the 3-2-1 pyramid holds over 10 s (top sink < 1 % of r,
+/// KE over the last second < 1e-8 of the PE scale), per method and top-mass ratio; written to
+/// `rigid_pyramid_sweeps_vs_mass_ratio.csv` for the chart.
+fn pyramid_sweeps_vs_ratio(out: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let methods = [
+        (Method::Plain, "plain_pgs"),
+        (Method::Warm, "warm_pgs"),
+        (Method::Exact, "direct_ldlt"),
+    ];
+    let holds = |m: Method, ratio: Real, it: u32| {
+        let o = outcome(&pyramid_321(ratio, m.config(it)), 10.0);
+        o.error.is_none() && o.top_sink < PYR_SINK && o.settled_kinetic < PYR_KE
+    };
+    let mut csv = String::from("mass_ratio,method,sweeps_needed\n");
+    let mut worst_direct: Real = 0.0;
+    let mut pgs_first = 0.0;
+    let mut pgs_last = 0.0;
+    for (k, ratio) in PYR_RATIOS.iter().copied().enumerate() {
+        for (m, name) in methods {
+            let need = if holds(m, ratio, 0) {
+                Some(0)
+            } else {
+                let (mut lo, mut hi) = (0u32, 1u32);
+                loop {
+                    if holds(m, ratio, hi) {
+                        break;
+                    }
+                    lo = hi;
+                    hi *= 2;
+                    if hi > CAP {
+                        break;
+                    }
+                }
+                if hi > CAP {
+                    None
+                } else {
+                    while hi - lo > 1 {
+                        let mid = (lo + hi) / 2;
+                        if holds(m, ratio, mid) {
+                            hi = mid;
+                        } else {
+                            lo = mid;
+                        }
+                    }
+                    Some(hi)
+                }
+            };
+            let _ = writeln!(
+                csv,
+                "{ratio},{name},{}",
+                need.map_or_else(|| format!(">{CAP}"), |v| v.to_string())
+            );
+            let v = need.map_or(Real::from(CAP) + 1.0, Real::from);
+            match m {
+                Method::Exact => worst_direct = worst_direct.max(v),
+                Method::Warm if k == 0 => pgs_first = v,
+                Method::Warm if k + 1 == PYR_RATIOS.len() => pgs_last = v,
+                _ => {}
+            }
+        }
+    }
+    let file = "rigid_pyramid_sweeps_vs_mass_ratio.csv";
+    rows.wrote(
+        format!("wrote {file}"),
+        super::write_atomic(&out.join(file), csv.as_bytes()).is_ok(),
+    );
+    rows.check(
+        "direct LDLT: most sweeps needed over ratios 1..1e4",
+        worst_direct,
+        0.0,
+        Check::AtMost,
+    )
+    .closed_form();
+    rows.check(
+        "warm PGS: sweeps needed at 1e4 / at 1",
+        pgs_last / pgs_first.max(1.0),
+        10.0,
+        Check::AtLeast,
+    )
+    .regression();
+    rows
+}
+
+/// A 5-layer square pyramid (55 spheres, friction 0.5) on the floor of a box exactly five
+/// diameters wide, the top sphere 1000× heavier, shipped defaults, 60 s.
+fn pyramid_3d_1000(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let sc = pyramid_3d(5, 0.5, 1000.0, RigidConfig::default());
+    let o = outcome(&sc, PYR_SECONDS);
+    rows.check_true("no divergence", o.error.is_none())
+        .closed_form();
+    rows.check(
+        "top sink over 60 s / r",
+        o.top_sink,
+        PYR_SINK,
+        Check::AtMost,
+    )
+    .closed_form();
+    rows.check(
+        "KE over the last 6 s / PE scale",
+        o.settled_kinetic,
+        PYR_KE,
+        Check::AtMost,
     )
     .closed_form();
     rows

@@ -126,8 +126,9 @@ fn drag_pulls_a_sphere_toward_the_target() {
 
 #[test]
 fn rigid_solver_and_sweeps_equal_a_scene_built_with_them() {
-    // The report's stack (plain projected Gauss–Seidel, 100 sweeps), switched live to the
-    // exact chain solve at 20 sweeps, follows the scene written with those settings.
+    // The report's stack (auto contact method: its column is solved exactly), switched live to
+    // projected Gauss–Seidel alone at 20 sweeps, follows the scene written with those settings
+    // (and sinks, unlike the exact solve).
     let scene = load("rigid_stack.toml");
     let mut plain = World::new(&scene).unwrap();
     let mut a = World::new(&scene).unwrap();
@@ -136,15 +137,21 @@ fn rigid_solver_and_sweeps_equal_a_scene_built_with_them() {
         .into_iter()
         .find(|p| p.name == "rigid.solver")
         .unwrap();
-    assert_eq!(solver.value, 0.0, "the scene says direct_chains = false");
-    assert_eq!(solver.choices.len(), 2);
+    assert_eq!(
+        solver.choices,
+        ["auto", "pgs", "pgs+direct_chains", "direct"]
+    );
+    assert_eq!(solver.value, 0.0, "the scene leaves solver at auto");
     a.set_param("rigid.solver", 1.0).unwrap();
     a.set_param("rigid.iterations", 20.0).unwrap();
     let text = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/rigid_stack.toml"),
     )
     .unwrap()
-    .replace("direct_chains = false", "direct_chains = true")
+    .replace(
+        "direct_chains = false",
+        "direct_chains = false\nsolver = \"pgs\"",
+    )
     .replace("iterations = 100", "iterations = 20");
     let mut b =
         World::new(&Scene::from_bytes("x.toml".as_ref(), text.as_bytes()).unwrap()).unwrap();
@@ -155,6 +162,20 @@ fn rigid_solver_and_sweeps_equal_a_scene_built_with_them() {
     }
     assert_eq!(positions(&a), positions(&b));
     assert_ne!(positions(&a), positions(&plain));
+    let now = a
+        .params()
+        .into_iter()
+        .find(|p| p.name == "rigid.solver")
+        .unwrap();
+    assert_eq!(now.value, 1.0);
+    // Chains exact under PGS: the scene spelling `solver = "pgs"`, `direct_chains = true`.
+    a.set_param("rigid.solver", 2.0).unwrap();
+    let now = a
+        .params()
+        .into_iter()
+        .find(|p| p.name == "rigid.solver")
+        .unwrap();
+    assert_eq!(now.value, 2.0);
     assert!(a.set_param("rigid.iterations", 0.0).is_err());
-    assert!(a.set_param("rigid.solver", 2.0).is_err());
+    assert!(a.set_param("rigid.solver", 4.0).is_err());
 }

@@ -6,7 +6,7 @@ use vsim_math::{Real, Vec3};
 use vsim_rigid::{
     ParticleConfig, ParticleError, ParticleSystem, RigidError, RigidSpheres, StaticShape,
 };
-use vsim_spook_solver::{Rope, SpookError};
+use vsim_spook_solver::{ContactMethod, Rope, SpookError};
 use vsim_springs::{Cuboid, Integrator, Obstacle, SpringError, SpringSystem, SystemConfig};
 
 /// What one step measured, summed over the world's systems.
@@ -83,9 +83,17 @@ const INTEGRATOR_CHOICES: [&str; 3] = [
     Integrator::ALL[2].name(),
 ];
 
-/// The rigid contact solvers (the `rigid.solver` values): projected Gauss–Seidel alone, or
-/// with the exact solve of chain-shaped islands first (`direct_chains`).
-const RIGID_SOLVER_CHOICES: [&str; 2] = ["gauss_seidel", "gauss_seidel+direct_chains"];
+/// The rigid contact methods (the `rigid.solver` values), as the scene's `[rigid] solver` and
+/// `direct_chains` name them: per island by the auto rule, projected Gauss–Seidel everywhere,
+/// the same with chain islands solved exactly, every island exactly.
+const RIGID_SOLVER_CHOICES: [&str; 4] = ["auto", "pgs", "pgs+direct_chains", "direct"];
+/// The [`ContactMethod`] of each of [`RIGID_SOLVER_CHOICES`].
+const RIGID_METHODS: [ContactMethod; 4] = [
+    ContactMethod::Auto,
+    ContactMethod::Pgs,
+    ContactMethod::PgsDirectChains,
+    ContactMethod::Direct,
+];
 
 /// The running simulation of one scene.
 pub struct World {
@@ -508,8 +516,7 @@ impl World {
     /// `dt` always; `cloth.stiffness_factor` and `cloth.integrator` (a choice: 0 explicit,
     /// 1 symplectic, 2 implicit Euler) with a cloth; `rope.iterations` (the Gauss–Seidel cap, an
     /// integer) with ropes; `rigid.iterations` (sweeps, an integer) and `rigid.solver` (a choice:
-    /// 0 projected Gauss–Seidel alone, 1 with the exact solve of chain-shaped islands) with
-    /// rigid spheres.
+    /// auto, pgs, pgs+direct_chains, direct) with rigid spheres.
     #[must_use]
     pub fn params(&self) -> Vec<Param> {
         let mut v = vec![Param {
@@ -569,9 +576,12 @@ impl World {
             });
             v.push(Param {
                 name: "rigid.solver",
-                value: Real::from(u8::from(c.direct_chains)),
+                value: RIGID_METHODS
+                    .iter()
+                    .position(|&m| m == c.method())
+                    .unwrap_or(0) as Real,
                 min: 0.0,
-                max: 1.0,
+                max: (RIGID_METHODS.len() - 1) as Real,
                 log: false,
                 integer: true,
                 choices: &RIGID_SOLVER_CHOICES,
@@ -626,7 +636,14 @@ impl World {
                 if name == "rigid.iterations" {
                     c.iterations = value as u32;
                 } else {
-                    c.direct_chains = value != 0.0;
+                    // `PgsDirectChains` is spelt `Pgs` + `direct_chains`, as in a scene.
+                    let m = RIGID_METHODS[value as usize];
+                    c.direct_chains = m == ContactMethod::PgsDirectChains;
+                    c.solver = if c.direct_chains {
+                        ContactMethod::Pgs
+                    } else {
+                        m
+                    };
                 }
                 rb.set_config(c).map_err(|e| RunError::Usage(e.to_string()))
             }

@@ -273,7 +273,10 @@ fn choices_are_named_and_integers_are_flagged() {
     let it = names.iter().position(|&n| n == "rigid.iterations").unwrap();
     let solver = names.iter().position(|&n| n == "rigid.solver").unwrap();
     assert!(s.params[it].integer && s.params[it].choices.is_empty());
-    assert_eq!(s.params[solver].choices.len(), 2);
+    assert_eq!(
+        s.params[solver].choices,
+        ["auto", "pgs", "pgs+direct_chains", "direct"]
+    );
     assert_eq!(
         s.quantities & 1,
         1,

@@ -4,7 +4,7 @@
 //! Today: `dt` (from `dt₀ / 20` to `4 dt₀`, logarithmic), and with a cloth its stiffness factor
 //! and integrator (a choice: explicit, symplectic, implicit Euler), with ropes the Gauss–Seidel
 //! iteration cap (an integer), with rigid spheres the sweeps (an integer) and the solver (a
-//! choice: Gauss–Seidel alone or with exact chains). Ranges are fixed when a scene is loaded.
+//! choice: auto, pgs, pgs+direct_chains, direct). Ranges are fixed when a scene is loaded.
 
 use super::protocol::ParamInfo;
 use crate::{Scene, World};

@@ -55,7 +55,7 @@ enum Command {
     Render(RenderArgs),
     /// Watch and play with a scene in the browser: serves a page and streams the simulation.
     View {
-        /// The scene file.
+        /// The scene file, or a folder: every *.toml scene in it, picked from the page.
         scene: PathBuf,
         /// Port to listen on (0 picks a free one).
         #[arg(long, default_value_t = 8080)]
@@ -113,12 +113,39 @@ fn view_command(
     host: std::net::IpAddr,
     limit: MemoryLimit,
 ) -> ExitCode {
-    use vsim_sim_runner::view::{Server, ViewOptions};
-    let loaded = match load(scene, limit) {
-        Ok(s) => s,
-        Err(code) => return code,
+    use vsim_sim_runner::view::{Catalog, Server, ViewOptions};
+    let catalog = if scene.is_dir() {
+        match Catalog::from_dir(scene, limit) {
+            Ok((catalog, refused)) => {
+                for e in refused {
+                    print_err(&format!("warning: left out: {e}"));
+                }
+                for entry in catalog.entries() {
+                    for w in &entry.scene.warnings {
+                        print_err(&format!("warning: {}: {w}", entry.name));
+                    }
+                }
+                catalog
+            }
+            Err(e) => return report(&e),
+        }
+    } else {
+        match load(scene, limit) {
+            Ok(s) => {
+                let name = scene
+                    .file_name()
+                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+                Catalog::single(name, s)
+            }
+            Err(code) => return code,
+        }
     };
-    match Server::start(loaded, ViewOptions { host, port }) {
+    let options = ViewOptions {
+        host,
+        port,
+        ..ViewOptions::default()
+    };
+    match Server::start_catalog(catalog, options) {
         Ok(server) => {
             let banner = format!(
                 "vsim view: {} — open {} (Ctrl-C to stop)\n",

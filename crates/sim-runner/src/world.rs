@@ -6,7 +6,7 @@ use vsim_math::{Real, Vec3};
 use vsim_rigid::{
     ParticleConfig, ParticleError, ParticleSystem, RigidError, RigidSpheres, StaticShape,
 };
-use vsim_spook_solver::{Rope, SpookError};
+use vsim_spook_solver::{ContactMethod, Rope, SpookError};
 use vsim_springs::{Cuboid, Integrator, Obstacle, SpringError, SpringSystem, SystemConfig};
 
 /// What one step measured, summed over the world's systems.
@@ -36,6 +36,9 @@ pub struct StepReport {
 pub struct MeshView<'a> {
     /// The subsystem it belongs to (`cloth`).
     pub subsystem: &'static str,
+    /// Id of its first vertex in [`World::for_each_body`]'s numbering (vertex `i` is body
+    /// `first_body + i`).
+    pub first_body: usize,
     /// Vertex positions, m.
     pub positions: &'a [Vec3],
     /// Triangles as vertex indices, counter-clockwise seen from the front.
@@ -47,6 +50,8 @@ pub struct MeshView<'a> {
 pub struct PolylineView<'a> {
     /// The subsystem it belongs to (`rope`).
     pub subsystem: &'static str,
+    /// Id of its first particle in [`World::for_each_body`]'s numbering.
+    pub first_body: usize,
     /// Particle positions along the line, m.
     pub positions: &'a [Vec3],
 }
@@ -66,7 +71,29 @@ pub struct Param {
     pub log: bool,
     /// Whether only whole numbers are meaningful (the value is rounded when set).
     pub integer: bool,
+    /// For a choice, the name of each value `0, 1, …` (then `integer`, `min = 0`,
+    /// `max = choices.len() - 1`); empty for a number.
+    pub choices: &'static [&'static str],
 }
+
+/// The cloth integrators by name, in [`Integrator::ALL`]'s order (the `cloth.integrator` values).
+const INTEGRATOR_CHOICES: [&str; 3] = [
+    Integrator::ALL[0].name(),
+    Integrator::ALL[1].name(),
+    Integrator::ALL[2].name(),
+];
+
+/// The rigid contact methods (the `rigid.solver` values), as the scene's `[rigid] solver` and
+/// `direct_chains` name them: per island by the auto rule, projected Gauss–Seidel everywhere,
+/// the same with chain islands solved exactly, every island exactly.
+const RIGID_SOLVER_CHOICES: [&str; 4] = ["auto", "pgs", "pgs+direct_chains", "direct"];
+/// The [`ContactMethod`] of each of [`RIGID_SOLVER_CHOICES`].
+const RIGID_METHODS: [ContactMethod; 4] = [
+    ContactMethod::Auto,
+    ContactMethod::Pgs,
+    ContactMethod::PgsDirectChains,
+    ContactMethod::Direct,
+];
 
 /// The running simulation of one scene.
 pub struct World {
@@ -395,11 +422,54 @@ impl World {
         }
     }
 
+    /// Id of the first body after the particle and rigid spheres (the cloth's first vertex).
+    fn spheres_len(&self) -> usize {
+        self.particles.as_ref().map_or(0, ParticleSystem::len)
+            + self.rigid.as_ref().map_or(0, RigidSpheres::len)
+    }
+
+    /// Calls `f(id, mass, pinned)` for every body, in [`World::for_each_body`]'s order (for
+    /// drawing pins and heavy particles). Masses in kg; a pinned body keeps its given mass.
+    pub fn for_each_body_mass(&self, mut f: impl FnMut(usize, Real, bool)) {
+        let mut id = 0;
+        if let Some(p) = &self.particles {
+            for &m in p.masses() {
+                f(id, m, false);
+                id += 1;
+            }
+        }
+        if let Some(rb) = &self.rigid {
+            for &m in rb.masses() {
+                f(id, m, false);
+                id += 1;
+            }
+        }
+        if let Some(c) = &self.cloth {
+            for (i, &m) in c.masses().iter().enumerate() {
+                f(id, m, c.is_pinned(i) == Some(true));
+                id += 1;
+            }
+        }
+        for r in &self.ropes {
+            for (&m, &w) in r.masses().iter().zip(r.inverse_masses()) {
+                f(id, m, w == 0.0);
+                id += 1;
+            }
+        }
+        if let Some(sp) = &self.springs {
+            for (i, &m) in sp.masses().iter().enumerate() {
+                f(id, m, sp.is_pinned(i) == Some(true));
+                id += 1;
+            }
+        }
+    }
+
     /// Calls `f` for every triangle mesh (cloth) of the frame view.
     pub fn for_each_mesh(&self, mut f: impl FnMut(MeshView<'_>)) {
         if let Some(c) = &self.cloth {
             f(MeshView {
                 subsystem: "cloth",
+                first_body: self.spheres_len(),
                 positions: c.positions(),
                 triangles: c.triangles(),
             });
@@ -408,9 +478,13 @@ impl World {
 
     /// Calls `f` for every polyline (rope) of the frame view.
     pub fn for_each_polyline(&self, mut f: impl FnMut(PolylineView<'_>)) {
+        let mut first = self.spheres_len() + self.cloth.as_ref().map_or(0, |c| c.positions().len());
         for r in &self.ropes {
+            let first_body = first;
+            first += r.positions().len();
             f(PolylineView {
                 subsystem: "rope",
+                first_body,
                 positions: r.positions(),
             });
         }
@@ -439,8 +513,10 @@ impl World {
     }
 
     /// The parameters that can be changed while the world runs, with their ranges and values:
-    /// `dt` always; `cloth.stiffness_factor` and `cloth.integrator` (0 explicit, 1 symplectic,
-    /// 2 implicit Euler) with a cloth; `rope.iterations` (the Gauss–Seidel cap) with ropes.
+    /// `dt` always; `cloth.stiffness_factor` and `cloth.integrator` (a choice: 0 explicit,
+    /// 1 symplectic, 2 implicit Euler) with a cloth; `rope.iterations` (the Gauss–Seidel cap, an
+    /// integer) with ropes; `rigid.iterations` (sweeps, an integer) and `rigid.solver` (a choice:
+    /// auto, pgs, pgs+direct_chains, direct) with rigid spheres.
     #[must_use]
     pub fn params(&self) -> Vec<Param> {
         let mut v = vec![Param {
@@ -450,6 +526,7 @@ impl World {
             max: self.dt0 * 4.0,
             log: true,
             integer: false,
+            choices: &[],
         }];
         if let Some(c) = &self.cloth {
             v.push(Param {
@@ -459,6 +536,7 @@ impl World {
                 max: 5000.0,
                 log: true,
                 integer: false,
+                choices: &[],
             });
             let current = Integrator::ALL
                 .iter()
@@ -471,6 +549,7 @@ impl World {
                 max: (Integrator::ALL.len() - 1) as Real,
                 log: false,
                 integer: true,
+                choices: &INTEGRATOR_CHOICES,
             });
         }
         if !self.ropes.is_empty() {
@@ -481,6 +560,31 @@ impl World {
                 max: 1000.0,
                 log: true,
                 integer: true,
+                choices: &[],
+            });
+        }
+        if let Some(rb) = &self.rigid {
+            let c = rb.config();
+            v.push(Param {
+                name: "rigid.iterations",
+                value: Real::from(c.iterations),
+                min: 1.0,
+                max: 1e5,
+                log: true,
+                integer: true,
+                choices: &[],
+            });
+            v.push(Param {
+                name: "rigid.solver",
+                value: RIGID_METHODS
+                    .iter()
+                    .position(|&m| m == c.method())
+                    .unwrap_or(0) as Real,
+                min: 0.0,
+                max: (RIGID_METHODS.len() - 1) as Real,
+                log: false,
+                integer: true,
+                choices: &RIGID_SOLVER_CHOICES,
             });
         }
         v
@@ -526,32 +630,89 @@ impl World {
                 self.rope_iterations = value as u32;
                 Ok(())
             }
+            "rigid.iterations" | "rigid.solver" => {
+                let rb = self.rigid.as_mut().expect("listed only with rigid spheres");
+                let mut c = *rb.config();
+                if name == "rigid.iterations" {
+                    c.iterations = value as u32;
+                } else {
+                    // `PgsDirectChains` is spelt `Pgs` + `direct_chains`, as in a scene.
+                    let m = RIGID_METHODS[value as usize];
+                    c.direct_chains = m == ContactMethod::PgsDirectChains;
+                    c.solver = if c.direct_chains {
+                        ContactMethod::Pgs
+                    } else {
+                        m
+                    };
+                }
+                rb.set_config(c).map_err(|e| RunError::Usage(e.to_string()))
+            }
             _ => Err(RunError::Usage(format!("parameter `{name}` cannot be set"))),
         }
     }
 
-    /// Pulls body `id` toward `target` (the viewer's mouse drag): its velocity is set to cover
-    /// the distance in 0.1 s, at most 20 m/s. Only particle-system spheres can be dragged.
+    /// Pulls body `id` (in [`World::for_each_body`]'s numbering: particle spheres, rigid
+    /// spheres, cloth, ropes, springs) toward `target` (the viewer's mouse drag): its velocity
+    /// is set to cover the distance in 0.1 s, at most 20 m/s, and the next step integrates from
+    /// there as from any other state (a cloth's springs and a rope's links pull the rest
+    /// along). Pinned particles cannot be dragged.
     ///
     /// # Errors
-    /// [`RunError::Usage`] when `id` is not a particle-system sphere or `target` is not finite.
+    /// [`RunError::Usage`] when `id` is no body, is pinned, or `target` is not finite.
     pub fn drag(&mut self, id: usize, target: Vec3) -> Result<(), RunError> {
-        let Some(p) = self.particles.as_mut().filter(|p| id < p.len()) else {
-            return Err(RunError::Usage(format!(
-                "body {id} is not a sphere that can be dragged"
-            )));
-        };
         if !vsim_math::is_finite_vec(target) {
             return Err(RunError::Usage("drag target must be finite".into()));
         }
-        let v = (target - p.positions()[id]) / 0.1;
-        let v = if v.length() > 20.0 {
-            v.normalize() * 20.0
-        } else {
-            v
+        let pull = |x: Vec3| {
+            let v = (target - x) / 0.1;
+            if v.length() > 20.0 {
+                v.normalize() * 20.0
+            } else {
+                v
+            }
         };
-        p.set_velocity(id, v)
-            .map_err(|e| RunError::Usage(e.to_string()))
+        let refused = |e: &dyn std::fmt::Display| {
+            RunError::Usage(format!("body {id} cannot be dragged: {e}"))
+        };
+        let mut k = id;
+        if let Some(p) = self.particles.as_mut() {
+            if k < p.len() {
+                let v = pull(p.positions()[k]);
+                return p.set_velocity(k, v).map_err(|e| refused(&e));
+            }
+            k -= p.len();
+        }
+        if let Some(rb) = self.rigid.as_mut() {
+            if k < rb.len() {
+                let v = pull(rb.positions()[k]);
+                return rb.set_velocity(k, v).map_err(|e| refused(&e));
+            }
+            k -= rb.len();
+        }
+        if let Some(c) = self.cloth.as_mut() {
+            if k < c.positions().len() {
+                let v = pull(c.positions()[k]);
+                return c.set_velocity(k, v).map_err(|e| refused(&e));
+            }
+            k -= c.positions().len();
+        }
+        for r in &mut self.ropes {
+            if k < r.positions().len() {
+                let v = pull(r.positions()[k]);
+                return r.set_velocity(k, v).map_err(|e| refused(&e));
+            }
+            k -= r.positions().len();
+        }
+        if let Some(sp) = self.springs.as_mut()
+            && k < sp.positions().len()
+        {
+            let v = pull(sp.positions()[k]);
+            return sp.set_velocity(k, v).map_err(|e| refused(&e));
+        }
+        Err(RunError::Usage(format!(
+            "body {id} cannot be dragged: it does not exist (there are {})",
+            self.body_count()
+        )))
     }
 
     /// Kinetic energy over all systems, J.

@@ -1,6 +1,8 @@
 //! `vsim view`: the protocol over a real local WebSocket, refusals that leave the simulation
-//! unharmed, and the page end to end in headless Chromium (skipped, with a message, when
-//! Chromium is not installed).
+//! unharmed, the server under abuse (a client that stops reading, slow request heads, oversized
+//! heads, too many viewers; loopback only, each test a few seconds), the catalog, parameters,
+//! dragging, and the page end to end in headless Chromium (skipped, with a message, when
+//! Chromium is not installed unless `VSIM_REQUIRE_BROWSER` is set).
 
 use serde_json::{Value, json};
 use std::net::TcpStream;
@@ -8,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use tungstenite::{Message, WebSocket};
 use vsim_sim_runner::view::protocol::{
-    Command, FrameMsg, SceneMsg, ServerMsg, decode_server, encode_command,
+    Command, FrameMsg, SceneMsg, ServerMsg, VERSION, decode_server, encode_command,
 };
 use vsim_sim_runner::view::{Server, ViewOptions};
 use vsim_sim_runner::{Scene, World};
@@ -52,8 +54,11 @@ impl Client {
             match self.ws.read().unwrap() {
                 Message::Binary(b) => {
                     let m = decode_server(&b).unwrap();
-                    if let ServerMsg::Notice(level, text) = &m {
-                        self.notices.push((*level, text.clone()));
+                    match &m {
+                        ServerMsg::Notice(level, text) => self.notices.push((*level, text.clone())),
+                        // Like the page: ack every frame taken, or the server stops sending.
+                        ServerMsg::Frame(_) => self.send(&Command::Ack),
+                        _ => {}
                     }
                     return m;
                 }
@@ -157,26 +162,294 @@ fn a_client_round_trip_over_a_real_websocket() {
     let f5 = c.frame_where(|f| f.step == 5);
     assert_eq!(f5.bodies, reference(&scene, 5, None));
     assert!(!f5.running);
+    assert!(
+        f5.step_seconds > 0.0 && f5.step_seconds < 1.0,
+        "{}",
+        f5.step_seconds
+    );
 
     // A parameter change reaches the simulation: the frames report the new dt, and the
     // next steps use it.
     let half = scene.dt / 2.0;
     c.send(&Command::SetParam(0, half));
     c.frame_where(|f| f.params[0] == half);
+    for _ in 0..4 {
+        c.send(&Command::Step);
+    }
+    let f9 = c.frame_where(|f| f.step == 9);
+    assert!((f9.time - (5.0 * scene.dt + 4.0 * half)).abs() < 1e-12);
+    // Reset restores the scene's parameters too: dt is the scene's again, and the steps
+    // after it equal a run of the scene without the viewer.
     c.send(&Command::Reset);
-    c.scene();
-    c.frame_where(|f| f.step == 0);
+    let s = c.scene();
+    assert_eq!(
+        s.params[0].value, scene.dt,
+        "the scene message after a reset"
+    );
+    let f0 = c.frame_where(|f| f.step == 0);
+    assert_eq!(f0.params[0], scene.dt, "reset kept the changed dt");
     for _ in 0..4 {
         c.send(&Command::Step);
     }
     let f4 = c.frame_where(|f| f.step == 4);
-    assert_eq!(f4.params[0], half, "reset keeps the parameters");
-    assert_eq!(f4.bodies, reference(&scene, 4, Some(half)));
-    assert!((f4.time - 4.0 * half).abs() < 1e-15);
+    assert_eq!(f4.bodies, reference(&scene, 4, None));
+    assert!((f4.time - 4.0 * scene.dt).abs() < 1e-15);
 
     // Speed is accepted and reported.
     c.send(&Command::Speed(0.25));
     c.frame_where(|f| f.speed == 0.25);
+    server.shutdown();
+}
+
+#[test]
+fn the_simulation_waits_for_the_first_page_then_runs() {
+    let (server, _) = start("scenes/bounce.toml");
+    // No page yet: nothing steps (a started simulation would be ~25 steps on by now).
+    std::thread::sleep(Duration::from_millis(400));
+    let mut c = Client::connect(&server);
+    c.scene();
+    let first = c.frame_where(|_| true);
+    // Step 0, or a step or two on when the first ticks' frames replaced it before it was read.
+    assert!(
+        first.step <= 3,
+        "the simulation ran before any page connected: step {}",
+        first.step
+    );
+    // The page's arrival starts it.
+    let f = c.frame_where(|f| f.step > 5);
+    assert!(f.running);
+    // The page leaves: the simulation waits (400 ms would be ~25 steps), and the next page
+    // resumes it from where it stopped.
+    let left_at = c.frame_where(|_| true).step;
+    drop(c);
+    std::thread::sleep(Duration::from_millis(400));
+    let mut c = Client::connect(&server);
+    c.scene();
+    let back = c.frame_where(|_| true);
+    assert!(
+        back.step <= left_at + 6,
+        "ran with nobody watching: left at {left_at}, back at {}",
+        back.step
+    );
+    c.frame_where(|f| f.step > back.step + 5 && f.running);
+    server.shutdown();
+}
+
+#[test]
+fn choices_are_named_and_integers_are_flagged() {
+    // Cloth: the integrator is a choice of three named values, the stiffness a number.
+    let (server, _) = start("scenes/cloth_hanging.toml");
+    let mut c = Client::connect(&server);
+    let s = c.scene();
+    let integrator = s
+        .params
+        .iter()
+        .position(|p| p.name == "cloth.integrator")
+        .unwrap();
+    let p = &s.params[integrator];
+    assert_eq!(
+        p.choices,
+        ["explicit_euler", "symplectic_euler", "implicit_euler"]
+    );
+    assert!(p.integer && p.min == 0.0 && p.max == 2.0);
+    // The scene file says `integrator = "implicit_euler"`: the value names it.
+    assert_eq!(p.choices[p.value as usize], "implicit_euler");
+    let k = s
+        .params
+        .iter()
+        .find(|p| p.name == "cloth.stiffness_factor")
+        .unwrap();
+    assert!(!k.integer && k.choices.is_empty());
+    // Choosing symplectic Euler reaches the world.
+    c.send(&Command::SetParam(integrator as u16, 1.0));
+    c.frame_where(|f| f.params[integrator] == 1.0);
+    server.shutdown();
+
+    // Rigid spheres: the sweeps are an integer, the solver a choice; a fraction is rounded.
+    let (server, _) = start("scenes/rigid_stack.toml");
+    let mut c = Client::connect(&server);
+    let s = c.scene();
+    let names: Vec<&str> = s.params.iter().map(|p| p.name.as_str()).collect();
+    let it = names.iter().position(|&n| n == "rigid.iterations").unwrap();
+    let solver = names.iter().position(|&n| n == "rigid.solver").unwrap();
+    assert!(s.params[it].integer && s.params[it].choices.is_empty());
+    assert_eq!(
+        s.params[solver].choices,
+        ["auto", "pgs", "pgs+direct_chains", "direct"]
+    );
+    assert_eq!(
+        s.quantities & 1,
+        1,
+        "penetration means something for spheres"
+    );
+    c.send(&Command::SetParam(it as u16, 7.4));
+    c.frame_where(|f| f.params[it] == 7.0);
+    c.send(&Command::SetParam(solver as u16, 0.0));
+    c.frame_where(|f| f.params[solver] == 0.0);
+    server.shutdown();
+}
+
+#[test]
+fn a_folder_is_served_as_a_catalog_and_the_page_picks_a_scene() {
+    use vsim_sim_runner::scene::MemoryLimit;
+    use vsim_sim_runner::view::Catalog;
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("catalog-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(repo("scenes/bounce.toml"), dir.join("a_bounce.toml")).unwrap();
+    std::fs::copy(repo("scenes/rope_report.toml"), dir.join("b_rope.toml")).unwrap();
+    std::fs::write(dir.join("c_bad.toml"), "[world]\ndt = -1.0\n").unwrap();
+    std::fs::write(dir.join("notes.txt"), "not a scene").unwrap();
+    // Each scene is held to the memory limit, as a single one is: at 1 byte none is left.
+    assert!(Catalog::from_dir(&dir, MemoryLimit::given(1)).is_err());
+    let (catalog, refused) = Catalog::from_dir(&dir, MemoryLimit::available()).unwrap();
+    assert_eq!(catalog.len(), 2);
+    assert_eq!(refused.len(), 1);
+    assert!(
+        refused[0].to_string().contains("c_bad.toml"),
+        "{}",
+        refused[0]
+    );
+    let options = ViewOptions {
+        port: 0,
+        ..ViewOptions::default()
+    };
+    let server = Server::start_catalog(catalog, options).unwrap();
+    let mut c = Client::connect(&server);
+    let ServerMsg::Catalog(cat) = c.next() else {
+        panic!("the catalog comes first")
+    };
+    assert_eq!(
+        (cat.current, cat.names.clone()),
+        (
+            0,
+            vec!["a_bounce.toml".to_string(), "b_rope.toml".to_string()]
+        )
+    );
+    let s = c.scene();
+    assert_eq!(s.name, "a_bounce.toml");
+    assert_eq!(s.quantities, 1, "a ball: penetration, no rope");
+
+    // The page picks the rope: a new catalog (current 1), its scene and its frames.
+    c.send(&Command::Load(1));
+    loop {
+        if let ServerMsg::Catalog(cat) = c.next() {
+            assert_eq!(cat.current, 1);
+            break;
+        }
+    }
+    let s = c.scene();
+    assert_eq!(s.name, "b_rope.toml");
+    assert_eq!(s.quantities, 2, "a rope: its violation, no penetration");
+    assert_eq!(s.polylines.len(), 1);
+    let rope = Scene::load(&repo("scenes/rope_report.toml")).unwrap();
+    let f = c.frame_where(|f| f.step > 2);
+    assert_eq!(f.polylines.len(), 1);
+    assert_eq!(f.params[0], rope.dt);
+    assert!(f.max_rel_violation.is_finite());
+    // Out of range: refused, the rope stays.
+    c.send(&Command::Load(7));
+    let (level, text) = c.notice();
+    assert_eq!(level, 1);
+    assert!(text.contains("no scene 7"), "{text}");
+    c.frame_where(|f| f.polylines.len() == 1);
+    server.shutdown();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Drags body `id` towards `target` for `steps` single steps; returns its position before and
+/// after, read from the frames.
+fn drag_for(c: &mut Client, id: u32, target: [f64; 3], steps: u64) -> ([f32; 3], [f32; 3]) {
+    c.send(&Command::Pause);
+    let f = c.frame_where(|f| !f.running);
+    let body = |f: &FrameMsg| f.bodies[id as usize];
+    let before = body(&f);
+    for _ in 0..steps {
+        c.send(&Command::Drag(id, target));
+        c.send(&Command::Step);
+    }
+    c.send(&Command::Release);
+    let end = f.step + steps;
+    let after = c.frame_where(|g| g.step == end);
+    (before, body(&after))
+}
+
+fn dist(a: [f32; 3], b: [f64; 3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(&x, y)| (f64::from(x) - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+#[test]
+fn cloth_rope_and_rigid_bodies_can_be_dragged_and_pins_are_named() {
+    // The cloth hung by two corners: its vertices are bodies 0.. (no spheres before it), the
+    // two corners are pinned; the free far corner follows a drag, a pinned one refuses it.
+    let (server, _) = start("scenes/cloth_hanging.toml");
+    let mut c = Client::connect(&server);
+    let s = c.scene();
+    assert_eq!(s.meshes[0].first_body, 0);
+    assert_eq!(s.meshes[0].vertices, 441);
+    assert_eq!(s.pinned, vec![0, 20], "particles 0 and nu-1 are pinned");
+    let far = 440;
+    let f = c.frame_where(|_| true);
+    let p0 = f.bodies[far as usize];
+    let target = [f64::from(p0[0]), f64::from(p0[1]) + 1.0, f64::from(p0[2])];
+    let (before, after) = drag_for(&mut c, far, target, 10);
+    // Halfway to a target 1 m away in 10 steps (0.17 s): without the drag the corner could
+    // fall 0.14 mm under this scene's g = 0.00981 m/s^2.
+    assert!(
+        dist(after, target) < 0.5 * dist(before, target),
+        "the dragged corner went from {before:?} to {after:?}, target {target:?}"
+    );
+    c.send(&Command::Drag(0, target));
+    let (level, text) = c.notice();
+    assert_eq!(level, 1);
+    assert!(text.contains("pinned"), "{text}");
+    server.shutdown();
+
+    // The heavy-end rope: its points carry their masses (the end is 1000× the rest), the
+    // first is pinned; the heavy end follows a drag. (A drag sets a velocity, so a light
+    // particle between heavy ones barely moves: the links share its momentum out.)
+    let (server, _) = start("scenes/rope_heavy_end.toml");
+    let mut c = Client::connect(&server);
+    let s = c.scene();
+    let rope = &s.polylines[0];
+    assert_eq!(rope.masses.len(), 20);
+    assert_eq!(rope.masses[19], 10.0);
+    assert!(rope.masses[..19].iter().all(|&m| m == 0.01));
+    assert_eq!(s.pinned, vec![rope.first_body]);
+    let end = rope.first_body + 19;
+    let f = c.frame_where(|_| true);
+    let p = f.bodies[end as usize];
+    let target = [
+        f64::from(p[0]) - 0.5,
+        f64::from(p[1]) + 0.5,
+        f64::from(p[2]),
+    ];
+    let (before, after) = drag_for(&mut c, end, target, 10);
+    assert!(
+        dist(after, target) < 0.5 * dist(before, target),
+        "rope particle from {before:?} to {after:?}, target {target:?}"
+    );
+    server.shutdown();
+
+    // A rigid sphere (refused before issue 17): the top of the stack is pulled sideways.
+    let (server, _) = start("scenes/rigid_stack.toml");
+    let mut c = Client::connect(&server);
+    c.scene();
+    let f = c.frame_where(|_| true);
+    let top = 9;
+    let p = f.bodies[top];
+    let target = [f64::from(p[0]) + 1.0, f64::from(p[1]), f64::from(p[2])];
+    let (before, after) = drag_for(&mut c, top as u32, target, 10);
+    assert!(
+        dist(after, target) < 0.5 * dist(before, target),
+        "rigid sphere from {before:?} to {after:?}, target {target:?}"
+    );
+    assert!(c.notices.is_empty(), "{:?}", c.notices);
     server.shutdown();
 }
 
@@ -190,9 +463,9 @@ fn malformed_and_oversized_messages_are_refused_and_the_simulation_goes_on() {
 
     let refusals: Vec<(Message, &str)> = vec![
         (Message::binary(vec![9u8, 1]), "version"),
-        (Message::binary(vec![1u8, 99]), "unknown command"),
+        (Message::binary(vec![VERSION, 99]), "unknown command"),
         (Message::binary(vec![1u8]), "shorter"),
-        (Message::binary(vec![1u8, 5, 0]), "must be 10 bytes"),
+        (Message::binary(vec![VERSION, 5, 0]), "must be 10 bytes"),
         (Message::binary(vec![1u8; 100]), "longer than"),
         (Message::text("play"), "text"),
         (
@@ -301,6 +574,314 @@ fn the_page_and_its_scripts_are_served_and_foreign_origins_refused() {
     server.shutdown();
 }
 
+// ------------------------------------------------------------------ the viewer under abuse
+
+fn start_with(scene: Scene, request_deadline: Duration) -> Server {
+    let options = ViewOptions {
+        port: 0,
+        request_deadline,
+        ..ViewOptions::default()
+    };
+    Server::start(scene, options).unwrap()
+}
+
+/// A cloth of 150 × 150 particles: frames of about 540 KB, 32 MB/s at 60 frames per second.
+fn big_cloth() -> Scene {
+    let text = "[world]\ndt = 0.016666666666666666\nsteps = 100000\ngravity = [0.0, -9.81, 0.0]\n\
+                [cloth]\nnu = 150\nnv = 150\nintegrator = \"symplectic_euler\"\npins = \"edge\"\n";
+    Scene::from_bytes(Path::new("big_cloth.toml"), text.as_bytes()).unwrap()
+}
+
+#[test]
+fn a_client_that_stops_reading_holds_bounded_memory_and_the_others_keep_their_frames() {
+    // Cost: 1–2 s on a quiet machine (up to 15 s under heavy load).
+    let server = start_with(big_cloth(), Duration::from_secs(5));
+    // The stalled client: it completes the handshake and never reads again.
+    let mut stalled = Client::connect(&server);
+    let mut live = Client::connect(&server);
+    let mut scene_bytes = Vec::new();
+    live.scene().encode(&mut scene_bytes);
+    let first = live.frame_where(|_| true);
+    let mut frame_bytes = Vec::new();
+    first.encode(&mut frame_bytes);
+    // Per client: a scene, one frame queued and one in flight, the notices (none here).
+    let bound = 2 * (scene_bytes.len() + 2 * frame_bytes.len());
+
+    // Run until the frames produced are far more than the stalled socket's kernel buffers
+    // could absorb (about 4.5 MB on loopback here: a 4 MiB send buffer, a receive window that
+    // does not grow while nothing is read) plus the bound: 4 × the bound, 13.6 MB (about 1 s
+    // on a quiet machine, 10–15 s when it is loaded).
+    let t0 = Instant::now();
+    let (mut max_queued, mut frames, mut last_step) = (0usize, 0u64, first.step);
+    while frames * (frame_bytes.len() as u64) < 4 * bound as u64 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(40),
+            "only {frames} new frames in 40 s"
+        );
+        if let ServerMsg::Frame(f) = live.next() {
+            assert!(f.step >= last_step, "frames out of order");
+            if f.step > last_step {
+                frames += 1;
+            }
+            last_step = f.step;
+        }
+        max_queued = max_queued.max(server.queued_bytes());
+    }
+    eprintln!(
+        "stalled client: {frames} frames of {} bytes in {:.1} s, {} bytes queued at most \
+         (bound {bound}), {} messages dropped",
+        frame_bytes.len(),
+        t0.elapsed().as_secs_f64(),
+        max_queued,
+        server.dropped_messages()
+    );
+    // The live client kept getting fresh frames, the server held a bounded amount for the
+    // stalled one,
+    assert!(max_queued <= bound, "{max_queued} bytes queued > {bound}");
+    // because the stalled client's stale frames were dropped, not queued.
+    assert!(server.dropped_messages() > 10);
+
+    // When it reads again it is still served and catches up with the live state.
+    let t1 = Instant::now();
+    loop {
+        if let ServerMsg::Frame(f) = stalled.next()
+            && f.step >= last_step
+        {
+            break;
+        }
+        assert!(
+            t1.elapsed() < Duration::from_secs(10),
+            "the stalled client did not catch up"
+        );
+    }
+    server.shutdown();
+}
+
+#[test]
+fn a_page_that_does_not_ack_gets_at_most_two_frames_then_the_newest() {
+    // Flow control: without acks the server stops after MAX_UNACKED_FRAMES frames (so a slow
+    // page never has a backlog of stale frames in the socket buffers); one ack later, the next
+    // frame is the newest, many steps on.
+    use vsim_sim_runner::view::protocol::MAX_UNACKED_FRAMES;
+    let (server, _) = start("scenes/bounce.toml");
+    let stream = TcpStream::connect(server.addr()).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_millis(600)))
+        .unwrap();
+    let url = format!("ws://{}/ws", server.addr());
+    let (mut ws, _) = tungstenite::client(url.as_str(), stream).unwrap();
+    let mut frames = Vec::new();
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(1500) {
+        match ws.read() {
+            Ok(Message::Binary(b)) => {
+                if let Ok(ServerMsg::Frame(f)) = decode_server(&b) {
+                    frames.push(f.step);
+                }
+            }
+            Ok(_) => {}
+            Err(_) => break, // 600 ms without a message: the server waits for an ack
+        }
+    }
+    assert_eq!(frames.len(), MAX_UNACKED_FRAMES as usize, "{frames:?}");
+    ws.send(Message::binary(encode_command(&Command::Ack)))
+        .unwrap();
+    let next = loop {
+        if let Message::Binary(b) = ws.read().unwrap()
+            && let Ok(ServerMsg::Frame(f)) = decode_server(&b)
+        {
+            break f.step;
+        }
+    };
+    // 600 ms at 60 steps per second went by: the frame after the ack is that far on.
+    assert!(next > frames[1] + 20, "{frames:?} then {next}");
+    server.shutdown();
+}
+
+/// A connection that has sent part of a request head; `trickle` sends one more byte of an
+/// endless header.
+struct Slow(TcpStream);
+
+impl Slow {
+    fn open(server: &Server) -> Self {
+        use std::io::Write;
+        let mut s = TcpStream::connect(server.addr()).unwrap();
+        s.write_all(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ")
+            .unwrap();
+        Self(s)
+    }
+
+    fn trickle(&mut self) {
+        use std::io::Write;
+        let _ = self.0.write_all(b"a");
+    }
+
+    /// What the server answered before it closed (within 5 s).
+    fn answer(&mut self) -> String {
+        use std::io::Read;
+        self.0
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .unwrap();
+        let mut out = Vec::new();
+        let _ = self.0.read_to_end(&mut out);
+        String::from_utf8_lossy(&out).into_owned()
+    }
+}
+
+/// A browser's visit: the page, then a WebSocket that gets the scene and a frame. Returns how
+/// long it took.
+fn visit(server: &Server) -> Duration {
+    use std::io::{Read, Write};
+    let t0 = Instant::now();
+    let mut s = TcpStream::connect(server.addr()).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    write!(s, "GET / HTTP/1.1\r\nHost: {}\r\n\r\n", server.addr()).unwrap();
+    let mut page = Vec::new();
+    s.read_to_end(&mut page).unwrap();
+    assert!(page.starts_with(b"HTTP/1.1 200"), "the page was not served");
+    let mut c = Client::connect(server);
+    c.scene();
+    c.frame_where(|_| true);
+    t0.elapsed()
+}
+
+#[test]
+fn slow_request_heads_do_not_lock_a_browser_out_and_each_head_has_a_deadline() {
+    // Cost: about 5 s, 140 loopback connections.
+    let deadline = Duration::from_millis(1500);
+    let server = start_with(Scene::load(&repo("scenes/bounce.toml")).unwrap(), deadline);
+
+    // 40 connections that send a byte of their head every 100 ms: each read succeeds, so
+    // only a deadline for the whole head ends them.
+    let mut attack: Vec<Slow> = (0..40).map(|_| Slow::open(&server)).collect();
+    let t0 = Instant::now();
+    let mut visited = false;
+    while t0.elapsed() < deadline + Duration::from_millis(700) {
+        for a in &mut attack {
+            a.trickle();
+        }
+        if !visited && t0.elapsed() > Duration::from_millis(300) {
+            // During the attack a browser is served at once.
+            let took = visit(&server);
+            eprintln!("visit during 40 slow heads: {took:?}");
+            assert!(took < Duration::from_secs(2), "a visit took {took:?}");
+            visited = true;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // Past the deadline every slow head has been answered 408 and closed.
+    for a in &mut attack {
+        let answer = a.answer();
+        assert!(answer.starts_with("HTTP/1.1 408"), "{answer:?}");
+    }
+    assert_eq!(server.stats().timed_out, 40);
+
+    // More slow connections than the server keeps: the oldest are closed to make room, and a
+    // browser is still served.
+    let mut attack: Vec<Slow> = (0..100).map(|_| Slow::open(&server)).collect();
+    for a in &mut attack {
+        a.trickle();
+    }
+    let took = visit(&server);
+    let stats = server.stats();
+    eprintln!("visit during 100 more slow heads: {took:?}; {stats:?}");
+    assert!(took < Duration::from_secs(2), "a visit took {took:?}");
+    assert!(stats.short <= vsim_sim_runner::view::MAX_SHORT, "{stats:?}");
+    assert!(
+        stats.evicted >= 100 - vsim_sim_runner::view::MAX_SHORT,
+        "{stats:?}"
+    );
+    drop(attack);
+    server.shutdown();
+}
+
+#[test]
+fn oversized_heads_and_unwanted_bodies_get_their_answer_before_the_close() {
+    use std::io::{Read, Write};
+    // Cost: well under a second; 2.1 MB over loopback.
+    let server = start_with(
+        Scene::load(&repo("scenes/bounce.toml")).unwrap(),
+        Duration::from_secs(5),
+    );
+    let big_header = format!(
+        "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: {}\r\n\r\n",
+        "a".repeat(100 * 1024)
+    );
+    let big_line = format!(
+        "GET /{} HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
+        "a".repeat(1 << 20)
+    );
+    // Not a head too large, but a 1 MB body the server does not want: its 405, then the close.
+    let big_body = format!(
+        "POST / HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: {}\r\n\r\n{}",
+        1 << 20,
+        "b".repeat(1 << 20)
+    );
+    for (request, answer) in [
+        (big_header, "HTTP/1.1 431 Request Header Fields Too Large"),
+        (big_line, "HTTP/1.1 431 Request Header Fields Too Large"),
+        (big_body, "HTTP/1.1 405 Method Not Allowed"),
+    ] {
+        let mut s = TcpStream::connect(server.addr()).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        // The whole request is written, as a client would, before reading the answer: the
+        // server must read and discard the rest instead of resetting the connection.
+        s.write_all(request.as_bytes())
+            .expect("the server reset the connection while the request was sent");
+        let mut out = Vec::new();
+        s.read_to_end(&mut out)
+            .expect("the server reset the connection instead of closing it");
+        let out = String::from_utf8_lossy(&out);
+        assert!(out.starts_with(answer), "{out:?}");
+    }
+    assert_eq!(server.stats().too_large, 2);
+    // The server is unharmed.
+    assert!(visit(&server) < Duration::from_secs(2));
+    server.shutdown();
+}
+
+#[test]
+fn viewers_beyond_the_session_limit_get_503_and_the_others_stay() {
+    use std::io::{Read, Write};
+    use vsim_sim_runner::view::MAX_SESSIONS;
+    // Cost: about a second; 33 loopback WebSockets.
+    let (server, _) = start("scenes/bounce.toml");
+    let mut clients: Vec<Client> = (0..MAX_SESSIONS)
+        .map(|_| Client::connect(&server))
+        .collect();
+    for c in &mut clients {
+        c.scene();
+    }
+    let mut s = TcpStream::connect(server.addr()).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    write!(
+        s,
+        "GET /ws HTTP/1.1\r\nHost: {}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n\
+         Sec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n\r\n",
+        server.addr()
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    s.read_to_end(&mut out).unwrap();
+    let out = String::from_utf8_lossy(&out);
+    assert!(out.starts_with("HTTP/1.1 503"), "{out:?}");
+    assert_eq!(server.stats().sessions, MAX_SESSIONS);
+    // One leaves: a new viewer gets its place.
+    let last = clients.pop().unwrap();
+    drop(last);
+    let t0 = Instant::now();
+    while server.stats().sessions == MAX_SESSIONS {
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "the session was not freed"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut c = Client::connect(&server);
+    c.scene();
+    server.shutdown();
+}
+
 // ------------------------------------------------------------------ the browser test
 
 fn find_chromium() -> Option<PathBuf> {
@@ -388,6 +969,38 @@ impl Devtools {
         serde_json::from_str(s.as_str().unwrap_or("null")).unwrap_or(Value::Null)
     }
 
+    /// A key press on the page (as the keyboard sends it).
+    fn key(&mut self, key: &str) {
+        for kind in ["keyDown", "keyUp"] {
+            self.call(
+                "Input.dispatchKeyEvent",
+                json!({ "type": kind, "key": key, "text": if kind == "keyDown" { key } else { "" } }),
+                true,
+            );
+        }
+    }
+
+    /// A mouse event with Shift held (the viewer's drag), left button.
+    fn mouse(&mut self, kind: &str, x: f64, y: f64) {
+        self.call(
+            "Input.dispatchMouseEvent",
+            json!({ "type": kind, "x": x, "y": y, "button": "left",
+                    "buttons": if kind == "mouseReleased" { 0 } else { 1 },
+                    "clickCount": 1, "modifiers": 8 }),
+            true,
+        );
+    }
+
+    /// A screenshot of the page, kept as `target/NAME`; returns the PNG.
+    fn screenshot(&mut self, tmp: &Path, name: &str) -> Vec<u8> {
+        let shot = self.call("Page.captureScreenshot", json!({ "format": "png" }), true);
+        let png_bytes = base64_decode(shot["data"].as_str().unwrap());
+        let out = tmp.parent().unwrap_or(tmp).join(name);
+        std::fs::write(&out, &png_bytes).unwrap();
+        eprintln!("browser screenshot: {}", out.display());
+        png_bytes
+    }
+
     fn wait_for(&mut self, what: &str, pred: impl Fn(&Value) -> bool) -> Value {
         let t0 = Instant::now();
         loop {
@@ -427,8 +1040,34 @@ fn browser_end_to_end_in_headless_chromium() {
         );
         return;
     };
-    let (server, scene) = start("scenes/pit_300.toml");
+    // A folder of three scenes: the page shows the first and picks the others.
     let target = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let folder = target.join(format!("browser-scenes-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).unwrap();
+    for (from, to) in [
+        ("scenes/pit_300.toml", "a_pit_300.toml"),
+        ("scenes/cloth_hanging.toml", "b_cloth_hanging.toml"),
+        ("scenes/rope_heavy_end.toml", "c_rope_heavy_end.toml"),
+    ] {
+        std::fs::copy(repo(from), folder.join(to)).unwrap();
+    }
+    let (catalog, refused) = vsim_sim_runner::view::Catalog::from_dir(
+        &folder,
+        vsim_sim_runner::scene::MemoryLimit::available(),
+    )
+    .unwrap();
+    assert!(refused.is_empty());
+    let scene = catalog.get(0).unwrap().scene.clone();
+    let server = Server::start_catalog(
+        catalog,
+        ViewOptions {
+            port: 0,
+            ..ViewOptions::default()
+        },
+    )
+    .unwrap();
+    // Chromium takes seconds to start: a simulation that did not wait would be far along.
     let profile = target.join(format!("chromium-profile-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&profile);
     std::fs::create_dir_all(&profile).unwrap();
@@ -497,16 +1136,25 @@ fn browser_end_to_end_in_headless_chromium() {
     });
     assert_eq!(s["webgl"], json!(true), "no WebGL in this Chromium: {s}");
     assert_eq!(s["bodies"], json!(300));
+    // The page's first frame is step 0, or a step or two later when the first ticks' frames
+    // replaced it before the page read it (a started simulation would be past step 100).
+    assert!(
+        s["firstStep"].as_u64() <= Some(3),
+        "the simulation started before the page: {s}"
+    );
+    assert_eq!(s["scene"], json!("a_pit_300.toml"));
+    assert_eq!(s["catalog"].as_array().map(Vec::len), Some(3));
+    assert_eq!(
+        s["plots"],
+        json!(["energy", "pen"]),
+        "spheres: energy and penetration"
+    );
     let step0 = s["step"].as_u64().unwrap();
     dt.wait_for("steps advancing", |s| s["step"].as_u64() > Some(step0 + 10));
     std::thread::sleep(Duration::from_millis(500));
 
     // The canvas draws a picture: many colours where the balls are, not one background.
-    let shot = dt.call("Page.captureScreenshot", json!({ "format": "png" }), true);
-    let png_bytes = base64_decode(shot["data"].as_str().unwrap());
-    let out = target.parent().unwrap_or(target).join("vsim-view-e2e.png");
-    std::fs::write(&out, &png_bytes).unwrap();
-    eprintln!("browser screenshot: {}", out.display());
+    let png_bytes = dt.screenshot(target, "vsim-view-e2e.png");
     let mut reader = png::Decoder::new(std::io::Cursor::new(&png_bytes))
         .read_info()
         .unwrap();
@@ -571,7 +1219,188 @@ fn browser_end_to_end_in_headless_chromium() {
         "{s}"
     );
 
+    // The same colours as `vsim render`: the bodies' hues and the palette.
+    let colours = dt.eval("JSON.stringify(window.vsimColors())");
+    let colours: Value = serde_json::from_str(colours.as_str().unwrap()).unwrap();
+    let close = |v: &Value, want: [f32; 3]| {
+        v.as_array().is_some_and(|a| {
+            a.len() == 3
+                && a.iter()
+                    .zip(want)
+                    .all(|(x, w)| (x.as_f64().unwrap_or(-1.0) - f64::from(w)).abs() < 2e-3)
+        })
+    };
+    for i in 0..8 {
+        let want = vsim_sim_runner::render::draw::body_color(i);
+        assert!(
+            close(&colours["bodies"][i], want),
+            "body {i}: page {} render {want:?}",
+            colours["bodies"][i]
+        );
+    }
+
+    // The plots run against simulated time, with units.
+    let s = dt.status();
+    let energy = &s["plotted"]["energy"];
+    assert_eq!(energy["unit"], json!("J"), "{s}");
+    assert!(
+        energy["t1"].as_f64().unwrap() > energy["t0"].as_f64().unwrap(),
+        "{s}"
+    );
+
+    // No parameter's name overlaps its control, and every control is inside the panel.
+    let layout = dt.eval(
+        "JSON.stringify((() => { const bad = []; const panel = document.getElementById('panel').getBoundingClientRect();
+           const hit = (a, b) => a.left < b.right && b.left < a.right && a.top < b.bottom && b.top < a.bottom;
+           for (const row of document.querySelectorAll('.param')) {
+             const l = row.querySelector('label').getBoundingClientRect();
+             for (const c of row.querySelectorAll('input, select')) {
+               const r = c.getBoundingClientRect();
+               if (hit(l, r)) bad.push(row.querySelector('label').textContent + ' overlaps ' + c.type);
+               if (r.left < panel.left || r.right > panel.right) bad.push(c.id + ' outside the panel');
+             }
+           }
+           return { rows: document.querySelectorAll('.param').length, bad }; })())",
+    );
+    let layout: Value = serde_json::from_str(layout.as_str().unwrap()).unwrap();
+    assert!(layout["rows"].as_u64() >= Some(1), "{layout}");
+    assert_eq!(layout["bad"], json!([]), "{layout}");
+
+    // Every keyboard shortcut is listed on the page, and the keys work: S steps, Space plays.
+    let listed = dt.eval("document.querySelectorAll('#shortcuts tr').length");
+    let keys = dt.status()["shortcuts"].as_array().unwrap().len();
+    assert!(
+        keys >= 8 && listed.as_u64() > Some(keys as u64 - 1),
+        "{listed} rows for {keys} keys"
+    );
+    let before = dt.status()["step"].as_u64().unwrap();
+    dt.key("s");
+    dt.wait_for("S steps", |s| s["step"].as_u64() == Some(before + 1));
+    dt.key(" ");
+    dt.wait_for("Space plays", |s| s["running"] == json!(true));
+    dt.key(" ");
+    dt.wait_for("Space pauses", |s| s["running"] == json!(false));
+
+    // Pick the cloth from the page: its integrator is a select widget naming the three.
+    dt.eval(
+        "(() => { const e = document.getElementById('scene-picker'); e.value = '1'; \
+         e.dispatchEvent(new Event('change')); })()",
+    );
+    let s = dt.wait_for("the cloth", |s| {
+        s["scene"] == json!("b_cloth_hanging.toml") && s["params"]["cloth.integrator"].is_number()
+    });
+    assert_eq!(
+        s["plots"],
+        json!(["energy"]),
+        "a cloth alone: no penetration: {s}"
+    );
+    let select = dt.eval(
+        "(() => { const e = document.getElementById('param-cloth.integrator'); \
+         return e.tagName + ':' + [...e.options].map((o) => o.textContent).join(','); })()",
+    );
+    assert_eq!(
+        select,
+        json!("SELECT:explicit_euler,symplectic_euler,implicit_euler")
+    );
+    assert_eq!(
+        s["params"]["cloth.integrator"].as_f64(),
+        Some(2.0),
+        "the scene's implicit Euler"
+    );
+    dt.eval(
+        "(() => { const e = document.getElementById('param-cloth.integrator'); e.value = '1'; \
+         e.dispatchEvent(new Event('change')); })()",
+    );
+    dt.wait_for("symplectic Euler", |s| {
+        s["params"]["cloth.integrator"].as_f64() == Some(1.0)
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    dt.screenshot(target, "vsim-view-e2e-cloth.png");
+    // Reset restores the scene's integrator.
+    dt.eval("document.getElementById('reset').click()");
+    let s = dt.wait_for("reset restores the integrator", |s| {
+        s["params"]["cloth.integrator"].as_f64() == Some(2.0)
+    });
+    assert_eq!(s["pins"], json!(2), "two pinned corners drawn: {s}");
+    let colours = dt.eval("JSON.stringify(window.vsimColors())");
+    let colours: Value = serde_json::from_str(colours.as_str().unwrap()).unwrap();
+    assert!(
+        close(
+            &colours["clothFront"],
+            vsim_sim_runner::render::draw::CLOTH_FRONT
+        ),
+        "{colours}"
+    );
+
+    // Shift-drag a free cloth vertex upwards on screen: the page picks it and the simulation
+    // pulls it up (alone, under this scene's g = 0.00981 m/s^2, it only sags, by about
+    // 0.5 g t^2: centimetres in a few seconds). Aim a quarter of the way from the free far
+    // corner (particle 440 of 21 × 21) towards its diagonal neighbour (418), inside the cloth;
+    // the page picks the nearest vertex of the face hit.
+    let screen = |dt: &mut Devtools, id: u32| {
+        let at = dt.eval(&format!("JSON.stringify(window.vsimProject({id}))"));
+        let at: Value = serde_json::from_str(at.as_str().unwrap()).unwrap();
+        (at["x"].as_f64().unwrap(), at["y"].as_f64().unwrap())
+    };
+    let (cx, cy) = screen(&mut dt, 440);
+    let (nx, ny) = screen(&mut dt, 418);
+    let (x, y) = (cx + 0.25 * (nx - cx), cy + 0.25 * (ny - cy));
+    dt.mouse("mousePressed", x, y);
+    let s = dt.status();
+    let picked = s["lastDrag"].as_u64().unwrap_or(u64::MAX);
+    assert!(
+        picked < 441 && picked != 0 && picked != 20,
+        "the page did not pick a free cloth vertex: {s}"
+    );
+    let before: Vec<f64> = serde_json::from_value(s["dragFrom"].clone()).unwrap();
+    // Up the screen, then held there (the simulation keeps pulling while the pointer rests).
+    for k in 1..=12 {
+        dt.mouse("mouseMoved", x, y - 8.0 * f64::from(k));
+        std::thread::sleep(Duration::from_millis(30));
+    }
+    let t_hold = dt.status()["time"].as_f64().unwrap();
+    dt.wait_for("half a second held", |s| {
+        s["time"].as_f64() > Some(t_hold + 0.5)
+    });
+    let after = dt.eval(&format!("JSON.stringify(window.vsimBody({picked}))"));
+    let after: Vec<f64> = serde_json::from_str(after.as_str().unwrap()).unwrap();
+    dt.mouse("mouseReleased", x, y - 96.0);
+    let s = dt.status();
+    let moved = before
+        .iter()
+        .zip(&after)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        moved > 0.05 && after[1] > before[1],
+        "the dragged vertex {picked} moved {moved} m: {before:?} -> {after:?}; {}",
+        s["notices"]
+    );
+    assert!(
+        !s["notices"].to_string().contains("cannot be dragged"),
+        "{s}"
+    );
+    dt.screenshot(target, "vsim-view-e2e-cloth-drag.png");
+
+    // The rope: its stretch is plotted, not a penetration.
+    dt.key("n");
+    let s = dt.wait_for("the rope", |s| {
+        s["scene"] == json!("c_rope_heavy_end.toml") && s["params"]["rope.iterations"].is_number()
+    });
+    assert_eq!(s["plots"], json!(["energy", "rope"]), "{s}");
+    assert_eq!(
+        (s["pins"].clone(), s["heavy"].clone()),
+        (json!(1), json!(1)),
+        "the pin and the 1000× end: {s}"
+    );
+    let it = dt.eval("document.getElementById('param-rope.iterations').step");
+    assert_eq!(it, json!("1"), "an integer parameter moves in whole steps");
+    std::thread::sleep(Duration::from_millis(300));
+    dt.screenshot(target, "vsim-view-e2e-rope.png");
+
     let _ = dt.call("Browser.close", json!({}), false);
     server.shutdown();
     let _ = std::fs::remove_dir_all(&profile);
+    let _ = std::fs::remove_dir_all(&folder);
 }

@@ -6,13 +6,24 @@
 //! scene too heavy for real time then runs slower instead of falling ever further behind). The
 //! viewer only decides *when* `World::step` is called; the steps themselves are the same as in
 //! `vsim run`, so the simulation's results do not depend on the viewer.
+//!
+//! The simulation waits for its first page: it starts running when the first client connects
+//! (or on Play), so a page opened late still sees the scene from step 0. When the last page
+//! leaves a running simulation, it pauses until the next page connects (nobody watches it). Reset rebuilds the
+//! world from the scene, parameters included (the speed, a viewer setting, is kept). Loading
+//! another scene of the catalog does the same with that scene, and starts it.
 
+use super::catalog::Catalog;
+use super::mailbox::{Kind, Mailbox};
 use super::params;
-use super::protocol::{BoxInfo, Command, FrameMsg, ParamInfo, SceneMsg, encode_notice, v3};
+use super::protocol::{
+    BoxInfo, CatalogMsg, Command, FrameMsg, MeshInfo, ParamInfo, PolylineInfo,
+    QUANTITY_PENETRATION, QUANTITY_ROPE_VIOLATION, SceneMsg, encode_notice, v3,
+};
 use crate::scene::BoxKind;
 use crate::{Scene, StepReport, World};
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
 /// One tick of the real-time loop.
@@ -24,19 +35,10 @@ const HEARTBEAT: Duration = Duration::from_millis(500);
 /// Speeds the page may ask for.
 pub const SPEED_RANGE: (f64, f64) = (1.0 / 64.0, 16.0);
 
-/// A message for one client.
-#[derive(Clone, Debug)]
-pub enum Outgoing {
-    /// A frame: a client that is behind may skip all but the newest.
-    Frame(Arc<Vec<u8>>),
-    /// A scene or notice: always delivered, in order.
-    Other(Arc<Vec<u8>>),
-}
-
 /// What the connections tell the simulation thread.
 pub enum ToSim {
-    /// A client connected; frames go to the sender.
-    Join(u64, Sender<Outgoing>),
+    /// A client connected; its messages go to the mailbox.
+    Join(u64, Arc<Mailbox>),
     /// A client left.
     Leave(u64),
     /// A command of client `id`.
@@ -48,15 +50,25 @@ pub enum ToSim {
 }
 
 struct Sim {
+    catalog: Catalog,
+    current: usize,
     scene: Scene,
     world: World,
+    /// Whether a page has connected (or Play was pressed) once: the simulation waits for it.
+    started: bool,
+    /// Paused because the last page left while it ran (the next page resumes it).
+    idle: bool,
+    /// The body being dragged and its target: pulled before every step until released.
+    held: Option<(u32, [f64; 3])>,
+    /// Wall time of the last step, s.
+    step_seconds: f64,
     params: Vec<ParamInfo>,
     running: bool,
     diverged: bool,
     speed: f64,
     budget: f64,
     last: StepReport,
-    clients: Vec<(u64, Sender<Outgoing>)>,
+    clients: Vec<(u64, Arc<Mailbox>)>,
     frame: FrameMsg,
     dirty: bool,
 }
@@ -81,6 +93,10 @@ impl Sim {
                 .map(|s| (v3(s.centre), s.radius as f32))
                 .collect(),
             params: self.params.clone(),
+            name: self
+                .catalog
+                .get(self.current)
+                .map_or_else(String::new, |e| e.name.clone()),
             ..SceneMsg::default()
         };
         for (p, v) in msg.params.iter_mut().zip(self.current_params()) {
@@ -88,15 +104,85 @@ impl Sim {
         }
         self.world
             .for_each_body(|_, _, _, r| msg.body_radii.push(r as f32));
+        let id32 = |i: usize| u32::try_from(i).unwrap_or(u32::MAX);
         self.world.for_each_mesh(|m| {
-            msg.meshes
-                .push((m.positions.len() as u32, m.triangles.to_vec()))
+            msg.meshes.push(MeshInfo {
+                first_body: id32(m.first_body),
+                vertices: id32(m.positions.len()),
+                triangles: m.triangles.to_vec(),
+            });
         });
+        // Masses are kept only from the first rope particle on (the page needs them there).
+        let mut rope_from = usize::MAX;
         self.world
-            .for_each_polyline(|l| msg.polylines.push(l.positions.len() as u32));
+            .for_each_polyline(|l| rope_from = rope_from.min(l.first_body));
+        let mut masses = Vec::new();
+        self.world.for_each_body_mass(|id, m, pinned| {
+            if id >= rope_from {
+                masses.push(m as f32);
+            }
+            if pinned {
+                msg.pinned.push(id32(id));
+            }
+        });
+        self.world.for_each_polyline(|l| {
+            let from = l.first_body - rope_from;
+            let ids = from..from + l.positions.len();
+            msg.polylines.push(PolylineInfo {
+                first_body: id32(l.first_body),
+                masses: masses.get(ids).map_or_else(Vec::new, <[f32]>::to_vec),
+            });
+        });
+        if msg.body_radii.iter().any(|&r| r > 0.0) {
+            msg.quantities |= QUANTITY_PENETRATION;
+        }
+        if !msg.polylines.is_empty() {
+            msg.quantities |= QUANTITY_ROPE_VIOLATION;
+        }
         let mut out = Vec::new();
         msg.encode(&mut out);
         Arc::new(out)
+    }
+
+    fn catalog_msg(&self) -> Arc<Vec<u8>> {
+        let msg = CatalogMsg {
+            current: u16::try_from(self.current).unwrap_or(u16::MAX),
+            names: self
+                .catalog
+                .entries()
+                .iter()
+                .map(|e| e.name.clone())
+                .collect(),
+        };
+        let mut out = Vec::new();
+        msg.encode(&mut out);
+        Arc::new(out)
+    }
+
+    /// Replaces the world by a fresh one of scene `index` (parameters from the scene) and
+    /// tells every client.
+    fn load(&mut self, index: usize) -> Result<(), String> {
+        let entry = self
+            .catalog
+            .get(index)
+            .ok_or_else(|| format!("no scene {index} (there are {})", self.catalog.len()))?;
+        let world = World::new(&entry.scene).map_err(|e| e.to_string())?;
+        let changed = index != self.current;
+        self.scene = entry.scene.clone();
+        self.params = params::describe(&self.scene, &world);
+        self.world = world;
+        self.current = index;
+        self.diverged = false;
+        self.held = None;
+        self.last = StepReport::default();
+        self.budget = 0.0;
+        if changed {
+            let catalog = self.catalog_msg();
+            self.send(None, Kind::Catalog, &catalog);
+        }
+        let msg = self.scene_msg();
+        self.send(None, Kind::Scene, &msg);
+        Ok(())
     }
 
     fn current_params(&self) -> Vec<f64> {
@@ -114,6 +200,8 @@ impl Sim {
         f.contacts = u32::try_from(self.last.contacts).unwrap_or(u32::MAX);
         f.max_penetration = self.last.max_penetration;
         f.max_penetration_ratio = self.last.max_penetration_ratio;
+        f.max_rel_violation = self.last.max_rel_violation;
+        f.step_seconds = self.step_seconds;
         f.running = self.running;
         f.speed = self.speed;
         params::values(&self.world, &mut f.params);
@@ -132,22 +220,34 @@ impl Sim {
         Arc::new(out)
     }
 
-    fn send(&mut self, to: Option<u64>, msg: Outgoing) {
-        // A client whose receiver is gone is dropped.
-        self.clients.retain(|(id, tx)| {
-            if to.is_some_and(|t| t != *id) {
-                return true;
+    /// Posts `msg` to client `to` (or every client): never blocks, whatever the client does.
+    fn send(&mut self, to: Option<u64>, kind: Kind, msg: &Arc<Vec<u8>>) {
+        // A client whose connection has ended is forgotten.
+        self.clients.retain(|(_, m)| !m.is_closed());
+        for (id, m) in &self.clients {
+            if to.is_none_or(|t| t == *id) {
+                m.post(kind, Arc::clone(msg));
             }
-            tx.send(msg.clone()).is_ok()
-        });
+        }
     }
 
     fn notice(&mut self, to: Option<u64>, level: u8, text: &str) {
-        self.send(to, Outgoing::Other(Arc::new(encode_notice(level, text))));
+        self.send(to, Kind::Notice, &Arc::new(encode_notice(level, text)));
     }
 
     fn step_once(&mut self) -> bool {
-        match self.world.step() {
+        if let Some((id, target)) = self.held
+            && self
+                .world
+                .drag(id as usize, vsim_math::Vec3::from_array(target))
+                .is_err()
+        {
+            self.held = None;
+        }
+        let t0 = Instant::now();
+        let stepped = self.world.step();
+        self.step_seconds = t0.elapsed().as_secs_f64();
+        match stepped {
             Ok(r) => {
                 self.last = r;
                 self.dirty = true;
@@ -176,6 +276,7 @@ impl Sim {
             }
             Command::Play => {
                 self.running = true;
+                self.started = true;
                 self.budget = 0.0;
             }
             Command::Pause => self.running = false,
@@ -183,20 +284,17 @@ impl Sim {
                 self.running = false;
                 self.step_once();
             }
-            Command::Reset => match World::new(&self.scene) {
-                Ok(mut w) => {
-                    let values = self.current_params();
-                    for (i, v) in values.into_iter().enumerate() {
-                        let _ = params::set(&mut w, &self.params, i as u16, v);
-                    }
-                    self.world = w;
-                    self.diverged = false;
-                    self.last = StepReport::default();
-                    self.budget = 0.0;
-                    let msg = self.scene_msg();
-                    self.send(None, Outgoing::Other(msg));
+            Command::Reset => {
+                if let Err(e) = self.load(self.current) {
+                    self.notice(None, 2, &e);
                 }
-                Err(e) => self.notice(None, 2, &e.to_string()),
+            }
+            Command::Load(i) => match self.load(usize::from(i)) {
+                Ok(()) => {
+                    self.running = true;
+                    self.started = true;
+                }
+                Err(e) => self.notice(Some(from), 1, &format!("refused: {e}")),
             },
             Command::Speed(s) => {
                 if (SPEED_RANGE.0..=SPEED_RANGE.1).contains(&s) {
@@ -215,14 +313,22 @@ impl Sim {
                 }
             }
             Command::Drag(id, target) => {
-                if let Err(e) = self
+                // Checked now (a refusal is answered at once), then held: the body is pulled
+                // before every step, also while the pointer rests, until Release.
+                match self
                     .world
                     .drag(id as usize, vsim_math::Vec3::from_array(target))
                 {
-                    self.notice(Some(from), 1, &format!("refused: {e}"));
+                    Ok(()) => self.held = Some((id, target)),
+                    Err(e) => {
+                        self.held = None;
+                        self.notice(Some(from), 1, &format!("refused: {e}"));
+                    }
                 }
             }
-            Command::Release => {}
+            Command::Release => self.held = None,
+            // Flow control between the page and its connection; never reaches here.
+            Command::Ack => {}
         }
     }
 
@@ -252,14 +358,25 @@ impl Sim {
 ///
 /// # Errors
 /// [`crate::RunError`] when the world cannot be built.
-pub fn run(scene: Scene, rx: &Receiver<ToSim>) -> Result<(), crate::RunError> {
+pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), crate::RunError> {
+    let scene = catalog
+        .get(0)
+        .ok_or_else(|| crate::RunError::Usage("no scene to view".into()))?
+        .scene
+        .clone();
     let world = World::new(&scene)?;
     let params = params::describe(&scene, &world);
     let mut sim = Sim {
+        catalog,
+        current: 0,
         scene,
         world,
+        started: false,
+        idle: false,
+        held: None,
+        step_seconds: 0.0,
         params,
-        running: true,
+        running: false,
         diverged: false,
         speed: 1.0,
         budget: 0.0,
@@ -274,16 +391,29 @@ pub fn run(scene: Scene, rx: &Receiver<ToSim>) -> Result<(), crate::RunError> {
     loop {
         let timeout = next.saturating_duration_since(Instant::now());
         match rx.recv_timeout(timeout) {
-            Ok(ToSim::Join(id, tx)) => {
-                let scene = sim.scene_msg();
-                let frame = sim.frame_msg();
-                if tx.send(Outgoing::Other(scene)).is_ok()
-                    && tx.send(Outgoing::Frame(frame)).is_ok()
-                {
-                    sim.clients.push((id, tx));
+            Ok(ToSim::Join(id, mailbox)) => {
+                if !sim.started || sim.idle {
+                    // The first page starts the simulation, from step 0; a page arriving after
+                    // all had left resumes it where it stopped.
+                    sim.started = true;
+                    sim.idle = false;
+                    sim.running = true;
+                    sim.budget = 0.0;
+                    last_tick = Instant::now();
+                }
+                mailbox.post(Kind::Catalog, sim.catalog_msg());
+                mailbox.post(Kind::Scene, sim.scene_msg());
+                mailbox.post(Kind::Frame, sim.frame_msg());
+                sim.clients.push((id, mailbox));
+            }
+            Ok(ToSim::Leave(id)) => {
+                sim.clients.retain(|(c, m)| *c != id && !m.is_closed());
+                if sim.clients.is_empty() && sim.running {
+                    // Nobody watches: wait (without spending the machine) for the next page.
+                    sim.running = false;
+                    sim.idle = true;
                 }
             }
-            Ok(ToSim::Leave(id)) => sim.clients.retain(|(c, _)| *c != id),
             Ok(ToSim::Command(id, c)) => sim.command(id, c),
             Ok(ToSim::Refused(id, why)) => sim.notice(Some(id), 1, &format!("refused: {why}")),
             Ok(ToSim::Shutdown) | Err(RecvTimeoutError::Disconnected) => return Ok(()),
@@ -298,7 +428,7 @@ pub fn run(scene: Scene, rx: &Receiver<ToSim>) -> Result<(), crate::RunError> {
         next = now + TICK;
         if (sim.dirty || now - last_sent >= HEARTBEAT) && !sim.clients.is_empty() {
             let frame = sim.frame_msg();
-            sim.send(None, Outgoing::Frame(frame));
+            sim.send(None, Kind::Frame, &frame);
             sim.dirty = false;
             last_sent = now;
         }

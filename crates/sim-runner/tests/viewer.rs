@@ -429,7 +429,9 @@ fn cloth_rope_and_rigid_bodies_can_be_dragged_and_pins_are_named() {
         f64::from(p[1]) + 0.5,
         f64::from(p[2]),
     ];
-    let (before, after) = drag_for(&mut c, end, target, 10);
+    // The pause lands wherever the swing is at that moment (timing-dependent), so the drag
+    // gets 20 steps: enough to dominate any phase of the swing.
+    let (before, after) = drag_for(&mut c, end, target, 20);
     assert!(
         dist(after, target) < 0.5 * dist(before, target),
         "rope particle from {before:?} to {after:?}, target {target:?}"

@@ -10,7 +10,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
     (
         "friction_box",
         "friction clamped per tangent axis (a box) instead of to the disc",
-        &["friction/diagonal_slip", "particles/box_300"],
+        &[
+            "friction/diagonal_slip",
+            "particles/box_300",
+            "rigid/pit_1000",
+        ],
     ),
     (
         "restitution_squared",
@@ -54,6 +58,7 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("friction_box", "cloth particle: slip direction"),
     ("friction_box", "mu J_n"),
     ("friction_box", "rigid: slip direction"),
+    ("friction_box", "every contact of the last step"),
     ("restitution_squared", "particles/"),
     ("restitution_squared", "rigid/restitution_head_on"),
 ];

@@ -436,6 +436,23 @@ fn pit_1000(_: &Path) -> Rows {
         .all(|x| x.y > 0.0 && x.x.abs() < 1.5 && x.z.abs() < 1.5);
     rows.check_true("all spheres inside the box", contained)
         .closed_form();
+    // Coulomb's disc on every contact of the last step: the largest excess of the friction
+    // impulse over mu lambda_n, relative to the largest normal impulse (a box-shaped friction
+    // model exceeds the disc by up to sqrt(2) - 1 of mu lambda_n on diagonal slips).
+    let (mut excess, mut scale, mut count) = (0.0, 0.0, 0usize);
+    for (mu, ln, lt) in sys.contact_impulses() {
+        excess = Real::max(excess, lt - mu * ln);
+        scale = Real::max(scale, ln);
+        count += 1;
+    }
+    rows.record("contacts in the last step", count as f64);
+    rows.check(
+        "max (|lambda_t| - mu lambda_n) / max lambda_n, every contact of the last step",
+        excess / scale.max(Real::MIN_POSITIVE),
+        1e-12,
+        Check::AtMost,
+    )
+    .closed_form();
     rows
 }
 

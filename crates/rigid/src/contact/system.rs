@@ -307,6 +307,16 @@ impl RigidSpheres {
         s.value()
     }
 
+    /// The last substep's contacts as `(mu, lambda_n, |lambda_t|)`: the friction coefficient,
+    /// the accumulated normal impulse and the magnitude of the friction impulse \[N s\].
+    /// Coulomb's law bounds every one by the disc `|lambda_t| <= mu lambda_n`.
+    pub fn contact_impulses(&self) -> impl Iterator<Item = (Real, Real, Real)> + '_ {
+        self.s
+            .contacts
+            .iter()
+            .map(|c| (c.mu, c.lambda_n, c.lambda_t.length()))
+    }
+
     /// Linear momentum `sum m v` \[kg m/s\].
     #[must_use]
     pub fn momentum(&self) -> Vec3 {

@@ -577,8 +577,15 @@ fn rigid_iters(dir: &Path, csv: &str, x: &str) -> Result<Chart, String> {
         Axis::log("Gauss-Seidel sweeps per step [-]"),
     );
     c.legend = Legend::UpperLeft;
-    let methods = t.distinct("method");
-    for (k, m) in methods.iter().enumerate() {
+    c.series.extend(sweeps_needed_series(&t, x));
+    Ok(c)
+}
+
+/// One series per `method` of a sweeps-needed CSV against column `x`: a `>N` entry (never held
+/// within N) is drawn at N with the label `> N`, an exact solve (0 sweeps) at 1 labelled `exact`.
+fn sweeps_needed_series(t: &Table, x: &str) -> Vec<Series> {
+    let mut out = Vec::new();
+    for (k, m) in t.distinct("method").iter().enumerate() {
         let mut series = Series::new(pretty(m), Style::LineMarkers, k);
         for r in t.rows.iter().filter(|r| t.s(r, "method") == m.as_str()) {
             let Some(xv) = t.f(r, x) else { continue };
@@ -595,9 +602,9 @@ fn rigid_iters(dir: &Path, csv: &str, x: &str) -> Result<Chart, String> {
                 });
             }
         }
-        c.series.push(series);
+        out.push(series);
     }
-    Ok(c)
+    out
 }
 
 fn rigid_iters_mass_ratio(dir: &Path) -> Result<Chart, String> {
@@ -624,26 +631,6 @@ fn rigid_pyramid_sweeps(dir: &Path) -> Result<Chart, String> {
         Axis::log("Gauss-Seidel sweeps per step [-]"),
     );
     c.legend = Legend::UpperLeft;
-    for (k, m) in t.distinct("method").iter().enumerate() {
-        let mut series = Series::new(pretty(m), Style::LineMarkers, k);
-        for r in t.rows.iter().filter(|r| t.s(r, "method") == m.as_str()) {
-            let Some(xv) = t.f(r, "mass_ratio") else {
-                continue;
-            };
-            let raw = t.s(r, "sweeps_needed");
-            if let Some(cap) = raw.strip_prefix('>').and_then(|v| v.parse::<f64>().ok()) {
-                series.points.push((xv, cap));
-                series.labels.push(format!("> {cap}"));
-            } else if let Ok(v) = raw.parse::<f64>() {
-                series.points.push((xv, v.max(1.0)));
-                series.labels.push(if v == 0.0 {
-                    "exact".into()
-                } else {
-                    String::new()
-                });
-            }
-        }
-        c.series.push(series);
-    }
+    c.series.extend(sweeps_needed_series(&t, "mass_ratio"));
     Ok(c)
 }

@@ -25,7 +25,7 @@ fn body(w: &World, id: usize) -> vsim::math::Vec3 {
 
 #[test]
 fn pendulum_period_matches_the_elliptic_integral() {
-    // T = 4 sqrt(L/g) K(sin(theta0/2)); at 30 degrees T/T0 = 1.017409 (physics notes §3).
+    // T = 4 sqrt(L/g) K(sin(theta0/2)); at 30 degrees T/T0 = 1.017409 (docs/physics.md#pendulum).
     let mut w = load("pendulum.toml");
     let t0 = 2.0 * std::f64::consts::PI * (1.0_f64 / 9.81).sqrt();
     let mut crossings = Vec::new();

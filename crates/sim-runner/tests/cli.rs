@@ -251,7 +251,7 @@ fn a_killed_run_leaves_no_file_or_a_whole_one() {
 
 #[test]
 fn rope_and_spring_divergence_exit_3_naming_the_subsystem() {
-    // Plain SPOOK on a rope with a 1000x heavy end at h = 1/60 diverges (physics notes §3);
+    // Plain SPOOK on a rope with a 1000x heavy end at h = 1/60 diverges (docs/physics.md#rope-remedies);
     // an explicit-Euler spring far past its stability limit blows up.
     let cases = [
         (

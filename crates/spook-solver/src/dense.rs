@@ -3,7 +3,7 @@ use vsim_math::{Mat3, Real};
 use crate::row::{block_coupling, row_diag};
 use crate::{Row, SpookError};
 
-/// The dense Schur complement `D = G M^-1 G^T + Sigma` (report eq. 3.11), row-major `n x n`,
+/// The dense Schur complement `D = G M^-1 G^T + Sigma` (docs/physics.md#schur-complement), row-major `n x n`,
 /// for reference solves and tests. `inv_inertia` may be empty (particles).
 #[must_use]
 pub fn schur_matrix(rows: &[Row], inv_mass: &[Real], inv_inertia: &[Mat3]) -> Vec<Real> {

@@ -7,7 +7,7 @@ use crate::{Bodies, Row, SolveStats, StopReason};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum SweepOrder {
-    /// Rows `0, 1, ..., n-1` every sweep (the report's listing).
+    /// Rows `0, 1, ..., n-1` every sweep (the report's listing, docs/physics.md#gauss-seidel).
     #[default]
     Forward,
     /// Rows `n-1, ..., 0` every sweep.
@@ -44,7 +44,7 @@ impl Default for GsSettings {
 }
 
 /// Projected Gauss–Seidel on the Schur complement, in the velocity form of the report's listing
-/// (§3.3, Lacoursière's "Using Gauss–Seidel for multibody problems").
+/// (docs/physics.md#gauss-seidel, Lacoursière's "Using Gauss–Seidel for multibody problems").
 ///
 /// `bodies.v` holds `M^-1 p` on entry. With `D_kk = sum_b G_kb M_bb^-1 G_kb^T + Sigma_kk`,
 /// each visit of row `k` computes the local residual from scratch and updates

@@ -2,10 +2,11 @@ use vsim_math::Real;
 
 use crate::SpookError;
 
-/// SPOOK parameters of one constraint row (Lacoursière 2007; report eq. 3.5–3.9).
+/// SPOOK parameters of one constraint row (Lacoursière 2007; docs/physics.md#spook-parameters).
 ///
 /// With time step `h`, compliance `eps = 1/k` (0 = rigid) and relaxation `d = tau/h` in time
-/// steps, let `gamma = 1/(1 + 4 d)`. The discretised constraint (report eq. 3.8, corrected)
+/// steps, let `gamma = 1/(1 + 4 d)`. The discretised constraint (report eq. 3.8, corrected;
+/// docs/physics.md#spook-parameters)
 ///
 /// ```text
 /// Sigma lambda + G v = q,   q = -a g_k + b G v0,
@@ -24,7 +25,7 @@ pub struct SpookParams {
     /// Old-velocity factor `b = gamma`.
     pub b: Real,
     /// Regularisation `Sigma = 4 gamma eps / h^2` (the diagonal of the Schur complement's
-    /// compliance term, report eq. 3.9).
+    /// compliance term, docs/physics.md#spook-parameters).
     pub sigma: Real,
 }
 
@@ -69,7 +70,7 @@ impl SpookParams {
         })
     }
 
-    /// The right-hand side `q = -a g + b (G v0)` of one row (report eq. 3.8–3.9).
+    /// The right-hand side `q = -a g + b (G v0)` of one row (docs/physics.md#spook-parameters).
     #[inline]
     #[must_use]
     pub fn q(&self, g: Real, gv0: Real) -> Real {

@@ -33,7 +33,7 @@ impl Block {
 /// One constraint row `k`: its Jacobian over one or two bodies, SPOOK terms, bounds and
 /// multiplier.
 ///
-/// The row enters the Schur complement system (report eq. 3.10–3.11)
+/// The row enters the Schur complement system (docs/physics.md#schur-complement)
 ///
 /// ```text
 /// D lambda = q - G M^-1 p,   D = G M^-1 G^T + Sigma,   v = M^-1 (G^T lambda + p)   (3.12)
@@ -76,7 +76,7 @@ impl Row {
     }
 
     /// Sets `Sigma` and `q` from SPOOK parameters, the violation `g` and the old constraint
-    /// velocity `G v0` (report eq. 3.8–3.9).
+    /// velocity `G v0` (docs/physics.md#spook-parameters).
     #[inline]
     pub fn set_spook(&mut self, p: &SpookParams, g: Real, gv0: Real) {
         self.sigma = p.sigma;
@@ -94,7 +94,7 @@ impl Row {
 /// The bodies a solve acts on: inverse masses, optional inverse inertias, and velocities.
 ///
 /// `v` holds on entry the unconstrained velocity `M^-1 p = v0 + h M^-1 f` and on return the
-/// constrained velocity `M^-1 (G^T lambda + p)` (report eq. 3.12). Leave `inv_inertia` and `w`
+/// constrained velocity `M^-1 (G^T lambda + p)` (docs/physics.md#schur-complement). Leave `inv_inertia` and `w`
 /// empty for particles; give both (same length as `inv_mass`) for 6-DOF bodies, with the world
 /// inverse inertia tensors.
 #[derive(Debug)]
@@ -208,7 +208,7 @@ pub(crate) fn block_coupling(
     s
 }
 
-/// Diagonal `D_kk = sum_b G_kb M_bb^-1 G_kb^T + Sigma_kk` (the report's listing, line 4).
+/// Diagonal `D_kk = sum_b G_kb M_bb^-1 G_kb^T + Sigma_kk` (docs/physics.md#gauss-seidel; the report's listing, line 4).
 #[inline]
 pub(crate) fn row_diag(row: &Row, inv_mass: &[Real], inv_inertia: &[Mat3]) -> Real {
     let mut d = row.sigma + block_coupling(&row.a, &row.a, inv_mass, inv_inertia);

@@ -6,7 +6,7 @@ use crate::row::check_rows;
 use crate::tree::TreeLdl;
 use crate::{Bodies, Row, SpookError};
 
-/// Which linear solver a system uses for the Schur complement system (report eq. 3.10).
+/// Which linear solver a system uses for the Schur complement system (docs/physics.md#schur-complement).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
@@ -203,8 +203,8 @@ impl Solver {
         self.gs = gs;
     }
 
-    /// Solves `D lambda = q - G M^-1 p` (report eq. 3.10) for the rows' `lambda` and sets
-    /// `bodies.v` (and `w`) from `M^-1 p` on entry to `M^-1 (G^T lambda + p)` (eq. 3.12).
+    /// Solves `D lambda = q - G M^-1 p` (docs/physics.md#schur-complement) for the rows' `lambda` and sets
+    /// `bodies.v` (and `w`) from `M^-1 p` on entry to `M^-1 (G^T lambda + p)`.
     ///
     /// The direct path forms `b_k = q_k - G_k v`, factors `D` (see the crate docs) and applies
     /// `v += M^-1 G^T lambda`; the Gauss–Seidel path is [`GsSettings`]' projected sweep.

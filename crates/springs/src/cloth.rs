@@ -25,7 +25,7 @@ pub enum PinSet {
 /// Particle `(i, j)`, `0 <= i < nu`, `0 <= j < nv`, sits at
 /// `origin + (i/(nu-1)) u_extent + (j/(nv-1)) v_extent`; its index is `j * nu + i` (the
 /// report's loop order). Springs, each with rest length equal to its length at build time
-/// (eq. 2.1): structural `(i,j)-(i+1,j)` and `(i,j)-(i,j+1)`; shear `(i,j)-(i+1,j+1)` and
+/// (docs/physics.md#cloth): structural `(i,j)-(i+1,j)` and `(i,j)-(i,j+1)`; shear `(i,j)-(i+1,j+1)` and
 /// `(i+1,j)-(i,j+1)` (optional); bend `(i,j)-(i+2,j)` and `(i,j)-(i,j+2)` (optional).
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]

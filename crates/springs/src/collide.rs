@@ -30,8 +30,8 @@ impl Cuboid {
         }
     }
 
-    /// The bounding sphere used as the first test (report §2: "the cuboid is bounded by a
-    /// sphere").
+    /// The bounding sphere used as the first test (docs/physics.md#cloth-collisions; the
+    /// report's "the cuboid is bounded by a sphere").
     #[must_use]
     pub fn bounding_sphere(&self) -> Sphere {
         Sphere::new(self.aabb.centre(), self.aabb.half_extents().length())

@@ -45,15 +45,16 @@ impl Particle {
     }
 }
 
-/// One spring between particles `a` and `b` (report eq. 2.1–2.7, corrected).
+/// One spring between particles `a` and `b` (docs/physics.md#springs-energy: report eq. 2.1–2.7,
+/// corrected).
 ///
-/// With `p`, `q` the positions of `a`, `b`, `l = |p - q|` (eq. 2.2) and rest length `l0`
-/// (eq. 2.1, the distance at build time for the cloth builders):
+/// With `p`, `q` the positions of `a`, `b`, `l = |p - q|` and rest length `l0`
+/// (the distance at build time for the cloth builders):
 ///
-/// - energy (eq. 2.3 with its missing square): `E = 1/2 k (|p - q| - l0)^2`;
-/// - gradient (eq. 2.4 with its missing `k`): `grad_p E = k (1 - l0/l) (p - q)`,
-///   `grad_q E = -grad_p E` (eq. 2.5–2.6);
-/// - force on `p` (eq. 2.7, correct in the report): `F = -grad_p E = k (l0 - l) (p - q)/l`;
+/// - energy (report eq. 2.3 with its missing square): `E = 1/2 k (|p - q| - l0)^2`;
+/// - gradient (report eq. 2.4 with its missing `k`): `grad_p E = k (1 - l0/l) (p - q)`,
+///   `grad_q E = -grad_p E`;
+/// - force on `p` (report eq. 2.7, correct): `F = -grad_p E = k (l0 - l) (p - q)/l`;
 /// - optional axial damping `F_d = -d ((v_p - v_q) . n) n`, `n = (p - q)/l`, on `p`, and the
 ///   opposite on `q`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -640,7 +641,7 @@ impl SpringSystem {
         &self.ends
     }
 
-    /// Spring rest lengths `l0` (eq. 2.1).
+    /// Spring rest lengths `l0` (docs/physics.md#springs-energy).
     #[must_use]
     pub fn rest_lengths(&self) -> &[Real] {
         &self.rest
@@ -685,7 +686,7 @@ impl SpringSystem {
         s.value()
     }
 
-    /// Potential energy: springs `sum 1/2 k (l - l0)^2` (eq. 2.3 corrected) plus gravity
+    /// Potential energy: springs `sum 1/2 k (l - l0)^2` (docs/physics.md#springs-energy) plus gravity
     /// `-sum m g . x` over the free particles (zero at the origin).
     #[must_use]
     pub fn potential_energy(&self) -> Real {
@@ -742,7 +743,7 @@ impl SpringSystem {
     }
 
     /// Fills `self.force` with the total force at the current state and returns the largest
-    /// strain: springs (eq. 2.7 plus axial damping), gravity `m g` and damping `-c v` on free
+    /// strain: springs (docs/physics.md#springs-energy, with axial damping), gravity `m g` and damping `-c v` on free
     /// particles. Pinned particles get forces too; the integrators ignore them.
     pub(crate) fn accumulate_forces(&mut self) -> Real {
         let g = self.config.gravity;
@@ -763,7 +764,7 @@ impl SpringSystem {
                 worst = strain;
             }
             if l > 0.0 {
-                // One division per spring: n = d / l, f = k (l0 - l) n (eq. 2.7).
+                // One division per spring: n = d / l, f = k (l0 - l) n (docs/physics.md#springs-energy).
                 let inv_l = 1.0 / l;
                 let n = d * inv_l;
                 let mut f = (self.stiff[s] * (l0 - l)) * n;

@@ -1,4 +1,4 @@
-//! Verification scenarios of the cloth (report §2, `vsim-springs`); see `mod.rs` for the
+//! Verification scenarios of the cloth (docs/physics.md#springs, `vsim-springs`); see `mod.rs` for the
 //! contract.
 //!
 //! - `cloth/stability_map`: the report's scene (cloth falling onto a cuboid) per integrator

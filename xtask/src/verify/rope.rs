@@ -1,4 +1,4 @@
-//! Rope scenarios (report §3, physics notes §3): the report's 4-particle claims with "holds"
+//! Rope scenarios (docs/physics.md#spook, #report-rope-claims): the report's 4-particle claims with "holds"
 //! as numbers, Gauss–Seidel iterations versus mass ratio and length beside the direct chain
 //! solver, convergence curves, the pendulum period, and the 1000x heavy-end rope's remedies.
 
@@ -337,7 +337,7 @@ fn study_csv(s: &Study) -> String {
     )
 }
 
-/// The physics notes' estimate of the fastest transverse mode a linearised step misses: a light
+/// The estimate (docs/physics.md#rope-remedies) of the fastest transverse mode a linearised step misses: a light
 /// particle of mass `m` between links of length `l` under the top tension `T` has
 /// `omega = sqrt(2 T / (m l))`. Plain SPOOK held in every run here with `h omega <= 1.23` and
 /// failed in every run with `h omega >= 1.65` (a split read off these runs: recorded, not checked).
@@ -582,7 +582,7 @@ fn pendulum_period(_dir: &Path) -> Rows {
     let th = (30.0 as Real).to_radians();
     let exact = 2.0 * elliptic_k((th / 2.0).sin()) / std::f64::consts::PI;
     rows.check("T/T0 closed form (AGM)", exact, 1.017409, Check::Abs(1e-6))
-        .literature("tabulated T/T0 of a 30 degree pendulum, physics notes");
+        .literature("tabulated T/T0 of a 30 degree pendulum, docs/physics.md#pendulum");
     let (r60, gain60, drift60) = pendulum(th, 1.0 / 60.0, 10);
     rows.check(
         "T/T0 at h = 1/60 (10 periods)",
@@ -820,7 +820,7 @@ fn hanging_potential(desc: &RopeDesc) -> Real {
         .sum()
 }
 
-/// What a method is expected to do on the heavy-end rope: the physics notes' numpy figures for
+/// What a method is expected to do on the heavy-end rope: the numpy figures of docs/physics.md#rope-remedies for
 /// the first three, this crate's measurements for the rest (kept as regression checks).
 #[derive(Clone, Copy, PartialEq)]
 enum Expect {
@@ -898,7 +898,7 @@ fn record_reference(rows: &mut Rows, reference: &Reference) {
 fn heavy_end_1000(dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let tol = 1e-9;
-    // The physics notes' methods as they define them, without this crate's stabilisation
+    // The methods as docs/physics.md#rope-remedies defines them, without this crate's stabilisation
     // limiter (it never engages on the methods that hold; on the failing plain ones it delays
     // the divergence: see the row "plain SPOOK + stabilisation limiter").
     let base = RopeMethod {

@@ -41,7 +41,7 @@ pub struct RigidConfig {
     /// two contacts, no cycle: a column) exactly. Ignored by the other methods. Default
     /// `true`.
     pub direct_chains: bool,
-    /// SPOOK relaxation `d = tau / h` in (sub)steps (physics-notes §3). Default 2.
+    /// SPOOK relaxation `d = tau / h` in (sub)steps (docs/physics.md#spook-parameters). Default 2.
     pub relaxation: Real,
     /// SPOOK compliance `eps = 1/k` of the normal rows \[m/N\]; 0 is rigid. Default 0.
     pub compliance: Real,

@@ -1,4 +1,4 @@
-//! Rigid spheres with SPOOK contact constraints (report §4, as corrected in physics-notes §4).
+//! Rigid spheres with SPOOK contact constraints (docs/physics.md#contacts).
 //!
 //! # One step `h`
 //!
@@ -9,12 +9,12 @@
 //!      of a box) gaps; each pair closer than the margin becomes a contact, sorted by its key
 //!      `(i, j)`; the previous substep's impulses of the same keys warm-start it.
 //!    - **Solve**: each contact is a non-penetration row `g = |x_b - x_a| - r_a - r_b >= 0`
-//!      with `lambda_n >= 0` and SPOOK stabilisation (report eq. 3.8–3.11 with the contact
-//!      Jacobian `G = [-n^T, n^T]` of eq. 4.2–4.5 as they are meant), plus a friction block of
+//!      with `lambda_n >= 0` and SPOOK stabilisation (docs/physics.md#spook-parameters with
+//!      the contact Jacobian `G = [-n^T, n^T]` of docs/physics.md#contact-rows), plus a friction block of
 //!      two tangent rows bounded by `mu lambda_n`; restitution is a velocity target
 //!      `G v = -e G v0` for fast impacts. The rows go to `vsim-spook-solver`'s
 //!      [`ContactSolver`](vsim_spook_solver::ContactSolver), which solves each island by
-//!      projected Gauss–Seidel on the Schur complement (report §3.3) or exactly (sparse
+//!      projected Gauss–Seidel on the Schur complement (docs/physics.md#gauss-seidel) or exactly (sparse
 //!      `L D Lᵀ` of the normal rows with an active set, friction by Gauss–Seidel around them),
 //!      as [`RigidConfig::solver`] says.
 //!    - **Integration**: symplectic Euler, `x += h_s v`.

@@ -48,7 +48,8 @@ impl RigidScene {
 /// A vertical stack (column) of `n` spheres touching one another, radius uniform in
 /// `[0.1, 0.3)`, every mass `mass` except sphere `heavy.0` whose mass is `heavy.1 * mass`
 /// (index 0 is the bottom), resting at `t = 0` on the floor of a 4 m wide `BoxInside`
-/// (report §4's random-radius stack). Restitution 0, friction 0.5, `h = 0.02` (report §3.1).
+/// (the report's random-radius stack, docs/physics.md#report-contact-claims). Restitution 0,
+/// friction 0.5, `h = 0.02` (the report's rope step, docs/physics.md#report-rope-claims).
 /// Deterministic for a given `seed`.
 #[must_use]
 pub fn random_stack(

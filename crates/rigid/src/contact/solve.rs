@@ -12,8 +12,8 @@ use crate::RigidSpheres;
 impl RigidSpheres {
     /// Solve phase of a substep of length `h` (after [`narrow_phase`](Self::narrow_phase)).
     ///
-    /// 1. External impulse: `v* = v + h g` (`M^-1 p`, report eq. 3.9).
-    /// 2. Rows (SPOOK, report eq. 3.8–3.11 as corrected in physics-notes §3–4): the normal row
+    /// 1. External impulse: `v* = v + h g` (`M^-1 p`, docs/physics.md#schur-complement).
+    /// 2. Rows (SPOOK, docs/physics.md#spook-parameters, #contact-rows): the normal row
     ///    of a touching or penetrating contact (`gap <= 0`) is `G v + Sigma lambda = q` with
     ///    `q = -a gap + b G v0` ([`SpookParams`] with `d = relaxation`,
     ///    `eps = compliance`), `lambda_n >= 0`; a speculative row (`gap > 0`) has

@@ -7,7 +7,7 @@ use super::contacts::Contact;
 use super::statics::{Wall, push_walls};
 use crate::{RigidConfig, RigidError, RigidStats, SphereDesc, StaticShape};
 
-/// Rigid spheres with SPOOK contact constraints (report §4; see the [module docs](crate::contact)).
+/// Rigid spheres with SPOOK contact constraints (docs/physics.md#contacts; see the [module docs](crate::contact)).
 ///
 /// State is structure-of-arrays; every buffer is allocated when the system is built (contact
 /// lists with room for `8 n` pair and `n` wall contacts; they grow only if a scene exceeds

@@ -14,7 +14,7 @@ pub struct SphereDesc {
     pub mass: Real,
     /// Radius \[m\], finite and `> 0`.
     pub radius: Real,
-    /// Coefficient of restitution `e` in `[0, 1]` (eq. 1.1: `u'_n = -e u_n`).
+    /// Coefficient of restitution `e` in `[0, 1]` (`u'_n = -e u_n`, docs/physics.md#impulse-law).
     pub restitution: Real,
     /// Coulomb friction coefficient `mu >= 0` (tangential impulse `|J_t| <= mu J_n`).
     pub friction: Real,

@@ -1,4 +1,4 @@
-//! The Newton–Coulomb impulse law (report eq. 1.1–1.3, corrected in physics-notes §1).
+//! The Newton–Coulomb impulse law (report eq. 1.1–1.3, corrected: docs/physics.md#impulse-law).
 
 // `!(x < y)` is deliberate throughout: it is also true for NaN, which must not schedule or
 // apply anything.
@@ -26,7 +26,7 @@ pub struct NewtonCoulomb {
 /// Particles do not rotate, so the contact-point relative velocity is `u` and one effective
 /// mass serves both directions:
 ///
-/// - normal (eq. 1.1): `u'_n = -e u_n`, so `J_n = -(1 + e) m_eff u_n >= 0`;
+/// - normal: `u'_n = -e u_n`, so `J_n = -(1 + e) m_eff u_n >= 0`;
 /// - tangential (Coulomb): the impulse cancelling the tangential velocity
 ///   `u_t = u - u_n n` is `J_stick = -m_eff u_t`; it is used when `|J_stick| <= mu J_n`
 ///   (sticking, `u'_t = 0`), otherwise `J_t = -mu J_n u_t/|u_t|` (sliding,

@@ -1,6 +1,6 @@
 //! Particle system: non-rotating spheres under constant gravity, colliding with each other and
-//! with static planes and boxes through Newton–Coulomb impulses (report §1, eq. 1.1–1.3 as
-//! corrected in physics-notes §1).
+//! with static planes and boxes through Newton–Coulomb impulses (docs/physics.md#particles,
+//! #impulse-law).
 //!
 //! # One step `h`
 //!

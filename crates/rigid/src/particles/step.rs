@@ -44,7 +44,7 @@ impl ParticleSystem {
     ///    the same pair set as a rebuild).
     /// 2. Event loop: exact free flight `x += v t + g t^2/2`, `v += g t` between impacts; each
     ///    impact at its time of impact (a quadratic root for sphere pairs and planes) gets the
-    ///    Newton–Coulomb impulse ([`newton_coulomb`](crate::newton_coulomb), eq. 1.1–1.3) with
+    ///    Newton–Coulomb impulse ([`newton_coulomb`](crate::newton_coulomb), docs/physics.md#impulse-law) with
     ///    `e = 0` if the normal approach speed is below
     ///    [`rest_speed`](crate::ParticleConfig::rest_speed); only the events of the bodies
     ///    involved are recomputed.

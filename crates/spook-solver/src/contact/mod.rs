@@ -24,7 +24,7 @@
 //!    the friction impulses clamped to the new discs. Dependent rows (a singular `D`) are
 //!    handled by the factorisation's pivot threshold ([`PIVOT_TOL`]).
 //! 5. **Gauss–Seidel islands**: `iterations` projected sweeps over their rows in row order,
-//!    normals and friction together (report §3.3), with the residual of the last sweep.
+//!    normals and friction together (docs/physics.md#gauss-seidel), with the residual of the last sweep.
 //! 6. Restitution sweeps toward `G v = bounce` on the rows that have a target.
 
 mod direct;

@@ -70,7 +70,7 @@ fn warm_impl<const ROT: bool>(r: &mut ContactRows, bodies: &mut ContactBodies<'_
 /// lambda_t <- clamp_{|.| <= mu lambda_n}(lambda_t - u_t / K_t)
 /// ```
 ///
-/// applying each change to the velocities at once (report §3.3 listing). Without `NORMAL`
+/// applying each change to the velocities at once (docs/physics.md#gauss-seidel). Without `NORMAL`
 /// only the friction discs are swept, around fixed normal impulses (the friction half of the
 /// split solver). Returns `sqrt(sum (D_kk dlambda_n)^2)` over the normal rows (0 without
 /// `NORMAL`), which is zero at a fixed point of the projected map.

@@ -7,7 +7,7 @@ use super::Rope;
 /// How a rope step is taken. The fields combine; the default is plain SPOOK (one velocity solve
 /// per step, then `x += h v`).
 ///
-/// The remedies for stiff, heavily loaded chains (physics notes §3):
+/// The remedies for stiff, heavily loaded chains (docs/physics.md#rope-remedies):
 /// - `substeps`: `n` SPOOK steps of `h/n` per step;
 /// - `projection_iterations`: after each (sub)step, Gauss–Newton iterations of a position
 ///   projection: solve `G M^-1 G^T dl = -g(x)`, move `x += M^-1 G^T dl`, repeat (velocities

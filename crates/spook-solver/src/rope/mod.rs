@@ -1,5 +1,5 @@
 //! Ropes: N particles joined by distance constraints `g_k = |x_k - x_{k+1}| - l_k`, built on the
-//! SPOOK solver (report §3). A rope is a chain: its constraint graph is detected as
+//! SPOOK solver (docs/physics.md#spook). A rope is a chain: its constraint graph is detected as
 //! [`crate::GraphShape::Chain`] and [`crate::SolverKind::Auto`] solves it directly in O(n).
 //!
 //! Build a [`RopeDesc`], call [`RopeDesc::build`], then [`Rope::step`].

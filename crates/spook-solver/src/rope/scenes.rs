@@ -1,4 +1,4 @@
-//! The rope scenes of the report and the physics notes, written once for tests, verification,
+//! The rope scenes of docs/physics.md#report-rope-claims and #rope-remedies, written once for tests, verification,
 //! benchmarks and the runner.
 
 use vsim_math::{Real, Vec3};
@@ -28,7 +28,7 @@ pub fn report_rope(heavy: Real, iterations: u32, d: Real, order: SweepOrder) -> 
     desc
 }
 
-/// The physics notes' stiff rope: `n` particles 0.1 m apart released horizontal, the first
+/// The stiff rope of docs/physics.md#rope-remedies: `n` particles 0.1 m apart released horizontal, the first
 /// pinned, masses 1 and the free end `ratio` times heavier.
 #[must_use]
 pub fn heavy_end_rope(n: usize, ratio: Real) -> RopeDesc {

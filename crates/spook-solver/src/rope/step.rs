@@ -324,7 +324,7 @@ impl Rope {
         Ok(stats)
     }
 
-    /// One SPOOK velocity step of size `h` (report eq. 3.8–3.12).
+    /// One SPOOK velocity step of size `h` (docs/physics.md#spook-parameters, #schur-complement).
     fn spook_substep(&mut self, h: Real) -> Result<(SolveStats, bool), SpookError> {
         let p = SpookParams::new(h, self.compliance, self.relaxation)?;
         let n = self.x.len();

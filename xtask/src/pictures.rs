@@ -5,8 +5,8 @@
 
 use std::path::Path;
 use std::process::ExitCode;
+use vsim_render::{RenderOptions, render};
 use vsim_sim_runner::Scene;
-use vsim_sim_runner::render::{RenderOptions, render};
 
 pub fn main(gif: bool) -> ExitCode {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -3,13 +3,11 @@
 
 pub mod error;
 pub mod output;
-pub mod render;
 mod run;
 pub mod scene;
-pub mod view;
 mod world;
 
 pub use error::{EXIT_DIVERGED, EXIT_INVALID, EXIT_IO, EXIT_OK, RunError, SceneError};
-pub use run::{RigidSolverSummary, RunOptions, Summary, run};
+pub use run::{RigidSolverSummary, RunOptions, Summary, run, run_observed};
 pub use scene::Scene;
 pub use world::{MeshView, Param, PolylineView, StepReport, World};

@@ -16,9 +16,6 @@ pub struct RunOptions {
     pub every: Option<u64>,
     /// CSV trajectory to write, if any.
     pub out: Option<PathBuf>,
-    /// Show a progress bar (steps per second, time left) on stderr; drawn only when stderr is
-    /// a terminal.
-    pub progress: bool,
 }
 
 /// What a finished run measured.
@@ -90,6 +87,21 @@ pub struct RigidSolverSummary {
 /// [`RunError::Diverged`], [`RunError::Output`], or [`RunError::Usage`] for `every = 0` and
 /// an output that is the scene file.
 pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
+    run_observed(scene, options, &mut |_, _| {})
+}
+
+/// [`run`], calling `on_step(done, total)` before each step (`done` steps taken so far, always
+/// below `total`) and `on_step(total, total)` once when the stepping loop has ended, also
+/// after a divergence (before the output is completed): what a progress bar needs (the `vsim`
+/// binary draws one on a terminal).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_observed(
+    scene: &Scene,
+    options: &RunOptions,
+    on_step: &mut dyn FnMut(u64, u64),
+) -> Result<Summary, RunError> {
     let steps = options.steps.unwrap_or(scene.steps);
     if steps > crate::scene::MAX_STEPS {
         return Err(RunError::Usage(format!(
@@ -125,7 +137,6 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
         }
         None => None,
     };
-    let bar = progress_bar(options.progress, steps);
     let mut summary = Summary {
         bodies: world.body_count(),
         systems: world.systems(),
@@ -139,8 +150,8 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
         summary.frames_written += 1;
     }
     let mut failure = None;
-    for _ in 0..steps {
-        bar.inc(1);
+    for done in 0..steps {
+        on_step(done, steps);
         match world.step() {
             Ok(r) => {
                 summary.contacts_last = r.contacts;
@@ -176,7 +187,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
             summary.frames_written += 1;
         }
     }
-    bar.finish_and_clear();
+    on_step(steps, steps);
     if let Some(s) = sink {
         let path = s.target().to_path_buf();
         s.finish().map_err(out_err(&path))?;
@@ -190,20 +201,4 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
         Some(e) => Err(e),
         None => Ok(summary),
     }
-}
-
-/// A progress bar on stderr with steps per second and the time left; hidden when `show` is
-/// false or stderr is not a terminal (indicatif draws nothing then).
-fn progress_bar(show: bool, steps: u64) -> indicatif::ProgressBar {
-    use std::io::IsTerminal;
-    if !show || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(steps).with_finish(indicatif::ProgressFinish::AndClear);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{bar:30} {pos}/{len} steps  {per_sec}  {elapsed} elapsed, {eta} left",
-    ) {
-        bar.set_style(style);
-    }
-    bar
 }

@@ -2,10 +2,11 @@
 //! SIGINT/SIGTERM/SIGHUP, and the removal of stale ones left by killed processes.
 //!
 //! A temporary file is named `.NAME.PID.tmp` beside its target `NAME`. Every one this process
-//! creates is registered until it is renamed or removed; the handler thread that [`install`]
-//! starts (with `signal-hook`, not a hand-written `sigaction`) removes every registered file
-//! and exits with `128 + signal`. A rename and the handler's removal take the same lock, so
-//! the target is either renamed whole or its temporary file is removed, never both half-way.
+//! creates is registered until it is renamed or removed; [`remove_all_and_exit`], which the
+//! `vsim` binary's signal handler thread calls (with `signal-hook`, not a hand-written
+//! `sigaction`), removes every registered file and exits with `128 + signal`. A rename and the
+//! handler's removal take the same lock, so the target is either renamed whole or its temporary
+//! file is removed, never both half-way.
 //!
 //! `kill -9` cannot be caught: the next [`remove_stale`] for the same target removes the
 //! `.NAME.PID.tmp` files whose `PID` is not a running `vsim` process (read from `/proc`; where
@@ -74,27 +75,15 @@ pub fn remove_registered(tmp: &Path) {
     live.retain(|p| p != tmp);
 }
 
-/// Starts the thread that removes every registered temporary file on SIGINT, SIGTERM or SIGHUP
-/// and exits with `128 + signal` (130 for Ctrl-C).
-///
-/// # Errors
-/// When the handler cannot be registered.
-pub fn install() -> io::Result<()> {
-    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])?;
-    std::thread::Builder::new()
-        .name("vsim-signals".into())
-        .spawn(move || {
-            if let Some(sig) = signals.forever().next() {
-                let live = live();
-                for p in live.iter() {
-                    let _ = std::fs::remove_file(p);
-                }
-                // Exit with the lock held: no rename can start after the removal.
-                std::process::exit(128 + sig);
-            }
-        })?;
-    Ok(())
+/// Removes every registered temporary file and exits the process with `code`, holding the
+/// registry's lock, so that no rename can start after the removal. The `vsim` binary calls it
+/// from its SIGINT/SIGTERM/SIGHUP handler thread with `128 + signal` (130 for Ctrl-C).
+pub fn remove_all_and_exit(code: i32) -> ! {
+    let live = live();
+    for p in live.iter() {
+        let _ = std::fs::remove_file(p);
+    }
+    std::process::exit(code);
 }
 
 /// Removes the temporary files `.NAME.PID.tmp` beside `target` whose `PID` is not a running

@@ -12,6 +12,29 @@ use crate::World;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
+/// Writes `bytes` to `path` whole or not at all: into the temporary file `.NAME.PID.tmp` beside
+/// it (registered, so a signal handler calling [`cleanup::remove_all_and_exit`] removes it),
+/// synced, then renamed over `path`; on an error the temporary file is removed. For finished
+/// files (xtask's CSVs, charts and reports); a run's outputs go through [`OutputFile`], which
+/// also checks the path first and writes FIFOs and devices in place.
+///
+/// # Errors
+/// The I/O error of creating, writing, syncing or renaming.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = cleanup::temp_name(path)?;
+    let written = cleanup::create_registered(&tmp).and_then(|mut f| {
+        f.write_all(bytes)?;
+        f.sync_all()
+    });
+    match written.and_then(|()| cleanup::rename_registered(&tmp, path)) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            cleanup::remove_registered(&tmp);
+            Err(e)
+        }
+    }
+}
+
 /// The CSV header `vsim run` writes.
 pub const CSV_HEADER: &str = "step,t,id,x,y,z,vx,vy,vz";
 

@@ -1,8 +1,8 @@
 //! One frame of the world, copied out of its frame view so it can be drawn later (the renderer
 //! first runs the scene, then fits the camera to everything that moved, then draws).
 
-use crate::World;
 use vsim_math::{Aabb, Real, Vec3};
+use vsim_sim_runner::World;
 
 /// A triangle mesh (a cloth) of one frame.
 #[derive(Clone, Debug, PartialEq)]

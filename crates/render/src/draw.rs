@@ -4,9 +4,9 @@
 use super::camera::{NEAR, View};
 use super::canvas::{AMBIENT, Canvas, DIFFUSE, Light, Rgb, SUPERSAMPLE};
 use super::snapshot::Snapshot;
-use crate::scene::BoxKind;
-use crate::scene::obstacles::Obstacles;
 use vsim_math::{Aabb, Real, Vec3};
+use vsim_sim_runner::scene::BoxKind;
+use vsim_sim_runner::scene::obstacles::Obstacles;
 
 /// Background at the top of the image.
 pub const SKY_TOP: Rgb = [0.80, 0.85, 0.91];

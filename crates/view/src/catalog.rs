@@ -1,10 +1,10 @@
 //! The scenes a viewer offers: one file, or every scene of a folder (`vsim view scenes/`),
 //! picked from the page.
 
-use crate::Scene;
-use crate::error::{RunError, SceneError};
-use crate::scene::MemoryLimit;
 use std::path::Path;
+use vsim_sim_runner::Scene;
+use vsim_sim_runner::scene::MemoryLimit;
+use vsim_sim_runner::{RunError, SceneError};
 
 /// A named, validated scene.
 #[derive(Clone, Debug)]

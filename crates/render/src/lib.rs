@@ -1,4 +1,7 @@
-//! `vsim render`: headless pictures of a scene, pure Rust.
+#![doc = include_str!("../README.md")]
+#![forbid(unsafe_code)]
+//!
+//! ## How a picture is made
 //!
 //! The scene is run first, and a [`Snapshot`] of the frame view is kept every `every` steps;
 //! the default camera is then fitted to everything the run touched (bodies over all frames,
@@ -22,10 +25,10 @@ pub mod snapshot;
 pub use camera::Camera;
 pub use snapshot::Snapshot;
 
-use crate::error::RunError;
-use crate::{Scene, World};
 use std::path::Path;
 use vsim_math::Aabb;
+use vsim_sim_runner::scene::obstacles::Obstacles;
+use vsim_sim_runner::{RunError, Scene, World};
 
 /// Frames when `--frames` is not given (at most).
 pub const DEFAULT_FRAMES: u64 = 150;
@@ -164,11 +167,11 @@ pub fn render_bytes(
     };
     let steps = (frames - 1)
         .checked_mul(every)
-        .filter(|&s| s <= crate::scene::MAX_STEPS)
+        .filter(|&s| s <= vsim_sim_runner::scene::MAX_STEPS)
         .ok_or_else(|| {
             RunError::Usage(format!(
                 "--frames {frames} × --every {every} exceeds the limit of {} steps",
-                crate::scene::MAX_STEPS
+                vsim_sim_runner::scene::MAX_STEPS
             ))
         })?;
 
@@ -191,26 +194,7 @@ pub fn render_bytes(
         }
     }
     let obstacles = world.obstacles();
-    // The ground under what moves: the footprint of the bodies' region on every plane.
-    if let Some(b) = bounds {
-        for &(n, offset) in &obstacles.planes {
-            for c in draw::corners(&b) {
-                let foot = c - n * (n.dot(c) - offset);
-                bounds = bounds.map(|a| a.grow(foot));
-            }
-        }
-    }
-    for &(b, _) in &obstacles.boxes {
-        bounds = Some(bounds.map_or(b, |a| a.union(&b)));
-    }
-    for s in &obstacles.spheres {
-        let b = s.aabb();
-        bounds = Some(bounds.map_or(b, |a| a.union(&b)));
-    }
-    let focus = bounds.unwrap_or(Aabb::new(
-        vsim_math::Vec3::splat(-1.0),
-        vsim_math::Vec3::splat(1.0),
-    ));
+    let focus = focus(bounds, obstacles);
     let camera = options
         .camera
         .unwrap_or_else(|| Camera::fit(&focus, width as f64 / height as f64));
@@ -235,8 +219,63 @@ pub fn render_bytes(
     Ok((bytes, summary))
 }
 
+/// The region a fitted camera shows: `bodies` (the bounds of what moves, if anything does),
+/// their footprint on every plane, every box and every static sphere; the cube `[-1, 1]^3`
+/// when there is nothing at all.
+fn focus(bodies: Option<Aabb>, obstacles: &Obstacles) -> Aabb {
+    let mut bounds = bodies;
+    // The ground under what moves: the footprint of the bodies' region on every plane.
+    if let Some(b) = bounds {
+        for &(n, offset) in &obstacles.planes {
+            for c in draw::corners(&b) {
+                let foot = c - n * (n.dot(c) - offset);
+                bounds = bounds.map(|a| a.grow(foot));
+            }
+        }
+    }
+    for &(b, _) in &obstacles.boxes {
+        bounds = Some(bounds.map_or(b, |a| a.union(&b)));
+    }
+    for s in &obstacles.spheres {
+        let b = s.aabb();
+        bounds = Some(bounds.map_or(b, |a| a.union(&b)));
+    }
+    bounds.unwrap_or(Aabb::new(
+        vsim_math::Vec3::splat(-1.0),
+        vsim_math::Vec3::splat(1.0),
+    ))
+}
+
+/// Draws the world's current frame view (bodies, cloth, ropes and the static obstacles) into
+/// a `width × height` RGB image, 3 bytes per pixel, rows top to bottom, with `camera` or, when
+/// `None`, a camera fitted to this frame. Returns the pixels and the camera used. The same
+/// world state and arguments give the same bytes; the world is only read.
+///
+/// # Errors
+/// [`RunError::Usage`] unless both sides are in `16..=4096`.
+pub fn render_frame(
+    world: &World,
+    camera: Option<Camera>,
+    width: usize,
+    height: usize,
+) -> Result<(Vec<u8>, Camera), RunError> {
+    if !(MIN_SIDE..=MAX_SIDE).contains(&width) || !(MIN_SIDE..=MAX_SIDE).contains(&height) {
+        return Err(RunError::Usage(format!(
+            "image size {width}x{height}: both sides must be in {MIN_SIDE}..={MAX_SIDE}"
+        )));
+    }
+    let snap = Snapshot::capture(world);
+    let obstacles = world.obstacles();
+    let focus = focus(snap.bounds(), obstacles);
+    let camera = camera.unwrap_or_else(|| Camera::fit(&focus, width as f64 / height as f64));
+    let s = canvas::SUPERSAMPLE as f64;
+    let view = camera.view(width as f64 * s, height as f64 * s);
+    let rgb = draw::draw(&snap, obstacles, &view, &focus, width, height).to_rgb8();
+    Ok((rgb, camera))
+}
+
 /// Renders `scene` into `out` (`.png`: the last frame; `.gif`: the animation). The output is
-/// checked and opened before the first step ([`crate::output::file`]): a regular file is
+/// checked and opened before the first step ([`vsim_sim_runner::output::file`]): a regular file is
 /// written to a temporary file and renamed into place, a FIFO or a character device written
 /// through.
 ///
@@ -250,7 +289,7 @@ pub fn render(
 ) -> Result<RenderSummary, RunError> {
     use std::io::Write;
     let format = Format::of(out)?;
-    let mut file = crate::output::OutputFile::open(out, Some(&scene.path))?;
+    let mut file = vsim_sim_runner::output::OutputFile::open(out, Some(&scene.path))?;
     let (bytes, summary) = render_bytes(scene, options, format)?;
     file.write_all(&bytes)
         .and_then(|()| file.commit())

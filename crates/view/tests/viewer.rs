@@ -9,11 +9,11 @@ use std::net::TcpStream;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use tungstenite::{Message, WebSocket};
-use vsim_sim_runner::view::protocol::{
+use vsim_sim_runner::{Scene, World};
+use vsim_view::protocol::{
     Command, FrameMsg, SceneMsg, ServerMsg, VERSION, decode_server, encode_command,
 };
-use vsim_sim_runner::view::{Server, ViewOptions};
-use vsim_sim_runner::{Scene, World};
+use vsim_view::{Server, ViewOptions};
 
 fn repo(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -292,7 +292,7 @@ fn choices_are_named_and_integers_are_flagged() {
 #[test]
 fn a_folder_is_served_as_a_catalog_and_the_page_picks_a_scene() {
     use vsim_sim_runner::scene::MemoryLimit;
-    use vsim_sim_runner::view::Catalog;
+    use vsim_view::Catalog;
     let dir =
         Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("catalog-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -664,7 +664,7 @@ fn a_page_that_does_not_ack_gets_at_most_two_frames_then_the_newest() {
     // Flow control: without acks the server stops after MAX_UNACKED_FRAMES frames (so a slow
     // page never has a backlog of stale frames in the socket buffers); one ack later, the next
     // frame is the newest, many steps on.
-    use vsim_sim_runner::view::protocol::MAX_UNACKED_FRAMES;
+    use vsim_view::protocol::MAX_UNACKED_FRAMES;
     let (server, _) = start("scenes/bounce.toml");
     let stream = TcpStream::connect(server.addr()).unwrap();
     stream
@@ -788,11 +788,8 @@ fn slow_request_heads_do_not_lock_a_browser_out_and_each_head_has_a_deadline() {
     let stats = server.stats();
     eprintln!("visit during 100 more slow heads: {took:?}; {stats:?}");
     assert!(took < Duration::from_secs(2), "a visit took {took:?}");
-    assert!(stats.short <= vsim_sim_runner::view::MAX_SHORT, "{stats:?}");
-    assert!(
-        stats.evicted >= 100 - vsim_sim_runner::view::MAX_SHORT,
-        "{stats:?}"
-    );
+    assert!(stats.short <= vsim_view::MAX_SHORT, "{stats:?}");
+    assert!(stats.evicted >= 100 - vsim_view::MAX_SHORT, "{stats:?}");
     drop(attack);
     server.shutdown();
 }
@@ -845,7 +842,7 @@ fn oversized_heads_and_unwanted_bodies_get_their_answer_before_the_close() {
 #[test]
 fn viewers_beyond_the_session_limit_get_503_and_the_others_stay() {
     use std::io::{Read, Write};
-    use vsim_sim_runner::view::MAX_SESSIONS;
+    use vsim_view::MAX_SESSIONS;
     // Cost: about a second; 33 loopback WebSockets.
     let (server, _) = start("scenes/bounce.toml");
     let mut clients: Vec<Client> = (0..MAX_SESSIONS)
@@ -1054,11 +1051,9 @@ fn browser_end_to_end_in_headless_chromium() {
     ] {
         std::fs::copy(repo(from), folder.join(to)).unwrap();
     }
-    let (catalog, refused) = vsim_sim_runner::view::Catalog::from_dir(
-        &folder,
-        vsim_sim_runner::scene::MemoryLimit::available(),
-    )
-    .unwrap();
+    let (catalog, refused) =
+        vsim_view::Catalog::from_dir(&folder, vsim_sim_runner::scene::MemoryLimit::available())
+            .unwrap();
     assert!(refused.is_empty());
     let scene = catalog.get(0).unwrap().scene.clone();
     let server = Server::start_catalog(
@@ -1233,7 +1228,7 @@ fn browser_end_to_end_in_headless_chromium() {
         })
     };
     for i in 0..8 {
-        let want = vsim_sim_runner::render::draw::body_color(i);
+        let want = vsim_render::draw::body_color(i);
         assert!(
             close(&colours["bodies"][i], want),
             "body {i}: page {} render {want:?}",
@@ -1327,10 +1322,7 @@ fn browser_end_to_end_in_headless_chromium() {
     let colours = dt.eval("JSON.stringify(window.vsimColors())");
     let colours: Value = serde_json::from_str(colours.as_str().unwrap()).unwrap();
     assert!(
-        close(
-            &colours["clothFront"],
-            vsim_sim_runner::render::draw::CLOTH_FRONT
-        ),
+        close(&colours["clothFront"], vsim_render::draw::CLOTH_FRONT),
         "{colours}"
     );
 

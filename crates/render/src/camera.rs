@@ -1,7 +1,7 @@
 //! A pinhole camera: where it stands, what it looks at, and the perspective projection.
 
-use crate::error::RunError;
 use vsim_math::{Aabb, Real, Vec3};
+use vsim_sim_runner::RunError;
 
 /// Vertical field of view of every camera, radians (40°).
 pub const FOV_Y: Real = 40.0 * std::f64::consts::PI / 180.0;

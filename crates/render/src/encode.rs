@@ -1,4 +1,4 @@
-//! PNG and GIF encoding (the file itself is written by [`crate::output::OutputFile`]).
+//! PNG and GIF encoding (the file itself is written by [`vsim_sim_runner::output::OutputFile`]).
 
 use color_quant::NeuQuant;
 

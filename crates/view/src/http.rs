@@ -37,27 +37,27 @@ const ASSETS: &[Asset] = &[
     Asset {
         path: "/",
         mime: "text/html; charset=utf-8",
-        body: include_bytes!("../../assets/index.html"),
+        body: include_bytes!("../assets/index.html"),
     },
     Asset {
         path: "/app.js",
         mime: "text/javascript; charset=utf-8",
-        body: include_bytes!("../../assets/app.js"),
+        body: include_bytes!("../assets/app.js"),
     },
     Asset {
         path: "/three.module.min.js",
         mime: "text/javascript; charset=utf-8",
-        body: include_bytes!("../../assets/three.module.min.js"),
+        body: include_bytes!("../assets/three.module.min.js"),
     },
     Asset {
         path: "/OrbitControls.js",
         mime: "text/javascript; charset=utf-8",
-        body: include_bytes!("../../assets/OrbitControls.js"),
+        body: include_bytes!("../assets/OrbitControls.js"),
     },
     Asset {
         path: "/three.LICENSE",
         mime: "text/plain; charset=utf-8",
-        body: include_bytes!("../../assets/three.LICENSE"),
+        body: include_bytes!("../assets/three.LICENSE"),
     },
 ];
 

@@ -1,4 +1,7 @@
-//! `vsim view`: a live, interactive viewer in the browser.
+#![doc = include_str!("../README.md")]
+#![forbid(unsafe_code)]
+//!
+//! ## Threads
 //!
 //! Three kinds of thread: one simulation thread ([`sim`]) that owns the world and steps it in
 //! real time; one acceptor; one thread per connection ([`http`]) that serves the embedded page
@@ -29,8 +32,6 @@ pub mod params;
 pub mod protocol;
 pub mod sim;
 
-use crate::Scene;
-use crate::error::RunError;
 pub use catalog::Catalog;
 use mailbox::Mailbox;
 use std::collections::VecDeque;
@@ -39,6 +40,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, mpsc};
 use std::thread::JoinHandle;
 use std::time::Duration;
+use vsim_sim_runner::RunError;
+use vsim_sim_runner::Scene;
 
 /// WebSocket sessions served at once; a further upgrade is answered `503`.
 pub const MAX_SESSIONS: usize = 32;
@@ -181,7 +184,7 @@ impl Server {
         let first = catalog
             .get(0)
             .ok_or_else(|| RunError::Usage("no scene to view".into()))?;
-        drop(crate::World::new(&first.scene)?);
+        drop(vsim_sim_runner::World::new(&first.scene)?);
         let listener = TcpListener::bind((options.host, options.port)).map_err(|e| {
             RunError::Usage(format!(
                 "cannot listen on {}:{}: {e}",

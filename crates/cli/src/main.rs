@@ -12,7 +12,7 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use vsim_sim_runner::scene::MemoryLimit;
-use vsim_sim_runner::{EXIT_INVALID, EXIT_IO, RunError, RunOptions, Scene, run};
+use vsim_sim_runner::{EXIT_INVALID, EXIT_IO, RunError, RunOptions, Scene, run_observed};
 
 #[derive(Parser)]
 #[command(name = "vsim", version, about = "Run and check vsim scenes", after_help = EXIT_CODES)]
@@ -113,7 +113,7 @@ fn view_command(
     host: std::net::IpAddr,
     limit: MemoryLimit,
 ) -> ExitCode {
-    use vsim_sim_runner::view::{Catalog, Server, ViewOptions};
+    use vsim_view::{Catalog, Server, ViewOptions};
     let catalog = if scene.is_dir() {
         match Catalog::from_dir(scene, limit) {
             Ok((catalog, refused)) => {
@@ -188,7 +188,7 @@ struct RenderArgs {
 }
 
 fn render_command(a: &RenderArgs, limit: MemoryLimit) -> ExitCode {
-    use vsim_sim_runner::render::{Camera, RenderOptions, parse_size, render};
+    use vsim_render::{Camera, RenderOptions, parse_size, render};
     let loaded = match load(&a.scene, limit) {
         Ok(s) => s,
         Err(code) => return code,
@@ -228,7 +228,7 @@ fn render_command(a: &RenderArgs, limit: MemoryLimit) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    if let Err(e) = vsim_sim_runner::output::cleanup::install() {
+    if let Err(e) = install_signal_handler() {
         print_err(&format!(
             "warning: no signal handler, temporary files may be left: {e}"
         ));
@@ -275,13 +275,54 @@ fn main() -> ExitCode {
                 steps,
                 every,
                 out: out.clone(),
-                progress: true,
             };
-            match run(&loaded, &options) {
+            let mut bar = None;
+            let mut on_step = |done: u64, total: u64| progress(&mut bar, done, total);
+            match run_observed(&loaded, &options, &mut on_step) {
                 Ok(s) => finish(&summary(&scene, &s, out.as_deref()), ExitCode::SUCCESS),
                 Err(e) => report(&e),
             }
         }
+    }
+}
+
+/// Starts the thread that, on SIGINT, SIGTERM or SIGHUP, removes every registered temporary
+/// output file and exits with `128 + signal` (130 for Ctrl-C).
+fn install_signal_handler() -> std::io::Result<()> {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])?;
+    std::thread::Builder::new()
+        .name("vsim-signals".into())
+        .spawn(move || {
+            if let Some(sig) = signals.forever().next() {
+                vsim_sim_runner::output::cleanup::remove_all_and_exit(128 + sig);
+            }
+        })?;
+    Ok(())
+}
+
+/// The progress bar of `vsim run` on stderr (steps per second, time left), made on the first
+/// call; hidden when stderr is not a terminal (indicatif draws nothing then). Cleared when the
+/// run loop reports its end (`done == total`).
+fn progress(bar: &mut Option<indicatif::ProgressBar>, done: u64, total: u64) {
+    let bar = bar.get_or_insert_with(|| {
+        use std::io::IsTerminal;
+        if !std::io::stderr().is_terminal() {
+            return indicatif::ProgressBar::hidden();
+        }
+        let bar =
+            indicatif::ProgressBar::new(total).with_finish(indicatif::ProgressFinish::AndClear);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} steps  {per_sec}  {elapsed} elapsed, {eta} left",
+        ) {
+            bar.set_style(style);
+        }
+        bar
+    });
+    if done >= total {
+        bar.finish_and_clear();
+    } else {
+        bar.set_position(done + 1);
     }
 }
 

@@ -7,7 +7,7 @@
 //! choice: auto, pgs, pgs+direct_chains, direct). Ranges are fixed when a scene is loaded.
 
 use super::protocol::ParamInfo;
-use crate::{Scene, World};
+use vsim_sim_runner::{Scene, World};
 
 /// The parameters of `world` with their ranges and current values.
 #[must_use]

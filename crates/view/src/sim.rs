@@ -20,11 +20,11 @@ use super::protocol::{
     BoxInfo, CatalogMsg, Command, FrameMsg, MeshInfo, ParamInfo, PolylineInfo,
     QUANTITY_PENETRATION, QUANTITY_ROPE_VIOLATION, SceneMsg, encode_notice, v3,
 };
-use crate::scene::BoxKind;
-use crate::{Scene, StepReport, World};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
+use vsim_sim_runner::scene::BoxKind;
+use vsim_sim_runner::{Scene, StepReport, World};
 
 /// One tick of the real-time loop.
 const TICK: Duration = Duration::from_micros(16_667);
@@ -357,11 +357,11 @@ impl Sim {
 /// Runs the simulation thread until [`ToSim::Shutdown`] or until every sender is gone.
 ///
 /// # Errors
-/// [`crate::RunError`] when the world cannot be built.
-pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), crate::RunError> {
+/// [`vsim_sim_runner::RunError`] when the world cannot be built.
+pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), vsim_sim_runner::RunError> {
     let scene = catalog
         .get(0)
-        .ok_or_else(|| crate::RunError::Usage("no scene to view".into()))?
+        .ok_or_else(|| vsim_sim_runner::RunError::Usage("no scene to view".into()))?
         .scene
         .clone();
     let world = World::new(&scene)?;

@@ -1,11 +1,10 @@
-//! `vsim render`: deterministic bytes, the picture shows the body where the camera says it is,
-//! GIFs hold every frame, bad options are refused.
+//! `vsim-render`: deterministic bytes, the picture shows the body where the camera says it is,
+//! GIFs hold every frame (the command line's `vsim render` is tested in `crates/cli`).
 
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use vsim_render::{Camera, Format, RenderOptions, render, render_bytes};
 use vsim_sim_runner::Scene;
-use vsim_sim_runner::render::{Camera, Format, RenderOptions, render, render_bytes};
 
 fn repo(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -142,40 +141,4 @@ fn a_gif_holds_every_frame_at_the_scene_clock() {
         n += 1;
     }
     assert_eq!(n, 9);
-}
-
-#[test]
-fn bad_options_are_refused_with_a_message_and_exit_2() {
-    let scene = repo("scenes/bounce.toml");
-    let cases: [(&[&str], &str); 5] = [
-        (&["--out", "x.jpg"], ".png or .gif"),
-        (&["--out", "x.png", "--size", "10x10"], "--size"),
-        (&["--out", "x.png", "--camera", "1,2:3"], "--camera"),
-        (&["--out", "x.png", "--every", "0"], "--every"),
-        (&["--out", "x.gif", "--frames", "999999"], "--frames"),
-    ];
-    for (args, needle) in cases {
-        let out = Command::new(env!("CARGO_BIN_EXE_vsim"))
-            .arg("render")
-            .arg(&scene)
-            .args(args)
-            .current_dir(scratch(""))
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(needle), "{args:?}: {err}");
-    }
-    let out = scratch("cli.png");
-    let status = Command::new(env!("CARGO_BIN_EXE_vsim"))
-        .args(["render"])
-        .arg(&scene)
-        .arg("--out")
-        .arg(&out)
-        .args(["--frames", "3", "--size", "64x48"])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let (w, h, _) = decode_png(&std::fs::read(&out).unwrap());
-    assert_eq!((w, h), (64, 48));
 }

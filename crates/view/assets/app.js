@@ -1,5 +1,5 @@
 // vsim view: the page side of the viewer. Speaks the binary protocol of
-// crates/sim-runner/src/view/protocol.rs (version 2, little-endian) over a WebSocket at /ws,
+// crates/view/src/protocol.rs (version 2, little-endian) over a WebSocket at /ws,
 // draws with three.js, plots against time the quantities that mean something for the scene.
 // window.vsimStatus (mirrored into <pre id="status">) is the hook the browser test reads.
 import * as THREE from 'three';
@@ -140,7 +140,7 @@ let sceneMsg = null;
 let lastFrame = null;
 let fitted = false;
 
-// The renderer's palette (crates/sim-runner/src/render/draw.rs), sRGB; the browser test checks
+// The renderer's palette (crates/render/src/draw.rs), sRGB; the browser test checks
 // that the page's materials carry these colours.
 const PALETTE = {
   ground: [0.78, 0.79, 0.76], grid: [0.45, 0.47, 0.45], edge: [0.22, 0.24, 0.28], stone: [0.62, 0.62, 0.64],

@@ -55,7 +55,7 @@ impl Octree {
     /// gives the same order. The list is not sorted.
     ///
     /// Allocation: none beyond `out` growing (reuse `out` between calls); with threads on
-    /// (feature `parallel`, [`Octree::set_parallel`]) the per-task buffers grow to their
+    /// (feature `parallel`, `Octree::set_parallel`) the per-task buffers grow to their
     /// largest size once and are kept.
     pub fn pairs(&mut self, out: &mut Vec<[u32; 2]>) {
         out.clear();

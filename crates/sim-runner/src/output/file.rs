@@ -18,8 +18,8 @@
 //!    are removed.
 //!
 //! The temporary file is removed when the [`OutputFile`] is dropped without
-//! [`commit`](OutputFile::commit) (every error path), and on SIGINT/SIGTERM by the handler
-//! [`super::cleanup::install`] sets up.
+//! [`commit`](OutputFile::commit) (every error path), and on SIGINT/SIGTERM by the `vsim`
+//! binary's handler, which calls [`super::cleanup::remove_all_and_exit`].
 
 use super::cleanup;
 use crate::error::RunError;

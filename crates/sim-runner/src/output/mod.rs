@@ -1,4 +1,4 @@
-//! Output sinks. Every output path is checked and opened before the first step ([`file`]):
+//! Output sinks. Every output path is checked and opened before the first step ([`mod@file`]):
 //! a regular file is written to a temporary name beside its target and renamed when complete,
 //! so a run killed at any moment leaves either the old file or a whole new one; a FIFO or a
 //! character device is written through in place.

@@ -17,10 +17,10 @@
 
 use crate::report::chart::{Axis, Chart, Series, Style};
 use crate::report::num;
+use crate::util::Outcome;
 use std::fmt::Write as _;
 use std::hint::black_box;
 use std::path::Path;
-use std::process::ExitCode;
 use std::time::Instant;
 use vsim_math::{Real, SplitMix64, Vec3};
 use vsim_octree::{Octree, OctreeConfig, Sphere};
@@ -483,11 +483,10 @@ fn write_bench(dir: &Path, b: &Bench) -> std::io::Result<()> {
 type BenchFn = fn(bool) -> Bench;
 
 /// Runs the benchmarks, writes `target/bench/*` and prints the summary table.
-pub fn main(quick: bool, only: Option<&str>) -> ExitCode {
-    let dir = crate::report::target_dir().join("bench");
+pub fn main(quick: bool, only: Option<&str>) -> Outcome {
+    let dir = crate::util::target_dir().join("bench");
     if let Err(e) = std::fs::create_dir_all(&dir) {
-        eprintln!("xtask bench: cannot create {}: {e}", dir.display());
-        return ExitCode::FAILURE;
+        return Err(format!("cannot create {}: {e}", dir.display()));
     }
     let wanted = |name: &str| only.is_none_or(|o| name.contains(o));
     let t0 = Instant::now();
@@ -505,8 +504,7 @@ pub fn main(quick: bool, only: Option<&str>) -> ExitCode {
         eprintln!("bench {name} ...");
         let b = f(quick);
         if let Err(e) = write_bench(&dir, &b) {
-            eprintln!("xtask bench: cannot write {name}: {e}");
-            return ExitCode::FAILURE;
+            return Err(format!("cannot write {name}: {e}"));
         }
         done.push(b);
     }
@@ -516,8 +514,7 @@ pub fn main(quick: bool, only: Option<&str>) -> ExitCode {
         match rope_work_precision(&dir, quick) {
             Ok(csv) => wp = Some(csv),
             Err(e) => {
-                eprintln!("xtask bench: cannot write rope_work_precision.csv: {e}");
-                return ExitCode::FAILURE;
+                return Err(format!("cannot write rope_work_precision.csv: {e}"));
             }
         }
     }
@@ -594,15 +591,14 @@ pub fn main(quick: bool, only: Option<&str>) -> ExitCode {
         md.push('\n');
     }
     if let Err(e) = crate::verify::write_atomic(&dir.join("bench.md"), md.as_bytes()) {
-        eprintln!("xtask bench: cannot write bench.md: {e}");
-        return ExitCode::FAILURE;
+        return Err(format!("cannot write bench.md: {e}"));
     }
     println!(
         "\nbench: {} in {:.0} s",
         dir.join("bench.md").display(),
         t0.elapsed().as_secs_f64()
     );
-    ExitCode::SUCCESS
+    Ok(())
 }
 
 #[cfg(test)]

@@ -11,8 +11,8 @@
 //! The peer crate is outside the workspace members (the root `Cargo.toml` excludes `peer/`), so
 //! `cargo test` and CI never build Rapier.
 
+use crate::util::Outcome;
 use std::path::Path;
-use std::process::ExitCode;
 
 /// Runs the peer in release mode (optionally with `features`) with `args`.
 fn run_peer(root: &Path, target: &Path, features: Option<&str>, args: &[String]) -> bool {
@@ -40,9 +40,9 @@ fn run_peer(root: &Path, target: &Path, features: Option<&str>, args: &[String])
 }
 
 /// Runs the comparison; `extra` goes to the peer as is.
-pub fn main(quick: bool, parallel: bool, extra: &[String]) -> ExitCode {
-    let root = crate::report::workspace_root();
-    let target = crate::report::target_dir();
+pub fn main(quick: bool, parallel: bool, extra: &[String]) -> Outcome {
+    let root = crate::util::workspace_root();
+    let target = crate::util::target_dir();
     let out = target.join("compare");
     let mut args = vec!["--out".to_string(), out.display().to_string()];
     if quick {
@@ -50,7 +50,7 @@ pub fn main(quick: bool, parallel: bool, extra: &[String]) -> ExitCode {
     }
     args.extend(extra.iter().cloned());
     if !run_peer(&root, &target.join("peer"), None, &args) {
-        return ExitCode::FAILURE;
+        return Err("the peer run failed".into());
     }
     if parallel {
         let mut pargs = args.clone();
@@ -64,9 +64,9 @@ pub fn main(quick: bool, parallel: bool, extra: &[String]) -> ExitCode {
             Some("parallel"),
             &pargs,
         ) {
-            return ExitCode::FAILURE;
+            return Err("the peer's parallel run failed".into());
         }
     }
     println!("compare: {}", out.join("compare.md").display());
-    ExitCode::SUCCESS
+    Ok(())
 }

@@ -7,8 +7,8 @@
 //! time limit; a failing input is saved under `target/fuzz/` for replay. The generator is
 //! SplitMix64, so a seed reproduces a run exactly.
 
+use crate::util::Outcome;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use vsim_math::SplitMix64;
 use vsim_sim_runner::{Scene, World};
@@ -235,17 +235,13 @@ fn run_case(bytes: &[u8], steps: u32, tally: &mut Tally) -> Result<(), String> {
 
 /// Runs the fuzzer; exits non-zero when a case panicked, hung past the limit or produced an
 /// unlocated error message.
-pub fn main(opts: &FuzzOptions) -> ExitCode {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("workspace root")
-        .to_path_buf();
+pub fn main(opts: &FuzzOptions) -> Outcome {
+    let root = crate::util::workspace_root();
     let corpus = seeds(&root);
     if corpus.is_empty() {
-        eprintln!("xtask fuzz: no seed scenes found under {}", root.display());
-        return ExitCode::FAILURE;
+        return Err(format!("no seed scenes found under {}", root.display()));
     }
-    let out_dir = super::verify::out_dir().with_file_name("fuzz");
+    let out_dir = crate::util::target_dir().join("fuzz");
     let mut rng = SplitMix64::new(opts.seed);
     let mut tally = Tally::default();
     let mut failures = Vec::new();
@@ -309,8 +305,8 @@ pub fn main(opts: &FuzzOptions) -> ExitCode {
         failures.len()
     );
     if failures.is_empty() {
-        ExitCode::SUCCESS
+        Ok(())
     } else {
-        ExitCode::FAILURE
+        Err(format!("{} of {} cases failed", failures.len(), opts.cases))
     }
 }

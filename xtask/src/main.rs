@@ -17,6 +17,7 @@ mod fuzz;
 mod pictures;
 mod report;
 mod soak;
+mod util;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -101,27 +102,37 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
-        Command::Verify { only, list } => verify::main(only.as_deref(), list),
-        Command::Report { publish } => report::main(publish),
-        Command::Bench { quick, only } => bench::main(quick, only.as_deref()),
+    let (name, outcome) = match cli.command {
+        Command::Verify { only, list } => ("verify", verify::main(only.as_deref(), list)),
+        Command::Report { publish } => ("report", report::main(publish)),
+        Command::Bench { quick, only } => ("bench", bench::main(quick, only.as_deref())),
         Command::Compare {
             quick,
             no_parallel,
             args,
-        } => compare::main(quick, !no_parallel, &args),
-        Command::Soak { steps } => soak::main(steps),
-        Command::Pictures { gif } => pictures::main(gif),
+        } => ("compare", compare::main(quick, !no_parallel, &args)),
+        Command::Soak { steps } => ("soak", soak::main(steps)),
+        Command::Pictures { gif } => ("pictures", pictures::main(gif)),
         Command::Fuzz {
             cases,
             seed,
             steps,
             limit_ms,
-        } => fuzz::main(&fuzz::FuzzOptions {
-            cases,
-            seed,
-            steps,
-            case_limit: std::time::Duration::from_millis(limit_ms),
-        }),
+        } => (
+            "fuzz",
+            fuzz::main(&fuzz::FuzzOptions {
+                cases,
+                seed,
+                steps,
+                case_limit: std::time::Duration::from_millis(limit_ms),
+            }),
+        ),
+    };
+    match outcome {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask {name}: {e}");
+            ExitCode::FAILURE
+        }
     }
 }

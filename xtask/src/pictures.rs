@@ -3,20 +3,15 @@
 //! Rendering is deterministic, so rerunning it changes no byte unless a scene or the renderer
 //! changed.
 
-use std::path::Path;
-use std::process::ExitCode;
+use crate::util::Outcome;
 use vsim_render::{RenderOptions, render};
 use vsim_sim_runner::Scene;
 
-pub fn main(gif: bool) -> ExitCode {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("workspace root")
-        .to_path_buf();
+pub fn main(gif: bool) -> Outcome {
+    let root = crate::util::workspace_root();
     let out_dir = root.join("docs/img");
     if let Err(e) = std::fs::create_dir_all(&out_dir) {
-        eprintln!("xtask pictures: cannot create {}: {e}", out_dir.display());
-        return ExitCode::FAILURE;
+        return Err(format!("cannot create {}: {e}", out_dir.display()));
     }
     let mut paths: Vec<_> = match std::fs::read_dir(root.join("scenes")) {
         Ok(rd) => rd
@@ -24,8 +19,7 @@ pub fn main(gif: bool) -> ExitCode {
             .filter(|p| p.extension().is_some_and(|e| e == "toml"))
             .collect(),
         Err(e) => {
-            eprintln!("xtask pictures: cannot list scenes/: {e}");
-            return ExitCode::FAILURE;
+            return Err(format!("cannot list scenes/: {e}"));
         }
     };
     paths.sort();
@@ -64,8 +58,8 @@ pub fn main(gif: bool) -> ExitCode {
         }
     }
     if ok {
-        ExitCode::SUCCESS
+        Ok(())
     } else {
-        ExitCode::FAILURE
+        Err("some scenes could not be drawn (see above)".into())
     }
 }

@@ -1,8 +1,7 @@
 //! `cargo xtask soak`: long runs of a rope, a cloth and a pit (10^6 steps each by default),
 //! reporting memory and drift. Not part of CI: it takes tens of minutes.
 
-use std::path::Path;
-use std::process::ExitCode;
+use crate::util::Outcome;
 use std::time::Instant;
 use vsim_sim_runner::{Scene, World};
 
@@ -20,11 +19,8 @@ fn rss_kib() -> Option<u64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
-pub fn main(steps: u64) -> ExitCode {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("workspace root")
-        .to_path_buf();
+pub fn main(steps: u64) -> Outcome {
+    let root = crate::util::workspace_root();
     let mut ok = true;
     println!(
         "{:<24} {:>10} {:>10} {:>14} {:>14} {:>12} {:>12} {:>10}",
@@ -41,15 +37,13 @@ pub fn main(steps: u64) -> ExitCode {
         let scene = match Scene::load(&root.join("scenes").join(name)) {
             Ok(s) => s,
             Err(e) => {
-                eprintln!("soak: {e}");
-                return ExitCode::FAILURE;
+                return Err(e.to_string());
             }
         };
         let mut world = match World::new(&scene) {
             Ok(w) => w,
             Err(e) => {
-                eprintln!("soak: {e}");
-                return ExitCode::FAILURE;
+                return Err(e.to_string());
             }
         };
         let e0 = world.kinetic_energy() + world.potential_energy();
@@ -103,8 +97,8 @@ pub fn main(steps: u64) -> ExitCode {
         println!("peak RSS {p} KiB");
     }
     if ok {
-        ExitCode::SUCCESS
+        Ok(())
     } else {
-        ExitCode::FAILURE
+        Err("a scene drifted or failed (see above)".into())
     }
 }

@@ -10,12 +10,12 @@ pub mod chart;
 mod charts;
 pub mod csv;
 
+use crate::util::Outcome;
 use crate::verify::Measurement;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 /// Charts copied to `docs/charts/` by `--publish`: (folder under target/, file).
 const PUBLISHED: [(&str, &str); 12] = [
@@ -116,7 +116,7 @@ pub fn write(dir: &Path, measurements: &[Measurement]) -> std::io::Result<(PathB
             }) {
                 Ok((c, svg)) => {
                     let name = format!("{}.svg", c.file);
-                    crate::verify::write_atomic(&charts_dir.join(&name), svg.as_bytes())?;
+                    crate::util::write_atomic(&charts_dir.join(&name), svg.as_bytes())?;
                     let _ = writeln!(
                         md,
                         "### {}\n\n![{}](charts/{name})\n\n{}\n",
@@ -138,7 +138,7 @@ pub fn write(dir: &Path, measurements: &[Measurement]) -> std::io::Result<(PathB
         md.push_str(&csv_tables(dir, sys));
     }
     let path = dir.join("report.md");
-    crate::verify::write_atomic(&path, md.as_bytes())?;
+    crate::util::write_atomic(&path, md.as_bytes())?;
     Ok((path, drawn, skipped))
 }
 
@@ -230,8 +230,8 @@ struct Stored {
 
 /// `cargo xtask report [--publish]`: redraws the report from `target/verify/` (no physics);
 /// with `publish`, copies the key charts to `docs/charts/`.
-pub fn main(publish: bool) -> ExitCode {
-    let dir = crate::verify::out_dir();
+pub fn main(publish: bool) -> Outcome {
+    let dir = crate::util::verify_dir();
     let json = dir.join("results.json");
     let measurements: Vec<Measurement> = match std::fs::read(&json)
         .map_err(|e| e.to_string())
@@ -254,11 +254,10 @@ pub fn main(publish: bool) -> ExitCode {
             })
             .collect(),
         Err(e) => {
-            eprintln!(
-                "xtask report: cannot read {} ({e}); run `cargo xtask verify` first",
+            return Err(format!(
+                "cannot read {} ({e}); run `cargo xtask verify` first",
                 json.display()
-            );
-            return ExitCode::FAILURE;
+            ));
         }
     };
     match write(&dir, &measurements) {
@@ -267,35 +266,20 @@ pub fn main(publish: bool) -> ExitCode {
             path.display()
         ),
         Err(e) => {
-            eprintln!("xtask report: {e}");
-            return ExitCode::FAILURE;
+            return Err(format!("{e}"));
         }
     }
     if publish {
         return self::publish(dir.parent().unwrap_or(&dir));
     }
-    ExitCode::SUCCESS
-}
-
-/// The workspace root (the folder above `xtask/`).
-pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
-}
-
-/// The target folder (`CARGO_TARGET_DIR` or `<workspace>/target`).
-pub fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map_or_else(|| workspace_root().join("target"), PathBuf::from)
+    Ok(())
 }
 
 /// Copies the key charts from `target` to `docs/charts/`.
-fn publish(target: &Path) -> ExitCode {
-    let docs = workspace_root().join("docs").join("charts");
+fn publish(target: &Path) -> Outcome {
+    let docs = crate::util::workspace_root().join("docs").join("charts");
     if let Err(e) = std::fs::create_dir_all(&docs) {
-        eprintln!("xtask report: cannot create {}: {e}", docs.display());
-        return ExitCode::FAILURE;
+        return Err(format!("cannot create {}: {e}", docs.display()));
     }
     let mut missing = 0;
     for (sub, file) in PUBLISHED {
@@ -312,9 +296,9 @@ fn publish(target: &Path) -> ExitCode {
         }
     }
     if missing > 0 {
-        ExitCode::FAILURE
+        Err(format!("{missing} chart(s) missing"))
     } else {
-        ExitCode::SUCCESS
+        Ok(())
     }
 }
 

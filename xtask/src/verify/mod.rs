@@ -22,10 +22,9 @@ mod rigid;
 mod rope;
 mod spook;
 
+use crate::util::Outcome;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::process::ExitCode;
+use std::path::Path;
 use std::time::Instant;
 
 /// How a row's measured value is compared with its reference (`comparison` in `results.json`).
@@ -326,31 +325,8 @@ fn all_scenarios() -> Vec<Scenario> {
     v
 }
 
-/// The folder verification output goes to: `<workspace>/target/verify`.
-pub fn out_dir() -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask lives in the workspace")
-        .to_path_buf();
-    let target =
-        std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
-    target.join("verify")
-}
-
-/// Writes `bytes` to `path` through a temporary file and a rename, so a reader never sees a
-/// half-written file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
-}
+/// The one atomic file write (`crate::util`), for the scenarios' CSVs.
+pub use crate::util::write_atomic;
 
 /// Runs one scenario: its rows, named, timed, and an unlabelled check marked failed.
 fn run_scenario(s: &Scenario, dir: &Path) -> Vec<Measurement> {
@@ -370,7 +346,7 @@ fn run_scenario(s: &Scenario, dir: &Path) -> Vec<Measurement> {
         .collect()
 }
 
-pub fn main(only: Option<&str>, list: bool) -> ExitCode {
+pub fn main(only: Option<&str>, list: bool) -> Outcome {
     let scenarios: Vec<Scenario> = all_scenarios()
         .into_iter()
         .filter(|s| only.is_none_or(|p| s.name.contains(p)))
@@ -379,16 +355,14 @@ pub fn main(only: Option<&str>, list: bool) -> ExitCode {
         for s in &scenarios {
             println!("{}", s.name);
         }
-        return ExitCode::SUCCESS;
+        return Ok(());
     }
     if scenarios.is_empty() {
-        eprintln!("xtask verify: no scenario matches {:?}", only.unwrap_or(""));
-        return ExitCode::FAILURE;
+        return Err(format!("no scenario matches {:?}", only.unwrap_or("")));
     }
-    let dir = out_dir();
+    let dir = crate::util::verify_dir();
     if let Err(e) = std::fs::create_dir_all(&dir) {
-        eprintln!("xtask verify: cannot create {}: {e}", dir.display());
-        return ExitCode::FAILURE;
+        return Err(format!("cannot create {}: {e}", dir.display()));
     }
     let mut all = Vec::new();
     println!(
@@ -438,8 +412,7 @@ pub fn main(only: Option<&str>, list: bool) -> ExitCode {
     let json = serde_json::to_vec_pretty(&all).expect("measurements serialise");
     let path = dir.join("results.json");
     if let Err(e) = write_atomic(&path, &json) {
-        eprintln!("xtask verify: cannot write {}: {e}", path.display());
-        return ExitCode::FAILURE;
+        return Err(format!("cannot write {}: {e}", path.display()));
     }
     match crate::report::write(&dir, &all) {
         Ok((report, drawn, skipped)) => println!(
@@ -466,9 +439,12 @@ pub fn main(only: Option<&str>, list: bool) -> ExitCode {
         path.display()
     );
     if failed > 0 || empty > 0 || not_produced > 0 {
-        ExitCode::FAILURE
+        Err(format!(
+            "{failed} check(s) failed, {empty} scenario(s) measured nothing, \
+             {not_produced} figure(s) not produced"
+        ))
     } else {
-        ExitCode::SUCCESS
+        Ok(())
     }
 }
 

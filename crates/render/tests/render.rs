@@ -3,7 +3,7 @@
 
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::path::{Path, PathBuf};
-use vsim_render::{Camera, Format, RenderOptions, render, render_bytes};
+use vsim_render::{Camera, Format, RenderOptions, render, render_bytes, render_frame};
 use vsim_sim_runner::Scene;
 
 fn repo(rel: &str) -> PathBuf {
@@ -116,6 +116,34 @@ fn the_ball_is_drawn_where_the_camera_projects_it() {
     let lit = px(160 - (0.4 * radius) as usize, 120 - (0.4 * radius) as usize);
     let dark = px(160 + (0.6 * radius) as usize, 120 + (0.6 * radius) as usize);
     assert!(lit[0] > dark[0] + 40, "{lit:?} vs {dark:?}");
+}
+
+#[test]
+fn render_frame_draws_a_world_as_the_png_path_draws_its_frame() {
+    // One frame with a given camera: `render_bytes` (run, snapshot, draw, PNG) and
+    // `render_frame` on a world built from the same scene must give the same pixels, with the
+    // camera given and with the camera fitted to that frame.
+    let scene = Scene::load(&repo("scenes/bounce.toml")).unwrap();
+    let world = vsim_sim_runner::World::new(&scene).unwrap();
+    for camera in [Some(Camera::parse("0,1.1,1:0,1.1,0").unwrap()), None] {
+        let options = RenderOptions {
+            frames: Some(1),
+            every: Some(1),
+            width: 96,
+            height: 64,
+            camera,
+        };
+        let (bytes, summary) = render_bytes(&scene, &options, Format::Png).unwrap();
+        let (_, _, rgb) = decode_png(&bytes);
+        let (frame, used) = render_frame(&world, camera, 96, 64).unwrap();
+        assert_eq!(used, summary.camera);
+        assert!(
+            frame == rgb,
+            "render_frame differs from the PNG ({camera:?})"
+        );
+    }
+    let err = render_frame(&world, None, 8, 64).unwrap_err();
+    assert!(err.to_string().contains("16..=4096"), "{err}");
 }
 
 #[test]

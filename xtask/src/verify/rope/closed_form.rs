@@ -2,10 +2,14 @@
 //! docs/physics.md#pendulum) and the discrete catenary of a chain between two pins
 //! (docs/physics.md#catenary).
 
-use super::*;
+use crate::verify::{Check, Rows};
+use std::path::Path;
+use vsim_math::{Real, Vec3};
+use vsim_spook_solver::RopeDesc;
+use vsim_spook_solver::rope::scenes::discrete_catenary;
 
 /// Complete elliptic integral of the first kind K(k) by the arithmetic-geometric mean.
-pub(super) fn elliptic_k(k: Real) -> Real {
+fn elliptic_k(k: Real) -> Real {
     let (mut a, mut b) = (1.0 as Real, (1.0 - k * k).sqrt());
     while (a - b).abs() > 1e-16 * a {
         let an = 0.5 * (a + b);
@@ -17,7 +21,7 @@ pub(super) fn elliptic_k(k: Real) -> Real {
 
 /// Period (mean over `periods`, from upward zero crossings) / T0, the largest energy gain and
 /// the energy change at the end, relative to the swing energy,, of a 1 m pendulum released at theta0.
-pub(super) fn pendulum(theta0: Real, h: Real, periods: usize) -> (Real, Real, Real) {
+fn pendulum(theta0: Real, h: Real, periods: usize) -> (Real, Real, Real) {
     let l = 1.0;
     let g = 9.81;
     let desc = RopeDesc::straight(

@@ -2,9 +2,15 @@
 //! docs/physics.md#rope-remedies against stretch, cost and the energy lost beside a converged
 //! reference.
 
-use super::*;
+use super::write_csv;
+use crate::verify::{Check, Rows};
+use std::fmt::Write as _;
+use std::path::Path;
+use vsim_math::{Real, Vec3};
+use vsim_spook_solver::rope::scenes::{heavy_end_rope, two_ball_chain};
+use vsim_spook_solver::{RopeDesc, RopeMethod};
 
-pub(super) struct MethodResult {
+struct MethodResult {
     swing_max: Real,
     swing_end_energy: Real,
     rest_max: Real,
@@ -19,7 +25,7 @@ pub(super) struct MethodResult {
 /// The heavy-end rope of `n` particles, end `ratio` times a link's mass, released horizontal:
 /// 10 s of swing at `h = 1/60` (stretch, energy change over the swing energy, linear solves a
 /// step, end position), then the same rope hanging straight down for 5 s (stretch at rest).
-pub(super) fn run_method(n: usize, ratio: Real, method: RopeMethod) -> MethodResult {
+fn run_method(n: usize, ratio: Real, method: RopeMethod) -> MethodResult {
     let h = 1.0 / 60.0;
     let mut desc = heavy_end_rope(n, ratio);
     desc.method = method;
@@ -91,7 +97,7 @@ pub(super) fn run_method(n: usize, ratio: Real, method: RopeMethod) -> MethodRes
 
 /// A converged reference for a heavy-end swing: `method` at `h / substeps`, checked below to
 /// conserve the energy (the inextensible rope's conserved quantity) to 1e-3 of the swing energy.
-pub(super) struct Reference {
+struct Reference {
     label: &'static str,
     result: MethodResult,
 }
@@ -105,7 +111,7 @@ impl Reference {
     }
 }
 
-pub(super) fn hanging_potential(desc: &RopeDesc) -> Real {
+fn hanging_potential(desc: &RopeDesc) -> Real {
     // potential of the rope hanging straight down (the lowest state)
     let g = desc.gravity;
     (1..desc.positions.len())
@@ -116,7 +122,7 @@ pub(super) fn hanging_potential(desc: &RopeDesc) -> Real {
 /// What a method is expected to do on the heavy-end rope: the numpy figures of docs/physics.md#rope-remedies for
 /// the first three, this crate's measurements for the rest (kept as regression checks).
 #[derive(Clone, Copy, PartialEq)]
-pub(super) enum Expect {
+enum Expect {
     /// Diverges within 100 steps.
     Diverges,
     /// Diverges within the 10 s.
@@ -133,12 +139,12 @@ pub(super) enum Expect {
     Accurate,
 }
 
-pub(super) const METHOD_CSV_HEADER: &str = "method,swing_max_rel_stretch,rest_max_rel_stretch,linear_solves_per_step,solve_kind,swing_energy_change_rel,energy_lost_vs_reference,limiter_steps,meets_stretch_and_cost,diverged\n";
+const METHOD_CSV_HEADER: &str = "method,swing_max_rel_stretch,rest_max_rel_stretch,linear_solves_per_step,solve_kind,swing_energy_change_rel,energy_lost_vs_reference,limiter_steps,meets_stretch_and_cost,diverged\n";
 
 /// One CSV row of a heavy-end method: `energy_lost_vs_reference` is the swing energy the method
 /// loses in 10 s beyond what the converged reference loses, over the swing energy (its
 /// numerical damping; negative = it gained).
-pub(super) fn method_csv_row(
+fn method_csv_row(
     name: &str,
     m: RopeMethod,
     r: &MethodResult,
@@ -165,7 +171,7 @@ pub(super) fn method_csv_row(
 
 /// The converged reference's own energy change: the inextensible rope conserves energy, so it
 /// must be near 0 for the reference to be one.
-pub(super) fn record_reference(rows: &mut Rows, reference: &Reference) {
+fn record_reference(rows: &mut Rows, reference: &Reference) {
     let r = &reference.result;
     rows.check(
         format!(

@@ -2,11 +2,19 @@
 //! beside the direct chain solver (docs/physics.md#gauss-seidel, #direct-solve), and the
 //! convergence curves of both.
 
-use super::*;
+use super::write_csv;
+use crate::verify::{Check, Rows};
+use std::fmt::Write as _;
+use std::path::Path;
+use vsim_math::{Real, Vec3};
+use vsim_spook_solver::rope::scenes::{HoldStats, hold_test};
+use vsim_spook_solver::{
+    Block, Bodies, GsSettings, RopeDesc, Row, Solver, SolverKind, SpookParams, SweepOrder,
+};
 
 /// A hanging rope of `n` particles (links 0.1 m, masses 0.5, top pinned), the bottom `ratio`
 /// times heavier and nudged sideways at 0.1 m/s; h = 1/60; `stiff` adds geometric stiffness.
-pub(super) fn hanging(
+fn hanging(
     n: usize,
     ratio: Real,
     solver: SolverKind,
@@ -36,12 +44,12 @@ pub(super) fn hanging(
     d
 }
 
-pub(super) const H_STUDY: Real = 1.0 / 60.0;
-pub(super) const GS_CAP: u32 = 4000;
+const H_STUDY: Real = 1.0 / 60.0;
+const GS_CAP: u32 = 4000;
 
 /// Smallest fixed GS iteration count in 1..=GS_CAP at which the hanging rope holds: doubling,
 /// then bisection (holding is taken as monotone in the count); `None` when the cap does not hold.
-pub(super) fn min_iters_bisect(n: usize, ratio: Real, stiff: bool, steps: u64) -> Option<u32> {
+fn min_iters_bisect(n: usize, ratio: Real, stiff: bool, steps: u64) -> Option<u32> {
     let holds = |it: u32| {
         hold_test(
             &hanging(n, ratio, SolverKind::GaussSeidel, it, 0.0, stiff),
@@ -66,7 +74,7 @@ pub(super) fn min_iters_bisect(n: usize, ratio: Real, stiff: bool, steps: u64) -
     Some(hi)
 }
 
-pub(super) struct Study {
+struct Study {
     gs_min: Option<u32>,
     gs_min_stiff: Option<u32>,
     mean_sweeps: Real,
@@ -77,7 +85,7 @@ pub(super) struct Study {
 /// Gauss–Seidel and direct on the hanging rope, plain SPOOK and with geometric stiffness; and
 /// the mean GS sweeps per step to reach 1e-9 m/s (cap 50 000) over 30 steps (10 from n = 100) (with geometric
 /// stiffness, which holds at every ratio, so the count measures the linear solve alone).
-pub(super) fn study(n: usize, ratio: Real, steps: u64) -> Study {
+fn study(n: usize, ratio: Real, steps: u64) -> Study {
     let mut rope = hanging(n, ratio, SolverKind::GaussSeidel, 50_000, 1e-9, true)
         .build()
         .expect("scene");
@@ -105,9 +113,9 @@ pub(super) fn study(n: usize, ratio: Real, steps: u64) -> Study {
     }
 }
 
-pub(super) const STUDY_HEADER: &str = "gs_min_iters_to_hold,gs_min_iters_to_hold_geometric_stiffness,gs_cap,gs_mean_sweeps_to_1e-9_geometric_stiffness,direct_holds,direct_max_violation,direct_geometric_stiffness_holds,direct_geometric_stiffness_max_violation\n";
+const STUDY_HEADER: &str = "gs_min_iters_to_hold,gs_min_iters_to_hold_geometric_stiffness,gs_cap,gs_mean_sweeps_to_1e-9_geometric_stiffness,direct_holds,direct_max_violation,direct_geometric_stiffness_holds,direct_geometric_stiffness_max_violation\n";
 
-pub(super) fn study_csv(s: &Study) -> String {
+fn study_csv(s: &Study) -> String {
     let m = |x: Option<u32>| x.map_or(-1, |v| if v == 0 { -2 } else { i64::from(v) });
     format!(
         "{},{},{GS_CAP},{:.1},{},{:.3e},{},{:.3e}\n",
@@ -125,7 +133,7 @@ pub(super) fn study_csv(s: &Study) -> String {
 /// particle of mass `m` between links of length `l` under the top tension `T` has
 /// `omega = sqrt(2 T / (m l))`. Plain SPOOK held in every run here with `h omega <= 1.23` and
 /// failed in every run with `h omega >= 1.65` (a split read off these runs: recorded, not checked).
-pub(super) fn h_omega(n: usize, ratio: Real) -> Real {
+fn h_omega(n: usize, ratio: Real) -> Real {
     let (m, l, g) = (0.5, 0.1, 9.81);
     let tension = ((n - 2) as Real * m + m * ratio) * g;
     H_STUDY * (2.0 * tension / (m * l)).sqrt()
@@ -134,7 +142,7 @@ pub(super) fn h_omega(n: usize, ratio: Real) -> Real {
 /// Whether plain SPOOK (exact solve) held, recorded beside `h omega`. The split at
 /// `h omega ~ 1.4` between the runs that hold and those that fail was read off these same runs
 /// (a fit, not a prediction), so it is not a check.
-pub(super) fn check_plain(rows: &mut Rows, what: &str, n: usize, ratio: Real, s: &HoldStats) {
+fn check_plain(rows: &mut Rows, what: &str, n: usize, ratio: Real, s: &HoldStats) {
     let ho = h_omega(n, ratio);
     rows.record(
         format!("direct plain SPOOK holds (1) or not (0) at h omega = {ho:.2}, {what}"),

@@ -5,20 +5,12 @@
 //! two-ball chain), `slack` (the slack chain between pins). Shared here: the report's
 //! constants and the CSV helper.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
-use vsim_math::{Real, Vec3};
-use vsim_spook_solver::rope::scenes::{
-    HoldStats, discrete_catenary, heavy_end_rope, hold_test, report_rope, slack_chain,
-    two_ball_chain,
-};
-use vsim_spook_solver::{
-    Block, Bodies, GsSettings, RopeDesc, RopeMethod, Row, Solver, SolverKind, SpookParams,
-    SweepOrder,
-};
+use vsim_math::Real;
+use vsim_spook_solver::SweepOrder;
 
-use super::{Check, Rows, Scenario};
+use super::{Rows, Scenario};
 
 mod closed_form;
 mod heavy_end;
@@ -26,11 +18,11 @@ mod iterations;
 mod report;
 mod slack;
 
-use closed_form::*;
-use heavy_end::*;
-use iterations::*;
-use report::*;
-use slack::*;
+use closed_form::{catenary_50, pendulum_period};
+use heavy_end::{heavy_end_1e5, heavy_end_1000, two_ball_chain_thrown};
+use iterations::{convergence, iterations_vs_length, iterations_vs_mass_ratio};
+use report::{report_4_equal, report_4_heavy30};
+use slack::slack_chain_settles;
 
 /// The relaxation (in steps) that reproduces the report's claims (see `report_d_sweep`).
 const D_REPORT: Real = 0.75;

@@ -1,14 +1,20 @@
 //! The report's 4-particle rope claims (docs/physics.md#report-rope-claims), with "holds" as
 //! numbers: equal masses, and the bottom particle 30x heavier, per sweep order.
 
-use super::*;
+use super::{D_REPORT, FIT_D, H_REPORT, ORDERS, STEPS_REPORT, write_csv};
+use crate::verify::{Check, Rows};
+use std::fmt::Write as _;
+use std::path::Path;
+use vsim_math::Real;
+use vsim_spook_solver::SweepOrder;
+use vsim_spook_solver::rope::scenes::{HoldStats, hold_test, report_rope};
 
-pub(super) fn hold(heavy: Real, it: u32, d: Real, order: SweepOrder) -> HoldStats {
+fn hold(heavy: Real, it: u32, d: Real, order: SweepOrder) -> HoldStats {
     hold_test(&report_rope(heavy, it, d, order), H_REPORT, STEPS_REPORT).expect("valid scene")
 }
 
 /// Smallest fixed iteration count (1..=cap) at which the report's rope holds.
-pub(super) fn min_hold_iterations(
+fn min_hold_iterations(
     heavy: Real,
     d: Real,
     order: SweepOrder,
@@ -17,7 +23,7 @@ pub(super) fn min_hold_iterations(
     (1..=cap).find(|&it| hold(heavy, it, d, order).holds())
 }
 
-pub(super) fn record_hold(rows: &mut Rows, label: &str, s: &HoldStats, expect: bool) {
+fn record_hold(rows: &mut Rows, label: &str, s: &HoldStats, expect: bool) {
     if expect {
         rows.check(
             format!("{label} max rel violation"),

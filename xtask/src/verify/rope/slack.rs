@@ -2,7 +2,13 @@
 //! stabilisation limiter (docs/physics.md#stabilisation-limiter) and dependent rows
 //! (docs/physics.md#direct-solve).
 
-use super::*;
+use super::write_csv;
+use crate::verify::{Check, Rows};
+use std::fmt::Write as _;
+use std::path::Path;
+use vsim_math::Real;
+use vsim_spook_solver::rope::scenes::{discrete_catenary, slack_chain};
+use vsim_spook_solver::{RopeMethod, SolverKind};
 
 /// Issue 11: a chain laid straight between two pins with links 25 % longer than the spacing
 /// (50 links of 0.1 m over 4 m, masses 0.1, drag 2/s), `solver = auto`, h = 1/60, 30 s. At

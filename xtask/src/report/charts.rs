@@ -10,8 +10,11 @@ use std::path::Path;
 pub struct Spec {
     /// System heading the chart goes under (`cloth`, `rope`, `particles`).
     pub system: &'static str,
-    /// CSV files it reads (relative to `target/verify/`), for the skip note.
+    /// The CSV it draws (relative to `target/verify/`; one `*` stands for any text), named in
+    /// the skip note. The report lists every CSV no chart draws as a table.
     pub csv: &'static str,
+    /// The CSV holds more than the chart shows, so the report lists it as a table as well.
+    pub also_table: bool,
     /// Builds the chart from the CSVs under the folder.
     pub build: fn(&Path) -> Result<Chart, String>,
 }
@@ -22,78 +25,94 @@ pub fn all() -> Vec<Spec> {
         Spec {
             system: "cloth",
             csv: "cloth_accuracy.csv",
+            also_table: false,
             build: cloth_work_precision,
         },
         Spec {
             system: "cloth",
             csv: "cloth_stability.csv",
+            also_table: false,
             build: cloth_stability,
         },
         Spec {
             system: "rope",
             csv: "../bench/rope_work_precision.csv",
+            also_table: false,
             build: rope_work_precision,
         },
         Spec {
             system: "rope",
             csv: "rope_iters_mass_ratio.csv",
+            also_table: true,
             build: rope_iters_mass_ratio,
         },
         Spec {
             system: "rope",
             csv: "rope_iters_length.csv",
+            also_table: true,
             build: rope_iters_length,
         },
         Spec {
             system: "rope",
             csv: "rope_convergence.csv",
+            also_table: false,
             build: rope_convergence,
         },
         Spec {
             system: "rope",
             csv: "rope_heavy_end.csv",
+            also_table: true,
             build: rope_heavy_end_damping,
         },
         Spec {
             system: "rigid",
             csv: "rigid_iterations_vs_mass_ratio.csv",
+            also_table: false,
             build: rigid_iters_mass_ratio,
         },
         Spec {
             system: "rigid",
             csv: "rigid_iterations_vs_height.csv",
+            also_table: false,
             build: rigid_iters_height,
         },
         Spec {
             system: "rigid",
             csv: "rigid_pyramid_sweeps_vs_mass_ratio.csv",
+            also_table: false,
             build: rigid_pyramid_sweeps,
         },
         Spec {
             system: "particles",
             csv: "particles_bounce_e*.csv",
+            also_table: false,
             build: particles_bounce,
         },
         Spec {
             system: "particles",
             csv: "particles_box_300.csv",
+            also_table: false,
             build: particles_box,
         },
     ]
 }
 
-/// The CSV files the charts read (every other CSV in the folder is listed as a table).
+/// Whether a chart draws the CSV `name` completely, so the report does not list it as a table:
+/// derived from the specs ([`Spec::csv`], [`Spec::also_table`]).
 pub fn charted(name: &str) -> bool {
-    matches!(
-        name,
-        "cloth_accuracy.csv"
-            | "cloth_stability.csv"
-            | "rope_convergence.csv"
-            | "particles_box_300.csv"
-            | "rigid_iterations_vs_mass_ratio.csv"
-            | "rigid_iterations_vs_height.csv"
-            | "rigid_pyramid_sweeps_vs_mass_ratio.csv"
-    ) || (name.starts_with("particles_bounce_e") && name.ends_with(".csv"))
+    all()
+        .iter()
+        .any(|s| !s.also_table && csv_matches(s.csv, name))
+}
+
+/// `name` against a spec's CSV pattern, where one `*` stands for any text.
+fn csv_matches(pattern: &str, name: &str) -> bool {
+    match pattern.split_once('*') {
+        Some((head, tail)) => {
+            name.len() >= head.len() + tail.len() && name.starts_with(head) && name.ends_with(tail)
+        }
+        None => pattern == name,
+    }
 }
 
 fn read(dir: &Path, name: &str) -> Result<Table, String> {
@@ -633,4 +652,38 @@ fn rigid_pyramid_sweeps(dir: &Path) -> Result<Chart, String> {
     c.legend = Legend::UpperLeft;
     c.series.extend(sweeps_needed_series(&t, "mass_ratio"));
     Ok(c)
+}
+
+#[cfg(test)]
+mod spec_tests {
+    use super::{charted, csv_matches};
+
+    #[test]
+    fn a_pattern_matches_its_star_and_nothing_else() {
+        assert!(csv_matches(
+            "particles_bounce_e*.csv",
+            "particles_bounce_e0.5.csv"
+        ));
+        assert!(!csv_matches(
+            "particles_bounce_e*.csv",
+            "particles_bounce_e0.5.svg"
+        ));
+        assert!(!csv_matches(
+            "particles_bounce_e*.csv",
+            "particles_bounce_e.cs"
+        ));
+        assert!(csv_matches("cloth_stability.csv", "cloth_stability.csv"));
+        assert!(!csv_matches(
+            "cloth_stability.csv",
+            "cloth_stability.csv.tmp"
+        ));
+    }
+
+    #[test]
+    fn a_csv_with_more_than_its_chart_is_still_tabled() {
+        // Drawn completely: not tabled. Drawn in part (`also_table`) or not drawn: tabled.
+        assert!(charted("cloth_stability.csv") && charted("particles_bounce_e0.9.csv"));
+        assert!(!charted("rope_heavy_end.csv") && !charted("rope_iters_length.csv"));
+        assert!(!charted("rope_heavy_end_1e5.csv") && !charted("rigid_stack.csv"));
+    }
 }

@@ -144,12 +144,7 @@ const METHOD_CSV_HEADER: &str = "method,swing_max_rel_stretch,rest_max_rel_stret
 /// One CSV row of a heavy-end method: `energy_lost_vs_reference` is the swing energy the method
 /// loses in 10 s beyond what the converged reference loses, over the swing energy (its
 /// numerical damping; negative = it gained).
-fn method_csv_row(
-    name: &str,
-    m: RopeMethod,
-    r: &MethodResult,
-    reference: &Reference,
-) -> String {
+fn method_csv_row(name: &str, m: RopeMethod, r: &MethodResult, reference: &Reference) -> String {
     let meets = r.diverged_step.is_none() && r.swing_max <= 0.01 && r.rest_max <= 1e-6;
     let kind = if m.implicit_newton > 0 || m.implicit_midpoint > 0 || m.implicit_bdf2 > 0 {
         "banded KKT (time: bench)"

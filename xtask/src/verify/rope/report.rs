@@ -14,12 +14,7 @@ fn hold(heavy: Real, it: u32, d: Real, order: SweepOrder) -> HoldStats {
 }
 
 /// Smallest fixed iteration count (1..=cap) at which the report's rope holds.
-fn min_hold_iterations(
-    heavy: Real,
-    d: Real,
-    order: SweepOrder,
-    cap: u32,
-) -> Option<u32> {
+fn min_hold_iterations(heavy: Real, d: Real, order: SweepOrder, cap: u32) -> Option<u32> {
     (1..=cap).find(|&it| hold(heavy, it, d, order).holds())
 }
 

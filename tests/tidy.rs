@@ -9,7 +9,10 @@
 //!   that `docs/physics.md` defines, and no file cites the course report's equations or the
 //!   physics notes (neither is in the repository) without also citing `docs/physics.md`.
 //!
-//! Each rule is also run on a manifest or text that breaks it, so the test can fail.
+//! - Every crate root says `#![forbid(unsafe_code)]`.
+//!
+//! The layering and citation rules are also run on a manifest or text that breaks them, so
+//! those checks can fail.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -155,6 +158,31 @@ fn the_layering_holds() {
     }
     let bad = layering_violations(&manifests);
     assert!(bad.is_empty(), "layering broken:\n{}", bad.join("\n"));
+}
+
+#[test]
+fn every_crate_root_forbids_unsafe_code() {
+    let root = root();
+    let text = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    let doc: toml::Table = text.parse().unwrap();
+    let mut dirs = vec![root.clone()];
+    for member in doc["workspace"]["members"].as_array().unwrap() {
+        dirs.push(root.join(member.as_str().unwrap()));
+    }
+    for dir in dirs {
+        let lib = dir.join("src/lib.rs");
+        let crate_root = if lib.exists() {
+            lib
+        } else {
+            dir.join("src/main.rs")
+        };
+        let src = std::fs::read_to_string(&crate_root).unwrap();
+        assert!(
+            src.contains("#![forbid(unsafe_code)]"),
+            "{} does not forbid unsafe code",
+            crate_root.display()
+        );
+    }
 }
 
 #[test]

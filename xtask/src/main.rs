@@ -10,6 +10,7 @@
 //!   under `target/bench/`); `cargo bench` keeps the criterion micro benchmarks.
 //! - `cargo xtask compare [--quick] [--no-parallel]` builds and runs `peer/rapier-compare`
 //!   (vsim against Rapier 0.36, like for like; Rapier's `parallel` build on 2 threads).
+#![forbid(unsafe_code)]
 
 mod bench;
 mod compare;

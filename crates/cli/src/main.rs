@@ -5,6 +5,7 @@
 //! goes on (its files are still written) and exits with its own status. Any other write error
 //! on stdout (`> /dev/full`) is reported on stderr with exit code 1. Messages to stderr that
 //! cannot be written are dropped.
+#![forbid(unsafe_code)]
 
 use clap::{Parser, Subcommand};
 use std::fmt::Write as _;

@@ -8,7 +8,6 @@
 //! - Citations: every `physics.md#anchor` cited in a source, README or doc names an anchor
 //!   that `docs/physics.md` defines, and no file cites the course report's equations or the
 //!   physics notes (neither is in the repository) without also citing `docs/physics.md`.
-//!
 //! - Every crate root says `#![forbid(unsafe_code)]`.
 //!
 //! The layering and citation rules are also run on a manifest or text that breaks them, so

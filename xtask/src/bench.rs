@@ -25,9 +25,7 @@ use std::time::Instant;
 use vsim_math::{Real, SplitMix64, Vec3};
 use vsim_octree::{Octree, OctreeConfig, Sphere};
 use vsim_rigid::scenes::sphere_pit;
-use vsim_spook_solver::{
-    Block, Bodies, GsSettings, RopeDesc, Row, Solver, SolverKind, SpookParams, SweepOrder,
-};
+use vsim_spook_solver::{Bodies, GsSettings, RopeDesc, Row, Solver, SolverKind, SweepOrder};
 use vsim_springs::{ClothBuilder, DivergenceLimits, Integrator, PinSet, REPORT_H};
 
 /// Median and minimum seconds per call of `f` over `reps` repetitions, each of enough calls to
@@ -299,36 +297,6 @@ fn rope(quick: bool) -> Bench {
     }
 }
 
-/// The Schur system of one step of an `n`-particle vertical rope at rest (top pinned, bottom
-/// `ratio` times heavier), as in the verification's convergence scenario.
-fn chain_system(n: usize, ratio: Real) -> (Vec<Row>, Vec<Real>, Vec<Vec3>) {
-    let h = 1.0 / 60.0;
-    let p = SpookParams::new(h, 0.0, 4.0).expect("params");
-    let mut inv_mass = vec![2.0; n];
-    inv_mass[0] = 0.0;
-    inv_mass[n - 1] = 2.0 / ratio;
-    let rows = (0..n - 1)
-        .map(|k| {
-            let mut r = Row::new(
-                Block::linear(k as u32, Vec3::Y),
-                Some(Block::linear(k as u32 + 1, -Vec3::Y)),
-            );
-            r.set_spook(&p, 0.0, 0.0);
-            r
-        })
-        .collect();
-    let vstar = (0..n)
-        .map(|i| {
-            if i == 0 {
-                Vec3::ZERO
-            } else {
-                Vec3::new(0.0, -9.81 * h, 0.0)
-            }
-        })
-        .collect();
-    (rows, inv_mass, vstar)
-}
-
 /// Work-precision of the rope's linear solve: GS with a fixed sweep count (cold start) against
 /// the direct solve. Writes `rope_work_precision.csv`.
 fn rope_work_precision(dir: &Path, quick: bool) -> std::io::Result<String> {
@@ -339,7 +307,7 @@ fn rope_work_precision(dir: &Path, quick: bool) -> std::io::Result<String> {
         &[(20, 1.0), (20, 100.0), (200, 1.0)]
     };
     for &(n, ratio) in cases {
-        let (rows0, im, v0) = chain_system(n, ratio);
+        let (rows0, im, v0) = crate::verify::chain_system(n, ratio);
         let solve = |kind, gs, rows: &mut Vec<Row>| {
             let mut s = Solver::new(rows, &im, kind, gs).expect("solver");
             let mut v = v0.clone();

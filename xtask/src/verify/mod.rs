@@ -20,6 +20,7 @@ mod octree;
 mod particles;
 mod rigid;
 mod rope;
+pub(crate) use rope::chain_system;
 mod spook;
 
 use crate::util::Outcome;

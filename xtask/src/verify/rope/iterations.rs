@@ -214,34 +214,11 @@ pub(super) fn iterations_vs_length(dir: &Path) -> Rows {
 pub(super) fn convergence(dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let n = 20;
-    let h = H_STUDY;
-    let p = SpookParams::new(h, 0.0, 4.0).expect("params");
     let mut csv = String::from("mass_ratio,sweep,residual,rel_error_vs_direct\n");
     let (mut prev_err, mut prev_ratio) = (0.0, 0.0);
     for ratio in [1.0, 10.0, 100.0, 1000.0, 10000.0] {
         // The hanging rope at rest: one step's Schur system (gravity pulls, links hold).
-        let mut inv_mass = vec![2.0; n];
-        inv_mass[0] = 0.0;
-        inv_mass[n - 1] = 2.0 / ratio;
-        let mut rows_c: Vec<Row> = (0..n - 1)
-            .map(|k| {
-                let mut r = Row::new(
-                    Block::linear(k as u32, Vec3::Y),
-                    Some(Block::linear(k as u32 + 1, -Vec3::Y)),
-                );
-                r.set_spook(&p, 0.0, 0.0);
-                r
-            })
-            .collect();
-        let vstar: Vec<Vec3> = (0..n)
-            .map(|i| {
-                if i == 0 {
-                    Vec3::ZERO
-                } else {
-                    Vec3::new(0.0, -9.81 * h, 0.0)
-                }
-            })
-            .collect();
+        let (mut rows_c, inv_mass, vstar) = chain_system(n, ratio);
         let mut direct_rows = rows_c.clone();
         let mut ds = Solver::new(
             &direct_rows,
@@ -320,4 +297,36 @@ pub(super) fn convergence(dir: &Path) -> Rows {
     }
     write_csv(dir, "rope_convergence.csv", &csv, &mut rows);
     rows
+}
+
+/// The Schur system of one step (`h = 1/60`, `d = 4`, rigid links) of an `n`-particle vertical
+/// rope at rest, top pinned, masses 0.5 and the bottom `ratio` times heavier: the rows, inverse
+/// masses and the unconstrained velocities `v* = h g`. Shared by the convergence scenario and
+/// `cargo xtask bench`'s work-precision run.
+pub(crate) fn chain_system(n: usize, ratio: Real) -> (Vec<Row>, Vec<Real>, Vec<Vec3>) {
+    let h = H_STUDY;
+    let p = SpookParams::new(h, 0.0, 4.0).expect("params");
+    let mut inv_mass = vec![2.0; n];
+    inv_mass[0] = 0.0;
+    inv_mass[n - 1] = 2.0 / ratio;
+    let rows = (0..n - 1)
+        .map(|k| {
+            let mut r = Row::new(
+                Block::linear(k as u32, Vec3::Y),
+                Some(Block::linear(k as u32 + 1, -Vec3::Y)),
+            );
+            r.set_spook(&p, 0.0, 0.0);
+            r
+        })
+        .collect();
+    let vstar = (0..n)
+        .map(|i| {
+            if i == 0 {
+                Vec3::ZERO
+            } else {
+                Vec3::new(0.0, -9.81 * h, 0.0)
+            }
+        })
+        .collect();
+    (rows, inv_mass, vstar)
 }

@@ -20,6 +20,7 @@ mod slack;
 
 use closed_form::{catenary_50, pendulum_period};
 use heavy_end::{heavy_end_1e5, heavy_end_1000, two_ball_chain_thrown};
+pub(crate) use iterations::chain_system;
 use iterations::{convergence, iterations_vs_length, iterations_vs_mass_ratio};
 use report::{report_4_equal, report_4_heavy30};
 use slack::slack_chain_settles;

@@ -25,6 +25,33 @@
 //! - Stability: unconditional for linear springs (`|1/(1 - h lambda)| <= 1`); for the nonlinear
 //!   spring the single Newton step is stable in practice far past the explicit limits
 //!   (verified at k×5000 in `cargo xtask verify --only cloth/`).
+//!
+//! # BDF2
+//!
+//! The two-step backward differentiation formula on the same first-order system,
+//! `x_{n+1} = x^ + b h v_{n+1}`, `v_{n+1} = v^ + b h M^-1 f(x_{n+1}, v_{n+1})` with `b = 2/3`,
+//! `x^ = x_n + (x_n - x_{n-1})/3`, `v^ = v_n + (v_n - v_{n-1})/3`, linearised about
+//! `(x_n, v_n)` like implicit Euler, gives for `dv = v_{n+1} - v_n`
+//!
+//! `(M - b h D - b^2 h^2 K) dv = b h f_n + M (v^ - v_n) + b h K (x^ - x_n + b h v_n)`,
+//!
+//! the implicit Euler matrix with `h` replaced by `b h`, solved by the same conjugate gradients
+//! on the same blocks (implicit Euler is the case `b = 1`, `x^ = x_n`, `v^ = v_n`). Dropping the
+//! quadratic terms of `f` costs `O(h^3)` per step (the increments are `O(h)`), so the
+//! linearised method keeps order 2. The first step, and the first after the step length or the
+//! state was changed from outside (a contact, `set_velocity`, a new stiffness), is one implicit
+//! Euler step, which also keeps order 2 (one `O(h^2)` local error).
+//!
+//! - Order 2; A-stable (a linear mode with `Re lambda <= 0` never grows), so like implicit Euler
+//!   it has no step limit for springs, and L-stable (stiff modes are damped out).
+//! - Numerical damping: an undamped mode `w` multiplies its energy per step by `|xi|^2`,
+//!   `xi = (2 + sqrt(1 + 2 i h w)) / (3 - 2 i h w)`, which is `1 - (h w)^4/2 + O((h w)^6)`,
+//!   against implicit Euler's `1/(1 + h^2 w^2) = 1 - (h w)^2 + ..`: at the report's step and
+//!   frequencies (`h w <= 0.053`) BDF2 loses about `(h w)^2 / 2 = 1.4e-3` times what implicit
+//!   Euler loses ([`crate::stability::bdf2_energy_factor`],
+//!   [`crate::stability::implicit_euler_energy_factor`]; compared on the cloth by
+//!   `cargo xtask verify --only cloth/energy`).
+//! - Cost: implicit Euler's, plus two particle passes and four vectors per particle.
 
 use crate::SpringSystem;
 use vsim_math::{Mat3, Real, Vec3};
@@ -44,11 +71,22 @@ pub(crate) struct ImplicitBuffers {
     ap: Vec<Vec3>,
     /// Diagonal of `A` (Jacobi preconditioner).
     diag: Vec<Vec3>,
+    /// BDF2 only (empty otherwise): the previous state `x_{n-1}`, `v_{n-1}`, the extrapolation
+    /// `x^ - x_n`, and `x^ - x_n + b h v_n`.
+    prev_pos: Vec<Vec3>,
+    prev_vel: Vec<Vec3>,
+    dx: Vec<Vec3>,
+    y: Vec<Vec3>,
+    /// The step length of the last BDF2 step, when `prev_*` hold its start (`None`: restart
+    /// with implicit Euler).
+    history: Option<Real>,
 }
 
 impl ImplicitBuffers {
-    pub(crate) fn new(particles: usize, springs: usize) -> Self {
+    /// Buffers for `particles` and `springs`; with `bdf2` also BDF2's history.
+    pub(crate) fn new(particles: usize, springs: usize, bdf2: bool) -> Self {
         let v = vec![Vec3::ZERO; particles];
+        let h = if bdf2 { v.clone() } else { Vec::new() };
         Self {
             blocks: vec![Mat3::ZERO; springs],
             b: v.clone(),
@@ -58,11 +96,22 @@ impl ImplicitBuffers {
             p: v.clone(),
             ap: v.clone(),
             diag: v,
+            prev_pos: h.clone(),
+            prev_vel: h.clone(),
+            dx: h.clone(),
+            y: h,
+            history: None,
         }
     }
 
-    pub(crate) fn is_sized(&self, particles: usize) -> bool {
-        self.b.len() == particles
+    /// Whether the buffers fit `particles` (and BDF2's history when `bdf2`).
+    pub(crate) fn is_sized(&self, particles: usize, bdf2: bool) -> bool {
+        self.b.len() == particles && (!bdf2 || self.prev_pos.len() == particles)
+    }
+
+    /// Restart BDF2 with an implicit Euler step (the state was changed between steps).
+    pub(crate) fn invalidate_history(&mut self) {
+        self.history = None;
     }
 }
 
@@ -114,17 +163,67 @@ fn apply(
 /// One linearised backward Euler step. Returns (max strain at the start, CG iterations,
 /// final relative residual).
 pub(crate) fn step(sys: &mut SpringSystem, h: Real) -> (Real, u32, Real) {
+    solve(sys, h, false)
+}
+
+/// One linearised BDF2 step, or the implicit Euler step that starts it. Returns (max strain at
+/// the start, CG iterations, final relative residual).
+pub(crate) fn step_bdf2(sys: &mut SpringSystem, h: Real) -> (Real, u32, Real) {
+    if sys.implicit.history == Some(h) {
+        return solve(sys, h, true);
+    }
+    // Start: remember x_n, v_n for the next step, then one implicit Euler step.
+    let buf = &mut sys.implicit;
+    buf.prev_pos.copy_from_slice(&sys.pos);
+    buf.prev_vel.copy_from_slice(&sys.vel);
+    let out = solve(sys, h, false);
+    sys.implicit.history = Some(h);
+    out
+}
+
+/// Assembles and solves the linearised system of implicit Euler (`two_step == false`) or of
+/// BDF2 (`true`, `prev_*` holding `x_{n-1}`, `v_{n-1}`; they are moved on to `x_n`, `v_n`),
+/// then updates the state.
+fn solve(sys: &mut SpringSystem, h: Real, two_step: bool) -> (Real, u32, Real) {
     let strain = sys.accumulate_forces();
     let n = sys.pos.len();
     let c = sys.config.damping;
-    let h2 = h * h;
+    // b h and (b h)^2: exactly h and h * h for implicit Euler.
+    let beta = if two_step { 2.0 / 3.0 } else { 1.0 };
+    #[cfg(feature = "mutation")]
+    let beta = if two_step && vsim_math::mutation::is("bdf2_coefficient") {
+        // Mutant `bdf2_coefficient`: the implicit Euler coefficient 1 in BDF2's formula
+        // (inconsistent: the wrong rate).
+        1.0
+    } else {
+        beta
+    };
+    let bh = beta * h;
+    let h2 = bh * bh;
     let buf = &mut sys.implicit;
-    // b = h f - h^2 (-K) v, diag = diagonal of A.
+    // b = b h f + M (v^ - v_n) - (b h) (-K) y: implicit Euler y = h v_n (scaled as h^2 v_n),
+    // BDF2 y = x^ - x_n + b h v_n; diag = diagonal of A.
     for i in 0..n {
-        buf.b[i] = h * sys.force[i];
-        buf.diag[i] = Vec3::splat(sys.mass[i] + h * c);
+        buf.b[i] = bh * sys.force[i];
+        buf.diag[i] = Vec3::splat(sys.mass[i] + bh * c);
         buf.x[i] = Vec3::ZERO;
     }
+    if two_step {
+        for i in 0..n {
+            let dx = (sys.pos[i] - buf.prev_pos[i]) * (1.0 / 3.0);
+            let dvh = (sys.vel[i] - buf.prev_vel[i]) * (1.0 / 3.0);
+            buf.dx[i] = dx;
+            buf.y[i] = dx + bh * sys.vel[i];
+            buf.b[i] += sys.mass[i] * dvh;
+            buf.prev_pos[i] = sys.pos[i];
+            buf.prev_vel[i] = sys.vel[i];
+        }
+    }
+    let (w, scale): (&[Vec3], Real) = if two_step {
+        (&buf.y, bh)
+    } else {
+        (&sys.vel, h2)
+    };
     for (s, &[a, b]) in sys.ends.iter().enumerate() {
         let (a, b) = (a as usize, b as usize);
         let d = sys.pos[a] - sys.pos[b];
@@ -138,13 +237,13 @@ pub(crate) fn step(sys: &mut SpringSystem, h: Real) -> (Real, u32, Real) {
         let alpha = (1.0 - sys.rest[s] / l).max(0.0);
         // -K_s = k [alpha I + (1 - alpha) n n^T]
         let ks = iso_plus_outer(k * alpha, k * (1.0 - alpha), nrm);
-        let dv = sys.vel[a] - sys.vel[b];
-        let kv = h2 * (ks * dv);
+        let dw = w[a] - w[b];
+        let kv = scale * (ks * dw);
         buf.b[a] -= kv;
         buf.b[b] += kv;
         let blk = iso_plus_outer(
             h2 * k * alpha,
-            h2 * k * (1.0 - alpha) + h * sys.sdamp[s],
+            h2 * k * (1.0 - alpha) + bh * sys.sdamp[s],
             nrm,
         );
         let dg = Vec3::new(blk.x_axis.x, blk.y_axis.y, blk.z_axis.z);
@@ -176,7 +275,7 @@ pub(crate) fn step(sys: &mut SpringSystem, h: Real) -> (Real, u32, Real) {
                 &buf.blocks,
                 &sys.ends,
                 &sys.mass,
-                h * c,
+                bh * c,
                 &sys.inv_mass,
                 &buf.p,
                 &mut buf.ap,
@@ -209,7 +308,11 @@ pub(crate) fn step(sys: &mut SpringSystem, h: Real) -> (Real, u32, Real) {
     for i in 0..n {
         if sys.inv_mass[i] > 0.0 {
             sys.vel[i] += buf.x[i];
-            sys.pos[i] += h * sys.vel[i];
+            if two_step {
+                sys.pos[i] += buf.dx[i] + bh * sys.vel[i];
+            } else {
+                sys.pos[i] += h * sys.vel[i];
+            }
         }
     }
     (strain, iters, rel)

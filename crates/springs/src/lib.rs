@@ -14,6 +14,7 @@ mod parallel;
 pub mod stability;
 mod symplectic;
 mod system;
+mod verlet;
 
 pub use cloth::{ClothBuilder, PinSet, REPORT_H, report_cuboid};
 pub use collide::{Cuboid, Obstacle, max_penetration};

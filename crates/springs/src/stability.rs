@@ -170,3 +170,62 @@ pub fn symplectic_euler_max_omega(h: Real, damping_rate: Real) -> Real {
 pub fn stiffness_factor_limit(omega: Real, omega_limit: Real) -> Real {
     (omega_limit / omega).powi(2)
 }
+
+/// Velocity Verlet (with the per-particle damping by the trapezoidal rule, see
+/// [`crate::Integrator::Verlet`]) is stable while `h w < 2`, whatever the damping rate
+/// `r = c/m` as long as `h r < 2`: the largest stable `w`, `2 / h` (0 when `h r >= 2`).
+///
+/// Derivation: per mode, `v' = ((1 - h r/2) v - h w^2 x/2 - h w^2 x'/2) / (1 + h r/2)` and
+/// `x' = x + h ((1 - h r/2) v - h w^2 x/2)`; the step matrix has determinant
+/// `D = (1 - h r/2)/(1 + h r/2)` and trace `T = (1 - h^2 w^2/2)(1 + D)`. For `0 <= D < 1`
+/// both eigenvalues lie inside the unit circle iff `|T| < 1 + D`, i.e. `|1 - h^2 w^2/2| < 1`,
+/// i.e. `0 < h w < 2`.
+#[must_use]
+pub fn verlet_max_omega(h: Real, damping_rate: Real) -> Real {
+    if h * damping_rate < 2.0 { 2.0 / h } else { 0.0 }
+}
+
+/// Implicit Euler's energy factor per step of an undamped linear mode `w`:
+/// `|1/(1 - i h w)|^2 = 1/(1 + h^2 w^2) = 1 - (h w)^2 + O((h w)^4)`.
+#[must_use]
+pub fn implicit_euler_energy_factor(h: Real, omega: Real) -> Real {
+    1.0 / (1.0 + (h * omega).powi(2))
+}
+
+/// BDF2's energy factor per step of an undamped linear mode `w`: `|xi|^2` of the principal
+/// root `xi = (2 + sqrt(1 + 2 z)) / (3 - 2 z)`, `z = i h w`, of its characteristic equation
+/// `(3/2 - z) xi^2 - 2 xi + 1/2 = 0`; `1 - (h w)^4 / 2 + O((h w)^6)`, always at least
+/// implicit Euler's [`implicit_euler_energy_factor`] and below 1 (A-stable, damped).
+#[must_use]
+pub fn bdf2_energy_factor(h: Real, omega: Real) -> Real {
+    let t = h * omega;
+    // sqrt(1 + 2 i t), principal branch: (a, b) with a^2 - b^2 = 1, 2 a b = 2 t.
+    let m = (1.0 + 4.0 * t * t).sqrt();
+    let a = (0.5 * (m + 1.0)).sqrt();
+    let b = t / a;
+    // |2 + a + i b|^2 / |3 - 2 i t|^2
+    ((2.0 + a).powi(2) + b * b) / (9.0 + 4.0 * t * t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closed forms against their series: BDF2 loses `(h w)^4/2` per step, implicit Euler
+    /// `(h w)^2`, and BDF2 always keeps more energy.
+    #[test]
+    fn energy_factors_match_their_series_and_order() {
+        for t in [1e-2, 3e-2, 0.1] {
+            let b = 1.0 - bdf2_energy_factor(t, 1.0);
+            assert!((b / (0.5 * t.powi(4)) - 1.0).abs() < 10.0 * t * t, "{t}: {b}");
+            let e = 1.0 - implicit_euler_energy_factor(t, 1.0);
+            assert!((e / (t * t) - 1.0).abs() < 2.0 * t * t, "{t}: {e}");
+        }
+        for t in [1e-2, 0.1, 0.5, 1.0, 2.0, 10.0, 100.0] {
+            let (b, e) = (bdf2_energy_factor(t, 1.0), implicit_euler_energy_factor(t, 1.0));
+            assert!(b < 1.0 && b >= e, "{t}: {b} vs {e}");
+        }
+        assert_eq!(verlet_max_omega(0.5, 0.0), 4.0);
+        assert_eq!(verlet_max_omega(1.0, 2.0), 0.0);
+    }
+}

@@ -3,6 +3,7 @@
 use crate::SpringError;
 use crate::collide::Obstacle;
 use crate::implicit::ImplicitBuffers;
+use crate::verlet::VerletState;
 use crate::obstacle_index::{DEFAULT_OBSTACLE_OCTREE_THRESHOLD, ObstacleIndex};
 use vsim_math::{CompensatedSum, Real, Vec3, is_finite_vec};
 
@@ -73,14 +74,18 @@ pub struct Spring {
 
 /// Time integrator of a [`SpringSystem`], chosen per system.
 ///
-/// All three are first order. For a mode `x'' = -w^2 x - (c/m) x'` (undamped when `c = 0`),
-/// their linear stability is (derivations in the functions of [`crate::stability`]):
+/// This enum is the one list of methods: [`Integrator::ALL`], [`Integrator::name`] (the scene
+/// and viewer names) and [`Integrator::order`] are built from it, so a new method is one entry
+/// here plus its step function. For a mode `x'' = -w^2 x - r x'` (`r = c/m`; undamped when
+/// `c = 0`) their linear stability is (derivations in the functions of [`crate::stability`]):
 ///
 /// | integrator | order | force evaluations | stable while |
 /// |---|---|---|---|
-/// | explicit Euler | 1 | 1 | `h w^2 < c/m` (never when `c = 0`: amplification `sqrt(1 + h^2 w^2)`) |
-/// | symplectic Euler | 1 | 1 | `h w < 2 sqrt(1 - h c/(2m))` |
+/// | explicit Euler | 1 | 1 | `h w^2 < r` (never when `c = 0`: amplification `sqrt(1 + h^2 w^2)`) |
+/// | symplectic Euler | 1 | 1 | `h w < 2 sqrt(1 - h r/2)` |
+/// | velocity Verlet | 2 | 1 (the last one reused) | `h w < 2` (any `r` with `h r < 2`) |
 /// | implicit Euler | 1 | 1 + Jacobian + CG iterations | always (for `K` positive semidefinite) |
+/// | BDF2 | 2 | 1 + Jacobian + CG iterations | always (A-stable; for `K` positive semidefinite) |
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Integrator {
@@ -92,30 +97,69 @@ pub enum Integrator {
     /// Order 1, one force pass per step; energy stays bounded (undamped) while `h w_max < 2`.
     #[default]
     SymplecticEuler,
+    /// Störmer–Verlet in its velocity form (kick–drift–kick), the damping forces treated to
+    /// second order (see the `verlet` module): order 2, one force pass per step (the force at
+    /// the end of a step is the next step's first), symplectic and time-reversible undamped,
+    /// stable while `h w_max < 2`.
+    Verlet,
     /// Linearised backward Euler (Baraff–Witkin 1998): solve
     /// `(M - h D - h^2 K) dv = h (f + h K v)` by preconditioned conjugate gradients,
     /// `v += dv; x += h v`. Order 1, unconditionally stable for springs (with the
     /// compressed-spring clamp), numerically damped. Cost: one force + Jacobian pass and one
     /// spring pass per CG iteration.
     ImplicitEuler,
+    /// Two-step backward differentiation (BDF2), linearised like implicit Euler and solved by
+    /// the same conjugate gradients on `(M - b h D - b^2 h^2 K) dv = ..`, `b = 2/3`, started
+    /// (and restarted after a change of step or state) by one implicit Euler step. Order 2,
+    /// A-stable, numerically damped far less than implicit Euler: an undamped mode's energy
+    /// falls by `O((h w)^4)` per step instead of `O((h w)^2)` (see the `implicit` module).
+    Bdf2,
 }
 
 impl Integrator {
-    /// All integrators, in a fixed order (for sweeps).
-    pub const ALL: [Self; 3] = [
+    /// All integrators, in a fixed order (for sweeps, the scene names and the viewer's
+    /// select): first order first, then second order.
+    pub const ALL: [Self; 5] = [
         Self::ExplicitEuler,
         Self::SymplecticEuler,
         Self::ImplicitEuler,
+        Self::Verlet,
+        Self::Bdf2,
     ];
 
-    /// A short lowercase name: `explicit_euler`, `symplectic_euler`, `implicit_euler`.
+    /// The name used in scenes and the viewer: `explicit_euler`, `symplectic_euler`,
+    /// `implicit_euler`, `verlet`, `bdf2`.
     #[must_use]
     pub const fn name(self) -> &'static str {
         match self {
             Self::ExplicitEuler => "explicit_euler",
             Self::SymplecticEuler => "symplectic_euler",
             Self::ImplicitEuler => "implicit_euler",
+            Self::Verlet => "verlet",
+            Self::Bdf2 => "bdf2",
         }
+    }
+
+    /// The integrator called `name` (see [`Integrator::name`]), if any.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|i| i.name() == name)
+    }
+
+    /// The order of accuracy: the global error is `O(h^order)` on a smooth motion.
+    #[must_use]
+    pub const fn order(self) -> u32 {
+        match self {
+            Self::ExplicitEuler | Self::SymplecticEuler | Self::ImplicitEuler => 1,
+            Self::Verlet | Self::Bdf2 => 2,
+        }
+    }
+
+    /// Whether each step solves a linear system (conjugate gradients on the Baraff–Witkin
+    /// matrix): unconditionally stable, more work per step.
+    #[must_use]
+    pub const fn is_implicit(self) -> bool {
+        matches!(self, Self::ImplicitEuler | Self::Bdf2)
     }
 }
 
@@ -260,6 +304,7 @@ pub struct SpringSystem {
     pub(crate) obstacle_index: ObstacleIndex,
     pub(crate) triangles: Vec<[u32; 3]>,
     pub(crate) implicit: ImplicitBuffers,
+    pub(crate) verlet: VerletState,
     /// Threads: the parallel pass's buffers, when [`SpringSystem::set_parallel`] turned it on.
     #[cfg(feature = "parallel")]
     pub(crate) par: Option<crate::parallel::ParallelBuffers>,
@@ -337,10 +382,15 @@ impl SpringSystem {
             stiff.push(s.stiffness);
             sdamp.push(s.damping);
         }
-        let implicit = if config.integrator == Integrator::ImplicitEuler {
-            ImplicitBuffers::new(n, m)
+        let implicit = if config.integrator.is_implicit() {
+            ImplicitBuffers::new(n, m, config.integrator == Integrator::Bdf2)
         } else {
             ImplicitBuffers::default()
+        };
+        let verlet = if config.integrator == Integrator::Verlet {
+            VerletState::new(n)
+        } else {
+            VerletState::default()
         };
         Ok(Self {
             pos,
@@ -361,6 +411,7 @@ impl SpringSystem {
             obstacle_index: ObstacleIndex::default(),
             triangles: Vec::new(),
             implicit,
+            verlet,
             #[cfg(feature = "parallel")]
             par: None,
             steps: 0,
@@ -386,6 +437,22 @@ impl SpringSystem {
     #[must_use]
     pub fn is_parallel(&self) -> bool {
         self.par.is_some()
+    }
+
+    /// The force pass ([`SpringSystem::accumulate_forces`]), on threads when turned on.
+    pub(crate) fn forces(&mut self) -> Real {
+        #[cfg(feature = "parallel")]
+        if self.par.is_some() {
+            return crate::parallel::accumulate_forces(self);
+        }
+        self.accumulate_forces()
+    }
+
+    /// The state was changed between steps: integrators that carry information from one step
+    /// to the next (Verlet's stored force, BDF2's history) start afresh.
+    fn state_changed(&mut self) {
+        self.verlet.invalidate();
+        self.implicit.invalidate_history();
     }
 
     /// The force pass and the update of an explicit integrator, on threads when turned on.
@@ -428,14 +495,24 @@ impl SpringSystem {
         match self.config.integrator {
             Integrator::ExplicitEuler => stats.max_strain = self.explicit_step(h, false),
             Integrator::SymplecticEuler => stats.max_strain = self.explicit_step(h, true),
-            Integrator::ImplicitEuler => {
-                let (strain, iters, res) = crate::implicit::step(self, h);
+            Integrator::Verlet => stats.max_strain = crate::verlet::step(self, h),
+            Integrator::ImplicitEuler | Integrator::Bdf2 => {
+                let (strain, iters, res) = if self.config.integrator == Integrator::Bdf2 {
+                    crate::implicit::step_bdf2(self, h)
+                } else {
+                    crate::implicit::step(self, h)
+                };
                 stats.max_strain = strain;
                 stats.cg_iterations = iters;
                 stats.cg_relative_residual = res;
             }
         }
         (stats.contacts, stats.max_contact_depth) = crate::collide::resolve_all(self);
+        if stats.contacts > 0 {
+            // The collision pass moved particles: a non-smooth change that Verlet's stored
+            // force and BDF2's history do not know of.
+            self.state_changed();
+        }
         self.steps += 1;
         self.check_divergence(&stats)?;
         Ok(stats)
@@ -543,10 +620,15 @@ impl SpringSystem {
     /// Changes the integrator (allocating the implicit solver's buffers if needed; not
     /// during a step).
     pub fn set_integrator(&mut self, integrator: Integrator) {
-        if integrator == Integrator::ImplicitEuler && !self.implicit.is_sized(self.pos.len()) {
-            self.implicit = ImplicitBuffers::new(self.pos.len(), self.ends.len());
+        let (n, bdf2) = (self.pos.len(), integrator == Integrator::Bdf2);
+        if integrator.is_implicit() && !self.implicit.is_sized(n, bdf2) {
+            self.implicit = ImplicitBuffers::new(n, self.ends.len(), bdf2);
+        }
+        if integrator == Integrator::Verlet && !self.verlet.is_sized(n) {
+            self.verlet = VerletState::new(n);
         }
         self.config.integrator = integrator;
+        self.state_changed();
     }
 
     /// Replaces the divergence limits.
@@ -623,6 +705,7 @@ impl SpringSystem {
             }
             Some(_) => {
                 self.vel[i] = v;
+                self.state_changed();
                 Ok(())
             }
         }
@@ -666,6 +749,7 @@ impl SpringSystem {
         for k in &mut self.stiff {
             *k *= factor;
         }
+        self.state_changed();
         Ok(())
     }
 

@@ -53,6 +53,7 @@ fn threads_give_the_serial_bits() {
     for (integrator, factor, steps) in [
         (Integrator::SymplecticEuler, 1.0, 40),
         (Integrator::ExplicitEuler, 1.0, 40),
+        (Integrator::Verlet, 1.0, 40),
         // Symplectic Euler far past its limit: blows up within the run (see below).
         (Integrator::SymplecticEuler, 1.0e5, 200),
     ] {

@@ -77,11 +77,15 @@ pub struct Param {
 }
 
 /// The cloth integrators by name, in [`Integrator::ALL`]'s order (the `cloth.integrator` values).
-const INTEGRATOR_CHOICES: [&str; 3] = [
-    Integrator::ALL[0].name(),
-    Integrator::ALL[1].name(),
-    Integrator::ALL[2].name(),
-];
+const INTEGRATOR_CHOICES: [&str; Integrator::ALL.len()] = {
+    let mut names = [""; Integrator::ALL.len()];
+    let mut i = 0;
+    while i < names.len() {
+        names[i] = Integrator::ALL[i].name();
+        i += 1;
+    }
+    names
+};
 
 /// The rigid contact methods (the `rigid.solver` values), as the scene's `[rigid] solver` and
 /// `direct_chains` name them: per island by the auto rule, projected Gauss–Seidel everywhere,

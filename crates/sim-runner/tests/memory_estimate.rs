@@ -48,7 +48,7 @@ fn estimate_covers_the_measured_peak_within_2x() {
         30,
         true,
     ));
-    for integrator in ["symplectic_euler", "implicit_euler"] {
+    for integrator in ["symplectic_euler", "implicit_euler", "verlet", "bdf2"] {
         cases.push((
             format!("cloth 120x120 {integrator}"),
             format!(

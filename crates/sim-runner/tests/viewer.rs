@@ -237,7 +237,7 @@ fn the_simulation_waits_for_the_first_page_then_runs() {
 
 #[test]
 fn choices_are_named_and_integers_are_flagged() {
-    // Cloth: the integrator is a choice of three named values, the stiffness a number.
+    // Cloth: the integrator is a choice of the five named values, the stiffness a number.
     let (server, _) = start("scenes/cloth_hanging.toml");
     let mut c = Client::connect(&server);
     let s = c.scene();
@@ -249,9 +249,15 @@ fn choices_are_named_and_integers_are_flagged() {
     let p = &s.params[integrator];
     assert_eq!(
         p.choices,
-        ["explicit_euler", "symplectic_euler", "implicit_euler"]
+        [
+            "explicit_euler",
+            "symplectic_euler",
+            "implicit_euler",
+            "verlet",
+            "bdf2"
+        ]
     );
-    assert!(p.integer && p.min == 0.0 && p.max == 2.0);
+    assert!(p.integer && p.min == 0.0 && p.max == 4.0);
     // The scene file says `integrator = "implicit_euler"`: the value names it.
     assert_eq!(p.choices[p.value as usize], "implicit_euler");
     let k = s
@@ -263,6 +269,11 @@ fn choices_are_named_and_integers_are_flagged() {
     // Choosing symplectic Euler reaches the world.
     c.send(&Command::SetParam(integrator as u16, 1.0));
     c.frame_where(|f| f.params[integrator] == 1.0);
+    // And so do the second-order ones.
+    for k in [3.0, 4.0] {
+        c.send(&Command::SetParam(integrator as u16, k));
+        c.frame_where(|f| f.params[integrator] == k);
+    }
     server.shutdown();
 
     // Rigid spheres: the sweeps are an integer, the solver a choice; a fraction is rounded.
@@ -1283,7 +1294,7 @@ fn browser_end_to_end_in_headless_chromium() {
     dt.key(" ");
     dt.wait_for("Space pauses", |s| s["running"] == json!(false));
 
-    // Pick the cloth from the page: its integrator is a select widget naming the three.
+    // Pick the cloth from the page: its integrator is a select widget naming the five.
     dt.eval(
         "(() => { const e = document.getElementById('scene-picker'); e.value = '1'; \
          e.dispatchEvent(new Event('change')); })()",
@@ -1302,7 +1313,7 @@ fn browser_end_to_end_in_headless_chromium() {
     );
     assert_eq!(
         select,
-        json!("SELECT:explicit_euler,symplectic_euler,implicit_euler")
+        json!("SELECT:explicit_euler,symplectic_euler,implicit_euler,verlet,bdf2")
     );
     assert_eq!(
         s["params"]["cloth.integrator"].as_f64(),

@@ -38,7 +38,12 @@
 //! the implicit Euler matrix with `h` replaced by `b h`, solved by the same conjugate gradients
 //! on the same blocks (implicit Euler is the case `b = 1`, `x^ = x_n`, `v^ = v_n`). Dropping the
 //! quadratic terms of `f` costs `O(h^3)` per step (the increments are `O(h)`), so the
-//! linearised method keeps order 2. The first step, and the first after the step length or the
+//! linearised method keeps order 2, provided the right-hand side's `K` (which multiplies the
+//! explicit part `x^ - x_n + b h v_n = O(h)`) is the exact Jacobian: there a compressed spring
+//! keeps its (negative) transverse term, while the matrix keeps the clamp (it multiplies `dv`,
+//! an `O(h^3)` error per step, and keeps `A` positive definite). With the clamp in the
+//! right-hand side too the method drops to first order once springs are compressed (the
+//! mutant `bdf2_clamped_rhs`). The first step, and the first after the step length or the
 //! state was changed from outside (a contact, `set_velocity`, a new stiffness), is one implicit
 //! Euler step, which also keeps order 2 (one `O(h^2)` local error).
 //!
@@ -190,14 +195,6 @@ fn solve(sys: &mut SpringSystem, h: Real, two_step: bool) -> (Real, u32, Real) {
     let c = sys.config.damping;
     // b h and (b h)^2: exactly h and h * h for implicit Euler.
     let beta = if two_step { 2.0 / 3.0 } else { 1.0 };
-    #[cfg(feature = "mutation")]
-    let beta = if two_step && vsim_math::mutation::is("bdf2_coefficient") {
-        // Mutant `bdf2_coefficient`: the implicit Euler coefficient 1 in BDF2's formula
-        // (inconsistent: the wrong rate).
-        1.0
-    } else {
-        beta
-    };
     let bh = beta * h;
     let h2 = bh * bh;
     let buf = &mut sys.implicit;
@@ -234,9 +231,23 @@ fn solve(sys: &mut SpringSystem, h: Real, two_step: bool) -> (Real, u32, Real) {
         }
         let nrm = d / l;
         let k = sys.stiff[s];
-        let alpha = (1.0 - sys.rest[s] / l).max(0.0);
-        // -K_s = k [alpha I + (1 - alpha) n n^T]
-        let ks = iso_plus_outer(k * alpha, k * (1.0 - alpha), nrm);
+        let alpha_exact = 1.0 - sys.rest[s] / l;
+        let alpha = alpha_exact.max(0.0);
+        // -K_s = k [alpha I + (1 - alpha) n n^T]. In BDF2's right-hand side the exact Jacobian
+        // (a compressed spring's transverse term unclamped): there it multiplies the explicit
+        // part y = O(h) of the displacement, and the clamped one would cost O(h^2) per step,
+        // i.e. first order. The clamp stays in the matrix (which must stay positive
+        // definite), where it multiplies dv and costs O(h^3).
+        let ar = if two_step { alpha_exact } else { alpha };
+        // Mutant `bdf2_clamped_rhs`: the clamped Jacobian in BDF2's right-hand side too
+        // (first order once springs are compressed).
+        #[cfg(feature = "mutation")]
+        let ar = if vsim_math::mutation::is("bdf2_clamped_rhs") {
+            alpha
+        } else {
+            ar
+        };
+        let ks = iso_plus_outer(k * ar, k * (1.0 - ar), nrm);
         let dw = w[a] - w[b];
         let kv = scale * (ks * dw);
         buf.b[a] -= kv;

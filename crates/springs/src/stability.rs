@@ -217,12 +217,18 @@ mod tests {
     fn energy_factors_match_their_series_and_order() {
         for t in [1e-2, 3e-2, 0.1] {
             let b = 1.0 - bdf2_energy_factor(t, 1.0);
-            assert!((b / (0.5 * t.powi(4)) - 1.0).abs() < 10.0 * t * t, "{t}: {b}");
+            assert!(
+                (b / (0.5 * t.powi(4)) - 1.0).abs() < 10.0 * t * t,
+                "{t}: {b}"
+            );
             let e = 1.0 - implicit_euler_energy_factor(t, 1.0);
             assert!((e / (t * t) - 1.0).abs() < 2.0 * t * t, "{t}: {e}");
         }
         for t in [1e-2, 0.1, 0.5, 1.0, 2.0, 10.0, 100.0] {
-            let (b, e) = (bdf2_energy_factor(t, 1.0), implicit_euler_energy_factor(t, 1.0));
+            let (b, e) = (
+                bdf2_energy_factor(t, 1.0),
+                implicit_euler_energy_factor(t, 1.0),
+            );
             assert!(b < 1.0 && b >= e, "{t}: {b} vs {e}");
         }
         assert_eq!(verlet_max_omega(0.5, 0.0), 4.0);

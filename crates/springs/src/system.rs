@@ -3,8 +3,8 @@
 use crate::SpringError;
 use crate::collide::Obstacle;
 use crate::implicit::ImplicitBuffers;
-use crate::verlet::VerletState;
 use crate::obstacle_index::{DEFAULT_OBSTACLE_OCTREE_THRESHOLD, ObstacleIndex};
+use crate::verlet::VerletState;
 use vsim_math::{CompensatedSum, Real, Vec3, is_finite_vec};
 
 /// One particle as given to [`SpringSystem::new`].

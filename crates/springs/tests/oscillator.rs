@@ -104,7 +104,11 @@ fn verlet_energy_stays_bounded_and_period_matches_closed_form() {
     }
     // Bounded: velocity Verlet conserves 1/2 m v^2 + 1/2 k x^2 (1 - h^2 w^2/4) exactly, so the
     // energy deviates by at most (h w)^2 / 4 (relative), and does not grow.
-    assert!(worst <= 0.25 * hw * hw * 1.001, "{worst} vs {}", 0.25 * hw * hw);
+    assert!(
+        worst <= 0.25 * hw * hw * 1.001,
+        "{worst} vs {}",
+        0.25 * hw * hw
+    );
     assert!(worst > 0.2 * hw * hw, "the deviation is visible: {worst}");
     assert!(worst <= worst_early * 1.01, "{worst} vs {worst_early}");
     // Verlet's step matrix has symplectic Euler's trace, so the same rotation
@@ -164,7 +168,11 @@ fn verlet_per_particle_damping_decays_energy_by_the_trapezoidal_factor() {
     let d = (1.0 - 0.5 * h * r) / (1.0 + 0.5 * h * r);
     let measured = (q(&s) / q0).ln() / f64::from(n);
     // Not exactly D: with damping the invariant quadratic form changes slightly (O(h r)).
-    assert!((measured / d.ln() - 1.0).abs() < 0.02, "{measured} vs {}", d.ln());
+    assert!(
+        (measured / d.ln() - 1.0).abs() < 0.02,
+        "{measured} vs {}",
+        d.ln()
+    );
 }
 
 #[test]

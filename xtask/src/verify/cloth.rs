@@ -26,6 +26,7 @@ use vsim_math::Vec3;
 use vsim_springs::stability::{
     explicit_euler_growth_rate, explicit_euler_max_omega, gershgorin_omega_max,
     power_iteration_omega_max, stiffness_factor_limit, symplectic_euler_max_omega,
+    verlet_max_omega,
 };
 use vsim_springs::{
     ClothBuilder, Cuboid, Integrator, Obstacle, Particle, PinSet, REPORT_H, Spring, SpringError,
@@ -203,6 +204,9 @@ fn stability_map(dir: &Path) -> Rows {
     let symp_p = stiffness_factor_limit(w_p, symplectic_euler_max_omega(h, DAMPING_RATE));
     let symp_g = stiffness_factor_limit(w_g, symplectic_euler_max_omega(h, DAMPING_RATE));
     let expl_lin = stiffness_factor_limit(w_p, explicit_euler_max_omega(h, DAMPING_RATE));
+    // Velocity Verlet: h w < 2 whatever the damping (see `verlet_max_omega`).
+    let verlet_p = stiffness_factor_limit(w_p, verlet_max_omega(h, DAMPING_RATE));
+    let verlet_g = stiffness_factor_limit(w_g, verlet_max_omega(h, DAMPING_RATE));
     let sigma = |f: f64| explicit_euler_growth_rate(h, w_p * f.sqrt(), DAMPING_RATE);
 
     let mut results: Vec<(Integrator, f64, Outcome)> = Vec::new();
@@ -264,7 +268,10 @@ fn stability_map(dir: &Path) -> Rows {
                 expl_lin,
             ),
             Integrator::SymplecticEuler => (f64::NAN, symp_p, symp_g, symp_p),
-            Integrator::ImplicitEuler => (f64::NAN, f64::INFINITY, f64::INFINITY, f64::INFINITY),
+            Integrator::Verlet => (f64::NAN, verlet_p, verlet_g, verlet_p),
+            Integrator::ImplicitEuler | Integrator::Bdf2 => {
+                (f64::NAN, f64::INFINITY, f64::INFINITY, f64::INFINITY)
+            }
         };
         let _ = writeln!(
             csv,
@@ -300,33 +307,39 @@ fn stability_map(dir: &Path) -> Rows {
             .find(|&f| find(i, f).diverged_at.is_some())
             .unwrap_or(f64::INFINITY)
     };
-    // Symplectic Euler: measured limit brackets the power-iteration prediction and is above
-    // the Gershgorin one.
-    let (s_ok, s_bad) = (
-        largest_survivor(Integrator::SymplecticEuler),
-        first_failure(Integrator::SymplecticEuler),
-    );
-    rows.check(
-        "symplectic: largest surviving k factor >= Gershgorin limit",
-        s_ok,
-        symp_g,
-        Check::AtLeast,
-    )
-    .closed_form();
-    rows.check(
-        "symplectic: largest surviving k factor <= power-iteration limit",
-        s_ok,
-        symp_p,
-        Check::AtMost,
-    )
-    .closed_form();
-    rows.check(
-        "symplectic: first diverging k factor >= power-iteration limit",
-        s_bad,
-        symp_p,
-        Check::AtLeast,
-    )
-    .closed_form();
+    // Symplectic Euler and velocity Verlet: the measured limit brackets the power-iteration
+    // prediction and is above the Gershgorin one (neither fitted).
+    for (i, who, lim_p, lim_g) in [
+        (Integrator::SymplecticEuler, "symplectic", symp_p, symp_g),
+        (Integrator::Verlet, "verlet", verlet_p, verlet_g),
+    ] {
+        let (ok, bad) = (largest_survivor(i), first_failure(i));
+        rows.record(
+            format!("{who}: predicted limit k factor (h w_max < ..)"),
+            lim_p,
+        );
+        rows.check(
+            format!("{who}: largest surviving k factor >= Gershgorin limit"),
+            ok,
+            lim_g,
+            Check::AtLeast,
+        )
+        .closed_form();
+        rows.check(
+            format!("{who}: largest surviving k factor <= power-iteration limit"),
+            ok,
+            lim_p,
+            Check::AtMost,
+        )
+        .closed_form();
+        rows.check(
+            format!("{who}: first diverging k factor >= power-iteration limit"),
+            bad,
+            lim_p,
+            Check::AtLeast,
+        )
+        .closed_form();
+    }
     // Explicit Euler.
     rows.check(
         "explicit: linear stability limit factor (h w^2 < c/m)",
@@ -383,13 +396,15 @@ fn stability_map(dir: &Path) -> Rows {
         Check::AtMost,
     )
     .report();
-    rows.check(
-        "implicit: largest surviving k factor",
-        largest_survivor(Integrator::ImplicitEuler),
-        5000.0,
-        Check::AtLeast,
-    )
-    .regression();
+    for i in [Integrator::ImplicitEuler, Integrator::Bdf2] {
+        rows.check(
+            format!("{}: largest surviving k factor", i.name()),
+            largest_survivor(i),
+            5000.0,
+            Check::AtLeast,
+        )
+        .regression();
+    }
     rows
 }
 
@@ -404,21 +419,39 @@ fn rms_diff(a: &[Vec3], b: &[Vec3]) -> f64 {
 }
 
 /// Runs the hanging cloth for `SAMPLES * SAMPLE_STEPS` report steps at `h = REPORT_H / d` and
-/// returns the positions at every sample time and the wall time.
+/// returns the positions at every sample time, the wall time, and the work: spring passes
+/// (one force pass, one Jacobian assembly or one conjugate-gradient product is one pass over
+/// the springs), the dominant, machine-independent part of the cost.
 const SAMPLES: usize = 10;
 const SAMPLE_STEPS: usize = 60;
-fn sampled(integrator: Integrator, d: usize) -> (Vec<Vec<Vec3>>, f64) {
+struct Sampled {
+    traj: Vec<Vec<Vec3>>,
+    wall_ms: f64,
+    spring_passes: u64,
+}
+fn sampled(integrator: Integrator, d: usize) -> Sampled {
     let mut sys = hanging(integrator, 1.0);
     let h = REPORT_H / d as f64;
-    let mut out = Vec::with_capacity(SAMPLES);
+    let mut traj = Vec::with_capacity(SAMPLES);
+    let mut spring_passes = 0u64;
     let t0 = Instant::now();
     for _ in 0..SAMPLES {
         for _ in 0..SAMPLE_STEPS * d {
-            sys.step(h).expect("hanging cloth stays finite");
+            let st = sys.step(h).expect("hanging cloth stays finite");
+            spring_passes += if integrator.is_implicit() {
+                2 + u64::from(st.cg_iterations)
+            } else {
+                1
+            };
         }
-        out.push(sys.positions().to_vec());
+        traj.push(sys.positions().to_vec());
     }
-    (out, t0.elapsed().as_secs_f64() * 1e3)
+    let wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+    Sampled {
+        traj,
+        wall_ms,
+        spring_passes,
+    }
 }
 
 fn traj_error(a: &[Vec<Vec3>], b: &[Vec<Vec3>]) -> f64 {
@@ -428,56 +461,148 @@ fn traj_error(a: &[Vec<Vec3>], b: &[Vec<Vec3>]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Least-squares slope of `ln y` against `ln x`.
+fn log_slope(pts: &[(f64, f64)]) -> f64 {
+    let pts: Vec<(f64, f64)> = pts.iter().map(|p| (p.0.ln(), p.1.ln())).collect();
+    let n = pts.len() as f64;
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
+    let (mx, my) = (sx / n, sy / n);
+    let num: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let den: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    num / den
+}
+
+/// The work-precision chart of every integrator on the hanging report cloth (damped, k x1),
+/// against a converged reference: velocity Verlet (second order) at h/256, its own error
+/// estimated from h/128 (for order 2 the h/256 run's error is about a third of that
+/// difference), and cross-checked against BDF2 at h/256 (another method). The same range of
+/// steps h = 0.0166 / d, d = 1 .. 16, for every method; the observed order is the log-log
+/// slope. At the report's step the best second-order method must have at least 10x less
+/// error than the best first-order one at no more than 1.5x its work (spring passes, counted;
+/// wall times are figures, on a shared machine).
 fn accuracy(dir: &Path) -> Rows {
     let mut rows = Rows::default();
-    // Reference: symplectic Euler at h/256; its own error estimated against h/128.
-    let (reference, _) = sampled(Integrator::SymplecticEuler, 256);
-    let (ref_half, _) = sampled(Integrator::SymplecticEuler, 128);
+    let reference = sampled(Integrator::Verlet, 256).traj;
+    let ref_half = sampled(Integrator::Verlet, 128).traj;
+    let ref_other = sampled(Integrator::Bdf2, 256).traj;
     let ref_err = traj_error(&ref_half, &reference);
-    let mut csv = String::from("integrator,h,steps,wall_ms,error\n");
+    let ref_cross = traj_error(&ref_other, &reference);
+    let mut csv = String::from("integrator,order,h,steps,wall_ms,spring_passes,error\n");
     let divs = [1usize, 2, 4, 8, 16];
     let mut smallest: f64 = f64::INFINITY;
+    // Per integrator: (error, spring passes, wall ms) at the report's step.
+    let mut at_report: Vec<(Integrator, f64, u64, f64)> = Vec::new();
     for integrator in Integrator::ALL {
         let mut pts = Vec::new();
         for &d in &divs {
-            let (traj, wall) = sampled(integrator, d);
-            let e = traj_error(&traj, &reference);
+            let run = sampled(integrator, d);
+            let e = traj_error(&run.traj, &reference);
             smallest = smallest.min(e);
             let h = REPORT_H / d as f64;
             let _ = writeln!(
                 csv,
-                "{},{},{},{},{}",
+                "{},{},{},{},{},{},{}",
                 integrator.name(),
+                integrator.order(),
                 h,
                 SAMPLES * SAMPLE_STEPS * d,
-                wall,
+                run.wall_ms,
+                run.spring_passes,
                 e
             );
-            pts.push((h.ln(), e.ln()));
+            if d == 1 {
+                at_report.push((integrator, e, run.spring_passes, run.wall_ms));
+            }
+            pts.push((h, e));
         }
-        // Least-squares slope of log error against log h: the observed order.
-        let n = pts.len() as f64;
-        let (sx, sy) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
-        let (mx, my) = (sx / n, sy / n);
-        let num: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-        let den: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+        let order = f64::from(integrator.order());
         rows.check(
             format!("{}: observed order", integrator.name()),
-            num / den,
-            1.0,
-            Check::Abs(0.1),
+            log_slope(&pts),
+            order,
+            Check::Abs(if order == 1.0 { 0.1 } else { 0.2 }),
         )
-        .closed_form();
+        .converged("Verlet at h/256");
     }
-    let _ = writeln!(csv, "reference_symplectic_h/128_vs_h/256,,,,{ref_err}");
+    let _ = writeln!(csv, "reference_verlet_h/128_vs_h/256,,,,,,{ref_err}");
     write_csv(dir, "cloth_accuracy.csv", &csv, &mut rows);
     rows.check(
-        "reference error estimate (h/128 vs h/256)",
+        "reference error estimate (Verlet h/128 vs h/256)",
         ref_err,
         smallest / 3.0,
         Check::AtMost,
     )
     .converged("h/256");
+    rows.check(
+        "reference against BDF2 at h/256 (another method)",
+        ref_cross,
+        smallest / 3.0,
+        Check::AtMost,
+    )
+    .converged("h/256");
+    // The front: the best first-order point at the report's step against the best
+    // second-order one at the same step within 1.5x its work.
+    let best = |order: u32, max_work: u64| {
+        at_report
+            .iter()
+            .filter(|r| r.0.order() == order && r.2 <= max_work)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .copied()
+    };
+    let first = best(1, u64::MAX).expect("first-order methods ran");
+    let budget = first.2 + first.2 / 2;
+    let second = best(2, budget);
+    rows.record(
+        format!(
+            "best first order at h = 0.0166: {} error [m]",
+            first.0.name()
+        ),
+        first.1,
+    );
+    match second {
+        Some(s) => {
+            rows.record(
+                format!(
+                    "best second order at h = 0.0166 within 1.5x work: {} error [m]",
+                    s.0.name()
+                ),
+                s.1,
+            );
+            rows.check(
+                format!(
+                    "error, best first order ({}) / best second order ({}) at h = 0.0166",
+                    first.0.name(),
+                    s.0.name()
+                ),
+                first.1 / s.1,
+                10.0,
+                Check::AtLeast,
+            )
+            .converged("Verlet at h/256");
+            rows.check(
+                format!("work (spring passes), {} / {}", s.0.name(), first.0.name()),
+                s.2 as f64 / first.2 as f64,
+                1.5,
+                Check::AtMost,
+            )
+            .regression();
+            rows.record(
+                format!(
+                    "wall time, {} / {} (one run, figure)",
+                    s.0.name(),
+                    first.0.name()
+                ),
+                s.3 / first.3,
+            );
+        }
+        None => {
+            rows.check_true(
+                "a second-order method within 1.5x the best first-order work",
+                false,
+            )
+            .closed_form();
+        }
+    }
     rows
 }
 
@@ -644,14 +769,20 @@ fn strain(dir: &Path) -> Rows {
                 finals.push(at_end);
             }
         }
-        // Symplectic and implicit Euler settle on the same static drape.
-        rows.check(
-            format!("x{f}: static strain, symplectic vs implicit"),
-            finals[0],
-            finals[1],
-            Check::Rel(1e-4),
-        )
-        .oracle();
+        // Every stable integrator settles on the same static drape (symplectic Euler's).
+        for (k, other) in [
+            (1, Integrator::ImplicitEuler),
+            (2, Integrator::Verlet),
+            (3, Integrator::Bdf2),
+        ] {
+            rows.check(
+                format!("x{f}: static strain, symplectic vs {}", other.name()),
+                finals[0],
+                finals[k],
+                Check::Rel(1e-4),
+            )
+            .oracle();
+        }
     }
     write_csv(dir, "cloth_strain.csv", &csv, &mut rows);
     rows
@@ -825,17 +956,22 @@ fn spring_column(_: &Path) -> Rows {
 /// Energy of the undamped hanging cloth (the report's cloth hung by two corners, k x1, c = 0)
 /// over the 60 s clip at h = 0.0166, per integrator, against the integrators' closed-form
 /// energy behaviour on a linear(ised) spring system: explicit Euler multiplies every mode's
-/// energy by `1 + h^2 w^2` per step (the energy never falls), symplectic Euler conserves a
-/// modified energy (its error stays bounded: no growth between the two halves of the run),
-/// implicit Euler divides it by `1 + h^2 w^2` (the energy never rises).
+/// energy by `1 + h^2 w^2` per step (the energy never falls), symplectic Euler and velocity
+/// Verlet conserve a modified energy (the error stays bounded: no growth between the two
+/// halves of the run, and no drift of the mean), implicit Euler divides it by `1 + h^2 w^2`
+/// (the energy never rises), and BDF2 multiplies it by `|xi|^2 = 1 - (h w)^4/2 + ..`, always
+/// closer to 1 than implicit Euler's factor, so it loses less per second at equal step.
 fn energy(_: &Path) -> Rows {
     let mut rows = Rows::default();
     let h = REPORT_H;
+    // Energy lost per second over the clip, per implicit method.
+    let mut loss = Vec::new();
     for integrator in Integrator::ALL {
         let mut sys = hanging_damped(integrator, 1.0, 0.0);
         let e0 = sys.total_energy();
         let (mut rises, mut falls, mut prev) = (0u32, 0u32, e0);
         let (mut dev1, mut dev2): (f64, f64) = (0.0, 0.0);
+        let (mut mean1, mut mean2, mut ke_max) = (0.0, 0.0, 0.0f64);
         let steps = (CLIP / h).round() as usize;
         let mut ok = true;
         for k in 0..steps {
@@ -844,6 +980,7 @@ fn energy(_: &Path) -> Rows {
                 break;
             }
             let e = sys.total_energy();
+            ke_max = ke_max.max(sys.kinetic_energy());
             // Changes below rounding of the total are neither.
             if e > prev + 1e-12 * prev.abs() {
                 rises += 1;
@@ -854,8 +991,10 @@ fn energy(_: &Path) -> Rows {
             prev = e;
             if k < steps / 2 {
                 dev1 = dev1.max((e - e0).abs());
+                mean1 += e / (steps / 2) as f64;
             } else {
                 dev2 = dev2.max((e - e0).abs());
+                mean2 += e / (steps - steps / 2) as f64;
             }
         }
         let name = integrator.name();
@@ -871,23 +1010,63 @@ fn energy(_: &Path) -> Rows {
                     Check::Exact,
                 )
                 .closed_form(),
-            Integrator::SymplecticEuler => rows
-                .check(
+            Integrator::SymplecticEuler | Integrator::Verlet => {
+                rows.check(
                     format!("{name}: max |E - E0|, second half / first half"),
                     dev2 / dev1,
                     1.0,
                     Check::Abs(0.25),
                 )
-                .closed_form(),
-            Integrator::ImplicitEuler => rows
-                .check(
-                    format!("{name}: steps in which the energy rose"),
-                    f64::from(rises),
-                    0.0,
-                    Check::Exact,
-                )
-                .closed_form(),
+                .closed_form();
+                if integrator == Integrator::Verlet {
+                    // Drift: the mean energy of the second half against the first, relative
+                    // to the energy in motion (the largest kinetic energy of the clip).
+                    rows.record(
+                        format!("{name}: max |E - E0| / max KE"),
+                        dev2.max(dev1) / ke_max,
+                    );
+                    rows.check(
+                        format!("{name}: |mean E second half - first half| / max KE"),
+                        (mean2 - mean1).abs() / ke_max,
+                        1e-3,
+                        Check::AtMost,
+                    )
+                    .conserved();
+                }
+            }
+            Integrator::ImplicitEuler | Integrator::Bdf2 => {
+                loss.push((integrator, (e0 - prev) / CLIP));
+                if integrator == Integrator::ImplicitEuler {
+                    rows.check(
+                        format!("{name}: steps in which the energy rose"),
+                        f64::from(rises),
+                        0.0,
+                        Check::Exact,
+                    )
+                    .closed_form();
+                }
+                rows.record(
+                    format!("{name}: energy lost per second [J/s]"),
+                    (e0 - prev) / CLIP,
+                );
+            }
         }
+    }
+    if let [(_, be), (_, bdf2)] = loss[..] {
+        rows.check(
+            "bdf2: energy lost per second, > 0 (A-stable, damped)",
+            bdf2,
+            0.0,
+            Check::AtLeast,
+        )
+        .closed_form();
+        rows.check(
+            "energy lost per second at h = 0.0166, bdf2 / implicit_euler",
+            bdf2 / be,
+            1.0,
+            Check::AtMost,
+        )
+        .closed_form();
     }
     rows
 }

@@ -48,8 +48,8 @@ pub struct ClothSection {
     /// "damping -0.0125").
     #[serde(default = "d_damping")]
     pub damping: Real,
-    /// `"explicit_euler"` (the report's), `"symplectic_euler"` or `"implicit_euler"`; default
-    /// `"explicit_euler"`.
+    /// An [`Integrator`] name: `"explicit_euler"` (the report's), `"symplectic_euler"`,
+    /// `"implicit_euler"`, `"verlet"` or `"bdf2"`; default `"explicit_euler"`.
     #[serde(default = "d_integrator")]
     pub integrator: String,
     /// `"none"`, `"two_corners"` or `"edge"`; default `"none"`.

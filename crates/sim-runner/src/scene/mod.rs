@@ -294,7 +294,9 @@ impl SceneFile {
         }
         if let Some(c) = &self.cloth {
             let n = c.nu.saturating_mul(c.nv);
-            let each = if c.integrator == "implicit_euler" {
+            let implicit = vsim_springs::Integrator::from_name(&c.integrator)
+                .is_some_and(vsim_springs::Integrator::is_implicit);
+            let each = if implicit {
                 budget::CLOTH_IMPLICIT_BYTES
             } else {
                 budget::CLOTH_EXPLICIT_BYTES

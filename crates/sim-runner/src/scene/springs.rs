@@ -15,7 +15,8 @@ pub const MAX_SPRING_ITEMS: usize = 4_000_000;
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SpringsSection {
-    /// `"explicit_euler"`, `"symplectic_euler"` (default) or `"implicit_euler"`.
+    /// An [`vsim_springs::Integrator`] name: `"explicit_euler"`, `"symplectic_euler"` (default),
+    /// `"implicit_euler"`, `"verlet"` or `"bdf2"`.
     #[serde(default = "d_integrator")]
     pub integrator: String,
     /// Per-particle damping `c` of the force `-c v`, N·s/m; default 0.

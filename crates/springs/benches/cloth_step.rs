@@ -1,4 +1,5 @@
-//! One step of a cloth grid per integrator (21×21, 64×64, 256×256), and a 64×64 cloth resting
+//! One step of a cloth grid per integrator (21×21, 64×64, 256×256; the implicit ones also at
+//! k×1000), and a 64×64 cloth resting
 //! on a field of 1000 obstacles, octree against the plain loop (`cloth_obstacles/…`).
 //!
 //! Throughput is the spring count, so criterion prints springs per second; ns per spring-step
@@ -52,7 +53,8 @@ fn bench(c: &mut Criterion) {
         }
         group.warm_up_time(Duration::from_millis(500));
         for integrator in Integrator::ALL {
-            if factor > 1.0 && integrator != Integrator::ImplicitEuler {
+            // Stiff cloths: only the implicit methods are stable there.
+            if factor > 1.0 && !integrator.is_implicit() {
                 continue;
             }
             let base = cloth(n, integrator, factor);

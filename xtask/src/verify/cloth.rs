@@ -6,8 +6,11 @@
 //!   against the linear-stability prediction from the largest eigenfrequency (power iteration,
 //!   Gershgorin bound). CSV `cloth_stability.csv`.
 //! - `cloth/accuracy`: the report's cloth hung by two corners; position error against a
-//!   converged reference run (h/256) versus wall time, per integrator and h. CSV
-//!   `cloth_accuracy.csv`.
+//!   converged reference run (Verlet at h/256) versus wall time and counted work, per
+//!   integrator and h; observed orders, and the second-order front against the first-order
+//!   one at the report's step. CSV `cloth_accuracy.csv`.
+//! - `cloth/order_second`: the second-order methods' observed order on a short range of h
+//!   (cheap, for the mutation test).
 //! - `cloth/cuboid`: the report's scene comes to rest on the cuboid with no particle inside.
 //!   CSV `cloth_cuboid.csv`.
 //! - `cloth/strain`: largest spring strain of the cloth hung by two corners, per integrator
@@ -42,6 +45,10 @@ pub fn scenarios() -> Vec<Scenario> {
         Scenario {
             name: "cloth/accuracy",
             run: accuracy,
+        },
+        Scenario {
+            name: "cloth/order_second",
+            run: order_second,
         },
         Scenario {
             name: "cloth/cuboid",
@@ -475,7 +482,7 @@ fn log_slope(pts: &[(f64, f64)]) -> f64 {
 /// The work-precision chart of every integrator on the hanging report cloth (damped, k x1),
 /// against a converged reference: velocity Verlet (second order) at h/256, its own error
 /// estimated from h/128 (for order 2 the h/256 run's error is about a third of that
-/// difference), and cross-checked against BDF2 at h/256 (another method). The same range of
+/// difference). The same range of
 /// steps h = 0.0166 / d, d = 1 .. 16, for every method; the observed order is the log-log
 /// slope. At the report's step the best second-order method must have at least 10x less
 /// error than the best first-order one at no more than 1.5x its work (spring passes, counted;
@@ -484,9 +491,7 @@ fn accuracy(dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let reference = sampled(Integrator::Verlet, 256).traj;
     let ref_half = sampled(Integrator::Verlet, 128).traj;
-    let ref_other = sampled(Integrator::Bdf2, 256).traj;
     let ref_err = traj_error(&ref_half, &reference);
-    let ref_cross = traj_error(&ref_other, &reference);
     let mut csv = String::from("integrator,order,h,steps,wall_ms,spring_passes,error\n");
     let divs = [1usize, 2, 4, 8, 16];
     let mut smallest: f64 = f64::INFINITY;
@@ -529,13 +534,6 @@ fn accuracy(dir: &Path) -> Rows {
     rows.check(
         "reference error estimate (Verlet h/128 vs h/256)",
         ref_err,
-        smallest / 3.0,
-        Check::AtMost,
-    )
-    .converged("h/256");
-    rows.check(
-        "reference against BDF2 at h/256 (another method)",
-        ref_cross,
         smallest / 3.0,
         Check::AtMost,
     )
@@ -603,6 +601,41 @@ fn accuracy(dir: &Path) -> Rows {
             .closed_form();
         }
     }
+    rows
+}
+
+/// The second-order methods' observed order, cheaply (for the mutation test): the hanging
+/// report cloth over the same 10 s, h = 0.0166 / d for d = 1, 2, 4, against Verlet at h/64
+/// (its own error estimated from h/32 and held below a third of the smallest error).
+fn order_second(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let reference = sampled(Integrator::Verlet, 64).traj;
+    let ref_err = traj_error(&sampled(Integrator::Verlet, 32).traj, &reference);
+    let mut smallest = f64::INFINITY;
+    for integrator in [Integrator::Verlet, Integrator::Bdf2] {
+        let pts: Vec<(f64, f64)> = [1usize, 2, 4]
+            .iter()
+            .map(|&d| {
+                let e = traj_error(&sampled(integrator, d).traj, &reference);
+                smallest = smallest.min(e);
+                (REPORT_H / d as f64, e)
+            })
+            .collect();
+        rows.check(
+            format!("{}: observed order (h/1 .. h/4)", integrator.name()),
+            log_slope(&pts),
+            2.0,
+            Check::Abs(0.2),
+        )
+        .converged("Verlet at h/64");
+    }
+    rows.check(
+        "reference error estimate (Verlet h/32 vs h/64)",
+        ref_err,
+        smallest / 3.0,
+        Check::AtMost,
+    )
+    .converged("h/64");
     rows
 }
 

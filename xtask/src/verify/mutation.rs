@@ -41,6 +41,16 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["cloth/energy"],
     ),
     (
+        "verlet_first_order_velocity",
+        "velocity Verlet's new velocity from the old force only (v += h a_n): first order",
+        &["cloth/order_second"],
+    ),
+    (
+        "bdf2_clamped_rhs",
+        "BDF2's right-hand side with the clamped (inexact) Jacobian: first order",
+        &["cloth/order_second"],
+    ),
+    (
         "octree_no_ownership",
         "pairs reported by every leaf two spheres share",
         &["octree/report_300"],
@@ -54,6 +64,8 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
 
 /// Mutants hooked into several systems, and a row name part per system that must fail.
 const MUST_CATCH: &[(&str, &str)] = &[
+    ("verlet_first_order_velocity", "verlet: observed order"),
+    ("bdf2_clamped_rhs", "bdf2: observed order"),
     ("friction_box", "particles: slip direction"),
     ("friction_box", "cloth particle: slip direction"),
     ("friction_box", "mu J_n"),

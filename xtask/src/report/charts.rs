@@ -114,10 +114,12 @@ fn cloth_work_precision(dir: &Path) -> Result<Chart, String> {
         "cloth_work_precision",
         "Cloth integrators: work-precision",
         "Measured: max over 10 samples (1 s apart) of the RMS particle position error against \
-         a converged reference (symplectic Euler at h/256), against the wall time of the 10 s run \
-         (one thread, release build). Scene: the report's 2 m x 4 m cloth, 21 x 21 particles, \
-         mass 0.5 kg, k = 0.5, hung by two corners under gravity. Settings: h = 0.0166 s / d, \
-         d = 1, 2, 4, 8, 16 (points labelled by h). Down-left is better.",
+         a converged reference (velocity Verlet at h/256), against the wall time of the 10 s run \
+         (one thread, release build, shared machine). Scene: the report's 2 m x 4 m cloth, \
+         21 x 21 particles, mass 0.5 kg, k = 0.5, damping 0.0125, hung by two corners under \
+         gravity. Settings: h = 0.0166 s / d, d = 1, 2, 4, 8, 16 (points labelled by h). \
+         Explicit, symplectic and implicit Euler are first order (slope 1), Verlet and BDF2 \
+         second order (slope 2). Down-left is better.",
         Axis::log("wall time of the 10 s run [ms]"),
         Axis::log("max RMS position error [m]"),
     );
@@ -171,8 +173,9 @@ fn cloth_stability(dir: &Path) -> Result<Chart, String> {
          falling onto the cuboid, h = 0.0166 s. Dashed: the prediction from the largest \
          eigenfrequency (explicit Euler: growth rate h w^2 - c/m after contact, times ln B, the \
          blow-up factor FITTED on the x10 run, so the dashed explicit curve passes through the \
-         x10 point by construction and only the other factors test it; symplectic Euler: limit \
-         h w < 2, power iteration, and its Gershgorin bound; implicit Euler: no limit).",
+         x10 point by construction and only the other factors test it; symplectic Euler and \
+         velocity Verlet: limit h w < 2, power iteration, and its Gershgorin bound; implicit \
+         Euler and BDF2: no limit).",
         Axis::log("stiffness factor (k / 0.5) [-]"),
         Axis::lin("time to divergence [s] (60 = survived the clip)"),
     );

@@ -86,6 +86,42 @@ fn bench(c: &mut Criterion) {
         }
         group.finish();
     }
+    interleaved_integrators();
+}
+
+/// Cost per step of every integrator on the report-sized cloth (21×21, k×1, hung by its top
+/// edge), like for like on a shared machine: the integrators alternate in 15 rounds of 200
+/// steps and each keeps its fastest round; printed as ratios to symplectic Euler. Run alone
+/// with `cargo bench -p vsim-springs --bench cloth_step -- cloth_step/21x21/k_x1/`.
+fn interleaved_integrators() {
+    let bases: Vec<SpringSystem> = Integrator::ALL.iter().map(|&i| cloth(21, i, 1.0)).collect();
+    let mut best = vec![f64::INFINITY; bases.len()];
+    for _ in 0..15 {
+        for (k, base) in bases.iter().enumerate() {
+            let mut sys = base.clone();
+            let t = Instant::now();
+            for _ in 0..200 {
+                black_box(sys.step(black_box(REPORT_H)).ok());
+            }
+            best[k] = best[k].min(t.elapsed().as_secs_f64() / 200.0);
+        }
+    }
+    let symp = Integrator::ALL
+        .iter()
+        .position(|&i| i == Integrator::SymplecticEuler)
+        .expect("listed");
+    let mut line = String::from(
+        "cloth_step 21x21 k x1, interleaved, fastest of 15 rounds of 200 steps, per step:",
+    );
+    for (k, i) in Integrator::ALL.iter().enumerate() {
+        line += &format!(
+            " {} {:.1} us ({:.2}x symplectic);",
+            i.name(),
+            best[k] * 1e6,
+            best[k] / best[symp]
+        );
+    }
+    println!("{line}");
 }
 
 /// `count` small cuboids and spheres (alternating, bounding spheres at least 0.005 apart) under

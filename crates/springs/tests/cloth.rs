@@ -202,3 +202,30 @@ fn bad_input_is_an_error() {
             .is_err()
     );
 }
+
+/// Velocity Verlet reuses the force of the last step's end. Undamped, that force is the one a
+/// fresh force pass computes, so forcing a recomputation every step (by `set_velocity` with the
+/// same value) must give the same bits, also across contacts with the ground (after which the
+/// stored force is stale and must be recomputed, or the runs would part).
+#[test]
+fn verlet_stored_force_equals_a_fresh_one() {
+    let build = || {
+        let mut b = ClothBuilder::report()
+            .integrator(Integrator::Verlet)
+            .pins(PinSet::TwoCorners)
+            .obstacle(Obstacle::ground(4.9, 0.3));
+        b.config.damping = 0.0;
+        b.build().unwrap()
+    };
+    let (mut a, mut b) = (build(), build());
+    let mut contacts = 0;
+    for _ in 0..600 {
+        contacts += a.step(REPORT_H).unwrap().contacts;
+        let v = b.velocities()[5];
+        b.set_velocity(5, v).unwrap();
+        b.step(REPORT_H).unwrap();
+    }
+    assert!(contacts > 0, "the cloth reaches the ground");
+    assert_eq!(a.positions(), b.positions());
+    assert_eq!(a.velocities(), b.velocities());
+}

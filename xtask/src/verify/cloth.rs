@@ -650,6 +650,8 @@ fn cuboid(dir: &Path) -> Rows {
         (Integrator::ExplicitEuler, CLIP),
         (Integrator::SymplecticEuler, 600.0),
         (Integrator::ImplicitEuler, 600.0),
+        (Integrator::Verlet, 600.0),
+        (Integrator::Bdf2, 600.0),
     ] {
         let mut sys = report_scene(integrator, 1.0);
         let steps = (t_end / h).round() as u64;
@@ -708,9 +710,10 @@ fn cuboid(dir: &Path) -> Rows {
             format!("{name}: deepest particle before projection [m]"),
             pre_depth,
         );
-        if integrator != Integrator::ImplicitEuler {
-            // Explicit steps move a particle by h v with v bounded by the state before the
-            // step; implicit Euler's v_new solves a linear system, so the bound does not hold.
+        if !integrator.is_implicit() {
+            // Explicit steps move a particle by h v (Verlet: h v_{n+1/2} = h (v + h a / 2))
+            // with v, a bounded by the state before the step; the implicit methods' v_new
+            // solves a linear system, so the bound does not hold.
             rows.check(
                 format!("{name}: depth before projection / step travel bound (first 60 s)"),
                 pre_ratio,
@@ -821,8 +824,8 @@ fn strain(dir: &Path) -> Rows {
     rows
 }
 
-/// A bound on how far any free particle can move in the next symplectic or explicit step of
-/// length `h`: `h (|v| + h |a|)`, with `|a| <= |g| + (c |v| + sum_springs k |l - l0|) / m` at the
+/// A bound on how far any free particle can move in the next symplectic, explicit or Verlet
+/// step of length `h`: `h (|v| + h |a|)`, with `|a| <= |g| + (c |v| + sum_springs k |l - l0|) / m` at the
 /// current state (the spring sum over the springs at the particle). A particle outside every
 /// obstacle at the step's start cannot be deeper than this before the collision pass.
 fn step_travel_bound(sys: &SpringSystem, h: f64) -> f64 {

@@ -10,22 +10,26 @@
 //!
 //! and the contact conditions are the linear complementarity problem
 //! `0 <= lambda ⟂ D lambda - b >= 0`, the optimality conditions of the bound-constrained
-//! convex quadratic program `min ½ λᵀ D λ - bᵀ λ, λ >= 0` (`D` is positive definite with the
-//! compliance floor). It is solved by the **primal active-set method** for that program
-//! (Nocedal & Wright, *Numerical Optimization*, §16.5), which decreases the objective at every
-//! step and so cannot cycle, unlike block principal pivoting (which we measured cycling on the
-//! redundant square packing of the 3-D pyramid):
+//! convex quadratic program `min q(λ) = ½ λᵀ D λ - bᵀ λ, λ >= 0` (`D` is positive definite
+//! with the compliance floor). It is solved by **projected Newton** (D. P. Bertsekas,
+//! *Projected Newton methods for optimization problems with simple constraints*, SIAM J.
+//! Control Optim. 20(2), 1982), which changes any number of bounds per round, where the primal
+//! active-set method (Nocedal & Wright §16.5) changes one at a time and needed up to 169
+//! factorisations in one step of a 2 400-row pile island:
 //!
-//! 1. start from the feasible `λ` of the last step (or of the previous call), free set `F` =
-//!    rows with `λ > 0`;
-//! 2. factor `D` with the rows outside `F` replaced by the identity (same pattern, so the
-//!    symbolic analysis stands) and solve for the free set's optimum `z`;
-//! 3. if some `z_j < 0`: step `λ += α (z - λ)` with the largest `α < 1` that keeps `λ >= 0`,
-//!    drop the rows that reached 0 from `F`, go to 2;
-//! 4. else `λ = z`; add to `F` every row outside it whose velocity `(D λ - b)_j < -tol`
-//!    (all at once, which is what makes a cold start take few rounds; once an addition made
-//!    no progress, only the most violated row per round, the textbook rule); if none, `λ`
-//!    solves the LCP.
+//! 1. start from the feasible `λ` of the last step (or of the previous call);
+//! 2. gradient `g = D λ - b`; the **binding** rows `λ_j = 0, g_j >= 0` are fixed, the others
+//!    form the free set `F`; if `|g_j| <= tol` on `F`, `λ` solves the LCP (KKT) — stop;
+//! 3. factor `D` with the binding rows replaced by the identity (same pattern, so the
+//!    symbolic analysis stands; no factorisation when `F` is the set factored last) and solve
+//!    for the free set's optimum `z`; direction `d = z - λ` on `F`, 0 elsewhere;
+//! 4. projected search `λ(α) = max(λ + α d, 0)`, `α = 1, ½, ¼, …` until the Armijo condition
+//!    `q(λ(α)) - q(λ) <= 1e-4 gᵀ s` holds, `s = λ(α) - λ`, with the change of `q` computed
+//!    exactly as `gᵀ s + ½ sᵀ D s` (no cancellation near the optimum); go to 2.
+//!
+//! `q` decreases strictly every round, so the method cannot cycle; on the face of the
+//! solution step 3 lands on it (`α = 1`), so a warm start from last step's multipliers with
+//! an unchanged contact pattern converges in one round with the cached factor.
 //!
 //! An island that has not settled after `max_rounds` rounds keeps its feasible `λ` and is
 //! handed to projected Gauss–Seidel, which converges from there.
@@ -72,6 +76,9 @@ pub(crate) struct DirectScratch {
     y: Vec<Real>,
     active: Vec<bool>,
     lam: Vec<Real>,
+    g: Vec<Real>,
+    d: Vec<Real>,
+    ds: Vec<Real>,
 }
 
 /// How one normal solve runs: with `refill`, the pattern is checked (re-analysed if changed)
@@ -88,11 +95,17 @@ pub(crate) struct Attempt {
 pub(crate) struct DirectOutcome {
     pub analysed: bool,
     pub factorisations: u32,
+    /// Newton rounds (each one solve with the factor of its free set).
+    pub rounds: u32,
     pub converged: bool,
     pub dependent: usize,
 }
 
 const NONE: u32 = u32::MAX;
+/// Sufficient-decrease constant of the projected search.
+const ARMIJO: Real = 1e-4;
+/// Halvings of the projected search before a round gives up.
+const LINE_SEARCH_STEPS: u32 = 40;
 
 #[inline]
 fn jac(r: &ContactRows, k: usize, body: u32) -> Vec3 {
@@ -280,14 +293,32 @@ pub(crate) fn solve_normals(
         s.active.push(l > 0.0);
     }
     let tol = 1e-10 * scale + 1e-300;
-    s.x.clear();
-    s.x.resize(m, 0.0);
-    s.y.clear();
-    s.y.resize(m, 0.0);
-    // After a block of additions that made no progress (a just-added row blocked at once),
-    // add one row at a time, the most violated: the textbook primal step, which descends.
-    let mut single = false;
+    for v in [&mut s.x, &mut s.y, &mut s.g, &mut s.d, &mut s.ds] {
+        v.clear();
+        v.resize(m, 0.0);
+    }
+    // Projected Newton (module docs): per round, the gradient, the KKT test, the free set,
+    // one factorisation (skipped when the free set is the factored one), the Newton step on
+    // the free set, a projected Armijo search.
+    f.a.mul(&s.lam, &mut s.y);
     for _ in 0..max_rounds {
+        for j in 0..m {
+            s.g[j] = s.y[j] - s.b[j];
+        }
+        // Binding rows (at the bound, pushed into it) leave the free set.
+        let mut kkt: Real = 0.0;
+        for j in 0..m {
+            let bind = s.lam[j] <= 0.0 && s.g[j] >= 0.0;
+            s.active[j] = !bind;
+            if !bind {
+                kkt = kkt.max(s.g[j].abs());
+            }
+        }
+        if kkt <= tol {
+            out.converged = true;
+            break;
+        }
+        out.rounds += 1;
         let fresh = !f.is_factored_for(&s.active);
         out.dependent = f.factor_for(&s.active);
         out.factorisations += u32::from(fresh);
@@ -295,60 +326,45 @@ pub(crate) fn solve_normals(
             s.x[j] = if s.active[j] { s.b[j] } else { 0.0 };
         }
         f.ldl.solve(&mut s.x);
-        // Ratio test: step from the feasible lambda toward the free set's optimum z until
-        // the first multiplier reaches 0.
-        let z_max = s.x.iter().fold(0.0, |a: Real, &x| a.max(x.abs()));
-        let z_tol = 1e-12 * z_max;
-        let mut alpha: Real = 1.0;
+        // Newton direction on the free set (z - lambda), nothing on the binding rows.
         for j in 0..m {
-            if s.active[j] && s.x[j] < -z_tol {
-                alpha = alpha.min(s.lam[j] / (s.lam[j] - s.x[j]));
-            }
+            s.d[j] = if s.active[j] { s.x[j] - s.lam[j] } else { 0.0 };
         }
-        let mut changed = false;
-        if alpha < 1.0 {
-            if alpha <= 0.0 {
-                single = true;
-            }
+        // Projected search: lambda(alpha) = max(lambda + alpha d, 0); accept the first
+        // alpha = 1, 1/2, ... with q(lambda(alpha)) - q(lambda) <= ARMIJO g·s, the change of
+        // q computed exactly as g·s + s·D s / 2 (no cancellation near the optimum).
+        let mut alpha: Real = 1.0;
+        let mut accepted = false;
+        for _ in 0..LINE_SEARCH_STEPS {
             for j in 0..m {
-                if s.active[j] {
-                    let l = s.lam[j] + alpha * (s.x[j] - s.lam[j]);
-                    if l <= 0.0 || (s.x[j] < -z_tol && l <= z_tol) {
-                        s.lam[j] = 0.0;
-                        s.active[j] = false;
-                    } else {
-                        s.lam[j] = l;
-                    }
-                }
+                s.x[j] = (s.lam[j] + alpha * s.d[j]).max(0.0) - s.lam[j];
             }
-            changed = true;
-        } else {
+            f.a.mul(&s.x, &mut s.ds);
+            let (mut gs, mut sds) = (0.0, 0.0);
             for j in 0..m {
-                s.lam[j] = if s.active[j] { s.x[j].max(0.0) } else { 0.0 };
+                gs += s.g[j] * s.x[j];
+                sds += s.x[j] * s.ds[j];
             }
-            f.a.mul(&s.lam, &mut s.y);
-            let mut worst = (-tol, usize::MAX);
-            for j in 0..m {
-                let w = s.y[j] - s.b[j];
-                if !s.active[j] && w < -tol {
-                    if single {
-                        if w < worst.0 {
-                            worst = (w, j);
-                        }
-                    } else {
-                        s.active[j] = true;
-                        changed = true;
-                    }
-                }
+            if gs < 0.0 && gs + 0.5 * sds <= ARMIJO * gs {
+                accepted = true;
+                break;
             }
-            if worst.1 != usize::MAX {
-                s.active[worst.1] = true;
-                changed = true;
-            }
+            alpha *= 0.5;
         }
-        if !changed {
-            out.converged = true;
+        if !accepted {
+            // No descent left along the Newton arc: the rounding floor of this factor.
             break;
+        }
+        for j in 0..m {
+            s.lam[j] += s.x[j];
+            if s.lam[j] < 0.0 {
+                s.lam[j] = 0.0;
+            }
+            s.y[j] += s.ds[j];
+        }
+        // Refresh D lambda now and then against drift of the incremental update.
+        if out.rounds % 8 == 0 {
+            f.a.mul(&s.lam, &mut s.y);
         }
     }
     for (j, &k) in isl.iter().enumerate() {

@@ -167,6 +167,11 @@ pub struct ContactStats {
     pub analyses: usize,
     /// Numeric factorisations (active-set rounds) over all direct islands.
     pub factorisations: usize,
+    /// Projected-Newton rounds over all direct islands and normal solves (each one solve with
+    /// a factor; a round whose free set is the factored one costs no factorisation).
+    pub rounds: usize,
+    /// Most rounds one normal solve of one island took.
+    pub max_island_rounds: u32,
     /// Direct islands whose active set did not settle within `max_rounds` and were handed
     /// to Gauss–Seidel.
     pub fallbacks: usize,
@@ -274,7 +279,7 @@ impl ContactSolver {
             let mut o = direct::solve_normals(rows, bodies, isl, f, sc, how);
             if !f.floored && sf > 0.0 && (!o.converged || o.dependent > 0) {
                 f.floored = true;
-                let (first, analysed) = (o.factorisations, o.analysed);
+                let (first, first_rounds, analysed) = (o.factorisations, o.rounds, o.analysed);
                 let how = Attempt {
                     refill: true,
                     floor: sf,
@@ -282,10 +287,12 @@ impl ContactSolver {
                 };
                 o = direct::solve_normals(rows, bodies, isl, f, sc, how);
                 o.factorisations += first;
+                o.rounds += first_rounds;
                 o.analysed |= analysed;
             }
             let mut converged = o.converged;
             let mut facts = o.factorisations;
+            let mut rounds = o.rounds;
             st.analyses += usize::from(o.analysed);
             st.dependent_rows += o.dependent;
             st.direct_islands += 1;
@@ -304,9 +311,13 @@ impl ContactSolver {
                 let o2 = direct::solve_normals(rows, bodies, isl, f, &mut self.scratch, how);
                 converged &= o2.converged;
                 facts += o2.factorisations;
+                rounds = rounds.max(o2.rounds);
+                st.rounds += o2.rounds as usize;
                 pgs::clamp_friction(rows, bodies, isl);
             }
             st.factorisations += facts as usize;
+            st.rounds += o.rounds as usize;
+            st.max_island_rounds = st.max_island_rounds.max(rounds);
             if !converged {
                 st.fallbacks += 1;
                 for _ in 0..settings.iterations {

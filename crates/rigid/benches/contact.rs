@@ -136,11 +136,23 @@ fn direct_islands(c: &mut Criterion) {
             let mut solver = ContactSolver::new();
             let st = direct_solve(&mut solver, rows, v, w, true);
             if cold {
+                // The same problem from lambda = 0 (no warm start): the rounds a transient
+                // costs.
+                let mut r0 = rows.clone();
+                r0.lambda_n.fill(0.0);
+                let s0 = solve_rows(&mut ContactSolver::new(), &mut r0, v, w);
                 eprintln!(
-                    "direct_island/{name}: {} contact rows, {} factorisations (active-set \
-                     rounds), factor nnz {}",
+                    "direct_island/{name} from lambda = 0: {} factorisations, {} rounds \
+                     (most per island {}), {} fallbacks",
+                    s0.factorisations, s0.rounds, s0.max_island_rounds, s0.fallbacks
+                );
+                eprintln!(
+                    "direct_island/{name}: {} contact rows, {} factorisations, {} projected-Newton \
+                     rounds (most per island {}), factor nnz {}",
                     rows.len(),
                     st.factorisations,
+                    st.rounds,
+                    st.max_island_rounds,
                     st.factor_nnz
                 );
             }

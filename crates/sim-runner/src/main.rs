@@ -329,13 +329,15 @@ fn summary(
     if let Some(r) = &s.rigid_solver {
         println!(
             "solver       {}: {} of {} islands direct ({} rows), {} rows Gauss-Seidel in the last step; \
-             {} analyses, {} fallbacks over the run",
+             {} analyses, {} projected-Newton rounds (at most {} per island solve), {} fallbacks over the run",
             r.method,
             r.last.direct_islands,
             r.last.islands,
             r.last.direct_rows,
             r.last.pgs_rows,
             r.analyses,
+            r.rounds,
+            r.max_island_rounds,
             r.fallbacks
         );
     }

@@ -75,6 +75,10 @@ pub struct RigidSolverSummary {
     pub analyses: u64,
     /// Direct islands handed to Gauss–Seidel because the active set had not settled.
     pub fallbacks: u64,
+    /// Projected-Newton rounds of the direct islands over the run.
+    pub rounds: u64,
+    /// Most rounds one island's normal solve took in any step.
+    pub max_island_rounds: u32,
 }
 
 /// Runs `scene` as `options` say.
@@ -162,6 +166,8 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
                     rs.max_direct_islands = rs.max_direct_islands.max(c.direct_islands);
                     rs.analyses += c.analyses as u64;
                     rs.fallbacks += c.fallbacks as u64;
+                    rs.rounds += c.rounds as u64;
+                    rs.max_island_rounds = rs.max_island_rounds.max(c.max_island_rounds);
                 }
             }
             Err(e) => {

@@ -79,6 +79,8 @@ pub(crate) struct DirectScratch {
     g: Vec<Real>,
     d: Vec<Real>,
     ds: Vec<Real>,
+    dinv: Vec<Real>,
+    held: Vec<bool>,
 }
 
 /// How one normal solve runs: with `refill`, the pattern is checked (re-analysed if changed)
@@ -104,6 +106,8 @@ pub(crate) struct DirectOutcome {
 const NONE: u32 = u32::MAX;
 /// Sufficient-decrease constant of the projected search.
 const ARMIJO: Real = 1e-4;
+/// Largest epsilon of the epsilon-active set, relative to the largest multiplier.
+const EPS_ACTIVE: Real = 1e-3;
 /// Halvings of the projected search before a round gives up.
 const LINE_SEARCH_STEPS: u32 = 40;
 
@@ -293,9 +297,15 @@ pub(crate) fn solve_normals(
         s.active.push(l > 0.0);
     }
     let tol = 1e-10 * scale + 1e-300;
-    for v in [&mut s.x, &mut s.y, &mut s.g, &mut s.d, &mut s.ds] {
+    for v in [&mut s.x, &mut s.y, &mut s.g, &mut s.d, &mut s.ds, &mut s.dinv] {
         v.clear();
         v.resize(m, 0.0);
+    }
+    s.held.clear();
+    s.held.resize(m, false);
+    for j in 0..m {
+        let d = f.a.diag(j);
+        s.dinv[j] = if d > 0.0 { 1.0 / d } else { 0.0 };
     }
     // Projected Newton (module docs): per round, the gradient, the KKT test, the free set,
     // one factorisation (skipped when the free set is the factored one), the Newton step on
@@ -305,12 +315,25 @@ pub(crate) fn solve_normals(
         for j in 0..m {
             s.g[j] = s.y[j] - s.b[j];
         }
-        // Binding rows (at the bound, pushed into it) leave the free set.
+        // Binding rows leave the free set: at (or, Bertsekas's epsilon-active set, within
+        // `eps` of) the bound and pushed into it. `eps` shrinks with the projected-gradient
+        // residual, so near the solution only rows at 0 bind.
         let mut kkt: Real = 0.0;
+        let mut lam_max: Real = 0.0;
+        let mut w: Real = 0.0;
         for j in 0..m {
-            let bind = s.lam[j] <= 0.0 && s.g[j] >= 0.0;
+            lam_max = lam_max.max(s.lam[j]);
+            w = w.max(s.lam[j] - (s.lam[j] - s.g[j] * s.dinv[j]).max(0.0));
+        }
+        let eps = w.min(EPS_ACTIVE * lam_max);
+        for j in 0..m {
+            let bind = (s.lam[j] <= eps && s.g[j] >= 0.0) || s.held[j];
             s.active[j] = !bind;
-            if !bind {
+            if bind {
+                if s.lam[j] > 0.0 {
+                    kkt = kkt.max(s.g[j]);
+                }
+            } else {
                 kkt = kkt.max(s.g[j].abs());
             }
         }
@@ -327,17 +350,60 @@ pub(crate) fn solve_normals(
         }
         f.ldl.solve(&mut s.x);
         // Newton direction on the free set (z - lambda), nothing on the binding rows.
+        // (Binding rows go to 0 at alpha = 1, where the free set's optimum assumes them.)
         for j in 0..m {
-            s.d[j] = if s.active[j] { s.x[j] - s.lam[j] } else { 0.0 };
+            s.d[j] = s.x[j] - s.lam[j];
         }
         // Projected search: lambda(alpha) = max(lambda + alpha d, 0); accept the first
         // alpha = 1, 1/2, ... with q(lambda(alpha)) - q(lambda) <= ARMIJO g·s, the change of
         // q computed exactly as g·s + s·D s / 2 (no cancellation near the optimum).
+        // Largest step along the ray that stays feasible (the free rows that decrease stop
+        // at 0; the binding rows reach 0 at alpha = 1 exactly).
+        let mut ray: Real = 1.0;
+        for j in 0..m {
+            if s.active[j] && s.d[j] < 0.0 {
+                ray = ray.min(s.lam[j] / -s.d[j]);
+            }
+        }
+        // Degenerate ray (a free row at 0 that the Newton step drives negative): those rows
+        // are held at 0 and the round is solved again without them, before any projected
+        // step is tried (the primal active-set drop, all blockers at once); held rows are
+        // released by the next step taken.
+        if ray <= 0.0 {
+            let mut held = false;
+            for j in 0..m {
+                if s.active[j] && s.lam[j] <= 0.0 && s.d[j] < 0.0 {
+                    s.held[j] = true;
+                    held = true;
+                }
+            }
+            if held {
+                continue;
+            }
+        }
+        // Trial steps, first accepted wins: the full projected step (any number of bounds at
+        // once); the feasible part of the ray (the primal active-set step, when projection
+        // bends the arc away from descent, as it does on badly conditioned islands);
+        // then the projected arc halved.
         let mut alpha: Real = 1.0;
         let mut accepted = false;
-        for _ in 0..LINE_SEARCH_STEPS {
+        for t in 0..LINE_SEARCH_STEPS {
+            let on_ray = t == 1;
+            if on_ray {
+                if ray <= 0.0 {
+                    alpha = 0.5;
+                    continue;
+                }
+                alpha = ray;
+            } else if t == 2 {
+                alpha = 0.5;
+            }
             for j in 0..m {
-                s.x[j] = (s.lam[j] + alpha * s.d[j]).max(0.0) - s.lam[j];
+                s.x[j] = if on_ray {
+                    (alpha * s.d[j]).max(-s.lam[j])
+                } else {
+                    (s.lam[j] + alpha * s.d[j]).max(0.0) - s.lam[j]
+                };
             }
             f.a.mul(&s.x, &mut s.ds);
             let (mut gs, mut sds) = (0.0, 0.0);
@@ -349,12 +415,15 @@ pub(crate) fn solve_normals(
                 accepted = true;
                 break;
             }
-            alpha *= 0.5;
+            if t >= 2 {
+                alpha *= 0.5;
+            }
         }
         if !accepted {
             // No descent left along the Newton arc: the rounding floor of this factor.
             break;
         }
+        s.held.fill(false);
         for j in 0..m {
             s.lam[j] += s.x[j];
             if s.lam[j] < 0.0 {

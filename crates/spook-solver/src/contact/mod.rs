@@ -42,7 +42,7 @@ use vsim_math::Real;
 use direct::{Attempt, DirectScratch, IslandFactor};
 use island::Islands;
 
-/// Active-set rounds of the exact (unfloored) attempt before the compliance floor is tried.
+/// Projected-Newton rounds of the exact (unfloored) attempt before the compliance floor is tried.
 const EXACT_ROUNDS: u32 = 16;
 
 /// How an island's normal rows are solved.
@@ -120,7 +120,7 @@ pub struct ContactSettings {
     /// Restitution sweeps.
     pub restitution_iterations: u32,
     /// Compliance floor of the direct solve, relative to each row's own scale: an island
-    /// whose exact solve (no floor) has not settled within 16 active-set rounds or met a
+    /// whose exact solve (no floor) has not settled within 16 projected-Newton rounds or met a
     /// dependent row is solved again with every normal row's `Sigma` at least
     /// `sigma_floor (w_a + w_b)`, and keeps the floor while its contact pattern is unchanged.
     /// The floor bounds the condition number of `D` by `~ 1/sigma_floor`, so redundant
@@ -130,7 +130,7 @@ pub struct ContactSettings {
     /// active set stalls; at 1e-6 the 3-2-1 pyramid with a 10^4 top is softened out of its
     /// basin of stability, about 4e-5 m wide, and collapses).
     pub sigma_floor: Real,
-    /// Largest number of active-set rounds (each one solve, with a numeric factorisation when
+    /// Largest number of projected-Newton rounds (each one solve, with a numeric factorisation when
     /// the active set changed) per normal solve of a direct island; an island that has not
     /// settled by then keeps its feasible multipliers and gets `iterations` Gauss–Seidel
     /// sweeps. Default 64.
@@ -165,7 +165,7 @@ pub struct ContactStats {
     pub pgs_rows: usize,
     /// Symbolic analyses run (an island whose pattern changed, or a new one).
     pub analyses: usize,
-    /// Numeric factorisations (active-set rounds) over all direct islands.
+    /// Numeric factorisations (at most one per projected-Newton round) over all direct islands.
     pub factorisations: usize,
     /// Projected-Newton rounds over all direct islands and normal solves (each one solve with
     /// a factor; a round whose free set is the factored one costs no factorisation).

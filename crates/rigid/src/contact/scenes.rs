@@ -318,3 +318,40 @@ pub fn heavy_on_pile(
         h: pile.h,
     }
 }
+
+/// One sphere `ratio` times the pile's mean mass **resting** on a settled pile: the pile scene
+/// `pile` is run for `pile_seconds` (shipped defaults and `pile.config`), the largest-radius
+/// sphere of [`heavy_on_pile`] is put on it at the pile's mean mass and the whole is run for
+/// `rest_seconds` more, so the new sphere has rolled into a hollow and come to rest; then its
+/// mass is multiplied by `ratio` and every velocity set to 0. The returned scene starts from
+/// that rest state with `config` (the last sphere is the heavy one).
+///
+/// # Errors
+/// A build or step error of the settling runs.
+pub fn heavy_on_settled_pile(
+    pile: &RigidScene,
+    pile_seconds: Real,
+    rest_seconds: Real,
+    ratio: Real,
+    config: RigidConfig,
+) -> Result<RigidScene, RigidError> {
+    let steps = |s: Real| (s / pile.h).round().max(0.0) as usize;
+    let mut sys = pile.build()?;
+    for _ in 0..steps(pile_seconds) {
+        sys.step(pile.h)?;
+    }
+    let mut scene = heavy_on_pile(pile, sys.positions(), 1.0, pile.config);
+    let mut sys = scene.build()?;
+    for _ in 0..steps(rest_seconds) {
+        sys.step(scene.h)?;
+    }
+    for (d, &x) in scene.spheres.iter_mut().zip(sys.positions()) {
+        d.position = x;
+        d.velocity = Vec3::ZERO;
+    }
+    if let Some(heavy) = scene.spheres.last_mut() {
+        heavy.mass *= ratio;
+    }
+    scene.config = config;
+    Ok(scene)
+}

@@ -297,7 +297,14 @@ pub(crate) fn solve_normals(
         s.active.push(l > 0.0);
     }
     let tol = 1e-10 * scale + 1e-300;
-    for v in [&mut s.x, &mut s.y, &mut s.g, &mut s.d, &mut s.ds, &mut s.dinv] {
+    for v in [
+        &mut s.x,
+        &mut s.y,
+        &mut s.g,
+        &mut s.d,
+        &mut s.ds,
+        &mut s.dinv,
+    ] {
         v.clear();
         v.resize(m, 0.0);
     }

@@ -318,6 +318,7 @@ pub(crate) fn solve_normals(
     // one factorisation (skipped when the free set is the factored one), the Newton step on
     // the free set, a projected Armijo search.
     f.a.mul(&s.lam, &mut s.y);
+    let mut face_done = false;
     for _ in 0..max_rounds {
         for j in 0..m {
             s.g[j] = s.y[j] - s.b[j];
@@ -344,7 +345,10 @@ pub(crate) fn solve_normals(
                 kkt = kkt.max(s.g[j].abs());
             }
         }
-        if kkt <= tol {
+        // Converged: the KKT test, or (the rounding floor of an ill-conditioned `D`, where
+        // the residual stalls above `tol`) the last round took the full Newton step to a
+        // nonnegative optimum of this same free set.
+        if kkt <= tol || (face_done && f.is_factored_for(&s.active)) {
             out.converged = true;
             break;
         }
@@ -358,8 +362,10 @@ pub(crate) fn solve_normals(
         f.ldl.solve(&mut s.x);
         // Newton direction on the free set (z - lambda), nothing on the binding rows.
         // (Binding rows go to 0 at alpha = 1, where the free set's optimum assumes them.)
+        let mut z_feasible = true;
         for j in 0..m {
             s.d[j] = s.x[j] - s.lam[j];
+            z_feasible &= !s.active[j] || s.x[j] >= 0.0;
         }
         // Projected search: lambda(alpha) = max(lambda + alpha d, 0); accept the first
         // alpha = 1, 1/2, ... with q(lambda(alpha)) - q(lambda) <= ARMIJO g·s, the change of
@@ -420,6 +426,7 @@ pub(crate) fn solve_normals(
             }
             if gs < 0.0 && gs + 0.5 * sds <= ARMIJO * gs {
                 accepted = true;
+                face_done = t == 0 && z_feasible;
                 break;
             }
             if t >= 2 {
@@ -427,7 +434,9 @@ pub(crate) fn solve_normals(
             }
         }
         if !accepted {
-            // No descent left along the Newton arc: the rounding floor of this factor.
+            // No descent left along the Newton arc: the rounding floor of this factor, the
+            // solution if the free set's optimum is nonnegative.
+            out.converged = z_feasible;
             break;
         }
         s.held.fill(false);

@@ -78,8 +78,13 @@ pub struct AutoRule {
     pub small_rows: usize,
     /// Largest/smallest mass at or above which an island is solved directly. Default 10.
     pub mass_ratio: Real,
-    /// Islands above this many rows keep Gauss–Seidel unless they are chains. Default 1024
-    /// (a 2 700-row pile island with a heavy sphere costs ~100× a 20-sweep Gauss–Seidel step).
+    /// Islands above this many rows keep Gauss–Seidel unless they are chains: the cost cap of
+    /// the direct solve, whose cost per row grows with the island (fill, rounds) while a
+    /// sweep's does not. Default 512 (measured in one run on the loaded 2-core machine, the
+    /// rotating 300-sphere pit of mass ratio 27, whose settling island has ~880 rows: direct
+    /// at the former cap of 1024, 30.5 ms per step against 4.7 ms for 20-sweep Gauss–Seidel,
+    /// p99 penetration 0.29 % against 0.019 % of the smallest radius; the largest island
+    /// a shipped scene needs exact, the 5-layer square pyramid, has 245 rows).
     pub max_rows: usize,
 }
 
@@ -88,7 +93,7 @@ impl Default for AutoRule {
         Self {
             small_rows: 0,
             mass_ratio: 10.0,
-            max_rows: 1024,
+            max_rows: 512,
         }
     }
 }

@@ -152,23 +152,16 @@ fn incline(sys: System) -> Rows {
                 Check::Abs(1e-12),
             )
             .closed_form();
-            if sys == System::Particles {
-                // Known defect: the step's free flight moves the sphere by g h^2/2, of which the
-                // normal projection undoes only the normal part, so a sticking sphere creeps
-                // downhill by g sin(theta) h^2/2 per step at zero velocity.
-                rows.record(
-                    format!("tan {deg}° < mu: distance crept in 2 s [m] (defect)"),
-                    s,
-                );
-            } else {
-                rows.check(
-                    format!("tan {deg}° < mu: distance slid in 2 s [m]"),
-                    s,
-                    0.0,
-                    Check::Abs(1e-12),
-                )
-                .closed_form();
-            }
+            // The particle system once crept here by g sin(theta) h^2/2 per step (0.0559 m
+            // in 2 s): its resting impulse stopped the velocity but not the free flight's
+            // displacement along the slope.
+            rows.check(
+                format!("tan {deg}° < mu: distance slid in 2 s [m]"),
+                s,
+                0.0,
+                Check::Abs(1e-12),
+            )
+            .closed_form();
         } else {
             rows.check(
                 format!("tan {deg}° > mu: speed after 2 s [m/s] (a t)"),
@@ -177,6 +170,16 @@ fn incline(sys: System) -> Rows {
                 Check::Rel(1e-12),
             )
             .closed_form();
+            if sys == System::Particles {
+                // Exact free flight with the resting impulse as a constant force over the step.
+                rows.check(
+                    format!("tan {deg}° > mu: distance after 2 s [m] (a t²/2)"),
+                    s,
+                    0.5 * a * t * t,
+                    Check::Rel(1e-12),
+                )
+                .closed_form();
+            }
             if sys == System::Rigid {
                 // Convergence order of the contact step on this closed-form case: the distance
                 // error against a t^2 / 2 at t = 2 s, at h and h/2 (symplectic Euler: a h t / 2,

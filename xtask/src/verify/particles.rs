@@ -228,10 +228,11 @@ fn oblique(mu: Real) -> Rows {
     rows.check("normal velocity after [m/s]", v.y, 1.0, Check::Abs(1e-12))
         .closed_form();
     if mu < 1.0 {
-        // Sliding friction on a floor under gravity: each step advances the sphere by h v_k
-        // and friction then takes mu g h off its speed, v_k = v0 - k mu g h, until the step
-        // that would reverse it sticks. The stop distance is the discrete sum
-        // h sum_{v_k > 0} v_k (the continuous v0^2/(2 mu g) is v0 h/2 short of it).
+        // Sliding friction on a floor under gravity: friction takes mu g h off the speed
+        // per step, v_(k+1) = max(v_k - mu g h, 0), and the resting impulse acts as a constant
+        // force over the step, so each step advances the sphere by h (v_k + v_(k+1)) / 2: the
+        // trapezoid sum, which is the continuous v0^2/(2 mu g) except in the step where the
+        // sphere stops at a fraction f of it, which it exceeds by h v_k (1 - f)/2 <= mu g h^2/8.
         let (v0, mu, r) = (2.0, 0.4, 0.1);
         let b = ball(Vec3::new(0.0, r, 0.0), Vec3::X * v0, r, 1.0, 0.5, mu);
         let mut sys =
@@ -241,17 +242,26 @@ fn oblique(mu: Real) -> Rows {
             sys.step(H).expect("no divergence");
             n += 1;
         }
-        let mut discrete = 0.0;
-        let mut k = 0.0;
-        while v0 - k * mu * G * H > 0.0 {
-            discrete += H * (v0 - k * mu * G * H);
-            k += 1.0;
+        let mut trapezoid = 0.0;
+        let mut vk: Real = v0;
+        while vk > 0.0 {
+            let next = (vk - mu * G * H).max(0.0);
+            trapezoid += H * (vk + next) / 2.0;
+            vk = next;
         }
+        let x = sys.positions()[0].x;
         rows.check(
-            "slide distance v0=2, mu=0.4 [m] (h sum v_k)",
-            sys.positions()[0].x,
-            discrete,
+            "slide distance v0=2, mu=0.4 [m] (h sum (v_k + v_k+1)/2)",
+            x,
+            trapezoid,
             Check::Rel(1e-12),
+        )
+        .closed_form();
+        rows.check(
+            "slide distance - v0²/(2 mu g) [m] (bound mu g h²/8)",
+            (x - v0 * v0 / (2.0 * mu * G)).abs(),
+            mu * G * H * H / 8.0,
+            Check::AtMost,
         )
         .closed_form();
     }

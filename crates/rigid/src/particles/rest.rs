@@ -17,6 +17,8 @@ pub(crate) struct Contact {
     /// Touching or penetrating when gathered (only those take velocity impulses; the others,
     /// within the margin, are watched by the position projection).
     active: bool,
+    /// Touching with a resting target (`0`): its impulse acted over the whole step.
+    resting: bool,
     n: Vec3,
     m_eff: Real,
     mu: Real,
@@ -58,6 +60,14 @@ impl Contact {
 /// scales them), clamped to the friction cone; stacks then converge over steps instead of
 /// within one.
 ///
+/// Resting displacement: a contact that touched at the start of the step (both bodies took no
+/// event impulse) and has a resting target exerted its force over the whole step, `J = F h`,
+/// so its impulse also moves the bodies as a constant force would have in the free flight:
+/// by `J_t w h/2` along the tangent and `J_n w h/2` along the normal, the latter at most the
+/// contact's current depth (it never opens a contact). A sphere at rest on an incline thus
+/// stays put instead of creeping `g sin(theta) h^2/2` per step, and a sliding one advances
+/// `h (v_k + v_(k+1))/2`.
+///
 /// Positions: Gauss–Seidel sweeps that move each penetrating pair apart along its normal by the
 /// depth `p`, body `a` by `-p w_a/(w_a + w_b)` and `b` by `+p w_b/(w_a + w_b)`, which leaves
 /// the pair's centre of mass where it was (a wall moves only its sphere).
@@ -86,6 +96,7 @@ pub(crate) fn resolve(ctx: &mut Ctx<'_>, m: &[Real], iterations: u32, projection
             -un < ctx.rest_speed && un * un + 2.0 * accel * g < ctx.rest_speed * ctx.rest_speed;
         if c.active {
             c.target = if -un >= ctx.rest_speed { -e * un } else { 0.0 };
+            c.resting = c.target == 0.0 && touching_at_start(ctx, c);
         } else if slow {
             // Speculative: a slow approach may close the gap within the next step, no more.
             c.active = true;
@@ -139,6 +150,22 @@ pub(crate) fn resolve(ctx: &mut Ctx<'_>, m: &[Real], iterations: u32, projection
         ctx.s.warm.push((c.key(), c.jn / ctx.h, c.jt / ctx.h));
     }
     ctx.s.warm.sort_unstable_by_key(|w| w.0);
+    // Resting displacement (see above): `J w h/2`, the normal part capped at the depth (a
+    // landing sphere must not be lifted off its support).
+    for c in contacts.iter().filter(|c| c.resting) {
+        let (depth, w) = {
+            let a = c.a as usize;
+            let w = ctx.w[a]
+                + if c.wall == NO_WALL {
+                    ctx.w[c.b as usize]
+                } else {
+                    0.0
+                };
+            (-gap(ctx, c).0, w)
+        };
+        let jn = (c.jn * 0.5 * ctx.h).min(depth.max(0.0) / w);
+        displace(ctx, c, c.n * jn + c.jt * (0.5 * ctx.h));
+    }
     for _ in 0..projections {
         for c in &contacts {
             project(ctx, c);
@@ -269,6 +296,48 @@ fn apply(ctx: &mut Ctx<'_>, c: &Contact, j: Vec3) {
     }
 }
 
+/// Whether a contact's bodies touched at the start of the step (within the touch tolerance)
+/// and took no impulse in its event loop: then both flew freely, `x(0) = x(h) - v(h) h +
+/// g h^2/2` with the velocities before any resting impulse.
+fn touching_at_start(ctx: &Ctx<'_>, c: &Contact) -> bool {
+    let h = ctx.h;
+    let start =
+        |i: usize| (ctx.s.count[i] == 0).then(|| ctx.x[i] - ctx.v[i] * h + ctx.g * (0.5 * h * h));
+    let a = c.a as usize;
+    let Some(xa) = start(a) else {
+        return false;
+    };
+    let (gap, rmin) = if c.wall == NO_WALL {
+        let b = c.b as usize;
+        let Some(xb) = start(b) else {
+            return false;
+        };
+        (
+            xb.distance(xa) - (ctx.r[a] + ctx.r[b]),
+            ctx.r[a].min(ctx.r[b]),
+        )
+    } else {
+        (
+            wall_contact(&ctx.walls[c.wall as usize], xa, ctx.r[a]).1,
+            ctx.r[a],
+        )
+    };
+    gap <= ctx.touch * rmin
+}
+
+/// Moves `b` (or the sphere of a wall contact) by `d w_b` and `a` by `-d w_a`.
+#[inline]
+fn displace(ctx: &mut Ctx<'_>, c: &Contact, d: Vec3) {
+    let a = c.a as usize;
+    if c.wall == NO_WALL {
+        let b = c.b as usize;
+        ctx.x[a] -= d * ctx.w[a];
+        ctx.x[b] += d * ctx.w[b];
+    } else {
+        ctx.x[a] += d * ctx.w[a];
+    }
+}
+
 /// Current gap and the smaller radius of a contact.
 fn gap(ctx: &Ctx<'_>, c: &Contact) -> (Real, Real) {
     let a = c.a as usize;
@@ -325,6 +394,7 @@ fn pair_contact(ctx: &mut Ctx<'_>, a: usize, b: usize) {
         b: b as u32,
         wall: NO_WALL,
         active: d2 <= big_r * big_r,
+        resting: false,
         n,
         m_eff: 1.0 / (ctx.w[a] + ctx.w[b]),
         mu: pair_friction(ctx.mu[a], ctx.mu[b]),
@@ -372,6 +442,7 @@ fn gather(ctx: &mut Ctx<'_>, m: &[Real]) {
                     b: 0,
                     wall: k as u32,
                     active: gap <= 0.0,
+                    resting: false,
                     n,
                     m_eff: mass,
                     mu: ctx.mu[i],

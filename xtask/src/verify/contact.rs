@@ -3,8 +3,9 @@
 //! `rigid.rs`, which holds the report's stacks and pits.
 //!
 //! - `rigid/restitution_head_on`: two spheres (m = 1, 2) meet head-on at 3 and -1 m/s, no
-//!   gravity: Newton's law `v' = (P -+ m e (u1 - u2)) / (m1 + m2)` for e = 0.5 and 1; for
-//!   e = 0 momentum is checked and the separation speed (0 in exact physics) recorded.
+//!   gravity: Newton's law `v' = (P -+ m e (u1 - u2)) / (m1 + m2)` for e = 0, 0.5 and 1; for
+//!   e = 0 also a separation speed and a gap of 0 (they move on together, touching) and the
+//!   momentum.
 //! - `rigid/spin_transfer`: an oblique hit with friction between rotating spheres, no gravity
 //!   or walls: linear momentum is conserved and friction spins the hit sphere up; the angular
 //!   momentum (`sum m x × v + I w` about the origin, `I = 2/5 m r^2`), which exact physics
@@ -74,12 +75,22 @@ fn restitution_head_on(_: &Path) -> Rows {
         let v1 = (p - m2 * e * (u1 - u2)) / (m1 + m2);
         let v2 = (p + m1 * e * (u1 - u2)) / (m1 + m2);
         if e == 0.0 {
-            // Known deviation (left to the contact solver's owners): after a perfectly
-            // inelastic hit the spheres separate instead of moving together at P / (m1 + m2).
-            rows.record(
-                "e=0: separation speed v2' - v1' [m/s] (closed form 0; deviation)",
+            // Perfectly inelastic: they move on together, touching. (The SPOOK row once kept
+            // b G v0 of the approach at gap 0 and separated them at 2/27 m/s.)
+            rows.check(
+                "e=0: separation speed v2' - v1' [m/s]",
                 v[1].x - v[0].x,
-            );
+                0.0,
+                Check::Abs(1e-12),
+            )
+            .closed_form();
+            rows.check(
+                "e=0: gap after 30 steps [m]",
+                sys.positions()[1].x - sys.positions()[0].x - 0.2,
+                0.0,
+                Check::Abs(1e-12),
+            )
+            .closed_form();
             rows.check(
                 "e=0: momentum after [kg m/s]",
                 m1 * v[0].x + m2 * v[1].x,
@@ -87,7 +98,6 @@ fn restitution_head_on(_: &Path) -> Rows {
                 Check::Abs(1e-12),
             )
             .conserved();
-            continue;
         }
         rows.check(format!("e={e}: v1' [m/s]"), v[0].x, v1, Check::Abs(1e-12))
             .closed_form();

@@ -20,7 +20,8 @@ impl RigidSpheres {
     ///    `q = -gap / h` (the gap may close within the step, not more). The friction block
     ///    of a contact is the tangential relative velocity `u_t = 0` with the impulse in the
     ///    disc `|lambda_t| <= mu lambda_n`. Restitution is the target `G v = -e G v0` of the
-    ///    contacts that approach faster than `restitution_threshold`.
+    ///    contacts that approach faster than `restitution_threshold` (e = 0 included: a
+    ///    perfectly inelastic impact ends with `G v = 0`, not SPOOK's `b G v0`).
     /// 3. [`ContactSolver::solve`](vsim_spook_solver::ContactSolver::solve): warm start,
     ///    per island projected Gauss–Seidel or the exact normal solve with friction sweeps
     ///    around it ([`RigidConfig::solver`](crate::RigidConfig::solver)), restitution sweeps.
@@ -98,7 +99,12 @@ impl RigidSpheres {
                 q: contact_rhs(p, h, c.gap, c.vn0),
                 sigma: p.sigma,
                 mu: c.mu,
-                bounce: (e > 0.0 && c.vn0 < -thr).then(|| -e * c.vn0),
+                // A touching impact gets its Newton target, e = 0 included: without it SPOOK's
+                // row of a contact that closed to gap 0 keeps `b G v0` of the approach,
+                // penetrates, and the `-a gap` term then pushes the spheres apart (2/27 m/s
+                // head-on). A speculative row (gap > 0) with e = 0 closes the gap first: a
+                // target 0 there would stop the spheres apart.
+                bounce: (c.vn0 < -thr && (e > 0.0 || c.gap <= 0.0)).then(|| -e * c.vn0),
                 lambda_n: c.lambda_n,
                 lambda_t: c.lambda_t,
             });

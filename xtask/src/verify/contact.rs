@@ -7,9 +7,8 @@
 //!   e = 0 also a separation speed and a gap of 0 (they move on together, touching) and the
 //!   momentum.
 //! - `rigid/spin_transfer`: an oblique hit with friction between rotating spheres, no gravity
-//!   or walls: linear momentum is conserved and friction spins the hit sphere up; the angular
-//!   momentum (`sum m x × v + I w` about the origin, `I = 2/5 m r^2`), which exact physics
-//!   conserves, is recorded: it changes by 3.6 % (a defect of the contact solver).
+//!   or walls: linear momentum and the angular momentum (`sum m x × v + I w` about the
+//!   origin, `I = 2/5 m r^2`) are conserved, and friction spins the hit sphere up.
 //! - `rigid/pit_rotation`: the 300-sphere pit with rotation on settles inside its box.
 
 use std::path::Path;
@@ -152,12 +151,16 @@ fn spin_transfer(_: &Path) -> Rows {
         Check::Abs(1e-14),
     )
     .conserved();
-    // Known defect (left to the contact solver's owners): the friction impulse changes the
-    // total angular momentum, which equal and opposite impulses at one contact point cannot.
-    rows.record(
-        "|L - L0| / |L0| (conserved in exact physics; defect)",
+    // Equal and opposite impulses at one contact point (the midpoint of the two surface
+    // points) leave the angular momentum unchanged; the levers r_a n and -r_b n at a nonzero
+    // gap once changed it by 3.6 %.
+    rows.check(
+        "|L - L0| / |L0|",
         (l1 - l0).length() / l0.length(),
-    );
+        1e-12,
+        Check::AtMost,
+    )
+    .conserved();
     rows.check(
         "spin of the hit sphere [rad/s]",
         w[1].length(),

@@ -63,7 +63,8 @@ impl RigidSpheres {
     /// Narrow phase of a substep of length `h`: every candidate pair whose signed gap is below
     /// `margin (r_a + r_b) + reach_a + reach_b`, `reach = min((|v| + |g| h) h, MAX_REACH r)`,
     /// and every (sphere, wall) whose gap is below `margin r + (|v| + 2 |g| h) h` becomes a
-    /// contact (normal from `a` to `b`, gap, material `mu = sqrt(mu_a mu_b)`,
+    /// contact (normal from `a` to `b`, gap, levers `r + gap/2` to the midpoint of the two
+    /// surface points for a pair, material `mu = sqrt(mu_a mu_b)`,
     /// `e = max(e_a, e_b)`; a wall contact uses the sphere's own), sorted by key; the impulses
     /// of the previous substep's contacts with the same key are copied over (scaled by the
     /// ratio of substep lengths) for warm starting.
@@ -101,8 +102,11 @@ impl RigidSpheres {
                 b: j,
                 n: nrm,
                 gap,
-                ra: ri,
-                rb: rj,
+                // Both levers reach the midpoint of the two surface points, one contact point
+                // for the equal and opposite friction impulses (`r_a n` and `-r_b n` meet only
+                // at gap 0; otherwise they would change the angular momentum by `gap n × p`).
+                ra: ri + 0.5 * gap,
+                rb: rj + 0.5 * gap,
                 vn0: nrm.dot(b.v[ju] - b.v[iu]),
                 mu: (b.mu[iu] * b.mu[ju]).sqrt(),
                 e: b.e[iu].max(b.e[ju]),

@@ -223,7 +223,16 @@ impl Obstacle {
                 }
                 let l = l2.sqrt();
                 let n = if l > 0.0 { d / l } else { Vec3::Y };
-                (sphere.centre + sphere.radius * n, n, friction)
+                let surface = sphere.centre + sphere.radius * n;
+                // Mutant `sphere_projection_off`: the velocity response without moving the
+                // particle out of the sphere.
+                #[cfg(feature = "mutation")]
+                let surface = if vsim_math::mutation::is("sphere_projection_off") {
+                    *p
+                } else {
+                    surface
+                };
+                (surface, n, friction)
             }
             Self::Plane {
                 normal,

@@ -17,6 +17,9 @@
 //! - `cloth/spring_column`: a hanging spring column against its static solution.
 //! - `cloth/energy`: the undamped hanging cloth's energy per integrator over the 60 s clip.
 //! - `cloth/sphere_drape`: a cloth at rest on a sphere against static equilibrium and symmetry.
+//! - `cloth/sphere_statics`: a cloth pinned at its corners draped over a frictionless sphere,
+//!   run to rest, against an independent active-set Newton solve of the static problem
+//!   (`cloth_statics.rs`): positions, contact set, and the depth before projection.
 
 use super::{Check, Rows, Scenario};
 use std::fmt::Write as _;
@@ -65,6 +68,10 @@ pub fn scenarios() -> Vec<Scenario> {
         Scenario {
             name: "cloth/sphere_drape",
             run: sphere_drape,
+        },
+        Scenario {
+            name: "cloth/sphere_statics",
+            run: sphere_statics,
         },
     ]
 }
@@ -993,6 +1000,149 @@ fn sphere_drape(_: &Path) -> Rows {
     rows.check(
         "particles on the sphere: max |F_t| / (mu |F·n|)",
         cone,
+        1.0,
+        Check::AtMost,
+    )
+    .closed_form();
+    rows
+}
+
+/// A cloth pinned at its four corners draped over a frictionless sphere, run to rest, against
+/// the static problem solved independently (`cloth_statics.rs`: an active-set Newton solve of
+/// springs + gravity + non-negative normal forces, contact only on the surface). An 11×11
+/// cloth (1 m square at y = 0.35, 10 g particles, structural and shear k = 20 N/m, damping
+/// 0.05 N s/m, i.e. every mode decays at c/m = 5/s) over a sphere of radius 0.3 at the origin,
+/// symplectic Euler at h = 1/600 for 10 s. At the fixed point of the step a particle on the
+/// sphere is moved in by `h^2 lambda_i / m_i` before the collision pass moves it back, so the
+/// depth before projection of the last step is checked against the static normal forces.
+fn sphere_statics(_: &Path) -> Rows {
+    use super::cloth_statics::Problem;
+    let mut rows = Rows::default();
+    let (h, g, radius, nu) = (1.0 / 600.0, 9.81, 0.3, 11usize);
+    let ball = vsim_math::Sphere::new(Vec3::ZERO, radius);
+    let corners = [0, nu - 1, nu * (nu - 1), nu * nu - 1];
+    let mut b = ClothBuilder::grid(
+        nu as u32,
+        nu as u32,
+        Vec3::new(-0.5, 0.35, -0.5),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 1.0),
+    )
+    .pins(PinSet::Indices(corners.iter().map(|&i| i as u32).collect()))
+    .obstacle(Obstacle::Sphere {
+        sphere: ball,
+        friction: 0.0,
+    });
+    b.particle_mass = 0.01;
+    b.structural_stiffness = 20.0;
+    b.shear_stiffness = Some(20.0);
+    b.config = SystemConfig {
+        gravity: Vec3::new(0.0, -g, 0.0),
+        damping: 0.05,
+        ..SystemConfig::default()
+    };
+    let mut sys = b.build().expect("valid cloth");
+    let x0 = sys.positions().to_vec();
+    let (mut worst_ratio, mut last_depth, mut ok) = (0.0f64, 0.0f64, true);
+    for _ in 0..6000 {
+        let bound = step_travel_bound(&sys, h);
+        match sys.step(h) {
+            Ok(st) => {
+                worst_ratio = worst_ratio.max(st.max_contact_depth / bound);
+                last_depth = st.max_contact_depth;
+            }
+            Err(_) => {
+                ok = false;
+                break;
+            }
+        }
+    }
+    rows.check_true("no divergence in 10 s", ok).closed_form();
+    if !ok {
+        return rows;
+    }
+    // The static problem from the input data alone, solved from the flat start.
+    let n = x0.len();
+    let pinned: Vec<bool> = (0..n).map(|i| corners.contains(&i)).collect();
+    let springs: Vec<(usize, usize, f64, f64)> = sys
+        .springs()
+        .iter()
+        .zip(sys.rest_lengths().iter().zip(sys.stiffnesses()))
+        .map(|(&[a, c], (&l, &k))| (a as usize, c as usize, l, k))
+        .collect();
+    let problem = Problem {
+        pinned: &pinned,
+        mass: sys.masses(),
+        springs: &springs,
+        gravity: Vec3::new(0.0, -g, 0.0),
+        centre: Vec3::ZERO,
+        radius,
+    };
+    let over: Vec<bool> = x0
+        .iter()
+        .map(|p| p.x * p.x + p.z * p.z < radius * radius)
+        .collect();
+    let mg = 0.01 * g;
+    let Some(st) = problem.solve(&x0, &over, 1e-13 * mg) else {
+        rows.check_true("static solve converged", false).oracle();
+        return rows;
+    };
+    rows.check(
+        "static solve: KKT residual / m g",
+        st.residual / mg,
+        1e-12,
+        Check::AtMost,
+    )
+    .oracle();
+    let p = sys.positions();
+    let err = p
+        .iter()
+        .zip(&st.x)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0, f64::max);
+    rows.check(
+        "max |x_run - x_static| at 10 s [m]",
+        err,
+        1e-9,
+        Check::AtMost,
+    )
+    .oracle();
+    let run_on: Vec<bool> = p
+        .iter()
+        .map(|x| (x.length() - radius).abs() < 1e-9)
+        .collect();
+    let mismatch = run_on
+        .iter()
+        .zip(&st.on_sphere)
+        .filter(|(a, b)| a != b)
+        .count();
+    rows.record(
+        "particles on the sphere (static solve)",
+        st.on_sphere.iter().filter(|&&o| o).count() as f64,
+    );
+    rows.check(
+        "particles on the sphere: run and static solve differ",
+        mismatch as f64,
+        0.0,
+        Check::Exact,
+    )
+    .oracle();
+    let depth_static = st
+        .lambda
+        .iter()
+        .zip(sys.masses())
+        .map(|(l, m)| h * h * l / m)
+        .fold(0.0, f64::max);
+    rows.check(
+        "depth before projection, last step [m] (h² max lambda_i / m_i)",
+        last_depth,
+        depth_static,
+        Check::Rel(1e-6),
+    )
+    .oracle();
+    rows.check(
+        "depth before projection / step travel bound, worst step",
+        worst_ratio,
         1.0,
         Check::AtMost,
     )

@@ -12,6 +12,7 @@
 //! another's file.
 
 mod cloth;
+mod cloth_statics;
 mod contact;
 mod friction;
 #[cfg(all(test, feature = "mutation"))]

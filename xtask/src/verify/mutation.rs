@@ -31,9 +31,14 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["cloth/cuboid_contact"],
     ),
     (
+        "sphere_projection_off",
+        "cloth particles inside a sphere obstacle are not moved out",
+        &["cloth/sphere_statics"],
+    ),
+    (
         "spring_force_sign",
         "the spring force with the wrong sign",
-        &["cloth/spring_column"],
+        &["cloth/spring_column", "cloth/sphere_statics"],
     ),
     (
         "symplectic_position_first",

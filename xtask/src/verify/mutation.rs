@@ -66,6 +66,7 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("friction_box", "every contact of the last step"),
     ("restitution_squared", "particles/"),
     ("restitution_squared", "rigid/restitution_head_on"),
+    ("spring_force_sign", "cloth/sphere_statics"),
 ];
 
 fn run(names: &[&str]) -> Vec<Measurement> {

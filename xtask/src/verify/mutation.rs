@@ -26,6 +26,21 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         ],
     ),
     (
+        "rest_displacement_off",
+        "particles' resting impulse moves no body (a sticking sphere creeps down an incline)",
+        &["friction/incline_particles"],
+    ),
+    (
+        "inelastic_target_off",
+        "rigid contacts: no target G v = 0 for a touching e = 0 impact",
+        &["rigid/restitution_head_on"],
+    ),
+    (
+        "contact_lever_surface",
+        "rigid contacts: friction levers to each sphere's own surface point, not one contact point",
+        &["rigid/spin_transfer"],
+    ),
+    (
         "cuboid_projection_off",
         "cloth particles inside the cuboid are not moved out",
         &["cloth/cuboid_contact"],

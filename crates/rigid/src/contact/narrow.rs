@@ -23,6 +23,17 @@ fn reach(v: Real, g: Real, h: Real, r: Real) -> Real {
     ((v + g * h) * h).min(MAX_REACH * r)
 }
 
+/// Lever from a sphere's centre to the contact point, the midpoint of the two surface points.
+#[inline]
+fn lever(r: Real, gap: Real) -> Real {
+    // Mutant `contact_lever_surface`: each lever to its own surface point.
+    #[cfg(feature = "mutation")]
+    if vsim_math::mutation::is("contact_lever_surface") {
+        return r;
+    }
+    r + 0.5 * gap
+}
+
 /// `|d|` without underflow: for tiny vectors (radii of 1e-300) the squared length underflows
 /// to 0 and every pair would look coincident; scaling by the largest component first keeps it.
 #[inline]
@@ -105,8 +116,8 @@ impl RigidSpheres {
                 // Both levers reach the midpoint of the two surface points, one contact point
                 // for the equal and opposite friction impulses (`r_a n` and `-r_b n` meet only
                 // at gap 0; otherwise they would change the angular momentum by `gap n × p`).
-                ra: ri + 0.5 * gap,
-                rb: rj + 0.5 * gap,
+                ra: lever(ri, gap),
+                rb: lever(rj, gap),
                 vn0: nrm.dot(b.v[ju] - b.v[iu]),
                 mu: (b.mu[iu] * b.mu[ju]).sqrt(),
                 e: b.e[iu].max(b.e[ju]),

@@ -9,6 +9,17 @@ use vsim_spook_solver::{
 
 use crate::RigidSpheres;
 
+/// Whether a touching e = 0 impact gets its target `G v = 0` (always, but for the mutant
+/// `inelastic_target_off`).
+#[inline]
+fn inelastic_target() -> bool {
+    #[cfg(feature = "mutation")]
+    if vsim_math::mutation::is("inelastic_target_off") {
+        return false;
+    }
+    true
+}
+
 impl RigidSpheres {
     /// Solve phase of a substep of length `h` (after [`narrow_phase`](Self::narrow_phase)).
     ///
@@ -104,7 +115,8 @@ impl RigidSpheres {
                 // penetrates, and the `-a gap` term then pushes the spheres apart (2/27 m/s
                 // head-on). A speculative row (gap > 0) with e = 0 closes the gap first: a
                 // target 0 there would stop the spheres apart.
-                bounce: (c.vn0 < -thr && (e > 0.0 || c.gap <= 0.0)).then(|| -e * c.vn0),
+                bounce: (c.vn0 < -thr && (e > 0.0 || (c.gap <= 0.0 && inelastic_target())))
+                    .then(|| -e * c.vn0),
                 lambda_n: c.lambda_n,
                 lambda_t: c.lambda_t,
             });

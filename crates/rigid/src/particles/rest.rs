@@ -152,7 +152,12 @@ pub(crate) fn resolve(ctx: &mut Ctx<'_>, m: &[Real], iterations: u32, projection
     ctx.s.warm.sort_unstable_by_key(|w| w.0);
     // Resting displacement (see above): `J w h/2`, the normal part capped at the depth (a
     // landing sphere must not be lifted off its support).
-    for c in contacts.iter().filter(|c| c.resting) {
+    // Mutant `rest_displacement_off`: the resting impulse moves no body.
+    #[cfg(feature = "mutation")]
+    let resting = !vsim_math::mutation::is("rest_displacement_off");
+    #[cfg(not(feature = "mutation"))]
+    let resting = true;
+    for c in contacts.iter().filter(|c| resting && c.resting) {
         let (depth, w) = {
             let a = c.a as usize;
             let w = ctx.w[a]

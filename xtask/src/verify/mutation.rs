@@ -26,14 +26,34 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         ],
     ),
     (
+        "rest_displacement_off",
+        "particles' resting impulse moves no body (a sticking sphere creeps down an incline)",
+        &["friction/incline_particles"],
+    ),
+    (
+        "inelastic_target_off",
+        "rigid contacts: no target G v = 0 for a touching e = 0 impact",
+        &["rigid/restitution_head_on"],
+    ),
+    (
+        "contact_lever_surface",
+        "rigid contacts: friction levers to each sphere's own surface point, not one contact point",
+        &["rigid/spin_transfer"],
+    ),
+    (
         "cuboid_projection_off",
         "cloth particles inside the cuboid are not moved out",
         &["cloth/cuboid_contact"],
     ),
     (
+        "sphere_projection_off",
+        "cloth particles inside a sphere obstacle are not moved out",
+        &["cloth/sphere_statics"],
+    ),
+    (
         "spring_force_sign",
         "the spring force with the wrong sign",
-        &["cloth/spring_column"],
+        &["cloth/spring_column", "cloth/sphere_statics"],
     ),
     (
         "symplectic_position_first",
@@ -73,6 +93,7 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("friction_box", "every contact of the last step"),
     ("restitution_squared", "particles/"),
     ("restitution_squared", "rigid/restitution_head_on"),
+    ("spring_force_sign", "cloth/sphere_statics"),
 ];
 
 fn run(names: &[&str]) -> Vec<Measurement> {

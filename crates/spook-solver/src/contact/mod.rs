@@ -29,6 +29,7 @@
 
 mod direct;
 mod island;
+mod kernel;
 mod pgs;
 mod rows;
 mod sparse;
@@ -190,6 +191,8 @@ pub struct ContactSolver {
     scratch: DirectScratch,
     pgs_idx: Vec<u32>,
     direct_of_island: Vec<bool>,
+    kernel: kernel::Kernel,
+    row_order: bool,
 }
 
 impl ContactSolver {
@@ -197,6 +200,14 @@ impl ContactSolver {
     #[must_use]
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// With `true`, the Gauss–Seidel islands are swept in row order, one row at a time on the
+    /// caller's arrays (the per-row reference kernel, also used for the direct islands'
+    /// friction sweeps) instead of the coloured block kernel (the default, `false`). Same
+    /// method, another Gauss–Seidel order: results differ by the order's effect.
+    pub fn set_row_order(&mut self, on: bool) {
+        self.row_order = on;
     }
 
     /// The islands of the last solve with their shape, and whether each was solved directly.
@@ -324,10 +335,15 @@ impl ContactSolver {
         }
         st.pgs_rows = self.pgs_idx.len();
         st.direct_rows = m - st.pgs_rows;
-        if !self.pgs_idx.is_empty() {
+        if self.row_order && !self.pgs_idx.is_empty() {
             for _ in 0..settings.iterations {
                 st.residual = pgs::sweep(rows, bodies, &self.pgs_idx, true);
             }
+            swept = true;
+        } else if !self.pgs_idx.is_empty() {
+            self.kernel.load(rows, bodies, &self.pgs_idx);
+            st.residual = self.kernel.solve(settings.iterations);
+            self.kernel.store(rows, bodies);
             swept = true;
         }
         if swept {

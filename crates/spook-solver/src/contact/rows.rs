@@ -201,7 +201,8 @@ impl ContactRows {
         self.lambda_t.push(c.lambda_t);
     }
 
-    /// Copies the inverse masses next to each row and computes `1/D_kk` and `1/K_t`.
+    /// Copies the inverse masses next to each row, computes `1/D_kk` and `1/K_t`, and projects
+    /// each friction impulse onto its tangent plane.
     pub fn prepare(&mut self, bodies: &ContactBodies<'_>) {
         let m = self.len();
         let rot = bodies.rotates();
@@ -217,6 +218,11 @@ impl ContactRows {
             buf.resize(m, 0.0);
         }
         for k in 0..m {
+            // A friction impulse acts in the tangent plane: a warm start from a normal that
+            // has since turned keeps only its tangential part.
+            let n = self.n[k];
+            let lt = self.lambda_t[k];
+            self.lambda_t[k] = lt - n * n.dot(lt);
             let (a, b) = (self.a[k] as usize, self.b[k] as usize);
             let (wa, wb) = (bodies.inv_mass[a], bodies.inv_mass[b]);
             self.wa[k] = wa;

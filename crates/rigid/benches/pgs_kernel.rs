@@ -1,0 +1,92 @@
+//! The projected Gauss–Seidel contact kernel alone, on the contact problem of the settled
+//! 10 000-sphere pit (4 s at 20 sweeps, with and without rotation), one thread, f64.
+//!
+//! Each problem is solved with `ContactMethod::Pgs` from its own warm start at 0 sweeps
+//! (preparation, warm start and restitution only) and at 20 sweeps by the two kernels: the
+//! coloured block kernel (default) and the per-row reference in row order
+//! (`ContactSolver::set_row_order`). A kernel's cost per contact (normal row + friction disc)
+//! per sweep is `(t(sweeps_20_*) - t(sweeps_0)) / (20 contacts)`; the contact count is printed
+//! once per problem. Criterion's throughput of the 20-sweep entries counts contact-sweeps and
+//! includes the fixed part (for the coloured kernel also its colouring and gather/scatter).
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use vsim_math::Vec3;
+use vsim_rigid::contact::scenes::pit;
+use vsim_rigid::{ContactMethod, RigidConfig};
+use vsim_spook_solver::{ContactBodies, ContactSettings, ContactSolver};
+
+fn pgs_kernel(c: &mut Criterion) {
+    for rotation in [false, true] {
+        let cfg = RigidConfig {
+            iterations: 20,
+            rotation,
+            ..RigidConfig::default()
+        };
+        let sc = pit(10_000, 0.05, 0.15, 5.0, 0.5, cfg, 7);
+        let mut sys = sc.build().expect("pit builds");
+        for _ in 0..(4.0 / sc.h) as usize {
+            sys.step(sc.h).expect("pit steps");
+        }
+        let (rows, v, w) = sys.contact_problem(sc.h);
+        let n = sys.len();
+        let (omega, inv_i): (Vec<Vec3>, Vec<f64>) = if rotation {
+            let mut om = sys.angular_velocities().to_vec();
+            om.push(Vec3::ZERO);
+            let (m, r) = (sys.masses(), sys.radii());
+            let mut ii: Vec<f64> = (0..n).map(|i| 1.0 / (0.4 * m[i] * r[i] * r[i])).collect();
+            ii.push(0.0);
+            (om, ii)
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        let m = rows.len();
+        eprintln!("pgs_kernel pit_10k rotation={rotation}: {m} contacts");
+        let name = if rotation {
+            "pgs_kernel_pit_10k_rot"
+        } else {
+            "pgs_kernel_pit_10k"
+        };
+        let mut g = c.benchmark_group(name);
+        g.sample_size(10);
+        g.measurement_time(Duration::from_secs(4));
+        for (sweeps, row_order) in [(0u32, false), (20, true), (20, false)] {
+            let settings = ContactSettings {
+                method: ContactMethod::Pgs,
+                iterations: sweeps,
+                ..ContactSettings::default()
+            };
+            if sweeps > 0 {
+                g.throughput(Throughput::Elements(m as u64 * u64::from(sweeps)));
+            }
+            let mut solver = ContactSolver::new();
+            solver.set_row_order(row_order);
+            let label = match (sweeps, row_order) {
+                (0, _) => "sweeps_0".to_string(),
+                (_, true) => format!("sweeps_{sweeps}_row_order"),
+                _ => format!("sweeps_{sweeps}_coloured"),
+            };
+            let (mut r, mut vel, mut om) = (rows.clone(), v.clone(), omega.clone());
+            g.bench_function(label, |b| {
+                b.iter(|| {
+                    r.clone_from(&rows);
+                    vel.copy_from_slice(&v);
+                    om.copy_from_slice(&omega);
+                    let mut bodies = ContactBodies {
+                        v: &mut vel,
+                        inv_mass: &w,
+                        omega: &mut om,
+                        inv_inertia: &inv_i,
+                    };
+                    black_box(solver.solve(&mut r, &mut bodies, &settings))
+                });
+            });
+        }
+        g.finish();
+    }
+}
+
+criterion_group!(benches, pgs_kernel);
+criterion_main!(benches);

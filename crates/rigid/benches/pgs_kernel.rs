@@ -4,7 +4,8 @@
 //! Each problem is solved with `ContactMethod::Pgs` from its own warm start at 0 sweeps
 //! (preparation, warm start and restitution only) and at 20 sweeps by the two kernels: the
 //! coloured block kernel (default) and the per-row reference in row order
-//! (`ContactSolver::set_row_order`). A kernel's cost per contact (normal row + friction disc)
+//! (`ContactSolver::set_row_order`); the coloured kernel's blocks lane-parallel (default) and
+//! one row at a time (`ContactSolver::set_one_row_at_a_time`, the same bits). A kernel's cost per contact (normal row + friction disc)
 //! per sweep is `(t(sweeps_20_*) - t(sweeps_0)) / (20 contacts)`; the contact count is printed
 //! once per problem. Criterion's throughput of the 20-sweep entries counts contact-sweeps and
 //! includes the fixed part (for the coloured kernel also its colouring and gather/scatter).
@@ -52,7 +53,12 @@ fn pgs_kernel(c: &mut Criterion) {
         let mut g = c.benchmark_group(name);
         g.sample_size(10);
         g.measurement_time(Duration::from_secs(4));
-        for (sweeps, row_order) in [(0u32, false), (20, true), (20, false)] {
+        for (sweeps, kernel) in [
+            (0u32, "sweeps_0"),
+            (20, "sweeps_20_row_order"),
+            (20, "sweeps_20_coloured_one_row"),
+            (20, "sweeps_20_coloured_lanes"),
+        ] {
             let settings = ContactSettings {
                 method: ContactMethod::Pgs,
                 iterations: sweeps,
@@ -62,14 +68,10 @@ fn pgs_kernel(c: &mut Criterion) {
                 g.throughput(Throughput::Elements(m as u64 * u64::from(sweeps)));
             }
             let mut solver = ContactSolver::new();
-            solver.set_row_order(row_order);
-            let label = match (sweeps, row_order) {
-                (0, _) => "sweeps_0".to_string(),
-                (_, true) => format!("sweeps_{sweeps}_row_order"),
-                _ => format!("sweeps_{sweeps}_coloured"),
-            };
+            solver.set_row_order(kernel.ends("row_order"));
+            solver.set_one_row_at_a_time(kernel.ends("one_row"));
             let (mut r, mut vel, mut om) = (rows.clone(), v.clone(), omega.clone());
-            g.bench_function(label, |b| {
+            g.bench_function(kernel, |b| {
                 b.iter(|| {
                     r.clone_from(&rows);
                     vel.copy_from_slice(&v);

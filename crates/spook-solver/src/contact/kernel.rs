@@ -108,6 +108,16 @@ pub(crate) struct Kernel {
     /// Residual contributions per block (last sweep).
     xi: Vec<Real>,
     rot: bool,
+    /// Solve each block one row after the other ([`solve_block`]) instead of lane-parallel
+    /// ([`solve_block_lanes`]); the same bits.
+    pub one_row_at_a_time: bool,
+    /// Threads (feature `parallel`): each colour's blocks in fixed chunks of [`CHUNK`] on
+    /// rayon, the bodies in atomic cells (plain loads and stores: within a colour no dynamic
+    /// body is written by two rows; a static body is only rewritten with its own bits).
+    #[cfg(feature = "parallel")]
+    pub parallel: bool,
+    #[cfg(feature = "parallel")]
+    atomic: par::AtomicBodies,
     #[cfg(feature = "mutation")]
     boxed: bool,
 }
@@ -193,7 +203,8 @@ impl Kernel {
         self.xi.resize(nblocks, 0.0);
         // Fill cursor per colour, in lanes.
         self.cursor.clear();
-        self.cursor.extend(self.colour_start[..=COLOURS].iter().map(|&s| s * LANES));
+        self.cursor
+            .extend(self.colour_start[..=COLOURS].iter().map(|&s| s * LANES));
         for (j, &k) in idx.iter().enumerate() {
             let c = self.colour_of[j] as usize;
             let (blk, lane) = if c < COLOURS {
@@ -231,6 +242,20 @@ impl Kernel {
     /// Runs `iterations` sweeps; returns `sqrt(sum (D_kk dlambda_n)^2)` of the last one
     /// (summed per block, then over blocks in block order).
     pub fn solve(&mut self, iterations: u32) -> Real {
+        #[cfg(feature = "parallel")]
+        if self.parallel && rayon::current_num_threads() > 1 && self.blocks.len() >= par::MIN_BLOCKS
+        {
+            self.atomic.load(&self.bodies);
+            for it in 0..iterations {
+                let last = it + 1 == iterations;
+                self.sweep_parallel(last);
+            }
+            self.atomic.store(&mut self.bodies);
+            if iterations == 0 {
+                return 0.0;
+            }
+            return self.xi.iter().sum::<Real>().sqrt();
+        }
         for it in 0..iterations {
             let last = it + 1 == iterations;
             self.sweep(last);
@@ -249,15 +274,72 @@ impl Kernel {
         #[cfg(not(feature = "mutation"))]
         let boxed = false;
         let mut store: &mut [SolverBody] = &mut self.bodies;
-        for (blk, xi) in self.blocks.iter_mut().zip(self.xi.iter_mut()) {
-            let e = match (rot, resid) {
-                (true, true) => solve_block::<_, true, true>(blk, &mut store, boxed),
-                (true, false) => solve_block::<_, true, false>(blk, &mut store, boxed),
-                (false, true) => solve_block::<_, false, true>(blk, &mut store, boxed),
-                (false, false) => solve_block::<_, false, false>(blk, &mut store, boxed),
-            };
-            if resid {
-                *xi = e;
+        let blocks = self.blocks.iter_mut().zip(self.xi.iter_mut());
+        if self.one_row_at_a_time {
+            for (blk, xi) in blocks {
+                *xi = match (rot, resid) {
+                    (true, true) => solve_block::<_, true, true>(blk, &mut store, boxed),
+                    (true, false) => solve_block::<_, true, false>(blk, &mut store, boxed),
+                    (false, true) => solve_block::<_, false, true>(blk, &mut store, boxed),
+                    (false, false) => solve_block::<_, false, false>(blk, &mut store, boxed),
+                };
+            }
+        } else {
+            for (blk, xi) in blocks {
+                *xi = match (rot, resid) {
+                    (true, true) => solve_block_lanes::<_, true, true>(blk, &mut store, boxed),
+                    (true, false) => solve_block_lanes::<_, true, false>(blk, &mut store, boxed),
+                    (false, true) => solve_block_lanes::<_, false, true>(blk, &mut store, boxed),
+                    (false, false) => solve_block_lanes::<_, false, false>(blk, &mut store, boxed),
+                };
+            }
+        }
+    }
+
+    /// One sweep with each colour's blocks on threads (the overflow group serially); the same
+    /// arithmetic as [`Kernel::sweep`], so the same bits.
+    #[cfg(feature = "parallel")]
+    fn sweep_parallel(&mut self, resid: bool) {
+        use rayon::prelude::*;
+        let rot = self.rot;
+        #[cfg(feature = "mutation")]
+        let boxed = self.boxed;
+        #[cfg(not(feature = "mutation"))]
+        let boxed = false;
+        let cells: &[par::AtomicBody] = &self.atomic.0;
+        let one = self.one_row_at_a_time;
+        let run = move |blocks: &mut [Block], xi: &mut [Real]| {
+            let mut st = cells;
+            for (blk, x) in blocks.iter_mut().zip(xi.iter_mut()) {
+                *x = match (one, rot, resid) {
+                    (true, true, true) => solve_block::<_, true, true>(blk, &mut st, boxed),
+                    (true, true, false) => solve_block::<_, true, false>(blk, &mut st, boxed),
+                    (true, false, true) => solve_block::<_, false, true>(blk, &mut st, boxed),
+                    (true, false, false) => solve_block::<_, false, false>(blk, &mut st, boxed),
+                    (false, true, true) => solve_block_lanes::<_, true, true>(blk, &mut st, boxed),
+                    (false, true, false) => {
+                        solve_block_lanes::<_, true, false>(blk, &mut st, boxed)
+                    }
+                    (false, false, true) => {
+                        solve_block_lanes::<_, false, true>(blk, &mut st, boxed)
+                    }
+                    (false, false, false) => {
+                        solve_block_lanes::<_, false, false>(blk, &mut st, boxed)
+                    }
+                };
+            }
+        };
+        for c in 0..=COLOURS {
+            let (s0, s1) = (self.colour_start[c], self.colour_start[c + 1]);
+            let blocks = &mut self.blocks[s0..s1];
+            let xi = &mut self.xi[s0..s1];
+            if c == COLOURS || s1 - s0 <= par::CHUNK {
+                run(blocks, xi);
+            } else {
+                blocks
+                    .par_chunks_mut(par::CHUNK)
+                    .zip(xi.par_chunks_mut(par::CHUNK))
+                    .for_each(|(b, x)| run(b, x));
             }
         }
     }
@@ -291,6 +373,87 @@ impl Kernel {
     }
 }
 
+/// The solver bodies in atomic cells, for the threads of one colour.
+#[cfg(feature = "parallel")]
+mod par {
+    use super::{SolverBody, Store};
+    use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+    use vsim_math::Real;
+
+    /// Blocks per task: fixed, so the split never depends on the thread count (and the
+    /// results never do: a colour's blocks are independent).
+    pub(crate) const CHUNK: usize = 64;
+    /// Below this many blocks the sweeps stay on the calling thread.
+    pub(crate) const MIN_BLOCKS: usize = 512;
+
+    #[derive(Debug, Default)]
+    pub(crate) struct AtomicBody([AtomicU64; 8]);
+
+    #[derive(Debug, Default)]
+    pub(crate) struct AtomicBodies(pub Vec<AtomicBody>);
+
+    impl Clone for AtomicBodies {
+        fn clone(&self) -> Self {
+            Self(
+                self.0
+                    .iter()
+                    .map(|b| {
+                        AtomicBody(std::array::from_fn(|i| {
+                            AtomicU64::new(b.0[i].load(Relaxed))
+                        }))
+                    })
+                    .collect(),
+            )
+        }
+    }
+
+    impl AtomicBodies {
+        pub(crate) fn load(&mut self, bodies: &[SolverBody]) {
+            self.0
+                .resize_with(bodies.len().max(self.0.len()), AtomicBody::default);
+            let mut st: &[AtomicBody] = &self.0;
+            for (i, b) in bodies.iter().enumerate() {
+                st.set(i, *b);
+            }
+        }
+
+        pub(crate) fn store(&self, bodies: &mut [SolverBody]) {
+            let st: &[AtomicBody] = &self.0;
+            for (i, b) in bodies.iter_mut().enumerate() {
+                *b = Store::get(&st, i);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn f(a: &AtomicU64) -> Real {
+        Real::from_bits(a.load(Relaxed))
+    }
+
+    impl Store for &[AtomicBody] {
+        #[inline(always)]
+        fn get(&self, i: usize) -> SolverBody {
+            let c = &self[i].0;
+            SolverBody {
+                v: [f(&c[0]), f(&c[1]), f(&c[2])],
+                inv_m: f(&c[3]),
+                w: [f(&c[4]), f(&c[5]), f(&c[6])],
+                inv_i: f(&c[7]),
+            }
+        }
+        #[inline(always)]
+        fn set(&mut self, i: usize, b: SolverBody) {
+            let c = &self[i].0;
+            let x = [
+                b.v[0], b.v[1], b.v[2], b.inv_m, b.w[0], b.w[1], b.w[2], b.inv_i,
+            ];
+            for (cell, x) in c.iter().zip(x) {
+                cell.store(x.to_bits(), Relaxed);
+            }
+        }
+    }
+}
+
 #[inline(always)]
 fn dot(a: [Real; 3], b: [Real; 3]) -> Real {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -304,7 +467,7 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
     s: &mut S,
     boxed: bool,
 ) -> Real {
-    let mut xi = 0.0;
+    let mut xi = [0.0; LANES];
     for l in 0..LANES {
         let (ia, ib) = (blk.a[l] as usize, blk.b[l] as usize);
         let mut ba = s.get(ia);
@@ -320,7 +483,7 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
         blk.ln[l] = new;
         if RESID && blk.inv_dn[l] > 0.0 {
             let e = dl / blk.inv_dn[l];
-            xi += e * e;
+            xi[l] = e * e;
         }
         for d in 0..3 {
             let p = dl * n[d];
@@ -382,5 +545,279 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
         s.set(ia, ba);
         s.set(ib, bb);
     }
-    xi
+    (xi[0] + xi[1]) + (xi[2] + xi[3])
+}
+
+type L = [Real; LANES];
+
+/// The same block as [`solve_block`], lane-parallel: the [`LANES`] rows' bodies gathered,
+/// each operation done on all lanes at once (plain arrays the compiler vectorises), the
+/// bodies scattered back. Bit-identical to [`solve_block`]: the lanes share no dynamic body.
+#[inline(always)]
+pub(crate) fn solve_block_lanes<S: Store, const ROT: bool, const RESID: bool>(
+    blk: &mut Block,
+    s: &mut S,
+    boxed: bool,
+) -> Real {
+    let z: L = [0.0; LANES];
+    let (mut va, mut vb, mut wa, mut wb) = ([z; 3], [z; 3], [z; 3], [z; 3]);
+    let (mut ma, mut mb, mut ia, mut ib) = (z, z, z, z);
+    for l in 0..LANES {
+        let (ba, bb) = (s.get(blk.a[l] as usize), s.get(blk.b[l] as usize));
+        for d in 0..3 {
+            va[d][l] = ba.v[d];
+            vb[d][l] = bb.v[d];
+            if ROT {
+                wa[d][l] = ba.w[d];
+                wb[d][l] = bb.w[d];
+            }
+        }
+        ma[l] = ba.inv_m;
+        mb[l] = bb.inv_m;
+        ia[l] = ba.inv_i;
+        ib[l] = bb.inv_i;
+    }
+    let n = blk.n;
+    let t1 = blk.t;
+    let mut xi = z;
+    let mut new = z;
+    for l in 0..LANES {
+        let vn = n[0][l] * (vb[0][l] - va[0][l])
+            + n[1][l] * (vb[1][l] - va[1][l])
+            + n[2][l] * (vb[2][l] - va[2][l]);
+        let ln = blk.ln[l];
+        let res = vn + blk.sigma[l] * ln - blk.q[l];
+        new[l] = (ln - res * blk.inv_dn[l]).max(0.0);
+        let dl = new[l] - ln;
+        blk.ln[l] = new[l];
+        if RESID {
+            let e = if blk.inv_dn[l] > 0.0 {
+                dl / blk.inv_dn[l]
+            } else {
+                0.0
+            };
+            xi[l] = e * e;
+        }
+        for d in 0..3 {
+            let p = dl * n[d][l];
+            vb[d][l] += mb[l] * p;
+            va[d][l] -= ma[l] * p;
+        }
+    }
+    let mut t2 = [z; 3];
+    for l in 0..LANES {
+        t2[0][l] = n[1][l] * t1[2][l] - n[2][l] * t1[1][l];
+        t2[1][l] = n[2][l] * t1[0][l] - n[0][l] * t1[2][l];
+        t2[2][l] = n[0][l] * t1[1][l] - n[1][l] * t1[0][l];
+    }
+    let (mut d1, mut d2) = (z, z);
+    for l in 0..LANES {
+        let du = [
+            vb[0][l] - va[0][l],
+            vb[1][l] - va[1][l],
+            vb[2][l] - va[2][l],
+        ];
+        let mut u1 = t1[0][l] * du[0] + t1[1][l] * du[1] + t1[2][l] * du[2];
+        let mut u2 = t2[0][l] * du[0] + t2[1][l] * du[1] + t2[2][l] * du[2];
+        if ROT {
+            let (ra, rb) = (blk.ra[l], blk.rb[l]);
+            let sw = [
+                rb * wb[0][l] + ra * wa[0][l],
+                rb * wb[1][l] + ra * wa[1][l],
+                rb * wb[2][l] + ra * wa[2][l],
+            ];
+            u1 -= t2[0][l] * sw[0] + t2[1][l] * sw[1] + t2[2][l] * sw[2];
+            u2 += t1[0][l] * sw[0] + t1[1][l] * sw[1] + t1[2][l] * sw[2];
+        }
+        let (o1, o2) = (blk.l1[l], blk.l2[l]);
+        let kt = blk.inv_kt[l];
+        let mut p1 = o1 - u1 * kt;
+        let mut p2 = o2 - u2 * kt;
+        let lim = blk.mu[l] * new[l];
+        let len = (p1 * p1 + p2 * p2).sqrt();
+        if boxed {
+            p1 = p1.clamp(-lim, lim);
+            p2 = p2.clamp(-lim, lim);
+        } else {
+            let f = if len > lim { lim / len } else { 1.0 };
+            p1 *= f;
+            p2 *= f;
+        }
+        blk.l1[l] = p1;
+        blk.l2[l] = p2;
+        d1[l] = p1 - o1;
+        d2[l] = p2 - o2;
+    }
+    for l in 0..LANES {
+        for d in 0..3 {
+            let dp = d1[l] * t1[d][l] + d2[l] * t2[d][l];
+            vb[d][l] += mb[l] * dp;
+            va[d][l] -= ma[l] * dp;
+        }
+        if ROT {
+            let (ra, rb) = (blk.ra[l], blk.rb[l]);
+            for d in 0..3 {
+                let c = d1[l] * t2[d][l] - d2[l] * t1[d][l];
+                wb[d][l] -= ib[l] * rb * c;
+                wa[d][l] -= ia[l] * ra * c;
+            }
+        }
+    }
+    for l in 0..LANES {
+        let ba = SolverBody {
+            v: [va[0][l], va[1][l], va[2][l]],
+            inv_m: ma[l],
+            w: [wa[0][l], wa[1][l], wa[2][l]],
+            inv_i: ia[l],
+        };
+        let bb = SolverBody {
+            v: [vb[0][l], vb[1][l], vb[2][l]],
+            inv_m: mb[l],
+            w: [wb[0][l], wb[1][l], wb[2][l]],
+            inv_i: ib[l],
+        };
+        s.set(blk.a[l] as usize, ba);
+        s.set(blk.b[l] as usize, bb);
+    }
+    (xi[0] + xi[1]) + (xi[2] + xi[3])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::rows::ContactRow;
+    use vsim_math::SplitMix64;
+
+    /// A random pile-like problem: `n` rotating bodies, `m` rows between random pairs (every
+    /// fifth against the static body `n`), friction, random targets and warm starts.
+    fn problem(
+        n: usize,
+        m: usize,
+        seed: u64,
+    ) -> (ContactRows, Vec<Vec3>, Vec<Real>, Vec<Vec3>, Vec<Real>) {
+        let mut rng = SplitMix64::new(seed);
+        let mut w: Vec<Real> = (0..n).map(|_| 1.0 / rng.uniform(0.5, 2.0)).collect();
+        w.push(0.0);
+        let mut ii: Vec<Real> = (0..n).map(|_| 1.0 / rng.uniform(0.01, 0.1)).collect();
+        ii.push(0.0);
+        let v: Vec<Vec3> = (0..=n)
+            .map(|i| {
+                if i == n {
+                    Vec3::ZERO
+                } else {
+                    rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))
+                }
+            })
+            .collect();
+        let om: Vec<Vec3> = (0..=n)
+            .map(|i| {
+                if i == n {
+                    Vec3::ZERO
+                } else {
+                    rng.uniform_vec(Vec3::splat(-3.0), Vec3::splat(3.0))
+                }
+            })
+            .collect();
+        let mut r = ContactRows::default();
+        for k in 0..m {
+            let a = if k % 5 == 0 {
+                n as u32
+            } else {
+                (rng.next_u64() % n as u64) as u32
+            };
+            let mut b = (rng.next_u64() % n as u64) as u32;
+            if a == b {
+                b = (b + 1) % n as u32;
+            }
+            let nrm = rng
+                .uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))
+                .normalize();
+            r.push(&ContactRow {
+                a,
+                b,
+                n: nrm,
+                ra: rng.uniform(0.05, 0.15),
+                rb: rng.uniform(0.05, 0.15),
+                q: rng.uniform(-0.5, 1.0),
+                sigma: 1e-6,
+                mu: if k % 7 == 0 { 0.0 } else { 0.5 },
+                bounce: None,
+                lambda_n: rng.uniform(0.0, 1.0),
+                lambda_t: rng.uniform_vec(Vec3::splat(-0.3), Vec3::splat(0.3)),
+            });
+        }
+        (r, v, w, om, ii)
+    }
+
+    fn run(
+        seed: u64,
+        rot: bool,
+        one_row: bool,
+    ) -> (Vec<Real>, Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Real) {
+        let (mut r, mut v, w, mut om, ii) = problem(300, 900, seed);
+        if !rot {
+            om.clear();
+        }
+        let ii = if rot { ii } else { Vec::new() };
+        let mut bodies = ContactBodies {
+            v: &mut v,
+            inv_mass: &w,
+            omega: &mut om,
+            inv_inertia: &ii,
+        };
+        r.prepare(&bodies);
+        let idx: Vec<u32> = (0..r.len() as u32).collect();
+        crate::contact::pgs::warm(&mut r, &mut bodies, &idx);
+        let mut k = Kernel {
+            one_row_at_a_time: one_row,
+            ..Kernel::default()
+        };
+        k.load(&r, &bodies, &idx);
+        // Every colour's rows share no dynamic body.
+        for c in 0..COLOURS {
+            let mut seen = vec![false; w.len()];
+            for blk in &k.blocks[k.colour_start[c]..k.colour_start[c + 1]] {
+                for l in 0..LANES {
+                    for body in [blk.a[l] as usize, blk.b[l] as usize] {
+                        if body < w.len() && w[body] > 0.0 {
+                            assert!(!seen[body], "colour {c}: body {body} twice");
+                            seen[body] = true;
+                        }
+                    }
+                }
+            }
+        }
+        let xi = k.solve(20);
+        k.store(&mut r, &mut bodies);
+        (r.lambda_n, r.lambda_t, v, om, xi)
+    }
+
+    #[test]
+    fn lanes_and_one_row_at_a_time_give_the_same_bits() {
+        for rot in [false, true] {
+            for seed in 0..3 {
+                let a = run(seed, rot, false);
+                let b = run(seed, rot, true);
+                assert!(
+                    a.0.iter()
+                        .zip(&b.0)
+                        .all(|(x, y)| x.to_bits() == y.to_bits())
+                );
+                assert!(a.1 == b.1 && a.2 == b.2 && a.3 == b.3);
+                assert_eq!(a.4.to_bits(), b.4.to_bits());
+                assert!(a.4.is_finite() && a.0.iter().all(|&l| l >= 0.0));
+            }
+        }
+    }
+
+    #[test]
+    fn friction_stays_in_its_disc_and_tangent() {
+        let (lam_n, lam_t, _, _, _) = run(5, true, false);
+        let (r, _, _, _, _) = problem(300, 900, 5);
+        for k in 0..r.len() {
+            let lim = r.mu[k] * lam_n[k];
+            assert!(lam_t[k].length() <= lim * (1.0 + 1e-12) + 1e-300, "row {k}");
+            assert!(lam_t[k].dot(r.n[k]).abs() <= 1e-12 * (1.0 + lim), "row {k}");
+        }
+    }
 }

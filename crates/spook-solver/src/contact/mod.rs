@@ -210,6 +210,22 @@ impl ContactSolver {
         self.row_order = on;
     }
 
+    /// With `true`, the coloured kernel solves the rows of a block one after the other
+    /// instead of lane-parallel (default `false`); the same bits either way (for benchmarks).
+    pub fn set_one_row_at_a_time(&mut self, on: bool) {
+        self.kernel.one_row_at_a_time = on;
+    }
+
+    /// Threads (feature `parallel`): with `true` the coloured kernel runs each colour's
+    /// blocks on rayon's current pool (the global one, or the one a caller `install`s) when
+    /// the Gauss–Seidel rows fill at least 512 blocks of 4 and the pool has more than one
+    /// thread. The results are bit-identical at every thread count (a colour's rows share no
+    /// dynamic body; the split into tasks of 64 blocks is fixed). Off by default.
+    #[cfg(feature = "parallel")]
+    pub fn set_parallel(&mut self, on: bool) {
+        self.kernel.parallel = on;
+    }
+
     /// The islands of the last solve with their shape, and whether each was solved directly.
     pub fn islands(&self) -> impl Iterator<Item = (IslandInfo, bool)> + '_ {
         self.islands
@@ -340,7 +356,7 @@ impl ContactSolver {
                 st.residual = pgs::sweep(rows, bodies, &self.pgs_idx, true);
             }
             swept = true;
-        } else if !self.pgs_idx.is_empty() {
+        } else if !self.pgs_idx.is_empty() && settings.iterations > 0 {
             self.kernel.load(rows, bodies, &self.pgs_idx);
             st.residual = self.kernel.solve(settings.iterations);
             self.kernel.store(rows, bodies);

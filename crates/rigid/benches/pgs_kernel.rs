@@ -1,6 +1,10 @@
 //! The projected Gauss–Seidel contact kernel alone, on the contact problem of the settled
 //! 10 000-sphere pit (4 s at 20 sweeps, with and without rotation), one thread, f64.
 //!
+//! Times are the solving thread's CPU time (`/proc/thread-self/schedstat`; the wall clock
+//! where it is missing): on a shared machine the wall clock also counts the time the thread
+//! waited for a core. The rows' copy before each solve is not timed.
+//!
 //! Each problem is solved with `ContactMethod::Pgs` from its own warm start at 0 sweeps
 //! (preparation, warm start and restitution only) and at 20 sweeps by the two kernels: the
 //! coloured block kernel (default) and the per-row reference in row order
@@ -11,13 +15,26 @@
 //! includes the fixed part (for the coloured kernel also its colouring and gather/scatter).
 
 use std::hint::black_box;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use vsim_math::Vec3;
 use vsim_rigid::contact::scenes::pit;
 use vsim_rigid::{ContactMethod, RigidConfig};
 use vsim_spook_solver::{ContactBodies, ContactSettings, ContactSolver};
+
+/// CPU time of the calling thread (`/proc/thread-self/schedstat`, first field, ns), or the
+/// wall clock where that file does not exist.
+fn thread_cpu() -> Duration {
+    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or_else(
+            || START.get_or_init(Instant::now).elapsed(),
+            Duration::from_nanos,
+        )
+}
 
 fn pgs_kernel(c: &mut Criterion) {
     for rotation in [false, true] {
@@ -68,21 +85,27 @@ fn pgs_kernel(c: &mut Criterion) {
                 g.throughput(Throughput::Elements(m as u64 * u64::from(sweeps)));
             }
             let mut solver = ContactSolver::new();
-            solver.set_row_order(kernel.ends("row_order"));
-            solver.set_one_row_at_a_time(kernel.ends("one_row"));
+            solver.set_row_order(kernel.ends_with("row_order"));
+            solver.set_one_row_at_a_time(kernel.ends_with("one_row"));
             let (mut r, mut vel, mut om) = (rows.clone(), v.clone(), omega.clone());
             g.bench_function(kernel, |b| {
-                b.iter(|| {
-                    r.clone_from(&rows);
-                    vel.copy_from_slice(&v);
-                    om.copy_from_slice(&omega);
-                    let mut bodies = ContactBodies {
-                        v: &mut vel,
-                        inv_mass: &w,
-                        omega: &mut om,
-                        inv_inertia: &inv_i,
-                    };
-                    black_box(solver.solve(&mut r, &mut bodies, &settings))
+                b.iter_custom(|iters| {
+                    let mut cpu = Duration::ZERO;
+                    for _ in 0..iters {
+                        r.clone_from(&rows);
+                        vel.copy_from_slice(&v);
+                        om.copy_from_slice(&omega);
+                        let mut bodies = ContactBodies {
+                            v: &mut vel,
+                            inv_mass: &w,
+                            omega: &mut om,
+                            inv_inertia: &inv_i,
+                        };
+                        let t0 = thread_cpu();
+                        black_box(solver.solve(&mut r, &mut bodies, &settings));
+                        cpu += thread_cpu() - t0;
+                    }
+                    cpu
                 });
             });
         }

@@ -220,6 +220,17 @@ impl RigidSpheres {
         Ok(())
     }
 
+    /// Threads (feature `parallel`): the broad phase's pair loop
+    /// ([`Octree::set_parallel`](vsim_octree::Octree::set_parallel)) and the contact kernel's
+    /// sweeps ([`ContactSolver::set_parallel`]) on rayon's current thread pool (the global
+    /// one, or the one a caller `install`s). The same bits at every thread count (tested at
+    /// 1, 2, 4 and 8). Off by default.
+    #[cfg(feature = "parallel")]
+    pub fn set_parallel(&mut self, on: bool) {
+        self.tree.set_parallel(on);
+        self.s.solver.set_parallel(on);
+    }
+
     /// The static shapes (plane normals normalised).
     #[must_use]
     pub fn statics(&self) -> &[StaticShape] {

@@ -63,6 +63,7 @@ pub(crate) struct Block {
     b: [u32; LANES],
     n: [[Real; LANES]; 3],
     t: [[Real; LANES]; 3],
+    t2: [[Real; LANES]; 3],
     ra: [Real; LANES],
     rb: [Real; LANES],
     q: [Real; LANES],
@@ -78,7 +79,11 @@ pub(crate) struct Block {
 /// Read and write access to the solver bodies.
 pub(crate) trait Store {
     fn get(&self, i: usize) -> SolverBody;
+    /// Writes the whole body.
     fn set(&mut self, i: usize, b: SolverBody);
+    /// Writes the velocities (with `ROT` also the angular velocity) only: the inverse masses
+    /// are constant during a solve.
+    fn set_vel<const ROT: bool>(&mut self, i: usize, b: &SolverBody);
 }
 
 impl Store for &mut [SolverBody] {
@@ -89,6 +94,14 @@ impl Store for &mut [SolverBody] {
     #[inline(always)]
     fn set(&mut self, i: usize, b: SolverBody) {
         self[i] = b;
+    }
+    #[inline(always)]
+    fn set_vel<const ROT: bool>(&mut self, i: usize, b: &SolverBody) {
+        let t = &mut self[i];
+        t.v = b.v;
+        if ROT {
+            t.w = b.w;
+        }
     }
 }
 
@@ -224,6 +237,7 @@ impl Kernel {
             for d in 0..3 {
                 bl.n[d][lane] = n[d];
                 bl.t[d][lane] = t1[d];
+                bl.t2[d][lane] = t2[d];
             }
             bl.ra[lane] = r.ra[k];
             bl.rb[lane] = r.rb[k];
@@ -451,12 +465,150 @@ mod par {
                 cell.store(x.to_bits(), Relaxed);
             }
         }
+        #[inline(always)]
+        fn set_vel<const ROT: bool>(&mut self, i: usize, b: &SolverBody) {
+            let c = &self[i].0;
+            for d in 0..3 {
+                c[d].store(b.v[d].to_bits(), Relaxed);
+                if ROT {
+                    c[4 + d].store(b.w[d].to_bits(), Relaxed);
+                }
+            }
+        }
+    }
+}
+
+/// The operations on one row, shared by both forms of a block (so their bits agree).
+///
+/// The tangential relative velocity is taken before the normal impulse is applied: a sphere
+/// contact's normal impulse changes the relative velocity along `n` only (`t·n = 0`, no
+/// angular part), so Gauss–Seidel within the contact needs no second read, and the normal and
+/// friction impulse changes go to the bodies as one `dP = dl n + d1 t1 + d2 t2`.
+#[derive(Clone, Copy)]
+struct RowIn {
+    n: [Real; 3],
+    t1: [Real; 3],
+    t2: [Real; 3],
+    ra: Real,
+    rb: Real,
+    q: Real,
+    sigma: Real,
+    inv_dn: Real,
+    inv_kt: Real,
+    mu: Real,
+    ln: Real,
+    l1: Real,
+    l2: Real,
+}
+
+/// Normal and friction impulses of one row from the relative velocity `du = v_b - v_a` and
+/// `sw = r_b w_b + r_a w_a` (zero without rotation): `(ln, l1, l2, dP, e^2)`.
+#[inline(always)]
+fn row_impulse<const ROT: bool, const RESID: bool>(
+    r: &RowIn,
+    du: [Real; 3],
+    sw: [Real; 3],
+    boxed: bool,
+) -> (Real, Real, Real, [Real; 3], Real) {
+    let (n, t1, t2) = (r.n, r.t1, r.t2);
+    let vn = n[0] * du[0] + n[1] * du[1] + n[2] * du[2];
+    let mut u1 = t1[0] * du[0] + t1[1] * du[1] + t1[2] * du[2];
+    let mut u2 = t2[0] * du[0] + t2[1] * du[1] + t2[2] * du[2];
+    if ROT {
+        u1 -= t2[0] * sw[0] + t2[1] * sw[1] + t2[2] * sw[2];
+        u2 += t1[0] * sw[0] + t1[1] * sw[1] + t1[2] * sw[2];
+    }
+    let res = vn + r.sigma * r.ln - r.q;
+    let new = (r.ln - res * r.inv_dn).max(0.0);
+    let dl = new - r.ln;
+    let mut e2 = 0.0;
+    if RESID && r.inv_dn > 0.0 {
+        let e = dl / r.inv_dn;
+        e2 = e * e;
+    }
+    let mut p1 = r.l1 - u1 * r.inv_kt;
+    let mut p2 = r.l2 - u2 * r.inv_kt;
+    let lim = r.mu * new;
+    // Mutant `friction_box`: each tangent component clamped on its own (a box, the pyramid
+    // model) instead of the impulse to the disc.
+    if boxed {
+        p1 = p1.clamp(-lim, lim);
+        p2 = p2.clamp(-lim, lim);
+    } else {
+        let len = (p1 * p1 + p2 * p2).sqrt();
+        let f = if len > lim { lim / len } else { 1.0 };
+        p1 *= f;
+        p2 *= f;
+    }
+    let (d1, d2) = (p1 - r.l1, p2 - r.l2);
+    let dp = [
+        dl * n[0] + (d1 * t1[0] + d2 * t2[0]),
+        dl * n[1] + (d1 * t1[1] + d2 * t2[1]),
+        dl * n[2] + (d1 * t1[2] + d2 * t2[2]),
+    ];
+    (new, p1, p2, dp, e2)
+}
+
+/// The angular change direction `n × dP = d1 t2 - d2 t1` (the normal part has none).
+#[inline(always)]
+fn spin(r: &RowIn, d1: Real, d2: Real) -> [Real; 3] {
+    [
+        d1 * r.t2[0] - d2 * r.t1[0],
+        d1 * r.t2[1] - d2 * r.t1[1],
+        d1 * r.t2[2] - d2 * r.t1[2],
+    ]
+}
+
+#[inline(always)]
+fn row_in(blk: &Block, l: usize) -> RowIn {
+    RowIn {
+        n: [blk.n[0][l], blk.n[1][l], blk.n[2][l]],
+        t1: [blk.t[0][l], blk.t[1][l], blk.t[2][l]],
+        t2: [blk.t2[0][l], blk.t2[1][l], blk.t2[2][l]],
+        ra: blk.ra[l],
+        rb: blk.rb[l],
+        q: blk.q[l],
+        sigma: blk.sigma[l],
+        inv_dn: blk.inv_dn[l],
+        inv_kt: blk.inv_kt[l],
+        mu: blk.mu[l],
+        ln: blk.ln[l],
+        l1: blk.l1[l],
+        l2: blk.l2[l],
+    }
+}
+
+/// Applies `dP` (on `b`, `-dP` on `a`) and the spin change to the two bodies.
+#[inline(always)]
+fn apply<const ROT: bool>(
+    ba: &mut SolverBody,
+    bb: &mut SolverBody,
+    r: &RowIn,
+    dp: [Real; 3],
+    c: [Real; 3],
+) {
+    for d in 0..3 {
+        bb.v[d] += bb.inv_m * dp[d];
+        ba.v[d] -= ba.inv_m * dp[d];
+    }
+    if ROT {
+        let (kb, ka) = (bb.inv_i * r.rb, ba.inv_i * r.ra);
+        for d in 0..3 {
+            bb.w[d] -= kb * c[d];
+            ba.w[d] -= ka * c[d];
+        }
     }
 }
 
 #[inline(always)]
-fn dot(a: [Real; 3], b: [Real; 3]) -> Real {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+fn rel(ba: &SolverBody, bb: &SolverBody, r: &RowIn) -> ([Real; 3], [Real; 3]) {
+    let du = [bb.v[0] - ba.v[0], bb.v[1] - ba.v[1], bb.v[2] - ba.v[2]];
+    let sw = [
+        r.rb * bb.w[0] + r.ra * ba.w[0],
+        r.rb * bb.w[1] + r.ra * ba.w[1],
+        r.rb * bb.w[2] + r.ra * ba.w[2],
+    ];
+    (du, sw)
 }
 
 /// Solves the rows of one block lane after lane; returns the block's `sum (D_kk dl)^2` when
@@ -470,214 +622,59 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
     let mut xi = [0.0; LANES];
     for l in 0..LANES {
         let (ia, ib) = (blk.a[l] as usize, blk.b[l] as usize);
-        let mut ba = s.get(ia);
-        let mut bb = s.get(ib);
-        let n = [blk.n[0][l], blk.n[1][l], blk.n[2][l]];
-        // Normal row.
-        let du = [bb.v[0] - ba.v[0], bb.v[1] - ba.v[1], bb.v[2] - ba.v[2]];
-        let vn = dot(n, du);
-        let ln = blk.ln[l];
-        let res = vn + blk.sigma[l] * ln - blk.q[l];
-        let new = (ln - res * blk.inv_dn[l]).max(0.0);
-        let dl = new - ln;
-        blk.ln[l] = new;
-        if RESID && blk.inv_dn[l] > 0.0 {
-            let e = dl / blk.inv_dn[l];
-            xi[l] = e * e;
-        }
-        for d in 0..3 {
-            let p = dl * n[d];
-            bb.v[d] += bb.inv_m * p;
-            ba.v[d] -= ba.inv_m * p;
-        }
-        // Friction disc.
-        let t1 = [blk.t[0][l], blk.t[1][l], blk.t[2][l]];
-        let t2 = [
-            n[1] * t1[2] - n[2] * t1[1],
-            n[2] * t1[0] - n[0] * t1[2],
-            n[0] * t1[1] - n[1] * t1[0],
-        ];
-        let (ra, rb) = (blk.ra[l], blk.rb[l]);
-        let du = [bb.v[0] - ba.v[0], bb.v[1] - ba.v[1], bb.v[2] - ba.v[2]];
-        let mut u1 = dot(t1, du);
-        let mut u2 = dot(t2, du);
-        if ROT {
-            let sw = [
-                rb * bb.w[0] + ra * ba.w[0],
-                rb * bb.w[1] + ra * ba.w[1],
-                rb * bb.w[2] + ra * ba.w[2],
-            ];
-            u1 -= dot(t2, sw);
-            u2 += dot(t1, sw);
-        }
-        let (o1, o2) = (blk.l1[l], blk.l2[l]);
-        let kt = blk.inv_kt[l];
-        let mut p1 = o1 - u1 * kt;
-        let mut p2 = o2 - u2 * kt;
-        let lim = blk.mu[l] * new;
-        let len = (p1 * p1 + p2 * p2).sqrt();
-        // Mutant `friction_box`: each tangent component clamped on its own (a box, the
-        // pyramid model) instead of the impulse to the disc.
-        if boxed {
-            p1 = p1.clamp(-lim, lim);
-            p2 = p2.clamp(-lim, lim);
-        } else {
-            let f = if len > lim { lim / len } else { 1.0 };
-            p1 *= f;
-            p2 *= f;
-        }
+        let (mut ba, mut bb) = (s.get(ia), s.get(ib));
+        let r = row_in(blk, l);
+        let (du, sw) = rel(&ba, &bb, &r);
+        let (ln, p1, p2, dp, e2) = row_impulse::<ROT, RESID>(&r, du, sw, boxed);
+        let c = spin(&r, p1 - r.l1, p2 - r.l2);
+        blk.ln[l] = ln;
         blk.l1[l] = p1;
         blk.l2[l] = p2;
-        let (d1, d2) = (p1 - o1, p2 - o2);
-        for d in 0..3 {
-            let dp = d1 * t1[d] + d2 * t2[d];
-            bb.v[d] += bb.inv_m * dp;
-            ba.v[d] -= ba.inv_m * dp;
-        }
-        if ROT {
-            // n × dP = d1 t2 - d2 t1.
-            for d in 0..3 {
-                let c = d1 * t2[d] - d2 * t1[d];
-                bb.w[d] -= bb.inv_i * rb * c;
-                ba.w[d] -= ba.inv_i * ra * c;
-            }
-        }
-        s.set(ia, ba);
-        s.set(ib, bb);
+        xi[l] = e2;
+        apply::<ROT>(&mut ba, &mut bb, &r, dp, c);
+        s.set_vel::<ROT>(ia, &ba);
+        s.set_vel::<ROT>(ib, &bb);
     }
     (xi[0] + xi[1]) + (xi[2] + xi[3])
 }
 
-type L = [Real; LANES];
-
-/// The same block as [`solve_block`], lane-parallel: the [`LANES`] rows' bodies gathered,
-/// each operation done on all lanes at once (plain arrays the compiler vectorises), the
-/// bodies scattered back. Bit-identical to [`solve_block`]: the lanes share no dynamic body.
+/// The same block as [`solve_block`], lane-parallel: the [`LANES`] rows' bodies gathered
+/// first, each phase run over all lanes (plain arrays the compiler vectorises), the bodies
+/// scattered back. Bit-identical to [`solve_block`]: the lanes share no dynamic body.
 #[inline(always)]
 pub(crate) fn solve_block_lanes<S: Store, const ROT: bool, const RESID: bool>(
     blk: &mut Block,
     s: &mut S,
     boxed: bool,
 ) -> Real {
-    let z: L = [0.0; LANES];
-    let (mut va, mut vb, mut wa, mut wb) = ([z; 3], [z; 3], [z; 3], [z; 3]);
-    let (mut ma, mut mb, mut ia, mut ib) = (z, z, z, z);
+    let mut ba = [SolverBody::default(); LANES];
+    let mut bb = [SolverBody::default(); LANES];
     for l in 0..LANES {
-        let (ba, bb) = (s.get(blk.a[l] as usize), s.get(blk.b[l] as usize));
-        for d in 0..3 {
-            va[d][l] = ba.v[d];
-            vb[d][l] = bb.v[d];
-            if ROT {
-                wa[d][l] = ba.w[d];
-                wb[d][l] = bb.w[d];
-            }
-        }
-        ma[l] = ba.inv_m;
-        mb[l] = bb.inv_m;
-        ia[l] = ba.inv_i;
-        ib[l] = bb.inv_i;
+        ba[l] = s.get(blk.a[l] as usize);
+        bb[l] = s.get(blk.b[l] as usize);
     }
-    let n = blk.n;
-    let t1 = blk.t;
-    let mut xi = z;
-    let mut new = z;
+    let mut xi = [0.0; LANES];
+    let mut dps = [[0.0; 3]; LANES];
+    let mut cs = [[0.0; 3]; LANES];
     for l in 0..LANES {
-        let vn = n[0][l] * (vb[0][l] - va[0][l])
-            + n[1][l] * (vb[1][l] - va[1][l])
-            + n[2][l] * (vb[2][l] - va[2][l]);
-        let ln = blk.ln[l];
-        let res = vn + blk.sigma[l] * ln - blk.q[l];
-        new[l] = (ln - res * blk.inv_dn[l]).max(0.0);
-        let dl = new[l] - ln;
-        blk.ln[l] = new[l];
-        if RESID {
-            let e = if blk.inv_dn[l] > 0.0 {
-                dl / blk.inv_dn[l]
-            } else {
-                0.0
-            };
-            xi[l] = e * e;
-        }
-        for d in 0..3 {
-            let p = dl * n[d][l];
-            vb[d][l] += mb[l] * p;
-            va[d][l] -= ma[l] * p;
-        }
-    }
-    let mut t2 = [z; 3];
-    for l in 0..LANES {
-        t2[0][l] = n[1][l] * t1[2][l] - n[2][l] * t1[1][l];
-        t2[1][l] = n[2][l] * t1[0][l] - n[0][l] * t1[2][l];
-        t2[2][l] = n[0][l] * t1[1][l] - n[1][l] * t1[0][l];
-    }
-    let (mut d1, mut d2) = (z, z);
-    for l in 0..LANES {
-        let du = [
-            vb[0][l] - va[0][l],
-            vb[1][l] - va[1][l],
-            vb[2][l] - va[2][l],
-        ];
-        let mut u1 = t1[0][l] * du[0] + t1[1][l] * du[1] + t1[2][l] * du[2];
-        let mut u2 = t2[0][l] * du[0] + t2[1][l] * du[1] + t2[2][l] * du[2];
-        if ROT {
-            let (ra, rb) = (blk.ra[l], blk.rb[l]);
-            let sw = [
-                rb * wb[0][l] + ra * wa[0][l],
-                rb * wb[1][l] + ra * wa[1][l],
-                rb * wb[2][l] + ra * wa[2][l],
-            ];
-            u1 -= t2[0][l] * sw[0] + t2[1][l] * sw[1] + t2[2][l] * sw[2];
-            u2 += t1[0][l] * sw[0] + t1[1][l] * sw[1] + t1[2][l] * sw[2];
-        }
-        let (o1, o2) = (blk.l1[l], blk.l2[l]);
-        let kt = blk.inv_kt[l];
-        let mut p1 = o1 - u1 * kt;
-        let mut p2 = o2 - u2 * kt;
-        let lim = blk.mu[l] * new[l];
-        let len = (p1 * p1 + p2 * p2).sqrt();
-        if boxed {
-            p1 = p1.clamp(-lim, lim);
-            p2 = p2.clamp(-lim, lim);
-        } else {
-            let f = if len > lim { lim / len } else { 1.0 };
-            p1 *= f;
-            p2 *= f;
-        }
+        let r = row_in(blk, l);
+        let (du, sw) = rel(&ba[l], &bb[l], &r);
+        let (ln, p1, p2, dp, e2) = row_impulse::<ROT, RESID>(&r, du, sw, boxed);
+        cs[l] = spin(&r, p1 - r.l1, p2 - r.l2);
+        dps[l] = dp;
+        blk.ln[l] = ln;
         blk.l1[l] = p1;
         blk.l2[l] = p2;
-        d1[l] = p1 - o1;
-        d2[l] = p2 - o2;
+        xi[l] = e2;
     }
     for l in 0..LANES {
-        for d in 0..3 {
-            let dp = d1[l] * t1[d][l] + d2[l] * t2[d][l];
-            vb[d][l] += mb[l] * dp;
-            va[d][l] -= ma[l] * dp;
-        }
-        if ROT {
-            let (ra, rb) = (blk.ra[l], blk.rb[l]);
-            for d in 0..3 {
-                let c = d1[l] * t2[d][l] - d2[l] * t1[d][l];
-                wb[d][l] -= ib[l] * rb * c;
-                wa[d][l] -= ia[l] * ra * c;
-            }
-        }
+        let r = row_in(blk, l);
+        let (a, b) = (&mut ba[l], &mut bb[l]);
+        apply::<ROT>(a, b, &r, dps[l], cs[l]);
     }
     for l in 0..LANES {
-        let ba = SolverBody {
-            v: [va[0][l], va[1][l], va[2][l]],
-            inv_m: ma[l],
-            w: [wa[0][l], wa[1][l], wa[2][l]],
-            inv_i: ia[l],
-        };
-        let bb = SolverBody {
-            v: [vb[0][l], vb[1][l], vb[2][l]],
-            inv_m: mb[l],
-            w: [wb[0][l], wb[1][l], wb[2][l]],
-            inv_i: ib[l],
-        };
-        s.set(blk.a[l] as usize, ba);
-        s.set(blk.b[l] as usize, bb);
+        s.set_vel::<ROT>(blk.a[l] as usize, &ba[l]);
+        s.set_vel::<ROT>(blk.b[l] as usize, &bb[l]);
     }
     (xi[0] + xi[1]) + (xi[2] + xi[3])
 }

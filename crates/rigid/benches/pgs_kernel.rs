@@ -6,13 +6,15 @@
 //! waited for a core. The rows' copy before each solve is not timed.
 //!
 //! Each problem is solved with `ContactMethod::Pgs` from its own warm start at 0 sweeps
-//! (preparation, warm start and restitution only) and at 20 sweeps by the two kernels: the
-//! coloured block kernel (default) and the per-row reference in row order
-//! (`ContactSolver::set_row_order`); the coloured kernel's blocks lane-parallel (default) and
-//! one row at a time (`ContactSolver::set_one_row_at_a_time`, the same bits). A kernel's cost per contact (normal row + friction disc)
-//! per sweep is `(t(sweeps_20_*) - t(sweeps_0)) / (20 contacts)`; the contact count is printed
-//! once per problem. Criterion's throughput of the 20-sweep entries counts contact-sweeps and
-//! includes the fixed part (for the coloured kernel also its colouring and gather/scatter).
+//! (preparation, warm start and restitution only) and at 20 sweeps by three kernels: the
+//! per-row reference in row order (`ContactSolver::set_row_order`), and the coloured block
+//! kernel with its blocks one row at a time (`ContactSolver::set_one_row_at_a_time`) or
+//! lane-parallel (the default; the same bits). A kernel's cost per contact (normal row +
+//! friction disc) per sweep is `(t(sweeps_20_*) - t(sweeps_0)) / (20 contacts)`, for the
+//! coloured kernel including its colouring, gather and scatter; its sweep alone is
+//! `(t(sweeps_20_coloured_lanes) - t(sweeps_1_coloured_lanes)) / (19 contacts)`. The contact
+//! count is printed once per problem. Criterion's throughput of the multi-sweep entries
+//! counts contact-sweeps including the fixed part.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -73,6 +75,7 @@ fn pgs_kernel(c: &mut Criterion) {
         for (sweeps, kernel) in [
             (0u32, "sweeps_0"),
             (20, "sweeps_20_row_order"),
+            (1, "sweeps_1_coloured_lanes"),
             (20, "sweeps_20_coloured_one_row"),
             (20, "sweeps_20_coloured_lanes"),
         ] {

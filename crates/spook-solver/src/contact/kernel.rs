@@ -519,7 +519,9 @@ fn row_impulse<const ROT: bool, const RESID: bool>(
         u2 += t1[0] * sw[0] + t1[1] * sw[1] + t1[2] * sw[2];
     }
     let res = vn + r.sigma * r.ln - r.q;
-    let new = (r.ln - res * r.inv_dn).max(0.0);
+    let x = r.ln - res * r.inv_dn;
+    // `max(x, 0)` with a NaN going to 0, as `f64::max` does, in one instruction.
+    let new = if x > 0.0 { x } else { 0.0 };
     let dl = new - r.ln;
     let mut e2 = 0.0;
     if RESID && r.inv_dn > 0.0 {

@@ -79,8 +79,6 @@ pub(crate) struct Block {
 /// Read and write access to the solver bodies.
 pub(crate) trait Store {
     fn get(&self, i: usize) -> SolverBody;
-    /// Writes the whole body.
-    fn set(&mut self, i: usize, b: SolverBody);
     /// Writes the velocities (with `ROT` also the angular velocity) only: the inverse masses
     /// are constant during a solve.
     fn set_vel<const ROT: bool>(&mut self, i: usize, b: &SolverBody);
@@ -90,10 +88,6 @@ impl Store for &mut [SolverBody] {
     #[inline(always)]
     fn get(&self, i: usize) -> SolverBody {
         self[i]
-    }
-    #[inline(always)]
-    fn set(&mut self, i: usize, b: SolverBody) {
-        self[i] = b;
     }
     #[inline(always)]
     fn set_vel<const ROT: bool>(&mut self, i: usize, b: &SolverBody) {
@@ -425,9 +419,13 @@ mod par {
         pub(crate) fn load(&mut self, bodies: &[SolverBody]) {
             self.0
                 .resize_with(bodies.len().max(self.0.len()), AtomicBody::default);
-            let mut st: &[AtomicBody] = &self.0;
-            for (i, b) in bodies.iter().enumerate() {
-                st.set(i, *b);
+            for (cell, b) in self.0.iter().zip(bodies) {
+                let x = [
+                    b.v[0], b.v[1], b.v[2], b.inv_m, b.w[0], b.w[1], b.w[2], b.inv_i,
+                ];
+                for (c, x) in cell.0.iter().zip(x) {
+                    c.store(x.to_bits(), Relaxed);
+                }
             }
         }
 
@@ -453,16 +451,6 @@ mod par {
                 inv_m: f(&c[3]),
                 w: [f(&c[4]), f(&c[5]), f(&c[6])],
                 inv_i: f(&c[7]),
-            }
-        }
-        #[inline(always)]
-        fn set(&mut self, i: usize, b: SolverBody) {
-            let c = &self[i].0;
-            let x = [
-                b.v[0], b.v[1], b.v[2], b.inv_m, b.w[0], b.w[1], b.w[2], b.inv_i,
-            ];
-            for (cell, x) in c.iter().zip(x) {
-                cell.store(x.to_bits(), Relaxed);
             }
         }
         #[inline(always)]

@@ -39,6 +39,10 @@ fn thread_cpu() -> Duration {
 }
 
 fn pgs_kernel(c: &mut Criterion) {
+    // `-- threads` runs only the thread comparison (skips this group's settling).
+    if std::env::args().any(|a| a == "threads") {
+        return;
+    }
     for rotation in [false, true] {
         let cfg = RigidConfig {
             iterations: 20,
@@ -116,5 +120,76 @@ fn pgs_kernel(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, pgs_kernel);
+/// Threads (feature `parallel`): whole steps of the settled 10k pit (rotation off and on, 20
+/// sweeps, `ContactMethod::Pgs` so every island goes to the coloured kernel, and the default
+/// `Auto`), serial against `set_parallel(true)` on rayon pools of 1 and 2 threads. On a shared
+/// machine whose load drifts, the three run interleaved in 8 rounds of 5 steps each from the
+/// same state; each one's fastest round (wall clock) is printed, so the ratios compare like
+/// with like. `cargo bench -p vsim-rigid --features parallel --bench pgs_kernel -- threads`.
+#[cfg(feature = "parallel")]
+fn threads(_: &mut Criterion) {
+    if !std::env::args().any(|a| a == "threads") {
+        return;
+    }
+    for (rotation, method) in [
+        (false, ContactMethod::Pgs),
+        (true, ContactMethod::Pgs),
+        (false, ContactMethod::Auto),
+    ] {
+        let cfg = RigidConfig {
+            iterations: 20,
+            rotation,
+            solver: method,
+            ..RigidConfig::default()
+        };
+        let sc = pit(10_000, 0.05, 0.15, 5.0, 0.5, cfg, 7);
+        let mut base = sc.build().expect("pit builds");
+        for _ in 0..(4.0 / sc.h) as usize {
+            base.step(sc.h).expect("pit steps");
+        }
+        let pools: Vec<rayon::ThreadPool> = [1usize, 2]
+            .iter()
+            .map(|&t| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .expect("pool")
+            })
+            .collect();
+        let mut best = [f64::INFINITY; 3];
+        let round = |sys: &mut vsim_rigid::RigidSpheres| {
+            let t = Instant::now();
+            for _ in 0..5 {
+                black_box(sys.step(sc.h).expect("steps"));
+            }
+            t.elapsed().as_secs_f64() / 5.0
+        };
+        for _ in 0..8 {
+            let mut serial = base.clone();
+            best[0] = best[0].min(round(&mut serial));
+            for (k, pool) in pools.iter().enumerate() {
+                let mut sys = base.clone();
+                sys.set_parallel(true);
+                best[k + 1] = best[k + 1].min(pool.install(|| round(&mut sys)));
+            }
+        }
+        println!(
+            "threads pit_10k rotation={rotation} solver={method:?} 20 sweeps, interleaved, \
+             fastest of 8 rounds of 5 steps: serial {:.2} ms/step, parallel 1 thread {:.2} ms \
+             ({:.2}x serial), 2 threads {:.2} ms ({:.2}x faster than serial, {:.2}x than 1 \
+             thread)",
+            best[0] * 1e3,
+            best[1] * 1e3,
+            best[1] / best[0],
+            best[2] * 1e3,
+            best[0] / best[2],
+            best[1] / best[2]
+        );
+    }
+}
+
+#[cfg(not(feature = "parallel"))]
+fn threads(_: &mut Criterion) {}
+
+criterion_group!(benches, pgs_kernel, threads);
 criterion_main!(benches);

@@ -164,6 +164,24 @@ fn threads(_: &mut Criterion) {
             }
             t.elapsed().as_secs_f64() / 5.0
         };
+        // The machine's own ceiling, interleaved: an embarrassingly parallel compute loop on
+        // the same pools (a second thread helps only as much as a second core is free).
+        let mut work = vec![0.0f64; 1 << 14];
+        let spin = |w: &mut [f64]| {
+            use rayon::prelude::*;
+            let t = Instant::now();
+            w.par_chunks_mut(256).for_each(|c| {
+                for (i, x) in c.iter_mut().enumerate() {
+                    let mut y = i as f64;
+                    for _ in 0..2000 {
+                        y = y * 0.999_999 + 1.0;
+                    }
+                    *x = y;
+                }
+            });
+            t.elapsed().as_secs_f64()
+        };
+        let mut ceil = [f64::INFINITY; 2];
         for _ in 0..8 {
             let mut serial = base.clone();
             best[0] = best[0].min(round(&mut serial));
@@ -171,8 +189,15 @@ fn threads(_: &mut Criterion) {
                 let mut sys = base.clone();
                 sys.set_parallel(true);
                 best[k + 1] = best[k + 1].min(pool.install(|| round(&mut sys)));
+                ceil[k] = ceil[k].min(pool.install(|| spin(&mut work)));
             }
         }
+        black_box(&work);
+        println!(
+            "machine ceiling, interleaved: a compute-only parallel loop runs {:.2}x faster on 2 \
+             threads than on 1",
+            ceil[0] / ceil[1]
+        );
         println!(
             "threads pit_10k rotation={rotation} solver={method:?} 20 sweeps, interleaved, \
              fastest of 8 rounds of 5 steps: serial {:.2} ms/step, parallel 1 thread {:.2} ms \

@@ -248,13 +248,39 @@ fn interleaved(base: &SpringSystem) {
         }
         t.elapsed().as_secs_f64() / 20.0
     };
+    // The machine's own ceiling, interleaved with the cloth: an embarrassingly parallel loop
+    // (no memory traffic, fixed chunks) on the same two pools. On a shared machine a second
+    // thread only helps as much as a second core is free; this says how much that was.
+    let mut work = vec![0.0f64; 1 << 14];
+    let spin = |w: &mut [f64]| {
+        use rayon::prelude::*;
+        let t = Instant::now();
+        w.par_chunks_mut(256).for_each(|c| {
+            for (i, x) in c.iter_mut().enumerate() {
+                let mut y = i as f64;
+                for _ in 0..2000 {
+                    y = y * 0.999_999 + 1.0;
+                }
+                *x = y;
+            }
+        });
+        t.elapsed().as_secs_f64()
+    };
+    let mut ceil = [f64::INFINITY; 2];
     for _ in 0..15 {
         best[0] = best[0].min(round(&mut serial));
         for (k, pool) in pools.iter().enumerate() {
             let sys = &mut par[k];
             best[k + 1] = best[k + 1].min(pool.install(|| round(sys)));
+            ceil[k] = ceil[k].min(pool.install(|| spin(&mut work)));
         }
     }
+    black_box(&work);
+    println!(
+        "machine ceiling, interleaved with the cloth: a compute-only parallel loop runs {:.2}x \
+         faster on 2 threads than on 1 (fastest of 15)",
+        ceil[0] / ceil[1]
+    );
     println!(
         "cloth_threads 256x256 symplectic, interleaved, fastest of 15 rounds of 20 steps: \
          serial {:.3} ms, parallel 1 thread {:.3} ms ({:.2}x serial), 2 threads {:.3} ms \

@@ -745,14 +745,17 @@ fn parallel_main(
         .build_global()
         .expect("rayon pool");
     let mut md = format!(
-        "## Rapier with its `parallel` feature, {threads} threads\n\n\
-         A second build of the peer (`--features parallel`), run right after the table above: \
-         Rapier's best settled single-thread settings of each pit and rotation mode, on a \
-         {threads}-thread rayon pool. Ratio: to the same settings on one thread above.\n\n\
-         | scene | rotation | settings | threads | step [ms] | p99 end | max end | settled | / 1 thread |\n\
-         |---|---|---|---:|---:|---:|---:|---|---:|\n"
+        "## Rapier with its `parallel` feature and vsim with its threads, {threads} threads\n\n\
+         A second build of the peer (`--features parallel`: Rapier's `parallel` and \
+         `vsim-rigid/parallel`), run right after the table above: Rapier's best settled \
+         single-thread settings of each pit and rotation mode and vsim's SPOOK contacts \
+         (`RigidSpheres::set_parallel`, the same bits as one thread), interleaved, on a \
+         {threads}-thread rayon pool. Ratio: to the same engine and settings on one thread \
+         above.\n\n\
+         | scene | engine | rotation | settings | threads | step [ms] | p99 end | max end | settled | / 1 thread |\n\
+         |---|---|---|---|---:|---:|---:|---:|---|---:|\n"
     );
-    let one: Vec<(String, String, bool, f64)> = std::fs::read_to_string(out.join("pits.csv"))
+    let one: Vec<(String, String, bool, f64, String, usize)> = std::fs::read_to_string(out.join("pits.csv"))
         .unwrap_or_default()
         .lines()
         .skip(1)
@@ -765,6 +768,8 @@ fn parallel_main(
                 f.get(3)?.to_string(),
                 f.get(2)?.parse().ok()?,
                 f.get(5)?.parse().ok()?,
+                f.get(1)?.to_string(),
+                f.get(4)?.parse().ok()?,
             ))
         })
         .collect();
@@ -776,27 +781,43 @@ fn parallel_main(
         }
         let s = loaded.iter().find(|s| s.file == file).expect("loaded");
         eprintln!("  {file} Rapier parallel rotation {rotation} iterations {it} length_unit {lu}");
-        let r = pit::run_interleaved(s, vec![pit::rapier(s, rotation, it, lu, threads)]).remove(0);
-        let base = one
-            .iter()
-            .find(|(f, set, rot, _)| *f == file && *set == r.settings && *rot == rotation)
-            .map(|x| x.3);
-        let _ = writeln!(
-            md,
-            "| {file} | {} | {} | {threads} | {:.3} | {:.3} % | {:.3} % | {} | {} |",
-            if rotation { "on" } else { "off" },
-            r.settings,
-            r.step_s * 1e3,
-            r.p99_end * 100.0,
-            r.max_end * 100.0,
-            if r.settled() {
-                "yes".to_string()
-            } else {
-                format!("no ({} moving)", r.moving)
-            },
-            base.map_or("–".into(), |b| format!("{:.2}", r.step_s * 1e3 / b)),
+        eprintln!("  {file} vsim parallel rotation {rotation}");
+        let runs = pit::run_interleaved(
+            s,
+            vec![
+                pit::rapier(s, rotation, it, lu, threads),
+                pit::vsim_rigid_threads(s, rotation, threads),
+            ],
         );
-        rows += &pit_csv(&file, &r);
+        for r in runs {
+            let base = one
+                .iter()
+                .find(|(f, set, rot, _, eng, th)| {
+                    *f == file
+                        && *set == r.settings
+                        && *rot == rotation
+                        && *eng == r.engine
+                        && *th == 1
+                })
+                .map(|x| x.3);
+            let _ = writeln!(
+                md,
+                "| {file} | {} | {} | {} | {threads} | {:.3} | {:.3} % | {:.3} % | {} | {} |",
+                r.engine,
+                if rotation { "on" } else { "off" },
+                r.settings,
+                r.step_s * 1e3,
+                r.p99_end * 100.0,
+                r.max_end * 100.0,
+                if r.settled() {
+                    "yes".to_string()
+                } else {
+                    format!("no ({} moving)", r.moving)
+                },
+                base.map_or("–".into(), |b| format!("{:.2}", r.step_s * 1e3 / b)),
+            );
+            rows += &pit_csv(&file, &r);
+        }
     }
     md.push('\n');
     let mut all = std::fs::read_to_string(out.join("compare.md")).unwrap_or_default();

@@ -210,6 +210,18 @@ pub fn vsim_rigid(s: &PitScene, rotation: bool) -> Config {
     }
 }
 
+/// [`vsim_rigid`] with its threads on (`RigidSpheres::set_parallel`: the broad phase's pair
+/// loop and the contact kernel's colours on rayon's pool; the same bits as one thread).
+#[cfg(feature = "parallel")]
+pub fn vsim_rigid_threads(s: &PitScene, rotation: bool, threads: usize) -> Config {
+    let mut c = vsim_rigid(s, rotation);
+    if let Sim::Rigid(sys) = &mut c.sim {
+        sys.set_parallel(true);
+    }
+    c.run.threads = threads;
+    c
+}
+
 /// vsim's particle system (Newton–Coulomb impulses, no rotation) on the same spheres.
 pub fn vsim_particles(s: &PitScene) -> Config {
     let config = ParticleConfig {

@@ -797,6 +797,95 @@ mod tests {
         }
     }
 
+    /// Rows on disjoint body pairs, then rows of single bodies against the static one: the
+    /// colouring keeps every body's rows in row order (pairs in colour 0, the wall rows in
+    /// colour 1), which is all a Gauss–Seidel result depends on, so the kernel must match the
+    /// per-row reference sweep in row order to rounding, rotation and friction included.
+    #[test]
+    fn independent_rows_match_the_per_row_reference() {
+        for rot in [false, true] {
+            let (mut r0, v, w, om, ii) = problem(200, 0, 9);
+            let mut rng = SplitMix64::new(4);
+            for k in 0..150u32 {
+                let (a, b) = if k < 100 {
+                    (2 * k, 2 * k + 1)
+                } else {
+                    (200, 2 * (k - 100))
+                };
+                let (a, b) = if k >= 100 && k % 2 == 0 {
+                    (b, a)
+                } else {
+                    (a, b)
+                };
+                r0.push(&ContactRow {
+                    a,
+                    b,
+                    n: rng
+                        .uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))
+                        .normalize(),
+                    ra: rng.uniform(0.05, 0.15),
+                    rb: rng.uniform(0.05, 0.15),
+                    q: rng.uniform(-0.5, 1.0),
+                    sigma: 1e-6,
+                    mu: 0.5,
+                    bounce: None,
+                    lambda_n: rng.uniform(0.0, 1.0),
+                    lambda_t: rng.uniform_vec(Vec3::splat(-0.3), Vec3::splat(0.3)),
+                });
+            }
+            let (om, ii) = if rot {
+                (om, ii)
+            } else {
+                (Vec::new(), Vec::new())
+            };
+            let run = |reference: bool| {
+                let (mut r, mut v, mut om) = (r0.clone(), v.clone(), om.clone());
+                let mut bodies = ContactBodies {
+                    v: &mut v,
+                    inv_mass: &w,
+                    omega: &mut om,
+                    inv_inertia: &ii,
+                };
+                r.prepare(&bodies);
+                let idx: Vec<u32> = (0..r.len() as u32).collect();
+                crate::contact::pgs::warm(&mut r, &mut bodies, &idx);
+                if reference {
+                    for _ in 0..3 {
+                        crate::contact::pgs::sweep(&mut r, &mut bodies, &idx, true);
+                    }
+                } else {
+                    let mut k = Kernel::default();
+                    k.load(&r, &bodies, &idx);
+                    k.solve(3);
+                    k.store(&mut r, &mut bodies);
+                }
+                (r.lambda_n, r.lambda_t, v, om)
+            };
+            let (a, b) = (run(true), run(false));
+            let close = |x: Vec3, y: Vec3| (x - y).length() <= 1e-12 * (1.0 + x.length());
+            for k in 0..a.0.len() {
+                assert!(
+                    (a.0[k] - b.0[k]).abs() <= 1e-12 * (1.0 + a.0[k]),
+                    "rot {rot} row {k}"
+                );
+                assert!(
+                    close(a.1[k], b.1[k]),
+                    "rot {rot} row {k}: {} vs {}",
+                    a.1[k],
+                    b.1[k]
+                );
+            }
+            assert!(
+                a.2.iter().zip(&b.2).all(|(x, y)| close(*x, *y)),
+                "rot {rot}: v"
+            );
+            assert!(
+                a.3.iter().zip(&b.3).all(|(x, y)| close(*x, *y)),
+                "rot {rot}: omega"
+            );
+        }
+    }
+
     #[test]
     fn friction_stays_in_its_disc_and_tangent() {
         let (lam_n, lam_t, _, _, _) = run(5, true, false);

@@ -628,43 +628,126 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
     (xi[0] + xi[1]) + (xi[2] + xi[3])
 }
 
+type L = [Real; LANES];
+
 /// The same block as [`solve_block`], lane-parallel: the [`LANES`] rows' bodies gathered
-/// first, each phase run over all lanes (plain arrays the compiler vectorises), the bodies
-/// scattered back. Bit-identical to [`solve_block`]: the lanes share no dynamic body.
+/// into structure-of-arrays first, each phase run over all lanes (plain arrays the compiler
+/// vectorises), the bodies scattered back. Every lane does [`row_impulse`]'s operations in
+/// its order, so the bits equal [`solve_block`]'s (tested): the lanes share no dynamic body.
 #[inline(always)]
 pub(crate) fn solve_block_lanes<S: Store, const ROT: bool, const RESID: bool>(
     blk: &mut Block,
     s: &mut S,
     boxed: bool,
 ) -> Real {
-    let mut ba = [SolverBody::default(); LANES];
-    let mut bb = [SolverBody::default(); LANES];
+    let z: L = [0.0; LANES];
+    let (mut va, mut vb, mut wa, mut wb) = ([z; 3], [z; 3], [z; 3], [z; 3]);
+    let (mut ma, mut mb, mut ia, mut ib) = (z, z, z, z);
     for l in 0..LANES {
-        ba[l] = s.get(blk.a[l] as usize);
-        bb[l] = s.get(blk.b[l] as usize);
+        let (x, y) = (s.get(blk.a[l] as usize), s.get(blk.b[l] as usize));
+        for d in 0..3 {
+            va[d][l] = x.v[d];
+            vb[d][l] = y.v[d];
+            if ROT {
+                wa[d][l] = x.w[d];
+                wb[d][l] = y.w[d];
+            }
+        }
+        ma[l] = x.inv_m;
+        mb[l] = y.inv_m;
+        ia[l] = x.inv_i;
+        ib[l] = y.inv_i;
     }
-    let mut xi = [0.0; LANES];
-    let mut dps = [[0.0; 3]; LANES];
-    let mut cs = [[0.0; 3]; LANES];
+    let (n, t1, t2) = (&blk.n, &blk.t, &blk.t2);
+    let (mut u1, mut u2, mut vn) = (z, z, z);
     for l in 0..LANES {
-        let r = row_in(blk, l);
-        let (du, sw) = rel(&ba[l], &bb[l], &r);
-        let (ln, p1, p2, dp, e2) = row_impulse::<ROT, RESID>(&r, du, sw, boxed);
-        cs[l] = spin(&r, p1 - r.l1, p2 - r.l2);
-        dps[l] = dp;
-        blk.ln[l] = ln;
+        let du = [
+            vb[0][l] - va[0][l],
+            vb[1][l] - va[1][l],
+            vb[2][l] - va[2][l],
+        ];
+        vn[l] = n[0][l] * du[0] + n[1][l] * du[1] + n[2][l] * du[2];
+        u1[l] = t1[0][l] * du[0] + t1[1][l] * du[1] + t1[2][l] * du[2];
+        u2[l] = t2[0][l] * du[0] + t2[1][l] * du[1] + t2[2][l] * du[2];
+    }
+    if ROT {
+        for l in 0..LANES {
+            let (ra, rb) = (blk.ra[l], blk.rb[l]);
+            let sw = [
+                rb * wb[0][l] + ra * wa[0][l],
+                rb * wb[1][l] + ra * wa[1][l],
+                rb * wb[2][l] + ra * wa[2][l],
+            ];
+            u1[l] -= t2[0][l] * sw[0] + t2[1][l] * sw[1] + t2[2][l] * sw[2];
+            u2[l] += t1[0][l] * sw[0] + t1[1][l] * sw[1] + t1[2][l] * sw[2];
+        }
+    }
+    let (mut dl, mut d1, mut d2, mut xi) = (z, z, z, z);
+    for l in 0..LANES {
+        let ln = blk.ln[l];
+        let res = vn[l] + blk.sigma[l] * ln - blk.q[l];
+        let x = ln - res * blk.inv_dn[l];
+        let new = if x > 0.0 { x } else { 0.0 };
+        dl[l] = new - ln;
+        if RESID && blk.inv_dn[l] > 0.0 {
+            let e = dl[l] / blk.inv_dn[l];
+            xi[l] = e * e;
+        }
+        blk.ln[l] = new;
+        let (o1, o2) = (blk.l1[l], blk.l2[l]);
+        let mut p1 = o1 - u1[l] * blk.inv_kt[l];
+        let mut p2 = o2 - u2[l] * blk.inv_kt[l];
+        let lim = blk.mu[l] * new;
+        if boxed {
+            p1 = p1.clamp(-lim, lim);
+            p2 = p2.clamp(-lim, lim);
+        } else {
+            let len = (p1 * p1 + p2 * p2).sqrt();
+            let f = if len > lim { lim / len } else { 1.0 };
+            p1 *= f;
+            p2 *= f;
+        }
         blk.l1[l] = p1;
         blk.l2[l] = p2;
-        xi[l] = e2;
+        d1[l] = p1 - o1;
+        d2[l] = p2 - o2;
+    }
+    for d in 0..3 {
+        for l in 0..LANES {
+            let dp = dl[l] * n[d][l] + (d1[l] * t1[d][l] + d2[l] * t2[d][l]);
+            vb[d][l] += mb[l] * dp;
+            va[d][l] -= ma[l] * dp;
+        }
+    }
+    if ROT {
+        let (mut kb, mut ka) = (z, z);
+        for l in 0..LANES {
+            kb[l] = ib[l] * blk.rb[l];
+            ka[l] = ia[l] * blk.ra[l];
+        }
+        for d in 0..3 {
+            for l in 0..LANES {
+                let c = d1[l] * t2[d][l] - d2[l] * t1[d][l];
+                wb[d][l] -= kb[l] * c;
+                wa[d][l] -= ka[l] * c;
+            }
+        }
     }
     for l in 0..LANES {
-        let r = row_in(blk, l);
-        let (a, b) = (&mut ba[l], &mut bb[l]);
-        apply::<ROT>(a, b, &r, dps[l], cs[l]);
-    }
-    for l in 0..LANES {
-        s.set_vel::<ROT>(blk.a[l] as usize, &ba[l]);
-        s.set_vel::<ROT>(blk.b[l] as usize, &bb[l]);
+        let x = SolverBody {
+            v: [va[0][l], va[1][l], va[2][l]],
+            inv_m: ma[l],
+            w: [wa[0][l], wa[1][l], wa[2][l]],
+            inv_i: ia[l],
+        };
+        let y = SolverBody {
+            v: [vb[0][l], vb[1][l], vb[2][l]],
+            inv_m: mb[l],
+            w: [wb[0][l], wb[1][l], wb[2][l]],
+            inv_i: ib[l],
+        };
+        s.set_vel::<ROT>(blk.a[l] as usize, &x);
+        s.set_vel::<ROT>(blk.b[l] as usize, &y);
     }
     (xi[0] + xi[1]) + (xi[2] + xi[3])
 }

@@ -8,7 +8,7 @@
 //! | item | bytes | measured (peak, counting allocator) |
 //! |---|---|---|
 //! | particle-system sphere | 4 500 | 2 300–2 700 (pits of 2 000–32 000, 5 steps); 3 530 (5 000-sphere pit, 30 steps) and 4 060 (`pit_300`, 60 steps) with the frame-coherent broad phase |
-//! | rigid sphere | 5 500 | 3 380–3 480 (pits of 1 000–32 000, with and without rotation); 4 600 (`rigid_pit_10k`) and 4 570 (5 000, rotation) with the contact solver's SoA rows and islands |
+//! | rigid sphere | 7 000 | 3 380–3 480 (pits of 1 000–32 000, with and without rotation); 4 600 (`rigid_pit_10k`) and 4 570 (5 000, rotation) with the contact solver's SoA rows and islands; 5 540 (`rigid_pit_10k`) with the coloured contact kernel's row blocks and solver bodies |
 //! | cloth particle, explicit or symplectic Euler | 800 | 618–624 (grids of 50² to 200², bend springs on) |
 //! | cloth particle, implicit Euler | 1 600 | 1 204–1 221 (same grids) |
 //! | rope particle | 1 250 | 920 (Gauss–Seidel) – 989 (direct), ropes of 10³–10⁵ |
@@ -38,7 +38,7 @@ pub const FIXED_BYTES: u64 = 256 << 10;
 /// Per particle-system sphere.
 pub const PARTICLE_BYTES: u64 = 4_500;
 /// Per rigid sphere.
-pub const RIGID_BYTES: u64 = 5_500;
+pub const RIGID_BYTES: u64 = 7_000;
 /// Per cloth particle with an explicit integrator.
 pub const CLOTH_EXPLICIT_BYTES: u64 = 800;
 /// Per cloth particle with implicit Euler (the sparse matrix and the CG vectors).

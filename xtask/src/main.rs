@@ -10,6 +10,7 @@
 //!   under `target/bench/`); `cargo bench` keeps the criterion micro benchmarks.
 //! - `cargo xtask compare [--quick] [--no-parallel]` builds and runs `peer/rapier-compare`
 //!   (vsim against Rapier 0.36, like for like; Rapier's `parallel` build on 2 threads).
+#![forbid(unsafe_code)]
 
 mod bench;
 mod compare;
@@ -17,6 +18,7 @@ mod fuzz;
 mod pictures;
 mod report;
 mod soak;
+mod util;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -101,27 +103,37 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
-        Command::Verify { only, list } => verify::main(only.as_deref(), list),
-        Command::Report { publish } => report::main(publish),
-        Command::Bench { quick, only } => bench::main(quick, only.as_deref()),
+    let (name, outcome) = match cli.command {
+        Command::Verify { only, list } => ("verify", verify::main(only.as_deref(), list)),
+        Command::Report { publish } => ("report", report::main(publish)),
+        Command::Bench { quick, only } => ("bench", bench::main(quick, only.as_deref())),
         Command::Compare {
             quick,
             no_parallel,
             args,
-        } => compare::main(quick, !no_parallel, &args),
-        Command::Soak { steps } => soak::main(steps),
-        Command::Pictures { gif } => pictures::main(gif),
+        } => ("compare", compare::main(quick, !no_parallel, &args)),
+        Command::Soak { steps } => ("soak", soak::main(steps)),
+        Command::Pictures { gif } => ("pictures", pictures::main(gif)),
         Command::Fuzz {
             cases,
             seed,
             steps,
             limit_ms,
-        } => fuzz::main(&fuzz::FuzzOptions {
-            cases,
-            seed,
-            steps,
-            case_limit: std::time::Duration::from_millis(limit_ms),
-        }),
+        } => (
+            "fuzz",
+            fuzz::main(&fuzz::FuzzOptions {
+                cases,
+                seed,
+                steps,
+                case_limit: std::time::Duration::from_millis(limit_ms),
+            }),
+        ),
+    };
+    match outcome {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask {name}: {e}");
+            ExitCode::FAILURE
+        }
     }
 }

@@ -1,11 +1,10 @@
-//! `vsim render`: deterministic bytes, the picture shows the body where the camera says it is,
-//! GIFs hold every frame, bad options are refused.
+//! `vsim-render`: deterministic bytes, the picture shows the body where the camera says it is,
+//! GIFs hold every frame (the command line's `vsim render` is tested in `crates/cli`).
 
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use vsim_render::{Camera, Format, RenderOptions, render, render_bytes, render_frame};
 use vsim_sim_runner::Scene;
-use vsim_sim_runner::render::{Camera, Format, RenderOptions, render, render_bytes};
 
 fn repo(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -120,6 +119,34 @@ fn the_ball_is_drawn_where_the_camera_projects_it() {
 }
 
 #[test]
+fn render_frame_draws_a_world_as_the_png_path_draws_its_frame() {
+    // One frame with a given camera: `render_bytes` (run, snapshot, draw, PNG) and
+    // `render_frame` on a world built from the same scene must give the same pixels, with the
+    // camera given and with the camera fitted to that frame.
+    let scene = Scene::load(&repo("scenes/bounce.toml")).unwrap();
+    let world = vsim_sim_runner::World::new(&scene).unwrap();
+    for camera in [Some(Camera::parse("0,1.1,1:0,1.1,0").unwrap()), None] {
+        let options = RenderOptions {
+            frames: Some(1),
+            every: Some(1),
+            width: 96,
+            height: 64,
+            camera,
+        };
+        let (bytes, summary) = render_bytes(&scene, &options, Format::Png).unwrap();
+        let (_, _, rgb) = decode_png(&bytes);
+        let (frame, used) = render_frame(&world, camera, 96, 64).unwrap();
+        assert_eq!(used, summary.camera);
+        assert!(
+            frame == rgb,
+            "render_frame differs from the PNG ({camera:?})"
+        );
+    }
+    let err = render_frame(&world, None, 8, 64).unwrap_err();
+    assert!(err.to_string().contains("16..=4096"), "{err}");
+}
+
+#[test]
 fn a_gif_holds_every_frame_at_the_scene_clock() {
     let scene = Scene::load(&repo("scenes/bounce.toml")).unwrap();
     let options = RenderOptions {
@@ -142,40 +169,4 @@ fn a_gif_holds_every_frame_at_the_scene_clock() {
         n += 1;
     }
     assert_eq!(n, 9);
-}
-
-#[test]
-fn bad_options_are_refused_with_a_message_and_exit_2() {
-    let scene = repo("scenes/bounce.toml");
-    let cases: [(&[&str], &str); 5] = [
-        (&["--out", "x.jpg"], ".png or .gif"),
-        (&["--out", "x.png", "--size", "10x10"], "--size"),
-        (&["--out", "x.png", "--camera", "1,2:3"], "--camera"),
-        (&["--out", "x.png", "--every", "0"], "--every"),
-        (&["--out", "x.gif", "--frames", "999999"], "--frames"),
-    ];
-    for (args, needle) in cases {
-        let out = Command::new(env!("CARGO_BIN_EXE_vsim"))
-            .arg("render")
-            .arg(&scene)
-            .args(args)
-            .current_dir(scratch(""))
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(needle), "{args:?}: {err}");
-    }
-    let out = scratch("cli.png");
-    let status = Command::new(env!("CARGO_BIN_EXE_vsim"))
-        .args(["render"])
-        .arg(&scene)
-        .arg("--out")
-        .arg(&out)
-        .args(["--frames", "3", "--size", "64x48"])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let (w, h, _) = decode_png(&std::fs::read(&out).unwrap());
-    assert_eq!((w, h), (64, 48));
 }

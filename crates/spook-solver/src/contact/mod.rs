@@ -23,18 +23,13 @@
 //!    fixed normals; then the normals again with the same factor (new right-hand side), and
 //!    the friction impulses clamped to the new discs. Dependent rows (a singular `D`) are
 //!    handled by the factorisation's pivot threshold ([`PIVOT_TOL`]).
-<<<<<<< HEAD
 //! 5. **Gauss–Seidel islands**: `iterations` projected sweeps over their rows, normals and
-//!    friction together (report §3.3), with the residual of the last sweep, by the coloured
+//!    friction together (docs/physics.md#gauss-seidel), with the residual of the last sweep, by the coloured
 //!    block kernel (`kernel.rs`): solver bodies in one compact array, the rows in
 //!    structure-of-arrays blocks of 4 with their coefficients prepared once, Box2D v3's graph
 //!    colouring into batches of rows that share no dynamic body, swept colour by colour (on
 //!    threads with the `parallel` feature, the same bits). [`ContactSolver::set_row_order`]
 //!    keeps the per-row reference kernel in row order instead.
-=======
-//! 5. **Gauss–Seidel islands**: `iterations` projected sweeps over their rows in row order,
-//!    normals and friction together (docs/physics.md#gauss-seidel), with the residual of the last sweep.
->>>>>>> main
 //! 6. Restitution sweeps toward `G v = bounce` on the rows that have a target.
 
 mod direct;

@@ -23,12 +23,18 @@
 //!    fixed normals; then the normals again with the same factor (new right-hand side), and
 //!    the friction impulses clamped to the new discs. Dependent rows (a singular `D`) are
 //!    handled by the factorisation's pivot threshold ([`PIVOT_TOL`]).
-//! 5. **Gauss–Seidel islands**: `iterations` projected sweeps over their rows in row order,
-//!    normals and friction together (docs/physics.md#gauss-seidel), with the residual of the last sweep.
+//! 5. **Gauss–Seidel islands**: `iterations` projected sweeps over their rows, normals and
+//!    friction together (docs/physics.md#gauss-seidel), with the residual of the last sweep, by the coloured
+//!    block kernel (`kernel.rs`): solver bodies in one compact array, the rows in
+//!    structure-of-arrays blocks of 4 with their coefficients prepared once, Box2D v3's graph
+//!    colouring into batches of rows that share no dynamic body, swept colour by colour (on
+//!    threads with the `parallel` feature, the same bits). [`ContactSolver::set_row_order`]
+//!    keeps the per-row reference kernel in row order instead.
 //! 6. Restitution sweeps toward `G v = bounce` on the rows that have a target.
 
 mod direct;
 mod island;
+mod kernel;
 mod pgs;
 mod rows;
 mod sparse;
@@ -200,6 +206,8 @@ pub struct ContactSolver {
     scratch: DirectScratch,
     pgs_idx: Vec<u32>,
     direct_of_island: Vec<bool>,
+    kernel: kernel::Kernel,
+    row_order: bool,
 }
 
 impl ContactSolver {
@@ -207,6 +215,30 @@ impl ContactSolver {
     #[must_use]
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// With `true`, the Gauss–Seidel islands are swept in row order, one row at a time on the
+    /// caller's arrays (the per-row reference kernel, also used for the direct islands'
+    /// friction sweeps) instead of the coloured block kernel (the default, `false`). Same
+    /// method, another Gauss–Seidel order: results differ by the order's effect.
+    pub fn set_row_order(&mut self, on: bool) {
+        self.row_order = on;
+    }
+
+    /// With `true`, the coloured kernel solves the rows of a block one after the other
+    /// instead of lane-parallel (default `false`); the same bits either way (for benchmarks).
+    pub fn set_one_row_at_a_time(&mut self, on: bool) {
+        self.kernel.one_row_at_a_time = on;
+    }
+
+    /// Threads (feature `parallel`): with `true` the coloured kernel runs each colour's
+    /// blocks on rayon's current pool (the global one, or the one a caller `install`s) when
+    /// the Gauss–Seidel rows fill at least 512 blocks of 4 and the pool has more than one
+    /// thread. The results are bit-identical at every thread count (a colour's rows share no
+    /// dynamic body; the split into tasks of 64 blocks is fixed). Off by default.
+    #[cfg(feature = "parallel")]
+    pub fn set_parallel(&mut self, on: bool) {
+        self.kernel.parallel = on;
     }
 
     /// The islands of the last solve with their shape, and whether each was solved directly.
@@ -340,10 +372,15 @@ impl ContactSolver {
         }
         st.pgs_rows = self.pgs_idx.len();
         st.direct_rows = m - st.pgs_rows;
-        if !self.pgs_idx.is_empty() {
+        if self.row_order && !self.pgs_idx.is_empty() {
             for _ in 0..settings.iterations {
                 st.residual = pgs::sweep(rows, bodies, &self.pgs_idx, true);
             }
+            swept = true;
+        } else if !self.pgs_idx.is_empty() && settings.iterations > 0 {
+            self.kernel.load(rows, bodies, &self.pgs_idx);
+            st.residual = self.kernel.solve(settings.iterations);
+            self.kernel.store(rows, bodies);
             swept = true;
         }
         if swept {

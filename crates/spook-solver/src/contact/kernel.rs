@@ -1,0 +1,982 @@
+//! The data-oriented projected Gauss–Seidel kernel of the Gauss–Seidel islands.
+//!
+//! # Layout
+//!
+//! - **Solver bodies**: one compact array of [`SolverBody`] (linear and angular velocity,
+//!   inverse mass and scalar inverse inertia: 64 bytes, one cache line), gathered from
+//!   [`ContactBodies`] once per solve, plus one all-zero dummy body at the end that padding
+//!   lanes point at; written back (dynamic bodies only) at the end.
+//! - **Rows**: structure-of-arrays in blocks of [`LANES`] rows ([`Block`]), prepared once per
+//!   solve: body indices, normal `n`, first tangent `t1` (`t2 = n × t1`), levers, the normal
+//!   row's `q`, `Sigma`, `1/D_kk`, the friction block's `1/K_t`, `mu` and the impulses in the
+//!   tangent basis. A sweep reads these and the solver bodies only: no index indirection and no
+//!   branch besides the clamps (padding lanes have every coefficient 0 and change nothing).
+//! - **Colours** (Box2D v3's constraint graph colouring): each row takes, in row order, the
+//!   lowest of [`COLOURS`] colours in which neither of its dynamic bodies is used yet; a static
+//!   body (inverse mass and inertia 0) joins no colour, so a colour's rows share no dynamic
+//!   body and can be solved in any order or at once. Rows for which every colour is taken go
+//!   to an overflow group of one-row blocks, solved last, in row order. A sweep runs the
+//!   colours in order, each colour's blocks in row order.
+//!
+//! Colouring changes the Gauss–Seidel order from row order to colour order (still a
+//! projected Gauss–Seidel sweep: every row sees the latest velocities of its bodies). The
+//! result is a deterministic function of the rows and bodies; the lanes of a block are
+//! independent, so the lane-parallel and the one-row-at-a-time forms of a block give the
+//! same bits (tested).
+//!
+//! # One row (normal row then friction disc, as in [`super::pgs`])
+//!
+//! ```text
+//! r = n·(v_b - v_a) + Sigma lambda_n - q,     lambda_n <- max(lambda_n - r / D_kk, 0)
+//! s = r_b w_b + r_a w_a
+//! u_1 = t_1·(v_b - v_a) - t_2·s,   u_2 = t_2·(v_b - v_a) + t_1·s       (tangential velocity)
+//! p = lambda_t - u / K_t,          lambda_t <- p min(1, mu lambda_n / |p|)   (the disc)
+//! ```
+//!
+//! with `K_t = w_a + w_b + r_a²/I_a + r_b²/I_b`; the impulse changes are applied at once:
+//! `v_b += w_b dP`, `v_a -= w_a dP`, `w_b -= r_b/I_b (n × dP)`, `w_a -= r_a/I_a (n × dP)`.
+
+use vsim_math::{Real, Vec3};
+
+use super::rows::{ContactBodies, ContactRows};
+
+/// Rows per block.
+pub(crate) const LANES: usize = 4;
+/// Colours of the graph colouring (one bit each in a body's `u32` mask).
+pub(crate) const COLOURS: usize = 32;
+const NONE: u32 = u32::MAX;
+
+/// A body as the kernel sees it (64 bytes).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
+pub(crate) struct SolverBody {
+    pub v: [Real; 3],
+    pub inv_m: Real,
+    pub w: [Real; 3],
+    pub inv_i: Real,
+}
+
+/// [`LANES`] rows, structure-of-arrays.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Block {
+    a: [u32; LANES],
+    b: [u32; LANES],
+    n: [[Real; LANES]; 3],
+    t: [[Real; LANES]; 3],
+    t2: [[Real; LANES]; 3],
+    ra: [Real; LANES],
+    rb: [Real; LANES],
+    q: [Real; LANES],
+    sigma: [Real; LANES],
+    inv_dn: [Real; LANES],
+    inv_kt: [Real; LANES],
+    mu: [Real; LANES],
+    ln: [Real; LANES],
+    l1: [Real; LANES],
+    l2: [Real; LANES],
+}
+
+/// Read and write access to the solver bodies.
+pub(crate) trait Store {
+    fn get(&self, i: usize) -> SolverBody;
+    /// Writes the velocities (with `ROT` also the angular velocity) only: the inverse masses
+    /// are constant during a solve.
+    fn set_vel<const ROT: bool>(&mut self, i: usize, b: &SolverBody);
+}
+
+impl Store for &mut [SolverBody] {
+    #[inline(always)]
+    fn get(&self, i: usize) -> SolverBody {
+        self[i]
+    }
+    #[inline(always)]
+    fn set_vel<const ROT: bool>(&mut self, i: usize, b: &SolverBody) {
+        let t = &mut self[i];
+        t.v = b.v;
+        if ROT {
+            t.w = b.w;
+        }
+    }
+}
+
+/// The kernel's buffers (reused: they only grow).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Kernel {
+    pub bodies: Vec<SolverBody>,
+    pub blocks: Vec<Block>,
+    /// The row of each lane (`NONE` for padding).
+    lane_rows: Vec<[u32; LANES]>,
+    /// Blocks of colour `c`: `colour_start[c]..colour_start[c + 1]`; group `COLOURS` is the
+    /// overflow.
+    pub colour_start: Vec<usize>,
+    mask: Vec<u32>,
+    colour_of: Vec<u8>,
+    cursor: Vec<usize>,
+    /// Residual contributions per block (last sweep).
+    xi: Vec<Real>,
+    rot: bool,
+    /// Solve each block one row after the other ([`solve_block`]) instead of lane-parallel
+    /// ([`solve_block_lanes`]); the same bits.
+    pub one_row_at_a_time: bool,
+    /// Threads (feature `parallel`): each colour's blocks in fixed chunks of [`CHUNK`] on
+    /// rayon, the bodies in atomic cells (plain loads and stores: within a colour no dynamic
+    /// body is written by two rows; a static body is only rewritten with its own bits).
+    #[cfg(feature = "parallel")]
+    pub parallel: bool,
+    #[cfg(feature = "parallel")]
+    atomic: par::AtomicBodies,
+    #[cfg(feature = "mutation")]
+    boxed: bool,
+}
+
+#[inline]
+fn dynamic(bodies: &ContactBodies<'_>, i: usize) -> bool {
+    bodies.inv_mass[i] > 0.0 || bodies.inv_inertia.get(i).is_some_and(|&w| w > 0.0)
+}
+
+impl Kernel {
+    /// Colours the rows `idx` (prepared, warm start applied) and gathers them and the bodies.
+    pub fn load(&mut self, r: &ContactRows, bodies: &ContactBodies<'_>, idx: &[u32]) {
+        let nb = bodies.inv_mass.len();
+        self.rot = bodies.rotates();
+        #[cfg(feature = "mutation")]
+        {
+            self.boxed = vsim_math::mutation::is("friction_box");
+        }
+        self.bodies.clear();
+        for i in 0..nb {
+            let (w, inv_i) = if self.rot {
+                (bodies.omega[i], bodies.inv_inertia[i])
+            } else {
+                (Vec3::ZERO, 0.0)
+            };
+            let (mut v, inv_m) = (bodies.v[i], bodies.inv_mass[i]);
+            let mut w = w;
+            if !dynamic(bodies, i) {
+                // A static body's velocity is only ever rewritten as `v ± 0 p`; with `-0.0`
+                // components turned into `+0.0` that leaves its bits unchanged.
+                v += Vec3::ZERO;
+                w += Vec3::ZERO;
+            }
+            self.bodies.push(SolverBody {
+                v: v.to_array(),
+                inv_m,
+                w: w.to_array(),
+                inv_i,
+            });
+        }
+        let dummy = nb as u32;
+        self.bodies.push(SolverBody::default());
+        // Greedy colouring in row order.
+        self.mask.clear();
+        self.mask.resize(nb, 0);
+        self.colour_of.clear();
+        let mut count = [0usize; COLOURS + 1];
+        for &k in idx {
+            let k = k as usize;
+            let (a, b) = (r.a[k] as usize, r.b[k] as usize);
+            let (da, db) = (dynamic(bodies, a), dynamic(bodies, b));
+            let used = if da { self.mask[a] } else { 0 } | if db { self.mask[b] } else { 0 };
+            let c = (!used).trailing_zeros() as usize;
+            if c < COLOURS {
+                if da {
+                    self.mask[a] |= 1 << c;
+                }
+                if db {
+                    self.mask[b] |= 1 << c;
+                }
+            }
+            self.colour_of.push(c as u8);
+            count[c] += 1;
+        }
+        self.colour_start.clear();
+        self.colour_start.push(0);
+        for (c, &n) in count.iter().enumerate() {
+            let nblk = if c < COLOURS { n.div_ceil(LANES) } else { n };
+            let last = self.colour_start[c];
+            self.colour_start.push(last + nblk);
+        }
+        let nblocks = self.colour_start[COLOURS + 1];
+        let pad = Block {
+            a: [dummy; LANES],
+            b: [dummy; LANES],
+            ..Block::default()
+        };
+        self.blocks.clear();
+        self.blocks.resize(nblocks, pad);
+        self.lane_rows.clear();
+        self.lane_rows.resize(nblocks, [NONE; LANES]);
+        self.xi.clear();
+        self.xi.resize(nblocks, 0.0);
+        // Fill cursor per colour, in lanes.
+        self.cursor.clear();
+        self.cursor
+            .extend(self.colour_start[..=COLOURS].iter().map(|&s| s * LANES));
+        for (j, &k) in idx.iter().enumerate() {
+            let c = self.colour_of[j] as usize;
+            let (blk, lane) = if c < COLOURS {
+                (self.cursor[c] / LANES, self.cursor[c] % LANES)
+            } else {
+                (self.cursor[c] / LANES, 0)
+            };
+            self.cursor[c] += if c < COLOURS { 1 } else { LANES };
+            let k = k as usize;
+            let n = r.n[k];
+            let t1 = n.any_orthonormal_pair().0;
+            let t2 = n.cross(t1);
+            let lt = r.lambda_t[k];
+            let bl = &mut self.blocks[blk];
+            bl.a[lane] = r.a[k];
+            bl.b[lane] = r.b[k];
+            for d in 0..3 {
+                bl.n[d][lane] = n[d];
+                bl.t[d][lane] = t1[d];
+                bl.t2[d][lane] = t2[d];
+            }
+            bl.ra[lane] = r.ra[k];
+            bl.rb[lane] = r.rb[k];
+            bl.q[lane] = r.q[k];
+            bl.sigma[lane] = r.sigma[k];
+            bl.inv_dn[lane] = r.inv_dn[k];
+            bl.inv_kt[lane] = r.inv_kt[k];
+            bl.mu[lane] = r.mu[k];
+            bl.ln[lane] = r.lambda_n[k];
+            bl.l1[lane] = lt.dot(t1);
+            bl.l2[lane] = lt.dot(t2);
+            self.lane_rows[blk][lane] = k as u32;
+        }
+    }
+
+    /// Runs `iterations` sweeps; returns `sqrt(sum (D_kk dlambda_n)^2)` of the last one
+    /// (summed per block, then over blocks in block order).
+    pub fn solve(&mut self, iterations: u32) -> Real {
+        #[cfg(feature = "parallel")]
+        if self.parallel && rayon::current_num_threads() > 1 && self.blocks.len() >= par::MIN_BLOCKS
+        {
+            self.atomic.load(&self.bodies);
+            for it in 0..iterations {
+                let last = it + 1 == iterations;
+                self.sweep_parallel(last);
+            }
+            self.atomic.store(&mut self.bodies);
+            if iterations == 0 {
+                return 0.0;
+            }
+            return self.xi.iter().sum::<Real>().sqrt();
+        }
+        for it in 0..iterations {
+            let last = it + 1 == iterations;
+            self.sweep(last);
+        }
+        if iterations == 0 {
+            return 0.0;
+        }
+        self.xi.iter().sum::<Real>().sqrt()
+    }
+
+    /// One sweep over every colour in order, one thread.
+    pub fn sweep(&mut self, resid: bool) {
+        let rot = self.rot;
+        #[cfg(feature = "mutation")]
+        let boxed = self.boxed;
+        #[cfg(not(feature = "mutation"))]
+        let boxed = false;
+        let mut store: &mut [SolverBody] = &mut self.bodies;
+        let blocks = self.blocks.iter_mut().zip(self.xi.iter_mut());
+        if self.one_row_at_a_time {
+            for (blk, xi) in blocks {
+                *xi = match (rot, resid) {
+                    (true, true) => solve_block::<_, true, true>(blk, &mut store, boxed),
+                    (true, false) => solve_block::<_, true, false>(blk, &mut store, boxed),
+                    (false, true) => solve_block::<_, false, true>(blk, &mut store, boxed),
+                    (false, false) => solve_block::<_, false, false>(blk, &mut store, boxed),
+                };
+            }
+        } else {
+            for (blk, xi) in blocks {
+                *xi = match (rot, resid) {
+                    (true, true) => solve_block_lanes::<_, true, true>(blk, &mut store, boxed),
+                    (true, false) => solve_block_lanes::<_, true, false>(blk, &mut store, boxed),
+                    (false, true) => solve_block_lanes::<_, false, true>(blk, &mut store, boxed),
+                    (false, false) => solve_block_lanes::<_, false, false>(blk, &mut store, boxed),
+                };
+            }
+        }
+    }
+
+    /// One sweep with each colour's blocks on threads (the overflow group serially); the same
+    /// arithmetic as [`Kernel::sweep`], so the same bits.
+    #[cfg(feature = "parallel")]
+    fn sweep_parallel(&mut self, resid: bool) {
+        use rayon::prelude::*;
+        let rot = self.rot;
+        #[cfg(feature = "mutation")]
+        let boxed = self.boxed;
+        #[cfg(not(feature = "mutation"))]
+        let boxed = false;
+        let cells: &[par::AtomicBody] = &self.atomic.0;
+        let one = self.one_row_at_a_time;
+        let run = move |blocks: &mut [Block], xi: &mut [Real]| {
+            let mut st = cells;
+            for (blk, x) in blocks.iter_mut().zip(xi.iter_mut()) {
+                *x = match (one, rot, resid) {
+                    (true, true, true) => solve_block::<_, true, true>(blk, &mut st, boxed),
+                    (true, true, false) => solve_block::<_, true, false>(blk, &mut st, boxed),
+                    (true, false, true) => solve_block::<_, false, true>(blk, &mut st, boxed),
+                    (true, false, false) => solve_block::<_, false, false>(blk, &mut st, boxed),
+                    (false, true, true) => solve_block_lanes::<_, true, true>(blk, &mut st, boxed),
+                    (false, true, false) => {
+                        solve_block_lanes::<_, true, false>(blk, &mut st, boxed)
+                    }
+                    (false, false, true) => {
+                        solve_block_lanes::<_, false, true>(blk, &mut st, boxed)
+                    }
+                    (false, false, false) => {
+                        solve_block_lanes::<_, false, false>(blk, &mut st, boxed)
+                    }
+                };
+            }
+        };
+        for c in 0..=COLOURS {
+            let (s0, s1) = (self.colour_start[c], self.colour_start[c + 1]);
+            let blocks = &mut self.blocks[s0..s1];
+            let xi = &mut self.xi[s0..s1];
+            if c == COLOURS || s1 - s0 <= par::CHUNK {
+                run(blocks, xi);
+            } else {
+                blocks
+                    .par_chunks_mut(par::CHUNK)
+                    .zip(xi.par_chunks_mut(par::CHUNK))
+                    .for_each(|(b, x)| run(b, x));
+            }
+        }
+    }
+
+    /// Writes the impulses back to the rows and the velocities of the dynamic bodies back.
+    pub fn store(&self, r: &mut ContactRows, bodies: &mut ContactBodies<'_>) {
+        for (blk, lanes) in self.blocks.iter().zip(&self.lane_rows) {
+            for (lane, &k) in lanes.iter().enumerate() {
+                if k == NONE {
+                    continue;
+                }
+                let k = k as usize;
+                let n = Vec3::new(blk.n[0][lane], blk.n[1][lane], blk.n[2][lane]);
+                let t1 = Vec3::new(blk.t[0][lane], blk.t[1][lane], blk.t[2][lane]);
+                let t2 = n.cross(t1);
+                r.lambda_n[k] = blk.ln[lane];
+                r.lambda_t[k] = blk.l1[lane] * t1 + blk.l2[lane] * t2;
+            }
+        }
+        let nb = bodies.inv_mass.len();
+        for i in 0..nb {
+            if !dynamic(bodies, i) {
+                continue;
+            }
+            let sb = &self.bodies[i];
+            bodies.v[i] = Vec3::from_array(sb.v);
+            if self.rot {
+                bodies.omega[i] = Vec3::from_array(sb.w);
+            }
+        }
+    }
+}
+
+/// The solver bodies in atomic cells, for the threads of one colour.
+#[cfg(feature = "parallel")]
+mod par {
+    use super::{SolverBody, Store};
+    use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+    use vsim_math::Real;
+
+    /// Blocks per task: fixed, so the split never depends on the thread count (and the
+    /// results never do: a colour's blocks are independent).
+    pub(crate) const CHUNK: usize = 64;
+    /// Below this many blocks the sweeps stay on the calling thread.
+    pub(crate) const MIN_BLOCKS: usize = 512;
+
+    #[derive(Debug, Default)]
+    pub(crate) struct AtomicBody([AtomicU64; 8]);
+
+    #[derive(Debug, Default)]
+    pub(crate) struct AtomicBodies(pub Vec<AtomicBody>);
+
+    impl Clone for AtomicBodies {
+        fn clone(&self) -> Self {
+            Self(
+                self.0
+                    .iter()
+                    .map(|b| {
+                        AtomicBody(std::array::from_fn(|i| {
+                            AtomicU64::new(b.0[i].load(Relaxed))
+                        }))
+                    })
+                    .collect(),
+            )
+        }
+    }
+
+    impl AtomicBodies {
+        pub(crate) fn load(&mut self, bodies: &[SolverBody]) {
+            self.0
+                .resize_with(bodies.len().max(self.0.len()), AtomicBody::default);
+            for (cell, b) in self.0.iter().zip(bodies) {
+                let x = [
+                    b.v[0], b.v[1], b.v[2], b.inv_m, b.w[0], b.w[1], b.w[2], b.inv_i,
+                ];
+                for (c, x) in cell.0.iter().zip(x) {
+                    c.store(x.to_bits(), Relaxed);
+                }
+            }
+        }
+
+        pub(crate) fn store(&self, bodies: &mut [SolverBody]) {
+            let st: &[AtomicBody] = &self.0;
+            for (i, b) in bodies.iter_mut().enumerate() {
+                *b = Store::get(&st, i);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn f(a: &AtomicU64) -> Real {
+        Real::from_bits(a.load(Relaxed))
+    }
+
+    impl Store for &[AtomicBody] {
+        #[inline(always)]
+        fn get(&self, i: usize) -> SolverBody {
+            let c = &self[i].0;
+            SolverBody {
+                v: [f(&c[0]), f(&c[1]), f(&c[2])],
+                inv_m: f(&c[3]),
+                w: [f(&c[4]), f(&c[5]), f(&c[6])],
+                inv_i: f(&c[7]),
+            }
+        }
+        #[inline(always)]
+        fn set_vel<const ROT: bool>(&mut self, i: usize, b: &SolverBody) {
+            let c = &self[i].0;
+            for d in 0..3 {
+                c[d].store(b.v[d].to_bits(), Relaxed);
+                if ROT {
+                    c[4 + d].store(b.w[d].to_bits(), Relaxed);
+                }
+            }
+        }
+    }
+}
+
+/// The operations on one row, shared by both forms of a block (so their bits agree).
+///
+/// The tangential relative velocity is taken before the normal impulse is applied: a sphere
+/// contact's normal impulse changes the relative velocity along `n` only (`t·n = 0`, no
+/// angular part), so Gauss–Seidel within the contact needs no second read, and the normal and
+/// friction impulse changes go to the bodies as one `dP = dl n + d1 t1 + d2 t2`.
+#[derive(Clone, Copy)]
+struct RowIn {
+    n: [Real; 3],
+    t1: [Real; 3],
+    t2: [Real; 3],
+    ra: Real,
+    rb: Real,
+    q: Real,
+    sigma: Real,
+    inv_dn: Real,
+    inv_kt: Real,
+    mu: Real,
+    ln: Real,
+    l1: Real,
+    l2: Real,
+}
+
+/// Normal and friction impulses of one row from the relative velocity `du = v_b - v_a` and
+/// `sw = r_b w_b + r_a w_a` (zero without rotation): `(ln, l1, l2, dP, e^2)`.
+#[inline(always)]
+fn row_impulse<const ROT: bool, const RESID: bool>(
+    r: &RowIn,
+    du: [Real; 3],
+    sw: [Real; 3],
+    boxed: bool,
+) -> (Real, Real, Real, [Real; 3], Real) {
+    let (n, t1, t2) = (r.n, r.t1, r.t2);
+    let vn = n[0] * du[0] + n[1] * du[1] + n[2] * du[2];
+    let mut u1 = t1[0] * du[0] + t1[1] * du[1] + t1[2] * du[2];
+    let mut u2 = t2[0] * du[0] + t2[1] * du[1] + t2[2] * du[2];
+    if ROT {
+        u1 -= t2[0] * sw[0] + t2[1] * sw[1] + t2[2] * sw[2];
+        u2 += t1[0] * sw[0] + t1[1] * sw[1] + t1[2] * sw[2];
+    }
+    let res = vn + r.sigma * r.ln - r.q;
+    let x = r.ln - res * r.inv_dn;
+    // `max(x, 0)` with a NaN going to 0, as `f64::max` does, in one instruction.
+    let new = if x > 0.0 { x } else { 0.0 };
+    let dl = new - r.ln;
+    let mut e2 = 0.0;
+    if RESID && r.inv_dn > 0.0 {
+        let e = dl / r.inv_dn;
+        e2 = e * e;
+    }
+    let mut p1 = r.l1 - u1 * r.inv_kt;
+    let mut p2 = r.l2 - u2 * r.inv_kt;
+    let lim = r.mu * new;
+    // Mutant `friction_box`: each tangent component clamped on its own (a box, the pyramid
+    // model) instead of the impulse to the disc.
+    if boxed {
+        p1 = p1.clamp(-lim, lim);
+        p2 = p2.clamp(-lim, lim);
+    } else {
+        let len = (p1 * p1 + p2 * p2).sqrt();
+        let f = if len > lim { lim / len } else { 1.0 };
+        p1 *= f;
+        p2 *= f;
+    }
+    let (d1, d2) = (p1 - r.l1, p2 - r.l2);
+    let dp = [
+        dl * n[0] + (d1 * t1[0] + d2 * t2[0]),
+        dl * n[1] + (d1 * t1[1] + d2 * t2[1]),
+        dl * n[2] + (d1 * t1[2] + d2 * t2[2]),
+    ];
+    (new, p1, p2, dp, e2)
+}
+
+/// The angular change direction `n × dP = d1 t2 - d2 t1` (the normal part has none).
+#[inline(always)]
+fn spin(r: &RowIn, d1: Real, d2: Real) -> [Real; 3] {
+    [
+        d1 * r.t2[0] - d2 * r.t1[0],
+        d1 * r.t2[1] - d2 * r.t1[1],
+        d1 * r.t2[2] - d2 * r.t1[2],
+    ]
+}
+
+#[inline(always)]
+fn row_in(blk: &Block, l: usize) -> RowIn {
+    RowIn {
+        n: [blk.n[0][l], blk.n[1][l], blk.n[2][l]],
+        t1: [blk.t[0][l], blk.t[1][l], blk.t[2][l]],
+        t2: [blk.t2[0][l], blk.t2[1][l], blk.t2[2][l]],
+        ra: blk.ra[l],
+        rb: blk.rb[l],
+        q: blk.q[l],
+        sigma: blk.sigma[l],
+        inv_dn: blk.inv_dn[l],
+        inv_kt: blk.inv_kt[l],
+        mu: blk.mu[l],
+        ln: blk.ln[l],
+        l1: blk.l1[l],
+        l2: blk.l2[l],
+    }
+}
+
+/// Applies `dP` (on `b`, `-dP` on `a`) and the spin change to the two bodies.
+#[inline(always)]
+fn apply<const ROT: bool>(
+    ba: &mut SolverBody,
+    bb: &mut SolverBody,
+    r: &RowIn,
+    dp: [Real; 3],
+    c: [Real; 3],
+) {
+    for d in 0..3 {
+        bb.v[d] += bb.inv_m * dp[d];
+        ba.v[d] -= ba.inv_m * dp[d];
+    }
+    if ROT {
+        let (kb, ka) = (bb.inv_i * r.rb, ba.inv_i * r.ra);
+        for d in 0..3 {
+            bb.w[d] -= kb * c[d];
+            ba.w[d] -= ka * c[d];
+        }
+    }
+}
+
+#[inline(always)]
+fn rel(ba: &SolverBody, bb: &SolverBody, r: &RowIn) -> ([Real; 3], [Real; 3]) {
+    let du = [bb.v[0] - ba.v[0], bb.v[1] - ba.v[1], bb.v[2] - ba.v[2]];
+    let sw = [
+        r.rb * bb.w[0] + r.ra * ba.w[0],
+        r.rb * bb.w[1] + r.ra * ba.w[1],
+        r.rb * bb.w[2] + r.ra * ba.w[2],
+    ];
+    (du, sw)
+}
+
+/// Solves the rows of one block lane after lane; returns the block's `sum (D_kk dl)^2` when
+/// `RESID`.
+#[inline(always)]
+pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
+    blk: &mut Block,
+    s: &mut S,
+    boxed: bool,
+) -> Real {
+    let mut xi = [0.0; LANES];
+    for l in 0..LANES {
+        let (ia, ib) = (blk.a[l] as usize, blk.b[l] as usize);
+        let (mut ba, mut bb) = (s.get(ia), s.get(ib));
+        let r = row_in(blk, l);
+        let (du, sw) = rel(&ba, &bb, &r);
+        let (ln, p1, p2, dp, e2) = row_impulse::<ROT, RESID>(&r, du, sw, boxed);
+        let c = spin(&r, p1 - r.l1, p2 - r.l2);
+        blk.ln[l] = ln;
+        blk.l1[l] = p1;
+        blk.l2[l] = p2;
+        xi[l] = e2;
+        apply::<ROT>(&mut ba, &mut bb, &r, dp, c);
+        s.set_vel::<ROT>(ia, &ba);
+        s.set_vel::<ROT>(ib, &bb);
+    }
+    (xi[0] + xi[1]) + (xi[2] + xi[3])
+}
+
+type L = [Real; LANES];
+
+/// The same block as [`solve_block`], lane-parallel: the [`LANES`] rows' bodies gathered
+/// into structure-of-arrays first, each phase run over all lanes (plain arrays the compiler
+/// vectorises), the bodies scattered back. Every lane does [`row_impulse`]'s operations in
+/// its order, so the bits equal [`solve_block`]'s (tested): the lanes share no dynamic body.
+#[inline(always)]
+pub(crate) fn solve_block_lanes<S: Store, const ROT: bool, const RESID: bool>(
+    blk: &mut Block,
+    s: &mut S,
+    boxed: bool,
+) -> Real {
+    let z: L = [0.0; LANES];
+    let (mut va, mut vb, mut wa, mut wb) = ([z; 3], [z; 3], [z; 3], [z; 3]);
+    let (mut ma, mut mb, mut ia, mut ib) = (z, z, z, z);
+    for l in 0..LANES {
+        let (x, y) = (s.get(blk.a[l] as usize), s.get(blk.b[l] as usize));
+        for d in 0..3 {
+            va[d][l] = x.v[d];
+            vb[d][l] = y.v[d];
+            if ROT {
+                wa[d][l] = x.w[d];
+                wb[d][l] = y.w[d];
+            }
+        }
+        ma[l] = x.inv_m;
+        mb[l] = y.inv_m;
+        ia[l] = x.inv_i;
+        ib[l] = y.inv_i;
+    }
+    let (n, t1, t2) = (&blk.n, &blk.t, &blk.t2);
+    let (mut u1, mut u2, mut vn) = (z, z, z);
+    for l in 0..LANES {
+        let du = [
+            vb[0][l] - va[0][l],
+            vb[1][l] - va[1][l],
+            vb[2][l] - va[2][l],
+        ];
+        vn[l] = n[0][l] * du[0] + n[1][l] * du[1] + n[2][l] * du[2];
+        u1[l] = t1[0][l] * du[0] + t1[1][l] * du[1] + t1[2][l] * du[2];
+        u2[l] = t2[0][l] * du[0] + t2[1][l] * du[1] + t2[2][l] * du[2];
+    }
+    if ROT {
+        for l in 0..LANES {
+            let (ra, rb) = (blk.ra[l], blk.rb[l]);
+            let sw = [
+                rb * wb[0][l] + ra * wa[0][l],
+                rb * wb[1][l] + ra * wa[1][l],
+                rb * wb[2][l] + ra * wa[2][l],
+            ];
+            u1[l] -= t2[0][l] * sw[0] + t2[1][l] * sw[1] + t2[2][l] * sw[2];
+            u2[l] += t1[0][l] * sw[0] + t1[1][l] * sw[1] + t1[2][l] * sw[2];
+        }
+    }
+    let (mut dl, mut d1, mut d2, mut xi) = (z, z, z, z);
+    for l in 0..LANES {
+        let ln = blk.ln[l];
+        let res = vn[l] + blk.sigma[l] * ln - blk.q[l];
+        let x = ln - res * blk.inv_dn[l];
+        let new = if x > 0.0 { x } else { 0.0 };
+        dl[l] = new - ln;
+        if RESID && blk.inv_dn[l] > 0.0 {
+            let e = dl[l] / blk.inv_dn[l];
+            xi[l] = e * e;
+        }
+        blk.ln[l] = new;
+        let (o1, o2) = (blk.l1[l], blk.l2[l]);
+        let mut p1 = o1 - u1[l] * blk.inv_kt[l];
+        let mut p2 = o2 - u2[l] * blk.inv_kt[l];
+        let lim = blk.mu[l] * new;
+        if boxed {
+            p1 = p1.clamp(-lim, lim);
+            p2 = p2.clamp(-lim, lim);
+        } else {
+            let len = (p1 * p1 + p2 * p2).sqrt();
+            let f = if len > lim { lim / len } else { 1.0 };
+            p1 *= f;
+            p2 *= f;
+        }
+        blk.l1[l] = p1;
+        blk.l2[l] = p2;
+        d1[l] = p1 - o1;
+        d2[l] = p2 - o2;
+    }
+    for d in 0..3 {
+        for l in 0..LANES {
+            let dp = dl[l] * n[d][l] + (d1[l] * t1[d][l] + d2[l] * t2[d][l]);
+            vb[d][l] += mb[l] * dp;
+            va[d][l] -= ma[l] * dp;
+        }
+    }
+    if ROT {
+        let (mut kb, mut ka) = (z, z);
+        for l in 0..LANES {
+            kb[l] = ib[l] * blk.rb[l];
+            ka[l] = ia[l] * blk.ra[l];
+        }
+        for d in 0..3 {
+            for l in 0..LANES {
+                let c = d1[l] * t2[d][l] - d2[l] * t1[d][l];
+                wb[d][l] -= kb[l] * c;
+                wa[d][l] -= ka[l] * c;
+            }
+        }
+    }
+    for l in 0..LANES {
+        let x = SolverBody {
+            v: [va[0][l], va[1][l], va[2][l]],
+            inv_m: ma[l],
+            w: [wa[0][l], wa[1][l], wa[2][l]],
+            inv_i: ia[l],
+        };
+        let y = SolverBody {
+            v: [vb[0][l], vb[1][l], vb[2][l]],
+            inv_m: mb[l],
+            w: [wb[0][l], wb[1][l], wb[2][l]],
+            inv_i: ib[l],
+        };
+        s.set_vel::<ROT>(blk.a[l] as usize, &x);
+        s.set_vel::<ROT>(blk.b[l] as usize, &y);
+    }
+    (xi[0] + xi[1]) + (xi[2] + xi[3])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::rows::ContactRow;
+    use vsim_math::SplitMix64;
+
+    /// A random pile-like problem: `n` rotating bodies, `m` rows between random pairs (every
+    /// fifth against the static body `n`), friction, random targets and warm starts.
+    fn problem(
+        n: usize,
+        m: usize,
+        seed: u64,
+    ) -> (ContactRows, Vec<Vec3>, Vec<Real>, Vec<Vec3>, Vec<Real>) {
+        let mut rng = SplitMix64::new(seed);
+        let mut w: Vec<Real> = (0..n).map(|_| 1.0 / rng.uniform(0.5, 2.0)).collect();
+        w.push(0.0);
+        let mut ii: Vec<Real> = (0..n).map(|_| 1.0 / rng.uniform(0.01, 0.1)).collect();
+        ii.push(0.0);
+        let v: Vec<Vec3> = (0..=n)
+            .map(|i| {
+                if i == n {
+                    Vec3::ZERO
+                } else {
+                    rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))
+                }
+            })
+            .collect();
+        let om: Vec<Vec3> = (0..=n)
+            .map(|i| {
+                if i == n {
+                    Vec3::ZERO
+                } else {
+                    rng.uniform_vec(Vec3::splat(-3.0), Vec3::splat(3.0))
+                }
+            })
+            .collect();
+        let mut r = ContactRows::default();
+        for k in 0..m {
+            let a = if k % 5 == 0 {
+                n as u32
+            } else {
+                (rng.next_u64() % n as u64) as u32
+            };
+            let mut b = (rng.next_u64() % n as u64) as u32;
+            if a == b {
+                b = (b + 1) % n as u32;
+            }
+            let nrm = rng
+                .uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))
+                .normalize();
+            r.push(&ContactRow {
+                a,
+                b,
+                n: nrm,
+                ra: rng.uniform(0.05, 0.15),
+                rb: rng.uniform(0.05, 0.15),
+                q: rng.uniform(-0.5, 1.0),
+                sigma: 1e-6,
+                mu: if k % 7 == 0 { 0.0 } else { 0.5 },
+                bounce: None,
+                lambda_n: rng.uniform(0.0, 1.0),
+                lambda_t: rng.uniform_vec(Vec3::splat(-0.3), Vec3::splat(0.3)),
+            });
+        }
+        (r, v, w, om, ii)
+    }
+
+    fn run(
+        seed: u64,
+        rot: bool,
+        one_row: bool,
+    ) -> (Vec<Real>, Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Real) {
+        let (mut r, mut v, w, mut om, ii) = problem(300, 900, seed);
+        if !rot {
+            om.clear();
+        }
+        let ii = if rot { ii } else { Vec::new() };
+        let mut bodies = ContactBodies {
+            v: &mut v,
+            inv_mass: &w,
+            omega: &mut om,
+            inv_inertia: &ii,
+        };
+        r.prepare(&bodies);
+        let idx: Vec<u32> = (0..r.len() as u32).collect();
+        crate::contact::pgs::warm(&mut r, &mut bodies, &idx);
+        let mut k = Kernel {
+            one_row_at_a_time: one_row,
+            ..Kernel::default()
+        };
+        k.load(&r, &bodies, &idx);
+        // Every colour's rows share no dynamic body.
+        for c in 0..COLOURS {
+            let mut seen = vec![false; w.len()];
+            for blk in &k.blocks[k.colour_start[c]..k.colour_start[c + 1]] {
+                for l in 0..LANES {
+                    for body in [blk.a[l] as usize, blk.b[l] as usize] {
+                        if body < w.len() && w[body] > 0.0 {
+                            assert!(!seen[body], "colour {c}: body {body} twice");
+                            seen[body] = true;
+                        }
+                    }
+                }
+            }
+        }
+        let xi = k.solve(20);
+        k.store(&mut r, &mut bodies);
+        (r.lambda_n, r.lambda_t, v, om, xi)
+    }
+
+    #[test]
+    fn lanes_and_one_row_at_a_time_give_the_same_bits() {
+        for rot in [false, true] {
+            for seed in 0..3 {
+                let a = run(seed, rot, false);
+                let b = run(seed, rot, true);
+                assert!(
+                    a.0.iter()
+                        .zip(&b.0)
+                        .all(|(x, y)| x.to_bits() == y.to_bits())
+                );
+                assert!(a.1 == b.1 && a.2 == b.2 && a.3 == b.3);
+                assert_eq!(a.4.to_bits(), b.4.to_bits());
+                assert!(a.4.is_finite() && a.0.iter().all(|&l| l >= 0.0));
+            }
+        }
+    }
+
+    /// Rows on disjoint body pairs, then rows of single bodies against the static one: the
+    /// colouring keeps every body's rows in row order (pairs in colour 0, the wall rows in
+    /// colour 1), which is all a Gauss–Seidel result depends on, so the kernel must match the
+    /// per-row reference sweep in row order to rounding, rotation and friction included.
+    #[test]
+    fn independent_rows_match_the_per_row_reference() {
+        for rot in [false, true] {
+            let (mut r0, v, w, om, ii) = problem(200, 0, 9);
+            let mut rng = SplitMix64::new(4);
+            for k in 0..150u32 {
+                let (a, b) = if k < 100 {
+                    (2 * k, 2 * k + 1)
+                } else {
+                    (200, 2 * (k - 100))
+                };
+                let (a, b) = if k >= 100 && k % 2 == 0 {
+                    (b, a)
+                } else {
+                    (a, b)
+                };
+                r0.push(&ContactRow {
+                    a,
+                    b,
+                    n: rng
+                        .uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))
+                        .normalize(),
+                    ra: rng.uniform(0.05, 0.15),
+                    rb: rng.uniform(0.05, 0.15),
+                    q: rng.uniform(-0.5, 1.0),
+                    sigma: 1e-6,
+                    mu: 0.5,
+                    bounce: None,
+                    lambda_n: rng.uniform(0.0, 1.0),
+                    lambda_t: rng.uniform_vec(Vec3::splat(-0.3), Vec3::splat(0.3)),
+                });
+            }
+            let (om, ii) = if rot {
+                (om, ii)
+            } else {
+                (Vec::new(), Vec::new())
+            };
+            let run = |reference: bool| {
+                let (mut r, mut v, mut om) = (r0.clone(), v.clone(), om.clone());
+                let mut bodies = ContactBodies {
+                    v: &mut v,
+                    inv_mass: &w,
+                    omega: &mut om,
+                    inv_inertia: &ii,
+                };
+                r.prepare(&bodies);
+                let idx: Vec<u32> = (0..r.len() as u32).collect();
+                crate::contact::pgs::warm(&mut r, &mut bodies, &idx);
+                if reference {
+                    for _ in 0..3 {
+                        crate::contact::pgs::sweep(&mut r, &mut bodies, &idx, true);
+                    }
+                } else {
+                    let mut k = Kernel::default();
+                    k.load(&r, &bodies, &idx);
+                    k.solve(3);
+                    k.store(&mut r, &mut bodies);
+                }
+                (r.lambda_n, r.lambda_t, v, om)
+            };
+            let (a, b) = (run(true), run(false));
+            let close = |x: Vec3, y: Vec3| (x - y).length() <= 1e-12 * (1.0 + x.length());
+            for k in 0..a.0.len() {
+                assert!(
+                    (a.0[k] - b.0[k]).abs() <= 1e-12 * (1.0 + a.0[k]),
+                    "rot {rot} row {k}"
+                );
+                assert!(
+                    close(a.1[k], b.1[k]),
+                    "rot {rot} row {k}: {} vs {}",
+                    a.1[k],
+                    b.1[k]
+                );
+            }
+            assert!(
+                a.2.iter().zip(&b.2).all(|(x, y)| close(*x, *y)),
+                "rot {rot}: v"
+            );
+            assert!(
+                a.3.iter().zip(&b.3).all(|(x, y)| close(*x, *y)),
+                "rot {rot}: omega"
+            );
+        }
+    }
+
+    #[test]
+    fn friction_stays_in_its_disc_and_tangent() {
+        let (lam_n, lam_t, _, _, _) = run(5, true, false);
+        let (r, _, _, _, _) = problem(300, 900, 5);
+        for k in 0..r.len() {
+            let lim = r.mu[k] * lam_n[k];
+            assert!(lam_t[k].length() <= lim * (1.0 + 1e-12) + 1e-300, "row {k}");
+            assert!(lam_t[k].dot(r.n[k]).abs() <= 1e-12 * (1.0 + lim), "row {k}");
+        }
+    }
+}

@@ -1,6 +1,7 @@
 //! The resting-contact pass at the end of a step.
 
 use vsim_math::{Real, Vec3};
+use vsim_spook_solver::{ContactBodies, ContactMethod, ContactRow, ContactSettings};
 
 use super::impulse::{pair_friction, pair_restitution};
 use super::statics::wall_contact;
@@ -18,7 +19,6 @@ pub(crate) struct Contact {
     /// within the margin, are watched by the position projection).
     active: bool,
     n: Vec3,
-    m_eff: Real,
     mu: Real,
     target: Real,
     jn: Real,
@@ -40,11 +40,13 @@ impl Contact {
 /// (active), plus those within `contact_margin` times the smaller radius (watched: the
 /// projection separates them if pushing others makes them overlap).
 ///
-/// Velocities: projected Gauss–Seidel on accumulated impulses. Each contact's target normal
-/// velocity is `-e u_n0` if it approaches faster than the rest speed (an impact the event loop
-/// did not take, e.g. beyond the event cap), else 0. Per sweep and contact:
+/// Velocities: projected Gauss–Seidel on accumulated impulses, by `vsim-spook-solver`'s
+/// [`ContactSolver`](vsim_spook_solver::ContactSolver) (method `Pgs`, no compliance, no
+/// rotation; see [`solve_velocities`]). Each contact's target normal velocity is `-e u_n0` if
+/// it approaches faster than the rest speed (an impact the event loop did not take, e.g.
+/// beyond the event cap), else 0. Per sweep and contact, with `m_eff = 1/(w_a + w_b)`:
 /// `J_n <- max(J_n + m_eff (target - u_n), 0)`, then `J_t <- clamp(J_t - m_eff u_t, mu J_n)`
-/// (Coulomb's cone on the accumulated impulse). Impulses are equal and opposite, so momentum
+/// (Coulomb's disc on the accumulated impulse). Impulses are equal and opposite, so momentum
 /// is conserved.
 ///
 /// Watched contacts (gap in `(0, margin]`) that would reach contact slower than the rest speed
@@ -55,14 +57,14 @@ impl Contact {
 ///
 /// Warm start (Box2D's habit): each active contact starts from the accumulated impulses its
 /// pair had at the end of the last step's velocity pass (stored per unit time, so a changed `h`
-/// scales them), clamped to the friction cone; stacks then converge over steps instead of
-/// within one.
+/// scales them), projected on the tangent plane and clamped to the friction disc; stacks then
+/// converge over steps instead of within one.
 ///
 /// Positions: Gauss–Seidel sweeps that move each penetrating pair apart along its normal by the
 /// depth `p`, body `a` by `-p w_a/(w_a + w_b)` and `b` by `+p w_b/(w_a + w_b)`, which leaves
 /// the pair's centre of mass where it was (a wall moves only its sphere).
-pub(crate) fn resolve(ctx: &mut Ctx<'_>, m: &[Real], iterations: u32, projections: u32) {
-    gather(ctx, m);
+pub(crate) fn resolve(ctx: &mut Ctx<'_>, iterations: u32, projections: u32) {
+    gather(ctx);
     let mut contacts = std::mem::take(&mut ctx.s.contacts);
     // Targets from the approach velocities before any resting impulse.
     let mut pre: Real = 0.0;
@@ -92,47 +94,17 @@ pub(crate) fn resolve(ctx: &mut Ctx<'_>, m: &[Real], iterations: u32, projection
             c.target = -g / ctx.h;
         }
     }
-    // Warm start: last step's accumulated impulses (per unit time) of the same contacts.
+    // Warm start: last step's accumulated impulses (per unit time) of the same contacts, in
+    // the tangent plane; the solver clamps them to the friction discs and applies them.
     for c in contacts.iter_mut().filter(|c| c.active) {
         if let Ok(k) = ctx.s.warm.binary_search_by_key(&c.key(), |w| w.0) {
             let (_, jn, jt) = ctx.s.warm[k];
             c.jn = jn * ctx.h;
-            let mut t = jt * ctx.h;
-            t -= c.n * t.dot(c.n);
-            let bound = c.mu * c.jn;
-            if t.length_squared() > bound * bound {
-                t *= bound / t.length();
-            }
-            c.jt = t;
-            apply(ctx, c, c.n * c.jn + c.jt);
+            let t = jt * ctx.h;
+            c.jt = t - c.n * t.dot(c.n);
         }
     }
-    // The sweeps run on a compact copy of the active rows (hot data only: bodies, inverse
-    // masses, normal, effective mass, bounds, impulses), then the impulses go back.
-    let mut rows = std::mem::take(&mut ctx.s.rows);
-    rows.clear();
-    rows.extend(contacts.iter().filter(|c| c.active).map(|c| Row {
-        a: c.a,
-        b: if c.wall == NO_WALL { c.b } else { NO_WALL },
-        wa: ctx.w[c.a as usize],
-        wb: if c.wall == NO_WALL {
-            ctx.w[c.b as usize]
-        } else {
-            0.0
-        },
-        n: c.n,
-        m_eff: c.m_eff,
-        mu: c.mu,
-        target: c.target,
-        jn: c.jn,
-        jt: c.jt,
-    }));
-    pgs_sweeps(&mut rows, ctx.v, iterations);
-    for (c, r) in contacts.iter_mut().filter(|c| c.active).zip(&rows) {
-        c.jn = r.jn;
-        c.jt = r.jt;
-    }
-    ctx.s.rows = rows;
+    solve_velocities(ctx, &mut contacts, iterations);
     ctx.stats.contacts = contacts.iter().filter(|c| c.active).count();
     ctx.s.warm.clear();
     for c in contacts.iter().filter(|c| c.active && c.jn > 0.0) {
@@ -159,92 +131,68 @@ pub(crate) fn resolve(ctx: &mut Ctx<'_>, m: &[Real], iterations: u32, projection
     ctx.s.contacts = contacts;
 }
 
-/// One row of the velocity pass: the hot data of an active contact. `b == NO_WALL` for a
-/// sphere–wall row (then `wb` is unused).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Row {
-    a: u32,
-    b: u32,
-    wa: Real,
-    wb: Real,
-    n: Vec3,
-    m_eff: Real,
-    mu: Real,
-    target: Real,
-    jn: Real,
-    jt: Vec3,
-}
-
-/// Projected Gauss–Seidel on the rows, `iterations` sweeps in row order, on the velocities
-/// `v`. Per row: `J_n <- max(J_n + m_eff (target - u_n), 0)` and the normal impulse applied,
-/// then `J_t <- clamp(J_t - m_eff u_t, mu J_n)` on the updated relative velocity and the
-/// friction impulse applied. Self-contained (rows and velocities only) so that it can be
-/// swapped for the SPOOK solver crate's kernel.
+/// The velocity pass: the active contacts become `vsim-spook-solver` contact rows and one
+/// [`ContactSolver::solve`](vsim_spook_solver::ContactSolver::solve) runs `iterations`
+/// projected Gauss–Seidel sweeps on them.
 ///
-/// The operations and their order are those of the per-contact loop this replaced (the
-/// velocities of a row's two bodies are held in registers between its two updates), so the
-/// results are the same bits.
-pub(crate) fn pgs_sweeps(rows: &mut [Row], v: &mut [Vec3], iterations: u32) {
-    for _ in 0..iterations {
-        for r in rows.iter_mut() {
-            if r.b == NO_WALL {
-                wall_row(r, v);
-            } else {
-                pair_row(r, v);
-            }
-        }
+/// A sphere pair `a < b` is the row `(a, b)` with the contact's normal; a sphere against a
+/// wall is the row `(s, i)` from a static solver body `s` (inverse mass 0, velocity 0) to the
+/// sphere `i`, normal out of the wall. Each wall row has its own static body (`n + k` for the
+/// `k`-th wall row), so that no two wall rows share a body and the sweep carries no false
+/// dependency between them. Levers are 0 (particles do not rotate), `Sigma = 0` (hard
+/// contacts), `q` the target normal velocity, no restitution sweeps (a restitution target is
+/// already `q`). Then `D_kk = 1/m_eff`, `K_t = 1/m_eff` and the solver's update is the one
+/// stated in [`resolve`].
+fn solve_velocities(ctx: &mut Ctx<'_>, contacts: &mut [Contact], iterations: u32) {
+    let n = ctx.x.len();
+    let s = &mut *ctx.s;
+    s.rows.clear();
+    s.vbuf.clear();
+    s.vbuf.extend_from_slice(ctx.v);
+    s.wbuf.clear();
+    s.wbuf.extend_from_slice(ctx.w);
+    for c in contacts.iter().filter(|c| c.active) {
+        let (a, b) = if c.wall == NO_WALL {
+            (c.a, c.b)
+        } else {
+            let st = s.vbuf.len() as u32;
+            s.vbuf.push(Vec3::ZERO);
+            s.wbuf.push(0.0);
+            (st, c.a)
+        };
+        s.rows.push(&ContactRow {
+            a,
+            b,
+            n: c.n,
+            ra: 0.0,
+            rb: 0.0,
+            q: c.target,
+            sigma: 0.0,
+            mu: c.mu,
+            bounce: None,
+            lambda_n: c.jn,
+            lambda_t: c.jt,
+        });
     }
-}
-
-/// The Coulomb update of a row's accumulated friction impulse for tangential velocity `ut`;
-/// returns the increment.
-#[inline(always)]
-fn friction(r: &mut Row, ut: Vec3) -> Vec3 {
-    let mut jt = r.jt - ut * r.m_eff;
-    let bound = r.mu * r.jn;
-    let len2 = jt.length_squared();
-    #[cfg(feature = "mutation")]
-    let wanted = jt;
-    if len2 > bound * bound {
-        jt *= bound / len2.sqrt();
+    let mut bodies = ContactBodies {
+        v: &mut s.vbuf,
+        inv_mass: &s.wbuf,
+        omega: &mut [],
+        inv_inertia: &[],
+    };
+    let settings = ContactSettings {
+        method: ContactMethod::Pgs,
+        iterations,
+        warm_start: true,
+        restitution_iterations: 0,
+        ..ContactSettings::default()
+    };
+    s.solver.solve(&mut s.rows, &mut bodies, &settings);
+    ctx.v.copy_from_slice(&s.vbuf[..n]);
+    for (c, k) in contacts.iter_mut().filter(|c| c.active).zip(0..) {
+        c.jn = s.rows.lambda_n[k];
+        c.jt = s.rows.lambda_t[k];
     }
-    #[cfg(feature = "mutation")]
-    let jt = super::impulse::mutant_friction(jt, wanted, r.n, bound);
-    let djt = jt - r.jt;
-    r.jt = jt;
-    djt
-}
-
-#[inline(always)]
-fn pair_row(r: &mut Row, v: &mut [Vec3]) {
-    let (a, b) = (r.a as usize, r.b as usize);
-    let (mut va, mut vb) = (v[a], v[b]);
-    let un = (vb - va).dot(r.n);
-    let jn = (r.jn + r.m_eff * (r.target - un)).max(0.0);
-    let j = r.n * (jn - r.jn);
-    r.jn = jn;
-    va -= j * r.wa;
-    vb += j * r.wb;
-    let u = vb - va;
-    let djt = friction(r, u - r.n * u.dot(r.n));
-    va -= djt * r.wa;
-    vb += djt * r.wb;
-    v[a] = va;
-    v[b] = vb;
-}
-
-#[inline(always)]
-fn wall_row(r: &mut Row, v: &mut [Vec3]) {
-    let a = r.a as usize;
-    let mut va = v[a];
-    let un = va.dot(r.n);
-    let jn = (r.jn + r.m_eff * (r.target - un)).max(0.0);
-    let j = r.n * (jn - r.jn);
-    r.jn = jn;
-    va += j * r.wa;
-    let djt = friction(r, va - r.n * va.dot(r.n));
-    va += djt * r.wa;
-    v[a] = va;
 }
 
 #[inline]
@@ -253,19 +201,6 @@ fn rel_velocity(ctx: &Ctx<'_>, c: &Contact) -> Vec3 {
         ctx.v[c.b as usize] - ctx.v[c.a as usize]
     } else {
         ctx.v[c.a as usize]
-    }
-}
-
-/// Applies impulse `j` to `b` (or to the sphere of a wall contact) and `-j` to `a`.
-#[inline]
-fn apply(ctx: &mut Ctx<'_>, c: &Contact, j: Vec3) {
-    let a = c.a as usize;
-    if c.wall == NO_WALL {
-        let b = c.b as usize;
-        ctx.v[a] -= j * ctx.w[a];
-        ctx.v[b] += j * ctx.w[b];
-    } else {
-        ctx.v[a] += j * ctx.w[a];
     }
 }
 
@@ -326,7 +261,6 @@ fn pair_contact(ctx: &mut Ctx<'_>, a: usize, b: usize) {
         wall: NO_WALL,
         active: d2 <= big_r * big_r,
         n,
-        m_eff: 1.0 / (ctx.w[a] + ctx.w[b]),
         mu: pair_friction(ctx.mu[a], ctx.mu[b]),
         target: 0.0,
         jn: 0.0,
@@ -338,7 +272,7 @@ fn pair_contact(ctx: &mut Ctx<'_>, a: usize, b: usize) {
 /// (their final spheres lie inside their swept spheres); each escaped body queries the octree
 /// with its final sphere for non-escaped partners and is tested against every later escaped
 /// body, so every touching pair is listed exactly once.
-fn gather(ctx: &mut Ctx<'_>, m: &[Real]) {
+fn gather(ctx: &mut Ctx<'_>) {
     ctx.s.contacts.clear();
     for k in 0..ctx.s.pairs.len() {
         let [i, j] = ctx.s.pairs[k];
@@ -363,7 +297,7 @@ fn gather(ctx: &mut Ctx<'_>, m: &[Real]) {
             pair_contact(ctx, i, j);
         }
     }
-    for (i, &mass) in m.iter().enumerate() {
+    for i in 0..ctx.x.len() {
         for (k, wall) in ctx.walls.iter().enumerate() {
             let (n, gap) = wall_contact(wall, ctx.x[i], ctx.r[i]);
             if gap <= ctx.margin * ctx.r[i] {
@@ -373,7 +307,6 @@ fn gather(ctx: &mut Ctx<'_>, m: &[Real]) {
                     wall: k as u32,
                     active: gap <= 0.0,
                     n,
-                    m_eff: mass,
                     mu: ctx.mu[i],
                     target: 0.0,
                     jn: 0.0,

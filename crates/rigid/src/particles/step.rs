@@ -113,7 +113,6 @@ impl ParticleSystem {
         // 3. Resting contacts.
         rest::resolve(
             &mut ctx,
-            &self.m,
             self.config.contact_iterations,
             self.config.projection_iterations,
         );

@@ -2,9 +2,10 @@ use std::collections::BinaryHeap;
 
 use vsim_math::{CompensatedSum, Real, Sphere, Vec3};
 use vsim_octree::CoherentPairs;
+use vsim_spook_solver::{ContactRows, ContactSolver};
 
 use super::events::Event;
-use super::rest::{Contact, Row};
+use super::rest::Contact;
 use super::statics::Wall;
 use crate::{ParticleConfig, ParticleError, SphereDesc, StaticShape};
 
@@ -68,8 +69,12 @@ pub(crate) struct Scratch {
     pub cand: Vec<u32>,
     pub query: Vec<u32>,
     pub contacts: Vec<Contact>,
-    /// The resting pass's compact rows (active contacts).
-    pub rows: Vec<Row>,
+    /// The resting pass's solver rows (active contacts), solver, and solver bodies: the
+    /// velocities and inverse masses of the spheres followed by one static body per wall row.
+    pub rows: ContactRows,
+    pub solver: ContactSolver,
+    pub vbuf: Vec<Vec3>,
+    pub wbuf: Vec<Real>,
     /// Warm-start cache: contact key, normal and friction impulse per unit time, sorted.
     pub warm: Vec<([u32; 3], Real, Vec3)>,
 }
@@ -91,7 +96,10 @@ impl Scratch {
             cand: Vec::with_capacity(64),
             query: Vec::with_capacity(64),
             contacts: Vec::with_capacity(8 * n + walls * n.min(1024)),
-            rows: Vec::with_capacity(8 * n + walls * n.min(1024)),
+            rows: ContactRows::with_capacity(8 * n + walls * n.min(1024)),
+            solver: ContactSolver::new(),
+            vbuf: Vec::with_capacity(n + walls * n.min(1024)),
+            wbuf: Vec::with_capacity(n + walls * n.min(1024)),
             warm: Vec::with_capacity(8 * n + walls * n.min(1024)),
         }
     }

@@ -6,7 +6,7 @@ use vsim_math::{Real, Vec3};
 use super::rows::{ContactBodies, ContactRows};
 
 /// Applies the normal impulse change `dl` of row `k`.
-#[inline]
+#[inline(always)]
 pub(crate) fn apply_normal(r: &ContactRows, v: &mut [Vec3], k: usize, dl: Real) {
     let (a, b) = (r.a[k] as usize, r.b[k] as usize);
     let p = dl * r.n[k];
@@ -15,7 +15,7 @@ pub(crate) fn apply_normal(r: &ContactRows, v: &mut [Vec3], k: usize, dl: Real) 
 }
 
 /// Applies the friction impulse change `dp` (on `b`, `-dp` on `a`) at the contact point.
-#[inline]
+#[inline(always)]
 fn apply_tangent<const ROT: bool>(
     r: &ContactRows,
     bodies: &mut ContactBodies<'_>,
@@ -47,9 +47,10 @@ fn warm_impl<const ROT: bool>(r: &mut ContactRows, bodies: &mut ContactBodies<'_
         let ln = r.lambda_n[k].max(0.0);
         r.lambda_n[k] = ln;
         let lim = r.mu[k] * ln;
-        let lt = r.lambda_t[k].length();
-        if lt > lim {
-            r.lambda_t[k] *= if lt > 0.0 { lim / lt } else { 0.0 };
+        // Compared squared: the root and the division only for an impulse outside its disc.
+        let lt2 = r.lambda_t[k].length_squared();
+        if lt2 > lim * lim {
+            r.lambda_t[k] *= lim / lt2.sqrt();
         }
         apply_normal(r, bodies.v, k, ln);
         let t = r.lambda_t[k];
@@ -94,35 +95,50 @@ fn sweep_impl<const ROT: bool, const NORMAL: bool>(
     idx: &[u32],
 ) -> Real {
     let mut xi = 0.0;
+    // Every array cut to the row count, so that one bound check per row serves them all.
+    let m = r.len();
+    let (ka, kb, kn, kwa, kwb) = (&r.a[..m], &r.b[..m], &r.n[..m], &r.wa[..m], &r.wb[..m]);
+    let (ksigma, kq, kinv_dn, kmu) = (&r.sigma[..m], &r.q[..m], &r.inv_dn[..m], &r.mu[..m]);
+    let (kinv_kt, kia, kib) = (&r.inv_kt[..m], &r.ia[..], &r.ib[..]);
+    let (kra, krb) = (&r.ra[..m], &r.rb[..m]);
+    let (lambda_n, lambda_t) = (&mut r.lambda_n[..m], &mut r.lambda_t[..m]);
     for &k in idx {
         let k = k as usize;
-        let (a, b) = (r.a[k] as usize, r.b[k] as usize);
-        let n = r.n[k];
+        let (a, b) = (ka[k] as usize, kb[k] as usize);
+        let n = kn[k];
+        let (wa, wb) = (kwa[k], kwb[k]);
+        // The two linear velocities stay in registers between the normal and the friction
+        // update (the same operations as applying each change to the arrays at once).
+        let (mut va, mut vb) = (bodies.v[a], bodies.v[b]);
         if NORMAL {
-            let vn = n.dot(bodies.v[b] - bodies.v[a]);
-            let res = vn + r.sigma[k] * r.lambda_n[k] - r.q[k];
-            let new = (r.lambda_n[k] - res * r.inv_dn[k]).max(0.0);
-            let dl = new - r.lambda_n[k];
-            r.lambda_n[k] = new;
-            apply_normal(r, bodies.v, k, dl);
-            let e = dl / r.inv_dn[k];
+            let vn = n.dot(vb - va);
+            let res = vn + ksigma[k] * lambda_n[k] - kq[k];
+            let new = (lambda_n[k] - res * kinv_dn[k]).max(0.0);
+            let dl = new - lambda_n[k];
+            lambda_n[k] = new;
+            let p = dl * n;
+            vb += wb * p;
+            va -= wa * p;
+            // D_kk dlambda_n, with D_kk = w_a + w_b + Sigma (no division).
+            let e = dl * (wa + wb + ksigma[k]);
             xi += e * e;
         }
-        let mu = r.mu[k];
+        let mu = kmu[k];
         if mu > 0.0 {
-            let mut u = bodies.v[b] - bodies.v[a];
+            let mut u = vb - va;
             if ROT {
-                u += bodies.omega[b].cross(-r.rb[k] * n) - bodies.omega[a].cross(r.ra[k] * n);
+                u += bodies.omega[b].cross(-krb[k] * n) - bodies.omega[a].cross(kra[k] * n);
             }
             let ut = u - n * n.dot(u);
-            let old = r.lambda_t[k];
-            let mut pt = old - ut * r.inv_kt[k];
-            let lim = mu * r.lambda_n[k];
-            let len = pt.length();
+            let old = lambda_t[k];
+            let mut pt = old - ut * kinv_kt[k];
+            let lim = mu * lambda_n[k];
+            // Compared squared: the root and the division only for a sliding contact.
+            let len2 = pt.length_squared();
             #[cfg(feature = "mutation")]
             let wanted = pt;
-            if len > lim {
-                pt *= lim / len;
+            if len2 > lim * lim {
+                pt *= lim / len2.sqrt();
             }
             // Mutant `friction_box`: each tangent component clamped on its own (a box, the
             // pyramid model) instead of the impulse to the disc.
@@ -132,9 +148,17 @@ fn sweep_impl<const ROT: bool, const NORMAL: bool>(
                 let c = |t: vsim_math::Vec3| wanted.dot(t).clamp(-lim, lim);
                 pt = t1 * c(t1) + t2 * c(t2);
             }
-            r.lambda_t[k] = pt;
-            apply_tangent::<ROT>(r, bodies, k, pt - old);
+            lambda_t[k] = pt;
+            let dp = pt - old;
+            vb += wb * dp;
+            va -= wa * dp;
+            if ROT {
+                bodies.omega[b] += kib[k] * (-krb[k] * n).cross(dp);
+                bodies.omega[a] -= kia[k] * (kra[k] * n).cross(dp);
+            }
         }
+        bodies.v[b] = vb;
+        bodies.v[a] = va;
     }
     xi.sqrt()
 }

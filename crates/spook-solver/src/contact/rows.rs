@@ -221,14 +221,16 @@ impl ContactRows {
             let (wa, wb) = (bodies.inv_mass[a], bodies.inv_mass[b]);
             self.wa[k] = wa;
             self.wb[k] = wb;
-            self.inv_dn[k] = 1.0 / (wa + wb + self.sigma[k]);
+            let dn = wa + wb + self.sigma[k];
+            self.inv_dn[k] = 1.0 / dn;
             let mut kt = wa + wb;
             if rot {
                 self.ia[k] = bodies.inv_inertia[a];
                 self.ib[k] = bodies.inv_inertia[b];
                 kt += self.ra[k] * self.ra[k] * self.ia[k] + self.rb[k] * self.rb[k] * self.ib[k];
             }
-            self.inv_kt[k] = 1.0 / kt;
+            // One division when the two are equal (no rotation, no compliance): same bits.
+            self.inv_kt[k] = if kt == dn { self.inv_dn[k] } else { 1.0 / kt };
         }
     }
 }

@@ -11,7 +11,7 @@ use vsim_spook_solver::rope::scenes::{
     two_ball_chain,
 };
 use vsim_spook_solver::{
-    Block, Bodies, GsSettings, RopeDesc, RopeMethod, Row, Solver, SolverKind, SpookParams,
+    Block, Bodies, GsSettings, Rope, RopeDesc, RopeMethod, Row, Solver, SolverKind, SpookParams,
     SweepOrder,
 };
 
@@ -1435,31 +1435,75 @@ fn slack_chain_settles(dir: &Path) -> Rows {
             rows.record(format!("trust {rho}: max |x - x_catenary| / span"), err);
         }
     }
-    // The second failure: with compliance 1e-9 the direct solve blew up at step 2.
-    // Compliant links settle stretched (by eps times the tension), so this is recorded, not
-    // compared with the inextensible catenary.
-    let mut desc = slack_chain(links, l, span, m, 2.0);
-    desc.compliance = 1e-9;
-    let mut rope = desc.build().expect("scene");
-    let mut ok = true;
-    for _ in 0..1800 {
-        ok &= rope.step(1.0 / 60.0).is_ok();
-    }
-    rows.check_true("compliance 1e-9: runs 30 s without divergence", ok)
-        .closed_form();
-    rows.record(
-        "compliance 1e-9: max |x - x_catenary(inextensible)| / span after 30 s",
-        rope.positions()
+    // The second failure: with compliance 1e-9 the direct solve blew up at step 2. It
+    // runs now, but with one substep it lands in a period-4 limit cycle of the SPOOK velocity
+    // step (links stretched ~0.6 %, kinetic energy ~1e-2 J, not damped by the drag): the
+    // rotating links stretch by h^2 |u_perp|^2 / (2 l) per step and the stabilisation's pull
+    // back feeds the oscillation. The cycle is an attractor of the step itself, not of the
+    // compliance: continued from it with compliance 0, or without the limiter, it stays
+    // (recorded below); which transients reach it is chaotic (compliance 1e-8 and 1e-10
+    // settle). Two substeps (h = 1/120) leave it and settle on the catenary, the check below.
+    // Compliant links settle stretched by eps times the tension (~5e-9 m here, 1e-9 of the
+    // span), far inside the 1e-4 tolerance, so the inextensible catenary is the oracle.
+    let settle = |compliance: Real, substeps: u32, from: Option<&Rope>| {
+        let mut desc = slack_chain(links, l, span, m, 2.0);
+        desc.compliance = compliance;
+        desc.method.substeps = substeps;
+        if let Some(r) = from {
+            desc.positions = r.positions().to_vec();
+            desc.velocities = r.velocities().to_vec();
+        }
+        let mut rope = desc.build().expect("scene");
+        let mut ok = true;
+        for _ in 0..1800 {
+            ok &= rope.step(1.0 / 60.0).is_ok();
+        }
+        let err = rope
+            .positions()
             .iter()
             .zip(&reference)
             .map(|(a, b)| (*a - *b).length())
             .fold(0.0, Real::max)
-            / span,
+            / span;
+        (rope, ok, err)
+    };
+    let (rope, ok, err) = settle(1e-9, 1, None);
+    rows.check_true("compliance 1e-9: runs 30 s without divergence", ok)
+        .closed_form();
+    rows.record(
+        "compliance 1e-9, 1 substep: max |x - x_catenary| / span after 30 s (limit cycle)",
+        err,
     );
     rows.record(
-        "compliance 1e-9: kinetic energy after 30 s [J]",
+        "compliance 1e-9, 1 substep: kinetic energy after 30 s [J]",
         rope.kinetic_energy(),
     );
+    let (cont, _, cont_err) = settle(0.0, 1, Some(&rope));
+    rows.record(
+        "the 1e-9 end state continued 30 s at compliance 0: max |x - x_catenary| / span",
+        cont_err,
+    );
+    rows.record(
+        "the 1e-9 end state continued 30 s at compliance 0: kinetic energy [J]",
+        cont.kinetic_energy(),
+    );
+    let (rope2, ok2, err2) = settle(1e-9, 2, None);
+    rows.check_true("compliance 1e-9, 2 substeps: runs 30 s", ok2)
+        .closed_form();
+    rows.check(
+        "compliance 1e-9, 2 substeps: max |x - x_catenary| / span after 30 s",
+        err2,
+        1e-4,
+        Check::AtMost,
+    )
+    .oracle();
+    rows.check(
+        "compliance 1e-9, 2 substeps: kinetic energy after 30 s [J]",
+        rope2.kinetic_energy(),
+        1e-8,
+        Check::AtMost,
+    )
+    .closed_form();
     write_csv(dir, "rope_slack_chain.csv", &csv, &mut rows);
     rows
 }

@@ -7,7 +7,7 @@
 //!
 //! | item | bytes | measured (peak, counting allocator) |
 //! |---|---|---|
-//! | particle-system sphere | 4 500 | 2 300–2 700 (pits of 2 000–32 000, 5 steps); 3 530 (5 000-sphere pit, 30 steps) and 4 060 (`pit_300`, 60 steps) with the frame-coherent broad phase |
+//! | particle-system sphere | 6 200 | 2 300–2 700 (pits of 2 000–32 000, 5 steps); 3 530 (5 000-sphere pit, 30 steps) and 4 060 (`pit_300`, 60 steps) with the frame-coherent broad phase; 4 100 and 4 960 (the same two) with the resting pass on the contact solver's SoA rows and solver bodies |
 //! | rigid sphere | 5 500 | 3 380–3 480 (pits of 1 000–32 000, with and without rotation); 4 600 (`rigid_pit_10k`) and 4 570 (5 000, rotation) with the contact solver's SoA rows and islands |
 //! | cloth particle, explicit or symplectic Euler | 800 | 618–624 (grids of 50² to 200², bend springs on) |
 //! | cloth particle, implicit Euler | 1 600 | 1 204–1 221 (same grids) |
@@ -36,7 +36,7 @@ pub const PARSE_BYTES_PER_BYTE: u64 = 70;
 /// about 0.9 MiB of octree for a 2 000-sphere pit, which the per-sphere figures cover).
 pub const FIXED_BYTES: u64 = 256 << 10;
 /// Per particle-system sphere.
-pub const PARTICLE_BYTES: u64 = 4_500;
+pub const PARTICLE_BYTES: u64 = 6_200;
 /// Per rigid sphere.
 pub const RIGID_BYTES: u64 = 5_500;
 /// Per cloth particle with an explicit integrator.

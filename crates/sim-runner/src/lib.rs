@@ -3,6 +3,7 @@
 
 pub mod error;
 pub mod output;
+pub mod plan;
 pub mod render;
 mod run;
 pub mod scene;
@@ -10,6 +11,6 @@ pub mod view;
 mod world;
 
 pub use error::{EXIT_DIVERGED, EXIT_INVALID, EXIT_IO, EXIT_OK, RunError, SceneError};
-pub use run::{RigidSolverSummary, RunOptions, Summary, run};
+pub use run::{RigidSolverSummary, RunOptions, Summary, plan_scene, run};
 pub use scene::Scene;
 pub use world::{MeshView, Param, PolylineView, StepReport, World};

@@ -46,6 +46,15 @@ enum Command {
         #[arg(long, value_name = "FILE.csv")]
         out: Option<PathBuf>,
     },
+    /// Plan a scene's accuracy: the method chosen per system, its predicted error and cost, and
+    /// why each other option was rejected (see `[accuracy]` in docs/scenes.md).
+    Plan {
+        /// The scene file.
+        scene: PathBuf,
+        /// Output steps to plan for (default: the scene's world.steps).
+        #[arg(long)]
+        steps: Option<u64>,
+    },
     /// Validate a scene and exit.
     Check {
         /// The scene file.
@@ -239,6 +248,23 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Render(a) => render_command(&a, limit),
         Command::View { scene, port, host } => view_command(&scene, port, host, limit),
+        Command::Plan { scene, steps } => {
+            let loaded = match load(&scene, limit) {
+                Ok(s) => s,
+                Err(code) => return code,
+            };
+            match vsim_sim_runner::plan_scene(&loaded, steps) {
+                Ok(p) if p.springs.is_empty() && p.unplanned.is_empty() => finish(
+                    &format!(
+                        "{}: no accuracy stated; every system runs as configured\n",
+                        scene.display()
+                    ),
+                    ExitCode::SUCCESS,
+                ),
+                Ok(p) => finish(&p.describe(), ExitCode::SUCCESS),
+                Err(e) => report(&e),
+            }
+        }
         Command::Check { scene } => {
             let loaded = match load(&scene, limit) {
                 Ok(s) => s,
@@ -344,6 +370,14 @@ fn summary(
             o,
             "rope stretch {:.3e} at most (|g| / l); {} Gauss-Seidel sweeps",
             s.max_rel_violation, s.iterations
+        );
+    }
+    if let Some(p) = &s.plan {
+        o.push_str(&p.describe());
+        let _ = writeln!(
+            o,
+            "  planning was {:.2} % of the stepping loop's wall time",
+            100.0 * p.seconds() / s.wall_seconds.max(1e-12)
         );
     }
     if let Some(path) = out {

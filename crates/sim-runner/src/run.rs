@@ -60,6 +60,8 @@ pub struct Summary {
     pub iterations: u64,
     /// The rigid spheres' contact solver, when the scene has `[rigid]`.
     pub rigid_solver: Option<RigidSolverSummary>,
+    /// The accuracy planner's choices, when the scene states an accuracy (`[accuracy]`).
+    pub plan: Option<crate::plan::Plan>,
 }
 
 /// What `solver` chose for the rigid spheres' contact islands.
@@ -118,6 +120,13 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
         None => None,
     };
     let mut world = World::new(scene)?;
+    let plan = if crate::plan::has_accuracy(scene) {
+        let p = crate::plan::plan(scene, &world, steps);
+        p.apply(&mut world)?;
+        Some(p)
+    } else {
+        None
+    };
     let mut sink = match file {
         Some(f) => {
             let path = f.path().to_path_buf();
@@ -131,6 +140,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
         systems: world.systems(),
         kinetic_start: world.kinetic_energy(),
         energy_start: world.kinetic_energy() + world.potential_energy(),
+        plan,
         ..Summary::default()
     };
     let t0 = Instant::now();
@@ -190,6 +200,24 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
         Some(e) => Err(e),
         None => Ok(summary),
     }
+}
+
+/// Builds `scene`'s world and plans it for `steps` output steps (the scene's `world.steps`
+/// when `None`), without running it (`vsim plan`). A scene without an accuracy gets an empty
+/// plan: every system as configured.
+///
+/// # Errors
+/// [`RunError::Scene`] when a system rejects the scene, [`RunError::Usage`] for too many steps.
+pub fn plan_scene(scene: &Scene, steps: Option<u64>) -> Result<crate::plan::Plan, RunError> {
+    let steps = steps.unwrap_or(scene.steps);
+    if steps > crate::scene::MAX_STEPS {
+        return Err(RunError::Usage(format!(
+            "--steps {steps} exceeds the limit of {}",
+            crate::scene::MAX_STEPS
+        )));
+    }
+    let world = World::new(scene)?;
+    Ok(crate::plan::plan(scene, &world, steps))
 }
 
 /// A progress bar on stderr with steps per second and the time left; hidden when `show` is

@@ -120,6 +120,10 @@ pub struct World {
     cloth_factor: Real,
     /// The ropes' Gauss–Seidel iteration cap (the first rope's, set on all).
     rope_iterations: u32,
+    /// Substeps of the cloth inside one world step (1 unless a plan says otherwise).
+    cloth_substeps: u32,
+    /// Substeps of the general spring system inside one world step.
+    springs_substeps: u32,
 }
 
 impl World {
@@ -207,6 +211,8 @@ impl World {
                 .ropes
                 .first()
                 .map_or(0, |r| r.gauss_seidel.max_iterations),
+            cloth_substeps: 1,
+            springs_substeps: 1,
             obstacles: scene.obstacles.clone(),
             dt: scene.dt,
             step: 0,
@@ -268,28 +274,38 @@ impl World {
                 .max(s.max_penetration / self.rigid_min_radius);
         }
         if let Some(c) = &mut self.cloth {
-            let s = c.step(self.dt).map_err(|e| match e {
-                SpringError::Diverged {
-                    quantity,
-                    value,
-                    reason,
-                    ..
-                } => diverged("cloth", format!("{quantity} = {value} ({reason})")),
-                other => diverged("cloth", other.to_string()),
-            })?;
-            report.contacts += s.contacts as usize;
+            let h = self.dt / Real::from(self.cloth_substeps);
+            let mut contacts = 0;
+            for _ in 0..self.cloth_substeps {
+                let s = c.step(h).map_err(|e| match e {
+                    SpringError::Diverged {
+                        quantity,
+                        value,
+                        reason,
+                        ..
+                    } => diverged("cloth", format!("{quantity} = {value} ({reason})")),
+                    other => diverged("cloth", other.to_string()),
+                })?;
+                contacts = s.contacts as usize;
+            }
+            report.contacts += contacts;
         }
         if let Some(sp) = &mut self.springs {
-            let s = sp.step(self.dt).map_err(|e| match e {
-                SpringError::Diverged {
-                    quantity,
-                    value,
-                    reason,
-                    ..
-                } => diverged("springs", format!("{quantity} = {value} ({reason})")),
-                other => diverged("springs", other.to_string()),
-            })?;
-            report.contacts += s.contacts as usize;
+            let h = self.dt / Real::from(self.springs_substeps);
+            let mut contacts = 0;
+            for _ in 0..self.springs_substeps {
+                let s = sp.step(h).map_err(|e| match e {
+                    SpringError::Diverged {
+                        quantity,
+                        value,
+                        reason,
+                        ..
+                    } => diverged("springs", format!("{quantity} = {value} ({reason})")),
+                    other => diverged("springs", other.to_string()),
+                })?;
+                contacts = s.contacts as usize;
+            }
+            report.contacts += contacts;
         }
         for (i, r) in self.ropes.iter_mut().enumerate() {
             let s = r.step(self.dt).map_err(|e| match e {
@@ -795,6 +811,56 @@ impl World {
     #[must_use]
     pub fn rigid(&self) -> Option<&RigidSpheres> {
         self.rigid.as_ref()
+    }
+
+    /// The spring system `name` (`cloth` or `springs`), when the scene has it.
+    #[must_use]
+    pub fn spring_system(&self, name: &str) -> Option<&SpringSystem> {
+        match name {
+            "cloth" => self.cloth.as_ref(),
+            "springs" => self.springs.as_ref(),
+            _ => None,
+        }
+    }
+
+    /// The integrator and substeps per world step of the spring system `name` (`cloth` or
+    /// `springs`), when the scene has it.
+    #[must_use]
+    pub fn spring_method(&self, name: &str) -> Option<(vsim_springs::Integrator, u32)> {
+        let s = match name {
+            "cloth" => self.cloth_substeps,
+            "springs" => self.springs_substeps,
+            _ => return None,
+        };
+        self.spring_system(name).map(|sys| (sys.config().integrator, s))
+    }
+
+    /// Sets the integrator of the spring system `name` and the substeps it takes inside each
+    /// world step (`dt / substeps` each; a plan's choice). Not during a step; switching to
+    /// the implicit integrator allocates its buffers once.
+    ///
+    /// # Errors
+    /// [`RunError::Usage`] when the world has no system `name` or `substeps` is 0.
+    pub fn set_spring_method(
+        &mut self,
+        name: &str,
+        integrator: vsim_springs::Integrator,
+        substeps: u32,
+    ) -> Result<(), RunError> {
+        if substeps == 0 {
+            return Err(RunError::Usage(format!("{name}: substeps must be at least 1")));
+        }
+        let (sys, slot) = match name {
+            "cloth" => (self.cloth.as_mut(), &mut self.cloth_substeps),
+            "springs" => (self.springs.as_mut(), &mut self.springs_substeps),
+            _ => (None, &mut self.cloth_substeps),
+        };
+        let Some(sys) = sys else {
+            return Err(RunError::Usage(format!("the world has no spring system `{name}`")));
+        };
+        sys.set_integrator(integrator);
+        *slot = substeps;
+        Ok(())
     }
 
     /// The cloth system, when the scene has one.

@@ -18,6 +18,7 @@ mod friction;
 mod mutation;
 mod octree;
 mod particles;
+mod plan;
 mod rigid;
 mod rope;
 mod spook;
@@ -323,6 +324,7 @@ fn all_scenarios() -> Vec<Scenario> {
     v.extend(friction::scenarios());
     v.extend(spook::scenarios());
     v.extend(contact::scenarios());
+    v.extend(plan::scenarios());
     v
 }
 

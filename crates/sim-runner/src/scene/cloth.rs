@@ -61,6 +61,8 @@ pub struct ClothSection {
     /// Friction coefficient of cloth–obstacle contacts; default 0.5.
     #[serde(default = "d_friction")]
     pub friction: Real,
+    /// `[cloth.accuracy]`: the cloth's own budgets, overriding `[accuracy]` field by field.
+    pub accuracy: Option<super::AccuracySection>,
 }
 
 fn d21() -> u64 {
@@ -104,6 +106,8 @@ pub struct Cloth {
     pub builder: ClothBuilder,
     /// Friction of cloth–obstacle contacts.
     pub friction: Real,
+    /// `[cloth.accuracy]` (empty when absent), before merging with `[accuracy]`.
+    pub accuracy: super::Accuracy,
 }
 
 /// The integrator named `name`, or the error listing the names.
@@ -223,9 +227,15 @@ impl ClothSection {
             PinSet::Indices(pins.into_iter().map(|p| p as u32).collect())
         };
         let friction = validate::non_negative("cloth.friction", self.friction)?;
+        let accuracy = self
+            .accuracy
+            .map(|a| a.validate("cloth.accuracy"))
+            .transpose()?
+            .unwrap_or_default();
         Ok(Cloth {
             builder: b,
             friction,
+            accuracy,
         })
     }
 }

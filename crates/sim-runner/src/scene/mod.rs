@@ -4,6 +4,7 @@
 //! A scene names only the parts it uses (`[particles]`, `[[obstacles.planes]]`, …); the
 //! [`crate::World`] built from it holds those systems and nothing else.
 
+pub mod accuracy;
 pub mod budget;
 mod cloth;
 mod fixed;
@@ -16,6 +17,7 @@ mod rope;
 mod springs;
 pub mod validate;
 
+pub use accuracy::{Accuracy, AccuracySection, PositionBudget};
 pub use budget::{MemoryEstimate, MemoryLimit};
 pub use cloth::{ClothSection, MAX_CLOTH_PARTICLES};
 pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacleDesc};
@@ -58,6 +60,9 @@ pub struct SceneFile {
     pub springs: Option<SpringsSection>,
     /// Rigid spheres with SPOOK contacts (`vsim-rigid`'s contact module).
     pub rigid: Option<RigidSection>,
+    /// What the scene asks of its results ([`crate::plan`] picks the methods); absent: every
+    /// system runs as configured.
+    pub accuracy: Option<AccuracySection>,
 }
 
 /// `[world]`: the clock and gravity.
@@ -105,6 +110,9 @@ pub struct Scene {
     pub springs: Option<springs::Springs>,
     /// Rigid spheres and their solver settings, when the scene has `[rigid]`.
     pub rigid: Option<rigid::Rigid>,
+    /// The scene-wide `[accuracy]` (empty when absent); a system's own override is in its
+    /// section (`cloth.accuracy`).
+    pub accuracy: Accuracy,
     /// The line of each section's header (`particles`, `ropes[2]`, …), so that an error found
     /// while building the world points at the section it came from.
     pub sections: Vec<(String, usize)>,
@@ -352,6 +360,11 @@ impl SceneFile {
             .collect::<Check<Vec<_>>>()?;
         let springs = self.springs.map(|s| s.validate()).transpose()?;
         let rigid = self.rigid.map(|r| r.validate()).transpose()?;
+        let accuracy = self
+            .accuracy
+            .map(|a| a.validate("accuracy"))
+            .transpose()?
+            .unwrap_or_default();
         if particles.is_none()
             && cloth.is_none()
             && ropes.is_empty()
@@ -374,6 +387,7 @@ impl SceneFile {
             ropes,
             springs,
             rigid,
+            accuracy,
             sections: Vec::new(),
             memory,
             warnings: Vec::new(),

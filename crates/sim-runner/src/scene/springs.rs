@@ -27,6 +27,8 @@ pub struct SpringsSection {
     /// `[[springs.links]]`.
     #[serde(default)]
     pub links: Vec<SpringLink>,
+    /// `[springs.accuracy]`: overrides `[accuracy]` field by field for this system.
+    pub accuracy: Option<super::AccuracySection>,
 }
 
 fn d_integrator() -> String {
@@ -75,6 +77,8 @@ pub struct Springs {
     pub springs: Vec<Spring>,
     /// Integrator and damping (gravity set by the world).
     pub config: SystemConfig,
+    /// `[springs.accuracy]` (empty when absent), before merging with `[accuracy]`.
+    pub accuracy: super::Accuracy,
 }
 
 impl SpringsSection {
@@ -181,10 +185,16 @@ impl SpringsSection {
                 damping: validate::non_negative(&format!("{f}.damping"), s.damping)?,
             });
         }
+        let accuracy = self
+            .accuracy
+            .map(|a| a.validate("springs.accuracy"))
+            .transpose()?
+            .unwrap_or_default();
         Ok(Springs {
             particles,
             springs,
             config,
+            accuracy,
         })
     }
 }

@@ -1,0 +1,283 @@
+//! The accuracy planner (issue 14): a scene states the accuracy it needs (`[accuracy]`,
+//! `[cloth.accuracy]`, …) and the planner picks, per system, the cheapest method and settings
+//! predicted to meet it; `dt` in `[world]` is then the output step and a system may substep
+//! inside it.
+//!
+//! This slice plans the spring systems (the cloth and `[springs]`): integrator × substeps from
+//! the stiffness (largest stable step) and a step-doubling error estimate, with costs from
+//! counted work times unit costs calibrated on the running machine ([`springs`]). The other
+//! systems run as configured and say so.
+//!
+//! The planner reads the built [`World`] and only clones its systems; a scene without any
+//! accuracy is never planned and runs bit-identically to before.
+
+pub mod springs;
+
+use crate::World;
+use crate::error::RunError;
+use crate::scene::{Accuracy, Scene};
+use std::fmt::Write as _;
+use vsim_math::Real;
+use vsim_springs::Integrator;
+
+/// Measured cost of one unit of work on this machine, s.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UnitCost {
+    /// One substep without its CG iterations (a force pass and the update; for the implicit
+    /// method the force + Jacobian pass and the CG set-up).
+    pub base: f64,
+    /// One CG iteration (implicit only).
+    pub cg: f64,
+}
+
+/// Why a candidate was not chosen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rejection {
+    /// Even the grid's most substeps leave `dt / substeps` above the largest stable step.
+    Unstable {
+        /// Largest stable step, s.
+        h_max: Real,
+        /// Substeps needed for stability.
+        needed: Real,
+    },
+    /// At its fewest stable substeps the method already costs more than the chosen one
+    /// (rejected without a probe).
+    CostlierAtLimit,
+    /// The probe run diverged.
+    ProbeDiverged,
+    /// Not even the grid's most substeps are predicted to meet the budget.
+    TooInaccurate,
+    /// Meets the budget, but costs more than the chosen one.
+    Costlier,
+}
+
+/// One integrator the planner considered, at the substeps it would need.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    /// The integrator.
+    pub integrator: Integrator,
+    /// Substeps per output step (the fewest stable, the fewest meeting the budget, or the most
+    /// on the grid; see `rejection`).
+    pub substeps: Option<u32>,
+    /// Predicted largest position error over the run, m.
+    pub predicted_error: Option<Real>,
+    /// Predicted cost of the run, s on this machine.
+    pub predicted_seconds: Option<f64>,
+    /// `None` for a candidate that meets the budget (the chosen one, unless `Costlier`).
+    pub rejection: Option<Rejection>,
+}
+
+/// The plan of one spring system.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpringPlan {
+    /// `cloth` or `springs`.
+    pub system: &'static str,
+    /// The budgets that apply (the system's override, else `[accuracy]`).
+    pub accuracy: Accuracy,
+    /// The system's size (bounding-box diagonal at the start), m.
+    pub size: Real,
+    /// The position budget in metres, when there is one.
+    pub budget: Option<Real>,
+    /// `w_max` by power iteration, rad/s.
+    pub omega_power: Real,
+    /// The Gershgorin bound on `w_max`, rad/s.
+    pub omega_gershgorin: Real,
+    /// `w_max` used for stability, rad/s.
+    pub omega_used: Real,
+    /// Smallest damping rate `c/m`, 1/s.
+    pub damping_rate: Real,
+    /// Output steps of each probe.
+    pub probe_steps: u64,
+    /// Every integrator considered.
+    pub candidates: Vec<Candidate>,
+    /// The integrator and substeps that run.
+    pub chosen: (Integrator, u32),
+    /// Its predicted error, m (`None` when run as configured).
+    pub predicted_error: Option<Real>,
+    /// Its predicted cost, s.
+    pub predicted_seconds: Option<f64>,
+    /// Wall time of the planning (power iteration and probes), s.
+    pub probe_seconds: f64,
+    /// The probes' work in predicted-cost seconds (counted work × unit costs).
+    pub probe_work_seconds: f64,
+    /// Unit costs measured per probed integrator.
+    pub units: Vec<(Integrator, UnitCost)>,
+    /// Budgets not planned, fallbacks.
+    pub notes: Vec<String>,
+}
+
+/// A scene's plan.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Plan {
+    /// One per spring system with a budget.
+    pub springs: Vec<SpringPlan>,
+    /// Systems that run as configured whatever the budget (not planned in this slice).
+    pub unplanned: Vec<&'static str>,
+    /// Output steps planned for.
+    pub steps: u64,
+}
+
+/// `true` when `scene` states any accuracy (scene-wide or in a system).
+#[must_use]
+pub fn has_accuracy(scene: &Scene) -> bool {
+    !scene.accuracy.is_empty()
+        || scene.cloth.as_ref().is_some_and(|c| !c.accuracy.is_empty())
+        || scene.springs.as_ref().is_some_and(|s| !s.accuracy.is_empty())
+}
+
+/// Plans `world` (built from `scene`) for a run of `steps` output steps. Clones the systems it
+/// probes; `world` is not changed.
+#[must_use]
+pub fn plan(scene: &Scene, world: &World, steps: u64) -> Plan {
+    let mut out = Plan {
+        steps,
+        ..Plan::default()
+    };
+    for (name, own) in [
+        ("cloth", scene.cloth.as_ref().map(|c| c.accuracy)),
+        ("springs", scene.springs.as_ref().map(|s| s.accuracy)),
+    ] {
+        let (Some(own), Some(sys), Some(configured)) =
+            (own, world.spring_system(name), world.spring_method(name))
+        else {
+            continue;
+        };
+        let accuracy = own.or(scene.accuracy);
+        if accuracy.is_empty() {
+            continue;
+        }
+        out.springs.push(springs::plan(
+            name,
+            sys,
+            accuracy,
+            world.dt(),
+            steps.max(1),
+            configured,
+        ));
+    }
+    for (name, present) in [
+        ("particles", scene.particles.is_some()),
+        ("rigid", scene.rigid.is_some()),
+        ("ropes", !scene.ropes.is_empty()),
+    ] {
+        if present && !scene.accuracy.is_empty() {
+            out.unplanned.push(name);
+        }
+    }
+    out
+}
+
+impl Plan {
+    /// Sets every planned system's method in `world`.
+    ///
+    /// # Errors
+    /// [`RunError::Usage`] when `world` lacks a planned system (a plan of another scene).
+    pub fn apply(&self, world: &mut World) -> Result<(), RunError> {
+        for p in &self.springs {
+            world.set_spring_method(p.system, p.chosen.0, p.chosen.1)?;
+        }
+        Ok(())
+    }
+
+    /// Wall time spent planning, s.
+    #[must_use]
+    pub fn seconds(&self) -> f64 {
+        self.springs.iter().map(|p| p.probe_seconds).sum()
+    }
+
+    /// The plan as text, one block per system: the choice, its predicted error and cost, and
+    /// why every other candidate was rejected.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "plan for {} output steps:", self.steps);
+        for p in &self.springs {
+            describe_spring(&mut s, p);
+        }
+        for name in &self.unplanned {
+            let _ = writeln!(
+                s,
+                "  {name}: runs as configured (this planner does not plan {name} yet)"
+            );
+        }
+        let _ = writeln!(s, "  planning took {:.3} s", self.seconds());
+        s
+    }
+}
+
+fn describe_spring(s: &mut String, p: &SpringPlan) {
+    let (integrator, substeps) = p.chosen;
+    let _ = write!(
+        s,
+        "  {}: {} x {} substep{}",
+        p.system,
+        integrator.name(),
+        substeps,
+        if substeps == 1 { "" } else { "s" }
+    );
+    match (p.predicted_error, p.predicted_seconds, p.budget) {
+        (Some(e), Some(c), Some(b)) => {
+            let _ = writeln!(
+                s,
+                ", predicted error {e:.3e} m (budget {b:.3e} m), predicted cost {c:.3} s"
+            );
+        }
+        _ => {
+            let _ = writeln!(s, " (as configured)");
+        }
+    }
+    if p.budget.is_some() {
+        let _ = writeln!(
+            s,
+            "    w_max {:.4} rad/s (power iteration {:.4} x {}, Gershgorin bound {:.4}), damping rate {:.4} 1/s, probes of {} output steps",
+            p.omega_used,
+            p.omega_power,
+            springs::OMEGA_MARGIN,
+            p.omega_gershgorin,
+            p.damping_rate,
+            p.probe_steps
+        );
+    }
+    for (i, u) in &p.units {
+        let _ = writeln!(
+            s,
+            "    calibrated {}: {:.3e} s per substep{}",
+            i.name(),
+            u.base,
+            if u.cg > 0.0 {
+                format!(" + {:.3e} s per CG iteration", u.cg)
+            } else {
+                String::new()
+            }
+        );
+    }
+    for c in &p.candidates {
+        let sub = c.substeps.map_or(String::from("-"), |n| n.to_string());
+        let err = c
+            .predicted_error
+            .map_or(String::new(), |e| format!(", predicted error {e:.3e} m"));
+        let cost = c
+            .predicted_seconds
+            .map_or(String::new(), |e| format!(", cost {e:.3} s"));
+        let why = match c.rejection {
+            None => "chosen".to_string(),
+            Some(Rejection::Unstable { h_max, needed }) => format!(
+                "rejected: largest stable step {h_max:.3e} s needs {needed} substeps, more than the grid's {}",
+                springs::SUBSTEPS[springs::SUBSTEPS.len() - 1]
+            ),
+            Some(Rejection::CostlierAtLimit) => {
+                "rejected: at its fewest stable substeps it already costs more than the chosen"
+                    .to_string()
+            }
+            Some(Rejection::ProbeDiverged) => "rejected: the probe run diverged".to_string(),
+            Some(Rejection::TooInaccurate) => {
+                "rejected: misses the budget even at the grid's most substeps".to_string()
+            }
+            Some(Rejection::Costlier) => "rejected: meets the budget at a higher cost".to_string(),
+        };
+        let _ = writeln!(s, "    {} x {sub}{err}{cost}: {why}", c.integrator.name());
+    }
+    for n in &p.notes {
+        let _ = writeln!(s, "    note: {n}");
+    }
+}

@@ -1,0 +1,261 @@
+//! Verification of the accuracy planner (issue 14, `vsim_sim_runner::plan`); see `mod.rs` for
+//! the contract.
+//!
+//! - `plan/cloth`: shipped cloth scenes, each given a loose and a tight position budget
+//!   (`[accuracy] position = ...` appended to the scene text), over a shortened run. For each:
+//!   the planner's choice is run and its largest position error over the run (every output
+//!   step, every particle) is measured against a converged reference (symplectic Euler at
+//!   [`REF_SUBSTEPS`] substeps, itself checked against half as many); the error must meet the
+//!   budget. A brute-force search over the method grid (every integrator × substeps, the same
+//!   grid the planner uses) in the same run finds the cheapest setting that meets the budget;
+//!   the planner's run must cost at most 1.5× that. Costs are counted work (substeps, CG
+//!   iterations) × the unit costs the planner calibrated in this run, so the ratio does not
+//!   depend on how loaded the machine is while the grid runs. CSV `plan_cloth.csv` (every grid
+//!   point, its error and cost, the front and the planner's choices) for the work-precision
+//!   chart.
+
+use super::{Check, Rows, Scenario};
+use std::fmt::Write as _;
+use std::path::Path;
+use vsim_math::{Real, Vec3};
+use vsim_sim_runner::plan::UnitCost;
+use vsim_sim_runner::plan::springs::{METHODS, SUBSTEPS, unit_of};
+use vsim_sim_runner::{Scene, World};
+use vsim_springs::{Integrator, SpringSystem};
+
+pub fn scenarios() -> Vec<Scenario> {
+    vec![Scenario {
+        name: "plan/cloth",
+        run: cloth,
+    }]
+}
+
+/// Substeps of the converged reference (symplectic Euler).
+const REF_SUBSTEPS: u32 = 256;
+
+/// The largest cost ratio allowed (the issue's bound).
+const COST_RATIO: f64 = 1.5;
+
+struct Case {
+    /// Scene file under `scenes/`.
+    scene: &'static str,
+    /// Output steps run (shorter than the scene's own, to keep the grid cheap).
+    steps: u64,
+    /// Position budgets, m: loose and tight.
+    budgets: [Real; 2],
+}
+
+const CASES: [Case; 2] = [
+    Case {
+        scene: "cloth_hanging.toml",
+        steps: 300,
+        budgets: [3e-2, 3e-3],
+    },
+    Case {
+        scene: "cloth_cuboid.toml",
+        steps: 1000,
+        budgets: [3e-2, 3e-3],
+    },
+];
+
+/// One run's counted work and its largest error against the reference.
+#[derive(Clone, Copy)]
+struct Outcome {
+    substeps_total: u64,
+    cg_total: u64,
+    error: Real,
+    diverged: bool,
+}
+
+impl Outcome {
+    /// Counted work × the calibrated unit costs of `integrator`, s.
+    fn cost(&self, units: &[(Integrator, UnitCost)], integrator: Integrator) -> f64 {
+        let unit = unit_of(units, integrator);
+        self.substeps_total as f64 * unit.base + self.cg_total as f64 * unit.cg
+    }
+}
+
+/// Runs `sys` with `integrator` at `s` substeps for `steps` output steps of `dt`; the error
+/// against `reference` (one frame of positions per output step) when given, else the frames.
+fn run(
+    sys: &SpringSystem,
+    integrator: Integrator,
+    s: u32,
+    dt: Real,
+    steps: u64,
+    reference: Option<&[Vec<Vec3>]>,
+    frames: &mut Vec<Vec<Vec3>>,
+) -> Outcome {
+    let mut sys = sys.clone();
+    sys.set_integrator(integrator);
+    let h = dt / Real::from(s);
+    let mut out = Outcome {
+        substeps_total: 0,
+        cg_total: 0,
+        error: 0.0,
+        diverged: false,
+    };
+    for k in 0..steps as usize {
+        for _ in 0..s {
+            match sys.step(h) {
+                Ok(st) => out.cg_total += u64::from(st.cg_iterations),
+                Err(_) => {
+                    out.diverged = true;
+                    out.error = Real::INFINITY;
+                    return out;
+                }
+            }
+            out.substeps_total += 1;
+        }
+        match reference {
+            Some(r) => {
+                for (a, b) in sys.positions().iter().zip(&r[k]) {
+                    out.error = out.error.max((*a - *b).length());
+                }
+            }
+            None => frames.push(sys.positions().to_vec()),
+        }
+    }
+    out
+}
+
+fn load(case: &Case, budget: Real) -> Result<Scene, String> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes")
+        .join(case.scene);
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = format!("{text}\n[accuracy]\nposition = {budget:e}\n");
+    Scene::from_bytes(&path, text.as_bytes()).map_err(|e| e.to_string())
+}
+
+fn cloth(dir: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let mut csv = String::from("scene,budget,integrator,substeps,error,cost,meets,front,chosen\n");
+    for case in &CASES {
+        // The reference and the grid do not depend on the budget: run them once per scene.
+        let scene = match load(case, case.budgets[0]) {
+            Ok(s) => s,
+            Err(e) => {
+                rows.check_true(format!("{}: scene loads ({e})", case.scene), false)
+                    .oracle();
+                continue;
+            }
+        };
+        let world = World::new(&scene).expect("shipped scene builds");
+        let sys = world
+            .spring_system("cloth")
+            .expect("a cloth scene")
+            .clone();
+        let dt = scene.dt;
+        let mut reference = Vec::new();
+        run(
+            &sys,
+            Integrator::SymplecticEuler,
+            REF_SUBSTEPS,
+            dt,
+            case.steps,
+            None,
+            &mut reference,
+        );
+        let half = run(
+            &sys,
+            Integrator::SymplecticEuler,
+            REF_SUBSTEPS / 2,
+            dt,
+            case.steps,
+            Some(&reference),
+            &mut Vec::new(),
+        );
+        // The reference's own error is about |ref(s/2) - ref(s)| (first order: the s run's
+        // error equals the difference); it must be a tenth of the tightest budget.
+        rows.check(
+            format!(
+                "{}: reference error, symplectic x{REF_SUBSTEPS} vs x{} [m]",
+                case.scene,
+                REF_SUBSTEPS / 2
+            ),
+            half.error,
+            0.1 * case.budgets[1],
+            Check::AtMost,
+        )
+        .converged(&format!("symplectic Euler, dt/{REF_SUBSTEPS} vs dt/{}", REF_SUBSTEPS / 2));
+        // The grid: every integrator at every substep count up to the reference's; a
+        // method's sweep stops at the first substeps meeting the tightest budget (cost grows
+        // with the substeps, so nothing further can be the cheapest for any budget).
+        let mut grid: Vec<(Integrator, u32, Outcome)> = Vec::new();
+        for spec in &METHODS {
+            for &s in SUBSTEPS.iter().filter(|&&s| s < REF_SUBSTEPS) {
+                let o = run(&sys, spec.integrator, s, dt, case.steps, Some(&reference), &mut Vec::new());
+                grid.push((spec.integrator, s, o));
+                if o.error <= case.budgets[1] {
+                    break;
+                }
+            }
+        }
+        for &budget in &case.budgets {
+            let scene = load(case, budget).expect("loaded once already");
+            let mut world = World::new(&scene).expect("shipped scene builds");
+            let plan = vsim_sim_runner::plan::plan(&scene, &world, case.steps);
+            let Some(p) = plan.springs.first() else {
+                rows.check_true(format!("{}: the cloth is planned", case.scene), false)
+                    .oracle();
+                continue;
+            };
+            plan.apply(&mut world).expect("a plan of this world");
+            let units = &p.units;
+            let (integrator, s) = p.chosen;
+            let chosen = run(&sys, integrator, s, dt, case.steps, Some(&reference), &mut Vec::new());
+            let label = format!("{} budget {budget:e} m", case.scene);
+            rows.check(
+                format!(
+                    "{label}: planned {} x{s}, largest position error [m] <= budget",
+                    integrator.name()
+                ),
+                chosen.error,
+                budget,
+                Check::AtMost,
+            )
+            .converged(&format!("symplectic Euler, dt/{REF_SUBSTEPS}"));
+            let cheapest = grid
+                .iter()
+                .filter(|(_, _, o)| o.error <= budget && !o.diverged)
+                .min_by(|a, b| a.2.cost(units, a.0).total_cmp(&b.2.cost(units, b.0)));
+            let Some(&(ci, cs, co)) = cheapest else {
+                rows.check_true(format!("{label}: some grid point meets the budget"), false)
+                    .oracle();
+                continue;
+            };
+            let ratio = chosen.cost(units, integrator) / co.cost(units, ci);
+            rows.record(format!("{label}: planned run's cost [s, counted work x calibrated units]"), chosen.cost(units, integrator));
+            rows.record(format!("{label}: cheapest on the grid, {} x{cs} [s]", ci.name()), co.cost(units, ci));
+            rows.check(
+                format!("{label}: cost ratio planned / brute-force cheapest"),
+                ratio,
+                COST_RATIO,
+                Check::AtMost,
+            )
+            .oracle();
+            rows.record(
+                format!("{label}: planner's own work / the planned run's work"),
+                p.probe_work_seconds / chosen.cost(units, integrator),
+            );
+            for &(gi, gs, go) in &grid {
+                let front = gi == ci && gs == cs;
+                let _ = writeln!(
+                    csv,
+                    "{},{budget:e},{},{gs},{:e},{:e},{},{},{}",
+                    case.scene,
+                    gi.name(),
+                    if go.error.is_finite() { go.error } else { -1.0 },
+                    go.cost(units, gi),
+                    u8::from(go.error <= budget),
+                    u8::from(front),
+                    u8::from(gi == integrator && gs == s),
+                );
+            }
+        }
+    }
+    let ok = super::write_atomic(&dir.join("plan_cloth.csv"), csv.as_bytes()).is_ok();
+    rows.wrote("plan_cloth.csv written", ok);
+    rows
+}

@@ -19,7 +19,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use vsim_math::{Real, Vec3};
 use vsim_sim_runner::plan::UnitCost;
-use vsim_sim_runner::plan::springs::{METHODS, SUBSTEPS, unit_of};
+use vsim_sim_runner::plan::springs::{METHODS, SUBSTEPS, calibrate, unit_of};
 use vsim_sim_runner::{Scene, World};
 use vsim_springs::{Integrator, SpringSystem};
 
@@ -49,12 +49,12 @@ const CASES: [Case; 2] = [
     Case {
         scene: "cloth_hanging.toml",
         steps: 300,
-        budgets: [3e-2, 3e-3],
+        budgets: [1e-3, 1e-4],
     },
     Case {
         scene: "cloth_cuboid.toml",
         steps: 1000,
-        budgets: [3e-2, 3e-3],
+        budgets: [3e-3, 3e-4],
     },
 ];
 
@@ -147,6 +147,9 @@ fn cloth(dir: &Path) -> Rows {
             .expect("a cloth scene")
             .clone();
         let dt = scene.dt;
+        // One set of unit costs for every cost compared in this scene (planned run, grid).
+        let units = calibrate(&sys, dt);
+        let units = &units;
         let mut reference = Vec::new();
         run(
             &sys,
@@ -202,7 +205,6 @@ fn cloth(dir: &Path) -> Rows {
                 continue;
             };
             plan.apply(&mut world).expect("a plan of this world");
-            let units = &p.units;
             let (integrator, s) = p.chosen;
             let chosen = run(&sys, integrator, s, dt, case.steps, Some(&reference), &mut Vec::new());
             let label = format!("{} budget {budget:e} m", case.scene);
@@ -236,7 +238,7 @@ fn cloth(dir: &Path) -> Rows {
             )
             .oracle();
             rows.record(
-                format!("{label}: planner's own work / the planned run's work"),
+                format!("{label}: planner's probes' work / the planned run's work"),
                 p.probe_work_seconds / chosen.cost(units, integrator),
             );
             for &(gi, gs, go) in &grid {

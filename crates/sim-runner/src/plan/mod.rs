@@ -33,12 +33,13 @@ pub struct UnitCost {
 /// Why a candidate was not chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Rejection {
-    /// Even the grid's most substeps leave `dt / substeps` above the largest stable step.
+    /// Even at the grid's most substeps its fastest mode grows by more than
+    /// [`springs::GROWTH_LIMIT`] over the run.
     Unstable {
-        /// Largest stable step, s.
-        h_max: Real,
-        /// Substeps needed for stability.
-        needed: Real,
+        /// The grid's most substeps.
+        substeps: u32,
+        /// The growth factor over the run there (`inf` when unbounded).
+        growth: Real,
     },
     /// At its fewest stable substeps the method already costs more than the chosen one
     /// (rejected without a probe).
@@ -261,9 +262,9 @@ fn describe_spring(s: &mut String, p: &SpringPlan) {
             .map_or(String::new(), |e| format!(", cost {e:.3} s"));
         let why = match c.rejection {
             None => "chosen".to_string(),
-            Some(Rejection::Unstable { h_max, needed }) => format!(
-                "rejected: largest stable step {h_max:.3e} s needs {needed} substeps, more than the grid's {}",
-                springs::SUBSTEPS[springs::SUBSTEPS.len() - 1]
+            Some(Rejection::Unstable { substeps, growth }) => format!(
+                "rejected: unstable; even at {substeps} substeps its fastest mode grows {growth:.3e}x over the run (limit {}x)",
+                springs::GROWTH_LIMIT
             ),
             Some(Rejection::CostlierAtLimit) => {
                 "rejected: at its fewest stable substeps it already costs more than the chosen"

@@ -1,28 +1,37 @@
 //! The planner of a mass–spring system (the cloth, the general `[springs]`): integrator and
 //! substeps per output step from a position budget.
 //!
-//! 1. **Stability, from the stiffness.** `w_max` is estimated by power iteration on
+//! 1. **Stability, from the stiffness and the horizon.** `w_max` is estimated by power iteration on
 //!    `M^-1 K` (the axial stiffness at the current positions, [`power_iteration_omega_max`]),
 //!    raised by [`OMEGA_MARGIN`] because the Rayleigh quotient converges from below, and
 //!    capped by the Gershgorin bound ([`gershgorin_omega_max`]), which holds always. Each
-//!    method's largest stable step `h_max(w_max, r)` (`r` the largest damping rate `c/m`'s
-//!    smallest value over the free particles, the worst case) gives the fewest substeps `s0`.
+//!    method's growth rate of its fastest mode at step `h` (`r` the smallest damping rate
+//!    `c/m` over the free particles, the worst case) gives the fewest substeps `s0` at which
+//!    that mode grows by at most [`GROWTH_LIMIT`] over the whole run (explicit Euler, unstable
+//!    at every step undamped, may serve a short run at a small step).
 //! 2. **Error, by step doubling.** From the scene's state a probe runs the first `P` output
-//!    steps twice, with `s0` and `2 s0` substeps, in lockstep. For a method of order `p` the
-//!    difference `d_k` of the two at output step `k` estimates the error of the `s0` run as
-//!    `e_k = d_k 2^p / (2^p - 1)` (Richardson). With `e_P = max_{k <= P} e_k` and
-//!    `e_{P/2}` the same over the first half, the growth exponent
-//!    `q = log2(e_P / e_{P/2})`, clamped to `[1, 2]`, extrapolates to the run's `N` output
-//!    steps: `e(s0) = e_P (N / P)^q`; then `e(s) = e(s0) (s0 / s)^p` for other substeps.
-//! 3. **Cost, from counted work × calibrated unit costs.** A substep costs `t_base` (the force
-//!    pass and the update; the force + Jacobian pass for the implicit method) plus `I(h) t_cg`
-//!    (CG iterations, implicit only). The probe's two runs time themselves and count their
-//!    substeps and CG iterations: `t_base` and `t_cg` are the solution of the two equations
-//!    `T = S t_base + I t_cg`; `I(h)` per substep is interpolated as a power law between the
-//!    two probe points. The predicted cost of a run is `N s (t_base + I(dt/s) t_cg)`.
+//!    steps (`N / 200`, at least 2) twice, with `s0` and `2 s0` substeps, in lockstep. For a
+//!    method of order `p` the difference `d_k` of the two at output step `k` estimates the
+//!    error of the `s0` run as `e_k = d_k 2^p / (2^p - 1)` (Richardson). The global error of a
+//!    stable, non-expansive flow is at most the sum of the local errors, so it grows at most
+//!    linearly in time: `e(s0) = max_k e_k · N / P` over the run's `N` output steps, and
+//!    `e(s) = e(s0) (s0 / s)^p` for other substeps. (Pessimistic where the motion settles, as a
+//!    cloth coming to rest; wrong where the flow is expansive, which the verification would
+//!    show.)
+//! 3. **Cost, from counted work × unit costs measured on this machine.** A substep costs
+//!    `t_base` (the force pass and the update; the force + Jacobian pass for the implicit
+//!    method) plus `I(h) t_cg` (CG iterations, implicit only). The probe times every output
+//!    step of both runs; the fastest of each (the least disturbed by other load) gives the
+//!    time per substep at two iteration counts, and `t = t_base + I t_cg` at both gives the
+//!    two unit costs ([`unit_cost`]). `I(h)` per substep is a power law through the two probe
+//!    points. The predicted cost of a run is `N s (t_base + I(dt/s) t_cg)`: only the unit costs
+//!    are timed, so a loaded machine moves the plan only where two options are within the
+//!    timing noise of each other.
 //! 4. **Choice.** The cheapest (method, substeps) on the grid with `s >= s0` and
-//!    `e(s) <= budget`. Methods are probed in [`METHODS`] order; a method whose cost at its
-//!    stability limit already exceeds the best found is rejected without a probe.
+//!    `e(s) <= budget` (a cost within [`TIE`] of a method earlier in [`METHODS`] is a tie,
+//!    won by the earlier). Methods are probed in [`METHODS`] order; a method whose cost at its
+//!    stability limit (at least one force pass per substep, at the cheapest substep measured)
+//!    already exceeds the best found is rejected without a probe.
 //!
 //! A new integrator is one more [`MethodSpec`] in [`METHODS`].
 
@@ -30,7 +39,10 @@ use super::{Candidate, Rejection, SpringPlan, UnitCost};
 use crate::scene::Accuracy;
 use std::time::Instant;
 use vsim_math::{Real, Vec3};
-use vsim_springs::stability::{gershgorin_omega_max, power_iteration_omega_max};
+use vsim_springs::stability::{
+    explicit_euler_growth_rate, gershgorin_omega_max, power_iteration_omega_max,
+    symplectic_euler_max_omega,
+};
 use vsim_springs::{Integrator, SpringSystem};
 
 /// One integrator the planner may choose, with what it needs to know about it.
@@ -40,32 +52,31 @@ pub struct MethodSpec {
     pub integrator: Integrator,
     /// Its order of accuracy `p` (global error `O(h^p)`).
     pub order: i32,
-    /// Its largest stable step for a mode of frequency `w` with damping rate `r`
-    /// (`Real::INFINITY` when unconditionally stable).
-    pub max_stable_h: fn(omega: Real, damping_rate: Real) -> Real,
+    /// The amplitude growth rate per unit time, 1/s, of its fastest mode (frequency `w`,
+    /// damping rate `r`) at step `h`: `<= 0` where stable, `Real::INFINITY` where a mode grows
+    /// without bound within a few steps.
+    pub growth_rate: fn(h: Real, omega: Real, damping_rate: Real) -> Real,
 }
 
-/// Explicit Euler: `h w^2 < r` (see `vsim_springs::stability`).
-fn explicit_h(omega: Real, r: Real) -> Real {
-    if omega > 0.0 {
-        r / (omega * omega)
-    } else {
-        Real::INFINITY
-    }
+/// Explicit Euler: `ln(1 - h r + h^2 w^2) / (2 h)` (see `vsim_springs::stability`), which
+/// increases with `w`, so the fastest mode grows fastest.
+fn explicit_growth(h: Real, omega: Real, r: Real) -> Real {
+    explicit_euler_growth_rate(h, omega, r)
 }
 
-/// Symplectic Euler: `h^2 w^2 < 4 - 2 h r`, i.e. `h < (sqrt(r^2 + 4 w^2) - r) / w^2`.
-fn symplectic_h(omega: Real, r: Real) -> Real {
-    if omega > 0.0 {
-        ((r * r + 4.0 * omega * omega).sqrt() - r) / (omega * omega)
+/// Symplectic Euler: stable while `h w < 2 sqrt(1 - h r/2)`; past it a mode grows by a factor
+/// of more than one per step (unbounded for the planner's purpose).
+fn symplectic_growth(h: Real, omega: Real, r: Real) -> Real {
+    if omega < symplectic_euler_max_omega(h, r) {
+        0.0
     } else {
         Real::INFINITY
     }
 }
 
 /// Unconditionally stable.
-fn unconditional(_: Real, _: Real) -> Real {
-    Real::INFINITY
+fn unconditional(_: Real, _: Real, _: Real) -> Real {
+    0.0
 }
 
 /// The method grid, in probe order (cheap per step first).
@@ -73,23 +84,36 @@ pub const METHODS: [MethodSpec; 3] = [
     MethodSpec {
         integrator: Integrator::SymplecticEuler,
         order: 1,
-        max_stable_h: symplectic_h,
+        growth_rate: symplectic_growth,
     },
     MethodSpec {
         integrator: Integrator::ExplicitEuler,
         order: 1,
-        max_stable_h: explicit_h,
+        growth_rate: explicit_growth,
     },
     MethodSpec {
         integrator: Integrator::ImplicitEuler,
         order: 1,
-        max_stable_h: unconditional,
+        growth_rate: unconditional,
     },
 ];
 
-/// Substeps per output step the planner may choose (ratio at most 1.5 between neighbours).
-pub const SUBSTEPS: [u32; 20] = [
-    1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512, 768, 1024,
+/// Predicted costs within this fraction of each other count as a tie, won by the method first
+/// in [`METHODS`] (so that timing noise between methods of equal work, such as the two
+/// explicit ones, does not flip the plan).
+pub const TIE: f64 = 0.05;
+
+/// A linearly unstable mode may grow by at most this factor over the whole run: a method
+/// whose fastest mode grows more at some substeps is not considered there (explicit Euler is
+/// unstable at every step without damping, yet accurate over a short run at a small step).
+pub const GROWTH_LIMIT: Real = 2.0;
+
+/// Substeps per output step the planner may choose: `{4, 5, 6, 8} × 2^k` above 3, so that
+/// neighbours differ by at most 4/3 (a choice one grid point too fine costs at most that much
+/// more).
+pub const SUBSTEPS: [u32; 28] = [
+    1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 128, 160, 192, 256, 320,
+    384, 512, 640, 768, 1024,
 ];
 
 /// The power iteration's estimate of `w_max` is raised by this factor (it converges from
@@ -108,8 +132,8 @@ pub struct Probe {
     pub steps: u64,
     /// Richardson estimate of the coarse run's error at the end of the probe, m.
     pub error: Real,
-    /// The same over the first half of the probe.
-    pub error_half: Real,
+    /// Unit costs from the probe's fastest output step of each run.
+    pub unit: UnitCost,
     /// CG iterations per substep, coarse and fine run.
     pub cg_per_substep: [Real; 2],
     /// Wall time of the probe, s.
@@ -145,20 +169,46 @@ fn damping_rate(sys: &SpringSystem) -> Real {
     if r.is_finite() { r } else { 0.0 }
 }
 
-/// Substeps timed per calibration measurement (each measured [`CALIBRATION_REPEATS`] times,
-/// the fastest kept: the minimum is the least disturbed by other load).
-pub const CALIBRATION_SUBSTEPS: u32 = 4;
+/// Unit costs from two timings `(seconds, CG iterations)` per substep at different step
+/// sizes: an explicit method's `base` is the faster; the implicit one's `base` and `cg` solve
+/// `t = base + iterations cg` for both. When the two iteration counts are too close to
+/// separate the parts (or noise makes a part negative), the whole substep is charged per
+/// iteration-plus-one.
+#[must_use]
+pub fn unit_cost(timings: [(f64, f64); 2]) -> UnitCost {
+    let [(t1, i1), (t2, i2)] = timings;
+    if i1 == 0.0 && i2 == 0.0 {
+        return UnitCost {
+            base: t1.min(t2),
+            cg: 0.0,
+        };
+    }
+    let ((ta, ia), (tb, ib)) = if i1 >= i2 { ((t1, i1), (t2, i2)) } else { ((t2, i2), (t1, i1)) };
+    if ia - ib >= 1.0 && ta > tb {
+        let cg = (ta - tb) / (ia - ib);
+        let base = tb - ib * cg;
+        if base > 0.0 {
+            return UnitCost { base, cg };
+        }
+    }
+    let per = (ta / (ia + 1.0)).min(tb / (ib + 1.0));
+    UnitCost { base: per, cg: per }
+}
 
-/// Repeats of each calibration measurement.
-pub const CALIBRATION_REPEATS: u32 = 3;
+/// Repeats of each calibration timing (the fastest kept: the minimum is the least disturbed
+/// by other load).
+pub const CALIBRATION_REPEATS: u32 = 5;
+
+/// Substeps per calibration timing.
+pub const CALIBRATION_SUBSTEPS: u32 = 4;
 
 /// The fastest of [`CALIBRATION_REPEATS`] timings of [`CALIBRATION_SUBSTEPS`] substeps of `h`
 /// from `sys`'s state with `integrator`: (seconds, CG iterations) per substep.
 fn time_substeps(sys: &SpringSystem, integrator: Integrator, h: Real) -> (f64, f64) {
     let mut best = (f64::INFINITY, 0.0);
+    let mut c = sys.clone();
+    c.set_integrator(integrator);
     for _ in 0..CALIBRATION_REPEATS {
-        let mut c = sys.clone();
-        c.set_integrator(integrator);
         let mut iters = 0u64;
         let t0 = Instant::now();
         for _ in 0..CALIBRATION_SUBSTEPS {
@@ -175,44 +225,22 @@ fn time_substeps(sys: &SpringSystem, integrator: Integrator, h: Real) -> (f64, f
     best
 }
 
-/// The unit costs of every method of [`METHODS`] on this machine, measured from `sys`'s state:
-/// an explicit method's cost per substep; the implicit one's `base` and `cg` from two step
-/// sizes (`dt` and `dt / 16`, whose CG iteration counts differ), solving
-/// `t = base + iterations cg` for both. When the two counts are too close to separate the
-/// parts, the whole substep is charged per iteration-plus-one.
+/// A stand-alone calibration of every method of [`METHODS`] from `sys`'s state (for
+/// comparisons outside the planner, such as the verification's brute-force grid; the planner
+/// itself takes its unit costs from its probes): timings at `dt` and `dt / 16`.
 #[must_use]
 pub fn calibrate(sys: &SpringSystem, dt: Real) -> Vec<(Integrator, UnitCost)> {
-    let mut out = Vec::new();
-    for spec in &METHODS {
-        let (t1, i1) = time_substeps(sys, spec.integrator, dt);
-        if i1 == 0.0 {
-            out.push((spec.integrator, UnitCost { base: t1, cg: 0.0 }));
-            continue;
-        }
-        let (t2, i2) = time_substeps(sys, spec.integrator, dt / 16.0);
-        let unit = if i1 - i2 >= 2.0 && t1 > t2 {
-            let cg = (t1 - t2) / (i1 - i2);
-            let base = t1 - i1 * cg;
-            if base > 0.0 {
-                UnitCost { base, cg }
-            } else {
-                UnitCost {
-                    base: t1 / (i1 + 1.0),
-                    cg: t1 / (i1 + 1.0),
-                }
-            }
-        } else {
-            UnitCost {
-                base: t1 / (i1 + 1.0),
-                cg: t1 / (i1 + 1.0),
-            }
-        };
-        out.push((spec.integrator, unit));
-    }
-    out
+    METHODS
+        .iter()
+        .map(|spec| {
+            let a = time_substeps(sys, spec.integrator, dt);
+            let b = time_substeps(sys, spec.integrator, dt / 16.0);
+            (spec.integrator, unit_cost([a, b]))
+        })
+        .collect()
 }
 
-/// The calibrated unit cost of `integrator` in `units`.
+/// The unit cost of `integrator` in `units` (zero when absent).
 #[must_use]
 pub fn unit_of(units: &[(Integrator, UnitCost)], integrator: Integrator) -> UnitCost {
     units
@@ -229,7 +257,6 @@ fn probe(
     s0: u32,
     dt: Real,
     steps: u64,
-    unit: UnitCost,
 ) -> Option<Probe> {
     let mut runs = [sys.clone(), sys.clone()];
     let subs = [s0, 2 * s0];
@@ -237,33 +264,39 @@ fn probe(
         r.set_integrator(spec.integrator);
     }
     let mut seconds = [0.0f64; 2];
+    // The fastest output step of each run, per substep, with its CG iterations per substep:
+    // the least disturbed timing of the probe (the unit costs).
+    let mut fastest = [(f64::INFINITY, 0.0f64); 2];
     let mut cg = [0u64; 2];
     let mut error: Real = 0.0;
-    let mut error_half: Real = 0.0;
     let richardson = {
         let f = Real::powi(2.0, spec.order);
         f / (f - 1.0)
     };
-    for k in 1..=steps {
+    for _ in 0..steps {
         for j in 0..2 {
             let h = dt / Real::from(subs[j]);
             let t0 = Instant::now();
+            let mut iters = 0u64;
             for _ in 0..subs[j] {
                 let s = runs[j].step(h).ok()?;
-                cg[j] += u64::from(s.cg_iterations);
+                iters += u64::from(s.cg_iterations);
             }
-            seconds[j] += t0.elapsed().as_secs_f64();
+            let t = t0.elapsed().as_secs_f64();
+            seconds[j] += t;
+            cg[j] += iters;
+            let per = t / f64::from(subs[j]);
+            if per < fastest[j].0 {
+                fastest[j] = (per, iters as f64 / f64::from(subs[j]));
+            }
         }
         let mut d: Real = 0.0;
         for (a, b) in runs[0].positions().iter().zip(runs[1].positions()) {
             d = d.max((*a - *b).length());
         }
-        let e = d * richardson;
-        error = error.max(e);
-        if 2 * k <= steps.max(2) {
-            error_half = error_half.max(e);
-        }
+        error = error.max(d * richardson);
     }
+    let unit = unit_cost(fastest);
     let n = [
         steps as f64 * f64::from(subs[0]),
         steps as f64 * f64::from(subs[1]),
@@ -274,7 +307,7 @@ fn probe(
         substeps: s0,
         steps,
         error,
-        error_half,
+        unit,
         cg_per_substep: [i[0] / n[0], i[1] / n[1]],
         seconds: seconds[0] + seconds[1],
         work_seconds,
@@ -285,13 +318,8 @@ impl Probe {
     /// Predicted error of a run of `total` output steps at `s` substeps, m.
     #[must_use]
     pub fn predicted_error(&self, order: i32, s: u32, total: u64) -> Real {
-        let growth = if self.error_half > 0.0 && self.error > 0.0 {
-            (self.error / self.error_half).log2().clamp(1.0, 2.0)
-        } else {
-            1.0
-        };
         let horizon = (total as Real / self.steps as Real).max(1.0);
-        let e0 = self.error * horizon.powf(growth);
+        let e0 = self.error * horizon;
         e0 * (Real::from(self.substeps) / Real::from(s)).powi(order)
     }
 
@@ -368,36 +396,32 @@ pub fn plan(
     out.damping_rate = r;
     let probe_steps = (total.div_ceil(200)).clamp(2, total.max(2));
     out.probe_steps = probe_steps;
-    out.units = calibrate(sys, dt);
-    for (i, u) in &out.units {
-        let runs = if *i == Integrator::ImplicitEuler { 2.0 } else { 1.0 };
-        out.probe_work_seconds +=
-            runs * f64::from(CALIBRATION_REPEATS * CALIBRATION_SUBSTEPS) * (u.base + u.cg);
-    }
     let mut best: Option<(f64, Integrator, u32, Real)> = None;
+    // The cheapest substep measured so far: every method's substep does at least one force
+    // pass, so it bounds the cost of a method not yet probed from below.
+    let mut base_lower: f64 = 0.0;
     for spec in &METHODS {
-        let unit = unit_of(&out.units, spec.integrator);
-        let h_max = (spec.max_stable_h)(omega, r);
+        let duration = total as Real * dt;
+        let growth = |s: u32| (spec.growth_rate)(dt / Real::from(s), omega, r) * duration;
         let s0 = SUBSTEPS
             .iter()
             .copied()
-            .find(|&s| dt / Real::from(s) < h_max);
+            .find(|&s| growth(s) <= GROWTH_LIMIT.ln());
         let Some(s0) = s0 else {
+            let most = SUBSTEPS[SUBSTEPS.len() - 1];
             out.candidates.push(Candidate {
                 integrator: spec.integrator,
                 substeps: None,
                 predicted_error: None,
                 predicted_seconds: None,
                 rejection: Some(Rejection::Unstable {
-                    h_max,
-                    needed: (dt / h_max).ceil(),
+                    substeps: most,
+                    growth: growth(most).exp(),
                 }),
             });
             continue;
         };
-        // A lower bound of the method's cost: its fewest stable substeps, one CG iteration
-        // each when implicit.
-        let lower = total as f64 * f64::from(s0) * (unit.base + unit.cg.min(unit.base));
+        let lower = total as f64 * f64::from(s0) * base_lower;
         if let Some((c, ..)) = best
             && lower >= c
         {
@@ -410,7 +434,7 @@ pub fn plan(
             });
             continue;
         }
-        let Some(p) = probe(sys, spec, s0, dt, probe_steps, unit) else {
+        let Some(p) = probe(sys, spec, s0, dt, probe_steps) else {
             out.candidates.push(Candidate {
                 integrator: spec.integrator,
                 substeps: Some(s0),
@@ -421,6 +445,11 @@ pub fn plan(
             continue;
         };
         out.probe_work_seconds += p.work_seconds;
+        let unit = p.unit;
+        out.units.push((spec.integrator, unit));
+        if base_lower == 0.0 || unit.base < base_lower {
+            base_lower = unit.base;
+        }
         let cost =
             |s: u32| total as f64 * f64::from(s) * (unit.base + p.cg_per_substep(s) * unit.cg);
         let feasible = SUBSTEPS
@@ -439,7 +468,7 @@ pub fn plan(
                     predicted_seconds: Some(c),
                     rejection: None,
                 });
-                if best.is_none_or(|(b, ..)| c < b) {
+                if best.is_none_or(|(b, ..)| c < b * (1.0 - TIE)) {
                     best = Some((c, spec.integrator, s, e));
                 }
             }

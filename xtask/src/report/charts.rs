@@ -30,6 +30,16 @@ pub fn all() -> Vec<Spec> {
             build: cloth_stability,
         },
         Spec {
+            system: "cloth",
+            csv: "plan_cloth.csv",
+            build: plan_cloth_hanging,
+        },
+        Spec {
+            system: "cloth",
+            csv: "plan_cloth.csv",
+            build: plan_cloth_cuboid,
+        },
+        Spec {
             system: "rope",
             csv: "../bench/rope_work_precision.csv",
             build: rope_work_precision,
@@ -146,6 +156,83 @@ fn cloth_work_precision(dir: &Path) -> Result<Chart, String> {
         s.points = vec![(lo, e), (hi, e)];
         c.series.push(s);
     }
+    Ok(c)
+}
+
+fn plan_cloth_hanging(dir: &Path) -> Result<Chart, String> {
+    plan_cloth(dir, "cloth_hanging.toml", "plan_cloth_hanging")
+}
+
+fn plan_cloth_cuboid(dir: &Path) -> Result<Chart, String> {
+    plan_cloth(dir, "cloth_cuboid.toml", "plan_cloth_cuboid")
+}
+
+/// The accuracy planner on one cloth scene: every grid point the brute force ran (integrator ×
+/// substeps: largest position error against the converged reference vs cost), the Pareto
+/// front of those points, and the planner's choice for each budget.
+fn plan_cloth(dir: &Path, scene: &str, file: &str) -> Result<Chart, String> {
+    let t = read(dir, "plan_cloth.csv")?;
+    let mut c = Chart::new(
+        file,
+        &format!("Accuracy planner: {scene}"),
+        "Measured: largest particle position error over every output step against a converged \
+         reference (symplectic Euler at dt/128), against the run's cost (counted substeps and CG \
+         iterations x unit costs calibrated in the same run). Points: the brute-force grid \
+         (integrator x substeps per output step), labelled by substeps; dashed: its Pareto front; \
+         large markers: the planner's choice for each budget (labelled), whose error must be below \
+         the budget and cost at most 1.5x the cheapest grid point meeting it. Down-left is better.",
+        Axis::log("cost of the run [s, counted work x calibrated units]"),
+        Axis::log("largest position error [m]"),
+    );
+    let rows: Vec<_> = t.rows.iter().filter(|r| t.s(r, "scene") == scene).collect();
+    let Some(first_budget) = rows.first().map(|r| t.s(r, "budget").to_string()) else {
+        return Err(format!("no rows for {scene}"));
+    };
+    // The grid points are the same for every budget: draw them once (the first budget's rows).
+    let grid: Vec<_> = rows
+        .iter()
+        .filter(|r| t.s(r, "budget") == first_budget)
+        .filter_map(|r| {
+            let (cost, err) = (t.f(r, "cost")?, t.f(r, "error")?);
+            (err > 0.0).then(|| (t.s(r, "integrator").to_string(), t.s(r, "substeps").to_string(), cost, err))
+        })
+        .collect();
+    for (k, name) in t.distinct("integrator").iter().enumerate() {
+        let mut s = Series::new(pretty(name), Style::LineMarkers, k);
+        for (i, sub, cost, err) in &grid {
+            if i == name {
+                s.points.push((*cost, *err));
+                s.labels.push(format!("x{sub}"));
+            }
+        }
+        if !s.points.is_empty() {
+            c.series.push(s);
+        }
+    }
+    let mut sorted: Vec<_> = grid.iter().map(|g| (g.2, g.3)).collect();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut front = Series::new("Pareto front of the grid", Style::Dashed, 6);
+    let mut best = f64::INFINITY;
+    for (cost, err) in sorted {
+        if err < best {
+            best = err;
+            front.points.push((cost, err));
+        }
+    }
+    c.series.push(front);
+    let mut chosen = Series::new("planner's choice (budget)", Style::Markers, 7);
+    for r in rows.iter().filter(|r| t.s(r, "chosen") == "1") {
+        if let (Some(cost), Some(err)) = (t.f(r, "cost"), t.f(r, "error")) {
+            chosen.points.push((cost, err));
+            chosen.labels.push(format!(
+                "{} x{}, budget {}",
+                pretty(t.s(r, "integrator")),
+                t.s(r, "substeps"),
+                t.s(r, "budget")
+            ));
+        }
+    }
+    c.series.push(chosen);
     Ok(c)
 }
 

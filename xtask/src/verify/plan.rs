@@ -5,7 +5,7 @@
 //!   (`[accuracy] position = ...` appended to the scene text), over a shortened run. For each:
 //!   the planner's choice is run and its largest position error over the run (every output
 //!   step, every particle) is measured against a converged reference (symplectic Euler at
-//!   [`REF_SUBSTEPS`] substeps, itself checked against half as many); the error must meet the
+//!   [`REF_SUBSTEPS`] = 128 substeps, itself checked against half as many); the error must meet the
 //!   budget. A brute-force search over the method grid (every integrator × substeps, the same
 //!   grid the planner uses) in the same run finds the cheapest setting that meets the budget;
 //!   the planner's run must cost at most 1.5× that. Costs are counted work (substeps, CG
@@ -31,7 +31,7 @@ pub fn scenarios() -> Vec<Scenario> {
 }
 
 /// Substeps of the converged reference (symplectic Euler).
-const REF_SUBSTEPS: u32 = 256;
+const REF_SUBSTEPS: u32 = 128;
 
 /// The largest cost ratio allowed (the bound).
 const COST_RATIO: f64 = 1.5;

@@ -42,6 +42,30 @@ fn shipped_scenes_step_without_allocating() {
             info.bytes_total
         ));
     }
+    // A planned scene: the cloth substeps inside each step (the planner allocates while it
+    // plans, before the first step; the steps do not).
+    {
+        let path = dir.join("cloth_cuboid.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let text = format!("{text}\n[accuracy]\nposition = 3e-4\n");
+        let scene = Scene::from_bytes(&path, text.as_bytes()).expect("planned scene");
+        let mut world = World::new(&scene).expect("builds");
+        let plan = vsim::runner::plan::plan(&scene, &world, 300);
+        plan.apply(&mut world).expect("its own plan");
+        assert!(world.spring_method("cloth").is_some_and(|(_, s)| s > 1));
+        for _ in 0..240 {
+            world.step().expect("no divergence");
+        }
+        let info = allocation_counter::measure(|| {
+            for _ in 0..60 {
+                world.step().expect("no divergence");
+            }
+        });
+        report.push(format!(
+            "cloth_cuboid.toml planned: {} allocations, {} bytes over 60 steps",
+            info.count_total, info.bytes_total
+        ));
+    }
     let bad: Vec<_> = report
         .iter()
         .filter(|r| !r.contains(": 0 allocations"))

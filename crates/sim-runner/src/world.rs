@@ -832,7 +832,8 @@ impl World {
             "springs" => self.springs_substeps,
             _ => return None,
         };
-        self.spring_system(name).map(|sys| (sys.config().integrator, s))
+        self.spring_system(name)
+            .map(|sys| (sys.config().integrator, s))
     }
 
     /// Sets the integrator of the spring system `name` and the substeps it takes inside each
@@ -848,7 +849,9 @@ impl World {
         substeps: u32,
     ) -> Result<(), RunError> {
         if substeps == 0 {
-            return Err(RunError::Usage(format!("{name}: substeps must be at least 1")));
+            return Err(RunError::Usage(format!(
+                "{name}: substeps must be at least 1"
+            )));
         }
         let (sys, slot) = match name {
             "cloth" => (self.cloth.as_mut(), &mut self.cloth_substeps),
@@ -856,7 +859,9 @@ impl World {
             _ => (None, &mut self.cloth_substeps),
         };
         let Some(sys) = sys else {
-            return Err(RunError::Usage(format!("the world has no spring system `{name}`")));
+            return Err(RunError::Usage(format!(
+                "the world has no spring system `{name}`"
+            )));
         };
         sys.set_integrator(integrator);
         *slot = substeps;

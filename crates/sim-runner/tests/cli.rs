@@ -311,3 +311,40 @@ fn shipped_scenes_validate() {
         }
     }
 }
+
+#[test]
+fn plan_prints_the_choice_and_run_prints_it_in_the_summary() {
+    let text = std::fs::read_to_string(repo("scenes/cloth_cuboid.toml")).unwrap();
+    let scene = write(
+        "planned_cloth.toml",
+        format!("{text}\n[accuracy]\nposition = 3e-3\n").as_bytes(),
+    );
+    let out = vsim()
+        .args(["plan", "--steps", "100"])
+        .arg(&scene)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("plan for 100 output steps"), "{stdout}");
+    assert!(
+        stdout.contains("cloth: ") && stdout.contains(": chosen"),
+        "{stdout}"
+    );
+    let out = vsim()
+        .args(["run", "--steps", "20"])
+        .arg(&scene)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("plan for 20 output steps"), "{stdout}");
+    assert!(stdout.contains("planning was"), "{stdout}");
+    // Without an accuracy: nothing planned, said so.
+    let out = vsim()
+        .arg("plan")
+        .arg(repo("scenes/cloth_cuboid.toml"))
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains("no accuracy stated"));
+}

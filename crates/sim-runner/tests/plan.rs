@@ -43,9 +43,20 @@ fn substeps_are_the_plain_loop_bit_for_bit() {
             sys.step(scene.dt / 3.0).unwrap();
         }
     }
-    assert_eq!(world.spring_system("cloth").unwrap().positions(), sys.positions());
-    assert!(world.set_spring_method("cloth", Integrator::ExplicitEuler, 0).is_err());
-    assert!(world.set_spring_method("springs", Integrator::ExplicitEuler, 1).is_err());
+    assert_eq!(
+        world.spring_system("cloth").unwrap().positions(),
+        sys.positions()
+    );
+    assert!(
+        world
+            .set_spring_method("cloth", Integrator::ExplicitEuler, 0)
+            .is_err()
+    );
+    assert!(
+        world
+            .set_spring_method("springs", Integrator::ExplicitEuler, 1)
+            .is_err()
+    );
 }
 
 #[test]
@@ -71,19 +82,32 @@ fn the_plan_names_a_choice_and_a_reason_for_every_other_candidate() {
     let p = vsim_sim_runner::plan_scene(&scene, None).unwrap();
     let c = &p.springs[0];
     // Explicit Euler at 1000x the stiffness: over the scene's 1200 steps its fastest mode
-    // grows more than 2x even at the grid's most substeps.
+    // grows more than 10 % even at the grid's most substeps.
     let explicit = c
         .candidates
         .iter()
         .find(|k| k.integrator == Integrator::ExplicitEuler)
         .unwrap();
-    assert!(matches!(explicit.rejection, Some(Rejection::Unstable { .. })));
-    let chosen: Vec<_> = c.candidates.iter().filter(|k| k.rejection.is_none()).collect();
+    assert!(matches!(
+        explicit.rejection,
+        Some(Rejection::Unstable { .. })
+    ));
+    let chosen: Vec<_> = c
+        .candidates
+        .iter()
+        .filter(|k| k.rejection.is_none())
+        .collect();
     assert_eq!(chosen.len(), 1);
-    assert_eq!((chosen[0].integrator, chosen[0].substeps), (c.chosen.0, Some(c.chosen.1)));
+    assert_eq!(
+        (chosen[0].integrator, chosen[0].substeps),
+        (c.chosen.0, Some(c.chosen.1))
+    );
     assert!(c.predicted_error.unwrap() <= 1e-3);
     let text = p.describe();
-    assert!(text.contains("chosen") && text.contains("rejected"), "{text}");
+    assert!(
+        text.contains("chosen") && text.contains("rejected"),
+        "{text}"
+    );
     // Applying the plan sets the world's method.
     let mut world = World::new(&scene).unwrap();
     p.apply(&mut world).unwrap();
@@ -95,7 +119,8 @@ fn a_planned_run_is_deterministic_for_its_plan() {
     let scene = shipped("cloth_cuboid.toml", "");
     let run = || {
         let mut w = World::new(&scene).unwrap();
-        w.set_spring_method("cloth", Integrator::ImplicitEuler, 2).unwrap();
+        w.set_spring_method("cloth", Integrator::ImplicitEuler, 2)
+            .unwrap();
         for _ in 0..30 {
             w.step().unwrap();
         }

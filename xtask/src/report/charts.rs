@@ -194,7 +194,14 @@ fn plan_cloth(dir: &Path, scene: &str, file: &str) -> Result<Chart, String> {
         .filter(|r| t.s(r, "budget") == first_budget)
         .filter_map(|r| {
             let (cost, err) = (t.f(r, "cost")?, t.f(r, "error")?);
-            (err > 0.0).then(|| (t.s(r, "integrator").to_string(), t.s(r, "substeps").to_string(), cost, err))
+            (err > 0.0).then(|| {
+                (
+                    t.s(r, "integrator").to_string(),
+                    t.s(r, "substeps").to_string(),
+                    cost,
+                    err,
+                )
+            })
         })
         .collect();
     for (k, name) in t.distinct("integrator").iter().enumerate() {

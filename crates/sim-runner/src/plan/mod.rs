@@ -123,7 +123,10 @@ pub struct Plan {
 pub fn has_accuracy(scene: &Scene) -> bool {
     !scene.accuracy.is_empty()
         || scene.cloth.as_ref().is_some_and(|c| !c.accuracy.is_empty())
-        || scene.springs.as_ref().is_some_and(|s| !s.accuracy.is_empty())
+        || scene
+            .springs
+            .as_ref()
+            .is_some_and(|s| !s.accuracy.is_empty())
 }
 
 /// Plans `world` (built from `scene`) for a run of `steps` output steps. Clones the systems it

@@ -7,7 +7,7 @@
 //!    capped by the Gershgorin bound ([`gershgorin_omega_max`]), which holds always. Each
 //!    method's growth rate of its fastest mode at step `h` (`r` the smallest damping rate
 //!    `c/m` over the free particles, the worst case) gives the fewest substeps `s0` at which
-//!    that mode grows by at most [`GROWTH_LIMIT`] over the whole run (explicit Euler, unstable
+//!    that mode grows by at most [`GROWTH_LIMIT`] (10 %) over the whole run (explicit Euler, unstable
 //!    at every step undamped, may serve a short run at a small step).
 //! 2. **Error, by step doubling.** From the scene's state a probe runs the first `P` output
 //!    steps (`N / 200`, at least 2) twice, with `s0` and `2 s0` substeps, in lockstep. For a
@@ -106,14 +106,16 @@ pub const TIE: f64 = 0.05;
 /// A linearly unstable mode may grow by at most this factor over the whole run: a method
 /// whose fastest mode grows more at some substeps is not considered there (explicit Euler is
 /// unstable at every step without damping, yet accurate over a short run at a small step).
-pub const GROWTH_LIMIT: Real = 2.0;
+/// At 1.1 the exponential growth `e^{sigma t}` stays within 5 % of the linear growth the
+/// error model assumes (`e^x - 1 <= 1.05 x` for `x <= ln 1.1`).
+pub const GROWTH_LIMIT: Real = 1.1;
 
 /// Substeps per output step the planner may choose: `{4, 5, 6, 8} × 2^k` above 3, so that
 /// neighbours differ by at most 4/3 (a choice one grid point too fine costs at most that much
 /// more).
 pub const SUBSTEPS: [u32; 28] = [
-    1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 128, 160, 192, 256, 320,
-    384, 512, 640, 768, 1024,
+    1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 128, 160, 192, 256, 320, 384,
+    512, 640, 768, 1024,
 ];
 
 /// The power iteration's estimate of `w_max` is raised by this factor (it converges from
@@ -183,7 +185,11 @@ pub fn unit_cost(timings: [(f64, f64); 2]) -> UnitCost {
             cg: 0.0,
         };
     }
-    let ((ta, ia), (tb, ib)) = if i1 >= i2 { ((t1, i1), (t2, i2)) } else { ((t2, i2), (t1, i1)) };
+    let ((ta, ia), (tb, ib)) = if i1 >= i2 {
+        ((t1, i1), (t2, i2))
+    } else {
+        ((t2, i2), (t1, i1))
+    };
     if ia - ib >= 1.0 && ta > tb {
         let cg = (ta - tb) / (ia - ib);
         let base = tb - ib * cg;
@@ -251,13 +257,7 @@ pub fn unit_of(units: &[(Integrator, UnitCost)], integrator: Integrator) -> Unit
 
 /// Runs the probe of `spec` at `s0` and `2 s0` substeps for `steps` output steps of `dt`.
 /// `None` when either run diverged.
-fn probe(
-    sys: &SpringSystem,
-    spec: &MethodSpec,
-    s0: u32,
-    dt: Real,
-    steps: u64,
-) -> Option<Probe> {
+fn probe(sys: &SpringSystem, spec: &MethodSpec, s0: u32, dt: Real, steps: u64) -> Option<Probe> {
     let mut runs = [sys.clone(), sys.clone()];
     let subs = [s0, 2 * s0];
     for r in &mut runs {

@@ -119,14 +119,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
         Some(path) => Some(OutputFile::open(path, Some(&scene.path))?),
         None => None,
     };
-    let mut world = World::new(scene)?;
-    let plan = if crate::plan::has_accuracy(scene) {
-        let p = crate::plan::plan(scene, &world, steps);
-        p.apply(&mut world)?;
-        Some(p)
-    } else {
-        None
-    };
+    let (mut world, plan) = crate::plan::planned_world(scene, steps)?;
     let mut sink = match file {
         Some(f) => {
             let path = f.path().to_path_buf();

@@ -171,6 +171,21 @@ pub fn plan(scene: &Scene, world: &World, steps: u64) -> Plan {
     out
 }
 
+/// Builds `scene`'s world and, when the scene states an accuracy, plans it for `steps` output
+/// steps and applies the plan (what `vsim run`, `vsim render` and `vsim view` run).
+///
+/// # Errors
+/// [`RunError::Scene`] when a system rejects the scene.
+pub fn planned_world(scene: &Scene, steps: u64) -> Result<(World, Option<Plan>), RunError> {
+    let mut world = World::new(scene)?;
+    if !has_accuracy(scene) {
+        return Ok((world, None));
+    }
+    let p = plan(scene, &world, steps);
+    p.apply(&mut world)?;
+    Ok((world, Some(p)))
+}
+
 impl Plan {
     /// Sets every planned system's method in `world`.
     ///

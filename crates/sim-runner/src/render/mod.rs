@@ -22,8 +22,8 @@ pub mod snapshot;
 pub use camera::Camera;
 pub use snapshot::Snapshot;
 
+use crate::Scene;
 use crate::error::RunError;
-use crate::{Scene, World};
 use std::path::Path;
 use vsim_math::Aabb;
 
@@ -173,7 +173,7 @@ pub fn render_bytes(
         })?;
 
     // Run, keeping what will be drawn and the region it covers.
-    let mut world = World::new(scene)?;
+    let (mut world, _) = crate::plan::planned_world(scene, steps)?;
     let mut kept: Vec<Snapshot> = Vec::new();
     let mut bounds: Option<Aabb> = None;
     for frame in 0..frames {

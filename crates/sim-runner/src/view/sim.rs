@@ -166,7 +166,8 @@ impl Sim {
             .catalog
             .get(index)
             .ok_or_else(|| format!("no scene {index} (there are {})", self.catalog.len()))?;
-        let world = World::new(&entry.scene).map_err(|e| e.to_string())?;
+        let (world, _) = crate::plan::planned_world(&entry.scene, entry.scene.steps)
+            .map_err(|e| e.to_string())?;
         let changed = index != self.current;
         self.scene = entry.scene.clone();
         self.params = params::describe(&self.scene, &world);
@@ -364,7 +365,7 @@ pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), crate::RunError
         .ok_or_else(|| crate::RunError::Usage("no scene to view".into()))?
         .scene
         .clone();
-    let world = World::new(&scene)?;
+    let (world, _) = crate::plan::planned_world(&scene, scene.steps)?;
     let params = params::describe(&scene, &world);
     let mut sim = Sim {
         catalog,

@@ -33,7 +33,12 @@
 //!    stability limit (at least one force pass per substep, at the cheapest substep measured)
 //!    already exceeds the best found is rejected without a probe.
 //!
-//! A new integrator is one more [`MethodSpec`] in [`METHODS`].
+//! A new integrator is one more [`MethodSpec`] in [`METHODS`]. Velocity Verlet and BDF2
+//! (order 2, in `vsim-springs` since this planner was written) are not in it yet: added, the
+//! probe under-predicted Verlet's error on the undamped spring pendulum (free fall is exact
+//! for Verlet, so a short probe from rest sees almost none of it) and the tight budget of
+//! `cargo xtask verify --only plan/` was missed (1.13e-3 m against 1e-3 m); the error model
+//! needs a probe that sees the oscillation first.
 
 use super::{Candidate, Rejection, SpringPlan, UnitCost};
 use crate::scene::Accuracy;

@@ -48,7 +48,8 @@ impl RigidScene {
 /// A vertical stack (column) of `n` spheres touching one another, radius uniform in
 /// `[0.1, 0.3)`, every mass `mass` except sphere `heavy.0` whose mass is `heavy.1 * mass`
 /// (index 0 is the bottom), resting at `t = 0` on the floor of a 4 m wide `BoxInside`
-/// (report §4's random-radius stack). Restitution 0, friction 0.5, `h = 0.02` (report §3.1).
+/// (the report's random-radius stack, docs/physics.md#report-contact-claims). Restitution 0,
+/// friction 0.5, `h = 0.02` (the report's rope step, docs/physics.md#report-rope-claims).
 /// Deterministic for a given `seed`.
 #[must_use]
 pub fn random_stack(
@@ -317,4 +318,41 @@ pub fn heavy_on_pile(
         statics: pile.statics.clone(),
         h: pile.h,
     }
+}
+
+/// One sphere `ratio` times the pile's mean mass **resting** on a settled pile: the pile scene
+/// `pile` is run for `pile_seconds` (shipped defaults and `pile.config`), the largest-radius
+/// sphere of [`heavy_on_pile`] is put on it at the pile's mean mass and the whole is run for
+/// `rest_seconds` more, so the new sphere has rolled into a hollow and come to rest; then its
+/// mass is multiplied by `ratio` and every velocity set to 0. The returned scene starts from
+/// that rest state with `config` (the last sphere is the heavy one).
+///
+/// # Errors
+/// A build or step error of the settling runs.
+pub fn heavy_on_settled_pile(
+    pile: &RigidScene,
+    pile_seconds: Real,
+    rest_seconds: Real,
+    ratio: Real,
+    config: RigidConfig,
+) -> Result<RigidScene, RigidError> {
+    let steps = |s: Real| (s / pile.h).round().max(0.0) as usize;
+    let mut sys = pile.build()?;
+    for _ in 0..steps(pile_seconds) {
+        sys.step(pile.h)?;
+    }
+    let mut scene = heavy_on_pile(pile, sys.positions(), 1.0, pile.config);
+    let mut sys = scene.build()?;
+    for _ in 0..steps(rest_seconds) {
+        sys.step(scene.h)?;
+    }
+    for (d, &x) in scene.spheres.iter_mut().zip(sys.positions()) {
+        d.position = x;
+        d.velocity = Vec3::ZERO;
+    }
+    if let Some(heavy) = scene.spheres.last_mut() {
+        heavy.mass *= ratio;
+    }
+    scene.config = config;
+    Ok(scene)
 }

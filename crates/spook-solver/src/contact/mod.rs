@@ -24,7 +24,7 @@
 //!    the friction impulses clamped to the new discs. Dependent rows (a singular `D`) are
 //!    handled by the factorisation's pivot threshold ([`PIVOT_TOL`]).
 //! 5. **Gauss–Seidel islands**: `iterations` projected sweeps over their rows in row order,
-//!    normals and friction together (report §3.3), with the residual of the last sweep.
+//!    normals and friction together (docs/physics.md#gauss-seidel), with the residual of the last sweep.
 //! 6. Restitution sweeps toward `G v = bounce` on the rows that have a target.
 
 mod direct;
@@ -42,7 +42,7 @@ use vsim_math::Real;
 use direct::{Attempt, DirectScratch, IslandFactor};
 use island::Islands;
 
-/// Active-set rounds of the exact (unfloored) attempt before the compliance floor is tried.
+/// Projected-Newton rounds of the exact (unfloored) attempt before the compliance floor is tried.
 const EXACT_ROUNDS: u32 = 16;
 
 /// How an island's normal rows are solved.
@@ -78,8 +78,13 @@ pub struct AutoRule {
     pub small_rows: usize,
     /// Largest/smallest mass at or above which an island is solved directly. Default 10.
     pub mass_ratio: Real,
-    /// Islands above this many rows keep Gauss–Seidel unless they are chains. Default 1024
-    /// (a 2 700-row pile island with a heavy sphere costs ~100× a 20-sweep Gauss–Seidel step).
+    /// Islands above this many rows keep Gauss–Seidel unless they are chains: the cost cap of
+    /// the direct solve, whose cost per row grows with the island (fill, rounds) while a
+    /// sweep's does not. Default 512 (measured in one run on the loaded 2-core machine, the
+    /// rotating 300-sphere pit of mass ratio 27, whose settling island has ~880 rows: direct
+    /// at the former cap of 1024, 30.5 ms per step against 4.7 ms for 20-sweep Gauss–Seidel,
+    /// p99 penetration 0.29 % against 0.019 % of the smallest radius; the largest island
+    /// a shipped scene needs exact, the 5-layer square pyramid, has 245 rows).
     pub max_rows: usize,
 }
 
@@ -88,7 +93,7 @@ impl Default for AutoRule {
         Self {
             small_rows: 0,
             mass_ratio: 10.0,
-            max_rows: 1024,
+            max_rows: 512,
         }
     }
 }
@@ -120,7 +125,7 @@ pub struct ContactSettings {
     /// Restitution sweeps.
     pub restitution_iterations: u32,
     /// Compliance floor of the direct solve, relative to each row's own scale: an island
-    /// whose exact solve (no floor) has not settled within 16 active-set rounds or met a
+    /// whose exact solve (no floor) has not settled within 16 projected-Newton rounds or met a
     /// dependent row is solved again with every normal row's `Sigma` at least
     /// `sigma_floor (w_a + w_b)`, and keeps the floor while its contact pattern is unchanged.
     /// The floor bounds the condition number of `D` by `~ 1/sigma_floor`, so redundant
@@ -130,7 +135,7 @@ pub struct ContactSettings {
     /// active set stalls; at 1e-6 the 3-2-1 pyramid with a 10^4 top is softened out of its
     /// basin of stability, about 4e-5 m wide, and collapses).
     pub sigma_floor: Real,
-    /// Largest number of active-set rounds (each one solve, with a numeric factorisation when
+    /// Largest number of projected-Newton rounds (each one solve, with a numeric factorisation when
     /// the active set changed) per normal solve of a direct island; an island that has not
     /// settled by then keeps its feasible multipliers and gets `iterations` Gauss–Seidel
     /// sweeps. Default 64.
@@ -165,8 +170,13 @@ pub struct ContactStats {
     pub pgs_rows: usize,
     /// Symbolic analyses run (an island whose pattern changed, or a new one).
     pub analyses: usize,
-    /// Numeric factorisations (active-set rounds) over all direct islands.
+    /// Numeric factorisations (at most one per projected-Newton round) over all direct islands.
     pub factorisations: usize,
+    /// Projected-Newton rounds over all direct islands and normal solves (each one solve with
+    /// a factor; a round whose free set is the factored one costs no factorisation).
+    pub rounds: usize,
+    /// Most rounds one normal solve of one island took.
+    pub max_island_rounds: u32,
     /// Direct islands whose active set did not settle within `max_rounds` and were handed
     /// to Gauss–Seidel.
     pub fallbacks: usize,
@@ -274,7 +284,7 @@ impl ContactSolver {
             let mut o = direct::solve_normals(rows, bodies, isl, f, sc, how);
             if !f.floored && sf > 0.0 && (!o.converged || o.dependent > 0) {
                 f.floored = true;
-                let (first, analysed) = (o.factorisations, o.analysed);
+                let (first, first_rounds, analysed) = (o.factorisations, o.rounds, o.analysed);
                 let how = Attempt {
                     refill: true,
                     floor: sf,
@@ -282,10 +292,12 @@ impl ContactSolver {
                 };
                 o = direct::solve_normals(rows, bodies, isl, f, sc, how);
                 o.factorisations += first;
+                o.rounds += first_rounds;
                 o.analysed |= analysed;
             }
             let mut converged = o.converged;
             let mut facts = o.factorisations;
+            let mut rounds = o.rounds;
             st.analyses += usize::from(o.analysed);
             st.dependent_rows += o.dependent;
             st.direct_islands += 1;
@@ -304,9 +316,13 @@ impl ContactSolver {
                 let o2 = direct::solve_normals(rows, bodies, isl, f, &mut self.scratch, how);
                 converged &= o2.converged;
                 facts += o2.factorisations;
+                rounds = rounds.max(o2.rounds);
+                st.rounds += o2.rounds as usize;
                 pgs::clamp_friction(rows, bodies, isl);
             }
             st.factorisations += facts as usize;
+            st.rounds += o.rounds as usize;
+            st.max_island_rounds = st.max_island_rounds.max(rounds);
             if !converged {
                 st.fallbacks += 1;
                 for _ in 0..settings.iterations {

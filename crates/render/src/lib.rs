@@ -176,7 +176,7 @@ pub fn render_bytes(
         })?;
 
     // Run, keeping what will be drawn and the region it covers.
-    let mut world = World::new(scene)?;
+    let (mut world, _) = vsim_sim_runner::plan::planned_world(scene, steps)?;
     let mut kept: Vec<Snapshot> = Vec::new();
     let mut bounds: Option<Aabb> = None;
     for frame in 0..frames {

@@ -19,6 +19,7 @@ mod friction;
 mod mutation;
 mod octree;
 mod particles;
+mod plan;
 mod rigid;
 mod rope;
 pub(crate) use rope::chain_system;
@@ -324,6 +325,7 @@ fn all_scenarios() -> Vec<Scenario> {
     v.extend(friction::scenarios());
     v.extend(spook::scenarios());
     v.extend(contact::scenarios());
+    v.extend(plan::scenarios());
     v
 }
 

@@ -557,8 +557,9 @@ fn scenes_over_the_memory_limit_are_refused_before_allocating() {
     .unwrap();
     for (scene, field) in [
         (&thirty, "ropes[0].particles"),
-        // The largest item is named: the particle pit (6 200 B a sphere) over the rigid one.
-        (&caps, "particles.random[0].count"),
+        // The largest item is named: the rigid pit (7 000 B a sphere) over the particle one
+        // (6 200 B).
+        (&caps, "rigid.random[0].count"),
         (&pit, "rigid.random[0].count"),
     ] {
         for cmd in ["check", "run"] {

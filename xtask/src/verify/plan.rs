@@ -7,7 +7,7 @@
 //!   set a decade apart around the errors of a few substeps), over a shortened run. For each:
 //!   the planner's choice is run and its largest position error over the run (every output
 //!   step, every particle) is measured against a converged reference (symplectic Euler at
-//!   [`case.reference`] = 128 substeps, itself checked against half as many); the error must meet the
+//!   `case.reference` = 128 substeps, itself checked against half as many); the error must meet the
 //!   budget. A brute-force search over the method grid (every integrator × substeps, the same
 //!   grid the planner uses) in the same run finds the cheapest setting that meets the budget;
 //!   the planner's run must cost at most 1.5× that (checked on the two cloth scenes; on the

@@ -736,7 +736,7 @@ impl SpringSystem {
         &self.stiff
     }
 
-    /// Multiplies every spring stiffness (and spring damping) by `factor`.
+    /// Multiplies every spring stiffness by `factor`; spring damping is left as it is.
     ///
     /// # Errors
     /// [`SpringError::BadConfig`] when `factor` is negative or non-finite.

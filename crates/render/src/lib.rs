@@ -73,8 +73,9 @@ impl Format {
 /// Options of one render.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderOptions {
-    /// Frames to draw (step 0 is the first); default `min(1 + steps / every, 150)`, with
-    /// `steps` the scene's `world.steps`.
+    /// Frames to draw (step 0 is the first); default `1 + ⌈steps / every⌉` (at most 150), with
+    /// `steps` the scene's `world.steps`, the last frame at step `steps` itself (the interval
+    /// before it may be shorter than `every`). Given, frame `i` is at step `i × every`.
     pub frames: Option<u64>,
     /// Steps between frames; default `max(round(1 / (30 dt)), ⌈steps / 149⌉)`: about 30 frames
     /// per simulated second, fewer when needed so the default frames span the scene's whole
@@ -163,17 +164,21 @@ pub fn render_bytes(
             )));
         }
         Some(n) => n,
-        None => (1 + scene.steps / every).min(DEFAULT_FRAMES),
+        None => (1 + scene.steps.div_ceil(every)).min(DEFAULT_FRAMES),
     };
-    let steps = (frames - 1)
-        .checked_mul(every)
-        .filter(|&s| s <= vsim_sim_runner::scene::MAX_STEPS)
-        .ok_or_else(|| {
-            RunError::Usage(format!(
-                "--frames {frames} × --every {every} exceeds the limit of {} steps",
-                vsim_sim_runner::scene::MAX_STEPS
-            ))
-        })?;
+    let steps = match options.frames {
+        // Default frames end on the scene's last step (or earlier when capped at 150 frames).
+        None => scene.steps.min((frames - 1).saturating_mul(every)),
+        Some(_) => (frames - 1)
+            .checked_mul(every)
+            .filter(|&s| s <= vsim_sim_runner::scene::MAX_STEPS)
+            .ok_or_else(|| {
+                RunError::Usage(format!(
+                    "--frames {frames} × --every {every} exceeds the limit of {} steps",
+                    vsim_sim_runner::scene::MAX_STEPS
+                ))
+            })?,
+    };
 
     // Run, keeping what will be drawn and the region it covers.
     let (mut world, _) = vsim_sim_runner::plan::planned_world(scene, steps)?;
@@ -181,7 +186,8 @@ pub fn render_bytes(
     let mut bounds: Option<Aabb> = None;
     for frame in 0..frames {
         if frame > 0 {
-            for _ in 0..every {
+            // Frame `frame` is at step `min(frame × every, steps)`.
+            for _ in 0..every.min(steps - world.step_count()) {
                 world.step()?;
             }
         }

@@ -170,3 +170,27 @@ fn a_gif_holds_every_frame_at_the_scene_clock() {
     }
     assert_eq!(n, 9);
 }
+
+#[test]
+fn default_frames_end_on_the_scenes_last_step() {
+    let scene = Scene::load(&repo("scenes/bounce.toml")).unwrap();
+    // An interval that does not divide the run: the last frame still lands on its last step.
+    let every = 7;
+    assert_ne!(
+        scene.steps % every,
+        0,
+        "pick an `every` that leaves a remainder"
+    );
+    let options = RenderOptions {
+        frames: None,
+        every: Some(every),
+        width: 96,
+        height: 64,
+        camera: None,
+    };
+    let (_, png) = render_bytes(&scene, &options, Format::Png).unwrap();
+    assert_eq!(png.steps, scene.steps.min(149 * every));
+    let (_, gif) = render_bytes(&scene, &options, Format::Gif).unwrap();
+    assert_eq!(gif.frames, (1 + scene.steps.div_ceil(every)).min(150));
+    assert_eq!(gif.steps, png.steps);
+}

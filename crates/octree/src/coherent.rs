@@ -89,6 +89,29 @@ impl CoherentPairs {
         self.built = false;
     }
 
+    /// The spheres of the last build while the cache may be reused, `None` when the next call
+    /// rebuilds: what a saved state needs to give the same candidates in the same order after
+    /// [`Self::restore`] (a rebuild's order differs from a reused cache's).
+    #[must_use]
+    pub fn anchors(&self) -> Option<&[Sphere]> {
+        self.built.then_some(self.anchors.as_slice())
+    }
+
+    /// Sets the cache to what [`Self::anchors`] returned: `Some(a)` builds the tree over `a`
+    /// exactly as the call to [`Self::pairs`] that stored them did (same fat spheres, same
+    /// candidates in the same order), `None` forgets it. The rebuild and reuse counts are
+    /// left as they are.
+    pub fn restore(&mut self, anchors: Option<&[Sphere]>) {
+        match anchors {
+            Some(a) => {
+                let counts = (self.rebuilds, self.reuses);
+                self.rebuild(a);
+                (self.rebuilds, self.reuses) = counts;
+            }
+            None => self.built = false,
+        }
+    }
+
     /// `true` when the cached candidates cover `spheres` (see the type's documentation).
     #[must_use]
     pub fn covers(&self, spheres: &[Sphere]) -> bool {

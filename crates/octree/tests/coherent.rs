@@ -166,3 +166,38 @@ fn queries_match_linear_scan() {
     }
     assert!(bp.counts().1 >= 1, "no reuse happened");
 }
+
+/// A cache restored from its anchors into a fresh broad phase gives the same pairs in the same
+/// order as the one it was saved from, at the save and on every later call (a rebuild's order
+/// differs from a reused cache's, so a saved simulation must carry the anchors).
+#[test]
+fn restored_cache_gives_the_same_order() {
+    let mut rng = SplitMix64::new(11);
+    let margin = 0.05;
+    let mut s = random_set(&mut rng, 1500, 2.0, 0.05, 0.15);
+    let mut a = CoherentPairs::new(OctreeConfig::default(), margin);
+    let (mut pa, mut pb) = (Vec::new(), Vec::new());
+    a.pairs(&s, &mut pa);
+    let mut restored = 0;
+    for step in 0..12 {
+        for sp in &mut s {
+            sp.centre += rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0)) * (0.1 * margin);
+        }
+        let saved: Option<Vec<Sphere>> = a.anchors().map(<[Sphere]>::to_vec);
+        let mut b = CoherentPairs::new(OctreeConfig::default(), margin);
+        b.restore(saved.as_deref());
+        restored += usize::from(saved.is_some());
+        let ra = a.pairs(&s, &mut pa);
+        let rb = b.pairs(&s, &mut pb);
+        assert_eq!(ra, rb, "step {step}: one rebuilt, the other did not");
+        assert_eq!(pa, pb, "step {step}: pairs or their order differ");
+        // The fresh broad phase's own rebuild has another order: the check can fail.
+        if step == 0 {
+            let mut c = CoherentPairs::new(OctreeConfig::default(), margin);
+            let mut pc = Vec::new();
+            c.pairs(&s, &mut pc);
+            assert_ne!(pa, pc, "a rebuild happened to give the reused order");
+        }
+    }
+    assert!(restored > 0, "no step saved a reusable cache");
+}

@@ -5,6 +5,6 @@ pub mod contact;
 pub mod particles;
 
 pub use contact::{
-    ContactMethod, PenetrationStats, RigidConfig, RigidError, RigidSpheres, RigidStats,
+    ContactMethod, PenetrationStats, RigidConfig, RigidError, RigidSpheres, RigidState, RigidStats,
 };
 pub use particles::*;

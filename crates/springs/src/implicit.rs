@@ -78,13 +78,13 @@ pub(crate) struct ImplicitBuffers {
     diag: Vec<Vec3>,
     /// BDF2 only (empty otherwise): the previous state `x_{n-1}`, `v_{n-1}`, the extrapolation
     /// `x^ - x_n`, and `x^ - x_n + b h v_n`.
-    prev_pos: Vec<Vec3>,
-    prev_vel: Vec<Vec3>,
+    pub(crate) prev_pos: Vec<Vec3>,
+    pub(crate) prev_vel: Vec<Vec3>,
     dx: Vec<Vec3>,
     y: Vec<Vec3>,
     /// The step length of the last BDF2 step, when `prev_*` hold its start (`None`: restart
     /// with implicit Euler).
-    history: Option<Real>,
+    pub(crate) history: Option<Real>,
 }
 
 impl ImplicitBuffers {

@@ -12,6 +12,7 @@ mod obstacle_index;
 #[cfg(feature = "parallel")]
 mod parallel;
 pub mod stability;
+mod state;
 mod symplectic;
 mod system;
 mod verlet;
@@ -20,6 +21,7 @@ pub use cloth::{ClothBuilder, PinSet, REPORT_H, report_cuboid};
 pub use collide::{Cuboid, Obstacle, max_penetration};
 pub use error::SpringError;
 pub use obstacle_index::DEFAULT_OBSTACLE_OCTREE_THRESHOLD;
+pub use state::SpringState;
 pub use system::{
     CgConfig, DivergenceLimits, Integrator, Particle, Spring, SpringSystem, StepStats, SystemConfig,
 };

@@ -40,11 +40,11 @@ use vsim_math::{Real, Vec3};
 #[derive(Clone, Debug, Default)]
 pub(crate) struct VerletState {
     /// `v_{n+1/2}` of the step under way (one per particle; empty until first used).
-    half: Vec<Vec3>,
+    pub(crate) half: Vec<Vec3>,
     /// Whether `sys.force` holds the force at the current state without the per-particle
     /// damping (`f_s` above), and `strain` the largest strain there.
-    valid: bool,
-    strain: Real,
+    pub(crate) valid: bool,
+    pub(crate) strain: Real,
 }
 
 impl VerletState {

@@ -7,7 +7,9 @@
 mod desc;
 mod implicit;
 pub mod scenes;
+mod state;
 mod step;
 
 pub use desc::{RopeDesc, RopeMethod};
+pub use state::RopeState;
 pub use step::{Rope, StepStats};

@@ -10,6 +10,8 @@ pub const EXIT_IO: u8 = 1;
 pub const EXIT_INVALID: u8 = 2;
 /// Exit code of a simulation that diverged: the message names the step, subsystem and reason.
 pub const EXIT_DIVERGED: u8 = 3;
+/// Exit code: a replay's state differs from its record (`vsim replay`).
+pub const EXIT_MISMATCH: u8 = 4;
 
 /// A scene file that cannot be used, located in its file.
 #[derive(Debug, thiserror::Error)]
@@ -83,6 +85,18 @@ pub enum RunError {
     /// Invalid command-line arguments that clap's parser cannot catch.
     #[error("{0}")]
     Usage(String),
+    /// A snapshot that cannot be read or restored (another scene, another format version, a
+    /// malformed file): invalid input.
+    #[error("snapshot: {0}")]
+    Snapshot(String),
+    /// A replay whose state differs from its record at `step` (`vsim replay`).
+    #[error("replay differs from the record at step {step}: {detail}")]
+    ReplayMismatch {
+        /// The first step whose state hash differs.
+        step: u64,
+        /// The hashes, or what else differs.
+        detail: String,
+    },
 }
 
 impl RunError {
@@ -91,7 +105,8 @@ impl RunError {
     pub fn exit_code(&self) -> u8 {
         match self {
             Self::Output { .. } => EXIT_IO,
-            Self::Scene(_) | Self::Usage(_) => EXIT_INVALID,
+            Self::Scene(_) | Self::Usage(_) | Self::Snapshot(_) => EXIT_INVALID,
+            Self::ReplayMismatch { .. } => EXIT_MISMATCH,
             Self::Diverged { .. } => EXIT_DIVERGED,
         }
     }

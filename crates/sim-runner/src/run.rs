@@ -16,6 +16,21 @@ pub struct RunOptions {
     pub every: Option<u64>,
     /// CSV trajectory to write, if any.
     pub out: Option<PathBuf>,
+    /// Snapshot file ([`crate::Snapshot`]) to write: at the start, every
+    /// `snapshot_every` steps, and at the end of the run (each write replaces the last,
+    /// whole or not at all). Not rewritten after a divergence: the last one written holds a
+    /// finite state.
+    pub snapshot: Option<PathBuf>,
+    /// Write the snapshot at every step count divisible by this (needs `snapshot`).
+    pub snapshot_every: Option<u64>,
+    /// Start from this snapshot instead of the scene's initial state: the world is built from
+    /// the scene, not planned (the snapshot holds the methods the saved run used), restored,
+    /// and run on to `steps` steps in all (a resumed run ends where the run it continues
+    /// would have, bit for bit).
+    pub resume: Option<PathBuf>,
+    /// Record file ([`crate::record`]) to write: the state hash of the start state and after
+    /// every step.
+    pub record: Option<PathBuf>,
 }
 
 /// What a finished run measured.
@@ -119,6 +134,19 @@ pub fn run_observed(
     if every == 0 {
         return Err(RunError::Usage("--every must be at least 1".into()));
     }
+    let snapshot_every = match (options.snapshot_every, &options.snapshot) {
+        (Some(0), _) => {
+            return Err(RunError::Usage(
+                "--snapshot-every must be at least 1".into(),
+            ));
+        }
+        (Some(_), None) => {
+            return Err(RunError::Usage(
+                "--snapshot-every needs --snapshot FILE".into(),
+            ));
+        }
+        (n, _) => n,
+    };
     let rigid_method = scene
         .rigid
         .as_ref()
@@ -135,7 +163,38 @@ pub fn run_observed(
         Some(path) => Some(OutputFile::open(path, Some(&scene.path))?),
         None => None,
     };
-    let (mut world, plan) = crate::plan::planned_world(scene, steps)?;
+    let record_file = match &options.record {
+        Some(path) => Some(OutputFile::open(path, Some(&scene.path))?),
+        None => None,
+    };
+    if let Some(path) = &options.snapshot {
+        // Checked like every output before the first step (the scene itself, a directory, a
+        // missing parent); then written by `write_atomic` at each snapshot.
+        drop(OutputFile::open(path, Some(&scene.path))?);
+    }
+    let (mut world, plan) = match &options.resume {
+        Some(path) => {
+            let mut world = World::new(scene)?;
+            let snap = crate::Snapshot::read(path, crate::snapshot::snapshot_byte_limit(&world))?;
+            world.restore(&snap)?;
+            (world, None)
+        }
+        None => crate::plan::planned_world(scene, steps)?,
+    };
+    let write_snapshot = |world: &World| match &options.snapshot {
+        Some(path) => world.snapshot().write(path),
+        None => Ok(()),
+    };
+    write_snapshot(&world)?;
+    let mut record = match record_file {
+        Some(f) => {
+            let path = f.path().to_path_buf();
+            let mut r = crate::record::RecordWriter::new(f, &world).map_err(out_err(&path))?;
+            r.write(&world).map_err(out_err(&path))?;
+            Some(r)
+        }
+        None => None,
+    };
     let mut sink = match file {
         Some(f) => {
             let path = f.path().to_path_buf();
@@ -157,7 +216,8 @@ pub fn run_observed(
         summary.frames_written += 1;
     }
     let mut failure = None;
-    for done in 0..steps {
+    let start = world.step_count().min(steps);
+    for done in start..steps {
         on_step(done, steps);
         match world.step() {
             Ok(r) => {
@@ -195,8 +255,21 @@ pub fn run_observed(
             s.write_frame(&world).map_err(out_err(s.target()))?;
             summary.frames_written += 1;
         }
+        if let Some(r) = &mut record {
+            r.write(&world).map_err(out_err(r.target()))?;
+        }
+        if snapshot_every.is_some_and(|n| world.step_count() % n == 0) {
+            write_snapshot(&world)?;
+        }
     }
     on_step(steps, steps);
+    if failure.is_none() && snapshot_every.is_none_or(|n| world.step_count() % n != 0) {
+        write_snapshot(&world)?;
+    }
+    if let Some(r) = record {
+        let path = r.target().to_path_buf();
+        r.finish().map_err(out_err(&path))?;
+    }
     if let Some(s) = sink {
         let path = s.target().to_path_buf();
         s.finish().map_err(out_err(&path))?;

@@ -101,33 +101,35 @@ const RIGID_METHODS: [ContactMethod; 4] = [
 
 /// The running simulation of one scene.
 pub struct World {
-    obstacles: crate::scene::obstacles::Obstacles,
-    dt: Real,
-    step: u64,
-    time: Real,
+    pub(crate) obstacles: crate::scene::obstacles::Obstacles,
+    pub(crate) dt: Real,
+    pub(crate) step: u64,
+    pub(crate) time: Real,
     /// Time and step at the last change of `dt`, so `time = time_base + (step - step_base) dt`
     /// is exact to one rounding instead of accumulating.
-    time_base: Real,
-    step_base: u64,
-    particles: Option<ParticleSystem>,
-    rigid: Option<RigidSpheres>,
+    pub(crate) time_base: Real,
+    pub(crate) step_base: u64,
+    pub(crate) particles: Option<ParticleSystem>,
+    pub(crate) rigid: Option<RigidSpheres>,
     /// Smallest radius of the rigid spheres (penetration is reported relative to it).
-    rigid_min_radius: Real,
-    cloth: Option<SpringSystem>,
-    ropes: Vec<Rope>,
-    springs: Option<SpringSystem>,
+    pub(crate) rigid_min_radius: Real,
+    pub(crate) cloth: Option<SpringSystem>,
+    pub(crate) ropes: Vec<Rope>,
+    pub(crate) springs: Option<SpringSystem>,
     /// The scene's own time step, the centre of the `dt` parameter's range.
-    dt0: Real,
+    pub(crate) dt0: Real,
     /// Gravity, m/s² (for the energy check).
-    gravity: Vec3,
+    pub(crate) gravity: Vec3,
     /// The cloth's stiffness relative to the scene's.
-    cloth_factor: Real,
+    pub(crate) cloth_factor: Real,
     /// The ropes' Gauss–Seidel iteration cap (the first rope's, set on all).
-    rope_iterations: u32,
+    pub(crate) rope_iterations: u32,
     /// Substeps of the cloth inside one world step (1 unless a plan says otherwise).
-    cloth_substeps: u32,
+    pub(crate) cloth_substeps: u32,
     /// Substeps of the general spring system inside one world step.
-    springs_substeps: u32,
+    pub(crate) springs_substeps: u32,
+    /// The scene's [`Scene::fingerprint`] (a snapshot names the scene it belongs to by it).
+    pub(crate) fingerprint: u64,
 }
 
 impl World {
@@ -217,6 +219,7 @@ impl World {
                 .map_or(0, |r| r.gauss_seidel.max_iterations),
             cloth_substeps: 1,
             springs_substeps: 1,
+            fingerprint: scene.fingerprint,
             obstacles: scene.obstacles.clone(),
             dt: scene.dt,
             step: 0,

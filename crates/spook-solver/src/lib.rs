@@ -17,7 +17,7 @@ mod tree;
 
 pub use contact::{
     AutoRule, ContactBodies, ContactMethod, ContactRow, ContactRows, ContactSettings,
-    ContactSolver, ContactStats, IslandInfo, contact_rhs,
+    ContactSolver, ContactStats, IslandInfo, SolverMemory, contact_rhs,
 };
 pub use dense::{DenseLdl, schur_matrix};
 pub use error::SpookError;

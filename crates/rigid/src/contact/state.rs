@@ -5,6 +5,7 @@ use vsim_math::{Quat, Real, Vec3};
 
 use super::contacts::Contact;
 use crate::{RigidConfig, RigidError, RigidSpheres};
+use vsim_spook_solver::SolverMemory;
 
 /// Everything of a [`RigidSpheres`] that the next step reads and that can change after it was
 /// built: positions, velocities, angular velocities and orientations (rotation only), the
@@ -36,6 +37,9 @@ pub struct RigidState {
     pub warm_step: Real,
     /// The energy-growth check's reference `E_ref` and scale `S`, J.
     pub energy_reference: (Real, Real),
+    /// What the contact solver carries to the next solve (direct islands on the compliance
+    /// floor).
+    pub solver: SolverMemory,
 }
 
 impl RigidSpheres {
@@ -59,6 +63,7 @@ impl RigidSpheres {
                 .collect(),
             warm_step: self.s.prev_h,
             energy_reference: (self.energy_ref, self.energy_scale),
+            solver: self.s.solver.memory(),
         }
     }
 
@@ -109,6 +114,16 @@ impl RigidSpheres {
         if !s.warm.windows(2).all(|w| w[0].0 <= w[1].0) {
             return bad("contact keys are not sorted");
         }
+        // An island holds at least one contact row: no more slots than contacts.
+        let rows = 3 * (s.warm.len() + n) + 64;
+        if s
+            .solver
+            .floored
+            .iter()
+            .any(|(slot, p)| *slot as usize > rows || p.len() > rows)
+        {
+            return bad("the solver's saved islands do not fit the contacts");
+        }
         self.set_config(s.config)?;
         self.b.x[..n].copy_from_slice(&s.positions);
         self.b.v[..n].copy_from_slice(&s.velocities);
@@ -126,6 +141,7 @@ impl RigidSpheres {
             ..Contact::default()
         }));
         self.s.prev_h = s.warm_step;
+        self.s.solver.restore_memory(&s.solver);
         (self.energy_ref, self.energy_scale) = s.energy_reference;
         Ok(())
     }

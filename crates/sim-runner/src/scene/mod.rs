@@ -122,6 +122,9 @@ pub struct Scene {
     /// What will run, but badly: spheres outside their walls, heavy overlaps, boxes too thin
     /// ([`inspect`]); one line each, for stderr.
     pub warnings: Vec<String>,
+    /// FNV-1a 64-bit hash of the scene file's bytes: a saved world
+    /// ([`crate::Snapshot`]) or a record of step hashes names the scene it belongs to by it.
+    pub fingerprint: u64,
 }
 
 impl Scene {
@@ -258,6 +261,7 @@ impl Scene {
             .validate(path, parse, limit)
             .map_err(|inv| locate_invalid(path, src, &inv))?;
         scene.sections = section_lines(src);
+        scene.fingerprint = crate::snapshot::fnv1a(bytes);
         scene.warnings = inspect::inspect(&scene).map_err(|inv| locate_invalid(path, src, &inv))?;
         Ok(scene)
     }
@@ -393,6 +397,7 @@ impl SceneFile {
             sections: Vec::new(),
             memory,
             warnings: Vec::new(),
+            fingerprint: 0,
         })
     }
 }

@@ -53,9 +53,27 @@ pub(crate) struct IslandFactor {
     /// This pattern needed the compliance floor (an exact solve stalled or met a dependent
     /// row); kept until the pattern changes.
     pub floored: bool,
+    /// `key` and `floored` were restored from a saved solver ([`super::SolverMemory`]) without
+    /// the analysis: the next solve analyses the pattern but keeps `floored`.
+    pub restored: bool,
 }
 
 impl IslandFactor {
+    /// The row pattern `(a, b)` the cached analysis is for.
+    pub fn pattern(&self) -> &[[u32; 2]] {
+        &self.key
+    }
+
+    /// A factor that remembers `pattern` as floored; analysed at its next solve.
+    pub fn restored(pattern: &[[u32; 2]]) -> Self {
+        Self {
+            key: pattern.to_vec(),
+            floored: true,
+            restored: true,
+            ..Self::default()
+        }
+    }
+
     /// Nonzeros of `L`.
     pub fn factor_nnz(&self) -> usize {
         self.ldl.factor_nnz()
@@ -131,10 +149,13 @@ impl IslandFactor {
                 .iter()
                 .zip(&self.key)
                 .all(|(&k, key)| *key == [r.a[k as usize], r.b[k as usize]]);
-        if same {
+        if same && !self.restored {
             return false;
         }
-        self.floored = false;
+        if !same {
+            self.floored = false;
+        }
+        self.restored = false;
         self.key.clear();
         self.key
             .extend(isl.iter().map(|&k| [r.a[k as usize], r.b[k as usize]]));

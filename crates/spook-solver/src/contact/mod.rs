@@ -197,6 +197,17 @@ pub struct ContactStats {
     pub residual: Real,
 }
 
+/// What a [`ContactSolver`] carries from one solve to the next that changes results: the
+/// direct islands that needed the compliance floor keep it while their row pattern stays
+/// ([`ContactSolver::memory`], [`ContactSolver::restore_memory`]; the cached analyses and
+/// factors themselves are rebuilt bit-identically from the pattern).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SolverMemory {
+    /// `(direct island slot, its rows' (a, b) pattern)` of each floored island.
+    pub floored: Vec<(u32, Vec<[u32; 2]>)>,
+}
+
 /// The contact solver: its scratch and the cached factorisations, reused from solve to solve
 /// (no allocation in steady state: buffers only grow).
 #[derive(Clone, Debug, Default)]
@@ -215,6 +226,32 @@ impl ContactSolver {
     #[must_use]
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// What the next solve inherits from the previous ones (see [`SolverMemory`]).
+    #[must_use]
+    pub fn memory(&self) -> SolverMemory {
+        SolverMemory {
+            floored: (0u32..)
+                .zip(&self.factors)
+                .filter(|(_, f)| f.floored)
+                .map(|(slot, f)| (slot, f.pattern().to_vec()))
+                .collect(),
+        }
+    }
+
+    /// Sets what the next solve inherits to `m` (from [`ContactSolver::memory`] of a solver
+    /// of the same rows): a solver restored so solves bit-identically to the saved one. The
+    /// cached factors are dropped; each is analysed again at its next solve.
+    pub fn restore_memory(&mut self, m: &SolverMemory) {
+        self.factors.clear();
+        for (slot, pattern) in &m.floored {
+            let slot = *slot as usize;
+            if self.factors.len() <= slot {
+                self.factors.resize_with(slot + 1, IslandFactor::default);
+            }
+            self.factors[slot] = IslandFactor::restored(pattern);
+        }
     }
 
     /// With `true`, the Gauss–Seidel islands are swept in row order, one row at a time on the

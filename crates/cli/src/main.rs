@@ -28,7 +28,8 @@ struct Cli {
 
 const EXIT_CODES: &str = "Exit codes: 0 success, 1 output could not be written, 2 invalid input \
                           (the message names file, line, column and field), 3 the simulation diverged \
-                          (the message names the step, subsystem and reason), 128+n stopped by signal n (temporary files \
+                          (the message names the step, subsystem and reason), 4 a replay differs from its record (the \
+                          message names the first step), 128+n stopped by signal n (temporary files \
                           removed).";
 
 #[derive(Subcommand)]
@@ -46,6 +47,31 @@ enum Command {
         /// CSV file to write: header step,t,id,x,y,z,vx,vy,vz, one row per body per written step.
         #[arg(long, value_name = "FILE.csv")]
         out: Option<PathBuf>,
+        /// Save the whole world state to FILE (TOML) at the start, every --snapshot-every
+        /// steps and at the end; each save replaces the last, whole or not at all.
+        #[arg(long, value_name = "FILE")]
+        snapshot: Option<PathBuf>,
+        /// Save the snapshot at every N-th step (needs --snapshot).
+        #[arg(long, value_name = "N")]
+        snapshot_every: Option<u64>,
+        /// Continue from a snapshot of this scene (to --steps steps in all): bit-identical to
+        /// the run that was never stopped.
+        #[arg(long, value_name = "FILE")]
+        resume: Option<PathBuf>,
+        /// Write the state hash of the start and of every step to FILE, for `vsim replay`.
+        #[arg(long, value_name = "FILE")]
+        record: Option<PathBuf>,
+    },
+    /// Run a scene again and compare its state hash at every step with a record written by
+    /// `vsim run --record`: names the first step that differs (exit code 4).
+    Replay {
+        /// The scene file the record was made from.
+        scene: PathBuf,
+        /// The record.
+        record: PathBuf,
+        /// The snapshot the recorded run was resumed from, if it was.
+        #[arg(long, value_name = "FILE")]
+        resume: Option<PathBuf>,
     },
     /// Plan a scene's accuracy: the method chosen per system, its predicted error and cost, and
     /// why each other option was rejected (see `[accuracy]` in docs/scenes.md).
@@ -288,11 +314,38 @@ fn main() -> ExitCode {
             );
             finish(&text, ExitCode::SUCCESS)
         }
+        Command::Replay {
+            scene,
+            record,
+            resume,
+        } => {
+            let loaded = match load(&scene, limit) {
+                Ok(s) => s,
+                Err(code) => return code,
+            };
+            match replay_command(&loaded, &record, resume.as_deref()) {
+                Ok(o) => finish(
+                    &format!(
+                        "{}: replay matches {} ({} recorded steps compared, to step {})\n",
+                        scene.display(),
+                        record.display(),
+                        o.compared,
+                        o.last_step
+                    ),
+                    ExitCode::SUCCESS,
+                ),
+                Err(e) => report(&e),
+            }
+        }
         Command::Run {
             scene,
             steps,
             every,
             out,
+            snapshot,
+            snapshot_every,
+            resume,
+            record,
         } => {
             let loaded = match load(&scene, limit) {
                 Ok(s) => s,
@@ -302,15 +355,57 @@ fn main() -> ExitCode {
                 steps,
                 every,
                 out: out.clone(),
+                snapshot,
+                snapshot_every,
+                resume,
+                record,
             };
             let mut bar = None;
             let mut on_step = |done: u64, total: u64| progress(&mut bar, done, total);
             match run_observed(&loaded, &options, &mut on_step) {
-                Ok(s) => finish(&summary(&scene, &s, out.as_deref()), ExitCode::SUCCESS),
+                Ok(s) => {
+                    let mut text = summary(&scene, &s, out.as_deref());
+                    if let Some(path) = &options.snapshot {
+                        let _ = writeln!(
+                            text,
+                            "snapshot     {} ({} saves, the last at step {})",
+                            path.display(),
+                            s.snapshots_written,
+                            s.steps
+                        );
+                    }
+                    if let Some(path) = &options.record {
+                        let _ = writeln!(
+                            text,
+                            "record       {} ({} state hashes)",
+                            path.display(),
+                            s.hashes_recorded
+                        );
+                    }
+                    finish(&text, ExitCode::SUCCESS)
+                }
                 Err(e) => report(&e),
             }
         }
     }
+}
+
+/// `vsim replay`: reads the record (and the snapshot it was resumed from) and replays.
+fn replay_command(
+    scene: &Scene,
+    record: &std::path::Path,
+    resume: Option<&std::path::Path>,
+) -> Result<vsim_sim_runner::record::ReplayOutcome, RunError> {
+    let record = vsim_sim_runner::record::Record::read(record)?;
+    let snap = match resume {
+        Some(path) => {
+            let world = vsim_sim_runner::World::new(scene)?;
+            let limit = vsim_sim_runner::snapshot::snapshot_byte_limit(&world);
+            Some(vsim_sim_runner::Snapshot::read(path, limit)?)
+        }
+        None => None,
+    };
+    vsim_sim_runner::record::replay(scene, &record, snap.as_ref())
 }
 
 /// Starts the thread that, on SIGINT, SIGTERM or SIGHUP, removes every registered temporary
@@ -367,6 +462,9 @@ fn summary(
     let _ = writeln!(o, "scene        {}", scene.display());
     let _ = writeln!(o, "bodies       {} ({})", s.bodies, s.systems.join(", "));
     let _ = writeln!(o, "steps        {} (t = {:.4} s)", s.steps, s.time);
+    if let Some(k) = s.resumed_at {
+        let _ = writeln!(o, "resumed      at step {k} from the snapshot");
+    }
     let _ = writeln!(
         o,
         "wall time    {:.3} s ({:.3} ms/step)",

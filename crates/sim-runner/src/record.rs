@@ -107,7 +107,12 @@ impl Record {
                     &format!("`{l}`: this vsim reads record version {RECORD_VERSION}"),
                 );
             }
-            _ => return bad(1, &format!("not a vsim record (expected `{RECORD_FORMAT} {RECORD_VERSION}`)")),
+            _ => {
+                return bad(
+                    1,
+                    &format!("not a vsim record (expected `{RECORD_FORMAT} {RECORD_VERSION}`)"),
+                );
+            }
         }
         let scene = match lines.next() {
             Some((n, l)) => match l.strip_prefix("scene ").map(|h| u64::from_str_radix(h, 16)) {
@@ -135,7 +140,10 @@ impl Record {
                     return bad(n, "expected `method SYSTEM INTEGRATOR SUBSTEPS`");
                 };
                 if f.len() != 3 || !matches!(sys, "cloth" | "springs") || sub == 0 {
-                    return bad(n, "expected `method cloth|springs INTEGRATOR SUBSTEPS` (substeps >= 1)");
+                    return bad(
+                        n,
+                        "expected `method cloth|springs INTEGRATOR SUBSTEPS` (substeps >= 1)",
+                    );
                 }
                 methods.push((sys.to_string(), integ, sub));
                 continue;
@@ -146,7 +154,10 @@ impl Record {
                 f.next().map(|h| u64::from_str_radix(h, 16)),
                 f.next(),
             ) else {
-                return bad(n, "expected `STEP HASH` (a step number and 16 hexadecimal digits)");
+                return bad(
+                    n,
+                    "expected `STEP HASH` (a step number and 16 hexadecimal digits)",
+                );
             };
             if hashes.last().is_some_and(|&(s, _)| s >= step) {
                 return bad(n, "steps must increase");

@@ -74,6 +74,12 @@ pub struct Summary {
     pub rigid_solver: Option<RigidSolverSummary>,
     /// The accuracy planner's choices, when the scene states an accuracy (`[accuracy]`).
     pub plan: Option<crate::plan::Plan>,
+    /// The step the run was resumed at (`--resume`).
+    pub resumed_at: Option<u64>,
+    /// Snapshots written (`--snapshot`).
+    pub snapshots_written: u64,
+    /// Steps whose state hash was recorded (`--record`), the start state included.
+    pub hashes_recorded: u64,
 }
 
 /// What `solver` chose for the rigid spheres' contact islands.
@@ -181,16 +187,23 @@ pub fn run_observed(
         }
         None => crate::plan::planned_world(scene, steps)?,
     };
-    let write_snapshot = |world: &World| match &options.snapshot {
-        Some(path) => world.snapshot().write(path),
+    let resumed_at = options.resume.as_ref().map(|_| world.step_count());
+    let mut snapshots_written = 0;
+    let mut write_snapshot = |world: &World| match &options.snapshot {
+        Some(path) => {
+            snapshots_written += 1;
+            world.snapshot().write(path)
+        }
         None => Ok(()),
     };
     write_snapshot(&world)?;
+    let mut hashes_recorded = 0;
     let mut record = match record_file {
         Some(f) => {
             let path = f.path().to_path_buf();
             let mut r = crate::record::RecordWriter::new(f, &world).map_err(out_err(&path))?;
             r.write(&world).map_err(out_err(&path))?;
+            hashes_recorded += 1;
             Some(r)
         }
         None => None,
@@ -255,8 +268,11 @@ pub fn run_observed(
             s.write_frame(&world).map_err(out_err(s.target()))?;
             summary.frames_written += 1;
         }
-        if let Some(r) = &mut record {
+        if failure.is_none()
+            && let Some(r) = &mut record
+        {
             r.write(&world).map_err(out_err(r.target()))?;
+            hashes_recorded += 1;
         }
         if snapshot_every.is_some_and(|n| world.step_count() % n == 0) {
             write_snapshot(&world)?;
@@ -275,6 +291,9 @@ pub fn run_observed(
         s.finish().map_err(out_err(&path))?;
     }
     summary.wall_seconds = t0.elapsed().as_secs_f64();
+    summary.resumed_at = resumed_at;
+    summary.snapshots_written = snapshots_written;
+    summary.hashes_recorded = hashes_recorded;
     summary.steps = world.step_count();
     summary.time = world.time();
     summary.kinetic_end = world.kinetic_energy();

@@ -156,11 +156,18 @@ impl World {
                 cloth_substeps: self.cloth_substeps,
                 springs_substeps: self.springs_substeps,
             },
-            particles: self.particles.as_ref().map(vsim_rigid::ParticleSystem::state),
+            particles: self
+                .particles
+                .as_ref()
+                .map(vsim_rigid::ParticleSystem::state),
             rigid: self.rigid.as_ref().map(vsim_rigid::RigidSpheres::state),
             cloth: self.cloth.as_ref().map(vsim_springs::SpringSystem::state),
             springs: self.springs.as_ref().map(vsim_springs::SpringSystem::state),
-            ropes: self.ropes.iter().map(vsim_spook_solver::Rope::state).collect(),
+            ropes: self
+                .ropes
+                .iter()
+                .map(vsim_spook_solver::Rope::state)
+                .collect(),
         }
     }
 
@@ -205,11 +212,7 @@ impl World {
                 )))
             }
         };
-        presence(
-            "particles",
-            s.particles.is_some(),
-            self.particles.is_some(),
-        )?;
+        presence("particles", s.particles.is_some(), self.particles.is_some())?;
         presence("rigid", s.rigid.is_some(), self.rigid.is_some())?;
         presence("cloth", s.cloth.is_some(), self.cloth.is_some())?;
         presence("springs", s.springs.is_some(), self.springs.is_some())?;
@@ -233,9 +236,8 @@ impl World {
         if !clock_ok {
             return refuse("the world's clock or settings are out of range".into());
         }
-        let sys = |name: &str, e: &dyn std::fmt::Display| {
-            RunError::Snapshot(format!("{name}: {e}"))
-        };
+        let sys =
+            |name: &str, e: &dyn std::fmt::Display| RunError::Snapshot(format!("{name}: {e}"));
         if let (Some(p), Some(st)) = (&mut self.particles, &s.particles) {
             p.set_state(st).map_err(|e| sys("particles", &e))?;
         }
@@ -249,7 +251,8 @@ impl World {
             c.set_state(st).map_err(|e| sys("springs", &e))?;
         }
         for (i, (r, st)) in self.ropes.iter_mut().zip(&s.ropes).enumerate() {
-            r.set_state(st).map_err(|e| sys(&format!("ropes[{i}]"), &e))?;
+            r.set_state(st)
+                .map_err(|e| sys(&format!("ropes[{i}]"), &e))?;
         }
         self.step = w.step;
         self.time = w.time;
@@ -398,10 +401,10 @@ impl Snapshot {
     }
 }
 
-/// The most bytes a snapshot of `world` can take on disk: 4 KiB per body (a body's state is at
-/// most a few dozen numbers of at most 25 characters, plus its warm-start entries) plus 1 MiB;
+/// The most bytes a snapshot of `world` can take on disk: 16 KiB per body (a body's state is at
+/// most a few dozen numbers of at most 25 characters, plus its warm-start entries; TOML writes no exponents, so tiny values are long) plus 16 MiB;
 /// [`Snapshot::read`] refuses larger files before reading them.
 #[must_use]
 pub fn snapshot_byte_limit(world: &World) -> u64 {
-    (world.body_count() as u64).saturating_mul(4096) + (1 << 20)
+    (world.body_count() as u64).saturating_mul(16 << 10) + (16 << 20)
 }

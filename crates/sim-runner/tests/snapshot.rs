@@ -16,7 +16,11 @@ fn scenes() -> Vec<PathBuf> {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     v.sort();
-    assert!(v.len() >= 20, "shipped scenes not found in {}", dir.display());
+    assert!(
+        v.len() >= 20,
+        "shipped scenes not found in {}",
+        dir.display()
+    );
     v
 }
 
@@ -26,7 +30,11 @@ fn scenes() -> Vec<PathBuf> {
 fn resume_matches(name: &str, scene: &Scene, a: &mut World, m: u64) {
     let text = a.snapshot().to_toml().unwrap();
     let snap = Snapshot::from_toml(&text).unwrap();
-    assert_eq!(snap, a.snapshot(), "{name}: the TOML round trip changed the snapshot");
+    assert_eq!(
+        snap,
+        a.snapshot(),
+        "{name}: the TOML round trip changed the snapshot"
+    );
     let mut b = World::new(scene).unwrap();
     b.restore(&snap).unwrap();
     assert_eq!(b.state_hash(), a.state_hash(), "{name}: restored hash");
@@ -85,7 +93,12 @@ fn live_settings_and_multistep_histories_resume_bit_identically() {
         for _ in 0..4 {
             a.step().unwrap();
         }
-        resume_matches(&format!("cloth_cuboid, integrator {integrator}"), &cloth, &mut a, 5);
+        resume_matches(
+            &format!("cloth_cuboid, integrator {integrator}"),
+            &cloth,
+            &mut a,
+            5,
+        );
     }
     let rope = Scene::load(&dir.join("rope_report.toml")).unwrap();
     let mut a = World::new(&rope).unwrap();
@@ -124,13 +137,19 @@ fn another_scene_or_version_is_refused() {
     let mut forged = snap.clone();
     forged.scene = wb.snapshot().scene;
     let e = wb.restore(&forged).unwrap_err();
-    assert!(matches!(&e, RunError::Snapshot(m) if m.contains("ropes[0]")), "{e}");
+    assert!(
+        matches!(&e, RunError::Snapshot(m) if m.contains("ropes[0]")),
+        "{e}"
+    );
     let mut wa = World::new(&a).unwrap();
     let mut old = snap.clone();
     old.version = 99;
     let e = wa.restore(&old).unwrap_err();
     assert!(e.to_string().contains("version 99"), "{e}");
-    let text = snap.to_toml().unwrap().replace("version = 1", "version = 99");
+    let text = snap
+        .to_toml()
+        .unwrap()
+        .replace("version = 1", "version = 99");
     let e = Snapshot::from_toml(&text).unwrap_err();
     assert!(e.to_string().contains("version 99"), "{e}");
     let e = Snapshot::from_toml("format = \"vsim-snapshot\"\nversion = 1\n").unwrap_err();

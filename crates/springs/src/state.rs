@@ -62,17 +62,18 @@ impl SpringSystem {
     /// [`SpringError::BadConfig`] when a length differs from this system's (another scene),
     /// a value is not finite, a stiffness is negative, or a pinned particle moved.
     pub fn set_state(&mut self, s: &SpringState) -> Result<(), SpringError> {
-        let bad = |reason| Err(SpringError::BadConfig {
-            field: "saved state",
-            reason,
-        });
+        let bad = |reason| {
+            Err(SpringError::BadConfig {
+                field: "saved state",
+                reason,
+            })
+        };
         let n = self.pos.len();
         let lens_ok = s.positions.len() == n
             && s.velocities.len() == n
             && s.stiffness.len() == self.stiff.len()
             && s.verlet_force.as_ref().is_none_or(|(f, _)| f.len() == n)
-            && s
-                .bdf2_history
+            && s.bdf2_history
                 .as_ref()
                 .is_none_or(|(x, v, _)| x.len() == n && v.len() == n);
         if !lens_ok {
@@ -81,9 +82,10 @@ impl SpringSystem {
         let finite = |v: &[Vec3]| v.iter().all(|x| vsim_math::is_finite_vec(*x));
         if !(finite(&s.positions)
             && finite(&s.velocities)
-            && s.verlet_force.as_ref().is_none_or(|(f, e)| finite(f) && e.is_finite())
-            && s
-                .bdf2_history
+            && s.verlet_force
+                .as_ref()
+                .is_none_or(|(f, e)| finite(f) && e.is_finite())
+            && s.bdf2_history
                 .as_ref()
                 .is_none_or(|(x, v, h)| finite(x) && finite(v) && *h > 0.0 && h.is_finite()))
         {

@@ -116,8 +116,7 @@ impl RigidSpheres {
         }
         // An island holds at least one contact row: no more slots than contacts.
         let rows = 3 * (s.warm.len() + n) + 64;
-        if s
-            .solver
+        if s.solver
             .floored
             .iter()
             .any(|(slot, p)| *slot as usize > rows || p.len() > rows)
@@ -134,12 +133,14 @@ impl RigidSpheres {
         self.time = s.time;
         self.steps = s.steps;
         self.s.contacts.clear();
-        self.s.contacts.extend(s.warm.iter().map(|&(key, l, t)| Contact {
-            key,
-            lambda_n: l,
-            lambda_t: t,
-            ..Contact::default()
-        }));
+        self.s
+            .contacts
+            .extend(s.warm.iter().map(|&(key, l, t)| Contact {
+                key,
+                lambda_n: l,
+                lambda_t: t,
+                ..Contact::default()
+            }));
         self.s.prev_h = s.warm_step;
         self.s.solver.restore_memory(&s.solver);
         (self.energy_ref, self.energy_scale) = s.energy_reference;

@@ -66,7 +66,7 @@ impl OutputFile {
             && (m.dev(), m.ino()) == (s.dev(), s.ino())
         {
             return Err(RunError::Usage(format!(
-                "--out {} is the scene file {} (the same file); write the output elsewhere",
+                "the output {} is the scene file {} (the same file); write the output elsewhere",
                 path.display(),
                 scene.display()
             )));

@@ -72,8 +72,7 @@ impl Rope {
         if s.positions.len() != n
             || s.velocities.len() != n
             || s.multipliers.len() != self.rows.len()
-            || s
-                .previous
+            || s.previous
                 .as_ref()
                 .is_some_and(|(x, v)| x.len() != n || v.len() != n)
         {
@@ -83,7 +82,9 @@ impl Rope {
         if !(finite(&s.positions)
             && finite(&s.velocities)
             && s.multipliers.iter().flatten().all(|l| l.is_finite())
-            && s.previous.as_ref().is_none_or(|(x, v)| finite(x) && finite(v)))
+            && s.previous
+                .as_ref()
+                .is_none_or(|(x, v)| finite(x) && finite(v)))
         {
             return bad("a position, velocity or multiplier is not finite");
         }

@@ -130,6 +130,44 @@ pub struct World {
     pub(crate) springs_substeps: u32,
     /// The scene's [`Scene::fingerprint`] (a snapshot names the scene it belongs to by it).
     pub(crate) fingerprint: u64,
+    /// Ropes whose last particle hangs on a rigid sphere (`[[couple]]`); empty: nothing is
+    /// coupled and the step is the uncoupled one.
+    pub(crate) couplings: Vec<RopeOnSphere>,
+}
+
+/// A rope end attached to a rigid sphere, and the sphere's state at the start of the step in
+/// progress (written before the rigid step, read by the rope's joint solve).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RopeOnSphere {
+    pub(crate) rope: usize,
+    pub(crate) sphere: usize,
+    pub(crate) body: vsim_spook_solver::AttachedBody,
+}
+
+/// Sphere `i` of `rb` as a rope's attached body, its current state as the start state.
+fn attached_body(
+    rb: &RigidSpheres,
+    i: usize,
+) -> Result<vsim_spook_solver::AttachedBody, RigidError> {
+    let omega = rb
+        .angular_velocities()
+        .get(i)
+        .copied()
+        .unwrap_or(Vec3::ZERO);
+    Ok(vsim_spook_solver::AttachedBody {
+        position: rb.positions()[i],
+        orientation: rb
+            .orientations()
+            .get(i)
+            .copied()
+            .unwrap_or(vsim_math::Quat::IDENTITY),
+        velocity_start: rb.velocities()[i],
+        angular_velocity_start: omega,
+        velocity: rb.velocities()[i],
+        angular_velocity: omega,
+        inv_mass: 1.0 / rb.masses()[i],
+        inv_inertia: rb.inverse_inertia(i)?,
+    })
 }
 
 impl World {
@@ -204,7 +242,23 @@ impl World {
                     .map_err(|e| rejected(scene, &format!("ropes[{i}]"), &e))?,
             );
         }
+        let mut couplings = Vec::with_capacity(scene.couple.len());
+        for (i, c) in scene.couple.iter().enumerate() {
+            let field = format!("couple[{i}]");
+            let (Some(rb), Some(rope)) = (rigid.as_ref(), ropes.get_mut(c.rope)) else {
+                return Err(rejected(scene, &field, &"no such rope or rigid sphere"));
+            };
+            let body = attached_body(rb, c.rigid).map_err(|e| rejected(scene, &field, &e))?;
+            rope.attach_end(c.point, &body)
+                .map_err(|e| rejected(scene, &field, &e))?;
+            couplings.push(RopeOnSphere {
+                rope: c.rope,
+                sphere: c.rigid,
+                body,
+            });
+        }
         Ok(Self {
+            couplings,
             rigid,
             rigid_min_radius,
             cloth,
@@ -259,6 +313,12 @@ impl World {
             report.max_penetration = report.max_penetration.max(s.max_penetration);
             report.max_penetration_ratio =
                 report.max_penetration_ratio.max(s.max_penetration_ratio);
+        }
+        if let Some(r) = &self.rigid {
+            for c in &mut self.couplings {
+                c.body =
+                    attached_body(r, c.sphere).map_err(|e| diverged("rigid", e.to_string()))?;
+            }
         }
         if let Some(r) = &mut self.rigid {
             let s = r.step(self.dt).map_err(|e| match e {
@@ -315,7 +375,32 @@ impl World {
             report.contacts += contacts;
         }
         for (i, r) in self.ropes.iter_mut().enumerate() {
-            let s = r.step(self.dt).map_err(|e| match e {
+            let coupled = self.couplings.iter_mut().find(|c| c.rope == i);
+            let s = match (coupled, &mut self.rigid) {
+                (Some(c), Some(rb)) => {
+                    // The sphere's step is done: its velocities now hold gravity and contacts.
+                    c.body.velocity = rb.velocities()[c.sphere];
+                    c.body.angular_velocity = rb
+                        .angular_velocities()
+                        .get(c.sphere)
+                        .copied()
+                        .unwrap_or(Vec3::ZERO);
+                    let (v, w) = (c.body.velocity, c.body.angular_velocity);
+                    let s = r.step_attached(self.dt, &mut c.body);
+                    if s.is_ok() {
+                        rb.apply_joint_change(
+                            c.sphere,
+                            c.body.velocity - v,
+                            c.body.angular_velocity - w,
+                            self.dt,
+                        )
+                        .map_err(|e| diverged("rigid", e.to_string()))?;
+                    }
+                    s
+                }
+                _ => r.step(self.dt),
+            };
+            let s = s.map_err(|e| match e {
                 SpookError::Diverged {
                     quantity, value, ..
                 } => diverged("rope", format!("rope {i}: {quantity} = {value}")),

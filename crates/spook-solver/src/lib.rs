@@ -25,6 +25,6 @@ pub use gauss_seidel::{GsSettings, SweepOrder, projected_residual, residual};
 pub use graph::GraphShape;
 pub use params::SpookParams;
 
-pub use rope::{Rope, RopeDesc, RopeMethod, RopeState, StepStats};
+pub use rope::{AttachedBody, Rope, RopeDesc, RopeMethod, RopeState, StepStats};
 pub use row::{Block, Bodies, Row};
 pub use solver::{SolveStats, Solver, SolverKind, StopReason};

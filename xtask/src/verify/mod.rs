@@ -14,6 +14,7 @@
 mod cloth;
 mod cloth_statics;
 mod contact;
+mod couple;
 mod friction;
 #[cfg(all(test, feature = "mutation"))]
 mod mutation;
@@ -326,6 +327,7 @@ fn all_scenarios() -> Vec<Scenario> {
     v.extend(spook::scenarios());
     v.extend(contact::scenarios());
     v.extend(plan::scenarios());
+    v.extend(couple::scenarios());
     v
 }
 

@@ -27,6 +27,7 @@
 mod bodies;
 mod config;
 mod contacts;
+mod couple;
 mod error;
 mod measure;
 mod narrow;

@@ -7,6 +7,7 @@
 pub mod accuracy;
 pub mod budget;
 mod cloth;
+mod couple;
 mod fixed;
 pub mod inspect;
 pub mod location;
@@ -20,6 +21,7 @@ pub mod validate;
 pub use accuracy::{Accuracy, AccuracySection, PositionBudget};
 pub use budget::{MemoryEstimate, MemoryLimit};
 pub use cloth::{ClothSection, MAX_CLOTH_PARTICLES};
+pub use couple::{CoupleSection, Coupling};
 pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacleDesc};
 pub use particles::{MAX_SPHERES, OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
 pub use rigid::RigidSection;
@@ -63,6 +65,9 @@ pub struct SceneFile {
     /// What the scene asks of its results ([`crate::plan`] picks the methods); absent: every
     /// system runs as configured.
     pub accuracy: Option<AccuracySection>,
+    /// Joints between systems (a rope's end on a rigid sphere); absent: nothing is coupled.
+    #[serde(default)]
+    pub couple: Vec<CoupleSection>,
 }
 
 /// `[world]`: the clock and gravity.
@@ -110,6 +115,9 @@ pub struct Scene {
     pub springs: Option<springs::Springs>,
     /// Rigid spheres and their solver settings, when the scene has `[rigid]`.
     pub rigid: Option<rigid::Rigid>,
+    /// Joints between systems, one per `[[couple]]` entry (empty: nothing is coupled, and the
+    /// world pays nothing for coupling).
+    pub couple: Vec<Coupling>,
     /// The scene-wide `[accuracy]` (empty when absent); a system's own override is in its
     /// section (`cloth.accuracy`).
     pub accuracy: Accuracy,
@@ -144,6 +152,7 @@ impl Scene {
 fn section_lines(src: &str) -> Vec<(String, usize)> {
     let mut out: Vec<(String, usize)> = Vec::new();
     let mut ropes = 0;
+    let mut couples = 0;
     for (i, line) in src.lines().enumerate() {
         let t = line.trim_start();
         let Some(header) = t.strip_prefix('[') else {
@@ -162,6 +171,9 @@ fn section_lines(src: &str) -> Vec<(String, usize)> {
         let key = if name == "ropes" && array {
             ropes += 1;
             format!("ropes[{}]", ropes - 1)
+        } else if name == "couple" && array {
+            couples += 1;
+            format!("couple[{}]", couples - 1)
         } else {
             name
         };
@@ -366,6 +378,48 @@ impl SceneFile {
             .collect::<Check<Vec<_>>>()?;
         let springs = self.springs.map(|s| s.validate()).transpose()?;
         let rigid = self.rigid.map(|r| r.validate()).transpose()?;
+        let radii: Option<Vec<Real>> = rigid
+            .as_ref()
+            .map(|r| r.spheres.iter().map(|s| s.radius).collect());
+        let mut couple = Vec::with_capacity(self.couple.len());
+        for (i, c) in self.couple.iter().enumerate() {
+            let c = c.validate(i, ropes.len(), radii.as_deref())?;
+            let (d, m) = (&ropes[c.rope], ropes[c.rope].method);
+            if m.substeps != 1
+                || m.projection_iterations != 0
+                || m.implicit_iterations != 0
+                || m.implicit_newton != 0
+                || m.implicit_bdf2 != 0
+                || m.implicit_midpoint != 0
+            {
+                return invalid(
+                    format!("couple[{i}].rope"),
+                    format!(
+                        "rope {} must take the SPOOK velocity step to be attached (substeps = 1, no projection or implicit terms)",
+                        c.rope
+                    ),
+                );
+            }
+            if d.pinned.contains(&(d.positions.len() - 1)) {
+                return invalid(
+                    format!("couple[{i}].rope"),
+                    format!(
+                        "rope {}'s last particle is pinned (pinned = \"both\"); it cannot also hang on a sphere",
+                        c.rope
+                    ),
+                );
+            }
+            if couple.iter().any(|o: &Coupling| o.rope == c.rope) {
+                return invalid(
+                    format!("couple[{i}].rope"),
+                    format!(
+                        "rope {} is already attached (one body per rope end)",
+                        c.rope
+                    ),
+                );
+            }
+            couple.push(c);
+        }
         let accuracy = self
             .accuracy
             .map(|a| a.validate("accuracy"))
@@ -393,6 +447,7 @@ impl SceneFile {
             ropes,
             springs,
             rigid,
+            couple,
             accuracy,
             sections: Vec::new(),
             memory,

@@ -4,12 +4,14 @@
 //!
 //! Build a [`RopeDesc`], call [`RopeDesc::build`], then [`Rope::step`].
 
+mod attach;
 mod desc;
 mod implicit;
 pub mod scenes;
 mod state;
 mod step;
 
+pub use attach::AttachedBody;
 pub use desc::{RopeDesc, RopeMethod};
 pub use state::RopeState;
 pub use step::{Rope, StepStats};

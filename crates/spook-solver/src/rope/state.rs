@@ -27,6 +27,10 @@ pub struct RopeState {
     pub steps: u64,
     /// The Gauss–Seidel iteration cap in use.
     pub max_iterations: u32,
+    /// The multiplier of the row joining the last particle to a body, when attached
+    /// ([`Rope::attach_end`]).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub attachment: Option<Real>,
 }
 
 impl Rope {
@@ -51,6 +55,7 @@ impl Rope {
                 .then(|| (self.x_prev.clone(), self.v_prev.clone())),
             steps: self.steps,
             max_iterations: self.solver.gs_settings().max_iterations,
+            attachment: self.attachment_lambda(),
         }
     }
 
@@ -91,6 +96,13 @@ impl Rope {
         if s.max_iterations == 0 {
             return bad("the iteration cap is 0");
         }
+        if s.attachment.is_some() != self.is_attached()
+            || s.attachment.is_some_and(|l| !l.is_finite())
+        {
+            return bad(
+                "the attachment's multiplier does not fit this rope (attached or not, finite)",
+            );
+        }
         let pinned_moved = (0..n).any(|i| self.inv_mass[i] == 0.0 && self.x[i] != s.positions[i]);
         if pinned_moved {
             return bad("a pinned particle is not where this rope holds it");
@@ -108,6 +120,9 @@ impl Rope {
             self.x_prev.copy_from_slice(x);
             self.v_prev.copy_from_slice(v);
             self.has_prev = true;
+        }
+        if let Some(l) = s.attachment {
+            self.set_attachment_lambda(l);
         }
         self.steps = s.steps;
         let mut gs = self.solver.gs_settings();

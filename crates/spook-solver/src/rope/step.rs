@@ -60,6 +60,8 @@ pub struct Rope {
     pub(super) v_prev: Vec<Vec3>,
     pub(super) has_prev: bool,
     pub(super) steps: u64,
+    /// The body the last particle is joined to ([`Rope::attach_end`]), if any.
+    pub(super) attach: Option<Box<super::attach::Attachment>>,
 }
 
 impl Rope {
@@ -124,6 +126,7 @@ impl Rope {
             v_prev: vec![Vec3::ZERO; n],
             has_prev: false,
             steps: 0,
+            attach: None,
         };
         for i in 0..n {
             if rope.inv_mass[i] == 0.0 {
@@ -265,6 +268,13 @@ impl Rope {
                 detail: format!("{h} (must be finite and > 0)"),
             });
         }
+        if self.attach.is_some() {
+            return Err(SpookError::Invalid {
+                what: "rope attachment",
+                detail: "the rope's end is attached to a body: step it with Rope::step_attached"
+                    .into(),
+            });
+        }
         let hs = h / Real::from(self.method.substeps);
         let mut stats = StepStats {
             iterations: 0,
@@ -296,6 +306,11 @@ impl Rope {
                 }
             }
         }
+        self.finish_step(stats)
+    }
+
+    /// The end of every step: the count, the stretch and energy figures, the divergence checks.
+    pub(super) fn finish_step(&mut self, mut stats: StepStats) -> Result<StepStats, SpookError> {
         let step = self.steps;
         self.steps += 1;
         stats.max_rel_violation = self.max_rel_violation();

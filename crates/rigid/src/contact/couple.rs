@@ -1,0 +1,67 @@
+//! What another system's joint needs of a sphere: its inverse inertia, and the velocity change
+//! the joint's solve gave it applied as if it had been in the sphere's own solve
+//! (docs/physics.md#coupling).
+
+use vsim_math::{Quat, Real, Vec3, is_finite_vec};
+
+use crate::{RigidError, RigidSpheres};
+
+impl RigidSpheres {
+    /// Inverse moment of inertia of sphere `i` about its centre, `1 / (2/5 m r^2)`, 1/(kg m²);
+    /// 0 when the system does not rotate.
+    ///
+    /// # Errors
+    /// [`RigidError::IndexOutOfRange`].
+    pub fn inverse_inertia(&self, i: usize) -> Result<Real, RigidError> {
+        if i >= self.len() {
+            return Err(RigidError::IndexOutOfRange {
+                index: i,
+                len: self.len(),
+            });
+        }
+        Ok(if self.config.rotation {
+            self.b.inv_inertia[i]
+        } else {
+            0.0
+        })
+    }
+
+    /// Applies a velocity change `dv`, `dw` that a joint solved after this system's step gave
+    /// sphere `i` for the step of length `h` just taken: `v += dv`, `x += h dv`, `w += dw` and
+    /// the orientation turned by `h dw` (as the step's own symplectic update would have moved
+    /// it with the changed velocities). The energy reference is kept (the joint's work is
+    /// part of the step).
+    ///
+    /// # Errors
+    /// [`RigidError::IndexOutOfRange`], or [`RigidError::NonFinite`] for a non-finite change
+    /// or `h`.
+    pub fn apply_joint_change(
+        &mut self,
+        i: usize,
+        dv: Vec3,
+        dw: Vec3,
+        h: Real,
+    ) -> Result<(), RigidError> {
+        if i >= self.len() {
+            return Err(RigidError::IndexOutOfRange {
+                index: i,
+                len: self.len(),
+            });
+        }
+        if !(is_finite_vec(dv) && is_finite_vec(dw) && h.is_finite()) {
+            return Err(RigidError::NonFinite {
+                index: i,
+                field: "joint velocity change",
+            });
+        }
+        self.b.v[i] += dv;
+        self.b.x[i] += h * dv;
+        if self.config.rotation {
+            self.b.omega[i] += dw;
+            let q = self.b.orientation[i];
+            let dq = Quat::from_xyzw(dw.x, dw.y, dw.z, 0.0) * q;
+            self.b.orientation[i] = (q + dq * (0.5 * h)).normalize();
+        }
+        Ok(())
+    }
+}

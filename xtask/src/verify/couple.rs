@@ -184,8 +184,9 @@ fn scene(rotation: bool, dt: Real, steps: u64, shape: &[Real]) -> Scene {
     Scene::from_bytes(Path::new("ball_on_rope.toml"), text.as_bytes()).expect("scene")
 }
 
-/// Mean period of the sphere centre's x over `periods` upward zero crossings, s.
-fn period(rotation: bool, dt: Real, periods: usize, t_ref: Real, shape: &[Real]) -> Real {
+/// Mean period of the sphere centre's x over `periods` upward zero crossings, s; `None` when
+/// the run diverged or did not swing.
+fn period(rotation: bool, dt: Real, periods: usize, t_ref: Real, shape: &[Real]) -> Option<Real> {
     let steps = ((periods as Real + 1.5) * t_ref / dt).ceil() as u64;
     let mut w = World::new(&scene(rotation, dt, steps, shape)).expect("world");
     // The scene's rope is straight; put every particle and the sphere on the mode's angles
@@ -204,7 +205,7 @@ fn period(rotation: bool, dt: Real, periods: usize, t_ref: Real, shape: &[Real])
     let x = |w: &World| w.rigid().expect("rigid").positions()[0].x;
     let (mut prev, mut crossings) = (x(&w), Vec::new());
     for _ in 0..steps {
-        w.step().expect("coupled step");
+        w.step().ok()?;
         let now = x(&w);
         if prev < 0.0 && now >= 0.0 {
             let t = w.time();
@@ -215,8 +216,7 @@ fn period(rotation: bool, dt: Real, periods: usize, t_ref: Real, shape: &[Real])
             break;
         }
     }
-    assert!(crossings.len() > periods, "fewer crossings than periods");
-    (crossings[periods] - crossings[0]) / periods as Real
+    (crossings.len() > periods).then(|| (crossings[periods] - crossings[0]) / periods as Real)
 }
 
 fn ball_on_rope_period(_dir: &Path) -> Rows {
@@ -245,8 +245,9 @@ fn ball_on_rope_period(_dir: &Path) -> Rows {
         );
         let mut errors = Vec::new();
         for d in [400.0, 800.0, 1600.0] {
-            let t = period(rotation, t_ref / d, 5, t_ref, &shape);
-            let e = (t - t_ref).abs() / t_ref;
+            // A run that diverges or stops swinging counts as an infinite error.
+            let e = period(rotation, t_ref / d, 5, t_ref, &shape)
+                .map_or(Real::INFINITY, |t| (t - t_ref).abs() / t_ref);
             rows.record(&format!("{what}: |T - T_oracle| / T at h = T/{d}"), e);
             errors.push(e);
         }

@@ -80,6 +80,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         "SPOOK's old-velocity term with the wrong sign",
         &["spook/relaxation"],
     ),
+    (
+        "attach_lever_sign",
+        "the rope-to-sphere joint's angular Jacobian with the wrong sign",
+        &["couple/ball_on_rope_period"],
+    ),
 ];
 
 /// Mutants hooked into several systems, and a row name part per system that must fail.

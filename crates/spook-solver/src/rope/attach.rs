@@ -208,10 +208,18 @@ impl Rope {
         let len = d.length();
         let u = d / len;
         att.row.a = Block::linear(n as u32 - 1, u);
+        let angular = -r.cross(u);
+        // Mutant `attach_lever_sign`: the joining row's angular block with the wrong sign.
+        #[cfg(feature = "mutation")]
+        let angular = if vsim_math::mutation::is("attach_lever_sign") {
+            -angular
+        } else {
+            angular
+        };
         att.row.b = Some(Block {
             body: n as u32,
             linear: -u,
-            angular: -r.cross(u),
+            angular,
         });
         let vp0 = body.velocity_start + body.angular_velocity_start.cross(r);
         att.row

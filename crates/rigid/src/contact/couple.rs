@@ -29,8 +29,9 @@ impl RigidSpheres {
     /// Applies a velocity change `dv`, `dw` that a joint solved after this system's step gave
     /// sphere `i` for the step of length `h` just taken: `v += dv`, `x += h dv`, `w += dw` and
     /// the orientation turned by `h dw` (as the step's own symplectic update would have moved
-    /// it with the changed velocities). The energy reference is kept (the joint's work is
-    /// part of the step).
+    /// it with the changed velocities). The joint's work on the sphere (its kinetic and
+    /// gravitational energy change) is added to the reference of the energy-growth check, which
+    /// so keeps watching only what this system's own step does.
     ///
     /// # Errors
     /// [`RigidError::IndexOutOfRange`], or [`RigidError::NonFinite`] for a non-finite change
@@ -54,6 +55,16 @@ impl RigidSpheres {
                 field: "joint velocity change",
             });
         }
+        let energy = |s: &Self| {
+            let b = &s.b;
+            let spin = if s.config.rotation && b.inv_inertia[i] > 0.0 {
+                0.5 * b.omega[i].length_squared() / b.inv_inertia[i]
+            } else {
+                0.0
+            };
+            b.m[i] * (0.5 * b.v[i].length_squared() - s.config.gravity.dot(b.x[i])) + spin
+        };
+        let before = energy(self);
         self.b.v[i] += dv;
         self.b.x[i] += h * dv;
         if self.config.rotation {
@@ -62,6 +73,7 @@ impl RigidSpheres {
             let dq = Quat::from_xyzw(dw.x, dw.y, dw.z, 0.0) * q;
             self.b.orientation[i] = (q + dq * (0.5 * h)).normalize();
         }
+        self.energy_ref += energy(self) - before;
         Ok(())
     }
 }

@@ -225,7 +225,7 @@ fn ball_on_rope_period(_dir: &Path) -> Rows {
     for (rotation, what) in [(true, "rotating sphere"), (false, "translating sphere")] {
         let exact = two_pi / closed_form(rotation).sqrt();
         rows.record(
-            &format!("{what}: closed-form period (massless rope), s"),
+            format!("{what}: closed-form period (massless rope), s"),
             exact,
         );
         // The oracle reproduces the closed form as the rope's mass goes to 0.
@@ -240,7 +240,7 @@ fn ball_on_rope_period(_dir: &Path) -> Rows {
         let (s, shape) = oracle(rotation, LINK_MASS);
         let t_ref = two_pi / s.sqrt();
         rows.record(
-            &format!("{what}: oracle period at rope mass 0.08 M, s"),
+            format!("{what}: oracle period at rope mass 0.08 M, s"),
             t_ref,
         );
         let mut errors = Vec::new();
@@ -248,7 +248,7 @@ fn ball_on_rope_period(_dir: &Path) -> Rows {
             // A run that diverges or stops swinging counts as an infinite error.
             let e = period(rotation, t_ref / d, 5, t_ref, &shape)
                 .map_or(Real::INFINITY, |t| (t - t_ref).abs() / t_ref);
-            rows.record(&format!("{what}: |T - T_oracle| / T at h = T/{d}"), e);
+            rows.record(format!("{what}: |T - T_oracle| / T at h = T/{d}"), e);
             errors.push(e);
         }
         // Set before running: within 2e-3 at the finest step, and every halving of h cuts

@@ -90,8 +90,10 @@ impl Rope {
         if self.inv_mass[n - 1] == 0.0 {
             return bad("the rope's last particle is pinned".into());
         }
-        if !(body.inv_mass.is_finite() && body.inv_mass > 0.0)
-            || !(body.inv_inertia.is_finite() && body.inv_inertia >= 0.0)
+        if !(body.inv_mass.is_finite()
+            && body.inv_mass > 0.0
+            && body.inv_inertia.is_finite()
+            && body.inv_inertia >= 0.0)
         {
             return bad(format!(
                 "body inverse mass {} and inertia {} must be finite, the mass > 0",

@@ -26,8 +26,15 @@ fn shipped_scenes_step_without_allocating() {
         let scene = Scene::load(path).expect("shipped scene");
         let mut world = World::new(&scene).expect("builds");
         // Warm-up: buffers grow to the scene's working size (a pile's contact count rises while
-        // it forms), then stay.
-        for _ in 0..240 {
+        // it forms), then stay. The ball-on-rope pile is still forming at 240 steps (at steps
+        // 240..300 its rigid spheres allocate first-use contact buffers: 4 times coupled, 28
+        // times with the `[[couple]]` removed; both 0 at 900..960): it warms up for 900.
+        let warm_up = if path.ends_with("rope_ball_pile.toml") {
+            900
+        } else {
+            240
+        };
+        for _ in 0..warm_up {
             world.step().expect("no divergence in a shipped scene");
         }
         let info = allocation_counter::measure(|| {

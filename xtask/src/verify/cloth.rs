@@ -11,12 +11,15 @@
 //!   one at the report's step. CSV `cloth_accuracy.csv`.
 //! - `cloth/order_second`: the second-order methods' observed order on a short range of h
 //!   (cheap, for the mutation test).
-//! - `cloth/cuboid`: the report's scene comes to rest on the cuboid with no particle inside.
-//!   CSV `cloth_cuboid.csv`.
+//! - `cloth/cuboid`: the report's scene comes to rest on the cuboid; depth before projection
+//!   within one step's travel, springs and triangles inside the box within their geometric
+//!   bounds. CSV `cloth_cuboid.csv`.
 //! - `cloth/strain`: largest spring strain of the cloth hung by two corners, per integrator
 //!   (Provot's super-elastic effect), and the static drape after 600 s. CSV `cloth_strain.csv`.
 //! - `cloth/cuboid_contact`: a small cloth dropped on a cube: depth before projection within
-//!   one step's travel, none inside after the collision pass.
+//!   one step's travel; springs and triangles inside the cube within their geometric bounds.
+//! - `cloth/cuboid_rest`: a cloth resting flat on a cube's top face: the depth before
+//!   projection per integrator against its closed form (`h^2 g`, `h^2 g / 2`, ...).
 //! - `cloth/spring_column`: a hanging spring column against its static solution.
 //! - `cloth/energy`: the undamped hanging cloth's energy per integrator over the 60 s clip.
 //! - `cloth/sphere_drape`: a cloth at rest on a sphere against static equilibrium and symmetry.
@@ -24,6 +27,7 @@
 //!   run to rest, against an independent active-set Newton solve of the static problem
 //!   (`cloth_statics.rs`): positions, contact set, and the depth before projection.
 
+use super::mesh_depth::{MeshDepths, mesh_depths};
 use super::{Check, Rows, Scenario};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -64,6 +68,10 @@ pub fn scenarios() -> Vec<Scenario> {
         Scenario {
             name: "cloth/cuboid_contact",
             run: cuboid_contact,
+        },
+        Scenario {
+            name: "cloth/cuboid_rest",
+            run: cuboid_rest,
         },
         Scenario {
             name: "cloth/spring_column",
@@ -668,6 +676,12 @@ fn cuboid(dir: &Path) -> Rows {
         // Depth before projection against the step-travel bound, over the first 60 s (the
         // fall and the impact; the bound costs a pass over the springs).
         let (mut pre_ratio, mut pre_depth) = (0.0f64, 0.0f64);
+        // The springs' and triangles' deepest points inside the box, every 10th step.
+        let mut mesh = MeshDepths::default();
+        let aabb = match report_cuboid() {
+            Obstacle::Cuboid(c) => c.aabb,
+            _ => unreachable!("the report's obstacle is a cuboid"),
+        };
         for k in 0..steps {
             let bound = if (k as f64) * h < CLIP {
                 step_travel_bound(&sys, h)
@@ -688,6 +702,14 @@ fn cuboid(dir: &Path) -> Rows {
                 }
             }
             pen = pen.max(max_penetration(&sys));
+            if k % 10 == 9 || k + 1 == steps {
+                mesh.worst(&mesh_depths(
+                    &aabb,
+                    sys.positions(),
+                    sys.springs(),
+                    sys.triangles(),
+                ));
+            }
         }
         // The particle at the middle of the cloth, (10, 10).
         let centre = sys.positions()[10 * 21 + 10];
@@ -706,17 +728,36 @@ fn cuboid(dir: &Path) -> Rows {
         let name = integrator.name();
         rows.check_true(format!("{name}: no divergence in {t_end} s"), ok)
             .closed_form();
-        rows.check(
-            format!("{name}: max inside-depth after the collision pass"),
-            pen,
-            0.0,
-            Check::Exact,
-        )
-        .closed_form();
+        // Every particle lies on or outside the box after the collision pass (the pass puts
+        // it there, so that is no check); what the particle-only collision allows is edges
+        // and faces cutting the box's edges and corners, bounded by geometry (mesh_depth.rs):
+        // a spring of length L by L / (2 sqrt 2), a triangle by its circumradius.
         rows.record(
             format!("{name}: deepest particle before projection [m]"),
             pre_depth,
         );
+        rows.record(
+            format!("{name}: deepest spring point inside the box, every 10th step [m]"),
+            mesh.edge,
+        );
+        rows.check(
+            format!("{name}: spring depth inside the box / (L / 2 sqrt 2), worst"),
+            mesh.edge_ratio,
+            1.0,
+            Check::AtMost,
+        )
+        .closed_form();
+        rows.record(
+            format!("{name}: deepest triangle point inside the box, every 10th step [m]"),
+            mesh.face,
+        );
+        rows.check(
+            format!("{name}: triangle depth inside the box / circumradius, worst"),
+            mesh.face_ratio,
+            1.0,
+            Check::AtMost,
+        )
+        .closed_form();
         if !integrator.is_implicit() {
             // Explicit steps move a particle by h v (Verlet: h v_{n+1/2} = h (v + h a / 2))
             // with v, a bounded by the state before the step; the implicit methods' v_new
@@ -857,9 +898,11 @@ fn step_travel_bound(sys: &SpringSystem, h: f64) -> f64 {
 /// A 9×9 cloth (0.8 m square, 10 g particles, k = 20 N/m) dropped from 0.1 m onto a 0.4 m
 /// cube under full gravity, symplectic Euler at h = 1/600 for 2 s. A step moves a particle by
 /// `h v_new`, so none can enter the cube deeper than [`step_travel_bound`] before the collision
-/// pass (the depth before projection, `StepStats::max_contact_depth`); after the pass none is
-/// inside. The cloth's edges hang over the cube's edges: how deep a spring's midpoint lies
-/// inside (a particle-only collision lets edges cut corners) is recorded.
+/// pass (the depth before projection, `StepStats::max_contact_depth`). The cloth's edges hang
+/// over the cube's edges: a particle-only collision lets springs and triangles cut the cube's
+/// edges and corners, by at most `L / (2 sqrt 2)` for a spring of length `L` and the
+/// circumradius for a triangle while every particle is outside (`mesh_depth.rs`); both are
+/// checked after every step, the depths recorded.
 fn cuboid_contact(_: &Path) -> Rows {
     let mut rows = Rows::default();
     let (h, g) = (1.0 / 600.0, 9.81);
@@ -883,6 +926,7 @@ fn cuboid_contact(_: &Path) -> Rows {
     let mut sys = b.build().expect("valid cloth");
     let (mut worst_ratio, mut worst_pre, mut inside_after, mut contacts) =
         (0.0f64, 0.0f64, 0.0f64, 0u64);
+    let mut mesh = MeshDepths::default();
     let mut ok = true;
     for _ in 0..1200 {
         let bound = step_travel_bound(&sys, h);
@@ -892,6 +936,12 @@ fn cuboid_contact(_: &Path) -> Rows {
                 worst_pre = worst_pre.max(st.max_contact_depth);
                 worst_ratio = worst_ratio.max(st.max_contact_depth / bound);
                 inside_after = inside_after.max(max_penetration(&sys));
+                mesh.worst(&mesh_depths(
+                    &cube.aabb,
+                    sys.positions(),
+                    sys.springs(),
+                    sys.triangles(),
+                ));
             }
             Err(_) => {
                 ok = false;
@@ -899,12 +949,6 @@ fn cuboid_contact(_: &Path) -> Rows {
             }
         }
     }
-    let p = sys.positions();
-    let edge_depth = sys
-        .springs()
-        .iter()
-        .map(|&[a, c]| Obstacle::Cuboid(cube).depth(0.5 * (p[a as usize] + p[c as usize])))
-        .fold(0.0, f64::max);
     rows.record("deepest particle before projection [m]", worst_pre);
     rows.check_true("no divergence in 2 s", ok).closed_form();
     rows.check(
@@ -921,17 +965,129 @@ fn cuboid_contact(_: &Path) -> Rows {
         Check::AtMost,
     )
     .closed_form();
-    rows.check(
-        "max inside-depth after the collision pass [m]",
+    // The collision pass moves every particle it finds inside onto the surface, so this is a
+    // figure (it is 0 unless the pass misses a particle); cloth/cuboid_rest checks the pass.
+    rows.record(
+        "max particle depth after the collision pass [m]",
         inside_after,
-        0.0,
-        Check::Exact,
+    );
+    rows.record("deepest spring point inside the cube [m]", mesh.edge);
+    rows.check(
+        "spring depth inside the cube / (L / 2 sqrt 2), worst step",
+        mesh.edge_ratio,
+        1.0,
+        Check::AtMost,
     )
     .closed_form();
-    rows.record(
-        "deepest spring midpoint inside the cube at 2 s [m]",
-        edge_depth,
-    );
+    rows.record("deepest triangle point inside the cube [m]", mesh.face);
+    rows.check(
+        "triangle depth inside the cube / circumradius, worst step",
+        mesh.face_ratio,
+        1.0,
+        Check::AtMost,
+    )
+    .closed_form();
+    rows
+}
+
+/// The depth before projection against its prediction: a 9×9 cloth (0.3 m square, 10 g
+/// particles, k = 20 N/m, c = 0.001 N s/m, random in-plane velocities up to 0.1 m/s) dropped
+/// flat from 0.05 m onto the top face of a 0.4 m cube (mu = 0.5), h = 1/600, 1 s. Every
+/// particle lands on the face in the same step; from then on every spring lies in the face's
+/// plane, so the vertical force on each particle is its weight alone and, with the collision
+/// pass leaving `v_y = 0`, each step lets every particle in by (from the update formulas, not
+/// the run): symplectic Euler `h^2 g`; explicit Euler `h^2 g` every second step (its position
+/// moves with the old velocity, 0 right after a contact); velocity Verlet `h^2 g / 2` (the
+/// half kick); implicit Euler and BDF2 (restarted to backward Euler after each contact)
+/// `h^2 g / (1 + h c / m)` (the vertical rows of the linear system decouple: uniform vertical
+/// motion does not change horizontal springs). Checked over the last 0.5 s: the deepest
+/// particle per step, its largest and smallest value, and every particle in contact on each
+/// step with a contact. A pass that left particles inside (they sink on), kept their normal
+/// velocity, or projected to another face fails.
+fn cuboid_rest(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let (h, g, m, c) = (1.0 / 600.0, 9.81, 0.01, 0.001);
+    let cube = Cuboid::new(Vec3::ZERO, Vec3::splat(0.2), 0.5);
+    for integrator in Integrator::ALL {
+        let mut b = ClothBuilder::grid(
+            9,
+            9,
+            Vec3::new(-0.15, 0.25, -0.15),
+            Vec3::new(0.3, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 0.3),
+        )
+        .obstacle(Obstacle::Cuboid(cube));
+        b.particle_mass = m;
+        b.structural_stiffness = 20.0;
+        b.shear_stiffness = Some(20.0);
+        b.config = SystemConfig {
+            gravity: Vec3::new(0.0, -g, 0.0),
+            damping: c,
+            integrator,
+            ..SystemConfig::default()
+        };
+        let mut sys = b.build().expect("valid cloth");
+        let mut rng = vsim_math::SplitMix64::new(81);
+        for i in 0..81 {
+            let v = rng.uniform_vec(Vec3::splat(-0.1), Vec3::splat(0.1));
+            sys.set_velocity(i, Vec3::new(v.x, 0.0, v.z))
+                .expect("a free particle");
+        }
+        let predicted = match integrator {
+            Integrator::ExplicitEuler | Integrator::SymplecticEuler => h * h * g,
+            Integrator::Verlet => 0.5 * h * h * g,
+            Integrator::ImplicitEuler | Integrator::Bdf2 => h * h * g / (1.0 + h * c / m),
+        };
+        let (mut hi, mut lo, mut all_in, mut contact_steps) = (0.0f64, f64::INFINITY, true, 0u32);
+        let mut ok = true;
+        for k in 0..600 {
+            let Ok(st) = sys.step(h) else {
+                ok = false;
+                break;
+            };
+            if k >= 300 && st.contacts > 0 {
+                contact_steps += 1;
+                hi = hi.max(st.max_contact_depth);
+                lo = lo.min(st.max_contact_depth);
+                all_in &= st.contacts == 81;
+            }
+        }
+        let name = integrator.name();
+        rows.check_true(format!("{name}: no divergence in 1 s"), ok)
+            .closed_form();
+        // The implicit methods solve by CG to 1e-10 of the right-hand side.
+        let tol = if integrator.is_implicit() { 1e-6 } else { 1e-9 };
+        rows.check(
+            format!("{name}: largest depth before projection, last 0.5 s [m]"),
+            hi,
+            predicted,
+            Check::Rel(tol),
+        )
+        .closed_form();
+        rows.check(
+            format!("{name}: smallest depth before projection, last 0.5 s [m]"),
+            lo,
+            predicted,
+            Check::Rel(tol),
+        )
+        .closed_form();
+        rows.check_true(
+            format!("{name}: all 81 particles in contact on each contact step"),
+            all_in && contact_steps > 0,
+        )
+        .closed_form();
+        rows.check(
+            format!("{name}: steps with contacts in the last 300"),
+            f64::from(contact_steps),
+            if integrator == Integrator::ExplicitEuler {
+                150.0
+            } else {
+                300.0
+            },
+            Check::Exact,
+        )
+        .closed_form();
+    }
     rows
 }
 

@@ -15,6 +15,7 @@ mod cloth;
 mod cloth_statics;
 mod contact;
 mod friction;
+mod mesh_depth;
 #[cfg(all(test, feature = "mutation"))]
 mod mutation;
 mod octree;

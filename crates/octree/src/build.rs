@@ -154,6 +154,10 @@ impl Octree {
             && depth < self.config.max_depth
             && lo.cmplt(mid).all()
             && mid.cmplt(hi).all();
+        // Mutant `octree_no_split`: the root stays the one leaf (every pair a candidate, the
+        // pairs still exact).
+        #[cfg(feature = "mutation")]
+        let splittable = splittable && !vsim_math::mutation::is("octree_no_split");
         if splittable {
             // Histogram of the 6-bit overlap codes (branch-free), then child counts from it.
             let mut hist = [0usize; 64];

@@ -5,7 +5,9 @@
 //! - `rigid/restitution_head_on`: two spheres (m = 1, 2) meet head-on at 3 and -1 m/s, no
 //!   gravity: Newton's law `v' = (P -+ m e (u1 - u2)) / (m1 + m2)` for e = 0, 0.5 and 1; for
 //!   e = 0 also a separation speed and a gap of 0 (they move on together, touching) and the
-//!   momentum.
+//!   momentum. Two known defects checked at their size: a speculative contact with e > 0
+//!   turns round up to one step early (smallest gap within one step's approach), and with
+//!   `restitution_iterations = 0` an e = 0 impact separates (against SPOOK's row recurrence).
 //! - `rigid/spin_transfer`: an oblique hit with friction between rotating spheres, no gravity
 //!   or walls: linear momentum and the angular momentum (`sum m x × v + I w` about the
 //!   origin, `I = 2/5 m r^2`) are conserved, and friction spins the hit sphere up.
@@ -102,8 +104,90 @@ fn restitution_head_on(_: &Path) -> Rows {
             .closed_form();
         rows.check(format!("e={e}: v2' [m/s]"), v[1].x, v2, Check::Abs(1e-12))
             .closed_form();
+        if e > 0.0 {
+            // Known defect, checked at its size: a speculative row (gap > 0) gets the bounce
+            // target -e u0 as soon as the solve would close the gap, so the spheres turn
+            // round at the start of the step in which the exact motion touches: up to one
+            // step early, never touching. The smallest gap is then at most one step's approach
+            // |u1 - u2| h (a bounce two steps early, or a late one that penetrates, fails).
+            let mut sys = RigidSpheres::new(no_gravity(false), &s, &[]).expect("valid");
+            let mut smallest = Real::INFINITY;
+            for _ in 0..30 {
+                sys.step(H).expect("no divergence");
+                let x = sys.positions();
+                smallest = smallest.min(x[1].x - x[0].x - 0.2);
+            }
+            rows.record(
+                format!("e={e}: smallest gap [m] (exact motion: 0, the spheres touch)"),
+                smallest,
+            );
+            rows.check(
+                format!("e={e}: smallest gap / one step's approach |u1 - u2| h (bounce <= 1 step early)"),
+                smallest / ((u1 - u2) * H),
+                1.0,
+                Check::AtMost,
+            )
+            .closed_form();
+            rows.check(
+                format!("e={e}: smallest gap >= 0 (no penetration)"),
+                smallest,
+                0.0,
+                Check::AtLeast,
+            )
+            .closed_form();
+        }
     }
+    inelastic_without_restitution_pass(&mut rows);
     rows
+}
+
+/// Known defect, checked at its size: with `restitution_iterations = 0` the e = 0 target
+/// `G v = 0` is never applied (it lives in the restitution pass), so a touching e = 0 impact
+/// is left to SPOOK's row `G v = -a gap + b G v0` (`a = 4/(h (1 + 4d))`, `b = 1/(1 + 4d)`,
+/// compliance 0), which lets the spheres in and pushes them out again. The spheres start
+/// touching (gap 0), approaching at 4 m/s; the reference is that row's recurrence for one
+/// contact between two bodies, computed here (one row: the solve is exact,
+/// `u' = max(u, q)` as `lambda >= 0`; a speculative row, gap > 0, has `q = -gap/h`):
+/// the separation speed it ends with, and the momentum.
+fn inelastic_without_restitution_pass(rows: &mut Rows) {
+    let (m1, m2, u1, u2) = (1.0, 2.0, 3.0, -1.0);
+    let s = [
+        sphere(Vec3::new(-0.1, 0.0, 0.0), Vec3::X * u1, m1, 0.0, 0.0),
+        sphere(Vec3::new(0.1, 0.0, 0.0), Vec3::X * u2, m2, 0.0, 0.0),
+    ];
+    let cfg = RigidConfig {
+        restitution_iterations: 0,
+        ..no_gravity(false)
+    };
+    let mut sys = RigidSpheres::new(cfg, &s, &[]).expect("valid");
+    let steps = 30;
+    for _ in 0..steps {
+        sys.step(H).expect("no divergence");
+    }
+    let v = sys.velocities();
+    let d = cfg.relaxation;
+    let (a, b) = (4.0 / (H * (1.0 + 4.0 * d)), 1.0 / (1.0 + 4.0 * d));
+    // Relative normal velocity u = (v2 - v1) . n, n from sphere 1 to 2; gap g.
+    let (mut u, mut g): (Real, Real) = (u2 - u1, 0.0);
+    for _ in 0..steps {
+        let q = if g > 0.0 { -g / H } else { -a * g + b * u };
+        u = u.max(q);
+        g += H * u;
+    }
+    rows.check(
+        "restitution_iterations = 0, e=0: separation speed v2' - v1' [m/s] (not 0: known)",
+        v[1].x - v[0].x,
+        u,
+        Check::Abs(1e-12),
+    )
+    .oracle();
+    rows.check(
+        "restitution_iterations = 0, e=0: momentum after [kg m/s]",
+        m1 * v[0].x + m2 * v[1].x,
+        m1 * u1 + m2 * u2,
+        Check::Abs(1e-12),
+    )
+    .conserved();
 }
 
 fn angular_momentum(sys: &RigidSpheres) -> Vec3 {

@@ -43,7 +43,7 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
     (
         "cuboid_projection_off",
         "cloth particles inside the cuboid are not moved out",
-        &["cloth/cuboid_contact"],
+        &["cloth/cuboid_contact", "cloth/cuboid_rest"],
     ),
     (
         "sphere_projection_off",
@@ -76,6 +76,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["octree/report_300"],
     ),
     (
+        "octree_no_split",
+        "the octree never splits: one leaf, every pair a candidate (pairs still exact)",
+        &["octree/report_300"],
+    ),
+    (
         "spook_velocity_sign",
         "SPOOK's old-velocity term with the wrong sign",
         &["spook/relaxation"],
@@ -94,6 +99,9 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("restitution_squared", "particles/"),
     ("restitution_squared", "rigid/restitution_head_on"),
     ("spring_force_sign", "cloth/sphere_statics"),
+    ("octree_no_split", "narrow tests per sphere"),
+    ("cuboid_projection_off", "cloth/cuboid_rest"),
+    ("cuboid_projection_off", "cloth/cuboid_contact"),
 ];
 
 fn run(names: &[&str]) -> Vec<Measurement> {

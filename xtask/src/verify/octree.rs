@@ -146,30 +146,43 @@ fn report_300(_out: &Path) -> Rows {
         "narrow tests per sphere, split_threshold 4",
         fine.stats().narrow_tests as f64 / 300.0,
     );
-    // A broad phase is only one if its candidate tests grow like n at fixed density: 8x the
-    // spheres in 8x the volume must cost about the same tests per sphere (an all-pairs "broad
-    // phase" costs 8x more per sphere and fails).
-    let per_sphere = |n: usize, half: Real| {
+    // A bound on the candidate tests per sphere, stated from the build's rules before any
+    // data: a leaf holds at most T = split_threshold entries (a node with more splits, unless
+    // a split is refused), so its pair loop does at most C(n_leaf, 2) <= (T - 1)/2 n_leaf
+    // tests, and the tree stores at most 6 n + 4096 entries (the build's budget). So
+    // tests / n <= (T - 1)/2 (6 + 4096 / n) at any n and density: 253.5 at n = 2000, 197.1 at
+    // 16 000 for T = 64 (an all-pairs "broad phase" does (n - 1)/2 = 999.5 and 7999.5 and fails
+    // it; so does a tree whose leaves overflow). Checked at fixed density (8x the spheres in
+    // 8x the volume), with every leaf within T.
+    let t = OctreeConfig::default().split_threshold;
+    for (n, half) in [(2000usize, 4.0), (16_000, 8.0)] {
         let set = random_set(301, n, half, (0.1, 0.3), false);
-        let mut t = Octree::new(OctreeConfig::default());
+        let mut tree = Octree::new(OctreeConfig::default());
         let mut out = Vec::new();
-        t.build(&set);
-        t.pairs(&mut out);
-        t.stats().narrow_tests as f64 / n as f64
-    };
-    let (small, large) = (per_sphere(2000, 4.0), per_sphere(16_000, 8.0));
-    rows.record("narrow tests per sphere, 2000 spheres", small);
-    rows.record(
-        "narrow tests per sphere, 16000 spheres in 8x the volume",
-        large,
-    );
-    rows.check(
-        "narrow tests per sphere: 16000 / 2000 spheres at equal density",
-        large / small,
-        1.0,
-        Check::Abs(0.25),
-    )
-    .closed_form();
+        tree.build(&set);
+        tree.pairs(&mut out);
+        let st = tree.stats();
+        let per_sphere = st.narrow_tests as f64 / n as f64;
+        let bound = (t as f64 - 1.0) / 2.0 * (6.0 + 4096.0 / n as f64);
+        rows.record(
+            format!("{n} spheres: entries per sphere (straddling copies)"),
+            st.entries as f64 / n as f64,
+        );
+        rows.check(
+            format!("{n} spheres: entries of the fullest leaf (<= split_threshold)"),
+            st.max_leaf_entries as f64,
+            t as f64,
+            Check::AtMost,
+        )
+        .closed_form();
+        rows.check(
+            format!("{n} spheres: narrow tests per sphere <= (T - 1)/2 (6 + 4096/n)"),
+            per_sphere,
+            bound,
+            Check::AtMost,
+        )
+        .closed_form();
+    }
     let q = query_mismatches(&tree, &spheres, 300, 2.0);
     rows.check("query mismatches vs scan", q as f64, 0.0, Check::Exact)
         .oracle();

@@ -476,9 +476,40 @@ fn gas_1000(_: &Path) -> Rows {
         }
     }
     // The true figure over 10 000 steps (the 1000-step one beside it): SPOOK's elastic
-    // contacts lose energy slowly; they must never add any.
+    // contacts lose energy slowly; they must never add any. The loss comes from the
+    // restitution pass (4 Gauss-Seidel sweeps towards the targets -e u_n0) not converging on
+    // simultaneous impacts: with 50 sweeps it must shrink (measured once: 3.8e-4 -> 3.0e-5 over
+    // 1000 steps; 20 -> 200 main sweeps changed nothing). No first-principles size for it, so
+    // the 10 000-step limit is a fit, labelled as one.
     rows.record("e=1, mu=0: max |KE - KE0| / KE0 over 1000 steps", at_1000);
-    rows.record("e=1, mu=0: max |KE - KE0| / KE0 over 10 000 steps", worst);
+    rows.check(
+        "e=1, mu=0: max |KE - KE0| / KE0 over 10 000 steps",
+        worst,
+        2e-2,
+        Check::AtMost,
+    )
+    .fitted("this run: 1.07e-2 measured, limit about 2x");
+    let converged = {
+        let cfg = RigidConfig {
+            restitution_iterations: 50,
+            ..RigidConfig::default()
+        };
+        let sc = gas(1000, 1.0, cfg, 3);
+        let mut sys = sc.build().expect("gas builds");
+        let mut w: Real = 0.0;
+        for _ in 0..1000 {
+            sys.step(sc.h).expect("gas steps");
+            w = w.max(((sys.kinetic_energy() - ke0) / ke0).abs());
+        }
+        w
+    };
+    rows.check(
+        "e=1, mu=0: max |KE - KE0| / KE0 over 1000 steps, 50 restitution sweeps (below 4 sweeps')",
+        converged,
+        at_1000,
+        Check::AtMost,
+    )
+    .converged("restitution_iterations = 50");
     rows.check(
         "e=1, mu=0: max (KE - KE0) / KE0 over 10 000 steps (no gain)",
         gain,

@@ -41,6 +41,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["rigid/spin_transfer"],
     ),
     (
+        "sphere_inertia_shell",
+        "rigid spheres with a hollow shell's inertia 2/3 m r^2 instead of 2/5 m r^2",
+        &["friction/rolling_incline", "rigid/slide_to_roll"],
+    ),
+    (
         "cuboid_projection_off",
         "cloth particles inside the cuboid are not moved out",
         &["cloth/cuboid_contact", "cloth/cuboid_rest"],
@@ -100,6 +105,8 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("restitution_squared", "rigid/restitution_head_on"),
     ("spring_force_sign", "cloth/sphere_statics"),
     ("octree_no_split", "narrow tests per sphere"),
+    ("sphere_inertia_shell", "friction/rolling_incline"),
+    ("sphere_inertia_shell", "rigid/slide_to_roll"),
     ("cuboid_projection_off", "cloth/cuboid_rest"),
     ("cuboid_projection_off", "cloth/cuboid_contact"),
 ];

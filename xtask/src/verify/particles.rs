@@ -113,6 +113,8 @@ fn bounce(dir: &Path, e: Real) -> Rows {
         &dir.join(format!("particles_bounce_e{e}.csv")),
         csv.as_bytes(),
     );
+    // Free flight is integrated exactly and each impact found at its exact time, so only
+    // rounding separates the apexes from e^(2n) h0: 1e-12 relative (measured about 6e-15).
     for n in 0..3 {
         let exact = e.powi(2 * (n as i32 + 1)) * h0;
         let got = apexes.get(n).copied().unwrap_or(Real::NAN);
@@ -120,7 +122,7 @@ fn bounce(dir: &Path, e: Real) -> Rows {
             format!("apex {} height [m]", n + 1),
             got,
             exact,
-            Check::Rel(1e-6),
+            Check::Rel(1e-12),
         )
         .closed_form();
     }

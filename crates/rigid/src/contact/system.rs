@@ -121,10 +121,19 @@ impl RigidSpheres {
         b.e.push(0.0);
         b.mu.push(0.0);
         if config.rotation {
+            // A solid sphere's moment of inertia, `I = 2/5 m r^2`.
+            let shape: Real = 0.4;
+            // Mutant `sphere_inertia_shell`: a hollow shell's `2/3 m r^2` instead.
+            #[cfg(feature = "mutation")]
+            let shape: Real = if vsim_math::mutation::is("sphere_inertia_shell") {
+                2.0 / 3.0
+            } else {
+                shape
+            };
             b.omega = vec![Vec3::ZERO; n + 1];
             b.inv_inertia = spheres
                 .iter()
-                .map(|s| 1.0 / (0.4 * s.mass * s.radius * s.radius))
+                .map(|s| 1.0 / (shape * s.mass * s.radius * s.radius))
                 .chain([0.0])
                 .collect();
             b.orientation = vec![Quat::IDENTITY; n];

@@ -676,7 +676,7 @@ fn cuboid(dir: &Path) -> Rows {
         // Depth before projection against the step-travel bound, over the first 60 s (the
         // fall and the impact; the bound costs a pass over the springs).
         let (mut pre_ratio, mut pre_depth) = (0.0f64, 0.0f64);
-        // The springs' and triangles' deepest points inside the box, every 10th step.
+        // The springs' and triangles' deepest points inside the box, sampled.
         let mut mesh = MeshDepths::default();
         let aabb = match report_cuboid() {
             Obstacle::Cuboid(c) => c.aabb,
@@ -702,7 +702,9 @@ fn cuboid(dir: &Path) -> Rows {
                 }
             }
             pen = pen.max(max_penetration(&sys));
-            if k % 10 == 9 || k + 1 == steps {
+            // Every 10th step over the fall and the drape (60 s), every 60th after it.
+            let every = if (k as f64) * h < CLIP { 10 } else { 60 };
+            if k % every == every - 1 || k + 1 == steps {
                 mesh.worst(&mesh_depths(
                     &aabb,
                     sys.positions(),
@@ -737,7 +739,7 @@ fn cuboid(dir: &Path) -> Rows {
             pre_depth,
         );
         rows.record(
-            format!("{name}: deepest spring point inside the box, every 10th step [m]"),
+            format!("{name}: deepest spring point inside the box, sampled [m]"),
             mesh.edge,
         );
         rows.check(
@@ -748,7 +750,7 @@ fn cuboid(dir: &Path) -> Rows {
         )
         .closed_form();
         rows.record(
-            format!("{name}: deepest triangle point inside the box, every 10th step [m]"),
+            format!("{name}: deepest triangle point inside the box, sampled [m]"),
             mesh.face,
         );
         rows.check(

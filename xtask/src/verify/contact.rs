@@ -122,7 +122,9 @@ fn restitution_head_on(_: &Path) -> Rows {
                 smallest,
             );
             rows.check(
-                format!("e={e}: smallest gap / one step's approach |u1 - u2| h (bounce <= 1 step early)"),
+                format!(
+                    "e={e}: smallest gap / one step's approach |u1 - u2| h (bounce <= 1 step early)"
+                ),
                 smallest / ((u1 - u2) * H),
                 1.0,
                 Check::AtMost,

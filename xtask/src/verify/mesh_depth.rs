@@ -30,7 +30,11 @@ fn faces(b: &Aabb, p: Vec3) -> [Real; 6] {
 
 /// Depth of `p` inside `b` (0 outside).
 fn depth(b: &Aabb, p: Vec3) -> Real {
-    faces(b, p).iter().copied().fold(Real::INFINITY, Real::min).max(0.0)
+    faces(b, p)
+        .iter()
+        .copied()
+        .fold(Real::INFINITY, Real::min)
+        .max(0.0)
 }
 
 /// Whether the boxes of `pts` and `b` are apart (then no point of their hull is inside).
@@ -260,7 +264,10 @@ mod tests {
                 }
             }
             let reach = ((p[1] - p[0]).length() + (p[2] - p[0]).length()) / n as Real;
-            assert!(d >= sampled - 1e-12 && d <= sampled + reach, "{d} {sampled}");
+            assert!(
+                d >= sampled - 1e-12 && d <= sampled + reach,
+                "{d} {sampled}"
+            );
             assert!(d <= circumradius(p[0], p[1], p[2]) * (1.0 + 1e-12));
             let e = segment_depth(&b, p[0], p[1]);
             if (p[1] - p[0]).length() >= 2.0 {

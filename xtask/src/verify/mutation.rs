@@ -17,6 +17,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         ],
     ),
     (
+        "friction_mu_halved",
+        "contact rows' Coulomb bound mu/2 lambda_n (rigid contacts, the particles' resting pass)",
+        &["friction/incline_rigid", "friction/incline_particles"],
+    ),
+    (
         "restitution_squared",
         "restitution e^2 instead of e (particles' impulse law, rigid contacts' bounce target)",
         &[
@@ -105,6 +110,8 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("restitution_squared", "rigid/restitution_head_on"),
     ("spring_force_sign", "cloth/sphere_statics"),
     ("octree_no_split", "narrow tests per sphere"),
+    ("friction_mu_halved", "friction/incline_rigid"),
+    ("friction_mu_halved", "friction/incline_particles"),
     ("sphere_inertia_shell", "friction/rolling_incline"),
     ("sphere_inertia_shell", "rigid/slide_to_roll"),
     ("cuboid_projection_off", "cloth/cuboid_rest"),

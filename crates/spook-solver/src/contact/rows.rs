@@ -195,6 +195,17 @@ impl ContactRows {
         self.rb.push(c.rb);
         self.q.push(c.q);
         self.sigma.push(c.sigma);
+        // Mutant `friction_mu_halved`: the Coulomb bound `mu/2 lambda_n` (the cone's size wrong,
+        // its shape right).
+        #[cfg(feature = "mutation")]
+        let c = &ContactRow {
+            mu: if vsim_math::mutation::is("friction_mu_halved") {
+                0.5 * c.mu
+            } else {
+                c.mu
+            },
+            ..*c
+        };
         self.mu.push(c.mu);
         self.bounce.push(c.bounce.unwrap_or(Real::NAN));
         self.lambda_n.push(c.lambda_n);

@@ -832,6 +832,13 @@ impl SpringSystem {
     pub(crate) fn accumulate_forces(&mut self) -> Real {
         let g = self.config.gravity;
         let c = self.config.damping;
+        // Mutant `damping_sign`: the per-particle damping force `+c v` (it feeds energy in).
+        #[cfg(feature = "mutation")]
+        let c = if vsim_math::mutation::is("damping_sign") {
+            -c
+        } else {
+            c
+        };
         for i in 0..self.pos.len() {
             self.force[i] = self.mass[i] * g - c * self.vel[i];
         }

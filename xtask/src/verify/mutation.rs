@@ -31,6 +31,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         ],
     ),
     (
+        "free_flight_euler",
+        "particles' free flight by a symplectic Euler step instead of the exact parabola",
+        &["particles/bounce_e0.5"],
+    ),
+    (
         "rest_displacement_off",
         "particles' resting impulse moves no body (a sticking sphere creeps down an incline)",
         &["friction/incline_particles"],
@@ -64,6 +69,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         "spring_force_sign",
         "the spring force with the wrong sign",
         &["cloth/spring_column", "cloth/sphere_statics"],
+    ),
+    (
+        "damping_sign",
+        "the per-particle damping force +c v instead of -c v (springs' force pass)",
+        &["cloth/spring_column"],
     ),
     (
         "symplectic_position_first",

@@ -13,6 +13,11 @@ use super::statics::box_outside_contact;
 #[inline]
 #[must_use]
 pub fn free_flight(x: Vec3, v: Vec3, g: Vec3, dt: Real) -> (Vec3, Vec3) {
+    // Mutant `free_flight_euler`: a symplectic Euler step `x + (v + g dt) dt` instead.
+    #[cfg(feature = "mutation")]
+    if vsim_math::mutation::is("free_flight_euler") {
+        return (x + (v + g * dt) * dt, v + g * dt);
+    }
     (x + v * dt + g * (0.5 * dt * dt), v + g * dt)
 }
 

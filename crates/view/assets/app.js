@@ -1,11 +1,11 @@
 // vsim view: the page side of the viewer. Speaks the binary protocol of
-// crates/view/src/protocol.rs (version 2, little-endian) over a WebSocket at /ws,
+// crates/view/src/protocol.rs (version 3, little-endian) over a WebSocket at /ws,
 // draws with three.js, plots against time the quantities that mean something for the scene.
 // window.vsimStatus (mirrored into <pre id="status">) is the hook the browser test reads.
 import * as THREE from 'three';
 import { OrbitControls } from '/OrbitControls.js';
 
-const VERSION = 2;
+const VERSION = 3;
 const KIND = { SCENE: 1, FRAME: 2, NOTICE: 3, CATALOG: 4 };
 const CMD = { PLAY: 1, PAUSE: 2, STEP: 3, RESET: 4, SPEED: 5, SET_PARAM: 6, DRAG: 7, RELEASE: 8, LOAD: 9, ACK: 10 };
 const QUANTITY = { PENETRATION: 1, ROPE: 2 };
@@ -67,6 +67,7 @@ function decodeScene(r) {
     const choices = []; for (let c = r.u8(); c > 0; c--) choices.push(r.str8());
     s.params.push({ name, value, min, max, log: (flags & 1) !== 0, integer: (flags & 2) !== 0, choices });
   }
+  s.plan = r.str16(); // the accuracy planner's choice and why; empty without an accuracy
   return s;
 }
 
@@ -260,6 +261,10 @@ function buildScene(s) {
   status.pins = s.pinned.length;
   status.heavy = lines.reduce((n, l) => n + l.heavy.length, 0);
   buildParams(s.params);
+  // The planner's choice, shown only for a scene that states an accuracy.
+  document.getElementById('plan-box').style.display = s.plan ? '' : 'none';
+  document.getElementById('plan').textContent = s.plan;
+  status.plan = s.plan;
   status.scenes += 1;
 }
 

@@ -29,6 +29,8 @@
 //!                                 (bit 0: logarithmic slider, bit 1: whole numbers only),
 //!                                 u8 choices, then per choice: u8 length, name (UTF-8)
 //!                                 (a choice parameter's values are 0, 1, …: a select widget)
+//! u16 plan length, plan (UTF-8; what the accuracy planner chose and why, as `vsim plan`
+//!                                 prints it; empty when the scene states no accuracy)
 //! ```
 //!
 //! **Frame** (kind [`KIND_FRAME`]), about 60 per second while running:
@@ -60,7 +62,8 @@ use vsim_math::Real;
 
 /// Protocol version, the first byte of every message. 2: the catalog, the load command,
 /// integer and choice parameters, the scene's name and quantities, the rope violation.
-pub const VERSION: u8 = 2;
+/// 3: the planner's choice in the scene message.
+pub const VERSION: u8 = 3;
 /// Kind byte of a scene message.
 pub const KIND_SCENE: u8 = 1;
 /// Kind byte of a frame message.
@@ -335,6 +338,9 @@ pub struct SceneMsg {
     pub pinned: Vec<u32>,
     /// The tunable parameters.
     pub params: Vec<ParamInfo>,
+    /// What the accuracy planner chose for the scene and why (`Plan::describe`), empty when
+    /// the scene states no accuracy; at most 65 535 bytes (cut at a character boundary).
+    pub plan: String,
 }
 
 /// One frame of the moving state.
@@ -478,6 +484,7 @@ impl SceneMsg {
                 put_str8(out, c);
             }
         }
+        put_str16(out, &self.plan);
     }
 }
 
@@ -690,6 +697,7 @@ pub fn decode_server(b: &[u8]) -> Result<ServerMsg, Malformed> {
                     choices,
                 });
             }
+            s.plan = r.str16()?;
             ServerMsg::Scene(s)
         }
         KIND_FRAME => {
@@ -849,6 +857,7 @@ mod tests {
                     choices: vec!["a".into(), "b".into(), "c".into()],
                 },
             ],
+            plan: "plan for 10 output steps:\n  cloth: symplectic_euler x 5 substeps\n".into(),
         };
         let frame = FrameMsg {
             step: 12,

@@ -10,7 +10,9 @@
 //! The simulation waits for its first page: it starts running when the first client connects
 //! (or on Play), so a page opened late still sees the scene from step 0. When the last page
 //! leaves a running simulation, it pauses until the next page connects (nobody watches it). Reset rebuilds the
-//! world from the scene, parameters included (the speed, a viewer setting, is kept). Loading
+//! world from the scene, parameters included (the speed, a viewer setting, is kept), with the
+//! accuracy planner's choice the scene was loaded with (a scene stating an accuracy is planned
+//! once when loaded; the plan goes to the page in the scene message). Loading
 //! another scene of the catalog does the same with that scene, and starts it.
 
 use super::catalog::Catalog;
@@ -23,6 +25,7 @@ use super::protocol::{
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
+use vsim_sim_runner::plan::Plan;
 use vsim_sim_runner::scene::BoxKind;
 use vsim_sim_runner::{Scene, StepReport, World};
 
@@ -54,6 +57,9 @@ struct Sim {
     current: usize,
     scene: Scene,
     world: World,
+    /// The accuracy planner's choice for the current scene (when it states an accuracy), kept
+    /// so that Reset restores the very method the page was shown, without planning again.
+    plan: Option<Plan>,
     /// Whether a page has connected (or Play was pressed) once: the simulation waits for it.
     started: bool,
     /// Paused because the last page left while it ran (the next page resumes it).
@@ -97,6 +103,7 @@ impl Sim {
                 .catalog
                 .get(self.current)
                 .map_or_else(String::new, |e| e.name.clone()),
+            plan: self.plan.as_ref().map_or_else(String::new, Plan::describe),
             ..SceneMsg::default()
         };
         for (p, v) in msg.params.iter_mut().zip(self.current_params()) {
@@ -166,9 +173,20 @@ impl Sim {
             .catalog
             .get(index)
             .ok_or_else(|| format!("no scene {index} (there are {})", self.catalog.len()))?;
-        let (world, _) = vsim_sim_runner::plan::planned_world(&entry.scene, entry.scene.steps)
-            .map_err(|e| e.to_string())?;
         let changed = index != self.current;
+        let (world, plan) = if changed {
+            vsim_sim_runner::plan::planned_world(&entry.scene, entry.scene.steps)
+                .map_err(|e| e.to_string())?
+        } else {
+            // Reset: the scene's world with the plan it was shown (planning again could pick
+            // another of two near-equal options, its costs being timed).
+            let mut world = World::new(&entry.scene).map_err(|e| e.to_string())?;
+            if let Some(p) = &self.plan {
+                p.apply(&mut world).map_err(|e| e.to_string())?;
+            }
+            (world, self.plan.take())
+        };
+        self.plan = plan;
         self.scene = entry.scene.clone();
         self.params = params::describe(&self.scene, &world);
         self.world = world;
@@ -365,13 +383,14 @@ pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), vsim_sim_runner
         .ok_or_else(|| vsim_sim_runner::RunError::Usage("no scene to view".into()))?
         .scene
         .clone();
-    let (world, _) = vsim_sim_runner::plan::planned_world(&scene, scene.steps)?;
+    let (world, plan) = vsim_sim_runner::plan::planned_world(&scene, scene.steps)?;
     let params = params::describe(&scene, &world);
     let mut sim = Sim {
         catalog,
         current: 0,
         scene,
         world,
+        plan,
         started: false,
         idle: false,
         held: None,

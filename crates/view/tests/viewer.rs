@@ -301,6 +301,92 @@ fn choices_are_named_and_integers_are_flagged() {
 }
 
 #[test]
+fn the_planners_choice_is_shown_and_reset_keeps_it() {
+    // The planned cloth with a budget of 0.3 mm: one symplectic step per output step misses it
+    // (1.31e-3 m, verify's `plan/springs`), so the plan needs substeps.
+    let text = std::fs::read_to_string(repo("scenes/cloth_planned.toml")).unwrap();
+    assert!(text.contains("position = 1e-3"));
+    let text = text.replace("position = 1e-3", "position = 3e-4");
+    let scene = Scene::from_bytes("cloth_planned_tight.toml".as_ref(), text.as_bytes()).unwrap();
+    let server = Server::start(
+        scene.clone(),
+        ViewOptions {
+            port: 0,
+            ..ViewOptions::default()
+        },
+    )
+    .unwrap();
+    let mut c = Client::connect(&server);
+    let s = c.scene();
+    c.send(&Command::Pause);
+    // "  cloth: <integrator> x <substeps> substep(s), predicted error …"
+    let line = s
+        .plan
+        .lines()
+        .find_map(|l| l.trim_start().strip_prefix("cloth: "))
+        .unwrap_or_else(|| panic!("no cloth line in the plan: {:?}", s.plan));
+    let mut words = line.split_whitespace();
+    let name = words.next().unwrap().to_string();
+    assert_eq!(words.next(), Some("x"), "{line}");
+    let substeps: u32 = words.next().unwrap().parse().unwrap();
+    assert!(substeps > 1, "a 0.3 mm budget met in one step? {line}");
+    let at = s
+        .params
+        .iter()
+        .position(|p| p.name == "cloth.integrator")
+        .unwrap();
+    let index = s.params[at]
+        .choices
+        .iter()
+        .position(|c| *c == name)
+        .unwrap();
+    assert_eq!(
+        s.params[at].value, index as f64,
+        "the slider shows the plan"
+    );
+
+    // The scene without the viewer, run with the method the page was shown and without it.
+    let run = |planned: bool, steps: u64| {
+        let mut w = World::new(&scene).unwrap();
+        if planned {
+            w.set_param("cloth.integrator", index as f64).unwrap();
+            let (integrator, _) = w.spring_method("cloth").unwrap();
+            w.set_spring_method("cloth", integrator, substeps).unwrap();
+        }
+        for _ in 0..steps {
+            w.step().unwrap();
+        }
+        let mut out = Vec::new();
+        w.for_each_body(|_, x, _, _| out.push([x.x as f32, x.y as f32, x.z as f32]));
+        out
+    };
+    // Reset restores the planned method, with the plan the page was shown (planning again
+    // would time its candidates again and print other costs).
+    c.send(&Command::Reset);
+    let again = c.scene();
+    assert_eq!(again.plan, s.plan);
+    c.frame_where(|f| f.step == 0 && !f.running);
+    for _ in 0..8 {
+        c.send(&Command::Step);
+    }
+    let f = c.frame_where(|f| f.step == 8);
+    assert_eq!(f.params[at], index as f64);
+    assert_eq!(
+        f.bodies,
+        run(true, 8),
+        "the viewer stepped the planned method"
+    );
+    assert_ne!(f.bodies, run(false, 8), "the plan changes nothing here?");
+    server.shutdown();
+
+    // A scene stating no accuracy has no plan.
+    let (server, _) = start("scenes/bounce.toml");
+    let mut c = Client::connect(&server);
+    assert_eq!(c.scene().plan, "");
+    server.shutdown();
+}
+
+#[test]
 fn a_folder_is_served_as_a_catalog_and_the_page_picks_a_scene() {
     use vsim_sim_runner::scene::MemoryLimit;
     use vsim_view::Catalog;

@@ -1136,7 +1136,7 @@ fn browser_end_to_end_in_headless_chromium() {
         );
         return;
     };
-    // A folder of three scenes: the page shows the first and picks the others.
+    // A folder of four scenes: the page shows the first and picks the others.
     let target = Path::new(env!("CARGO_TARGET_TMPDIR"));
     let folder = target.join(format!("browser-scenes-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&folder);
@@ -1145,6 +1145,7 @@ fn browser_end_to_end_in_headless_chromium() {
         ("scenes/pit_300.toml", "a_pit_300.toml"),
         ("scenes/cloth_hanging.toml", "b_cloth_hanging.toml"),
         ("scenes/rope_heavy_end.toml", "c_rope_heavy_end.toml"),
+        ("scenes/cloth_planned.toml", "d_cloth_planned.toml"),
     ] {
         std::fs::copy(repo(from), folder.join(to)).unwrap();
     }
@@ -1237,7 +1238,13 @@ fn browser_end_to_end_in_headless_chromium() {
         "the simulation started before the page: {s}"
     );
     assert_eq!(s["scene"], json!("a_pit_300.toml"));
-    assert_eq!(s["catalog"].as_array().map(Vec::len), Some(3));
+    assert_eq!(s["catalog"].as_array().map(Vec::len), Some(4));
+    // The pit states no accuracy: no plan, and the planner's section is hidden.
+    assert_eq!(s["plan"], json!(""), "{s}");
+    assert_eq!(
+        dt.eval("document.getElementById('plan-box').style.display"),
+        json!("none")
+    );
     assert_eq!(
         s["plots"],
         json!(["energy", "pen"]),
@@ -1489,6 +1496,33 @@ fn browser_end_to_end_in_headless_chromium() {
     assert_eq!(it, json!("1"), "an integer parameter moves in whole steps");
     std::thread::sleep(Duration::from_millis(300));
     dt.screenshot(target, "vsim-view-e2e-rope.png");
+
+    // The planned cloth: the page shows the planner's choice, and the integrator select names
+    // the integrator the plan chose.
+    dt.key("n");
+    let s = dt.wait_for("the planned cloth", |s| {
+        s["scene"] == json!("d_cloth_planned.toml") && s["params"]["cloth.integrator"].is_number()
+    });
+    let plan = s["plan"].as_str().unwrap_or("").to_string();
+    let chosen = plan
+        .lines()
+        .find_map(|l| l.trim_start().strip_prefix("cloth: "))
+        .and_then(|l| l.split_whitespace().next())
+        .unwrap_or_else(|| panic!("no plan for the cloth on the page: {s}"))
+        .to_string();
+    let shown = dt.eval(
+        "(() => { const e = document.getElementById('param-cloth.integrator'); \
+         return e.options[e.selectedIndex].textContent; })()",
+    );
+    assert_eq!(shown, json!(chosen), "{plan}");
+    let visible = dt.eval(
+        "(() => { const b = document.getElementById('plan-box'); \
+         return b.style.display !== 'none' && document.getElementById('plan').textContent.length > 0; })()",
+    );
+    assert_eq!(visible, json!(true));
+    dt.eval("document.getElementById('plan-box').scrollIntoView()");
+    std::thread::sleep(Duration::from_millis(300));
+    dt.screenshot(target, "vsim-view-e2e-planned.png");
 
     let _ = dt.call("Browser.close", json!({}), false);
     server.shutdown();

@@ -357,6 +357,16 @@ function applyFrame(f) {
 // A number gets a slider and a number field (whole steps for an integer); a choice gets a
 // select widget naming each value. The name sits on its own line above the control.
 let paramRows = [];
+// What each of the world's parameters means, with its unit (a parameter not listed shows its
+// name alone).
+const MEANING = {
+  dt: 'output step, s',
+  'cloth.stiffness_factor': 'x the scene\'s spring stiffness',
+  'cloth.integrator': 'time integration of the cloth',
+  'rope.iterations': 'Gauss–Seidel sweep cap per step',
+  'rigid.iterations': 'solver sweeps per step',
+  'rigid.solver': 'contact solver',
+};
 function showValue(p, x) { return p.integer ? String(Math.round(x)) : String(Number(x.toPrecision(6))); }
 function buildParams(list) {
   const root = document.getElementById('params');
@@ -364,6 +374,7 @@ function buildParams(list) {
   paramRows = list.map((p, i) => {
     const row = document.createElement('div'); row.className = 'param';
     const label = document.createElement('label'); label.textContent = p.name;
+    if (MEANING[p.name]) { const m = document.createElement('span'); m.className = 'meaning'; m.textContent = ` (${MEANING[p.name]})`; label.append(m); }
     const control = document.createElement('div'); control.className = 'control';
     const now = document.createElement('div'); now.className = 'now';
     const id = `param-${p.name}`; label.htmlFor = id;

@@ -1366,6 +1366,9 @@ fn browser_end_to_end_in_headless_chromium() {
     let layout: Value = serde_json::from_str(layout.as_str().unwrap()).unwrap();
     assert!(layout["rows"].as_u64() >= Some(1), "{layout}");
     assert_eq!(layout["bad"], json!([]), "{layout}");
+    // A parameter with a unit names it beside its name.
+    let dt_label = dt.eval("document.querySelector('label[for=\"param-dt\"]').textContent");
+    assert_eq!(dt_label, json!("dt (output step, s)"));
 
     // Every keyboard shortcut is listed on the page, and the keys work: S steps, Space plays.
     let listed = dt.eval("document.querySelectorAll('#shortcuts tr').length");

@@ -16,6 +16,7 @@ mod cloth_statics;
 mod contact;
 mod couple;
 mod friction;
+mod mesh_depth;
 #[cfg(all(test, feature = "mutation"))]
 mod mutation;
 mod octree;

@@ -17,6 +17,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         ],
     ),
     (
+        "friction_mu_halved",
+        "contact rows' Coulomb bound mu/2 lambda_n (rigid contacts, the particles' resting pass)",
+        &["friction/incline_rigid", "friction/incline_particles"],
+    ),
+    (
         "restitution_squared",
         "restitution e^2 instead of e (particles' impulse law, rigid contacts' bounce target)",
         &[
@@ -24,6 +29,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
             "particles/head_on",
             "rigid/restitution_head_on",
         ],
+    ),
+    (
+        "free_flight_euler",
+        "particles' free flight by a symplectic Euler step instead of the exact parabola",
+        &["particles/bounce_e0.5"],
     ),
     (
         "rest_displacement_off",
@@ -41,9 +51,14 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["rigid/spin_transfer"],
     ),
     (
+        "sphere_inertia_shell",
+        "rigid spheres with a hollow shell's inertia 2/3 m r^2 instead of 2/5 m r^2",
+        &["friction/rolling_incline", "rigid/slide_to_roll"],
+    ),
+    (
         "cuboid_projection_off",
         "cloth particles inside the cuboid are not moved out",
-        &["cloth/cuboid_contact"],
+        &["cloth/cuboid_contact", "cloth/cuboid_rest"],
     ),
     (
         "sphere_projection_off",
@@ -54,6 +69,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         "spring_force_sign",
         "the spring force with the wrong sign",
         &["cloth/spring_column", "cloth/sphere_statics"],
+    ),
+    (
+        "damping_sign",
+        "the per-particle damping force +c v instead of -c v (springs' force pass)",
+        &["cloth/spring_column"],
     ),
     (
         "symplectic_position_first",
@@ -73,6 +93,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
     (
         "octree_no_ownership",
         "pairs reported by every leaf two spheres share",
+        &["octree/report_300"],
+    ),
+    (
+        "octree_no_split",
+        "the octree never splits: one leaf, every pair a candidate (pairs still exact)",
         &["octree/report_300"],
     ),
     (
@@ -99,6 +124,13 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("restitution_squared", "particles/"),
     ("restitution_squared", "rigid/restitution_head_on"),
     ("spring_force_sign", "cloth/sphere_statics"),
+    ("octree_no_split", "narrow tests per sphere"),
+    ("friction_mu_halved", "friction/incline_rigid"),
+    ("friction_mu_halved", "friction/incline_particles"),
+    ("sphere_inertia_shell", "friction/rolling_incline"),
+    ("sphere_inertia_shell", "rigid/slide_to_roll"),
+    ("cuboid_projection_off", "cloth/cuboid_rest"),
+    ("cuboid_projection_off", "cloth/cuboid_contact"),
 ];
 
 fn run(names: &[&str]) -> Vec<Measurement> {

@@ -6,6 +6,7 @@
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 use vsim_math::{Real, Vec3};
 use vsim_spook_solver::rope::scenes::heavy_end_rope;
 use vsim_spook_solver::{
@@ -80,31 +81,67 @@ fn chain_rows(n: usize) -> (Vec<Row>, Vec<Real>, Vec<Vec3>) {
     (rows, inv_mass, v)
 }
 
+/// CPU time of the calling thread (`/proc/thread-self/schedstat`, first field, ns), or the
+/// wall clock where that file does not exist: on a shared machine the wall clock also counts
+/// the time the thread waited for a core.
+fn thread_cpu() -> Duration {
+    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or_else(
+            || START.get_or_init(Instant::now).elapsed(),
+            Duration::from_nanos,
+        )
+}
+
+/// One direct solve of an `n`-link chain, by three paths in one run: `generic_residual` is the path as it was before the
+/// fused chain solve (tree factor in leaves-first order, separate RHS, assembly, permuted
+/// substitutions, impulse and residual passes); `generic` the same without the residual;
+/// `chain` the fused chain solve (one pass down, one back), the default for a rope.
+///
+/// Timed as the thread's CPU time over a whole batch of solves (the schedstat clock advances
+/// in scheduler ticks of ~4 ms, so single solves cannot be timed with it). The solves of a
+/// batch follow each other from the velocities the last one left (reset per batch): a direct
+/// solve does the same work whatever the values (no branch depends on them but the pivot
+/// test, and the rows stay fixed), so this times the solve alone.
 fn direct_chain_solve(c: &mut Criterion) {
     let mut g = c.benchmark_group("direct_chain_solve");
     for n in [10usize, 1000, 10_000, 100_000] {
-        let (mut rows, im, v0) = chain_rows(n);
-        let mut s =
-            Solver::new(&rows, &im, SolverKind::Direct, GsSettings::default()).expect("solver");
-        let mut v = v0.clone();
-        g.throughput(Throughput::Elements(n as u64));
-        g.bench_function(format!("{n}"), |b| {
-            b.iter(|| {
-                v.copy_from_slice(&v0);
-                black_box(
-                    s.solve(
-                        &mut rows,
-                        &mut Bodies {
-                            inv_mass: &im,
-                            inv_inertia: &[],
-                            v: &mut v,
-                            w: &mut [],
-                        },
-                    )
-                    .expect("solve"),
-                )
-            })
-        });
+        for (name, generic, residual) in [
+            ("generic_residual", true, true),
+            ("generic", true, false),
+            ("chain", false, false),
+        ] {
+            let (mut rows, im, v0) = chain_rows(n);
+            let mut s =
+                Solver::new(&rows, &im, SolverKind::Direct, GsSettings::default()).expect("solver");
+            s.set_generic_direct(generic);
+            s.set_direct_residual(residual);
+            let mut v = v0.clone();
+            g.throughput(Throughput::Elements(n as u64));
+            g.bench_function(format!("{name}/{n}"), |b| {
+                b.iter_custom(|iters| {
+                    v.copy_from_slice(&v0);
+                    let t0 = thread_cpu();
+                    for _ in 0..iters {
+                        black_box(
+                            s.solve(
+                                &mut rows,
+                                &mut Bodies {
+                                    inv_mass: &im,
+                                    inv_inertia: &[],
+                                    v: &mut v,
+                                    w: &mut [],
+                                },
+                            )
+                            .expect("solve"),
+                        );
+                    }
+                    thread_cpu() - t0
+                })
+            });
+        }
     }
     g.finish();
 }

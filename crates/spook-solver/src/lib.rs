@@ -4,6 +4,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod band;
+mod chain;
 pub mod contact;
 mod dense;
 mod error;

@@ -1,5 +1,6 @@
-use vsim_math::Real;
+use vsim_math::{Real, Vec3};
 
+use crate::chain::ChainLdl;
 use crate::gauss_seidel::{self, GsSettings};
 use crate::graph::{self, GraphShape};
 use crate::row::check_rows;
@@ -71,6 +72,14 @@ pub struct Solver {
     kind: SolverKind,
     gs: GsSettings,
     tree: Option<TreeLdl>,
+    /// The fused tridiagonal solve of a chain (linear rows), used in place of `tree`.
+    chain: Option<ChainLdl>,
+    /// Use `tree` even where `chain` exists (the reference path; [`Solver::set_generic_direct`]).
+    generic: bool,
+    /// Compute the direct solve's true residual ([`Solver::set_direct_residual`]).
+    direct_residual: bool,
+    /// The last direct solve went through `chain`.
+    last_chain: bool,
     n_rows: usize,
     n_bodies: usize,
     diag: Vec<Real>,
@@ -142,11 +151,18 @@ impl Solver {
             }
         };
         let tree = (resolved == SolverKind::Direct).then(|| TreeLdl::build(rows, &an));
+        let chain = (resolved == SolverKind::Direct && an.shape == GraphShape::Chain)
+            .then(|| ChainLdl::build(rows, &an))
+            .flatten();
         Ok(Self {
             shape: an.shape,
             kind: resolved,
             gs,
             tree,
+            chain,
+            generic: false,
+            direct_residual: true,
+            last_chain: false,
             n_rows: rows.len(),
             n_bodies: inv_mass.len(),
             diag: vec![0.0; rows.len()],
@@ -176,13 +192,44 @@ impl Solver {
     /// `D`, e.g. a chain laid straight between two pins); 0 for Gauss–Seidel.
     #[must_use]
     pub fn dependent_rows(&self) -> usize {
-        self.tree.as_ref().map_or(0, TreeLdl::null_count)
+        match (&self.chain, &self.tree) {
+            (Some(c), _) if self.last_chain => c.null_count(),
+            (_, Some(t)) => t.null_count(),
+            _ => 0,
+        }
+    }
+
+    /// Whether a direct solve computes its true residual `|G v + Sigma lambda - q|` (one more
+    /// pass over the rows and bodies) for [`SolveStats::residual`]; default `true`. Without it
+    /// the direct solve reports `residual = NaN` (not computed).
+    pub fn set_direct_residual(&mut self, on: bool) {
+        self.direct_residual = on;
+    }
+
+    /// Whether the direct solve of a chain goes through the generic tree factor instead of the
+    /// fused chain solve (the reference path, for tests and benchmarks; default `false`).
+    #[doc(hidden)]
+    pub fn set_generic_direct(&mut self, on: bool) {
+        self.generic = on;
+    }
+
+    /// Whether this solver has the fused chain path (a [`GraphShape::Chain`] of two-body rows
+    /// solved directly): see the crate docs' direct solve.
+    #[must_use]
+    pub fn has_chain_path(&self) -> bool {
+        self.chain.is_some()
     }
 
     /// Solves `D x = rhs` (row numbering) with the factor of the last direct [`Solver::solve`],
     /// in place; `false` (and `rhs` untouched) when the solver is Gauss–Seidel. For a second
     /// right-hand side at the cost of one back-substitution (the rope's stabilisation limiter).
     pub fn resolve(&mut self, rhs: &mut [Real]) -> bool {
+        if rhs.len() == self.n_rows && self.last_chain {
+            if let Some(chain) = &mut self.chain {
+                chain.solve(rhs);
+                return true;
+            }
+        }
         match (&mut self.tree, self.kind) {
             (Some(tree), SolverKind::Direct) if rhs.len() == self.n_rows => {
                 tree.solve(rhs);
@@ -242,9 +289,18 @@ impl Solver {
                 ),
             });
         }
+        let ang = bodies.angular();
+        if let (Some(chain), SolverKind::Direct, false) = (&mut self.chain, self.kind, self.generic)
+        {
+            // The fused chain path reads linear blocks only.
+            if !ang || rows.iter().all(|r| r.a.angular == Vec3::ZERO && r.b.is_none_or(|b| b.angular == Vec3::ZERO)) {
+                chain.solve_rows(rows, bodies.inv_mass, bodies.v)?;
+                self.last_chain = true;
+                return Ok(self.direct_stats(rows, bodies));
+            }
+        }
         match (&mut self.tree, self.kind) {
             (Some(tree), SolverKind::Direct) => {
-                let ang = bodies.angular();
                 for (k, row) in rows.iter().enumerate() {
                     self.rhs[k] = row.q - bodies.row_vel(row, ang);
                 }
@@ -254,13 +310,22 @@ impl Solver {
                     row.lambda = self.rhs[k];
                     bodies.apply_row(row, row.lambda, ang);
                 }
-                Ok(SolveStats {
-                    iterations: 0,
-                    residual: gauss_seidel::residual(rows, bodies),
-                    stop: StopReason::Direct,
-                })
+                self.last_chain = false;
+                Ok(self.direct_stats(rows, bodies))
             }
             _ => Ok(gauss_seidel::solve(rows, bodies, &self.gs, &mut self.diag)),
+        }
+    }
+
+    fn direct_stats(&self, rows: &[Row], bodies: &Bodies<'_>) -> SolveStats {
+        SolveStats {
+            iterations: 0,
+            residual: if self.direct_residual {
+                gauss_seidel::residual(rows, bodies)
+            } else {
+                Real::NAN
+            },
+            stop: StopReason::Direct,
         }
     }
 }

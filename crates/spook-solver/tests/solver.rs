@@ -609,3 +609,93 @@ fn singular_straight_chain_gives_the_minimum_norm_least_squares_multipliers() {
         }
     }
 }
+
+/// The fused chain path (rows in any order, blocks either way round, pins inside the chain,
+/// dependent rows on straight segments between pins) against the generic tree factor and the
+/// dense solve.
+#[test]
+fn fused_chain_path_equals_the_generic_factor_and_the_dense_solve() {
+    let mut rng = SplitMix64::new(77);
+    for case in 0..80 {
+        let links = 2 + rng.below(30) as usize;
+        let straight = case % 4 == 2; // pinned at both ends (case even)
+        let mut inv_mass: Vec<Real> = (0..=links)
+            .map(|_| 1.0 / (10.0 as Real).powf(rng.uniform(0.0, 5.0)))
+            .collect();
+        inv_mass[0] = 0.0;
+        if case % 2 == 0 {
+            inv_mass[links] = 0.0;
+        }
+        if case % 3 == 0 && links > 4 {
+            inv_mass[links / 2] = 0.0; // a pin inside: two segments
+        }
+        let v0: Vec<Vec3> = (0..=links)
+            .map(|i| {
+                if inv_mass[i] > 0.0 {
+                    rng.uniform_vec(Vec3::splat(-1.0), Vec3::splat(1.0))
+                } else {
+                    Vec3::ZERO
+                }
+            })
+            .collect();
+        let mut rows: Vec<Row> = (0..links)
+            .map(|k| {
+                let u = if straight { Vec3::X } else { unit(&mut rng) };
+                let (a, b) = (Block::linear(k as u32, u), Block::linear(k as u32 + 1, -u));
+                let mut r = if rng.below(2) == 0 {
+                    Row::new(a, Some(b))
+                } else {
+                    Row::new(b, Some(a))
+                };
+                r.q = rng.uniform(-1.0, 1.0);
+                r.sigma = if case % 5 == 1 { 1e-6 } else { 0.0 };
+                r
+            })
+            .collect();
+        // Shuffle the rows (Fisher-Yates).
+        for i in (1..rows.len()).rev() {
+            let j = rng.below(i as u64 + 1) as usize;
+            rows.swap(i, j);
+        }
+        let solve = |generic: bool, rows: &mut Vec<Row>| {
+            let mut s = Solver::new(rows, &inv_mass, SolverKind::Direct, GsSettings::default())
+                .expect("solver");
+            assert!(s.has_chain_path(), "case {case}");
+            s.set_generic_direct(generic);
+            let mut v = v0.clone();
+            s.solve(
+                rows,
+                &mut Bodies {
+                    inv_mass: &inv_mass,
+                    inv_inertia: &[],
+                    v: &mut v,
+                    w: &mut [],
+                },
+            )
+            .expect("solve");
+            let lam: Vec<Real> = rows.iter().map(|r| r.lambda).collect();
+            (lam, v, s.dependent_rows())
+        };
+        let (mut r1, mut r2) = (rows.clone(), rows.clone());
+        let (lc, vc, nc) = solve(false, &mut r1);
+        let (lg, vg, ng) = solve(true, &mut r2);
+        assert_eq!(nc, ng, "case {case}: dependent rows");
+        if straight && case % 5 != 1 {
+            assert!(nc >= 1, "case {case}: a straight segment between pins is dependent");
+        }
+        let e = max_rel(&lc, &lg);
+        assert!(e < 1e-9, "case {case}: chain vs generic lambda {e:.3e}");
+        let vs = vg.iter().fold(0.0 as Real, |m, x| m.max(x.length())).max(1.0);
+        let dv = vc
+            .iter()
+            .zip(&vg)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, Real::max);
+        assert!(dv < 1e-9 * vs, "case {case}: chain vs generic v {dv:.3e}");
+        if nc == 0 {
+            let reference = dense_lambda(&rows, &inv_mass, &[], &v0, &[]);
+            let e = max_rel(&lc, &reference);
+            assert!(e < 1e-8, "case {case}: chain vs dense {e:.3e}");
+        }
+    }
+}

@@ -4,7 +4,7 @@
 //!
 //! `CARGO_TARGET_DIR=/work/target-spook cargo bench -p vsim-spook-solver --bench rope`
 
-use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, SamplingMode, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use vsim_math::{Real, Vec3};
@@ -101,12 +101,17 @@ fn thread_cpu() -> Duration {
 /// `chain` the fused chain solve (one pass down, one back), the default for a rope.
 ///
 /// Timed as the thread's CPU time over a whole batch of solves (the schedstat clock advances
-/// in scheduler ticks of ~4 ms, so single solves cannot be timed with it). The solves of a
+/// in scheduler ticks of ~4 ms, so single solves cannot be timed with it; 40 equal batches of
+/// ~200 ms, so a batch's tick error is ~2 %). The solves of a
 /// batch follow each other from the velocities the last one left (reset per batch): a direct
 /// solve does the same work whatever the values (no branch depends on them but the pivot
 /// test, and the rows stay fixed), so this times the solve alone.
 fn direct_chain_solve(c: &mut Criterion) {
     let mut g = c.benchmark_group("direct_chain_solve");
+    // Equal batches (not criterion's growing ones): each sample must span many ticks.
+    g.sampling_mode(SamplingMode::Flat);
+    g.sample_size(40);
+    g.measurement_time(Duration::from_secs(8));
     for n in [10usize, 1000, 10_000, 100_000] {
         for (name, generic, residual) in [
             ("generic_residual", true, true),

@@ -8,7 +8,8 @@ use super::Rope;
 /// per step, then `x += h v`).
 ///
 /// The remedies for stiff, heavily loaded chains (docs/physics.md#rope-remedies):
-/// - `substeps`: `n` SPOOK steps of `h/n` per step;
+/// - `substeps`: `n` SPOOK steps of `h/n` per step (more when the stability rule of
+///   `max_auto_substeps` asks for them);
 /// - `projection_iterations`: after each (sub)step, Gauss–Newton iterations of a position
 ///   projection: solve `G M^-1 G^T dl = -g(x)`, move `x += M^-1 G^T dl`, repeat (velocities
 ///   untouched), until the largest relative violation is below `newton_tolerance`;
@@ -58,6 +59,12 @@ pub struct RopeMethod {
     /// violation-correcting part of the impulses moves no particle by more than this fraction
     /// of the shortest link per (sub)step (see `Rope::step`); `INFINITY` = no limit.
     pub stabilisation_trust: Real,
+    /// Largest substep count the stability rule may choose for the plain SPOOK step with the
+    /// direct solver (see `Rope::step`): each step takes
+    /// `s = clamp(ceil(h omega_G / sqrt 2), substeps, max_auto_substeps)` substeps, `omega_G`
+    /// the Gershgorin bound of the fastest transverse mode from the last solve's tensions.
+    /// At most `substeps` (e.g. 0) = off: always `substeps`.
+    pub max_auto_substeps: u32,
 }
 
 impl Default for RopeMethod {
@@ -72,6 +79,7 @@ impl Default for RopeMethod {
             implicit_bdf2: 0,
             newton_tolerance: 1e-10,
             stabilisation_trust: 0.1,
+            max_auto_substeps: 8,
         }
     }
 }

@@ -17,7 +17,8 @@ const DIVERGED_STRETCH: Real = 10.0;
 pub struct StepStats {
     /// Gauss–Seidel sweeps summed over the step's velocity solves (0 for direct solves).
     pub iterations: u32,
-    /// Residual of the last velocity solve (see [`SolveStats::residual`]).
+    /// Residual of the last velocity solve (see [`SolveStats::residual`]); NaN after a direct
+    /// solve unless asked for with `Rope::solver_mut().set_direct_residual(true)`.
     pub residual: Real,
     /// Why the last velocity solve stopped.
     pub stop: StopReason,
@@ -29,6 +30,8 @@ pub struct StepStats {
     pub kinetic_energy: Real,
     /// Substeps in which the stabilisation limiter cut the correction (see [`Rope::step`]).
     pub stabilisation_limited: u32,
+    /// Substeps taken (`RopeMethod::substeps`, or more by the stability rule).
+    pub substeps: u32,
 }
 
 /// A rope: particle state (SoA), its constraint rows and its solver. Built by
@@ -60,6 +63,9 @@ pub struct Rope {
     pub(super) v_prev: Vec<Vec3>,
     pub(super) has_prev: bool,
     pub(super) steps: u64,
+    /// Substep length of the last velocity solve (0 before the first): the multipliers'
+    /// impulses over it give the tensions of the stability rule.
+    pub(super) last_hs: Real,
 }
 
 impl Rope {
@@ -92,7 +98,10 @@ impl Rope {
                 });
             }
         }
-        let solver = Solver::new(&rows, &inv_mass, d.solver, d.gauss_seidel)?;
+        let mut solver = Solver::new(&rows, &inv_mass, d.solver, d.gauss_seidel)?;
+        // A step does not need the direct solve's residual (one more pass over the rope):
+        // `Rope::solver_mut().set_direct_residual(true)` asks for it.
+        solver.set_direct_residual(false);
         let inv_mass_kkt = inv_mass.clone();
         let v = if d.velocities.is_empty() {
             vec![Vec3::ZERO; n]
@@ -124,6 +133,7 @@ impl Rope {
             v_prev: vec![Vec3::ZERO; n],
             has_prev: false,
             steps: 0,
+            last_hs: 0.0,
         };
         for i in 0..n {
             if rope.inv_mass[i] == 0.0 {
@@ -265,7 +275,8 @@ impl Rope {
                 detail: format!("{h} (must be finite and > 0)"),
             });
         }
-        let hs = h / Real::from(self.method.substeps);
+        let substeps = self.stable_substeps(h);
+        let hs = h / Real::from(substeps);
         let mut stats = StepStats {
             iterations: 0,
             residual: 0.0,
@@ -274,8 +285,9 @@ impl Rope {
             max_rel_violation: 0.0,
             kinetic_energy: 0.0,
             stabilisation_limited: 0,
+            substeps,
         };
-        for _ in 0..self.method.substeps {
+        for _ in 0..substeps {
             if self.method.implicit_midpoint > 0 {
                 stats.newton_iterations += self.newton_substep(hs, Scheme::Midpoint)?;
             } else if self.method.implicit_bdf2 > 0 {
@@ -322,6 +334,60 @@ impl Rope {
             });
         }
         Ok(stats)
+    }
+
+    /// The substep count of the stability rule (docs/physics.md#rope-substep-rule).
+    ///
+    /// The SPOOK velocity step takes the constraint directions at the start of the step, so
+    /// the tension's transverse (geometric) stiffness `K = sum_k (T_k / l_k)(I - u_k u_kᵀ)` acts
+    /// explicitly: each transverse mode of frequency `omega` is advanced by symplectic Euler,
+    /// which turns it by `theta = 2 asin(h omega / 2)` a step. Linear stability ends at
+    /// `h omega = 2`; before that the map meets the strong resonances 1:4 (`theta = pi/2`,
+    /// `h omega = sqrt 2`) and 1:3 (`h omega = sqrt 3`), where the constraint's nonlinearity
+    /// (each step stretches a turning link by `h^2 |v_perp|^2 / (2 l)`, the stabilisation pulls it
+    /// back) can feed a finite oscillation: the period-4 limit cycle of the slack chain, whose
+    /// tension near the pins puts `h omega` at 1.36-1.80. The rule keeps the fastest mode below
+    /// the first resonance: `omega_G^2 = max_i sum_{k at i} 2 T_k / (l_k m_i)` (Gershgorin's
+    /// bound of `M⁻¹ K`, so never below the true `omega_max^2`), `T_k = |lambda_k| / h_s` from
+    /// the last solve, and `s = ceil(h omega_G / sqrt 2)` clamped to
+    /// `[substeps, max_auto_substeps]`. Only for the plain SPOOK velocity step with the direct
+    /// solver (Gauss–Seidel's iteration count interacts with the step, and the implicit steps
+    /// treat the geometric stiffness implicitly).
+    fn stable_substeps(&self, h: Real) -> u32 {
+        let m = &self.method;
+        let base = m.substeps;
+        let plain = m.implicit_iterations == 0
+            && m.implicit_newton == 0
+            && m.implicit_midpoint == 0
+            && m.implicit_bdf2 == 0;
+        if m.max_auto_substeps <= base
+            || !plain
+            || self.solver.kind() != SolverKind::Direct
+            || self.last_hs <= 0.0
+        {
+            return base;
+        }
+        let n = self.x.len();
+        let mut worst: Real = 0.0;
+        for i in 0..n {
+            if self.inv_mass[i] == 0.0 {
+                continue;
+            }
+            let mut k_sum = 0.0;
+            if i > 0 {
+                k_sum += self.rows[i - 1].lambda.abs() / self.rest[i - 1];
+            }
+            if i + 1 < n {
+                k_sum += self.rows[i].lambda.abs() / self.rest[i];
+            }
+            worst = worst.max(2.0 * k_sum * self.inv_mass[i]);
+        }
+        let h_omega = h * (worst / self.last_hs).sqrt();
+        let s = (h_omega / (2.0 as Real).sqrt()).ceil();
+        if s.is_nan() {
+            return base;
+        }
+        (s.min(Real::from(m.max_auto_substeps)) as u32).max(base)
     }
 
     /// One SPOOK velocity step of size `h` (docs/physics.md#spook-parameters, #schur-complement).
@@ -379,6 +445,7 @@ impl Rope {
             },
         )?;
         let limited = self.limit_stabilisation(h);
+        self.last_hs = h;
         for i in 0..n {
             self.x[i] += self.v[i] * h;
         }

@@ -141,6 +141,8 @@ fn report_claims_hold_at_d_075() {
 fn direct_and_converged_gauss_seidel_give_the_same_motion() {
     let mut desc = heavy_end_rope(10, 3.0);
     desc.method.geometric_stiffness = 0.0;
+    // The same step for both solvers (the substep rule is the direct solver's).
+    desc.method.max_auto_substeps = 0;
     let mut a = desc.build().unwrap();
     desc.solver = SolverKind::GaussSeidel;
     desc.gauss_seidel = GsSettings {
@@ -191,7 +193,9 @@ fn stepping_is_deterministic() {
 
 #[test]
 fn heavy_end_plain_spook_diverges_with_an_error_naming_the_step() {
-    let mut r = heavy_end_rope(20, 1000.0).build().unwrap();
+    let mut desc = heavy_end_rope(20, 1000.0);
+    desc.method.max_auto_substeps = 0; // plain SPOOK, one substep
+    let mut r = desc.build().unwrap();
     let err = (0..1000)
         .find_map(|_| r.step(1.0 / 60.0).err())
         .expect("plain SPOOK diverges");
@@ -480,4 +484,39 @@ fn thrown_two_ball_chain_holds_with_bdf2() {
     });
     assert!(bdf2 < 1e-3, "{bdf2:.3e}");
     assert!(run(RopeMethod::default()) > 0.1);
+}
+
+/// The substep rule (docs/physics.md#rope-substep-rule) settles the slack chain at compliance
+/// 1e-9 with one shipped substep, which without it lands in the period-4 limit cycle; it
+/// chooses 2 substeps there from the tensions (h omega_G = 1.80 at the pins: ceil(1.80 / sqrt 2)).
+#[test]
+fn substep_rule_settles_the_slack_chain_that_one_substep_leaves_cycling() {
+    use vsim_spook_solver::rope::scenes::{discrete_catenary, slack_chain};
+    let reference = discrete_catenary(50, 0.1, 4.0, 0.1, 9.81);
+    let run = |rule: bool| {
+        let mut desc = slack_chain(50, 0.1, 4.0, 0.1, 2.0);
+        desc.compliance = 1e-9;
+        if !rule {
+            desc.method.max_auto_substeps = 0;
+        }
+        let mut r = desc.build().unwrap();
+        let mut last = 0;
+        for _ in 0..1800 {
+            last = r.step(1.0 / 60.0).unwrap().substeps;
+        }
+        let err = r
+            .positions()
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, Real::max)
+            / 4.0;
+        (err, r.kinetic_energy(), last)
+    };
+    let (err, ke, subs) = run(true);
+    assert!(err < 1e-4 && ke < 1e-8, "rule: err {err:.3e}, ke {ke:.3e}");
+    assert_eq!(subs, 2);
+    let (err, ke, subs) = run(false);
+    assert!(err > 1e-4 && ke > 1e-4, "no rule: err {err:.3e}, ke {ke:.3e}");
+    assert_eq!(subs, 1);
 }

@@ -10,6 +10,7 @@ use vsim_math::{Real, Vec3};
 use vsim_spook_solver::rope::scenes::{heavy_end_rope, two_ball_chain};
 use vsim_spook_solver::{RopeDesc, RopeMethod};
 
+
 struct MethodResult {
     swing_max: Real,
     swing_end_energy: Real,
@@ -203,6 +204,7 @@ pub(super) fn heavy_end_1000(dir: &Path) -> Rows {
     let base = RopeMethod {
         newton_tolerance: tol,
         stabilisation_trust: Real::INFINITY,
+        max_auto_substeps: 0,
         ..RopeMethod::default()
     };
     let gs = RopeMethod {
@@ -435,6 +437,7 @@ pub(super) fn heavy_end_1e5(dir: &Path) -> Rows {
     let (n, ratio) = (51, 1e5);
     let base = RopeMethod {
         newton_tolerance: 1e-9,
+        max_auto_substeps: 0,
         ..RopeMethod::default()
     };
     let midpoint = RopeMethod {
@@ -455,8 +458,15 @@ pub(super) fn heavy_end_1e5(dir: &Path) -> Rows {
         "implicit BDF2, h/20",
     );
     record_reference(&mut rows, &reference);
-    let methods: [(&str, RopeMethod); 6] = [
+    let methods: [(&str, RopeMethod); 7] = [
         ("plain SPOOK", base),
+        (
+            "plain SPOOK + substep rule (the default, <= 8 substeps)",
+            RopeMethod {
+                max_auto_substeps: RopeMethod::default().max_auto_substeps,
+                ..base
+            },
+        ),
         (
             "geometric stiffness + projection x1",
             RopeMethod {
@@ -489,16 +499,43 @@ pub(super) fn heavy_end_1e5(dir: &Path) -> Rows {
         csv.push_str(&method_csv_row(name, m, &r, &reference));
         let lost = reference.result.swing_end_energy - r.swing_end_energy;
         if r.diverged_step.is_none() {
-            rows.record(
-                format!("{name}: energy lost beyond the reference / swing energy"),
-                lost,
-            );
+            // The issue's target: at most 10 % of the swing energy lost beyond the reference.
+            // Checked for the methods that claim an energy behaviour (BDF2 below; the midpoint
+            // step conserves energy); for the others it is recorded with its verdict.
+            let claims = m == midpoint || m == bdf2;
+            if !claims {
+                rows.record(
+                    format!(
+                        "{name}: energy lost beyond the reference / swing energy ({} the 10 % target; no energy claim)",
+                        if lost <= 0.1 { "meets" } else { "fails" }
+                    ),
+                    lost,
+                );
+            }
             rows.record(format!("{name}: swing max rel stretch"), r.swing_max);
         } else {
             rows.record(
                 format!("{name}: diverged at step"),
                 r.diverged_step.map_or(Real::NAN, |s| s as Real),
             );
+        }
+        if m == midpoint {
+            rows.check(
+                format!("{name}: energy lost beyond the reference / swing energy"),
+                lost,
+                0.1,
+                Check::AtMost,
+            )
+            .converged(reference.label);
+            // Its claim: the discrete-gradient midpoint step conserves the energy of the
+            // inextensible rope to the Newton tolerance (the same bound as the two-ball chain).
+            rows.check(
+                format!("{name}: |swing energy change| over 10 s / swing energy"),
+                r.swing_end_energy.abs(),
+                1e-6,
+                Check::AtMost,
+            )
+            .conserved();
         }
         if m == bdf2 {
             rows.check(
@@ -532,7 +569,87 @@ pub(super) fn heavy_end_1e5(dir: &Path) -> Rows {
         }
     }
     write_csv(dir, "rope_heavy_end_1e5.csv", &csv, &mut rows);
+    small_swing_damping(&mut rows);
     rows
+}
+
+/// Issue 13's rope energy per method, against a prediction stated before the runs: the same
+/// 50-link rope with the 1e5x end released at rest 5 degrees from the vertical is a compound
+/// pendulum, `omega^2 = g sum m_i r_i / sum m_i r_i^2` (the light links add 2.5e-4 of the end's
+/// moment). On this linear mode backward Euler (the implicit Newton KKT step) multiplies the
+/// energy by exactly `1 / (1 + (h omega)^2)` a step, so it keeps `(1 + (h omega)^2)^-600`
+/// after 10 s (loses 27.9 %); at 5 degrees the amplitude shifts `omega` by `theta0^2 / 16 =
+/// 5e-4`, hence the 1 % tolerance. The midpoint step conserves energy (1e-6, its claim); BDF2
+/// (its first step backward Euler) is recorded.
+fn small_swing_damping(rows: &mut Rows) {
+    let (n, ratio, h, steps) = (51usize, 1e5, 1.0 / 60.0, 600);
+    let theta0 = (5.0 as Real).to_radians();
+    let mut desc = heavy_end_rope(n, ratio);
+    desc.positions = (0..n)
+        .map(|i| {
+            let r = 0.1 * i as Real;
+            Vec3::new(r * theta0.sin(), -r * theta0.cos(), 0.0)
+        })
+        .collect();
+    let g = 9.81;
+    let (num, den) = (1..n).fold((0.0, 0.0), |(a, b), i| {
+        let r = 0.1 * i as Real;
+        (a + desc.masses[i] * r, b + desc.masses[i] * r * r)
+    });
+    let h_omega = h * (g * num / den).sqrt();
+    let predicted_loss = 1.0 - (1.0 + h_omega * h_omega).powi(-steps);
+    let base = RopeMethod {
+        newton_tolerance: 1e-9,
+        max_auto_substeps: 0,
+        ..RopeMethod::default()
+    };
+    let bottom = hanging_potential(&desc);
+    for (name, m) in [
+        (
+            "implicit Newton (KKT) <=5 (backward Euler)",
+            RopeMethod {
+                implicit_newton: 5,
+                ..base
+            },
+        ),
+        (
+            "implicit midpoint (discrete gradient) <=50",
+            RopeMethod {
+                implicit_midpoint: 50,
+                ..base
+            },
+        ),
+        (
+            "implicit BDF2 <=20",
+            RopeMethod {
+                implicit_bdf2: 20,
+                ..base
+            },
+        ),
+    ] {
+        let mut d = desc.clone();
+        d.method = m;
+        let mut rope = d.build().expect("scene");
+        let e0 = rope.kinetic_energy() + rope.potential_energy() - bottom;
+        let ok = (0..steps).all(|_| rope.step(h).is_ok());
+        let e = rope.kinetic_energy() + rope.potential_energy() - bottom;
+        let loss = if ok { 1.0 - e / e0 } else { Real::NAN };
+        let what = format!("5 degree swing, {name}: energy lost in 10 s / initial");
+        if m.implicit_newton > 0 {
+            rows.check(
+                format!("{what} (predicted 1 - (1 + (h omega)^2)^-600 = {predicted_loss:.4})"),
+                loss,
+                predicted_loss,
+                Check::Rel(0.01),
+            )
+            .closed_form();
+        } else if m.implicit_midpoint > 0 {
+            rows.check(format!("{what} (predicted 0)"), loss.abs(), 1e-6, Check::AtMost)
+                .conserved();
+        } else {
+            rows.record(what, loss);
+        }
+    }
 }
 
 /// Issue 11: two balls 1000 times a link's mass joined by 50 links, thrown spinning (3 and
@@ -544,6 +661,7 @@ pub(super) fn two_ball_chain_thrown(dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let base = RopeMethod {
         newton_tolerance: 1e-9,
+        max_auto_substeps: 0,
         ..RopeMethod::default()
     };
     let midpoint = RopeMethod {

@@ -41,6 +41,8 @@ fn hanging(
     if stiff {
         d.method.geometric_stiffness = 1.0;
     }
+    // The step as defined: one substep (the substep rule would take more where h omega > sqrt 2).
+    d.method.max_auto_substeps = 0;
     d
 }
 
@@ -131,23 +133,98 @@ fn study_csv(s: &Study) -> String {
 
 /// The estimate (docs/physics.md#rope-remedies) of the fastest transverse mode a linearised step misses: a light
 /// particle of mass `m` between links of length `l` under the top tension `T` has
-/// `omega = sqrt(2 T / (m l))`. Plain SPOOK held in every run here with `h omega <= 1.23` and
-/// failed in every run with `h omega >= 1.65` (a split read off these runs: recorded, not checked).
+/// `omega = sqrt(2 T / (m l))`. Kept as the CSV's column; the prediction is [`h_omega_max`].
 fn h_omega(n: usize, ratio: Real) -> Real {
     let (m, l, g) = (0.5, 0.1, 9.81);
     let tension = ((n - 2) as Real * m + m * ratio) * g;
     H_STUDY * (2.0 * tension / (m * l)).sqrt()
 }
 
-/// Whether plain SPOOK (exact solve) held, recorded beside `h omega`. The split at
-/// `h omega ~ 1.4` between the runs that hold and those that fail was read off these same runs
-/// (a fit, not a prediction), so it is not a check.
+/// `h omega_max` of the hanging rope's transverse modes (docs/physics.md#rope-substep-rule),
+/// from first principles and independent of the solver: the static tensions
+/// `T_k = g * (mass below link k)` give the transverse stiffness `K` (tridiagonal,
+/// `K_ii = (T_{i-1} + T_i) / l`, `K_{i,i+1} = -T_i / l`), and `omega_max^2` is the largest
+/// eigenvalue of `M^-1/2 K M^-1/2`, found by Sturm-sequence bisection to 1e-12.
+///
+/// The prediction, stated before the runs: plain SPOOK takes the link directions at the start
+/// of the step, so it advances these modes by symplectic Euler, which is stable exactly for
+/// `h omega < 2`; the rope holds iff `h omega_max < 2`.
+fn h_omega_max(n: usize, ratio: Real) -> Real {
+    let (m, l, g) = (0.5, 0.1, 9.81);
+    let mut mass = vec![m; n];
+    mass[n - 1] = m * ratio;
+    let tension: Vec<Real> = (0..n - 1).map(|k| g * mass[k + 1..].iter().sum::<Real>()).collect();
+    // Free particles 1..n-1; scaled entries of M^-1/2 K M^-1/2.
+    let nf = n - 1;
+    let diag: Vec<Real> = (1..n)
+        .map(|i| {
+            let k = tension[i - 1] + if i + 1 < n { tension[i] } else { 0.0 };
+            k / l / mass[i]
+        })
+        .collect();
+    let off: Vec<Real> = (1..n - 1)
+        .map(|i| -tension[i] / l / (mass[i] * mass[i + 1]).sqrt())
+        .collect();
+    // Eigenvalues below x (Sturm count of the LDL^T pivots).
+    let below = |x: Real| {
+        let (mut c, mut q) = (0usize, 1.0);
+        for i in 0..nf {
+            q = diag[i] - x - if i > 0 { off[i - 1] * off[i - 1] / q } else { 0.0 };
+            if q == 0.0 {
+                q = -Real::MIN_POSITIVE;
+            }
+            if q < 0.0 {
+                c += 1;
+            }
+        }
+        c
+    };
+    let mut hi = (0..nf)
+        .map(|i| {
+            diag[i].abs()
+                + if i > 0 { off[i - 1].abs() } else { 0.0 }
+                + if i < nf - 1 { off[i].abs() } else { 0.0 }
+        })
+        .fold(0.0, Real::max);
+    let mut lo = 0.0;
+    while hi - lo > 1e-12 * hi {
+        let mid = 0.5 * (lo + hi);
+        if below(mid) >= nf { hi = mid } else { lo = mid }
+    }
+    H_STUDY * hi.sqrt()
+}
+
+/// Whether plain SPOOK (exact solve) held against the prediction of [`h_omega_max`]: holds iff
+/// `h omega_max < 2`. (The old split `h omega ~ 1.4` of [`h_omega`] was read off these same
+/// runs; it is that prediction in the cruder single-particle estimate, which runs about
+/// `sqrt 2` low, and is kept only as the CSV column.)
 fn check_plain(rows: &mut Rows, what: &str, n: usize, ratio: Real, s: &HoldStats) {
-    let ho = h_omega(n, ratio);
-    rows.record(
-        format!("direct plain SPOOK holds (1) or not (0) at h omega = {ho:.2}, {what}"),
-        if s.holds() { 1.0 } else { 0.0 },
-    );
+    let hw = h_omega_max(n, ratio);
+    let predicted = hw < 2.0;
+    rows.check_true(
+        format!(
+            "direct plain SPOOK {} as predicted (h omega_max = {hw:.3} {} 2), {what}",
+            if predicted { "holds" } else { "fails" },
+            if predicted { "<" } else { ">=" }
+        ),
+        s.holds() == predicted,
+    )
+    .closed_form();
+}
+
+/// Held-out points for [`check_plain`], chosen after the prediction and closest to its
+/// boundary `h omega_max = 2`: (n, mass ratio) = (20, 20) at 1.915, (40, 1) at 1.942 must hold;
+/// (20, 25), (45, 1) at 2.07 and (20, 30) at 2.171 must fail (300 steps, as the study).
+fn held_out_plain(rows: &mut Rows) {
+    for (n, ratio) in [(20usize, 20.0), (40, 1.0), (20, 25.0), (45, 1.0), (20, 30.0)] {
+        let s = hold_test(
+            &hanging(n, ratio, SolverKind::Direct, 1, 0.0, false),
+            H_STUDY,
+            300,
+        )
+        .expect("scene");
+        check_plain(rows, &format!("held out: n = {n}, ratio {ratio}"), n, ratio, &s);
+    }
 }
 
 pub(super) fn iterations_vs_mass_ratio(dir: &Path) -> Rows {
@@ -207,6 +284,7 @@ pub(super) fn iterations_vs_length(dir: &Path) -> Rows {
         .regression();
         prev = m;
     }
+    held_out_plain(&mut rows);
     write_csv(dir, "rope_iters_length.csv", &csv, &mut rows);
     rows
 }

@@ -15,7 +15,9 @@ use vsim_spook_solver::{Rope, RopeMethod, SolverKind};
 /// the start `D` is singular (one dependent row); then nearly so. The direct solve keeps the
 /// minimum-norm multipliers and the stabilisation limiter (trust `rho`) keeps the correction
 /// from jumping along the near-null direction; it must settle on the discrete catenary. The
-/// sweep of `rho` goes to `rope_slack_chain.csv`.
+/// sweep of `rho` (one substep, no substep rule) goes to `rope_slack_chain.csv`. Then the
+/// compliance-1e-9 chain with and without the substep rule (docs/physics.md#rope-substep-rule),
+/// and an 80-link chain held out from the rule's design.
 pub(super) fn slack_chain_settles(dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let (links, l, span, m, g) = (50usize, 0.1, 4.0, 0.1, 9.81);
@@ -27,6 +29,8 @@ pub(super) fn slack_chain_settles(dir: &Path) -> Rows {
     for rho in [0.02, 0.05, default_rho, 0.2, 0.5, Real::INFINITY] {
         let mut desc = slack_chain(links, l, span, m, 2.0);
         desc.method.stabilisation_trust = rho;
+        // The limiter alone, one substep (the substep rule is studied below).
+        desc.method.max_auto_substeps = 0;
         let mut rope = desc.build().expect("scene");
         let (mut worst, mut limited, mut diverged): (Real, u64, Option<u64>) = (0.0, 0, None);
         for step in 0..1800 {
@@ -102,27 +106,33 @@ pub(super) fn slack_chain_settles(dir: &Path) -> Rows {
         }
     }
     // The second failure: with compliance 1e-9 the direct solve blew up at step 2. It
-    // runs now, but with one substep it lands in a period-4 limit cycle of the SPOOK velocity
-    // step (links stretched ~0.6 %, kinetic energy ~1e-2 J, not damped by the drag): the
-    // rotating links stretch by h^2 |u_perp|^2 / (2 l) per step and the stabilisation's pull
-    // back feeds the oscillation. The cycle is an attractor of the step itself, not of the
-    // compliance: continued from it with compliance 0, or without the limiter, it stays
-    // (recorded below); which transients reach it is chaotic (compliance 1e-8 and 1e-10
-    // settle). Two substeps (h = 1/120) leave it and settle on the catenary, the check below.
-    // Compliant links settle stretched by eps times the tension (~5e-9 m here, 1e-9 of the
-    // span), far inside the 1e-4 tolerance, so the inextensible catenary is the oracle.
-    let settle = |compliance: Real, substeps: u32, from: Option<&Rope>| {
+    // runs now; with one substep and no substep rule it lands in a period-4 limit cycle of the
+    // SPOOK velocity step (links stretched ~0.6 %, kinetic energy ~1e-2 J, not damped by the
+    // drag). The tension near the pins puts the fastest transverse mode at h omega = 1.36-1.80,
+    // past symplectic Euler's 1:4 resonance at sqrt 2 (docs/physics.md#rope-substep-rule);
+    // which transients reach the cycle is chaotic (compliance 1e-8 and 1e-10 settle). The
+    // default substep rule takes 2 substeps from the tensions and settles it at the shipped one
+    // substep: the check below. Compliant links settle stretched by eps times the tension
+    // (~5e-9 m here, 1e-9 of the span), far inside the 1e-4 tolerance, so the inextensible
+    // catenary is the oracle.
+    let settle = |links: usize, span: Real, compliance: Real, rule: bool, from: Option<&Rope>| {
+        let reference = discrete_catenary(links, l, span, m, g);
         let mut desc = slack_chain(links, l, span, m, 2.0);
         desc.compliance = compliance;
-        desc.method.substeps = substeps;
+        if !rule {
+            desc.method.max_auto_substeps = 0;
+        }
         if let Some(r) = from {
             desc.positions = r.positions().to_vec();
             desc.velocities = r.velocities().to_vec();
         }
         let mut rope = desc.build().expect("scene");
-        let mut ok = true;
+        let (mut ok, mut most) = (true, 0);
         for _ in 0..1800 {
-            ok &= rope.step(1.0 / 60.0).is_ok();
+            match rope.step(1.0 / 60.0) {
+                Ok(s) => most = most.max(s.substeps),
+                Err(_) => ok = false,
+            }
         }
         let err = rope
             .positions()
@@ -131,45 +141,87 @@ pub(super) fn slack_chain_settles(dir: &Path) -> Rows {
             .map(|(a, b)| (*a - *b).length())
             .fold(0.0, Real::max)
             / span;
-        (rope, ok, err)
+        (rope, ok, err, most)
     };
-    let (rope, ok, err) = settle(1e-9, 1, None);
-    rows.check_true("compliance 1e-9: runs 30 s without divergence", ok)
-        .closed_form();
+    let (rope, ok, err, _) = settle(links, span, 1e-9, false, None);
+    rows.check_true(
+        "compliance 1e-9, 1 substep, no substep rule: runs 30 s without divergence",
+        ok,
+    )
+    .closed_form();
     rows.record(
-        "compliance 1e-9, 1 substep: max |x - x_catenary| / span after 30 s (limit cycle)",
+        "compliance 1e-9, 1 substep, no substep rule: max |x - x_catenary| / span after 30 s (limit cycle)",
         err,
     );
     rows.record(
-        "compliance 1e-9, 1 substep: kinetic energy after 30 s [J]",
+        "compliance 1e-9, 1 substep, no substep rule: kinetic energy after 30 s [J]",
         rope.kinetic_energy(),
     );
-    let (cont, _, cont_err) = settle(0.0, 1, Some(&rope));
+    let (cont, _, cont_err, _) = settle(links, span, 0.0, false, Some(&rope));
     rows.record(
-        "the 1e-9 end state continued 30 s at compliance 0: max |x - x_catenary| / span",
+        "the cycling end state continued 30 s at compliance 0, no rule: max |x - x_catenary| / span",
         cont_err,
     );
     rows.record(
-        "the 1e-9 end state continued 30 s at compliance 0: kinetic energy [J]",
+        "the cycling end state continued 30 s at compliance 0, no rule: kinetic energy [J]",
         cont.kinetic_energy(),
     );
-    let (rope2, ok2, err2) = settle(1e-9, 2, None);
-    rows.check_true("compliance 1e-9, 2 substeps: runs 30 s", ok2)
+    // The shipped default: one substep, the substep rule on.
+    let (rope2, ok2, err2, most2) = settle(links, span, 1e-9, true, None);
+    rows.check_true("compliance 1e-9, default (substep rule): runs 30 s", ok2)
         .closed_form();
     rows.check(
-        "compliance 1e-9, 2 substeps: max |x - x_catenary| / span after 30 s",
+        "compliance 1e-9, default (substep rule): max |x - x_catenary| / span after 30 s",
         err2,
         1e-4,
         Check::AtMost,
     )
     .oracle();
     rows.check(
-        "compliance 1e-9, 2 substeps: kinetic energy after 30 s [J]",
+        "compliance 1e-9, default (substep rule): kinetic energy after 30 s [J]",
         rope2.kinetic_energy(),
         1e-8,
         Check::AtMost,
     )
     .closed_form();
+    rows.record(
+        "compliance 1e-9, default (substep rule): most substeps a step",
+        Real::from(most2),
+    );
+    // Held out from the rule's design: 80 links of 0.1 m over 6.4 m (h omega_G = 2.3 at the
+    // pins, past symplectic Euler's linear limit 2): every compliance cycles without the rule.
+    let span80 = 6.4;
+    for compliance in [0.0, 1e-9] {
+        let (r80, ok80, e80, most80) = settle(80, span80, compliance, true, None);
+        rows.check(
+            format!(
+                "80 links over {span80} m, compliance {compliance:e}, default: max |x - x_catenary| / span after 30 s"
+            ),
+            if ok80 { e80 } else { Real::INFINITY },
+            1e-4,
+            Check::AtMost,
+        )
+        .oracle();
+        rows.check(
+            format!("80 links, compliance {compliance:e}, default: kinetic energy after 30 s [J]"),
+            r80.kinetic_energy(),
+            1e-8,
+            Check::AtMost,
+        )
+        .closed_form();
+        rows.record(
+            format!("80 links, compliance {compliance:e}, default: most substeps a step"),
+            Real::from(most80),
+        );
+        let (r80n, _, e80n, _) = settle(80, span80, compliance, false, None);
+        rows.record(
+            format!(
+                "80 links, compliance {compliance:e}, no substep rule: max |x - x_catenary| / span (kinetic {:.2e} J)",
+                r80n.kinetic_energy()
+            ),
+            e80n,
+        );
+    }
     write_csv(dir, "rope_slack_chain.csv", &csv, &mut rows);
     rows
 }

@@ -79,9 +79,7 @@ impl ChainLdl {
         let mut on_body: std::collections::BTreeMap<u32, [u32; 2]> = Default::default();
         for k in 0..n {
             for s in 0..an.n_dyn[k] as usize {
-                let e = on_body
-                    .entry(an.dyn_bodies[k][s])
-                    .or_insert([u32::MAX; 2]);
+                let e = on_body.entry(an.dyn_bodies[k][s]).or_insert([u32::MAX; 2]);
                 if e[0] == u32::MAX {
                     e[0] = k as u32;
                 } else if e[1] == u32::MAX {

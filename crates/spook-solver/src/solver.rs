@@ -293,7 +293,11 @@ impl Solver {
         if let (Some(chain), SolverKind::Direct, false) = (&mut self.chain, self.kind, self.generic)
         {
             // The fused chain path reads linear blocks only.
-            if !ang || rows.iter().all(|r| r.a.angular == Vec3::ZERO && r.b.is_none_or(|b| b.angular == Vec3::ZERO)) {
+            if !ang
+                || rows.iter().all(|r| {
+                    r.a.angular == Vec3::ZERO && r.b.is_none_or(|b| b.angular == Vec3::ZERO)
+                })
+            {
                 chain.solve_rows(rows, bodies.inv_mass, bodies.v)?;
                 self.last_chain = true;
                 return Ok(self.direct_stats(rows, bodies));

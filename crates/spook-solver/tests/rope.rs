@@ -517,6 +517,9 @@ fn substep_rule_settles_the_slack_chain_that_one_substep_leaves_cycling() {
     assert!(err < 1e-4 && ke < 1e-8, "rule: err {err:.3e}, ke {ke:.3e}");
     assert_eq!(subs, 2);
     let (err, ke, subs) = run(false);
-    assert!(err > 1e-4 && ke > 1e-4, "no rule: err {err:.3e}, ke {ke:.3e}");
+    assert!(
+        err > 1e-4 && ke > 1e-4,
+        "no rule: err {err:.3e}, ke {ke:.3e}"
+    );
     assert_eq!(subs, 1);
 }

@@ -681,11 +681,17 @@ fn fused_chain_path_equals_the_generic_factor_and_the_dense_solve() {
         let (lg, vg, ng) = solve(true, &mut r2);
         assert_eq!(nc, ng, "case {case}: dependent rows");
         if straight && case % 5 != 1 {
-            assert!(nc >= 1, "case {case}: a straight segment between pins is dependent");
+            assert!(
+                nc >= 1,
+                "case {case}: a straight segment between pins is dependent"
+            );
         }
         let e = max_rel(&lc, &lg);
         assert!(e < 1e-9, "case {case}: chain vs generic lambda {e:.3e}");
-        let vs = vg.iter().fold(0.0 as Real, |m, x| m.max(x.length())).max(1.0);
+        let vs = vg
+            .iter()
+            .fold(0.0 as Real, |m, x| m.max(x.length()))
+            .max(1.0);
         let dv = vc
             .iter()
             .zip(&vg)

@@ -140,8 +140,9 @@ pub(super) fn catenary_50(_dir: &Path) -> Rows {
     desc.pinned = vec![0, links];
     desc.damping = 2.0;
     let mut rope = desc.build().expect("scene");
+    let mut substeps = 1;
     for _ in 0..1800 {
-        rope.step(1.0 / 60.0).expect("catenary step");
+        substeps = rope.step(1.0 / 60.0).expect("catenary step").substeps;
     }
     let err = rope
         .positions()
@@ -151,7 +152,8 @@ pub(super) fn catenary_50(_dir: &Path) -> Rows {
         .fold(0.0, Real::max);
     // The link tensions against the statics of the catenary shape (not the shape itself):
     // horizontal tension H = m g / (tan phi_{k+1} - tan phi_k), the same for every node, and
-    // T_k = H / cos phi_k; the rope's tension is -lambda_k / h.
+    // T_k = H / cos phi_k; the rope's tension is -lambda_k / h_s, h_s the last substep (the
+    // substep rule takes 2 here: docs/physics.md#rope-substep-rule).
     let dirs: Vec<Vec3> = reference.windows(2).map(|w| (w[1] - w[0]) / l).collect();
     let hz = dirs
         .windows(2)
@@ -161,7 +163,7 @@ pub(super) fn catenary_50(_dir: &Path) -> Rows {
     let tension_err = rope
         .lambdas()
         .zip(&dirs)
-        .map(|(lam, d)| ((-lam * 60.0) / (hz / d.x) - 1.0).abs())
+        .map(|(lam, d)| ((-lam * 60.0 * Real::from(substeps)) / (hz / d.x) - 1.0).abs())
         .fold(0.0, Real::max);
     rows.check(
         "max |T_k / T_k statics - 1| after 30 s",

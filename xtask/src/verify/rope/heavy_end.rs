@@ -10,7 +10,6 @@ use vsim_math::{Real, Vec3};
 use vsim_spook_solver::rope::scenes::{heavy_end_rope, two_ball_chain};
 use vsim_spook_solver::{RopeDesc, RopeMethod};
 
-
 struct MethodResult {
     swing_max: Real,
     swing_end_energy: Real,
@@ -644,8 +643,13 @@ fn small_swing_damping(rows: &mut Rows) {
             )
             .closed_form();
         } else if m.implicit_midpoint > 0 {
-            rows.check(format!("{what} (predicted 0)"), loss.abs(), 1e-6, Check::AtMost)
-                .conserved();
+            rows.check(
+                format!("{what} (predicted 0)"),
+                loss.abs(),
+                1e-6,
+                Check::AtMost,
+            )
+            .conserved();
         } else {
             rows.record(what, loss);
         }

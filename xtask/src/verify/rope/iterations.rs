@@ -153,7 +153,9 @@ fn h_omega_max(n: usize, ratio: Real) -> Real {
     let (m, l, g) = (0.5, 0.1, 9.81);
     let mut mass = vec![m; n];
     mass[n - 1] = m * ratio;
-    let tension: Vec<Real> = (0..n - 1).map(|k| g * mass[k + 1..].iter().sum::<Real>()).collect();
+    let tension: Vec<Real> = (0..n - 1)
+        .map(|k| g * mass[k + 1..].iter().sum::<Real>())
+        .collect();
     // Free particles 1..n-1; scaled entries of M^-1/2 K M^-1/2.
     let nf = n - 1;
     let diag: Vec<Real> = (1..n)
@@ -169,7 +171,13 @@ fn h_omega_max(n: usize, ratio: Real) -> Real {
     let below = |x: Real| {
         let (mut c, mut q) = (0usize, 1.0);
         for i in 0..nf {
-            q = diag[i] - x - if i > 0 { off[i - 1] * off[i - 1] / q } else { 0.0 };
+            q = diag[i]
+                - x
+                - if i > 0 {
+                    off[i - 1] * off[i - 1] / q
+                } else {
+                    0.0
+                };
             if q == 0.0 {
                 q = -Real::MIN_POSITIVE;
             }
@@ -216,14 +224,26 @@ fn check_plain(rows: &mut Rows, what: &str, n: usize, ratio: Real, s: &HoldStats
 /// boundary `h omega_max = 2`: (n, mass ratio) = (20, 20) at 1.915, (40, 1) at 1.942 must hold;
 /// (20, 25), (45, 1) at 2.07 and (20, 30) at 2.171 must fail (300 steps, as the study).
 fn held_out_plain(rows: &mut Rows) {
-    for (n, ratio) in [(20usize, 20.0), (40, 1.0), (20, 25.0), (45, 1.0), (20, 30.0)] {
+    for (n, ratio) in [
+        (20usize, 20.0),
+        (40, 1.0),
+        (20, 25.0),
+        (45, 1.0),
+        (20, 30.0),
+    ] {
         let s = hold_test(
             &hanging(n, ratio, SolverKind::Direct, 1, 0.0, false),
             H_STUDY,
             300,
         )
         .expect("scene");
-        check_plain(rows, &format!("held out: n = {n}, ratio {ratio}"), n, ratio, &s);
+        check_plain(
+            rows,
+            &format!("held out: n = {n}, ratio {ratio}"),
+            n,
+            ratio,
+            &s,
+        );
     }
 }
 

@@ -251,12 +251,13 @@ fn a_killed_run_leaves_no_file_or_a_whole_one() {
 
 #[test]
 fn rope_and_spring_divergence_exit_3_naming_the_subsystem() {
-    // Plain SPOOK on a rope with a 1000x heavy end at h = 1/60 diverges (docs/physics.md#rope-remedies);
+    // Plain SPOOK on a rope with a 10^5x heavy end at h = 1/60 diverges even with the substep rule
+    // (docs/physics.md#rope-remedies, #rope-substep-rule: 1000x now holds with its 8 substeps);
     // an explicit-Euler spring far past its stability limit blows up.
     let cases = [
         (
             "rope_plain.toml",
-            "[world]\ndt = 0.016666666666666666\nsteps = 2000\n[[ropes]]\nparticles = 20\nstart = [0.0, 2.0, 0.0]\nend = [1.9, 2.0, 0.0]\nmass = 0.01\nend_mass = 10.0\nsolver = \"direct\"\n",
+            "[world]\ndt = 0.016666666666666666\nsteps = 2000\n[[ropes]]\nparticles = 20\nstart = [0.0, 2.0, 0.0]\nend = [1.9, 2.0, 0.0]\nmass = 0.01\nend_mass = 1000.0\nsolver = \"direct\"\n",
             "in rope: rope 0:",
         ),
         (

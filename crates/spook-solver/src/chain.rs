@@ -177,6 +177,15 @@ impl ChainLdl {
     ) -> Result<(), SpookError> {
         let n = self.d.len();
         self.null_pivots.clear();
+        // Mutant `chain_coupling_sign`: the off-diagonal coupling with the wrong sign.
+        #[cfg(feature = "mutation")]
+        let coupling_sign: Real = if vsim_math::mutation::is("chain_coupling_sign") {
+            -1.0
+        } else {
+            1.0
+        };
+        #[cfg(not(feature = "mutation"))]
+        let coupling_sign: Real = 1.0;
         // Forward: assemble, eliminate, substitute.
         let (mut d_prev, mut y_prev) = (0.0, 0.0);
         let (mut w_carry, mut u_carry) = (0.0, Vec3::ZERO);
@@ -199,7 +208,7 @@ impl ChainLdl {
             let mut y = bk;
             if link_prev & LINKED != 0 && d_prev != 0.0 {
                 let (_, u) = slot_b(row, link_prev & NEXT_B != 0);
-                let e = w_carry * u_carry.dot(u);
+                let e = coupling_sign * (w_carry * u_carry.dot(u));
                 l = e / d_prev;
                 dkk -= e * l;
                 y -= l * y_prev;

@@ -76,6 +76,16 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["octree/report_300"],
     ),
     (
+        "chain_coupling_sign",
+        "the fused chain solve's off-diagonal coupling with the wrong sign",
+        &["rope/catenary_50"],
+    ),
+    (
+        "substep_rule_off",
+        "the rope's substep rule off (always the configured substeps)",
+        &["rope/slack_chain"],
+    ),
+    (
         "spook_velocity_sign",
         "SPOOK's old-velocity term with the wrong sign",
         &["spook/relaxation"],

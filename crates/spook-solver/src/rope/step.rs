@@ -356,6 +356,11 @@ impl Rope {
     fn stable_substeps(&self, h: Real) -> u32 {
         let m = &self.method;
         let base = m.substeps;
+        // Mutant `substep_rule_off`: always the configured substeps.
+        #[cfg(feature = "mutation")]
+        if vsim_math::mutation::is("substep_rule_off") {
+            return base;
+        }
         let plain = m.implicit_iterations == 0
             && m.implicit_newton == 0
             && m.implicit_midpoint == 0

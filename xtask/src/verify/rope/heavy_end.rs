@@ -337,10 +337,26 @@ pub(super) fn heavy_end_1000(dir: &Path) -> Rows {
                 Check::AtMost,
             )
             .conserved();
-            rows.record(
-                format!("{name}: energy lost beyond the reference / swing energy"),
-                reference.result.swing_end_energy - r.swing_end_energy,
-            );
+            let lost = reference.result.swing_end_energy - r.swing_end_energy;
+            if m.implicit_bdf2 > 0 {
+                // BDF2's claim (docs/physics.md#rope-remedies): it barely damps the swing;
+                // the 10 % target beyond the converged reference.
+                rows.check(
+                    format!("{name}: energy lost beyond the reference / swing energy"),
+                    lost,
+                    0.1,
+                    Check::AtMost,
+                )
+                .converged(reference.label);
+            } else {
+                rows.record(
+                    format!(
+                        "{name}: energy lost beyond the reference / swing energy ({} the 10 % target; no energy claim)",
+                        if lost <= 0.1 { "meets" } else { "fails" }
+                    ),
+                    lost,
+                );
+            }
         }
         match expect {
             Expect::Diverges => {

@@ -141,8 +141,20 @@ pub(super) fn catenary_50(_dir: &Path) -> Rows {
     desc.damping = 2.0;
     let mut rope = desc.build().expect("scene");
     let mut substeps = 1;
+    let mut diverged = false;
     for _ in 0..1800 {
-        substeps = rope.step(1.0 / 60.0).expect("catenary step").substeps;
+        match rope.step(1.0 / 60.0) {
+            Ok(s) => substeps = s.substeps,
+            Err(_) => {
+                diverged = true;
+                break;
+            }
+        }
+    }
+    rows.check_true("runs 30 s without divergence", !diverged)
+        .closed_form();
+    if diverged {
+        return rows;
     }
     let err = rope
         .positions()

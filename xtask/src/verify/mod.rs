@@ -19,6 +19,7 @@ mod friction;
 mod mutation;
 mod octree;
 mod particles;
+mod pile_statics;
 mod plan;
 mod rigid;
 mod rope;

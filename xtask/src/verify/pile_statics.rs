@@ -266,4 +266,47 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    #[ignore = "exploration: cargo test --release -p xtask pile_dyn -- --ignored --nocapture"]
+    fn pile_dyn() {
+        use vsim_rigid::contact::scenes::{heavy_on_settled_pile, pit};
+        let pile = pit(1000, 0.05, 0.15, 1.5, 0.5, RigidConfig::default(), 7);
+        let rest = heavy_on_settled_pile(&pile, 5.0, 3.0, 1.0, RigidConfig::default()).unwrap();
+        let k = rest.spheres.len() - 1;
+        let which = std::env::var("PILE").unwrap_or_default();
+        for (mu, ratio, solver, iters) in [
+            (1.0, 1.0, vsim_rigid::ContactMethod::Auto, 20),
+            (1.0, 1000.0, vsim_rigid::ContactMethod::Auto, 20),
+            (1.0, 1000.0, vsim_rigid::ContactMethod::Direct, 20),
+            (0.5, 30.0, vsim_rigid::ContactMethod::Auto, 20),
+            (0.5, 30.0, vsim_rigid::ContactMethod::Direct, 20),
+            (1.0, 1000.0, vsim_rigid::ContactMethod::Pgs, 200),
+        ] {
+            let tag = format!("{mu}-{ratio}-{solver:?}-{iters}");
+            if !which.is_empty() && !tag.contains(&which) { continue; }
+            let mut sc = rest.clone();
+            for s in &mut sc.spheres { s.friction = mu; }
+            sc.spheres[k].mass *= ratio;
+            sc.config.solver = solver;
+            sc.config.iterations = iters;
+            let mut sys = sc.build().unwrap();
+            let (y0, r) = (sc.spheres[k].position.y, sc.spheres[k].radius);
+            let scale = sc.potential_scale();
+            let t = std::time::Instant::now();
+            let mut sink: Real = 0.0;
+            let mut ke: Real = 0.0;
+            let steps = 300;
+            let mut last = None;
+            for i in 0..steps {
+                let st = sys.step(sc.h).unwrap();
+                sink = sink.max((y0 - sys.positions()[k].y) / r);
+                if 10 * i >= 9 * steps { ke = ke.max(sys.kinetic_energy() / scale); }
+                last = Some(st);
+            }
+            let st = last.unwrap();
+            println!("{tag}: sink {sink:.4e} r, KE {ke:.3e}, direct rows {} / {}, fallbacks {}, max rounds {} ({:.1} s)",
+                st.solve.direct_rows, st.contacts, st.solve.fallbacks, st.solve.max_island_rounds, t.elapsed().as_secs_f64());
+        }
+    }
 }

@@ -768,36 +768,100 @@ fn heavy_run(sc: &RigidScene) -> (Real, Real, Real, bool) {
 
 /// One sphere resting on the settled 1000-sphere pit (5 s of settling, the extra sphere at
 /// the pile's mean mass 3 s more: [`heavy_on_settled_pile`]), then 1x and 1000x its mass,
-/// shipped defaults, `HEAVY_SECONDS` each (issue 11). The 1x run is the baseline creep of the
-/// settled pile under the shipped solver (recorded); the 1000x sphere sinks to the floor
-/// today (the auto rule gives the 2 700-row pile island to Gauss-Seidel; the exact normal
-/// solve with friction by Gauss-Seidel around it sinks too, 4.4 r at 10x): a failing
-/// regression row, so a fix shows.
+/// shipped defaults, `HEAVY_SECONDS` each (issue 11).
+///
+/// Whether the pile *can* carry the heavy sphere at all is decided by the static-equilibrium
+/// oracle ([`super::pile_statics`]): the largest load of the sphere for which contact forces
+/// inside the Coulomb cones balance every sphere of the settled configuration (a second-order
+/// cone program solved by an interior-point method). At mu = 0.5, with every pair within 1 %
+/// of the smallest radius counted as a contact (more contacts only raise the capacity), the
+/// capacity is about 56 mean masses: **no solver can keep a 1000x sphere at rest there**, the
+/// pile must move. At mu = 1 the same configuration carries any load (the cap of 10^6), and at
+/// mu = 0.5 a 30x sphere is below the capacity: those runs are where an exact contact solve
+/// must hold, and the shipped solver (Gauss-Seidel friction, around exact normals or not) still
+/// sinks there: failing regression rows, so that a fix shows.
 fn heavy_on_pile_rows(_: &Path) -> Rows {
     let mut rows = Rows::default();
     let pile = pit(1000, 0.05, 0.15, 1.5, 0.5, RigidConfig::default(), 7);
     let rest =
         heavy_on_settled_pile(&pile, 5.0, 3.0, 1.0, RigidConfig::default()).expect("pile settles");
+    let k = rest.spheres.len() - 1;
+    let mean = rest.spheres[k].mass;
+    let r_min = rest
+        .spheres
+        .iter()
+        .map(|s| s.radius)
+        .fold(Real::INFINITY, Real::min);
+    // The oracle: capacity at mu = 0.5 (generous contact set: an upper bound) and mu = 1.
+    let c05 = super::pile_statics::capacity(&rest, k, mean, 0.5, 1e-2 * r_min, 1e6);
+    rows.check_true(
+        "oracle mu 0.5: converged (Solved), own force-balance residual <= 1e-9 of the weight",
+        c05.solved && c05.residual <= 1e-9 && c05.cone_violation <= 1e-9,
+    )
+    .closed_form();
+    rows.check(
+        "oracle mu 0.5 (pairs within 1 % r_min): static capacity / mean mass (< 1000: cannot carry it)",
+        c05.s,
+        1000.0,
+        Check::AtMost,
+    )
+    .oracle();
+    rows.check(
+        "oracle mu 0.5: the settled pile carries the 1x sphere (capacity >= 1)",
+        c05.s,
+        1.0,
+        Check::AtLeast,
+    )
+    .oracle();
+    rows.record("oracle mu 0.5: contacts counted", c05.contacts as Real);
+    rows.record(
+        "oracle mu 0.5: dual bound of the capacity / mean mass",
+        c05.s_dual,
+    );
+    let c1 = super::pile_statics::capacity(&rest, k, mean, 1.0, 1e-3 * r_min, 1e6);
+    rows.check(
+        "oracle mu 1 (pairs within 0.1 % r_min): static capacity / mean mass (>= 1000: can carry it)",
+        c1.s,
+        1000.0,
+        Check::AtLeast,
+    )
+    .oracle();
     let (sink, ke, _, ok) = heavy_run(&rest);
     rows.check_true("1x: no divergence", ok).closed_form();
     rows.record(format!("1x: sink over {HEAVY_SECONDS} s / r"), sink);
     rows.record("1x: KE over the last 10 % / PE scale", ke);
-    let mut heavy = rest;
-    if let Some(s) = heavy.spheres.last_mut() {
-        s.mass *= 1000.0;
-    }
-    let (sink, _, direct, ok) = heavy_run(&heavy);
-    rows.check_true("1000x: no divergence", ok).closed_form();
-    rows.check(
-        format!("1000x, auto: sink over {HEAVY_SECONDS} s / r (fails: sinks to the floor)"),
-        sink,
-        1.0,
-        Check::AtLeast,
-    )
-    .regression();
+    let scaled = |ratio: Real, mu: Real| {
+        let mut sc = rest.clone();
+        for s in &mut sc.spheres {
+            s.friction = mu;
+        }
+        sc.spheres[k].mass *= ratio;
+        sc
+    };
+    let (sink, _, direct, ok) = heavy_run(&scaled(1000.0, 0.5));
+    rows.check_true("1000x mu 0.5: no divergence", ok).closed_form();
     rows.record(
-        "1000x, auto: rows solved directly / rows (last step)",
+        format!("1000x mu 0.5, auto: sink over {HEAVY_SECONDS} s / r (must move: above capacity)"),
+        sink,
+    );
+    rows.record(
+        "1000x mu 0.5, auto: rows solved directly / rows (last step)",
         direct,
     );
+    for (ratio, mu) in [(1000.0, 1.0), (30.0, 0.5)] {
+        let (sink, _, _, ok) = heavy_run(&scaled(ratio, mu));
+        rows.check_true(format!("{ratio}x mu {mu}: no divergence"), ok)
+            .closed_form();
+        rows.check(
+            format!(
+                "{ratio}x mu {mu}, auto: sink over {HEAVY_SECONDS} s / r (fails: the oracle says \
+                 it can rest; target < 0.01)"
+            ),
+            sink,
+            1.0,
+            Check::AtLeast,
+        )
+        .regression();
+    }
     rows
 }

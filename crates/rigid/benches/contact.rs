@@ -12,7 +12,10 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, criterion_group, criterion_main};
 use vsim_rigid::contact::scenes::{pit, pyramid_2d};
 use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres};
-use vsim_spook_solver::{ContactBodies, ContactRows, ContactSettings, ContactSolver};
+use vsim_spook_solver::{
+    ContactBodies, ContactRows, ContactSettings, ContactSolver,
+    contact::{SparseLdl, SymCsc},
+};
 
 fn settled(n: usize, half: f64, seconds: f64) -> (RigidSpheres, f64) {
     let cfg = RigidConfig {
@@ -161,6 +164,51 @@ fn direct_islands(c: &mut Criterion) {
                 b.iter(|| direct_solve(&mut solver, rows, v, w, cold));
             });
         }
+    }
+    g.finish();
+    // The parts of one factorisation: symbolic analysis (minimum degree, elimination tree,
+    // column counts: what a changed contact pattern costs) against the numeric `L D Lᵀ` (what
+    // every step and every round with a new free set costs), over every direct island of the
+    // problem with all rows free.
+    let mut g = c.benchmark_group("direct_island_parts");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(2));
+    for (name, (rows, v, w)) in &problems {
+        let mut solver = ContactSolver::new();
+        direct_solve(&mut solver, rows, v, w, true);
+        let mats: Vec<SymCsc> = (0..)
+            .map_while(|i| solver.direct_matrix(i).cloned())
+            .collect();
+        let mut ldls: Vec<SparseLdl> = mats
+            .iter()
+            .map(|a| {
+                let mut l = SparseLdl::default();
+                l.analyse(a);
+                l
+            })
+            .collect();
+        let active: Vec<Vec<bool>> = mats.iter().map(|a| vec![true; a.n]).collect();
+        let nnz: usize = ldls.iter().map(SparseLdl::factor_nnz).sum();
+        let n: usize = mats.iter().map(|a| a.n).sum();
+        eprintln!(
+            "direct_island_parts/{name}: {} islands, {n} rows, nnz(D) {}, nnz(L) {nnz}",
+            mats.len(),
+            mats.iter().map(|a| a.row_idx.len()).sum::<usize>()
+        );
+        g.bench_function(format!("{name}/analyse"), |b| {
+            b.iter(|| {
+                for (l, a) in ldls.iter_mut().zip(&mats) {
+                    l.analyse(a);
+                }
+            });
+        });
+        g.bench_function(format!("{name}/factor"), |b| {
+            b.iter(|| {
+                for ((l, a), act) in ldls.iter_mut().zip(&mats).zip(&active) {
+                    black_box(l.factor(a, act));
+                }
+            });
+        });
     }
     g.finish();
 }

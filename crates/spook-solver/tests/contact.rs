@@ -216,3 +216,73 @@ fn auto_chooses_by_shape_size_and_mass_ratio() {
         assert_eq!(direct, want_direct, "{info:?}");
     }
 }
+
+/// Exact friction (`friction_passes`) against closed forms: a body on a plane inclined at
+/// `theta` with `mu > tan theta` sticks (velocity 0 after the step); with `mu < tan theta` it
+/// slides with the tangential velocity reduced by exactly `mu` times the normal impulse.
+/// Also a column of two bodies on the incline (a light one under a 1000x heavier one).
+#[test]
+fn exact_friction_sticks_and_slides_on_an_incline() {
+    let h = 1.0 / 60.0;
+    let g = Vec3::new(0.0, -9.81, 0.0);
+    for (theta, mu, sticks) in [(0.4_f64, 0.5, true), (0.5, 0.5, false)] {
+        let n = Vec3::new(-theta.sin(), theta.cos(), 0.0);
+        for two in [false, true] {
+            let mut inv_mass = vec![if two { 1.0 } else { 1.0 }];
+            let mut v0 = vec![h * g];
+            let mut rows = vec![ContactRow {
+                a: 1 + u32::from(two),
+                b: 0,
+                n,
+                mu,
+                ..ContactRow::default()
+            }];
+            if two {
+                inv_mass.push(1e-3);
+                v0.push(h * g);
+                rows.push(ContactRow {
+                    a: 0,
+                    b: 1,
+                    n,
+                    mu,
+                    ..ContactRow::default()
+                });
+            }
+            inv_mass.push(0.0);
+            v0.push(Vec3::ZERO);
+            let mut r = ContactRows::with_capacity(rows.len());
+            for c in &rows {
+                r.push(c);
+            }
+            let mut v = v0.clone();
+            let mut bodies = ContactBodies {
+                v: &mut v,
+                inv_mass: &inv_mass,
+                omega: &mut [],
+                inv_inertia: &[],
+            };
+            let settings = ContactSettings {
+                method: ContactMethod::Direct,
+                friction_passes: 8,
+                sigma_floor: 0.0,
+                ..ContactSettings::default()
+            };
+            let st = ContactSolver::new().solve(&mut r, &mut bodies, &settings);
+            let nb = if two { 2 } else { 1 };
+            eprintln!("{theta} {two}: v {v:?} ln {:?} lt {:?}", r.lambda_n, r.lambda_t);
+            for (i, vi) in v.iter().take(nb).enumerate() {
+                let vn = vi.dot(n);
+                let vt = (*vi - n * vn).length();
+                // Sliding: each body's tangential speed drops by exactly mu g cos(theta) h
+                // from g sin(theta) h (the normal impulse is m g cos(theta) h per body).
+                let want = if sticks {
+                    0.0
+                } else {
+                    9.81 * h * (theta.sin() - mu * theta.cos())
+                };
+                assert!(vn.abs() < 1e-12, "{theta} {two} body {i}: vn {vn} {st:?}");
+                assert!((vt - want).abs() < 1e-9, "{theta} {two} body {i}: vt {vt} want {want} {st:?}");
+            }
+        }
+    }
+}

@@ -296,17 +296,57 @@ mod tests {
             let t = std::time::Instant::now();
             let mut sink: Real = 0.0;
             let mut ke: Real = 0.0;
-            let steps = 300;
+            let steps: usize = std::env::var("STEPS").ok().and_then(|v| v.parse().ok()).unwrap_or(300);
             let mut last = None;
             for i in 0..steps {
                 let st = sys.step(sc.h).unwrap();
                 sink = sink.max((y0 - sys.positions()[k].y) / r);
                 if 10 * i >= 9 * steps { ke = ke.max(sys.kinetic_energy() / scale); }
+                if std::env::var("TRACE").is_ok() {
+                    println!("  step {i}: sink {:.3e} r, rounds {}, facts {}, fallbacks {}, {:.1} s", (y0 - sys.positions()[k].y) / r, st.solve.rounds, st.solve.factorisations, st.solve.fallbacks, t.elapsed().as_secs_f64());
+                }
                 last = Some(st);
             }
             let st = last.unwrap();
             println!("{tag}: sink {sink:.4e} r, KE {ke:.3e}, direct rows {} / {}, fallbacks {}, max rounds {} ({:.1} s)",
                 st.solve.direct_rows, st.contacts, st.solve.fallbacks, st.solve.max_island_rounds, t.elapsed().as_secs_f64());
+        }
+    }
+
+    #[test]
+    #[ignore = "exploration"]
+    fn pile_contacts() {
+        use vsim_rigid::contact::scenes::{heavy_on_settled_pile, pit};
+        let pile = pit(1000, 0.05, 0.15, 1.5, 0.5, RigidConfig::default(), 7);
+        let mut rest = heavy_on_settled_pile(&pile, 5.0, 3.0, 1.0, RigidConfig::default()).unwrap();
+        let k = rest.spheres.len() - 1;
+        rest.spheres[k].mass *= 1000.0;
+        for s in &mut rest.spheres { s.friction = 1.0; }
+        let mut sys = rest.build().unwrap();
+        let (rows, v, w) = sys.contact_problem(rest.h);
+        println!("heavy at {:?} r {}", rest.spheres[k].position, rest.spheres[k].radius);
+        for j in 0..rows.len() {
+            if rows.a[j] as usize == k || rows.b[j] as usize == k {
+                let o = if rows.a[j] as usize == k { rows.b[j] } else { rows.a[j] } as usize;
+                let gap = if o < rest.spheres.len() { (rest.spheres[o].position - rest.spheres[k].position).length() - rest.spheres[o].radius - rest.spheres[k].radius } else { Real::NAN };
+                println!("row {j}: a {} b {} n {:?} q {:.3e} ln {:.3e} gap {gap:.3e} other y {:?}", rows.a[j], rows.b[j], rows.n[j], rows.q[j], rows.lambda_n[j], rest.spheres.get(o).map(|s| s.position.y));
+            }
+        }
+        for fp in [0u32, 1, 2, 4, 8, 16] {
+            let mut r = rows.clone();
+            let mut vel = v.clone();
+            let mut bodies = vsim_spook_solver::ContactBodies { v: &mut vel, inv_mass: &w, omega: &mut [], inv_inertia: &[] };
+            let settings = vsim_spook_solver::ContactSettings { method: vsim_rigid::ContactMethod::Direct, friction_passes: fp, max_rounds: 400, ..Default::default() };
+            let st = vsim_spook_solver::ContactSolver::new().solve(&mut r, &mut bodies, &settings);
+            // Largest |G v| violation: normal rows that push in, tangential slip of sticking rows.
+            let mut slip: Real = 0.0;
+            for j in 0..r.len() {
+                let (a, b) = (r.a[j] as usize, r.b[j] as usize);
+                let u = vel[b] - vel[a];
+                let ut = u - r.n[j] * r.n[j].dot(u);
+                if r.lambda_t[j].length() < 0.999 * r.mu[j] * r.lambda_n[j] { slip = slip.max(ut.length()); }
+            }
+            println!("fp {fp}: heavy v {:?} (free fall {:.4}), max stick slip {slip:.3e}, rounds {} max {} fallbacks {}", vel[k], 9.81 * rest.h, st.rounds, st.max_island_rounds, st.fallbacks);
         }
     }
 }

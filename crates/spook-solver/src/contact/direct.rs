@@ -60,6 +60,11 @@ impl IslandFactor {
     pub fn factor_nnz(&self) -> usize {
         self.ldl.factor_nnz()
     }
+
+    /// The analysed matrix.
+    pub fn matrix(&self) -> &SymCsc {
+        &self.a
+    }
 }
 
 /// Working buffers shared by every island's solve.
@@ -457,6 +462,274 @@ pub(crate) fn solve_normals(
         let lam = if s.lam[j].is_finite() { s.lam[j] } else { 0.0 };
         r.lambda_n[k] = lam;
         apply_normal(r, bodies.v, k, lam);
+    }
+    out
+}
+
+/// Working buffers of the friction solve.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct FrictionScratch {
+    t1: Vec<Vec3>,
+    t2: Vec<Vec3>,
+    b: Vec<Real>,
+    lo: Vec<Real>,
+    hi: Vec<Real>,
+    lam: Vec<Real>,
+    g: Vec<Real>,
+    y: Vec<Real>,
+    x: Vec<Real>,
+    c: Vec<Real>,
+    d: Vec<Real>,
+    ds: Vec<Real>,
+    dinv: Vec<Real>,
+    free: Vec<bool>,
+    held: Vec<i8>,
+}
+
+impl IslandFactor {
+    /// The pattern of the tangent rows (two per contact, `2j` and `2j + 1`) from the normal
+    /// rows' pattern `an` of the same island: each entry becomes a 2×2 block.
+    fn ensure_tangent_pattern(&mut self, normal: &IslandFactor) -> bool {
+        if self.key == normal.key && self.a.n == 2 * normal.a.n {
+            return false;
+        }
+        self.key.clone_from(&normal.key);
+        self.floored = false;
+        let an = &normal.a;
+        let a = &mut self.a;
+        a.n = 2 * an.n;
+        a.col_start.clear();
+        a.col_start.push(0);
+        a.row_idx.clear();
+        for j in 0..an.n {
+            for _ in 0..2 {
+                for p in an.col_start[j]..an.col_start[j + 1] {
+                    let i = an.row_idx[p];
+                    a.row_idx.push(2 * i);
+                    a.row_idx.push(2 * i + 1);
+                }
+                a.col_start.push(a.row_idx.len());
+            }
+        }
+        a.val.clear();
+        a.val.resize(a.row_idx.len(), 0.0);
+        self.ldl.analyse(a);
+        true
+    }
+}
+
+/// Solves the friction rows of the island `isl` (no rotation) exactly around fixed normal
+/// impulses: the box-bounded quadratic program `min ½ λᵀ D_t λ - bᵀ λ`, `|λ_{t,i}| <= mu
+/// lambda_n` on each of the two tangent rows of a contact (Coulomb's pyramid; the impulse is
+/// brought back into the disc by the caller), by the same projected Newton method as the
+/// normals with two-sided bounds.
+pub(crate) fn solve_friction(
+    r: &mut ContactRows,
+    bodies: &mut ContactBodies<'_>,
+    isl: &[u32],
+    normal: &IslandFactor,
+    ft: &mut IslandFactor,
+    s: &mut FrictionScratch,
+    floor: Real,
+    max_rounds: u32,
+) -> DirectOutcome {
+    let mut out = DirectOutcome {
+        analysed: ft.ensure_tangent_pattern(normal),
+        ..DirectOutcome::default()
+    };
+    let m = isl.len();
+    let n2 = 2 * m;
+    s.t1.clear();
+    s.t2.clear();
+    for &k in isl {
+        let (t1, t2) = r.n[k as usize].any_orthonormal_pair();
+        s.t1.push(t1);
+        s.t2.push(t2);
+    }
+    let w = bodies.inv_mass;
+    // Values of D_t.
+    {
+        let a = &mut ft.a;
+        for col in 0..n2 {
+            let (j, al) = (col / 2, col % 2);
+            let kj = isl[j] as usize;
+            let tj = if al == 0 { s.t1[j] } else { s.t2[j] };
+            for p in a.col_start[col]..a.col_start[col + 1] {
+                let row = a.row_idx[p] as usize;
+                let (i, be) = (row / 2, row % 2);
+                let ki = isl[i] as usize;
+                let ti = if be == 0 { s.t1[i] } else { s.t2[i] };
+                let mut v = 0.0;
+                for body in [r.a[kj], r.b[kj]] {
+                    if w[body as usize] > 0.0 && (body == r.a[ki] || body == r.b[ki]) {
+                        let sj = if body == r.b[kj] { 1.0 } else { -1.0 };
+                        let si = if body == r.b[ki] { 1.0 } else { -1.0 };
+                        v += w[body as usize] * sj * si * tj.dot(ti);
+                    }
+                }
+                if row == col {
+                    v += floor * (r.wa[kj] + r.wb[kj]);
+                }
+                a.val[p] = v;
+            }
+        }
+        ft.factored = false;
+    }
+    // Remove the island's friction impulses; right-hand side -J_t v; bounds.
+    for v in [
+        &mut s.b, &mut s.lo, &mut s.hi, &mut s.lam, &mut s.g, &mut s.y, &mut s.x, &mut s.c,
+        &mut s.d, &mut s.ds, &mut s.dinv,
+    ] {
+        v.clear();
+        v.resize(n2, 0.0);
+    }
+    s.free.clear();
+    s.free.resize(n2, true);
+    s.held.clear();
+    s.held.resize(n2, 0);
+    let mut scale: Real = 0.0;
+    for &k in isl {
+        let k = k as usize;
+        let lt = r.lambda_t[k];
+        let (a, b) = (r.a[k] as usize, r.b[k] as usize);
+        bodies.v[b] -= r.wb[k] * lt;
+        bodies.v[a] += r.wa[k] * lt;
+    }
+    for (j, &k) in isl.iter().enumerate() {
+        let k = k as usize;
+        let lt = r.lambda_t[k];
+        let (a, b) = (r.a[k] as usize, r.b[k] as usize);
+        let u = bodies.v[b] - bodies.v[a];
+        let lim = r.mu[k] * r.lambda_n[k].max(0.0);
+        for (al, t) in [(0, s.t1[j]), (1, s.t2[j])] {
+            let row = 2 * j + al;
+            s.b[row] = -t.dot(u);
+            scale = scale.max(s.b[row].abs());
+            s.lo[row] = -lim;
+            s.hi[row] = lim;
+            s.lam[row] = t.dot(lt).clamp(-lim, lim);
+        }
+    }
+    for j in 0..n2 {
+        let d = ft.a.diag(j);
+        s.dinv[j] = if d > 0.0 { 1.0 / d } else { 0.0 };
+    }
+    let tol = 1e-10 * scale + 1e-300;
+    ft.a.mul(&s.lam, &mut s.y);
+    if std::env::var("DBGF").is_ok() {
+        eprintln!("D {:?} {:?} {:?}\nb {:?} lo {:?} lam {:?}", ft.a.col_start, ft.a.row_idx, ft.a.val, s.b, s.lo, s.lam);
+    }
+    for _ in 0..max_rounds {
+        for j in 0..n2 {
+            s.g[j] = s.y[j] - s.b[j];
+        }
+        let mut wres: Real = 0.0;
+        let mut lmax: Real = 0.0;
+        for j in 0..n2 {
+            lmax = lmax.max(s.hi[j]);
+            let p = (s.lam[j] - s.g[j] * s.dinv[j]).clamp(s.lo[j], s.hi[j]);
+            wres = wres.max((s.lam[j] - p).abs());
+        }
+        let eps = wres.min(EPS_ACTIVE * lmax);
+        let mut kkt: Real = 0.0;
+        for j in 0..n2 {
+            let at_lo = (s.lam[j] <= s.lo[j] + eps && s.g[j] >= 0.0) || s.held[j] < 0;
+            let at_hi = (s.lam[j] >= s.hi[j] - eps && s.g[j] <= 0.0) || s.held[j] > 0;
+            let bind = at_lo || at_hi || s.hi[j] <= s.lo[j];
+            s.free[j] = !bind;
+            s.c[j] = if !bind {
+                0.0
+            } else if at_hi && !at_lo {
+                s.hi[j]
+            } else {
+                s.lo[j]
+            };
+            if bind {
+                if s.lam[j] != s.c[j] {
+                    kkt = kkt.max(s.g[j].abs());
+                }
+            } else {
+                kkt = kkt.max(s.g[j].abs());
+            }
+        }
+        if kkt <= tol {
+            out.converged = true;
+            break;
+        }
+        out.rounds += 1;
+        // Newton step: free rows solve D_FF x_F = b_F - D_FB c_B, bound rows x_B = c_B.
+        ft.a.mul(&s.c, &mut s.ds);
+        for j in 0..n2 {
+            s.x[j] = if s.free[j] { s.b[j] - s.ds[j] } else { s.c[j] };
+        }
+        let fresh = !ft.is_factored_for(&s.free);
+        out.dependent = ft.factor_for(&s.free);
+        out.factorisations += u32::from(fresh);
+        ft.ldl.solve(&mut s.x);
+        for j in 0..n2 {
+            s.d[j] = s.x[j] - s.lam[j];
+        }
+        // A free row at a bound that the step drives out: hold it there and solve again.
+        let mut held = false;
+        for j in 0..n2 {
+            if s.free[j] {
+                if s.lam[j] <= s.lo[j] && s.d[j] < 0.0 {
+                    s.held[j] = -1;
+                    held = true;
+                } else if s.lam[j] >= s.hi[j] && s.d[j] > 0.0 {
+                    s.held[j] = 1;
+                    held = true;
+                }
+            }
+        }
+        if held {
+            continue;
+        }
+        let mut alpha: Real = 1.0;
+        let mut accepted = false;
+        for _ in 0..LINE_SEARCH_STEPS {
+            for j in 0..n2 {
+                s.x[j] = (s.lam[j] + alpha * s.d[j]).clamp(s.lo[j], s.hi[j]) - s.lam[j];
+            }
+            ft.a.mul(&s.x, &mut s.ds);
+            let (mut gs, mut sds) = (0.0, 0.0);
+            for j in 0..n2 {
+                gs += s.g[j] * s.x[j];
+                sds += s.x[j] * s.ds[j];
+            }
+            if gs < 0.0 && gs + 0.5 * sds <= ARMIJO * gs {
+                accepted = true;
+                break;
+            }
+            alpha *= 0.5;
+        }
+        if std::env::var("DBGF").is_ok() {
+            eprintln!("round {}: free {:?} x {:?} d {:?} acc {accepted} alpha {alpha}", out.rounds, s.free, s.x, s.d);
+        }
+        if !accepted {
+            break;
+        }
+        s.held.fill(0);
+        for j in 0..n2 {
+            s.lam[j] = (s.lam[j] + s.x[j]).clamp(s.lo[j], s.hi[j]);
+            s.y[j] += s.ds[j];
+        }
+        if out.rounds % 8 == 0 {
+            ft.a.mul(&s.lam, &mut s.y);
+        }
+    }
+    for (j, &k) in isl.iter().enumerate() {
+        let k = k as usize;
+        let (l1, l2) = (s.lam[2 * j], s.lam[2 * j + 1]);
+        let lt = if l1.is_finite() && l2.is_finite() {
+            l1 * s.t1[j] + l2 * s.t2[j]
+        } else {
+            Vec3::ZERO
+        };
+        r.lambda_t[k] = lt;
+        let (a, b) = (r.a[k] as usize, r.b[k] as usize);
+        bodies.v[b] += r.wb[k] * lt;
+        bodies.v[a] -= r.wa[k] * lt;
     }
     out
 }

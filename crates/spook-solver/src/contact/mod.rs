@@ -45,7 +45,7 @@ pub use sparse::{PIVOT_TOL, SparseLdl, SymCsc};
 
 use vsim_math::Real;
 
-use direct::{Attempt, DirectScratch, IslandFactor};
+use direct::{Attempt, DirectScratch, FrictionScratch, IslandFactor};
 use island::Islands;
 
 /// Projected-Newton rounds of the exact (unfloored) attempt before the compliance floor is tried.
@@ -146,6 +146,12 @@ pub struct ContactSettings {
     /// settled by then keeps its feasible multipliers and gets `iterations` Gauss–Seidel
     /// sweeps. Default 64.
     pub max_rounds: u32,
+    /// Friction of the direct islands (bodies without rotation): with `n > 0`, `n`
+    /// alternations of an exact friction solve around the current normals (the tangent rows'
+    /// box-bounded quadratic program by projected Newton, bounds `mu lambda_n`) and an exact
+    /// normal solve around that friction; with 0 (default), `iterations` Gauss–Seidel sweeps
+    /// of the friction discs around the normals, then one normal solve.
+    pub friction_passes: u32,
 }
 
 impl Default for ContactSettings {
@@ -158,6 +164,7 @@ impl Default for ContactSettings {
             restitution_iterations: 4,
             sigma_floor: 1e-8,
             max_rounds: 64,
+            friction_passes: 0,
         }
     }
 }
@@ -203,7 +210,9 @@ pub struct ContactStats {
 pub struct ContactSolver {
     islands: Islands,
     factors: Vec<IslandFactor>,
+    tangent_factors: Vec<IslandFactor>,
     scratch: DirectScratch,
+    friction_scratch: FrictionScratch,
     pgs_idx: Vec<u32>,
     direct_of_island: Vec<bool>,
     kernel: kernel::Kernel,
@@ -239,6 +248,15 @@ impl ContactSolver {
     #[cfg(feature = "parallel")]
     pub fn set_parallel(&mut self, on: bool) {
         self.kernel.parallel = on;
+    }
+
+    /// The matrix `D` of the normal rows of the `slot`-th directly solved island of the last
+    /// solve (in the island's row order), as the direct solve analysed and factored it; `None`
+    /// past the last direct island. For benchmarks of the factorisation's parts.
+    #[must_use]
+    pub fn direct_matrix(&self, slot: usize) -> Option<&SymCsc> {
+        let direct = self.direct_of_island.iter().filter(|&&d| d).count();
+        (slot < direct).then(|| self.factors[slot].matrix())
     }
 
     /// The islands of the last solve with their shape, and whether each was solved directly.
@@ -294,6 +312,7 @@ impl ContactSolver {
             }
             if self.factors.len() <= slot {
                 self.factors.push(IslandFactor::default());
+                self.tangent_factors.push(IslandFactor::default());
             }
             let f = &mut self.factors[slot];
             slot += 1;
@@ -335,7 +354,40 @@ impl ContactSolver {
             st.direct_islands += 1;
             st.direct_rows += isl.len();
             st.factor_nnz += f.factor_nnz();
-            if isl.iter().any(|&k| rows.mu[k as usize] > 0.0) {
+            let friction = isl.iter().any(|&k| rows.mu[k as usize] > 0.0);
+            if friction && settings.friction_passes > 0 && !bodies.rotates() {
+                let ft = &mut self.tangent_factors[slot - 1];
+                let f = &mut self.factors[slot - 1];
+                for _ in 0..settings.friction_passes {
+                    let of = direct::solve_friction(
+                        rows,
+                        bodies,
+                        isl,
+                        f,
+                        ft,
+                        &mut self.friction_scratch,
+                        sf,
+                        settings.max_rounds,
+                    );
+                    converged &= of.converged;
+                    facts += of.factorisations;
+                    st.analyses += usize::from(of.analysed);
+                    st.rounds += of.rounds as usize;
+                    rounds = rounds.max(of.rounds);
+                    let how = Attempt {
+                        refill: false,
+                        floor: 0.0,
+                        max_rounds: settings.max_rounds,
+                    };
+                    let o2 = direct::solve_normals(rows, bodies, isl, f, &mut self.scratch, how);
+                    converged &= o2.converged;
+                    facts += o2.factorisations;
+                    rounds = rounds.max(o2.rounds);
+                    st.rounds += o2.rounds as usize;
+                }
+                pgs::clamp_friction(rows, bodies, isl);
+            } else if friction {
+                let f = &mut self.factors[slot - 1];
                 for _ in 0..settings.iterations {
                     pgs::sweep(rows, bodies, isl, false);
                 }

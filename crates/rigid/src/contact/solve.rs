@@ -62,7 +62,6 @@ impl RigidSpheres {
             iterations: cfg.iterations,
             warm_start: cfg.warm_start,
             restitution_iterations: cfg.restitution_iterations,
-            friction_passes: std::env::var("VSIM_FP").ok().and_then(|v| v.parse().ok()).unwrap_or(0), // TEMP
             ..ContactSettings::default()
         };
         let st = s.solver.solve(&mut s.rows, &mut bodies, &settings);

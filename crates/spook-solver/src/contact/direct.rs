@@ -489,24 +489,23 @@ pub(crate) struct FrictionScratch {
 impl IslandFactor {
     /// The pattern of the tangent rows (two per contact, `2j` and `2j + 1`) from the normal
     /// rows' pattern `an` of the same island: each entry becomes a 2×2 block.
-    fn ensure_tangent_pattern(&mut self, normal: &IslandFactor) -> bool {
-        if self.key == normal.key && self.a.n == 2 * normal.a.n {
+    fn ensure_tangent_pattern(&mut self, normal: &IslandFactor, rpc: usize) -> bool {
+        if self.key == normal.key && self.a.n == rpc * normal.a.n {
             return false;
         }
         self.key.clone_from(&normal.key);
         self.floored = false;
         let an = &normal.a;
         let a = &mut self.a;
-        a.n = 2 * an.n;
+        a.n = rpc * an.n;
         a.col_start.clear();
         a.col_start.push(0);
         a.row_idx.clear();
         for j in 0..an.n {
-            for _ in 0..2 {
+            for _ in 0..rpc {
                 for p in an.col_start[j]..an.col_start[j + 1] {
-                    let i = an.row_idx[p];
-                    a.row_idx.push(2 * i);
-                    a.row_idx.push(2 * i + 1);
+                    let i = an.row_idx[p] as usize;
+                    a.row_idx.extend((rpc * i..rpc * i + rpc).map(|x| x as u32));
                 }
                 a.col_start.push(a.row_idx.len());
             }
@@ -518,11 +517,15 @@ impl IslandFactor {
     }
 }
 
-/// Solves the friction rows of the island `isl` (no rotation) exactly around fixed normal
-/// impulses: the box-bounded quadratic program `min ½ λᵀ D_t λ - bᵀ λ`, `|λ_{t,i}| <= mu
-/// lambda_n` on each of the two tangent rows of a contact (Coulomb's pyramid; the impulse is
-/// brought back into the disc by the caller), by the same projected Newton method as the
-/// normals with two-sided bounds.
+/// Solves the friction rows of the island `isl` (no rotation) exactly as a box-bounded
+/// quadratic program `min ½ λᵀ D λ - bᵀ λ` by the projected Newton method of the normals with
+/// two-sided bounds: `|λ_{t,i}| <= mu lambda_n` on each of the two tangent rows of a contact
+/// (Coulomb's pyramid around the current `lambda_n`; the caller brings the impulse back into
+/// the disc). Without `joint` the normal impulses stay fixed (friction rows only, `D = D_t`);
+/// with `joint` every contact's normal row (`lambda_n >= 0`, `Sigma` on its diagonal) is solved
+/// together with its tangent rows (three rows per contact, `D = G M⁻¹ Gᵀ + Sigma` over all of
+/// them), the friction bounds from the normal impulses given on entry.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn solve_friction(
     r: &mut ContactRows,
     bodies: &mut ContactBodies<'_>,
@@ -532,13 +535,22 @@ pub(crate) fn solve_friction(
     s: &mut FrictionScratch,
     floor: Real,
     max_rounds: u32,
+    joint: bool,
 ) -> DirectOutcome {
+    let rpc = if joint { 3 } else { 2 };
     let mut out = DirectOutcome {
-        analysed: ft.ensure_tangent_pattern(normal),
+        analysed: ft.ensure_tangent_pattern(normal, rpc),
         ..DirectOutcome::default()
     };
     let m = isl.len();
-    let n2 = 2 * m;
+    let n2 = rpc * m;
+    let dir = |s: &FrictionScratch, r: &ContactRows, j: usize, al: usize| -> Vec3 {
+        match (joint, al) {
+            (true, 0) => r.n[isl[j] as usize],
+            (true, 1) | (false, 0) => s.t1[j],
+            _ => s.t2[j],
+        }
+    };
     s.t1.clear();
     s.t2.clear();
     for &k in isl {
@@ -551,14 +563,14 @@ pub(crate) fn solve_friction(
     {
         let a = &mut ft.a;
         for col in 0..n2 {
-            let (j, al) = (col / 2, col % 2);
+            let (j, al) = (col / rpc, col % rpc);
             let kj = isl[j] as usize;
-            let tj = if al == 0 { s.t1[j] } else { s.t2[j] };
+            let tj = dir(s, r, j, al);
             for p in a.col_start[col]..a.col_start[col + 1] {
                 let row = a.row_idx[p] as usize;
-                let (i, be) = (row / 2, row % 2);
+                let (i, be) = (row / rpc, row % rpc);
                 let ki = isl[i] as usize;
-                let ti = if be == 0 { s.t1[i] } else { s.t2[i] };
+                let ti = dir(s, r, i, be);
                 let mut v = 0.0;
                 for body in [r.a[kj], r.b[kj]] {
                     if w[body as usize] > 0.0 && (body == r.a[ki] || body == r.b[ki]) {
@@ -569,6 +581,9 @@ pub(crate) fn solve_friction(
                 }
                 if row == col {
                     v += floor * (r.wa[kj] + r.wb[kj]);
+                    if joint && al == 0 {
+                        v += r.sigma[kj].max(0.0);
+                    }
                 }
                 a.val[p] = v;
             }
@@ -590,7 +605,10 @@ pub(crate) fn solve_friction(
     let mut scale: Real = 0.0;
     for &k in isl {
         let k = k as usize;
-        let lt = r.lambda_t[k];
+        let mut lt = r.lambda_t[k];
+        if joint {
+            lt += r.lambda_n[k] * r.n[k];
+        }
         let (a, b) = (r.a[k] as usize, r.b[k] as usize);
         bodies.v[b] -= r.wb[k] * lt;
         bodies.v[a] += r.wa[k] * lt;
@@ -601,8 +619,17 @@ pub(crate) fn solve_friction(
         let (a, b) = (r.a[k] as usize, r.b[k] as usize);
         let u = bodies.v[b] - bodies.v[a];
         let lim = r.mu[k] * r.lambda_n[k].max(0.0);
+        if joint {
+            let row = 3 * j;
+            s.b[row] = r.q[k] - r.n[k].dot(u);
+            scale = scale.max(s.b[row].abs());
+            s.lo[row] = 0.0;
+            s.hi[row] = Real::INFINITY;
+            s.lam[row] = r.lambda_n[k].max(0.0);
+        }
+        let off = usize::from(joint);
         for (al, t) in [(0, s.t1[j]), (1, s.t2[j])] {
-            let row = 2 * j + al;
+            let row = rpc * j + al + off;
             s.b[row] = -t.dot(u);
             scale = scale.max(s.b[row].abs());
             s.lo[row] = -lim;
@@ -616,9 +643,6 @@ pub(crate) fn solve_friction(
     }
     let tol = 1e-10 * scale + 1e-300;
     ft.a.mul(&s.lam, &mut s.y);
-    if std::env::var("DBGF").is_ok() {
-        eprintln!("D {:?} {:?} {:?}\nb {:?} lo {:?} lam {:?}", ft.a.col_start, ft.a.row_idx, ft.a.val, s.b, s.lo, s.lam);
-    }
     for _ in 0..max_rounds {
         for j in 0..n2 {
             s.g[j] = s.y[j] - s.b[j];
@@ -626,7 +650,7 @@ pub(crate) fn solve_friction(
         let mut wres: Real = 0.0;
         let mut lmax: Real = 0.0;
         for j in 0..n2 {
-            lmax = lmax.max(s.hi[j]);
+            lmax = lmax.max(s.lam[j].abs());
             let p = (s.lam[j] - s.g[j] * s.dinv[j]).clamp(s.lo[j], s.hi[j]);
             wres = wres.max((s.lam[j] - p).abs());
         }
@@ -703,9 +727,6 @@ pub(crate) fn solve_friction(
             }
             alpha *= 0.5;
         }
-        if std::env::var("DBGF").is_ok() {
-            eprintln!("round {}: free {:?} x {:?} d {:?} acc {accepted} alpha {alpha}", out.rounds, s.free, s.x, s.d);
-        }
         if !accepted {
             break;
         }
@@ -720,13 +741,19 @@ pub(crate) fn solve_friction(
     }
     for (j, &k) in isl.iter().enumerate() {
         let k = k as usize;
-        let (l1, l2) = (s.lam[2 * j], s.lam[2 * j + 1]);
-        let lt = if l1.is_finite() && l2.is_finite() {
+        let off = rpc * j + usize::from(joint);
+        let (l1, l2) = (s.lam[off], s.lam[off + 1]);
+        let mut lt = if l1.is_finite() && l2.is_finite() {
             l1 * s.t1[j] + l2 * s.t2[j]
         } else {
             Vec3::ZERO
         };
         r.lambda_t[k] = lt;
+        if joint {
+            let ln = if s.lam[rpc * j].is_finite() { s.lam[rpc * j] } else { 0.0 };
+            r.lambda_n[k] = ln;
+            lt += ln * r.n[k];
+        }
         let (a, b) = (r.a[k] as usize, r.b[k] as usize);
         bodies.v[b] += r.wb[k] * lt;
         bodies.v[a] -= r.wa[k] * lt;

@@ -146,11 +146,16 @@ pub struct ContactSettings {
     /// settled by then keeps its feasible multipliers and gets `iterations` Gauss–Seidel
     /// sweeps. Default 64.
     pub max_rounds: u32,
-    /// Friction of the direct islands (bodies without rotation): with `n > 0`, `n`
-    /// alternations of an exact friction solve around the current normals (the tangent rows'
-    /// box-bounded quadratic program by projected Newton, bounds `mu lambda_n`) and an exact
-    /// normal solve around that friction; with 0 (default), `iterations` Gauss–Seidel sweeps
-    /// of the friction discs around the normals, then one normal solve.
+    /// Friction of the direct islands (bodies without rotation; experimental, off by default):
+    /// with `n > 0`, `n` passes of one joint solve of every contact's normal and two tangent
+    /// rows (a box-bounded quadratic program by projected Newton, the tangent bounds `mu
+    /// lambda_n` from the previous pass), then the impulses clamped to the Coulomb discs; with
+    /// 0 (default), `iterations` Gauss–Seidel sweeps of the friction discs around the exact
+    /// normals, then one normal solve. Measured (issue 11) on the first step of a 1000x sphere
+    /// on the settled 1000-sphere pit at mu = 1, whose configuration can carry it at rest: the
+    /// alternation of exact friction-only and normal-only solves moved the heavy sphere's
+    /// velocity only from -0.1630 to -0.1546 m/s in 16 alternations (free fall -0.1635),
+    /// and the joint solve of its 7 800 rows did not finish a step within 10 minutes.
     pub friction_passes: u32,
 }
 
@@ -368,22 +373,13 @@ impl ContactSolver {
                         &mut self.friction_scratch,
                         sf,
                         settings.max_rounds,
+                        true,
                     );
                     converged &= of.converged;
                     facts += of.factorisations;
                     st.analyses += usize::from(of.analysed);
                     st.rounds += of.rounds as usize;
                     rounds = rounds.max(of.rounds);
-                    let how = Attempt {
-                        refill: false,
-                        floor: 0.0,
-                        max_rounds: settings.max_rounds,
-                    };
-                    let o2 = direct::solve_normals(rows, bodies, isl, f, &mut self.scratch, how);
-                    converged &= o2.converged;
-                    facts += o2.factorisations;
-                    rounds = rounds.max(o2.rounds);
-                    st.rounds += o2.rounds as usize;
                 }
                 pgs::clamp_friction(rows, bodies, isl);
             } else if friction {

@@ -269,7 +269,10 @@ fn exact_friction_sticks_and_slides_on_an_incline() {
             };
             let st = ContactSolver::new().solve(&mut r, &mut bodies, &settings);
             let nb = if two { 2 } else { 1 };
-            eprintln!("{theta} {two}: v {v:?} ln {:?} lt {:?}", r.lambda_n, r.lambda_t);
+            eprintln!(
+                "{theta} {two}: v {v:?} ln {:?} lt {:?}",
+                r.lambda_n, r.lambda_t
+            );
             for (i, vi) in v.iter().take(nb).enumerate() {
                 let vn = vi.dot(n);
                 let vt = (*vi - n * vn).length();
@@ -281,7 +284,10 @@ fn exact_friction_sticks_and_slides_on_an_incline() {
                     9.81 * h * (theta.sin() - mu * theta.cos())
                 };
                 assert!(vn.abs() < 1e-12, "{theta} {two} body {i}: vn {vn} {st:?}");
-                assert!((vt - want).abs() < 1e-9, "{theta} {two} body {i}: vt {vt} want {want} {st:?}");
+                assert!(
+                    (vt - want).abs() < 1e-9,
+                    "{theta} {two} body {i}: vt {vt} want {want} {st:?}"
+                );
             }
         }
     }

@@ -870,7 +870,8 @@ fn heavy_on_pile_rows(_: &Path) -> Rows {
         sc
     };
     let (sink, _, direct, ok) = heavy_run(&scaled(1000.0, 0.5));
-    rows.check_true("1000x mu 0.5: no divergence", ok).closed_form();
+    rows.check_true("1000x mu 0.5: no divergence", ok)
+        .closed_form();
     rows.record(
         format!("1000x mu 0.5, auto: sink over {HEAVY_SECONDS} s / r (must move: above capacity)"),
         sink,

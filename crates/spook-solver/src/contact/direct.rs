@@ -592,8 +592,17 @@ pub(crate) fn solve_friction(
     }
     // Remove the island's friction impulses; right-hand side -J_t v; bounds.
     for v in [
-        &mut s.b, &mut s.lo, &mut s.hi, &mut s.lam, &mut s.g, &mut s.y, &mut s.x, &mut s.c,
-        &mut s.d, &mut s.ds, &mut s.dinv,
+        &mut s.b,
+        &mut s.lo,
+        &mut s.hi,
+        &mut s.lam,
+        &mut s.g,
+        &mut s.y,
+        &mut s.x,
+        &mut s.c,
+        &mut s.d,
+        &mut s.ds,
+        &mut s.dinv,
     ] {
         v.clear();
         v.resize(n2, 0.0);
@@ -750,7 +759,11 @@ pub(crate) fn solve_friction(
         };
         r.lambda_t[k] = lt;
         if joint {
-            let ln = if s.lam[rpc * j].is_finite() { s.lam[rpc * j] } else { 0.0 };
+            let ln = if s.lam[rpc * j].is_finite() {
+                s.lam[rpc * j]
+            } else {
+                0.0
+            };
             r.lambda_n[k] = ln;
             lt += ln * r.n[k];
         }

@@ -228,7 +228,7 @@ fn exact_friction_sticks_and_slides_on_an_incline() {
     for (theta, mu, sticks) in [(0.4_f64, 0.5, true), (0.5, 0.5, false)] {
         let n = Vec3::new(-theta.sin(), theta.cos(), 0.0);
         for two in [false, true] {
-            let mut inv_mass = vec![if two { 1.0 } else { 1.0 }];
+            let mut inv_mass = vec![1.0];
             let mut v0 = vec![h * g];
             let mut rows = vec![ContactRow {
                 a: 1 + u32::from(two),
@@ -269,10 +269,6 @@ fn exact_friction_sticks_and_slides_on_an_incline() {
             };
             let st = ContactSolver::new().solve(&mut r, &mut bodies, &settings);
             let nb = if two { 2 } else { 1 };
-            eprintln!(
-                "{theta} {two}: v {v:?} ln {:?} lt {:?}",
-                r.lambda_n, r.lambda_t
-            );
             for (i, vi) in v.iter().take(nb).enumerate() {
                 let vn = vi.dot(n);
                 let vt = (*vi - n * vn).length();

@@ -24,7 +24,7 @@ use std::path::Path;
 use std::time::Instant;
 use vsim_math::{Real, SplitMix64, Vec3};
 use vsim_octree::{Octree, OctreeConfig, Sphere};
-use vsim_rigid::scenes::sphere_pit;
+use vsim_rigid::particles::scenes::sphere_pit;
 use vsim_spook_solver::{Bodies, GsSettings, RopeDesc, Row, Solver, SolverKind, SweepOrder};
 use vsim_springs::{ClothBuilder, DivergenceLimits, Integrator, PinSet, REPORT_H};
 

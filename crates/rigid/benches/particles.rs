@@ -8,8 +8,9 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use vsim_math::Sphere;
 use vsim_octree::Octree;
-use vsim_rigid::scenes::sphere_pit;
-use vsim_rigid::{ParticleSystem, swept_sphere};
+use vsim_rigid::ParticleSystem;
+use vsim_rigid::particles::scenes::sphere_pit;
+use vsim_rigid::particles::swept_sphere;
 
 const H: f64 = 1.0 / 60.0;
 

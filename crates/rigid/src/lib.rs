@@ -1,10 +1,18 @@
 #![doc = include_str!("../README.md")]
 #![forbid(unsafe_code)]
 
+mod config;
+mod desc;
+mod error;
+mod spheres;
+mod statics;
+
 pub mod contact;
 pub mod particles;
 
-pub use contact::{
-    ContactMethod, PenetrationStats, RigidConfig, RigidError, RigidSpheres, RigidStats,
-};
-pub use particles::*;
+pub use contact::{ContactMethod, RigidConfig, RigidSpheres};
+pub use desc::SphereDesc;
+pub use error::RigidError;
+pub use particles::{ParticleConfig, ParticleSystem};
+pub use statics::StaticShape;
+pub use vsim_octree::OctreeConfig;

@@ -1,8 +1,8 @@
 //! Particle-system physics against closed forms, conserved quantities and brute-force oracles.
 
 use vsim_math::{Aabb, CompensatedSum, Real, Vec3, rel_diff};
-use vsim_rigid::scenes::{converging_cloud, sphere_pit};
-use vsim_rigid::{ParticleConfig, ParticleError, ParticleSystem, SphereDesc, StaticShape};
+use vsim_rigid::particles::scenes::{converging_cloud, sphere_pit};
+use vsim_rigid::{ParticleConfig, ParticleSystem, RigidError, SphereDesc, StaticShape};
 
 const G: Real = 9.81;
 const H: Real = 1.0 / 60.0;
@@ -210,7 +210,9 @@ fn elastic_frictionless_cloud_conserves_kinetic_energy() {
 
 /// One oblique impact on the floor without gravity (`scenes::oblique_impact`).
 fn oblique(mu: Real) -> Vec3 {
-    let mut sys = vsim_rigid::scenes::oblique_impact(mu).build().unwrap();
+    let mut sys = vsim_rigid::particles::scenes::oblique_impact(mu)
+        .build()
+        .unwrap();
     for _ in 0..12 {
         sys.step(H).unwrap();
     }
@@ -463,7 +465,7 @@ fn invalid_input_is_rejected_with_index_and_field() {
     ];
     for (bad, name) in cases {
         match ParticleSystem::new(cfg, &[ok, bad], &[]) {
-            Err(ParticleError::InvalidSphere {
+            Err(RigidError::InvalidSphere {
                 index: 1, field, ..
             }) => assert_eq!(field, name),
             other => panic!("{name}: {other:?}"),
@@ -472,7 +474,7 @@ fn invalid_input_is_rejected_with_index_and_field() {
     let bad_box = StaticShape::BoxOutside(Aabb::new(Vec3::ONE, Vec3::ZERO));
     assert!(matches!(
         ParticleSystem::new(cfg, &[ok], &[floor(), bad_box]),
-        Err(ParticleError::InvalidStatic {
+        Err(RigidError::InvalidStatic {
             index: 1,
             field: "aabb",
             ..
@@ -484,19 +486,16 @@ fn invalid_input_is_rejected_with_index_and_field() {
     };
     assert!(matches!(
         ParticleSystem::new(bad_cfg, &[ok], &[]),
-        Err(ParticleError::InvalidConfig {
+        Err(RigidError::InvalidConfig {
             field: "max_events_per_body",
             ..
         })
     ));
     let mut sys = ParticleSystem::new(cfg, &[ok], &[]).unwrap();
-    assert!(matches!(
-        sys.step(0.0),
-        Err(ParticleError::InvalidStep { .. })
-    ));
+    assert!(matches!(sys.step(0.0), Err(RigidError::InvalidStep { .. })));
     assert!(matches!(
         sys.step(Real::NAN),
-        Err(ParticleError::InvalidStep { .. })
+        Err(RigidError::InvalidStep { .. })
     ));
     assert!(sys.set_velocity(1, Vec3::ZERO).is_err());
     assert!(sys.set_position(0, Vec3::NAN).is_err());
@@ -509,11 +508,12 @@ fn overflow_is_reported_as_divergence() {
     let mut sys =
         ParticleSystem::new(ParticleConfig::default(), &[still, fast], &[floor()]).unwrap();
     match sys.step(1e3) {
-        Err(ParticleError::Diverged {
+        Err(RigidError::Diverged {
             step: 1,
             quantity: "position",
             body: 1,
-        }) => {}
+            value,
+        }) => assert!(!value.is_finite()),
         other => panic!("{other:?}"),
     }
 }

@@ -3,9 +3,7 @@
 use crate::error::RunError;
 use crate::scene::{BoxKind, Scene};
 use vsim_math::{Real, Vec3};
-use vsim_rigid::{
-    ParticleConfig, ParticleError, ParticleSystem, RigidError, RigidSpheres, StaticShape,
-};
+use vsim_rigid::{ParticleConfig, ParticleSystem, RigidError, RigidSpheres, StaticShape};
 use vsim_spook_solver::{ContactMethod, Rope, SpookError};
 use vsim_springs::{Cuboid, Integrator, Obstacle, SpringError, SpringSystem, SystemConfig};
 
@@ -243,7 +241,7 @@ impl World {
         };
         if let Some(p) = &mut self.particles {
             let s = p.step(self.dt).map_err(|e| match e {
-                ParticleError::Diverged { quantity, body, .. } => diverged(
+                RigidError::Diverged { quantity, body, .. } => diverged(
                     "particles",
                     format!("{quantity} of sphere {body} is not finite"),
                 ),

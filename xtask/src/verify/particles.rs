@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use vsim_math::{CompensatedSum, Real, Vec3};
-use vsim_rigid::scenes::{converging_cloud, sphere_pit};
+use vsim_rigid::particles::scenes::{converging_cloud, sphere_pit};
 use vsim_rigid::{ParticleConfig, ParticleSystem, SphereDesc, StaticShape};
 
 use super::{Check, Rows, Scenario};
@@ -210,7 +210,7 @@ fn momentum_300(_: &Path) -> Rows {
 /// sticking iff mu >= 1; sliding: u'_t = 3 - mu J_n / m.
 fn oblique(mu: Real) -> Rows {
     let mut rows = Rows::default();
-    let mut sys = vsim_rigid::scenes::oblique_impact(mu)
+    let mut sys = vsim_rigid::particles::scenes::oblique_impact(mu)
         .build()
         .expect("valid scene");
     for _ in 0..12 {

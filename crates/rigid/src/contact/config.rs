@@ -2,7 +2,8 @@ use vsim_math::{Real, Vec3};
 use vsim_octree::OctreeConfig;
 use vsim_spook_solver::ContactMethod;
 
-use super::RigidError;
+use crate::RigidError;
+use crate::config::{bad, check_world, non_negative, positive};
 
 /// Parameters of a [`RigidSpheres`](crate::RigidSpheres) system.
 ///
@@ -114,31 +115,14 @@ impl RigidConfig {
     /// # Errors
     /// [`RigidError::InvalidConfig`] naming the first bad field.
     pub fn validate(&self) -> Result<(), RigidError> {
-        let bad = |field, reason| Err(RigidError::InvalidConfig { field, reason });
-        if !vsim_math::is_finite_vec(self.gravity) {
-            return bad("gravity", "must be finite");
-        }
-        if self.octree.validate().is_err() {
-            return bad("octree", "split_threshold must be >= 1 and max_depth <= 32");
-        }
+        check_world(self.gravity, &self.octree)?;
         if self.substeps == 0 || self.substeps > 1000 {
             return bad("substeps", "must be in 1..=1000");
         }
-        if !(self.relaxation.is_finite() && self.relaxation >= 0.0) {
-            return bad("relaxation", "must be finite and >= 0");
-        }
-        if !(self.compliance.is_finite() && self.compliance >= 0.0) {
-            return bad("compliance", "must be finite and >= 0");
-        }
-        if !(self.restitution_threshold.is_finite() && self.restitution_threshold >= 0.0) {
-            return bad("restitution_threshold", "must be finite and >= 0");
-        }
-        if !(self.margin.is_finite() && self.margin >= 0.0) {
-            return bad("margin", "must be finite and >= 0");
-        }
-        if !(self.max_energy_growth.is_finite() && self.max_energy_growth > 0.0) {
-            return bad("max_energy_growth", "must be finite and > 0");
-        }
-        Ok(())
+        non_negative("relaxation", self.relaxation)?;
+        non_negative("compliance", self.compliance)?;
+        non_negative("restitution_threshold", self.restitution_threshold)?;
+        non_negative("margin", self.margin)?;
+        positive("max_energy_growth", self.max_energy_growth)
     }
 }

@@ -3,8 +3,8 @@
 use vsim_math::{Real, Sphere};
 use vsim_octree::Octree;
 
-use super::statics::wall_contact;
 use crate::RigidSpheres;
+use crate::statics::wall_contact;
 
 /// Penetration figures of the contacts of a state: every sphere pair and (sphere, wall) whose
 /// gap is below 1 % of the smaller radius ("in contact"), each with the relative depth
@@ -80,7 +80,7 @@ pub struct RunOutcome {
     /// radius.
     pub top_sink: Real,
     /// The error that stopped the run, if any (divergence).
-    pub error: Option<super::RigidError>,
+    pub error: Option<crate::RigidError>,
 }
 
 impl RunOutcome {
@@ -100,7 +100,7 @@ impl RunOutcome {
 pub fn run_scene(
     scene: &super::scenes::RigidScene,
     seconds: Real,
-) -> Result<RunOutcome, super::RigidError> {
+) -> Result<RunOutcome, crate::RigidError> {
     let mut sys = scene.build()?;
     let steps = (seconds / scene.h).round().max(1.0) as usize;
     let rmin = scene

@@ -24,21 +24,17 @@
 //! Rotation (inertia `2/5 m r^2`) is optional: without it no angular array exists and the
 //! friction rows act on the centres only.
 
-mod bodies;
 mod config;
 mod contacts;
-mod error;
 mod measure;
 mod narrow;
 pub mod scenes;
 mod solve;
-mod statics;
 mod stats;
 mod step;
 mod system;
 
 pub use config::RigidConfig;
-pub use error::RigidError;
 pub use measure::{PenetrationStats, RunOutcome, run_scene};
 pub use narrow::MAX_REACH;
 pub use stats::RigidStats;

@@ -3,8 +3,8 @@
 use vsim_math::{Real, Sphere};
 
 use super::contacts::{Contact, key, warm_merge};
-use super::statics::wall_contact;
 use crate::RigidSpheres;
+use crate::statics::wall_contact;
 
 /// Largest distance a sphere's speculative margin reaches for the motion within a step,
 /// relative to its radius: the closing term `(|v| + |g| h) h` is capped at `MAX_REACH r`.

@@ -115,7 +115,7 @@ pub fn column(n: usize, top_ratio: Real, config: RigidConfig) -> RigidScene {
 /// A pit: `n` spheres of radius uniform in `[r_lo, r_hi)`, mass `4/3 pi r^3` (density 1),
 /// friction `mu`, restitution 0, on a jittered lattice with small random velocities above the
 /// floor of a `BoxInside` of half-width `half` (the particle system's
-/// [`sphere_pit`](crate::scenes::sphere_pit) layout), falling under `g = 9.81`; `h = 1/60`.
+/// [`sphere_pit`](crate::particles::scenes::sphere_pit) layout), falling under `g = 9.81`; `h = 1/60`.
 #[must_use]
 pub fn pit(
     n: usize,
@@ -126,7 +126,7 @@ pub fn pit(
     config: RigidConfig,
     seed: u64,
 ) -> RigidScene {
-    let p = crate::scenes::sphere_pit(n, r_lo, r_hi, half, seed);
+    let p = crate::particles::scenes::sphere_pit(n, r_lo, r_hi, half, seed);
     RigidScene {
         config,
         spheres: p

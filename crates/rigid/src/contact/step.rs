@@ -2,7 +2,8 @@
 
 use vsim_math::Real;
 
-use crate::{RigidError, RigidSpheres, RigidStats};
+use super::RigidStats;
+use crate::{RigidError, RigidSpheres};
 
 impl RigidSpheres {
     /// Advances the system by `h` seconds: [`broad_phase`](Self::broad_phase)`(h)`, then
@@ -35,31 +36,17 @@ impl RigidSpheres {
     }
 
     fn check_divergence(&self) -> Result<(), RigidError> {
-        let n = self.len();
-        let diverged = |quantity, body, value| RigidError::Diverged {
-            step: self.steps,
-            quantity,
-            body,
-            value,
-        };
-        for i in 0..n {
-            if !vsim_math::is_finite_vec(self.b.x[i]) {
-                return Err(diverged("position", i, self.b.x[i].length()));
-            }
-            if !vsim_math::is_finite_vec(self.b.v[i]) {
-                return Err(diverged("velocity", i, self.b.v[i].length()));
-            }
-        }
-        for i in 0..n.min(self.b.omega.len()) {
-            if !vsim_math::is_finite_vec(self.b.omega[i]) {
-                return Err(diverged("angular velocity", i, self.b.omega[i].length()));
-            }
-        }
+        self.b.check_finite(self.steps)?;
         let growth =
             (self.kinetic_energy() + self.potential_energy() - self.energy_ref) / self.energy_scale;
         // NaN growth (non-finite energy) is divergence too.
         if growth.is_nan() || growth > self.config.max_energy_growth {
-            return Err(diverged("energy", 0, growth));
+            return Err(RigidError::Diverged {
+                step: self.steps,
+                quantity: "energy",
+                body: 0,
+                value: growth,
+            });
         }
         Ok(())
     }

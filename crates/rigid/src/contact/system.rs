@@ -2,14 +2,16 @@ use vsim_math::{CompensatedSum, Quat, Real, Sphere, Vec3};
 use vsim_octree::Octree;
 use vsim_spook_solver::{ContactRows, ContactSolver};
 
-use super::bodies::Bodies;
+use super::RigidStats;
 use super::contacts::Contact;
-use super::statics::{Wall, push_walls};
-use crate::{RigidConfig, RigidError, RigidStats, SphereDesc, StaticShape};
+use crate::spheres::{Spheres, check_counts};
+use crate::statics::{self, Wall};
+use crate::{RigidConfig, RigidError, SphereDesc, StaticShape};
 
 /// Rigid spheres with SPOOK contact constraints (docs/physics.md#contacts; see the [module docs](crate::contact)).
 ///
-/// State is structure-of-arrays; every buffer is allocated when the system is built (contact
+/// State is the crate's sphere state (structure-of-arrays, with a static anchor after the
+/// spheres for the wall rows and the angular arrays when rotating); every buffer is allocated when the system is built (contact
 /// lists with room for `8 n` pair and `n` wall contacts; they grow only if a scene exceeds
 /// that) and reused by [`step`](Self::step).
 ///
@@ -34,7 +36,7 @@ pub struct RigidSpheres {
     pub(crate) config: RigidConfig,
     pub(crate) shapes: Vec<StaticShape>,
     pub(crate) walls: Vec<Wall>,
-    pub(crate) b: Bodies,
+    pub(crate) b: Spheres,
     pub(crate) time: Real,
     pub(crate) steps: u64,
     pub(crate) tree: Octree,
@@ -64,17 +66,8 @@ pub(crate) struct Scratch {
     pub h: Real,
 }
 
-fn check_sphere(i: usize, s: &SphereDesc) -> Result<(), RigidError> {
-    s.check()
-        .map_err(|(field, reason)| RigidError::InvalidSphere {
-            index: i,
-            field,
-            reason,
-        })
-}
-
 impl RigidSpheres {
-    /// Builds a system from sphere descriptions (the particle system's [`SphereDesc`]; the
+    /// Builds a system from sphere descriptions ([`SphereDesc`], as the particle system's; the
     /// initial angular velocity is 0) and static shapes.
     ///
     /// # Errors
@@ -86,49 +79,10 @@ impl RigidSpheres {
         statics: &[StaticShape],
     ) -> Result<Self, RigidError> {
         config.validate()?;
-        if spheres.len() >= (u32::MAX / 2) as usize || statics.len() * 6 >= (u32::MAX / 2) as usize
-        {
-            return Err(RigidError::InvalidConfig {
-                field: "spheres",
-                reason: "too many bodies (at most 2^31 - 2)",
-            });
-        }
-        for (i, s) in spheres.iter().enumerate() {
-            check_sphere(i, s)?;
-        }
-        let mut shapes = Vec::with_capacity(statics.len());
-        let mut walls = Vec::with_capacity(statics.len() * 6);
-        for (i, s) in statics.iter().enumerate() {
-            shapes.push(push_walls(s, i, &mut walls)?);
-        }
+        check_counts(spheres.len(), statics.len())?;
+        let b = Spheres::new(spheres, true, config.rotation)?;
+        let (shapes, walls) = statics::build(statics)?;
         let n = spheres.len();
-        let mut b = Bodies {
-            x: spheres.iter().map(|s| s.position).collect(),
-            v: spheres.iter().map(|s| s.velocity).collect(),
-            m: spheres.iter().map(|s| s.mass).collect(),
-            w: spheres.iter().map(|s| 1.0 / s.mass).collect(),
-            r: spheres.iter().map(|s| s.radius).collect(),
-            e: spheres.iter().map(|s| s.restitution).collect(),
-            mu: spheres.iter().map(|s| s.friction).collect(),
-            ..Bodies::default()
-        };
-        // The static anchor.
-        b.x.push(Vec3::ZERO);
-        b.v.push(Vec3::ZERO);
-        b.m.push(Real::INFINITY);
-        b.w.push(0.0);
-        b.r.push(0.0);
-        b.e.push(0.0);
-        b.mu.push(0.0);
-        if config.rotation {
-            b.omega = vec![Vec3::ZERO; n + 1];
-            b.inv_inertia = spheres
-                .iter()
-                .map(|s| 1.0 / (0.4 * s.mass * s.radius * s.radius))
-                .chain([0.0])
-                .collect();
-            b.orientation = vec![Quat::IDENTITY; n];
-        }
         let cap = 8 * n + 64;
         let s = Scratch {
             inflated: vec![Sphere::new(Vec3::ZERO, 0.0); n],
@@ -296,26 +250,13 @@ impl RigidSpheres {
     /// Kinetic energy `sum m |v|^2 / 2 + sum I |w|^2 / 2` \[J\] (compensated sum).
     #[must_use]
     pub fn kinetic_energy(&self) -> Real {
-        let n = self.len();
-        let mut s = CompensatedSum::new();
-        for i in 0..n {
-            s.add(0.5 * self.b.m[i] * self.b.v[i].length_squared());
-        }
-        for i in 0..n.min(self.b.omega.len()) {
-            s.add(0.5 / self.b.inv_inertia[i] * self.b.omega[i].length_squared());
-        }
-        s.value()
+        self.b.kinetic_energy()
     }
 
     /// Gravitational potential energy `-sum m g·x` \[J\] (zero at the origin; compensated sum).
     #[must_use]
     pub fn potential_energy(&self) -> Real {
-        let g = self.config.gravity;
-        let mut s = CompensatedSum::new();
-        for i in 0..self.len() {
-            s.add(-self.b.m[i] * g.dot(self.b.x[i]));
-        }
-        s.value()
+        self.b.potential_energy(self.config.gravity)
     }
 
     /// The last substep's contacts as `(mu, lambda_n, |lambda_t|)`: the friction coefficient,
@@ -328,29 +269,10 @@ impl RigidSpheres {
             .map(|c| (c.mu, c.lambda_n, c.lambda_t.length()))
     }
 
-    /// Linear momentum `sum m v` \[kg m/s\].
+    /// Linear momentum `sum m v` \[kg m/s\] (compensated sums per component).
     #[must_use]
     pub fn momentum(&self) -> Vec3 {
-        let mut s = [CompensatedSum::new(); 3];
-        for i in 0..self.len() {
-            for (k, sk) in s.iter_mut().enumerate() {
-                sk.add(self.b.m[i] * self.b.v[i][k]);
-            }
-        }
-        Vec3::new(s[0].value(), s[1].value(), s[2].value())
-    }
-
-    fn check(&self, i: usize, x: Vec3, field: &'static str) -> Result<(), RigidError> {
-        if i >= self.len() {
-            return Err(RigidError::IndexOutOfRange {
-                index: i,
-                len: self.len(),
-            });
-        }
-        if !vsim_math::is_finite_vec(x) {
-            return Err(RigidError::NonFinite { index: i, field });
-        }
-        Ok(())
+        self.b.momentum()
     }
 
     /// Sets the velocity of sphere `i` (interactive dragging; resets the energy reference).
@@ -358,7 +280,7 @@ impl RigidSpheres {
     /// # Errors
     /// [`RigidError::IndexOutOfRange`] or [`RigidError::NonFinite`].
     pub fn set_velocity(&mut self, i: usize, v: Vec3) -> Result<(), RigidError> {
-        self.check(i, v, "velocity")?;
+        self.b.check_set(i, v, "velocity")?;
         self.b.v[i] = v;
         self.reset_energy_reference();
         Ok(())
@@ -370,7 +292,7 @@ impl RigidSpheres {
     /// # Errors
     /// [`RigidError::IndexOutOfRange`] or [`RigidError::NonFinite`].
     pub fn set_position(&mut self, i: usize, x: Vec3) -> Result<(), RigidError> {
-        self.check(i, x, "position")?;
+        self.b.check_set(i, x, "position")?;
         self.b.x[i] = x;
         self.reset_energy_reference();
         Ok(())

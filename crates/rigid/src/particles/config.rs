@@ -1,7 +1,8 @@
 use vsim_math::{Real, Vec3};
 use vsim_octree::OctreeConfig;
 
-use crate::ParticleError;
+use crate::RigidError;
+use crate::config::{bad, check_world, non_negative, positive};
 
 /// Parameters of a [`ParticleSystem`](crate::ParticleSystem).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -69,33 +70,16 @@ impl ParticleConfig {
     /// Checks every field.
     ///
     /// # Errors
-    /// [`ParticleError::InvalidConfig`] naming the first bad field.
-    pub fn validate(&self) -> Result<(), ParticleError> {
-        let bad = |field, reason| Err(ParticleError::InvalidConfig { field, reason });
-        if !vsim_math::is_finite_vec(self.gravity) {
-            return bad("gravity", "must be finite");
-        }
-        if self.octree.validate().is_err() {
-            return bad("octree", "split_threshold must be >= 1 and max_depth <= 32");
-        }
-        if !(self.rest_speed_factor.is_finite() && self.rest_speed_factor >= 0.0) {
-            return bad("rest_speed_factor", "must be finite and >= 0");
-        }
-        if !(self.rest_speed_min.is_finite() && self.rest_speed_min > 0.0) {
-            return bad("rest_speed_min", "must be finite and > 0");
-        }
+    /// [`RigidError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), RigidError> {
+        check_world(self.gravity, &self.octree)?;
+        non_negative("rest_speed_factor", self.rest_speed_factor)?;
+        positive("rest_speed_min", self.rest_speed_min)?;
         if self.max_events_per_body == 0 {
             return bad("max_events_per_body", "must be >= 1");
         }
-        if !(self.touch_tolerance.is_finite() && self.touch_tolerance >= 0.0) {
-            return bad("touch_tolerance", "must be finite and >= 0");
-        }
-        if !(self.contact_margin.is_finite() && self.contact_margin >= 0.0) {
-            return bad("contact_margin", "must be finite and >= 0");
-        }
-        if !(self.broad_phase_margin.is_finite() && self.broad_phase_margin >= 0.0) {
-            return bad("broad_phase_margin", "must be finite and >= 0");
-        }
-        Ok(())
+        non_negative("touch_tolerance", self.touch_tolerance)?;
+        non_negative("contact_margin", self.contact_margin)?;
+        non_negative("broad_phase_margin", self.broad_phase_margin)
     }
 }

@@ -24,24 +24,17 @@
 //! listed in the crate README.
 
 mod config;
-mod desc;
-mod error;
 mod events;
 mod impulse;
 mod rest;
 pub mod scenes;
-pub(crate) mod statics;
 mod stats;
 mod step;
 mod system;
 mod toi;
 
 pub use config::ParticleConfig;
-pub use desc::SphereDesc;
-pub use error::ParticleError;
 pub use impulse::{NewtonCoulomb, newton_coulomb, pair_friction, pair_restitution};
-pub use statics::StaticShape;
 pub use stats::StepStats;
 pub use system::ParticleSystem;
 pub use toi::{free_flight, swept_sphere};
-pub use vsim_octree::OctreeConfig;

@@ -4,8 +4,8 @@ use vsim_math::{Real, Vec3};
 use vsim_spook_solver::{ContactBodies, ContactMethod, ContactRow, ContactSettings};
 
 use super::impulse::{pair_friction, pair_restitution};
-use super::statics::wall_contact;
 use super::step::Ctx;
+use crate::statics::wall_contact;
 
 /// A touching or penetrating contact at the end of the step. `wall == NO_WALL`: sphere pair
 /// `a < b`, normal from `a` to `b`; otherwise sphere `a` against wall `wall`, normal out of

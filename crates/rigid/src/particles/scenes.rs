@@ -3,7 +3,7 @@
 
 use vsim_math::{Aabb, Real, SplitMix64, Vec3};
 
-use crate::{ParticleConfig, ParticleError, ParticleSystem, SphereDesc, StaticShape};
+use crate::{ParticleConfig, ParticleSystem, RigidError, SphereDesc, StaticShape};
 
 /// A particle scene: configuration, spheres and statics.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,7 +22,7 @@ impl ParticleScene {
     ///
     /// # Errors
     /// See [`ParticleSystem::new`].
-    pub fn build(&self) -> Result<ParticleSystem, ParticleError> {
+    pub fn build(&self) -> Result<ParticleSystem, RigidError> {
         ParticleSystem::new(self.config, &self.spheres, &self.statics)
     }
 }

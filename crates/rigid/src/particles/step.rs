@@ -7,13 +7,14 @@
 use vsim_math::{Real, Sphere, Vec3};
 use vsim_octree::CoherentPairs;
 
+use super::StepStats;
 use super::events::{Event, STATIC};
 use super::impulse::{newton_coulomb, pair_friction, pair_restitution};
 use super::rest;
-use super::statics::{Wall, wall_contact};
 use super::system::Scratch;
 use super::toi::{box_toi, free_flight, pair_toi, plane_toi, swept_sphere};
-use crate::{ParticleError, ParticleSystem, StepStats};
+use crate::statics::{Wall, wall_contact};
+use crate::{ParticleSystem, RigidError};
 
 /// Everything the event loop reads and writes, borrowed apart from the system.
 pub(crate) struct Ctx<'a> {
@@ -38,13 +39,13 @@ pub(crate) struct Ctx<'a> {
 impl ParticleSystem {
     /// Advances the system by `h` seconds.
     ///
-    /// 1. Broad phase: the octree over each sphere's [`swept_sphere`](crate::swept_sphere) over
+    /// 1. Broad phase: the octree over each sphere's [`swept_sphere`](super::swept_sphere) over
     ///    `[0, h]` gives the candidate pairs; it is frame-coherent (reused while the swept
     ///    spheres stay within [`broad_phase_margin`](crate::ParticleConfig::broad_phase_margin),
     ///    the same pair set as a rebuild).
     /// 2. Event loop: exact free flight `x += v t + g t^2/2`, `v += g t` between impacts; each
     ///    impact at its time of impact (a quadratic root for sphere pairs and planes) gets the
-    ///    Newton–Coulomb impulse ([`newton_coulomb`](crate::newton_coulomb), docs/physics.md#impulse-law) with
+    ///    Newton–Coulomb impulse ([`newton_coulomb`](super::newton_coulomb), docs/physics.md#impulse-law) with
     ///    `e = 0` if the normal approach speed is below
     ///    [`rest_speed`](crate::ParticleConfig::rest_speed); only the events of the bodies
     ///    involved are recomputed.
@@ -52,19 +53,19 @@ impl ParticleSystem {
     ///    impulses with Coulomb friction, then inverse-mass-weighted position projection.
     ///
     /// # Errors
-    /// [`ParticleError::InvalidStep`] if `h` is not finite and `> 0` (the state is untouched);
-    /// [`ParticleError::Diverged`] naming the step, the quantity and the first body if a
+    /// [`RigidError::InvalidStep`] if `h` is not finite and `> 0` (the state is untouched);
+    /// [`RigidError::Diverged`] naming the step, the quantity and the first body if a
     /// position or velocity became non-finite (the state is then not usable).
-    pub fn step(&mut self, h: Real) -> Result<StepStats, ParticleError> {
+    pub fn step(&mut self, h: Real) -> Result<StepStats, RigidError> {
         if !(h.is_finite() && h > 0.0) {
-            return Err(ParticleError::InvalidStep { h });
+            return Err(RigidError::InvalidStep { h });
         }
-        let n = self.x.len();
+        let n = self.b.len();
         let g = self.config.gravity;
         let s = &mut self.s;
         // 1. Broad phase over the swept spheres.
         for i in 0..n {
-            s.swept[i] = swept_sphere(self.x[i], self.v[i], g, self.r[i], h);
+            s.swept[i] = swept_sphere(self.b.x[i], self.b.v[i], g, self.b.r[i], h);
         }
         let rebuilt = self.tree.pairs(&s.swept, &mut s.pairs);
         build_adjacency(n, &s.pairs, &mut s.offsets, &mut s.adj);
@@ -75,12 +76,12 @@ impl ParticleSystem {
         s.heap.clear();
 
         let mut ctx = Ctx {
-            x: &mut self.x,
-            v: &mut self.v,
-            w: &self.w,
-            r: &self.r,
-            e: &self.e,
-            mu: &self.mu,
+            x: &mut self.b.x,
+            v: &mut self.b.v,
+            w: &self.b.w,
+            r: &self.b.r,
+            e: &self.b.e,
+            mu: &self.b.mu,
             walls: &self.walls,
             tree: &self.tree,
             s,
@@ -120,22 +121,7 @@ impl ParticleSystem {
 
         self.steps += 1;
         self.time += h;
-        for i in 0..n {
-            if !vsim_math::is_finite_vec(self.x[i]) {
-                return Err(ParticleError::Diverged {
-                    step: self.steps,
-                    quantity: "position",
-                    body: i,
-                });
-            }
-            if !vsim_math::is_finite_vec(self.v[i]) {
-                return Err(ParticleError::Diverged {
-                    step: self.steps,
-                    quantity: "velocity",
-                    body: i,
-                });
-            }
-        }
+        self.b.check_finite(self.steps)?;
         Ok(stats)
     }
 }
@@ -391,7 +377,7 @@ mod tests {
     /// brute force over that step's swept spheres, and once the pile rests the tree is reused.
     #[test]
     fn coherent_broad_phase_equals_brute_force_on_a_settling_pit() {
-        let scene = crate::scenes::sphere_pit(300, 0.05, 0.15, 1.0, 3);
+        let scene = crate::particles::scenes::sphere_pit(300, 0.05, 0.15, 1.0, 3);
         let mut sys = scene.build().expect("scene");
         let (mut rebuilt, mut reused_late) = (0, 0);
         let mut want = Vec::new();

@@ -1,19 +1,21 @@
 use std::collections::BinaryHeap;
 
-use vsim_math::{CompensatedSum, Real, Sphere, Vec3};
+use vsim_math::{Real, Sphere, Vec3};
 use vsim_octree::CoherentPairs;
 use vsim_spook_solver::{ContactRows, ContactSolver};
 
 use super::events::Event;
 use super::rest::Contact;
-use super::statics::Wall;
-use crate::{ParticleConfig, ParticleError, SphereDesc, StaticShape};
+use crate::spheres::{Spheres, check_counts};
+use crate::statics::{self, Wall};
+use crate::{ParticleConfig, RigidError, SphereDesc, StaticShape};
 
 /// A particle system: non-rotating spheres, static planes and boxes, constant gravity,
 /// Newton–Coulomb impulses found by their time of impact (see the [module docs](crate::particles)).
 ///
-/// State is kept as structure-of-arrays (positions, velocities, inverse masses, radii, material)
-/// and every scratch buffer is allocated at build time and reused by [`step`](Self::step).
+/// State is the crate's sphere state (structure-of-arrays: positions, velocities, masses,
+/// inverse masses, radii, material; no rotation) and every scratch buffer is allocated at build
+/// time and reused by [`step`](Self::step).
 ///
 /// ```
 /// use vsim_rigid::{ParticleConfig, ParticleSystem, SphereDesc, StaticShape};
@@ -25,20 +27,14 @@ use crate::{ParticleConfig, ParticleError, SphereDesc, StaticShape};
 ///     sys.step(1.0 / 60.0)?;
 /// }
 /// assert!(sys.positions()[0].y >= 0.1 - 1e-9);
-/// # Ok::<(), vsim_rigid::ParticleError>(())
+/// # Ok::<(), vsim_rigid::RigidError>(())
 /// ```
 #[derive(Clone, Debug)]
 pub struct ParticleSystem {
     pub(crate) config: ParticleConfig,
     pub(crate) shapes: Vec<StaticShape>,
     pub(crate) walls: Vec<Wall>,
-    pub(crate) x: Vec<Vec3>,
-    pub(crate) v: Vec<Vec3>,
-    pub(crate) m: Vec<Real>,
-    pub(crate) w: Vec<Real>,
-    pub(crate) r: Vec<Real>,
-    pub(crate) e: Vec<Real>,
-    pub(crate) mu: Vec<Real>,
+    pub(crate) b: Spheres,
     pub(crate) time: Real,
     pub(crate) steps: u64,
     /// Broad phase over the swept spheres, reused while they stay within its margin.
@@ -105,56 +101,28 @@ impl Scratch {
     }
 }
 
-fn check_sphere(i: usize, s: &SphereDesc) -> Result<(), ParticleError> {
-    s.check()
-        .map_err(|(field, reason)| ParticleError::InvalidSphere {
-            index: i,
-            field,
-            reason,
-        })
-}
-
 impl ParticleSystem {
     /// Builds a system from sphere descriptions and static shapes.
     ///
     /// # Errors
-    /// [`ParticleError::InvalidConfig`], [`ParticleError::InvalidSphere`] (index and field:
+    /// [`RigidError::InvalidConfig`], [`RigidError::InvalidSphere`] (index and field:
     /// non-finite position or velocity, mass or radius not `> 0`, restitution outside `[0, 1]`,
-    /// friction `< 0`) or [`ParticleError::InvalidStatic`] (plane normal zero or non-finite,
+    /// friction `< 0`) or [`RigidError::InvalidStatic`] (plane normal zero or non-finite,
     /// box with `min >= max` on an axis).
     pub fn new(
         config: ParticleConfig,
         spheres: &[SphereDesc],
         statics: &[StaticShape],
-    ) -> Result<Self, ParticleError> {
+    ) -> Result<Self, RigidError> {
         config.validate()?;
-        if u32::try_from(spheres.len()).is_err() || u32::try_from(statics.len() * 6).is_err() {
-            return Err(ParticleError::InvalidConfig {
-                field: "spheres",
-                reason: "too many bodies (at most 2^32 - 1)",
-            });
-        }
-        for (i, s) in spheres.iter().enumerate() {
-            check_sphere(i, s)?;
-        }
-        let mut shapes = Vec::with_capacity(statics.len());
-        let mut walls = Vec::with_capacity(statics.len() * 6);
-        for (i, s) in statics.iter().enumerate() {
-            let s = s.validated(i)?;
-            s.push_walls(&mut walls);
-            shapes.push(s);
-        }
+        check_counts(spheres.len(), statics.len())?;
+        let b = Spheres::new(spheres, false, false)?;
+        let (shapes, walls) = statics::build(statics)?;
         let n = spheres.len();
         Ok(Self {
             config,
             shapes,
-            x: spheres.iter().map(|s| s.position).collect(),
-            v: spheres.iter().map(|s| s.velocity).collect(),
-            m: spheres.iter().map(|s| s.mass).collect(),
-            w: spheres.iter().map(|s| 1.0 / s.mass).collect(),
-            r: spheres.iter().map(|s| s.radius).collect(),
-            e: spheres.iter().map(|s| s.restitution).collect(),
-            mu: spheres.iter().map(|s| s.friction).collect(),
+            b,
             time: 0.0,
             steps: 0,
             tree: CoherentPairs::new(
@@ -173,13 +141,13 @@ impl ParticleSystem {
     /// Number of spheres.
     #[must_use]
     pub fn len(&self) -> usize {
-        self.x.len()
+        self.b.len()
     }
 
     /// `true` when the system has no spheres.
     #[must_use]
     pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
+        self.b.len() == 0
     }
 
     /// The configuration.
@@ -197,25 +165,25 @@ impl ParticleSystem {
     /// Sphere centres \[m\].
     #[must_use]
     pub fn positions(&self) -> &[Vec3] {
-        &self.x
+        &self.b.x[..]
     }
 
     /// Sphere velocities \[m/s\].
     #[must_use]
     pub fn velocities(&self) -> &[Vec3] {
-        &self.v
+        &self.b.v[..]
     }
 
     /// Sphere radii \[m\].
     #[must_use]
     pub fn radii(&self) -> &[Real] {
-        &self.r
+        &self.b.r[..]
     }
 
     /// Sphere masses \[kg\].
     #[must_use]
     pub fn masses(&self) -> &[Real] {
-        &self.m
+        &self.b.m[..]
     }
 
     /// Simulated time \[s\]: the sum of the steps taken.
@@ -233,60 +201,28 @@ impl ParticleSystem {
     /// Kinetic energy `sum m |v|^2 / 2` \[J\] (compensated sum).
     #[must_use]
     pub fn kinetic_energy(&self) -> Real {
-        let mut s = CompensatedSum::new();
-        for (v, m) in self.v.iter().zip(&self.m) {
-            s.add(0.5 * m * v.length_squared());
-        }
-        s.value()
+        self.b.kinetic_energy()
     }
 
     /// Gravitational potential energy `-sum m g·x` \[J\] (zero at the origin; compensated sum).
     #[must_use]
     pub fn potential_energy(&self) -> Real {
-        let g = self.config.gravity;
-        let mut s = CompensatedSum::new();
-        for (x, m) in self.x.iter().zip(&self.m) {
-            s.add(-m * g.dot(*x));
-        }
-        s.value()
+        self.b.potential_energy(self.config.gravity)
     }
 
     /// Linear momentum `sum m v` \[kg m/s\] (compensated sums per component).
     #[must_use]
     pub fn momentum(&self) -> Vec3 {
-        let mut s = [CompensatedSum::new(); 3];
-        for (v, m) in self.v.iter().zip(&self.m) {
-            for (k, sk) in s.iter_mut().enumerate() {
-                sk.add(m * v[k]);
-            }
-        }
-        Vec3::new(s[0].value(), s[1].value(), s[2].value())
-    }
-
-    fn check_index(&self, i: usize) -> Result<(), ParticleError> {
-        if i < self.len() {
-            Ok(())
-        } else {
-            Err(ParticleError::IndexOutOfRange {
-                index: i,
-                len: self.len(),
-            })
-        }
+        self.b.momentum()
     }
 
     /// Sets the velocity of sphere `i` (interactive dragging).
     ///
     /// # Errors
-    /// [`ParticleError::IndexOutOfRange`] or [`ParticleError::NonFinite`].
-    pub fn set_velocity(&mut self, i: usize, v: Vec3) -> Result<(), ParticleError> {
-        self.check_index(i)?;
-        if !vsim_math::is_finite_vec(v) {
-            return Err(ParticleError::NonFinite {
-                index: i,
-                field: "velocity",
-            });
-        }
-        self.v[i] = v;
+    /// [`RigidError::IndexOutOfRange`] or [`RigidError::NonFinite`].
+    pub fn set_velocity(&mut self, i: usize, v: Vec3) -> Result<(), RigidError> {
+        self.b.check_set(i, v, "velocity")?;
+        self.b.v[i] = v;
         Ok(())
     }
 
@@ -294,16 +230,10 @@ impl ParticleSystem {
     /// the resting pass of the next step.
     ///
     /// # Errors
-    /// [`ParticleError::IndexOutOfRange`] or [`ParticleError::NonFinite`].
-    pub fn set_position(&mut self, i: usize, x: Vec3) -> Result<(), ParticleError> {
-        self.check_index(i)?;
-        if !vsim_math::is_finite_vec(x) {
-            return Err(ParticleError::NonFinite {
-                index: i,
-                field: "position",
-            });
-        }
-        self.x[i] = x;
+    /// [`RigidError::IndexOutOfRange`] or [`RigidError::NonFinite`].
+    pub fn set_position(&mut self, i: usize, x: Vec3) -> Result<(), RigidError> {
+        self.b.check_set(i, x, "position")?;
+        self.b.x[i] = x;
         Ok(())
     }
 
@@ -314,9 +244,9 @@ impl ParticleSystem {
     pub fn resting_impulses(&self) -> impl Iterator<Item = (Real, Vec3, Real)> + '_ {
         self.s.warm.iter().map(|&([a, b, wall], jn, jt)| {
             let mu = if wall == u32::MAX {
-                super::impulse::pair_friction(self.mu[a as usize], self.mu[b as usize])
+                super::impulse::pair_friction(self.b.mu[a as usize], self.b.mu[b as usize])
             } else {
-                self.mu[a as usize]
+                self.b.mu[a as usize]
             };
             (jn, jt, mu)
         })

@@ -6,7 +6,7 @@
 
 use vsim_math::{Aabb, Real, Sphere, Vec3};
 
-use super::statics::box_outside_contact;
+use crate::statics::box_outside_contact;
 
 /// Exact free flight under constant gravity `g` over `dt`:
 /// `x(dt) = x + v dt + g dt^2/2`, `v(dt) = v + g dt`.

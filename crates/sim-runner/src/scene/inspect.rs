@@ -147,7 +147,13 @@ fn sweeps(scene: &Scene, spheres: &[SphereDesc]) -> Check {
     let swept: Vec<Sphere> = spheres
         .iter()
         .map(|s| {
-            vsim_rigid::swept_sphere(s.position, s.velocity, scene.gravity, s.radius, scene.dt)
+            vsim_rigid::particles::swept_sphere(
+                s.position,
+                s.velocity,
+                scene.gravity,
+                s.radius,
+                scene.dt,
+            )
         })
         .collect();
     let budget = budget(swept.len());

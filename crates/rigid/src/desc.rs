@@ -1,8 +1,12 @@
 use vsim_math::{Real, Vec3};
 
-/// Description of one spherical particle, as given to [`ParticleSystem::new`](crate::ParticleSystem::new).
+use crate::RigidError;
+
+/// Description of one sphere, as given to [`ParticleSystem::new`](crate::ParticleSystem::new)
+/// and [`RigidSpheres::new`](crate::RigidSpheres::new).
 ///
-/// Particles do not rotate: the state is position and velocity only.
+/// A sphere starts without spin: the rigid spheres' angular velocity (when they rotate) is 0
+/// at `t = 0`; particles do not rotate at all.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SphereDesc {
@@ -36,12 +40,20 @@ impl SphereDesc {
 }
 
 impl SphereDesc {
-    /// Checks the description: finite position and velocity, finite `mass > 0` and
-    /// `radius > 0`, `restitution` in `[0, 1]`, finite `friction >= 0`. The error names the
-    /// field and what is wrong. Shared by the particle system and the rigid spheres.
-    pub(crate) fn check(&self) -> Result<(), (&'static str, &'static str)> {
+    /// Checks the description of sphere `index`: finite position and velocity, finite
+    /// `mass > 0` and `radius > 0`, `restitution` in `[0, 1]`, finite `friction >= 0`.
+    ///
+    /// # Errors
+    /// [`RigidError::InvalidSphere`] naming the index, the field and what is wrong.
+    pub(crate) fn check(&self, index: usize) -> Result<(), RigidError> {
         let s = self;
-        let bad = |field, reason| Err((field, reason));
+        let bad = |field, reason| {
+            Err(RigidError::InvalidSphere {
+                index,
+                field,
+                reason,
+            })
+        };
         if !vsim_math::is_finite_vec(s.position) {
             return bad("position", "must be finite");
         }

@@ -1,6 +1,8 @@
 use vsim_math::Real;
 
-/// Errors of the rigid-sphere contact system.
+/// Errors of both sphere systems ([`ParticleSystem`](crate::ParticleSystem) and
+/// [`RigidSpheres`](crate::RigidSpheres)): one enum, because they share the sphere
+/// descriptions, the statics and the state they validate.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum RigidError {
     /// A [`SphereDesc`](crate::SphereDesc) field is out of range.
@@ -23,8 +25,9 @@ pub enum RigidError {
         /// What is wrong with it.
         reason: &'static str,
     },
-    /// A [`RigidConfig`](crate::RigidConfig) field is out of range.
-    #[error("rigid config: invalid {field}: {reason}")]
+    /// A [`ParticleConfig`](crate::ParticleConfig) or [`RigidConfig`](crate::RigidConfig)
+    /// field is out of range.
+    #[error("config: invalid {field}: {reason}")]
     InvalidConfig {
         /// Field name.
         field: &'static str,
@@ -53,7 +56,8 @@ pub enum RigidError {
         /// `position`, `velocity` or `angular velocity`.
         field: &'static str,
     },
-    /// The state became non-finite, or the energy grew past the configured bound, in a step.
+    /// The state became non-finite in a step, or (rigid spheres only) the energy grew past
+    /// the configured bound.
     #[error("diverged at step {step}: {quantity} of body {body} ({value})")]
     Diverged {
         /// The 1-based number of the step that diverged.
@@ -62,8 +66,8 @@ pub enum RigidError {
         quantity: &'static str,
         /// The first body (lowest index) with a non-finite value; 0 for `energy`.
         body: usize,
-        /// The offending value (for `energy`: the growth over the bound's reference, in
-        /// units of the energy scale).
+        /// The offending value: the length of the non-finite vector (`inf` or `NaN`); for
+        /// `energy`, the growth over the bound's reference in units of the energy scale.
         value: Real,
     },
 }

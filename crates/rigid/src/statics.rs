@@ -1,8 +1,8 @@
 use vsim_math::{Aabb, Real, Vec3};
 
-use crate::ParticleError;
+use crate::RigidError;
 
-/// A static (immovable, infinitely heavy) obstacle.
+/// A static (immovable, infinitely heavy) obstacle of either sphere system.
 ///
 /// Sphere–static contacts use the sphere's own restitution and friction.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,6 +22,23 @@ pub enum StaticShape {
     BoxOutside(Aabb),
 }
 
+/// Validates every shape and returns them normalised (unit plane normals) together with their
+/// internal walls (a `BoxInside` becomes six planes), in input order. Both systems build their
+/// geometry here, so they see the same walls.
+///
+/// # Errors
+/// [`RigidError::InvalidStatic`] naming the first bad shape and field.
+pub(crate) fn build(statics: &[StaticShape]) -> Result<(Vec<StaticShape>, Vec<Wall>), RigidError> {
+    let mut shapes = Vec::with_capacity(statics.len());
+    let mut walls = Vec::with_capacity(statics.len() * 6);
+    for (i, s) in statics.iter().enumerate() {
+        let s = s.validated(i)?;
+        s.push_walls(&mut walls);
+        shapes.push(s);
+    }
+    Ok((shapes, walls))
+}
+
 /// Internal form of the statics: every `BoxInside` becomes six planes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Wall {
@@ -33,9 +50,9 @@ pub(crate) enum Wall {
 
 impl StaticShape {
     /// Validates the shape and returns it normalised (unit plane normal).
-    pub(crate) fn validated(&self, index: usize) -> Result<Self, ParticleError> {
+    pub(crate) fn validated(&self, index: usize) -> Result<Self, RigidError> {
         let bad = |field, reason| {
-            Err(ParticleError::InvalidStatic {
+            Err(RigidError::InvalidStatic {
                 index,
                 field,
                 reason,
@@ -158,7 +175,7 @@ mod tests {
         };
         assert!(matches!(
             p.validated(3),
-            Err(ParticleError::InvalidStatic {
+            Err(RigidError::InvalidStatic {
                 index: 3,
                 field: "normal",
                 ..

@@ -1,0 +1,182 @@
+//! The sphere state both steppers work on, and what is computed from it alone (energies,
+//! momentum, setter checks, divergence).
+
+use vsim_math::{CompensatedSum, Quat, Real, Vec3};
+
+use crate::{RigidError, SphereDesc};
+
+/// Largest number of spheres, and of statics' walls, a system takes: ids of spheres and walls
+/// (and of the rigid spheres' anchor after them) stay below `2^31` in the solver's `u32` body
+/// indices.
+const MAX_BODIES: usize = (u32::MAX / 2) as usize;
+
+/// Structure-of-arrays state of `n` spheres, optionally followed by one static anchor at index
+/// `n` (inverse mass and inverse inertia 0, velocity 0, infinite mass) that the rigid spheres'
+/// sphere–wall rows use as their first body, so the solver's loops need no branch for statics.
+///
+/// The angular arrays (`omega`, `inv_inertia`, `orientation`) are empty unless the spheres
+/// rotate (the rigid spheres with `rotation`; particles never rotate). Every quantity below
+/// sums over the `n` spheres only.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Spheres {
+    /// Number of spheres (without the anchor).
+    n: usize,
+    pub x: Vec<Vec3>,
+    pub v: Vec<Vec3>,
+    pub m: Vec<Real>,
+    /// Inverse mass `1/m` (0 for the anchor).
+    pub w: Vec<Real>,
+    pub r: Vec<Real>,
+    pub e: Vec<Real>,
+    pub mu: Vec<Real>,
+    /// Angular velocity (rotation only; the anchor's too).
+    pub omega: Vec<Vec3>,
+    /// Inverse inertia `1 / (2/5 m r^2)` of a solid sphere (rotation only; 0 for the anchor).
+    pub inv_inertia: Vec<Real>,
+    /// Orientation, integrated for display only (rotation only; spheres only).
+    pub orientation: Vec<Quat>,
+}
+
+/// Checks the counts of a system's input: at most [`MAX_BODIES`] spheres and walls.
+///
+/// # Errors
+/// [`RigidError::InvalidConfig`] with field `spheres`.
+pub(crate) fn check_counts(spheres: usize, statics: usize) -> Result<(), RigidError> {
+    if spheres >= MAX_BODIES || statics.saturating_mul(6) >= MAX_BODIES {
+        return Err(RigidError::InvalidConfig {
+            field: "spheres",
+            reason: "too many bodies (at most 2^31 - 2)",
+        });
+    }
+    Ok(())
+}
+
+impl Spheres {
+    /// The state of `descs` (each checked, [`SphereDesc::check`]) at rest in rotation, with the
+    /// static anchor appended when `anchor` and the angular arrays allocated when `rotation`.
+    ///
+    /// # Errors
+    /// [`RigidError::InvalidSphere`] naming the first bad sphere and field.
+    pub fn new(descs: &[SphereDesc], anchor: bool, rotation: bool) -> Result<Self, RigidError> {
+        for (i, s) in descs.iter().enumerate() {
+            s.check(i)?;
+        }
+        let n = descs.len();
+        let mut b = Self {
+            n,
+            x: descs.iter().map(|s| s.position).collect(),
+            v: descs.iter().map(|s| s.velocity).collect(),
+            m: descs.iter().map(|s| s.mass).collect(),
+            w: descs.iter().map(|s| 1.0 / s.mass).collect(),
+            r: descs.iter().map(|s| s.radius).collect(),
+            e: descs.iter().map(|s| s.restitution).collect(),
+            mu: descs.iter().map(|s| s.friction).collect(),
+            ..Self::default()
+        };
+        if anchor {
+            b.x.push(Vec3::ZERO);
+            b.v.push(Vec3::ZERO);
+            b.m.push(Real::INFINITY);
+            b.w.push(0.0);
+            b.r.push(0.0);
+            b.e.push(0.0);
+            b.mu.push(0.0);
+        }
+        if rotation {
+            b.omega = vec![Vec3::ZERO; b.x.len()];
+            b.inv_inertia = descs
+                .iter()
+                .map(|s| 1.0 / (0.4 * s.mass * s.radius * s.radius))
+                .chain(anchor.then_some(0.0))
+                .collect();
+            b.orientation = vec![Quat::IDENTITY; n];
+        }
+        Ok(b)
+    }
+
+    /// Number of spheres (without the anchor).
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Kinetic energy `sum m |v|^2 / 2 + sum I |w|^2 / 2` \[J\] (compensated sum; the
+    /// rotational part only when rotating).
+    pub fn kinetic_energy(&self) -> Real {
+        let n = self.n;
+        let mut s = CompensatedSum::new();
+        for i in 0..n {
+            s.add(0.5 * self.m[i] * self.v[i].length_squared());
+        }
+        for i in 0..n.min(self.omega.len()) {
+            s.add(0.5 / self.inv_inertia[i] * self.omega[i].length_squared());
+        }
+        s.value()
+    }
+
+    /// Gravitational potential energy `-sum m g·x` \[J\] (zero at the origin; compensated sum).
+    pub fn potential_energy(&self, g: Vec3) -> Real {
+        let mut s = CompensatedSum::new();
+        for i in 0..self.n {
+            s.add(-self.m[i] * g.dot(self.x[i]));
+        }
+        s.value()
+    }
+
+    /// Linear momentum `sum m v` \[kg m/s\] (compensated sums per component).
+    pub fn momentum(&self) -> Vec3 {
+        let mut s = [CompensatedSum::new(); 3];
+        for i in 0..self.n {
+            for (k, sk) in s.iter_mut().enumerate() {
+                sk.add(self.m[i] * self.v[i][k]);
+            }
+        }
+        Vec3::new(s[0].value(), s[1].value(), s[2].value())
+    }
+
+    /// Checks a setter's arguments: `i` a sphere, `value` finite.
+    ///
+    /// # Errors
+    /// [`RigidError::IndexOutOfRange`] or [`RigidError::NonFinite`] naming `field`.
+    pub fn check_set(&self, i: usize, value: Vec3, field: &'static str) -> Result<(), RigidError> {
+        if i >= self.n {
+            return Err(RigidError::IndexOutOfRange {
+                index: i,
+                len: self.n,
+            });
+        }
+        if !vsim_math::is_finite_vec(value) {
+            return Err(RigidError::NonFinite { index: i, field });
+        }
+        Ok(())
+    }
+
+    /// The divergence check of a step: the first sphere (lowest index) whose position or
+    /// velocity (in that order) is not finite, then the first whose angular velocity is not.
+    ///
+    /// # Errors
+    /// [`RigidError::Diverged`] with `step`, the quantity, the body and the vector's length.
+    pub fn check_finite(&self, step: u64) -> Result<(), RigidError> {
+        let diverged = |quantity, body, value| RigidError::Diverged {
+            step,
+            quantity,
+            body,
+            value,
+        };
+        let n = self.n;
+        for i in 0..n {
+            if !vsim_math::is_finite_vec(self.x[i]) {
+                return Err(diverged("position", i, self.x[i].length()));
+            }
+            if !vsim_math::is_finite_vec(self.v[i]) {
+                return Err(diverged("velocity", i, self.v[i].length()));
+            }
+        }
+        for i in 0..n.min(self.omega.len()) {
+            if !vsim_math::is_finite_vec(self.omega[i]) {
+                return Err(diverged("angular velocity", i, self.omega[i].length()));
+            }
+        }
+        Ok(())
+    }
+}

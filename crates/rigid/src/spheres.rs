@@ -180,3 +180,85 @@ impl Spheres {
         Ok(())
     }
 }
+
+/// The read accessors both systems share, written once and expanded inside
+/// `impl ParticleSystem` and `impl RigidSpheres` over their fields `b` (the [`Spheres`]),
+/// `shapes` (the normalised statics), `time`, `steps` and `config.gravity`.
+macro_rules! sphere_accessors {
+    () => {
+        /// Number of spheres.
+        #[must_use]
+        pub fn len(&self) -> usize {
+            self.b.len()
+        }
+
+        /// `true` when the system has no spheres.
+        #[must_use]
+        pub fn is_empty(&self) -> bool {
+            self.b.len() == 0
+        }
+
+        /// The static shapes (plane normals normalised).
+        #[must_use]
+        pub fn statics(&self) -> &[$crate::StaticShape] {
+            &self.shapes
+        }
+
+        /// Sphere centres \[m\].
+        #[must_use]
+        pub fn positions(&self) -> &[vsim_math::Vec3] {
+            &self.b.x[..self.b.len()]
+        }
+
+        /// Sphere velocities \[m/s\].
+        #[must_use]
+        pub fn velocities(&self) -> &[vsim_math::Vec3] {
+            &self.b.v[..self.b.len()]
+        }
+
+        /// Sphere radii \[m\].
+        #[must_use]
+        pub fn radii(&self) -> &[vsim_math::Real] {
+            &self.b.r[..self.b.len()]
+        }
+
+        /// Sphere masses \[kg\].
+        #[must_use]
+        pub fn masses(&self) -> &[vsim_math::Real] {
+            &self.b.m[..self.b.len()]
+        }
+
+        /// Simulated time \[s\]: the sum of the steps taken.
+        #[must_use]
+        pub fn time(&self) -> vsim_math::Real {
+            self.time
+        }
+
+        /// Number of steps taken.
+        #[must_use]
+        pub fn step_count(&self) -> u64 {
+            self.steps
+        }
+
+        /// Kinetic energy `sum m |v|^2 / 2`, plus `sum I |w|^2 / 2` when the spheres rotate
+        /// \[J\] (compensated sum).
+        #[must_use]
+        pub fn kinetic_energy(&self) -> vsim_math::Real {
+            self.b.kinetic_energy()
+        }
+
+        /// Gravitational potential energy `-sum m g·x` \[J\] (zero at the origin; compensated
+        /// sum).
+        #[must_use]
+        pub fn potential_energy(&self) -> vsim_math::Real {
+            self.b.potential_energy(self.config.gravity)
+        }
+
+        /// Linear momentum `sum m v` \[kg m/s\] (compensated sums per component).
+        #[must_use]
+        pub fn momentum(&self) -> vsim_math::Vec3 {
+            self.b.momentum()
+        }
+    };
+}
+pub(crate) use sphere_accessors;

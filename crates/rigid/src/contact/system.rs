@@ -138,17 +138,7 @@ impl RigidSpheres {
         self.energy_scale = s.value().max(1e-300);
     }
 
-    /// Number of spheres.
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.b.len()
-    }
-
-    /// `true` when the system has no spheres.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
+    crate::spheres::sphere_accessors!();
 
     /// The configuration.
     #[must_use]
@@ -185,24 +175,6 @@ impl RigidSpheres {
         self.s.solver.set_parallel(on);
     }
 
-    /// The static shapes (plane normals normalised).
-    #[must_use]
-    pub fn statics(&self) -> &[StaticShape] {
-        &self.shapes
-    }
-
-    /// Sphere centres \[m\].
-    #[must_use]
-    pub fn positions(&self) -> &[Vec3] {
-        &self.b.x[..self.len()]
-    }
-
-    /// Sphere velocities \[m/s\].
-    #[must_use]
-    pub fn velocities(&self) -> &[Vec3] {
-        &self.b.v[..self.len()]
-    }
-
     /// Angular velocities \[rad/s\]; empty unless the system rotates.
     #[must_use]
     pub fn angular_velocities(&self) -> &[Vec3] {
@@ -217,46 +189,10 @@ impl RigidSpheres {
         &self.b.orientation
     }
 
-    /// Sphere radii \[m\].
-    #[must_use]
-    pub fn radii(&self) -> &[Real] {
-        &self.b.r[..self.len()]
-    }
-
-    /// Sphere masses \[kg\].
-    #[must_use]
-    pub fn masses(&self) -> &[Real] {
-        &self.b.m[..self.len()]
-    }
-
-    /// Simulated time \[s\].
-    #[must_use]
-    pub fn time(&self) -> Real {
-        self.time
-    }
-
-    /// Number of steps taken.
-    #[must_use]
-    pub fn step_count(&self) -> u64 {
-        self.steps
-    }
-
     /// Statistics of the last step.
     #[must_use]
     pub fn stats(&self) -> RigidStats {
         self.s.stats
-    }
-
-    /// Kinetic energy `sum m |v|^2 / 2 + sum I |w|^2 / 2` \[J\] (compensated sum).
-    #[must_use]
-    pub fn kinetic_energy(&self) -> Real {
-        self.b.kinetic_energy()
-    }
-
-    /// Gravitational potential energy `-sum m g·x` \[J\] (zero at the origin; compensated sum).
-    #[must_use]
-    pub fn potential_energy(&self) -> Real {
-        self.b.potential_energy(self.config.gravity)
     }
 
     /// The last substep's contacts as `(mu, lambda_n, |lambda_t|)`: the friction coefficient,
@@ -267,12 +203,6 @@ impl RigidSpheres {
             .contacts
             .iter()
             .map(|c| (c.mu, c.lambda_n, c.lambda_t.length()))
-    }
-
-    /// Linear momentum `sum m v` \[kg m/s\] (compensated sums per component).
-    #[must_use]
-    pub fn momentum(&self) -> Vec3 {
-        self.b.momentum()
     }
 
     /// Sets the velocity of sphere `i` (interactive dragging; resets the energy reference).

@@ -138,82 +138,12 @@ impl ParticleSystem {
         })
     }
 
-    /// Number of spheres.
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.b.len()
-    }
-
-    /// `true` when the system has no spheres.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.b.len() == 0
-    }
+    crate::spheres::sphere_accessors!();
 
     /// The configuration.
     #[must_use]
     pub fn config(&self) -> &ParticleConfig {
         &self.config
-    }
-
-    /// The static shapes (plane normals normalised).
-    #[must_use]
-    pub fn statics(&self) -> &[StaticShape] {
-        &self.shapes
-    }
-
-    /// Sphere centres \[m\].
-    #[must_use]
-    pub fn positions(&self) -> &[Vec3] {
-        &self.b.x[..]
-    }
-
-    /// Sphere velocities \[m/s\].
-    #[must_use]
-    pub fn velocities(&self) -> &[Vec3] {
-        &self.b.v[..]
-    }
-
-    /// Sphere radii \[m\].
-    #[must_use]
-    pub fn radii(&self) -> &[Real] {
-        &self.b.r[..]
-    }
-
-    /// Sphere masses \[kg\].
-    #[must_use]
-    pub fn masses(&self) -> &[Real] {
-        &self.b.m[..]
-    }
-
-    /// Simulated time \[s\]: the sum of the steps taken.
-    #[must_use]
-    pub fn time(&self) -> Real {
-        self.time
-    }
-
-    /// Number of steps taken.
-    #[must_use]
-    pub fn step_count(&self) -> u64 {
-        self.steps
-    }
-
-    /// Kinetic energy `sum m |v|^2 / 2` \[J\] (compensated sum).
-    #[must_use]
-    pub fn kinetic_energy(&self) -> Real {
-        self.b.kinetic_energy()
-    }
-
-    /// Gravitational potential energy `-sum m g·x` \[J\] (zero at the origin; compensated sum).
-    #[must_use]
-    pub fn potential_energy(&self) -> Real {
-        self.b.potential_energy(self.config.gravity)
-    }
-
-    /// Linear momentum `sum m v` \[kg m/s\] (compensated sums per component).
-    #[must_use]
-    pub fn momentum(&self) -> Vec3 {
-        self.b.momentum()
     }
 
     /// Sets the velocity of sphere `i` (interactive dragging).

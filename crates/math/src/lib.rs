@@ -2,12 +2,14 @@
 #![forbid(unsafe_code)]
 
 mod aabb;
+mod divergence;
 #[cfg(feature = "mutation")]
 pub mod mutation;
 mod rng;
 mod sphere;
 
 pub use aabb::Aabb;
+pub use divergence::Divergence;
 pub use rng::SplitMix64;
 pub use sphere::Sphere;
 

@@ -1,4 +1,4 @@
-use vsim_math::Real;
+use vsim_math::{Divergence, Real};
 
 /// Errors of both sphere systems ([`ParticleSystem`](crate::ParticleSystem) and
 /// [`RigidSpheres`](crate::RigidSpheres)): one enum, because they share the sphere
@@ -56,18 +56,11 @@ pub enum RigidError {
         /// `position`, `velocity` or `angular velocity`.
         field: &'static str,
     },
-    /// The state became non-finite in a step, or (rigid spheres only) the energy grew past
-    /// the configured bound.
-    #[error("diverged at step {step}: {quantity} of body {body} ({value})")]
-    Diverged {
-        /// The 1-based number of the step that diverged.
-        step: u64,
-        /// `position`, `velocity`, `angular velocity` (non-finite) or `energy` (growth).
-        quantity: &'static str,
-        /// The first body (lowest index) with a non-finite value; 0 for `energy`.
-        body: usize,
-        /// The offending value: the length of the non-finite vector (`inf` or `NaN`); for
-        /// `energy`, the growth over the bound's reference in units of the energy scale.
-        value: Real,
-    },
+    /// The state became non-finite in a step (quantity `position`, `velocity` or
+    /// `angular velocity` of the first sphere, lowest index, with a non-finite value; the
+    /// value is the vector's length), or (rigid spheres only) the energy grew past the
+    /// configured bound (quantity `energy`, no body, the value the growth over the bound's
+    /// reference in units of the energy scale).
+    #[error("{0}")]
+    Diverged(Divergence),
 }

@@ -1,7 +1,7 @@
 //! The sphere state both steppers work on, and what is computed from it alone (energies,
 //! momentum, setter checks, divergence).
 
-use vsim_math::{CompensatedSum, Quat, Real, Vec3};
+use vsim_math::{CompensatedSum, Divergence, Quat, Real, Vec3};
 
 use crate::{RigidError, SphereDesc};
 
@@ -155,13 +155,11 @@ impl Spheres {
     /// velocity (in that order) is not finite, then the first whose angular velocity is not.
     ///
     /// # Errors
-    /// [`RigidError::Diverged`] with `step`, the quantity, the body and the vector's length.
+    /// [`RigidError::Diverged`] with `step` (the step count after the step), the quantity,
+    /// the body and the vector's length.
     pub fn check_finite(&self, step: u64) -> Result<(), RigidError> {
-        let diverged = |quantity, body, value| RigidError::Diverged {
-            step,
-            quantity,
-            body,
-            value,
+        let diverged = |quantity, body, value| {
+            RigidError::Diverged(Divergence::non_finite(step, quantity, Some(body), value))
         };
         let n = self.n;
         for i in 0..n {

@@ -244,11 +244,12 @@ fn energy_growth_is_reported_as_divergence() {
     };
     let mut sys = RigidSpheres::new(cfg, &[a, b], &[]).unwrap();
     match sys.step(0.01) {
-        Err(RigidError::Diverged {
+        Err(RigidError::Diverged(vsim_math::Divergence {
             step: 1,
             quantity: "energy",
+            body: None,
             ..
-        }) => {}
+        })) => {}
         other => panic!("{other:?}"),
     }
 }

@@ -508,12 +508,13 @@ fn overflow_is_reported_as_divergence() {
     let mut sys =
         ParticleSystem::new(ParticleConfig::default(), &[still, fast], &[floor()]).unwrap();
     match sys.step(1e3) {
-        Err(RigidError::Diverged {
+        Err(RigidError::Diverged(vsim_math::Divergence {
             step: 1,
             quantity: "position",
-            body: 1,
+            body: Some(1),
             value,
-        }) => assert!(!value.is_finite()),
+            ..
+        })) => assert!(!value.is_finite()),
         other => panic!("{other:?}"),
     }
 }

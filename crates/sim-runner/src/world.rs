@@ -241,10 +241,7 @@ impl World {
         };
         if let Some(p) = &mut self.particles {
             let s = p.step(self.dt).map_err(|e| match e {
-                RigidError::Diverged { quantity, body, .. } => diverged(
-                    "particles",
-                    format!("{quantity} of sphere {body} is not finite"),
-                ),
+                RigidError::Diverged(d) => diverged("particles", d.what("sphere")),
                 other => diverged("particles", other.to_string()),
             })?;
             check_pairs(s.candidate_pairs, p.len()).map_err(|r| diverged("particles", r))?;
@@ -257,12 +254,7 @@ impl World {
         }
         if let Some(r) = &mut self.rigid {
             let s = r.step(self.dt).map_err(|e| match e {
-                RigidError::Diverged {
-                    quantity,
-                    body,
-                    value,
-                    ..
-                } => diverged("rigid", format!("{quantity} of sphere {body} = {value}")),
+                RigidError::Diverged(d) => diverged("rigid", d.what("sphere")),
                 other => diverged("rigid", other.to_string()),
             })?;
             check_pairs(s.candidate_pairs, r.len()).map_err(|r| diverged("rigid", r))?;
@@ -280,12 +272,7 @@ impl World {
             let mut contacts = 0;
             for _ in 0..self.cloth_substeps {
                 let s = c.step(h).map_err(|e| match e {
-                    SpringError::Diverged {
-                        quantity,
-                        value,
-                        reason,
-                        ..
-                    } => diverged("cloth", format!("{quantity} = {value} ({reason})")),
+                    SpringError::Diverged(d) => diverged("cloth", d.what("particle")),
                     other => diverged("cloth", other.to_string()),
                 })?;
                 contacts = s.contacts as usize;
@@ -297,12 +284,7 @@ impl World {
             let mut contacts = 0;
             for _ in 0..self.springs_substeps {
                 let s = sp.step(h).map_err(|e| match e {
-                    SpringError::Diverged {
-                        quantity,
-                        value,
-                        reason,
-                        ..
-                    } => diverged("springs", format!("{quantity} = {value} ({reason})")),
+                    SpringError::Diverged(d) => diverged("springs", d.what("particle")),
                     other => diverged("springs", other.to_string()),
                 })?;
                 contacts = s.contacts as usize;
@@ -311,9 +293,9 @@ impl World {
         }
         for (i, r) in self.ropes.iter_mut().enumerate() {
             let s = r.step(self.dt).map_err(|e| match e {
-                SpookError::Diverged {
-                    quantity, value, ..
-                } => diverged("rope", format!("rope {i}: {quantity} = {value}")),
+                SpookError::Diverged(d) => {
+                    diverged("rope", format!("rope {i}: {}", d.what("particle")))
+                }
                 other => diverged("rope", format!("rope {i}: {other}")),
             })?;
             report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);

@@ -1,4 +1,4 @@
-use vsim_math::Real;
+use vsim_math::{Divergence, Real};
 
 /// Everything that can go wrong when building or stepping a constrained system.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -50,14 +50,9 @@ pub enum SpookError {
         /// Rows at solve time.
         got: usize,
     },
-    /// A simulation diverged: a state became non-finite or grew without bound.
-    #[error("diverged at step {step}: {quantity} = {value}")]
-    Diverged {
-        /// The step (counted from 0 since the system was built) at which it was detected.
-        step: u64,
-        /// The quantity that left its bounds.
-        quantity: &'static str,
-        /// Its value.
-        value: Real,
-    },
+    /// A simulation diverged: a particle's position or velocity became non-finite (the first
+    /// particle with one, the value the vector's length), or the largest relative link
+    /// stretch passed its bound. The step is counted from 1.
+    #[error("{0}")]
+    Diverged(Divergence),
 }

@@ -196,13 +196,9 @@ fn heavy_end_plain_spook_diverges_with_an_error_naming_the_step() {
         .find_map(|_| r.step(1.0 / 60.0).err())
         .expect("plain SPOOK diverges");
     match err {
-        SpookError::Diverged {
-            step,
-            quantity,
-            value,
-        } => {
-            assert!(step < 200, "step {step}");
-            assert!(!quantity.is_empty() && (value > 10.0 || !value.is_finite()));
+        SpookError::Diverged(d) => {
+            assert!(d.step < 200, "step {}", d.step);
+            assert!(!d.quantity.is_empty() && (d.value > 10.0 || !d.value.is_finite()));
         }
         e => panic!("unexpected {e}"),
     }
@@ -364,7 +360,7 @@ fn slack_chain_between_pins_settles_on_the_discrete_catenary_with_the_direct_sol
     assert!(first.max_rel_violation < 0.21, "{first:?}");
     let second = rope.step(1.0 / 60.0);
     assert!(
-        matches!(second, Err(SpookError::Diverged { step: 1, .. })),
+        matches!(&second, Err(SpookError::Diverged(d)) if d.step == 2),
         "{second:?}"
     );
 }

@@ -146,11 +146,11 @@ impl ClothBuilder {
     /// for corners `a = (i,j)`, `b = (i+1,j)`, `c = (i,j+1)`, `d = (i+1,j+1)`).
     ///
     /// # Errors
-    /// [`SpringError::BadConfig`] for a grid smaller than 2×2 or over `u32::MAX` particles,
+    /// [`SpringError::InvalidConfig`] for a grid smaller than 2×2 or over `u32::MAX` particles,
     /// non-finite geometry, a pin index out of range, a bad stiffness; anything
     /// [`SpringSystem::new`] or [`SpringSystem::add_obstacle`] rejects.
     pub fn build(&self) -> Result<SpringSystem, SpringError> {
-        let bad = |field, reason| Err(SpringError::BadConfig { field, reason });
+        let bad = |field, reason| Err(SpringError::InvalidConfig { field, reason });
         if self.nu < 2 || self.nv < 2 {
             return bad("grid size", "needs at least 2×2 particles");
         }

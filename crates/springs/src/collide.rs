@@ -135,12 +135,12 @@ impl Obstacle {
     /// Checks that the obstacle is usable.
     ///
     /// # Errors
-    /// [`SpringError::BadConfig`] for non-finite values, a box with `min > max`, a sphere
+    /// [`SpringError::InvalidConfig`] for non-finite values, a box with `min > max`, a sphere
     /// radius `<= 0`, a plane normal that is not unit length (within 1e-9), or a negative
     /// friction coefficient.
     pub fn validate(&self) -> Result<(), SpringError> {
         let bad = |reason| {
-            Err(SpringError::BadConfig {
+            Err(SpringError::InvalidConfig {
                 field: "obstacle",
                 reason,
             })

@@ -1,13 +1,13 @@
 //! The crate's error type.
 
-use vsim_math::Real;
+use vsim_math::{Divergence, Real};
 
 /// What went wrong when building or stepping a [`crate::SpringSystem`].
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SpringError {
     /// A particle description is unusable (mass not positive and finite, non-finite state).
     #[error("particle {index}: {reason}")]
-    BadParticle {
+    InvalidParticle {
         /// Index of the particle.
         index: usize,
         /// Why it was rejected.
@@ -16,7 +16,7 @@ pub enum SpringError {
     /// A spring description is unusable (index out of range, both ends equal, rest length or
     /// stiffness negative or non-finite).
     #[error("spring {index}: {reason}")]
-    BadSpring {
+    InvalidSpring {
         /// Index of the spring.
         index: usize,
         /// Why it was rejected.
@@ -24,7 +24,7 @@ pub enum SpringError {
     },
     /// A configuration value is unusable.
     #[error("invalid {field}: {reason}")]
-    BadConfig {
+    InvalidConfig {
         /// The offending field, e.g. `"damping"` or `"grid size"`.
         field: &'static str,
         /// Why it was rejected.
@@ -32,22 +32,14 @@ pub enum SpringError {
     },
     /// The time step is not positive and finite.
     #[error("time step h = {h} must be positive and finite")]
-    BadTimeStep {
+    InvalidStep {
         /// The rejected step.
         h: Real,
     },
-    /// The simulation diverged: a state value became non-finite or a monitored quantity passed
-    /// its limit (see [`crate::DivergenceLimits`]).
-    #[error("diverged at step {step}: {quantity} = {value} ({reason})")]
-    Diverged {
-        /// Index of the step (0-based count of steps taken before this one) that detected it.
-        step: u64,
-        /// The quantity that diverged: `"position"`, `"velocity"`, `"strain"`,
-        /// `"kinetic energy"`.
-        quantity: &'static str,
-        /// Its value (the first non-finite component, or the value past the limit).
-        value: Real,
-        /// Why it counts as divergence.
-        reason: &'static str,
-    },
+    /// The simulation diverged: a state value became non-finite (quantity `position` or
+    /// `velocity` of the first particle with one, the value the vector's length)
+    /// or a monitored quantity of the whole system passed its limit (`strain`,
+    /// `kinetic energy`; see [`crate::DivergenceLimits`]). The step is counted from 1.
+    #[error("{0}")]
+    Diverged(Divergence),
 }

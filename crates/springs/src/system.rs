@@ -5,7 +5,7 @@ use crate::collide::Obstacle;
 use crate::implicit::ImplicitBuffers;
 use crate::obstacle_index::{DEFAULT_OBSTACLE_OCTREE_THRESHOLD, ObstacleIndex};
 use crate::verlet::VerletState;
-use vsim_math::{CompensatedSum, Real, Vec3, is_finite_vec};
+use vsim_math::{CompensatedSum, Divergence, Real, Vec3, is_finite_vec};
 
 /// One particle as given to [`SpringSystem::new`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -266,7 +266,7 @@ impl Default for SystemConfig {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct StepStats {
-    /// Index of this step (0 for the first).
+    /// The number of this step, counted from 1 (the step count after it).
     pub step: u64,
     /// Largest spring strain `|l - l0| / l0` at the start of the step (springs with `l0 = 0`
     /// are skipped).
@@ -316,10 +316,10 @@ impl SpringSystem {
     /// Builds a system from particle and spring descriptions.
     ///
     /// # Errors
-    /// [`SpringError::BadParticle`] for a mass that is not positive and finite or a non-finite
-    /// position or velocity; [`SpringError::BadSpring`] for an end out of range, equal ends, or
+    /// [`SpringError::InvalidParticle`] for a mass that is not positive and finite or a non-finite
+    /// position or velocity; [`SpringError::InvalidSpring`] for an end out of range, equal ends, or
     /// a rest length, stiffness or damping that is negative or non-finite;
-    /// [`SpringError::BadConfig`] for non-finite gravity, negative or non-finite damping, or
+    /// [`SpringError::InvalidConfig`] for non-finite gravity, negative or non-finite damping, or
     /// unusable CG or divergence settings.
     pub fn new(
         particles: &[Particle],
@@ -329,7 +329,7 @@ impl SpringSystem {
         validate_config(&config)?;
         let n = particles.len();
         if u32::try_from(n).is_err() {
-            return Err(SpringError::BadConfig {
+            return Err(SpringError::InvalidConfig {
                 field: "particle count",
                 reason: "more than u32::MAX particles",
             });
@@ -340,13 +340,13 @@ impl SpringSystem {
         let mut inv_mass = Vec::with_capacity(n);
         for (index, p) in particles.iter().enumerate() {
             if !(p.mass.is_finite() && p.mass > 0.0) {
-                return Err(SpringError::BadParticle {
+                return Err(SpringError::InvalidParticle {
                     index,
                     reason: "mass must be positive and finite",
                 });
             }
             if !is_finite_vec(p.position) || !is_finite_vec(p.velocity) {
-                return Err(SpringError::BadParticle {
+                return Err(SpringError::InvalidParticle {
                     index,
                     reason: "position and velocity must be finite",
                 });
@@ -362,7 +362,7 @@ impl SpringSystem {
         let mut stiff = Vec::with_capacity(m);
         let mut sdamp = Vec::with_capacity(m);
         for (index, s) in springs.iter().enumerate() {
-            let bad = |reason| Err(SpringError::BadSpring { index, reason });
+            let bad = |reason| Err(SpringError::InvalidSpring { index, reason });
             if s.a as usize >= n || s.b as usize >= n {
                 return bad("particle index out of range");
             }
@@ -481,16 +481,16 @@ impl SpringSystem {
     /// obstacle contacts (see [`crate::Obstacle`]) and checks for divergence.
     ///
     /// # Errors
-    /// [`SpringError::BadTimeStep`] when `h` is not positive and finite (the state is left
+    /// [`SpringError::InvalidStep`] when `h` is not positive and finite (the state is left
     /// untouched); [`SpringError::Diverged`] when, after the step, a position or velocity is
     /// non-finite, or the strain at the start of the step or the kinetic energy after it passes
-    /// its [`DivergenceLimits`]. The step has still been taken; the error names its index.
+    /// its [`DivergenceLimits`]. The step has still been taken; the error names its number (counted from 1).
     pub fn step(&mut self, h: Real) -> Result<StepStats, SpringError> {
         if !(h.is_finite() && h > 0.0) {
-            return Err(SpringError::BadTimeStep { h });
+            return Err(SpringError::InvalidStep { h });
         }
         let mut stats = StepStats {
-            step: self.steps,
+            step: self.steps + 1,
             ..StepStats::default()
         };
         match self.config.integrator {
@@ -521,42 +521,45 @@ impl SpringSystem {
 
     fn check_divergence(&self, stats: &StepStats) -> Result<(), SpringError> {
         let step = stats.step;
-        for (p, v) in self.pos.iter().zip(&self.vel) {
+        let diverged = |d| Err(SpringError::Diverged(d));
+        for (i, (p, v)) in self.pos.iter().zip(&self.vel).enumerate() {
             if !is_finite_vec(*p) {
-                return Err(SpringError::Diverged {
+                return diverged(Divergence::non_finite(
                     step,
-                    quantity: "position",
-                    value: first_non_finite(*p),
-                    reason: "non-finite value",
-                });
+                    "position",
+                    Some(i),
+                    p.length(),
+                ));
             }
             if !is_finite_vec(*v) {
-                return Err(SpringError::Diverged {
+                return diverged(Divergence::non_finite(
                     step,
-                    quantity: "velocity",
-                    value: first_non_finite(*v),
-                    reason: "non-finite value",
-                });
+                    "velocity",
+                    Some(i),
+                    v.length(),
+                ));
             }
         }
         let limits = &self.config.limits;
         if !(stats.max_strain <= limits.max_strain) {
-            return Err(SpringError::Diverged {
+            return diverged(Divergence::past_limit(
                 step,
-                quantity: "strain",
-                value: stats.max_strain,
-                reason: "largest spring strain above DivergenceLimits::max_strain",
-            });
+                "strain",
+                None,
+                stats.max_strain,
+                "largest spring strain above DivergenceLimits::max_strain",
+            ));
         }
         if limits.max_kinetic_energy.is_finite() {
             let ke = self.kinetic_energy();
             if !(ke <= limits.max_kinetic_energy) {
-                return Err(SpringError::Diverged {
+                return diverged(Divergence::past_limit(
                     step,
-                    quantity: "kinetic energy",
-                    value: ke,
-                    reason: "kinetic energy above DivergenceLimits::max_kinetic_energy",
-                });
+                    "kinetic energy",
+                    None,
+                    ke,
+                    "kinetic energy above DivergenceLimits::max_kinetic_energy",
+                ));
             }
         }
         Ok(())
@@ -568,7 +571,7 @@ impl SpringSystem {
     /// [`SpringSystem::add_obstacles`], which builds it once).
     ///
     /// # Errors
-    /// [`SpringError::BadConfig`] when the obstacle is degenerate (see
+    /// [`SpringError::InvalidConfig`] when the obstacle is degenerate (see
     /// [`Obstacle::validate`]) or the system would hold more than `u32::MAX` obstacles.
     pub fn add_obstacle(&mut self, obstacle: Obstacle) -> Result<(), SpringError> {
         self.add_obstacles(&[obstacle])
@@ -579,14 +582,14 @@ impl SpringSystem {
     /// an error no obstacle is added.
     ///
     /// # Errors
-    /// [`SpringError::BadConfig`] when an obstacle is degenerate (see [`Obstacle::validate`])
+    /// [`SpringError::InvalidConfig`] when an obstacle is degenerate (see [`Obstacle::validate`])
     /// or the system would hold more than `u32::MAX` obstacles.
     pub fn add_obstacles(&mut self, obstacles: &[Obstacle]) -> Result<(), SpringError> {
         for o in obstacles {
             o.validate()?;
         }
         if u32::try_from(self.obstacles.len() + obstacles.len()).is_err() {
-            return Err(SpringError::BadConfig {
+            return Err(SpringError::InvalidConfig {
                 field: "obstacle count",
                 reason: "more than u32::MAX obstacles",
             });
@@ -635,7 +638,7 @@ impl SpringSystem {
     /// Replaces the divergence limits.
     ///
     /// # Errors
-    /// [`SpringError::BadConfig`] when a limit is NaN or not positive.
+    /// [`SpringError::InvalidConfig`] when a limit is NaN or not positive.
     pub fn set_limits(&mut self, limits: DivergenceLimits) -> Result<(), SpringError> {
         let mut c = self.config;
         c.limits = limits;
@@ -647,11 +650,11 @@ impl SpringSystem {
     /// Sets the triangle list (for rendering; the physics does not use it).
     ///
     /// # Errors
-    /// [`SpringError::BadConfig`] when an index is out of range.
+    /// [`SpringError::InvalidConfig`] when an index is out of range.
     pub fn set_triangles(&mut self, triangles: Vec<[u32; 3]>) -> Result<(), SpringError> {
         let n = self.pos.len();
         if triangles.iter().flatten().any(|&i| i as usize >= n) {
-            return Err(SpringError::BadConfig {
+            return Err(SpringError::InvalidConfig {
                 field: "triangles",
                 reason: "particle index out of range",
             });
@@ -668,7 +671,7 @@ impl SpringSystem {
 
     /// Number of steps taken.
     #[must_use]
-    pub fn steps_taken(&self) -> u64 {
+    pub fn step_count(&self) -> u64 {
         self.steps
     }
 
@@ -694,10 +697,10 @@ impl SpringSystem {
     /// step integrates from it like from any other state.
     ///
     /// # Errors
-    /// [`SpringError::BadParticle`] when `i` is out of range or pinned (a pinned particle never
+    /// [`SpringError::InvalidParticle`] when `i` is out of range or pinned (a pinned particle never
     /// moves), or `v` is not finite.
     pub fn set_velocity(&mut self, i: usize, v: Vec3) -> Result<(), SpringError> {
-        let bad = |reason| Err(SpringError::BadParticle { index: i, reason });
+        let bad = |reason| Err(SpringError::InvalidParticle { index: i, reason });
         match self.inv_mass.get(i) {
             None => bad("index out of range"),
             Some(0.0) => bad("pinned particles cannot be moved"),
@@ -739,10 +742,10 @@ impl SpringSystem {
     /// Multiplies every spring stiffness by `factor`; spring damping is left as it is.
     ///
     /// # Errors
-    /// [`SpringError::BadConfig`] when `factor` is negative or non-finite.
+    /// [`SpringError::InvalidConfig`] when `factor` is negative or non-finite.
     pub fn scale_stiffness(&mut self, factor: Real) -> Result<(), SpringError> {
         if !(factor.is_finite() && factor >= 0.0) {
-            return Err(SpringError::BadConfig {
+            return Err(SpringError::InvalidConfig {
                 field: "stiffness factor",
                 reason: "must be finite and >= 0",
             });
@@ -869,15 +872,8 @@ impl SpringSystem {
     }
 }
 
-fn first_non_finite(v: Vec3) -> Real {
-    [v.x, v.y, v.z]
-        .into_iter()
-        .find(|x| !x.is_finite())
-        .unwrap_or(Real::NAN)
-}
-
 fn validate_config(c: &SystemConfig) -> Result<(), SpringError> {
-    let bad = |field, reason| Err(SpringError::BadConfig { field, reason });
+    let bad = |field, reason| Err(SpringError::InvalidConfig { field, reason });
     if !is_finite_vec(c.gravity) {
         return bad("gravity", "must be finite");
     }

@@ -97,7 +97,7 @@ fn symplectic_euler_limit_is_h_w_max_equal_two() {
         "energy ratio {below}"
     );
     match symplectic_run(1.03) {
-        Err(SpringError::Diverged { step, .. }) => assert!(step < 20_000),
+        Err(SpringError::Diverged(d)) => assert!(d.step < 20_000),
         other => panic!("expected divergence above h w = 2, got {other:?}"),
     }
 }
@@ -146,5 +146,5 @@ fn symplectic_euler_diverges_on_the_stiff_chain_that_implicit_survives() {
             break;
         }
     }
-    assert!(matches!(r, Err(SpringError::Diverged { .. })), "{r:?}");
+    assert!(matches!(r, Err(SpringError::Diverged(_))), "{r:?}");
 }

@@ -141,9 +141,9 @@ fn divergence_is_an_error_naming_the_step() {
         .find_map(|_| sys.step(REPORT_H).err())
         .expect("diverges");
     match &err {
-        SpringError::Diverged { step, quantity, .. } => {
-            assert!(*step > 0 && *step < 10_000);
-            assert!(["strain", "position", "velocity"].contains(quantity));
+        SpringError::Diverged(d) => {
+            assert!(d.step > 0 && d.step < 10_000);
+            assert!(["strain", "position", "velocity"].contains(&d.quantity));
         }
         e => panic!("{e:?}"),
     }
@@ -163,7 +163,7 @@ fn bad_input_is_an_error() {
     let c = SystemConfig::default();
     assert!(matches!(
         SpringSystem::new(&p, &[s(0, 2, 1.0, 1.0)], c),
-        Err(SpringError::BadSpring { index: 0, .. })
+        Err(SpringError::InvalidSpring { index: 0, .. })
     ));
     assert!(SpringSystem::new(&p, &[s(0, 0, 1.0, 1.0)], c).is_err());
     assert!(SpringSystem::new(&p, &[s(0, 1, -1.0, 1.0)], c).is_err());
@@ -171,7 +171,7 @@ fn bad_input_is_an_error() {
     let bad_mass = [Particle::new(Vec3::ZERO, 0.0)];
     assert!(matches!(
         SpringSystem::new(&bad_mass, &[], c),
-        Err(SpringError::BadParticle { index: 0, .. })
+        Err(SpringError::InvalidParticle { index: 0, .. })
     ));
     let mut bad_c = c;
     bad_c.damping = -1.0;
@@ -179,10 +179,10 @@ fn bad_input_is_an_error() {
     let mut sys = SpringSystem::new(&p, &[s(0, 1, 1.0, 1.0)], c).unwrap();
     assert!(matches!(
         sys.step(0.0),
-        Err(SpringError::BadTimeStep { .. })
+        Err(SpringError::InvalidStep { .. })
     ));
     assert!(sys.step(f64::NAN).is_err());
-    assert_eq!(sys.steps_taken(), 0);
+    assert_eq!(sys.step_count(), 0);
     assert!(
         sys.add_obstacle(Obstacle::Sphere {
             sphere: Sphere::new(Vec3::ZERO, -1.0),

@@ -30,7 +30,7 @@ fn a_free_particle_takes_the_velocity_and_pins_refuse_it() {
     for (i, w) in [(0, v), (n, v), (far, Vec3::new(f64::NAN, 0.0, 0.0))] {
         assert!(matches!(
             pulled.set_velocity(i, w),
-            Err(SpringError::BadParticle { .. })
+            Err(SpringError::InvalidParticle { .. })
         ));
     }
     assert_eq!(pulled.velocities()[0], Vec3::ZERO);

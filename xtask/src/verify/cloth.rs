@@ -164,9 +164,10 @@ fn run_clip(sys: &mut SpringSystem, h: f64, t_end: f64) -> Outcome {
                     out.contact_at = Some((n + 1) as f64 * h);
                 }
             }
-            Err(SpringError::Diverged { step, quantity, .. }) => {
-                out.diverged_at = Some((step + 1) as f64 * h);
-                out.quantity = quantity;
+            Err(SpringError::Diverged(d)) => {
+                // The step is counted from 1: it ends at `step h`.
+                out.diverged_at = Some(d.step as f64 * h);
+                out.quantity = d.quantity;
                 break;
             }
             Err(e) => panic!("unexpected error {e}"),

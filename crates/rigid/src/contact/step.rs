@@ -1,6 +1,6 @@
 //! One time step and its divergence checks.
 
-use vsim_math::Real;
+use vsim_math::{Divergence, Real};
 
 use super::RigidStats;
 use crate::{RigidError, RigidSpheres};
@@ -41,12 +41,13 @@ impl RigidSpheres {
             (self.kinetic_energy() + self.potential_energy() - self.energy_ref) / self.energy_scale;
         // NaN growth (non-finite energy) is divergence too.
         if growth.is_nan() || growth > self.config.max_energy_growth {
-            return Err(RigidError::Diverged {
-                step: self.steps,
-                quantity: "energy",
-                body: 0,
-                value: growth,
-            });
+            return Err(RigidError::Diverged(Divergence::past_limit(
+                self.steps,
+                "energy",
+                None,
+                growth,
+                "growth above RigidConfig::max_energy_growth",
+            )));
         }
         Ok(())
     }

@@ -56,7 +56,7 @@ pub struct HoldStats {
     /// Largest relative violation over the last quarter divided by that over the third quarter
     /// (> 1: growing).
     pub violation_trend: Real,
-    /// Step at which the run diverged, if it did.
+    /// Step at which the run diverged (counted from 1), if it did.
     pub diverged_at: Option<u64>,
 }
 
@@ -99,8 +99,8 @@ pub fn hold_test(desc: &RopeDesc, h: Real, steps: u64) -> Result<HoldStats, Spoo
                     }
                 }
             }
-            Err(SpookError::Diverged { step, .. }) => {
-                s.diverged_at = Some(step);
+            Err(SpookError::Diverged(d)) => {
+                s.diverged_at = Some(d.step);
                 s.max_violation = Real::INFINITY;
                 s.energy_growth = Real::INFINITY;
                 return Ok(s);

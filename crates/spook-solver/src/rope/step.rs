@@ -1,4 +1,4 @@
-use vsim_math::{Real, Vec3, is_finite_vec};
+use vsim_math::{Divergence, Real, Vec3, is_finite_vec};
 
 use crate::{
     Block, Bodies, GraphShape, Row, SolveStats, Solver, SolverKind, SpookError, SpookParams,
@@ -256,7 +256,7 @@ impl Rope {
     ///
     /// # Errors
     /// [`SpookError::Invalid`] for `h` not finite and positive; [`SpookError::Diverged`] naming
-    /// the step and the quantity when a position or velocity becomes non-finite or a link
+    /// the step (counted from 1) and the quantity when a position or velocity becomes non-finite or a link
     /// stretches beyond 1000 %; [`SpookError::NotPositiveDefinite`] from the direct solver.
     pub fn step(&mut self, h: Real) -> Result<StepStats, SpookError> {
         if !(h.is_finite() && h > 0.0) {
@@ -296,30 +296,35 @@ impl Rope {
                 }
             }
         }
-        let step = self.steps;
         self.steps += 1;
+        let step = self.steps;
         stats.max_rel_violation = self.max_rel_violation();
         stats.kinetic_energy = self.kinetic_energy();
+        let diverged = |d| Err(SpookError::Diverged(d));
         if let Some(i) = self.x.iter().position(|p| !is_finite_vec(*p)) {
-            return Err(SpookError::Diverged {
+            return diverged(Divergence::non_finite(
                 step,
-                quantity: "particle position",
-                value: self.x[i].length(),
-            });
+                "position",
+                Some(i),
+                self.x[i].length(),
+            ));
         }
         if let Some(i) = self.v.iter().position(|p| !is_finite_vec(*p)) {
-            return Err(SpookError::Diverged {
+            return diverged(Divergence::non_finite(
                 step,
-                quantity: "particle velocity",
-                value: self.v[i].length(),
-            });
+                "velocity",
+                Some(i),
+                self.v[i].length(),
+            ));
         }
         if stats.max_rel_violation.is_nan() || stats.max_rel_violation > DIVERGED_STRETCH {
-            return Err(SpookError::Diverged {
+            return diverged(Divergence::past_limit(
                 step,
-                quantity: "relative link stretch",
-                value: stats.max_rel_violation,
-            });
+                "relative link stretch",
+                None,
+                stats.max_rel_violation,
+                "largest relative link stretch above 10 (1000 %)",
+            ));
         }
         Ok(stats)
     }

@@ -58,7 +58,7 @@ fn run_method(n: usize, ratio: Real, method: RopeMethod) -> MethodResult {
             }
             Err(e) => {
                 out.diverged_step = match e {
-                    vsim_spook_solver::SpookError::Diverged { step, .. } => Some(step),
+                    vsim_spook_solver::SpookError::Diverged(d) => Some(d.step),
                     _ => Some(0),
                 };
                 out.swing_max = Real::INFINITY;
@@ -587,7 +587,7 @@ pub(super) fn two_ball_chain_thrown(dir: &Path) -> Rows {
                     }
                     Err(e) => {
                         diverged = Some(match e {
-                            vsim_spook_solver::SpookError::Diverged { step, .. } => step,
+                            vsim_spook_solver::SpookError::Diverged(d) => d.step,
                             _ => 0,
                         });
                         worst = Real::INFINITY;

@@ -46,7 +46,7 @@ pub(super) fn slack_chain_settles(dir: &Path) -> Rows {
                 }
                 Err(e) => {
                     diverged = Some(match e {
-                        vsim_spook_solver::SpookError::Diverged { step, .. } => step,
+                        vsim_spook_solver::SpookError::Diverged(d) => d.step,
                         _ => 0,
                     });
                     break;

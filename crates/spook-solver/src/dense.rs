@@ -43,13 +43,13 @@ impl DenseLdl {
     /// Factors the row-major `n x n` matrix `a`.
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] when `a.len() != n*n`; [`SpookError::NotPositiveDefinite`] when
+    /// [`SpookError::InvalidInput`] when `a.len() != n*n`; [`SpookError::NotPositiveDefinite`] when
     /// a pivot is not positive and finite.
     pub fn factor(a: &[Real], n: usize) -> Result<Self, SpookError> {
         if a.len() != n * n {
-            return Err(SpookError::Invalid {
-                what: "dense matrix",
-                detail: format!("length {} != {n}^2", a.len()),
+            return Err(SpookError::InvalidInput {
+                field: "dense matrix",
+                reason: format!("length {} != {n}^2", a.len()),
             });
         }
         let mut f = a.to_vec();

@@ -4,12 +4,12 @@ use vsim_math::{Divergence, Real};
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SpookError {
     /// A description or input value is out of range (named, with the offending value).
-    #[error("invalid {what}: {detail}")]
-    Invalid {
+    #[error("invalid {field}: {reason}")]
+    InvalidInput {
         /// The field or argument.
-        what: &'static str,
-        /// What is wrong with it.
-        detail: String,
+        field: &'static str,
+        /// What is wrong with it (with the offending value).
+        reason: String,
     },
     /// A constraint row references a body index that does not exist.
     #[error("row {row} references body {body}, but there are only {bodies} bodies")]

@@ -42,24 +42,24 @@ impl SpookParams {
     /// ```
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] when `h <= 0`, `eps < 0`, `d < 0` or any is non-finite.
+    /// [`SpookError::InvalidInput`] when `h <= 0`, `eps < 0`, `d < 0` or any is non-finite.
     pub fn new(h: Real, eps: Real, d: Real) -> Result<Self, SpookError> {
         if !(h.is_finite() && h > 0.0) {
-            return Err(SpookError::Invalid {
-                what: "time step h",
-                detail: format!("{h} (must be finite and > 0)"),
+            return Err(SpookError::InvalidInput {
+                field: "time step h",
+                reason: format!("{h} (must be finite and > 0)"),
             });
         }
         if !(eps.is_finite() && eps >= 0.0) {
-            return Err(SpookError::Invalid {
-                what: "compliance eps",
-                detail: format!("{eps} (must be finite and >= 0)"),
+            return Err(SpookError::InvalidInput {
+                field: "compliance eps",
+                reason: format!("{eps} (must be finite and >= 0)"),
             });
         }
         if !(d.is_finite() && d >= 0.0) {
-            return Err(SpookError::Invalid {
-                what: "relaxation d",
-                detail: format!("{d} (must be finite and >= 0)"),
+            return Err(SpookError::InvalidInput {
+                field: "relaxation d",
+                reason: format!("{d} (must be finite and >= 0)"),
             });
         }
         let gamma = 1.0 / (1.0 + 4.0 * d);

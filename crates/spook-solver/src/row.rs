@@ -113,20 +113,20 @@ impl Bodies<'_> {
     /// Checks that the slices agree and that every row names an existing body.
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] on length mismatch or a negative/non-finite inverse mass;
+    /// [`SpookError::InvalidInput`] on length mismatch or a negative/non-finite inverse mass;
     /// [`SpookError::BodyOutOfRange`] for a row naming a missing body.
     pub fn validate(&self, rows: &[Row]) -> Result<(), SpookError> {
         let n = self.inv_mass.len();
         if self.v.len() != n {
-            return Err(SpookError::Invalid {
-                what: "bodies.v",
-                detail: format!("length {} != inv_mass length {n}", self.v.len()),
+            return Err(SpookError::InvalidInput {
+                field: "bodies.v",
+                reason: format!("length {} != inv_mass length {n}", self.v.len()),
             });
         }
         if self.inv_inertia.len() != self.w.len() || !(self.w.is_empty() || self.w.len() == n) {
-            return Err(SpookError::Invalid {
-                what: "bodies.w / inv_inertia",
-                detail: format!(
+            return Err(SpookError::InvalidInput {
+                field: "bodies.w / inv_inertia",
+                reason: format!(
                     "lengths {} and {} must both be 0 or {n}",
                     self.w.len(),
                     self.inv_inertia.len()
@@ -138,9 +138,9 @@ impl Bodies<'_> {
             .iter()
             .position(|m| !(m.is_finite() && *m >= 0.0))
         {
-            return Err(SpookError::Invalid {
-                what: "inverse mass",
-                detail: format!("body {i}: {} (must be finite and >= 0)", self.inv_mass[i]),
+            return Err(SpookError::InvalidInput {
+                field: "inverse mass",
+                reason: format!("body {i}: {} (must be finite and >= 0)", self.inv_mass[i]),
             });
         }
         check_rows(rows, n)
@@ -233,9 +233,9 @@ pub(crate) fn check_rows(rows: &[Row], n: usize) -> Result<(), SpookError> {
             }
         }
         if r.lo.is_nan() || r.hi.is_nan() || r.lo > r.hi {
-            return Err(SpookError::Invalid {
-                what: "row bounds",
-                detail: format!("row {k}: [{}, {}]", r.lo, r.hi),
+            return Err(SpookError::InvalidInput {
+                field: "row bounds",
+                reason: format!("row {k}: [{}, {}]", r.lo, r.hi),
             });
         }
     }

@@ -82,7 +82,7 @@ impl Solver {
     /// pinned body does not connect the rows that touch it).
     ///
     /// # Errors
-    /// [`SpookError::BodyOutOfRange`] or [`SpookError::Invalid`] for bad rows or masses;
+    /// [`SpookError::BodyOutOfRange`] or [`SpookError::InvalidInput`] for bad rows or masses;
     /// [`SpookError::BoundedRowInDirectSolve`] when `kind` is [`SolverKind::Direct`] and a row
     /// is bounded.
     pub fn new(
@@ -108,15 +108,15 @@ impl Solver {
     ) -> Result<Self, SpookError> {
         check_rows(rows, inv_mass.len())?;
         if let Some(i) = inv_mass.iter().position(|m| !(m.is_finite() && *m >= 0.0)) {
-            return Err(SpookError::Invalid {
-                what: "inverse mass",
-                detail: format!("body {i}: {}", inv_mass[i]),
+            return Err(SpookError::InvalidInput {
+                field: "inverse mass",
+                reason: format!("body {i}: {}", inv_mass[i]),
             });
         }
         if gs.tolerance.is_nan() || gs.tolerance < 0.0 {
-            return Err(SpookError::Invalid {
-                what: "Gauss-Seidel tolerance",
-                detail: format!("{} (must be >= 0)", gs.tolerance),
+            return Err(SpookError::InvalidInput {
+                field: "Gauss-Seidel tolerance",
+                reason: format!("{} (must be >= 0)", gs.tolerance),
             });
         }
         let an = graph::analyse(rows, inv_mass, dynamic);
@@ -211,7 +211,7 @@ impl Solver {
     ///
     /// # Errors
     /// [`SpookError::StructureMismatch`] if the row count differs from build time;
-    /// [`SpookError::Invalid`] for inconsistent body slices;
+    /// [`SpookError::InvalidInput`] for inconsistent body slices;
     /// [`SpookError::NotPositiveDefinite`] if the direct factorisation meets a negative or
     /// non-finite pivot (a singular `D` is not an error: dependent rows get the minimum-norm
     /// least-squares multipliers, see [`Solver::dependent_rows`]).
@@ -231,9 +231,9 @@ impl Solver {
             || bodies.w.len() != bodies.inv_inertia.len()
             || !(bodies.w.is_empty() || bodies.w.len() == self.n_bodies)
         {
-            return Err(SpookError::Invalid {
-                what: "bodies",
-                detail: format!(
+            return Err(SpookError::InvalidInput {
+                field: "bodies",
+                reason: format!(
                     "v: {}, w: {}, inv_inertia: {} for {} bodies",
                     bodies.v.len(),
                     bodies.w.len(),

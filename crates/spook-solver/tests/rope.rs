@@ -260,7 +260,7 @@ fn bad_descriptions_are_errors_not_panics() {
         let mut d = good.clone();
         f(&mut d);
         assert!(
-            matches!(d.build(), Err(SpookError::Invalid { .. })),
+            matches!(d.build(), Err(SpookError::InvalidInput { .. })),
             "{name}"
         );
     }

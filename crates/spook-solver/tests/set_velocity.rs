@@ -23,7 +23,7 @@ fn a_free_rope_particle_takes_the_velocity_and_the_pin_refuses_it() {
     for (i, w) in [(0, v), (3, v), (1, Vec3::new(0.0, f64::INFINITY, 0.0))] {
         assert!(matches!(
             r.set_velocity(i, w),
-            Err(SpookError::Invalid { .. })
+            Err(SpookError::InvalidInput { .. })
         ));
     }
     assert_eq!(r.velocities()[0], Vec3::ZERO);

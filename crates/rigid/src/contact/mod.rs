@@ -37,6 +37,6 @@ mod system;
 pub use config::RigidConfig;
 pub use measure::{PenetrationStats, RunOutcome, run_scene};
 pub use narrow::MAX_REACH;
-pub use stats::RigidStats;
+pub use stats::StepStats;
 pub use system::RigidSpheres;
 pub use vsim_spook_solver::{AutoRule, ContactMethod, ContactStats, IslandInfo};

@@ -7,7 +7,7 @@ use vsim_spook_solver::ContactStats;
 /// [`solve_phase`](crate::RigidSpheres::solve_phase)).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct RigidStats {
+pub struct StepStats {
     /// Candidate pairs from the broad phase.
     pub candidate_pairs: usize,
     /// Contact rows (sphere pairs plus sphere–wall) of the last substep.

@@ -2,7 +2,7 @@
 
 use vsim_math::{Divergence, Real};
 
-use super::RigidStats;
+use super::StepStats;
 use crate::{RigidError, RigidSpheres};
 
 impl RigidSpheres {
@@ -17,11 +17,11 @@ impl RigidSpheres {
     /// `KE + PE` exceeds the reference energy by more than
     /// [`max_energy_growth`](crate::RigidConfig::max_energy_growth) times the energy scale.
     /// After an error the state is not usable.
-    pub fn step(&mut self, h: Real) -> Result<RigidStats, RigidError> {
+    pub fn step(&mut self, h: Real) -> Result<StepStats, RigidError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(RigidError::InvalidStep { h });
         }
-        self.s.stats = RigidStats::default();
+        self.s.stats = StepStats::default();
         self.broad_phase(h);
         let k = self.config.substeps;
         let hs = h / Real::from(k);

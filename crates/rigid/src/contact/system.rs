@@ -2,7 +2,7 @@ use vsim_math::{CompensatedSum, Quat, Real, Sphere, Vec3};
 use vsim_octree::Octree;
 use vsim_spook_solver::{ContactRows, ContactSolver};
 
-use super::RigidStats;
+use super::StepStats;
 use super::contacts::Contact;
 use crate::spheres::{Spheres, check_counts};
 use crate::statics::{self, Wall};
@@ -61,7 +61,7 @@ pub(crate) struct Scratch {
     /// The contacts as solver rows, and the solver (islands, cached factorisations).
     pub rows: ContactRows,
     pub solver: ContactSolver,
-    pub stats: RigidStats,
+    pub stats: StepStats,
     /// Step length of the broad phase in progress.
     pub h: Real,
 }
@@ -92,7 +92,7 @@ impl RigidSpheres {
             prev_h: 0.0,
             rows: ContactRows::with_capacity(cap + n),
             solver: ContactSolver::new(),
-            stats: RigidStats::default(),
+            stats: StepStats::default(),
             h: 0.0,
         };
         let mut sys = Self {
@@ -191,7 +191,7 @@ impl RigidSpheres {
 
     /// Statistics of the last step.
     #[must_use]
-    pub fn stats(&self) -> RigidStats {
+    pub fn stats(&self) -> StepStats {
         self.s.stats
     }
 

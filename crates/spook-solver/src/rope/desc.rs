@@ -137,12 +137,13 @@ impl RopeDesc {
     /// Checks the description and builds the rope (allocating every buffer a step needs).
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] naming the field: fewer than 2 particles, mismatched lengths,
+    /// [`SpookError::InvalidInput`] naming the field: fewer than 2 particles, mismatched lengths,
     /// non-finite values, a mass `<= 0`, a pin out of range, a rest length `<= 0`, a zero-length
     /// link, `substeps == 0`, negative compliance, relaxation or geometric-stiffness scale.
     pub fn build(&self) -> Result<Rope, SpookError> {
         let n = self.positions.len();
-        let bad = |what: &'static str, detail: String| Err(SpookError::Invalid { what, detail });
+        let bad =
+            |field: &'static str, reason: String| Err(SpookError::InvalidInput { field, reason });
         if n < 2 {
             return bad("rope.positions", format!("{n} particles (need at least 2)"));
         }

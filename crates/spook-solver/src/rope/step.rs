@@ -86,9 +86,9 @@ impl Rope {
             .collect();
         for (k, w) in inv_mass.windows(2).enumerate() {
             if w[0] == 0.0 && w[1] == 0.0 && d.compliance == 0.0 {
-                return Err(SpookError::Invalid {
-                    what: "rope.pinned",
-                    detail: format!("link {k} joins two pinned particles"),
+                return Err(SpookError::InvalidInput {
+                    field: "rope.pinned",
+                    reason: format!("link {k} joins two pinned particles"),
                 });
             }
         }
@@ -161,12 +161,12 @@ impl Rope {
     /// step's constraint solve keeps the links, as for any other state.
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] when `i` is out of range or pinned, or `v` is not finite.
+    /// [`SpookError::InvalidInput`] when `i` is out of range or pinned, or `v` is not finite.
     pub fn set_velocity(&mut self, i: usize, v: Vec3) -> Result<(), SpookError> {
         let bad = |detail: String| {
-            Err(SpookError::Invalid {
-                what: "rope.velocity",
-                detail,
+            Err(SpookError::InvalidInput {
+                field: "rope.velocity",
+                reason: detail,
             })
         };
         match self.inv_mass.get(i) {
@@ -255,14 +255,14 @@ impl Rope {
     /// implicit position step ([`RopeMethod`]).
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] for `h` not finite and positive; [`SpookError::Diverged`] naming
+    /// [`SpookError::InvalidInput`] for `h` not finite and positive; [`SpookError::Diverged`] naming
     /// the step (counted from 1) and the quantity when a position or velocity becomes non-finite or a link
     /// stretches beyond 1000 %; [`SpookError::NotPositiveDefinite`] from the direct solver.
     pub fn step(&mut self, h: Real) -> Result<StepStats, SpookError> {
         if !(h.is_finite() && h > 0.0) {
-            return Err(SpookError::Invalid {
-                what: "time step h",
-                detail: format!("{h} (must be finite and > 0)"),
+            return Err(SpookError::InvalidInput {
+                field: "time step h",
+                reason: format!("{h} (must be finite and > 0)"),
             });
         }
         let hs = h / Real::from(self.method.substeps);

@@ -4,7 +4,9 @@
 //!   a physics crate depends only on the physics crates below it and on the allowed external
 //!   list; no physics crate depends on the runner or a tool, in any kind of dependency; the
 //!   runner library depends only on the physics crates, serde, thiserror and toml; no library
-//!   crate (physics, runner, the `vsim` facade) depends on a tool (render, view, cli, xtask).
+//!   crate (physics, runner, the `vsim` facade) depends on a tool (render, view, cli, xtask);
+//!   the test kit (`vsim-testkit`, unpublished scaffolding) is only ever a dev-dependency of
+//!   a library crate (a tool may depend on it normally), and depends on no tool itself.
 //! - Citations: every `physics.md#anchor` cited in a source, README or doc names an anchor
 //!   that `docs/physics.md` defines, and no file cites the course report's equations or the
 //!   physics notes (neither is in the repository) without also citing `docs/physics.md`.
@@ -41,6 +43,9 @@ const RUNNER_EXTERNAL: &[&str] = &["serde", "thiserror", "toml"];
 const TOOLS: &[&str] = &["vsim-render", "vsim-view", "vsim-cli", "xtask"];
 /// Library crates that are not physics crates: the runner and the facade.
 const LIBRARIES: &[&str] = &[RUNNER, "vsim"];
+/// The test kit: scenes, run-and-measure helpers and bench set-ups shared by the tests, the
+/// criterion benches and xtask; a dev-dependency of the libraries only.
+const TESTKIT: &str = "vsim-testkit";
 
 /// One package's dependencies by kind (`normal`, `dev`, `build`), as package names.
 #[derive(Debug, Default)]
@@ -110,6 +115,20 @@ fn layering_violations(manifests: &[Manifest]) -> Vec<String> {
             for dep in deps {
                 let dep = dep.as_str();
                 let is_tool = TOOLS.contains(&dep);
+                let is_library = physics.contains_key(name) || LIBRARIES.contains(&name);
+                if dep == TESTKIT {
+                    if is_library && *kind != "dev" {
+                        bad.push(format!(
+                            "library crate {name} has a {kind} dependency on the test kit (dev only)"
+                        ));
+                    }
+                    continue;
+                }
+                if name == TESTKIT && is_tool {
+                    bad.push(format!(
+                        "the test kit has a {kind} dependency on the tool {dep}"
+                    ));
+                }
                 if let Some(below) = physics.get(name) {
                     let ok = if dep.starts_with("vsim") {
                         below.contains(&dep)
@@ -149,6 +168,7 @@ fn the_layering_holds() {
         .map(|p| p.0)
         .chain(LIBRARIES.iter().copied())
         .chain(TOOLS.iter().copied())
+        .chain([TESTKIT])
     {
         assert!(
             names.contains(expected),
@@ -209,6 +229,18 @@ fn the_layering_check_catches_each_kind_of_break() {
             "vsim",
             "[target.'cfg(unix)'.dependencies]\nvsim-cli = { path = \"x\" }\n",
         ),
+        (
+            "vsim-rigid",
+            "[dependencies]\nvsim-testkit = { path = \"x\" }\n",
+        ),
+        (
+            "vsim-sim-runner",
+            "[build-dependencies]\nvsim-testkit = { path = \"x\" }\n",
+        ),
+        (
+            "vsim-testkit",
+            "[dependencies]\nvsim-render = { path = \"x\" }\n",
+        ),
     ];
     for (name, deps) in broken {
         let m = parse_manifest(&format!("[package]\nname = \"{name}\"\n{deps}"));
@@ -216,9 +248,13 @@ fn the_layering_check_catches_each_kind_of_break() {
     }
     // What the layering allows passes.
     let ok = parse_manifest(
-        "[package]\nname = \"vsim-rigid\"\n[dependencies]\nvsim-octree = \"0.1\"\nthiserror = \"2\"\n[dev-dependencies]\ncriterion = \"0.8\"\n",
+        "[package]\nname = \"vsim-rigid\"\n[dependencies]\nvsim-octree = \"0.1\"\nthiserror = \"2\"\n[dev-dependencies]\ncriterion = \"0.8\"\nvsim-testkit = { path = \"x\" }\n",
     );
     assert!(layering_violations(&[ok]).is_empty());
+    let tool = parse_manifest(
+        "[package]\nname = \"xtask\"\n[dependencies]\nvsim-testkit = { path = \"x\" }\n",
+    );
+    assert!(layering_violations(&[tool]).is_empty());
 }
 
 /// The anchors `docs/physics.md` defines: `<a id="...">`.

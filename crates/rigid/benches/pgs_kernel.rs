@@ -147,15 +147,7 @@ fn threads(_: &mut Criterion) {
         for _ in 0..(4.0 / sc.h) as usize {
             base.step(sc.h).expect("pit steps");
         }
-        let pools: Vec<rayon::ThreadPool> = [1usize, 2]
-            .iter()
-            .map(|&t| {
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .expect("pool")
-            })
-            .collect();
+        let pools = vsim_testkit::cores::pools_1_2();
         let mut best = [f64::INFINITY; 3];
         let round = |sys: &mut vsim_rigid::RigidSpheres| {
             let t = Instant::now();
@@ -167,20 +159,6 @@ fn threads(_: &mut Criterion) {
         // The machine's own ceiling, interleaved: an embarrassingly parallel compute loop on
         // the same pools (a second thread helps only as much as a second core is free).
         let mut work = vec![0.0f64; 1 << 14];
-        let spin = |w: &mut [f64]| {
-            use rayon::prelude::*;
-            let t = Instant::now();
-            w.par_chunks_mut(256).for_each(|c| {
-                for (i, x) in c.iter_mut().enumerate() {
-                    let mut y = i as f64;
-                    for _ in 0..2000 {
-                        y = y * 0.999_999 + 1.0;
-                    }
-                    *x = y;
-                }
-            });
-            t.elapsed().as_secs_f64()
-        };
         let mut ceil = [f64::INFINITY; 2];
         for _ in 0..8 {
             let mut serial = base.clone();
@@ -189,7 +167,7 @@ fn threads(_: &mut Criterion) {
                 let mut sys = base.clone();
                 sys.set_parallel(true);
                 best[k + 1] = best[k + 1].min(pool.install(|| round(&mut sys)));
-                ceil[k] = ceil[k].min(pool.install(|| spin(&mut work)));
+                ceil[k] = ceil[k].min(pool.install(|| vsim_testkit::cores::spin(&mut work)));
             }
         }
         black_box(&work);

@@ -87,6 +87,18 @@ impl StaticShape {
         }
     }
 
+    /// The signed gaps `distance - r` of a sphere of radius `r` centred at `x` to this shape's
+    /// walls, bit for bit as both steppers compute them: one for a plane or a solid box (the
+    /// closest point; negative inside), six for the inside of a box (one per face plane, in
+    /// the order `-x, +x, -y, +y, -z, +z`). For a shape as the systems' `statics()` return
+    /// it (plane normals of unit length). Allocates: a measurement, not a step's work.
+    #[must_use]
+    pub fn gaps(&self, x: Vec3, r: Real) -> Vec<Real> {
+        let mut walls = Vec::with_capacity(6);
+        self.push_walls(&mut walls);
+        walls.iter().map(|w| wall_contact(w, x, r).1).collect()
+    }
+
     /// Appends the internal walls of this (validated) shape.
     pub(crate) fn push_walls(&self, walls: &mut Vec<Wall>) {
         match *self {

@@ -1,9 +1,9 @@
 //! Rigid spheres with SPOOK contacts: closed forms, conservation laws and error paths.
 
 use vsim_math::{Aabb, Real, Vec3};
-use vsim_rigid::contact::run_scene;
 use vsim_rigid::contact::scenes::{column, gas, pit, random_stack};
 use vsim_rigid::{RigidConfig, RigidError, RigidSpheres, SphereDesc, StaticShape};
+use vsim_testkit::rigid::{penetration_stats, run_scene};
 
 fn floor() -> StaticShape {
     StaticShape::Plane {
@@ -184,7 +184,7 @@ fn pit_1000_penetration() {
     for _ in 0..300 {
         sys.step(sc.h).unwrap();
     }
-    let p = sys.penetration_stats();
+    let p = penetration_stats(&sys);
     assert!(p.contacts > 1000);
     assert!(p.p99 < 0.02 && p.max < 0.05, "{p:?}");
 }
@@ -203,7 +203,7 @@ fn pit_10k_penetration() {
     for k in 0..360 {
         sys.step(sc.h).unwrap();
         if k >= 300 && k % 10 == 0 {
-            let p = sys.penetration_stats();
+            let p = penetration_stats(&sys);
             worst = (Real::max(worst.0, p.p99), Real::max(worst.1, p.max));
         }
     }

@@ -264,15 +264,7 @@ fn bench_threads(c: &mut Criterion) {
 /// prints each one's fastest round, so the ratios compare like with like.
 #[cfg(feature = "parallel")]
 fn interleaved(base: &SpringSystem) {
-    let pools: Vec<rayon::ThreadPool> = [1usize, 2]
-        .iter()
-        .map(|&t| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .expect("pool")
-        })
-        .collect();
+    let pools = vsim_testkit::cores::pools_1_2();
     let mut serial = base.clone();
     let mut par = [base.clone(), base.clone()];
     for p in &mut par {
@@ -290,27 +282,13 @@ fn interleaved(base: &SpringSystem) {
     // (no memory traffic, fixed chunks) on the same two pools. On a shared machine a second
     // thread only helps as much as a second core is free; this says how much that was.
     let mut work = vec![0.0f64; 1 << 14];
-    let spin = |w: &mut [f64]| {
-        use rayon::prelude::*;
-        let t = Instant::now();
-        w.par_chunks_mut(256).for_each(|c| {
-            for (i, x) in c.iter_mut().enumerate() {
-                let mut y = i as f64;
-                for _ in 0..2000 {
-                    y = y * 0.999_999 + 1.0;
-                }
-                *x = y;
-            }
-        });
-        t.elapsed().as_secs_f64()
-    };
     let mut ceil = [f64::INFINITY; 2];
     for _ in 0..15 {
         best[0] = best[0].min(round(&mut serial));
         for (k, pool) in pools.iter().enumerate() {
             let sys = &mut par[k];
             best[k + 1] = best[k + 1].min(pool.install(|| round(sys)));
-            ceil[k] = ceil[k].min(pool.install(|| spin(&mut work)));
+            ceil[k] = ceil[k].min(pool.install(|| vsim_testkit::cores::spin(&mut work)));
         }
     }
     black_box(&work);

@@ -187,7 +187,7 @@ fn pit_rotation(_: &Path) -> Rows {
             break;
         }
     }
-    let p = sys.penetration_stats();
+    let p = vsim_testkit::rigid::penetration_stats(&sys);
     let spin = sys
         .angular_velocities()
         .iter()

@@ -11,8 +11,8 @@ use vsim_math::{Real, Vec3};
 use vsim_rigid::contact::scenes::{
     RigidScene, column, gas, heavy_on_settled_pile, pit, pyramid_3d, pyramid_321, random_stack,
 };
-use vsim_rigid::contact::{RunOutcome, run_scene};
 use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres, SphereDesc, StaticShape};
+use vsim_testkit::rigid::{RunOutcome, penetration_stats, run_scene};
 
 use super::{Check, Rows, Scenario};
 
@@ -405,7 +405,7 @@ fn pit_1000(_: &Path) -> Rows {
         }
         // The worst figures over the last second, sampled every 6 steps.
         if k + 60 >= steps && k % 6 == 0 {
-            let p = sys.penetration_stats();
+            let p = penetration_stats(&sys);
             p99 = Real::max(p99, p.p99);
             max = Real::max(max, p.max);
             median = Real::max(median, p.median);

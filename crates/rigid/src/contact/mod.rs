@@ -26,7 +26,6 @@
 
 mod config;
 mod contacts;
-mod measure;
 mod narrow;
 pub mod scenes;
 mod solve;
@@ -35,7 +34,6 @@ mod step;
 mod system;
 
 pub use config::RigidConfig;
-pub use measure::{PenetrationStats, RunOutcome, run_scene};
 pub use narrow::MAX_REACH;
 pub use stats::StepStats;
 pub use system::RigidSpheres;

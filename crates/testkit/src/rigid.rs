@@ -1,16 +1,14 @@
-//! Measurements for tests and verification: penetration depths relative to the radius.
+//! Rigid spheres: runs of a scene measured, and penetration depths relative to the radius.
 
 use vsim_math::{Real, Sphere};
 use vsim_octree::Octree;
-
-use crate::RigidSpheres;
-use crate::statics::wall_contact;
+use vsim_rigid::contact::scenes::RigidScene;
+use vsim_rigid::{RigidError, RigidSpheres};
 
 /// Penetration figures of the contacts of a state: every sphere pair and (sphere, wall) whose
 /// gap is below 1 % of the smaller radius ("in contact"), each with the relative depth
 /// `max(-gap, 0) / min(r_a, r_b)` (a wall contact: `/ r`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PenetrationStats {
     /// Contacts counted.
     pub contacts: usize,
@@ -22,48 +20,47 @@ pub struct PenetrationStats {
     pub max: Real,
 }
 
-impl RigidSpheres {
-    /// Penetration figures of the current state (an exact recomputation with its own octree,
-    /// independent of the step's contact list; allocates).
-    #[must_use]
-    pub fn penetration_stats(&self) -> PenetrationStats {
-        let n = self.len();
-        let x = self.positions();
-        let r = self.radii();
-        let spheres: Vec<Sphere> = (0..n).map(|i| Sphere::new(x[i], r[i] * 1.01)).collect();
-        let mut tree = Octree::new(self.config.octree);
-        tree.build(&spheres);
-        let mut pairs = Vec::new();
-        tree.pairs(&mut pairs);
-        let mut depth = Vec::with_capacity(pairs.len() + n);
-        for &[i, j] in &pairs {
-            let (i, j) = (i as usize, j as usize);
-            let rmin = r[i].min(r[j]);
-            let gap = (x[j] - x[i]).length() - r[i] - r[j];
-            if gap < 0.01 * rmin {
-                depth.push((-gap).max(0.0) / rmin);
-            }
+/// Penetration figures of the current state of `sys` (an exact recomputation with its own
+/// octree, independent of the step's contact list; allocates).
+#[must_use]
+pub fn penetration_stats(sys: &RigidSpheres) -> PenetrationStats {
+    let n = sys.len();
+    let x = sys.positions();
+    let r = sys.radii();
+    let spheres: Vec<Sphere> = (0..n).map(|i| Sphere::new(x[i], r[i] * 1.01)).collect();
+    let mut tree = Octree::new(sys.config().octree);
+    tree.build(&spheres);
+    let mut pairs = Vec::new();
+    tree.pairs(&mut pairs);
+    let mut depth = Vec::with_capacity(pairs.len() + n);
+    for &[i, j] in &pairs {
+        let (i, j) = (i as usize, j as usize);
+        let rmin = r[i].min(r[j]);
+        let gap = (x[j] - x[i]).length() - r[i] - r[j];
+        if gap < 0.01 * rmin {
+            depth.push((-gap).max(0.0) / rmin);
         }
-        for i in 0..n {
-            for wall in &self.walls {
-                let (_, gap) = wall_contact(wall, x[i], r[i]);
+    }
+    for i in 0..n {
+        for shape in sys.statics() {
+            for gap in shape.gaps(x[i], r[i]) {
                 if gap < 0.01 * r[i] {
                     depth.push((-gap).max(0.0) / r[i]);
                 }
             }
         }
-        depth.sort_unstable_by(Real::total_cmp);
-        let k = depth.len();
-        if k == 0 {
-            return PenetrationStats::default();
-        }
-        let rank = |p: Real| depth[((p * k as Real).ceil() as usize).clamp(1, k) - 1];
-        PenetrationStats {
-            contacts: k,
-            median: rank(0.5),
-            p99: rank(0.99),
-            max: depth[k - 1],
-        }
+    }
+    depth.sort_unstable_by(Real::total_cmp);
+    let k = depth.len();
+    if k == 0 {
+        return PenetrationStats::default();
+    }
+    let rank = |p: Real| depth[((p * k as Real).ceil() as usize).clamp(1, k) - 1];
+    PenetrationStats {
+        contacts: k,
+        median: rank(0.5),
+        p99: rank(0.99),
+        max: depth[k - 1],
     }
 }
 
@@ -74,13 +71,13 @@ pub struct RunOutcome {
     /// radius of the scene.
     pub max_penetration: Real,
     /// Largest kinetic energy over the last 10 % of the run, relative to the scene's
-    /// [`potential_scale`](super::scenes::RigidScene::potential_scale).
+    /// [`potential_scale`](RigidScene::potential_scale).
     pub settled_kinetic: Real,
     /// Largest downward displacement of the top sphere (largest `y` at `t = 0`) relative to its
     /// radius.
     pub top_sink: Real,
     /// The error that stopped the run, if any (divergence).
-    pub error: Option<crate::RigidError>,
+    pub error: Option<RigidError>,
 }
 
 impl RunOutcome {
@@ -95,12 +92,9 @@ impl RunOutcome {
 /// Runs `scene` for `seconds` at its own step and measures the [`RunOutcome`].
 ///
 /// # Errors
-/// The build error of [`RigidScene::build`](super::scenes::RigidScene::build); a divergence
+/// The build error of [`RigidScene::build`](RigidScene::build); a divergence
 /// during the run is reported in [`RunOutcome::error`] instead.
-pub fn run_scene(
-    scene: &super::scenes::RigidScene,
-    seconds: Real,
-) -> Result<RunOutcome, crate::RigidError> {
+pub fn run_scene(scene: &RigidScene, seconds: Real) -> Result<RunOutcome, RigidError> {
     let mut sys = scene.build()?;
     let steps = (seconds / scene.h).round().max(1.0) as usize;
     let rmin = scene

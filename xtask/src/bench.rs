@@ -22,11 +22,12 @@ use std::fmt::Write as _;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Instant;
-use vsim_math::{Real, SplitMix64, Vec3};
-use vsim_octree::{Octree, OctreeConfig, Sphere};
+use vsim_math::Real;
+use vsim_octree::{Octree, OctreeConfig};
 use vsim_rigid::particles::scenes::sphere_pit;
-use vsim_spook_solver::{Bodies, GsSettings, RopeDesc, Row, Solver, SolverKind, SweepOrder};
-use vsim_springs::{ClothBuilder, DivergenceLimits, Integrator, PinSet, REPORT_H};
+use vsim_spook_solver::{Bodies, GsSettings, Row, Solver, SolverKind, SweepOrder};
+use vsim_springs::{Integrator, REPORT_H};
+use vsim_testkit::sets::{cloth_grid, octree_set, swinging_rope};
 
 /// Median and minimum seconds per call of `f` over `reps` repetitions, each of enough calls to
 /// last about `target` seconds (calibrated on one call).
@@ -100,21 +101,6 @@ struct Bench {
     curves: Vec<Curve>,
 }
 
-fn octree_set(n: usize) -> Vec<Sphere> {
-    // As the criterion bench: radii uniform in [0.05, 0.15], cube sized for 30 % volume.
-    let (lo, hi, fraction) = (0.05, 0.15, 0.3);
-    let mean_r3 = (Real::powi(hi, 4) - Real::powi(lo, 4)) / (4.0 * (hi - lo));
-    let volume = n as Real * 4.0 / 3.0 * std::f64::consts::PI * mean_r3 / fraction;
-    let half = 0.5 * volume.cbrt();
-    let mut rng = SplitMix64::new(1);
-    (0..n)
-        .map(|_| {
-            let c = rng.uniform_vec(Vec3::splat(-half), Vec3::splat(half));
-            Sphere::new(c, rng.uniform(lo, hi))
-        })
-        .collect()
-}
-
 fn octree(quick: bool) -> Bench {
     let sizes: &[usize] = if quick {
         &[1_000, 3_000, 10_000, 30_000, 100_000]
@@ -154,26 +140,6 @@ fn octree(quick: bool) -> Bench {
     }
 }
 
-fn cloth_grid(n: u32, integrator: Integrator) -> vsim_springs::SpringSystem {
-    let mut sys = ClothBuilder::grid(
-        n,
-        n,
-        Vec3::new(0.0, 5.0, 0.0),
-        Vec3::new(2.0, 0.0, 0.0),
-        Vec3::new(0.0, -4.0, 0.0),
-    )
-    .pins(PinSet::Edge)
-    .integrator(integrator)
-    .build()
-    .expect("valid cloth");
-    sys.set_limits(DivergenceLimits {
-        max_strain: f64::INFINITY,
-        max_kinetic_energy: f64::INFINITY,
-    })
-    .expect("valid limits");
-    sys
-}
-
 fn cloth(quick: bool) -> Bench {
     let sizes: &[u32] = if quick {
         &[16, 32, 64, 128]
@@ -184,7 +150,7 @@ fn cloth(quick: bool) -> Bench {
     for integrator in Integrator::ALL {
         let mut c = Curve::new(integrator.name());
         for &n in sizes {
-            let base = cloth_grid(n, integrator);
+            let base = cloth_grid(n, integrator, 1.0);
             let mut sys = base.clone();
             for _ in 0..10 {
                 let _ = sys.step(REPORT_H);
@@ -222,32 +188,6 @@ fn cloth(quick: bool) -> Bench {
     }
 }
 
-/// A rope of `n` particles hanging from a pin, tilted 10 degrees, swinging (geometric stiffness
-/// on), after 20 warm-up steps; as the criterion bench.
-fn swinging(n: usize, solver: SolverKind) -> vsim_spook_solver::Rope {
-    let len = 0.1 * (n - 1) as Real;
-    let th: Real = (10.0 as Real).to_radians();
-    let mut d = RopeDesc::straight(
-        n,
-        Vec3::ZERO,
-        Vec3::new(len * th.sin(), -len * th.cos(), 0.0),
-        0.5,
-    );
-    d.solver = solver;
-    d.gauss_seidel = GsSettings {
-        max_iterations: 1_000_000,
-        tolerance: 1e-6,
-        order: SweepOrder::Forward,
-        warm_start: true,
-    };
-    d.method.geometric_stiffness = 1.0;
-    let mut r = d.build().expect("scene");
-    for _ in 0..20 {
-        r.step(1.0 / 60.0).expect("warm-up");
-    }
-    r
-}
-
 fn rope(quick: bool) -> Bench {
     let sizes: &[usize] = if quick {
         &[10, 30, 100, 300]
@@ -266,7 +206,7 @@ fn rope(quick: bool) -> Bench {
             if kind == SolverKind::GaussSeidel && n > 300 {
                 continue;
             }
-            let base = swinging(n, kind);
+            let base = swinging_rope(n, kind);
             let mut r = base.clone();
             let reps = if n >= 1000 { 3 } else { 5 };
             // Each call steps a fresh clone of the same state, so every call solves the same

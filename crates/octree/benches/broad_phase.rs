@@ -17,22 +17,12 @@ use vsim_math::SplitMix64;
 use vsim_octree::reference::{SweepAndPrune, brute_force_pairs};
 use vsim_octree::{CoherentPairs, Octree, OctreeConfig, Real, Sphere, Vec3};
 
+/// The smallest radius of the set.
 const R_LO: Real = 0.05;
-const R_HI: Real = 0.15;
-const FRACTION: Real = 0.3;
 
-/// The benchmark set of `n` spheres (see the module docs).
+/// The benchmark set of `n` spheres (see the module docs), shared with `cargo xtask bench`.
 fn bench_set(n: usize) -> Vec<Sphere> {
-    let mean_r3 = (R_HI.powi(4) - R_LO.powi(4)) / (4.0 * (R_HI - R_LO));
-    let volume = n as Real * 4.0 / 3.0 * std::f64::consts::PI * mean_r3 / FRACTION;
-    let half = 0.5 * volume.cbrt();
-    let mut rng = SplitMix64::new(1);
-    (0..n)
-        .map(|_| {
-            let c = rng.uniform_vec(Vec3::splat(-half), Vec3::splat(half));
-            Sphere::new(c, rng.uniform(R_LO, R_HI))
-        })
-        .collect()
+    vsim_testkit::sets::octree_set(n)
 }
 
 thread_local! {

@@ -9,35 +9,16 @@ use std::hint::black_box;
 use vsim_math::{Real, Vec3};
 use vsim_spook_solver::rope::scenes::heavy_end_rope;
 use vsim_spook_solver::{
-    Block, Bodies, GsSettings, Rope, RopeDesc, RopeMethod, Row, Solver, SolverKind, SweepOrder,
+    Block, Bodies, GsSettings, Rope, RopeMethod, Row, Solver, SolverKind, SweepOrder,
 };
 
 const H: Real = 1.0 / 60.0;
 
 /// A rope of `n` particles hanging from a pin, tilted 10 degrees and swinging (geometric
-/// stiffness keeps long ropes stable at h = 1/60), after 20 warm-up steps.
+/// stiffness keeps long ropes stable at h = 1/60), after 20 warm-up steps (shared with
+/// `cargo xtask bench`).
 fn swinging(n: usize, solver: SolverKind) -> Rope {
-    let len = 0.1 * (n - 1) as Real;
-    let th = (10.0 as Real).to_radians();
-    let mut d = RopeDesc::straight(
-        n,
-        Vec3::ZERO,
-        Vec3::new(len * th.sin(), -len * th.cos(), 0.0),
-        0.5,
-    );
-    d.solver = solver;
-    d.gauss_seidel = GsSettings {
-        max_iterations: 1_000_000,
-        tolerance: 1e-6,
-        order: SweepOrder::Forward,
-        warm_start: true,
-    };
-    d.method.geometric_stiffness = 1.0;
-    let mut r = d.build().expect("scene");
-    for _ in 0..20 {
-        r.step(H).expect("warm-up");
-    }
-    r
+    vsim_testkit::sets::swinging_rope(n, solver)
 }
 
 fn rope_step(c: &mut Criterion) {

@@ -9,30 +9,11 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use vsim_math::{Sphere, SplitMix64, Vec3};
-use vsim_springs::{
-    ClothBuilder, Cuboid, DivergenceLimits, Integrator, Obstacle, PinSet, REPORT_H, SpringSystem,
-};
+use vsim_springs::{ClothBuilder, Cuboid, Integrator, Obstacle, REPORT_H, SpringSystem};
 
-fn cloth(n: u32, integrator: Integrator, factor: f64) -> vsim_springs::SpringSystem {
-    // The report's cloth (2 × 4, mass 0.5, k = 0.5 × factor) hung vertically by its top edge.
-    let mut sys = ClothBuilder::grid(
-        n,
-        n,
-        Vec3::new(0.0, 5.0, 0.0),
-        Vec3::new(2.0, 0.0, 0.0),
-        Vec3::new(0.0, -4.0, 0.0),
-    )
-    .stiffness_factor(factor)
-    .pins(PinSet::Edge)
-    .integrator(integrator)
-    .build()
-    .expect("valid cloth");
-    sys.set_limits(DivergenceLimits {
-        max_strain: f64::INFINITY,
-        max_kinetic_energy: f64::INFINITY,
-    })
-    .expect("valid limits");
-    sys
+/// The report's cloth hung by its top edge (shared with `cargo xtask bench`).
+fn cloth(n: u32, integrator: Integrator, factor: f64) -> SpringSystem {
+    vsim_testkit::sets::cloth_grid(n, integrator, factor)
 }
 
 fn bench(c: &mut Criterion) {

@@ -3,3 +3,4 @@
 
 pub mod cores;
 pub mod rigid;
+pub mod sets;

@@ -24,9 +24,9 @@ use std::path::Path;
 use std::time::Instant;
 use vsim_math::Real;
 use vsim_octree::{Octree, OctreeConfig};
-use vsim_rigid::particles::scenes::sphere_pit;
 use vsim_spook_solver::{Bodies, GsSettings, Row, Solver, SolverKind, SweepOrder};
 use vsim_springs::{Integrator, REPORT_H};
+use vsim_testkit::scenes::particles::sphere_pit;
 use vsim_testkit::sets::{cloth_grid, octree_set, swinging_rope};
 
 /// Median and minimum seconds per call of `f` over `reps` repetitions, each of enough calls to

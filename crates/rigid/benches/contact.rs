@@ -10,9 +10,9 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use vsim_rigid::contact::scenes::{pit, pyramid_2d};
 use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres};
 use vsim_spook_solver::{ContactBodies, ContactRows, ContactSettings, ContactSolver};
+use vsim_testkit::scenes::rigid::{pit, pyramid_2d};
 
 fn settled(n: usize, half: f64, seconds: f64) -> (RigidSpheres, f64) {
     let cfg = RigidConfig {

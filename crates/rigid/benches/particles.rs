@@ -9,8 +9,8 @@ use std::hint::black_box;
 use vsim_math::Sphere;
 use vsim_octree::Octree;
 use vsim_rigid::ParticleSystem;
-use vsim_rigid::particles::scenes::sphere_pit;
 use vsim_rigid::particles::swept_sphere;
+use vsim_testkit::scenes::particles::sphere_pit;
 
 const H: f64 = 1.0 / 60.0;
 

@@ -21,9 +21,9 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use vsim_math::Vec3;
-use vsim_rigid::contact::scenes::pit;
 use vsim_rigid::{ContactMethod, RigidConfig};
 use vsim_spook_solver::{ContactBodies, ContactSettings, ContactSolver};
+use vsim_testkit::scenes::rigid::pit;
 
 /// CPU time of the calling thread (`/proc/thread-self/schedstat`, first field, ns), or the
 /// wall clock where that file does not exist.

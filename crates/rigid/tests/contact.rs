@@ -1,9 +1,9 @@
 //! Rigid spheres with SPOOK contacts: closed forms, conservation laws and error paths.
 
 use vsim_math::{Aabb, Real, Vec3};
-use vsim_rigid::contact::scenes::{column, gas, pit, random_stack};
 use vsim_rigid::{RigidConfig, RigidError, RigidSpheres, SphereDesc, StaticShape};
 use vsim_testkit::rigid::{penetration_stats, run_scene};
+use vsim_testkit::scenes::rigid::{column, gas, pit, random_stack};
 
 fn floor() -> StaticShape {
     StaticShape::Plane {

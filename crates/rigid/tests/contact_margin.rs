@@ -3,8 +3,8 @@
 
 use vsim_math::{Real, Vec3};
 use vsim_rigid::contact::MAX_REACH;
-use vsim_rigid::contact::scenes::pit;
 use vsim_rigid::{RigidConfig, RigidSpheres, SphereDesc};
+use vsim_testkit::scenes::rigid::pit;
 
 #[test]
 fn candidate_pairs_of_a_pit_are_bounded_by_packing_at_h_10() {

@@ -1,8 +1,8 @@
 //! Particle-system physics against closed forms, conserved quantities and brute-force oracles.
 
 use vsim_math::{Aabb, CompensatedSum, Real, Vec3, rel_diff};
-use vsim_rigid::particles::scenes::{converging_cloud, sphere_pit};
 use vsim_rigid::{ParticleConfig, ParticleSystem, RigidError, SphereDesc, StaticShape};
+use vsim_testkit::scenes::particles::{converging_cloud, sphere_pit};
 
 const G: Real = 9.81;
 const H: Real = 1.0 / 60.0;
@@ -210,7 +210,7 @@ fn elastic_frictionless_cloud_conserves_kinetic_energy() {
 
 /// One oblique impact on the floor without gravity (`scenes::oblique_impact`).
 fn oblique(mu: Real) -> Vec3 {
-    let mut sys = vsim_rigid::particles::scenes::oblique_impact(mu)
+    let mut sys = vsim_testkit::scenes::particles::oblique_impact(mu)
         .build()
         .unwrap();
     for _ in 0..12 {

@@ -3,8 +3,8 @@
 //! angular velocities bit for bit.
 #![cfg(feature = "parallel")]
 
-use vsim_rigid::contact::scenes::pit;
 use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres};
+use vsim_testkit::scenes::rigid::pit;
 
 fn state(sys: &RigidSpheres) -> Vec<u64> {
     let mut out = Vec::new();

@@ -3,4 +3,5 @@
 
 pub mod cores;
 pub mod rigid;
+pub mod scenes;
 pub mod sets;

@@ -1,8 +1,8 @@
 //! Rigid spheres: runs of a scene measured, and penetration depths relative to the radius.
 
+use crate::scenes::rigid::RigidScene;
 use vsim_math::{Real, Sphere};
 use vsim_octree::Octree;
-use vsim_rigid::contact::scenes::RigidScene;
 use vsim_rigid::{RigidError, RigidSpheres};
 
 /// Penetration figures of the contacts of a state: every sphere pair and (sphere, wall) whose

@@ -14,8 +14,8 @@
 use std::path::Path;
 
 use vsim_math::{Real, Vec3};
-use vsim_rigid::contact::scenes::pit;
 use vsim_rigid::{RigidConfig, RigidSpheres, SphereDesc};
+use vsim_testkit::scenes::rigid::pit;
 
 use super::{Check, Rows, Scenario};
 

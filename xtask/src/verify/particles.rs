@@ -4,8 +4,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use vsim_math::{CompensatedSum, Real, Vec3};
-use vsim_rigid::particles::scenes::{converging_cloud, sphere_pit};
 use vsim_rigid::{ParticleConfig, ParticleSystem, SphereDesc, StaticShape};
+use vsim_testkit::scenes::particles::{converging_cloud, sphere_pit};
 
 use super::{Check, Rows, Scenario};
 
@@ -210,7 +210,7 @@ fn momentum_300(_: &Path) -> Rows {
 /// sticking iff mu >= 1; sliding: u'_t = 3 - mu J_n / m.
 fn oblique(mu: Real) -> Rows {
     let mut rows = Rows::default();
-    let mut sys = vsim_rigid::particles::scenes::oblique_impact(mu)
+    let mut sys = vsim_testkit::scenes::particles::oblique_impact(mu)
         .build()
         .expect("valid scene");
     for _ in 0..12 {
@@ -354,7 +354,7 @@ fn box_300(dir: &Path) -> Rows {
 fn elastic_gas(_: &Path) -> Rows {
     let mut rows = Rows::default();
     for (e, steps) in [(1.0, 10_000), (0.5, 2_000)] {
-        let g = vsim_rigid::contact::scenes::gas(1000, e, vsim_rigid::RigidConfig::default(), 3);
+        let g = vsim_testkit::scenes::rigid::gas(1000, e, vsim_rigid::RigidConfig::default(), 3);
         let config = ParticleConfig {
             gravity: Vec3::ZERO,
             ..ParticleConfig::default()

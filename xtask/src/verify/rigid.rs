@@ -8,11 +8,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use vsim_math::{Real, Vec3};
-use vsim_rigid::contact::scenes::{
-    RigidScene, column, gas, heavy_on_settled_pile, pit, pyramid_3d, pyramid_321, random_stack,
-};
 use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres, SphereDesc, StaticShape};
 use vsim_testkit::rigid::{RunOutcome, penetration_stats, run_scene};
+use vsim_testkit::scenes::rigid::{
+    RigidScene, column, gas, heavy_on_settled_pile, pit, pyramid_3d, pyramid_321, random_stack,
+};
 
 use super::{Check, Rows, Scenario};
 

@@ -27,7 +27,6 @@
 mod config;
 mod contacts;
 mod narrow;
-pub mod scenes;
 mod solve;
 mod stats;
 mod step;

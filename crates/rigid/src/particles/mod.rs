@@ -27,7 +27,6 @@ mod config;
 mod events;
 mod impulse;
 mod rest;
-pub mod scenes;
 mod stats;
 mod step;
 mod system;

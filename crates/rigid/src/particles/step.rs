@@ -377,8 +377,28 @@ mod tests {
     /// brute force over that step's swept spheres, and once the pile rests the tree is reused.
     #[test]
     fn coherent_broad_phase_equals_brute_force_on_a_settling_pit() {
-        let scene = crate::particles::scenes::sphere_pit(300, 0.05, 0.15, 1.0, 3);
-        let mut sys = scene.build().expect("scene");
+        // The test kit's pit, built by its own copy of this crate (a dev-dependency that
+        // depends on the crate): its spheres carried over field by field, in the pit's box
+        // (floor [-1, 1]^2 at y = 0; the ceiling, out of reach, at 10 m).
+        let scene = vsim_testkit::scenes::particles::sphere_pit(300, 0.05, 0.15, 1.0, 3);
+        let spheres: Vec<crate::SphereDesc> = scene
+            .spheres
+            .iter()
+            .map(|s| crate::SphereDesc {
+                position: s.position,
+                velocity: s.velocity,
+                mass: s.mass,
+                radius: s.radius,
+                restitution: s.restitution,
+                friction: s.friction,
+            })
+            .collect();
+        let statics = [crate::StaticShape::BoxInside(vsim_math::Aabb::new(
+            Vec3::new(-1.0, 0.0, -1.0),
+            Vec3::new(1.0, 10.0, 1.0),
+        ))];
+        let mut sys = ParticleSystem::new(crate::ParticleConfig::default(), &spheres, &statics)
+            .expect("scene");
         let (mut rebuilt, mut reused_late) = (0, 0);
         let mut want = Vec::new();
         for step in 0..240 {

@@ -1,13 +1,12 @@
-//! Scene builders shared by the tests, the benchmarks and `cargo xtask verify`, so each scene
+//! Particle-system scene builders shared by the tests, the benchmarks and `cargo xtask verify`, so each scene
 //! is written once.
 
 use vsim_math::{Aabb, Real, SplitMix64, Vec3};
 
-use crate::{ParticleConfig, ParticleSystem, RigidError, SphereDesc, StaticShape};
+use vsim_rigid::{ParticleConfig, ParticleSystem, RigidError, SphereDesc, StaticShape};
 
 /// A particle scene: configuration, spheres and statics.
 #[derive(Clone, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ParticleScene {
     /// System parameters.
     pub config: ParticleConfig,

@@ -3,11 +3,10 @@
 
 use vsim_math::{Aabb, Real, SplitMix64, Vec3};
 
-use crate::{RigidConfig, RigidError, RigidSpheres, SphereDesc, StaticShape};
+use vsim_rigid::{RigidConfig, RigidError, RigidSpheres, SphereDesc, StaticShape};
 
 /// A rigid-sphere scene: configuration, spheres, statics and the time step it is meant for.
 #[derive(Clone, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RigidScene {
     /// System parameters.
     pub config: RigidConfig,
@@ -115,7 +114,7 @@ pub fn column(n: usize, top_ratio: Real, config: RigidConfig) -> RigidScene {
 /// A pit: `n` spheres of radius uniform in `[r_lo, r_hi)`, mass `4/3 pi r^3` (density 1),
 /// friction `mu`, restitution 0, on a jittered lattice with small random velocities above the
 /// floor of a `BoxInside` of half-width `half` (the particle system's
-/// [`sphere_pit`](crate::particles::scenes::sphere_pit) layout), falling under `g = 9.81`; `h = 1/60`.
+/// [`sphere_pit`](super::particles::sphere_pit) layout), falling under `g = 9.81`; `h = 1/60`.
 #[must_use]
 pub fn pit(
     n: usize,
@@ -126,7 +125,7 @@ pub fn pit(
     config: RigidConfig,
     seed: u64,
 ) -> RigidScene {
-    let p = crate::particles::scenes::sphere_pit(n, r_lo, r_hi, half, seed);
+    let p = super::particles::sphere_pit(n, r_lo, r_hi, half, seed);
     RigidScene {
         config,
         spheres: p

@@ -1,0 +1,7 @@
+//! Scenes written once for the tests, the criterion benches and `cargo xtask verify`: the
+//! particle system's ([`particles`]: pits, a converging cloud, an oblique impact) and the
+//! rigid spheres' ([`rigid`]: stacks, a column, pits, a gas, pyramids, a heavy sphere on a
+//! pile).
+
+pub mod particles;
+pub mod rigid;

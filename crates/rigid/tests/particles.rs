@@ -2,46 +2,19 @@
 
 use vsim_math::{Aabb, CompensatedSum, Real, Vec3, rel_diff};
 use vsim_rigid::{ParticleConfig, ParticleSystem, RigidError, SphereDesc, StaticShape};
+use vsim_testkit::scenes::particles::{ball, floor};
 use vsim_testkit::scenes::particles::{converging_cloud, sphere_pit};
 
 const G: Real = 9.81;
 const H: Real = 1.0 / 60.0;
 
-fn floor() -> StaticShape {
-    StaticShape::Plane {
-        normal: Vec3::Y,
-        offset: 0.0,
-    }
-}
-
-fn ball(position: Vec3, velocity: Vec3, radius: Real, mass: Real, e: Real, mu: Real) -> SphereDesc {
-    SphereDesc {
-        position,
-        velocity,
-        mass,
-        radius,
-        restitution: e,
-        friction: mu,
-    }
-}
-
 /// Trajectory of a ball dropped from `h0` (bottom of the ball above the floor): per step end,
 /// `(t, height of the bottom above the floor, v_y)`.
 fn drop_trajectory(e: Real, h0: Real, steps: usize) -> Vec<(Real, Real, Real)> {
     let r = 0.1;
-    let mut sys = ParticleSystem::new(
-        ParticleConfig::default(),
-        &[ball(
-            Vec3::new(0.0, r + h0, 0.0),
-            Vec3::ZERO,
-            r,
-            1.0,
-            e,
-            0.3,
-        )],
-        &[floor()],
-    )
-    .unwrap();
+    let mut sys = vsim_testkit::scenes::particles::ball_drop(e, h0)
+        .build()
+        .unwrap();
     let mut out = Vec::with_capacity(steps);
     for _ in 0..steps {
         sys.step(H).unwrap();

@@ -4,10 +4,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use vsim_math::{CompensatedSum, Real, Vec3};
-use vsim_rigid::{ParticleConfig, ParticleSystem, SphereDesc, StaticShape};
+use vsim_rigid::{ParticleConfig, ParticleSystem, StaticShape};
 use vsim_testkit::scenes::particles::{converging_cloud, sphere_pit};
 
 use super::{Check, Rows, Scenario};
+use vsim_testkit::scenes::particles::{ball, floor};
 
 const G: Real = 9.81;
 const H: Real = 1.0 / 60.0;
@@ -53,24 +54,6 @@ pub fn scenarios() -> Vec<Scenario> {
     ]
 }
 
-fn floor() -> StaticShape {
-    StaticShape::Plane {
-        normal: Vec3::Y,
-        offset: 0.0,
-    }
-}
-
-fn ball(x: Vec3, v: Vec3, r: Real, m: Real, e: Real, mu: Real) -> SphereDesc {
-    SphereDesc {
-        position: x,
-        velocity: v,
-        mass: m,
-        radius: r,
-        restitution: e,
-        friction: mu,
-    }
-}
-
 /// Ball dropped from h0 = 1 m on a plane at h = 1/60. Apex of each flight from the trajectory:
 /// `E = y + v^2/(2g)` is constant in free flight and equals the flight's apex; a step end where
 /// it changes is the first sample of a new flight (every flight checked here is longer than a
@@ -78,18 +61,7 @@ fn ball(x: Vec3, v: Vec3, r: Real, m: Real, e: Real, mu: Real) -> SphereDesc {
 fn bounce(dir: &Path, e: Real) -> Rows {
     let mut rows = Rows::default();
     let (h0, r) = (1.0, 0.1);
-    let Ok(mut sys) = ParticleSystem::new(
-        ParticleConfig::default(),
-        &[ball(
-            Vec3::new(0.0, r + h0, 0.0),
-            Vec3::ZERO,
-            r,
-            1.0,
-            e,
-            0.3,
-        )],
-        &[floor()],
-    ) else {
+    let Ok(mut sys) = vsim_testkit::scenes::particles::ball_drop(e, h0).build() else {
         rows.check_true("system builds", false).closed_form();
         return rows;
     };

@@ -148,3 +148,45 @@ pub fn oblique_impact(mu: Real) -> ParticleScene {
         }],
     }
 }
+
+/// A ball dropped on the floor plane `y = 0`: radius 0.1, mass 1, restitution `e`, friction
+/// 0.3, at rest with its bottom `h0` above the floor, under `g = 9.81` (the report's bounce:
+/// each apex is `e^2` times the one before, docs/physics.md#impulse-law).
+#[must_use]
+pub fn ball_drop(e: Real, h0: Real) -> ParticleScene {
+    let r = 0.1;
+    ParticleScene {
+        config: ParticleConfig::default(),
+        spheres: vec![SphereDesc {
+            restitution: e,
+            friction: 0.3,
+            ..SphereDesc::new(Vec3::new(0.0, r + h0, 0.0), r, 1.0)
+        }],
+        statics: vec![StaticShape::Plane {
+            normal: Vec3::Y,
+            offset: 0.0,
+        }],
+    }
+}
+
+/// The floor plane `y = 0` (free side above).
+#[must_use]
+pub fn floor() -> StaticShape {
+    StaticShape::Plane {
+        normal: Vec3::Y,
+        offset: 0.0,
+    }
+}
+
+/// A sphere at `x` with velocity `v`, radius `r`, mass `m`, restitution `e` and friction `mu`.
+#[must_use]
+pub fn ball(x: Vec3, v: Vec3, r: Real, m: Real, e: Real, mu: Real) -> SphereDesc {
+    SphereDesc {
+        position: x,
+        velocity: v,
+        mass: m,
+        radius: r,
+        restitution: e,
+        friction: mu,
+    }
+}

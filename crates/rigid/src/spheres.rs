@@ -83,10 +83,19 @@ impl Spheres {
             b.mu.push(0.0);
         }
         if rotation {
+            // A solid sphere's moment of inertia, `I = 2/5 m r^2`.
+            let shape: Real = 0.4;
+            // Mutant `sphere_inertia_shell`: a hollow shell's `2/3 m r^2` instead.
+            #[cfg(feature = "mutation")]
+            let shape: Real = if vsim_math::mutation::is("sphere_inertia_shell") {
+                2.0 / 3.0
+            } else {
+                shape
+            };
             b.omega = vec![Vec3::ZERO; b.x.len()];
             b.inv_inertia = descs
                 .iter()
-                .map(|s| 1.0 / (0.4 * s.mass * s.radius * s.radius))
+                .map(|s| 1.0 / (shape * s.mass * s.radius * s.radius))
                 .chain(anchor.then_some(0.0))
                 .collect();
             b.orientation = vec![Quat::IDENTITY; n];

@@ -9,30 +9,11 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use vsim_math::{Sphere, SplitMix64, Vec3};
-use vsim_springs::{
-    ClothBuilder, Cuboid, DivergenceLimits, Integrator, Obstacle, PinSet, REPORT_H, SpringSystem,
-};
+use vsim_springs::{ClothBuilder, Cuboid, Integrator, Obstacle, REPORT_H, SpringSystem};
 
-fn cloth(n: u32, integrator: Integrator, factor: f64) -> vsim_springs::SpringSystem {
-    // The report's cloth (2 × 4, mass 0.5, k = 0.5 × factor) hung vertically by its top edge.
-    let mut sys = ClothBuilder::grid(
-        n,
-        n,
-        Vec3::new(0.0, 5.0, 0.0),
-        Vec3::new(2.0, 0.0, 0.0),
-        Vec3::new(0.0, -4.0, 0.0),
-    )
-    .stiffness_factor(factor)
-    .pins(PinSet::Edge)
-    .integrator(integrator)
-    .build()
-    .expect("valid cloth");
-    sys.set_limits(DivergenceLimits {
-        max_strain: f64::INFINITY,
-        max_kinetic_energy: f64::INFINITY,
-    })
-    .expect("valid limits");
-    sys
+/// The report's cloth hung by its top edge (shared with `cargo xtask bench`).
+fn cloth(n: u32, integrator: Integrator, factor: f64) -> SpringSystem {
+    vsim_testkit::sets::cloth_grid(n, integrator, factor)
 }
 
 fn bench(c: &mut Criterion) {
@@ -264,15 +245,7 @@ fn bench_threads(c: &mut Criterion) {
 /// prints each one's fastest round, so the ratios compare like with like.
 #[cfg(feature = "parallel")]
 fn interleaved(base: &SpringSystem) {
-    let pools: Vec<rayon::ThreadPool> = [1usize, 2]
-        .iter()
-        .map(|&t| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .expect("pool")
-        })
-        .collect();
+    let pools = vsim_testkit::cores::pools_1_2();
     let mut serial = base.clone();
     let mut par = [base.clone(), base.clone()];
     for p in &mut par {
@@ -290,27 +263,13 @@ fn interleaved(base: &SpringSystem) {
     // (no memory traffic, fixed chunks) on the same two pools. On a shared machine a second
     // thread only helps as much as a second core is free; this says how much that was.
     let mut work = vec![0.0f64; 1 << 14];
-    let spin = |w: &mut [f64]| {
-        use rayon::prelude::*;
-        let t = Instant::now();
-        w.par_chunks_mut(256).for_each(|c| {
-            for (i, x) in c.iter_mut().enumerate() {
-                let mut y = i as f64;
-                for _ in 0..2000 {
-                    y = y * 0.999_999 + 1.0;
-                }
-                *x = y;
-            }
-        });
-        t.elapsed().as_secs_f64()
-    };
     let mut ceil = [f64::INFINITY; 2];
     for _ in 0..15 {
         best[0] = best[0].min(round(&mut serial));
         for (k, pool) in pools.iter().enumerate() {
             let sys = &mut par[k];
             best[k + 1] = best[k + 1].min(pool.install(|| round(sys)));
-            ceil[k] = ceil[k].min(pool.install(|| spin(&mut work)));
+            ceil[k] = ceil[k].min(pool.install(|| vsim_testkit::cores::spin(&mut work)));
         }
     }
     black_box(&work);

@@ -16,8 +16,8 @@
 use std::path::Path;
 
 use vsim_math::{Real, Vec3};
-use vsim_rigid::contact::scenes::pit;
 use vsim_rigid::{RigidConfig, RigidSpheres, SphereDesc};
+use vsim_testkit::scenes::rigid::pit;
 
 use super::{Check, Rows, Scenario};
 
@@ -273,7 +273,7 @@ fn pit_rotation(_: &Path) -> Rows {
             break;
         }
     }
-    let p = sys.penetration_stats();
+    let p = vsim_testkit::rigid::penetration_stats(&sys);
     let spin = sys
         .angular_velocities()
         .iter()

@@ -28,7 +28,7 @@ use clarabel::solver::{
 };
 use vsim_math::{Real, Vec3};
 use vsim_rigid::StaticShape;
-use vsim_rigid::contact::scenes::RigidScene;
+use vsim_testkit::scenes::rigid::RigidScene;
 
 /// The oracle's answer for one configuration.
 #[derive(Clone, Copy, Debug)]

@@ -1,0 +1,7 @@
+#![doc = include_str!("../README.md")]
+#![forbid(unsafe_code)]
+
+pub mod cores;
+pub mod rigid;
+pub mod scenes;
+pub mod sets;

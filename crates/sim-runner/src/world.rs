@@ -115,6 +115,9 @@ pub struct World {
     rigid_min_radius: Real,
     cloth: Option<SpringSystem>,
     ropes: Vec<Rope>,
+    /// Each rope's description as built (the scene's, with the world's gravity): what a
+    /// re-planned rope is rebuilt from at its current state.
+    rope_descs: Vec<vsim_spook_solver::RopeDesc>,
     springs: Option<SpringSystem>,
     /// The scene's own time step, the centre of the `dt` parameter's range.
     dt0: Real,
@@ -194,6 +197,7 @@ impl World {
             None => None,
         };
         let mut ropes = Vec::with_capacity(scene.ropes.len());
+        let mut rope_descs = Vec::with_capacity(scene.ropes.len());
         for (i, desc) in scene.ropes.iter().enumerate() {
             let mut d = desc.clone();
             d.gravity = scene.gravity;
@@ -201,12 +205,14 @@ impl World {
                 d.build()
                     .map_err(|e| rejected(scene, &format!("ropes[{i}]"), &e))?,
             );
+            rope_descs.push(d);
         }
         Ok(Self {
             rigid,
             rigid_min_radius,
             cloth,
             ropes,
+            rope_descs,
             springs,
             dt0: scene.dt,
             gravity: scene.gravity,
@@ -869,6 +875,63 @@ impl World {
         };
         sys.set_integrator(integrator);
         *slot = substeps;
+        Ok(())
+    }
+
+    /// Sets the rigid spheres' contact solver, substeps per world step and Gauss–Seidel sweeps
+    /// per substep (a plan's choice; `Pgs` keeps the scene's `direct_chains`). Not during a
+    /// step.
+    ///
+    /// # Errors
+    /// [`RunError::Usage`] when the world has no rigid spheres or the system refuses the
+    /// settings (0 substeps or sweeps).
+    pub fn set_rigid_method(
+        &mut self,
+        method: ContactMethod,
+        substeps: u32,
+        sweeps: u32,
+    ) -> Result<(), RunError> {
+        let Some(rb) = self.rigid.as_mut() else {
+            return Err(RunError::Usage("the world has no rigid spheres".into()));
+        };
+        let mut c = *rb.config();
+        c.solver = method;
+        c.substeps = substeps;
+        c.iterations = sweeps;
+        rb.set_config(c).map_err(|e| RunError::Usage(e.to_string()))
+    }
+
+    /// The description rope `i` was built from (the scene's, with the world's gravity).
+    #[must_use]
+    pub fn rope_desc(&self, i: usize) -> Option<&vsim_spook_solver::RopeDesc> {
+        self.rope_descs.get(i)
+    }
+
+    /// Sets rope `i`'s linear solver, SPOOK substeps per world step and Gauss–Seidel sweep
+    /// cap (a plan's choice): the rope is rebuilt from its description at its current
+    /// positions, velocities and rest lengths (the warm-start multipliers and a BDF2 history
+    /// start afresh). Not during a step; allocates the rebuilt rope's buffers once.
+    ///
+    /// # Errors
+    /// [`RunError::Usage`] when there is no rope `i` or it refuses the settings.
+    pub fn set_rope_method(
+        &mut self,
+        i: usize,
+        solver: vsim_spook_solver::SolverKind,
+        substeps: u32,
+        sweeps: u32,
+    ) -> Result<(), RunError> {
+        let (Some(rope), Some(desc)) = (self.ropes.get(i), self.rope_descs.get(i)) else {
+            return Err(RunError::Usage(format!("the world has no rope {i}")));
+        };
+        let d = crate::plan::ropes::desc_at(rope, desc, solver, substeps, sweeps);
+        let built = d
+            .build()
+            .map_err(|e| RunError::Usage(format!("rope {i}: {e}")))?;
+        self.ropes[i] = built;
+        self.rope_descs[i].solver = solver;
+        self.rope_descs[i].method.substeps = substeps;
+        self.rope_descs[i].gauss_seidel.max_iterations = sweeps;
         Ok(())
     }
 

@@ -3,14 +3,24 @@
 //! predicted to meet it; `dt` in `[world]` is then the output step and a system may substep
 //! inside it.
 //!
-//! This slice plans the spring systems (the cloth and `[springs]`): integrator × substeps from
-//! the stiffness (largest stable step) and a step-doubling error estimate, with costs from
-//! counted work times unit costs calibrated on the running machine ([`springs`]). The other
-//! systems run as configured and say so.
+//! Planned today:
+//! - the spring systems (the cloth and `[springs]`) from `position`: integrator × substeps from
+//!   the stiffness (largest stable step) and a step-doubling error estimate, with costs from
+//!   counted work times unit costs calibrated on the running machine ([`springs`]);
+//! - the rigid spheres' contacts from `penetration`: solver (PGS, auto, direct) × substeps ×
+//!   sweeps ([`contacts`]);
+//! - each rope from `stretch`: solver (Gauss–Seidel, direct) × substeps × sweep cap
+//!   ([`ropes`]); both through the probe-and-confirm search of [`grid`].
+//!
+//! The particle system runs as configured and says so.
 //!
 //! The planner reads the built [`World`] and only clones its systems; a scene without any
-//! accuracy is never planned and runs bit-identically to before.
+//! accuracy is never planned and runs bit-identically to before. [`replan`] plans again from
+//! a running world's current state (after a parameter changed) for the steps left.
 
+pub mod contacts;
+pub mod grid;
+pub mod ropes;
 pub mod springs;
 
 use crate::World;
@@ -112,6 +122,10 @@ pub struct SpringPlan {
 pub struct Plan {
     /// One per spring system with a budget.
     pub springs: Vec<SpringPlan>,
+    /// The rigid spheres' contacts, when the scene has them and states an accuracy.
+    pub contacts: Option<contacts::ContactPlan>,
+    /// One per rope, when the scene states an accuracy.
+    pub ropes: Vec<ropes::RopePlan>,
     /// Systems that run as configured whatever the budget (not planned in this slice).
     pub unplanned: Vec<&'static str>,
     /// Output steps planned for.
@@ -159,16 +173,39 @@ pub fn plan(scene: &Scene, world: &World, steps: u64) -> Plan {
             configured,
         ));
     }
-    for (name, present) in [
-        ("particles", scene.particles.is_some()),
-        ("rigid", scene.rigid.is_some()),
-        ("ropes", !scene.ropes.is_empty()),
-    ] {
-        if present && !scene.accuracy.is_empty() {
-            out.unplanned.push(name);
+    if !scene.accuracy.is_empty() {
+        if let Some(rb) = world.rigid() {
+            out.contacts = Some(contacts::plan(rb, scene.accuracy, world.dt(), steps.max(1)));
+        }
+        for (i, rope) in world.ropes().iter().enumerate() {
+            if let Some(desc) = world.rope_desc(i) {
+                out.ropes.push(ropes::plan(
+                    i,
+                    rope,
+                    desc,
+                    scene.accuracy,
+                    world.dt(),
+                    steps.max(1),
+                ));
+            }
+        }
+        if scene.particles.is_some() {
+            out.unplanned.push("particles");
         }
     }
     out
+}
+
+/// Plans `world` again from its current state for the `remaining` output steps (after a
+/// parameter changed: a stiffness raised, a body made heavier) and applies the plan, so the
+/// next step already runs the new choice. The budgets are `scene`'s.
+///
+/// # Errors
+/// [`RunError::Usage`] when `world` is not `scene`'s.
+pub fn replan(scene: &Scene, world: &mut World, remaining: u64) -> Result<Plan, RunError> {
+    let p = plan(scene, world, remaining);
+    p.apply(world)?;
+    Ok(p)
 }
 
 /// Builds `scene`'s world and, when the scene states an accuracy, plans it for `steps` output
@@ -195,13 +232,27 @@ impl Plan {
         for p in &self.springs {
             world.set_spring_method(p.system, p.chosen.0, p.chosen.1)?;
         }
+        if let Some(c) = &self.contacts
+            && c.budget.is_some()
+        {
+            let (m, s, k) = c.chosen;
+            world.set_rigid_method(m, s, k)?;
+        }
+        for r in &self.ropes {
+            if r.budget.is_some() {
+                let (kind, s, k) = r.chosen;
+                world.set_rope_method(r.index, kind, s, k)?;
+            }
+        }
         Ok(())
     }
 
     /// Wall time spent planning, s.
     #[must_use]
     pub fn seconds(&self) -> f64 {
-        self.springs.iter().map(|p| p.probe_seconds).sum()
+        self.springs.iter().map(|p| p.probe_seconds).sum::<f64>()
+            + self.contacts.as_ref().map_or(0.0, |c| c.probe_seconds)
+            + self.ropes.iter().map(|r| r.probe_seconds).sum::<f64>()
     }
 
     /// The plan as text, one block per system: the choice, its predicted error and cost, and
@@ -212,6 +263,58 @@ impl Plan {
         let _ = writeln!(s, "plan for {} output steps:", self.steps);
         for p in &self.springs {
             describe_spring(&mut s, p);
+        }
+        if let Some(c) = &self.contacts {
+            describe_grid(
+                &mut s,
+                &GridView {
+                    system: "rigid".into(),
+                    what: "penetration (of the smallest radius)",
+                    budget: c.budget,
+                    chosen: (contacts::method_name(c.chosen.0), c.chosen.1, c.chosen.2),
+                    measured: c.predicted_penetration,
+                    seconds: c.predicted_seconds,
+                    probe_steps: c.probe_steps,
+                    confirmations: c.confirmations,
+                    units: c
+                        .units
+                        .iter()
+                        .map(|(m, u)| (contacts::method_name(*m), *u))
+                        .collect(),
+                    candidates: c
+                        .candidates
+                        .iter()
+                        .map(|g| erase(g, contacts::method_name(g.method)))
+                        .collect(),
+                    notes: &c.notes,
+                },
+            );
+        }
+        for r in &self.ropes {
+            describe_grid(
+                &mut s,
+                &GridView {
+                    system: format!("rope {}", r.index),
+                    what: "stretch",
+                    budget: r.budget,
+                    chosen: (ropes::solver_name(r.chosen.0), r.chosen.1, r.chosen.2),
+                    measured: r.predicted_stretch,
+                    seconds: r.predicted_seconds,
+                    probe_steps: r.probe_steps,
+                    confirmations: r.confirmations,
+                    units: r
+                        .units
+                        .iter()
+                        .map(|(m, u)| (ropes::solver_name(*m), *u))
+                        .collect(),
+                    candidates: r
+                        .candidates
+                        .iter()
+                        .map(|g| erase(g, ropes::solver_name(g.method)))
+                        .collect(),
+                    notes: &r.notes,
+                },
+            );
         }
         for name in &self.unplanned {
             let _ = writeln!(
@@ -297,6 +400,87 @@ fn describe_spring(s: &mut String, p: &SpringPlan) {
         let _ = writeln!(s, "    {} x {sub}{err}{cost}: {why}", c.integrator.name());
     }
     for n in &p.notes {
+        let _ = writeln!(s, "    note: {n}");
+    }
+}
+
+/// A constraint plan (contacts, a rope) for [`describe_grid`], its methods by name.
+struct GridView<'a> {
+    system: String,
+    what: &'static str,
+    budget: Option<Real>,
+    chosen: (&'static str, u32, u32),
+    measured: Option<Real>,
+    seconds: Option<f64>,
+    probe_steps: u64,
+    confirmations: u32,
+    units: Vec<(&'static str, UnitCost)>,
+    candidates: Vec<grid::GridCandidate<&'static str>>,
+    notes: &'a [String],
+}
+
+fn erase<M>(g: &grid::GridCandidate<M>, name: &'static str) -> grid::GridCandidate<&'static str> {
+    grid::GridCandidate {
+        method: name,
+        settings: g.settings,
+        predicted_error: g.predicted_error,
+        predicted_seconds: g.predicted_seconds,
+        rejection: g.rejection,
+    }
+}
+
+fn describe_grid(s: &mut String, g: &GridView<'_>) {
+    let (name, subs, sweeps) = g.chosen;
+    let _ = write!(s, "  {}: {name}, {subs} substeps x {sweeps} sweeps", g.system);
+    match (g.budget, g.measured, g.seconds) {
+        (Some(b), Some(m), Some(c)) => {
+            let _ = writeln!(
+                s,
+                ", {} {m:.3e} in the confirming probe (budget {b:.3e}, target {:.3e}), predicted cost {c:.3} s",
+                g.what,
+                b / grid::MARGIN
+            );
+        }
+        _ => {
+            let _ = writeln!(s, " (as configured)");
+        }
+    }
+    if g.budget.is_some() {
+        let _ = writeln!(
+            s,
+            "    probes of {} output steps, {} confirming probe(s)",
+            g.probe_steps, g.confirmations
+        );
+    }
+    for (m, u) in &g.units {
+        let _ = writeln!(
+            s,
+            "    calibrated {m}: {:.3e} s per substep + {:.3e} s per sweep",
+            u.base, u.cg
+        );
+    }
+    for c in &g.candidates {
+        let set = c
+            .settings
+            .map_or(String::from("-"), |(a, b)| format!("{a} x {b}"));
+        let err = c
+            .predicted_error
+            .map_or(String::new(), |e| format!(", {} {e:.3e}", g.what));
+        let cost = c
+            .predicted_seconds
+            .map_or(String::new(), |e| format!(", cost {e:.3} s"));
+        let why = match c.rejection {
+            None => "chosen".to_string(),
+            Some(Rejection::ProbeDiverged) => "rejected: the probe run diverged".to_string(),
+            Some(Rejection::TooInaccurate) => {
+                "rejected: misses the budget on the grid (or in its confirming probes)".to_string()
+            }
+            Some(Rejection::Costlier) => "rejected: meets the budget at a higher cost".to_string(),
+            Some(_) => "rejected".to_string(),
+        };
+        let _ = writeln!(s, "    {} at {set}{err}{cost}: {why}", c.method);
+    }
+    for n in g.notes {
         let _ = writeln!(s, "    note: {n}");
     }
 }

@@ -1,0 +1,214 @@
+//! The planner of the rigid spheres' contacts: solver (projected Gauss–Seidel, the auto rule,
+//! the direct island solve), Gauss–Seidel sweeps and substeps per output step from a
+//! `penetration` budget (a fraction of the smallest radius).
+//!
+//! 1. **Error model.** A resting contact under SPOOK penetrates by what one solve leaves
+//!    unresolved: gravity closes `g h^2` per step and the stabilisation gives back a fixed
+//!    fraction of the gap per step, so the steady penetration scales as `h^2`, i.e. as
+//!    `s^-2` in the substeps `s` (docs/physics.md#spook-parameters). A Gauss–Seidel solve
+//!    stopped after `k` sweeps leaves a residual that, in the slowly converging regime of a
+//!    loaded stack, falls at least as `1/k` (the measured stacks fall faster: 2.28, 1.07, 0.49,
+//!    0.22 of the radius at 5, 10, 20, 40 sweeps), so a Gauss–Seidel method is predicted at
+//!    `p(s, k) = p0 (k0 / k) (1 / s)^2` from a probe at `(1, k0)`. The direct method solves
+//!    the normal rows exactly; its sweeps serve friction only and stay at the scene's count:
+//!    `p(s) = p0 / s^2`.
+//! 2. **Probe.** Each method of [`METHODS`] runs a clone of the system from its current state
+//!    for `P` output steps (`N / 20`, at least [`MIN_PROBE_STEPS`]: a stack reaches its
+//!    steady penetration within a few relaxation times) at one substep and `k0` sweeps;
+//!    its largest penetration is `p0`. A divergent probe rejects the method.
+//! 3. **Cost.** Unit costs measured on this machine: the fastest of a few timed steps from the
+//!    probe's end state at `k0` and `4 k0` sweeps give `t = base + k t_sweep` per substep
+//!    ([`super::springs::unit_cost`]'s split); a run costs `N s (base + k t_sweep)`.
+//! 4. **Choice and the monitored stop.** The cheapest `(method, s, k)` on the grid predicted
+//!    within the budget divided by [`MARGIN`] (the probe sees only the start of the run). The
+//!    choice is then confirmed by a probe at its own settings: while its measured penetration
+//!    exceeds the budget / [`MARGIN`], the sweeps (Gauss–Seidel) or the substeps (direct) move
+//!    one grid point up, at most [`CONFIRMATIONS`] times: sweeps stop on the monitored
+//!    penetration rather than on a fixed count.
+//!
+//! Pile-ups that happen late in a run (spheres dropped from high up) are outside the probe's
+//! window; the plan says what it saw.
+
+use super::grid::{GridCandidate, MARGIN, Search, time_fastest};
+use super::UnitCost;
+use super::springs::unit_cost;
+use crate::scene::Accuracy;
+use std::time::Instant;
+use vsim_math::Real;
+use vsim_rigid::{ContactMethod, RigidSpheres};
+
+/// The solvers the planner may choose, in probe order.
+pub const METHODS: [ContactMethod; 3] =
+    [ContactMethod::Pgs, ContactMethod::Auto, ContactMethod::Direct];
+
+/// Shortest probe, output steps.
+pub const MIN_PROBE_STEPS: u64 = 12;
+
+/// Sweeps of the first probe of each solver (and of a direct solve's friction sweeps).
+pub const PROBE_SWEEPS: u32 = 20;
+
+/// The plan of the rigid spheres' contacts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactPlan {
+    /// The budgets that apply.
+    pub accuracy: Accuracy,
+    /// The penetration budget, fraction of the smallest radius.
+    pub budget: Option<Real>,
+    /// Output steps of each probe.
+    pub probe_steps: u64,
+    /// Every solver considered (the error is the largest penetration, fraction of the
+    /// smallest radius).
+    pub candidates: Vec<GridCandidate<ContactMethod>>,
+    /// What runs: solver, substeps, sweeps.
+    pub chosen: (ContactMethod, u32, u32),
+    /// Its penetration measured by the confirming probe, fraction of the smallest radius.
+    pub predicted_penetration: Option<Real>,
+    /// Its predicted cost, s.
+    pub predicted_seconds: Option<f64>,
+    /// Confirmation probes run.
+    pub confirmations: u32,
+    /// Wall time of the planning, s.
+    pub probe_seconds: f64,
+    /// The probes' work in predicted-cost seconds.
+    pub probe_work_seconds: f64,
+    /// Unit costs per probed solver (`base` per substep, `cg` per sweep).
+    pub units: Vec<(ContactMethod, UnitCost)>,
+    /// Notes (budgets not planned, fallbacks).
+    pub notes: Vec<String>,
+}
+
+/// The name of a contact method as a scene writes it.
+#[must_use]
+pub fn method_name(m: ContactMethod) -> &'static str {
+    match m {
+        ContactMethod::Auto => "auto",
+        ContactMethod::Direct => "direct",
+        ContactMethod::PgsDirectChains => "pgs+direct_chains",
+        _ => "pgs",
+    }
+}
+
+/// `sys` with `method`, `substeps`, `sweeps` (the configuration's other fields kept).
+///
+/// # Errors
+/// The system's refusal of the configuration.
+pub fn configured(
+    sys: &RigidSpheres,
+    method: ContactMethod,
+    substeps: u32,
+    sweeps: u32,
+) -> Result<RigidSpheres, vsim_rigid::RigidError> {
+    let mut c = sys.clone();
+    let mut cfg = *c.config();
+    cfg.solver = method;
+    cfg.substeps = substeps;
+    cfg.iterations = sweeps;
+    c.set_config(cfg)?;
+    Ok(c)
+}
+
+/// The smallest radius of `sys`, m.
+#[must_use]
+pub fn min_radius(sys: &RigidSpheres) -> Real {
+    sys.radii().iter().copied().fold(Real::INFINITY, Real::min)
+}
+
+/// Runs `sys` for `steps` output steps of `dt`: the largest penetration over the output steps
+/// (fraction of the smallest radius), or `None` when it diverged.
+#[must_use]
+pub fn max_penetration(mut sys: RigidSpheres, dt: Real, steps: u64) -> Option<Real> {
+    let r = min_radius(&sys);
+    let mut p: Real = 0.0;
+    for _ in 0..steps {
+        let s = sys.step(dt).ok()?;
+        p = p.max(s.max_penetration / r);
+    }
+    Some(p)
+}
+
+/// Unit costs of `method` from `sys`'s current state (one substep): the fastest timed steps
+/// at `k0` and `4 k0` sweeps give the cost per substep and per sweep.
+#[must_use]
+pub fn calibrate(sys: &RigidSpheres, method: ContactMethod, dt: Real, k0: u32) -> Option<UnitCost> {
+    let mut timings = [(0.0, 0.0); 2];
+    for (slot, k) in timings.iter_mut().zip([k0, 4 * k0]) {
+        let mut c = configured(sys, method, 1, k).ok()?;
+        *slot = time_fastest(|| c.step(dt).ok().map(|s| (1, s.iterations)))?;
+    }
+    Some(unit_cost(timings))
+}
+
+/// Plans the rigid spheres for `total` output steps of `dt` under `accuracy` (without a
+/// penetration budget they run as configured).
+#[must_use]
+pub fn plan(sys: &RigidSpheres, accuracy: Accuracy, dt: Real, total: u64) -> ContactPlan {
+    let t0 = Instant::now();
+    let cfg = *sys.config();
+    let mut out = ContactPlan {
+        accuracy,
+        budget: None,
+        probe_steps: 0,
+        candidates: Vec::new(),
+        chosen: (cfg.solver, cfg.substeps, cfg.iterations),
+        predicted_penetration: None,
+        predicted_seconds: None,
+        confirmations: 0,
+        probe_seconds: 0.0,
+        probe_work_seconds: 0.0,
+        units: Vec::new(),
+        notes: Vec::new(),
+    };
+    for (what, given) in [
+        ("position", accuracy.position.is_some()),
+        ("stretch", accuracy.stretch.is_some()),
+        ("energy_drift", accuracy.energy_drift.is_some()),
+    ] {
+        if given {
+            out.notes.push(format!(
+                "`{what}` is not planned for the rigid spheres (this planner plans `penetration`); ignored"
+            ));
+        }
+    }
+    let Some(budget) = accuracy.penetration else {
+        out.notes
+            .push("no penetration budget: runs as configured".into());
+        out.probe_seconds = t0.elapsed().as_secs_f64();
+        return out;
+    };
+    out.budget = Some(budget);
+    let steps = total.div_ceil(20).max(MIN_PROBE_STEPS).min(total.max(1));
+    out.probe_steps = steps;
+    let k0 = PROBE_SWEEPS;
+    let probe = |m: ContactMethod, s: u32, k: u32| {
+        max_penetration(configured(sys, m, s, k).ok()?, dt, steps)
+    };
+    let cal = |m: ContactMethod, k: u32| calibrate(sys, m, dt, k);
+    let iterative = |m: ContactMethod| m != ContactMethod::Direct;
+    let g = Search {
+        methods: &METHODS,
+        iterative: &iterative,
+        k0,
+        probe_steps: steps,
+        total,
+        target: budget / MARGIN,
+        probe: &probe,
+        calibrate: &cal,
+    }
+    .run();
+    out.candidates = g.candidates;
+    out.units = g.units;
+    out.confirmations = g.confirmations;
+    out.probe_work_seconds = g.probe_work_seconds;
+    match g.chosen {
+        Some(c) => {
+            out.chosen = c;
+            out.predicted_penetration = g.measured;
+            out.predicted_seconds = g.seconds;
+        }
+        None => out.notes.push(format!(
+            "no solver on the grid met the penetration budget of {budget:.3e} in its probes; runs as configured"
+        )),
+    }
+    out.probe_seconds = t0.elapsed().as_secs_f64();
+    out
+}

@@ -1,0 +1,255 @@
+//! The search shared by the constraint planners ([`super::contacts`], [`super::ropes`]): a
+//! method × substeps × sweeps grid, an error measure that falls as `s^-2` in the substeps and
+//! (for an iterative method) at least as `1/k` in the sweeps, one probe per method at
+//! `(1, k0)`, and a confirming probe of the choice that moves one grid point up while the
+//! monitored error is over the target.
+//!
+//! Why `s^-2`: both constraint systems solve SPOOK velocity steps; what a step leaves
+//! unresolved (gravity and inertia closing a gap or stretching a link within the step) is
+//! `O(h^2)` in position per step while the stabilisation restores a fixed fraction of the
+//! violation per step, so the steady violation scales as `h^2`
+//! (docs/physics.md#spook-parameters). Why `1/k`: projected Gauss–Seidel on a loaded stack or a
+//! long chain is in its slow linear regime, where the residual after `k` sweeps falls at least
+//! as fast as `1/k` from a warm start (measured: a five-sphere stack at 5, 10, 20, 40 sweeps
+//! penetrates 2.28, 1.07, 0.49, 0.22 of the radius).
+
+use super::{Rejection, UnitCost};
+use std::time::Instant;
+use vsim_math::Real;
+
+/// Substeps per output step on the grid.
+pub const SUBSTEPS: [u32; 9] = [1, 2, 3, 4, 6, 8, 12, 16, 24];
+
+/// Gauss–Seidel sweeps per substep on the grid (neighbours at most 4/3 apart above 4).
+pub const SWEEPS: [u32; 26] = [
+    1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 128, 160, 192, 256, 320, 384,
+    512, 640,
+];
+
+/// The plan aims at the budget divided by this: the probes see the start of the run only.
+pub const MARGIN: Real = 1.5;
+
+/// Confirmation probes at most (each one grid point up from the last).
+pub const CONFIRMATIONS: u32 = 4;
+
+/// One method considered, at the settings it would need.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridCandidate<M> {
+    /// The method.
+    pub method: M,
+    /// Substeps per output step and sweeps per substep (`None`: none on the grid).
+    pub settings: Option<(u32, u32)>,
+    /// Predicted (for the chosen one: measured by the confirming probe) largest error.
+    pub predicted_error: Option<Real>,
+    /// Predicted cost of the run, s on this machine.
+    pub predicted_seconds: Option<f64>,
+    /// `None` for the chosen one.
+    pub rejection: Option<Rejection>,
+}
+
+/// The outcome of a search.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GridOutcome<M> {
+    /// Every method considered.
+    pub candidates: Vec<GridCandidate<M>>,
+    /// The choice: method, substeps, sweeps.
+    pub chosen: Option<(M, u32, u32)>,
+    /// The confirming probe's largest error at the choice.
+    pub measured: Option<Real>,
+    /// The choice's predicted cost, s.
+    pub seconds: Option<f64>,
+    /// Confirming probes run.
+    pub confirmations: u32,
+    /// Unit costs per probed method (`base` per substep, `cg` per sweep).
+    pub units: Vec<(M, UnitCost)>,
+    /// The probes' work in predicted-cost seconds.
+    pub probe_work_seconds: f64,
+    /// Wall time of the search, s.
+    pub seconds_spent: f64,
+}
+
+/// What a search needs to know about its system.
+pub struct Search<'a, M> {
+    /// Methods in probe order.
+    pub methods: &'a [M],
+    /// Whether the method's error depends on the sweeps (else they stay at `k0`).
+    pub iterative: &'a dyn Fn(M) -> bool,
+    /// Sweeps of the first probe.
+    pub k0: u32,
+    /// Output steps of a probe.
+    pub probe_steps: u64,
+    /// Output steps of the run.
+    pub total: u64,
+    /// The error target (the budget / [`MARGIN`]).
+    pub target: Real,
+    /// Runs a probe at `(method, substeps, sweeps)` for `probe_steps`: the largest error over
+    /// its output steps, `None` when it diverged.
+    pub probe: &'a dyn Fn(M, u32, u32) -> Option<Real>,
+    /// Unit costs of `method` at `k0` sweeps from the current state.
+    pub calibrate: &'a dyn Fn(M, u32) -> Option<UnitCost>,
+}
+
+impl<M: Copy + PartialEq> Search<'_, M> {
+    /// Runs the search.
+    #[must_use]
+    pub fn run(&self) -> GridOutcome<M> {
+        let t0 = Instant::now();
+        let mut out = GridOutcome {
+            candidates: Vec::new(),
+            chosen: None,
+            measured: None,
+            seconds: None,
+            confirmations: 0,
+            units: Vec::new(),
+            probe_work_seconds: 0.0,
+            seconds_spent: 0.0,
+        };
+        let n = self.total as f64;
+        let k0 = self.k0;
+        let steps = self.probe_steps as f64;
+        let cost_of = |u: UnitCost, s: u32, k: u32| f64::from(s) * (u.base + f64::from(k) * u.cg);
+        // Predicted candidates: (cost, index in out.candidates, unit, p0).
+        let mut ranked: Vec<(f64, usize, UnitCost, Real)> = Vec::new();
+        for &m in self.methods {
+            let Some(p0) = (self.probe)(m, 1, k0) else {
+                out.candidates.push(GridCandidate {
+                    method: m,
+                    settings: Some((1, k0)),
+                    predicted_error: None,
+                    predicted_seconds: None,
+                    rejection: Some(Rejection::ProbeDiverged),
+                });
+                continue;
+            };
+            let Some(unit) = (self.calibrate)(m, k0) else {
+                continue;
+            };
+            out.units.push((m, unit));
+            out.probe_work_seconds += steps * cost_of(unit, 1, k0);
+            let iterative = (self.iterative)(m);
+            let predict = |s: u32, k: u32| {
+                let sweeps = if iterative {
+                    Real::from(k0) / Real::from(k)
+                } else {
+                    1.0
+                };
+                p0 * sweeps / Real::from(s * s)
+            };
+            let grid: &[u32] = if iterative { &SWEEPS } else { &[k0] };
+            let mut cheapest: Option<(f64, u32, u32)> = None;
+            for &s in &SUBSTEPS {
+                for &k in grid {
+                    let c = n * cost_of(unit, s, k);
+                    if predict(s, k) <= self.target && cheapest.is_none_or(|(b, ..)| c < b) {
+                        cheapest = Some((c, s, k));
+                    }
+                }
+            }
+            match cheapest {
+                Some((c, s, k)) => {
+                    ranked.push((c, out.candidates.len(), unit, p0));
+                    out.candidates.push(GridCandidate {
+                        method: m,
+                        settings: Some((s, k)),
+                        predicted_error: Some(predict(s, k)),
+                        predicted_seconds: Some(c),
+                        rejection: None,
+                    });
+                }
+                None => out.candidates.push(GridCandidate {
+                    method: m,
+                    settings: None,
+                    predicted_error: Some(predict(
+                        SUBSTEPS[SUBSTEPS.len() - 1],
+                        *grid.last().unwrap_or(&k0),
+                    )),
+                    predicted_seconds: None,
+                    rejection: Some(Rejection::TooInaccurate),
+                }),
+            }
+        }
+        // Cheapest predicted first; a tie (within `TIE`) goes to the method probed first.
+        ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut done: Option<(f64, usize, u32, u32, Real)> = None;
+        for &(c, i, unit, _) in &ranked {
+            if let Some((best, ..)) = done
+                && c >= best * (1.0 - super::springs::TIE)
+            {
+                break;
+            }
+            let m = out.candidates[i].method;
+            let Some((mut s, mut k)) = out.candidates[i].settings else {
+                continue;
+            };
+            let iterative = (self.iterative)(m);
+            let mut measured = None;
+            for _ in 0..=CONFIRMATIONS {
+                out.confirmations += 1;
+                out.probe_work_seconds += steps * cost_of(unit, s, k);
+                measured = (self.probe)(m, s, k);
+                if measured.is_some_and(|p| p <= self.target) {
+                    break;
+                }
+                let up = if iterative {
+                    next_up(&SWEEPS, k).map(|k2| (s, k2))
+                } else {
+                    next_up(&SUBSTEPS, s).map(|s2| (s2, k))
+                };
+                match up {
+                    Some(v) => (s, k) = v,
+                    None => break,
+                }
+            }
+            let cost = n * cost_of(unit, s, k);
+            let cand = &mut out.candidates[i];
+            cand.settings = Some((s, k));
+            cand.predicted_error = measured;
+            cand.predicted_seconds = Some(cost);
+            match measured {
+                Some(p) if p <= self.target => {
+                    if done.is_none_or(|(b, ..)| cost < b) {
+                        done = Some((cost, i, s, k, p));
+                    }
+                }
+                Some(_) => cand.rejection = Some(Rejection::TooInaccurate),
+                None => cand.rejection = Some(Rejection::ProbeDiverged),
+            }
+        }
+        if let Some((cost, i, s, k, p)) = done {
+            out.chosen = Some((out.candidates[i].method, s, k));
+            out.measured = Some(p);
+            out.seconds = Some(cost);
+            for (j, cand) in out.candidates.iter_mut().enumerate() {
+                if j != i && cand.rejection.is_none() {
+                    cand.rejection = Some(Rejection::Costlier);
+                }
+            }
+        }
+        out.seconds_spent = t0.elapsed().as_secs_f64();
+        out
+    }
+}
+
+/// The next value of `grid` above `x`.
+fn next_up(grid: &[u32], x: u32) -> Option<u32> {
+    grid.iter().copied().find(|&g| g > x)
+}
+
+/// Timing repeats of a calibration (the fastest kept: the least disturbed by other load).
+pub const REPEATS: u32 = 3;
+
+/// The fastest of [`REPEATS`] calls of `step` (one output step, returning the substeps and
+/// the sweeps it ran, or `None` on failure): seconds and sweeps per substep.
+pub fn time_fastest(mut step: impl FnMut() -> Option<(u32, u32)>) -> Option<(f64, f64)> {
+    let mut best = (f64::INFINITY, 0.0);
+    for _ in 0..REPEATS {
+        let t0 = Instant::now();
+        let (subs, sweeps) = step()?;
+        let subs = f64::from(subs.max(1));
+        let t = t0.elapsed().as_secs_f64() / subs;
+        if t < best.0 {
+            best = (t, f64::from(sweeps) / subs);
+        }
+    }
+    Some(best)
+}

@@ -1,0 +1,187 @@
+//! The planner of a rope: its linear solver (projected Gauss–Seidel with a sweep cap, or the
+//! direct `L D Lᵀ` of the chain, which on a chain or tree has no fill-in), the sweeps and the
+//! substeps per output step, from a `stretch` budget (the largest relative link violation
+//! `|l - l0| / l0` after any output step).
+//!
+//! The search is [`super::grid::Search`]: a probe per solver from the rope's current state at
+//! one substep and [`PROBE_SWEEPS`] sweeps over `N / 20` output steps (at least
+//! [`MIN_PROBE_STEPS`]), the violation predicted as `s^-2` in the substeps and `1/k` in the
+//! sweeps for Gauss–Seidel (the direct solve's stretch depends on the substeps only), the
+//! cheapest predicted setting confirmed by a probe at its own settings and moved one grid
+//! point up while the monitored stretch is over the target (budget / [`super::grid::MARGIN`]).
+//! Gauss–Seidel also stops on its own residual tolerance (the scene's) below the cap.
+//! Unit costs are timed steps at one substep and `k0`, `4 k0` sweeps. The rope's remedies
+//! (projection, geometric stiffness, implicit steps) are kept as the scene sets them.
+
+use super::UnitCost;
+use super::grid::{GridCandidate, MARGIN, Search, time_fastest};
+use super::springs::unit_cost;
+use crate::scene::Accuracy;
+use std::time::Instant;
+use vsim_math::Real;
+use vsim_spook_solver::{Rope, RopeDesc, SolverKind};
+
+/// The solvers the planner may choose, in probe order.
+pub const METHODS: [SolverKind; 2] = [SolverKind::GaussSeidel, SolverKind::Direct];
+
+/// Shortest probe, output steps.
+pub const MIN_PROBE_STEPS: u64 = 12;
+
+/// Sweeps of each solver's first probe.
+pub const PROBE_SWEEPS: u32 = 10;
+
+/// The name of a rope solver as a scene writes it.
+#[must_use]
+pub fn solver_name(k: SolverKind) -> &'static str {
+    match k {
+        SolverKind::GaussSeidel => "gauss_seidel",
+        SolverKind::Direct => "direct",
+        SolverKind::Auto => "auto",
+    }
+}
+
+/// The plan of one rope.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RopePlan {
+    /// Index of the rope in the scene.
+    pub index: usize,
+    /// The budgets that apply.
+    pub accuracy: Accuracy,
+    /// The stretch budget (relative).
+    pub budget: Option<Real>,
+    /// Output steps of each probe.
+    pub probe_steps: u64,
+    /// Every solver considered (the error is the largest relative stretch).
+    pub candidates: Vec<GridCandidate<SolverKind>>,
+    /// What runs: solver, substeps, sweep cap.
+    pub chosen: (SolverKind, u32, u32),
+    /// The stretch the confirming probe measured.
+    pub predicted_stretch: Option<Real>,
+    /// Predicted cost, s.
+    pub predicted_seconds: Option<f64>,
+    /// Confirmation probes run.
+    pub confirmations: u32,
+    /// Wall time of the planning, s.
+    pub probe_seconds: f64,
+    /// The probes' work in predicted-cost seconds.
+    pub probe_work_seconds: f64,
+    /// Unit costs per probed solver (`base` per substep, `cg` per sweep).
+    pub units: Vec<(SolverKind, UnitCost)>,
+    /// Notes.
+    pub notes: Vec<String>,
+}
+
+/// `desc` (the rope as the scene describes it) at `rope`'s current state, with `solver`,
+/// `substeps` and the sweep cap `sweeps`.
+#[must_use]
+pub fn desc_at(rope: &Rope, desc: &RopeDesc, solver: SolverKind, substeps: u32, sweeps: u32) -> RopeDesc {
+    let mut d = desc.clone();
+    d.positions = rope.positions().to_vec();
+    d.velocities = rope.velocities().to_vec();
+    d.rest_lengths = rope.rest_lengths().to_vec();
+    d.solver = solver;
+    d.method.substeps = substeps;
+    d.gauss_seidel.max_iterations = sweeps;
+    d
+}
+
+/// Runs a rope built from `desc` for `steps` output steps of `dt`: the largest relative
+/// stretch after any output step, `None` when it diverged or was refused.
+#[must_use]
+pub fn max_stretch(desc: &RopeDesc, dt: Real, steps: u64) -> Option<Real> {
+    let mut r = desc.build().ok()?;
+    let mut p: Real = 0.0;
+    for _ in 0..steps {
+        let s = r.step(dt).ok()?;
+        p = p.max(s.max_rel_violation);
+    }
+    Some(p)
+}
+
+/// Unit costs of `solver` from `rope`'s state: timed steps at `k0` and `4 k0` sweeps.
+#[must_use]
+pub fn calibrate(rope: &Rope, desc: &RopeDesc, solver: SolverKind, dt: Real, k0: u32) -> Option<UnitCost> {
+    let mut timings = [(0.0, 0.0); 2];
+    for (slot, k) in timings.iter_mut().zip([k0, 4 * k0]) {
+        let mut r = desc_at(rope, desc, solver, 1, k).build().ok()?;
+        *slot = time_fastest(|| r.step(dt).ok().map(|s| (1, s.iterations)))?;
+    }
+    Some(unit_cost(timings))
+}
+
+/// Plans rope `index` (built as `rope` from the scene's `desc`) for `total` output steps of
+/// `dt` under `accuracy`.
+#[must_use]
+pub fn plan(index: usize, rope: &Rope, desc: &RopeDesc, accuracy: Accuracy, dt: Real, total: u64) -> RopePlan {
+    let t0 = Instant::now();
+    let mut out = RopePlan {
+        index,
+        accuracy,
+        budget: None,
+        probe_steps: 0,
+        candidates: Vec::new(),
+        chosen: (
+            rope.solver_kind(),
+            rope.method().substeps,
+            desc.gauss_seidel.max_iterations,
+        ),
+        predicted_stretch: None,
+        predicted_seconds: None,
+        confirmations: 0,
+        probe_seconds: 0.0,
+        probe_work_seconds: 0.0,
+        units: Vec::new(),
+        notes: Vec::new(),
+    };
+    for (what, given) in [
+        ("position", accuracy.position.is_some()),
+        ("penetration", accuracy.penetration.is_some()),
+        ("energy_drift", accuracy.energy_drift.is_some()),
+    ] {
+        if given {
+            out.notes.push(format!(
+                "`{what}` is not planned for a rope (this planner plans `stretch`); ignored"
+            ));
+        }
+    }
+    let Some(budget) = accuracy.stretch else {
+        out.notes.push("no stretch budget: runs as configured".into());
+        out.probe_seconds = t0.elapsed().as_secs_f64();
+        return out;
+    };
+    out.budget = Some(budget);
+    let steps = total.div_ceil(20).max(MIN_PROBE_STEPS).min(total.max(1));
+    out.probe_steps = steps;
+    let probe = |k: SolverKind, s: u32, sweeps: u32| {
+        max_stretch(&desc_at(rope, desc, k, s, sweeps), dt, steps)
+    };
+    let cal = |k: SolverKind, sweeps: u32| calibrate(rope, desc, k, dt, sweeps);
+    let iterative = |k: SolverKind| k == SolverKind::GaussSeidel;
+    let g = Search {
+        methods: &METHODS,
+        iterative: &iterative,
+        k0: PROBE_SWEEPS,
+        probe_steps: steps,
+        total,
+        target: budget / MARGIN,
+        probe: &probe,
+        calibrate: &cal,
+    }
+    .run();
+    out.candidates = g.candidates;
+    out.units = g.units;
+    out.confirmations = g.confirmations;
+    out.probe_work_seconds = g.probe_work_seconds;
+    match g.chosen {
+        Some(c) => {
+            out.chosen = c;
+            out.predicted_stretch = g.measured;
+            out.predicted_seconds = g.seconds;
+        }
+        None => out.notes.push(format!(
+            "no solver on the grid met the stretch budget of {budget:.3e} in its probes; runs as configured"
+        )),
+    }
+    out.probe_seconds = t0.elapsed().as_secs_f64();
+    out
+}

@@ -255,7 +255,7 @@ fn main() -> ExitCode {
                 Err(code) => return code,
             };
             match vsim_sim_runner::plan_scene(&loaded, steps) {
-                Ok(p) if p.springs.is_empty() && p.unplanned.is_empty() => finish(
+                Ok(p) if !vsim_sim_runner::plan::has_accuracy(&loaded) => finish(
                     &format!(
                         "{}: no accuracy stated; every system runs as configured\n",
                         scene.display()

@@ -20,6 +20,7 @@ mod mutation;
 mod octree;
 mod particles;
 mod plan;
+mod plan_constraints;
 mod rigid;
 mod rope;
 pub(crate) use rope::chain_system;
@@ -326,6 +327,7 @@ fn all_scenarios() -> Vec<Scenario> {
     v.extend(spook::scenarios());
     v.extend(contact::scenarios());
     v.extend(plan::scenarios());
+    v.extend(plan_constraints::scenarios());
     v
 }
 

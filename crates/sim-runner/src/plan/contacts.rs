@@ -42,10 +42,10 @@ pub const METHODS: [ContactMethod; 3] =
     [ContactMethod::Pgs, ContactMethod::Auto, ContactMethod::Direct];
 
 /// Shortest probe, output steps.
-pub const MIN_PROBE_STEPS: u64 = 12;
+pub const MIN_PROBE_STEPS: u64 = 10;
 
 /// Sweeps of the first probe of each solver (and of a direct solve's friction sweeps).
-pub const PROBE_SWEEPS: u32 = 20;
+pub const PROBE_SWEEPS: u32 = 5;
 
 /// The plan of the rigid spheres' contacts.
 #[derive(Clone, Debug, PartialEq)]
@@ -176,7 +176,7 @@ pub fn plan(sys: &RigidSpheres, accuracy: Accuracy, dt: Real, total: u64) -> Con
         return out;
     };
     out.budget = Some(budget);
-    let steps = total.div_ceil(20).max(MIN_PROBE_STEPS).min(total.max(1));
+    let steps = total.div_ceil(40).max(MIN_PROBE_STEPS).min(total.max(1));
     out.probe_steps = steps;
     let k0 = PROBE_SWEEPS;
     let probe = |m: ContactMethod, s: u32, k: u32| {

@@ -29,8 +29,9 @@ pub const SWEEPS: [u32; 26] = [
 /// The plan aims at the budget divided by this: the probes see the start of the run only.
 pub const MARGIN: Real = 1.5;
 
-/// Confirmation probes at most (each one grid point up from the last).
-pub const CONFIRMATIONS: u32 = 4;
+/// Confirming probes of one method at most: up along the grid (strides doubling) until the
+/// target is met, then bisection between the last miss and the first hit.
+pub const CONFIRMATIONS: u32 = 6;
 
 /// One method considered, at the settings it would need.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -156,16 +157,20 @@ impl<M: Copy + PartialEq> Search<'_, M> {
                         rejection: None,
                     });
                 }
-                None => out.candidates.push(GridCandidate {
-                    method: m,
-                    settings: None,
-                    predicted_error: Some(predict(
-                        SUBSTEPS[SUBSTEPS.len() - 1],
-                        *grid.last().unwrap_or(&k0),
-                    )),
-                    predicted_seconds: None,
-                    rejection: Some(Rejection::TooInaccurate),
-                }),
+                None => {
+                    // Predicted to miss everywhere: the model is a bound, not a measurement,
+                    // so the confirming probes decide, from the grid's most substeps.
+                    let s = SUBSTEPS[SUBSTEPS.len() - 1];
+                    let c = n * cost_of(unit, s, k0);
+                    ranked.push((c, out.candidates.len(), unit, p0));
+                    out.candidates.push(GridCandidate {
+                        method: m,
+                        settings: Some((s, k0)),
+                        predicted_error: Some(predict(s, k0)),
+                        predicted_seconds: Some(c),
+                        rejection: None,
+                    });
+                }
             }
         }
         // Cheapest predicted first; a tie (within `TIE`) goes to the method probed first.
@@ -182,23 +187,71 @@ impl<M: Copy + PartialEq> Search<'_, M> {
                 continue;
             };
             let iterative = (self.iterative)(m);
-            let mut measured = None;
-            for _ in 0..=CONFIRMATIONS {
+            // The dimension the confirmation moves along: the sweeps of an iterative method,
+            // else the substeps; the other stays where the prediction put it.
+            let vals: &[u32] = if iterative { &SWEEPS } else { &SUBSTEPS };
+            let at = |i: usize| if iterative { (s, vals[i]) } else { (vals[i], k) };
+            let Some(start) = vals.iter().position(|&v| v == if iterative { k } else { s })
+            else {
+                continue;
+            };
+            // Known failing below: the first probe at (1, k0) when it missed the target.
+            let p0 = ranked_p0(&ranked, i);
+            let first = if iterative { (1, k0) } else { (1, k) };
+            let mut lo: isize = if p0 > self.target {
+                vals.iter()
+                    .position(|&v| (if iterative { (s, v) } else { (v, k) }) == first)
+                    .map_or(-1, |x| x as isize)
+            } else {
+                -1
+            };
+            let mut hi: Option<(usize, Real)> = None;
+            let mut probes = 0;
+            let probe_at = |idx: usize, out: &mut GridOutcome<M>| {
+                let (ss, kk) = at(idx);
                 out.confirmations += 1;
-                out.probe_work_seconds += steps * cost_of(unit, s, k);
-                measured = (self.probe)(m, s, k);
-                if measured.is_some_and(|p| p <= self.target) {
-                    break;
+                out.probe_work_seconds += steps * cost_of(unit, ss, kk);
+                (self.probe)(m, ss, kk)
+            };
+            // Up (by doubling index strides) until the target is met.
+            let mut idx = start.max(usize::try_from(lo + 1).unwrap_or(0));
+            let mut stride = 1;
+            let mut diverged = false;
+            while probes < CONFIRMATIONS {
+                probes += 1;
+                match probe_at(idx, &mut out) {
+                    Some(p) if p <= self.target => {
+                        hi = Some((idx, p));
+                        break;
+                    }
+                    r => {
+                        diverged |= r.is_none();
+                        lo = idx as isize;
+                        if idx + 1 >= vals.len() {
+                            break;
+                        }
+                        idx = (idx + stride).min(vals.len() - 1);
+                        stride *= 2;
+                    }
                 }
-                let up = if iterative {
-                    next_up(&SWEEPS, k).map(|k2| (s, k2))
-                } else {
-                    next_up(&SUBSTEPS, s).map(|s2| (s2, k))
-                };
-                match up {
-                    Some(v) => (s, k) = v,
-                    None => break,
+            }
+            // Then bisect between the last miss and the first hit.
+            while let Some((h, _)) = hi
+                && h as isize - lo > 1
+                && probes < CONFIRMATIONS
+            {
+                probes += 1;
+                let mid = usize::try_from((lo + h as isize) / 2).unwrap_or(0);
+                match probe_at(mid, &mut out) {
+                    Some(p) if p <= self.target => hi = Some((mid, p)),
+                    _ => lo = mid as isize,
                 }
+            }
+            let measured = hi.map(|(_, p)| p);
+            if let Some((h, _)) = hi {
+                (s, k) = at(h);
+            } else if diverged {
+                out.candidates[i].rejection = Some(Rejection::ProbeDiverged);
             }
             let cost = n * cost_of(unit, s, k);
             let cand = &mut out.candidates[i];
@@ -206,13 +259,15 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             cand.predicted_error = measured;
             cand.predicted_seconds = Some(cost);
             match measured {
-                Some(p) if p <= self.target => {
+                Some(p) => {
                     if done.is_none_or(|(b, ..)| cost < b) {
                         done = Some((cost, i, s, k, p));
                     }
                 }
-                Some(_) => cand.rejection = Some(Rejection::TooInaccurate),
-                None => cand.rejection = Some(Rejection::ProbeDiverged),
+                None if cand.rejection.is_none() => {
+                    cand.rejection = Some(Rejection::TooInaccurate);
+                }
+                None => {}
             }
         }
         if let Some((cost, i, s, k, p)) = done {
@@ -230,13 +285,16 @@ impl<M: Copy + PartialEq> Search<'_, M> {
     }
 }
 
-/// The next value of `grid` above `x`.
-fn next_up(grid: &[u32], x: u32) -> Option<u32> {
-    grid.iter().copied().find(|&g| g > x)
+/// The first probe's error of candidate `i` in `ranked`.
+fn ranked_p0(ranked: &[(f64, usize, UnitCost, Real)], i: usize) -> Real {
+    ranked
+        .iter()
+        .find(|r| r.1 == i)
+        .map_or(Real::INFINITY, |r| r.3)
 }
 
 /// Timing repeats of a calibration (the fastest kept: the least disturbed by other load).
-pub const REPEATS: u32 = 3;
+pub const REPEATS: u32 = 2;
 
 /// The fastest of [`REPEATS`] calls of `step` (one output step, returning the substeps and
 /// the sweeps it ran, or `None` on failure): seconds and sweeps per substep.

@@ -25,10 +25,10 @@ use vsim_spook_solver::{Rope, RopeDesc, SolverKind};
 pub const METHODS: [SolverKind; 2] = [SolverKind::GaussSeidel, SolverKind::Direct];
 
 /// Shortest probe, output steps.
-pub const MIN_PROBE_STEPS: u64 = 12;
+pub const MIN_PROBE_STEPS: u64 = 10;
 
 /// Sweeps of each solver's first probe.
-pub const PROBE_SWEEPS: u32 = 10;
+pub const PROBE_SWEEPS: u32 = 5;
 
 /// The name of a rope solver as a scene writes it.
 #[must_use]
@@ -150,7 +150,7 @@ pub fn plan(index: usize, rope: &Rope, desc: &RopeDesc, accuracy: Accuracy, dt: 
         return out;
     };
     out.budget = Some(budget);
-    let steps = total.div_ceil(20).max(MIN_PROBE_STEPS).min(total.max(1));
+    let steps = total.div_ceil(40).max(MIN_PROBE_STEPS).min(total.max(1));
     out.probe_steps = steps;
     let probe = |k: SolverKind, s: u32, sweeps: u32| {
         max_stretch(&desc_at(rope, desc, k, s, sweeps), dt, steps)

@@ -128,3 +128,107 @@ fn a_planned_run_is_deterministic_for_its_plan() {
     };
     assert_eq!(run(), run());
 }
+
+/// Issue 14: a parameter changed mid-run through the world API (the cloth's stiffness raised
+/// 100x, as from the viewer's slider) and `plan::replan` before the next step: the budget
+/// still holds against a converged reference that makes the same change at the same step
+/// (symplectic Euler at 128 substeps), while the plan made for the old stiffness does not.
+#[test]
+fn a_stiffness_raised_mid_run_is_replanned_and_the_budget_still_holds() {
+    let text = "[world]\ndt = 0.0166\nsteps = 160\ngravity = [0.0, -0.00981, 0.0]\n\
+                [cloth]\nnu = 9\nnv = 9\nstiffness = 0.5\nstiffness_factor = 10.0\n\
+                pins = \"two_corners\"\n[cloth.accuracy]\nposition = 1e-3\n";
+    let scene = Scene::from_bytes(Path::new("inline.toml"), text.as_bytes()).unwrap();
+    let (change_at, total, budget) = (40u64, scene.steps, 1e-3);
+    // The reference: converged before and after the change.
+    let mut reference = World::new(&scene).unwrap();
+    reference
+        .set_spring_method("cloth", Integrator::SymplecticEuler, 128)
+        .unwrap();
+    let mut frames = Vec::new();
+    for k in 0..total {
+        if k == change_at {
+            reference
+                .set_param("cloth.stiffness_factor", 1000.0)
+                .unwrap();
+        }
+        reference.step().unwrap();
+        frames.push(
+            reference
+                .spring_system("cloth")
+                .unwrap()
+                .positions()
+                .to_vec(),
+        );
+    }
+    // Largest error over the run of a planned world, re-planned at the change or not.
+    let run = |replan: bool| -> (Option<f64>, (Integrator, u32), (Integrator, u32)) {
+        let (mut w, p) = plan::planned_world(&scene, total).unwrap();
+        let before = p.unwrap().springs[0].chosen;
+        let mut err: f64 = 0.0;
+        for (k, frame) in frames.iter().enumerate() {
+            if k as u64 == change_at {
+                w.set_param("cloth.stiffness_factor", 1000.0).unwrap();
+                if replan {
+                    plan::replan(&scene, &mut w, total - change_at).unwrap();
+                }
+            }
+            if w.step().is_err() {
+                return (None, before, w.spring_method("cloth").unwrap());
+            }
+            for (a, b) in w
+                .spring_system("cloth")
+                .unwrap()
+                .positions()
+                .iter()
+                .zip(frame)
+            {
+                err = err.max((*a - *b).length());
+            }
+        }
+        (Some(err), before, w.spring_method("cloth").unwrap())
+    };
+    let (kept, before, after_kept) = run(false);
+    let (replanned, _, after) = run(true);
+    assert_eq!(after_kept, before);
+    assert_ne!(after, before, "the re-plan changed the method");
+    let replanned = replanned.expect("the re-planned run does not diverge");
+    assert!(replanned <= budget, "re-planned error {replanned:e} m");
+    assert!(
+        kept.is_none_or(|e| e > budget),
+        "the old plan should miss the budget after the change: {kept:?}"
+    );
+}
+
+/// The rigid spheres and the ropes are planned from `penetration` and `stretch`: the plan is
+/// applied to the world, says what it chose and why, and the planned run meets the budget
+/// over the run (the stack of `rigid_stack_heavy.toml`, the rope of `rope_heavy_end.toml`).
+#[test]
+fn contacts_and_ropes_are_planned_from_their_budgets() {
+    for (name, check) in [
+        ("rigid_stack_heavy.toml", "rigid"),
+        ("rope_heavy_end.toml", "rope 0"),
+    ] {
+        let scene = shipped(name, "[accuracy]\npenetration = 0.02\nstretch = 1e-3\n");
+        let steps = 120;
+        let (mut world, p) = plan::planned_world(&scene, steps).unwrap();
+        let p = p.unwrap();
+        let text = p.describe();
+        assert!(text.contains(check) && text.contains("chosen"), "{text}");
+        let mut worst: f64 = 0.0;
+        for _ in 0..steps {
+            let r = world.step().unwrap();
+            worst = worst.max(r.max_penetration_ratio.max(r.max_rel_violation));
+        }
+        let budget = if check == "rigid" { 0.02 } else { 1e-3 };
+        assert!(worst <= budget, "{name}: {worst:e}\n{text}");
+        if let Some(c) = &p.contacts {
+            let cfg = world.rigid().unwrap().config();
+            assert_eq!((cfg.solver, cfg.substeps, cfg.iterations), c.chosen);
+        }
+        for r in &p.ropes {
+            assert_eq!(world.ropes()[r.index].method().substeps, r.chosen.1);
+            assert_eq!(world.ropes()[r.index].solver_kind(), r.chosen.0);
+        }
+    }
+}

@@ -122,7 +122,8 @@ impl Subject for Contacts {
             ..Accuracy::default()
         };
         let p = contacts::plan(&self.sys, acc, self.dt, steps);
-        p.predicted_seconds.map(|_| (p.chosen, p.probe_work_seconds))
+        p.predicted_seconds
+            .map(|_| (p.chosen, p.probe_work_seconds))
     }
     fn k0(&self) -> u32 {
         contacts::PROBE_SWEEPS
@@ -172,7 +173,8 @@ impl Subject for Ropes {
         };
         let rope = self.desc.build().ok()?;
         let p = ropes::plan(0, &rope, &self.desc, acc, self.dt, steps);
-        p.predicted_seconds.map(|_| (p.chosen, p.probe_work_seconds))
+        p.predicted_seconds
+            .map(|_| (p.chosen, p.probe_work_seconds))
     }
     fn k0(&self) -> u32 {
         ropes::PROBE_SWEEPS
@@ -249,7 +251,10 @@ fn verify_case<S: Subject>(rows: &mut Rows, csv: &mut String, case: &Case<S>) {
         if c > span && !grid.is_empty() {
             break;
         }
-        if met_at.iter().any(|&(mm, ss, kk)| mm == m && ss == s && k > kk) {
+        if met_at
+            .iter()
+            .any(|&(mm, ss, kk)| mm == m && ss == s && k > kk)
+        {
             continue;
         }
         let o = sub.run(m, s, k, case.steps);
@@ -262,7 +267,10 @@ fn verify_case<S: Subject>(rows: &mut Rows, csv: &mut String, case: &Case<S>) {
     }
     // The planner's points are on the grid: run them too when the span left them out.
     for &((m, s, k), _) in plans.iter().flatten() {
-        if !grid.iter().any(|&(gm, gs, gk, _)| (gm, gs, gk) == (m, s, k)) {
+        if !grid
+            .iter()
+            .any(|&(gm, gs, gk, _)| (gm, gs, gk) == (m, s, k))
+        {
             grid.push((m, s, k, sub.run(m, s, k, case.steps)));
         }
     }
@@ -278,13 +286,19 @@ fn verify_case<S: Subject>(rows: &mut Rows, csv: &mut String, case: &Case<S>) {
         let Some(chosen) = chosen else {
             if let Some(why) = case.known_limit {
                 rows.record(
-                    format!("{bl}: planned {} {s}x{k} diverged (recorded: {why})", sub.name(m)),
+                    format!(
+                        "{bl}: planned {} {s}x{k} diverged (recorded: {why})",
+                        sub.name(m)
+                    ),
                     0.0,
                 );
                 continue;
             }
             rows.check_true(
-                format!("{bl}: planned {} {s}x{k} runs without diverging", sub.name(m)),
+                format!(
+                    "{bl}: planned {} {s}x{k} runs without diverging",
+                    sub.name(m)
+                ),
                 false,
             )
             .oracle();
@@ -318,10 +332,7 @@ fn verify_case<S: Subject>(rows: &mut Rows, csv: &mut String, case: &Case<S>) {
             planned_cost,
         );
         rows.record(
-            format!(
-                "{bl}: cheapest on the grid, {} {cs}x{ck} [s]",
-                sub.name(cm)
-            ),
+            format!("{bl}: cheapest on the grid, {} {cs}x{ck} [s]", sub.name(cm)),
             best_cost,
         );
         let q = format!("{bl}: cost ratio planned / brute-force cheapest");
@@ -434,7 +445,8 @@ fn rope_cases(dir: &Path) -> Rows {
     let mut csv = String::from(CSV_HEAD);
     use vsim_spook_solver::rope::scenes as ps;
     // A light rope of 50 hanging straight down at rest, its bottom nudged sideways.
-    let mut light = RopeDesc::straight(50, Vec3::new(0.0, 5.0, 0.0), Vec3::new(0.0, 0.1, 0.0), 0.05);
+    let mut light =
+        RopeDesc::straight(50, Vec3::new(0.0, 5.0, 0.0), Vec3::new(0.0, 0.1, 0.0), 0.05);
     light.velocities = vec![Vec3::ZERO; 50];
     light.velocities[49] = Vec3::new(0.5, 0.0, 0.0);
     // The stiff rope of docs/physics.md#rope-remedies with its remedies, released horizontal.
@@ -473,7 +485,7 @@ fn rope_cases(dir: &Path) -> Rows {
             1.0 / 60.0,
             240,
             [2e-3, 2e-4],
-            Some("the probes see the first N/40 steps, before the swing's tension peak"),
+            None,
         ),
     ];
     for (label, desc, dt, steps, budgets, known_limit) in cases {

@@ -29,8 +29,8 @@
 //! Pile-ups that happen late in a run (spheres dropped from high up) are outside the probe's
 //! window; the plan says what it saw.
 
-use super::grid::{GridCandidate, MARGIN, Search, time_fastest};
 use super::UnitCost;
+use super::grid::{GridCandidate, MARGIN, Search, time_fastest};
 use super::springs::unit_cost;
 use crate::scene::Accuracy;
 use std::time::Instant;
@@ -38,8 +38,11 @@ use vsim_math::Real;
 use vsim_rigid::{ContactMethod, RigidSpheres};
 
 /// The solvers the planner may choose, in probe order.
-pub const METHODS: [ContactMethod; 3] =
-    [ContactMethod::Pgs, ContactMethod::Auto, ContactMethod::Direct];
+pub const METHODS: [ContactMethod; 3] = [
+    ContactMethod::Pgs,
+    ContactMethod::Auto,
+    ContactMethod::Direct,
+];
 
 /// Shortest probe, output steps.
 pub const MIN_PROBE_STEPS: u64 = 10;

@@ -190,8 +190,16 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             // The dimension the confirmation moves along: the sweeps of an iterative method,
             // else the substeps; the other stays where the prediction put it.
             let vals: &[u32] = if iterative { &SWEEPS } else { &SUBSTEPS };
-            let at = |i: usize| if iterative { (s, vals[i]) } else { (vals[i], k) };
-            let Some(start) = vals.iter().position(|&v| v == if iterative { k } else { s })
+            let at = |i: usize| {
+                if iterative {
+                    (s, vals[i])
+                } else {
+                    (vals[i], k)
+                }
+            };
+            let Some(start) = vals
+                .iter()
+                .position(|&v| v == if iterative { k } else { s })
             else {
                 continue;
             };

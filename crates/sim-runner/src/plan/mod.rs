@@ -431,7 +431,11 @@ fn erase<M>(g: &grid::GridCandidate<M>, name: &'static str) -> grid::GridCandida
 
 fn describe_grid(s: &mut String, g: &GridView<'_>) {
     let (name, subs, sweeps) = g.chosen;
-    let _ = write!(s, "  {}: {name}, {subs} substeps x {sweeps} sweeps", g.system);
+    let _ = write!(
+        s,
+        "  {}: {name}, {subs} substeps x {sweeps} sweeps",
+        g.system
+    );
     match (g.budget, g.measured, g.seconds) {
         (Some(b), Some(m), Some(c)) => {
             let _ = writeln!(

@@ -74,7 +74,13 @@ pub struct RopePlan {
 /// `desc` (the rope as the scene describes it) at `rope`'s current state, with `solver`,
 /// `substeps` and the sweep cap `sweeps`.
 #[must_use]
-pub fn desc_at(rope: &Rope, desc: &RopeDesc, solver: SolverKind, substeps: u32, sweeps: u32) -> RopeDesc {
+pub fn desc_at(
+    rope: &Rope,
+    desc: &RopeDesc,
+    solver: SolverKind,
+    substeps: u32,
+    sweeps: u32,
+) -> RopeDesc {
     let mut d = desc.clone();
     d.positions = rope.positions().to_vec();
     d.velocities = rope.velocities().to_vec();
@@ -100,7 +106,13 @@ pub fn max_stretch(desc: &RopeDesc, dt: Real, steps: u64) -> Option<Real> {
 
 /// Unit costs of `solver` from `rope`'s state: timed steps at `k0` and `4 k0` sweeps.
 #[must_use]
-pub fn calibrate(rope: &Rope, desc: &RopeDesc, solver: SolverKind, dt: Real, k0: u32) -> Option<UnitCost> {
+pub fn calibrate(
+    rope: &Rope,
+    desc: &RopeDesc,
+    solver: SolverKind,
+    dt: Real,
+    k0: u32,
+) -> Option<UnitCost> {
     let mut timings = [(0.0, 0.0); 2];
     for (slot, k) in timings.iter_mut().zip([k0, 4 * k0]) {
         let mut r = desc_at(rope, desc, solver, 1, k).build().ok()?;
@@ -112,7 +124,14 @@ pub fn calibrate(rope: &Rope, desc: &RopeDesc, solver: SolverKind, dt: Real, k0:
 /// Plans rope `index` (built as `rope` from the scene's `desc`) for `total` output steps of
 /// `dt` under `accuracy`.
 #[must_use]
-pub fn plan(index: usize, rope: &Rope, desc: &RopeDesc, accuracy: Accuracy, dt: Real, total: u64) -> RopePlan {
+pub fn plan(
+    index: usize,
+    rope: &Rope,
+    desc: &RopeDesc,
+    accuracy: Accuracy,
+    dt: Real,
+    total: u64,
+) -> RopePlan {
     let t0 = Instant::now();
     let mut out = RopePlan {
         index,
@@ -145,7 +164,8 @@ pub fn plan(index: usize, rope: &Rope, desc: &RopeDesc, accuracy: Accuracy, dt: 
         }
     }
     let Some(budget) = accuracy.stretch else {
-        out.notes.push("no stretch budget: runs as configured".into());
+        out.notes
+            .push("no stretch budget: runs as configured".into());
         out.probe_seconds = t0.elapsed().as_secs_f64();
         return out;
     };

@@ -255,7 +255,7 @@ fn main() -> ExitCode {
                 Err(code) => return code,
             };
             match vsim_sim_runner::plan_scene(&loaded, steps) {
-                Ok(p) if !vsim_sim_runner::plan::has_accuracy(&loaded) => finish(
+                Ok(_) if !vsim_sim_runner::plan::has_accuracy(&loaded) => finish(
                     &format!(
                         "{}: no accuracy stated; every system runs as configured\n",
                         scene.display()
@@ -423,6 +423,9 @@ fn summary(
             "  planning was {:.2} % of the stepping loop's wall time",
             100.0 * p.seconds() / s.wall_seconds.max(1e-12)
         );
+        for line in vsim_sim_runner::plan::measured(p, s) {
+            let _ = writeln!(o, "  measured: {line}");
+        }
     }
     if let Some(path) = out {
         let _ = writeln!(

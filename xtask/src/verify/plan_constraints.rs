@@ -14,10 +14,11 @@
 //!   inextensible constraint (compliance 0: every link at its rest length).
 //!
 //! For each budget a brute-force search over the planner's own grid (every solver × substeps
-//! × sweeps; a solver's sweep sweep stops at the first count meeting the tight budget; points
-//! visited cheapest-predicted first and the search stops past 4× the cheapest tight-feasible
-//! cost) in the same run finds the cheapest setting that meets the budget; the planner's run
-//! must cost at most 1.5× that. Costs are counted work (substeps, sweeps actually run) × the
+//! × sweeps, whole runs; points visited cheapest-predicted first, up to twice the predicted
+//! cost of the planner's costlier choice, which bounds the cheapest feasible point since the
+//! planner's own points are on the grid; along one solver and substep count the sweeps stop at
+//! the first meeting the tight budget) in the same run finds the cheapest setting that meets
+//! the budget; the planner's run must cost at most 1.5× that. Costs are counted work (substeps, sweeps actually run) × the
 //! unit costs calibrated once per scene in this run. CSVs `plan_contacts.csv`,
 //! `plan_ropes.csv` (every grid point, error and cost, the cheapest and the planner's
 //! choice per budget).
@@ -66,6 +67,9 @@ impl Outcome {
     }
 }
 
+/// The planner's choice `(method, substeps, sweeps)` and its probes' work (s).
+type Planned<M> = Option<((M, u32, u32), f64)>;
+
 /// A system under test, behind the two operations the grid needs.
 trait Subject {
     type Method: Copy + PartialEq;
@@ -76,7 +80,7 @@ trait Subject {
     fn run(&self, m: Self::Method, s: u32, k: u32, steps: u64) -> Option<Outcome>;
     fn calibrate(&self, m: Self::Method) -> Option<UnitCost>;
     /// The planner's choice for `budget` over `steps`, and its probes' work (s).
-    fn plan(&self, budget: Real, steps: u64) -> Option<((Self::Method, u32, u32), f64)>;
+    fn plan(&self, budget: Real, steps: u64) -> Planned<Self::Method>;
     /// Sweeps a non-iterative method runs at (its friction or unused sweeps).
     fn k0(&self) -> u32;
 }
@@ -116,7 +120,7 @@ impl Subject for Contacts {
     fn calibrate(&self, m: ContactMethod) -> Option<UnitCost> {
         contacts::calibrate(&self.sys, m, self.dt, contacts::PROBE_SWEEPS)
     }
-    fn plan(&self, budget: Real, steps: u64) -> Option<((ContactMethod, u32, u32), f64)> {
+    fn plan(&self, budget: Real, steps: u64) -> Planned<ContactMethod> {
         let acc = Accuracy {
             penetration: Some(budget),
             ..Accuracy::default()
@@ -166,7 +170,7 @@ impl Subject for Ropes {
         let rope = self.desc.build().ok()?;
         ropes::calibrate(&rope, &self.desc, m, self.dt, ropes::PROBE_SWEEPS)
     }
-    fn plan(&self, budget: Real, steps: u64) -> Option<((SolverKind, u32, u32), f64)> {
+    fn plan(&self, budget: Real, steps: u64) -> Planned<SolverKind> {
         let acc = Accuracy {
             stretch: Some(budget),
             ..Accuracy::default()
@@ -454,14 +458,13 @@ fn rope_cases(dir: &Path) -> Rows {
     swing.method.geometric_stiffness = 1.0;
     swing.method.projection_iterations = 1;
     let order = vsim_spook_solver::SweepOrder::Forward;
-    let cases: Vec<(String, RopeDesc, Real, u64, [Real; 2], Option<&'static str>)> = vec![
+    let cases: Vec<(String, RopeDesc, Real, u64, [Real; 2])> = vec![
         (
             "report rope 1:1".into(),
             ps::report_rope(1.0, 10, 4.0, order),
             0.02,
             250,
             [2e-3, 2e-4],
-            None,
         ),
         (
             "report rope, end 100x".into(),
@@ -469,7 +472,6 @@ fn rope_cases(dir: &Path) -> Rows {
             0.02,
             250,
             [2e-3, 2e-4],
-            None,
         ),
         (
             "light hanging rope of 50".into(),
@@ -477,7 +479,6 @@ fn rope_cases(dir: &Path) -> Rows {
             1.0 / 60.0,
             240,
             [2e-3, 2e-4],
-            None,
         ),
         (
             "20 links, end 100x, released horizontal".into(),
@@ -485,10 +486,9 @@ fn rope_cases(dir: &Path) -> Rows {
             1.0 / 60.0,
             240,
             [2e-3, 2e-4],
-            None,
         ),
     ];
-    for (label, desc, dt, steps, budgets, known_limit) in cases {
+    for (label, desc, dt, steps, budgets) in cases {
         verify_case(
             &mut rows,
             &mut csv,
@@ -498,7 +498,7 @@ fn rope_cases(dir: &Path) -> Rows {
                 steps,
                 budgets,
                 what: "relative stretch (exact: every link at its rest length)",
-                known_limit,
+                known_limit: None,
             },
         );
     }

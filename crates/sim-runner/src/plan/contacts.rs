@@ -2,32 +2,32 @@
 //! the direct island solve), Gauss–Seidel sweeps and substeps per output step from a
 //! `penetration` budget (a fraction of the smallest radius).
 //!
+//! The search is [`super::grid::Search`]:
 //! 1. **Error model.** A resting contact under SPOOK penetrates by what one solve leaves
 //!    unresolved: gravity closes `g h^2` per step and the stabilisation gives back a fixed
 //!    fraction of the gap per step, so the steady penetration scales as `h^2`, i.e. as
 //!    `s^-2` in the substeps `s` (docs/physics.md#spook-parameters). A Gauss–Seidel solve
 //!    stopped after `k` sweeps leaves a residual that, in the slowly converging regime of a
-//!    loaded stack, falls at least as `1/k` (the measured stacks fall faster: 2.28, 1.07, 0.49,
-//!    0.22 of the radius at 5, 10, 20, 40 sweeps), so a Gauss–Seidel method is predicted at
-//!    `p(s, k) = p0 (k0 / k) (1 / s)^2` from a probe at `(1, k0)`. The direct method solves
-//!    the normal rows exactly; its sweeps serve friction only and stay at the scene's count:
-//!    `p(s) = p0 / s^2`.
+//!    loaded stack, falls at least as `1/k`, so a Gauss–Seidel method (and the auto rule,
+//!    whose iterative islands sweep) is predicted at `p(s, k) = p0 (k0 / k) / s^2` from a
+//!    probe at `(1, k0)`. The direct method solves the normal rows exactly; its sweeps serve
+//!    friction only and stay at [`PROBE_SWEEPS`]: `p(s) = p0 / s^2`.
 //! 2. **Probe.** Each method of [`METHODS`] runs a clone of the system from its current state
-//!    for `P` output steps (`N / 20`, at least [`MIN_PROBE_STEPS`]: a stack reaches its
-//!    steady penetration within a few relaxation times) at one substep and `k0` sweeps;
-//!    its largest penetration is `p0`. A divergent probe rejects the method.
-//! 3. **Cost.** Unit costs measured on this machine: the fastest of a few timed steps from the
-//!    probe's end state at `k0` and `4 k0` sweeps give `t = base + k t_sweep` per substep
+//!    for `P` output steps (`N / 40`, at least [`MIN_PROBE_STEPS`]: a stack reaches its
+//!    steady penetration within a few relaxation times) at one substep and `k0` sweeps; its
+//!    largest penetration over the output steps is `p0`. A divergent probe rejects the method.
+//! 3. **Cost.** Unit costs measured on this machine: the fastest of a few timed steps at `k0`
+//!    and `4 k0` sweeps give `t = base + k t_sweep` per substep
 //!    ([`super::springs::unit_cost`]'s split); a run costs `N s (base + k t_sweep)`.
-//! 4. **Choice and the monitored stop.** The cheapest `(method, s, k)` on the grid predicted
-//!    within the budget divided by [`MARGIN`] (the probe sees only the start of the run). The
-//!    choice is then confirmed by a probe at its own settings: while its measured penetration
-//!    exceeds the budget / [`MARGIN`], the sweeps (Gauss–Seidel) or the substeps (direct) move
-//!    one grid point up, at most [`CONFIRMATIONS`] times: sweeps stop on the monitored
-//!    penetration rather than on a fixed count.
+//! 4. **Choice and the monitored stop.** The cheapest `(method, s, k)` predicted within the
+//!    budget divided by [`super::grid::MARGIN`] is confirmed by probes at its own settings:
+//!    up the grid (sweeps for an iterative method, substeps for the direct one) until the
+//!    monitored penetration is within the target, then bisection down to the fewest that
+//!    are; the next method is confirmed too while its prediction is cheaper than the
+//!    confirmed cost. Sweeps thus stop on the monitored penetration, not a fixed count.
 //!
-//! Pile-ups that happen late in a run (spheres dropped from high up) are outside the probe's
-//! window; the plan says what it saw.
+//! Pile-ups later in a run than the probes see (spheres dropped from high up) are not
+//! foreseen; the plan says what it saw.
 
 use super::UnitCost;
 use super::grid::{GridCandidate, MARGIN, Search, time_fastest};
@@ -161,10 +161,14 @@ pub fn plan(sys: &RigidSpheres, accuracy: Accuracy, dt: Real, total: u64) -> Con
         units: Vec::new(),
         notes: Vec::new(),
     };
+    if accuracy.energy_drift.is_some() {
+        out.notes.push(
+            "`energy_drift` is validated, not planned: `vsim run` measures the run's drift against it".into(),
+        );
+    }
     for (what, given) in [
         ("position", accuracy.position.is_some()),
         ("stretch", accuracy.stretch.is_some()),
-        ("energy_drift", accuracy.energy_drift.is_some()),
     ] {
         if given {
             out.notes.push(format!(

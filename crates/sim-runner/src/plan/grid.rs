@@ -266,16 +266,12 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             cand.settings = Some((s, k));
             cand.predicted_error = measured;
             cand.predicted_seconds = Some(cost);
-            match measured {
-                Some(p) => {
-                    if done.is_none_or(|(b, ..)| cost < b) {
-                        done = Some((cost, i, s, k, p));
-                    }
+            if let Some(p) = measured {
+                if done.is_none_or(|(b, ..)| cost < b) {
+                    done = Some((cost, i, s, k, p));
                 }
-                None if cand.rejection.is_none() => {
-                    cand.rejection = Some(Rejection::TooInaccurate);
-                }
-                None => {}
+            } else if cand.rejection.is_none() {
+                cand.rejection = Some(Rejection::TooInaccurate);
             }
         }
         if let Some((cost, i, s, k, p)) = done {

@@ -223,6 +223,55 @@ pub fn planned_world(scene: &Scene, steps: u64) -> Result<(World, Option<Plan>),
     Ok((world, Some(p)))
 }
 
+/// What a finished run measured against the plan's budgets, one line per budget the run can
+/// measure directly: the largest penetration and rope stretch over the run, and the relative
+/// drift of the total energy per second (`|E_end - E_start| / max(|E_start|, KE_start, 1e-300)
+/// / t`; validated, not planned: a budget the plan does not steer, reported with its measured
+/// value). Position errors need a converged reference run and are measured by
+/// `cargo xtask verify`, not here.
+#[must_use]
+pub fn measured(plan: &Plan, summary: &crate::Summary) -> Vec<String> {
+    let mut v = Vec::new();
+    let verdict = |m: Real, b: Real| if m <= b { "met" } else { "MISSED" };
+    if let Some(b) = plan.contacts.as_ref().and_then(|c| c.budget) {
+        let m = summary.max_penetration_ratio;
+        v.push(format!(
+            "rigid penetration {m:.3e} of the smallest radius (budget {b:.3e}: {})",
+            verdict(m, b)
+        ));
+    }
+    if let Some(b) = plan.ropes.iter().filter_map(|r| r.budget).reduce(Real::min) {
+        let m = summary.max_rel_violation;
+        v.push(format!(
+            "rope stretch {m:.3e} (budget {b:.3e}: {})",
+            verdict(m, b)
+        ));
+    }
+    let drift_budget = plan
+        .springs
+        .iter()
+        .map(|p| p.accuracy.energy_drift)
+        .chain(plan.contacts.iter().map(|c| c.accuracy.energy_drift))
+        .chain(plan.ropes.iter().map(|r| r.accuracy.energy_drift))
+        .flatten()
+        .reduce(Real::min);
+    if let Some(b) = drift_budget
+        && summary.time > 0.0
+    {
+        let scale = summary
+            .energy_start
+            .abs()
+            .max(summary.kinetic_start)
+            .max(1e-300);
+        let m = (summary.energy_end - summary.energy_start).abs() / scale / summary.time;
+        v.push(format!(
+            "energy drift {m:.3e} per second (budget {b:.3e}: {}; validated, not planned)",
+            verdict(m, b)
+        ));
+    }
+    v
+}
+
 impl Plan {
     /// Sets every planned system's method in `world`.
     ///

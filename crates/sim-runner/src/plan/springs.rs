@@ -373,10 +373,14 @@ pub fn plan(
         units: Vec::new(),
         notes: Vec::new(),
     };
+    if accuracy.energy_drift.is_some() {
+        out.notes.push(
+            "`energy_drift` is validated, not planned: `vsim run` measures the run's drift against it".into(),
+        );
+    }
     for (what, given) in [
         ("penetration", accuracy.penetration.is_some()),
         ("stretch", accuracy.stretch.is_some()),
-        ("energy_drift", accuracy.energy_drift.is_some()),
     ] {
         if given {
             out.notes.push(format!(

@@ -47,6 +47,18 @@ pub fn all() -> Vec<Spec> {
             build: plan_cloth_cuboid,
         },
         Spec {
+            system: "rigid",
+            csv: "plan_contacts.csv",
+            also_table: false,
+            build: plan_contacts,
+        },
+        Spec {
+            system: "rope",
+            csv: "plan_ropes.csv",
+            also_table: false,
+            build: plan_ropes,
+        },
+        Spec {
             system: "rope",
             csv: "../bench/rope_work_precision.csv",
             also_table: false,
@@ -258,6 +270,105 @@ fn plan_cloth(dir: &Path, scene: &str, file: &str) -> Result<Chart, String> {
                 "{} x{}, budget {}",
                 pretty(t.s(r, "integrator")),
                 t.s(r, "substeps"),
+                t.s(r, "budget")
+            ));
+        }
+    }
+    c.series.push(chosen);
+    Ok(c)
+}
+
+fn plan_contacts(dir: &Path) -> Result<Chart, String> {
+    plan_grid(
+        dir,
+        "plan_contacts.csv",
+        "square pyramid of 3 layers; mu 0.5",
+        "plan_contacts",
+        "largest penetration [fraction of the smallest radius]",
+    )
+}
+
+fn plan_ropes(dir: &Path) -> Result<Chart, String> {
+    plan_grid(
+        dir,
+        "plan_ropes.csv",
+        "report rope released horizontal (rope_report.toml)",
+        "plan_ropes",
+        "largest relative link stretch",
+    )
+}
+
+/// A constraint planner on one scene (`plan/contacts`, `plan/ropes`): every grid point the
+/// brute force ran (solver × substeps × sweeps: largest violation of the exact constraint vs
+/// cost), the Pareto front of those points, and the planner's choice for each budget.
+fn plan_grid(
+    dir: &Path,
+    csv: &str,
+    scene: &str,
+    file: &str,
+    ylabel: &str,
+) -> Result<Chart, String> {
+    let t = read(dir, csv)?;
+    let mut c = Chart::new(
+        file,
+        &format!("Accuracy planner: {scene}"),
+        "Measured: the largest violation of the exact constraint over every output step of the          whole run, against the run's cost (counted substeps and sweeps x unit costs calibrated          in the same run). Points: the brute-force grid (solver x substeps x sweeps, cheapest          predicted first), labelled substeps x sweeps; dashed: its Pareto front; large markers:          the planner's choice for each budget (labelled), whose violation must be below the          budget and cost at most 1.5x the cheapest grid point meeting it. Down-left is better.",
+        Axis::log("cost of the run [s, counted work x calibrated units]"),
+        Axis::log(ylabel),
+    );
+    let rows: Vec<_> = t.rows.iter().filter(|r| t.s(r, "scene") == scene).collect();
+    let Some(first_budget) = rows.first().map(|r| t.s(r, "budget").to_string()) else {
+        return Err(format!("no rows for {scene}"));
+    };
+    let grid: Vec<_> = rows
+        .iter()
+        .filter(|r| t.s(r, "budget") == first_budget)
+        .filter_map(|r| {
+            let (cost, err) = (t.f(r, "cost")?, t.f(r, "error")?);
+            (err > 0.0 && cost > 0.0).then(|| {
+                (
+                    t.s(r, "method").to_string(),
+                    format!("{}x{}", t.s(r, "substeps"), t.s(r, "sweeps")),
+                    cost,
+                    err,
+                )
+            })
+        })
+        .collect();
+    for (k, name) in t.distinct("method").iter().enumerate() {
+        let mut s = Series::new(name.clone(), Style::Markers, k);
+        for (m, set, cost, err) in &grid {
+            if m == name {
+                s.points.push((*cost, *err));
+                s.labels.push(set.clone());
+            }
+        }
+        if !s.points.is_empty() {
+            c.series.push(s);
+        }
+    }
+    let mut sorted: Vec<_> = grid.iter().map(|g| (g.2, g.3)).collect();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut front = Series::new("Pareto front of the grid", Style::Dashed, 6);
+    let mut best = f64::INFINITY;
+    for (cost, err) in sorted {
+        if err < best {
+            best = err;
+            front.points.push((cost, err));
+        }
+    }
+    c.series.push(front);
+    let mut chosen = Series::new("planner's choice (budget)", Style::Markers, 7);
+    for r in rows.iter().filter(|r| t.s(r, "chosen") == "1") {
+        if let (Some(cost), Some(err)) = (t.f(r, "cost"), t.f(r, "error"))
+            && err > 0.0
+        {
+            chosen.points.push((cost, err));
+            chosen.labels.push(format!(
+                "{} {}x{}, budget {}",
+                t.s(r, "method"),
+                t.s(r, "substeps"),
+                t.s(r, "sweeps"),
                 t.s(r, "budget")
             ));
         }

@@ -357,7 +357,8 @@ fn verify_case<S: Subject>(rows: &mut Rows, csv: &mut String, case: &Case<S>) {
             let (err, cost) = o.map_or((-1.0, -1.0), |o| (o.error, o.cost(unit(gm))));
             let _ = writeln!(
                 csv,
-                "{label},{budget:e},{},{gs},{gk},{err:e},{cost:e},{},{},{}",
+                "{},{budget:e},{},{gs},{gk},{err:e},{cost:e},{},{},{}",
+                label.replace(',', ";"),
                 sub.name(gm),
                 u8::from(err >= 0.0 && err <= budget),
                 u8::from(gm == cm && gs == cs && gk == ck),
@@ -458,6 +459,12 @@ fn rope_cases(dir: &Path) -> Rows {
     swing.method.geometric_stiffness = 1.0;
     swing.method.projection_iterations = 1;
     let order = vsim_spook_solver::SweepOrder::Forward;
+    // `scenes/rope_report.toml`: the report's rope released horizontal (links of 0.3 m).
+    let mut released =
+        RopeDesc::straight(4, Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.9, 2.0, 0.0), 0.5);
+    released.solver = SolverKind::GaussSeidel;
+    released.gauss_seidel.max_iterations = 10;
+    released.gauss_seidel.tolerance = 0.0;
     let cases: Vec<(String, RopeDesc, Real, u64, [Real; 2])> = vec![
         (
             "report rope 1:1".into(),
@@ -469,6 +476,13 @@ fn rope_cases(dir: &Path) -> Rows {
         (
             "report rope, end 100x".into(),
             ps::report_rope(100.0, 10, 4.0, order),
+            0.02,
+            250,
+            [2e-3, 2e-4],
+        ),
+        (
+            "report rope released horizontal (rope_report.toml)".into(),
+            released,
             0.02,
             250,
             [2e-3, 2e-4],

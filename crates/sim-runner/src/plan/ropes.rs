@@ -4,8 +4,8 @@
 //! `|l - l0| / l0` after any output step).
 //!
 //! The search is [`super::grid::Search`]: a probe per solver from the rope's current state at
-//! one substep and [`PROBE_SWEEPS`] sweeps over `N / 20` output steps (at least
-//! [`MIN_PROBE_STEPS`]), the violation predicted as `s^-2` in the substeps and `1/k` in the
+//! one substep and [`PROBE_SWEEPS`] sweeps over [`probe_steps`] output steps (`N / 40`, at
+//! least [`MIN_PROBE_STEPS`] and half the rope's pendulum period), the violation predicted as `s^-2` in the substeps and `1/k` in the
 //! sweeps for Gauss–Seidel (the direct solve's stretch depends on the substeps only), the
 //! cheapest predicted setting confirmed by a probe at its own settings and moved one grid
 //! point up while the monitored stretch is over the target (budget / [`super::grid::MARGIN`]).
@@ -91,6 +91,28 @@ pub fn desc_at(
     d
 }
 
+/// Output steps of a probe: `N / 40`, at least [`MIN_PROBE_STEPS`], and at least half the
+/// period `pi sqrt(L / g)` of the rope's slowest swing as a pendulum of its length `L` (a rope
+/// released off its rest shape reaches its largest tension, at the bottom of the swing, within
+/// it; a shorter probe missed the report rope's peak by a factor of 20); at most the run.
+#[must_use]
+pub fn probe_steps(rope: &Rope, desc: &RopeDesc, dt: Real, total: u64) -> u64 {
+    let length: Real = rope.rest_lengths().iter().sum();
+    let g = desc.gravity.length();
+    let swing = if g > 0.0 {
+        (std::f64::consts::PI * (length / g).sqrt() / dt).ceil()
+    } else {
+        0.0
+    };
+    // `as` saturates; a non-finite `swing` (no gravity) is 0 here.
+    let swing = if swing.is_finite() { swing as u64 } else { 0 };
+    total
+        .div_ceil(40)
+        .max(MIN_PROBE_STEPS)
+        .max(swing)
+        .min(total.max(1))
+}
+
 /// Runs a rope built from `desc` for `steps` output steps of `dt`: the largest relative
 /// stretch after any output step, `None` when it diverged or was refused.
 #[must_use]
@@ -174,7 +196,7 @@ pub fn plan(
         return out;
     };
     out.budget = Some(budget);
-    let steps = total.div_ceil(40).max(MIN_PROBE_STEPS).min(total.max(1));
+    let steps = probe_steps(rope, desc, dt, total);
     out.probe_steps = steps;
     let probe = |k: SolverKind, s: u32, sweeps: u32| {
         max_stretch(&desc_at(rope, desc, k, s, sweeps), dt, steps)

@@ -91,15 +91,16 @@ pub fn desc_at(
     d
 }
 
-/// Output steps of a probe: `N / 40`, at least [`MIN_PROBE_STEPS`], and at least half the
-/// period `pi sqrt(L / g)` of the rope's slowest swing as a pendulum of its length `L` (a rope
-/// released off its rest shape reaches its largest tension, at the bottom of the swing, within
-/// it; a shorter probe missed the report rope's peak by a factor of 20); at most the run.
+/// Output steps of a probe: `N / 40`, at least [`MIN_PROBE_STEPS`], and, for a rope released
+/// off its hanging shape ([`released`]), at least half the period `pi sqrt(L / g)` of its
+/// slowest swing as a pendulum of its length `L` (it reaches its largest tension, at the
+/// bottom of the swing, within it; a shorter probe missed the report rope's peak by a factor
+/// of 20); at most the run.
 #[must_use]
 pub fn probe_steps(rope: &Rope, desc: &RopeDesc, dt: Real, total: u64) -> u64 {
     let length: Real = rope.rest_lengths().iter().sum();
     let g = desc.gravity.length();
-    let swing = if g > 0.0 {
+    let swing = if g > 0.0 && released(rope, desc) {
         (std::f64::consts::PI * (length / g).sqrt() / dt).ceil()
     } else {
         0.0
@@ -111,6 +112,31 @@ pub fn probe_steps(rope: &Rope, desc: &RopeDesc, dt: Real, total: u64) -> u64 {
         .max(MIN_PROBE_STEPS)
         .max(swing)
         .min(total.max(1))
+}
+
+/// Whether `rope`, pinned at one particle, is more than a tenth of its length away from
+/// hanging straight down from that pin (particle `i` at the pin plus `g/|g|` times its arc
+/// length from the pin): then it swings. An unpinned or doubly pinned rope is not a
+/// pendulum: `false`.
+#[must_use]
+pub fn released(rope: &Rope, desc: &RopeDesc) -> bool {
+    let [pin] = desc.pinned[..] else {
+        return false;
+    };
+    let down = desc.gravity.normalize_or_zero();
+    let x = rope.positions();
+    let rest = rope.rest_lengths();
+    let length: Real = rest.iter().sum();
+    let Some(&top) = x.get(pin) else {
+        return false;
+    };
+    let mut arc = vec![0.0; x.len()];
+    for i in 1..x.len() {
+        arc[i] = arc[i - 1] + rest[i - 1];
+    }
+    x.iter()
+        .zip(&arc)
+        .any(|(xi, a)| (*xi - (top + down * (a - arc[pin]).abs())).length() > 0.1 * length)
 }
 
 /// Runs a rope built from `desc` for `steps` output steps of `dt`: the largest relative

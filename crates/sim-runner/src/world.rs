@@ -3,9 +3,7 @@
 use crate::error::RunError;
 use crate::scene::{BoxKind, Scene};
 use vsim_math::{Real, Vec3};
-use vsim_rigid::{
-    ParticleConfig, ParticleError, ParticleSystem, RigidError, RigidSpheres, StaticShape,
-};
+use vsim_rigid::{ParticleConfig, ParticleSystem, RigidError, RigidSpheres, StaticShape};
 use vsim_spook_solver::{ContactMethod, Rope, SpookError};
 use vsim_springs::{Cuboid, Integrator, Obstacle, SpringError, SpringSystem, SystemConfig};
 
@@ -115,6 +113,9 @@ pub struct World {
     rigid_min_radius: Real,
     cloth: Option<SpringSystem>,
     ropes: Vec<Rope>,
+    /// Each rope's description as built (the scene's, with the world's gravity): what a
+    /// re-planned rope is rebuilt from at its current state.
+    rope_descs: Vec<vsim_spook_solver::RopeDesc>,
     springs: Option<SpringSystem>,
     /// The scene's own time step, the centre of the `dt` parameter's range.
     dt0: Real,
@@ -194,6 +195,7 @@ impl World {
             None => None,
         };
         let mut ropes = Vec::with_capacity(scene.ropes.len());
+        let mut rope_descs = Vec::with_capacity(scene.ropes.len());
         for (i, desc) in scene.ropes.iter().enumerate() {
             let mut d = desc.clone();
             d.gravity = scene.gravity;
@@ -201,12 +203,14 @@ impl World {
                 d.build()
                     .map_err(|e| rejected(scene, &format!("ropes[{i}]"), &e))?,
             );
+            rope_descs.push(d);
         }
         Ok(Self {
             rigid,
             rigid_min_radius,
             cloth,
             ropes,
+            rope_descs,
             springs,
             dt0: scene.dt,
             gravity: scene.gravity,
@@ -243,10 +247,7 @@ impl World {
         };
         if let Some(p) = &mut self.particles {
             let s = p.step(self.dt).map_err(|e| match e {
-                ParticleError::Diverged { quantity, body, .. } => diverged(
-                    "particles",
-                    format!("{quantity} of sphere {body} is not finite"),
-                ),
+                RigidError::Diverged(d) => diverged("particles", d.what("sphere")),
                 other => diverged("particles", other.to_string()),
             })?;
             check_pairs(s.candidate_pairs, p.len()).map_err(|r| diverged("particles", r))?;
@@ -259,12 +260,7 @@ impl World {
         }
         if let Some(r) = &mut self.rigid {
             let s = r.step(self.dt).map_err(|e| match e {
-                RigidError::Diverged {
-                    quantity,
-                    body,
-                    value,
-                    ..
-                } => diverged("rigid", format!("{quantity} of sphere {body} = {value}")),
+                RigidError::Diverged(d) => diverged("rigid", d.what("sphere")),
                 other => diverged("rigid", other.to_string()),
             })?;
             check_pairs(s.candidate_pairs, r.len()).map_err(|r| diverged("rigid", r))?;
@@ -282,12 +278,7 @@ impl World {
             let mut contacts = 0;
             for _ in 0..self.cloth_substeps {
                 let s = c.step(h).map_err(|e| match e {
-                    SpringError::Diverged {
-                        quantity,
-                        value,
-                        reason,
-                        ..
-                    } => diverged("cloth", format!("{quantity} = {value} ({reason})")),
+                    SpringError::Diverged(d) => diverged("cloth", d.what("particle")),
                     other => diverged("cloth", other.to_string()),
                 })?;
                 contacts = s.contacts as usize;
@@ -299,12 +290,7 @@ impl World {
             let mut contacts = 0;
             for _ in 0..self.springs_substeps {
                 let s = sp.step(h).map_err(|e| match e {
-                    SpringError::Diverged {
-                        quantity,
-                        value,
-                        reason,
-                        ..
-                    } => diverged("springs", format!("{quantity} = {value} ({reason})")),
+                    SpringError::Diverged(d) => diverged("springs", d.what("particle")),
                     other => diverged("springs", other.to_string()),
                 })?;
                 contacts = s.contacts as usize;
@@ -313,9 +299,9 @@ impl World {
         }
         for (i, r) in self.ropes.iter_mut().enumerate() {
             let s = r.step(self.dt).map_err(|e| match e {
-                SpookError::Diverged {
-                    quantity, value, ..
-                } => diverged("rope", format!("rope {i}: {quantity} = {value}")),
+                SpookError::Diverged(d) => {
+                    diverged("rope", format!("rope {i}: {}", d.what("particle")))
+                }
                 other => diverged("rope", format!("rope {i}: {other}")),
             })?;
             report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);
@@ -869,6 +855,63 @@ impl World {
         };
         sys.set_integrator(integrator);
         *slot = substeps;
+        Ok(())
+    }
+
+    /// Sets the rigid spheres' contact solver, substeps per world step and Gauss–Seidel sweeps
+    /// per substep (a plan's choice; `Pgs` keeps the scene's `direct_chains`). Not during a
+    /// step.
+    ///
+    /// # Errors
+    /// [`RunError::Usage`] when the world has no rigid spheres or the system refuses the
+    /// settings (0 substeps or sweeps).
+    pub fn set_rigid_method(
+        &mut self,
+        method: ContactMethod,
+        substeps: u32,
+        sweeps: u32,
+    ) -> Result<(), RunError> {
+        let Some(rb) = self.rigid.as_mut() else {
+            return Err(RunError::Usage("the world has no rigid spheres".into()));
+        };
+        let mut c = *rb.config();
+        c.solver = method;
+        c.substeps = substeps;
+        c.iterations = sweeps;
+        rb.set_config(c).map_err(|e| RunError::Usage(e.to_string()))
+    }
+
+    /// The description rope `i` was built from (the scene's, with the world's gravity).
+    #[must_use]
+    pub fn rope_desc(&self, i: usize) -> Option<&vsim_spook_solver::RopeDesc> {
+        self.rope_descs.get(i)
+    }
+
+    /// Sets rope `i`'s linear solver, SPOOK substeps per world step and Gauss–Seidel sweep
+    /// cap (a plan's choice): the rope is rebuilt from its description at its current
+    /// positions, velocities and rest lengths (the warm-start multipliers and a BDF2 history
+    /// start afresh). Not during a step; allocates the rebuilt rope's buffers once.
+    ///
+    /// # Errors
+    /// [`RunError::Usage`] when there is no rope `i` or it refuses the settings.
+    pub fn set_rope_method(
+        &mut self,
+        i: usize,
+        solver: vsim_spook_solver::SolverKind,
+        substeps: u32,
+        sweeps: u32,
+    ) -> Result<(), RunError> {
+        let (Some(rope), Some(desc)) = (self.ropes.get(i), self.rope_descs.get(i)) else {
+            return Err(RunError::Usage(format!("the world has no rope {i}")));
+        };
+        let d = crate::plan::ropes::desc_at(rope, desc, solver, substeps, sweeps);
+        let built = d
+            .build()
+            .map_err(|e| RunError::Usage(format!("rope {i}: {e}")))?;
+        self.ropes[i] = built;
+        self.rope_descs[i].solver = solver;
+        self.rope_descs[i].method.substeps = substeps;
+        self.rope_descs[i].gauss_seidel.max_iterations = sweeps;
         Ok(())
     }
 

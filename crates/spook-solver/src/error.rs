@@ -1,15 +1,15 @@
-use vsim_math::Real;
+use vsim_math::{Divergence, Real};
 
 /// Everything that can go wrong when building or stepping a constrained system.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SpookError {
     /// A description or input value is out of range (named, with the offending value).
-    #[error("invalid {what}: {detail}")]
-    Invalid {
+    #[error("invalid {field}: {reason}")]
+    InvalidInput {
         /// The field or argument.
-        what: &'static str,
-        /// What is wrong with it.
-        detail: String,
+        field: &'static str,
+        /// What is wrong with it (with the offending value).
+        reason: String,
     },
     /// A constraint row references a body index that does not exist.
     #[error("row {row} references body {body}, but there are only {bodies} bodies")]
@@ -50,14 +50,9 @@ pub enum SpookError {
         /// Rows at solve time.
         got: usize,
     },
-    /// A simulation diverged: a state became non-finite or grew without bound.
-    #[error("diverged at step {step}: {quantity} = {value}")]
-    Diverged {
-        /// The step (counted from 0 since the system was built) at which it was detected.
-        step: u64,
-        /// The quantity that left its bounds.
-        quantity: &'static str,
-        /// Its value.
-        value: Real,
-    },
+    /// A simulation diverged: a particle's position or velocity became non-finite (the first
+    /// particle with one, the value the vector's length), or the largest relative link
+    /// stretch passed its bound. The step is counted from 1.
+    #[error("{0}")]
+    Diverged(Divergence),
 }

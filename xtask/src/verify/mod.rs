@@ -20,7 +20,9 @@ mod mesh_depth;
 mod mutation;
 mod octree;
 mod particles;
+mod pile_statics;
 mod plan;
+mod plan_constraints;
 mod rigid;
 mod rope;
 pub(crate) use rope::chain_system;
@@ -327,6 +329,7 @@ fn all_scenarios() -> Vec<Scenario> {
     v.extend(spook::scenarios());
     v.extend(contact::scenarios());
     v.extend(plan::scenarios());
+    v.extend(plan_constraints::scenarios());
     v
 }
 

@@ -1,4 +1,4 @@
-use vsim_math::{Real, Vec3, is_finite_vec};
+use vsim_math::{Divergence, Real, Vec3, is_finite_vec};
 
 use crate::{
     Block, Bodies, GraphShape, Row, SolveStats, Solver, SolverKind, SpookError, SpookParams,
@@ -92,9 +92,9 @@ impl Rope {
             .collect();
         for (k, w) in inv_mass.windows(2).enumerate() {
             if w[0] == 0.0 && w[1] == 0.0 && d.compliance == 0.0 {
-                return Err(SpookError::Invalid {
-                    what: "rope.pinned",
-                    detail: format!("link {k} joins two pinned particles"),
+                return Err(SpookError::InvalidInput {
+                    field: "rope.pinned",
+                    reason: format!("link {k} joins two pinned particles"),
                 });
             }
         }
@@ -171,12 +171,12 @@ impl Rope {
     /// step's constraint solve keeps the links, as for any other state.
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] when `i` is out of range or pinned, or `v` is not finite.
+    /// [`SpookError::InvalidInput`] when `i` is out of range or pinned, or `v` is not finite.
     pub fn set_velocity(&mut self, i: usize, v: Vec3) -> Result<(), SpookError> {
         let bad = |detail: String| {
-            Err(SpookError::Invalid {
-                what: "rope.velocity",
-                detail,
+            Err(SpookError::InvalidInput {
+                field: "rope.velocity",
+                reason: detail,
             })
         };
         match self.inv_mass.get(i) {
@@ -265,14 +265,14 @@ impl Rope {
     /// implicit position step ([`RopeMethod`]).
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] for `h` not finite and positive; [`SpookError::Diverged`] naming
-    /// the step and the quantity when a position or velocity becomes non-finite or a link
+    /// [`SpookError::InvalidInput`] for `h` not finite and positive; [`SpookError::Diverged`] naming
+    /// the step (counted from 1) and the quantity when a position or velocity becomes non-finite or a link
     /// stretches beyond 1000 %; [`SpookError::NotPositiveDefinite`] from the direct solver.
     pub fn step(&mut self, h: Real) -> Result<StepStats, SpookError> {
         if !(h.is_finite() && h > 0.0) {
-            return Err(SpookError::Invalid {
-                what: "time step h",
-                detail: format!("{h} (must be finite and > 0)"),
+            return Err(SpookError::InvalidInput {
+                field: "time step h",
+                reason: format!("{h} (must be finite and > 0)"),
             });
         }
         let substeps = self.stable_substeps(h);
@@ -308,30 +308,35 @@ impl Rope {
                 }
             }
         }
-        let step = self.steps;
         self.steps += 1;
+        let step = self.steps;
         stats.max_rel_violation = self.max_rel_violation();
         stats.kinetic_energy = self.kinetic_energy();
+        let diverged = |d| Err(SpookError::Diverged(d));
         if let Some(i) = self.x.iter().position(|p| !is_finite_vec(*p)) {
-            return Err(SpookError::Diverged {
+            return diverged(Divergence::non_finite(
                 step,
-                quantity: "particle position",
-                value: self.x[i].length(),
-            });
+                "position",
+                Some(i),
+                self.x[i].length(),
+            ));
         }
         if let Some(i) = self.v.iter().position(|p| !is_finite_vec(*p)) {
-            return Err(SpookError::Diverged {
+            return diverged(Divergence::non_finite(
                 step,
-                quantity: "particle velocity",
-                value: self.v[i].length(),
-            });
+                "velocity",
+                Some(i),
+                self.v[i].length(),
+            ));
         }
         if stats.max_rel_violation.is_nan() || stats.max_rel_violation > DIVERGED_STRETCH {
-            return Err(SpookError::Diverged {
+            return diverged(Divergence::past_limit(
                 step,
-                quantity: "relative link stretch",
-                value: stats.max_rel_violation,
-            });
+                "relative link stretch",
+                None,
+                stats.max_rel_violation,
+                "largest relative link stretch above 10 (1000 %)",
+            ));
         }
         Ok(stats)
     }

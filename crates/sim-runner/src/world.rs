@@ -911,6 +911,7 @@ impl World {
         self.ropes[i] = built;
         self.rope_descs[i].solver = solver;
         self.rope_descs[i].method.substeps = substeps;
+        self.rope_descs[i].method.max_auto_substeps = 0;
         self.rope_descs[i].gauss_seidel.max_iterations = sweeps;
         Ok(())
     }

@@ -87,6 +87,9 @@ pub fn desc_at(
     d.rest_lengths = rope.rest_lengths().to_vec();
     d.solver = solver;
     d.method.substeps = substeps;
+    // The plan's substeps are exact: the rope's own substep rule (docs/physics.md#rope-substep-rule)
+    // would add substeps behind the plan's cost model.
+    d.method.max_auto_substeps = 0;
     d.gauss_seidel.max_iterations = sweeps;
     d
 }

@@ -64,8 +64,6 @@ pub(crate) struct Block {
     n: [[Real; LANES]; 3],
     t: [[Real; LANES]; 3],
     t2: [[Real; LANES]; 3],
-    ra: [Real; LANES],
-    rb: [Real; LANES],
     q: [Real; LANES],
     sigma: [Real; LANES],
     inv_dn: [Real; LANES],
@@ -75,6 +73,24 @@ pub(crate) struct Block {
     l1: [Real; LANES],
     l2: [Real; LANES],
 }
+
+/// The rotation terms of a [`Block`]'s rows, kept apart so that a solve without rotation
+/// never loads them: the levers and the precomputed `r/I` of each side (`J M⁻¹`'s angular
+/// factor).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct BlockRot {
+    ra: [Real; LANES],
+    rb: [Real; LANES],
+    ka: [Real; LANES],
+    kb: [Real; LANES],
+}
+
+const NO_ROT: BlockRot = BlockRot {
+    ra: [0.0; LANES],
+    rb: [0.0; LANES],
+    ka: [0.0; LANES],
+    kb: [0.0; LANES],
+};
 
 /// Read and write access to the solver bodies.
 pub(crate) trait Store {
@@ -104,6 +120,8 @@ impl Store for &mut [SolverBody] {
 pub(crate) struct Kernel {
     pub bodies: Vec<SolverBody>,
     pub blocks: Vec<Block>,
+    /// The blocks' rotation terms (empty without rotation).
+    rot_blocks: Vec<BlockRot>,
     /// The row of each lane (`NONE` for padding).
     lane_rows: Vec<[u32; LANES]>,
     /// Blocks of colour `c`: `colour_start[c]..colour_start[c + 1]`; group `COLOURS` is the
@@ -197,53 +215,66 @@ impl Kernel {
             self.colour_start.push(last + nblk);
         }
         let nblocks = self.colour_start[COLOURS + 1];
+        // Each row's lane (row order within a colour), then the blocks written in order.
+        self.lane_rows.clear();
+        self.lane_rows.resize(nblocks, [NONE; LANES]);
+        self.cursor.clear();
+        self.cursor
+            .extend(self.colour_start[..=COLOURS].iter().map(|&s| s * LANES));
+        for (j, &k) in idx.iter().enumerate() {
+            let c = self.colour_of[j] as usize;
+            let at = self.cursor[c];
+            self.cursor[c] += if c < COLOURS { 1 } else { LANES };
+            self.lane_rows[at / LANES][at % LANES] = k;
+        }
         let pad = Block {
             a: [dummy; LANES],
             b: [dummy; LANES],
             ..Block::default()
         };
         self.blocks.clear();
-        self.blocks.resize(nblocks, pad);
-        self.lane_rows.clear();
-        self.lane_rows.resize(nblocks, [NONE; LANES]);
+        self.rot_blocks.clear();
         self.xi.clear();
         self.xi.resize(nblocks, 0.0);
-        // Fill cursor per colour, in lanes.
-        self.cursor.clear();
-        self.cursor
-            .extend(self.colour_start[..=COLOURS].iter().map(|&s| s * LANES));
-        for (j, &k) in idx.iter().enumerate() {
-            let c = self.colour_of[j] as usize;
-            let (blk, lane) = if c < COLOURS {
-                (self.cursor[c] / LANES, self.cursor[c] % LANES)
-            } else {
-                (self.cursor[c] / LANES, 0)
-            };
-            self.cursor[c] += if c < COLOURS { 1 } else { LANES };
-            let k = k as usize;
-            let n = r.n[k];
-            let t1 = n.any_orthonormal_pair().0;
-            let t2 = n.cross(t1);
-            let lt = r.lambda_t[k];
-            let bl = &mut self.blocks[blk];
-            bl.a[lane] = r.a[k];
-            bl.b[lane] = r.b[k];
-            for d in 0..3 {
-                bl.n[d][lane] = n[d];
-                bl.t[d][lane] = t1[d];
-                bl.t2[d][lane] = t2[d];
+        for lanes in &self.lane_rows {
+            let mut bl = pad;
+            let mut br = NO_ROT;
+            for (lane, &k) in lanes.iter().enumerate() {
+                if k == NONE {
+                    continue;
+                }
+                let k = k as usize;
+                let n = r.n[k];
+                let t1 = n.any_orthonormal_pair().0;
+                let t2 = n.cross(t1);
+                let lt = r.lambda_t[k];
+                bl.a[lane] = r.a[k];
+                bl.b[lane] = r.b[k];
+                for d in 0..3 {
+                    bl.n[d][lane] = n[d];
+                    bl.t[d][lane] = t1[d];
+                    bl.t2[d][lane] = t2[d];
+                }
+                bl.q[lane] = r.q[k];
+                bl.sigma[lane] = r.sigma[k];
+                bl.inv_dn[lane] = r.inv_dn[k];
+                bl.inv_kt[lane] = r.inv_kt[k];
+                bl.mu[lane] = r.mu[k];
+                bl.ln[lane] = r.lambda_n[k];
+                bl.l1[lane] = lt.dot(t1);
+                bl.l2[lane] = lt.dot(t2);
+                if self.rot {
+                    let (ra, rb) = (r.ra[k], r.rb[k]);
+                    br.ra[lane] = ra;
+                    br.rb[lane] = rb;
+                    br.ka[lane] = self.bodies[r.a[k] as usize].inv_i * ra;
+                    br.kb[lane] = self.bodies[r.b[k] as usize].inv_i * rb;
+                }
             }
-            bl.ra[lane] = r.ra[k];
-            bl.rb[lane] = r.rb[k];
-            bl.q[lane] = r.q[k];
-            bl.sigma[lane] = r.sigma[k];
-            bl.inv_dn[lane] = r.inv_dn[k];
-            bl.inv_kt[lane] = r.inv_kt[k];
-            bl.mu[lane] = r.mu[k];
-            bl.ln[lane] = r.lambda_n[k];
-            bl.l1[lane] = lt.dot(t1);
-            bl.l2[lane] = lt.dot(t2);
-            self.lane_rows[blk][lane] = k as u32;
+            self.blocks.push(bl);
+            if self.rot {
+                self.rot_blocks.push(br);
+            }
         }
     }
 
@@ -276,32 +307,25 @@ impl Kernel {
 
     /// One sweep over every colour in order, one thread.
     pub fn sweep(&mut self, resid: bool) {
-        let rot = self.rot;
         #[cfg(feature = "mutation")]
         let boxed = self.boxed;
         #[cfg(not(feature = "mutation"))]
         let boxed = false;
-        let mut store: &mut [SolverBody] = &mut self.bodies;
-        let blocks = self.blocks.iter_mut().zip(self.xi.iter_mut());
-        if self.one_row_at_a_time {
-            for (blk, xi) in blocks {
-                *xi = match (rot, resid) {
-                    (true, true) => solve_block::<_, true, true>(blk, &mut store, boxed),
-                    (true, false) => solve_block::<_, true, false>(blk, &mut store, boxed),
-                    (false, true) => solve_block::<_, false, true>(blk, &mut store, boxed),
-                    (false, false) => solve_block::<_, false, false>(blk, &mut store, boxed),
-                };
-            }
-        } else {
-            for (blk, xi) in blocks {
-                *xi = match (rot, resid) {
-                    (true, true) => solve_block_lanes::<_, true, true>(blk, &mut store, boxed),
-                    (true, false) => solve_block_lanes::<_, true, false>(blk, &mut store, boxed),
-                    (false, true) => solve_block_lanes::<_, false, true>(blk, &mut store, boxed),
-                    (false, false) => solve_block_lanes::<_, false, false>(blk, &mut store, boxed),
-                };
-            }
-        }
+        let store: &mut [SolverBody] = &mut self.bodies;
+        let (form, blocks, rb, xi) = (
+            (self.one_row_at_a_time, self.rot, resid),
+            &mut self.blocks,
+            &self.rot_blocks,
+            &mut self.xi,
+        );
+        pulp::Arch::new().dispatch(SweepOp {
+            form,
+            blocks,
+            rot_blocks: rb,
+            xi,
+            store,
+            boxed,
+        });
     }
 
     /// One sweep with each colour's blocks on threads (the overflow group serially); the same
@@ -309,45 +333,48 @@ impl Kernel {
     #[cfg(feature = "parallel")]
     fn sweep_parallel(&mut self, resid: bool) {
         use rayon::prelude::*;
-        let rot = self.rot;
         #[cfg(feature = "mutation")]
         let boxed = self.boxed;
         #[cfg(not(feature = "mutation"))]
         let boxed = false;
         let cells: &[par::AtomicBody] = &self.atomic.0;
-        let one = self.one_row_at_a_time;
-        let run = move |blocks: &mut [Block], xi: &mut [Real]| {
-            let mut st = cells;
-            for (blk, x) in blocks.iter_mut().zip(xi.iter_mut()) {
-                *x = match (one, rot, resid) {
-                    (true, true, true) => solve_block::<_, true, true>(blk, &mut st, boxed),
-                    (true, true, false) => solve_block::<_, true, false>(blk, &mut st, boxed),
-                    (true, false, true) => solve_block::<_, false, true>(blk, &mut st, boxed),
-                    (true, false, false) => solve_block::<_, false, false>(blk, &mut st, boxed),
-                    (false, true, true) => solve_block_lanes::<_, true, true>(blk, &mut st, boxed),
-                    (false, true, false) => {
-                        solve_block_lanes::<_, true, false>(blk, &mut st, boxed)
-                    }
-                    (false, false, true) => {
-                        solve_block_lanes::<_, false, true>(blk, &mut st, boxed)
-                    }
-                    (false, false, false) => {
-                        solve_block_lanes::<_, false, false>(blk, &mut st, boxed)
-                    }
-                };
-            }
-        };
+        let form = (self.one_row_at_a_time, self.rot, resid);
+        let rot = self.rot;
+        let arch = pulp::Arch::new();
         for c in 0..=COLOURS {
             let (s0, s1) = (self.colour_start[c], self.colour_start[c + 1]);
             let blocks = &mut self.blocks[s0..s1];
+            let rb: &[BlockRot] = if rot { &self.rot_blocks[s0..s1] } else { &[] };
             let xi = &mut self.xi[s0..s1];
             if c == COLOURS || s1 - s0 <= par::CHUNK {
-                run(blocks, xi);
+                arch.dispatch(SweepOp {
+                    form,
+                    blocks,
+                    rot_blocks: rb,
+                    xi,
+                    store: cells,
+                    boxed,
+                });
             } else {
                 blocks
                     .par_chunks_mut(par::CHUNK)
                     .zip(xi.par_chunks_mut(par::CHUNK))
-                    .for_each(|(b, x)| run(b, x));
+                    .enumerate()
+                    .for_each(|(i, (b, x))| {
+                        let rb = if rot {
+                            &rb[i * par::CHUNK..i * par::CHUNK + b.len()]
+                        } else {
+                            &[]
+                        };
+                        arch.dispatch(SweepOp {
+                            form,
+                            blocks: b,
+                            rot_blocks: rb,
+                            xi: x,
+                            store: cells,
+                            boxed,
+                        });
+                    });
             }
         }
     }
@@ -466,6 +493,64 @@ mod par {
     }
 }
 
+/// Sweeps `blocks` in order in the form `(one_row_at_a_time, rotation, residual)`;
+/// `rot_blocks` is empty without rotation.
+#[inline(always)]
+fn sweep_blocks<S: Store, const W: usize>(
+    form: (bool, bool, bool),
+    blocks: &mut [Block],
+    rot_blocks: &[BlockRot],
+    xi: &mut [Real],
+    s: &mut S,
+    boxed: bool,
+) {
+    match form {
+        (true, true, true) => sweep_form::<S, W, true, true, true>(blocks, rot_blocks, xi, s, boxed),
+        (true, true, false) => sweep_form::<S, W, true, true, false>(blocks, rot_blocks, xi, s, boxed),
+        (true, false, true) => sweep_form::<S, W, true, false, true>(blocks, rot_blocks, xi, s, boxed),
+        (true, false, false) => {
+            sweep_form::<S, W, true, false, false>(blocks, rot_blocks, xi, s, boxed);
+        }
+        (false, true, true) => sweep_form::<S, W, false, true, true>(blocks, rot_blocks, xi, s, boxed),
+        (false, true, false) => {
+            sweep_form::<S, W, false, true, false>(blocks, rot_blocks, xi, s, boxed);
+        }
+        (false, false, true) => {
+            sweep_form::<S, W, false, false, true>(blocks, rot_blocks, xi, s, boxed);
+        }
+        (false, false, false) => {
+            sweep_form::<S, W, false, false, false>(blocks, rot_blocks, xi, s, boxed);
+        }
+    }
+}
+
+#[inline(always)]
+fn sweep_form<S: Store, const W: usize, const ONE: bool, const ROT: bool, const RESID: bool>(
+    blocks: &mut [Block],
+    rot_blocks: &[BlockRot],
+    xi: &mut [Real],
+    s: &mut S,
+    boxed: bool,
+) {
+    if ROT {
+        for ((blk, br), x) in blocks.iter_mut().zip(rot_blocks).zip(xi.iter_mut()) {
+            *x = if ONE {
+                solve_block::<S, true, RESID>(blk, br, s, boxed)
+            } else {
+                solve_block_lanes::<S, W, true, RESID>(blk, br, s, boxed)
+            };
+        }
+    } else {
+        for (blk, x) in blocks.iter_mut().zip(xi.iter_mut()) {
+            *x = if ONE {
+                solve_block::<S, false, RESID>(blk, &NO_ROT, s, boxed)
+            } else {
+                solve_block_lanes::<S, W, false, RESID>(blk, &NO_ROT, s, boxed)
+            };
+        }
+    }
+}
+
 /// The operations on one row, shared by both forms of a block (so their bits agree).
 ///
 /// The tangential relative velocity is taken before the normal impulse is applied: a sphere
@@ -479,6 +564,8 @@ struct RowIn {
     t2: [Real; 3],
     ra: Real,
     rb: Real,
+    ka: Real,
+    kb: Real,
     q: Real,
     sigma: Real,
     inv_dn: Real,
@@ -487,6 +574,20 @@ struct RowIn {
     ln: Real,
     l1: Real,
     l2: Real,
+}
+
+/// The friction disc's scale `min(1, lim / |p|)` without a branch: `lim / max(|p|, lim)` is
+/// `lim / |p|` outside the disc and `lim / lim = 1` (exactly) inside; the floor
+/// `f64::MIN_POSITIVE` keeps `lim = |p| = 0` at 0 instead of `0/0`.
+#[inline(always)]
+fn disc_scale(len: Real, lim: Real) -> Real {
+    let d = if len > lim { len } else { lim };
+    let d = if d > Real::MIN_POSITIVE {
+        d
+    } else {
+        Real::MIN_POSITIVE
+    };
+    lim / d
 }
 
 /// Normal and friction impulses of one row from the relative velocity `du = v_b - v_a` and
@@ -525,8 +626,7 @@ fn row_impulse<const ROT: bool, const RESID: bool>(
         p1 = p1.clamp(-lim, lim);
         p2 = p2.clamp(-lim, lim);
     } else {
-        let len = (p1 * p1 + p2 * p2).sqrt();
-        let f = if len > lim { lim / len } else { 1.0 };
+        let f = disc_scale((p1 * p1 + p2 * p2).sqrt(), lim);
         p1 *= f;
         p2 *= f;
     }
@@ -550,13 +650,15 @@ fn spin(r: &RowIn, d1: Real, d2: Real) -> [Real; 3] {
 }
 
 #[inline(always)]
-fn row_in(blk: &Block, l: usize) -> RowIn {
+fn row_in(blk: &Block, br: &BlockRot, l: usize) -> RowIn {
     RowIn {
         n: [blk.n[0][l], blk.n[1][l], blk.n[2][l]],
         t1: [blk.t[0][l], blk.t[1][l], blk.t[2][l]],
         t2: [blk.t2[0][l], blk.t2[1][l], blk.t2[2][l]],
-        ra: blk.ra[l],
-        rb: blk.rb[l],
+        ra: br.ra[l],
+        rb: br.rb[l],
+        ka: br.ka[l],
+        kb: br.kb[l],
         q: blk.q[l],
         sigma: blk.sigma[l],
         inv_dn: blk.inv_dn[l],
@@ -582,10 +684,9 @@ fn apply<const ROT: bool>(
         ba.v[d] -= ba.inv_m * dp[d];
     }
     if ROT {
-        let (kb, ka) = (bb.inv_i * r.rb, ba.inv_i * r.ra);
         for d in 0..3 {
-            bb.w[d] -= kb * c[d];
-            ba.w[d] -= ka * c[d];
+            bb.w[d] -= r.kb * c[d];
+            ba.w[d] -= r.ka * c[d];
         }
     }
 }
@@ -606,6 +707,7 @@ fn rel(ba: &SolverBody, bb: &SolverBody, r: &RowIn) -> ([Real; 3], [Real; 3]) {
 #[inline(always)]
 pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
     blk: &mut Block,
+    br: &BlockRot,
     s: &mut S,
     boxed: bool,
 ) -> Real {
@@ -613,7 +715,7 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
     for l in 0..LANES {
         let (ia, ib) = (blk.a[l] as usize, blk.b[l] as usize);
         let (mut ba, mut bb) = (s.get(ia), s.get(ib));
-        let r = row_in(blk, l);
+        let r = row_in(blk, br, l);
         let (du, sw) = rel(&ba, &bb, &r);
         let (ln, p1, p2, dp, e2) = row_impulse::<ROT, RESID>(&r, du, sw, boxed);
         let c = spin(&r, p1 - r.l1, p2 - r.l2);
@@ -628,128 +730,229 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
     (xi[0] + xi[1]) + (xi[2] + xi[3])
 }
 
-type L = [Real; LANES];
+/// `W` lanes of `f64`, one packed register where the CPU has that width: 2 with SSE2
+/// (`x86_64`'s baseline), 4 with AVX (chosen at run time, [`SweepOp`]). Lane-wise IEEE
+/// operations only (no fused multiply-add), so every width gives the same bits.
+#[derive(Clone, Copy)]
+struct Fw<const W: usize>([Real; W]);
 
-/// The same block as [`solve_block`], lane-parallel: the [`LANES`] rows' bodies gathered
-/// into structure-of-arrays first, each phase run over all lanes (plain arrays the compiler
-/// vectorises), the bodies scattered back. Every lane does [`row_impulse`]'s operations in
-/// its order, so the bits equal [`solve_block`]'s (tested): the lanes share no dynamic body.
+impl<const W: usize> Fw<W> {
+    /// Lanes `W h .. W h + W` of a block array.
+    #[inline(always)]
+    fn at(a: &[Real; LANES], h: usize) -> Self {
+        Self(core::array::from_fn(|l| a[W * h + l]))
+    }
+    #[inline(always)]
+    fn put(self, a: &mut [Real; LANES], h: usize) {
+        for l in 0..W {
+            a[W * h + l] = self.0[l];
+        }
+    }
+    /// `if self > o { self } else { o }` per lane (`maxpd`, a NaN in `self` gives `o`).
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        Self(core::array::from_fn(|l| {
+            if self.0[l] > o.0[l] { self.0[l] } else { o.0[l] }
+        }))
+    }
+    #[inline(always)]
+    fn splat(x: Real) -> Self {
+        Self([x; W])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Self(core::array::from_fn(|l| self.0[l].sqrt()))
+    }
+    #[inline(always)]
+    fn clamp(self, lo: Self, hi: Self) -> Self {
+        Self(core::array::from_fn(|l| self.0[l].clamp(lo.0[l], hi.0[l])))
+    }
+}
+
+macro_rules! fw_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<const W: usize> core::ops::$tr for Fw<W> {
+            type Output = Fw<W>;
+            #[inline(always)]
+            fn $f(self, o: Fw<W>) -> Fw<W> {
+                Fw(core::array::from_fn(|l| self.0[l] $op o.0[l]))
+            }
+        }
+    };
+}
+fw_op!(Add, add, +);
+fw_op!(Sub, sub, -);
+fw_op!(Mul, mul, *);
+fw_op!(Div, div, /);
+
+impl<const W: usize> core::ops::Neg for Fw<W> {
+    type Output = Fw<W>;
+    #[inline(always)]
+    fn neg(self) -> Fw<W> {
+        Fw(core::array::from_fn(|l| -self.0[l]))
+    }
+}
+
+/// A sweep as a [`pulp::WithSimd`] operation: `pulp::Arch::dispatch` runs it compiled for the
+/// widest instruction set the CPU has (AVX2 on `x86_64-v3`, else the SSE2 baseline; detected
+/// at run time, safe code only), with the lane width [`Fw`] that fits its registers.
+pub(crate) struct SweepOp<'a, S: Store> {
+    pub form: (bool, bool, bool),
+    pub blocks: &'a mut [Block],
+    pub rot_blocks: &'a [BlockRot],
+    pub xi: &'a mut [Real],
+    pub store: S,
+    pub boxed: bool,
+}
+
+impl<S: Store> pulp::WithSimd for SweepOp<'_, S> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<V: pulp::Simd>(self, _: V) {
+        let SweepOp {
+            form,
+            blocks,
+            rot_blocks,
+            xi,
+            mut store,
+            boxed,
+        } = self;
+        if V::F64_LANES >= 4 {
+            sweep_blocks::<S, 4>(form, blocks, rot_blocks, xi, &mut store, boxed);
+        } else {
+            sweep_blocks::<S, 2>(form, blocks, rot_blocks, xi, &mut store, boxed);
+        }
+    }
+}
+
+/// The same block as [`solve_block`], lane-parallel: `W` lanes at a time ([`Fw`]), their
+/// bodies gathered into structure-of-arrays first, each phase run over the lanes, the bodies
+/// scattered back. Every lane does [`row_impulse`]'s operations in its order, so the bits
+/// equal [`solve_block`]'s (tested): the lanes share no dynamic body.
 #[inline(always)]
-pub(crate) fn solve_block_lanes<S: Store, const ROT: bool, const RESID: bool>(
+pub(crate) fn solve_block_lanes<S: Store, const W: usize, const ROT: bool, const RESID: bool>(
     blk: &mut Block,
+    br: &BlockRot,
     s: &mut S,
     boxed: bool,
 ) -> Real {
-    let z: L = [0.0; LANES];
-    let (mut va, mut vb, mut wa, mut wb) = ([z; 3], [z; 3], [z; 3], [z; 3]);
-    let (mut ma, mut mb, mut ia, mut ib) = (z, z, z, z);
-    for l in 0..LANES {
-        let (x, y) = (s.get(blk.a[l] as usize), s.get(blk.b[l] as usize));
-        for d in 0..3 {
-            va[d][l] = x.v[d];
-            vb[d][l] = y.v[d];
-            if ROT {
-                wa[d][l] = x.w[d];
-                wb[d][l] = y.w[d];
-            }
-        }
-        ma[l] = x.inv_m;
-        mb[l] = y.inv_m;
-        ia[l] = x.inv_i;
-        ib[l] = y.inv_i;
-    }
-    let (n, t1, t2) = (&blk.n, &blk.t, &blk.t2);
-    let (mut u1, mut u2, mut vn) = (z, z, z);
-    for l in 0..LANES {
-        let du = [
-            vb[0][l] - va[0][l],
-            vb[1][l] - va[1][l],
-            vb[2][l] - va[2][l],
-        ];
-        vn[l] = n[0][l] * du[0] + n[1][l] * du[1] + n[2][l] * du[2];
-        u1[l] = t1[0][l] * du[0] + t1[1][l] * du[1] + t1[2][l] * du[2];
-        u2[l] = t2[0][l] * du[0] + t2[1][l] * du[1] + t2[2][l] * du[2];
-    }
-    if ROT {
-        for l in 0..LANES {
-            let (ra, rb) = (blk.ra[l], blk.rb[l]);
-            let sw = [
-                rb * wb[0][l] + ra * wa[0][l],
-                rb * wb[1][l] + ra * wa[1][l],
-                rb * wb[2][l] + ra * wa[2][l],
-            ];
-            u1[l] -= t2[0][l] * sw[0] + t2[1][l] * sw[1] + t2[2][l] * sw[2];
-            u2[l] += t1[0][l] * sw[0] + t1[1][l] * sw[1] + t1[2][l] * sw[2];
-        }
-    }
-    let (mut dl, mut d1, mut d2, mut xi) = (z, z, z, z);
-    for l in 0..LANES {
-        let ln = blk.ln[l];
-        let res = vn[l] + blk.sigma[l] * ln - blk.q[l];
-        let x = ln - res * blk.inv_dn[l];
-        let new = if x > 0.0 { x } else { 0.0 };
-        dl[l] = new - ln;
-        if RESID && blk.inv_dn[l] > 0.0 {
-            let e = dl[l] / blk.inv_dn[l];
-            xi[l] = e * e;
-        }
-        blk.ln[l] = new;
-        let (o1, o2) = (blk.l1[l], blk.l2[l]);
-        let mut p1 = o1 - u1[l] * blk.inv_kt[l];
-        let mut p2 = o2 - u2[l] * blk.inv_kt[l];
-        let lim = blk.mu[l] * new;
-        if boxed {
-            p1 = p1.clamp(-lim, lim);
-            p2 = p2.clamp(-lim, lim);
-        } else {
-            let len = (p1 * p1 + p2 * p2).sqrt();
-            let f = if len > lim { lim / len } else { 1.0 };
-            p1 *= f;
-            p2 *= f;
-        }
-        blk.l1[l] = p1;
-        blk.l2[l] = p2;
-        d1[l] = p1 - o1;
-        d2[l] = p2 - o2;
-    }
-    for d in 0..3 {
-        for l in 0..LANES {
-            let dp = dl[l] * n[d][l] + (d1[l] * t1[d][l] + d2[l] * t2[d][l]);
-            vb[d][l] += mb[l] * dp;
-            va[d][l] -= ma[l] * dp;
-        }
-    }
-    if ROT {
-        let (mut kb, mut ka) = (z, z);
-        for l in 0..LANES {
-            kb[l] = ib[l] * blk.rb[l];
-            ka[l] = ia[l] * blk.ra[l];
-        }
-        for d in 0..3 {
-            for l in 0..LANES {
-                let c = d1[l] * t2[d][l] - d2[l] * t1[d][l];
-                wb[d][l] -= kb[l] * c;
-                wa[d][l] -= ka[l] * c;
-            }
-        }
-    }
-    for l in 0..LANES {
-        let x = SolverBody {
-            v: [va[0][l], va[1][l], va[2][l]],
-            inv_m: ma[l],
-            w: [wa[0][l], wa[1][l], wa[2][l]],
-            inv_i: ia[l],
-        };
-        let y = SolverBody {
-            v: [vb[0][l], vb[1][l], vb[2][l]],
-            inv_m: mb[l],
-            w: [wb[0][l], wb[1][l], wb[2][l]],
-            inv_i: ib[l],
-        };
-        s.set_vel::<ROT>(blk.a[l] as usize, &x);
-        s.set_vel::<ROT>(blk.b[l] as usize, &y);
+    let mut xi = [0.0; LANES];
+    for h in 0..LANES / W {
+        solve_lanes::<S, W, ROT, RESID>(blk, br, s, boxed, h).put(&mut xi, h);
     }
     (xi[0] + xi[1]) + (xi[2] + xi[3])
+}
+
+/// `[e(0), e(1), e(2)]` for an expression `e(d)` (unrolled in place; `array::map` is not
+/// always inlined).
+macro_rules! xyz {
+    ($d:ident => $e:expr) => {
+        [
+            {
+                let $d = 0;
+                $e
+            },
+            {
+                let $d = 1;
+                $e
+            },
+            {
+                let $d = 2;
+                $e
+            },
+        ]
+    };
+}
+
+/// Lanes `W h .. W h + W` of a block.
+#[inline(always)]
+fn solve_lanes<S: Store, const W: usize, const ROT: bool, const RESID: bool>(
+    blk: &mut Block,
+    br: &BlockRot,
+    s: &mut S,
+    boxed: bool,
+    h: usize,
+) -> Fw<W> {
+    let ia: [usize; W] = core::array::from_fn(|l| blk.a[W * h + l] as usize);
+    let ib: [usize; W] = core::array::from_fn(|l| blk.b[W * h + l] as usize);
+    let x: [SolverBody; W] = core::array::from_fn(|l| s.get(ia[l]));
+    let y: [SolverBody; W] = core::array::from_fn(|l| s.get(ib[l]));
+    let mut va = xyz!(d => Fw(core::array::from_fn(|l| x[l].v[d])));
+    let mut vb = xyz!(d => Fw(core::array::from_fn(|l| y[l].v[d])));
+    let n = xyz!(d => Fw::<W>::at(&blk.n[d], h));
+    let t1 = xyz!(d => Fw::<W>::at(&blk.t[d], h));
+    let t2 = xyz!(d => Fw::<W>::at(&blk.t2[d], h));
+    let du = xyz!(d => vb[d] - va[d]);
+    let vn = n[0] * du[0] + n[1] * du[1] + n[2] * du[2];
+    let mut u1 = t1[0] * du[0] + t1[1] * du[1] + t1[2] * du[2];
+    let mut u2 = t2[0] * du[0] + t2[1] * du[1] + t2[2] * du[2];
+    let (mut wa, mut wb) = ([Fw::<W>::splat(0.0); 3], [Fw::<W>::splat(0.0); 3]);
+    if ROT {
+        wa = xyz!(d => Fw(core::array::from_fn(|l| x[l].w[d])));
+        wb = xyz!(d => Fw(core::array::from_fn(|l| y[l].w[d])));
+        let (ra, rb) = (Fw::<W>::at(&br.ra, h), Fw::<W>::at(&br.rb, h));
+        let sw = xyz!(d => rb * wb[d] + ra * wa[d]);
+        u1 = u1 - (t2[0] * sw[0] + t2[1] * sw[1] + t2[2] * sw[2]);
+        u2 = u2 + (t1[0] * sw[0] + t1[1] * sw[1] + t1[2] * sw[2]);
+    }
+    let ln = Fw::<W>::at(&blk.ln, h);
+    let inv_dn = Fw::<W>::at(&blk.inv_dn, h);
+    let res = vn + Fw::at(&blk.sigma, h) * ln - Fw::at(&blk.q, h);
+    let new = (ln - res * inv_dn).max(Fw::splat(0.0));
+    let dl = new - ln;
+    let mut xi = Fw::<W>::splat(0.0);
+    if RESID {
+        let e = dl / inv_dn;
+        let e2 = e * e;
+        for l in 0..W {
+            xi.0[l] = if inv_dn.0[l] > 0.0 { e2.0[l] } else { 0.0 };
+        }
+    }
+    new.put(&mut blk.ln, h);
+    let (o1, o2) = (Fw::<W>::at(&blk.l1, h), Fw::<W>::at(&blk.l2, h));
+    let inv_kt = Fw::<W>::at(&blk.inv_kt, h);
+    let mut p1 = o1 - u1 * inv_kt;
+    let mut p2 = o2 - u2 * inv_kt;
+    let lim = Fw::<W>::at(&blk.mu, h) * new;
+    if boxed {
+        p1 = p1.clamp(-lim, lim);
+        p2 = p2.clamp(-lim, lim);
+    } else {
+        let len = (p1 * p1 + p2 * p2).sqrt();
+        // `disc_scale` on every lane.
+        let f = lim / len.max(lim).max(Fw::splat(Real::MIN_POSITIVE));
+        p1 = p1 * f;
+        p2 = p2 * f;
+    }
+    p1.put(&mut blk.l1, h);
+    p2.put(&mut blk.l2, h);
+    let (d1, d2) = (p1 - o1, p2 - o2);
+    let ma = Fw::<W>(core::array::from_fn(|l| x[l].inv_m));
+    let mb = Fw::<W>(core::array::from_fn(|l| y[l].inv_m));
+    for d in 0..3 {
+        let dp = dl * n[d] + (d1 * t1[d] + d2 * t2[d]);
+        vb[d] = vb[d] + mb * dp;
+        va[d] = va[d] - ma * dp;
+    }
+    if ROT {
+        let (ka, kb) = (Fw::<W>::at(&br.ka, h), Fw::<W>::at(&br.kb, h));
+        for d in 0..3 {
+            let c = d1 * t2[d] - d2 * t1[d];
+            wb[d] = wb[d] - kb * c;
+            wa[d] = wa[d] - ka * c;
+        }
+    }
+    let body = |v: &[Fw<W>; 3], w: &[Fw<W>; 3], l: usize| SolverBody {
+        v: [v[0].0[l], v[1].0[l], v[2].0[l]],
+        inv_m: 0.0,
+        w: [w[0].0[l], w[1].0[l], w[2].0[l]],
+        inv_i: 0.0,
+    };
+    for l in 0..W {
+        s.set_vel::<ROT>(ia[l], &body(&va, &wa, l));
+        s.set_vel::<ROT>(ib[l], &body(&vb, &wb, l));
+    }
+    xi
 }
 
 #[cfg(test)]
@@ -817,6 +1020,14 @@ mod tests {
             });
         }
         (r, v, w, om, ii)
+    }
+
+    pub(super) fn run_pub(
+        seed: u64,
+        rot: bool,
+        one_row: bool,
+    ) -> (Vec<Real>, Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Real) {
+        run(seed, rot, one_row)
     }
 
     fn run(
@@ -978,5 +1189,23 @@ mod tests {
             assert!(lam_t[k].length() <= lim * (1.0 + 1e-12) + 1e-300, "row {k}");
             assert!(lam_t[k].dot(r.n[k]).abs() <= 1e-12 * (1.0 + lim), "row {k}");
         }
+    }
+}
+
+#[cfg(test)]
+mod tmp_fingerprint {
+    #[test]
+    fn tmp_fingerprint() {
+        let mut h: u64 = 0;
+        for rot in [false, true] {
+            for seed in 0..4 {
+                let (ln, lt, v, om, xi) = super::tests::run_pub(seed, rot, false);
+                let mut mix = |x: f64| h = h.rotate_left(5) ^ x.to_bits().wrapping_mul(0x9E3779B97F4A7C15);
+                for x in ln { mix(x) }
+                for x in lt.iter().chain(&v).chain(&om) { mix(x.x); mix(x.y); mix(x.z) }
+                mix(xi);
+            }
+        }
+        eprintln!("FINGERPRINT {h:016x}");
     }
 }

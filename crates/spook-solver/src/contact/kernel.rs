@@ -56,6 +56,32 @@ pub(crate) struct SolverBody {
     pub inv_i: Real,
 }
 
+/// A body of a solve without rotation (32 bytes, two to a cache line: the pit's bodies stay
+/// in the core's second-level cache).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
+pub(crate) struct LinBody {
+    pub v: [Real; 3],
+    pub inv_m: Real,
+}
+
+impl Store for &mut [LinBody] {
+    #[inline(always)]
+    fn get(&self, i: usize) -> SolverBody {
+        let b = self[i];
+        SolverBody {
+            v: b.v,
+            inv_m: b.inv_m,
+            w: [0.0; 3],
+            inv_i: 0.0,
+        }
+    }
+    #[inline(always)]
+    fn set_vel<const ROT: bool>(&mut self, i: usize, b: &SolverBody) {
+        self[i].v = b.v;
+    }
+}
+
 /// [`LANES`] rows, structure-of-arrays.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Block {
@@ -119,6 +145,8 @@ impl Store for &mut [SolverBody] {
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Kernel {
     pub bodies: Vec<SolverBody>,
+    /// The bodies of a serial solve without rotation.
+    lin: Vec<LinBody>,
     pub blocks: Vec<Block>,
     /// The blocks' rotation terms (empty without rotation).
     rot_blocks: Vec<BlockRot>,
@@ -295,14 +323,46 @@ impl Kernel {
             }
             return self.xi.iter().sum::<Real>().sqrt();
         }
-        for it in 0..iterations {
-            let last = it + 1 == iterations;
-            self.sweep(last);
+        if self.rot {
+            for it in 0..iterations {
+                let last = it + 1 == iterations;
+                self.sweep(last);
+            }
+        } else {
+            self.lin.clear();
+            self.lin.extend(self.bodies.iter().map(|b| LinBody {
+                v: b.v,
+                inv_m: b.inv_m,
+            }));
+            for it in 0..iterations {
+                let last = it + 1 == iterations;
+                let (form, boxed) = ((self.one_row_at_a_time, false, last), self.boxed());
+                pulp::Arch::new().dispatch(SweepOp {
+                    form,
+                    blocks: &mut self.blocks,
+                    rot_blocks: &[],
+                    xi: &mut self.xi,
+                    store: &mut self.lin[..],
+                    boxed,
+                });
+            }
+            for (b, l) in self.bodies.iter_mut().zip(&self.lin) {
+                b.v = l.v;
+            }
         }
         if iterations == 0 {
             return 0.0;
         }
         self.xi.iter().sum::<Real>().sqrt()
+    }
+
+    /// Whether the mutant `friction_box` is on.
+    #[inline]
+    fn boxed(&self) -> bool {
+        #[cfg(feature = "mutation")]
+        return self.boxed;
+        #[cfg(not(feature = "mutation"))]
+        false
     }
 
     /// One sweep over every colour in order, one thread.

@@ -31,7 +31,8 @@ const PHYSICS: &[(&str, &[&str])] = &[
     ),
 ];
 /// External crates a physics crate may use (normal and optional dependencies).
-const PHYSICS_EXTERNAL: &[&str] = &["glam", "bytemuck", "serde", "thiserror", "rayon"];
+/// (`pulp`: the contact kernel's safe run-time dispatch to the CPU's widest SIMD registers.)
+const PHYSICS_EXTERNAL: &[&str] = &["glam", "bytemuck", "serde", "thiserror", "rayon", "pulp"];
 /// External crates a physics crate's tests and benches may use besides those.
 const PHYSICS_DEV: &[&str] = &["criterion"];
 /// The runner library and what it may depend on besides the physics crates.

@@ -164,6 +164,8 @@ pub(crate) struct Kernel {
     /// Solve each block one row after the other ([`solve_block`]) instead of lane-parallel
     /// ([`solve_block_lanes`]); the same bits.
     pub one_row_at_a_time: bool,
+    /// Sweep with two lanes (the SSE2 form) whatever the CPU has; the same bits (tested).
+    pub narrow: bool,
     /// Threads (feature `parallel`): each colour's blocks in fixed chunks of [`CHUNK`] on
     /// rayon, the bodies in atomic cells (plain loads and stores: within a colour no dynamic
     /// body is written by two rows; a static body is only rewritten with its own bits).
@@ -337,14 +339,17 @@ impl Kernel {
             for it in 0..iterations {
                 let last = it + 1 == iterations;
                 let (form, boxed) = ((self.one_row_at_a_time, false, last), self.boxed());
-                pulp::Arch::new().dispatch(SweepOp {
-                    form,
-                    blocks: &mut self.blocks,
-                    rot_blocks: &[],
-                    xi: &mut self.xi,
-                    store: &mut self.lin[..],
-                    boxed,
-                });
+                dispatch(
+                    self.narrow,
+                    SweepOp {
+                        form,
+                        blocks: &mut self.blocks,
+                        rot_blocks: &[],
+                        xi: &mut self.xi,
+                        store: &mut self.lin[..],
+                        boxed,
+                    },
+                );
             }
             for (b, l) in self.bodies.iter_mut().zip(&self.lin) {
                 b.v = l.v;
@@ -378,14 +383,17 @@ impl Kernel {
             &self.rot_blocks,
             &mut self.xi,
         );
-        pulp::Arch::new().dispatch(SweepOp {
-            form,
-            blocks,
-            rot_blocks: rb,
-            xi,
-            store,
-            boxed,
-        });
+        dispatch(
+            self.narrow,
+            SweepOp {
+                form,
+                blocks,
+                rot_blocks: rb,
+                xi,
+                store,
+                boxed,
+            },
+        );
     }
 
     /// One sweep with each colour's blocks on threads (the overflow group serially); the same
@@ -400,21 +408,24 @@ impl Kernel {
         let cells: &[par::AtomicBody] = &self.atomic.0;
         let form = (self.one_row_at_a_time, self.rot, resid);
         let rot = self.rot;
-        let arch = pulp::Arch::new();
+        let narrow = self.narrow;
         for c in 0..=COLOURS {
             let (s0, s1) = (self.colour_start[c], self.colour_start[c + 1]);
             let blocks = &mut self.blocks[s0..s1];
             let rb: &[BlockRot] = if rot { &self.rot_blocks[s0..s1] } else { &[] };
             let xi = &mut self.xi[s0..s1];
             if c == COLOURS || s1 - s0 <= par::CHUNK {
-                arch.dispatch(SweepOp {
-                    form,
-                    blocks,
-                    rot_blocks: rb,
-                    xi,
-                    store: cells,
-                    boxed,
-                });
+                dispatch(
+                    narrow,
+                    SweepOp {
+                        form,
+                        blocks,
+                        rot_blocks: rb,
+                        xi,
+                        store: cells,
+                        boxed,
+                    },
+                );
             } else {
                 blocks
                     .par_chunks_mut(par::CHUNK)
@@ -426,14 +437,17 @@ impl Kernel {
                         } else {
                             &[]
                         };
-                        arch.dispatch(SweepOp {
-                            form,
-                            blocks: b,
-                            rot_blocks: rb,
-                            xi: x,
-                            store: cells,
-                            boxed,
-                        });
+                        dispatch(
+                            narrow,
+                            SweepOp {
+                                form,
+                                blocks: b,
+                                rot_blocks: rb,
+                                xi: x,
+                                store: cells,
+                                boxed,
+                            },
+                        );
                     });
             }
         }
@@ -565,13 +579,21 @@ fn sweep_blocks<S: Store, const W: usize>(
     boxed: bool,
 ) {
     match form {
-        (true, true, true) => sweep_form::<S, W, true, true, true>(blocks, rot_blocks, xi, s, boxed),
-        (true, true, false) => sweep_form::<S, W, true, true, false>(blocks, rot_blocks, xi, s, boxed),
-        (true, false, true) => sweep_form::<S, W, true, false, true>(blocks, rot_blocks, xi, s, boxed),
+        (true, true, true) => {
+            sweep_form::<S, W, true, true, true>(blocks, rot_blocks, xi, s, boxed)
+        }
+        (true, true, false) => {
+            sweep_form::<S, W, true, true, false>(blocks, rot_blocks, xi, s, boxed)
+        }
+        (true, false, true) => {
+            sweep_form::<S, W, true, false, true>(blocks, rot_blocks, xi, s, boxed)
+        }
         (true, false, false) => {
             sweep_form::<S, W, true, false, false>(blocks, rot_blocks, xi, s, boxed);
         }
-        (false, true, true) => sweep_form::<S, W, false, true, true>(blocks, rot_blocks, xi, s, boxed),
+        (false, true, true) => {
+            sweep_form::<S, W, false, true, true>(blocks, rot_blocks, xi, s, boxed)
+        }
         (false, true, false) => {
             sweep_form::<S, W, false, true, false>(blocks, rot_blocks, xi, s, boxed);
         }
@@ -812,7 +834,11 @@ impl<const W: usize> Fw<W> {
     #[inline(always)]
     fn max(self, o: Self) -> Self {
         Self(core::array::from_fn(|l| {
-            if self.0[l] > o.0[l] { self.0[l] } else { o.0[l] }
+            if self.0[l] > o.0[l] {
+                self.0[l]
+            } else {
+                o.0[l]
+            }
         }))
     }
     #[inline(always)]
@@ -882,6 +908,17 @@ impl<S: Store> pulp::WithSimd for SweepOp<'_, S> {
         } else {
             sweep_blocks::<S, 2>(form, blocks, rot_blocks, xi, &mut store, boxed);
         }
+    }
+}
+
+/// Runs a sweep with the CPU's widest lanes, or with two (`narrow`: the SSE2 form).
+#[inline]
+fn dispatch<S: Store>(narrow: bool, op: SweepOp<'_, S>) {
+    use pulp::Simd;
+    if narrow {
+        pulp::Scalar::new().vectorize(op);
+    } else {
+        pulp::Arch::new().dispatch(op);
     }
 }
 
@@ -1082,18 +1119,11 @@ mod tests {
         (r, v, w, om, ii)
     }
 
-    pub(super) fn run_pub(
-        seed: u64,
-        rot: bool,
-        one_row: bool,
-    ) -> (Vec<Real>, Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Real) {
-        run(seed, rot, one_row)
-    }
-
     fn run(
         seed: u64,
         rot: bool,
         one_row: bool,
+        narrow: bool,
     ) -> (Vec<Real>, Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Real) {
         let (mut r, mut v, w, mut om, ii) = problem(300, 900, seed);
         if !rot {
@@ -1111,6 +1141,7 @@ mod tests {
         crate::contact::pgs::warm(&mut r, &mut bodies, &idx);
         let mut k = Kernel {
             one_row_at_a_time: one_row,
+            narrow,
             ..Kernel::default()
         };
         k.load(&r, &bodies, &idx);
@@ -1137,8 +1168,8 @@ mod tests {
     fn lanes_and_one_row_at_a_time_give_the_same_bits() {
         for rot in [false, true] {
             for seed in 0..3 {
-                let a = run(seed, rot, false);
-                let b = run(seed, rot, true);
+                let a = run(seed, rot, false, false);
+                let b = run(seed, rot, true, false);
                 assert!(
                     a.0.iter()
                         .zip(&b.0)
@@ -1240,32 +1271,33 @@ mod tests {
         }
     }
 
+    /// The widest lanes the CPU has (AVX2's four where present) and the two-lane form give
+    /// the same bits: the operations are lane-wise IEEE ones in the same order.
+    #[test]
+    fn every_lane_width_gives_the_same_bits() {
+        for rot in [false, true] {
+            for seed in 0..3 {
+                let a = run(seed, rot, false, false);
+                let b = run(seed, rot, false, true);
+                assert!(
+                    a.0.iter()
+                        .zip(&b.0)
+                        .all(|(x, y)| x.to_bits() == y.to_bits())
+                );
+                assert!(a.1 == b.1 && a.2 == b.2 && a.3 == b.3);
+                assert_eq!(a.4.to_bits(), b.4.to_bits());
+            }
+        }
+    }
+
     #[test]
     fn friction_stays_in_its_disc_and_tangent() {
-        let (lam_n, lam_t, _, _, _) = run(5, true, false);
+        let (lam_n, lam_t, _, _, _) = run(5, true, false, false);
         let (r, _, _, _, _) = problem(300, 900, 5);
         for k in 0..r.len() {
             let lim = r.mu[k] * lam_n[k];
             assert!(lam_t[k].length() <= lim * (1.0 + 1e-12) + 1e-300, "row {k}");
             assert!(lam_t[k].dot(r.n[k]).abs() <= 1e-12 * (1.0 + lim), "row {k}");
         }
-    }
-}
-
-#[cfg(test)]
-mod tmp_fingerprint {
-    #[test]
-    fn tmp_fingerprint() {
-        let mut h: u64 = 0;
-        for rot in [false, true] {
-            for seed in 0..4 {
-                let (ln, lt, v, om, xi) = super::tests::run_pub(seed, rot, false);
-                let mut mix = |x: f64| h = h.rotate_left(5) ^ x.to_bits().wrapping_mul(0x9E3779B97F4A7C15);
-                for x in ln { mix(x) }
-                for x in lt.iter().chain(&v).chain(&om) { mix(x.x); mix(x.y); mix(x.z) }
-                mix(xi);
-            }
-        }
-        eprintln!("FINGERPRINT {h:016x}");
     }
 }

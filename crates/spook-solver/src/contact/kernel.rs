@@ -5,12 +5,21 @@
 //! - **Solver bodies**: one compact array of [`SolverBody`] (linear and angular velocity,
 //!   inverse mass and scalar inverse inertia: 64 bytes, one cache line), gathered from
 //!   [`ContactBodies`] once per solve, plus one all-zero dummy body at the end that padding
-//!   lanes point at; written back (dynamic bodies only) at the end.
+//!   lanes point at; written back (dynamic bodies only) at the end. A serial solve without
+//!   rotation sweeps 32-byte [`LinBody`] copies instead (velocity and inverse mass: twice as
+//!   many bodies per cache line).
 //! - **Rows**: structure-of-arrays in blocks of [`LANES`] rows ([`Block`]), prepared once per
-//!   solve: body indices, normal `n`, first tangent `t1` (`t2 = n × t1`), levers, the normal
-//!   row's `q`, `Sigma`, `1/D_kk`, the friction block's `1/K_t`, `mu` and the impulses in the
-//!   tangent basis. A sweep reads these and the solver bodies only: no index indirection and no
-//!   branch besides the clamps (padding lanes have every coefficient 0 and change nothing).
+//!   solve: body indices, normal `n`, the tangents `t1`, `t2 = n × t1`, the normal row's `q`,
+//!   `Sigma`, `1/D_kk`, the friction block's `1/K_t`, `mu` and the impulses in the tangent
+//!   basis; with rotation, in a separate array ([`BlockRot`]), the levers and each side's
+//!   `r/I` (the angular factor of `J M⁻¹`). A sweep reads these and the solver bodies only: no
+//!   index indirection and no branch besides the clamps (padding lanes have every coefficient
+//!   0 and change nothing).
+//! - **Lanes**: a block's rows are solved `W` at a time in plain arrays ([`Fw`]) of the CPU's
+//!   register width, `W = 4` with AVX2 and 2 on the SSE2 baseline, the sweep compiled for
+//!   both and picked at run time ([`pulp::Arch::dispatch`], safe code). Every operation is a
+//!   lane-wise IEEE one in a fixed order (no fused multiply-add), so both widths give the
+//!   same bits (tested).
 //! - **Colours** (Box2D v3's constraint graph colouring): each row takes, in row order, the
 //!   lowest of [`COLOURS`] colours in which neither of its dynamic bodies is used yet; a static
 //!   body (inverse mass and inertia 0) joins no colour, so a colour's rows share no dynamic
@@ -30,7 +39,7 @@
 //! r = n·(v_b - v_a) + Sigma lambda_n - q,     lambda_n <- max(lambda_n - r / D_kk, 0)
 //! s = r_b w_b + r_a w_a
 //! u_1 = t_1·(v_b - v_a) - t_2·s,   u_2 = t_2·(v_b - v_a) + t_1·s       (tangential velocity)
-//! p = lambda_t - u / K_t,          lambda_t <- p min(1, mu lambda_n / |p|)   (the disc)
+//! p = lambda_t - u / K_t,          lambda_t <- p (mu lambda_n / max(|p|, mu lambda_n))   (the disc)
 //! ```
 //!
 //! with `K_t = w_a + w_b + r_a²/I_a + r_b²/I_b`; the impulse changes are applied at once:

@@ -1,47 +1,20 @@
 //! Particle-system physics against closed forms, conserved quantities and brute-force oracles.
 
 use vsim_math::{Aabb, CompensatedSum, Real, Vec3, rel_diff};
-use vsim_rigid::scenes::{converging_cloud, sphere_pit};
-use vsim_rigid::{ParticleConfig, ParticleError, ParticleSystem, SphereDesc, StaticShape};
+use vsim_rigid::{ParticleConfig, ParticleSystem, RigidError, SphereDesc, StaticShape};
+use vsim_testkit::scenes::particles::{ball, floor};
+use vsim_testkit::scenes::particles::{converging_cloud, sphere_pit};
 
 const G: Real = 9.81;
 const H: Real = 1.0 / 60.0;
-
-fn floor() -> StaticShape {
-    StaticShape::Plane {
-        normal: Vec3::Y,
-        offset: 0.0,
-    }
-}
-
-fn ball(position: Vec3, velocity: Vec3, radius: Real, mass: Real, e: Real, mu: Real) -> SphereDesc {
-    SphereDesc {
-        position,
-        velocity,
-        mass,
-        radius,
-        restitution: e,
-        friction: mu,
-    }
-}
 
 /// Trajectory of a ball dropped from `h0` (bottom of the ball above the floor): per step end,
 /// `(t, height of the bottom above the floor, v_y)`.
 fn drop_trajectory(e: Real, h0: Real, steps: usize) -> Vec<(Real, Real, Real)> {
     let r = 0.1;
-    let mut sys = ParticleSystem::new(
-        ParticleConfig::default(),
-        &[ball(
-            Vec3::new(0.0, r + h0, 0.0),
-            Vec3::ZERO,
-            r,
-            1.0,
-            e,
-            0.3,
-        )],
-        &[floor()],
-    )
-    .unwrap();
+    let mut sys = vsim_testkit::scenes::particles::ball_drop(e, h0)
+        .build()
+        .unwrap();
     let mut out = Vec::with_capacity(steps);
     for _ in 0..steps {
         sys.step(H).unwrap();
@@ -210,7 +183,9 @@ fn elastic_frictionless_cloud_conserves_kinetic_energy() {
 
 /// One oblique impact on the floor without gravity (`scenes::oblique_impact`).
 fn oblique(mu: Real) -> Vec3 {
-    let mut sys = vsim_rigid::scenes::oblique_impact(mu).build().unwrap();
+    let mut sys = vsim_testkit::scenes::particles::oblique_impact(mu)
+        .build()
+        .unwrap();
     for _ in 0..12 {
         sys.step(H).unwrap();
     }
@@ -463,7 +438,7 @@ fn invalid_input_is_rejected_with_index_and_field() {
     ];
     for (bad, name) in cases {
         match ParticleSystem::new(cfg, &[ok, bad], &[]) {
-            Err(ParticleError::InvalidSphere {
+            Err(RigidError::InvalidSphere {
                 index: 1, field, ..
             }) => assert_eq!(field, name),
             other => panic!("{name}: {other:?}"),
@@ -472,7 +447,7 @@ fn invalid_input_is_rejected_with_index_and_field() {
     let bad_box = StaticShape::BoxOutside(Aabb::new(Vec3::ONE, Vec3::ZERO));
     assert!(matches!(
         ParticleSystem::new(cfg, &[ok], &[floor(), bad_box]),
-        Err(ParticleError::InvalidStatic {
+        Err(RigidError::InvalidStatic {
             index: 1,
             field: "aabb",
             ..
@@ -484,19 +459,16 @@ fn invalid_input_is_rejected_with_index_and_field() {
     };
     assert!(matches!(
         ParticleSystem::new(bad_cfg, &[ok], &[]),
-        Err(ParticleError::InvalidConfig {
+        Err(RigidError::InvalidConfig {
             field: "max_events_per_body",
             ..
         })
     ));
     let mut sys = ParticleSystem::new(cfg, &[ok], &[]).unwrap();
-    assert!(matches!(
-        sys.step(0.0),
-        Err(ParticleError::InvalidStep { .. })
-    ));
+    assert!(matches!(sys.step(0.0), Err(RigidError::InvalidStep { .. })));
     assert!(matches!(
         sys.step(Real::NAN),
-        Err(ParticleError::InvalidStep { .. })
+        Err(RigidError::InvalidStep { .. })
     ));
     assert!(sys.set_velocity(1, Vec3::ZERO).is_err());
     assert!(sys.set_position(0, Vec3::NAN).is_err());
@@ -509,11 +481,13 @@ fn overflow_is_reported_as_divergence() {
     let mut sys =
         ParticleSystem::new(ParticleConfig::default(), &[still, fast], &[floor()]).unwrap();
     match sys.step(1e3) {
-        Err(ParticleError::Diverged {
+        Err(RigidError::Diverged(vsim_math::Divergence {
             step: 1,
             quantity: "position",
-            body: 1,
-        }) => {}
+            body: Some(1),
+            value,
+            ..
+        })) => assert!(!value.is_finite()),
         other => panic!("{other:?}"),
     }
 }

@@ -1,5 +1,6 @@
-use vsim_math::Real;
+use vsim_math::{Real, Vec3};
 
+use crate::chain::ChainLdl;
 use crate::gauss_seidel::{self, GsSettings};
 use crate::graph::{self, GraphShape};
 use crate::row::check_rows;
@@ -71,6 +72,14 @@ pub struct Solver {
     kind: SolverKind,
     gs: GsSettings,
     tree: Option<TreeLdl>,
+    /// The fused tridiagonal solve of a chain (linear rows), used in place of `tree`.
+    chain: Option<ChainLdl>,
+    /// Use `tree` even where `chain` exists (the reference path; [`Solver::set_generic_direct`]).
+    generic: bool,
+    /// Compute the direct solve's true residual ([`Solver::set_direct_residual`]).
+    direct_residual: bool,
+    /// The last direct solve went through `chain`.
+    last_chain: bool,
     n_rows: usize,
     n_bodies: usize,
     diag: Vec<Real>,
@@ -82,7 +91,7 @@ impl Solver {
     /// pinned body does not connect the rows that touch it).
     ///
     /// # Errors
-    /// [`SpookError::BodyOutOfRange`] or [`SpookError::Invalid`] for bad rows or masses;
+    /// [`SpookError::BodyOutOfRange`] or [`SpookError::InvalidInput`] for bad rows or masses;
     /// [`SpookError::BoundedRowInDirectSolve`] when `kind` is [`SolverKind::Direct`] and a row
     /// is bounded.
     pub fn new(
@@ -108,15 +117,15 @@ impl Solver {
     ) -> Result<Self, SpookError> {
         check_rows(rows, inv_mass.len())?;
         if let Some(i) = inv_mass.iter().position(|m| !(m.is_finite() && *m >= 0.0)) {
-            return Err(SpookError::Invalid {
-                what: "inverse mass",
-                detail: format!("body {i}: {}", inv_mass[i]),
+            return Err(SpookError::InvalidInput {
+                field: "inverse mass",
+                reason: format!("body {i}: {}", inv_mass[i]),
             });
         }
         if gs.tolerance.is_nan() || gs.tolerance < 0.0 {
-            return Err(SpookError::Invalid {
-                what: "Gauss-Seidel tolerance",
-                detail: format!("{} (must be >= 0)", gs.tolerance),
+            return Err(SpookError::InvalidInput {
+                field: "Gauss-Seidel tolerance",
+                reason: format!("{} (must be >= 0)", gs.tolerance),
             });
         }
         let an = graph::analyse(rows, inv_mass, dynamic);
@@ -142,11 +151,18 @@ impl Solver {
             }
         };
         let tree = (resolved == SolverKind::Direct).then(|| TreeLdl::build(rows, &an));
+        let chain = (resolved == SolverKind::Direct && an.shape == GraphShape::Chain)
+            .then(|| ChainLdl::build(rows, &an))
+            .flatten();
         Ok(Self {
             shape: an.shape,
             kind: resolved,
             gs,
             tree,
+            chain,
+            generic: false,
+            direct_residual: true,
+            last_chain: false,
             n_rows: rows.len(),
             n_bodies: inv_mass.len(),
             diag: vec![0.0; rows.len()],
@@ -176,13 +192,44 @@ impl Solver {
     /// `D`, e.g. a chain laid straight between two pins); 0 for Gauss–Seidel.
     #[must_use]
     pub fn dependent_rows(&self) -> usize {
-        self.tree.as_ref().map_or(0, TreeLdl::null_count)
+        match (&self.chain, &self.tree) {
+            (Some(c), _) if self.last_chain => c.null_count(),
+            (_, Some(t)) => t.null_count(),
+            _ => 0,
+        }
+    }
+
+    /// Whether a direct solve computes its true residual `|G v + Sigma lambda - q|` (one more
+    /// pass over the rows and bodies) for [`SolveStats::residual`]; default `true`. Without it
+    /// the direct solve reports `residual = NaN` (not computed).
+    pub fn set_direct_residual(&mut self, on: bool) {
+        self.direct_residual = on;
+    }
+
+    /// Whether the direct solve of a chain goes through the generic tree factor instead of the
+    /// fused chain solve (the reference path, for tests and benchmarks; default `false`).
+    #[doc(hidden)]
+    pub fn set_generic_direct(&mut self, on: bool) {
+        self.generic = on;
+    }
+
+    /// Whether this solver has the fused chain path (a [`GraphShape::Chain`] of two-body rows
+    /// solved directly): see the crate docs' direct solve.
+    #[must_use]
+    pub fn has_chain_path(&self) -> bool {
+        self.chain.is_some()
     }
 
     /// Solves `D x = rhs` (row numbering) with the factor of the last direct [`Solver::solve`],
     /// in place; `false` (and `rhs` untouched) when the solver is Gauss–Seidel. For a second
     /// right-hand side at the cost of one back-substitution (the rope's stabilisation limiter).
     pub fn resolve(&mut self, rhs: &mut [Real]) -> bool {
+        if rhs.len() == self.n_rows && self.last_chain {
+            if let Some(chain) = &mut self.chain {
+                chain.solve(rhs);
+                return true;
+            }
+        }
         match (&mut self.tree, self.kind) {
             (Some(tree), SolverKind::Direct) if rhs.len() == self.n_rows => {
                 tree.solve(rhs);
@@ -211,7 +258,7 @@ impl Solver {
     ///
     /// # Errors
     /// [`SpookError::StructureMismatch`] if the row count differs from build time;
-    /// [`SpookError::Invalid`] for inconsistent body slices;
+    /// [`SpookError::InvalidInput`] for inconsistent body slices;
     /// [`SpookError::NotPositiveDefinite`] if the direct factorisation meets a negative or
     /// non-finite pivot (a singular `D` is not an error: dependent rows get the minimum-norm
     /// least-squares multipliers, see [`Solver::dependent_rows`]).
@@ -231,9 +278,9 @@ impl Solver {
             || bodies.w.len() != bodies.inv_inertia.len()
             || !(bodies.w.is_empty() || bodies.w.len() == self.n_bodies)
         {
-            return Err(SpookError::Invalid {
-                what: "bodies",
-                detail: format!(
+            return Err(SpookError::InvalidInput {
+                field: "bodies",
+                reason: format!(
                     "v: {}, w: {}, inv_inertia: {} for {} bodies",
                     bodies.v.len(),
                     bodies.w.len(),
@@ -242,9 +289,22 @@ impl Solver {
                 ),
             });
         }
+        let ang = bodies.angular();
+        if let (Some(chain), SolverKind::Direct, false) = (&mut self.chain, self.kind, self.generic)
+        {
+            // The fused chain path reads linear blocks only.
+            if !ang
+                || rows.iter().all(|r| {
+                    r.a.angular == Vec3::ZERO && r.b.is_none_or(|b| b.angular == Vec3::ZERO)
+                })
+            {
+                chain.solve_rows(rows, bodies.inv_mass, bodies.v)?;
+                self.last_chain = true;
+                return Ok(self.direct_stats(rows, bodies));
+            }
+        }
         match (&mut self.tree, self.kind) {
             (Some(tree), SolverKind::Direct) => {
-                let ang = bodies.angular();
                 for (k, row) in rows.iter().enumerate() {
                     self.rhs[k] = row.q - bodies.row_vel(row, ang);
                 }
@@ -254,13 +314,22 @@ impl Solver {
                     row.lambda = self.rhs[k];
                     bodies.apply_row(row, row.lambda, ang);
                 }
-                Ok(SolveStats {
-                    iterations: 0,
-                    residual: gauss_seidel::residual(rows, bodies),
-                    stop: StopReason::Direct,
-                })
+                self.last_chain = false;
+                Ok(self.direct_stats(rows, bodies))
             }
             _ => Ok(gauss_seidel::solve(rows, bodies, &self.gs, &mut self.diag)),
+        }
+    }
+
+    fn direct_stats(&self, rows: &[Row], bodies: &Bodies<'_>) -> SolveStats {
+        SolveStats {
+            iterations: 0,
+            residual: if self.direct_residual {
+                gauss_seidel::residual(rows, bodies)
+            } else {
+                Real::NAN
+            },
+            stop: StopReason::Direct,
         }
     }
 }

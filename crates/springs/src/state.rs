@@ -59,11 +59,11 @@ impl SpringSystem {
     /// description; the next step is then bit-identical to the saved system's next step.
     ///
     /// # Errors
-    /// [`SpringError::BadConfig`] when a length differs from this system's (another scene),
+    /// [`SpringError::InvalidConfig`] when a length differs from this system's (another scene),
     /// a value is not finite, a stiffness is negative, or a pinned particle moved.
     pub fn set_state(&mut self, s: &SpringState) -> Result<(), SpringError> {
         let bad = |reason| {
-            Err(SpringError::BadConfig {
+            Err(SpringError::InvalidConfig {
                 field: "saved state",
                 reason,
             })

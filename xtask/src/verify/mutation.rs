@@ -96,6 +96,16 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["octree/report_300"],
     ),
     (
+        "chain_coupling_sign",
+        "the fused chain solve's off-diagonal coupling with the wrong sign",
+        &["rope/catenary_50"],
+    ),
+    (
+        "substep_rule_off",
+        "the rope's substep rule off (always the configured substeps)",
+        &["rope/slack_chain"],
+    ),
+    (
         "octree_no_split",
         "the octree never splits: one leaf, every pair a candidate (pairs still exact)",
         &["octree/report_300"],

@@ -3,7 +3,7 @@
 
 use vsim_math::{Real, Sphere, Vec3};
 
-use crate::{ParticleError, ParticleSystem};
+use crate::{ParticleSystem, RigidError};
 
 /// Everything of a [`ParticleSystem`] that the next step reads and that can change after it
 /// was built: positions, velocities, the clock, the resting pass's warm-start impulses and the
@@ -34,8 +34,8 @@ impl ParticleSystem {
     #[must_use]
     pub fn state(&self) -> ParticleState {
         ParticleState {
-            positions: self.x.clone(),
-            velocities: self.v.clone(),
+            positions: self.b.x.clone(),
+            velocities: self.b.v.clone(),
             time: self.time,
             steps: self.steps,
             warm: self.s.warm.clone(),
@@ -47,16 +47,16 @@ impl ParticleSystem {
     /// description; the next step is then bit-identical to the saved system's next step.
     ///
     /// # Errors
-    /// [`ParticleError::InvalidConfig`] when a length differs from this system's (another
+    /// [`RigidError::InvalidConfig`] when a length differs from this system's (another
     /// scene), a value is not finite, or the warm-start keys are not sorted.
-    pub fn set_state(&mut self, s: &ParticleState) -> Result<(), ParticleError> {
+    pub fn set_state(&mut self, s: &ParticleState) -> Result<(), RigidError> {
         let bad = |reason| {
-            Err(ParticleError::InvalidConfig {
+            Err(RigidError::InvalidConfig {
                 field: "saved state",
                 reason,
             })
         };
-        let n = self.x.len();
+        let n = self.b.x.len();
         if s.positions.len() != n
             || s.velocities.len() != n
             || s.broad_phase.as_ref().is_some_and(|b| b.len() != n)
@@ -79,8 +79,8 @@ impl ParticleSystem {
         if !s.warm.windows(2).all(|w| w[0].0 <= w[1].0) {
             return bad("warm-start keys are not sorted");
         }
-        self.x.copy_from_slice(&s.positions);
-        self.v.copy_from_slice(&s.velocities);
+        self.b.x.copy_from_slice(&s.positions);
+        self.b.v.copy_from_slice(&s.velocities);
         self.time = s.time;
         self.steps = s.steps;
         self.s.warm.clear();

@@ -66,9 +66,9 @@ impl Rope {
     /// particle.
     pub fn attach_end(&mut self, point: Vec3, body: &AttachedBody) -> Result<(), SpookError> {
         let bad = |detail: String| {
-            Err(SpookError::Invalid {
-                what: "rope attachment",
-                detail,
+            Err(SpookError::InvalidInput {
+                field: "rope attachment",
+                reason: detail,
             })
         };
         let m = self.method;
@@ -166,21 +166,21 @@ impl Rope {
         body: &mut AttachedBody,
     ) -> Result<StepStats, SpookError> {
         if !(h.is_finite() && h > 0.0) {
-            return Err(SpookError::Invalid {
-                what: "time step h",
-                detail: format!("{h} (must be finite and > 0)"),
+            return Err(SpookError::InvalidInput {
+                field: "time step h",
+                reason: format!("{h} (must be finite and > 0)"),
             });
         }
         if !(is_finite_vec(body.velocity) && is_finite_vec(body.angular_velocity)) {
-            return Err(SpookError::Invalid {
-                what: "attached body",
-                detail: "velocity not finite".into(),
+            return Err(SpookError::InvalidInput {
+                field: "attached body",
+                reason: "velocity not finite".into(),
             });
         }
         let Some(att) = self.attach.as_deref_mut() else {
-            return Err(SpookError::Invalid {
-                what: "rope attachment",
-                detail: "the rope is not attached (use Rope::step)".into(),
+            return Err(SpookError::InvalidInput {
+                field: "rope attachment",
+                reason: "the rope is not attached (use Rope::step)".into(),
             });
         };
         let p = SpookParams::new(h, self.compliance, self.relaxation)?;
@@ -284,6 +284,7 @@ impl Rope {
             max_rel_violation: 0.0,
             kinetic_energy: 0.0,
             stabilisation_limited: 0,
+            substeps: 1,
         })
     }
 

@@ -31,6 +31,10 @@ pub struct RopeState {
     /// ([`Rope::attach_end`]).
     #[cfg_attr(feature = "serde", serde(default))]
     pub attachment: Option<Real>,
+    /// Substep length of the last velocity solve, s (0 before the first): with the
+    /// multipliers it gives the tensions that the substep rule reads.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub last_substep: Real,
 }
 
 impl Rope {
@@ -54,6 +58,7 @@ impl Rope {
                 .has_prev
                 .then(|| (self.x_prev.clone(), self.v_prev.clone())),
             steps: self.steps,
+            last_substep: self.last_hs,
             max_iterations: self.solver.gs_settings().max_iterations,
             attachment: self.attachment_lambda(),
         }
@@ -68,9 +73,9 @@ impl Rope {
     /// it.
     pub fn set_state(&mut self, s: &RopeState) -> Result<(), SpookError> {
         let bad = |detail: &str| {
-            Err(SpookError::Invalid {
-                what: "saved rope state",
-                detail: detail.into(),
+            Err(SpookError::InvalidInput {
+                field: "saved rope state",
+                reason: detail.into(),
             })
         };
         let n = self.x.len();
@@ -87,6 +92,7 @@ impl Rope {
         if !(finite(&s.positions)
             && finite(&s.velocities)
             && s.multipliers.iter().flatten().all(|l| l.is_finite())
+            && s.last_substep.is_finite()
             && s.previous
                 .as_ref()
                 .is_none_or(|(x, v)| finite(x) && finite(v)))
@@ -125,6 +131,7 @@ impl Rope {
             self.set_attachment_lambda(l);
         }
         self.steps = s.steps;
+        self.last_hs = s.last_substep;
         let mut gs = self.solver.gs_settings();
         gs.max_iterations = s.max_iterations;
         self.solver.set_gs_settings(gs);

@@ -1,4 +1,4 @@
-use vsim_math::{Real, Vec3, is_finite_vec};
+use vsim_math::{Divergence, Real, Vec3, is_finite_vec};
 
 use crate::{
     Block, Bodies, GraphShape, Row, SolveStats, Solver, SolverKind, SpookError, SpookParams,
@@ -17,7 +17,8 @@ const DIVERGED_STRETCH: Real = 10.0;
 pub struct StepStats {
     /// Gauss–Seidel sweeps summed over the step's velocity solves (0 for direct solves).
     pub iterations: u32,
-    /// Residual of the last velocity solve (see [`SolveStats::residual`]).
+    /// Residual of the last velocity solve (see [`SolveStats::residual`]); NaN after a direct
+    /// solve unless asked for with `Rope::solver_mut().set_direct_residual(true)`.
     pub residual: Real,
     /// Why the last velocity solve stopped.
     pub stop: StopReason,
@@ -29,6 +30,8 @@ pub struct StepStats {
     pub kinetic_energy: Real,
     /// Substeps in which the stabilisation limiter cut the correction (see [`Rope::step`]).
     pub stabilisation_limited: u32,
+    /// Substeps taken (`RopeMethod::substeps`, or more by the stability rule).
+    pub substeps: u32,
 }
 
 /// A rope: particle state (SoA), its constraint rows and its solver. Built by
@@ -62,6 +65,9 @@ pub struct Rope {
     pub(super) steps: u64,
     /// The body the last particle is joined to ([`Rope::attach_end`]), if any.
     pub(super) attach: Option<Box<super::attach::Attachment>>,
+    /// Substep length of the last velocity solve (0 before the first): the multipliers'
+    /// impulses over it give the tensions of the stability rule.
+    pub(super) last_hs: Real,
 }
 
 impl Rope {
@@ -88,13 +94,16 @@ impl Rope {
             .collect();
         for (k, w) in inv_mass.windows(2).enumerate() {
             if w[0] == 0.0 && w[1] == 0.0 && d.compliance == 0.0 {
-                return Err(SpookError::Invalid {
-                    what: "rope.pinned",
-                    detail: format!("link {k} joins two pinned particles"),
+                return Err(SpookError::InvalidInput {
+                    field: "rope.pinned",
+                    reason: format!("link {k} joins two pinned particles"),
                 });
             }
         }
-        let solver = Solver::new(&rows, &inv_mass, d.solver, d.gauss_seidel)?;
+        let mut solver = Solver::new(&rows, &inv_mass, d.solver, d.gauss_seidel)?;
+        // A step does not need the direct solve's residual (one more pass over the rope):
+        // `Rope::solver_mut().set_direct_residual(true)` asks for it.
+        solver.set_direct_residual(false);
         let inv_mass_kkt = inv_mass.clone();
         let v = if d.velocities.is_empty() {
             vec![Vec3::ZERO; n]
@@ -127,6 +136,7 @@ impl Rope {
             has_prev: false,
             steps: 0,
             attach: None,
+            last_hs: 0.0,
         };
         for i in 0..n {
             if rope.inv_mass[i] == 0.0 {
@@ -164,12 +174,12 @@ impl Rope {
     /// step's constraint solve keeps the links, as for any other state.
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] when `i` is out of range or pinned, or `v` is not finite.
+    /// [`SpookError::InvalidInput`] when `i` is out of range or pinned, or `v` is not finite.
     pub fn set_velocity(&mut self, i: usize, v: Vec3) -> Result<(), SpookError> {
         let bad = |detail: String| {
-            Err(SpookError::Invalid {
-                what: "rope.velocity",
-                detail,
+            Err(SpookError::InvalidInput {
+                field: "rope.velocity",
+                reason: detail,
             })
         };
         match self.inv_mass.get(i) {
@@ -258,24 +268,25 @@ impl Rope {
     /// implicit position step ([`RopeMethod`]).
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] for `h` not finite and positive; [`SpookError::Diverged`] naming
-    /// the step and the quantity when a position or velocity becomes non-finite or a link
+    /// [`SpookError::InvalidInput`] for `h` not finite and positive; [`SpookError::Diverged`] naming
+    /// the step (counted from 1) and the quantity when a position or velocity becomes non-finite or a link
     /// stretches beyond 1000 %; [`SpookError::NotPositiveDefinite`] from the direct solver.
     pub fn step(&mut self, h: Real) -> Result<StepStats, SpookError> {
         if !(h.is_finite() && h > 0.0) {
-            return Err(SpookError::Invalid {
-                what: "time step h",
-                detail: format!("{h} (must be finite and > 0)"),
+            return Err(SpookError::InvalidInput {
+                field: "time step h",
+                reason: format!("{h} (must be finite and > 0)"),
             });
         }
         if self.attach.is_some() {
-            return Err(SpookError::Invalid {
-                what: "rope attachment",
-                detail: "the rope's end is attached to a body: step it with Rope::step_attached"
+            return Err(SpookError::InvalidInput {
+                field: "rope attachment",
+                reason: "the rope's end is attached to a body: step it with Rope::step_attached"
                     .into(),
             });
         }
-        let hs = h / Real::from(self.method.substeps);
+        let substeps = self.stable_substeps(h);
+        let hs = h / Real::from(substeps);
         let mut stats = StepStats {
             iterations: 0,
             residual: 0.0,
@@ -284,8 +295,9 @@ impl Rope {
             max_rel_violation: 0.0,
             kinetic_energy: 0.0,
             stabilisation_limited: 0,
+            substeps,
         };
-        for _ in 0..self.method.substeps {
+        for _ in 0..substeps {
             if self.method.implicit_midpoint > 0 {
                 stats.newton_iterations += self.newton_substep(hs, Scheme::Midpoint)?;
             } else if self.method.implicit_bdf2 > 0 {
@@ -311,32 +323,96 @@ impl Rope {
 
     /// The end of every step: the count, the stretch and energy figures, the divergence checks.
     pub(super) fn finish_step(&mut self, mut stats: StepStats) -> Result<StepStats, SpookError> {
-        let step = self.steps;
         self.steps += 1;
+        let step = self.steps;
         stats.max_rel_violation = self.max_rel_violation();
         stats.kinetic_energy = self.kinetic_energy();
+        let diverged = |d| Err(SpookError::Diverged(d));
         if let Some(i) = self.x.iter().position(|p| !is_finite_vec(*p)) {
-            return Err(SpookError::Diverged {
+            return diverged(Divergence::non_finite(
                 step,
-                quantity: "particle position",
-                value: self.x[i].length(),
-            });
+                "position",
+                Some(i),
+                self.x[i].length(),
+            ));
         }
         if let Some(i) = self.v.iter().position(|p| !is_finite_vec(*p)) {
-            return Err(SpookError::Diverged {
+            return diverged(Divergence::non_finite(
                 step,
-                quantity: "particle velocity",
-                value: self.v[i].length(),
-            });
+                "velocity",
+                Some(i),
+                self.v[i].length(),
+            ));
         }
         if stats.max_rel_violation.is_nan() || stats.max_rel_violation > DIVERGED_STRETCH {
-            return Err(SpookError::Diverged {
+            return diverged(Divergence::past_limit(
                 step,
-                quantity: "relative link stretch",
-                value: stats.max_rel_violation,
-            });
+                "relative link stretch",
+                None,
+                stats.max_rel_violation,
+                "largest relative link stretch above 10 (1000 %)",
+            ));
         }
         Ok(stats)
+    }
+
+    /// The substep count of the stability rule (docs/physics.md#rope-substep-rule).
+    ///
+    /// The SPOOK velocity step takes the constraint directions at the start of the step, so
+    /// the tension's transverse (geometric) stiffness `K = sum_k (T_k / l_k)(I - u_k u_kᵀ)` acts
+    /// explicitly: each transverse mode of frequency `omega` is advanced by symplectic Euler,
+    /// which turns it by `theta = 2 asin(h omega / 2)` a step. Linear stability ends at
+    /// `h omega = 2`; before that the map meets the strong resonances 1:4 (`theta = pi/2`,
+    /// `h omega = sqrt 2`) and 1:3 (`h omega = sqrt 3`), where the constraint's nonlinearity
+    /// (each step stretches a turning link by `h^2 |v_perp|^2 / (2 l)`, the stabilisation pulls it
+    /// back) can feed a finite oscillation: the period-4 limit cycle of the slack chain, whose
+    /// tension near the pins puts `h omega` at 1.36-1.80. The rule keeps the fastest mode below
+    /// the first resonance: `omega_G^2 = max_i sum_{k at i} 2 T_k / (l_k m_i)` (Gershgorin's
+    /// bound of `M⁻¹ K`, so never below the true `omega_max^2`), `T_k = |lambda_k| / h_s` from
+    /// the last solve, and `s = ceil(h omega_G / sqrt 2)` clamped to
+    /// `[substeps, max_auto_substeps]`. Only for the plain SPOOK velocity step with the direct
+    /// solver (Gauss–Seidel's iteration count interacts with the step, and the implicit steps
+    /// treat the geometric stiffness implicitly).
+    fn stable_substeps(&self, h: Real) -> u32 {
+        let m = &self.method;
+        let base = m.substeps;
+        // Mutant `substep_rule_off`: always the configured substeps.
+        #[cfg(feature = "mutation")]
+        if vsim_math::mutation::is("substep_rule_off") {
+            return base;
+        }
+        let plain = m.implicit_iterations == 0
+            && m.implicit_newton == 0
+            && m.implicit_midpoint == 0
+            && m.implicit_bdf2 == 0;
+        if m.max_auto_substeps <= base
+            || !plain
+            || self.solver.kind() != SolverKind::Direct
+            || self.last_hs <= 0.0
+        {
+            return base;
+        }
+        let n = self.x.len();
+        let mut worst: Real = 0.0;
+        for i in 0..n {
+            if self.inv_mass[i] == 0.0 {
+                continue;
+            }
+            let mut k_sum = 0.0;
+            if i > 0 {
+                k_sum += self.rows[i - 1].lambda.abs() / self.rest[i - 1];
+            }
+            if i + 1 < n {
+                k_sum += self.rows[i].lambda.abs() / self.rest[i];
+            }
+            worst = worst.max(2.0 * k_sum * self.inv_mass[i]);
+        }
+        let h_omega = h * (worst / self.last_hs).sqrt();
+        let s = (h_omega / (2.0 as Real).sqrt()).ceil();
+        if s.is_nan() {
+            return base;
+        }
+        (s.min(Real::from(m.max_auto_substeps)) as u32).max(base)
     }
 
     /// One SPOOK velocity step of size `h` (docs/physics.md#spook-parameters, #schur-complement).
@@ -394,6 +470,7 @@ impl Rope {
             },
         )?;
         let limited = self.limit_stabilisation(h);
+        self.last_hs = h;
         for i in 0..n {
             self.x[i] += self.v[i] * h;
         }

@@ -1,8 +1,8 @@
 use vsim_math::{Aabb, Real, Vec3};
 
-use crate::ParticleError;
+use crate::RigidError;
 
-/// A static (immovable, infinitely heavy) obstacle.
+/// A static (immovable, infinitely heavy) obstacle of either sphere system.
 ///
 /// Sphere–static contacts use the sphere's own restitution and friction.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,6 +22,23 @@ pub enum StaticShape {
     BoxOutside(Aabb),
 }
 
+/// Validates every shape and returns them normalised (unit plane normals) together with their
+/// internal walls (a `BoxInside` becomes six planes), in input order. Both systems build their
+/// geometry here, so they see the same walls.
+///
+/// # Errors
+/// [`RigidError::InvalidStatic`] naming the first bad shape and field.
+pub(crate) fn build(statics: &[StaticShape]) -> Result<(Vec<StaticShape>, Vec<Wall>), RigidError> {
+    let mut shapes = Vec::with_capacity(statics.len());
+    let mut walls = Vec::with_capacity(statics.len() * 6);
+    for (i, s) in statics.iter().enumerate() {
+        let s = s.validated(i)?;
+        s.push_walls(&mut walls);
+        shapes.push(s);
+    }
+    Ok((shapes, walls))
+}
+
 /// Internal form of the statics: every `BoxInside` becomes six planes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Wall {
@@ -33,9 +50,9 @@ pub(crate) enum Wall {
 
 impl StaticShape {
     /// Validates the shape and returns it normalised (unit plane normal).
-    pub(crate) fn validated(&self, index: usize) -> Result<Self, ParticleError> {
+    pub(crate) fn validated(&self, index: usize) -> Result<Self, RigidError> {
         let bad = |field, reason| {
-            Err(ParticleError::InvalidStatic {
+            Err(RigidError::InvalidStatic {
                 index,
                 field,
                 reason,
@@ -68,6 +85,18 @@ impl StaticShape {
                 Ok(*self)
             }
         }
+    }
+
+    /// The signed gaps `distance - r` of a sphere of radius `r` centred at `x` to this shape's
+    /// walls, bit for bit as both steppers compute them: one for a plane or a solid box (the
+    /// closest point; negative inside), six for the inside of a box (one per face plane, in
+    /// the order `-x, +x, -y, +y, -z, +z`). For a shape as the systems' `statics()` return
+    /// it (plane normals of unit length). Allocates: a measurement, not a step's work.
+    #[must_use]
+    pub fn gaps(&self, x: Vec3, r: Real) -> Vec<Real> {
+        let mut walls = Vec::with_capacity(6);
+        self.push_walls(&mut walls);
+        walls.iter().map(|w| wall_contact(w, x, r).1).collect()
     }
 
     /// Appends the internal walls of this (validated) shape.
@@ -158,7 +187,7 @@ mod tests {
         };
         assert!(matches!(
             p.validated(3),
-            Err(ParticleError::InvalidStatic {
+            Err(RigidError::InvalidStatic {
                 index: 3,
                 field: "normal",
                 ..

@@ -59,7 +59,7 @@ impl Rope {
     /// (or Gauss–Seidel) solve as the links.
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] when the rope is already attached, its method is not the plain
+    /// [`SpookError::InvalidInput`] when the rope is already attached, its method is not the plain
     /// SPOOK velocity step (one substep, no projection, no implicit or geometric-stiffness
     /// terms: those have no body in them yet), its last particle is pinned, the body's inverse
     /// mass is not positive and finite, or the point is not finite or coincides with the
@@ -158,7 +158,7 @@ impl Rope {
     /// (`x_b += h dv_b`).
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] for a rope that is not attached, `h` not finite and positive or
+    /// [`SpookError::InvalidInput`] for a rope that is not attached, `h` not finite and positive or
     /// a body velocity that is not finite; otherwise as [`Rope::step`].
     pub fn step_attached(
         &mut self,

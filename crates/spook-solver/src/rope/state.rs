@@ -68,7 +68,7 @@ impl Rope {
     /// the next step is then bit-identical to the saved rope's next step.
     ///
     /// # Errors
-    /// [`SpookError::Invalid`] when a length differs from this rope's (another scene), a value
+    /// [`SpookError::InvalidInput`] when a length differs from this rope's (another scene), a value
     /// is not finite, the iteration cap is 0, or a pinned particle is not where this rope holds
     /// it.
     pub fn set_state(&mut self, s: &RopeState) -> Result<(), SpookError> {

@@ -161,21 +161,7 @@ pub fn plan(sys: &RigidSpheres, accuracy: Accuracy, dt: Real, total: u64) -> Con
         units: Vec::new(),
         notes: Vec::new(),
     };
-    if accuracy.energy_drift.is_some() {
-        out.notes.push(
-            "`energy_drift` is validated, not planned: `vsim run` measures the run's drift against it".into(),
-        );
-    }
-    for (what, given) in [
-        ("position", accuracy.position.is_some()),
-        ("stretch", accuracy.stretch.is_some()),
-    ] {
-        if given {
-            out.notes.push(format!(
-                "`{what}` is not planned for the rigid spheres (this planner plans `penetration`); ignored"
-            ));
-        }
-    }
+    out.notes = super::unplanned_notes(&accuracy, "penetration", "for the rigid spheres");
     let Some(budget) = accuracy.penetration else {
         out.notes
             .push("no penetration budget: runs as configured".into());

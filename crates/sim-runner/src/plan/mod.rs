@@ -376,6 +376,30 @@ impl Plan {
     }
 }
 
+/// The notes each planner writes for the budgets it does not plan: `energy_drift` is checked by
+/// `vsim run`, not planned; of `position`, `penetration` and `stretch`, every field but `planned`
+/// is ignored `for_system` (e.g. "for a rope").
+fn unplanned_notes(accuracy: &Accuracy, planned: &str, for_system: &str) -> Vec<String> {
+    let mut notes = Vec::new();
+    if accuracy.energy_drift.is_some() {
+        notes.push(
+            "`energy_drift` is validated, not planned: `vsim run` measures the run's drift against it".into(),
+        );
+    }
+    for (what, given) in [
+        ("position", accuracy.position.is_some()),
+        ("penetration", accuracy.penetration.is_some()),
+        ("stretch", accuracy.stretch.is_some()),
+    ] {
+        if given && what != planned {
+            notes.push(format!(
+                "`{what}` is not planned {for_system} (this planner plans `{planned}`); ignored"
+            ));
+        }
+    }
+    notes
+}
+
 fn describe_spring(s: &mut String, p: &SpringPlan) {
     let (integrator, substeps) = p.chosen;
     let _ = write!(

@@ -203,21 +203,7 @@ pub fn plan(
         units: Vec::new(),
         notes: Vec::new(),
     };
-    if accuracy.energy_drift.is_some() {
-        out.notes.push(
-            "`energy_drift` is validated, not planned: `vsim run` measures the run's drift against it".into(),
-        );
-    }
-    for (what, given) in [
-        ("position", accuracy.position.is_some()),
-        ("penetration", accuracy.penetration.is_some()),
-    ] {
-        if given {
-            out.notes.push(format!(
-                "`{what}` is not planned for a rope (this planner plans `stretch`); ignored"
-            ));
-        }
-    }
+    out.notes = super::unplanned_notes(&accuracy, "stretch", "for a rope");
     let Some(budget) = accuracy.stretch else {
         out.notes
             .push("no stretch budget: runs as configured".into());

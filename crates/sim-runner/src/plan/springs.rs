@@ -373,21 +373,7 @@ pub fn plan(
         units: Vec::new(),
         notes: Vec::new(),
     };
-    if accuracy.energy_drift.is_some() {
-        out.notes.push(
-            "`energy_drift` is validated, not planned: `vsim run` measures the run's drift against it".into(),
-        );
-    }
-    for (what, given) in [
-        ("penetration", accuracy.penetration.is_some()),
-        ("stretch", accuracy.stretch.is_some()),
-    ] {
-        if given {
-            out.notes.push(format!(
-                "`{what}` is not planned for a spring system yet (this planner plans `position`); ignored"
-            ));
-        }
-    }
+    out.notes = super::unplanned_notes(&accuracy, "position", "for a spring system yet");
     let Some(budget) = accuracy.position.map(|p| p.metres(size)) else {
         out.notes
             .push("no position budget: runs as configured".into());

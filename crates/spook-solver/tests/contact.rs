@@ -279,10 +279,96 @@ fn exact_friction_sticks_and_slides_on_an_incline() {
                 } else {
                     9.81 * h * (theta.sin() - mu * theta.cos())
                 };
-                assert!(vn.abs() < 1e-12, "{theta} {two} body {i}: vn {vn} {st:?}");
+                // The joint solve softens every row by the compliance floor `f (w_a + w_b)`
+                // (at least 1e-8): a row carrying the weight of `load` bodies' masses gives
+                // way by `f g h load` per step, and the rows below a body add up.
+                let load = if two { 1001.0 } else { 1.0 };
+                let soft = 2.0 * 1e-8 * 9.81 * h * load;
+                assert!(vn.abs() < soft, "{theta} {two} body {i}: vn {vn} {st:?}");
                 assert!(
-                    (vt - want).abs() < 1e-9,
+                    (vt - want).abs() < soft + 1e-9,
                     "{theta} {two} body {i}: vt {vt} want {want} {st:?}"
+                );
+            }
+        }
+    }
+}
+
+/// The joint normal + friction solve (`friction_passes`, the primal Newton method) against
+/// the contact conditions themselves, on random frictional islands (12 bodies, masses 1 to
+/// 1000, 14 rows with random normals and targets, some against a static body). With
+/// `Sigma_n = Sigma_t = f (w_a + w_b)` (`f` the compliance floor) and the bound
+/// `L = mu lambda_n` of the last pass, every contact must satisfy, to rounding:
+/// `lambda_n >= 0`, `s_n = n·u + Sigma_n lambda_n - q >= 0`, `lambda_n s_n = 0`; and either
+/// sticking, `|lambda_t| < L` and `u_t + Sigma_t lambda_t = 0`, or sliding, `|lambda_t| = L`
+/// with `lambda_t` opposite to `u_t + Sigma_t lambda_t` (the maximum-dissipation condition of
+/// the softened disc); to 1e-8 in velocity (the solve stops at 1e-9 of the velocity scale
+/// per body, a contact sees two). Once the passes have reached Coulomb's fixed point, `L` is
+/// `mu lambda_n` of the result, which is what is checked. (The bound update is a damped
+/// Picard iteration, not guaranteed to converge — Coulomb's problem may have several
+/// solutions: with mu up to 1 on these random normals it had not reached its fixed point in
+/// 400 passes on 1 of 6 islands, so mu is drawn from 0.1..0.5, the range of the scenes.)
+#[test]
+fn joint_friction_meets_the_contact_conditions_on_random_islands() {
+    let floor: Real = 1e-6;
+    for seed in 0..6 {
+        let (w, v0, mut rows) = random_island(12, 14, 40 + seed);
+        let mut rng = SplitMix64::new(seed);
+        for c in &mut rows {
+            c.mu = rng.uniform(0.1, 0.5);
+        }
+        let mut r = ContactRows::with_capacity(rows.len());
+        for c in &rows {
+            r.push(c);
+        }
+        let mut v = v0.clone();
+        let mut bodies = ContactBodies {
+            v: &mut v,
+            inv_mass: &w,
+            omega: &mut [],
+            inv_inertia: &[],
+        };
+        let settings = ContactSettings {
+            method: ContactMethod::Direct,
+            friction_passes: 400,
+            sigma_floor: floor,
+            ..ContactSettings::default()
+        };
+        let st = ContactSolver::new().solve(&mut r, &mut bodies, &settings);
+        assert_eq!(st.primal_islands, st.direct_islands, "{st:?}");
+        assert_eq!(st.primal_unconverged, 0, "{st:?}");
+        assert_eq!(st.primal_open_bounds, 0, "{st:?}");
+        let scale = r.lambda_n.iter().fold(1e-12, |a: Real, &l| a.max(l));
+        for (k, c) in rows.iter().enumerate() {
+            let (a, b) = (c.a as usize, c.b as usize);
+            let u = v[b] - v[a];
+            let sig = floor * (w[a] + w[b]);
+            let ln = r.lambda_n[k];
+            let lt = r.lambda_t[k];
+            let sn = c.n.dot(u) + sig * ln - c.q;
+            assert!(ln >= 0.0, "seed {seed} row {k}: lambda_n {ln}");
+            assert!(sn >= -1e-8, "seed {seed} row {k}: normal slack {sn}");
+            assert!((ln * sn).abs() <= 1e-8 * scale, "seed {seed} row {k}: {ln} * {sn}");
+            assert!(lt.dot(c.n).abs() <= 1e-12 * scale, "seed {seed} row {k}: not tangent");
+            let ut = u - c.n * c.n.dot(u);
+            let res = ut + sig * lt;
+            let lim = c.mu * ln;
+            if lt.length() < lim - 1e-8 * scale {
+                assert!(
+                    res.length() <= 1e-8,
+                    "seed {seed} row {k}: sticking, tangential residual {res} lt {lt} lim {lim} ln {ln} ut {ut} sn {sn} {st:?}"
+                );
+            } else {
+                assert!(
+                    (lt.length() - lim).abs() <= 1e-8 * scale,
+                    "seed {seed} row {k}: |lambda_t| {} vs L {lim}",
+                    lt.length()
+                );
+                // Opposite to the residual velocity (or both zero).
+                let cross = lt.cross(res).length();
+                assert!(
+                    lt.dot(res) <= 1e-8 * scale && cross <= 1e-8 * scale,
+                    "seed {seed} row {k}: sliding, lambda_t {lt} vs residual velocity {res}"
                 );
             }
         }

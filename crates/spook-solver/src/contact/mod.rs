@@ -36,6 +36,7 @@ mod direct;
 mod island;
 mod kernel;
 mod pgs;
+mod primal;
 mod rows;
 mod sparse;
 
@@ -45,7 +46,8 @@ pub use sparse::{PIVOT_TOL, SparseLdl, SymCsc};
 
 use vsim_math::Real;
 
-use direct::{Attempt, DirectScratch, FrictionScratch, IslandFactor};
+use direct::{Attempt, DirectScratch, IslandFactor};
+use primal::{PrimalFactor, PrimalScratch};
 use island::Islands;
 
 /// Projected-Newton rounds of the exact (unfloored) attempt before the compliance floor is tried.
@@ -169,7 +171,7 @@ impl Default for ContactSettings {
             restitution_iterations: 4,
             sigma_floor: 1e-8,
             max_rounds: 64,
-            friction_passes: 0,
+            friction_passes: 4,
         }
     }
 }
@@ -202,6 +204,14 @@ pub struct ContactStats {
     pub dependent_rows: usize,
     /// Nonzeros of the direct islands' factors `L`.
     pub factor_nnz: usize,
+    /// Direct islands solved jointly (normals and friction) by the primal Newton method.
+    pub primal_islands: usize,
+    /// Primal islands whose passes ran out of rounds (their impulses are feasible, the
+    /// stationarity test not met).
+    pub primal_unconverged: usize,
+    /// Primal islands whose Coulomb bounds `mu lambda_n` had not reached their fixed point
+    /// when the passes ran out (the impulses are feasible for the last bounds).
+    pub primal_open_bounds: usize,
     /// Gauss–Seidel sweeps run over the rows (`iterations` when any row was swept: the
     /// Gauss–Seidel islands' sweeps and the direct islands' friction sweeps, else 0).
     pub sweeps: u32,
@@ -226,9 +236,9 @@ pub struct SolverMemory {
 pub struct ContactSolver {
     islands: Islands,
     factors: Vec<IslandFactor>,
-    tangent_factors: Vec<IslandFactor>,
+    primal_factors: Vec<PrimalFactor>,
     scratch: DirectScratch,
-    friction_scratch: FrictionScratch,
+    primal_scratch: PrimalScratch,
     pgs_idx: Vec<u32>,
     direct_of_island: Vec<bool>,
     kernel: kernel::Kernel,
@@ -354,11 +364,41 @@ impl ContactSolver {
             }
             if self.factors.len() <= slot {
                 self.factors.push(IslandFactor::default());
-                self.tangent_factors.push(IslandFactor::default());
+                self.primal_factors.push(PrimalFactor::default());
             }
             let f = &mut self.factors[slot];
             slot += 1;
             let isl = self.islands.rows_of(i);
+            let friction = isl.iter().any(|&k| rows.mu[k as usize] > 0.0);
+            if friction && settings.friction_passes > 0 && !bodies.rotates() {
+                // Normals and friction together in body space (`primal.rs`).
+                let pf = &mut self.primal_factors[slot - 1];
+                let o = primal::solve(
+                    rows,
+                    bodies,
+                    isl,
+                    pf,
+                    &mut self.primal_scratch,
+                    settings.sigma_floor,
+                    settings.max_rounds,
+                    settings.friction_passes,
+                );
+                pgs::clamp_friction(rows, bodies, isl);
+                st.analyses += usize::from(o.analysed);
+                st.direct_islands += 1;
+                st.factor_nnz += pf.factor_nnz();
+                st.factorisations += o.factorisations as usize;
+                st.rounds += o.rounds as usize;
+                st.max_island_rounds = st.max_island_rounds.max(o.rounds);
+                st.primal_islands += 1;
+                if !o.converged {
+                    st.primal_unconverged += 1;
+                }
+                if !o.fixed_point {
+                    st.primal_open_bounds += 1;
+                }
+                continue;
+            }
             // Exact first (no floor, a few rounds); an island whose solve stalls or meets a
             // dependent row is solved again with the compliance floor, and keeps it while its
             // pattern stays the same.
@@ -396,30 +436,7 @@ impl ContactSolver {
             st.direct_islands += 1;
             st.direct_rows += isl.len();
             st.factor_nnz += f.factor_nnz();
-            let friction = isl.iter().any(|&k| rows.mu[k as usize] > 0.0);
-            if friction && settings.friction_passes > 0 && !bodies.rotates() {
-                let ft = &mut self.tangent_factors[slot - 1];
-                let f = &mut self.factors[slot - 1];
-                for _ in 0..settings.friction_passes {
-                    let of = direct::solve_friction(
-                        rows,
-                        bodies,
-                        isl,
-                        f,
-                        ft,
-                        &mut self.friction_scratch,
-                        sf,
-                        settings.max_rounds,
-                        true,
-                    );
-                    converged &= of.converged;
-                    facts += of.factorisations;
-                    st.analyses += usize::from(of.analysed);
-                    st.rounds += of.rounds as usize;
-                    rounds = rounds.max(of.rounds);
-                }
-                pgs::clamp_friction(rows, bodies, isl);
-            } else if friction {
+            if friction {
                 let f = &mut self.factors[slot - 1];
                 for _ in 0..settings.iterations {
                     pgs::sweep(rows, bodies, isl, false);

@@ -121,9 +121,42 @@ impl SparseLdl {
     /// Symbolic analysis of the pattern of `a` (values unused): minimum-degree ordering,
     /// elimination tree, column counts of `L`.
     pub fn analyse(&mut self, a: &SymCsc) {
+        self.n = a.n;
+        self.min_degree(a);
+        self.symbolic(a);
+    }
+
+    /// Symbolic analysis of `a`, whose unknowns come in blocks of `bs` consecutive ones
+    /// with the block pattern `g` (one node per block, `a.n = bs g.n`): the minimum-degree
+    /// ordering is found on `g` (a factor `bs²` fewer graph entries) and each block's
+    /// unknowns are eliminated together, in order.
+    pub fn analyse_blocks(&mut self, a: &SymCsc, g: &SymCsc, bs: usize) {
+        debug_assert_eq!(a.n, bs * g.n);
+        self.n = g.n;
+        self.min_degree(g);
         let n = a.n;
         self.n = n;
-        self.min_degree(a);
+        // Expand the block order (`perm` holds g's order; `inv` is rebuilt).
+        let nb = g.n;
+        self.inv.clear();
+        self.inv.resize(n, 0);
+        self.pattern.clear();
+        self.pattern.extend_from_slice(&self.perm[..nb]);
+        self.perm.clear();
+        for k in 0..nb {
+            let blk = self.pattern[k] as usize;
+            for c in 0..bs {
+                let orig = bs * blk + c;
+                self.inv[orig] = self.perm.len() as u32;
+                self.perm.push(orig as u32);
+            }
+        }
+        self.symbolic(a);
+    }
+
+    /// Elimination tree, column counts and buffers for `a` in the order `perm`.
+    fn symbolic(&mut self, a: &SymCsc) {
+        let n = a.n;
         // Elimination tree and column counts (Davis, ldl_symbolic).
         self.parent.clear();
         self.parent.resize(n, NONE);

@@ -348,8 +348,14 @@ fn joint_friction_meets_the_contact_conditions_on_random_islands() {
             let sn = c.n.dot(u) + sig * ln - c.q;
             assert!(ln >= 0.0, "seed {seed} row {k}: lambda_n {ln}");
             assert!(sn >= -1e-8, "seed {seed} row {k}: normal slack {sn}");
-            assert!((ln * sn).abs() <= 1e-8 * scale, "seed {seed} row {k}: {ln} * {sn}");
-            assert!(lt.dot(c.n).abs() <= 1e-12 * scale, "seed {seed} row {k}: not tangent");
+            assert!(
+                (ln * sn).abs() <= 1e-8 * scale,
+                "seed {seed} row {k}: {ln} * {sn}"
+            );
+            assert!(
+                lt.dot(c.n).abs() <= 1e-12 * scale,
+                "seed {seed} row {k}: not tangent"
+            );
             let ut = u - c.n * c.n.dot(u);
             let res = ut + sig * lt;
             let lim = c.mu * ln;
@@ -373,4 +379,42 @@ fn joint_friction_meets_the_contact_conditions_on_random_islands() {
             }
         }
     }
+}
+
+/// A joint (primal) solve that runs out of Newton rounds restores the island's entry state and
+/// hands it to the split solve: the result is bit-identical to the split solve alone.
+#[test]
+fn unconverged_joint_solve_falls_back_to_the_split_solve_exactly() {
+    let (w, v0, mut rows) = random_island(12, 14, 41);
+    for c in &mut rows {
+        c.mu = 0.5;
+        c.lambda_n = 1.0;
+    }
+    let run = |passes: u32| {
+        let mut r = ContactRows::with_capacity(rows.len());
+        for c in &rows {
+            r.push(c);
+        }
+        let mut v = v0.clone();
+        let mut bodies = ContactBodies {
+            v: &mut v,
+            inv_mass: &w,
+            omega: &mut [],
+            inv_inertia: &[],
+        };
+        let settings = ContactSettings {
+            method: ContactMethod::Direct,
+            friction_passes: passes,
+            max_rounds: 1,
+            ..ContactSettings::default()
+        };
+        let st = ContactSolver::new().solve(&mut r, &mut bodies, &settings);
+        (v, r.lambda_n.clone(), r.lambda_t.clone(), st)
+    };
+    let (v_joint, ln_joint, lt_joint, st) = run(4);
+    assert!(st.primal_unconverged > 0, "{st:?}");
+    let (v_split, ln_split, lt_split, _) = run(0);
+    assert_eq!(v_joint, v_split);
+    assert_eq!(ln_joint, ln_split);
+    assert_eq!(lt_joint, lt_split);
 }

@@ -47,8 +47,8 @@ pub use sparse::{PIVOT_TOL, SparseLdl, SymCsc};
 use vsim_math::Real;
 
 use direct::{Attempt, DirectScratch, IslandFactor};
-use primal::{PrimalFactor, PrimalScratch};
 use island::Islands;
+use primal::{PrimalFactor, PrimalScratch};
 
 /// Projected-Newton rounds of the exact (unfloored) attempt before the compliance floor is tried.
 const EXACT_ROUNDS: u32 = 16;
@@ -149,15 +149,25 @@ pub struct ContactSettings {
     /// sweeps. Default 64.
     pub max_rounds: u32,
     /// Friction of the direct islands (bodies without rotation; experimental, off by default):
-    /// with `n > 0`, `n` passes of one joint solve of every contact's normal and two tangent
-    /// rows (a box-bounded quadratic program by projected Newton, the tangent bounds `mu
-    /// lambda_n` from the previous pass), then the impulses clamped to the Coulomb discs; with
-    /// 0 (default), `iterations` Gauss–Seidel sweeps of the friction discs around the exact
-    /// normals, then one normal solve. Measured (issue 11) on the first step of a 1000x sphere
-    /// on the settled 1000-sphere pit at mu = 1, whose configuration can carry it at rest: the
-    /// alternation of exact friction-only and normal-only solves moved the heavy sphere's
-    /// velocity only from -0.1630 to -0.1546 m/s in 16 alternations (free fall -0.1635),
-    /// and the joint solve of its 7 800 rows did not finish a step within 10 minutes.
+    /// with `n > 0`, normals and friction together by the primal Newton method in body space
+    /// (`contact/primal.rs`: `n` passes, each with the Coulomb bounds `mu lambda_n` of the
+    /// previous one, friction as a box aligned with last step's friction; the impulses are
+    /// then clamped to the discs); an island whose Newton rounds run out (`max_rounds` per
+    /// pass) is restored and solved by the split method. With 0 (default), `iterations`
+    /// Gauss–Seidel sweeps of the friction discs around the exact normals, then one normal
+    /// solve.
+    ///
+    /// Measured (issue 11) on the first step of a 1000x sphere on the settled 1000-sphere pit
+    /// at mu = 1, whose configuration can carry it at rest (one island of 985 bodies, 2 448
+    /// rows; body-space `H` of 2 955 unknowns, `L` with 91 300 nonzeros, ~60 ms per round on
+    /// the loaded 2-core machine): the first pass (friction bounds from the warm start)
+    /// settles in 23 Newton rounds, the second (bounds from those normals) needed ~1 900
+    /// rounds, the third more than 1 300: semismooth Newton with `1/Sigma` ~1e8 times the
+    /// mass changes the regime of about one row per round, like an active-set method, so the
+    /// default 64 rounds fall back. The earlier row-space attempts: alternating exact
+    /// friction-only and normal-only solves moved the heavy sphere's velocity only from
+    /// -0.1630 to -0.1546 m/s in 16 alternations (free fall -0.1635); the joint row-space
+    /// solve of its ~7 800 rows did not finish a step within 10 minutes.
     pub friction_passes: u32,
 }
 
@@ -171,7 +181,7 @@ impl Default for ContactSettings {
             restitution_iterations: 4,
             sigma_floor: 1e-8,
             max_rounds: 64,
-            friction_passes: 4,
+            friction_passes: 0,
         }
     }
 }
@@ -204,10 +214,11 @@ pub struct ContactStats {
     pub dependent_rows: usize,
     /// Nonzeros of the direct islands' factors `L`.
     pub factor_nnz: usize,
-    /// Direct islands solved jointly (normals and friction) by the primal Newton method.
+    /// Direct islands given to the joint (normals and friction) primal Newton solve.
     pub primal_islands: usize,
-    /// Primal islands whose passes ran out of rounds (their impulses are feasible, the
-    /// stationarity test not met).
+    /// Primal islands whose Newton rounds ran out in some pass: each was restored to its
+    /// entry state and solved by the split method instead (exact normals, Gauss–Seidel
+    /// friction).
     pub primal_unconverged: usize,
     /// Primal islands whose Coulomb bounds `mu lambda_n` had not reached their fixed point
     /// when the passes ran out (the impulses are feasible for the last bounds).
@@ -383,21 +394,23 @@ impl ContactSolver {
                     settings.max_rounds,
                     settings.friction_passes,
                 );
-                pgs::clamp_friction(rows, bodies, isl);
                 st.analyses += usize::from(o.analysed);
-                st.direct_islands += 1;
-                st.factor_nnz += pf.factor_nnz();
                 st.factorisations += o.factorisations as usize;
                 st.rounds += o.rounds as usize;
                 st.max_island_rounds = st.max_island_rounds.max(o.rounds);
                 st.primal_islands += 1;
-                if !o.converged {
-                    st.primal_unconverged += 1;
+                if o.converged {
+                    pgs::clamp_friction(rows, bodies, isl);
+                    st.direct_islands += 1;
+                    st.factor_nnz += pf.factor_nnz();
+                    if !o.fixed_point {
+                        st.primal_open_bounds += 1;
+                    }
+                    continue;
                 }
-                if !o.fixed_point {
-                    st.primal_open_bounds += 1;
-                }
-                continue;
+                // Not settled within the rounds: the entry state was restored; the split
+                // solve below (exact normals, friction by Gauss–Seidel) takes the island.
+                st.primal_unconverged += 1;
             }
             // Exact first (no floor, a few rounds); an island whose solve stalls or meets a
             // dependent row is solved again with the compliance floor, and keeps it while its

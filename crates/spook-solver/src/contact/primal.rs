@@ -10,8 +10,8 @@
 //! impulses as functions of the velocity are
 //!
 //! ```text
-//! lambda_n(u) = max(z_n, 0),                 z_n = (q - n·u) / Sigma_n
-//! lambda_t(u) = z_t  if |z_t| <= L,  L z_t/|z_t| otherwise,   z_t = -(I - n nᵀ) u / Sigma_t
+//! lambda_n(u) = max(z_n, 0),                              z_n = (q - n·u) / Sigma_n
+//! lambda_t(u) = z_t if |z_t| <= L, else L z_t / |z_t|,    z_t = -(I - n nᵀ) u / Sigma_t
 //! ```
 //!
 //! (SPOOK's row `G v + Sigma lambda = q` where the bound is not active, the projection onto
@@ -24,16 +24,16 @@
 //!
 //! (`v*` the velocities without the island's impulses): `grad f = M (v - v*) - Gᵀ lambda(v)`
 //! vanishes exactly when `v = v* + M⁻¹ Gᵀ lambda` with `lambda` satisfying every row's
-//! complementarity condition — the dual's box/disc-constrained quadratic program
+//! complementarity condition — the dual's disc-constrained quadratic program
 //! `min ½ λᵀ (G M⁻¹ Gᵀ + Sigma) λ - bᵀ λ` over the same bounds, whose Karush–Kuhn–Tucker
 //! conditions these are. This is the primal Newton method of MuJoCo (E. Todorov,
 //! *Convex and analytically-invertible dynamics with contacts and constraints*, ICRA 2014)
 //! with SPOOK's `Sigma` as the softness. Its Hessian
 //!
 //! ```text
-//! H = M + sum_c Gᵀ_c C_c G_c,   C_c = n nᵀ / Sigma_n   (if z_n > 0)
-//!                                   + P_t / Sigma_t                      (|z_t| <= L: sticking)
-//!                                   + (L / |z_t|) (P_t - t̂ t̂ᵀ) / Sigma_t (sliding, t̂ = z_t / |z_t|)
+//! H = M + sum_c Gᵀ_c C_c G_c,   C_c = n nᵀ / Sigma_n                       (if z_n > 0)
+//!                                   + P_t / Sigma_t                       (|z_t| <= L: sticking)
+//!                                   + (L/|z_t|) (P_t - t̂ t̂ᵀ) / Sigma_t    (sliding, t̂ = z_t/|z_t|)
 //! ```
 //!
 //! lives on the **bodies** (3 unknowns each), not on the rows: a settled pile of 1 000 spheres
@@ -50,13 +50,29 @@
 //! 2. Newton direction `H d = -grad f`.
 //! 3. Exact line search: `phi'(alpha) = dᵀ grad f(v + alpha d)` is monotone in `alpha`;
 //!    its root is found by safeguarded Newton/bisection, from `alpha = 1`.
-//! 4. Stop when `|M⁻¹ grad f|` (a velocity) is at most `1e-9` of the island's velocity scale (the
-//!    rounding floor of `1/Sigma` at the smallest floor is ~1e-10),
-//!    or when the full step was taken and no row changed its regime (separated, sticking,
-//!    sliding) with no sliding row (the quadratic model was exact: the minimum is reached).
+//! 4. Stop when `|M⁻¹ grad f|` (a velocity) is at most `1e-9` of the island's velocity scale,
+//!    or when the full step was taken, no contact changed its regime (separated, sticking,
+//!    sliding) and none slides (`f` is quadratic there: the minimum is reached); or
+//!    at the rounding floor (`1/Sigma` amplifies the rounding of `G v`: ~3e-9 measured on the
+//!    pile), a round with no regime change whose gradient stopped shrinking.
+//!
+//! An island whose pass runs out of rounds is restored to its entry state (the iterate's
+//! `(q - G v) / Sigma` can be far from the solution) and reported unconverged.
+//!
+//! # Measured (issue 11)
+//!
+//! On the 1000x sphere on the settled 1000-sphere pile at mu = 1 (985 bodies, 2 448 rows):
+//! the first pass settles in ~20 rounds, the second stalls (gradient 6.8e3 -> 5.9e3 in 60
+//! rounds; with friction as a box aligned with last step's friction instead of the disc,
+//! ~1 900 rounds, the third pass more than 1 300): about one regime change per round, as an
+//! active-set method, since `1/Sigma` is ~1e8 times the mass and a Newton direction is good
+//! only up to its first kink. At ~60 ms per round (2 955
+//! unknowns, 91 300 nonzeros in `L`) that is minutes per step: not a solver for that scene
+//! yet. On small islands (the incline tests, random islands of 12 bodies) it meets the
+//! contact conditions in a few rounds per pass.
 //!
 //! The impulses are always feasible (`lambda_n >= 0`, `|lambda_t| <= L`) since they are
-//! projections; a pass that runs out of rounds keeps them. The passes update `L = mu
+//! projections. The passes update `L = mu
 //! lambda_n` (a fixed point for Coulomb's law with the normal impulses it produces); at the
 //! end the velocities are set to `v* + M⁻¹ Gᵀ lambda` exactly (momentum is exchanged only
 //! through the impulses).
@@ -71,6 +87,9 @@ const NONE: u32 = u32::MAX;
 const TOL: Real = 1e-9;
 /// The passes stop when no bound `mu lambda_n` moved by more than this share of the largest.
 const FIXED_POINT_TOL: Real = 1e-10;
+/// A round whose gradient no longer shrinks (and no row changed regime) ends the pass when
+/// it is within this factor of the tolerance.
+const ROUNDING_FLOOR: Real = 1e3;
 /// Line-search evaluations per round.
 const LINE_STEPS: u32 = 40;
 /// Smallest compliance floor of the primal solve (relative to `w_a + w_b`): the Hessian's
@@ -106,11 +125,6 @@ impl PrimalFactor {
     pub fn factor_nnz(&self) -> usize {
         self.ldl.factor_nnz()
     }
-
-    /// The assembled Hessian of the last round (for benchmarks).
-    pub fn matrix(&self) -> &SymCsc {
-        &self.h
-    }
 }
 
 /// Working buffers of the primal solve.
@@ -120,6 +134,7 @@ pub(crate) struct PrimalScratch {
     count: Vec<usize>,
     /// Local velocities: `v*`, current `v`, direction `d`, gradient.
     vstar: Vec<Vec3>,
+    entry: Vec<Vec3>,
     v: Vec<Vec3>,
     d: Vec<Vec3>,
     grad: Vec<Vec3>,
@@ -128,8 +143,8 @@ pub(crate) struct PrimalScratch {
     lim: Vec<Real>,
     sn: Vec<Real>,
     st: Vec<Real>,
-    /// Per contact regime at the linearisation point: bit 0 normal active, bits 1-2 friction
-    /// (1 sticking, 2 sliding).
+    /// Per contact regime at the last gradient: bit 0 normal row active, bit 1 friction
+    /// sticking (inside the disc), bit 2 sliding.
     regime: Vec<u8>,
     /// Per contact: damping of the bound update and its last step.
     beta: Vec<Real>,
@@ -355,10 +370,16 @@ impl PrimalFactor {
         for c in 0..isl.len() {
             let (a, b) = (self.la[c], self.lb[c]);
             let st = &self.nb_start;
-            self.paa
-                .push(if a == NONE { NONE } else { pos(&self.nb, st, a, a) });
-            self.pbb
-                .push(if b == NONE { NONE } else { pos(&self.nb, st, b, b) });
+            self.paa.push(if a == NONE {
+                NONE
+            } else {
+                pos(&self.nb, st, a, a)
+            });
+            self.pbb.push(if b == NONE {
+                NONE
+            } else {
+                pos(&self.nb, st, b, b)
+            });
             let both = a != NONE && b != NONE;
             self.pab
                 .push(if both { pos(&self.nb, st, b, a) } else { NONE });
@@ -433,6 +454,7 @@ pub(crate) fn solve(
     s.v.clear();
     s.v.extend(f.bodies.iter().map(|&g| bodies.v[g as usize]));
     s.vstar.clone_from(&s.v);
+    s.entry.clone_from(&s.v);
     s.lim.clear();
     s.sn.clear();
     s.st.clear();
@@ -491,10 +513,12 @@ pub(crate) fn solve(
             }
         }
         let mut done = false;
+        let mut prev = Real::INFINITY;
         for _ in 0..max_rounds {
             // Gradient (as M⁻¹ grad: a velocity) and the regimes at v.
             s.grad.clear();
-            s.grad.extend(s.v.iter().zip(&s.vstar).map(|(v, vs)| *v - *vs));
+            s.grad
+                .extend(s.v.iter().zip(&s.vstar).map(|(v, vs)| *v - *vs));
             let mut changed = false;
             for (c, &k) in isl.iter().enumerate() {
                 let k = k as usize;
@@ -509,8 +533,17 @@ pub(crate) fn solve(
                     s.grad[f.la[c] as usize] += r.wa[k] * p;
                 }
             }
-            let gmax = s.grad.iter().map(|g| g.abs().max_element()).fold(0.0, Real::max);
-            if gmax <= tol || (done && !changed) {
+            let gmax = s
+                .grad
+                .iter()
+                .map(|g| g.abs().max_element())
+                .fold(0.0, Real::max);
+            // Converged: the tolerance; or the exact quadratic model's minimum reached; or the
+            // rounding floor (`1/Sigma` amplifies the rounding of `G v`): no row changed its
+            // regime and the gradient stopped shrinking, within ROUNDING_FLOOR of the tolerance.
+            let floor_hit = !changed && gmax > 0.5 * prev && gmax <= ROUNDING_FLOOR * tol;
+            prev = gmax;
+            if gmax <= tol || (done && !changed) || floor_hit {
                 done = true;
                 break;
             }
@@ -556,9 +589,7 @@ pub(crate) fn solve(
             }
             f.ldl.solve(&mut s.x);
             s.d.clear();
-            s.d.extend(
-                (0..nl).map(|l| Vec3::new(s.x[3 * l], s.x[3 * l + 1], s.x[3 * l + 2])),
-            );
+            s.d.extend((0..nl).map(|l| Vec3::new(s.x[3 * l], s.x[3 * l + 1], s.x[3 * l + 2])));
             // Exact line search on phi'(alpha) = dᵀ grad f(v + alpha d) (increasing).
             let dphi = |s: &PrimalScratch, alpha: Real| -> (Real, Real) {
                 let mut g1 = 0.0;
@@ -572,8 +603,16 @@ pub(crate) fn solve(
                 for (c, &k) in isl.iter().enumerate() {
                     let k = k as usize;
                     let (a, b) = (f.la[c], f.lb[c]);
-                    let da = if a == NONE { Vec3::ZERO } else { s.d[a as usize] };
-                    let db = if b == NONE { Vec3::ZERO } else { s.d[b as usize] };
+                    let da = if a == NONE {
+                        Vec3::ZERO
+                    } else {
+                        s.d[a as usize]
+                    };
+                    let db = if b == NONE {
+                        Vec3::ZERO
+                    } else {
+                        s.d[b as usize]
+                    };
                     let du = db - da;
                     let u0 = rel(f, r, &s.v, bodies.v, c, k);
                     let u = u0 + alpha * du;
@@ -611,16 +650,26 @@ pub(crate) fn solve(
                 };
             }
             let full = alpha == 1.0;
+
             for l in 0..nl {
                 s.v[l] += alpha * s.d[l];
             }
             // The quadratic model is exact when no row changes regime along the step and
             // none slides: a full step then lands on the minimum.
+            // A sliding row's `psi` is not quadratic: only without one is the model exact.
             done = full && s.regime.iter().all(|&g| g & 4 == 0);
         }
         out.converged &= done;
     }
     out.fixed_point = fixed;
+    if !out.converged {
+        // Not settled: the iterate's impulses `(q - G v) / Sigma` may be far off; the entry
+        // state is restored for the caller's fallback.
+        for l in 0..nl {
+            bodies.v[f.bodies[l] as usize] = s.entry[l];
+        }
+        return out;
+    }
     // Impulses at the final velocities; velocities rebuilt from them.
     for (c, &k) in isl.iter().enumerate() {
         let k = k as usize;

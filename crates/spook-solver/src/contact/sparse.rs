@@ -447,6 +447,55 @@ mod tests {
     }
 
     #[test]
+    fn block_ordering_solves_a_block_matrix_to_rounding() {
+        // A random SPD pattern on 20 nodes, each expanded to a dense 3x3 block (blocks of a
+        // graph Laplacian times a random SPD 3x3 plus a diagonal).
+        let nb = 20;
+        let g = random_spd(nb, 7);
+        let mut rng = SplitMix64::new(8);
+        let n = 3 * nb;
+        let mut a = vec![vec![0.0; n]; n];
+        for (i, row) in g.iter().enumerate() {
+            for (j, &gij) in row.iter().enumerate() {
+                if gij != 0.0 {
+                    for r in 0..3 {
+                        for c in 0..3 {
+                            let s = if r == c { 1.0 } else { 0.3 };
+                            a[3 * i + r][3 * j + c] = gij * s;
+                        }
+                    }
+                }
+            }
+        }
+        for (i, row) in a.iter_mut().enumerate() {
+            row[i] += rng.uniform(0.01, 1.0);
+        }
+        let m = csc(&a);
+        let mut gm = csc(&g);
+        gm.val.clear();
+        let mut ldl = SparseLdl::default();
+        ldl.analyse_blocks(&m, &gm, 3);
+        assert_eq!(ldl.factor(&m, &vec![true; n]), 0);
+        // Each block's unknowns are eliminated together, in order.
+        for k in 0..nb {
+            let first = ldl.perm[3 * k] as usize;
+            assert_eq!(first % 3, 0);
+            assert_eq!(ldl.perm[3 * k + 1] as usize, first + 1);
+            assert_eq!(ldl.perm[3 * k + 2] as usize, first + 2);
+        }
+        let x: Vec<Real> = (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let mut b = vec![0.0; n];
+        m.mul(&x, &mut b);
+        ldl.solve(&mut b);
+        let err = x
+            .iter()
+            .zip(&b)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, Real::max);
+        assert!(err < 1e-10, "{err}");
+    }
+
+    #[test]
     fn tridiagonal_has_no_fill() {
         let n = 50;
         let mut a = vec![vec![0.0; n]; n];

@@ -40,8 +40,9 @@ const PHYSICS_DEV: &[&str] = &["criterion"];
 /// The runner library and what it may depend on besides the physics crates.
 const RUNNER: &str = "vsim-sim-runner";
 const RUNNER_EXTERNAL: &[&str] = &["serde", "thiserror", "toml"];
-/// The tools: what the command line, the viewer and the workspace's own tasks need.
-const TOOLS: &[&str] = &["vsim-render", "vsim-view", "vsim-cli", "xtask"];
+/// The tools: what the command line, the viewer, the Python package (`vsim-python`, PyO3 and
+/// NumPy) and the workspace's own tasks need.
+const TOOLS: &[&str] = &["vsim-render", "vsim-view", "vsim-cli", "vsim-python", "xtask"];
 /// Library crates that are not physics crates: the runner and the facade.
 const LIBRARIES: &[&str] = &[RUNNER, "vsim"];
 /// The test kit: scenes, run-and-measure helpers and bench set-ups shared by the tests, the

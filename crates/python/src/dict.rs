@@ -79,3 +79,33 @@ pub fn dict_to_toml(scene: &Bound<'_, PyDict>) -> PyResult<String> {
     let table = to_table(scene, "")?;
     toml::to_string(&table).map_err(|e| PyTypeError::new_err(format!("scene dict: {e}")))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Embeds the interpreter (the crate links libpython outside maturin's builds): a dict
+    /// becomes the TOML the runner parses, floats exact, and a `None` is refused by its path.
+    #[test]
+    fn a_dict_becomes_the_scene_text_with_exact_floats() {
+        Python::attach(|py| {
+            let d = PyDict::new(py);
+            let world = PyDict::new(py);
+            world.set_item("dt", 0.1 + 0.2).unwrap();
+            world.set_item("steps", 3).unwrap();
+            d.set_item("world", world).unwrap();
+            let text = dict_to_toml(&d).unwrap();
+            let t: toml::Table = text.parse().unwrap();
+            assert_eq!(t["world"]["dt"].as_float(), Some(0.1 + 0.2));
+            assert_eq!(t["world"]["steps"].as_integer(), Some(3));
+            d.set_item("cloth", PyDict::new(py)).unwrap();
+            d.get_item("cloth")
+                .unwrap()
+                .unwrap()
+                .set_item("mass", py.None())
+                .unwrap();
+            let e = dict_to_toml(&d).unwrap_err();
+            assert!(e.to_string().contains("cloth.mass"), "{e}");
+        });
+    }
+}

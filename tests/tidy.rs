@@ -42,7 +42,13 @@ const RUNNER: &str = "vsim-sim-runner";
 const RUNNER_EXTERNAL: &[&str] = &["serde", "thiserror", "toml"];
 /// The tools: what the command line, the viewer, the Python package (`vsim-python`, PyO3 and
 /// NumPy) and the workspace's own tasks need.
-const TOOLS: &[&str] = &["vsim-render", "vsim-view", "vsim-cli", "vsim-python", "xtask"];
+const TOOLS: &[&str] = &[
+    "vsim-render",
+    "vsim-view",
+    "vsim-cli",
+    "vsim-python",
+    "xtask",
+];
 /// Library crates that are not physics crates: the runner and the facade.
 const LIBRARIES: &[&str] = &[RUNNER, "vsim"];
 /// The test kit: scenes, run-and-measure helpers and bench set-ups shared by the tests, the

@@ -88,6 +88,7 @@ mod tests {
     /// becomes the TOML the runner parses, floats exact, and a `None` is refused by its path.
     #[test]
     fn a_dict_becomes_the_scene_text_with_exact_floats() {
+        Python::initialize();
         Python::attach(|py| {
             let d = PyDict::new(py);
             let world = PyDict::new(py);

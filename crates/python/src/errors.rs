@@ -15,12 +15,7 @@ use pyo3::exceptions::{PyException, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use vsim_sim_runner::{RunError, SceneError as RustSceneError};
 
-pyo3::create_exception!(
-    vsim,
-    Error,
-    PyException,
-    "Base class of vsim's own errors."
-);
+pyo3::create_exception!(vsim, Error, PyException, "Base class of vsim's own errors.");
 pyo3::create_exception!(
     vsim,
     SceneError,
@@ -59,15 +54,28 @@ pub fn to_py(py: Python<'_>, e: RunError) -> PyErr {
         } => {
             let none = || py.None().into_bound(py);
             let attrs = [
-                ("step", step.into_pyobject(py).map_or_else(|_| none(), Bound::into_any)),
-                ("time", time.into_pyobject(py).map_or_else(|_| none(), Bound::into_any)),
+                (
+                    "step",
+                    step.into_pyobject(py)
+                        .map_or_else(|_| none(), Bound::into_any),
+                ),
+                (
+                    "time",
+                    time.into_pyobject(py)
+                        .map_or_else(|_| none(), Bound::into_any),
+                ),
                 (
                     "subsystem",
-                    subsystem.into_pyobject(py).map_or_else(|_| none(), Bound::into_any),
+                    subsystem
+                        .into_pyobject(py)
+                        .map_or_else(|_| none(), Bound::into_any),
                 ),
                 (
                     "reason",
-                    reason.as_str().into_pyobject(py).map_or_else(|_| none(), Bound::into_any),
+                    reason
+                        .as_str()
+                        .into_pyobject(py)
+                        .map_or_else(|_| none(), Bound::into_any),
                 ),
             ];
             with_attrs(py, DivergedError::new_err(msg), &attrs)

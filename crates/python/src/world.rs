@@ -69,9 +69,9 @@ fn vectors<'py>(
                     "out has shape {shape:?}; the world has {n} bodies: expected ({n}, 3)"
                 )));
             }
-            let slice = a.as_slice_mut().map_err(|_| {
-                PyValueError::new_err("out must be a C-contiguous float64 array")
-            })?;
+            let slice = a
+                .as_slice_mut()
+                .map_err(|_| PyValueError::new_err("out must be a C-contiguous float64 array"))?;
             world.for_each_body(|i, x, v, _| {
                 slice[3 * i..3 * i + 3].copy_from_slice(&pick(x, v).to_array());
             });
@@ -316,9 +316,15 @@ impl PyWorld {
         let d = PyDict::new(py);
         let w = &self.world;
         let mut parts = vec![
-            ("particles".to_string(), w.particles().map_or(0, |p| p.len())),
+            (
+                "particles".to_string(),
+                w.particles().map_or(0, |p| p.len()),
+            ),
             ("rigid".to_string(), w.rigid().map_or(0, |r| r.len())),
-            ("cloth".to_string(), w.cloth().map_or(0, |c| c.positions().len())),
+            (
+                "cloth".to_string(),
+                w.cloth().map_or(0, |c| c.positions().len()),
+            ),
         ];
         for (i, r) in w.ropes().iter().enumerate() {
             parts.push((format!("rope {i}"), r.positions().len()));
@@ -448,9 +454,10 @@ impl PyWorld {
         let v: Real = match value.extract::<String>() {
             Ok(choice) => {
                 let params = self.world.params();
-                let p = params.iter().find(|p| p.name == name).ok_or_else(|| {
-                    PyValueError::new_err(format!("unknown parameter {name:?}"))
-                })?;
+                let p = params
+                    .iter()
+                    .find(|p| p.name == name)
+                    .ok_or_else(|| PyValueError::new_err(format!("unknown parameter {name:?}")))?;
                 let i = p.choices.iter().position(|c| *c == choice).ok_or_else(|| {
                     PyValueError::new_err(format!(
                         "{name}: {choice:?} is not one of {:?}",

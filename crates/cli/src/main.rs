@@ -61,6 +61,14 @@ enum Command {
         /// Write the state hash of the start and of every step to FILE, for `vsim replay`.
         #[arg(long, value_name = "FILE")]
         record: Option<PathBuf>,
+        /// Print the summary as one JSON object on stdout (for scripts; no progress bar).
+        /// Errors stay a one-line message on stderr with the exit code.
+        #[arg(long, conflicts_with = "quiet")]
+        json: bool,
+        /// Print nothing on success (no summary, no progress bar); errors and warnings still
+        /// go to stderr and the exit code tells the outcome.
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Run a scene again and compare its state hash at every step with a record written by
     /// `vsim run --record`: names the first step that differs (exit code 4).
@@ -346,6 +354,8 @@ fn main() -> ExitCode {
             snapshot_every,
             resume,
             record,
+            json,
+            quiet,
         } => {
             let loaded = match load(&scene, limit) {
                 Ok(s) => s,
@@ -361,8 +371,17 @@ fn main() -> ExitCode {
                 record,
             };
             let mut bar = None;
-            let mut on_step = |done: u64, total: u64| progress(&mut bar, done, total);
+            let mut on_step = |done: u64, total: u64| {
+                if !(json || quiet) {
+                    progress(&mut bar, done, total);
+                }
+            };
             match run_observed(&loaded, &options, &mut on_step) {
+                Ok(_) if quiet => ExitCode::SUCCESS,
+                Ok(s) if json => finish(
+                    &format!("{}\n", summary_json(&scene, &s, &options)),
+                    ExitCode::SUCCESS,
+                ),
                 Ok(s) => {
                     let mut text = summary(&scene, &s, out.as_deref());
                     if let Some(path) = &options.snapshot {
@@ -493,7 +512,8 @@ fn summary(
         );
     }
     if let Some(r) = &s.rigid_solver {
-        println!(
+        let _ = writeln!(
+            o,
             "solver       {}: {} of {} islands direct ({} rows), {} rows Gauss-Seidel in the last step; \
              {} analyses, {} projected-Newton rounds (at most {} per island solve), {} fallbacks over the run",
             r.method,
@@ -534,4 +554,65 @@ fn summary(
         );
     }
     o
+}
+
+/// `vsim run --json`: the summary as one JSON object. Every field is always present (`null`
+/// where a run has no such quantity: no rigid spheres, no plan, no output file); numbers are
+/// SI units, floats in their shortest round-trip form (parsed back, the exact `f64`).
+fn summary_json(
+    scene: &std::path::Path,
+    s: &vsim_sim_runner::Summary,
+    options: &RunOptions,
+) -> serde_json::Value {
+    use serde_json::json;
+    let path = |p: &Option<PathBuf>| p.as_ref().map(|p| p.display().to_string());
+    let rigid = s.rigid_solver.as_ref().map(|r| {
+        json!({
+            "method": r.method,
+            "islands_last": r.last.islands,
+            "direct_islands_last": r.last.direct_islands,
+            "direct_rows_last": r.last.direct_rows,
+            "pgs_rows_last": r.last.pgs_rows,
+            "max_direct_islands": r.max_direct_islands,
+            "analyses": r.analyses,
+            "fallbacks": r.fallbacks,
+            "rounds": r.rounds,
+            "max_island_rounds": r.max_island_rounds,
+        })
+    });
+    let plan = s.plan.as_ref().map(|p| {
+        json!({
+            "text": p.describe(),
+            "seconds": p.seconds(),
+            "measured": vsim_sim_runner::plan::measured(p, s),
+        })
+    });
+    json!({
+        "scene": scene.display().to_string(),
+        "bodies": s.bodies,
+        "systems": s.systems,
+        "steps": s.steps,
+        "time": s.time,
+        "wall_seconds": s.wall_seconds,
+        "energy_start": s.energy_start,
+        "energy_end": s.energy_end,
+        "kinetic_start": s.kinetic_start,
+        "kinetic_end": s.kinetic_end,
+        "contacts_last": s.contacts_last,
+        "contacts_max": s.contacts_max,
+        "impacts": s.impacts,
+        "max_penetration": s.max_penetration,
+        "max_penetration_ratio": s.max_penetration_ratio,
+        "max_rel_violation": s.max_rel_violation,
+        "iterations": s.iterations,
+        "rigid_solver": rigid,
+        "plan": plan,
+        "resumed_at": s.resumed_at,
+        "out": path(&options.out),
+        "frames_written": s.frames_written,
+        "snapshot": path(&options.snapshot),
+        "snapshots_written": s.snapshots_written,
+        "record": path(&options.record),
+        "hashes_recorded": s.hashes_recorded,
+    })
 }

@@ -349,3 +349,66 @@ fn plan_prints_the_choice_and_run_prints_it_in_the_summary() {
         .unwrap();
     assert!(String::from_utf8_lossy(&out.stdout).contains("no accuracy stated"));
 }
+
+#[test]
+fn run_json_is_the_summary_and_quiet_prints_nothing() {
+    // `--json`: one JSON object whose numbers are the run's exact values (shortest round-trip
+    // floats): the end energy equals the same scene's world stepped here, bit for bit.
+    let scene = write("json_ball.toml", BALL.as_bytes());
+    let csv = scratch("json_ball.csv");
+    let out = vsim()
+        .args(["run", "--json", "--steps", "30", "--out"])
+        .arg(&csv)
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.lines().count(), 1, "{text}");
+    let j: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let loaded = vsim_sim_runner::Scene::load(&scene).unwrap();
+    let mut world = vsim_sim_runner::World::new(&loaded).unwrap();
+    let e0 = world.kinetic_energy() + world.potential_energy();
+    for _ in 0..30 {
+        world.step().unwrap();
+    }
+    assert_eq!(j["steps"], 30);
+    assert_eq!(j["time"].as_f64(), Some(world.time()));
+    assert_eq!(j["energy_start"].as_f64(), Some(e0));
+    assert_eq!(
+        j["energy_end"].as_f64(),
+        Some(world.kinetic_energy() + world.potential_energy())
+    );
+    assert_eq!(j["systems"], serde_json::json!(["particles"]));
+    assert_eq!(j["frames_written"], 31);
+    assert_eq!(j["out"].as_str(), Some(csv.to_str().unwrap()));
+    assert!(j["plan"].is_null() && j["rigid_solver"].is_null());
+    // `--quiet`: nothing on stdout or stderr, the file still written; an error still speaks.
+    std::fs::remove_file(&csv).unwrap();
+    let out = vsim()
+        .args(["run", "--quiet", "--out"])
+        .arg(&csv)
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(out.stdout.is_empty() && out.stderr.is_empty());
+    assert!(csv.exists());
+    let bad = write("json_bad.toml", b"[world]\ndt = -1.0\n");
+    let out = vsim().args(["run", "-q"]).arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty());
+    assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: "));
+    // The two do not go together.
+    let out = vsim()
+        .args(["run", "--json", "--quiet"])
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -38,8 +38,12 @@ impl Failure {
     }
 }
 
-/// One system of a world (see the [module docs](self)).
-pub(crate) trait System: Any {
+/// One system of a world (see the [module docs](self)). `Send + Sync`, so a [`World`] can be
+/// moved to another thread and shared read-only (the Python package steps it with the GIL
+/// released).
+///
+/// [`World`]: crate::World
+pub(crate) trait System: Any + Send + Sync {
     /// Its name in [`World::systems`](super::World::systems) (`particles`, `rigid`, `cloth`,
     /// `rope`, `springs`).
     fn name(&self) -> &'static str;
@@ -170,3 +174,9 @@ pub(crate) fn energy_failure(kinetic: Real, potential: Real) -> String {
 pub(crate) fn refused(name: &str, e: &dyn std::fmt::Display) -> RunError {
     RunError::Snapshot(format!("{name}: {e}"))
 }
+
+/// A world is `Send` and `Sync` (checked at compile time).
+const _: () = {
+    const fn send_sync<T: Send + Sync>() {}
+    send_sync::<crate::World>();
+};

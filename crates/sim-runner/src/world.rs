@@ -186,7 +186,11 @@ impl World {
                 couplings,
             }));
         } else if !scene.couple.is_empty() {
-            return Err(rejected(scene, "couple[0]", &"no such rope or rigid sphere"));
+            return Err(rejected(
+                scene,
+                "couple[0]",
+                &"no such rope or rigid sphere",
+            ));
         }
         if let Some(s) = &scene.springs {
             let config = SystemConfig {
@@ -417,9 +421,9 @@ impl World {
         for s in &mut self.systems {
             let n = s.body_count();
             if k < n {
-                return s.drag(k, &pull).map_err(|e| {
-                    RunError::Usage(format!("body {id} cannot be dragged: {e}"))
-                });
+                return s
+                    .drag(k, &pull)
+                    .map_err(|e| RunError::Usage(format!("body {id} cannot be dragged: {e}")));
             }
             k -= n;
         }
@@ -432,9 +436,7 @@ impl World {
     /// Kinetic energy over all systems, J.
     #[must_use]
     pub fn kinetic_energy(&self) -> Real {
-        self.systems
-            .iter()
-            .fold(0.0, |e, s| e + s.kinetic_energy())
+        self.systems.iter().fold(0.0, |e, s| e + s.kinetic_energy())
     }
 
     /// Potential energy over all systems (gravity, zero at the origin, plus spring energy), J.

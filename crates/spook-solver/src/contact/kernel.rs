@@ -127,6 +127,25 @@ const NO_ROT: BlockRot = BlockRot {
     kb: [0.0; LANES],
 };
 
+/// The constants of a sweep.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Cx {
+    /// The mutant `friction_box`.
+    boxed: bool,
+    /// The write-only slot: every solver body index above it (the static bodies and the
+    /// padding dummy) is written here instead ([`write_slot`]).
+    trash: usize,
+}
+
+/// Where the sweep writes body `i`: its own slot if dynamic (`i < trash`), else the trash.
+/// A static body's velocity never changes in a sweep (`v ± 0 dP`), but a store to it would
+/// make the next row reading it wait for that store's data: the rows against the ground all
+/// share one static body, and that chain serialised the blocks holding them.
+#[inline(always)]
+fn write_slot(i: usize, cx: Cx) -> usize {
+    i.min(cx.trash)
+}
+
 /// Read and write access to the solver bodies.
 pub(crate) trait Store {
     fn get(&self, i: usize) -> SolverBody;
@@ -169,6 +188,11 @@ pub(crate) struct Kernel {
     cursor: Vec<usize>,
     /// Residual contributions per block (last sweep).
     xi: Vec<Real>,
+    /// Solver body slot of each body: the dynamic ones `0..trash` in body order, then the
+    /// write-only trash slot, the static bodies, and the all-zero padding dummy last.
+    slot: Vec<u32>,
+    /// The trash slot (the number of dynamic bodies).
+    trash: usize,
     rot: bool,
     /// Solve each block one row after the other ([`solve_block`]) instead of lane-parallel
     /// ([`solve_block_lanes`]); the same bits.
@@ -200,7 +224,25 @@ impl Kernel {
         {
             self.boxed = vsim_math::mutation::is("friction_box");
         }
+        self.slot.clear();
+        self.slot.resize(nb, 0);
+        let mut nd = 0u32;
+        for i in 0..nb {
+            if dynamic(bodies, i) {
+                self.slot[i] = nd;
+                nd += 1;
+            }
+        }
+        self.trash = nd as usize;
+        let mut ns = nd + 1;
+        for i in 0..nb {
+            if !dynamic(bodies, i) {
+                self.slot[i] = ns;
+                ns += 1;
+            }
+        }
         self.bodies.clear();
+        self.bodies.resize(nb + 2, SolverBody::default());
         for i in 0..nb {
             let (w, inv_i) = if self.rot {
                 (bodies.omega[i], bodies.inv_inertia[i])
@@ -215,15 +257,14 @@ impl Kernel {
                 v += Vec3::ZERO;
                 w += Vec3::ZERO;
             }
-            self.bodies.push(SolverBody {
+            self.bodies[self.slot[i] as usize] = SolverBody {
                 v: v.to_array(),
                 inv_m,
                 w: w.to_array(),
                 inv_i,
-            });
+            };
         }
-        let dummy = nb as u32;
-        self.bodies.push(SolverBody::default());
+        let dummy = nb as u32 + 1;
         // Greedy colouring in row order.
         self.mask.clear();
         self.mask.resize(nb, 0);
@@ -287,8 +328,9 @@ impl Kernel {
                 let t1 = n.any_orthonormal_pair().0;
                 let t2 = n.cross(t1);
                 let lt = r.lambda_t[k];
-                bl.a[lane] = r.a[k];
-                bl.b[lane] = r.b[k];
+                let (sa, sb) = (self.slot[r.a[k] as usize], self.slot[r.b[k] as usize]);
+                bl.a[lane] = sa;
+                bl.b[lane] = sb;
                 for d in 0..3 {
                     bl.n[d][lane] = n[d];
                     bl.t[d][lane] = t1[d];
@@ -306,8 +348,8 @@ impl Kernel {
                     let (ra, rb) = (r.ra[k], r.rb[k]);
                     br.ra[lane] = ra;
                     br.rb[lane] = rb;
-                    br.ka[lane] = self.bodies[r.a[k] as usize].inv_i * ra;
-                    br.kb[lane] = self.bodies[r.b[k] as usize].inv_i * rb;
+                    br.ka[lane] = self.bodies[sa as usize].inv_i * ra;
+                    br.kb[lane] = self.bodies[sb as usize].inv_i * rb;
                 }
             }
             self.blocks.push(bl);
@@ -347,7 +389,7 @@ impl Kernel {
             }));
             for it in 0..iterations {
                 let last = it + 1 == iterations;
-                let (form, boxed) = ((self.one_row_at_a_time, false, last), self.boxed());
+                let (form, cx) = ((self.one_row_at_a_time, false, last), self.cx());
                 dispatch(
                     self.narrow,
                     SweepOp {
@@ -356,7 +398,7 @@ impl Kernel {
                         rot_blocks: &[],
                         xi: &mut self.xi,
                         store: &mut self.lin[..],
-                        boxed,
+                        cx,
                     },
                 );
             }
@@ -379,12 +421,18 @@ impl Kernel {
         false
     }
 
+    /// The sweep's constants.
+    #[inline]
+    fn cx(&self) -> Cx {
+        Cx {
+            boxed: self.boxed(),
+            trash: self.trash,
+        }
+    }
+
     /// One sweep over every colour in order, one thread.
     pub fn sweep(&mut self, resid: bool) {
-        #[cfg(feature = "mutation")]
-        let boxed = self.boxed;
-        #[cfg(not(feature = "mutation"))]
-        let boxed = false;
+        let cx = self.cx();
         let store: &mut [SolverBody] = &mut self.bodies;
         let (form, blocks, rb, xi) = (
             (self.one_row_at_a_time, self.rot, resid),
@@ -400,7 +448,7 @@ impl Kernel {
                 rot_blocks: rb,
                 xi,
                 store,
-                boxed,
+                cx,
             },
         );
     }
@@ -410,10 +458,7 @@ impl Kernel {
     #[cfg(feature = "parallel")]
     fn sweep_parallel(&mut self, resid: bool) {
         use rayon::prelude::*;
-        #[cfg(feature = "mutation")]
-        let boxed = self.boxed;
-        #[cfg(not(feature = "mutation"))]
-        let boxed = false;
+        let cx = self.cx();
         let cells: &[par::AtomicBody] = &self.atomic.0;
         let form = (self.one_row_at_a_time, self.rot, resid);
         let rot = self.rot;
@@ -432,7 +477,7 @@ impl Kernel {
                         rot_blocks: rb,
                         xi,
                         store: cells,
-                        boxed,
+                        cx,
                     },
                 );
             } else {
@@ -454,7 +499,7 @@ impl Kernel {
                                 rot_blocks: rb,
                                 xi: x,
                                 store: cells,
-                                boxed,
+                                cx,
                             },
                         );
                     });
@@ -482,7 +527,7 @@ impl Kernel {
             if !dynamic(bodies, i) {
                 continue;
             }
-            let sb = &self.bodies[i];
+            let sb = &self.bodies[self.slot[i] as usize];
             bodies.v[i] = Vec3::from_array(sb.v);
             if self.rot {
                 bodies.omega[i] = Vec3::from_array(sb.w);
@@ -585,32 +630,32 @@ fn sweep_blocks<S: Store, const W: usize>(
     rot_blocks: &[BlockRot],
     xi: &mut [Real],
     s: &mut S,
-    boxed: bool,
+    cx: Cx,
 ) {
     match form {
         (true, true, true) => {
-            sweep_form::<S, W, true, true, true>(blocks, rot_blocks, xi, s, boxed)
+            sweep_form::<S, W, true, true, true>(blocks, rot_blocks, xi, s, cx)
         }
         (true, true, false) => {
-            sweep_form::<S, W, true, true, false>(blocks, rot_blocks, xi, s, boxed)
+            sweep_form::<S, W, true, true, false>(blocks, rot_blocks, xi, s, cx)
         }
         (true, false, true) => {
-            sweep_form::<S, W, true, false, true>(blocks, rot_blocks, xi, s, boxed)
+            sweep_form::<S, W, true, false, true>(blocks, rot_blocks, xi, s, cx)
         }
         (true, false, false) => {
-            sweep_form::<S, W, true, false, false>(blocks, rot_blocks, xi, s, boxed);
+            sweep_form::<S, W, true, false, false>(blocks, rot_blocks, xi, s, cx);
         }
         (false, true, true) => {
-            sweep_form::<S, W, false, true, true>(blocks, rot_blocks, xi, s, boxed)
+            sweep_form::<S, W, false, true, true>(blocks, rot_blocks, xi, s, cx)
         }
         (false, true, false) => {
-            sweep_form::<S, W, false, true, false>(blocks, rot_blocks, xi, s, boxed);
+            sweep_form::<S, W, false, true, false>(blocks, rot_blocks, xi, s, cx);
         }
         (false, false, true) => {
-            sweep_form::<S, W, false, false, true>(blocks, rot_blocks, xi, s, boxed);
+            sweep_form::<S, W, false, false, true>(blocks, rot_blocks, xi, s, cx);
         }
         (false, false, false) => {
-            sweep_form::<S, W, false, false, false>(blocks, rot_blocks, xi, s, boxed);
+            sweep_form::<S, W, false, false, false>(blocks, rot_blocks, xi, s, cx);
         }
     }
 }
@@ -621,22 +666,22 @@ fn sweep_form<S: Store, const W: usize, const ONE: bool, const ROT: bool, const 
     rot_blocks: &[BlockRot],
     xi: &mut [Real],
     s: &mut S,
-    boxed: bool,
+    cx: Cx,
 ) {
     if ROT {
         for ((blk, br), x) in blocks.iter_mut().zip(rot_blocks).zip(xi.iter_mut()) {
             *x = if ONE {
-                solve_block::<S, true, RESID>(blk, br, s, boxed)
+                solve_block::<S, true, RESID>(blk, br, s, cx)
             } else {
-                solve_block_lanes::<S, W, true, RESID>(blk, br, s, boxed)
+                solve_block_lanes::<S, W, true, RESID>(blk, br, s, cx)
             };
         }
     } else {
         for (blk, x) in blocks.iter_mut().zip(xi.iter_mut()) {
             *x = if ONE {
-                solve_block::<S, false, RESID>(blk, &NO_ROT, s, boxed)
+                solve_block::<S, false, RESID>(blk, &NO_ROT, s, cx)
             } else {
-                solve_block_lanes::<S, W, false, RESID>(blk, &NO_ROT, s, boxed)
+                solve_block_lanes::<S, W, false, RESID>(blk, &NO_ROT, s, cx)
             };
         }
     }
@@ -800,7 +845,7 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
     blk: &mut Block,
     br: &BlockRot,
     s: &mut S,
-    boxed: bool,
+    cx: Cx,
 ) -> Real {
     let mut xi = [0.0; LANES];
     for l in 0..LANES {
@@ -808,15 +853,15 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
         let (mut ba, mut bb) = (s.get(ia), s.get(ib));
         let r = row_in(blk, br, l);
         let (du, sw) = rel(&ba, &bb, &r);
-        let (ln, p1, p2, dp, e2) = row_impulse::<ROT, RESID>(&r, du, sw, boxed);
+        let (ln, p1, p2, dp, e2) = row_impulse::<ROT, RESID>(&r, du, sw, cx.boxed);
         let c = spin(&r, p1 - r.l1, p2 - r.l2);
         blk.ln[l] = ln;
         blk.l1[l] = p1;
         blk.l2[l] = p2;
         xi[l] = e2;
         apply::<ROT>(&mut ba, &mut bb, &r, dp, c);
-        s.set_vel::<ROT>(ia, &ba);
-        s.set_vel::<ROT>(ib, &bb);
+        s.set_vel::<ROT>(write_slot(ia, cx), &ba);
+        s.set_vel::<ROT>(write_slot(ib, cx), &bb);
     }
     (xi[0] + xi[1]) + (xi[2] + xi[3])
 }
@@ -897,7 +942,7 @@ pub(crate) struct SweepOp<'a, S: Store> {
     pub rot_blocks: &'a [BlockRot],
     pub xi: &'a mut [Real],
     pub store: S,
-    pub boxed: bool,
+    pub cx: Cx,
 }
 
 impl<S: Store> pulp::WithSimd for SweepOp<'_, S> {
@@ -910,12 +955,12 @@ impl<S: Store> pulp::WithSimd for SweepOp<'_, S> {
             rot_blocks,
             xi,
             mut store,
-            boxed,
+            cx,
         } = self;
         if V::F64_LANES >= 4 {
-            sweep_blocks::<S, 4>(form, blocks, rot_blocks, xi, &mut store, boxed);
+            sweep_blocks::<S, 4>(form, blocks, rot_blocks, xi, &mut store, cx);
         } else {
-            sweep_blocks::<S, 2>(form, blocks, rot_blocks, xi, &mut store, boxed);
+            sweep_blocks::<S, 2>(form, blocks, rot_blocks, xi, &mut store, cx);
         }
     }
 }
@@ -940,11 +985,11 @@ pub(crate) fn solve_block_lanes<S: Store, const W: usize, const ROT: bool, const
     blk: &mut Block,
     br: &BlockRot,
     s: &mut S,
-    boxed: bool,
+    cx: Cx,
 ) -> Real {
     let mut xi = [0.0; LANES];
     for h in 0..LANES / W {
-        solve_lanes::<S, W, ROT, RESID>(blk, br, s, boxed, h).put(&mut xi, h);
+        solve_lanes::<S, W, ROT, RESID>(blk, br, s, cx, h).put(&mut xi, h);
     }
     (xi[0] + xi[1]) + (xi[2] + xi[3])
 }
@@ -976,7 +1021,7 @@ fn solve_lanes<S: Store, const W: usize, const ROT: bool, const RESID: bool>(
     blk: &mut Block,
     br: &BlockRot,
     s: &mut S,
-    boxed: bool,
+    cx: Cx,
     h: usize,
 ) -> Fw<W> {
     let ia: [usize; W] = core::array::from_fn(|l| blk.a[W * h + l] as usize);
@@ -1020,7 +1065,7 @@ fn solve_lanes<S: Store, const W: usize, const ROT: bool, const RESID: bool>(
     let mut p1 = o1 - u1 * inv_kt;
     let mut p2 = o2 - u2 * inv_kt;
     let lim = Fw::<W>::at(&blk.mu, h) * new;
-    if boxed {
+    if cx.boxed {
         p1 = p1.clamp(-lim, lim);
         p2 = p2.clamp(-lim, lim);
     } else {
@@ -1055,8 +1100,8 @@ fn solve_lanes<S: Store, const W: usize, const ROT: bool, const RESID: bool>(
         inv_i: 0.0,
     };
     for l in 0..W {
-        s.set_vel::<ROT>(ia[l], &body(&va, &wa, l));
-        s.set_vel::<ROT>(ib[l], &body(&vb, &wb, l));
+        s.set_vel::<ROT>(write_slot(ia[l], cx), &body(&va, &wa, l));
+        s.set_vel::<ROT>(write_slot(ib[l], cx), &body(&vb, &wb, l));
     }
     xi
 }
@@ -1156,11 +1201,13 @@ mod tests {
         k.load(&r, &bodies, &idx);
         // Every colour's rows share no dynamic body.
         for c in 0..COLOURS {
-            let mut seen = vec![false; w.len()];
+            let mut seen = vec![false; k.bodies.len()];
             for blk in &k.blocks[k.colour_start[c]..k.colour_start[c + 1]] {
                 for l in 0..LANES {
                     for body in [blk.a[l] as usize, blk.b[l] as usize] {
-                        if body < w.len() && w[body] > 0.0 {
+                        let sb = k.bodies[body];
+                        assert_eq!(body < k.trash, sb.inv_m > 0.0 || sb.inv_i > 0.0);
+                        if body < k.trash {
                             assert!(!seen[body], "colour {c}: body {body} twice");
                             seen[body] = true;
                         }

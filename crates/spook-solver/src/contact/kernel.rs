@@ -624,7 +624,8 @@ mod par {
 /// Sweeps `blocks` in order in the form `(one_row_at_a_time, rotation, residual)`;
 /// `rot_blocks` is empty without rotation.
 #[inline(always)]
-fn sweep_blocks<S: Store, const W: usize>(
+fn sweep_blocks<S: Store, V: Simd>(
+    simd: V,
     form: (bool, bool, bool),
     blocks: &mut [Block],
     rot_blocks: &[BlockRot],
@@ -634,34 +635,35 @@ fn sweep_blocks<S: Store, const W: usize>(
 ) {
     match form {
         (true, true, true) => {
-            sweep_form::<S, W, true, true, true>(blocks, rot_blocks, xi, s, cx)
+            sweep_form::<S, V, true, true, true>(simd, blocks, rot_blocks, xi, s, cx)
         }
         (true, true, false) => {
-            sweep_form::<S, W, true, true, false>(blocks, rot_blocks, xi, s, cx)
+            sweep_form::<S, V, true, true, false>(simd, blocks, rot_blocks, xi, s, cx)
         }
         (true, false, true) => {
-            sweep_form::<S, W, true, false, true>(blocks, rot_blocks, xi, s, cx)
+            sweep_form::<S, V, true, false, true>(simd, blocks, rot_blocks, xi, s, cx)
         }
         (true, false, false) => {
-            sweep_form::<S, W, true, false, false>(blocks, rot_blocks, xi, s, cx);
+            sweep_form::<S, V, true, false, false>(simd, blocks, rot_blocks, xi, s, cx);
         }
         (false, true, true) => {
-            sweep_form::<S, W, false, true, true>(blocks, rot_blocks, xi, s, cx)
+            sweep_form::<S, V, false, true, true>(simd, blocks, rot_blocks, xi, s, cx)
         }
         (false, true, false) => {
-            sweep_form::<S, W, false, true, false>(blocks, rot_blocks, xi, s, cx);
+            sweep_form::<S, V, false, true, false>(simd, blocks, rot_blocks, xi, s, cx);
         }
         (false, false, true) => {
-            sweep_form::<S, W, false, false, true>(blocks, rot_blocks, xi, s, cx);
+            sweep_form::<S, V, false, false, true>(simd, blocks, rot_blocks, xi, s, cx);
         }
         (false, false, false) => {
-            sweep_form::<S, W, false, false, false>(blocks, rot_blocks, xi, s, cx);
+            sweep_form::<S, V, false, false, false>(simd, blocks, rot_blocks, xi, s, cx);
         }
     }
 }
 
 #[inline(always)]
-fn sweep_form<S: Store, const W: usize, const ONE: bool, const ROT: bool, const RESID: bool>(
+fn sweep_form<S: Store, V: Simd, const ONE: bool, const ROT: bool, const RESID: bool>(
+    simd: V,
     blocks: &mut [Block],
     rot_blocks: &[BlockRot],
     xi: &mut [Real],
@@ -673,7 +675,7 @@ fn sweep_form<S: Store, const W: usize, const ONE: bool, const ROT: bool, const 
             *x = if ONE {
                 solve_block::<S, true, RESID>(blk, br, s, cx)
             } else {
-                solve_block_lanes::<S, W, true, RESID>(blk, br, s, cx)
+                solve_block_lanes::<S, V, true, RESID>(simd, blk, br, s, cx)
             };
         }
     } else {
@@ -681,7 +683,7 @@ fn sweep_form<S: Store, const W: usize, const ONE: bool, const ROT: bool, const 
             *x = if ONE {
                 solve_block::<S, false, RESID>(blk, &NO_ROT, s, cx)
             } else {
-                solve_block_lanes::<S, W, false, RESID>(blk, &NO_ROT, s, cx)
+                solve_block_lanes::<S, V, false, RESID>(simd, blk, &NO_ROT, s, cx)
             };
         }
     }
@@ -866,70 +868,97 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
     (xi[0] + xi[1]) + (xi[2] + xi[3])
 }
 
-/// `W` lanes of `f64`, one packed register where the CPU has that width: 2 with SSE2
-/// (`x86_64`'s baseline), 4 with AVX (chosen at run time, [`SweepOp`]). Lane-wise IEEE
-/// operations only (no fused multiply-add), so every width gives the same bits.
+/// `V::F64_LANES` lanes of `f64` in one packed register of the instruction set `V`: 4 with
+/// AVX2 (`pulp::x86::V3`, chosen at run time, [`SweepOp`]), 1 on the scalar fallback. The
+/// operations are `pulp`'s safe wrappers of the packed IEEE instructions, lane-wise only (no
+/// fused multiply-add), so every width gives the same bits. (Plain `[f64; 4]` arrays left
+/// the packing to LLVM, which chose 2-lane registers, spilled, and branched per lane in the
+/// maxima.)
 #[derive(Clone, Copy)]
-struct Fw<const W: usize>([Real; W]);
+struct F<V: Simd>(V, V::f64s);
 
-impl<const W: usize> Fw<W> {
-    /// Lanes `W h .. W h + W` of a block array.
+use pulp::Simd;
+
+impl<V: Simd> F<V> {
+    /// Lanes `W h .. W h + W` of a block array (`W = V::F64_LANES`).
     #[inline(always)]
-    fn at(a: &[Real; LANES], h: usize) -> Self {
-        Self(core::array::from_fn(|l| a[W * h + l]))
+    fn at(s: V, a: &[Real; LANES], h: usize) -> Self {
+        let w = V::F64_LANES;
+        F(
+            s,
+            pulp::bytemuck::pod_read_unaligned(pulp::bytemuck::cast_slice(&a[w * h..w * h + w])),
+        )
+    }
+    /// The lanes `f(0) .. f(W - 1)`.
+    #[inline(always)]
+    fn gather(s: V, f: impl Fn(usize) -> Real) -> Self {
+        let a: [Real; LANES] = core::array::from_fn(|l| if l < V::F64_LANES { f(l) } else { 0.0 });
+        Self::at(s, &a, 0)
     }
     #[inline(always)]
     fn put(self, a: &mut [Real; LANES], h: usize) {
-        for l in 0..W {
-            a[W * h + l] = self.0[l];
-        }
+        let w = V::F64_LANES;
+        pulp::bytemuck::cast_slice_mut::<Real, u8>(&mut a[w * h..w * h + w])
+            .copy_from_slice(pulp::bytemuck::bytes_of(&self.1));
     }
-    /// `if self > o { self } else { o }` per lane (`maxpd`, a NaN in `self` gives `o`).
+    /// The lanes as an array (the first `W` entries).
+    #[inline(always)]
+    fn lanes(self) -> [Real; LANES] {
+        let mut a = [0.0; LANES];
+        self.put(&mut a, 0);
+        a
+    }
+    /// `if self > o { self } else { o }` per lane (`maxpd`: a NaN in `self` gives `o`).
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        Self(core::array::from_fn(|l| {
-            if self.0[l] > o.0[l] {
-                self.0[l]
-            } else {
-                o.0[l]
-            }
-        }))
+        let s = self.0;
+        F(s, s.select_f64s(s.greater_than_f64s(self.1, o.1), self.1, o.1))
+    }
+    /// `if c > 0 { self } else { 0 }` per lane.
+    #[inline(always)]
+    fn where_pos(self, c: Self) -> Self {
+        let s = self.0;
+        let z = s.splat_f64s(0.0);
+        F(s, s.select_f64s(s.greater_than_f64s(c.1, z), self.1, z))
     }
     #[inline(always)]
-    fn splat(x: Real) -> Self {
-        Self([x; W])
+    fn splat(s: V, x: Real) -> Self {
+        F(s, s.splat_f64s(x))
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
-        Self(core::array::from_fn(|l| self.0[l].sqrt()))
+        F(self.0, self.0.sqrt_f64s(self.1))
     }
+    /// `clamp(lo, hi)` per lane (`max(lo)` then `min(hi)`, as `f64::clamp` for ordered input).
     #[inline(always)]
     fn clamp(self, lo: Self, hi: Self) -> Self {
-        Self(core::array::from_fn(|l| self.0[l].clamp(lo.0[l], hi.0[l])))
+        let s = self.0;
+        let x = s.select_f64s(s.less_than_f64s(self.1, lo.1), lo.1, self.1);
+        F(s, s.select_f64s(s.greater_than_f64s(x, hi.1), hi.1, x))
     }
 }
 
-macro_rules! fw_op {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl<const W: usize> core::ops::$tr for Fw<W> {
-            type Output = Fw<W>;
+macro_rules! f_op {
+    ($tr:ident, $f:ident, $g:ident) => {
+        impl<V: Simd> core::ops::$tr for F<V> {
+            type Output = F<V>;
             #[inline(always)]
-            fn $f(self, o: Fw<W>) -> Fw<W> {
-                Fw(core::array::from_fn(|l| self.0[l] $op o.0[l]))
+            fn $f(self, o: F<V>) -> F<V> {
+                F(self.0, self.0.$g(self.1, o.1))
             }
         }
     };
 }
-fw_op!(Add, add, +);
-fw_op!(Sub, sub, -);
-fw_op!(Mul, mul, *);
-fw_op!(Div, div, /);
+f_op!(Add, add, add_f64s);
+f_op!(Sub, sub, sub_f64s);
+f_op!(Mul, mul, mul_f64s);
+f_op!(Div, div, div_f64s);
 
-impl<const W: usize> core::ops::Neg for Fw<W> {
-    type Output = Fw<W>;
+impl<V: Simd> core::ops::Neg for F<V> {
+    type Output = F<V>;
     #[inline(always)]
-    fn neg(self) -> Fw<W> {
-        Fw(core::array::from_fn(|l| -self.0[l]))
+    fn neg(self) -> F<V> {
+        F(self.0, self.0.neg_f64s(self.1))
     }
 }
 
@@ -948,7 +977,7 @@ pub(crate) struct SweepOp<'a, S: Store> {
 impl<S: Store> pulp::WithSimd for SweepOp<'_, S> {
     type Output = ();
     #[inline(always)]
-    fn with_simd<V: pulp::Simd>(self, _: V) {
+    fn with_simd<V: pulp::Simd>(self, simd: V) {
         let SweepOp {
             form,
             blocks,
@@ -957,10 +986,10 @@ impl<S: Store> pulp::WithSimd for SweepOp<'_, S> {
             mut store,
             cx,
         } = self;
-        if V::F64_LANES >= 4 {
-            sweep_blocks::<S, 4>(form, blocks, rot_blocks, xi, &mut store, cx);
+        if LANES % V::F64_LANES == 0 {
+            sweep_blocks(simd, form, blocks, rot_blocks, xi, &mut store, cx);
         } else {
-            sweep_blocks::<S, 2>(form, blocks, rot_blocks, xi, &mut store, cx);
+            sweep_blocks(pulp::Scalar::new(), form, blocks, rot_blocks, xi, &mut store, cx);
         }
     }
 }
@@ -968,7 +997,6 @@ impl<S: Store> pulp::WithSimd for SweepOp<'_, S> {
 /// Runs a sweep with the CPU's widest lanes, or with two (`narrow`: the SSE2 form).
 #[inline]
 fn dispatch<S: Store>(narrow: bool, op: SweepOp<'_, S>) {
-    use pulp::Simd;
     if narrow {
         pulp::Scalar::new().vectorize(op);
     } else {
@@ -981,15 +1009,16 @@ fn dispatch<S: Store>(narrow: bool, op: SweepOp<'_, S>) {
 /// scattered back. Every lane does [`row_impulse`]'s operations in its order, so the bits
 /// equal [`solve_block`]'s (tested): the lanes share no dynamic body.
 #[inline(always)]
-pub(crate) fn solve_block_lanes<S: Store, const W: usize, const ROT: bool, const RESID: bool>(
+pub(crate) fn solve_block_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
+    simd: V,
     blk: &mut Block,
     br: &BlockRot,
     s: &mut S,
     cx: Cx,
 ) -> Real {
     let mut xi = [0.0; LANES];
-    for h in 0..LANES / W {
-        solve_lanes::<S, W, ROT, RESID>(blk, br, s, cx, h).put(&mut xi, h);
+    for h in 0..LANES / V::F64_LANES {
+        solve_lanes::<S, V, ROT, RESID>(simd, blk, br, s, cx, h).put(&mut xi, h);
     }
     (xi[0] + xi[1]) + (xi[2] + xi[3])
 }
@@ -1015,91 +1044,110 @@ macro_rules! xyz {
     };
 }
 
-/// Lanes `W h .. W h + W` of a block.
+/// Lanes `W h .. W h + W` of a block (`W = V::F64_LANES`).
 #[inline(always)]
-fn solve_lanes<S: Store, const W: usize, const ROT: bool, const RESID: bool>(
+fn solve_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
+    sd: V,
     blk: &mut Block,
     br: &BlockRot,
     s: &mut S,
     cx: Cx,
     h: usize,
-) -> Fw<W> {
-    let ia: [usize; W] = core::array::from_fn(|l| blk.a[W * h + l] as usize);
-    let ib: [usize; W] = core::array::from_fn(|l| blk.b[W * h + l] as usize);
-    let x: [SolverBody; W] = core::array::from_fn(|l| s.get(ia[l]));
-    let y: [SolverBody; W] = core::array::from_fn(|l| s.get(ib[l]));
-    let mut va = xyz!(d => Fw(core::array::from_fn(|l| x[l].v[d])));
-    let mut vb = xyz!(d => Fw(core::array::from_fn(|l| y[l].v[d])));
-    let n = xyz!(d => Fw::<W>::at(&blk.n[d], h));
-    let t1 = xyz!(d => Fw::<W>::at(&blk.t[d], h));
-    let t2 = xyz!(d => Fw::<W>::at(&blk.t2[d], h));
+) -> F<V> {
+    let w = V::F64_LANES;
+    let ia: [usize; LANES] = core::array::from_fn(|l| blk.a[(w * h + l) % LANES] as usize);
+    let ib: [usize; LANES] = core::array::from_fn(|l| blk.b[(w * h + l) % LANES] as usize);
+    let x: [SolverBody; LANES] = core::array::from_fn(|l| {
+        if l < w {
+            s.get(ia[l])
+        } else {
+            SolverBody::default()
+        }
+    });
+    let y: [SolverBody; LANES] = core::array::from_fn(|l| {
+        if l < w {
+            s.get(ib[l])
+        } else {
+            SolverBody::default()
+        }
+    });
+    let at = |a: &[Real; LANES]| F::<V>::at(sd, a, h);
+    let mut va = xyz!(d => F::gather(sd, |l| x[l].v[d]));
+    let mut vb = xyz!(d => F::gather(sd, |l| y[l].v[d]));
+    let n = xyz!(d => at(&blk.n[d]));
+    let t1 = xyz!(d => at(&blk.t[d]));
+    let t2 = xyz!(d => at(&blk.t2[d]));
     let du = xyz!(d => vb[d] - va[d]);
     let vn = n[0] * du[0] + n[1] * du[1] + n[2] * du[2];
     let mut u1 = t1[0] * du[0] + t1[1] * du[1] + t1[2] * du[2];
     let mut u2 = t2[0] * du[0] + t2[1] * du[1] + t2[2] * du[2];
-    let (mut wa, mut wb) = ([Fw::<W>::splat(0.0); 3], [Fw::<W>::splat(0.0); 3]);
+    let zero = F::splat(sd, 0.0);
+    let (mut wa, mut wb) = ([zero; 3], [zero; 3]);
     if ROT {
-        wa = xyz!(d => Fw(core::array::from_fn(|l| x[l].w[d])));
-        wb = xyz!(d => Fw(core::array::from_fn(|l| y[l].w[d])));
-        let (ra, rb) = (Fw::<W>::at(&br.ra, h), Fw::<W>::at(&br.rb, h));
+        wa = xyz!(d => F::gather(sd, |l| x[l].w[d]));
+        wb = xyz!(d => F::gather(sd, |l| y[l].w[d]));
+        let (ra, rb) = (at(&br.ra), at(&br.rb));
         let sw = xyz!(d => rb * wb[d] + ra * wa[d]);
         u1 = u1 - (t2[0] * sw[0] + t2[1] * sw[1] + t2[2] * sw[2]);
         u2 = u2 + (t1[0] * sw[0] + t1[1] * sw[1] + t1[2] * sw[2]);
     }
-    let ln = Fw::<W>::at(&blk.ln, h);
-    let inv_dn = Fw::<W>::at(&blk.inv_dn, h);
-    let res = vn + Fw::at(&blk.sigma, h) * ln - Fw::at(&blk.q, h);
-    let new = (ln - res * inv_dn).max(Fw::splat(0.0));
+    let ln = at(&blk.ln);
+    let inv_dn = at(&blk.inv_dn);
+    let res = vn + at(&blk.sigma) * ln - at(&blk.q);
+    let new = (ln - res * inv_dn).max(zero);
     let dl = new - ln;
-    let mut xi = Fw::<W>::splat(0.0);
+    let mut xi = zero;
     if RESID {
         let e = dl / inv_dn;
-        let e2 = e * e;
-        for l in 0..W {
-            xi.0[l] = if inv_dn.0[l] > 0.0 { e2.0[l] } else { 0.0 };
-        }
+        xi = (e * e).where_pos(inv_dn);
     }
     new.put(&mut blk.ln, h);
-    let (o1, o2) = (Fw::<W>::at(&blk.l1, h), Fw::<W>::at(&blk.l2, h));
-    let inv_kt = Fw::<W>::at(&blk.inv_kt, h);
+    let (o1, o2) = (at(&blk.l1), at(&blk.l2));
+    let inv_kt = at(&blk.inv_kt);
     let mut p1 = o1 - u1 * inv_kt;
     let mut p2 = o2 - u2 * inv_kt;
-    let lim = Fw::<W>::at(&blk.mu, h) * new;
+    let lim = at(&blk.mu) * new;
     if cx.boxed {
         p1 = p1.clamp(-lim, lim);
         p2 = p2.clamp(-lim, lim);
     } else {
         let len = (p1 * p1 + p2 * p2).sqrt();
         // `disc_scale` on every lane.
-        let f = lim / len.max(lim).max(Fw::splat(Real::MIN_POSITIVE));
+        let f = lim / len.max(lim).max(F::splat(sd, Real::MIN_POSITIVE));
         p1 = p1 * f;
         p2 = p2 * f;
     }
     p1.put(&mut blk.l1, h);
     p2.put(&mut blk.l2, h);
     let (d1, d2) = (p1 - o1, p2 - o2);
-    let ma = Fw::<W>(core::array::from_fn(|l| x[l].inv_m));
-    let mb = Fw::<W>(core::array::from_fn(|l| y[l].inv_m));
+    let ma = F::gather(sd, |l| x[l].inv_m);
+    let mb = F::gather(sd, |l| y[l].inv_m);
     for d in 0..3 {
         let dp = dl * n[d] + (d1 * t1[d] + d2 * t2[d]);
         vb[d] = vb[d] + mb * dp;
         va[d] = va[d] - ma * dp;
     }
     if ROT {
-        let (ka, kb) = (Fw::<W>::at(&br.ka, h), Fw::<W>::at(&br.kb, h));
+        let (ka, kb) = (at(&br.ka), at(&br.kb));
         for d in 0..3 {
             let c = d1 * t2[d] - d2 * t1[d];
             wb[d] = wb[d] - kb * c;
             wa[d] = wa[d] - ka * c;
         }
     }
-    let body = |v: &[Fw<W>; 3], w: &[Fw<W>; 3], l: usize| SolverBody {
-        v: [v[0].0[l], v[1].0[l], v[2].0[l]],
+    let (va, vb, wa, wb) = (
+        va.map(F::lanes),
+        vb.map(F::lanes),
+        wa.map(F::lanes),
+        wb.map(F::lanes),
+    );
+    let body = |v: &[[Real; LANES]; 3], w: &[[Real; LANES]; 3], l: usize| SolverBody {
+        v: [v[0][l], v[1][l], v[2][l]],
         inv_m: 0.0,
-        w: [w[0].0[l], w[1].0[l], w[2].0[l]],
+        w: [w[0][l], w[1][l], w[2][l]],
         inv_i: 0.0,
     };
-    for l in 0..W {
+    for l in 0..w {
         s.set_vel::<ROT>(write_slot(ia[l], cx), &body(&va, &wa, l));
         s.set_vel::<ROT>(write_slot(ib[l], cx), &body(&vb, &wb, l));
     }

@@ -714,6 +714,9 @@ struct RowIn {
     l2: Real,
 }
 
+/// `1 - 2⁻⁵⁰`: `s < lim² INSIDE` (each product rounded) implies `sqrt(s) <= lim` (rounded).
+const INSIDE: Real = 1.0 - 1.0 / (1u64 << 50) as Real;
+
 /// The friction disc's scale `min(1, lim / |p|)` without a branch: `lim / max(|p|, lim)` is
 /// `lim / |p|` outside the disc and `lim / lim = 1` (exactly) inside; the floor
 /// `f64::MIN_POSITIVE` keeps `lim = |p| = 0` at 0 instead of `0/0`.
@@ -1111,9 +1114,21 @@ fn solve_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
         p1 = p1.clamp(-lim, lim);
         p2 = p2.clamp(-lim, lim);
     } else {
-        let len = (p1 * p1 + p2 * p2).sqrt();
-        // `disc_scale` on every lane.
-        let f = lim / len.max(lim).max(F::splat(sd, Real::MIN_POSITIVE));
+        // `disc_scale` on every lane, `lim / max(sqrt(s), lim, MIN_POSITIVE)`: exactly 1 for
+        // a lane surely inside its disc (`s < lim² (1 - 2⁻⁵⁰)` gives `sqrt(s) <= lim` after
+        // rounding, and `lim² > 0` gives `lim > MIN_POSITIVE`) and exactly 0 for `lim = 0`.
+        // When every lane is one of these (a resting pile's sticking contacts) the root and
+        // the division, the sweep's longest latencies, are skipped; the same bits either way.
+        let s2 = p1 * p1 + p2 * p2;
+        let one = F::splat(sd, 1.0);
+        let inside = sd.less_than_f64s(s2.1, (lim * lim * F::splat(sd, INSIDE)).1);
+        let none = sd.equal_f64s(lim.1, zero.1);
+        let fast = sd.or_m64s(inside, none);
+        let f = if sd.reduce_min_f64s(sd.select_f64s(fast, one.1, zero.1)) == 1.0 {
+            F(sd, sd.select_f64s(none, zero.1, one.1))
+        } else {
+            lim / s2.sqrt().max(lim).max(F::splat(sd, Real::MIN_POSITIVE))
+        };
         p1 = p1 * f;
         p2 = p2 * f;
     }

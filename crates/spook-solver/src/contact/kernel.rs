@@ -89,24 +89,6 @@ impl Store for &mut [LinBody] {
     fn set_vel<const ROT: bool>(&mut self, i: usize, b: &SolverBody) {
         self[i].v = b.v;
     }
-    #[inline(always)]
-    fn get4<const H: usize>(&self, i: usize) -> [Real; 4] {
-        let b = &self[i];
-        if H == 0 {
-            [b.v[0], b.v[1], b.v[2], b.inv_m]
-        } else {
-            [0.0; 4]
-        }
-    }
-    #[inline(always)]
-    fn set4<const H: usize>(&mut self, i: usize, x: [Real; 4]) {
-        if H == 0 {
-            self[i] = LinBody {
-                v: [x[0], x[1], x[2]],
-                inv_m: x[3],
-            };
-        }
-    }
 }
 
 /// [`LANES`] rows, structure-of-arrays.
@@ -170,11 +152,6 @@ pub(crate) trait Store {
     /// Writes the velocities (with `ROT` also the angular velocity) only: the inverse masses
     /// are constant during a solve.
     fn set_vel<const ROT: bool>(&mut self, i: usize, b: &SolverBody);
-    /// Half `H` of body `i` as four numbers: `H = 0` its velocity and inverse mass, `H = 1`
-    /// its angular velocity and inverse inertia (one 32-byte load).
-    fn get4<const H: usize>(&self, i: usize) -> [Real; 4];
-    /// Writes half `H` of body `i` (the inverse mass or inertia with its own value).
-    fn set4<const H: usize>(&mut self, i: usize, x: [Real; 4]);
 }
 
 impl Store for &mut [SolverBody] {
@@ -188,24 +165,6 @@ impl Store for &mut [SolverBody] {
         t.v = b.v;
         if ROT {
             t.w = b.w;
-        }
-    }
-    #[inline(always)]
-    fn get4<const H: usize>(&self, i: usize) -> [Real; 4] {
-        let b = &self[i];
-        if H == 0 {
-            [b.v[0], b.v[1], b.v[2], b.inv_m]
-        } else {
-            [b.w[0], b.w[1], b.w[2], b.inv_i]
-        }
-    }
-    #[inline(always)]
-    fn set4<const H: usize>(&mut self, i: usize, x: [Real; 4]) {
-        let t = &mut self[i];
-        if H == 0 {
-            (t.v, t.inv_m) = ([x[0], x[1], x[2]], x[3]);
-        } else {
-            (t.w, t.inv_i) = ([x[0], x[1], x[2]], x[3]);
         }
     }
 }
@@ -659,18 +618,6 @@ mod par {
                 }
             }
         }
-        #[inline(always)]
-        fn get4<const H: usize>(&self, i: usize) -> [Real; 4] {
-            let c = &self[i].0;
-            core::array::from_fn(|d| f(&c[4 * H + d]))
-        }
-        #[inline(always)]
-        fn set4<const H: usize>(&mut self, i: usize, x: [Real; 4]) {
-            let c = &self[i].0;
-            for d in 0..4 {
-                c[4 * H + d].store(x[d].to_bits(), Relaxed);
-            }
-        }
     }
 }
 
@@ -945,11 +892,24 @@ impl<V: Simd> F<V> {
             pulp::bytemuck::pod_read_unaligned(pulp::bytemuck::cast_slice(&a[w * h..w * h + w])),
         )
     }
+    /// The lanes `f(0) .. f(W - 1)`.
+    #[inline(always)]
+    fn gather(s: V, f: impl Fn(usize) -> Real) -> Self {
+        let a: [Real; LANES] = core::array::from_fn(|l| if l < V::F64_LANES { f(l) } else { 0.0 });
+        Self::at(s, &a, 0)
+    }
     #[inline(always)]
     fn put(self, a: &mut [Real; LANES], h: usize) {
         let w = V::F64_LANES;
         pulp::bytemuck::cast_slice_mut::<Real, u8>(&mut a[w * h..w * h + w])
             .copy_from_slice(pulp::bytemuck::bytes_of(&self.1));
+    }
+    /// The lanes as an array (the first `W` entries).
+    #[inline(always)]
+    fn lanes(self) -> [Real; LANES] {
+        let mut a = [0.0; LANES];
+        self.put(&mut a, 0);
+        a
     }
     /// `if self > o { self } else { o }` per lane (`maxpd`: a NaN in `self` gives `o`).
     #[inline(always)]
@@ -1100,25 +1060,23 @@ fn solve_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
     let w = V::F64_LANES;
     let ia: [usize; LANES] = core::array::from_fn(|l| blk.a[(w * h + l) % LANES] as usize);
     let ib: [usize; LANES] = core::array::from_fn(|l| blk.b[(w * h + l) % LANES] as usize);
-    // Each body's half as one 32-byte load, then transposed into lanes (AVX2: 4 loads and
-    // 8 shuffles for 4 bodies instead of 16 scalar loads and their inserts).
-    let gather = |s: &S, idx: &[usize; LANES], rot: bool| -> [F<V>; 4] {
-        let mut aos = [sd.splat_f64s(0.0); 4];
-        let rows: &mut [[Real; 4]] = pulp::bytemuck::cast_slice_mut(&mut aos[..]);
-        for l in 0..w {
-            rows[l] = if rot {
-                s.get4::<1>(idx[l])
-            } else {
-                s.get4::<0>(idx[l])
-            };
+    let x: [SolverBody; LANES] = core::array::from_fn(|l| {
+        if l < w {
+            s.get(ia[l])
+        } else {
+            SolverBody::default()
         }
-        sd.deinterleave_shfl_f64s(aos).map(|x| F(sd, x))
-    };
-    let [xa0, xa1, xa2, ma] = gather(s, &ia, false);
-    let [xb0, xb1, xb2, mb] = gather(s, &ib, false);
+    });
+    let y: [SolverBody; LANES] = core::array::from_fn(|l| {
+        if l < w {
+            s.get(ib[l])
+        } else {
+            SolverBody::default()
+        }
+    });
     let at = |a: &[Real; LANES]| F::<V>::at(sd, a, h);
-    let mut va = [xa0, xa1, xa2];
-    let mut vb = [xb0, xb1, xb2];
+    let mut va = xyz!(d => F::gather(sd, |l| x[l].v[d]));
+    let mut vb = xyz!(d => F::gather(sd, |l| y[l].v[d]));
     let n = xyz!(d => at(&blk.n[d]));
     let t1 = xyz!(d => at(&blk.t[d]));
     let t2 = xyz!(d => at(&blk.t2[d]));
@@ -1127,10 +1085,10 @@ fn solve_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
     let mut u1 = t1[0] * du[0] + t1[1] * du[1] + t1[2] * du[2];
     let mut u2 = t2[0] * du[0] + t2[1] * du[1] + t2[2] * du[2];
     let zero = F::splat(sd, 0.0);
-    let (mut wa, mut wb) = ([zero; 4], [zero; 4]);
+    let (mut wa, mut wb) = ([zero; 3], [zero; 3]);
     if ROT {
-        wa = gather(s, &ia, true);
-        wb = gather(s, &ib, true);
+        wa = xyz!(d => F::gather(sd, |l| x[l].w[d]));
+        wb = xyz!(d => F::gather(sd, |l| y[l].w[d]));
         let (ra, rb) = (at(&br.ra), at(&br.rb));
         let sw = xyz!(d => rb * wb[d] + ra * wa[d]);
         u1 = u1 - (t2[0] * sw[0] + t2[1] * sw[1] + t2[2] * sw[2]);
@@ -1177,6 +1135,8 @@ fn solve_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
     p1.put(&mut blk.l1, h);
     p2.put(&mut blk.l2, h);
     let (d1, d2) = (p1 - o1, p2 - o2);
+    let ma = F::gather(sd, |l| x[l].inv_m);
+    let mb = F::gather(sd, |l| y[l].inv_m);
     for d in 0..3 {
         let dp = dl * n[d] + (d1 * t1[d] + d2 * t2[d]);
         vb[d] = vb[d] + mb * dp;
@@ -1190,22 +1150,21 @@ fn solve_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
             wa[d] = wa[d] - ka * c;
         }
     }
-    let scatter = |s: &mut S, idx: &[usize; LANES], x: [F<V>; 4], rot: bool| {
-        let aos = sd.interleave_shfl_f64s(x.map(|x| x.1));
-        let rows: &[[Real; 4]] = pulp::bytemuck::cast_slice(&aos[..]);
-        for l in 0..w {
-            if rot {
-                s.set4::<1>(write_slot(idx[l], cx), rows[l]);
-            } else {
-                s.set4::<0>(write_slot(idx[l], cx), rows[l]);
-            }
-        }
+    let (va, vb, wa, wb) = (
+        va.map(F::lanes),
+        vb.map(F::lanes),
+        wa.map(F::lanes),
+        wb.map(F::lanes),
+    );
+    let body = |v: &[[Real; LANES]; 3], w: &[[Real; LANES]; 3], l: usize| SolverBody {
+        v: [v[0][l], v[1][l], v[2][l]],
+        inv_m: 0.0,
+        w: [w[0][l], w[1][l], w[2][l]],
+        inv_i: 0.0,
     };
-    scatter(s, &ia, [va[0], va[1], va[2], ma], false);
-    scatter(s, &ib, [vb[0], vb[1], vb[2], mb], false);
-    if ROT {
-        scatter(s, &ia, wa, true);
-        scatter(s, &ib, wb, true);
+    for l in 0..w {
+        s.set_vel::<ROT>(write_slot(ia[l], cx), &body(&va, &wa, l));
+        s.set_vel::<ROT>(write_slot(ib[l], cx), &body(&vb, &wb, l));
     }
     xi
 }

@@ -15,11 +15,19 @@
 //!   `r/I` (the angular factor of `J M⁻¹`). A sweep reads these and the solver bodies only: no
 //!   index indirection and no branch besides the clamps (padding lanes have every coefficient
 //!   0 and change nothing).
-//! - **Lanes**: a block's rows are solved `W` at a time in plain arrays ([`Fw`]) of the CPU's
-//!   register width, `W = 4` with AVX2 and 2 on the SSE2 baseline, the sweep compiled for
-//!   both and picked at run time ([`pulp::Arch::dispatch`], safe code). Every operation is a
-//!   lane-wise IEEE one in a fixed order (no fused multiply-add), so both widths give the
-//!   same bits (tested).
+//! - **Lanes**: a block's rows are solved `W` at a time in packed registers ([`F`], `pulp`'s
+//!   safe wrappers of the packed instructions), `W = 4` with AVX2 and 1 on the scalar
+//!   fallback, the sweep compiled for both and picked at run time ([`pulp::Arch::dispatch`],
+//!   safe code). Every operation is a lane-wise IEEE one in a fixed order (no fused
+//!   multiply-add; maxima as compare and select), so both widths give the same bits (tested).
+//!   The friction disc's root and division are skipped for a lane group whose every lane is
+//!   surely inside its disc or has no normal impulse (the scale is then exactly 1 or 0: the
+//!   same bits).
+//! - **Static bodies are read-only in a sweep**: the solver bodies are numbered dynamic ones
+//!   first, then one write-only trash slot, the static bodies and the padding dummy; a row's
+//!   write to a side above the trash goes to the trash ([`write_slot`]). A static body's
+//!   velocity never changes (`v ± 0 dP`), but writing it back made every later row against
+//!   the same body (the pit's walls and floor are one body) wait for that store.
 //! - **Colours** (Box2D v3's constraint graph colouring): each row takes, in row order, the
 //!   lowest of [`COLOURS`] colours in which neither of its dynamic bodies is used yet; a static
 //!   body (inverse mass and inertia 0) joins no colour, so a colour's rows share no dynamic
@@ -197,7 +205,7 @@ pub(crate) struct Kernel {
     /// Solve each block one row after the other ([`solve_block`]) instead of lane-parallel
     /// ([`solve_block_lanes`]); the same bits.
     pub one_row_at_a_time: bool,
-    /// Sweep with two lanes (the SSE2 form) whatever the CPU has; the same bits (tested).
+    /// Sweep with one lane (the scalar form) whatever the CPU has; the same bits (tested).
     pub narrow: bool,
     /// Threads (feature `parallel`): each colour's blocks in fixed chunks of [`CHUNK`] on
     /// rayon, the bodies in atomic cells (plain loads and stores: within a colour no dynamic
@@ -915,7 +923,10 @@ impl<V: Simd> F<V> {
     #[inline(always)]
     fn max(self, o: Self) -> Self {
         let s = self.0;
-        F(s, s.select_f64s(s.greater_than_f64s(self.1, o.1), self.1, o.1))
+        F(
+            s,
+            s.select_f64s(s.greater_than_f64s(self.1, o.1), self.1, o.1),
+        )
     }
     /// `if c > 0 { self } else { 0 }` per lane.
     #[inline(always)]
@@ -966,8 +977,8 @@ impl<V: Simd> core::ops::Neg for F<V> {
 }
 
 /// A sweep as a [`pulp::WithSimd`] operation: `pulp::Arch::dispatch` runs it compiled for the
-/// widest instruction set the CPU has (AVX2 on `x86_64-v3`, else the SSE2 baseline; detected
-/// at run time, safe code only), with the lane width [`Fw`] that fits its registers.
+/// widest instruction set the CPU has (AVX2 on `x86_64-v3`, else scalar; detected
+/// at run time, safe code only), with the lane width [`F`] of its registers.
 pub(crate) struct SweepOp<'a, S: Store> {
     pub form: (bool, bool, bool),
     pub blocks: &'a mut [Block],
@@ -992,12 +1003,20 @@ impl<S: Store> pulp::WithSimd for SweepOp<'_, S> {
         if LANES % V::F64_LANES == 0 {
             sweep_blocks(simd, form, blocks, rot_blocks, xi, &mut store, cx);
         } else {
-            sweep_blocks(pulp::Scalar::new(), form, blocks, rot_blocks, xi, &mut store, cx);
+            sweep_blocks(
+                pulp::Scalar::new(),
+                form,
+                blocks,
+                rot_blocks,
+                xi,
+                &mut store,
+                cx,
+            );
         }
     }
 }
 
-/// Runs a sweep with the CPU's widest lanes, or with two (`narrow`: the SSE2 form).
+/// Runs a sweep with the CPU's widest lanes, or with one (`narrow`: the scalar form).
 #[inline]
 fn dispatch<S: Store>(narrow: bool, op: SweepOp<'_, S>) {
     if narrow {
@@ -1007,7 +1026,7 @@ fn dispatch<S: Store>(narrow: bool, op: SweepOp<'_, S>) {
     }
 }
 
-/// The same block as [`solve_block`], lane-parallel: `W` lanes at a time ([`Fw`]), their
+/// The same block as [`solve_block`], lane-parallel: `W` lanes at a time ([`F`]), their
 /// bodies gathered into structure-of-arrays first, each phase run over the lanes, the bodies
 /// scattered back. Every lane does [`row_impulse`]'s operations in its order, so the bits
 /// equal [`solve_block`]'s (tested): the lanes share no dynamic body.
@@ -1390,7 +1409,7 @@ mod tests {
         }
     }
 
-    /// The widest lanes the CPU has (AVX2's four where present) and the two-lane form give
+    /// The widest lanes the CPU has (AVX2's four where present) and the one-lane form give
     /// the same bits: the operations are lane-wise IEEE ones in the same order.
     #[test]
     fn every_lane_width_gives_the_same_bits() {

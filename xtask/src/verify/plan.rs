@@ -13,8 +13,9 @@
 //!   the planner's run must cost at most 1.5× that (checked on the two cloth scenes; on the
 //!   undamped pendulum the ratio is recorded: the planner's linear error-growth model
 //!   overestimates symplectic Euler's error there, whose O(h) part stays bounded). Costs are counted work (substeps, CG
-//!   iterations) × the unit costs the planner calibrated in this run, so the ratio does not
-//!   depend on how loaded the machine is while the grid runs. CSV `plan_cloth.csv` (every grid
+//!   iterations) × unit costs calibrated once per scene in this run and given to the planner
+//!   (`plan::plan_with`), so planner and grid price work alike and the ratio does not depend
+//!   on how loaded the machine is. CSV `plan_cloth.csv` (every grid
 //!   point, its error and cost, the front and the planner's choices) for the work-precision
 //!   chart.
 
@@ -232,7 +233,12 @@ fn cloth(dir: &Path) -> Rows {
         for &budget in &case.budgets {
             let scene = load(case, budget).expect("loaded once already");
             let mut world = World::new(&scene).expect("shipped scene builds");
-            let plan = vsim_sim_runner::plan::plan(&scene, &world, case.steps);
+            // The planner prices counted work with the same units as the grid below.
+            let given = vsim_sim_runner::plan::Units {
+                springs: vec![(case.system, units.clone())],
+                ..Default::default()
+            };
+            let plan = vsim_sim_runner::plan::plan_with(&scene, &world, case.steps, Some(&given));
             let Some(p) = plan.springs.first() else {
                 rows.check_true(format!("{}: the system is planned", case.scene), false)
                     .oracle();

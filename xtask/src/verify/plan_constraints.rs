@@ -19,7 +19,8 @@
 //! planner's own points are on the grid; along one solver and substep count the sweeps stop at
 //! the first meeting the tight budget) in the same run finds the cheapest setting that meets
 //! the budget; the planner's run must cost at most 1.5× that. Costs are counted work (substeps, sweeps actually run) × the
-//! unit costs calibrated once per scene in this run. CSVs `plan_contacts.csv`,
+//! unit costs calibrated once per scene in this run, the same units the planner is given to
+//! choose with, so the ratio is one of counted work at fixed prices and load cannot move it. CSVs `plan_contacts.csv`,
 //! `plan_ropes.csv` (every grid point, error and cost, the cheapest and the planner's
 //! choice per budget).
 
@@ -79,8 +80,14 @@ trait Subject {
     /// A whole run at `(m, s, k)`: `None` when it diverged.
     fn run(&self, m: Self::Method, s: u32, k: u32, steps: u64) -> Option<Outcome>;
     fn calibrate(&self, m: Self::Method) -> Option<UnitCost>;
-    /// The planner's choice for `budget` over `steps`, and its probes' work (s).
-    fn plan(&self, budget: Real, steps: u64) -> Planned<Self::Method>;
+    /// The planner's choice for `budget` over `steps` with the unit costs `units` (the ones
+    /// the grid is priced with), and its probes' work (s).
+    fn plan(
+        &self,
+        budget: Real,
+        steps: u64,
+        units: &[(Self::Method, UnitCost)],
+    ) -> Planned<Self::Method>;
     /// Sweeps a non-iterative method runs at (its friction or unused sweeps).
     fn k0(&self) -> u32;
 }
@@ -120,12 +127,17 @@ impl Subject for Contacts {
     fn calibrate(&self, m: ContactMethod) -> Option<UnitCost> {
         contacts::calibrate(&self.sys, m, self.dt, contacts::PROBE_SWEEPS)
     }
-    fn plan(&self, budget: Real, steps: u64) -> Planned<ContactMethod> {
+    fn plan(
+        &self,
+        budget: Real,
+        steps: u64,
+        units: &[(ContactMethod, UnitCost)],
+    ) -> Planned<ContactMethod> {
         let acc = Accuracy {
             penetration: Some(budget),
             ..Accuracy::default()
         };
-        let p = contacts::plan(&self.sys, acc, self.dt, steps);
+        let p = contacts::plan(&self.sys, acc, self.dt, steps, Some(units));
         p.predicted_seconds
             .map(|_| (p.chosen, p.probe_work_seconds))
     }
@@ -170,13 +182,18 @@ impl Subject for Ropes {
         let rope = self.desc.build().ok()?;
         ropes::calibrate(&rope, &self.desc, m, self.dt, ropes::PROBE_SWEEPS)
     }
-    fn plan(&self, budget: Real, steps: u64) -> Planned<SolverKind> {
+    fn plan(
+        &self,
+        budget: Real,
+        steps: u64,
+        units: &[(SolverKind, UnitCost)],
+    ) -> Planned<SolverKind> {
         let acc = Accuracy {
             stretch: Some(budget),
             ..Accuracy::default()
         };
         let rope = self.desc.build().ok()?;
-        let p = ropes::plan(0, &rope, &self.desc, acc, self.dt, steps);
+        let p = ropes::plan(0, &rope, &self.desc, acc, self.dt, steps, Some(units));
         p.predicted_seconds
             .map(|_| (p.chosen, p.probe_work_seconds))
     }
@@ -220,7 +237,7 @@ fn verify_case<S: Subject>(rows: &mut Rows, csv: &mut String, case: &Case<S>) {
     let plans: Vec<_> = case
         .budgets
         .iter()
-        .map(|&b| sub.plan(b, case.steps))
+        .map(|&b| sub.plan(b, case.steps, &units))
         .collect();
     let span = plans
         .iter()
@@ -347,25 +364,20 @@ fn verify_case<S: Subject>(rows: &mut Rows, csv: &mut String, case: &Case<S>) {
             best_cost,
         );
         let q = format!("{bl}: cost ratio planned / brute-force cheapest");
-        // Within one method the ratio is one of counted work (the unit cancels); across methods
-        // it rests on unit costs timed on this machine, which a shared machine moves by more
-        // than the bound's margin (the six cases read 1.00-1.23 in the planner's runs, the
-        // 1000x column 1.81 in a clean-clone CI run, direct planned against auto cheapest):
-        // recorded then.
-        let same_method = sub.name(m) == sub.name(cm);
+        // The planner chose with the same unit costs the grid is priced with (calibrated once
+        // per case, before planning): the ratio is one of counted work (substeps, sweeps run)
+        // at fixed prices, so load on the machine moves the prices of both sides alike, not
+        // the ratio (before, the planner timed its own units and the 1000x column read 1.81
+        // against 1.5 in a loaded clean-clone run, direct planned against auto cheapest).
         match case.known_limit {
-            None if same_method => rows
-                .check(q, planned_cost / best_cost, COST_RATIO, Check::AtMost)
+            None => rows
+                .check(
+                    format!("{q} [counted work x this case's calibrated units, shared with the planner]"),
+                    planned_cost / best_cost,
+                    COST_RATIO,
+                    Check::AtMost,
+                )
                 .oracle(),
-            None => rows.record(
-                format!(
-                    "{q} (recorded, not checked: planned {} and cheapest {} differ, the ratio \
-                     rests on timed unit costs)",
-                    sub.name(m),
-                    sub.name(cm)
-                ),
-                planned_cost / best_cost,
-            ),
             Some(why) => rows.record(
                 format!("{q} (recorded, not checked: {why})"),
                 planned_cost / best_cost,

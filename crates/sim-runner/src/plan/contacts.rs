@@ -45,7 +45,11 @@ pub const METHODS: [ContactMethod; 3] = [
 ];
 
 /// Shortest probe, output steps.
-pub const MIN_PROBE_STEPS: u64 = 10;
+pub const MIN_PROBE_STEPS: u64 = 3;
+
+/// A probe runs this fraction of the run's output steps (at least [`MIN_PROBE_STEPS`]): the
+/// first probe and two or three confirmations then fit in [`super::grid::PLAN_SHARE`].
+pub const PROBE_FRACTION: u64 = 75;
 
 /// Sweeps of the first probe of each solver (and of a direct solve's friction sweeps).
 pub const PROBE_SWEEPS: u32 = 5;
@@ -74,8 +78,12 @@ pub struct ContactPlan {
     pub probe_seconds: f64,
     /// The probes' work in predicted-cost seconds.
     pub probe_work_seconds: f64,
-    /// Unit costs per probed solver (`base` per substep, `cg` per sweep).
+    /// Unit costs per solver (`base` per substep, `cg` per sweep), calibrated once.
     pub units: Vec<(ContactMethod, UnitCost)>,
+    /// Wall time of the calibration, s (0 when the caller gave the units).
+    pub calibration_seconds: f64,
+    /// Whether the choice runs on a prediction the probe budget left unconfirmed.
+    pub unconfirmed: bool,
     /// Notes (budgets not planned, fallbacks).
     pub notes: Vec<String>,
 }
@@ -117,16 +125,35 @@ pub fn min_radius(sys: &RigidSpheres) -> Real {
 }
 
 /// Runs `sys` for `steps` output steps of `dt`: the largest penetration over the output steps
-/// (fraction of the smallest radius), or `None` when it diverged.
+/// (fraction of the smallest radius), or `None` when it diverged. Stops early once the
+/// penetration exceeds `stop_above` (a confirming probe that already missed its target).
 #[must_use]
-pub fn max_penetration(mut sys: RigidSpheres, dt: Real, steps: u64) -> Option<Real> {
+pub fn max_penetration(
+    mut sys: RigidSpheres,
+    dt: Real,
+    steps: u64,
+    stop_above: Real,
+) -> Option<Real> {
     let r = min_radius(&sys);
     let mut p: Real = 0.0;
     for _ in 0..steps {
         let s = sys.step(dt).ok()?;
         p = p.max(s.max_penetration / r);
+        if p > stop_above {
+            break;
+        }
     }
     Some(p)
+}
+
+/// The unit costs of every method of [`METHODS`] from `sys`'s state, calibrated once per plan
+/// ([`calibrate`] at [`PROBE_SWEEPS`]); a method that cannot step is left out.
+#[must_use]
+pub fn calibrate_all(sys: &RigidSpheres, dt: Real) -> Vec<(ContactMethod, UnitCost)> {
+    METHODS
+        .iter()
+        .filter_map(|&m| calibrate(sys, m, dt, PROBE_SWEEPS).map(|u| (m, u)))
+        .collect()
 }
 
 /// Unit costs of `method` from `sys`'s current state (one substep): the fastest timed steps
@@ -142,9 +169,16 @@ pub fn calibrate(sys: &RigidSpheres, method: ContactMethod, dt: Real, k0: u32) -
 }
 
 /// Plans the rigid spheres for `total` output steps of `dt` under `accuracy` (without a
-/// penetration budget they run as configured).
+/// penetration budget they run as configured). `units`: the unit costs to price counted work
+/// with (calibrated once by the caller); `None` calibrates them here ([`calibrate_all`]).
 #[must_use]
-pub fn plan(sys: &RigidSpheres, accuracy: Accuracy, dt: Real, total: u64) -> ContactPlan {
+pub fn plan(
+    sys: &RigidSpheres,
+    accuracy: Accuracy,
+    dt: Real,
+    total: u64,
+    units: Option<&[(ContactMethod, UnitCost)]>,
+) -> ContactPlan {
     let t0 = Instant::now();
     let cfg = *sys.config();
     let mut out = ContactPlan {
@@ -159,6 +193,8 @@ pub fn plan(sys: &RigidSpheres, accuracy: Accuracy, dt: Real, total: u64) -> Con
         probe_seconds: 0.0,
         probe_work_seconds: 0.0,
         units: Vec::new(),
+        calibration_seconds: 0.0,
+        unconfirmed: false,
         notes: Vec::new(),
     };
     out.notes = super::unplanned_notes(&accuracy, "penetration", "for the rigid spheres");
@@ -169,13 +205,29 @@ pub fn plan(sys: &RigidSpheres, accuracy: Accuracy, dt: Real, total: u64) -> Con
         return out;
     };
     out.budget = Some(budget);
-    let steps = total.div_ceil(40).max(MIN_PROBE_STEPS).min(total.max(1));
+    let steps = total
+        .div_ceil(PROBE_FRACTION)
+        .max(MIN_PROBE_STEPS)
+        .min(total.max(1));
     out.probe_steps = steps;
     let k0 = PROBE_SWEEPS;
+    let target = budget / MARGIN;
+    // The first probe at (1, k0) runs whole (its error scales the prediction); a confirming
+    // probe stops once it misses the target.
     let probe = |m: ContactMethod, s: u32, k: u32| {
-        max_penetration(configured(sys, m, s, k).ok()?, dt, steps)
+        let stop = if (s, k) == (1, k0) { Real::INFINITY } else { target };
+        max_penetration(configured(sys, m, s, k).ok()?, dt, steps, stop)
     };
-    let cal = |m: ContactMethod, k: u32| calibrate(sys, m, dt, k);
+    let t_cal = Instant::now();
+    let owned;
+    let units = match units {
+        Some(u) => u,
+        None => {
+            owned = calibrate_all(sys, dt);
+            &owned[..]
+        }
+    };
+    out.calibration_seconds = t_cal.elapsed().as_secs_f64();
     let iterative = |m: ContactMethod| m != ContactMethod::Direct;
     let g = Search {
         methods: &METHODS,
@@ -183,11 +235,18 @@ pub fn plan(sys: &RigidSpheres, accuracy: Accuracy, dt: Real, total: u64) -> Con
         k0,
         probe_steps: steps,
         total,
-        target: budget / MARGIN,
+        target,
         probe: &probe,
-        calibrate: &cal,
+        units,
     }
     .run();
+    out.unconfirmed = g.unconfirmed;
+    if g.unconfirmed {
+        out.notes.push(format!(
+            "the probe budget ({:.0} % of the run) left the choice unconfirmed: it runs on the prediction from one probe",
+            100.0 * super::grid::PLAN_SHARE
+        ));
+    }
     out.candidates = g.candidates;
     out.units = g.units;
     out.confirmations = g.confirmations;

@@ -12,7 +12,20 @@
 //! long chain is in its slow linear regime, where the residual after `k` sweeps falls at least
 //! as fast as `1/k` from a warm start (measured: a five-sphere stack at 5, 10, 20, 40 sweeps
 //! penetrates 2.28, 1.07, 0.49, 0.22 of the radius).
-
+//!
+//! **The cost model** ([`run_cost`]): an output step at `s` substeps and `k` sweeps is counted
+//! as `s` substeps and `s k` sweeps (the sweeps the system reports running), and costs
+//! `s (base + k sweep)` with the method's unit costs ([`UnitCost`]: `base` per substep,
+//! `cg` per sweep) calibrated once, before the search ([`super::contacts::calibrate`],
+//! [`super::ropes::calibrate`]), or given by the caller (the verification passes the units it
+//! judges with, so planner and judge price the same counted work alike).
+//!
+//! **The search is lazy and its own work is priced by the same model**: methods are taken
+//! cheapest lower bound first (the run at one substep and the fewest sweeps); a method whose
+//! lower bound already costs more than a confirmed choice is rejected without a probe
+//! ([`Rejection::CostlierAtLimit`]); and no probe runs that would take the probes' work past
+//! [`PLAN_SHARE`] of the run's predicted cost (then the best confirmed choice stands, or, with
+//! none, the cheapest prediction runs unconfirmed and the plan says so).
 use super::{Rejection, UnitCost};
 use std::time::Instant;
 use vsim_math::Real;
@@ -67,11 +80,26 @@ pub struct GridOutcome<M> {
     pub probe_work_seconds: f64,
     /// Wall time of the search, s.
     pub seconds_spent: f64,
+    /// Whether the choice is a prediction the probe budget left unconfirmed.
+    pub unconfirmed: bool,
+    /// Whether the probe budget ([`PLAN_SHARE`]) stopped a probe.
+    pub budget_stopped: bool,
+}
+
+/// The probes' predicted work may be at most this fraction of the planned run's predicted
+/// work (the bound on the planner's own cost is 5 % of the run; the calibration takes
+/// the rest).
+pub const PLAN_SHARE: f64 = 0.03;
+
+/// The predicted cost of `n` output steps at `s` substeps and `k` sweeps: `n s (base + k cg)`.
+#[must_use]
+pub fn run_cost(u: UnitCost, n: f64, s: u32, k: u32) -> f64 {
+    n * f64::from(s) * (u.base + f64::from(k) * u.cg)
 }
 
 /// What a search needs to know about its system.
 pub struct Search<'a, M> {
-    /// Methods in probe order.
+    /// Methods in probe order (ties go to the earlier).
     pub methods: &'a [M],
     /// Whether the method's error depends on the sweeps (else they stay at `k0`).
     pub iterative: &'a dyn Fn(M) -> bool,
@@ -86,13 +114,14 @@ pub struct Search<'a, M> {
     /// Runs a probe at `(method, substeps, sweeps)` for `probe_steps`: the largest error over
     /// its output steps, `None` when it diverged.
     pub probe: &'a dyn Fn(M, u32, u32) -> Option<Real>,
-    /// Unit costs of `method` at `k0` sweeps from the current state.
-    pub calibrate: &'a dyn Fn(M, u32) -> Option<UnitCost>,
+    /// Unit costs per method, calibrated once (a method without one could not be stepped).
+    pub units: &'a [(M, UnitCost)],
 }
 
 impl<M: Copy + PartialEq> Search<'_, M> {
     /// Runs the search.
     #[must_use]
+    #[allow(clippy::too_many_lines)]
     pub fn run(&self) -> GridOutcome<M> {
         let t0 = Instant::now();
         let mut out = GridOutcome {
@@ -101,17 +130,77 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             measured: None,
             seconds: None,
             confirmations: 0,
-            units: Vec::new(),
+            units: self.units.to_vec(),
             probe_work_seconds: 0.0,
             seconds_spent: 0.0,
+            unconfirmed: false,
+            budget_stopped: false,
         };
         let n = self.total as f64;
         let k0 = self.k0;
         let steps = self.probe_steps as f64;
-        let cost_of = |u: UnitCost, s: u32, k: u32| f64::from(s) * (u.base + f64::from(k) * u.cg);
-        // Predicted candidates: (cost, index in out.candidates, unit, p0).
-        let mut ranked: Vec<(f64, usize, UnitCost, Real)> = Vec::new();
-        for &m in self.methods {
+        let unit_of = |m: M| self.units.iter().find(|(x, _)| *x == m).map(|(_, u)| *u);
+        // Lower bounds: one substep at the fewest sweeps on the grid.
+        let mut order: Vec<(f64, usize, M, UnitCost)> = Vec::new();
+        for (i, &m) in self.methods.iter().enumerate() {
+            let Some(u) = unit_of(m) else {
+                out.candidates.push(GridCandidate {
+                    method: m,
+                    settings: None,
+                    predicted_error: None,
+                    predicted_seconds: None,
+                    rejection: Some(Rejection::ProbeDiverged),
+                });
+                continue;
+            };
+            let kmin = if (self.iterative)(m) { SWEEPS[0] } else { k0 };
+            order.push((run_cost(u, n, 1, kmin), i, m, u));
+        }
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        // The best confirmed: (cost, candidate index, s, k, measured).
+        let mut done: Option<(f64, usize, u32, u32, Real)> = None;
+        // The cheapest prediction not confirmed (the fallback when the probe budget ran out).
+        let mut fallback: Option<(f64, usize, u32, u32, Real)> = None;
+        let mut spent = 0.0f64;
+        // The probes may spend PLAN_SHARE of the run's predicted cost: of the confirmed
+        // choice, else of the cheapest prediction so far, else of the lower bound.
+        let allowance = |done: &Option<(f64, usize, u32, u32, Real)>,
+                         fallback: &Option<(f64, usize, u32, u32, Real)>,
+                         lower: f64| {
+            let run = done
+                .map(|d| d.0)
+                .or(fallback.map(|f| f.0))
+                .unwrap_or(lower)
+                .max(lower);
+            PLAN_SHARE * run
+        };
+        for &(lower, _, m, unit) in &order {
+            let idx = out.candidates.len();
+            if let Some((best, ..)) = done
+                && lower >= best * (1.0 - super::springs::TIE)
+            {
+                out.candidates.push(GridCandidate {
+                    method: m,
+                    settings: None,
+                    predicted_error: None,
+                    predicted_seconds: Some(lower),
+                    rejection: Some(Rejection::CostlierAtLimit),
+                });
+                continue;
+            }
+            let first_cost = run_cost(unit, steps, 1, k0);
+            if spent + first_cost > allowance(&done, &fallback, lower) && (done.is_some() || fallback.is_some()) {
+                out.budget_stopped = true;
+                out.candidates.push(GridCandidate {
+                    method: m,
+                    settings: None,
+                    predicted_error: None,
+                    predicted_seconds: Some(lower),
+                    rejection: Some(Rejection::ProbeBudget),
+                });
+                continue;
+            }
+            spent += first_cost;
             let Some(p0) = (self.probe)(m, 1, k0) else {
                 out.candidates.push(GridCandidate {
                     method: m,
@@ -122,11 +211,6 @@ impl<M: Copy + PartialEq> Search<'_, M> {
                 });
                 continue;
             };
-            let Some(unit) = (self.calibrate)(m, k0) else {
-                continue;
-            };
-            out.units.push((m, unit));
-            out.probe_work_seconds += steps * cost_of(unit, 1, k0);
             let iterative = (self.iterative)(m);
             let predict = |s: u32, k: u32| {
                 let sweeps = if iterative {
@@ -140,63 +224,39 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             let mut cheapest: Option<(f64, u32, u32)> = None;
             for &s in &SUBSTEPS {
                 for &k in grid {
-                    let c = n * cost_of(unit, s, k);
+                    let c = run_cost(unit, n, s, k);
                     if predict(s, k) <= self.target && cheapest.is_none_or(|(b, ..)| c < b) {
                         cheapest = Some((c, s, k));
                     }
                 }
             }
-            match cheapest {
-                Some((c, s, k)) => {
-                    ranked.push((c, out.candidates.len(), unit, p0));
-                    out.candidates.push(GridCandidate {
-                        method: m,
-                        settings: Some((s, k)),
-                        predicted_error: Some(predict(s, k)),
-                        predicted_seconds: Some(c),
-                        rejection: None,
-                    });
-                }
-                None => {
-                    // Predicted to miss everywhere: the model is a bound, not a measurement,
-                    // so the confirming probes decide, from the grid's most substeps.
+            // Predicted to miss everywhere: the model is a bound, not a measurement, so the
+            // confirming probes decide, from the grid's most substeps.
+            let (c, mut s, mut k) =
+                cheapest.unwrap_or_else(|| {
                     let s = SUBSTEPS[SUBSTEPS.len() - 1];
-                    let c = n * cost_of(unit, s, k0);
-                    ranked.push((c, out.candidates.len(), unit, p0));
-                    out.candidates.push(GridCandidate {
-                        method: m,
-                        settings: Some((s, k0)),
-                        predicted_error: Some(predict(s, k0)),
-                        predicted_seconds: Some(c),
-                        rejection: None,
-                    });
-                }
-            }
-        }
-        // Cheapest predicted first; a tie (within `TIE`) goes to the method probed first.
-        ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut done: Option<(f64, usize, u32, u32, Real)> = None;
-        for &(c, i, unit, _) in &ranked {
+                    (run_cost(unit, n, s, k0), s, k0)
+                });
+            out.candidates.push(GridCandidate {
+                method: m,
+                settings: Some((s, k)),
+                predicted_error: Some(predict(s, k)),
+                predicted_seconds: Some(c),
+                rejection: None,
+            });
             if let Some((best, ..)) = done
                 && c >= best * (1.0 - super::springs::TIE)
             {
-                break;
-            }
-            let m = out.candidates[i].method;
-            let Some((mut s, mut k)) = out.candidates[i].settings else {
+                out.candidates[idx].rejection = Some(Rejection::Costlier);
                 continue;
-            };
-            let iterative = (self.iterative)(m);
-            // The dimension the confirmation moves along: the sweeps of an iterative method,
-            // else the substeps; the other stays where the prediction put it.
+            }
+            if fallback.is_none_or(|(b, ..)| c < b) {
+                fallback = Some((c, idx, s, k, predict(s, k)));
+            }
+            // Confirm: the dimension the confirmation moves along is the sweeps of an
+            // iterative method, else the substeps; the other stays where the prediction put it.
             let vals: &[u32] = if iterative { &SWEEPS } else { &SUBSTEPS };
-            let at = |i: usize| {
-                if iterative {
-                    (s, vals[i])
-                } else {
-                    (vals[i], k)
-                }
-            };
+            let at = |i: usize| if iterative { (s, vals[i]) } else { (vals[i], k) };
             let Some(start) = vals
                 .iter()
                 .position(|&v| v == if iterative { k } else { s })
@@ -204,8 +264,7 @@ impl<M: Copy + PartialEq> Search<'_, M> {
                 continue;
             };
             // Known failing below: the first probe at (1, k0) when it missed the target.
-            let p0 = ranked_p0(&ranked, i);
-            let first = if iterative { (1, k0) } else { (1, k) };
+            let first = (1, k0);
             let mut lo: isize = if p0 > self.target {
                 vals.iter()
                     .position(|&v| (if iterative { (s, v) } else { (v, k) }) == first)
@@ -215,30 +274,41 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             };
             let mut hi: Option<(usize, Real)> = None;
             let mut probes = 0;
-            let probe_at = |idx: usize, out: &mut GridOutcome<M>| {
+            let mut over_budget = false;
+            let probe_at = |idx: usize, out: &mut GridOutcome<M>, spent: &mut f64| {
                 let (ss, kk) = at(idx);
+                let cost = run_cost(unit, steps, ss, kk);
+                let run = run_cost(unit, n, ss, kk);
+                let allowed = PLAN_SHARE * done.map_or(run, |d: (f64, usize, u32, u32, Real)| d.0.min(run).max(lower));
+                if *spent + cost > allowed {
+                    return Err(());
+                }
+                *spent += cost;
                 out.confirmations += 1;
-                out.probe_work_seconds += steps * cost_of(unit, ss, kk);
-                (self.probe)(m, ss, kk)
+                Ok((self.probe)(m, ss, kk))
             };
             // Up (by doubling index strides) until the target is met.
-            let mut idx = start.max(usize::try_from(lo + 1).unwrap_or(0));
+            let mut i = start.max(usize::try_from(lo + 1).unwrap_or(0));
             let mut stride = 1;
             let mut diverged = false;
             while probes < CONFIRMATIONS {
                 probes += 1;
-                match probe_at(idx, &mut out) {
-                    Some(p) if p <= self.target => {
-                        hi = Some((idx, p));
+                match probe_at(i, &mut out, &mut spent) {
+                    Err(()) => {
+                        over_budget = true;
                         break;
                     }
-                    r => {
+                    Ok(Some(p)) if p <= self.target => {
+                        hi = Some((i, p));
+                        break;
+                    }
+                    Ok(r) => {
                         diverged |= r.is_none();
-                        lo = idx as isize;
-                        if idx + 1 >= vals.len() {
+                        lo = i as isize;
+                        if i + 1 >= vals.len() {
                             break;
                         }
-                        idx = (idx + stride).min(vals.len() - 1);
+                        i = (i + stride).min(vals.len() - 1);
                         stride *= 2;
                     }
                 }
@@ -247,37 +317,57 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             while let Some((h, _)) = hi
                 && h as isize - lo > 1
                 && probes < CONFIRMATIONS
+                && !over_budget
             {
                 probes += 1;
                 let mid = usize::try_from((lo + h as isize) / 2).unwrap_or(0);
-                match probe_at(mid, &mut out) {
-                    Some(p) if p <= self.target => hi = Some((mid, p)),
-                    _ => lo = mid as isize,
+                match probe_at(mid, &mut out, &mut spent) {
+                    Err(()) => over_budget = true,
+                    Ok(Some(p)) if p <= self.target => hi = Some((mid, p)),
+                    Ok(_) => lo = mid as isize,
                 }
             }
+            out.budget_stopped |= over_budget;
             let measured = hi.map(|(_, p)| p);
             if let Some((h, _)) = hi {
                 (s, k) = at(h);
+            } else if over_budget {
+                // Not confirmed: the prediction stands as the fallback (set above).
+                out.candidates[idx].rejection = Some(Rejection::ProbeBudget);
+                continue;
             } else if diverged {
-                out.candidates[i].rejection = Some(Rejection::ProbeDiverged);
+                out.candidates[idx].rejection = Some(Rejection::ProbeDiverged);
             }
-            let cost = n * cost_of(unit, s, k);
-            let cand = &mut out.candidates[i];
+            let cost = run_cost(unit, n, s, k);
+            let cand = &mut out.candidates[idx];
             cand.settings = Some((s, k));
             cand.predicted_error = measured;
             cand.predicted_seconds = Some(cost);
+            if fallback.is_some_and(|f| f.1 == idx) {
+                fallback = None;
+            }
             if let Some(p) = measured {
                 if done.is_none_or(|(b, ..)| cost < b) {
-                    done = Some((cost, i, s, k, p));
+                    done = Some((cost, idx, s, k, p));
                 }
             } else if cand.rejection.is_none() {
                 cand.rejection = Some(Rejection::TooInaccurate);
             }
         }
-        if let Some((cost, i, s, k, p)) = done {
+        out.probe_work_seconds = spent;
+        // A confirmed choice wins; an unconfirmed prediction runs only when the budget stopped
+        // every confirmation.
+        let pick = match (done, fallback) {
+            (Some(d), _) => Some((d, false)),
+            (None, Some(f)) => Some((f, true)),
+            (None, None) => None,
+        };
+        if let Some(((cost, i, s, k, p), unconfirmed)) = pick {
             out.chosen = Some((out.candidates[i].method, s, k));
             out.measured = Some(p);
             out.seconds = Some(cost);
+            out.unconfirmed = unconfirmed;
+            out.candidates[i].rejection = None;
             for (j, cand) in out.candidates.iter_mut().enumerate() {
                 if j != i && cand.rejection.is_none() {
                     cand.rejection = Some(Rejection::Costlier);
@@ -287,14 +377,6 @@ impl<M: Copy + PartialEq> Search<'_, M> {
         out.seconds_spent = t0.elapsed().as_secs_f64();
         out
     }
-}
-
-/// The first probe's error of candidate `i` in `ranked`.
-fn ranked_p0(ranked: &[(f64, usize, UnitCost, Real)], i: usize) -> Real {
-    ranked
-        .iter()
-        .find(|r| r.1 == i)
-        .map_or(Real::INFINITY, |r| r.3)
 }
 
 /// Timing repeats of a calibration (the fastest kept: the least disturbed by other load).

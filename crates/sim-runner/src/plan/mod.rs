@@ -60,6 +60,9 @@ pub enum Rejection {
     TooInaccurate,
     /// Meets the budget, but costs more than the chosen one.
     Costlier,
+    /// Not probed (or not confirmed): the probe would have taken the planner's own work past
+    /// its share of the run ([`grid::PLAN_SHARE`]).
+    ProbeBudget,
 }
 
 /// One integrator the planner considered, at the substeps it would need.
@@ -143,10 +146,30 @@ pub fn has_accuracy(scene: &Scene) -> bool {
             .is_some_and(|s| !s.accuracy.is_empty())
 }
 
+/// Unit costs given to the planner instead of calibrating its own: one set fixed for a whole
+/// comparison (the verification prices the planner's choice and its brute-force grid with the
+/// same units, so the cost ratio is one of counted work).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Units {
+    /// Per spring system (`cloth`, `springs`): per integrator.
+    pub springs: Vec<(&'static str, Vec<(Integrator, UnitCost)>)>,
+    /// The rigid spheres' contacts: per solver.
+    pub contacts: Option<Vec<(vsim_rigid::ContactMethod, UnitCost)>>,
+    /// Per rope (by index): per solver.
+    pub ropes: Vec<(usize, Vec<(vsim_spook_solver::SolverKind, UnitCost)>)>,
+}
+
 /// Plans `world` (built from `scene`) for a run of `steps` output steps. Clones the systems it
-/// probes; `world` is not changed.
+/// probes; `world` is not changed. Unit costs are calibrated once here, per system and method,
+/// and reported in the plan.
 #[must_use]
 pub fn plan(scene: &Scene, world: &World, steps: u64) -> Plan {
+    plan_with(scene, world, steps, None)
+}
+
+/// [`plan`] with the unit costs `units` (a system or method missing from them is calibrated).
+#[must_use]
+pub fn plan_with(scene: &Scene, world: &World, steps: u64, units: Option<&Units>) -> Plan {
     let mut out = Plan {
         steps,
         ..Plan::default()
@@ -164,6 +187,12 @@ pub fn plan(scene: &Scene, world: &World, steps: u64) -> Plan {
         if accuracy.is_empty() {
             continue;
         }
+        let given = units.and_then(|u| {
+            u.springs
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, v)| &v[..])
+        });
         out.springs.push(springs::plan(
             name,
             sys,
@@ -171,11 +200,18 @@ pub fn plan(scene: &Scene, world: &World, steps: u64) -> Plan {
             world.dt(),
             steps.max(1),
             configured,
+            given,
         ));
     }
     if !scene.accuracy.is_empty() {
         if let Some(rb) = world.rigid() {
-            out.contacts = Some(contacts::plan(rb, scene.accuracy, world.dt(), steps.max(1)));
+            out.contacts = Some(contacts::plan(
+                rb,
+                scene.accuracy,
+                world.dt(),
+                steps.max(1),
+                units.and_then(|u| u.contacts.as_deref()),
+            ));
         }
         for (i, rope) in world.ropes().iter().enumerate() {
             if let Some(desc) = world.rope_desc(i) {
@@ -186,6 +222,12 @@ pub fn plan(scene: &Scene, world: &World, steps: u64) -> Plan {
                     scene.accuracy,
                     world.dt(),
                     steps.max(1),
+                    units.and_then(|u| {
+                        u.ropes
+                            .iter()
+                            .find(|(j, _)| *j == i)
+                            .map(|(_, v)| &v[..])
+                    }),
                 ));
             }
         }
@@ -325,6 +367,7 @@ impl Plan {
                     seconds: c.predicted_seconds,
                     probe_steps: c.probe_steps,
                     confirmations: c.confirmations,
+                    calibration_seconds: c.calibration_seconds,
                     units: c
                         .units
                         .iter()
@@ -351,6 +394,7 @@ impl Plan {
                     seconds: r.predicted_seconds,
                     probe_steps: r.probe_steps,
                     confirmations: r.confirmations,
+                    calibration_seconds: r.calibration_seconds,
                     units: r
                         .units
                         .iter()
@@ -469,6 +513,7 @@ fn describe_spring(s: &mut String, p: &SpringPlan) {
                 "rejected: misses the budget even at the grid's most substeps".to_string()
             }
             Some(Rejection::Costlier) => "rejected: meets the budget at a higher cost".to_string(),
+            Some(Rejection::ProbeBudget) => "not probed: over the planner's share of the run".to_string(),
         };
         let _ = writeln!(s, "    {} x {sub}{err}{cost}: {why}", c.integrator.name());
     }
@@ -487,6 +532,7 @@ struct GridView<'a> {
     seconds: Option<f64>,
     probe_steps: u64,
     confirmations: u32,
+    calibration_seconds: f64,
     units: Vec<(&'static str, UnitCost)>,
     candidates: Vec<grid::GridCandidate<&'static str>>,
     notes: &'a [String],
@@ -529,6 +575,13 @@ fn describe_grid(s: &mut String, g: &GridView<'_>) {
             g.probe_steps, g.confirmations
         );
     }
+    if g.budget.is_some() {
+        let _ = writeln!(
+            s,
+            "    cost model: N x substeps x (unit per substep + sweeps x unit per sweep), counted work at unit costs calibrated once ({:.3} ms)",
+            1e3 * g.calibration_seconds
+        );
+    }
     for (m, u) in &g.units {
         let _ = writeln!(
             s,
@@ -552,7 +605,14 @@ fn describe_grid(s: &mut String, g: &GridView<'_>) {
             Some(Rejection::TooInaccurate) => {
                 "rejected: misses the budget on the grid (or in its confirming probes)".to_string()
             }
-            Some(Rejection::Costlier) => "rejected: meets the budget at a higher cost".to_string(),
+            Some(Rejection::Costlier) => "rejected: predicted or measured to meet the budget at a higher cost".to_string(),
+            Some(Rejection::CostlierAtLimit) => {
+                "rejected without a probe: at one substep and the fewest sweeps it already costs more than the chosen".to_string()
+            }
+            Some(Rejection::ProbeBudget) => format!(
+                "not probed or not confirmed: the probe would take the planner past {:.0} % of the run's predicted cost",
+                100.0 * grid::PLAN_SHARE
+            ),
             Some(_) => "rejected".to_string(),
         };
         let _ = writeln!(s, "    {} at {set}{err}{cost}: {why}", c.method);

@@ -25,7 +25,11 @@ use vsim_spook_solver::{Rope, RopeDesc, SolverKind};
 pub const METHODS: [SolverKind; 2] = [SolverKind::GaussSeidel, SolverKind::Direct];
 
 /// Shortest probe, output steps.
-pub const MIN_PROBE_STEPS: u64 = 10;
+pub const MIN_PROBE_STEPS: u64 = 3;
+
+/// A probe runs this fraction of the run's output steps (at least [`MIN_PROBE_STEPS`] and,
+/// for a released rope, half its swing).
+pub const PROBE_FRACTION: u64 = 75;
 
 /// Sweeps of each solver's first probe.
 pub const PROBE_SWEEPS: u32 = 5;
@@ -65,8 +69,12 @@ pub struct RopePlan {
     pub probe_seconds: f64,
     /// The probes' work in predicted-cost seconds.
     pub probe_work_seconds: f64,
-    /// Unit costs per probed solver (`base` per substep, `cg` per sweep).
+    /// Unit costs per solver (`base` per substep, `cg` per sweep), calibrated once.
     pub units: Vec<(SolverKind, UnitCost)>,
+    /// Wall time of the calibration, s (0 when the caller gave the units).
+    pub calibration_seconds: f64,
+    /// Whether the choice runs on a prediction the probe budget left unconfirmed.
+    pub unconfirmed: bool,
     /// Notes.
     pub notes: Vec<String>,
 }
@@ -111,7 +119,7 @@ pub fn probe_steps(rope: &Rope, desc: &RopeDesc, dt: Real, total: u64) -> u64 {
     // `as` saturates; a non-finite `swing` (no gravity) is 0 here.
     let swing = if swing.is_finite() { swing as u64 } else { 0 };
     total
-        .div_ceil(40)
+        .div_ceil(PROBE_FRACTION)
         .max(MIN_PROBE_STEPS)
         .max(swing)
         .min(total.max(1))
@@ -143,16 +151,30 @@ pub fn released(rope: &Rope, desc: &RopeDesc) -> bool {
 }
 
 /// Runs a rope built from `desc` for `steps` output steps of `dt`: the largest relative
-/// stretch after any output step, `None` when it diverged or was refused.
+/// stretch after any output step, `None` when it diverged or was refused. Stops early once
+/// the stretch exceeds `stop_above` (a confirming probe that already missed its target).
 #[must_use]
-pub fn max_stretch(desc: &RopeDesc, dt: Real, steps: u64) -> Option<Real> {
+pub fn max_stretch(desc: &RopeDesc, dt: Real, steps: u64, stop_above: Real) -> Option<Real> {
     let mut r = desc.build().ok()?;
     let mut p: Real = 0.0;
     for _ in 0..steps {
         let s = r.step(dt).ok()?;
         p = p.max(s.max_rel_violation);
+        if p > stop_above {
+            break;
+        }
     }
     Some(p)
+}
+
+/// The unit costs of every solver of [`METHODS`] from `rope`'s state, calibrated once per
+/// plan ([`calibrate`] at [`PROBE_SWEEPS`]).
+#[must_use]
+pub fn calibrate_all(rope: &Rope, desc: &RopeDesc, dt: Real) -> Vec<(SolverKind, UnitCost)> {
+    METHODS
+        .iter()
+        .filter_map(|&k| calibrate(rope, desc, k, dt, PROBE_SWEEPS).map(|u| (k, u)))
+        .collect()
 }
 
 /// Unit costs of `solver` from `rope`'s state: timed steps at `k0` and `4 k0` sweeps.
@@ -173,7 +195,8 @@ pub fn calibrate(
 }
 
 /// Plans rope `index` (built as `rope` from the scene's `desc`) for `total` output steps of
-/// `dt` under `accuracy`.
+/// `dt` under `accuracy`. `units`: the unit costs to price counted work with (calibrated once
+/// by the caller); `None` calibrates them here ([`calibrate_all`]).
 #[must_use]
 pub fn plan(
     index: usize,
@@ -182,6 +205,7 @@ pub fn plan(
     accuracy: Accuracy,
     dt: Real,
     total: u64,
+    units: Option<&[(SolverKind, UnitCost)]>,
 ) -> RopePlan {
     let t0 = Instant::now();
     let mut out = RopePlan {
@@ -201,6 +225,8 @@ pub fn plan(
         probe_seconds: 0.0,
         probe_work_seconds: 0.0,
         units: Vec::new(),
+        calibration_seconds: 0.0,
+        unconfirmed: false,
         notes: Vec::new(),
     };
     out.notes = super::unplanned_notes(&accuracy, "stretch", "for a rope");
@@ -213,10 +239,27 @@ pub fn plan(
     out.budget = Some(budget);
     let steps = probe_steps(rope, desc, dt, total);
     out.probe_steps = steps;
+    let target = budget / MARGIN;
+    // The first probe at (1, k0) runs whole (its error scales the prediction); a confirming
+    // probe stops once it misses the target.
     let probe = |k: SolverKind, s: u32, sweeps: u32| {
-        max_stretch(&desc_at(rope, desc, k, s, sweeps), dt, steps)
+        let stop = if (s, sweeps) == (1, PROBE_SWEEPS) {
+            Real::INFINITY
+        } else {
+            target
+        };
+        max_stretch(&desc_at(rope, desc, k, s, sweeps), dt, steps, stop)
     };
-    let cal = |k: SolverKind, sweeps: u32| calibrate(rope, desc, k, dt, sweeps);
+    let t_cal = Instant::now();
+    let owned;
+    let units = match units {
+        Some(u) => u,
+        None => {
+            owned = calibrate_all(rope, desc, dt);
+            &owned[..]
+        }
+    };
+    out.calibration_seconds = t_cal.elapsed().as_secs_f64();
     let iterative = |k: SolverKind| k == SolverKind::GaussSeidel;
     let g = Search {
         methods: &METHODS,
@@ -224,11 +267,18 @@ pub fn plan(
         k0: PROBE_SWEEPS,
         probe_steps: steps,
         total,
-        target: budget / MARGIN,
+        target,
         probe: &probe,
-        calibrate: &cal,
+        units,
     }
     .run();
+    out.unconfirmed = g.unconfirmed;
+    if g.unconfirmed {
+        out.notes.push(format!(
+            "the probe budget ({:.0} % of the run) left the choice unconfirmed: it runs on the prediction from one probe",
+            100.0 * super::grid::PLAN_SHARE
+        ));
+    }
     out.candidates = g.candidates;
     out.units = g.units;
     out.confirmations = g.confirmations;

@@ -320,6 +320,14 @@ fn probe(sys: &SpringSystem, spec: &MethodSpec, s0: u32, dt: Real, steps: u64) -
 }
 
 impl Probe {
+    /// The probe's counted work (substeps and CG iterations of both runs) priced at `unit`, s.
+    #[must_use]
+    pub fn work(&self, unit: UnitCost) -> f64 {
+        let n = self.steps as f64 * f64::from(self.substeps);
+        let [a, b] = self.cg_per_substep;
+        unit.base * 3.0 * n + unit.cg * (a * n + b * 2.0 * n)
+    }
+
     /// Predicted error of a run of `total` output steps at `s` substeps, m.
     #[must_use]
     pub fn predicted_error(&self, order: i32, s: u32, total: u64) -> Real {
@@ -342,7 +350,9 @@ impl Probe {
 }
 
 /// Plans the spring system `name` for a run of `total` output steps of `dt` under `accuracy`.
-/// `configured` is what the scene wrote (kept when there is no position budget).
+/// `configured` is what the scene wrote (kept when there is no position budget). `units`:
+/// unit costs to price counted work with (calibrated once by the caller, e.g. by
+/// [`calibrate`]); `None` takes each integrator's from its own probe.
 #[must_use]
 pub fn plan(
     name: &'static str,
@@ -351,6 +361,7 @@ pub fn plan(
     dt: Real,
     total: u64,
     configured: (Integrator, u32),
+    units: Option<&[(Integrator, UnitCost)]>,
 ) -> SpringPlan {
     let t0 = Instant::now();
     let size = size(sys);
@@ -439,8 +450,12 @@ pub fn plan(
             });
             continue;
         };
-        out.probe_work_seconds += p.work_seconds;
-        let unit = p.unit;
+        let unit = units.map_or(p.unit, |u| unit_of(u, spec.integrator));
+        out.probe_work_seconds += if units.is_some() {
+            p.work(unit)
+        } else {
+            p.work_seconds
+        };
         out.units.push((spec.integrator, unit));
         if base_lower == 0.0 || unit.base < base_lower {
             base_lower = unit.base;

@@ -45,10 +45,10 @@ pub const METHODS: [ContactMethod; 3] = [
 ];
 
 /// Shortest probe, output steps.
-pub const MIN_PROBE_STEPS: u64 = 3;
+pub const MIN_PROBE_STEPS: u64 = 10;
 
-/// A probe runs this fraction of the run's output steps (at least [`MIN_PROBE_STEPS`]): the
-/// first probe and two or three confirmations then fit in [`super::grid::PLAN_SHARE`].
+/// A probe runs `1 / PROBE_FRACTION` of the run's output steps (at least [`MIN_PROBE_STEPS`]:
+/// a stack reaches its steady penetration within a few relaxation times).
 pub const PROBE_FRACTION: u64 = 75;
 
 /// Sweeps of the first probe of each solver (and of a direct solve's friction sweeps).
@@ -82,8 +82,6 @@ pub struct ContactPlan {
     pub units: Vec<(ContactMethod, UnitCost)>,
     /// Wall time of the calibration, s (0 when the caller gave the units).
     pub calibration_seconds: f64,
-    /// Whether the choice runs on a prediction the probe budget left unconfirmed.
-    pub unconfirmed: bool,
     /// Notes (budgets not planned, fallbacks).
     pub notes: Vec<String>,
 }
@@ -194,7 +192,6 @@ pub fn plan(
         probe_work_seconds: 0.0,
         units: Vec::new(),
         calibration_seconds: 0.0,
-        unconfirmed: false,
         notes: Vec::new(),
     };
     out.notes = super::unplanned_notes(&accuracy, "penetration", "for the rigid spheres");
@@ -240,13 +237,7 @@ pub fn plan(
         units,
     }
     .run();
-    out.unconfirmed = g.unconfirmed;
-    if g.unconfirmed {
-        out.notes.push(format!(
-            "the probe budget ({:.0} % of the run) left the choice unconfirmed: it runs on the prediction from one probe",
-            100.0 * super::grid::PLAN_SHARE
-        ));
-    }
+
     out.candidates = g.candidates;
     out.units = g.units;
     out.confirmations = g.confirmations;

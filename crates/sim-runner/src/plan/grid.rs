@@ -20,12 +20,15 @@
 //! [`super::ropes::calibrate`]), or given by the caller (the verification passes the units it
 //! judges with, so planner and judge price the same counted work alike).
 //!
-//! **The search is lazy and its own work is priced by the same model**: methods are taken
-//! cheapest lower bound first (the run at one substep and the fewest sweeps); a method whose
-//! lower bound already costs more than a confirmed choice is rejected without a probe
-//! ([`Rejection::CostlierAtLimit`]); and no probe runs that would take the probes' work past
-//! [`PLAN_SHARE`] of the run's predicted cost (then the best confirmed choice stands, or, with
-//! none, the cheapest prediction runs unconfirmed and the plan says so).
+//! **The search is best first and its own work is priced by the same model**: every pending
+//! probe is keyed by the predicted cost of the run at its setting (a method's first probe by
+//! its lower bound, the run at one substep and the fewest sweeps) and the cheapest runs next;
+//! the search ends when the cheapest pending probe costs as much as the best confirmed choice.
+//! A method whose lower bound already costs more than the choice is rejected without a probe
+//! ([`Rejection::CostlierAtLimit`]), a confirmation climbing past the choice's cost is not run,
+//! and every probe but the confirming hits is priced below the choice: the probes' work is at
+//! most (probes) × (probe steps / run steps) × the run's. A plan never runs on an unconfirmed
+//! prediction.
 use super::{Rejection, UnitCost};
 use std::time::Instant;
 use vsim_math::Real;
@@ -80,16 +83,7 @@ pub struct GridOutcome<M> {
     pub probe_work_seconds: f64,
     /// Wall time of the search, s.
     pub seconds_spent: f64,
-    /// Whether the choice is a prediction the probe budget left unconfirmed.
-    pub unconfirmed: bool,
-    /// Whether the probe budget ([`PLAN_SHARE`]) stopped a probe.
-    pub budget_stopped: bool,
 }
-
-/// The probes' predicted work may be at most this fraction of the planned run's predicted
-/// work (the bound on the planner's own cost is 5 % of the run; the calibration takes
-/// the rest).
-pub const PLAN_SHARE: f64 = 0.03;
 
 /// The predicted cost of `n` output steps at `s` substeps and `k` sweeps: `n s (base + k cg)`.
 #[must_use]
@@ -118,8 +112,49 @@ pub struct Search<'a, M> {
     pub units: &'a [(M, UnitCost)],
 }
 
+/// What the search knows about one method.
+struct MethodState<M> {
+    method: M,
+    unit: UnitCost,
+    iterative: bool,
+    /// The first probe's error, once run (`Some(None)`: it diverged).
+    p0: Option<Option<Real>>,
+    /// The coordinate the confirmation does not move (substeps of an iterative method, else
+    /// sweeps), and the predicted setting.
+    fixed: u32,
+    predicted: Option<(u32, u32, Real)>,
+    /// Index of the last miss along the confirmation's line (`-1`: none), the first hit.
+    lo: isize,
+    hi: Option<(usize, Real)>,
+    stride: usize,
+    probes: u32,
+    diverged: bool,
+    /// A confirming probe is pending (the search stopped before it when it ends).
+    pending: bool,
+}
+
+impl<M: Copy> MethodState<M> {
+    /// The line the confirmation moves along: sweeps of an iterative method, else substeps.
+    fn vals(&self) -> &'static [u32] {
+        if self.iterative { &SWEEPS } else { &SUBSTEPS }
+    }
+
+    fn at(&self, i: usize) -> (u32, u32) {
+        let v = self.vals()[i];
+        if self.iterative {
+            (self.fixed, v)
+        } else {
+            (v, self.fixed)
+        }
+    }
+}
+
 impl<M: Copy + PartialEq> Search<'_, M> {
-    /// Runs the search.
+    /// Runs the search, best first: every pending action (a method's first probe at its lower
+    /// bound, a confirming probe at its setting's predicted run cost) is taken cheapest first,
+    /// and the search ends when the cheapest pending action costs at least the best confirmed
+    /// choice (every remaining action is a lower bound for what its method could achieve).
+    /// The probes run are then all priced below the choice, except the confirming hits.
     #[must_use]
     #[allow(clippy::too_many_lines)]
     pub fn run(&self) -> GridOutcome<M> {
@@ -133,246 +168,219 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             units: self.units.to_vec(),
             probe_work_seconds: 0.0,
             seconds_spent: 0.0,
-            unconfirmed: false,
-            budget_stopped: false,
         };
         let n = self.total as f64;
         let k0 = self.k0;
         let steps = self.probe_steps as f64;
-        let unit_of = |m: M| self.units.iter().find(|(x, _)| *x == m).map(|(_, u)| *u);
-        // Lower bounds: one substep at the fewest sweeps on the grid.
-        let mut order: Vec<(f64, usize, M, UnitCost)> = Vec::new();
-        for (i, &m) in self.methods.iter().enumerate() {
-            let Some(u) = unit_of(m) else {
-                out.candidates.push(GridCandidate {
-                    method: m,
-                    settings: None,
-                    predicted_error: None,
-                    predicted_seconds: None,
-                    rejection: Some(Rejection::ProbeDiverged),
-                });
+        let mut states: Vec<MethodState<M>> = Vec::new();
+        // Pending actions: (predicted run cost, method index, confirmation index or None for
+        // the first probe).
+        let mut pending: Vec<(f64, usize, Option<usize>)> = Vec::new();
+        for &m in self.methods {
+            let Some(unit) = self.units.iter().find(|(x, _)| *x == m).map(|(_, u)| *u) else {
                 continue;
             };
-            let kmin = if (self.iterative)(m) { SWEEPS[0] } else { k0 };
-            order.push((run_cost(u, n, 1, kmin), i, m, u));
+            let iterative = (self.iterative)(m);
+            let kmin = if iterative { SWEEPS[0] } else { k0 };
+            pending.push((run_cost(unit, n, 1, kmin), states.len(), None));
+            states.push(MethodState {
+                method: m,
+                unit,
+                iterative,
+                p0: None,
+                fixed: 1,
+                predicted: None,
+                lo: -1,
+                hi: None,
+                stride: 1,
+                probes: 0,
+                diverged: false,
+                pending: false,
+            });
         }
-        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        // The best confirmed: (cost, candidate index, s, k, measured).
+        // The best confirmed: (cost, method index, s, k, measured).
         let mut done: Option<(f64, usize, u32, u32, Real)> = None;
-        // The cheapest prediction not confirmed (the fallback when the probe budget ran out).
-        let mut fallback: Option<(f64, usize, u32, u32, Real)> = None;
         let mut spent = 0.0f64;
-        // The probes may spend PLAN_SHARE of the run's predicted cost: of the confirmed
-        // choice, else of the cheapest prediction so far, else of the lower bound.
-        let allowance = |done: &Option<(f64, usize, u32, u32, Real)>,
-                         fallback: &Option<(f64, usize, u32, u32, Real)>,
-                         lower: f64| {
-            let run = done
-                .map(|d| d.0)
-                .or(fallback.map(|f| f.0))
-                .unwrap_or(lower)
-                .max(lower);
-            PLAN_SHARE * run
-        };
-        for &(lower, _, m, unit) in &order {
-            let idx = out.candidates.len();
+        loop {
+            // The cheapest pending action (ties: the method first in probe order).
+            let Some(pos) = (0..pending.len()).min_by(|&a, &b| {
+                pending[a]
+                    .0
+                    .total_cmp(&pending[b].0)
+                    .then(pending[a].1.cmp(&pending[b].1))
+            }) else {
+                break;
+            };
+            let (cost, mi, action) = pending[pos];
             if let Some((best, ..)) = done
-                && lower >= best * (1.0 - super::springs::TIE)
+                && cost >= best * (1.0 - super::springs::TIE)
             {
-                out.candidates.push(GridCandidate {
+                break;
+            }
+            pending.swap_remove(pos);
+            let st = &mut states[mi];
+            st.pending = false;
+            let m = st.method;
+            let unit = st.unit;
+            let Some(idx) = action else {
+                // The first probe, at (1, k0).
+                spent += run_cost(unit, steps, 1, k0);
+                let p0 = (self.probe)(m, 1, k0);
+                st.p0 = Some(p0);
+                let Some(p0) = p0 else {
+                    st.diverged = true;
+                    continue;
+                };
+                let iterative = st.iterative;
+                let predict = |s: u32, k: u32| {
+                    let sweeps = if iterative {
+                        Real::from(k0) / Real::from(k)
+                    } else {
+                        1.0
+                    };
+                    p0 * sweeps / Real::from(s * s)
+                };
+                let grid: &[u32] = if iterative { &SWEEPS } else { &[k0] };
+                let mut cheapest: Option<(f64, u32, u32)> = None;
+                for &s in &SUBSTEPS {
+                    for &k in grid {
+                        let c = run_cost(unit, n, s, k);
+                        if predict(s, k) <= self.target && cheapest.is_none_or(|(b, ..)| c < b) {
+                            cheapest = Some((c, s, k));
+                        }
+                    }
+                }
+                // Predicted to miss everywhere: the model is a bound, not a measurement, so
+                // the confirming probes decide, from the grid's most substeps.
+                let (_, s, k) = cheapest.unwrap_or_else(|| {
+                    let s = SUBSTEPS[SUBSTEPS.len() - 1];
+                    (run_cost(unit, n, s, k0), s, k0)
+                });
+                st.predicted = Some((s, k, predict(s, k)));
+                st.fixed = if iterative { s } else { k };
+                let vals = st.vals();
+                let Some(start) = vals.iter().position(|&v| v == if iterative { k } else { s })
+                else {
+                    continue;
+                };
+                // Known failing below: the first probe when it missed and lies on the line.
+                if p0 > self.target
+                    && let Some(x) = (0..vals.len()).find(|&i| st.at(i) == (1, k0))
+                {
+                    st.lo = x as isize;
+                }
+                let next = start.max(usize::try_from(st.lo + 1).unwrap_or(0));
+                if next < vals.len() {
+                    let (s, k) = st.at(next);
+                    pending.push((run_cost(unit, n, s, k), mi, Some(next)));
+                    st.pending = true;
+                }
+                continue;
+            };
+            // A confirming probe at the line's index `idx`.
+            let (s, k) = st.at(idx);
+            st.probes += 1;
+            let p = if (s, k) == (1, k0) {
+                st.p0.flatten()
+            } else {
+                spent += run_cost(unit, steps, s, k);
+                out.confirmations += 1;
+                (self.probe)(m, s, k)
+            };
+            let len = st.vals().len();
+            match p {
+                Some(p) if p <= self.target => {
+                    st.hi = Some((idx, p));
+                    if done.is_none_or(|(b, ..)| cost < b) {
+                        done = Some((cost, mi, s, k, p));
+                    }
+                }
+                r => {
+                    st.diverged |= r.is_none();
+                    st.lo = idx as isize;
+                }
+            }
+            // The next probe of this method: bisection below a hit, else up the line.
+            let next = match st.hi {
+                Some((h, _)) if h as isize - st.lo > 1 => {
+                    Some(usize::try_from((st.lo + h as isize) / 2).unwrap_or(0))
+                }
+                Some(_) => None,
+                None if idx + 1 < len => {
+                    let i = (idx + st.stride).min(len - 1);
+                    st.stride *= 2;
+                    Some(i)
+                }
+                None => None,
+            };
+            if let Some(i) = next
+                && st.probes < CONFIRMATIONS
+            {
+                let (s, k) = st.at(i);
+                pending.push((run_cost(unit, n, s, k), mi, Some(i)));
+                st.pending = true;
+            }
+        }
+        out.probe_work_seconds = spent;
+        for (mi, st) in states.iter().enumerate() {
+            let m = st.method;
+            let lower = {
+                let kmin = if st.iterative { SWEEPS[0] } else { k0 };
+                run_cost(st.unit, n, 1, kmin)
+            };
+            let cand = match (st.p0, st.hi, st.predicted) {
+                (None, ..) => GridCandidate {
                     method: m,
                     settings: None,
                     predicted_error: None,
                     predicted_seconds: Some(lower),
                     rejection: Some(Rejection::CostlierAtLimit),
-                });
-                continue;
-            }
-            let first_cost = run_cost(unit, steps, 1, k0);
-            if spent + first_cost > allowance(&done, &fallback, lower) && (done.is_some() || fallback.is_some()) {
-                out.budget_stopped = true;
-                out.candidates.push(GridCandidate {
-                    method: m,
-                    settings: None,
-                    predicted_error: None,
-                    predicted_seconds: Some(lower),
-                    rejection: Some(Rejection::ProbeBudget),
-                });
-                continue;
-            }
-            spent += first_cost;
-            let Some(p0) = (self.probe)(m, 1, k0) else {
-                out.candidates.push(GridCandidate {
+                },
+                (Some(None), ..) => GridCandidate {
                     method: m,
                     settings: Some((1, k0)),
                     predicted_error: None,
                     predicted_seconds: None,
                     rejection: Some(Rejection::ProbeDiverged),
-                });
-                continue;
-            };
-            let iterative = (self.iterative)(m);
-            let predict = |s: u32, k: u32| {
-                let sweeps = if iterative {
-                    Real::from(k0) / Real::from(k)
-                } else {
-                    1.0
-                };
-                p0 * sweeps / Real::from(s * s)
-            };
-            let grid: &[u32] = if iterative { &SWEEPS } else { &[k0] };
-            let mut cheapest: Option<(f64, u32, u32)> = None;
-            for &s in &SUBSTEPS {
-                for &k in grid {
-                    let c = run_cost(unit, n, s, k);
-                    if predict(s, k) <= self.target && cheapest.is_none_or(|(b, ..)| c < b) {
-                        cheapest = Some((c, s, k));
+                },
+                (Some(Some(_)), Some((h, p)), _) => {
+                    let (s, k) = st.at(h);
+                    GridCandidate {
+                        method: m,
+                        settings: Some((s, k)),
+                        predicted_error: Some(p),
+                        predicted_seconds: Some(run_cost(st.unit, n, s, k)),
+                        rejection: if done.is_some_and(|d| d.1 == mi) {
+                            None
+                        } else {
+                            Some(Rejection::Costlier)
+                        },
                     }
                 }
-            }
-            // Predicted to miss everywhere: the model is a bound, not a measurement, so the
-            // confirming probes decide, from the grid's most substeps.
-            let (c, mut s, mut k) =
-                cheapest.unwrap_or_else(|| {
-                    let s = SUBSTEPS[SUBSTEPS.len() - 1];
-                    (run_cost(unit, n, s, k0), s, k0)
-                });
-            out.candidates.push(GridCandidate {
-                method: m,
-                settings: Some((s, k)),
-                predicted_error: Some(predict(s, k)),
-                predicted_seconds: Some(c),
-                rejection: None,
-            });
-            if let Some((best, ..)) = done
-                && c >= best * (1.0 - super::springs::TIE)
-            {
-                out.candidates[idx].rejection = Some(Rejection::Costlier);
-                continue;
-            }
-            if fallback.is_none_or(|(b, ..)| c < b) {
-                fallback = Some((c, idx, s, k, predict(s, k)));
-            }
-            // Confirm: the dimension the confirmation moves along is the sweeps of an
-            // iterative method, else the substeps; the other stays where the prediction put it.
-            let vals: &[u32] = if iterative { &SWEEPS } else { &SUBSTEPS };
-            let at = |i: usize| if iterative { (s, vals[i]) } else { (vals[i], k) };
-            let Some(start) = vals
-                .iter()
-                .position(|&v| v == if iterative { k } else { s })
-            else {
-                continue;
-            };
-            // Known failing below: the first probe at (1, k0) when it missed the target.
-            let first = (1, k0);
-            let mut lo: isize = if p0 > self.target {
-                vals.iter()
-                    .position(|&v| (if iterative { (s, v) } else { (v, k) }) == first)
-                    .map_or(-1, |x| x as isize)
-            } else {
-                -1
-            };
-            let mut hi: Option<(usize, Real)> = None;
-            let mut probes = 0;
-            let mut over_budget = false;
-            let probe_at = |idx: usize, out: &mut GridOutcome<M>, spent: &mut f64| {
-                let (ss, kk) = at(idx);
-                let cost = run_cost(unit, steps, ss, kk);
-                let run = run_cost(unit, n, ss, kk);
-                let allowed = PLAN_SHARE * done.map_or(run, |d: (f64, usize, u32, u32, Real)| d.0.min(run).max(lower));
-                if *spent + cost > allowed {
-                    return Err(());
-                }
-                *spent += cost;
-                out.confirmations += 1;
-                Ok((self.probe)(m, ss, kk))
-            };
-            // Up (by doubling index strides) until the target is met.
-            let mut i = start.max(usize::try_from(lo + 1).unwrap_or(0));
-            let mut stride = 1;
-            let mut diverged = false;
-            while probes < CONFIRMATIONS {
-                probes += 1;
-                match probe_at(i, &mut out, &mut spent) {
-                    Err(()) => {
-                        over_budget = true;
-                        break;
-                    }
-                    Ok(Some(p)) if p <= self.target => {
-                        hi = Some((i, p));
-                        break;
-                    }
-                    Ok(r) => {
-                        diverged |= r.is_none();
-                        lo = i as isize;
-                        if i + 1 >= vals.len() {
-                            break;
-                        }
-                        i = (i + stride).min(vals.len() - 1);
-                        stride *= 2;
+                (Some(Some(_)), None, pred) => {
+                    let (s, k, e) = pred.unwrap_or((1, k0, Real::NAN));
+                    GridCandidate {
+                        method: m,
+                        settings: Some((s, k)),
+                        predicted_error: Some(e),
+                        predicted_seconds: Some(run_cost(st.unit, n, s, k)),
+                        rejection: Some(if st.pending {
+                            // Its next confirmation costs more than the choice.
+                            Rejection::UnconfirmedCostlier
+                        } else if st.diverged {
+                            Rejection::ProbeDiverged
+                        } else {
+                            Rejection::TooInaccurate
+                        }),
                     }
                 }
-            }
-            // Then bisect between the last miss and the first hit.
-            while let Some((h, _)) = hi
-                && h as isize - lo > 1
-                && probes < CONFIRMATIONS
-                && !over_budget
-            {
-                probes += 1;
-                let mid = usize::try_from((lo + h as isize) / 2).unwrap_or(0);
-                match probe_at(mid, &mut out, &mut spent) {
-                    Err(()) => over_budget = true,
-                    Ok(Some(p)) if p <= self.target => hi = Some((mid, p)),
-                    Ok(_) => lo = mid as isize,
-                }
-            }
-            out.budget_stopped |= over_budget;
-            let measured = hi.map(|(_, p)| p);
-            if let Some((h, _)) = hi {
-                (s, k) = at(h);
-            } else if over_budget {
-                // Not confirmed: the prediction stands as the fallback (set above).
-                out.candidates[idx].rejection = Some(Rejection::ProbeBudget);
-                continue;
-            } else if diverged {
-                out.candidates[idx].rejection = Some(Rejection::ProbeDiverged);
-            }
-            let cost = run_cost(unit, n, s, k);
-            let cand = &mut out.candidates[idx];
-            cand.settings = Some((s, k));
-            cand.predicted_error = measured;
-            cand.predicted_seconds = Some(cost);
-            if fallback.is_some_and(|f| f.1 == idx) {
-                fallback = None;
-            }
-            if let Some(p) = measured {
-                if done.is_none_or(|(b, ..)| cost < b) {
-                    done = Some((cost, idx, s, k, p));
-                }
-            } else if cand.rejection.is_none() {
-                cand.rejection = Some(Rejection::TooInaccurate);
-            }
+            };
+            out.candidates.push(cand);
         }
-        out.probe_work_seconds = spent;
-        // A confirmed choice wins; an unconfirmed prediction runs only when the budget stopped
-        // every confirmation.
-        let pick = match (done, fallback) {
-            (Some(d), _) => Some((d, false)),
-            (None, Some(f)) => Some((f, true)),
-            (None, None) => None,
-        };
-        if let Some(((cost, i, s, k, p), unconfirmed)) = pick {
-            out.chosen = Some((out.candidates[i].method, s, k));
+        if let Some((cost, mi, s, k, p)) = done {
+            out.chosen = Some((states[mi].method, s, k));
             out.measured = Some(p);
             out.seconds = Some(cost);
-            out.unconfirmed = unconfirmed;
-            out.candidates[i].rejection = None;
-            for (j, cand) in out.candidates.iter_mut().enumerate() {
-                if j != i && cand.rejection.is_none() {
-                    cand.rejection = Some(Rejection::Costlier);
-                }
-            }
         }
         out.seconds_spent = t0.elapsed().as_secs_f64();
         out

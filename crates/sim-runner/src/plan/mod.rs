@@ -60,9 +60,9 @@ pub enum Rejection {
     TooInaccurate,
     /// Meets the budget, but costs more than the chosen one.
     Costlier,
-    /// Not probed (or not confirmed): the probe would have taken the planner's own work past
-    /// its share of the run ([`grid::PLAN_SHARE`]).
-    ProbeBudget,
+    /// Not confirmed: its next confirming probe is at a setting whose run costs more than the
+    /// chosen one (the error shown is the prediction).
+    UnconfirmedCostlier,
 }
 
 /// One integrator the planner considered, at the substeps it would need.
@@ -513,7 +513,7 @@ fn describe_spring(s: &mut String, p: &SpringPlan) {
                 "rejected: misses the budget even at the grid's most substeps".to_string()
             }
             Some(Rejection::Costlier) => "rejected: meets the budget at a higher cost".to_string(),
-            Some(Rejection::ProbeBudget) => "not probed: over the planner's share of the run".to_string(),
+            Some(Rejection::UnconfirmedCostlier) => "rejected: not confirmed within the chosen's cost".to_string(),
         };
         let _ = writeln!(s, "    {} x {sub}{err}{cost}: {why}", c.integrator.name());
     }
@@ -605,14 +605,11 @@ fn describe_grid(s: &mut String, g: &GridView<'_>) {
             Some(Rejection::TooInaccurate) => {
                 "rejected: misses the budget on the grid (or in its confirming probes)".to_string()
             }
-            Some(Rejection::Costlier) => "rejected: predicted or measured to meet the budget at a higher cost".to_string(),
+            Some(Rejection::Costlier) => "rejected: meets the budget in its confirming probe at a higher cost".to_string(),
+            Some(Rejection::UnconfirmedCostlier) => "rejected: missed in its confirming probes so far; the next one is at a setting that costs more than the chosen (error shown: the first probe's prediction)".to_string(),
             Some(Rejection::CostlierAtLimit) => {
                 "rejected without a probe: at one substep and the fewest sweeps it already costs more than the chosen".to_string()
             }
-            Some(Rejection::ProbeBudget) => format!(
-                "not probed or not confirmed: the probe would take the planner past {:.0} % of the run's predicted cost",
-                100.0 * grid::PLAN_SHARE
-            ),
             Some(_) => "rejected".to_string(),
         };
         let _ = writeln!(s, "    {} at {set}{err}{cost}: {why}", c.method);

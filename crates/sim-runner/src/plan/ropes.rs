@@ -25,10 +25,10 @@ use vsim_spook_solver::{Rope, RopeDesc, SolverKind};
 pub const METHODS: [SolverKind; 2] = [SolverKind::GaussSeidel, SolverKind::Direct];
 
 /// Shortest probe, output steps.
-pub const MIN_PROBE_STEPS: u64 = 3;
+pub const MIN_PROBE_STEPS: u64 = 10;
 
-/// A probe runs this fraction of the run's output steps (at least [`MIN_PROBE_STEPS`] and,
-/// for a released rope, half its swing).
+/// A probe runs `1 / PROBE_FRACTION` of the run's output steps (at least [`MIN_PROBE_STEPS`]
+/// and, for a released rope, half its swing).
 pub const PROBE_FRACTION: u64 = 75;
 
 /// Sweeps of each solver's first probe.
@@ -73,8 +73,6 @@ pub struct RopePlan {
     pub units: Vec<(SolverKind, UnitCost)>,
     /// Wall time of the calibration, s (0 when the caller gave the units).
     pub calibration_seconds: f64,
-    /// Whether the choice runs on a prediction the probe budget left unconfirmed.
-    pub unconfirmed: bool,
     /// Notes.
     pub notes: Vec<String>,
 }
@@ -226,7 +224,6 @@ pub fn plan(
         probe_work_seconds: 0.0,
         units: Vec::new(),
         calibration_seconds: 0.0,
-        unconfirmed: false,
         notes: Vec::new(),
     };
     out.notes = super::unplanned_notes(&accuracy, "stretch", "for a rope");
@@ -272,13 +269,7 @@ pub fn plan(
         units,
     }
     .run();
-    out.unconfirmed = g.unconfirmed;
-    if g.unconfirmed {
-        out.notes.push(format!(
-            "the probe budget ({:.0} % of the run) left the choice unconfirmed: it runs on the prediction from one probe",
-            100.0 * super::grid::PLAN_SHARE
-        ));
-    }
+
     out.candidates = g.candidates;
     out.units = g.units;
     out.confirmations = g.confirmations;

@@ -116,6 +116,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["spook/relaxation"],
     ),
     (
+        "plan_substeps_doubled",
+        "the constraint planners run twice the substeps their search chose",
+        &["plan/ropes"],
+    ),
+    (
         "attach_lever_sign",
         "the rope-to-sphere joint's angular Jacobian with the wrong sign",
         &["couple/ball_on_rope_period"],

@@ -378,6 +378,14 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             out.candidates.push(cand);
         }
         if let Some((cost, mi, s, k, p)) = done {
+            // Mutant `plan_substeps_doubled`: a wrong planner, twice the substeps it chose
+            // (the verification's cost ratio must catch it).
+            #[cfg(feature = "mutation")]
+            let s = if vsim_math::mutation::is("plan_substeps_doubled") {
+                2 * s
+            } else {
+                s
+            };
             out.chosen = Some((states[mi].method, s, k));
             out.measured = Some(p);
             out.seconds = Some(cost);

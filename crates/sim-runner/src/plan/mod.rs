@@ -214,6 +214,15 @@ pub fn plan_with(scene: &Scene, world: &World, steps: u64, units: Option<&Units>
             ));
         }
         for (i, rope) in world.ropes().iter().enumerate() {
+            // An attached rope takes the SPOOK velocity step with one substep (its joint
+            // solve; docs/physics.md#coupling) and rebuilding it would drop the attachment:
+            // it runs as configured.
+            if scene.couple.iter().any(|c| c.rope == i) {
+                if !out.unplanned.contains(&"coupled ropes") {
+                    out.unplanned.push("coupled ropes");
+                }
+                continue;
+            }
             if let Some(desc) = world.rope_desc(i) {
                 out.ropes.push(ropes::plan(
                     i,

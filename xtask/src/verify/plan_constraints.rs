@@ -372,7 +372,9 @@ fn verify_case<S: Subject>(rows: &mut Rows, csv: &mut String, case: &Case<S>) {
         match case.known_limit {
             None => rows
                 .check(
-                    format!("{q} [counted work x this case's calibrated units, shared with the planner]"),
+                    format!(
+                        "{q} [counted work x this case's calibrated units, shared with the planner]"
+                    ),
                     planned_cost / best_cost,
                     COST_RATIO,
                     Check::AtMost,
@@ -474,6 +476,31 @@ fn contact_cases(dir: &Path) -> Rows {
             },
         );
     }
+    // The shipped scene with a penetration budget, shortened (its own run is 3600 steps).
+    match shipped("rigid_pyramid_heavy.toml") {
+        Ok(world) => {
+            let sys = world.rigid().expect("a rigid scene").clone();
+            verify_case(
+                &mut rows,
+                &mut csv,
+                &Case {
+                    label: "rigid_pyramid_heavy.toml (shipped)".into(),
+                    subject: Contacts {
+                        sys,
+                        dt: world.dt(),
+                    },
+                    steps: 600,
+                    budgets: [1e-2, 1e-3],
+                    what: "penetration (of the smallest radius; exact: gap >= 0)",
+                    known_limit: None,
+                },
+            );
+        }
+        Err(e) => {
+            rows.check_true(format!("rigid_pyramid_heavy.toml loads ({e})"), false)
+                .oracle();
+        }
+    }
     let ok = super::write_atomic(&dir.join("plan_contacts.csv"), csv.as_bytes()).is_ok();
     rows.wrote("plan_contacts.csv written", ok);
     rows
@@ -562,7 +589,43 @@ fn rope_cases(dir: &Path) -> Rows {
             },
         );
     }
+    // The shipped scene with a stretch budget, shortened (its own run is 1200 steps).
+    match shipped("catenary.toml") {
+        Ok(world) => {
+            let desc = world.rope_desc(0).expect("a rope").clone();
+            verify_case(
+                &mut rows,
+                &mut csv,
+                &Case {
+                    label: "catenary.toml (shipped)".into(),
+                    subject: Ropes {
+                        desc,
+                        dt: world.dt(),
+                    },
+                    steps: 300,
+                    budgets: [2e-3, 1e-3],
+                    what: "relative stretch (exact: every link at its rest length)",
+                    known_limit: None,
+                },
+            );
+        }
+        Err(e) => {
+            rows.check_true(format!("catenary.toml loads ({e})"), false)
+                .oracle();
+        }
+    }
     let ok = super::write_atomic(&dir.join("plan_ropes.csv"), csv.as_bytes()).is_ok();
     rows.wrote("plan_ropes.csv written", ok);
     rows
+}
+
+/// The world of the shipped scene `name` (under `scenes/`).
+fn shipped(name: &str) -> Result<vsim_sim_runner::World, String> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes")
+        .join(name);
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let scene =
+        vsim_sim_runner::Scene::from_bytes(&path, text.as_bytes()).map_err(|e| e.to_string())?;
+    vsim_sim_runner::World::new(&scene).map_err(|e| e.to_string())
 }

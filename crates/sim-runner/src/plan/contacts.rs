@@ -212,7 +212,11 @@ pub fn plan(
     // The first probe at (1, k0) runs whole (its error scales the prediction); a confirming
     // probe stops once it misses the target.
     let probe = |m: ContactMethod, s: u32, k: u32| {
-        let stop = if (s, k) == (1, k0) { Real::INFINITY } else { target };
+        let stop = if (s, k) == (1, k0) {
+            Real::INFINITY
+        } else {
+            target
+        };
         max_penetration(configured(sys, m, s, k).ok()?, dt, steps, stop)
     };
     let t_cal = Instant::now();

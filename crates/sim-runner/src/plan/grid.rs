@@ -259,7 +259,9 @@ impl<M: Copy + PartialEq> Search<'_, M> {
                 st.predicted = Some((s, k, predict(s, k)));
                 st.fixed = if iterative { s } else { k };
                 let vals = st.vals();
-                let Some(start) = vals.iter().position(|&v| v == if iterative { k } else { s })
+                let Some(start) = vals
+                    .iter()
+                    .position(|&v| v == if iterative { k } else { s })
                 else {
                     continue;
                 };
@@ -412,4 +414,110 @@ pub fn time_fastest(mut step: impl FnMut() -> Option<(u32, u32)>) -> Option<(f64
         }
     }
     Some(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cell::Cell;
+
+    /// Three methods whose error follows the search's own model exactly
+    /// (`a (k0 / k) / s^2` for the iterative ones, `a / s^2` for the direct one): the search
+    /// must find the brute-force cheapest setting over the whole grid, and never probe a
+    /// method whose lower bound costs more than that.
+    #[test]
+    fn best_first_finds_the_brute_force_cheapest_and_skips_what_the_cost_model_rules_out() {
+        #[derive(Clone, Copy, PartialEq, Debug)]
+        enum M {
+            Cheap,
+            Mid,
+            Dear,
+        }
+        let a = |m: M| match m {
+            M::Cheap => 4.0,
+            M::Mid => 0.5,
+            M::Dear => 1e-3,
+        };
+        let iterative = |m: M| m != M::Mid;
+        let k0 = 5;
+        let err = |m: M, s: u32, k: u32| {
+            let sweeps = if iterative(m) {
+                Real::from(k0) / Real::from(k)
+            } else {
+                1.0
+            };
+            a(m) * sweeps / Real::from(s * s)
+        };
+        let units = [
+            (M::Cheap, UnitCost { base: 1.0, cg: 0.2 }),
+            (M::Mid, UnitCost { base: 3.0, cg: 0.0 }),
+            // Its lower bound (one substep, one sweep) is far above the others' optimum.
+            (
+                M::Dear,
+                UnitCost {
+                    base: 500.0,
+                    cg: 1.0,
+                },
+            ),
+        ];
+        let probes = [Cell::new(0u32), Cell::new(0), Cell::new(0)];
+        let slot = |m: M| match m {
+            M::Cheap => 0,
+            M::Mid => 1,
+            M::Dear => 2,
+        };
+        let probe = |m: M, s: u32, k: u32| {
+            probes[slot(m)].set(probes[slot(m)].get() + 1);
+            Some(err(m, s, k))
+        };
+        let target = 0.01;
+        let total = 100;
+        let g = Search {
+            methods: &[M::Cheap, M::Mid, M::Dear],
+            iterative: &iterative,
+            k0,
+            probe_steps: 10,
+            total,
+            target,
+            probe: &probe,
+            units: &units,
+        }
+        .run();
+        // Brute force over the grid (the direct method at k0 only).
+        let mut best: Option<(f64, M, u32, u32)> = None;
+        for &(m, u) in &units {
+            let ks: Vec<u32> = if iterative(m) {
+                SWEEPS.to_vec()
+            } else {
+                vec![k0]
+            };
+            for &s in &SUBSTEPS {
+                for &k in &ks {
+                    let c = run_cost(u, total as f64, s, k);
+                    if err(m, s, k) <= target && best.is_none_or(|b| c < b.0) {
+                        best = Some((c, m, s, k));
+                    }
+                }
+            }
+        }
+        let (c, m, s, k) = best.expect("a feasible point");
+        let (gm, gs, gk) = g.chosen.expect("a choice");
+        let gc = run_cost(units[slot(gm)].1, total as f64, gs, gk);
+        assert!(
+            gc <= c * (1.0 + TIE_CHECK),
+            "{:?} vs {:?}",
+            (gm, gs, gk, gc),
+            (m, s, k, c)
+        );
+        assert_eq!(probes[2].get(), 0, "the dear method was probed");
+        assert_eq!(
+            g.candidates[2].rejection,
+            Some(Rejection::CostlierAtLimit),
+            "{:?}",
+            g.candidates
+        );
+    }
+
+    /// The search's tie allowance: a choice within it of the brute-force cheapest is one.
+    const TIE_CHECK: f64 = super::super::springs::TIE;
 }

@@ -231,12 +231,7 @@ pub fn plan_with(scene: &Scene, world: &World, steps: u64, units: Option<&Units>
                     scene.accuracy,
                     world.dt(),
                     steps.max(1),
-                    units.and_then(|u| {
-                        u.ropes
-                            .iter()
-                            .find(|(j, _)| *j == i)
-                            .map(|(_, v)| &v[..])
-                    }),
+                    units.and_then(|u| u.ropes.iter().find(|(j, _)| *j == i).map(|(_, v)| &v[..])),
                 ));
             }
         }
@@ -522,7 +517,9 @@ fn describe_spring(s: &mut String, p: &SpringPlan) {
                 "rejected: misses the budget even at the grid's most substeps".to_string()
             }
             Some(Rejection::Costlier) => "rejected: meets the budget at a higher cost".to_string(),
-            Some(Rejection::UnconfirmedCostlier) => "rejected: not confirmed within the chosen's cost".to_string(),
+            Some(Rejection::UnconfirmedCostlier) => {
+                "rejected: not confirmed within the chosen's cost".to_string()
+            }
         };
         let _ = writeln!(s, "    {} x {sub}{err}{cost}: {why}", c.integrator.name());
     }

@@ -232,3 +232,37 @@ fn contacts_and_ropes_are_planned_from_their_budgets() {
         }
     }
 }
+
+#[test]
+fn rigid_and_rope_sections_override_the_scene_budget_field_by_field() {
+    // `[rigid.accuracy]` alone plans the rigid spheres; `[accuracy]`'s penetration is beaten by
+    // it and its energy drift carried over.
+    let scene = shipped(
+        "rigid_stack_heavy.toml",
+        "[accuracy]\npenetration = 0.5\nenergy_drift = 0.1\n[rigid.accuracy]\npenetration = 0.02\n",
+    );
+    let p = vsim_sim_runner::plan_scene(&scene, Some(60)).unwrap();
+    let c = p.contacts.as_ref().expect("planned");
+    assert_eq!(c.budget, Some(0.02));
+    assert_eq!(c.accuracy.energy_drift, Some(0.1));
+    let only_own = shipped(
+        "rigid_stack_heavy.toml",
+        "[rigid.accuracy]\npenetration = 0.02\n",
+    );
+    assert!(plan::has_accuracy(&only_own));
+    let p = vsim_sim_runner::plan_scene(&only_own, Some(60)).unwrap();
+    assert_eq!(p.contacts.as_ref().and_then(|c| c.budget), Some(0.02));
+    // A rope's own section: only that rope is planned.
+    let rope = shipped("rope_heavy_end.toml", "[ropes.accuracy]\nstretch = 1e-3\n");
+    let p = vsim_sim_runner::plan_scene(&rope, Some(60)).unwrap();
+    assert_eq!(p.ropes.len(), 1);
+    assert_eq!(p.ropes[0].budget, Some(1e-3));
+    // Validated like `[accuracy]`.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/rope_heavy_end.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let bad = format!("{text}\n[ropes.accuracy]\nstretch = -1\n");
+    let err = Scene::from_bytes(&path, bad.as_bytes())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("ropes[0].accuracy"), "{err}");
+}

@@ -12,19 +12,23 @@
 //!    whose iterative islands sweep) is predicted at `p(s, k) = p0 (k0 / k) / s^2` from a
 //!    probe at `(1, k0)`. The direct method solves the normal rows exactly; its sweeps serve
 //!    friction only and stay at [`PROBE_SWEEPS`]: `p(s) = p0 / s^2`.
-//! 2. **Probe.** Each method of [`METHODS`] runs a clone of the system from its current state
-//!    for `P` output steps (`N / 40`, at least [`MIN_PROBE_STEPS`]: a stack reaches its
+//! 2. **Probe.** A method's first probe runs a clone of the system from its current state
+//!    for `P` output steps (`N / 75`, at least [`MIN_PROBE_STEPS`]: a stack reaches its
 //!    steady penetration within a few relaxation times) at one substep and `k0` sweeps; its
 //!    largest penetration over the output steps is `p0`. A divergent probe rejects the method.
-//! 3. **Cost.** Unit costs measured on this machine: the fastest of a few timed steps at `k0`
-//!    and `4 k0` sweeps give `t = base + k t_sweep` per substep
-//!    ([`super::springs::unit_cost`]'s split); a run costs `N s (base + k t_sweep)`.
-//! 4. **Choice and the monitored stop.** The cheapest `(method, s, k)` predicted within the
-//!    budget divided by [`super::grid::MARGIN`] is confirmed by probes at its own settings:
-//!    up the grid (sweeps for an iterative method, substeps for the direct one) until the
-//!    monitored penetration is within the target, then bisection down to the fewest that
-//!    are; the next method is confirmed too while its prediction is cheaper than the
-//!    confirmed cost. Sweeps thus stop on the monitored penetration, not a fixed count.
+//! 3. **Cost.** Counted work at unit costs calibrated once per plan ([`calibrate_all`], or
+//!    given by the caller): the fastest of a few timed steps at `k0` and `4 k0` sweeps give
+//!    `t = base + k t_sweep` per substep ([`super::springs::unit_cost`]'s split); a run costs
+//!    `N s (base + k t_sweep)` ([`super::grid::run_cost`]).
+//! 4. **Choice and the monitored stop.** Best first ([`super::grid::Search`]): the pending
+//!    probe whose setting's run is predicted cheapest runs next (a method's first probe at
+//!    its lower bound, one substep and one sweep); a confirming probe at the setting
+//!    predicted within the budget divided by [`super::grid::MARGIN`] moves up the grid
+//!    (sweeps for an iterative method, substeps for the direct one) until the monitored
+//!    penetration is within the target, then bisects down; planning ends when the cheapest
+//!    pending probe costs the best confirmed choice. Sweeps thus stop on the monitored
+//!    penetration, not a fixed count, and a solver whose lower bound costs more than the
+//!    choice is never probed.
 //!
 //! Pile-ups later in a run than the probes see (spheres dropped from high up) are not
 //! foreseen; the plan says what it saw.

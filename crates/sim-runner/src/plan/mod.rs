@@ -140,6 +140,8 @@ pub struct Plan {
 pub fn has_accuracy(scene: &Scene) -> bool {
     !scene.accuracy.is_empty()
         || scene.cloth.as_ref().is_some_and(|c| !c.accuracy.is_empty())
+        || scene.rigid.as_ref().is_some_and(|r| !r.accuracy.is_empty())
+        || scene.rope_accuracy.iter().any(|a| !a.is_empty())
         || scene
             .springs
             .as_ref()
@@ -203,17 +205,32 @@ pub fn plan_with(scene: &Scene, world: &World, steps: u64, units: Option<&Units>
             given,
         ));
     }
-    if !scene.accuracy.is_empty() {
-        if let Some(rb) = world.rigid() {
+    // The rigid spheres and each rope: their own `[rigid.accuracy]` / `[ropes.accuracy]`
+    // over the scene's `[accuracy]`, field by field.
+    let rigid_accuracy = scene
+        .rigid
+        .as_ref()
+        .map_or(scene.accuracy, |r| r.accuracy.or(scene.accuracy));
+    {
+        if let Some(rb) = world.rigid()
+            && !rigid_accuracy.is_empty()
+        {
             out.contacts = Some(contacts::plan(
                 rb,
-                scene.accuracy,
+                rigid_accuracy,
                 world.dt(),
                 steps.max(1),
                 units.and_then(|u| u.contacts.as_deref()),
             ));
         }
         for (i, rope) in world.ropes().iter().enumerate() {
+            let accuracy = scene
+                .rope_accuracy
+                .get(i)
+                .map_or(scene.accuracy, |a| a.or(scene.accuracy));
+            if accuracy.is_empty() {
+                continue;
+            }
             // An attached rope takes the SPOOK velocity step with one substep (its joint
             // solve; docs/physics.md#coupling) and rebuilding it would drop the attachment:
             // it runs as configured.
@@ -228,14 +245,14 @@ pub fn plan_with(scene: &Scene, world: &World, steps: u64, units: Option<&Units>
                     i,
                     rope,
                     desc,
-                    scene.accuracy,
+                    accuracy,
                     world.dt(),
                     steps.max(1),
                     units.and_then(|u| u.ropes.iter().find(|(j, _)| *j == i).map(|(_, v)| &v[..])),
                 ));
             }
         }
-        if scene.particles.is_some() {
+        if scene.particles.is_some() && !scene.accuracy.is_empty() {
             out.unplanned.push("particles");
         }
     }

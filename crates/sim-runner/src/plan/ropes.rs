@@ -3,12 +3,14 @@
 //! substeps per output step, from a `stretch` budget (the largest relative link violation
 //! `|l - l0| / l0` after any output step).
 //!
-//! The search is [`super::grid::Search`]: a probe per solver from the rope's current state at
-//! one substep and [`PROBE_SWEEPS`] sweeps over [`probe_steps`] output steps (`N / 40`, at
-//! least [`MIN_PROBE_STEPS`] and half the rope's pendulum period), the violation predicted as `s^-2` in the substeps and `1/k` in the
-//! sweeps for Gauss–Seidel (the direct solve's stretch depends on the substeps only), the
-//! cheapest predicted setting confirmed by a probe at its own settings and moved one grid
-//! point up while the monitored stretch is over the target (budget / [`super::grid::MARGIN`]).
+//! The search is [`super::grid::Search`] (best first, priced by counted work at unit costs
+//! calibrated once per plan, [`calibrate_all`], or given by the caller): a first probe per
+//! solver from the rope's current state at one substep and [`PROBE_SWEEPS`] sweeps over
+//! [`probe_steps`] output steps (`N / 75`, at least [`MIN_PROBE_STEPS`] and half the rope's
+//! pendulum period), the violation predicted as `s^-2` in the substeps and `1/k` in the sweeps
+//! for Gauss–Seidel (the direct solve's stretch depends on the substeps only), the cheapest
+//! predicted setting confirmed by probes at its own settings, moving up the grid while the
+//! monitored stretch is over the target (budget / [`super::grid::MARGIN`]).
 //! Gauss–Seidel also stops on its own residual tolerance (the scene's) below the cap.
 //! Unit costs are timed steps at one substep and `k0`, `4 k0` sweeps. The rope's remedies
 //! (projection, geometric stiffness, implicit steps) are kept as the scene sets them.

@@ -111,6 +111,8 @@ pub struct Scene {
     pub cloth: Option<cloth::Cloth>,
     /// Rope descriptions (gravity set by the world), one per `[[ropes]]` entry.
     pub ropes: Vec<vsim_spook_solver::RopeDesc>,
+    /// Each rope's own `[ropes.accuracy]` (empty when absent), one per `[[ropes]]` entry.
+    pub rope_accuracy: Vec<Accuracy>,
     /// The general spring system, when the scene has `[springs]`.
     pub springs: Option<springs::Springs>,
     /// Rigid spheres and their solver settings, when the scene has `[rigid]`.
@@ -376,6 +378,17 @@ impl SceneFile {
             .enumerate()
             .map(|(i, r)| r.validate(i))
             .collect::<Check<Vec<_>>>()?;
+        let rope_accuracy = self
+            .ropes
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                r.accuracy
+                    .map(|a| a.validate(&format!("ropes[{i}].accuracy")))
+                    .transpose()
+                    .map(Option::unwrap_or_default)
+            })
+            .collect::<Check<Vec<_>>>()?;
         let springs = self.springs.map(|s| s.validate()).transpose()?;
         let rigid = self.rigid.map(|r| r.validate()).transpose()?;
         let radii: Option<Vec<Real>> = rigid
@@ -445,6 +458,7 @@ impl SceneFile {
             particles,
             cloth,
             ropes,
+            rope_accuracy,
             springs,
             rigid,
             couple,

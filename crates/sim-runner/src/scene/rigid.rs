@@ -14,6 +14,9 @@ use vsim_rigid::contact::RigidConfig;
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RigidSection {
+    /// `[rigid.accuracy]`: the rigid spheres' budgets, overriding `[accuracy]` field by field.
+    #[serde(default)]
+    pub accuracy: Option<super::AccuracySection>,
     /// `[[rigid.spheres]]`: spheres given one by one (fields as `[[particles.spheres]]`).
     #[serde(default)]
     pub spheres: Vec<SphereEntry>,
@@ -55,10 +58,17 @@ pub struct Rigid {
     pub block_starts: Vec<usize>,
     /// Solver settings (gravity set by the world).
     pub config: RigidConfig,
+    /// `[rigid.accuracy]` (empty when absent).
+    pub accuracy: super::Accuracy,
 }
 
 impl RigidSection {
     pub(super) fn validate(self) -> Check<Rigid> {
+        let accuracy = self
+            .accuracy
+            .map(|a| a.validate("rigid.accuracy"))
+            .transpose()?
+            .unwrap_or_default();
         let mut config = RigidConfig {
             rotation: self.rotation,
             ..RigidConfig::default()
@@ -120,6 +130,7 @@ impl RigidSection {
             spheres: p.spheres,
             block_starts: p.block_starts,
             config,
+            accuracy,
         })
     }
 }

@@ -80,6 +80,9 @@ pub struct RopeSection {
     /// Newton iterations of the energy-conserving implicit midpoint step; default 0 (off).
     #[serde(default)]
     pub implicit_midpoint: u32,
+    /// `[ropes.accuracy]`: this rope's budgets, overriding `[accuracy]` field by field.
+    #[serde(default)]
+    pub accuracy: Option<super::AccuracySection>,
 }
 
 fn d_pinned() -> String {

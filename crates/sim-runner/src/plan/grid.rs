@@ -201,16 +201,13 @@ impl<M: Copy + PartialEq> Search<'_, M> {
         // The best confirmed: (cost, method index, s, k, measured).
         let mut done: Option<(f64, usize, u32, u32, Real)> = None;
         let mut spent = 0.0f64;
-        loop {
-            // The cheapest pending action (ties: the method first in probe order).
-            let Some(pos) = (0..pending.len()).min_by(|&a, &b| {
-                pending[a]
-                    .0
-                    .total_cmp(&pending[b].0)
-                    .then(pending[a].1.cmp(&pending[b].1))
-            }) else {
-                break;
-            };
+        // The cheapest pending action next (ties: the method first in probe order).
+        while let Some(pos) = (0..pending.len()).min_by(|&a, &b| {
+            pending[a]
+                .0
+                .total_cmp(&pending[b].0)
+                .then(pending[a].1.cmp(&pending[b].1))
+        }) {
             let (cost, mi, action) = pending[pos];
             if let Some((best, ..)) = done
                 && cost >= best * (1.0 - super::springs::TIE)

@@ -589,7 +589,8 @@ fn rope_cases(dir: &Path) -> Rows {
             },
         );
     }
-    // The shipped scene with a stretch budget, shortened (its own run is 1200 steps).
+    // A shipped rope scene, shortened (its own run is 1200 steps); it ships without a budget
+    // (a snapshot does not carry a planned rope's method yet), verify gives it two.
     match shipped("catenary.toml") {
         Ok(world) => {
             let desc = world.rope_desc(0).expect("a rope").clone();

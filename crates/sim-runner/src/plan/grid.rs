@@ -12,7 +12,23 @@
 //! long chain is in its slow linear regime, where the residual after `k` sweeps falls at least
 //! as fast as `1/k` from a warm start (measured: a five-sphere stack at 5, 10, 20, 40 sweeps
 //! penetrates 2.28, 1.07, 0.49, 0.22 of the radius).
-
+//!
+//! **The cost model** ([`run_cost`]): an output step at `s` substeps and `k` sweeps is counted
+//! as `s` substeps and `s k` sweeps (the sweeps the system reports running), and costs
+//! `s (base + k sweep)` with the method's unit costs ([`UnitCost`]: `base` per substep,
+//! `cg` per sweep) calibrated once, before the search ([`super::contacts::calibrate`],
+//! [`super::ropes::calibrate`]), or given by the caller (the verification passes the units it
+//! judges with, so planner and judge price the same counted work alike).
+//!
+//! **The search is best first and its own work is priced by the same model**: every pending
+//! probe is keyed by the predicted cost of the run at its setting (a method's first probe by
+//! its lower bound, the run at one substep and the fewest sweeps) and the cheapest runs next;
+//! the search ends when the cheapest pending probe costs as much as the best confirmed choice.
+//! A method whose lower bound already costs more than the choice is rejected without a probe
+//! ([`Rejection::CostlierAtLimit`]), a confirmation climbing past the choice's cost is not run,
+//! and every probe but the confirming hits is priced below the choice: the probes' work is at
+//! most (probes) × (probe steps / run steps) × the run's. A plan never runs on an unconfirmed
+//! prediction.
 use super::{Rejection, UnitCost};
 use std::time::Instant;
 use vsim_math::Real;
@@ -69,9 +85,15 @@ pub struct GridOutcome<M> {
     pub seconds_spent: f64,
 }
 
+/// The predicted cost of `n` output steps at `s` substeps and `k` sweeps: `n s (base + k cg)`.
+#[must_use]
+pub fn run_cost(u: UnitCost, n: f64, s: u32, k: u32) -> f64 {
+    n * f64::from(s) * (u.base + f64::from(k) * u.cg)
+}
+
 /// What a search needs to know about its system.
 pub struct Search<'a, M> {
-    /// Methods in probe order.
+    /// Methods in probe order (ties go to the earlier).
     pub methods: &'a [M],
     /// Whether the method's error depends on the sweeps (else they stay at `k0`).
     pub iterative: &'a dyn Fn(M) -> bool,
@@ -86,13 +108,55 @@ pub struct Search<'a, M> {
     /// Runs a probe at `(method, substeps, sweeps)` for `probe_steps`: the largest error over
     /// its output steps, `None` when it diverged.
     pub probe: &'a dyn Fn(M, u32, u32) -> Option<Real>,
-    /// Unit costs of `method` at `k0` sweeps from the current state.
-    pub calibrate: &'a dyn Fn(M, u32) -> Option<UnitCost>,
+    /// Unit costs per method, calibrated once (a method without one could not be stepped).
+    pub units: &'a [(M, UnitCost)],
+}
+
+/// What the search knows about one method.
+struct MethodState<M> {
+    method: M,
+    unit: UnitCost,
+    iterative: bool,
+    /// The first probe's error, once run (`Some(None)`: it diverged).
+    p0: Option<Option<Real>>,
+    /// The coordinate the confirmation does not move (substeps of an iterative method, else
+    /// sweeps), and the predicted setting.
+    fixed: u32,
+    predicted: Option<(u32, u32, Real)>,
+    /// Index of the last miss along the confirmation's line (`-1`: none), the first hit.
+    lo: isize,
+    hi: Option<(usize, Real)>,
+    stride: usize,
+    probes: u32,
+    diverged: bool,
+    /// A confirming probe is pending (the search stopped before it when it ends).
+    pending: bool,
+}
+
+impl<M: Copy> MethodState<M> {
+    /// The line the confirmation moves along: sweeps of an iterative method, else substeps.
+    fn vals(&self) -> &'static [u32] {
+        if self.iterative { &SWEEPS } else { &SUBSTEPS }
+    }
+
+    fn at(&self, i: usize) -> (u32, u32) {
+        let v = self.vals()[i];
+        if self.iterative {
+            (self.fixed, v)
+        } else {
+            (v, self.fixed)
+        }
+    }
 }
 
 impl<M: Copy + PartialEq> Search<'_, M> {
-    /// Runs the search.
+    /// Runs the search, best first: every pending action (a method's first probe at its lower
+    /// bound, a confirming probe at its setting's predicted run cost) is taken cheapest first,
+    /// and the search ends when the cheapest pending action costs at least the best confirmed
+    /// choice (every remaining action is a lower bound for what its method could achieve).
+    /// The probes run are then all priced below the choice, except the confirming hits.
     #[must_use]
+    #[allow(clippy::too_many_lines)]
     pub fn run(&self) -> GridOutcome<M> {
         let t0 = Instant::now();
         let mut out = GridOutcome {
@@ -101,200 +165,233 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             measured: None,
             seconds: None,
             confirmations: 0,
-            units: Vec::new(),
+            units: self.units.to_vec(),
             probe_work_seconds: 0.0,
             seconds_spent: 0.0,
         };
         let n = self.total as f64;
         let k0 = self.k0;
         let steps = self.probe_steps as f64;
-        let cost_of = |u: UnitCost, s: u32, k: u32| f64::from(s) * (u.base + f64::from(k) * u.cg);
-        // Predicted candidates: (cost, index in out.candidates, unit, p0).
-        let mut ranked: Vec<(f64, usize, UnitCost, Real)> = Vec::new();
+        let mut states: Vec<MethodState<M>> = Vec::new();
+        // Pending actions: (predicted run cost, method index, confirmation index or None for
+        // the first probe).
+        let mut pending: Vec<(f64, usize, Option<usize>)> = Vec::new();
         for &m in self.methods {
-            let Some(p0) = (self.probe)(m, 1, k0) else {
-                out.candidates.push(GridCandidate {
+            let Some(unit) = self.units.iter().find(|(x, _)| *x == m).map(|(_, u)| *u) else {
+                continue;
+            };
+            let iterative = (self.iterative)(m);
+            let kmin = if iterative { SWEEPS[0] } else { k0 };
+            pending.push((run_cost(unit, n, 1, kmin), states.len(), None));
+            states.push(MethodState {
+                method: m,
+                unit,
+                iterative,
+                p0: None,
+                fixed: 1,
+                predicted: None,
+                lo: -1,
+                hi: None,
+                stride: 1,
+                probes: 0,
+                diverged: false,
+                pending: false,
+            });
+        }
+        // The best confirmed: (cost, method index, s, k, measured).
+        let mut done: Option<(f64, usize, u32, u32, Real)> = None;
+        let mut spent = 0.0f64;
+        // The cheapest pending action next (ties: the method first in probe order).
+        while let Some(pos) = (0..pending.len()).min_by(|&a, &b| {
+            pending[a]
+                .0
+                .total_cmp(&pending[b].0)
+                .then(pending[a].1.cmp(&pending[b].1))
+        }) {
+            let (cost, mi, action) = pending[pos];
+            if let Some((best, ..)) = done
+                && cost >= best * (1.0 - super::springs::TIE)
+            {
+                break;
+            }
+            pending.swap_remove(pos);
+            let st = &mut states[mi];
+            st.pending = false;
+            let m = st.method;
+            let unit = st.unit;
+            let Some(idx) = action else {
+                // The first probe, at (1, k0).
+                spent += run_cost(unit, steps, 1, k0);
+                let p0 = (self.probe)(m, 1, k0);
+                st.p0 = Some(p0);
+                let Some(p0) = p0 else {
+                    st.diverged = true;
+                    continue;
+                };
+                let iterative = st.iterative;
+                let predict = |s: u32, k: u32| {
+                    let sweeps = if iterative {
+                        Real::from(k0) / Real::from(k)
+                    } else {
+                        1.0
+                    };
+                    p0 * sweeps / Real::from(s * s)
+                };
+                let grid: &[u32] = if iterative { &SWEEPS } else { &[k0] };
+                let mut cheapest: Option<(f64, u32, u32)> = None;
+                for &s in &SUBSTEPS {
+                    for &k in grid {
+                        let c = run_cost(unit, n, s, k);
+                        if predict(s, k) <= self.target && cheapest.is_none_or(|(b, ..)| c < b) {
+                            cheapest = Some((c, s, k));
+                        }
+                    }
+                }
+                // Predicted to miss everywhere: the model is a bound, not a measurement, so
+                // the confirming probes decide, from the grid's most substeps.
+                let (_, s, k) = cheapest.unwrap_or_else(|| {
+                    let s = SUBSTEPS[SUBSTEPS.len() - 1];
+                    (run_cost(unit, n, s, k0), s, k0)
+                });
+                st.predicted = Some((s, k, predict(s, k)));
+                st.fixed = if iterative { s } else { k };
+                let vals = st.vals();
+                let Some(start) = vals
+                    .iter()
+                    .position(|&v| v == if iterative { k } else { s })
+                else {
+                    continue;
+                };
+                // Known failing below: the first probe when it missed and lies on the line.
+                if p0 > self.target
+                    && let Some(x) = (0..vals.len()).find(|&i| st.at(i) == (1, k0))
+                {
+                    st.lo = x as isize;
+                }
+                let next = start.max(usize::try_from(st.lo + 1).unwrap_or(0));
+                if next < vals.len() {
+                    let (s, k) = st.at(next);
+                    pending.push((run_cost(unit, n, s, k), mi, Some(next)));
+                    st.pending = true;
+                }
+                continue;
+            };
+            // A confirming probe at the line's index `idx`.
+            let (s, k) = st.at(idx);
+            st.probes += 1;
+            let p = if (s, k) == (1, k0) {
+                st.p0.flatten()
+            } else {
+                spent += run_cost(unit, steps, s, k);
+                out.confirmations += 1;
+                (self.probe)(m, s, k)
+            };
+            let len = st.vals().len();
+            match p {
+                Some(p) if p <= self.target => {
+                    st.hi = Some((idx, p));
+                    if done.is_none_or(|(b, ..)| cost < b) {
+                        done = Some((cost, mi, s, k, p));
+                    }
+                }
+                r => {
+                    st.diverged |= r.is_none();
+                    st.lo = idx as isize;
+                }
+            }
+            // The next probe of this method: bisection below a hit, else up the line.
+            let next = match st.hi {
+                Some((h, _)) if h as isize - st.lo > 1 => {
+                    Some(usize::try_from((st.lo + h as isize) / 2).unwrap_or(0))
+                }
+                Some(_) => None,
+                None if idx + 1 < len => {
+                    let i = (idx + st.stride).min(len - 1);
+                    st.stride *= 2;
+                    Some(i)
+                }
+                None => None,
+            };
+            if let Some(i) = next
+                && st.probes < CONFIRMATIONS
+            {
+                let (s, k) = st.at(i);
+                pending.push((run_cost(unit, n, s, k), mi, Some(i)));
+                st.pending = true;
+            }
+        }
+        out.probe_work_seconds = spent;
+        for (mi, st) in states.iter().enumerate() {
+            let m = st.method;
+            let lower = {
+                let kmin = if st.iterative { SWEEPS[0] } else { k0 };
+                run_cost(st.unit, n, 1, kmin)
+            };
+            let cand = match (st.p0, st.hi, st.predicted) {
+                (None, ..) => GridCandidate {
+                    method: m,
+                    settings: None,
+                    predicted_error: None,
+                    predicted_seconds: Some(lower),
+                    rejection: Some(Rejection::CostlierAtLimit),
+                },
+                (Some(None), ..) => GridCandidate {
                     method: m,
                     settings: Some((1, k0)),
                     predicted_error: None,
                     predicted_seconds: None,
                     rejection: Some(Rejection::ProbeDiverged),
-                });
-                continue;
-            };
-            let Some(unit) = (self.calibrate)(m, k0) else {
-                continue;
-            };
-            out.units.push((m, unit));
-            out.probe_work_seconds += steps * cost_of(unit, 1, k0);
-            let iterative = (self.iterative)(m);
-            let predict = |s: u32, k: u32| {
-                let sweeps = if iterative {
-                    Real::from(k0) / Real::from(k)
-                } else {
-                    1.0
-                };
-                p0 * sweeps / Real::from(s * s)
-            };
-            let grid: &[u32] = if iterative { &SWEEPS } else { &[k0] };
-            let mut cheapest: Option<(f64, u32, u32)> = None;
-            for &s in &SUBSTEPS {
-                for &k in grid {
-                    let c = n * cost_of(unit, s, k);
-                    if predict(s, k) <= self.target && cheapest.is_none_or(|(b, ..)| c < b) {
-                        cheapest = Some((c, s, k));
-                    }
-                }
-            }
-            match cheapest {
-                Some((c, s, k)) => {
-                    ranked.push((c, out.candidates.len(), unit, p0));
-                    out.candidates.push(GridCandidate {
+                },
+                (Some(Some(_)), Some((h, p)), _) => {
+                    let (s, k) = st.at(h);
+                    GridCandidate {
                         method: m,
                         settings: Some((s, k)),
-                        predicted_error: Some(predict(s, k)),
-                        predicted_seconds: Some(c),
-                        rejection: None,
-                    });
+                        predicted_error: Some(p),
+                        predicted_seconds: Some(run_cost(st.unit, n, s, k)),
+                        rejection: if done.is_some_and(|d| d.1 == mi) {
+                            None
+                        } else {
+                            Some(Rejection::Costlier)
+                        },
+                    }
                 }
-                None => {
-                    // Predicted to miss everywhere: the model is a bound, not a measurement,
-                    // so the confirming probes decide, from the grid's most substeps.
-                    let s = SUBSTEPS[SUBSTEPS.len() - 1];
-                    let c = n * cost_of(unit, s, k0);
-                    ranked.push((c, out.candidates.len(), unit, p0));
-                    out.candidates.push(GridCandidate {
+                (Some(Some(_)), None, pred) => {
+                    let (s, k, e) = pred.unwrap_or((1, k0, Real::NAN));
+                    GridCandidate {
                         method: m,
-                        settings: Some((s, k0)),
-                        predicted_error: Some(predict(s, k0)),
-                        predicted_seconds: Some(c),
-                        rejection: None,
-                    });
+                        settings: Some((s, k)),
+                        predicted_error: Some(e),
+                        predicted_seconds: Some(run_cost(st.unit, n, s, k)),
+                        rejection: Some(if st.pending {
+                            // Its next confirmation costs more than the choice.
+                            Rejection::UnconfirmedCostlier
+                        } else if st.diverged {
+                            Rejection::ProbeDiverged
+                        } else {
+                            Rejection::TooInaccurate
+                        }),
+                    }
                 }
-            }
+            };
+            out.candidates.push(cand);
         }
-        // Cheapest predicted first; a tie (within `TIE`) goes to the method probed first.
-        ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut done: Option<(f64, usize, u32, u32, Real)> = None;
-        for &(c, i, unit, _) in &ranked {
-            if let Some((best, ..)) = done
-                && c >= best * (1.0 - super::springs::TIE)
-            {
-                break;
-            }
-            let m = out.candidates[i].method;
-            let Some((mut s, mut k)) = out.candidates[i].settings else {
-                continue;
-            };
-            let iterative = (self.iterative)(m);
-            // The dimension the confirmation moves along: the sweeps of an iterative method,
-            // else the substeps; the other stays where the prediction put it.
-            let vals: &[u32] = if iterative { &SWEEPS } else { &SUBSTEPS };
-            let at = |i: usize| {
-                if iterative {
-                    (s, vals[i])
-                } else {
-                    (vals[i], k)
-                }
-            };
-            let Some(start) = vals
-                .iter()
-                .position(|&v| v == if iterative { k } else { s })
-            else {
-                continue;
-            };
-            // Known failing below: the first probe at (1, k0) when it missed the target.
-            let p0 = ranked_p0(&ranked, i);
-            let first = if iterative { (1, k0) } else { (1, k) };
-            let mut lo: isize = if p0 > self.target {
-                vals.iter()
-                    .position(|&v| (if iterative { (s, v) } else { (v, k) }) == first)
-                    .map_or(-1, |x| x as isize)
+        if let Some((cost, mi, s, k, p)) = done {
+            // Mutant `plan_substeps_doubled`: a wrong planner, twice the substeps it chose
+            // (the verification's cost ratio must catch it).
+            #[cfg(feature = "mutation")]
+            let s = if vsim_math::mutation::is("plan_substeps_doubled") {
+                2 * s
             } else {
-                -1
+                s
             };
-            let mut hi: Option<(usize, Real)> = None;
-            let mut probes = 0;
-            let probe_at = |idx: usize, out: &mut GridOutcome<M>| {
-                let (ss, kk) = at(idx);
-                out.confirmations += 1;
-                out.probe_work_seconds += steps * cost_of(unit, ss, kk);
-                (self.probe)(m, ss, kk)
-            };
-            // Up (by doubling index strides) until the target is met.
-            let mut idx = start.max(usize::try_from(lo + 1).unwrap_or(0));
-            let mut stride = 1;
-            let mut diverged = false;
-            while probes < CONFIRMATIONS {
-                probes += 1;
-                match probe_at(idx, &mut out) {
-                    Some(p) if p <= self.target => {
-                        hi = Some((idx, p));
-                        break;
-                    }
-                    r => {
-                        diverged |= r.is_none();
-                        lo = idx as isize;
-                        if idx + 1 >= vals.len() {
-                            break;
-                        }
-                        idx = (idx + stride).min(vals.len() - 1);
-                        stride *= 2;
-                    }
-                }
-            }
-            // Then bisect between the last miss and the first hit.
-            while let Some((h, _)) = hi
-                && h as isize - lo > 1
-                && probes < CONFIRMATIONS
-            {
-                probes += 1;
-                let mid = usize::try_from((lo + h as isize) / 2).unwrap_or(0);
-                match probe_at(mid, &mut out) {
-                    Some(p) if p <= self.target => hi = Some((mid, p)),
-                    _ => lo = mid as isize,
-                }
-            }
-            let measured = hi.map(|(_, p)| p);
-            if let Some((h, _)) = hi {
-                (s, k) = at(h);
-            } else if diverged {
-                out.candidates[i].rejection = Some(Rejection::ProbeDiverged);
-            }
-            let cost = n * cost_of(unit, s, k);
-            let cand = &mut out.candidates[i];
-            cand.settings = Some((s, k));
-            cand.predicted_error = measured;
-            cand.predicted_seconds = Some(cost);
-            if let Some(p) = measured {
-                if done.is_none_or(|(b, ..)| cost < b) {
-                    done = Some((cost, i, s, k, p));
-                }
-            } else if cand.rejection.is_none() {
-                cand.rejection = Some(Rejection::TooInaccurate);
-            }
-        }
-        if let Some((cost, i, s, k, p)) = done {
-            out.chosen = Some((out.candidates[i].method, s, k));
+            out.chosen = Some((states[mi].method, s, k));
             out.measured = Some(p);
             out.seconds = Some(cost);
-            for (j, cand) in out.candidates.iter_mut().enumerate() {
-                if j != i && cand.rejection.is_none() {
-                    cand.rejection = Some(Rejection::Costlier);
-                }
-            }
         }
         out.seconds_spent = t0.elapsed().as_secs_f64();
         out
     }
-}
-
-/// The first probe's error of candidate `i` in `ranked`.
-fn ranked_p0(ranked: &[(f64, usize, UnitCost, Real)], i: usize) -> Real {
-    ranked
-        .iter()
-        .find(|r| r.1 == i)
-        .map_or(Real::INFINITY, |r| r.3)
 }
 
 /// Timing repeats of a calibration (the fastest kept: the least disturbed by other load).
@@ -314,4 +411,110 @@ pub fn time_fastest(mut step: impl FnMut() -> Option<(u32, u32)>) -> Option<(f64
         }
     }
     Some(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cell::Cell;
+
+    /// Three methods whose error follows the search's own model exactly
+    /// (`a (k0 / k) / s^2` for the iterative ones, `a / s^2` for the direct one): the search
+    /// must find the brute-force cheapest setting over the whole grid, and never probe a
+    /// method whose lower bound costs more than that.
+    #[test]
+    fn best_first_finds_the_brute_force_cheapest_and_skips_what_the_cost_model_rules_out() {
+        #[derive(Clone, Copy, PartialEq, Debug)]
+        enum M {
+            Cheap,
+            Mid,
+            Dear,
+        }
+        let a = |m: M| match m {
+            M::Cheap => 4.0,
+            M::Mid => 0.5,
+            M::Dear => 1e-3,
+        };
+        let iterative = |m: M| m != M::Mid;
+        let k0 = 5;
+        let err = |m: M, s: u32, k: u32| {
+            let sweeps = if iterative(m) {
+                Real::from(k0) / Real::from(k)
+            } else {
+                1.0
+            };
+            a(m) * sweeps / Real::from(s * s)
+        };
+        let units = [
+            (M::Cheap, UnitCost { base: 1.0, cg: 0.2 }),
+            (M::Mid, UnitCost { base: 3.0, cg: 0.0 }),
+            // Its lower bound (one substep, one sweep) is far above the others' optimum.
+            (
+                M::Dear,
+                UnitCost {
+                    base: 500.0,
+                    cg: 1.0,
+                },
+            ),
+        ];
+        let probes = [Cell::new(0u32), Cell::new(0), Cell::new(0)];
+        let slot = |m: M| match m {
+            M::Cheap => 0,
+            M::Mid => 1,
+            M::Dear => 2,
+        };
+        let probe = |m: M, s: u32, k: u32| {
+            probes[slot(m)].set(probes[slot(m)].get() + 1);
+            Some(err(m, s, k))
+        };
+        let target = 0.01;
+        let total = 100;
+        let g = Search {
+            methods: &[M::Cheap, M::Mid, M::Dear],
+            iterative: &iterative,
+            k0,
+            probe_steps: 10,
+            total,
+            target,
+            probe: &probe,
+            units: &units,
+        }
+        .run();
+        // Brute force over the grid (the direct method at k0 only).
+        let mut best: Option<(f64, M, u32, u32)> = None;
+        for &(m, u) in &units {
+            let ks: Vec<u32> = if iterative(m) {
+                SWEEPS.to_vec()
+            } else {
+                vec![k0]
+            };
+            for &s in &SUBSTEPS {
+                for &k in &ks {
+                    let c = run_cost(u, total as f64, s, k);
+                    if err(m, s, k) <= target && best.is_none_or(|b| c < b.0) {
+                        best = Some((c, m, s, k));
+                    }
+                }
+            }
+        }
+        let (c, m, s, k) = best.expect("a feasible point");
+        let (gm, gs, gk) = g.chosen.expect("a choice");
+        let gc = run_cost(units[slot(gm)].1, total as f64, gs, gk);
+        assert!(
+            gc <= c * (1.0 + TIE_CHECK),
+            "{:?} vs {:?}",
+            (gm, gs, gk, gc),
+            (m, s, k, c)
+        );
+        assert_eq!(probes[2].get(), 0, "the dear method was probed");
+        assert_eq!(
+            g.candidates[2].rejection,
+            Some(Rejection::CostlierAtLimit),
+            "{:?}",
+            g.candidates
+        );
+    }
+
+    /// The search's tie allowance: a choice within it of the brute-force cheapest is one.
+    const TIE_CHECK: f64 = super::super::springs::TIE;
 }

@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![forbid(unsafe_code)]
 
+mod couple;
 pub mod error;
 pub mod output;
 pub mod plan;

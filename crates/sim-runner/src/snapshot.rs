@@ -49,6 +49,10 @@ pub struct Snapshot {
     pub springs: Option<SpringState>,
     /// One per `[[ropes]]` entry.
     pub ropes: Vec<RopeState>,
+    /// The particle–sphere contacts' solver memory (its floored islands), when the scene has
+    /// `[[collide]]`.
+    #[serde(default)]
+    pub collide: Option<vsim_spook_solver::SolverMemory>,
 }
 
 /// The world's own state: its clock and the settings a viewer or a plan may have changed.
@@ -168,6 +172,10 @@ impl World {
                 .iter()
                 .map(vsim_spook_solver::Rope::state)
                 .collect(),
+            collide: self
+                .collide
+                .as_ref()
+                .map(crate::couple::SphereContacts::memory),
         }
     }
 
@@ -216,6 +224,7 @@ impl World {
         presence("rigid", s.rigid.is_some(), self.rigid.is_some())?;
         presence("cloth", s.cloth.is_some(), self.cloth.is_some())?;
         presence("springs", s.springs.is_some(), self.springs.is_some())?;
+        presence("collide", s.collide.is_some(), self.collide.is_some())?;
         if s.ropes.len() != self.ropes.len() {
             return refuse(format!(
                 "the snapshot has {} ropes, the world {}",
@@ -253,6 +262,9 @@ impl World {
         for (i, (r, st)) in self.ropes.iter_mut().zip(&s.ropes).enumerate() {
             r.set_state(st)
                 .map_err(|e| sys(&format!("ropes[{i}]"), &e))?;
+        }
+        if let (Some(c), Some(m)) = (&mut self.collide, &s.collide) {
+            c.restore_memory(m);
         }
         self.step = w.step;
         self.time = w.time;

@@ -134,6 +134,9 @@ pub struct World {
     /// Ropes whose last particle hangs on a rigid sphere (`[[couple]]`); empty: nothing is
     /// coupled and the step is the uncoupled one.
     pub(crate) couplings: Vec<RopeOnSphere>,
+    /// Cloth and rope particles colliding with the rigid spheres (`[[collide]]`); `None`:
+    /// nothing collides across systems and the step is the uncoupled one.
+    pub(crate) collide: Option<crate::couple::SphereContacts>,
 }
 
 /// A rope end attached to a rigid sphere, and the sphere's state at the start of the step in
@@ -260,8 +263,11 @@ impl World {
                 body,
             });
         }
+        let collide = (!scene.collide.is_empty() && rigid.is_some())
+            .then(|| crate::couple::SphereContacts::new(scene.collide.clone()));
         Ok(Self {
             couplings,
+            collide,
             rigid,
             rigid_min_radius,
             cloth,
@@ -302,6 +308,9 @@ impl World {
             subsystem,
             reason,
         };
+        if let (Some(c), Some(rb)) = (&mut self.collide, &self.rigid) {
+            c.begin(rb, self.cloth.as_ref(), &self.ropes);
+        }
         if let Some(p) = &mut self.particles {
             let s = p.step(self.dt).map_err(|e| match e {
                 RigidError::Diverged(d) => diverged("particles", d.what("sphere")),
@@ -394,6 +403,11 @@ impl World {
             })?;
             report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);
             report.iterations += s.iterations;
+        }
+        if let (Some(c), Some(rb)) = (&mut self.collide, &mut self.rigid) {
+            c.finish(self.dt, rb, self.cloth.as_mut(), &mut self.ropes)
+                .map_err(|(subsystem, reason)| diverged(subsystem, reason))?;
+            report.contacts += c.contacts;
         }
         self.check_energy()
             .map_err(|(subsystem, reason)| diverged(subsystem, reason))?;

@@ -715,6 +715,35 @@ impl SpringSystem {
         }
     }
 
+    /// Applies a velocity change `dv` that a contact solved after this system's step gave
+    /// free particle `i` for the step of length `h` just taken: `v += dv`, `x += h dv` (as a
+    /// symplectic update would have moved it with the changed velocity;
+    /// docs/physics.md#particle-sphere-contact). A multi-step history (BDF2's, Verlet's stored
+    /// force) restarts, as after any outside change of the state.
+    ///
+    /// # Errors
+    /// [`SpringError::InvalidParticle`] when `i` is out of range or pinned, or `dv` or `h` is
+    /// not finite.
+    pub fn apply_velocity_change(
+        &mut self,
+        i: usize,
+        dv: Vec3,
+        h: Real,
+    ) -> Result<(), SpringError> {
+        let bad = |reason| Err(SpringError::InvalidParticle { index: i, reason });
+        match self.inv_mass.get(i) {
+            None => bad("index out of range"),
+            Some(0.0) => bad("pinned particles cannot be moved"),
+            Some(_) if !(dv.is_finite() && h.is_finite()) => bad("velocity change must be finite"),
+            Some(_) => {
+                self.vel[i] += dv;
+                self.pos[i] += h * dv;
+                self.state_changed();
+                Ok(())
+            }
+        }
+    }
+
     /// Whether particle `i` is pinned (`None` when out of range).
     #[must_use]
     pub fn is_pinned(&self, i: usize) -> Option<bool> {

@@ -7,6 +7,7 @@
 pub mod accuracy;
 pub mod budget;
 mod cloth;
+mod collide;
 mod couple;
 mod fixed;
 pub mod inspect;
@@ -21,6 +22,7 @@ pub mod validate;
 pub use accuracy::{Accuracy, AccuracySection, PositionBudget};
 pub use budget::{MemoryEstimate, MemoryLimit};
 pub use cloth::{ClothSection, MAX_CLOTH_PARTICLES};
+pub use collide::{CollideSection, CollidingParticles, Collision};
 pub use couple::{CoupleSection, Coupling};
 pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacleDesc};
 pub use particles::{MAX_SPHERES, OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
@@ -68,6 +70,10 @@ pub struct SceneFile {
     /// Joints between systems (a rope's end on a rigid sphere); absent: nothing is coupled.
     #[serde(default)]
     pub couple: Vec<CoupleSection>,
+    /// Cloth or rope particles colliding with the rigid spheres, two-way; absent: they pass
+    /// through each other.
+    #[serde(default)]
+    pub collide: Vec<CollideSection>,
 }
 
 /// `[world]`: the clock and gravity.
@@ -118,6 +124,9 @@ pub struct Scene {
     /// Joints between systems, one per `[[couple]]` entry (empty: nothing is coupled, and the
     /// world pays nothing for coupling).
     pub couple: Vec<Coupling>,
+    /// Particle–sphere collisions, one per `[[collide]]` entry (empty: none, and the world
+    /// pays nothing for them).
+    pub collide: Vec<Collision>,
     /// The scene-wide `[accuracy]` (empty when absent); a system's own override is in its
     /// section (`cloth.accuracy`).
     pub accuracy: Accuracy,
@@ -153,6 +162,7 @@ fn section_lines(src: &str) -> Vec<(String, usize)> {
     let mut out: Vec<(String, usize)> = Vec::new();
     let mut ropes = 0;
     let mut couples = 0;
+    let mut collides = 0;
     for (i, line) in src.lines().enumerate() {
         let t = line.trim_start();
         let Some(header) = t.strip_prefix('[') else {
@@ -174,6 +184,9 @@ fn section_lines(src: &str) -> Vec<(String, usize)> {
         } else if name == "couple" && array {
             couples += 1;
             format!("couple[{}]", couples - 1)
+        } else if name == "collide" && array {
+            collides += 1;
+            format!("collide[{}]", collides - 1)
         } else {
             name
         };
@@ -420,6 +433,20 @@ impl SceneFile {
             }
             couple.push(c);
         }
+        let mut collide = Vec::with_capacity(self.collide.len());
+        for (i, c) in self.collide.iter().enumerate() {
+            let c = c.validate(i, cloth.is_some(), ropes.len(), rigid.is_some())?;
+            if collide
+                .iter()
+                .any(|o: &Collision| o.particles == c.particles)
+            {
+                return invalid(
+                    format!("collide[{i}].particles"),
+                    "these particles already collide with the rigid spheres (one entry each)",
+                );
+            }
+            collide.push(c);
+        }
         let accuracy = self
             .accuracy
             .map(|a| a.validate("accuracy"))
@@ -448,6 +475,7 @@ impl SceneFile {
             springs,
             rigid,
             couple,
+            collide,
             accuracy,
             sections: Vec::new(),
             memory,

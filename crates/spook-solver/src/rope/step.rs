@@ -195,6 +195,34 @@ impl Rope {
         }
     }
 
+    /// Applies a velocity change `dv` that a contact solved after this rope's step gave free
+    /// particle `i` for the step of length `h` just taken: `v += dv`, `x += h dv` (as the
+    /// SPOOK step's `x += h v` would have moved it with the changed velocity).
+    ///
+    /// # Errors
+    /// [`SpookError::InvalidInput`] when `i` is out of range or pinned, or `dv` or `h` is not
+    /// finite.
+    pub fn apply_velocity_change(&mut self, i: usize, dv: Vec3, h: Real) -> Result<(), SpookError> {
+        let bad = |detail: String| {
+            Err(SpookError::InvalidInput {
+                field: "rope.velocity",
+                reason: detail,
+            })
+        };
+        match self.inv_mass.get(i) {
+            None => bad(format!("particle {i} of {} does not exist", self.x.len())),
+            Some(0.0) => bad(format!("particle {i} is pinned")),
+            Some(_) if !(dv.is_finite() && h.is_finite()) => {
+                bad(format!("velocity change of particle {i} must be finite"))
+            }
+            Some(_) => {
+                self.v[i] += dv;
+                self.x[i] += h * dv;
+                Ok(())
+            }
+        }
+    }
+
     /// Link rest lengths.
     #[must_use]
     pub fn rest_lengths(&self) -> &[Real] {

@@ -1,0 +1,358 @@
+//! Cloth and rope particles in contact with the rigid spheres, two-way
+//! (docs/physics.md#particle-sphere-contact).
+//!
+//! # The split
+//!
+//! Each system takes its own step first (the rigid spheres with their own contacts, the cloth
+//! with its integrator, the ropes with their links); then one more contact solve joins them:
+//!
+//! 1. [`SphereContacts::begin`], before the systems step: the spheres' and the colliding
+//!    particles' positions `x0` and velocities `v0` (and the spheres' `w0`) are kept.
+//! 2. [`SphereContacts::finish`], after: every particle `p` (radius `r_p`) near a sphere `s`
+//!    (centre `c`, radius `R`) at the start of the step, `gap = |x0_p - c0| - R - r_p` closer
+//!    than the two could approach within the step (`h (|v_s| + |v_p|)`, the larger of the start
+//!    and step-end speeds), gets one contact: normal `n = (x0_p - c0) / |x0_p - c0|` from the
+//!    sphere to the particle, the SPOOK normal row `G v + Sigma lambda = q` with
+//!    `q = -a gap + b n.(v0_p - v0_s)` (touching) or `-gap / h` (speculative), `lambda >= 0`,
+//!    and the Coulomb friction disc `|lambda_t| <= mu lambda`, the rigid system's `compliance`
+//!    and `relaxation`. The bodies are the spheres (6 DOF with rotation) and the particles
+//!    (3 DOF, inverse mass 0 when pinned) with the velocities their own steps ended with
+//!    (`M^-1 p` in the solver's terms); `vsim_spook_solver::ContactSolver` solves the rows
+//!    (per island by the auto rule: islands of a heavy sphere and light particles exactly).
+//! 3. The velocity change of each body goes back to its system as if it had been part of the
+//!    step: `v += dv`, `x += h dv` (spheres also `w += dw`, through
+//!    `RigidSpheres::apply_joint_change`, which books the work in the rigid energy check).
+//!
+//! The sphere's lever is the distance to the particle's centre, `|x0_p - c0|` (the particle
+//! has no rotation, so the pair's friction impulse acts on the sphere at the particle's
+//! centre): every impulse pair then has no moment about any point, and with the step's
+//! `x = x0 + h v` the world's linear and angular momentum are conserved to rounding. The
+//! sphere's own contacts see the particles' push at the next step (as the rope-end joint).
+//!
+//! No warm start (nothing carries across steps but the solver's floored islands, which the
+//! snapshot keeps); every buffer is kept between steps.
+
+use vsim_math::{Real, Sphere, Vec3};
+use vsim_octree::{Octree, OctreeConfig};
+use vsim_rigid::{RigidError, RigidSpheres};
+use vsim_spook_solver::{
+    ContactBodies, ContactMethod, ContactRow, ContactRows, ContactSettings, ContactSolver,
+    SolverMemory, SpookParams, contact_rhs,
+};
+use vsim_springs::SpringSystem;
+
+use crate::scene::{CollidingParticles, Collision};
+use vsim_spook_solver::Rope;
+
+/// The particle–sphere contact pass of a world with `[[collide]]` entries.
+#[derive(Debug)]
+pub(crate) struct SphereContacts {
+    entries: Vec<Collision>,
+    /// The spheres at the start of the step.
+    sx0: Vec<Vec3>,
+    sv0: Vec<Vec3>,
+    /// Each entry's particles at the start of the step (positions, velocities).
+    px0: Vec<Vec<Vec3>>,
+    pv0: Vec<Vec<Vec3>>,
+    /// The spheres' broad phase: each sphere grown by its reach.
+    grown: Vec<Sphere>,
+    tree: Octree,
+    found: Vec<u32>,
+    /// Solver bodies: the spheres, then one per particle in contact.
+    v: Vec<Vec3>,
+    v_in: Vec<Vec3>,
+    w: Vec<Real>,
+    omega: Vec<Vec3>,
+    omega_in: Vec<Vec3>,
+    inv_inertia: Vec<Real>,
+    /// `(entry, particle)` of each particle body.
+    owner: Vec<(u32, u32)>,
+    /// Solver body of each particle of the entry being gathered (`u32::MAX`: none yet).
+    body_of: Vec<u32>,
+    rows: ContactRows,
+    solver: ContactSolver,
+    /// Contacts of the last step.
+    pub(crate) contacts: usize,
+}
+
+/// The particles of one entry as the pass reads them.
+struct Particles<'a> {
+    x: &'a [Vec3],
+    v: &'a [Vec3],
+    /// `1/m`, 0 when pinned.
+    inv_mass: &'a dyn Fn(usize) -> Real,
+}
+
+fn cloth_inv_mass(c: &SpringSystem) -> impl Fn(usize) -> Real + '_ {
+    move |i| {
+        if c.is_pinned(i) == Some(true) {
+            0.0
+        } else {
+            1.0 / c.masses()[i]
+        }
+    }
+}
+
+/// Whether the sphere's side of each impulse is applied (always, but for the mutant
+/// `couple_sphere_side_dropped`).
+#[inline]
+fn sphere_side() -> bool {
+    #[cfg(feature = "mutation")]
+    if vsim_math::mutation::is("couple_sphere_side_dropped") {
+        return false;
+    }
+    true
+}
+
+impl SphereContacts {
+    /// The pass for `entries` (non-empty) over `rigid`'s spheres.
+    pub(crate) fn new(entries: Vec<Collision>) -> Self {
+        let n = entries.len();
+        Self {
+            entries,
+            sx0: Vec::new(),
+            sv0: Vec::new(),
+            px0: vec![Vec::new(); n],
+            pv0: vec![Vec::new(); n],
+            grown: Vec::new(),
+            tree: Octree::new(OctreeConfig::default()),
+            found: Vec::new(),
+            v: Vec::new(),
+            v_in: Vec::new(),
+            w: Vec::new(),
+            omega: Vec::new(),
+            omega_in: Vec::new(),
+            inv_inertia: Vec::new(),
+            owner: Vec::new(),
+            body_of: Vec::new(),
+            rows: ContactRows::default(),
+            solver: ContactSolver::new(),
+            contacts: 0,
+        }
+    }
+
+    /// What the next pass inherits from the previous ones (the contact solver's floored
+    /// islands), for a snapshot.
+    pub(crate) fn memory(&self) -> SolverMemory {
+        self.solver.memory()
+    }
+
+    /// Sets what the next pass inherits (from [`SphereContacts::memory`]).
+    pub(crate) fn restore_memory(&mut self, m: &SolverMemory) {
+        self.solver.restore_memory(m);
+    }
+
+    /// Keeps the start-of-step state of the spheres and of every colliding particle.
+    pub(crate) fn begin(
+        &mut self,
+        rb: &RigidSpheres,
+        cloth: Option<&SpringSystem>,
+        ropes: &[Rope],
+    ) {
+        self.sx0.clear();
+        self.sx0.extend_from_slice(rb.positions());
+        self.sv0.clear();
+        self.sv0.extend_from_slice(rb.velocities());
+        for (k, e) in self.entries.iter().enumerate() {
+            let (x, v) = match e.particles {
+                CollidingParticles::Cloth => match cloth {
+                    Some(c) => (c.positions(), c.velocities()),
+                    None => (&[][..], &[][..]),
+                },
+                CollidingParticles::Rope(r) => match ropes.get(r) {
+                    Some(r) => (r.positions(), r.velocities()),
+                    None => (&[][..], &[][..]),
+                },
+            };
+            self.px0[k].clear();
+            self.px0[k].extend_from_slice(x);
+            self.pv0[k].clear();
+            self.pv0[k].extend_from_slice(v);
+        }
+    }
+
+    /// The contact solve after the systems' steps of length `h` (module docs), its changes
+    /// applied to both sides.
+    ///
+    /// # Errors
+    /// The first system's refusal of a change (a non-finite velocity change: the step
+    /// diverged), as `(subsystem, reason)`.
+    pub(crate) fn finish(
+        &mut self,
+        h: Real,
+        rb: &mut RigidSpheres,
+        mut cloth: Option<&mut SpringSystem>,
+        ropes: &mut [Rope],
+    ) -> Result<(), (&'static str, String)> {
+        let ns = rb.len();
+        let rotation = rb.config().rotation;
+        let cfg = *rb.config();
+        let p = SpookParams::new(h, cfg.compliance, cfg.relaxation).unwrap_or(SpookParams {
+            a: 0.0,
+            b: 0.0,
+            sigma: 0.0,
+        });
+        // Solver bodies: the spheres first.
+        self.v.clear();
+        self.v.extend_from_slice(rb.velocities());
+        self.w.clear();
+        self.w.extend(rb.masses().iter().map(|m| 1.0 / m));
+        self.omega.clear();
+        self.inv_inertia.clear();
+        if rotation {
+            self.omega.extend_from_slice(rb.angular_velocities());
+            for i in 0..ns {
+                self.inv_inertia.push(
+                    rb.inverse_inertia(i)
+                        .map_err(|e| ("rigid", e.to_string()))?,
+                );
+            }
+        }
+        // Each sphere grown by the distance it can cover within the step.
+        self.grown.clear();
+        for i in 0..ns {
+            let speed = self.sv0[i].length().max(self.v[i].length());
+            self.grown
+                .push(Sphere::new(self.sx0[i], rb.radii()[i] + h * speed));
+        }
+        self.tree.build(&self.grown);
+        self.rows.clear();
+        self.owner.clear();
+        let radii = rb.radii();
+        for (k, e) in self.entries.iter().enumerate() {
+            let cloth_ref = cloth.as_deref();
+            let inv_c;
+            let inv_r;
+            let parts = match e.particles {
+                CollidingParticles::Cloth => {
+                    let Some(c) = cloth_ref else { continue };
+                    inv_c = cloth_inv_mass(c);
+                    Particles {
+                        x: &self.px0[k],
+                        v: c.velocities(),
+                        inv_mass: &inv_c,
+                    }
+                }
+                CollidingParticles::Rope(r) => {
+                    let Some(r) = ropes.get(r) else { continue };
+                    let w = r.inverse_masses();
+                    inv_r = move |i: usize| w[i];
+                    Particles {
+                        x: &self.px0[k],
+                        v: r.velocities(),
+                        inv_mass: &inv_r,
+                    }
+                }
+            };
+            self.body_of.clear();
+            self.body_of.resize(parts.x.len(), u32::MAX);
+            for (i, &x0) in parts.x.iter().enumerate() {
+                let v0 = self.pv0[k][i];
+                let reach = h * v0.length().max(parts.v[i].length());
+                let q = Sphere::new(x0, e.radius + reach);
+                self.tree.query_sphere(&q, &mut self.found);
+                // The octree's order is deterministic; sorted, a contact's row order does not
+                // depend on the tree's shape.
+                self.found.sort_unstable();
+                for &s in &self.found {
+                    let s = s as usize;
+                    let d = x0 - self.sx0[s];
+                    let dist = d.length();
+                    if !(dist > 0.0) {
+                        continue; // a particle at the centre has no normal
+                    }
+                    let n = d / dist;
+                    let gap = dist - radii[s] - e.radius;
+                    let approach = self.grown[s].radius - radii[s] + reach;
+                    if gap > approach {
+                        continue;
+                    }
+                    if self.body_of[i] == u32::MAX {
+                        self.body_of[i] = self.v.len() as u32;
+                        self.owner.push((k as u32, i as u32));
+                        self.v.push(parts.v[i]);
+                        self.w.push((parts.inv_mass)(i));
+                        if rotation {
+                            self.omega.push(Vec3::ZERO);
+                            self.inv_inertia.push(0.0);
+                        }
+                    }
+                    let vn0 = n.dot(v0 - self.sv0[s]);
+                    self.rows.push(&ContactRow {
+                        a: s as u32,
+                        b: self.body_of[i],
+                        n,
+                        ra: dist,
+                        rb: 0.0,
+                        q: contact_rhs(&p, h, gap, vn0),
+                        sigma: p.sigma,
+                        mu: e.friction,
+                        bounce: (vn0 < -cfg.restitution_threshold && gap <= 0.0).then_some(0.0),
+                        lambda_n: 0.0,
+                        lambda_t: Vec3::ZERO,
+                    });
+                }
+            }
+        }
+        self.contacts = self.rows.len();
+        if self.rows.is_empty() {
+            return Ok(());
+        }
+        self.v_in.clear();
+        self.v_in.extend_from_slice(&self.v);
+        self.omega_in.clear();
+        self.omega_in.extend_from_slice(&self.omega);
+        let settings = ContactSettings {
+            method: ContactMethod::Auto,
+            iterations: cfg.iterations,
+            warm_start: false,
+            restitution_iterations: cfg.restitution_iterations,
+            ..ContactSettings::default()
+        };
+        let mut bodies = ContactBodies {
+            v: &mut self.v,
+            inv_mass: &self.w,
+            omega: &mut self.omega,
+            inv_inertia: &self.inv_inertia,
+        };
+        self.solver.solve(&mut self.rows, &mut bodies, &settings);
+        // Back to the systems, spheres in index order, then particles in body order.
+        if sphere_side() {
+            for i in 0..ns {
+                let dv = self.v[i] - self.v_in[i];
+                let dw = if rotation {
+                    self.omega[i] - self.omega_in[i]
+                } else {
+                    Vec3::ZERO
+                };
+                if dv != Vec3::ZERO || dw != Vec3::ZERO {
+                    rb.apply_joint_change(i, dv, dw, h)
+                        .map_err(|e: RigidError| ("rigid", e.to_string()))?;
+                }
+            }
+        }
+        for (b, &(k, i)) in self.owner.iter().enumerate() {
+            let b = ns + b;
+            let dv = self.v[b] - self.v_in[b];
+            if dv == Vec3::ZERO || self.w[b] == 0.0 {
+                continue;
+            }
+            let i = i as usize;
+            match self.entries[k as usize].particles {
+                CollidingParticles::Cloth => {
+                    if let Some(c) = cloth.as_deref_mut() {
+                        c.apply_velocity_change(i, dv, h)
+                            .map_err(|e| ("cloth", e.to_string()))?;
+                    }
+                }
+                CollidingParticles::Rope(r) => {
+                    if let Some(r) = ropes.get_mut(r) {
+                        r.apply_velocity_change(i, dv, h)
+                            .map_err(|e| ("rope", e.to_string()))?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,7 @@
+//! Couplings between the world's systems that are not joints of one system: today the
+//! particle–sphere contacts of `[[collide]]` ([`contacts`]). The rope-end joint of
+//! `[[couple]]` is solved inside the rope's own step (`vsim_spook_solver::Rope::step_attached`).
+
+pub(crate) mod contacts;
+
+pub(crate) use contacts::SphereContacts;

@@ -15,6 +15,7 @@ mod cloth;
 mod cloth_statics;
 mod contact;
 mod couple;
+mod couple_contact;
 mod friction;
 mod mesh_depth;
 #[cfg(all(test, feature = "mutation"))]
@@ -332,6 +333,7 @@ fn all_scenarios() -> Vec<Scenario> {
     v.extend(plan::scenarios());
     v.extend(plan_constraints::scenarios());
     v.extend(couple::scenarios());
+    v.extend(couple_contact::scenarios());
     v
 }
 

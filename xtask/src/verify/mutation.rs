@@ -120,6 +120,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         "the rope-to-sphere joint's angular Jacobian with the wrong sign",
         &["couple/ball_on_rope_period"],
     ),
+    (
+        "couple_sphere_side_dropped",
+        "the particle-sphere contacts' impulse applied to the particles only",
+        &["couple/closed_momentum"],
+    ),
 ];
 
 /// Mutants hooked into several systems, and a row name part per system that must fail.

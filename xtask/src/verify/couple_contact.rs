@@ -1,0 +1,384 @@
+//! Cloth and rope particles on rigid spheres, two-way (`[[collide]]`,
+//! docs/physics.md#particle-sphere-contact).
+//!
+//! - `couple/closed_momentum`: a closed system (no gravity, no obstacles, no per-particle
+//!   drag): a rotating ball thrown off-centre through a free cloth and a free rope into two
+//!   resting spheres. Conserved: total linear and angular momentum (1e-12 relative over 1 000
+//!   steps); energy never above the start (contacts are inelastic; the symplectic cloth's own
+//!   energy error is allowed 1 % of the start). A mutant that drops the sphere's side of each
+//!   impulse (`couple_sphere_side_dropped`) must fail it.
+//! - `couple/trampoline`: a ball resting on a cloth pinned along its border, frictionless,
+//!   settled, against the statics of the same spring net solved directly
+//!   ([`super::cloth_statics`]: the net's energy minimised with the particles outside the
+//!   sphere, for a given sphere centre) with the centre's height found so the contact forces
+//!   carry the ball's weight (bisection). At the scene's stiffness and at 1000 times it.
+
+use super::cloth_statics::Problem;
+use super::{Check, Rows, Scenario};
+use std::path::Path;
+use vsim_math::{Real, Vec3};
+use vsim_sim_runner::{Scene, World};
+
+pub fn scenarios() -> Vec<Scenario> {
+    vec![
+        Scenario {
+            name: "couple/closed_momentum",
+            run: closed_momentum,
+        },
+        Scenario {
+            name: "couple/trampoline",
+            run: trampoline,
+        },
+    ]
+}
+
+fn scene(name: &str, text: &str) -> Scene {
+    Scene::from_bytes(Path::new(name), text.as_bytes()).expect("scene")
+}
+
+const CLOSED: &str = r#"
+[world]
+dt = 0.002
+steps = 1000
+gravity = [0.0, 0.0, 0.0]
+
+[rigid]
+rotation = true
+
+[[rigid.spheres]]
+position = [0.1, 0.05, 0.6]
+velocity = [0.0, 0.0, -3.0]
+radius = 0.25
+mass = 1.0
+friction = 0.5
+
+[[rigid.spheres]]
+position = [0.25, 0.0, -1.2]
+radius = 0.2
+mass = 0.5
+friction = 0.5
+
+[[rigid.spheres]]
+position = [-0.25, 0.1, -1.25]
+radius = 0.2
+mass = 0.5
+friction = 0.5
+
+[cloth]
+nu = 11
+nv = 11
+origin = [-0.5, -0.5, 0.0]
+u_extent = [1.0, 0.0, 0.0]
+v_extent = [0.0, 1.0, 0.0]
+mass = 0.01
+stiffness = 200.0
+damping = 0.0
+spring_damping = 0.02
+integrator = "symplectic_euler"
+pins = "none"
+
+[[ropes]]
+particles = 12
+start = [-0.6, 0.1, -0.5]
+end = [0.6, -0.1, -0.5]
+mass = 0.02
+pinned = "none"
+solver = "gauss_seidel"
+
+[[collide]]
+particles = "cloth"
+radius = 0.01
+friction = 0.5
+
+[[collide]]
+particles = "rope"
+rope = 0
+radius = 0.01
+friction = 0.3
+"#;
+
+/// Total linear and angular momentum (about the origin) of every body.
+fn momentum(w: &World) -> (Vec3, Vec3) {
+    let (mut p, mut l) = (Vec3::ZERO, Vec3::ZERO);
+    let mut add = |m: &[Real], x: &[Vec3], v: &[Vec3]| {
+        for ((&m, &x), &v) in m.iter().zip(x).zip(v) {
+            p += m * v;
+            l += m * x.cross(v);
+        }
+    };
+    let rb = w.rigid().expect("rigid");
+    add(rb.masses(), rb.positions(), rb.velocities());
+    let c = w.cloth().expect("cloth");
+    add(c.masses(), c.positions(), c.velocities());
+    for r in w.ropes() {
+        add(r.masses(), r.positions(), r.velocities());
+    }
+    for (i, om) in rb.angular_velocities().iter().enumerate() {
+        let r = rb.radii()[i];
+        l += 0.4 * rb.masses()[i] * r * r * *om;
+    }
+    (p, l)
+}
+
+fn closed_momentum(_dir: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let s = scene("closed_momentum.toml", CLOSED);
+    let mut w = World::new(&s).expect("world");
+    let (p0, l0) = momentum(&w);
+    let e0 = w.kinetic_energy() + w.potential_energy();
+    let (mut dp, mut dl, mut rise) = (0.0 as Real, 0.0 as Real, Real::NEG_INFINITY);
+    let mut contacts = 0;
+    let mut failed = None;
+    for _ in 0..s.steps {
+        match w.step() {
+            Ok(r) => contacts += r.contacts,
+            Err(e) => {
+                failed = Some(e.to_string());
+                break;
+            }
+        }
+        let (p, l) = momentum(&w);
+        dp = dp.max((p - p0).length() / p0.length());
+        dl = dl.max((l - l0).length() / l0.length());
+        rise = rise.max((w.kinetic_energy() + w.potential_energy() - e0) / e0);
+    }
+    rows.check_true("1000 steps without divergence", failed.is_none())
+        .conserved();
+    rows.record("contacts over the run (all systems)", contacts as f64);
+    rows.check(
+        "max |P - P0| / |P0| over 1000 steps",
+        dp,
+        1e-12,
+        Check::AtMost,
+    )
+    .conserved();
+    rows.check(
+        "max |L - L0| / |L0| over 1000 steps (about the origin, spin included)",
+        dl,
+        1e-12,
+        Check::AtMost,
+    )
+    .conserved();
+    rows.check(
+        "max (E - E0) / E0 over 1000 steps (inelastic contacts; symplectic cloth within 1 %)",
+        rise,
+        1e-2,
+        Check::AtMost,
+    )
+    .conserved();
+    // Not vacuous: the cloth and the rope took a share of the ball's momentum.
+    let c = w.cloth().expect("cloth");
+    let pc: Vec3 = c
+        .masses()
+        .iter()
+        .zip(c.velocities())
+        .map(|(&m, &v)| m * v)
+        .sum();
+    let r = &w.ropes()[0];
+    let pr: Vec3 = r
+        .masses()
+        .iter()
+        .zip(r.velocities())
+        .map(|(&m, &v)| m * v)
+        .sum();
+    rows.record(
+        "cloth's share of P0 at the end",
+        pc.dot(p0) / p0.length_squared(),
+    );
+    rows.record(
+        "rope's share of P0 at the end",
+        pr.dot(p0) / p0.length_squared(),
+    );
+    rows.check_true(
+        "the cloth and the rope each took at least 1 % of P0",
+        pc.dot(p0) >= 0.01 * p0.length_squared() && pr.dot(p0) >= 0.01 * p0.length_squared(),
+    )
+    .conserved();
+    rows
+}
+
+/// Grid side, particles: even, so the ball sits over a cell between four particles (on a
+/// single particle of the stiff net a frictionless ball rolls off, as it should).
+const N: usize = 12;
+const BALL_R: Real = 0.2;
+const BALL_M: Real = 0.5;
+const PARTICLE_R: Real = 0.01;
+const G: Real = 9.81;
+
+fn trampoline_scene(k: Real, dt: Real, steps: u64) -> Scene {
+    let border: Vec<String> = (0..N * N)
+        .filter(|i| {
+            let (a, b) = (i % N, i / N);
+            a == 0 || b == 0 || a == N - 1 || b == N - 1
+        })
+        .map(|i| i.to_string())
+        .collect();
+    let text = format!(
+        r#"
+[world]
+dt = {dt:?}
+steps = {steps}
+gravity = [0.0, -{G:?}, 0.0]
+
+[rigid]
+
+[[rigid.spheres]]
+position = [0.0, {y:?}, 0.0]
+radius = {BALL_R:?}
+mass = {BALL_M:?}
+friction = 0.0
+
+[cloth]
+nu = {N}
+nv = {N}
+origin = [-0.5, 0.0, -0.5]
+u_extent = [1.0, 0.0, 0.0]
+v_extent = [0.0, 0.0, 1.0]
+mass = 0.01
+stiffness = {k:?}
+damping = 0.2
+spring_damping = {c:?}
+integrator = "symplectic_euler"
+pin_indices = [{pins}]
+
+[[collide]]
+particles = "cloth"
+radius = {PARTICLE_R:?}
+friction = 0.0
+"#,
+        y = BALL_R + PARTICLE_R + 1e-3,
+        c = 0.2 * (k / 50.0).sqrt(),
+        pins = border.join(", "),
+    );
+    scene("trampoline.toml", &text)
+}
+
+/// The oracle: the ball's centre height at which the net's frictionless contact forces carry
+/// its weight, and the net's positions there.
+fn trampoline_oracle(w: &World) -> Option<(Real, Vec<Vec3>)> {
+    let c = w.cloth()?;
+    let n = c.positions().len();
+    let pinned: Vec<bool> = (0..n).map(|i| c.is_pinned(i) == Some(true)).collect();
+    let springs: Vec<(usize, usize, Real, Real)> = c
+        .springs()
+        .iter()
+        .zip(c.rest_lengths().iter().zip(c.stiffnesses()))
+        .map(|(&[a, b], (&l, &k))| (a as usize, b as usize, l, k))
+        .collect();
+    let radius = BALL_R + PARTICLE_R;
+    let mut x: Vec<Vec3> = c.positions().to_vec();
+    let mut on = vec![false; n];
+    // Upward force on the ball minus its weight, at centre height `y`, from the last solution.
+    let carry = |y: Real, x: &mut Vec<Vec3>, on: &mut Vec<bool>| -> Option<Real> {
+        let centre = Vec3::new(0.0, y, 0.0);
+        for i in 0..n {
+            if !pinned[i] && x[i].distance(centre) < radius {
+                on[i] = true;
+            }
+        }
+        let p = Problem {
+            pinned: &pinned,
+            mass: c.masses(),
+            springs: &springs,
+            gravity: Vec3::new(0.0, -G, 0.0),
+            centre,
+            radius,
+        };
+        let s = p.solve(x, on, 1e-11)?;
+        let up: Real = (0..n)
+            .filter(|&i| s.on_sphere[i])
+            .map(|i| -s.lambda[i] * (s.x[i] - centre).normalize().y)
+            .sum();
+        *x = s.x;
+        *on = s.on_sphere;
+        Some(up - BALL_M * G)
+    };
+    // Walk the centre down from just touching the flat net until the net carries the ball,
+    // then bisect.
+    let mut hi = radius;
+    let mut lo = hi;
+    let mut f_lo = carry(lo, &mut x, &mut on)?;
+    while f_lo < 0.0 {
+        hi = lo;
+        lo -= 0.01;
+        if lo < -0.5 {
+            return None;
+        }
+        f_lo = carry(lo, &mut x, &mut on)?;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if carry(mid, &mut x, &mut on)? >= 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let y = 0.5 * (lo + hi);
+    carry(y, &mut x, &mut on)?;
+    Some((y, x))
+}
+
+fn trampoline(_dir: &Path) -> Rows {
+    let mut rows = Rows::default();
+    for (factor, dt, seconds) in [(1.0, 5e-4, 6.0), (1000.0, 1e-4, 6.0)] {
+        let k = 50.0 * factor;
+        let steps = (seconds / dt) as u64;
+        let what = format!("k = {k} N/m");
+        let mut w = World::new(&trampoline_scene(k, dt, steps)).expect("world");
+        let mut failed = None;
+        for _ in 0..steps {
+            if let Err(e) = w.step() {
+                failed = Some(e.to_string());
+                break;
+            }
+        }
+        rows.check_true(
+            format!("{what}: settles without divergence"),
+            failed.is_none(),
+        )
+        .oracle();
+        let ke = w.kinetic_energy();
+        rows.record(format!("{what}: kinetic energy at the end, J"), ke);
+        let y_sim = w.rigid().expect("rigid").positions()[0].y;
+        let Some((y_ref, x_ref)) = trampoline_oracle(&w) else {
+            rows.check_true(format!("{what}: the statics oracle converged"), false)
+                .oracle();
+            continue;
+        };
+        let sag = BALL_R + PARTICLE_R - y_ref;
+        rows.record(format!("{what}: oracle sag of the ball, m"), sag);
+        rows.record(
+            format!("{what}: simulated sag of the ball, m"),
+            BALL_R + PARTICLE_R - y_sim,
+        );
+        // Thresholds set before the first run: the settled state is the discrete statics
+        // (SPOOK holds gap -> 0 at rest, no compliance), up to what has not yet settled.
+        rows.check(
+            format!("{what}: |sag - sag_oracle| / sag_oracle"),
+            (y_sim - y_ref).abs() / sag,
+            1e-3,
+            Check::AtMost,
+        )
+        .oracle();
+        let dx = w
+            .cloth()
+            .expect("cloth")
+            .positions()
+            .iter()
+            .zip(&x_ref)
+            .map(|(a, b)| a.distance(*b))
+            .fold(0.0, Real::max);
+        rows.check(
+            format!("{what}: max particle distance from the oracle / sag"),
+            dx / sag,
+            1e-3,
+            Check::AtMost,
+        )
+        .oracle();
+    }
+    rows
+}

@@ -12,6 +12,9 @@
 //!   ([`super::cloth_statics`]: the net's energy minimised with the particles outside the
 //!   sphere, for a given sphere centre) with the centre's height found so the contact forces
 //!   carry the ball's weight (bisection). At the scene's stiffness and at 1000 times it.
+//! - `couple/cloth_on_pile`: a 31x31 cloth dropped on a settled pile of 1 000 rigid spheres:
+//!   no cloth particle deeper inside a sphere than 1 % of its radius (brute force over every
+//!   pair), and the pile's penetration near the uncoupled pile's over the same 2 s.
 
 use super::cloth_statics::Problem;
 use super::{Check, Rows, Scenario};
@@ -28,6 +31,10 @@ pub fn scenarios() -> Vec<Scenario> {
         Scenario {
             name: "couple/trampoline",
             run: trampoline,
+        },
+        Scenario {
+            name: "couple/cloth_on_pile",
+            run: cloth_on_pile,
         },
     ]
 }
@@ -380,5 +387,161 @@ fn trampoline(_dir: &Path) -> Rows {
         )
         .oracle();
     }
+    rows
+}
+
+/// Spheres in the pile of `couple/cloth_on_pile`.
+const PILE: usize = 1000;
+/// Cloth particles' collision radius there, m.
+const CLOTH_R: Real = 0.01;
+
+/// The box, floor and rigid section of the pile; `spheres` the settled pile (explicit) or
+/// `None` for the random drop that settles it.
+fn pile_text(spheres: Option<&[(Vec3, Real)]>) -> String {
+    let mut t = String::from(
+        r#"
+[world]
+dt = 0.004166666666666667
+gravity = [0.0, -9.81, 0.0]
+
+[[obstacles.planes]]
+normal = [0.0, 1.0, 0.0]
+offset = 0.0
+
+[[obstacles.boxes]]
+min = [-1.0, -0.1, -1.0]
+max = [1.0, 6.0, 1.0]
+kind = "walls"
+
+[rigid]
+rotation = true
+iterations = 20
+"#,
+    );
+    match spheres {
+        None => t.push_str(&format!(
+            r#"
+[[rigid.random]]
+count = {PILE}
+seed = 18
+min = [-0.9, 0.1, -0.9]
+max = [0.9, 5.4, 0.9]
+radius = [0.08, 0.12]
+mass = 0.1
+restitution = 0.0
+friction = 0.5
+"#
+        )),
+        Some(s) => {
+            for (x, r) in s {
+                t.push_str(&format!(
+                    "\n[[rigid.spheres]]\nposition = [{:?}, {:?}, {:?}]\nradius = {r:?}\nmass = 0.1\nrestitution = 0.0\nfriction = 0.5\n",
+                    x.x, x.y, x.z
+                ));
+            }
+        }
+    }
+    t
+}
+
+/// Largest depth of a cloth particle (radius [`CLOTH_R`]) inside a sphere, relative to the
+/// sphere's radius (brute force over all pairs).
+fn cloth_depth(w: &World) -> Real {
+    let rb = w.rigid().expect("rigid");
+    let (c, r) = (rb.positions(), rb.radii());
+    let mut worst: Real = 0.0;
+    for p in w.cloth().expect("cloth").positions() {
+        for (ci, &ri) in c.iter().zip(r) {
+            let depth = ri + CLOTH_R - p.distance(*ci);
+            if depth > 0.0 {
+                worst = worst.max(depth / ri);
+            }
+        }
+    }
+    worst
+}
+
+fn cloth_on_pile(_dir: &Path) -> Rows {
+    let mut rows = Rows::default();
+    // 1. The pile settles alone (4 s).
+    let mut settle = World::new(&scene("pile.toml", &pile_text(None))).expect("world");
+    for _ in 0..960 {
+        if settle.step().is_err() {
+            rows.check_true("the pile settles without divergence", false)
+                .oracle();
+            return rows;
+        }
+    }
+    let rb = settle.rigid().expect("rigid");
+    let pile: Vec<(Vec3, Real)> = rb
+        .positions()
+        .iter()
+        .copied()
+        .zip(rb.radii().iter().copied())
+        .collect();
+    rows.record("pile: kinetic energy after 4 s, J", settle.kinetic_energy());
+    let top = pile.iter().map(|(x, r)| x.y + r).fold(0.0, Real::max);
+    rows.record("pile: top, m", top);
+    // 2. From the settled positions at rest, 2 s more without and with a cloth dropped from
+    //    5 cm above the top.
+    let base = pile_text(Some(&pile));
+    let cloth = format!(
+        r#"
+[cloth]
+nu = 31
+nv = 31
+origin = [-1.2, {y:?}, -1.2]
+u_extent = [2.4, 0.0, 0.0]
+v_extent = [0.0, 0.0, 2.4]
+mass = 0.003
+stiffness = 20.0
+damping = 0.01
+integrator = "symplectic_euler"
+pins = "none"
+
+[[collide]]
+particles = "cloth"
+radius = {CLOTH_R:?}
+friction = 0.5
+"#,
+        y = top + CLOTH_R + 0.05
+    );
+    let mut pen = [0.0 as Real; 2];
+    let mut depth: Real = 0.0;
+    for (k, text) in [base.clone(), base + &cloth].into_iter().enumerate() {
+        let mut w = World::new(&scene("cloth_on_pile.toml", &text)).expect("world");
+        for step in 0..480 {
+            match w.step() {
+                Ok(r) => pen[k] = pen[k].max(r.max_penetration_ratio),
+                Err(e) => {
+                    rows.check_true(format!("run {k} without divergence ({e})"), false)
+                        .oracle();
+                    return rows;
+                }
+            }
+            if k == 1 && step % 4 == 3 {
+                depth = depth.max(cloth_depth(&w));
+            }
+        }
+    }
+    rows.record("pile alone: max sphere penetration / smallest radius", pen[0]);
+    rows.record("pile under the cloth: max sphere penetration / smallest radius", pen[1]);
+    // Thresholds set before the first run: the issue's 1 % for the cloth; the pile's figures
+    // within 1.5 times the uncoupled pile's (the cloth adds 3 % of the pile's weight) plus
+    // 1e-4 of the radius.
+    rows.check(
+        "max cloth particle depth inside a sphere / its radius (every 4th step, 2 s)",
+        depth,
+        1e-2,
+        Check::AtMost,
+    )
+    .oracle();
+    rows.check(
+        "pile's max penetration under the cloth vs alone (<= 1.5 x + 1e-4)",
+        pen[1],
+        1.5 * pen[0] + 1e-4,
+        Check::AtMost,
+    )
+    .oracle();
     rows
 }

@@ -263,8 +263,10 @@ impl World {
                 body,
             });
         }
-        let collide = (!scene.collide.is_empty() && rigid.is_some())
-            .then(|| crate::couple::SphereContacts::new(scene.collide.clone()));
+        let collide = (!scene.collide.is_empty() && rigid.is_some()).then(|| {
+            let attached: Vec<usize> = scene.couple.iter().map(|c| c.rope).collect();
+            crate::couple::SphereContacts::new(scene.collide.clone(), &attached)
+        });
         Ok(Self {
             couplings,
             collide,
@@ -296,20 +298,20 @@ impl World {
 
     /// Advances every system by one time step.
     ///
+    /// Order: particles, rigid spheres, cloth, springs, ropes. With `[[collide]]` the
+    /// particle–sphere contacts are solved between the systems whose particles collide and
+    /// the rigid step (docs/physics.md#particle-sphere-contact): particles, cloth, springs, the
+    /// ropes not attached to a sphere, the contacts, the rigid spheres, the attached ropes.
+    ///
     /// # Errors
     /// [`RunError::Diverged`] naming the step, the subsystem and the quantity; the world's state
     /// is then not to be trusted, but every frame written before is.
     pub fn step(&mut self) -> Result<StepReport, RunError> {
         let mut report = StepReport::default();
         let (step, time) = (self.step + 1, self.time);
-        let diverged = |subsystem, reason| RunError::Diverged {
-            step,
-            time,
-            subsystem,
-            reason,
-        };
-        if let (Some(c), Some(rb)) = (&mut self.collide, &self.rigid) {
-            c.begin(rb, self.cloth.as_ref(), &self.ropes);
+        let diverged = |subsystem, reason| diverged(step, time, subsystem, reason);
+        if let Some(c) = &mut self.collide {
+            c.begin(self.cloth.as_ref(), &self.ropes);
         }
         if let Some(p) = &mut self.particles {
             let s = p.step(self.dt).map_err(|e| match e {
@@ -324,26 +326,9 @@ impl World {
             report.max_penetration_ratio =
                 report.max_penetration_ratio.max(s.max_penetration_ratio);
         }
-        if let Some(r) = &self.rigid {
-            for c in &mut self.couplings {
-                c.body =
-                    attached_body(r, c.sphere).map_err(|e| diverged("rigid", e.to_string()))?;
-            }
-        }
-        if let Some(r) = &mut self.rigid {
-            let s = r.step(self.dt).map_err(|e| match e {
-                RigidError::Diverged(d) => diverged("rigid", d.what("sphere")),
-                other => diverged("rigid", other.to_string()),
-            })?;
-            check_pairs(s.candidate_pairs, r.len()).map_err(|r| diverged("rigid", r))?;
-            report.contacts += s.contacts;
-            report.candidate_pairs += s.candidate_pairs;
-            report.iterations += s.iterations;
-            report.rigid_solve = Some(s.solve);
-            report.max_penetration = report.max_penetration.max(s.max_penetration);
-            report.max_penetration_ratio = report
-                .max_penetration_ratio
-                .max(s.max_penetration / self.rigid_min_radius);
+        let collide = self.collide.is_some();
+        if !collide {
+            self.step_rigid(&mut report, step, time)?;
         }
         if let Some(c) = &mut self.cloth {
             let h = self.dt / Real::from(self.cloth_substeps);
@@ -369,8 +354,76 @@ impl World {
             }
             report.contacts += contacts;
         }
+        if collide {
+            self.step_ropes(&mut report, step, time, Some(false))?;
+            if let (Some(c), Some(rb)) = (&mut self.collide, &mut self.rigid) {
+                c.solve(self.dt, rb, self.cloth.as_mut(), &mut self.ropes)
+                    .map_err(|(subsystem, reason)| diverged(subsystem, reason))?;
+                report.contacts += c.contacts;
+            }
+            self.step_rigid(&mut report, step, time)?;
+            self.step_ropes(&mut report, step, time, Some(true))?;
+            if let (Some(c), Some(rb)) = (&mut self.collide, &mut self.rigid) {
+                c.settle(self.dt, rb, self.cloth.as_mut(), &mut self.ropes)
+                    .map_err(|(subsystem, reason)| diverged(subsystem, reason))?;
+            }
+        } else {
+            self.step_ropes(&mut report, step, time, None)?;
+        }
+        self.check_energy()
+            .map_err(|(subsystem, reason)| diverged(subsystem, reason))?;
+        self.step += 1;
+        self.time = self.time_base + (self.step - self.step_base) as Real * self.dt;
+        Ok(report)
+    }
+
+    /// The rigid spheres' step (the attached ropes' spheres' start state kept first).
+    fn step_rigid(
+        &mut self,
+        report: &mut StepReport,
+        step: u64,
+        time: Real,
+    ) -> Result<(), RunError> {
+        let diverged = |subsystem, reason| diverged(step, time, subsystem, reason);
+        if let Some(r) = &self.rigid {
+            for c in &mut self.couplings {
+                c.body =
+                    attached_body(r, c.sphere).map_err(|e| diverged("rigid", e.to_string()))?;
+            }
+        }
+        if let Some(r) = &mut self.rigid {
+            let s = r.step(self.dt).map_err(|e| match e {
+                RigidError::Diverged(d) => diverged("rigid", d.what("sphere")),
+                other => diverged("rigid", other.to_string()),
+            })?;
+            check_pairs(s.candidate_pairs, r.len()).map_err(|r| diverged("rigid", r))?;
+            report.contacts += s.contacts;
+            report.candidate_pairs += s.candidate_pairs;
+            report.iterations += s.iterations;
+            report.rigid_solve = Some(s.solve);
+            report.max_penetration = report.max_penetration.max(s.max_penetration);
+            report.max_penetration_ratio = report
+                .max_penetration_ratio
+                .max(s.max_penetration / self.rigid_min_radius);
+        }
+        Ok(())
+    }
+
+    /// The ropes' steps: every rope (`attached = None`), or only those attached to a sphere
+    /// (`Some(true)`) or not (`Some(false)`).
+    fn step_ropes(
+        &mut self,
+        report: &mut StepReport,
+        step: u64,
+        time: Real,
+        attached: Option<bool>,
+    ) -> Result<(), RunError> {
+        let diverged = |subsystem, reason| diverged(step, time, subsystem, reason);
         for (i, r) in self.ropes.iter_mut().enumerate() {
             let coupled = self.couplings.iter_mut().find(|c| c.rope == i);
+            if attached.is_some_and(|a| a != coupled.is_some()) {
+                continue;
+            }
             let s = match (coupled, &mut self.rigid) {
                 (Some(c), Some(rb)) => {
                     // The sphere's step is done: its velocities now hold gravity and contacts.
@@ -404,16 +457,7 @@ impl World {
             report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);
             report.iterations += s.iterations;
         }
-        if let (Some(c), Some(rb)) = (&mut self.collide, &mut self.rigid) {
-            c.finish(self.dt, rb, self.cloth.as_mut(), &mut self.ropes)
-                .map_err(|(subsystem, reason)| diverged(subsystem, reason))?;
-            report.contacts += c.contacts;
-        }
-        self.check_energy()
-            .map_err(|(subsystem, reason)| diverged(subsystem, reason))?;
-        self.step += 1;
-        self.time = self.time_base + (self.step - self.step_base) as Real * self.dt;
-        Ok(report)
+        Ok(())
     }
 
     /// A finite state can still hold an energy that overflows (`m g y` with masses, gravity
@@ -1022,6 +1066,16 @@ impl World {
     #[must_use]
     pub fn cloth(&self) -> Option<&SpringSystem> {
         self.cloth.as_ref()
+    }
+}
+
+/// The error of a step that diverged.
+fn diverged(step: u64, time: Real, subsystem: &'static str, reason: String) -> RunError {
+    RunError::Diverged {
+        step,
+        time,
+        subsystem,
+        reason,
     }
 }
 

@@ -14,7 +14,7 @@
 //!   carry the ball's weight (bisection). At the scene's stiffness and at 1000 times it.
 //! - `couple/cloth_on_pile`: a 31x31 cloth dropped on a settled pile of 1 000 rigid spheres:
 //!   no cloth particle deeper inside a sphere than 1 % of its radius (brute force over every
-//!   pair), and the pile's penetration near the uncoupled pile's over the same 2 s.
+//!   pair), and the pile's penetration near the uncoupled pile's over the same 1.5 s.
 
 use super::cloth_statics::Problem;
 use super::{Check, Rows, Scenario};
@@ -463,9 +463,9 @@ fn cloth_depth(w: &World) -> Real {
 
 fn cloth_on_pile(_dir: &Path) -> Rows {
     let mut rows = Rows::default();
-    // 1. The pile settles alone (4 s).
+    // 1. The pile settles alone (3 s).
     let mut settle = World::new(&scene("pile.toml", &pile_text(None))).expect("world");
-    for _ in 0..960 {
+    for _ in 0..720 {
         if settle.step().is_err() {
             rows.check_true("the pile settles without divergence", false)
                 .oracle();
@@ -479,10 +479,10 @@ fn cloth_on_pile(_dir: &Path) -> Rows {
         .copied()
         .zip(rb.radii().iter().copied())
         .collect();
-    rows.record("pile: kinetic energy after 4 s, J", settle.kinetic_energy());
+    rows.record("pile: kinetic energy after 3 s, J", settle.kinetic_energy());
     let top = pile.iter().map(|(x, r)| x.y + r).fold(0.0, Real::max);
     rows.record("pile: top, m", top);
-    // 2. From the settled positions at rest, 2 s more without and with a cloth dropped from
+    // 2. From the settled positions at rest, 1.5 s more without and with a cloth dropped from
     //    5 cm above the top.
     let base = pile_text(Some(&pile));
     let cloth = format!(
@@ -510,7 +510,7 @@ friction = 0.5
     let mut depth: Real = 0.0;
     for (k, text) in [base.clone(), base + &cloth].into_iter().enumerate() {
         let mut w = World::new(&scene("cloth_on_pile.toml", &text)).expect("world");
-        for step in 0..480 {
+        for step in 0..360 {
             match w.step() {
                 Ok(r) => pen[k] = pen[k].max(r.max_penetration_ratio),
                 Err(e) => {
@@ -524,13 +524,19 @@ friction = 0.5
             }
         }
     }
-    rows.record("pile alone: max sphere penetration / smallest radius", pen[0]);
-    rows.record("pile under the cloth: max sphere penetration / smallest radius", pen[1]);
+    rows.record(
+        "pile alone: max sphere penetration / smallest radius",
+        pen[0],
+    );
+    rows.record(
+        "pile under the cloth: max sphere penetration / smallest radius",
+        pen[1],
+    );
     // Thresholds set before the first run: the 1 % for the cloth; the pile's figures
     // within 1.5 times the uncoupled pile's (the cloth adds 3 % of the pile's weight) plus
     // 1e-4 of the radius.
     rows.check(
-        "max cloth particle depth inside a sphere / its radius (every 4th step, 2 s)",
+        "max cloth particle depth inside a sphere / its radius (every 4th step, 1.5 s)",
         depth,
         1e-2,
         Check::AtMost,

@@ -29,7 +29,9 @@ impl RigidSpheres {
     /// Applies a velocity change `dv`, `dw` that a joint solved after this system's step gave
     /// sphere `i` for the step of length `h` just taken: `v += dv`, `x += h dv`, `w += dw` and
     /// the orientation turned by `h dw` (as the step's own symplectic update would have moved
-    /// it with the changed velocities). The joint's work on the sphere (its kinetic and
+    /// it with the changed velocities); with `h = 0` only the velocities change (an impulse
+    /// given before the step, which then integrates it with the sphere's contacts). The joint's
+    /// work on the sphere (its kinetic and
     /// gravitational energy change) is added to the reference of the energy-growth check, which
     /// so keeps watching only what this system's own step does.
     ///
@@ -69,9 +71,12 @@ impl RigidSpheres {
         self.b.x[i] += h * dv;
         if self.config.rotation {
             self.b.omega[i] += dw;
-            let q = self.b.orientation[i];
-            let dq = Quat::from_xyzw(dw.x, dw.y, dw.z, 0.0) * q;
-            self.b.orientation[i] = (q + dq * (0.5 * h)).normalize();
+            // h = 0: a change before the step (its own update moves the sphere).
+            if h != 0.0 {
+                let q = self.b.orientation[i];
+                let dq = Quat::from_xyzw(dw.x, dw.y, dw.z, 0.0) * q;
+                self.b.orientation[i] = (q + dq * (0.5 * h)).normalize();
+            }
         }
         self.energy_ref += energy(self) - before;
         Ok(())

@@ -3,31 +3,39 @@
 //!
 //! # The split
 //!
-//! Each system takes its own step first (the rigid spheres with their own contacts, the cloth
-//! with its integrator, the ropes with their links); then one more contact solve joins them:
+//! The systems whose particles collide step first (the cloth with its integrator, the ropes
+//! not attached to a sphere with their links); then one contact solve joins them with the
+//! spheres, before the rigid step:
 //!
-//! 1. [`SphereContacts::begin`], before the systems step: the spheres' and the colliding
-//!    particles' positions `x0` and velocities `v0` (and the spheres' `w0`) are kept.
-//! 2. [`SphereContacts::finish`], after: every particle `p` (radius `r_p`) near a sphere `s`
-//!    (centre `c`, radius `R`) at the start of the step, `gap = |x0_p - c0| - R - r_p` closer
-//!    than the two could approach within the step (`h (|v_s| + |v_p|)`, the larger of the start
-//!    and step-end speeds), gets one contact: normal `n = (x0_p - c0) / |x0_p - c0|` from the
+//! 1. [`SphereContacts::begin`], at the start of the step: the colliding particles' positions
+//!    `x0` and velocities `v0` are kept.
+//! 2. [`SphereContacts::solve`], after the particles' steps: every particle `p` (radius `r_p`)
+//!    near a sphere `s` (centre `c`, radius `R`) at the start of the step,
+//!    `gap = |x0_p - c0| - R - r_p` closer than the two could approach within the step
+//!    (`h (|v_s| + |v_p|)`), gets one contact: normal `n = (x0_p - c0) / |x0_p - c0|` from the
 //!    sphere to the particle, the SPOOK normal row `G v + Sigma lambda = q` with
 //!    `q = -a gap + b n.(v0_p - v0_s)` (touching) or `-gap / h` (speculative), `lambda >= 0`,
 //!    and the Coulomb friction disc `|lambda_t| <= mu lambda`, the rigid system's `compliance`
-//!    and `relaxation`. The bodies are the spheres (6 DOF with rotation) and the particles
-//!    (3 DOF, inverse mass 0 when pinned) with the velocities their own steps ended with
-//!    (`M^-1 p` in the solver's terms); `vsim_spook_solver::ContactSolver` solves the rows
-//!    (per island by the auto rule: islands of a heavy sphere and light particles exactly).
-//! 3. The velocity change of each body goes back to its system as if it had been part of the
-//!    step: `v += dv`, `x += h dv` (spheres also `w += dw`, through
-//!    `RigidSpheres::apply_joint_change`, which books the work in the rigid energy check).
+//!    and `relaxation`. The bodies enter with the velocities of their step: the particles that
+//!    stepped with what their step ended with, the spheres (and the particles of ropes
+//!    attached to a sphere, which step after the spheres) with `v0 + h g`; the particles have
+//!    inverse mass `1/m` (0 when pinned) and no rotation. `vsim_spook_solver::ContactSolver`
+//!    solves the rows (per island by the auto rule: a heavy sphere's island of light particles
+//!    exactly).
+//! 3. Each body's velocity change `dv` goes back to its system: a particle that has stepped
+//!    gets `v += dv`, `x += h dv` (as if it had been in its step); a sphere (and an attached
+//!    rope's particle) gets `v += dv` (and `w += dw`) before its own step, which integrates it
+//!    together with its contacts (`RigidSpheres::apply_joint_change` with `h = 0`, which books
+//!    the work in the rigid energy check). A push on a sphere so reaches the spheres under it
+//!    within the same step.
 //!
 //! The sphere's lever is the distance to the particle's centre, `|x0_p - c0|` (the particle
 //! has no rotation, so the pair's friction impulse acts on the sphere at the particle's
-//! centre): every impulse pair then has no moment about any point, and with the step's
-//! `x = x0 + h v` the world's linear and angular momentum are conserved to rounding. The
-//! sphere's own contacts see the particles' push at the next step (as the rope-end joint).
+//! centre): every impulse pair then has no moment about any point at the step's start, and
+//! with each step's `x = x0 + h v` the world's linear and angular momentum are conserved to
+//! rounding. What the spheres' own contacts do in their step is not seen by the particles
+//! until the next step (a particle on a sphere that its pile holds still sinks by about
+//! `h^2 g / a` before its row pushes it back).
 //!
 //! No warm start (nothing carries across steps but the solver's floored islands, which the
 //! snapshot keeps); every buffer is kept between steps.
@@ -48,6 +56,8 @@ use vsim_spook_solver::Rope;
 #[derive(Debug)]
 pub(crate) struct SphereContacts {
     entries: Vec<Collision>,
+    /// Whether each entry's particles step after the spheres (a rope attached to one).
+    late: Vec<bool>,
     /// The spheres at the start of the step.
     sx0: Vec<Vec3>,
     sv0: Vec<Vec3>,
@@ -105,11 +115,17 @@ fn sphere_side() -> bool {
 }
 
 impl SphereContacts {
-    /// The pass for `entries` (non-empty) over `rigid`'s spheres.
-    pub(crate) fn new(entries: Vec<Collision>) -> Self {
+    /// The pass for `entries` (non-empty); the ropes `attached` to a sphere step after the
+    /// spheres.
+    pub(crate) fn new(entries: Vec<Collision>, attached: &[usize]) -> Self {
         let n = entries.len();
+        let late = entries
+            .iter()
+            .map(|e| matches!(e.particles, CollidingParticles::Rope(r) if attached.contains(&r)))
+            .collect();
         Self {
             entries,
+            late,
             sx0: Vec::new(),
             sv0: Vec::new(),
             px0: vec![Vec::new(); n],
@@ -142,17 +158,8 @@ impl SphereContacts {
         self.solver.restore_memory(m);
     }
 
-    /// Keeps the start-of-step state of the spheres and of every colliding particle.
-    pub(crate) fn begin(
-        &mut self,
-        rb: &RigidSpheres,
-        cloth: Option<&SpringSystem>,
-        ropes: &[Rope],
-    ) {
-        self.sx0.clear();
-        self.sx0.extend_from_slice(rb.positions());
-        self.sv0.clear();
-        self.sv0.extend_from_slice(rb.velocities());
+    /// Keeps the start-of-step state of every colliding particle.
+    pub(crate) fn begin(&mut self, cloth: Option<&SpringSystem>, ropes: &[Rope]) {
         for (k, e) in self.entries.iter().enumerate() {
             let (x, v) = match e.particles {
                 CollidingParticles::Cloth => match cloth {
@@ -171,17 +178,17 @@ impl SphereContacts {
         }
     }
 
-    /// The contact solve after the systems' steps of length `h` (module docs), its changes
-    /// applied to both sides.
+    /// The contact solve of a step of length `h` after the particles' steps and before the
+    /// spheres' (module docs), its changes applied to both sides.
     ///
     /// # Errors
     /// The first system's refusal of a change (a non-finite velocity change: the step
     /// diverged), as `(subsystem, reason)`.
-    pub(crate) fn finish(
+    pub(crate) fn solve(
         &mut self,
         h: Real,
         rb: &mut RigidSpheres,
-        mut cloth: Option<&mut SpringSystem>,
+        cloth: Option<&mut SpringSystem>,
         ropes: &mut [Rope],
     ) -> Result<(), (&'static str, String)> {
         let ns = rb.len();
@@ -192,9 +199,15 @@ impl SphereContacts {
             b: 0.0,
             sigma: 0.0,
         });
+        let g = cfg.gravity;
+        // The spheres have not stepped: their start state, then `v0 + h g` for the solve.
+        self.sx0.clear();
+        self.sx0.extend_from_slice(rb.positions());
+        self.sv0.clear();
+        self.sv0.extend_from_slice(rb.velocities());
         // Solver bodies: the spheres first.
         self.v.clear();
-        self.v.extend_from_slice(rb.velocities());
+        self.v.extend(rb.velocities().iter().map(|&v| v + h * g));
         self.w.clear();
         self.w.extend(rb.masses().iter().map(|m| 1.0 / m));
         self.omega.clear();
@@ -220,6 +233,7 @@ impl SphereContacts {
         self.owner.clear();
         let radii = rb.radii();
         for (k, e) in self.entries.iter().enumerate() {
+            let late = self.late[k];
             let cloth_ref = cloth.as_deref();
             let inv_c;
             let inv_r;
@@ -248,7 +262,8 @@ impl SphereContacts {
             self.body_of.resize(parts.x.len(), u32::MAX);
             for (i, &x0) in parts.x.iter().enumerate() {
                 let v0 = self.pv0[k][i];
-                let reach = h * v0.length().max(parts.v[i].length());
+                let vp = if late { v0 + h * g } else { parts.v[i] };
+                let reach = h * v0.length().max(vp.length());
                 let q = Sphere::new(x0, e.radius + reach);
                 self.tree.query_sphere(&q, &mut self.found);
                 // The octree's order is deterministic; sorted, a contact's row order does not
@@ -270,7 +285,7 @@ impl SphereContacts {
                     if self.body_of[i] == u32::MAX {
                         self.body_of[i] = self.v.len() as u32;
                         self.owner.push((k as u32, i as u32));
-                        self.v.push(parts.v[i]);
+                        self.v.push(if late { v0 + h * g } else { parts.v[i] });
                         self.w.push((parts.inv_mass)(i));
                         if rotation {
                             self.omega.push(Vec3::ZERO);
@@ -298,6 +313,60 @@ impl SphereContacts {
         if self.rows.is_empty() {
             return Ok(());
         }
+        self.solve_and_apply(h, rb, cloth, ropes, false)
+    }
+
+    /// The second pass, after every system's step: the rows of [`SphereContacts::solve`]
+    /// solved again over the velocities the steps ended with (the spheres' contacts and the
+    /// attached ropes' links included), from zero impulses, the changes applied as to bodies
+    /// that have stepped (`v += dv`, `x += h dv`). A particle whose sphere its pile held still
+    /// is so stopped at its row's target in this step.
+    ///
+    /// # Errors
+    /// As [`SphereContacts::solve`].
+    pub(crate) fn settle(
+        &mut self,
+        h: Real,
+        rb: &mut RigidSpheres,
+        cloth: Option<&mut SpringSystem>,
+        ropes: &mut [Rope],
+    ) -> Result<(), (&'static str, String)> {
+        if self.rows.is_empty() {
+            return Ok(());
+        }
+        let ns = rb.len();
+        self.v[..ns].copy_from_slice(rb.velocities());
+        if !self.omega.is_empty() {
+            self.omega[..ns].copy_from_slice(rb.angular_velocities());
+        }
+        for (b, &(k, i)) in self.owner.iter().enumerate() {
+            let i = i as usize;
+            self.v[ns + b] = match self.entries[k as usize].particles {
+                CollidingParticles::Cloth => {
+                    cloth.as_deref().map_or(Vec3::ZERO, |c| c.velocities()[i])
+                }
+                CollidingParticles::Rope(r) => {
+                    ropes.get(r).map_or(Vec3::ZERO, |r| r.velocities()[i])
+                }
+            };
+        }
+        self.solve_and_apply(h, rb, cloth, ropes, true)
+    }
+
+    /// Solves the rows over the bodies' velocities in `v` (and `omega`) and hands each change
+    /// back to its system: after its step (`stepped`, or a particle whose system has stepped)
+    /// `v += dv`, `x += h dv`; before it `v += dv`.
+    fn solve_and_apply(
+        &mut self,
+        h: Real,
+        rb: &mut RigidSpheres,
+        mut cloth: Option<&mut SpringSystem>,
+        ropes: &mut [Rope],
+        stepped: bool,
+    ) -> Result<(), (&'static str, String)> {
+        let ns = rb.len();
+        let rotation = !self.omega.is_empty();
+        let cfg = *rb.config();
         self.v_in.clear();
         self.v_in.extend_from_slice(&self.v);
         self.omega_in.clear();
@@ -318,6 +387,7 @@ impl SphereContacts {
         self.solver.solve(&mut self.rows, &mut bodies, &settings);
         // Back to the systems, spheres in index order, then particles in body order.
         if sphere_side() {
+            let hs = if stepped { h } else { 0.0 };
             for i in 0..ns {
                 let dv = self.v[i] - self.v_in[i];
                 let dw = if rotation {
@@ -326,7 +396,7 @@ impl SphereContacts {
                     Vec3::ZERO
                 };
                 if dv != Vec3::ZERO || dw != Vec3::ZERO {
-                    rb.apply_joint_change(i, dv, dw, h)
+                    rb.apply_joint_change(i, dv, dw, hs)
                         .map_err(|e: RigidError| ("rigid", e.to_string()))?;
                 }
             }
@@ -347,8 +417,13 @@ impl SphereContacts {
                 }
                 CollidingParticles::Rope(r) => {
                     if let Some(r) = ropes.get_mut(r) {
-                        r.apply_velocity_change(i, dv, h)
-                            .map_err(|e| ("rope", e.to_string()))?;
+                        let done = if self.late[k as usize] && !stepped {
+                            let v = r.velocities()[i] + dv;
+                            r.set_velocity(i, v)
+                        } else {
+                            r.apply_velocity_change(i, dv, h)
+                        };
+                        done.map_err(|e| ("rope", e.to_string()))?;
                     }
                 }
             }

@@ -33,9 +33,12 @@
 //! has no rotation, so the pair's friction impulse acts on the sphere at the particle's
 //! centre): every impulse pair then has no moment about any point at the step's start, and
 //! with each step's `x = x0 + h v` the world's linear and angular momentum are conserved to
-//! rounding. What the spheres' own contacts do in their step is not seen by the particles
-//! until the next step (a particle on a sphere that its pile holds still sinks by about
-//! `h^2 g / a` before its row pushes it back).
+//! rounding.
+//!
+//! 4. [`SphereContacts::settle`], after every system's step: the same rows solved again over
+//!    the velocities the steps ended with, the changes applied as after a step: a particle on
+//!    a sphere that its pile held still is stopped at its row's target in this step (without
+//!    it, it sinks by about `h^2 g / a` a step before its row pushes it back).
 //!
 //! No warm start (nothing carries across steps but the solver's floored islands, which the
 //! snapshot keeps); every buffer is kept between steps.

@@ -59,8 +59,11 @@ use vsim_spook_solver::Rope;
 #[derive(Debug)]
 pub(crate) struct SphereContacts {
     entries: Vec<Collision>,
-    /// Whether each entry's particles step after the spheres (a rope attached to one).
+    /// Whether each entry's particles step after the spheres (a rope, when one hangs on a
+    /// sphere).
     late: Vec<bool>,
+    /// Whether the ropes step after the spheres.
+    ropes_late: bool,
     /// The spheres at the start of the step.
     sx0: Vec<Vec3>,
     sv0: Vec<Vec3>,
@@ -118,17 +121,18 @@ fn sphere_side() -> bool {
 }
 
 impl SphereContacts {
-    /// The pass for `entries` (non-empty); the ropes `attached` to a sphere step after the
-    /// spheres.
-    pub(crate) fn new(entries: Vec<Collision>, attached: &[usize]) -> Self {
+    /// The pass for `entries` (non-empty); with `ropes_late` (a rope hangs on a sphere) the
+    /// ropes step after the spheres.
+    pub(crate) fn new(entries: Vec<Collision>, ropes_late: bool) -> Self {
         let n = entries.len();
         let late = entries
             .iter()
-            .map(|e| matches!(e.particles, CollidingParticles::Rope(r) if attached.contains(&r)))
+            .map(|e| ropes_late && matches!(e.particles, CollidingParticles::Rope(_)))
             .collect();
         Self {
             entries,
             late,
+            ropes_late,
             sx0: Vec::new(),
             sv0: Vec::new(),
             px0: vec![Vec::new(); n],
@@ -148,6 +152,11 @@ impl SphereContacts {
             solver: ContactSolver::new(),
             contacts: 0,
         }
+    }
+
+    /// Whether the ropes step after the spheres (a rope hangs on one).
+    pub(crate) fn late_ropes(&self) -> bool {
+        self.ropes_late
     }
 
     /// What the next pass inherits from the previous ones (the contact solver's floored

@@ -285,7 +285,7 @@ impl SphereContacts {
                     let s = s as usize;
                     let d = x0 - self.sx0[s];
                     let dist = d.length();
-                    if !(dist > 0.0) {
+                    if dist.is_nan() || dist <= 0.0 {
                         continue; // a particle at the centre has no normal
                     }
                     let n = d / dist;

@@ -29,7 +29,16 @@ fn shipped_scenes_step_without_allocating() {
         // it forms), then stay. The ball-on-rope pile is still forming at 240 steps (at steps
         // 240..300 its rigid spheres allocate first-use contact buffers: 4 times coupled, 28
         // times with the `[[couple]]` removed; both 0 at 900..960): it warms up for 900.
-        let warm_up = if path.ends_with("rope_ball_pile.toml") {
+        // The coupled `ball_into_cloth` and `rope_swing_pile` still meet first contacts at
+        // 240..300 (the ball lands, the draped rope finds new spheres): 900 too.
+        let warm_up = if [
+            "rope_ball_pile.toml",
+            "rope_swing_pile.toml",
+            "ball_into_cloth.toml",
+        ]
+        .iter()
+        .any(|n| path.ends_with(n))
+        {
             900
         } else {
             240

@@ -446,19 +446,24 @@ friction = 0.5
 
 /// Largest depth of a cloth particle (radius [`CLOTH_R`]) inside a sphere, relative to the
 /// sphere's radius (brute force over all pairs).
-fn cloth_depth(w: &World) -> Real {
+/// Also the particles within 1 % of a radius of a sphere's surface (touching).
+fn cloth_depth(w: &World) -> (Real, usize) {
     let rb = w.rigid().expect("rigid");
     let (c, r) = (rb.positions(), rb.radii());
     let mut worst: Real = 0.0;
+    let mut touching = 0;
     for p in w.cloth().expect("cloth").positions() {
+        let mut touches = false;
         for (ci, &ri) in c.iter().zip(r) {
             let depth = ri + CLOTH_R - p.distance(*ci);
             if depth > 0.0 {
                 worst = worst.max(depth / ri);
             }
+            touches |= depth > -0.01 * ri;
         }
+        touching += usize::from(touches);
     }
-    worst
+    (worst, touching)
 }
 
 fn cloth_on_pile(_dir: &Path) -> Rows {
@@ -508,6 +513,7 @@ friction = 0.5
     );
     let mut pen = [0.0 as Real; 2];
     let mut depth: Real = 0.0;
+    let mut touching = 0;
     for (k, text) in [base.clone(), base + &cloth].into_iter().enumerate() {
         let mut w = World::new(&scene("cloth_on_pile.toml", &text)).expect("world");
         for step in 0..360 {
@@ -520,7 +526,9 @@ friction = 0.5
                 }
             }
             if k == 1 && step % 4 == 3 {
-                depth = depth.max(cloth_depth(&w));
+                let (d, t) = cloth_depth(&w);
+                depth = depth.max(d);
+                touching = t;
             }
         }
     }
@@ -540,6 +548,15 @@ friction = 0.5
         depth,
         1e-2,
         Check::AtMost,
+    )
+    .oracle();
+    rows.record(
+        "cloth particles touching a sphere at the end",
+        touching as f64,
+    );
+    rows.check_true(
+        "the cloth rests on the pile (at least 100 of its 961 particles touch a sphere)",
+        touching >= 100,
     )
     .oracle();
     rows.check(

@@ -20,8 +20,7 @@
 //!    stepped with what their step ended with, the spheres (and the particles of ropes
 //!    attached to a sphere, which step after the spheres) with `v0 + h g`; the particles have
 //!    inverse mass `1/m` (0 when pinned) and no rotation. `vsim_spook_solver::ContactSolver`
-//!    solves the rows (per island by the auto rule: a heavy sphere's island of light particles
-//!    exactly).
+//!    solves the rows by projected Gauss–Seidel (the rigid system's `iterations` sweeps).
 //! 3. Each body's velocity change `dv` goes back to its system: a particle that has stepped
 //!    gets `v += dv`, `x += h dv` (as if it had been in its step); a sphere (and an attached
 //!    rope's particle) gets `v += dv` (and `w += dw`) before its own step, which integrates it
@@ -89,6 +88,8 @@ pub(crate) struct SphereContacts {
     solver: ContactSolver,
     /// Contacts of the last step.
     pub(crate) contacts: usize,
+    /// Whether the buffers got their room (at the first solve).
+    reserved: bool,
 }
 
 /// The particles of one entry as the pass reads them.
@@ -151,6 +152,7 @@ impl SphereContacts {
             rows: ContactRows::default(),
             solver: ContactSolver::new(),
             contacts: 0,
+            reserved: false,
         }
     }
 
@@ -212,6 +214,26 @@ impl SphereContacts {
             sigma: 0.0,
         });
         let g = cfg.gravity;
+        if !self.reserved {
+            // Room for every particle as a body with four contacts, once: a cloth draping over
+            // a pile grows its contacts for many steps.
+            let np: usize = self.px0.iter().map(Vec::len).sum();
+            let nb = ns + np;
+            for v in [
+                &mut self.v,
+                &mut self.v_in,
+                &mut self.omega,
+                &mut self.omega_in,
+            ] {
+                v.reserve(nb);
+            }
+            self.w.reserve(nb);
+            self.inv_inertia.reserve(nb);
+            self.owner.reserve(np);
+            self.found.reserve(64);
+            self.rows = ContactRows::with_capacity(4 * np);
+            self.reserved = true;
+        }
         // The spheres have not stepped: their start state, then `v0 + h g` for the solve.
         self.sx0.clear();
         self.sx0.extend_from_slice(rb.positions());
@@ -384,7 +406,7 @@ impl SphereContacts {
         self.omega_in.clear();
         self.omega_in.extend_from_slice(&self.omega);
         let settings = ContactSettings {
-            method: ContactMethod::Auto,
+            method: ContactMethod::Pgs,
             iterations: cfg.iterations,
             warm_start: false,
             restitution_iterations: cfg.restitution_iterations,

@@ -49,6 +49,10 @@ pub struct Snapshot {
     pub springs: Option<SpringState>,
     /// One per `[[ropes]]` entry.
     pub ropes: Vec<RopeState>,
+    /// The particle–sphere contacts' solver memory (its floored islands), when the scene has
+    /// `[[collide]]`.
+    #[serde(default)]
+    pub collide: Option<vsim_spook_solver::SolverMemory>,
 }
 
 /// The world's own state: its clock and the settings a viewer or a plan may have changed.
@@ -162,6 +166,10 @@ impl World {
             cloth: None,
             springs: None,
             ropes: Vec::new(),
+            collide: self
+                .collide
+                .as_ref()
+                .map(crate::couple::SphereContacts::memory),
         };
         for sys in &self.systems {
             sys.save(&mut s);
@@ -210,6 +218,17 @@ impl World {
                 ));
             }
         }
+        if s.collide.is_some() != self.collide.is_some() {
+            return refuse(format!(
+                "the snapshot {} `collide`, the world {}",
+                if s.collide.is_some() { "has" } else { "has no" },
+                if self.collide.is_some() {
+                    "does"
+                } else {
+                    "does not"
+                }
+            ));
+        }
         if s.ropes.len() != self.ropes().len() {
             return refuse(format!(
                 "the snapshot has {} ropes, the world {}",
@@ -232,6 +251,9 @@ impl World {
         }
         for sys in &mut self.systems {
             sys.restore(s)?;
+        }
+        if let (Some(c), Some(m)) = (&mut self.collide, &s.collide) {
+            c.restore_memory(m);
         }
         self.step = w.step;
         self.time = w.time;

@@ -1,5 +1,6 @@
 //! The world: the systems a scene names and nothing else, stepped together on one clock.
 
+mod collide;
 mod ropes;
 mod spheres;
 mod springs;
@@ -102,6 +103,9 @@ pub struct World {
     pub(crate) gravity: Vec3,
     /// The scene's [`Scene::fingerprint`] (a snapshot names the scene it belongs to by it).
     pub(crate) fingerprint: u64,
+    /// Cloth and rope particles colliding with the rigid spheres (`[[collide]]`); `None`:
+    /// nothing collides across systems and the step is the uncoupled one.
+    pub(crate) collide: Option<crate::couple::SphereContacts>,
 }
 
 impl World {
@@ -203,7 +207,11 @@ impl World {
                 .map_err(|e| rejected(scene, "obstacles", &e))?;
             systems.push(Box::new(Springs::new(Kind::Springs, sys)));
         }
+        let collide = (!scene.collide.is_empty() && rigid.is_some()).then(|| {
+            crate::couple::SphereContacts::new(scene.collide.clone(), !scene.couple.is_empty())
+        });
         Ok(Self {
+            collide,
             systems,
             dt0: scene.dt,
             gravity: scene.gravity,
@@ -218,7 +226,9 @@ impl World {
     }
 
     /// Advances every system by one time step: each system's `begin_step` in the one order,
-    /// then each system's step in that order, then the energy check.
+    /// then each system's step in that order, then the energy check. With `[[collide]]` the
+    /// particle–sphere contacts reorder the steps (`world/collide.rs`,
+    /// docs/physics.md#particle-sphere-contact).
     ///
     /// # Errors
     /// [`RunError::Diverged`] naming the step, the subsystem and the quantity; the world's state
@@ -238,16 +248,24 @@ impl World {
             this.begin_step(&Others { before, after })
                 .map_err(diverged)?;
         }
-        for i in 0..self.systems.len() {
-            let (before, rest) = self.systems.split_at_mut(i);
-            let (this, after) = rest.split_first_mut().expect("i < len");
-            this.step(self.dt, &mut Others { before, after }, &mut report)
-                .map_err(diverged)?;
+        if self.collide.is_some() {
+            self.step_colliding(&mut report).map_err(diverged)?;
+        } else {
+            for i in 0..self.systems.len() {
+                self.step_system(i, &mut report).map_err(diverged)?;
+            }
         }
         self.check_energy().map_err(diverged)?;
         self.step += 1;
         self.time = self.time_base + (self.step - self.step_base) as Real * self.dt;
         Ok(report)
+    }
+
+    /// Steps system `i` (the others reachable through [`Others`]).
+    fn step_system(&mut self, i: usize, report: &mut StepReport) -> Result<(), Failure> {
+        let (before, rest) = self.systems.split_at_mut(i);
+        let (this, after) = rest.split_first_mut().expect("i < len");
+        this.step(self.dt, &mut Others { before, after }, report)
     }
 
     /// A finite state can still hold an energy that overflows (`m g y` with masses, gravity

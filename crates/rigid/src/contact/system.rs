@@ -60,6 +60,9 @@ pub(crate) struct Scratch {
     pub prev_h: Real,
     /// The contacts as solver rows, and the solver (islands, cached factorisations).
     pub rows: ContactRows,
+    /// Per row: the time of impact within the substep of a speculative contact that bounces
+    /// in it (its impulse acts then, not at the start), else 0.
+    pub toi: Vec<Real>,
     pub solver: ContactSolver,
     pub stats: StepStats,
     /// Step length of the broad phase in progress.
@@ -91,6 +94,7 @@ impl RigidSpheres {
             prev: Vec::with_capacity(cap + n),
             prev_h: 0.0,
             rows: ContactRows::with_capacity(cap + n),
+            toi: Vec::with_capacity(cap + n),
             solver: ContactSolver::new(),
             stats: StepStats::default(),
             h: 0.0,

@@ -74,10 +74,10 @@ impl RigidSpheres {
         out.residual = st.residual;
         out.direct_rows = st.direct_rows;
         out.solve = st;
+        self.impact_positions();
         for i in 0..n {
             self.b.x[i] += h * self.b.v[i];
         }
-        self.impact_positions();
         if cfg.rotation {
             for i in 0..n {
                 let w = self.b.omega[i];
@@ -97,14 +97,21 @@ impl RigidSpheres {
     /// - touching or penetrating (`gap <= 0`): `q = max(-a gap, -e G v0)`, the larger of
     ///   Newton's separation speed and the stabilisation's own `-a gap` (no `b G v0` of the
     ///   approach; their sum would add energy to an elastic impact);
-    /// - speculative (`gap > 0`) and closing within the substep: the time of impact `t_c` of
+    /// - speculative (`gap > 0`), closing within the substep, and **isolated** (each of its
+    ///   dynamic bodies in no other contact of the substep): the time of impact `t_c` of
     ///   the unconstrained motion (pairs: the smaller root of `|d + w t| = r_a + r_b`, `d` the
     ///   centre offset, `w = v*_b - v*_a`; walls: `gap / u`), the normal `n_c` and the approach
     ///   speed `u = -n_c·w` at that instant, levers `r_a`, `r_b` (the surfaces touch), and
     ///   `q = e u`. After the solve the row's impulse `J` is moved to `t_c`
     ///   ([`impact_positions`](Self::impact_positions)): the bodies move as if it acted then.
     ///   With `e = 0` the spheres end touching; with `e > 0` they leave the contact point at
-    ///   `t_c` with Newton's `e u`.
+    ///   `t_c` with Newton's `e u`;
+    /// - any other speculative row that approaches (`G v0 < -threshold`, `e > 0`), a clustered
+    ///   impact or a second hit within the step: the plain speculative `q = -gap / h` and the
+    ///   restitution sweeps' target `-e G v0` (applied at the start of the step, up to one step
+    ///   early). Measured on the elastic 1000-sphere gas: the time of impact on clustered
+    ///   impacts too (a displacement no other row sees, and Newton targets beside speculative
+    ///   rows in one solve) raised the kinetic energy by up to 2e-3 of it in one step.
     fn fill_rows(&mut self, h: Real, p: &SpookParams) {
         let thr = self.config.restitution_threshold;
         let n = self.len();
@@ -112,6 +119,16 @@ impl RigidSpheres {
         let s = &mut self.s;
         s.rows.clear();
         s.toi.clear();
+        s.active.clear();
+        s.active.resize(n + 1, 0);
+        for c in &s.contacts {
+            s.active[c.a as usize] += 1;
+            s.active[c.b as usize] += 1;
+        }
+        let active = &s.active;
+        let isolated = |c: &super::contacts::Contact| {
+            active[c.b as usize] == 1 && (c.a as usize >= n || active[c.a as usize] == 1)
+        };
         for c in &s.contacts {
             let e = c.e;
             // Mutant `restitution_squared`: the bounce target with e^2 instead of e.
@@ -146,7 +163,7 @@ impl RigidSpheres {
                 }
             } else {
                 match impact(c, &b.x, &b.v, &b.r, n, h) {
-                    Impact::At { t, n: nc, u } if u > thr => {
+                    Impact::At { t, n: nc, u } if u > thr && isolated(c) => {
                         row.n = nc;
                         row.ra = if (c.a as usize) < n { b.r[c.a as usize] } else { 0.0 };
                         row.rb = b.r[c.b as usize];
@@ -179,15 +196,22 @@ impl RigidSpheres {
     /// position after `x += h v` is corrected by `-t_c Δv`. This keeps the centre of mass, and
     /// (pairs) the angular momentum: at `t_c` the centres are `r_a + r_b` apart along `n_c`,
     /// so the impulse has no moment about the configuration it acts in.
+    ///
+    /// Moves the impulse of each impact row with a time of impact `t_c > 0` (see
+    /// [`fill_rows`](Self::fill_rows)) to `t_c`: a body whose velocity the row changed by
+    /// `Δv = w J` has moved with its old velocity until `t_c` and with the new one after, so its
+    /// position after `x += h v` is corrected by `-t_c Δv`. This keeps the centre of mass, and
+    /// (pairs) the angular momentum: at `t_c` the centres are `r_a + r_b` apart along `n_c`,
+    /// so the impulse has no moment about the configuration it acts in.
     fn impact_positions(&mut self) {
         let n = self.len();
         let s = &self.s;
         for (k, &t) in s.toi.iter().enumerate() {
-            if t <= 0.0 {
+            if t <= 0.0 || s.rows.lambda_n[k] <= 0.0 {
                 continue;
             }
-            let j = s.rows.n[k] * s.rows.lambda_n[k] + s.rows.lambda_t[k];
             let (a, bi) = (s.rows.a[k] as usize, s.rows.b[k] as usize);
+            let j = s.rows.n[k] * s.rows.lambda_n[k] + s.rows.lambda_t[k];
             self.b.x[bi] -= (t * self.b.w[bi]) * j;
             if a < n {
                 self.b.x[a] += (t * self.b.w[a]) * j;

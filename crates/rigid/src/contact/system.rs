@@ -63,6 +63,8 @@ pub(crate) struct Scratch {
     /// Per row: the time of impact within the substep of a speculative contact that bounces
     /// in it (its impulse acts then, not at the start), else 0.
     pub toi: Vec<Real>,
+    /// Per body: contact rows in the substep (isolated impacts, `impact_positions`).
+    pub active: Vec<u32>,
     pub solver: ContactSolver,
     pub stats: StepStats,
     /// Step length of the broad phase in progress.
@@ -95,6 +97,7 @@ impl RigidSpheres {
             prev_h: 0.0,
             rows: ContactRows::with_capacity(cap + n),
             toi: Vec::with_capacity(cap + n),
+            active: Vec::with_capacity(n + 1),
             solver: ContactSolver::new(),
             stats: StepStats::default(),
             h: 0.0,

@@ -46,6 +46,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["rigid/restitution_head_on"],
     ),
     (
+        "impact_time_off",
+        "rigid contacts: an isolated speculative impact's impulse at the start of the step, not at its time of impact",
+        &["rigid/restitution_head_on", "rigid/bounce_apex"],
+    ),
+    (
         "contact_lever_surface",
         "rigid contacts: friction levers to each sphere's own surface point, not one contact point",
         &["rigid/spin_transfer"],
@@ -133,6 +138,8 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("friction_box", "every contact of the last step"),
     ("restitution_squared", "particles/"),
     ("restitution_squared", "rigid/restitution_head_on"),
+    ("impact_time_off", "rigid/restitution_head_on"),
+    ("impact_time_off", "rigid/bounce_apex"),
     ("spring_force_sign", "cloth/sphere_statics"),
     ("octree_no_split", "narrow tests per sphere"),
     ("friction_mu_halved", "friction/incline_rigid"),

@@ -476,11 +476,13 @@ fn gas_1000(_: &Path) -> Rows {
         }
     }
     // The true figure over 10 000 steps (the 1000-step one beside it): SPOOK's elastic
-    // contacts lose energy slowly; they must never add any. The loss comes from the
-    // restitution pass (4 Gauss-Seidel sweeps towards the targets -e u_n0) not converging on
-    // simultaneous impacts: with 50 sweeps it must shrink (measured once: 3.8e-4 -> 3.0e-5 over
-    // 1000 steps; 20 -> 200 main sweeps changed nothing). No first-principles size for it, so
-    // the 10 000-step limit is a fit, labelled as one.
+    // contacts lose energy slowly; they must never add any. An isolated impact meets Newton's
+    // target at its time of impact exactly (rigid/restitution_head_on); the loss comes from
+    // clustered impacts and second hits within a step, whose targets -e u_n0 the restitution
+    // pass (4 Gauss-Seidel sweeps) applies at the start of the step: with 50 sweeps it must
+    // shrink (before the time of impact: 7.1e-4 -> 3.0e-5 over 1000 steps; after: 1.04e-3 ->
+    // 6.1e-4). No first-principles size for it, so the 10 000-step limit is a fit, labelled as
+    // one (set at 2x the 1.07e-2 of the run before the time of impact; 1.57e-2 after).
     rows.record("e=1, mu=0: max |KE - KE0| / KE0 over 1000 steps", at_1000);
     rows.check(
         "e=1, mu=0: max |KE - KE0| / KE0 over 10 000 steps",
@@ -488,7 +490,7 @@ fn gas_1000(_: &Path) -> Rows {
         2e-2,
         Check::AtMost,
     )
-    .fitted("this run: 1.07e-2 measured, limit about 2x");
+    .fitted("2x the 1.07e-2 measured before the time of impact (1.57e-2 after)");
     let converged = {
         let cfg = RigidConfig {
             restitution_iterations: 50,
@@ -886,11 +888,11 @@ fn heavy_on_pile_rows(_: &Path) -> Rows {
             .closed_form();
         rows.check(
             format!(
-                "{ratio}x mu {mu}, auto: sink over {HEAVY_SECONDS} s / r (fails: the oracle says \
-                 it can rest; target < 0.01)"
+                "{ratio}x mu {mu}, auto: sink over {HEAVY_SECONDS} s / r (fails while >= the \
+                 target 0.01: the oracle says it can rest)"
             ),
             sink,
-            1.0,
+            0.01,
             Check::AtLeast,
         )
         .regression();

@@ -204,6 +204,11 @@ impl RigidSpheres {
     /// (pairs) the angular momentum: at `t_c` the centres are `r_a + r_b` apart along `n_c`,
     /// so the impulse has no moment about the configuration it acts in.
     fn impact_positions(&mut self) {
+        // Mutant `impact_time_off`: the impulse acts at the start of the step.
+        #[cfg(feature = "mutation")]
+        if vsim_math::mutation::is("impact_time_off") {
+            return;
+        }
         let n = self.len();
         let s = &self.s;
         for (k, &t) in s.toi.iter().enumerate() {

@@ -1,7 +1,8 @@
 //! `cargo xtask`: vsim's verification scenarios, benchmarks and reports.
 //!
 //! - `cargo xtask verify [--only PATTERN]` runs every verification scenario, prints a table and
-//!   writes `target/verify/results.json`; exits 1 when any scenario fails.
+//!   writes `target/verify/results.json` (with `--only`, merged: the other scenarios' rows of
+//!   the last run are kept); exits 1 when any scenario fails.
 //! - `cargo xtask fuzz [--cases N] [--seed S]` fuzzes scene parsing and the first steps.
 //! - `cargo xtask soak [--steps N]` runs a rope, a cloth and a pit for 10^6 steps each.
 //! - `cargo xtask report [--publish]` redraws `target/verify/report.md` (which `verify` also

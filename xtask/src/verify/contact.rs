@@ -103,10 +103,20 @@ fn restitution_head_on(_: &Path) -> Rows {
             let t = Real::from(steps) * H;
             let x1 = x0[0] + u1 * tc + v1 * (t - tc);
             let x2 = x0[1] + u2 * tc + v2 * (t - tc);
-            rows.check(format!("{tag}e={e}: v1' [m/s]"), v[0].x, v1, Check::Abs(1e-12))
-                .closed_form();
-            rows.check(format!("{tag}e={e}: v2' [m/s]"), v[1].x, v2, Check::Abs(1e-12))
-                .closed_form();
+            rows.check(
+                format!("{tag}e={e}: v1' [m/s]"),
+                v[0].x,
+                v1,
+                Check::Abs(1e-12),
+            )
+            .closed_form();
+            rows.check(
+                format!("{tag}e={e}: v2' [m/s]"),
+                v[1].x,
+                v2,
+                Check::Abs(1e-12),
+            )
+            .closed_form();
             // The impulse acts at the time of impact: the positions are the exact motion's
             // (touch at t_c, Newton's velocities after), to rounding. A bounce at the start of
             // the step (the former restitution pass: 1/3 step early here) misses by

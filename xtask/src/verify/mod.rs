@@ -102,7 +102,8 @@ pub struct Measurement {
     pub name: String,
     /// What was measured (`apex 2 height [m]`).
     pub quantity: String,
-    /// The measured value (`null` when not finite).
+    /// The measured value (`null` when not finite; read back as NaN).
+    #[serde(deserialize_with = "null_as_nan")]
     pub measured: f64,
     /// The reference value it is compared with (`null` for a recorded figure).
     pub reference: Option<f64>,
@@ -118,6 +119,32 @@ pub struct Measurement {
     pub passed: bool,
     /// Wall time of the scenario run, in milliseconds (the same for every row of a scenario).
     pub wall_ms: f64,
+}
+
+/// `results.json` writes a non-finite `measured` as `null`; it reads back as NaN.
+fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// The rows `results.json` holds after a run of `ran` (scenario names) that measured `run`:
+/// every scenario of `order` (all scenarios, in their order) that ran has this run's rows;
+/// one that did not keeps its rows of `previous` (the file before the run). Rows of scenarios
+/// that no longer exist are dropped.
+fn merge_results(
+    order: &[&str],
+    ran: &[&str],
+    previous: Vec<Measurement>,
+    run: &[Measurement],
+) -> Vec<Measurement> {
+    let mut out = Vec::with_capacity(previous.len() + run.len());
+    for &name in order {
+        if ran.contains(&name) {
+            out.extend(run.iter().filter(|m| m.name == name).cloned());
+        } else {
+            out.extend(previous.iter().filter(|m| m.name == name).cloned());
+        }
+    }
+    out
 }
 
 impl Measurement {
@@ -419,12 +446,39 @@ pub fn main(only: Option<&str>, list: bool) -> Outcome {
             all.push(m);
         }
     }
-    let json = serde_json::to_vec_pretty(&all).expect("measurements serialise");
     let path = dir.join("results.json");
+    // `--only`: the other scenarios' rows of the last run are kept (this run's replace its own).
+    let merged = if only.is_some() {
+        let previous = match std::fs::read(&path) {
+            Ok(bytes) => match serde_json::from_slice::<Vec<Measurement>>(&bytes) {
+                Ok(p) => p,
+                Err(e) => {
+                    eprintln!(
+                        "xtask verify: {} unreadable ({e}); written with this run's rows only",
+                        path.display()
+                    );
+                    Vec::new()
+                }
+            },
+            Err(_) => Vec::new(),
+        };
+        let order: Vec<&str> = all_scenarios().iter().map(|s| s.name).collect();
+        let ran: Vec<&str> = scenarios.iter().map(|s| s.name).collect();
+        let merged = merge_results(&order, &ran, previous, &all);
+        println!(
+            "results.json: {} rows of this run, {} kept from earlier runs",
+            all.len(),
+            merged.len() - all.len()
+        );
+        merged
+    } else {
+        all.clone()
+    };
+    let json = serde_json::to_vec_pretty(&merged).expect("measurements serialise");
     if let Err(e) = write_atomic(&path, &json) {
         return Err(format!("cannot write {}: {e}", path.display()));
     }
-    match crate::report::write(&dir, &all) {
+    match crate::report::write(&dir, &merged) {
         Ok((report, drawn, skipped)) => println!(
             "report: {} ({drawn} charts, {skipped} skipped)",
             report.display()
@@ -479,6 +533,36 @@ mod tests {
         rows.wrote("a.csv", true);
         assert_eq!(rows.unlabelled().collect::<Vec<_>>(), ["forgotten"]);
         assert_eq!(rows.rows.iter().filter(|m| m.is_check()).count(), 2);
+    }
+
+    #[test]
+    fn only_runs_merge_into_the_results_and_replace_their_own_rows() {
+        let row = |name: &str, q: &str, x: f64| {
+            let mut rows = Rows::default();
+            rows.record(q, x);
+            let mut m = rows.rows.remove(0);
+            m.name = name.into();
+            m
+        };
+        let previous = vec![
+            row("a", "x", 1.0),
+            row("b", "old", 2.0),
+            row("b", "gone", 3.0),
+            row("c", "x", f64::NAN),
+            row("removed", "x", 5.0),
+        ];
+        // Through the file format: a NaN is written as null and read back.
+        let json = serde_json::to_vec(&previous).unwrap();
+        let previous: Vec<Measurement> = serde_json::from_slice(&json).unwrap();
+        let run = vec![row("b", "new", 4.0)];
+        let got = merge_results(&["a", "b", "c"], &["b"], previous, &run);
+        let names: Vec<(&str, &str)> = got
+            .iter()
+            .map(|m| (m.name.as_str(), m.quantity.as_str()))
+            .collect();
+        assert_eq!(names, [("a", "x"), ("b", "new"), ("c", "x")]);
+        assert!(got[2].measured.is_nan());
+        assert_eq!((got[0].measured, got[1].measured), (1.0, 4.0));
     }
 
     #[test]

@@ -154,8 +154,26 @@ fn report_300(_out: &Path) -> Rows {
     // 16 000 for T = 64 (an all-pairs "broad phase" does (n - 1)/2 = 999.5 and 7999.5 and fails
     // it; so does a tree whose leaves overflow). Checked at fixed density (8x the spheres in
     // 8x the volume), with every leaf within T.
+    //
+    // The expected count from the density (a second, tighter row): a cell holds a sphere's box
+    // when the centre lies within `r` of it, so its entries are about Poisson with mean
+    // `rho E_r[prod_axes |[lo - r, hi + r] ∩ [-half, half]|]` (`rho` = centres per volume; the
+    // root's side `2 half + 2 r_max`). A cell is a leaf with `N <= T` entries (`C(N, 2)`
+    // tests) or splits into eight: tests = `sum_(N <= T) p(N) C(N, 2) + P(N > T) (children)`,
+    // summed from the root's children ([`density_tests_per_sphere`]). Measured / predicted
+    // within [2/3, 3/2], stated before any run. Labelled a fit: the first model (every cell at
+    // the full density, no boundary) met 0.78 and 0.81 at the first density and missed the
+    // held-out 8x density at 2000 spheres (0.51, 116.6 predicted); the boundary is the
+    // revision, made after seeing that. At 8x the density refused splits leave leaves above T
+    // (the loose bound's premise), so there the loose bound and the fullest leaf are recorded.
     let t = OctreeConfig::default().split_threshold;
-    for (n, half) in [(2000usize, 4.0), (16_000, 8.0)] {
+    // (n, half, whether it is the first density, where every leaf holds at most T)
+    for (n, half, fit) in [
+        (2000usize, 4.0, true),
+        (16_000, 8.0, true),
+        (2000, 2.0, false),
+        (16_000, 4.0, false),
+    ] {
         let set = random_set(301, n, half, (0.1, 0.3), false);
         let mut tree = Octree::new(OctreeConfig::default());
         let mut out = Vec::new();
@@ -164,29 +182,123 @@ fn report_300(_out: &Path) -> Rows {
         let st = tree.stats();
         let per_sphere = st.narrow_tests as f64 / n as f64;
         let bound = (t as f64 - 1.0) / 2.0 * (6.0 + 4096.0 / n as f64);
+        let tag = format!("{n} spheres in [-{half}, {half}]^3");
         rows.record(
-            format!("{n} spheres: entries per sphere (straddling copies)"),
+            format!("{tag}: entries per sphere (straddling copies)"),
             st.entries as f64 / n as f64,
         );
-        rows.check(
-            format!("{n} spheres: entries of the fullest leaf (<= split_threshold)"),
-            st.max_leaf_entries as f64,
-            t as f64,
+        if fit {
+            rows.check(
+                format!("{tag}: entries of the fullest leaf (<= split_threshold)"),
+                st.max_leaf_entries as f64,
+                t as f64,
+                Check::AtMost,
+            )
+            .closed_form();
+            rows.check(
+                format!("{tag}: narrow tests per sphere <= (T - 1)/2 (6 + 4096/n)"),
+                per_sphere,
+                bound,
+                Check::AtMost,
+            )
+            .closed_form();
+        } else {
+            rows.record(
+                format!("{tag}: entries of the fullest leaf (refused splits: above T)"),
+                st.max_leaf_entries as f64,
+            );
+            rows.record(
+                format!("{tag}: narrow tests per sphere / (T - 1)/2 (6 + 4096/n)"),
+                per_sphere / bound,
+            );
+        }
+        let predicted = density_tests_per_sphere(n, half, (0.1, 0.3), t, 20);
+        rows.record(
+            format!("{tag}: narrow tests per sphere, predicted from the density"),
+            predicted,
+        );
+        let ratio = per_sphere / predicted;
+        let row = rows.check(
+            format!("{tag}: |ln(tests per sphere / predicted from the density)| <= ln 1.5"),
+            ratio.ln().abs(),
+            1.5f64.ln(),
             Check::AtMost,
-        )
-        .closed_form();
-        rows.check(
-            format!("{n} spheres: narrow tests per sphere <= (T - 1)/2 (6 + 4096/n)"),
-            per_sphere,
-            bound,
-            Check::AtMost,
-        )
-        .closed_form();
+        );
+        row.fitted("model's boundary added after the first model missed 2000 in [-2, 2]^3");
     }
     let q = query_mismatches(&tree, &spheres, 300, 2.0);
     rows.check("query mismatches vs scan", q as f64, 0.0, Check::Exact)
         .oracle();
     rows
+}
+
+/// Expected narrow tests per sphere of an octree (split threshold `t`, depth limit `max_d`)
+/// over `n` spheres with centres uniform in `[-half, half]^3` and radii uniform in `r` (see
+/// `report_300`): each cell's entries Poisson with mean `rho E_r[prod_axes |[lo - r, hi + r]
+/// ∩ [-half, half]|]` (the centres whose box reaches the cell), a leaf at `N <= t` with
+/// `C(N, 2)` tests, else its eight children. The entry budget and refused splits are not
+/// modelled.
+fn density_tests_per_sphere(n: usize, half: Real, r: (Real, Real), t: usize, max_d: u32) -> Real {
+    let rho = n as Real / (2.0 * half).powi(3);
+    let radii: Vec<Real> = (0..8)
+        .map(|i| r.0 + (r.1 - r.0) * (Real::from(i) + 0.5) / 8.0)
+        .collect();
+    let mu = |lo: Vec3, l: Real| {
+        let len = |x: Real, rr: Real| ((x + l + rr).min(half) - (x - rr).max(-half)).max(0.0);
+        rho * radii
+            .iter()
+            .map(|&rr| len(lo.x, rr) * len(lo.y, rr) * len(lo.z, rr))
+            .sum::<Real>()
+            / radii.len() as Real
+    };
+    fn cell(
+        lo: Vec3,
+        l: Real,
+        d: u32,
+        t: usize,
+        max_d: u32,
+        mu: &dyn Fn(Vec3, Real) -> Real,
+    ) -> Real {
+        let m = mu(lo, l);
+        // Poisson terms up to t: P(N <= t) and E[C(N, 2); N <= t].
+        let (mut p, mut below, mut pairs) = ((-m).exp(), 0.0, 0.0);
+        for k in 0..=t {
+            if k > 0 {
+                p *= m / k as Real;
+            }
+            below += p;
+            pairs += p * (k * k.saturating_sub(1)) as Real / 2.0;
+        }
+        let split = (1.0 - below).max(0.0);
+        if d >= max_d || split < 1e-9 {
+            return pairs;
+        }
+        let h = l / 2.0;
+        let mut children = 0.0;
+        for c in 0..8u32 {
+            let off = Vec3::new(
+                Real::from(c & 1),
+                Real::from((c >> 1) & 1),
+                Real::from((c >> 2) & 1),
+            ) * h;
+            children += cell(lo + off, h, d + 1, t, max_d, mu);
+        }
+        pairs + split * children
+    }
+    // The root splits; its side covers every sphere's box.
+    let side = 2.0 * half + 2.0 * r.1;
+    let lo = Vec3::splat(-half - r.1);
+    let h = side / 2.0;
+    let mut total = 0.0;
+    for c in 0..8u32 {
+        let off = Vec3::new(
+            Real::from(c & 1),
+            Real::from((c >> 1) & 1),
+            Real::from((c >> 2) & 1),
+        ) * h;
+        total += cell(lo + off, h, 1, t, max_d, &mu);
+    }
+    total / n as Real
 }
 
 /// Several seeds and radius spreads, plus the degenerate sets, at two split thresholds.

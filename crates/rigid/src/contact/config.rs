@@ -49,7 +49,10 @@ pub struct RigidConfig {
     /// Restitution applies only to contacts approaching faster than this \[m/s\] before the
     /// solve. Default 1.
     pub restitution_threshold: Real,
-    /// Sweeps of the restitution pass (velocity target `-e u_n0`). Default 4.
+    /// Sweeps of the restitution pass after the main solve. An impact's target is in its row's
+    /// right-hand side, so the main solve meets it and these sweeps polish it; only clustered
+    /// speculative impacts and second hits within a step get their target `-e u_n0` from the
+    /// sweeps alone (with 0 they end inelastic). Default 4.
     pub restitution_iterations: u32,
     /// Speculative margin relative to the radius: pairs closer than
     /// `margin (r_a + r_b) + reach_a + reach_b` get a row, where

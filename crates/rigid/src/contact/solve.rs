@@ -165,7 +165,11 @@ impl RigidSpheres {
                 match impact(c, &b.x, &b.v, &b.r, n, h) {
                     Impact::At { t, n: nc, u } if u > thr && isolated(c) => {
                         row.n = nc;
-                        row.ra = if (c.a as usize) < n { b.r[c.a as usize] } else { 0.0 };
+                        row.ra = if (c.a as usize) < n {
+                            b.r[c.a as usize]
+                        } else {
+                            0.0
+                        };
                         row.rb = b.r[c.b as usize];
                         row.q = e * u;
                         row.bounce = Some(row.q);

@@ -55,7 +55,10 @@ pub struct ContactRow {
     pub sigma: Real,
     /// Coulomb friction coefficient (0 = frictionless, no friction block).
     pub mu: Real,
-    /// Restitution target `G v = bounce` of the normal row, if restitution applies.
+    /// Restitution target `G v = bounce` of the normal row, if restitution applies: the
+    /// restitution sweeps after the main solve drive the rows that carry an impulse toward it.
+    /// A caller may also put the target in `q` (as `vsim-rigid` does for its impacts), and
+    /// then gives the same value here: the sweeps polish what the main solve met.
     pub bounce: Option<Real>,
     /// Warm-start normal impulse.
     pub lambda_n: Real,

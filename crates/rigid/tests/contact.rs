@@ -227,7 +227,8 @@ fn elastic_gas_energy_10k_steps() {
         worst = worst.max((sys.kinetic_energy() - ke0).abs() / ke0);
     }
     println!("elastic gas: max |KE - KE0| / KE0 over 10 000 steps = {worst:e}");
-    // Measured 1.2e-2 on this machine (the README figure); the bound guards against a regression.
+    // Measured 1.2e-2 before the time of impact, 1.57e-2 after (verify rigid/gas_1000, the
+    // README figure); the bound guards against a regression.
     assert!(worst < 2e-2);
 }
 

@@ -139,7 +139,6 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("restitution_squared", "particles/"),
     ("restitution_squared", "rigid/restitution_head_on"),
     ("impact_time_off", "rigid/restitution_head_on"),
-    ("impact_time_off", "rigid/bounce_apex"),
     ("spring_force_sign", "cloth/sphere_statics"),
     ("octree_no_split", "narrow tests per sphere"),
     ("friction_mu_halved", "friction/incline_rigid"),

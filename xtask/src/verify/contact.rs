@@ -326,37 +326,45 @@ fn spin_transfer(_: &Path) -> Rows {
             0.5,
         ),
     ];
-    let mut sys = RigidSpheres::new(no_gravity(true), &s, &[]).expect("valid");
-    let (p0, l0) = (sys.momentum(), angular_momentum(&sys));
-    for _ in 0..30 {
-        sys.step(H).expect("no divergence");
+    // An impact (solved at its time of impact, levers r_a, r_b) and the same hit below the
+    // restitution threshold (a speculative row at a gap: levers r + gap/2 to the midpoint).
+    for (tag, thr) in [("", 1.0), ("below the restitution threshold: ", 10.0)] {
+        let cfg = RigidConfig {
+            restitution_threshold: thr,
+            ..no_gravity(true)
+        };
+        let mut sys = RigidSpheres::new(cfg, &s, &[]).expect("valid");
+        let (p0, l0) = (sys.momentum(), angular_momentum(&sys));
+        for _ in 0..30 {
+            sys.step(H).expect("no divergence");
+        }
+        let (p1, l1) = (sys.momentum(), angular_momentum(&sys));
+        let w = sys.angular_velocities();
+        rows.check(
+            format!("{tag}|P - P0| / |P0|"),
+            (p1 - p0).length() / p0.length(),
+            0.0,
+            Check::Abs(1e-14),
+        )
+        .conserved();
+        // Equal and opposite impulses at one contact point (the midpoint of the two surface
+        // points) leave the angular momentum unchanged; the levers r_a n and -r_b n at a nonzero
+        // gap once changed it by 3.6 %.
+        rows.check(
+            format!("{tag}|L - L0| / |L0|"),
+            (l1 - l0).length() / l0.length(),
+            1e-12,
+            Check::AtMost,
+        )
+        .conserved();
+        rows.check(
+            format!("{tag}spin of the hit sphere [rad/s]"),
+            w[1].length(),
+            0.0,
+            Check::AtLeast,
+        )
+        .closed_form();
     }
-    let (p1, l1) = (sys.momentum(), angular_momentum(&sys));
-    let w = sys.angular_velocities();
-    rows.check(
-        "|P - P0| / |P0|",
-        (p1 - p0).length() / p0.length(),
-        0.0,
-        Check::Abs(1e-14),
-    )
-    .conserved();
-    // Equal and opposite impulses at one contact point (the midpoint of the two surface
-    // points) leave the angular momentum unchanged; the levers r_a n and -r_b n at a nonzero
-    // gap once changed it by 3.6 %.
-    rows.check(
-        "|L - L0| / |L0|",
-        (l1 - l0).length() / l0.length(),
-        1e-12,
-        Check::AtMost,
-    )
-    .conserved();
-    rows.check(
-        "spin of the hit sphere [rad/s]",
-        w[1].length(),
-        0.0,
-        Check::AtLeast,
-    )
-    .closed_form();
     rows
 }
 

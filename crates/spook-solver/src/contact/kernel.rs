@@ -15,11 +15,19 @@
 //!   `r/I` (the angular factor of `J M⁻¹`). A sweep reads these and the solver bodies only: no
 //!   index indirection and no branch besides the clamps (padding lanes have every coefficient
 //!   0 and change nothing).
-//! - **Lanes**: a block's rows are solved `W` at a time in plain arrays ([`Fw`]) of the CPU's
-//!   register width, `W = 4` with AVX2 and 2 on the SSE2 baseline, the sweep compiled for
-//!   both and picked at run time ([`pulp::Arch::dispatch`], safe code). Every operation is a
-//!   lane-wise IEEE one in a fixed order (no fused multiply-add), so both widths give the
-//!   same bits (tested).
+//! - **Lanes**: a block's rows are solved `W` at a time in packed registers ([`F`], `pulp`'s
+//!   safe wrappers of the packed instructions), `W = 4` with AVX2 and 1 on the scalar
+//!   fallback, the sweep compiled for both and picked at run time ([`pulp::Arch::dispatch`],
+//!   safe code). Every operation is a lane-wise IEEE one in a fixed order (no fused
+//!   multiply-add; maxima as compare and select), so both widths give the same bits (tested).
+//!   The friction disc's root and division are skipped for a lane group whose every lane is
+//!   surely inside its disc or has no normal impulse (the scale is then exactly 1 or 0: the
+//!   same bits).
+//! - **Static bodies are read-only in a sweep**: the solver bodies are numbered dynamic ones
+//!   first, then one write-only trash slot, the static bodies and the padding dummy; a row's
+//!   write to a side above the trash goes to the trash ([`write_slot`]). A static body's
+//!   velocity never changes (`v ± 0 dP`), but writing it back made every later row against
+//!   the same body (the pit's walls and floor are one body) wait for that store.
 //! - **Colours** (Box2D v3's constraint graph colouring): each row takes, in row order, the
 //!   lowest of [`COLOURS`] colours in which neither of its dynamic bodies is used yet; a static
 //!   body (inverse mass and inertia 0) joins no colour, so a colour's rows share no dynamic
@@ -127,6 +135,25 @@ const NO_ROT: BlockRot = BlockRot {
     kb: [0.0; LANES],
 };
 
+/// The constants of a sweep.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Cx {
+    /// The mutant `friction_box`.
+    boxed: bool,
+    /// The write-only slot: every solver body index above it (the static bodies and the
+    /// padding dummy) is written here instead ([`write_slot`]).
+    trash: usize,
+}
+
+/// Where the sweep writes body `i`: its own slot if dynamic (`i < trash`), else the trash.
+/// A static body's velocity never changes in a sweep (`v ± 0 dP`), but a store to it would
+/// make the next row reading it wait for that store's data: the rows against the ground all
+/// share one static body, and that chain serialised the blocks holding them.
+#[inline(always)]
+fn write_slot(i: usize, cx: Cx) -> usize {
+    i.min(cx.trash)
+}
+
 /// Read and write access to the solver bodies.
 pub(crate) trait Store {
     fn get(&self, i: usize) -> SolverBody;
@@ -169,11 +196,16 @@ pub(crate) struct Kernel {
     cursor: Vec<usize>,
     /// Residual contributions per block (last sweep).
     xi: Vec<Real>,
+    /// Solver body slot of each body: the dynamic ones `0..trash` in body order, then the
+    /// write-only trash slot, the static bodies, and the all-zero padding dummy last.
+    slot: Vec<u32>,
+    /// The trash slot (the number of dynamic bodies).
+    trash: usize,
     rot: bool,
     /// Solve each block one row after the other ([`solve_block`]) instead of lane-parallel
     /// ([`solve_block_lanes`]); the same bits.
     pub one_row_at_a_time: bool,
-    /// Sweep with two lanes (the SSE2 form) whatever the CPU has; the same bits (tested).
+    /// Sweep with one lane (the scalar form) whatever the CPU has; the same bits (tested).
     pub narrow: bool,
     /// Threads (feature `parallel`): each colour's blocks in fixed chunks of [`CHUNK`] on
     /// rayon, the bodies in atomic cells (plain loads and stores: within a colour no dynamic
@@ -200,7 +232,25 @@ impl Kernel {
         {
             self.boxed = vsim_math::mutation::is("friction_box");
         }
+        self.slot.clear();
+        self.slot.resize(nb, 0);
+        let mut nd = 0u32;
+        for i in 0..nb {
+            if dynamic(bodies, i) {
+                self.slot[i] = nd;
+                nd += 1;
+            }
+        }
+        self.trash = nd as usize;
+        let mut ns = nd + 1;
+        for i in 0..nb {
+            if !dynamic(bodies, i) {
+                self.slot[i] = ns;
+                ns += 1;
+            }
+        }
         self.bodies.clear();
+        self.bodies.resize(nb + 2, SolverBody::default());
         for i in 0..nb {
             let (w, inv_i) = if self.rot {
                 (bodies.omega[i], bodies.inv_inertia[i])
@@ -215,15 +265,14 @@ impl Kernel {
                 v += Vec3::ZERO;
                 w += Vec3::ZERO;
             }
-            self.bodies.push(SolverBody {
+            self.bodies[self.slot[i] as usize] = SolverBody {
                 v: v.to_array(),
                 inv_m,
                 w: w.to_array(),
                 inv_i,
-            });
+            };
         }
-        let dummy = nb as u32;
-        self.bodies.push(SolverBody::default());
+        let dummy = nb as u32 + 1;
         // Greedy colouring in row order.
         self.mask.clear();
         self.mask.resize(nb, 0);
@@ -287,8 +336,9 @@ impl Kernel {
                 let t1 = n.any_orthonormal_pair().0;
                 let t2 = n.cross(t1);
                 let lt = r.lambda_t[k];
-                bl.a[lane] = r.a[k];
-                bl.b[lane] = r.b[k];
+                let (sa, sb) = (self.slot[r.a[k] as usize], self.slot[r.b[k] as usize]);
+                bl.a[lane] = sa;
+                bl.b[lane] = sb;
                 for d in 0..3 {
                     bl.n[d][lane] = n[d];
                     bl.t[d][lane] = t1[d];
@@ -306,8 +356,8 @@ impl Kernel {
                     let (ra, rb) = (r.ra[k], r.rb[k]);
                     br.ra[lane] = ra;
                     br.rb[lane] = rb;
-                    br.ka[lane] = self.bodies[r.a[k] as usize].inv_i * ra;
-                    br.kb[lane] = self.bodies[r.b[k] as usize].inv_i * rb;
+                    br.ka[lane] = self.bodies[sa as usize].inv_i * ra;
+                    br.kb[lane] = self.bodies[sb as usize].inv_i * rb;
                 }
             }
             self.blocks.push(bl);
@@ -347,7 +397,7 @@ impl Kernel {
             }));
             for it in 0..iterations {
                 let last = it + 1 == iterations;
-                let (form, boxed) = ((self.one_row_at_a_time, false, last), self.boxed());
+                let (form, cx) = ((self.one_row_at_a_time, false, last), self.cx());
                 dispatch(
                     self.narrow,
                     SweepOp {
@@ -356,7 +406,7 @@ impl Kernel {
                         rot_blocks: &[],
                         xi: &mut self.xi,
                         store: &mut self.lin[..],
-                        boxed,
+                        cx,
                     },
                 );
             }
@@ -379,12 +429,18 @@ impl Kernel {
         false
     }
 
+    /// The sweep's constants.
+    #[inline]
+    fn cx(&self) -> Cx {
+        Cx {
+            boxed: self.boxed(),
+            trash: self.trash,
+        }
+    }
+
     /// One sweep over every colour in order, one thread.
     pub fn sweep(&mut self, resid: bool) {
-        #[cfg(feature = "mutation")]
-        let boxed = self.boxed;
-        #[cfg(not(feature = "mutation"))]
-        let boxed = false;
+        let cx = self.cx();
         let store: &mut [SolverBody] = &mut self.bodies;
         let (form, blocks, rb, xi) = (
             (self.one_row_at_a_time, self.rot, resid),
@@ -400,7 +456,7 @@ impl Kernel {
                 rot_blocks: rb,
                 xi,
                 store,
-                boxed,
+                cx,
             },
         );
     }
@@ -410,10 +466,7 @@ impl Kernel {
     #[cfg(feature = "parallel")]
     fn sweep_parallel(&mut self, resid: bool) {
         use rayon::prelude::*;
-        #[cfg(feature = "mutation")]
-        let boxed = self.boxed;
-        #[cfg(not(feature = "mutation"))]
-        let boxed = false;
+        let cx = self.cx();
         let cells: &[par::AtomicBody] = &self.atomic.0;
         let form = (self.one_row_at_a_time, self.rot, resid);
         let rot = self.rot;
@@ -432,7 +485,7 @@ impl Kernel {
                         rot_blocks: rb,
                         xi,
                         store: cells,
-                        boxed,
+                        cx,
                     },
                 );
             } else {
@@ -454,7 +507,7 @@ impl Kernel {
                                 rot_blocks: rb,
                                 xi: x,
                                 store: cells,
-                                boxed,
+                                cx,
                             },
                         );
                     });
@@ -482,7 +535,7 @@ impl Kernel {
             if !dynamic(bodies, i) {
                 continue;
             }
-            let sb = &self.bodies[i];
+            let sb = &self.bodies[self.slot[i] as usize];
             bodies.v[i] = Vec3::from_array(sb.v);
             if self.rot {
                 bodies.omega[i] = Vec3::from_array(sb.w);
@@ -579,64 +632,66 @@ mod par {
 /// Sweeps `blocks` in order in the form `(one_row_at_a_time, rotation, residual)`;
 /// `rot_blocks` is empty without rotation.
 #[inline(always)]
-fn sweep_blocks<S: Store, const W: usize>(
+fn sweep_blocks<S: Store, V: Simd>(
+    simd: V,
     form: (bool, bool, bool),
     blocks: &mut [Block],
     rot_blocks: &[BlockRot],
     xi: &mut [Real],
     s: &mut S,
-    boxed: bool,
+    cx: Cx,
 ) {
     match form {
         (true, true, true) => {
-            sweep_form::<S, W, true, true, true>(blocks, rot_blocks, xi, s, boxed)
+            sweep_form::<S, V, true, true, true>(simd, blocks, rot_blocks, xi, s, cx)
         }
         (true, true, false) => {
-            sweep_form::<S, W, true, true, false>(blocks, rot_blocks, xi, s, boxed)
+            sweep_form::<S, V, true, true, false>(simd, blocks, rot_blocks, xi, s, cx)
         }
         (true, false, true) => {
-            sweep_form::<S, W, true, false, true>(blocks, rot_blocks, xi, s, boxed)
+            sweep_form::<S, V, true, false, true>(simd, blocks, rot_blocks, xi, s, cx)
         }
         (true, false, false) => {
-            sweep_form::<S, W, true, false, false>(blocks, rot_blocks, xi, s, boxed);
+            sweep_form::<S, V, true, false, false>(simd, blocks, rot_blocks, xi, s, cx);
         }
         (false, true, true) => {
-            sweep_form::<S, W, false, true, true>(blocks, rot_blocks, xi, s, boxed)
+            sweep_form::<S, V, false, true, true>(simd, blocks, rot_blocks, xi, s, cx)
         }
         (false, true, false) => {
-            sweep_form::<S, W, false, true, false>(blocks, rot_blocks, xi, s, boxed);
+            sweep_form::<S, V, false, true, false>(simd, blocks, rot_blocks, xi, s, cx);
         }
         (false, false, true) => {
-            sweep_form::<S, W, false, false, true>(blocks, rot_blocks, xi, s, boxed);
+            sweep_form::<S, V, false, false, true>(simd, blocks, rot_blocks, xi, s, cx);
         }
         (false, false, false) => {
-            sweep_form::<S, W, false, false, false>(blocks, rot_blocks, xi, s, boxed);
+            sweep_form::<S, V, false, false, false>(simd, blocks, rot_blocks, xi, s, cx);
         }
     }
 }
 
 #[inline(always)]
-fn sweep_form<S: Store, const W: usize, const ONE: bool, const ROT: bool, const RESID: bool>(
+fn sweep_form<S: Store, V: Simd, const ONE: bool, const ROT: bool, const RESID: bool>(
+    simd: V,
     blocks: &mut [Block],
     rot_blocks: &[BlockRot],
     xi: &mut [Real],
     s: &mut S,
-    boxed: bool,
+    cx: Cx,
 ) {
     if ROT {
         for ((blk, br), x) in blocks.iter_mut().zip(rot_blocks).zip(xi.iter_mut()) {
             *x = if ONE {
-                solve_block::<S, true, RESID>(blk, br, s, boxed)
+                solve_block::<S, true, RESID>(blk, br, s, cx)
             } else {
-                solve_block_lanes::<S, W, true, RESID>(blk, br, s, boxed)
+                solve_block_lanes::<S, V, true, RESID>(simd, blk, br, s, cx)
             };
         }
     } else {
         for (blk, x) in blocks.iter_mut().zip(xi.iter_mut()) {
             *x = if ONE {
-                solve_block::<S, false, RESID>(blk, &NO_ROT, s, boxed)
+                solve_block::<S, false, RESID>(blk, &NO_ROT, s, cx)
             } else {
-                solve_block_lanes::<S, W, false, RESID>(blk, &NO_ROT, s, boxed)
+                solve_block_lanes::<S, V, false, RESID>(simd, blk, &NO_ROT, s, cx)
             };
         }
     }
@@ -666,6 +721,9 @@ struct RowIn {
     l1: Real,
     l2: Real,
 }
+
+/// `1 - 2⁻⁵⁰`: `s < lim² INSIDE` (each product rounded) implies `sqrt(s) <= lim` (rounded).
+const INSIDE: Real = 1.0 - 1.0 / (1u64 << 50) as Real;
 
 /// The friction disc's scale `min(1, lim / |p|)` without a branch: `lim / max(|p|, lim)` is
 /// `lim / |p|` outside the disc and `lim / lim = 1` (exactly) inside; the floor
@@ -800,7 +858,7 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
     blk: &mut Block,
     br: &BlockRot,
     s: &mut S,
-    boxed: bool,
+    cx: Cx,
 ) -> Real {
     let mut xi = [0.0; LANES];
     for l in 0..LANES {
@@ -808,122 +866,159 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
         let (mut ba, mut bb) = (s.get(ia), s.get(ib));
         let r = row_in(blk, br, l);
         let (du, sw) = rel(&ba, &bb, &r);
-        let (ln, p1, p2, dp, e2) = row_impulse::<ROT, RESID>(&r, du, sw, boxed);
+        let (ln, p1, p2, dp, e2) = row_impulse::<ROT, RESID>(&r, du, sw, cx.boxed);
         let c = spin(&r, p1 - r.l1, p2 - r.l2);
         blk.ln[l] = ln;
         blk.l1[l] = p1;
         blk.l2[l] = p2;
         xi[l] = e2;
         apply::<ROT>(&mut ba, &mut bb, &r, dp, c);
-        s.set_vel::<ROT>(ia, &ba);
-        s.set_vel::<ROT>(ib, &bb);
+        s.set_vel::<ROT>(write_slot(ia, cx), &ba);
+        s.set_vel::<ROT>(write_slot(ib, cx), &bb);
     }
     (xi[0] + xi[1]) + (xi[2] + xi[3])
 }
 
-/// `W` lanes of `f64`, one packed register where the CPU has that width: 2 with SSE2
-/// (`x86_64`'s baseline), 4 with AVX (chosen at run time, [`SweepOp`]). Lane-wise IEEE
-/// operations only (no fused multiply-add), so every width gives the same bits.
+/// `V::F64_LANES` lanes of `f64` in one packed register of the instruction set `V`: 4 with
+/// AVX2 (`pulp::x86::V3`, chosen at run time, [`SweepOp`]), 1 on the scalar fallback. The
+/// operations are `pulp`'s safe wrappers of the packed IEEE instructions, lane-wise only (no
+/// fused multiply-add), so every width gives the same bits. (Plain `[f64; 4]` arrays left
+/// the packing to LLVM, which chose 2-lane registers, spilled, and branched per lane in the
+/// maxima.)
 #[derive(Clone, Copy)]
-struct Fw<const W: usize>([Real; W]);
+struct F<V: Simd>(V, V::f64s);
 
-impl<const W: usize> Fw<W> {
-    /// Lanes `W h .. W h + W` of a block array.
+use pulp::Simd;
+
+impl<V: Simd> F<V> {
+    /// Lanes `W h .. W h + W` of a block array (`W = V::F64_LANES`).
     #[inline(always)]
-    fn at(a: &[Real; LANES], h: usize) -> Self {
-        Self(core::array::from_fn(|l| a[W * h + l]))
+    fn at(s: V, a: &[Real; LANES], h: usize) -> Self {
+        let w = V::F64_LANES;
+        F(
+            s,
+            pulp::bytemuck::pod_read_unaligned(pulp::bytemuck::cast_slice(&a[w * h..w * h + w])),
+        )
+    }
+    /// The lanes `f(0) .. f(W - 1)`.
+    #[inline(always)]
+    fn gather(s: V, f: impl Fn(usize) -> Real) -> Self {
+        let a: [Real; LANES] = core::array::from_fn(|l| if l < V::F64_LANES { f(l) } else { 0.0 });
+        Self::at(s, &a, 0)
     }
     #[inline(always)]
     fn put(self, a: &mut [Real; LANES], h: usize) {
-        for l in 0..W {
-            a[W * h + l] = self.0[l];
-        }
+        let w = V::F64_LANES;
+        pulp::bytemuck::cast_slice_mut::<Real, u8>(&mut a[w * h..w * h + w])
+            .copy_from_slice(pulp::bytemuck::bytes_of(&self.1));
     }
-    /// `if self > o { self } else { o }` per lane (`maxpd`, a NaN in `self` gives `o`).
+    /// The lanes as an array (the first `W` entries).
+    #[inline(always)]
+    fn lanes(self) -> [Real; LANES] {
+        let mut a = [0.0; LANES];
+        self.put(&mut a, 0);
+        a
+    }
+    /// `if self > o { self } else { o }` per lane (`maxpd`: a NaN in `self` gives `o`).
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        Self(core::array::from_fn(|l| {
-            if self.0[l] > o.0[l] {
-                self.0[l]
-            } else {
-                o.0[l]
-            }
-        }))
+        let s = self.0;
+        F(
+            s,
+            s.select_f64s(s.greater_than_f64s(self.1, o.1), self.1, o.1),
+        )
+    }
+    /// `if c > 0 { self } else { 0 }` per lane.
+    #[inline(always)]
+    fn where_pos(self, c: Self) -> Self {
+        let s = self.0;
+        let z = s.splat_f64s(0.0);
+        F(s, s.select_f64s(s.greater_than_f64s(c.1, z), self.1, z))
     }
     #[inline(always)]
-    fn splat(x: Real) -> Self {
-        Self([x; W])
+    fn splat(s: V, x: Real) -> Self {
+        F(s, s.splat_f64s(x))
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
-        Self(core::array::from_fn(|l| self.0[l].sqrt()))
+        F(self.0, self.0.sqrt_f64s(self.1))
     }
+    /// `clamp(lo, hi)` per lane (`max(lo)` then `min(hi)`, as `f64::clamp` for ordered input).
     #[inline(always)]
     fn clamp(self, lo: Self, hi: Self) -> Self {
-        Self(core::array::from_fn(|l| self.0[l].clamp(lo.0[l], hi.0[l])))
+        let s = self.0;
+        let x = s.select_f64s(s.less_than_f64s(self.1, lo.1), lo.1, self.1);
+        F(s, s.select_f64s(s.greater_than_f64s(x, hi.1), hi.1, x))
     }
 }
 
-macro_rules! fw_op {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl<const W: usize> core::ops::$tr for Fw<W> {
-            type Output = Fw<W>;
+macro_rules! f_op {
+    ($tr:ident, $f:ident, $g:ident) => {
+        impl<V: Simd> core::ops::$tr for F<V> {
+            type Output = F<V>;
             #[inline(always)]
-            fn $f(self, o: Fw<W>) -> Fw<W> {
-                Fw(core::array::from_fn(|l| self.0[l] $op o.0[l]))
+            fn $f(self, o: F<V>) -> F<V> {
+                F(self.0, self.0.$g(self.1, o.1))
             }
         }
     };
 }
-fw_op!(Add, add, +);
-fw_op!(Sub, sub, -);
-fw_op!(Mul, mul, *);
-fw_op!(Div, div, /);
+f_op!(Add, add, add_f64s);
+f_op!(Sub, sub, sub_f64s);
+f_op!(Mul, mul, mul_f64s);
+f_op!(Div, div, div_f64s);
 
-impl<const W: usize> core::ops::Neg for Fw<W> {
-    type Output = Fw<W>;
+impl<V: Simd> core::ops::Neg for F<V> {
+    type Output = F<V>;
     #[inline(always)]
-    fn neg(self) -> Fw<W> {
-        Fw(core::array::from_fn(|l| -self.0[l]))
+    fn neg(self) -> F<V> {
+        F(self.0, self.0.neg_f64s(self.1))
     }
 }
 
 /// A sweep as a [`pulp::WithSimd`] operation: `pulp::Arch::dispatch` runs it compiled for the
-/// widest instruction set the CPU has (AVX2 on `x86_64-v3`, else the SSE2 baseline; detected
-/// at run time, safe code only), with the lane width [`Fw`] that fits its registers.
+/// widest instruction set the CPU has (AVX2 on `x86_64-v3`, else scalar; detected
+/// at run time, safe code only), with the lane width [`F`] of its registers.
 pub(crate) struct SweepOp<'a, S: Store> {
     pub form: (bool, bool, bool),
     pub blocks: &'a mut [Block],
     pub rot_blocks: &'a [BlockRot],
     pub xi: &'a mut [Real],
     pub store: S,
-    pub boxed: bool,
+    pub cx: Cx,
 }
 
 impl<S: Store> pulp::WithSimd for SweepOp<'_, S> {
     type Output = ();
     #[inline(always)]
-    fn with_simd<V: pulp::Simd>(self, _: V) {
+    fn with_simd<V: pulp::Simd>(self, simd: V) {
         let SweepOp {
             form,
             blocks,
             rot_blocks,
             xi,
             mut store,
-            boxed,
+            cx,
         } = self;
-        if V::F64_LANES >= 4 {
-            sweep_blocks::<S, 4>(form, blocks, rot_blocks, xi, &mut store, boxed);
+        if LANES % V::F64_LANES == 0 {
+            sweep_blocks(simd, form, blocks, rot_blocks, xi, &mut store, cx);
         } else {
-            sweep_blocks::<S, 2>(form, blocks, rot_blocks, xi, &mut store, boxed);
+            sweep_blocks(
+                pulp::Scalar::new(),
+                form,
+                blocks,
+                rot_blocks,
+                xi,
+                &mut store,
+                cx,
+            );
         }
     }
 }
 
-/// Runs a sweep with the CPU's widest lanes, or with two (`narrow`: the SSE2 form).
+/// Runs a sweep with the CPU's widest lanes, or with one (`narrow`: the scalar form).
 #[inline]
 fn dispatch<S: Store>(narrow: bool, op: SweepOp<'_, S>) {
-    use pulp::Simd;
     if narrow {
         pulp::Scalar::new().vectorize(op);
     } else {
@@ -931,20 +1026,21 @@ fn dispatch<S: Store>(narrow: bool, op: SweepOp<'_, S>) {
     }
 }
 
-/// The same block as [`solve_block`], lane-parallel: `W` lanes at a time ([`Fw`]), their
+/// The same block as [`solve_block`], lane-parallel: `W` lanes at a time ([`F`]), their
 /// bodies gathered into structure-of-arrays first, each phase run over the lanes, the bodies
 /// scattered back. Every lane does [`row_impulse`]'s operations in its order, so the bits
 /// equal [`solve_block`]'s (tested): the lanes share no dynamic body.
 #[inline(always)]
-pub(crate) fn solve_block_lanes<S: Store, const W: usize, const ROT: bool, const RESID: bool>(
+pub(crate) fn solve_block_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
+    simd: V,
     blk: &mut Block,
     br: &BlockRot,
     s: &mut S,
-    boxed: bool,
+    cx: Cx,
 ) -> Real {
     let mut xi = [0.0; LANES];
-    for h in 0..LANES / W {
-        solve_lanes::<S, W, ROT, RESID>(blk, br, s, boxed, h).put(&mut xi, h);
+    for h in 0..LANES / V::F64_LANES {
+        solve_lanes::<S, V, ROT, RESID>(simd, blk, br, s, cx, h).put(&mut xi, h);
     }
     (xi[0] + xi[1]) + (xi[2] + xi[3])
 }
@@ -970,93 +1066,124 @@ macro_rules! xyz {
     };
 }
 
-/// Lanes `W h .. W h + W` of a block.
+/// Lanes `W h .. W h + W` of a block (`W = V::F64_LANES`).
 #[inline(always)]
-fn solve_lanes<S: Store, const W: usize, const ROT: bool, const RESID: bool>(
+fn solve_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
+    sd: V,
     blk: &mut Block,
     br: &BlockRot,
     s: &mut S,
-    boxed: bool,
+    cx: Cx,
     h: usize,
-) -> Fw<W> {
-    let ia: [usize; W] = core::array::from_fn(|l| blk.a[W * h + l] as usize);
-    let ib: [usize; W] = core::array::from_fn(|l| blk.b[W * h + l] as usize);
-    let x: [SolverBody; W] = core::array::from_fn(|l| s.get(ia[l]));
-    let y: [SolverBody; W] = core::array::from_fn(|l| s.get(ib[l]));
-    let mut va = xyz!(d => Fw(core::array::from_fn(|l| x[l].v[d])));
-    let mut vb = xyz!(d => Fw(core::array::from_fn(|l| y[l].v[d])));
-    let n = xyz!(d => Fw::<W>::at(&blk.n[d], h));
-    let t1 = xyz!(d => Fw::<W>::at(&blk.t[d], h));
-    let t2 = xyz!(d => Fw::<W>::at(&blk.t2[d], h));
+) -> F<V> {
+    let w = V::F64_LANES;
+    let ia: [usize; LANES] = core::array::from_fn(|l| blk.a[(w * h + l) % LANES] as usize);
+    let ib: [usize; LANES] = core::array::from_fn(|l| blk.b[(w * h + l) % LANES] as usize);
+    let x: [SolverBody; LANES] = core::array::from_fn(|l| {
+        if l < w {
+            s.get(ia[l])
+        } else {
+            SolverBody::default()
+        }
+    });
+    let y: [SolverBody; LANES] = core::array::from_fn(|l| {
+        if l < w {
+            s.get(ib[l])
+        } else {
+            SolverBody::default()
+        }
+    });
+    let at = |a: &[Real; LANES]| F::<V>::at(sd, a, h);
+    let mut va = xyz!(d => F::gather(sd, |l| x[l].v[d]));
+    let mut vb = xyz!(d => F::gather(sd, |l| y[l].v[d]));
+    let n = xyz!(d => at(&blk.n[d]));
+    let t1 = xyz!(d => at(&blk.t[d]));
+    let t2 = xyz!(d => at(&blk.t2[d]));
     let du = xyz!(d => vb[d] - va[d]);
     let vn = n[0] * du[0] + n[1] * du[1] + n[2] * du[2];
     let mut u1 = t1[0] * du[0] + t1[1] * du[1] + t1[2] * du[2];
     let mut u2 = t2[0] * du[0] + t2[1] * du[1] + t2[2] * du[2];
-    let (mut wa, mut wb) = ([Fw::<W>::splat(0.0); 3], [Fw::<W>::splat(0.0); 3]);
+    let zero = F::splat(sd, 0.0);
+    let (mut wa, mut wb) = ([zero; 3], [zero; 3]);
     if ROT {
-        wa = xyz!(d => Fw(core::array::from_fn(|l| x[l].w[d])));
-        wb = xyz!(d => Fw(core::array::from_fn(|l| y[l].w[d])));
-        let (ra, rb) = (Fw::<W>::at(&br.ra, h), Fw::<W>::at(&br.rb, h));
+        wa = xyz!(d => F::gather(sd, |l| x[l].w[d]));
+        wb = xyz!(d => F::gather(sd, |l| y[l].w[d]));
+        let (ra, rb) = (at(&br.ra), at(&br.rb));
         let sw = xyz!(d => rb * wb[d] + ra * wa[d]);
         u1 = u1 - (t2[0] * sw[0] + t2[1] * sw[1] + t2[2] * sw[2]);
         u2 = u2 + (t1[0] * sw[0] + t1[1] * sw[1] + t1[2] * sw[2]);
     }
-    let ln = Fw::<W>::at(&blk.ln, h);
-    let inv_dn = Fw::<W>::at(&blk.inv_dn, h);
-    let res = vn + Fw::at(&blk.sigma, h) * ln - Fw::at(&blk.q, h);
-    let new = (ln - res * inv_dn).max(Fw::splat(0.0));
+    let ln = at(&blk.ln);
+    let inv_dn = at(&blk.inv_dn);
+    let res = vn + at(&blk.sigma) * ln - at(&blk.q);
+    let new = (ln - res * inv_dn).max(zero);
     let dl = new - ln;
-    let mut xi = Fw::<W>::splat(0.0);
+    let mut xi = zero;
     if RESID {
         let e = dl / inv_dn;
-        let e2 = e * e;
-        for l in 0..W {
-            xi.0[l] = if inv_dn.0[l] > 0.0 { e2.0[l] } else { 0.0 };
-        }
+        xi = (e * e).where_pos(inv_dn);
     }
     new.put(&mut blk.ln, h);
-    let (o1, o2) = (Fw::<W>::at(&blk.l1, h), Fw::<W>::at(&blk.l2, h));
-    let inv_kt = Fw::<W>::at(&blk.inv_kt, h);
+    let (o1, o2) = (at(&blk.l1), at(&blk.l2));
+    let inv_kt = at(&blk.inv_kt);
     let mut p1 = o1 - u1 * inv_kt;
     let mut p2 = o2 - u2 * inv_kt;
-    let lim = Fw::<W>::at(&blk.mu, h) * new;
-    if boxed {
+    let lim = at(&blk.mu) * new;
+    if cx.boxed {
         p1 = p1.clamp(-lim, lim);
         p2 = p2.clamp(-lim, lim);
     } else {
-        let len = (p1 * p1 + p2 * p2).sqrt();
-        // `disc_scale` on every lane.
-        let f = lim / len.max(lim).max(Fw::splat(Real::MIN_POSITIVE));
+        // `disc_scale` on every lane, `lim / max(sqrt(s), lim, MIN_POSITIVE)`: exactly 1 for
+        // a lane surely inside its disc (`s < lim² (1 - 2⁻⁵⁰)` gives `sqrt(s) <= lim` after
+        // rounding, and `lim² > 0` gives `lim > MIN_POSITIVE`) and exactly 0 for `lim = 0`.
+        // When every lane is one of these (a resting pile's sticking contacts) the root and
+        // the division, the sweep's longest latencies, are skipped; the same bits either way.
+        let s2 = p1 * p1 + p2 * p2;
+        let one = F::splat(sd, 1.0);
+        let inside = sd.less_than_f64s(s2.1, (lim * lim * F::splat(sd, INSIDE)).1);
+        let none = sd.equal_f64s(lim.1, zero.1);
+        let fast = sd.or_m64s(inside, none);
+        let f = if sd.reduce_min_f64s(sd.select_f64s(fast, one.1, zero.1)) == 1.0 {
+            F(sd, sd.select_f64s(none, zero.1, one.1))
+        } else {
+            lim / s2.sqrt().max(lim).max(F::splat(sd, Real::MIN_POSITIVE))
+        };
         p1 = p1 * f;
         p2 = p2 * f;
     }
     p1.put(&mut blk.l1, h);
     p2.put(&mut blk.l2, h);
     let (d1, d2) = (p1 - o1, p2 - o2);
-    let ma = Fw::<W>(core::array::from_fn(|l| x[l].inv_m));
-    let mb = Fw::<W>(core::array::from_fn(|l| y[l].inv_m));
+    let ma = F::gather(sd, |l| x[l].inv_m);
+    let mb = F::gather(sd, |l| y[l].inv_m);
     for d in 0..3 {
         let dp = dl * n[d] + (d1 * t1[d] + d2 * t2[d]);
         vb[d] = vb[d] + mb * dp;
         va[d] = va[d] - ma * dp;
     }
     if ROT {
-        let (ka, kb) = (Fw::<W>::at(&br.ka, h), Fw::<W>::at(&br.kb, h));
+        let (ka, kb) = (at(&br.ka), at(&br.kb));
         for d in 0..3 {
             let c = d1 * t2[d] - d2 * t1[d];
             wb[d] = wb[d] - kb * c;
             wa[d] = wa[d] - ka * c;
         }
     }
-    let body = |v: &[Fw<W>; 3], w: &[Fw<W>; 3], l: usize| SolverBody {
-        v: [v[0].0[l], v[1].0[l], v[2].0[l]],
+    let (va, vb, wa, wb) = (
+        va.map(F::lanes),
+        vb.map(F::lanes),
+        wa.map(F::lanes),
+        wb.map(F::lanes),
+    );
+    let body = |v: &[[Real; LANES]; 3], w: &[[Real; LANES]; 3], l: usize| SolverBody {
+        v: [v[0][l], v[1][l], v[2][l]],
         inv_m: 0.0,
-        w: [w[0].0[l], w[1].0[l], w[2].0[l]],
+        w: [w[0][l], w[1][l], w[2][l]],
         inv_i: 0.0,
     };
-    for l in 0..W {
-        s.set_vel::<ROT>(ia[l], &body(&va, &wa, l));
-        s.set_vel::<ROT>(ib[l], &body(&vb, &wb, l));
+    for l in 0..w {
+        s.set_vel::<ROT>(write_slot(ia[l], cx), &body(&va, &wa, l));
+        s.set_vel::<ROT>(write_slot(ib[l], cx), &body(&vb, &wb, l));
     }
     xi
 }
@@ -1156,11 +1283,13 @@ mod tests {
         k.load(&r, &bodies, &idx);
         // Every colour's rows share no dynamic body.
         for c in 0..COLOURS {
-            let mut seen = vec![false; w.len()];
+            let mut seen = vec![false; k.bodies.len()];
             for blk in &k.blocks[k.colour_start[c]..k.colour_start[c + 1]] {
                 for l in 0..LANES {
                     for body in [blk.a[l] as usize, blk.b[l] as usize] {
-                        if body < w.len() && w[body] > 0.0 {
+                        let sb = k.bodies[body];
+                        assert_eq!(body < k.trash, sb.inv_m > 0.0 || sb.inv_i > 0.0);
+                        if body < k.trash {
                             assert!(!seen[body], "colour {c}: body {body} twice");
                             seen[body] = true;
                         }
@@ -1280,7 +1409,7 @@ mod tests {
         }
     }
 
-    /// The widest lanes the CPU has (AVX2's four where present) and the two-lane form give
+    /// The widest lanes the CPU has (AVX2's four where present) and the one-lane form give
     /// the same bits: the operations are lane-wise IEEE ones in the same order.
     #[test]
     fn every_lane_width_gives_the_same_bits() {

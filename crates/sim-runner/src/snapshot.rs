@@ -141,34 +141,32 @@ impl World {
     /// [`World::restore`] (see the [module docs](crate::snapshot)).
     #[must_use]
     pub fn snapshot(&self) -> Snapshot {
-        Snapshot {
+        let mut s = Snapshot {
             format: SNAPSHOT_FORMAT.into(),
             version: SNAPSHOT_VERSION,
             scene: format!("{:016x}", self.fingerprint),
+            // The settings of systems the world does not hold keep their built values.
             world: WorldState {
                 step: self.step,
                 time: self.time,
                 dt: self.dt,
                 time_base: self.time_base,
                 step_base: self.step_base,
-                cloth_factor: self.cloth_factor,
-                rope_iterations: self.rope_iterations,
-                cloth_substeps: self.cloth_substeps,
-                springs_substeps: self.springs_substeps,
+                cloth_factor: 1.0,
+                rope_iterations: 0,
+                cloth_substeps: 1,
+                springs_substeps: 1,
             },
-            particles: self
-                .particles
-                .as_ref()
-                .map(vsim_rigid::ParticleSystem::state),
-            rigid: self.rigid.as_ref().map(vsim_rigid::RigidSpheres::state),
-            cloth: self.cloth.as_ref().map(vsim_springs::SpringSystem::state),
-            springs: self.springs.as_ref().map(vsim_springs::SpringSystem::state),
-            ropes: self
-                .ropes
-                .iter()
-                .map(vsim_spook_solver::Rope::state)
-                .collect(),
+            particles: None,
+            rigid: None,
+            cloth: None,
+            springs: None,
+            ropes: Vec::new(),
+        };
+        for sys in &self.systems {
+            sys.save(&mut s);
         }
+        s
     }
 
     /// Sets the world to `s`, a snapshot of a world built from the same scene: from here on
@@ -201,26 +199,22 @@ impl World {
                 s.scene
             ));
         }
-        let presence = |name: &str, saved: bool, here: bool| {
-            if saved == here {
-                Ok(())
-            } else {
-                Err(RunError::Snapshot(format!(
+        let here = self.systems();
+        for (name, saved) in s.saved_systems() {
+            let here = here.contains(&name);
+            if saved != here {
+                return refuse(format!(
                     "the snapshot {} `{name}`, the world {}",
                     if saved { "has" } else { "has no" },
                     if here { "does" } else { "does not" }
-                )))
+                ));
             }
-        };
-        presence("particles", s.particles.is_some(), self.particles.is_some())?;
-        presence("rigid", s.rigid.is_some(), self.rigid.is_some())?;
-        presence("cloth", s.cloth.is_some(), self.cloth.is_some())?;
-        presence("springs", s.springs.is_some(), self.springs.is_some())?;
-        if s.ropes.len() != self.ropes.len() {
+        }
+        if s.ropes.len() != self.ropes().len() {
             return refuse(format!(
                 "the snapshot has {} ropes, the world {}",
                 s.ropes.len(),
-                self.ropes.len()
+                self.ropes().len()
             ));
         }
         let w = &s.world;
@@ -236,33 +230,14 @@ impl World {
         if !clock_ok {
             return refuse("the world's clock or settings are out of range".into());
         }
-        let sys =
-            |name: &str, e: &dyn std::fmt::Display| RunError::Snapshot(format!("{name}: {e}"));
-        if let (Some(p), Some(st)) = (&mut self.particles, &s.particles) {
-            p.set_state(st).map_err(|e| sys("particles", &e))?;
-        }
-        if let (Some(r), Some(st)) = (&mut self.rigid, &s.rigid) {
-            r.set_state(st).map_err(|e| sys("rigid", &e))?;
-        }
-        if let (Some(c), Some(st)) = (&mut self.cloth, &s.cloth) {
-            c.set_state(st).map_err(|e| sys("cloth", &e))?;
-        }
-        if let (Some(c), Some(st)) = (&mut self.springs, &s.springs) {
-            c.set_state(st).map_err(|e| sys("springs", &e))?;
-        }
-        for (i, (r, st)) in self.ropes.iter_mut().zip(&s.ropes).enumerate() {
-            r.set_state(st)
-                .map_err(|e| sys(&format!("ropes[{i}]"), &e))?;
+        for sys in &mut self.systems {
+            sys.restore(s)?;
         }
         self.step = w.step;
         self.time = w.time;
         self.dt = w.dt;
         self.time_base = w.time_base;
         self.step_base = w.step_base;
-        self.cloth_factor = w.cloth_factor;
-        self.rope_iterations = w.rope_iterations;
-        self.cloth_substeps = w.cloth_substeps;
-        self.springs_substeps = w.springs_substeps;
         Ok(())
     }
 
@@ -276,34 +251,25 @@ impl World {
         let mut h = StateHasher::new();
         h.u64(self.step);
         h.real(self.time);
-        if let Some(p) = &self.particles {
-            h.vecs(p.positions());
-            h.vecs(p.velocities());
-        }
-        if let Some(r) = &self.rigid {
-            h.vecs(r.positions());
-            h.vecs(r.velocities());
-            h.vecs(r.angular_velocities());
-            h.u64(r.orientations().len() as u64);
-            for q in r.orientations() {
-                for c in q.to_array() {
-                    h.real(c);
-                }
-            }
-        }
-        for c in [&self.cloth, &self.springs].into_iter().flatten() {
-            h.vecs(c.positions());
-            h.vecs(c.velocities());
-        }
-        for r in &self.ropes {
-            h.vecs(r.positions());
-            h.vecs(r.velocities());
+        for sys in &self.systems {
+            sys.hash(&mut h);
         }
         h.finish()
     }
 }
 
 impl Snapshot {
+    /// Whether the snapshot holds each system with a single state (the ropes are counted
+    /// apart), named as [`World::systems`] names them.
+    fn saved_systems(&self) -> [(&'static str, bool); 4] {
+        [
+            ("particles", self.particles.is_some()),
+            ("rigid", self.rigid.is_some()),
+            ("cloth", self.cloth.is_some()),
+            ("springs", self.springs.is_some()),
+        ]
+    }
+
     /// The snapshot as TOML text (exact: every `f64` in shortest round-trip form).
     ///
     /// # Errors

@@ -1,11 +1,20 @@
 //! The world: the systems a scene names and nothing else, stepped together on one clock.
 
+mod ropes;
+mod spheres;
+mod springs;
+pub(crate) mod system;
+
 use crate::error::RunError;
 use crate::scene::{BoxKind, Scene};
+use ropes::{RopeOnSphere, Ropes, attached_body};
+use spheres::{Particles, Rigid};
+use springs::{Kind, Springs};
+use system::{Failure, Others, System};
 use vsim_math::{Real, Vec3};
-use vsim_rigid::{ParticleConfig, ParticleSystem, RigidError, RigidSpheres, StaticShape};
-use vsim_spook_solver::{ContactMethod, Rope, SpookError};
-use vsim_springs::{Cuboid, Integrator, Obstacle, SpringError, SpringSystem, SystemConfig};
+use vsim_rigid::{ParticleConfig, ParticleSystem, RigidSpheres, StaticShape};
+use vsim_spook_solver::{ContactMethod, Rope};
+use vsim_springs::{Cuboid, Obstacle, SpringSystem, SystemConfig};
 
 /// What one step measured, summed over the world's systems.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -74,29 +83,6 @@ pub struct Param {
     pub choices: &'static [&'static str],
 }
 
-/// The cloth integrators by name, in [`Integrator::ALL`]'s order (the `cloth.integrator` values).
-const INTEGRATOR_CHOICES: [&str; Integrator::ALL.len()] = {
-    let mut names = [""; Integrator::ALL.len()];
-    let mut i = 0;
-    while i < names.len() {
-        names[i] = Integrator::ALL[i].name();
-        i += 1;
-    }
-    names
-};
-
-/// The rigid contact methods (the `rigid.solver` values), as the scene's `[rigid] solver` and
-/// `direct_chains` name them: per island by the auto rule, projected Gauss–Seidel everywhere,
-/// the same with chain islands solved exactly, every island exactly.
-const RIGID_SOLVER_CHOICES: [&str; 4] = ["auto", "pgs", "pgs+direct_chains", "direct"];
-/// The [`ContactMethod`] of each of [`RIGID_SOLVER_CHOICES`].
-const RIGID_METHODS: [ContactMethod; 4] = [
-    ContactMethod::Auto,
-    ContactMethod::Pgs,
-    ContactMethod::PgsDirectChains,
-    ContactMethod::Direct,
-];
-
 /// The running simulation of one scene.
 pub struct World {
     pub(crate) obstacles: crate::scene::obstacles::Obstacles,
@@ -107,68 +93,15 @@ pub struct World {
     /// is exact to one rounding instead of accumulating.
     pub(crate) time_base: Real,
     pub(crate) step_base: u64,
-    pub(crate) particles: Option<ParticleSystem>,
-    pub(crate) rigid: Option<RigidSpheres>,
-    /// Smallest radius of the rigid spheres (penetration is reported relative to it).
-    pub(crate) rigid_min_radius: Real,
-    pub(crate) cloth: Option<SpringSystem>,
-    pub(crate) ropes: Vec<Rope>,
-    pub(crate) springs: Option<SpringSystem>,
-    /// Each rope's description as built (the scene's, with the world's gravity): what a
-    /// re-planned rope is rebuilt from at its current state.
-    pub(crate) rope_descs: Vec<vsim_spook_solver::RopeDesc>,
+    /// The systems the scene names, in the one order (see [`system`]): particles, rigid,
+    /// cloth, ropes, springs.
+    pub(crate) systems: Vec<Box<dyn System>>,
     /// The scene's own time step, the centre of the `dt` parameter's range.
     pub(crate) dt0: Real,
     /// Gravity, m/s² (for the energy check).
     pub(crate) gravity: Vec3,
-    /// The cloth's stiffness relative to the scene's.
-    pub(crate) cloth_factor: Real,
-    /// The ropes' Gauss–Seidel iteration cap (the first rope's, set on all).
-    pub(crate) rope_iterations: u32,
-    /// Substeps of the cloth inside one world step (1 unless a plan says otherwise).
-    pub(crate) cloth_substeps: u32,
-    /// Substeps of the general spring system inside one world step.
-    pub(crate) springs_substeps: u32,
     /// The scene's [`Scene::fingerprint`] (a snapshot names the scene it belongs to by it).
     pub(crate) fingerprint: u64,
-    /// Ropes whose last particle hangs on a rigid sphere (`[[couple]]`); empty: nothing is
-    /// coupled and the step is the uncoupled one.
-    pub(crate) couplings: Vec<RopeOnSphere>,
-}
-
-/// A rope end attached to a rigid sphere, and the sphere's state at the start of the step in
-/// progress (written before the rigid step, read by the rope's joint solve).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct RopeOnSphere {
-    pub(crate) rope: usize,
-    pub(crate) sphere: usize,
-    pub(crate) body: vsim_spook_solver::AttachedBody,
-}
-
-/// Sphere `i` of `rb` as a rope's attached body, its current state as the start state.
-fn attached_body(
-    rb: &RigidSpheres,
-    i: usize,
-) -> Result<vsim_spook_solver::AttachedBody, RigidError> {
-    let omega = rb
-        .angular_velocities()
-        .get(i)
-        .copied()
-        .unwrap_or(Vec3::ZERO);
-    Ok(vsim_spook_solver::AttachedBody {
-        position: rb.positions()[i],
-        orientation: rb
-            .orientations()
-            .get(i)
-            .copied()
-            .unwrap_or(vsim_math::Quat::IDENTITY),
-        velocity_start: rb.velocities()[i],
-        angular_velocity_start: omega,
-        velocity: rb.velocities()[i],
-        angular_velocity: omega,
-        inv_mass: 1.0 / rb.masses()[i],
-        inv_inertia: rb.inverse_inertia(i)?,
-    })
 }
 
 impl World {
@@ -178,105 +111,102 @@ impl World {
     /// [`RunError::Scene`] if a system rejects the scene's data (the runner's own validation
     /// normally catches it first).
     pub fn new(scene: &Scene) -> Result<Self, RunError> {
-        let particles = match &scene.particles {
-            Some(p) => {
-                let statics = static_shapes(scene);
-                let config = ParticleConfig {
-                    gravity: scene.gravity,
-                    octree: p.octree,
-                    ..ParticleConfig::default()
-                };
-                let sys = ParticleSystem::new(config, &p.spheres, &statics)
-                    .map_err(|e| rejected(scene, "particles", &e))?;
-                Some(sys)
-            }
-            None => None,
-        };
-        let rigid = match &scene.rigid {
-            Some(r) => {
-                let config = vsim_rigid::RigidConfig {
-                    gravity: scene.gravity,
-                    ..r.config
-                };
-                Some(
-                    RigidSpheres::new(config, &r.spheres, &static_shapes(scene))
-                        .map_err(|e| rejected(scene, "rigid", &e))?,
-                )
-            }
-            None => None,
-        };
-        let rigid_min_radius = scene.rigid.as_ref().map_or(1.0, |r| {
-            r.spheres
+        // The one order: each system is pushed in its place.
+        let mut systems: Vec<Box<dyn System>> = Vec::with_capacity(5);
+        if let Some(p) = &scene.particles {
+            let statics = static_shapes(scene);
+            let config = ParticleConfig {
+                gravity: scene.gravity,
+                octree: p.octree,
+                ..ParticleConfig::default()
+            };
+            let sys = ParticleSystem::new(config, &p.spheres, &statics)
+                .map_err(|e| rejected(scene, "particles", &e))?;
+            systems.push(Box::new(Particles(sys)));
+        }
+        let mut rigid = None;
+        if let Some(r) = &scene.rigid {
+            let config = vsim_rigid::RigidConfig {
+                gravity: scene.gravity,
+                ..r.config
+            };
+            let sys = RigidSpheres::new(config, &r.spheres, &static_shapes(scene))
+                .map_err(|e| rejected(scene, "rigid", &e))?;
+            let min_radius = r
+                .spheres
                 .iter()
                 .map(|s| s.radius)
-                .fold(Real::INFINITY, Real::min)
-        });
-        let cloth = match &scene.cloth {
-            Some(c) => {
-                let mut b = c.builder.clone();
-                b.config.gravity = scene.gravity;
-                b.obstacles.extend(cloth_obstacles(scene, c.friction));
-                Some(b.build().map_err(|e| rejected(scene, "cloth", &e))?)
-            }
-            None => None,
-        };
-        let springs = match &scene.springs {
-            Some(s) => {
-                let config = SystemConfig {
-                    gravity: scene.gravity,
-                    ..s.config
-                };
-                let mut sys = SpringSystem::new(&s.particles, &s.springs, config)
-                    .map_err(|e| rejected(scene, "springs", &e))?;
-                sys.add_obstacles(&cloth_obstacles(scene, 0.5))
-                    .map_err(|e| rejected(scene, "obstacles", &e))?;
-                Some(sys)
-            }
-            None => None,
-        };
-        let mut ropes = Vec::with_capacity(scene.ropes.len());
-        let mut rope_descs = Vec::with_capacity(scene.ropes.len());
-        for (i, desc) in scene.ropes.iter().enumerate() {
-            let mut d = desc.clone();
-            d.gravity = scene.gravity;
-            ropes.push(
-                d.build()
-                    .map_err(|e| rejected(scene, &format!("ropes[{i}]"), &e))?,
-            );
-            rope_descs.push(d);
+                .fold(Real::INFINITY, Real::min);
+            rigid = Some(systems.len());
+            systems.push(Box::new(Rigid { sys, min_radius }));
         }
-        let mut couplings = Vec::with_capacity(scene.couple.len());
-        for (i, c) in scene.couple.iter().enumerate() {
-            let field = format!("couple[{i}]");
-            let (Some(rb), Some(rope)) = (rigid.as_ref(), ropes.get_mut(c.rope)) else {
-                return Err(rejected(scene, &field, &"no such rope or rigid sphere"));
+        if let Some(c) = &scene.cloth {
+            let mut b = c.builder.clone();
+            b.config.gravity = scene.gravity;
+            b.obstacles.extend(cloth_obstacles(scene, c.friction));
+            let sys = b.build().map_err(|e| rejected(scene, "cloth", &e))?;
+            systems.push(Box::new(Springs::new(Kind::Cloth, sys)));
+        }
+        if !scene.ropes.is_empty() {
+            let mut ropes = Vec::with_capacity(scene.ropes.len());
+            let mut descs = Vec::with_capacity(scene.ropes.len());
+            for (i, desc) in scene.ropes.iter().enumerate() {
+                let mut d = desc.clone();
+                d.gravity = scene.gravity;
+                ropes.push(
+                    d.build()
+                        .map_err(|e| rejected(scene, &format!("ropes[{i}]"), &e))?,
+                );
+                descs.push(d);
+            }
+            let mut couplings = Vec::with_capacity(scene.couple.len());
+            for (i, c) in scene.couple.iter().enumerate() {
+                let field = format!("couple[{i}]");
+                let rb = rigid.and_then(|k| {
+                    (&*systems[k] as &dyn std::any::Any)
+                        .downcast_ref::<Rigid>()
+                        .map(|r| &r.sys)
+                });
+                let (Some(rb), Some(rope)) = (rb, ropes.get_mut(c.rope)) else {
+                    return Err(rejected(scene, &field, &"no such rope or rigid sphere"));
+                };
+                let body = attached_body(rb, c.rigid).map_err(|e| rejected(scene, &field, &e))?;
+                rope.attach_end(c.point, &body)
+                    .map_err(|e| rejected(scene, &field, &e))?;
+                couplings.push(RopeOnSphere {
+                    rope: c.rope,
+                    sphere: c.rigid,
+                    body,
+                });
+            }
+            systems.push(Box::new(Ropes {
+                ropes,
+                descs,
+                iterations: scene.ropes[0].gauss_seidel.max_iterations,
+                couplings,
+            }));
+        } else if !scene.couple.is_empty() {
+            return Err(rejected(
+                scene,
+                "couple[0]",
+                &"no such rope or rigid sphere",
+            ));
+        }
+        if let Some(s) = &scene.springs {
+            let config = SystemConfig {
+                gravity: scene.gravity,
+                ..s.config
             };
-            let body = attached_body(rb, c.rigid).map_err(|e| rejected(scene, &field, &e))?;
-            rope.attach_end(c.point, &body)
-                .map_err(|e| rejected(scene, &field, &e))?;
-            couplings.push(RopeOnSphere {
-                rope: c.rope,
-                sphere: c.rigid,
-                body,
-            });
+            let mut sys = SpringSystem::new(&s.particles, &s.springs, config)
+                .map_err(|e| rejected(scene, "springs", &e))?;
+            sys.add_obstacles(&cloth_obstacles(scene, 0.5))
+                .map_err(|e| rejected(scene, "obstacles", &e))?;
+            systems.push(Box::new(Springs::new(Kind::Springs, sys)));
         }
         Ok(Self {
-            couplings,
-            rigid,
-            rigid_min_radius,
-            cloth,
-            ropes,
-            rope_descs,
-            springs,
+            systems,
             dt0: scene.dt,
             gravity: scene.gravity,
-            cloth_factor: 1.0,
-            rope_iterations: scene
-                .ropes
-                .first()
-                .map_or(0, |r| r.gauss_seidel.max_iterations),
-            cloth_substeps: 1,
-            springs_substeps: 1,
             fingerprint: scene.fingerprint,
             obstacles: scene.obstacles.clone(),
             dt: scene.dt,
@@ -284,11 +214,11 @@ impl World {
             time: 0.0,
             time_base: 0.0,
             step_base: 0,
-            particles,
         })
     }
 
-    /// Advances every system by one time step.
+    /// Advances every system by one time step: each system's `begin_step` in the one order,
+    /// then each system's step in that order, then the energy check.
     ///
     /// # Errors
     /// [`RunError::Diverged`] naming the step, the subsystem and the quantity; the world's state
@@ -296,107 +226,25 @@ impl World {
     pub fn step(&mut self) -> Result<StepReport, RunError> {
         let mut report = StepReport::default();
         let (step, time) = (self.step + 1, self.time);
-        let diverged = |subsystem, reason| RunError::Diverged {
+        let diverged = |f: Failure| RunError::Diverged {
             step,
             time,
-            subsystem,
-            reason,
+            subsystem: f.subsystem,
+            reason: f.reason,
         };
-        if let Some(p) = &mut self.particles {
-            let s = p.step(self.dt).map_err(|e| match e {
-                RigidError::Diverged(d) => diverged("particles", d.what("sphere")),
-                other => diverged("particles", other.to_string()),
-            })?;
-            check_pairs(s.candidate_pairs, p.len()).map_err(|r| diverged("particles", r))?;
-            report.contacts += s.contacts;
-            report.impacts += s.impacts;
-            report.candidate_pairs += s.candidate_pairs;
-            report.max_penetration = report.max_penetration.max(s.max_penetration);
-            report.max_penetration_ratio =
-                report.max_penetration_ratio.max(s.max_penetration_ratio);
+        for i in 0..self.systems.len() {
+            let (before, rest) = self.systems.split_at_mut(i);
+            let (this, after) = rest.split_first_mut().expect("i < len");
+            this.begin_step(&Others { before, after })
+                .map_err(diverged)?;
         }
-        if let Some(r) = &self.rigid {
-            for c in &mut self.couplings {
-                c.body =
-                    attached_body(r, c.sphere).map_err(|e| diverged("rigid", e.to_string()))?;
-            }
+        for i in 0..self.systems.len() {
+            let (before, rest) = self.systems.split_at_mut(i);
+            let (this, after) = rest.split_first_mut().expect("i < len");
+            this.step(self.dt, &mut Others { before, after }, &mut report)
+                .map_err(diverged)?;
         }
-        if let Some(r) = &mut self.rigid {
-            let s = r.step(self.dt).map_err(|e| match e {
-                RigidError::Diverged(d) => diverged("rigid", d.what("sphere")),
-                other => diverged("rigid", other.to_string()),
-            })?;
-            check_pairs(s.candidate_pairs, r.len()).map_err(|r| diverged("rigid", r))?;
-            report.contacts += s.contacts;
-            report.candidate_pairs += s.candidate_pairs;
-            report.iterations += s.iterations;
-            report.rigid_solve = Some(s.solve);
-            report.max_penetration = report.max_penetration.max(s.max_penetration);
-            report.max_penetration_ratio = report
-                .max_penetration_ratio
-                .max(s.max_penetration / self.rigid_min_radius);
-        }
-        if let Some(c) = &mut self.cloth {
-            let h = self.dt / Real::from(self.cloth_substeps);
-            let mut contacts = 0;
-            for _ in 0..self.cloth_substeps {
-                let s = c.step(h).map_err(|e| match e {
-                    SpringError::Diverged(d) => diverged("cloth", d.what("particle")),
-                    other => diverged("cloth", other.to_string()),
-                })?;
-                contacts = s.contacts as usize;
-            }
-            report.contacts += contacts;
-        }
-        if let Some(sp) = &mut self.springs {
-            let h = self.dt / Real::from(self.springs_substeps);
-            let mut contacts = 0;
-            for _ in 0..self.springs_substeps {
-                let s = sp.step(h).map_err(|e| match e {
-                    SpringError::Diverged(d) => diverged("springs", d.what("particle")),
-                    other => diverged("springs", other.to_string()),
-                })?;
-                contacts = s.contacts as usize;
-            }
-            report.contacts += contacts;
-        }
-        for (i, r) in self.ropes.iter_mut().enumerate() {
-            let coupled = self.couplings.iter_mut().find(|c| c.rope == i);
-            let s = match (coupled, &mut self.rigid) {
-                (Some(c), Some(rb)) => {
-                    // The sphere's step is done: its velocities now hold gravity and contacts.
-                    c.body.velocity = rb.velocities()[c.sphere];
-                    c.body.angular_velocity = rb
-                        .angular_velocities()
-                        .get(c.sphere)
-                        .copied()
-                        .unwrap_or(Vec3::ZERO);
-                    let (v, w) = (c.body.velocity, c.body.angular_velocity);
-                    let s = r.step_attached(self.dt, &mut c.body);
-                    if s.is_ok() {
-                        rb.apply_joint_change(
-                            c.sphere,
-                            c.body.velocity - v,
-                            c.body.angular_velocity - w,
-                            self.dt,
-                        )
-                        .map_err(|e| diverged("rigid", e.to_string()))?;
-                    }
-                    s
-                }
-                _ => r.step(self.dt),
-            };
-            let s = s.map_err(|e| match e {
-                SpookError::Diverged(d) => {
-                    diverged("rope", format!("rope {i}: {}", d.what("particle")))
-                }
-                other => diverged("rope", format!("rope {i}: {other}")),
-            })?;
-            report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);
-            report.iterations += s.iterations;
-        }
-        self.check_energy()
-            .map_err(|(subsystem, reason)| diverged(subsystem, reason))?;
+        self.check_energy().map_err(diverged)?;
         self.step += 1;
         self.time = self.time_base + (self.step - self.step_base) as Real * self.dt;
         Ok(report)
@@ -409,43 +257,10 @@ impl World {
     /// the reported figures are the systems' own energies. The rigid system checks its energy
     /// inside its step; a spring whose own energy overflows is stopped by the springs crate's
     /// strain limit.
-    fn check_energy(&self) -> Result<(), (&'static str, String)> {
-        fn finite(m: &[Real], x: &[Vec3], v: &[Vec3], g: Vec3) -> bool {
-            let mut e = 0.0;
-            for ((m, x), v) in m.iter().zip(x).zip(v) {
-                // A pinned particle may carry an infinite mass; it neither moves nor counts.
-                if m.is_finite() {
-                    e += m * (0.5 * v.length_squared() - g.dot(*x));
-                }
-            }
-            e.is_finite()
-        }
-        let fail = |subsystem: &'static str, kinetic: Real, potential: Real| {
-            Err((
-                subsystem,
-                format!("energy is not finite (kinetic {kinetic} J, potential {potential} J)"),
-            ))
-        };
-        let g = self.gravity;
-        if let Some(p) = &self.particles
-            && !finite(p.masses(), p.positions(), p.velocities(), g)
-        {
-            return fail("particles", p.kinetic_energy(), p.potential_energy());
-        }
-        for (name, sys) in [("cloth", &self.cloth), ("springs", &self.springs)] {
-            if let Some(c) = sys
-                && !finite(c.masses(), c.positions(), c.velocities(), g)
-            {
-                return fail(name, c.kinetic_energy(), c.potential_energy());
-            }
-        }
-        for (i, r) in self.ropes.iter().enumerate() {
-            if !finite(r.masses(), r.positions(), r.velocities(), g) {
-                return fail("rope", r.kinetic_energy(), r.potential_energy())
-                    .map_err(|(s, reason)| (s, format!("rope {i}: {reason}")));
-            }
-        }
-        Ok(())
+    fn check_energy(&self) -> Result<(), Failure> {
+        self.systems
+            .iter()
+            .try_for_each(|s| s.check_energy(self.gravity))
     }
 
     /// Steps taken so far.
@@ -469,118 +284,45 @@ impl World {
     /// Number of bodies over all systems (the ids `0..body_count()` of the frame view).
     #[must_use]
     pub fn body_count(&self) -> usize {
-        self.particles.as_ref().map_or(0, ParticleSystem::len)
-            + self.rigid.as_ref().map_or(0, RigidSpheres::len)
-            + self.cloth.as_ref().map_or(0, |c| c.positions().len())
-            + self
-                .ropes
-                .iter()
-                .map(|r| r.positions().len())
-                .sum::<usize>()
-            + self.springs.as_ref().map_or(0, |s| s.positions().len())
+        self.systems.iter().map(|s| s.body_count()).sum()
     }
 
     /// Calls `f(id, position, velocity, radius)` for every body, in id order: the one frame view
-    /// that every output (CSV, frame streams, renderers) reads.
+    /// that every output (CSV, frame streams, renderers) reads. Ids run over the systems in the
+    /// one order: particle spheres, rigid spheres, cloth, ropes, springs.
     pub fn for_each_body(&self, mut f: impl FnMut(usize, Vec3, Vec3, Real)) {
-        if let Some(p) = &self.particles {
-            let (x, v, r) = (p.positions(), p.velocities(), p.radii());
-            for i in 0..p.len() {
-                f(i, x[i], v[i], r[i]);
-            }
+        let mut first = 0;
+        for s in &self.systems {
+            s.for_each_body(first, &mut f);
+            first += s.body_count();
         }
-        let mut offset = self.particles.as_ref().map_or(0, ParticleSystem::len);
-        if let Some(rb) = &self.rigid {
-            let (x, v, r) = (rb.positions(), rb.velocities(), rb.radii());
-            for i in 0..rb.len() {
-                f(offset + i, x[i], v[i], r[i]);
-            }
-            offset += rb.len();
-        }
-        if let Some(c) = &self.cloth {
-            for (i, (x, v)) in c.positions().iter().zip(c.velocities()).enumerate() {
-                f(offset + i, *x, *v, 0.0);
-            }
-            offset += c.positions().len();
-        }
-        for r in &self.ropes {
-            for (i, (x, v)) in r.positions().iter().zip(r.velocities()).enumerate() {
-                f(offset + i, *x, *v, 0.0);
-            }
-            offset += r.positions().len();
-        }
-        if let Some(sp) = &self.springs {
-            for (i, (x, v)) in sp.positions().iter().zip(sp.velocities()).enumerate() {
-                f(offset + i, *x, *v, 0.0);
-            }
-        }
-    }
-
-    /// Id of the first body after the particle and rigid spheres (the cloth's first vertex).
-    fn spheres_len(&self) -> usize {
-        self.particles.as_ref().map_or(0, ParticleSystem::len)
-            + self.rigid.as_ref().map_or(0, RigidSpheres::len)
     }
 
     /// Calls `f(id, mass, pinned)` for every body, in [`World::for_each_body`]'s order (for
     /// drawing pins and heavy particles). Masses in kg; a pinned body keeps its given mass.
     pub fn for_each_body_mass(&self, mut f: impl FnMut(usize, Real, bool)) {
-        let mut id = 0;
-        if let Some(p) = &self.particles {
-            for &m in p.masses() {
-                f(id, m, false);
-                id += 1;
-            }
-        }
-        if let Some(rb) = &self.rigid {
-            for &m in rb.masses() {
-                f(id, m, false);
-                id += 1;
-            }
-        }
-        if let Some(c) = &self.cloth {
-            for (i, &m) in c.masses().iter().enumerate() {
-                f(id, m, c.is_pinned(i) == Some(true));
-                id += 1;
-            }
-        }
-        for r in &self.ropes {
-            for (&m, &w) in r.masses().iter().zip(r.inverse_masses()) {
-                f(id, m, w == 0.0);
-                id += 1;
-            }
-        }
-        if let Some(sp) = &self.springs {
-            for (i, &m) in sp.masses().iter().enumerate() {
-                f(id, m, sp.is_pinned(i) == Some(true));
-                id += 1;
-            }
+        let mut first = 0;
+        for s in &self.systems {
+            s.for_each_body_mass(first, &mut f);
+            first += s.body_count();
         }
     }
 
     /// Calls `f` for every triangle mesh (cloth) of the frame view.
     pub fn for_each_mesh(&self, mut f: impl FnMut(MeshView<'_>)) {
-        if let Some(c) = &self.cloth {
-            f(MeshView {
-                subsystem: "cloth",
-                first_body: self.spheres_len(),
-                positions: c.positions(),
-                triangles: c.triangles(),
-            });
+        let mut first = 0;
+        for s in &self.systems {
+            s.for_each_mesh(first, &mut f);
+            first += s.body_count();
         }
     }
 
     /// Calls `f` for every polyline (rope) of the frame view.
     pub fn for_each_polyline(&self, mut f: impl FnMut(PolylineView<'_>)) {
-        let mut first = self.spheres_len() + self.cloth.as_ref().map_or(0, |c| c.positions().len());
-        for r in &self.ropes {
-            let first_body = first;
-            first += r.positions().len();
-            f(PolylineView {
-                subsystem: "rope",
-                first_body,
-                positions: r.positions(),
-            });
+        let mut first = 0;
+        for s in &self.systems {
+            s.for_each_polyline(first, &mut f);
+            first += s.body_count();
         }
     }
 
@@ -606,11 +348,12 @@ impl World {
         Ok(())
     }
 
-    /// The parameters that can be changed while the world runs, with their ranges and values:
-    /// `dt` always; `cloth.stiffness_factor` and `cloth.integrator` (a choice: 0 explicit,
-    /// 1 symplectic, 2 implicit Euler) with a cloth; `rope.iterations` (the Gauss–Seidel cap, an
-    /// integer) with ropes; `rigid.iterations` (sweeps, an integer) and `rigid.solver` (a choice:
-    /// auto, pgs, pgs+direct_chains, direct) with rigid spheres.
+    /// The parameters that can be changed while the world runs, with their ranges and values,
+    /// `dt` first and then each system's in the one order: `rigid.iterations` (sweeps, an
+    /// integer) and `rigid.solver` (a choice: auto, pgs, pgs+direct_chains, direct) with rigid
+    /// spheres; `cloth.stiffness_factor` and `cloth.integrator` (a choice: 0 explicit,
+    /// 1 symplectic, 2 implicit Euler, …) with a cloth; `rope.iterations` (the Gauss–Seidel
+    /// cap, an integer) with ropes.
     #[must_use]
     pub fn params(&self) -> Vec<Param> {
         let mut v = vec![Param {
@@ -622,64 +365,8 @@ impl World {
             integer: false,
             choices: &[],
         }];
-        if let Some(c) = &self.cloth {
-            v.push(Param {
-                name: "cloth.stiffness_factor",
-                value: self.cloth_factor,
-                min: 0.01,
-                max: 5000.0,
-                log: true,
-                integer: false,
-                choices: &[],
-            });
-            let current = Integrator::ALL
-                .iter()
-                .position(|&i| i == c.config().integrator)
-                .unwrap_or(0);
-            v.push(Param {
-                name: "cloth.integrator",
-                value: current as Real,
-                min: 0.0,
-                max: (Integrator::ALL.len() - 1) as Real,
-                log: false,
-                integer: true,
-                choices: &INTEGRATOR_CHOICES,
-            });
-        }
-        if !self.ropes.is_empty() {
-            v.push(Param {
-                name: "rope.iterations",
-                value: Real::from(self.rope_iterations),
-                min: 1.0,
-                max: 1000.0,
-                log: true,
-                integer: true,
-                choices: &[],
-            });
-        }
-        if let Some(rb) = &self.rigid {
-            let c = rb.config();
-            v.push(Param {
-                name: "rigid.iterations",
-                value: Real::from(c.iterations),
-                min: 1.0,
-                max: 1e5,
-                log: true,
-                integer: true,
-                choices: &[],
-            });
-            v.push(Param {
-                name: "rigid.solver",
-                value: RIGID_METHODS
-                    .iter()
-                    .position(|&m| m == c.method())
-                    .unwrap_or(0) as Real,
-                min: 0.0,
-                max: (RIGID_METHODS.len() - 1) as Real,
-                log: false,
-                integer: true,
-                choices: &RIGID_SOLVER_CHOICES,
-            });
+        for s in &self.systems {
+            s.params(&mut v);
         }
         v
     }
@@ -701,48 +388,13 @@ impl World {
             )));
         }
         let value = if p.integer { value.round() } else { value };
-        match name {
-            "dt" => self.set_dt(value),
-            "cloth.stiffness_factor" => {
-                let c = self.cloth.as_mut().expect("listed only with a cloth");
-                c.scale_stiffness(value / self.cloth_factor)
-                    .map_err(|e| RunError::Usage(e.to_string()))?;
-                self.cloth_factor = value;
-                Ok(())
-            }
-            "cloth.integrator" => {
-                let c = self.cloth.as_mut().expect("listed only with a cloth");
-                c.set_integrator(Integrator::ALL[value as usize]);
-                Ok(())
-            }
-            "rope.iterations" => {
-                for r in &mut self.ropes {
-                    let mut gs = r.solver_mut().gs_settings();
-                    gs.max_iterations = value as u32;
-                    r.solver_mut().set_gs_settings(gs);
-                }
-                self.rope_iterations = value as u32;
-                Ok(())
-            }
-            "rigid.iterations" | "rigid.solver" => {
-                let rb = self.rigid.as_mut().expect("listed only with rigid spheres");
-                let mut c = *rb.config();
-                if name == "rigid.iterations" {
-                    c.iterations = value as u32;
-                } else {
-                    // `PgsDirectChains` is spelt `Pgs` + `direct_chains`, as in a scene.
-                    let m = RIGID_METHODS[value as usize];
-                    c.direct_chains = m == ContactMethod::PgsDirectChains;
-                    c.solver = if c.direct_chains {
-                        ContactMethod::Pgs
-                    } else {
-                        m
-                    };
-                }
-                rb.set_config(c).map_err(|e| RunError::Usage(e.to_string()))
-            }
-            _ => Err(RunError::Usage(format!("parameter `{name}` cannot be set"))),
+        if name == "dt" {
+            return self.set_dt(value);
         }
+        self.systems
+            .iter_mut()
+            .find_map(|s| s.set_param(name, value))
+            .unwrap_or_else(|| Err(RunError::Usage(format!("parameter `{name}` cannot be set"))))
     }
 
     /// Pulls body `id` (in [`World::for_each_body`]'s numbering: particle spheres, rigid
@@ -765,43 +417,15 @@ impl World {
                 v
             }
         };
-        let refused = |e: &dyn std::fmt::Display| {
-            RunError::Usage(format!("body {id} cannot be dragged: {e}"))
-        };
         let mut k = id;
-        if let Some(p) = self.particles.as_mut() {
-            if k < p.len() {
-                let v = pull(p.positions()[k]);
-                return p.set_velocity(k, v).map_err(|e| refused(&e));
+        for s in &mut self.systems {
+            let n = s.body_count();
+            if k < n {
+                return s
+                    .drag(k, &pull)
+                    .map_err(|e| RunError::Usage(format!("body {id} cannot be dragged: {e}")));
             }
-            k -= p.len();
-        }
-        if let Some(rb) = self.rigid.as_mut() {
-            if k < rb.len() {
-                let v = pull(rb.positions()[k]);
-                return rb.set_velocity(k, v).map_err(|e| refused(&e));
-            }
-            k -= rb.len();
-        }
-        if let Some(c) = self.cloth.as_mut() {
-            if k < c.positions().len() {
-                let v = pull(c.positions()[k]);
-                return c.set_velocity(k, v).map_err(|e| refused(&e));
-            }
-            k -= c.positions().len();
-        }
-        for r in &mut self.ropes {
-            if k < r.positions().len() {
-                let v = pull(r.positions()[k]);
-                return r.set_velocity(k, v).map_err(|e| refused(&e));
-            }
-            k -= r.positions().len();
-        }
-        if let Some(sp) = self.springs.as_mut()
-            && k < sp.positions().len()
-        {
-            let v = pull(sp.positions()[k]);
-            return sp.set_velocity(k, v).map_err(|e| refused(&e));
+            k -= n;
         }
         Err(RunError::Usage(format!(
             "body {id} cannot be dragged: it does not exist (there are {})",
@@ -812,106 +436,77 @@ impl World {
     /// Kinetic energy over all systems, J.
     #[must_use]
     pub fn kinetic_energy(&self) -> Real {
-        self.particles
-            .as_ref()
-            .map_or(0.0, ParticleSystem::kinetic_energy)
-            + self
-                .cloth
-                .as_ref()
-                .map_or(0.0, SpringSystem::kinetic_energy)
-            + self.ropes.iter().map(Rope::kinetic_energy).sum::<Real>()
-            + self
-                .rigid
-                .as_ref()
-                .map_or(0.0, RigidSpheres::kinetic_energy)
-            + self
-                .springs
-                .as_ref()
-                .map_or(0.0, SpringSystem::kinetic_energy)
+        self.systems.iter().fold(0.0, |e, s| e + s.kinetic_energy())
     }
 
     /// Potential energy over all systems (gravity, zero at the origin, plus spring energy), J.
     #[must_use]
     pub fn potential_energy(&self) -> Real {
-        self.particles
-            .as_ref()
-            .map_or(0.0, ParticleSystem::potential_energy)
-            + self
-                .cloth
-                .as_ref()
-                .map_or(0.0, SpringSystem::potential_energy)
-            + self.ropes.iter().map(Rope::potential_energy).sum::<Real>()
-            + self
-                .rigid
-                .as_ref()
-                .map_or(0.0, RigidSpheres::potential_energy)
-            + self
-                .springs
-                .as_ref()
-                .map_or(0.0, SpringSystem::potential_energy)
+        self.systems
+            .iter()
+            .fold(0.0, |e, s| e + s.potential_energy())
+    }
+
+    /// The names of the systems this world holds, in the one order (stepping order, body
+    /// numbering): `particles`, `rigid`, `cloth`, `rope`, `springs`.
+    #[must_use]
+    pub fn systems(&self) -> Vec<&'static str> {
+        self.systems.iter().map(|s| s.name()).collect()
+    }
+
+    /// The system of type `T`, when the world holds one.
+    fn get<T: System>(&self) -> Option<&T> {
+        self.systems
+            .iter()
+            .find_map(|s| (&**s as &dyn std::any::Any).downcast_ref::<T>())
+    }
+
+    /// The system of type `T`, mutably.
+    fn get_mut<T: System>(&mut self) -> Option<&mut T> {
+        self.systems
+            .iter_mut()
+            .find_map(|s| (&mut **s as &mut dyn std::any::Any).downcast_mut::<T>())
+    }
+
+    /// The spring system `name` (`cloth` or `springs`) with its world settings.
+    fn spring_slot(&self, name: &str) -> Option<&Springs> {
+        self.systems.iter().find_map(|s| {
+            (&**s as &dyn std::any::Any)
+                .downcast_ref::<Springs>()
+                .filter(|sp| sp.name() == name)
+        })
     }
 
     /// The particle system, when the scene has one.
     #[must_use]
     pub fn particles(&self) -> Option<&ParticleSystem> {
-        self.particles.as_ref()
-    }
-
-    /// The names of the systems this world holds, in stepping order.
-    #[must_use]
-    pub fn systems(&self) -> Vec<&'static str> {
-        let mut v = Vec::new();
-        if self.particles.is_some() {
-            v.push("particles");
-        }
-        if self.rigid.is_some() {
-            v.push("rigid");
-        }
-        if self.cloth.is_some() {
-            v.push("cloth");
-        }
-        if !self.ropes.is_empty() {
-            v.push("rope");
-        }
-        if self.springs.is_some() {
-            v.push("springs");
-        }
-        v
+        self.get::<Particles>().map(|p| &p.0)
     }
 
     /// The scene's ropes.
     #[must_use]
     pub fn ropes(&self) -> &[Rope] {
-        &self.ropes
+        self.get::<Ropes>().map_or(&[], |r| &r.ropes)
     }
 
     /// The rigid-sphere system, when the scene has one.
     #[must_use]
     pub fn rigid(&self) -> Option<&RigidSpheres> {
-        self.rigid.as_ref()
+        self.get::<Rigid>().map(|r| &r.sys)
     }
 
     /// The spring system `name` (`cloth` or `springs`), when the scene has it.
     #[must_use]
     pub fn spring_system(&self, name: &str) -> Option<&SpringSystem> {
-        match name {
-            "cloth" => self.cloth.as_ref(),
-            "springs" => self.springs.as_ref(),
-            _ => None,
-        }
+        self.spring_slot(name).map(|s| &s.sys)
     }
 
     /// The integrator and substeps per world step of the spring system `name` (`cloth` or
     /// `springs`), when the scene has it.
     #[must_use]
     pub fn spring_method(&self, name: &str) -> Option<(vsim_springs::Integrator, u32)> {
-        let s = match name {
-            "cloth" => self.cloth_substeps,
-            "springs" => self.springs_substeps,
-            _ => return None,
-        };
-        self.spring_system(name)
-            .map(|sys| (sys.config().integrator, s))
+        self.spring_slot(name)
+            .map(|s| (s.sys.config().integrator, s.substeps))
     }
 
     /// Sets the integrator of the spring system `name` and the substeps it takes inside each
@@ -931,18 +526,18 @@ impl World {
                 "{name}: substeps must be at least 1"
             )));
         }
-        let (sys, slot) = match name {
-            "cloth" => (self.cloth.as_mut(), &mut self.cloth_substeps),
-            "springs" => (self.springs.as_mut(), &mut self.springs_substeps),
-            _ => (None, &mut self.cloth_substeps),
-        };
-        let Some(sys) = sys else {
+        let slot = self.systems.iter_mut().find_map(|s| {
+            (&mut **s as &mut dyn std::any::Any)
+                .downcast_mut::<Springs>()
+                .filter(|sp| sp.name() == name)
+        });
+        let Some(slot) = slot else {
             return Err(RunError::Usage(format!(
                 "the world has no spring system `{name}`"
             )));
         };
-        sys.set_integrator(integrator);
-        *slot = substeps;
+        slot.sys.set_integrator(integrator);
+        slot.substeps = substeps;
         Ok(())
     }
 
@@ -959,7 +554,7 @@ impl World {
         substeps: u32,
         sweeps: u32,
     ) -> Result<(), RunError> {
-        let Some(rb) = self.rigid.as_mut() else {
+        let Some(Rigid { sys: rb, .. }) = self.get_mut::<Rigid>() else {
             return Err(RunError::Usage("the world has no rigid spheres".into()));
         };
         let mut c = *rb.config();
@@ -972,7 +567,7 @@ impl World {
     /// The description rope `i` was built from (the scene's, with the world's gravity).
     #[must_use]
     pub fn rope_desc(&self, i: usize) -> Option<&vsim_spook_solver::RopeDesc> {
-        self.rope_descs.get(i)
+        self.get::<Ropes>().and_then(|r| r.descs.get(i))
     }
 
     /// Sets rope `i`'s linear solver, SPOOK substeps per world step and Gauss–Seidel sweep
@@ -989,25 +584,28 @@ impl World {
         substeps: u32,
         sweeps: u32,
     ) -> Result<(), RunError> {
-        let (Some(rope), Some(desc)) = (self.ropes.get(i), self.rope_descs.get(i)) else {
-            return Err(RunError::Usage(format!("the world has no rope {i}")));
+        let no_rope = || RunError::Usage(format!("the world has no rope {i}"));
+        let ropes = self.get_mut::<Ropes>().ok_or_else(no_rope)?;
+        let (Some(rope), Some(desc)) = (ropes.ropes.get(i), ropes.descs.get(i)) else {
+            return Err(no_rope());
         };
         let d = crate::plan::ropes::desc_at(rope, desc, solver, substeps, sweeps);
         let built = d
             .build()
             .map_err(|e| RunError::Usage(format!("rope {i}: {e}")))?;
-        self.ropes[i] = built;
-        self.rope_descs[i].solver = solver;
-        self.rope_descs[i].method.substeps = substeps;
-        self.rope_descs[i].method.max_auto_substeps = 0;
-        self.rope_descs[i].gauss_seidel.max_iterations = sweeps;
+        ropes.ropes[i] = built;
+        let desc = &mut ropes.descs[i];
+        desc.solver = solver;
+        desc.method.substeps = substeps;
+        desc.method.max_auto_substeps = 0;
+        desc.gauss_seidel.max_iterations = sweeps;
         Ok(())
     }
 
     /// The cloth system, when the scene has one.
     #[must_use]
     pub fn cloth(&self) -> Option<&SpringSystem> {
-        self.cloth.as_ref()
+        self.spring_system("cloth")
     }
 }
 

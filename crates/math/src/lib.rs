@@ -5,11 +5,13 @@ mod aabb;
 mod divergence;
 #[cfg(feature = "mutation")]
 pub mod mutation;
+mod phase;
 mod rng;
 mod sphere;
 
 pub use aabb::Aabb;
 pub use divergence::Divergence;
+pub use phase::{PhaseClock, PhaseTimes};
 pub use rng::SplitMix64;
 pub use sphere::Sphere;
 

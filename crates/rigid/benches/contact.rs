@@ -2,12 +2,12 @@
 //! figures (20 warm-started sweeps, one step of 1/60 s), split into broad phase, narrow phase
 //! and solve (including integration).
 //!
-//! Each phase is timed by running whole steps through the public phase functions
-//! (`broad_phase`, `narrow_phase`, `solve_phase`, exactly what `step` calls) and returning
-//! only that phase's time to criterion.
+//! Each phase is timed by running whole steps with the system's phase timings on
+//! (`RigidSpheres::set_timings`, the step statistics' `phases`) and returning only that
+//! phase's time to criterion (`solve` includes the integration).
 
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres};
@@ -30,22 +30,17 @@ fn settled(n: usize, half: f64, seconds: f64) -> (RigidSpheres, f64) {
     (sys, sc.h)
 }
 
-/// Times `iters` steps; returns the time of phase `which` (0 broad, 1 narrow, 2 solve,
-/// 3 the whole step).
+/// Times `iters` steps; returns the time of phase `which` (0 broad, 1 narrow, 2 solve and
+/// integration, 3 the whole step) from the step statistics.
 fn run(sys: &mut RigidSpheres, h: f64, iters: u64, which: usize) -> Duration {
+    sys.set_timings(true);
     let mut t = [Duration::ZERO; 4];
     for _ in 0..iters {
-        let t0 = Instant::now();
-        sys.broad_phase(h);
-        let t1 = Instant::now();
-        sys.narrow_phase(h);
-        let t2 = Instant::now();
-        sys.solve_phase(h);
-        let t3 = Instant::now();
-        t[0] += t1 - t0;
-        t[1] += t2 - t1;
-        t[2] += t3 - t2;
-        t[3] += t3 - t0;
+        let p = sys.step(h).expect("pit steps").phases;
+        t[0] += p.broad;
+        t[1] += p.narrow;
+        t[2] += p.solve + p.integrate;
+        t[3] += p.total();
     }
     black_box(sys.positions()[0]);
     t[which]

@@ -17,26 +17,14 @@
 //! counts contact-sweeps including the fixed part.
 
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use vsim_math::Vec3;
 use vsim_rigid::{ContactMethod, RigidConfig};
 use vsim_spook_solver::{ContactBodies, ContactSettings, ContactSolver};
+use vsim_testkit::cpu::thread_cpu;
 use vsim_testkit::scenes::rigid::pit;
-
-/// CPU time of the calling thread (`/proc/thread-self/schedstat`, first field, ns), or the
-/// wall clock where that file does not exist.
-fn thread_cpu() -> Duration {
-    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
-        .map_or_else(
-            || START.get_or_init(Instant::now).elapsed(),
-            Duration::from_nanos,
-        )
-}
 
 fn pgs_kernel(c: &mut Criterion) {
     // `-- threads` runs only the thread comparison (skips this group's settling).
@@ -150,7 +138,7 @@ fn threads(_: &mut Criterion) {
         let pools = vsim_testkit::cores::pools_1_2();
         let mut best = [f64::INFINITY; 3];
         let round = |sys: &mut vsim_rigid::RigidSpheres| {
-            let t = Instant::now();
+            let t = std::time::Instant::now();
             for _ in 0..5 {
                 black_box(sys.step(sc.h).expect("steps"));
             }

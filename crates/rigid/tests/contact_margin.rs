@@ -16,10 +16,13 @@ fn candidate_pairs_of_a_pit_are_bounded_by_packing_at_h_10() {
     let n = 3000;
     let r = 0.1;
     let scene = pit(n, r, r, 3.0, 0.3, RigidConfig::default(), 5);
-    let mut sys = scene.build().unwrap();
+    let sys = scene.build().unwrap();
     for h in [1.0 / 60.0, 1.0, 10.0] {
-        sys.broad_phase(h);
-        let pairs = sys.stats().candidate_pairs;
+        // One step from the lattice (its broad phase counts the pairs; whether the long step
+        // then diverges does not matter here).
+        let mut s = sys.clone();
+        let _ = s.step(h);
+        let pairs = s.stats().candidate_pairs;
         let big_r = (1.0 + 2.0 * RigidConfig::default().margin + 2.0 * MAX_REACH) * r;
         let per_sphere = ((2.0 * big_r + r) / r).powi(3);
         let bound = (n as Real * per_sphere / 2.0) as usize;

@@ -36,6 +36,9 @@ pub struct StepReport {
     /// What the rigid spheres' contact solver did in the step's last substep (islands, which
     /// were solved directly), when the scene has `[rigid]`.
     pub rigid_solve: Option<vsim_spook_solver::ContactStats>,
+    /// The step's phase times summed over the systems that time them (zero unless
+    /// [`World::set_timings`] is on; per system: [`World::for_each_phase_times`]).
+    pub phases: vsim_math::PhaseTimes,
 }
 
 /// A triangle mesh of the frame view (a cloth): vertex positions and triangles.
@@ -138,7 +141,11 @@ impl World {
                 .map(|s| s.radius)
                 .fold(Real::INFINITY, Real::min);
             rigid = Some(systems.len());
-            systems.push(Box::new(Rigid { sys, min_radius }));
+            systems.push(Box::new(Rigid {
+                sys,
+                min_radius,
+                phases: vsim_math::PhaseTimes::default(),
+            }));
         }
         if let Some(c) = &scene.cloth {
             let mut b = c.builder.clone();
@@ -445,6 +452,26 @@ impl World {
         self.systems
             .iter()
             .fold(0.0, |e, s| e + s.potential_energy())
+    }
+
+    /// Switches the timing of every system's step phases on or off (`std::time::Instant`
+    /// around broad phase, narrow phase, solve and integration; today the rigid spheres time
+    /// theirs). Off by default: a step then reads no clock. The physics does not change: a
+    /// run with timings on gives the same bits.
+    pub fn set_timings(&mut self, on: bool) {
+        for s in &mut self.systems {
+            s.set_timings(on);
+        }
+    }
+
+    /// Calls `f(system, times)` for every system that times its phases, in the one order,
+    /// with the times of its last step (see [`World::set_timings`]; the viewer shows them).
+    pub fn for_each_phase_times(&self, mut f: impl FnMut(&'static str, vsim_math::PhaseTimes)) {
+        for s in &self.systems {
+            if let Some(t) = s.phase_times() {
+                f(s.name(), t);
+            }
+        }
     }
 
     /// The names of the systems this world holds, in the one order (stepping order, body

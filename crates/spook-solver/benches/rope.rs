@@ -6,12 +6,13 @@
 
 use criterion::{BatchSize, Criterion, SamplingMode, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use vsim_math::{Real, Vec3};
 use vsim_spook_solver::rope::scenes::heavy_end_rope;
 use vsim_spook_solver::{
     Block, Bodies, GsSettings, Rope, RopeMethod, Row, Solver, SolverKind, SweepOrder,
 };
+use vsim_testkit::cpu::thread_cpu;
 
 const H: Real = 1.0 / 60.0;
 
@@ -60,20 +61,6 @@ fn chain_rows(n: usize) -> (Vec<Row>, Vec<Real>, Vec<Vec3>) {
         .collect();
     let v = vec![Vec3::new(0.0, -0.1, 0.0); n + 1];
     (rows, inv_mass, v)
-}
-
-/// CPU time of the calling thread (`/proc/thread-self/schedstat`, first field, ns), or the
-/// wall clock where that file does not exist: on a shared machine the wall clock also counts
-/// the time the thread waited for a core.
-fn thread_cpu() -> Duration {
-    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
-        .map_or_else(
-            || START.get_or_init(Instant::now).elapsed(),
-            Duration::from_nanos,
-        )
 }
 
 /// One direct solve of an `n`-link chain, by three paths in one run: `generic_residual` is the path as it was before the

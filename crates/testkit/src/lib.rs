@@ -2,6 +2,7 @@
 #![forbid(unsafe_code)]
 
 pub mod cores;
+pub mod cpu;
 pub mod rigid;
 pub mod scenes;
 pub mod sets;

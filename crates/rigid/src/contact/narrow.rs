@@ -54,8 +54,8 @@ impl RigidSpheres {
     ///
     /// [`step`](Self::step) is exactly `broad_phase(h)` followed by `substeps` times
     /// [`narrow_phase`](Self::narrow_phase) and [`solve_phase`](Self::solve_phase) with
-    /// `h / substeps`; the three are public so a benchmark can time them apart.
-    pub fn broad_phase(&mut self, h: Real) {
+    /// `h / substeps` (their times: [`set_timings`](Self::set_timings)).
+    pub(crate) fn broad_phase(&mut self, h: Real) {
         let n = self.len();
         let g = self.config.gravity.length();
         let m = self.config.margin;
@@ -79,7 +79,7 @@ impl RigidSpheres {
     /// `e = max(e_a, e_b)`; a wall contact uses the sphere's own), sorted by key; the impulses
     /// of the previous substep's contacts with the same key are copied over (scaled by the
     /// ratio of substep lengths) for warm starting.
-    pub fn narrow_phase(&mut self, h: Real) {
+    pub(crate) fn narrow_phase(&mut self, h: Real) {
         let n = self.len();
         let anchor = n as u32;
         let g = self.config.gravity.length();

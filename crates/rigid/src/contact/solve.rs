@@ -2,7 +2,7 @@
 //! the solver's [`ContactSolver`](vsim_spook_solver::ContactSolver) solves them, the impulses
 //! are kept for the next warm start, the spheres are integrated.
 
-use vsim_math::{Quat, Real, Vec3};
+use vsim_math::{PhaseClock, Quat, Real, Vec3};
 use vsim_spook_solver::{
     ContactBodies, ContactRow, ContactRows, ContactSettings, SpookParams, contact_rhs,
 };
@@ -37,19 +37,17 @@ impl RigidSpheres {
     ///    per island projected Gauss–Seidel or the exact normal solve with friction sweeps
     ///    around it ([`RigidConfig::solver`](crate::RigidConfig::solver)), restitution sweeps.
     /// 4. Integration: `x += h v` (and the orientation, for display, when rotating).
-    pub fn solve_phase(&mut self, h: Real) {
+    ///
+    /// `p` is SPOOK's parameters for `h` ([`step`](Self::step) refuses a substep without
+    /// them); `clock` adds steps 1–3 to the solve time and step 4 to the integration time.
+    pub(crate) fn solve_phase(&mut self, h: Real, p: &SpookParams, clock: &mut PhaseClock) {
         let n = self.len();
         let cfg = self.config;
-        let p = SpookParams::new(h, cfg.compliance, cfg.relaxation).unwrap_or(SpookParams {
-            a: 0.0,
-            b: 0.0,
-            sigma: 0.0,
-        });
         let g = cfg.gravity;
         for v in &mut self.b.v[..n] {
             *v += h * g;
         }
-        self.fill_rows(h, &p);
+        self.fill_rows(h, p);
         let s = &mut self.s;
         let mut bodies = ContactBodies {
             v: &mut self.b.v,
@@ -74,6 +72,7 @@ impl RigidSpheres {
         out.residual = st.residual;
         out.direct_rows = st.direct_rows;
         out.solve = st;
+        out.phases.solve += clock.lap();
         for i in 0..n {
             self.b.x[i] += h * self.b.v[i];
         }
@@ -85,6 +84,7 @@ impl RigidSpheres {
                 self.b.orientation[i] = (q + dq * (0.5 * h)).normalize();
             }
         }
+        self.s.stats.phases.integrate += clock.lap();
     }
 
     /// Fills the solver rows from the contacts of the substep.

@@ -1,10 +1,8 @@
 use vsim_math::Real;
 use vsim_spook_solver::ContactStats;
 
-/// What one [`RigidSpheres::step`](crate::RigidSpheres::step) did: counters only, no timings
-/// (time the phases with [`RigidSpheres::broad_phase`](crate::RigidSpheres::broad_phase),
-/// [`narrow_phase`](crate::RigidSpheres::narrow_phase) and
-/// [`solve_phase`](crate::RigidSpheres::solve_phase)).
+/// What one [`RigidSpheres::step`](crate::RigidSpheres::step) did: counters, and the phases'
+/// times when [`RigidSpheres::set_timings`](crate::RigidSpheres::set_timings) is on.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct StepStats {
@@ -26,4 +24,9 @@ pub struct StepStats {
     pub residual: Real,
     /// Largest penetration (`-gap`, \[m\]) seen by the narrow phase of the last substep.
     pub max_penetration: Real,
+    /// Time of each phase over the step's substeps (zero unless
+    /// [`set_timings`](crate::RigidSpheres::set_timings) is on): `broad` the octree's
+    /// candidate pairs, `narrow` the exact gaps and contacts, `solve` the gravity kick, the
+    /// rows and the contact solver, `integrate` positions and orientations.
+    pub phases: vsim_math::PhaseTimes,
 }

@@ -44,6 +44,8 @@ pub struct RigidSpheres {
     /// Energy reference `E_ref` and scale `S` of the growth check.
     pub(crate) energy_ref: Real,
     pub(crate) energy_scale: Real,
+    /// Whether a step times its phases ([`StepStats::phases`](super::StepStats::phases)).
+    pub(crate) timings: bool,
 }
 
 /// Per-step working buffers, allocated once.
@@ -106,6 +108,7 @@ impl RigidSpheres {
             s,
             energy_ref: 0.0,
             energy_scale: 0.0,
+            timings: false,
         };
         sys.reset_energy_reference();
         Ok(sys)
@@ -162,6 +165,13 @@ impl RigidSpheres {
         self.config = config;
         self.reset_energy_reference();
         Ok(())
+    }
+
+    /// Whether each step times its phases into [`StepStats::phases`](super::StepStats::phases)
+    /// (broad, narrow, solve, integrate; `std::time::Instant`). Off by default: a step then
+    /// reads no clock. Timings never change the physics: the same bits either way.
+    pub fn set_timings(&mut self, on: bool) {
+        self.timings = on;
     }
 
     /// Threads (feature `parallel`): the broad phase's pair loop

@@ -5,7 +5,7 @@ use super::system::{Failure, Others, System, energy_failure, energy_finite, refu
 use super::{Param, StepReport, check_pairs};
 use crate::error::RunError;
 use crate::snapshot::{Snapshot, StateHasher};
-use vsim_math::{Real, Vec3};
+use vsim_math::{PhaseTimes, Real, Vec3};
 use vsim_rigid::{ContactMethod, ParticleSystem, RigidError, RigidSpheres};
 
 /// The failure of a sphere system's step.
@@ -118,6 +118,8 @@ pub(crate) struct Rigid {
     pub(crate) sys: RigidSpheres,
     /// Smallest radius of the rigid spheres (penetration is reported relative to it).
     pub(crate) min_radius: Real,
+    /// The phases' times of the last step (zero while timings are off).
+    pub(crate) phases: PhaseTimes,
 }
 
 impl System for Rigid {
@@ -138,6 +140,11 @@ impl System for Rigid {
         report.candidate_pairs += s.candidate_pairs;
         report.iterations += s.iterations;
         report.rigid_solve = Some(s.solve);
+        self.phases = s.phases;
+        report.phases.broad += s.phases.broad;
+        report.phases.narrow += s.phases.narrow;
+        report.phases.solve += s.phases.solve;
+        report.phases.integrate += s.phases.integrate;
         report.max_penetration = report.max_penetration.max(s.max_penetration);
         report.max_penetration_ratio = report
             .max_penetration_ratio
@@ -233,6 +240,14 @@ impl System for Rigid {
             Some(st) => self.sys.set_state(st).map_err(|e| refused("rigid", &e)),
             None => Ok(()),
         }
+    }
+
+    fn set_timings(&mut self, on: bool) {
+        self.sys.set_timings(on);
+    }
+
+    fn phase_times(&self) -> Option<PhaseTimes> {
+        Some(self.phases)
     }
 
     fn hash(&self, h: &mut StateHasher) {

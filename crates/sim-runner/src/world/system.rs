@@ -17,7 +17,7 @@ use super::{MeshView, Param, PolylineView, StepReport};
 use crate::error::RunError;
 use crate::snapshot::{Snapshot, StateHasher};
 use std::any::Any;
-use vsim_math::{Real, Vec3};
+use vsim_math::{PhaseTimes, Real, Vec3};
 
 /// Why a step stopped: the subsystem that failed and the reason (the world adds step and time).
 #[derive(Clone, Debug)]
@@ -122,6 +122,17 @@ pub(crate) trait System: Any {
 
     /// Feeds every body's position and velocity (and rotation) to `h`.
     fn hash(&self, h: &mut StateHasher);
+
+    /// Switches the timing of its step's phases on or off (see [`World::set_timings`]).
+    /// Default: a system without phase timings ignores it.
+    ///
+    /// [`World::set_timings`]: super::World::set_timings
+    fn set_timings(&mut self, _on: bool) {}
+
+    /// Its phases' times in the last step, when it times them (zero while timings are off).
+    fn phase_times(&self) -> Option<PhaseTimes> {
+        None
+    }
 }
 
 /// Every system of the world but the one being called, found by type.

@@ -229,8 +229,8 @@ impl RigidSpheres {
     }
 
     /// The contact problem of a step of length `h` from the current state, as the solver
-    /// receives it: the rows (after [`broad_phase`](Self::broad_phase) and
-    /// [`narrow_phase`](Self::narrow_phase), with the warm-start impulses), the velocities
+    /// receives it: the rows (after the broad and narrow phases of a [`step`](Self::step), with
+    /// the warm-start impulses), the velocities
     /// `v + h g` and the inverse masses (the static anchor last). For benchmarks of the
     /// solver alone; allocates, and advances the contact cache like a step's first substep.
     pub fn contact_problem(&mut self, h: Real) -> (ContactRows, Vec<Vec3>, Vec<Real>) {

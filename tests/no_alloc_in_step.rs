@@ -30,11 +30,14 @@ fn shipped_scenes_step_without_allocating() {
         // 240..300 its rigid spheres allocate first-use contact buffers: 4 times coupled, 28
         // times with the `[[couple]]` removed; both 0 at 900..960): it warms up for 900.
         // The coupled `ball_into_cloth` and `rope_swing_pile` still meet first contacts at
-        // 240..300 (the ball lands, the draped rope finds new spheres): 900 too.
+        // 240..300 (the ball lands, the draped rope finds new spheres): 900 too. `cloth_on_pile`'s
+        // pile still forms at 240..300 since restitution's time-of-impact rows (2 allocations,
+        // 6 656 bytes: contact buffers reaching a new size); 0 at 900..960.
         let warm_up = if [
             "rope_ball_pile.toml",
             "rope_swing_pile.toml",
             "ball_into_cloth.toml",
+            "cloth_on_pile.toml",
         ]
         .iter()
         .any(|n| path.ends_with(n))

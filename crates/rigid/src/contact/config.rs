@@ -42,13 +42,6 @@ pub struct RigidConfig {
     /// two contacts, no cycle: a column) exactly. Ignored by the other methods. Default
     /// `true`.
     pub direct_chains: bool,
-    /// Normals and friction of each exactly solved island together (spheres without
-    /// rotation): with `n > 0`, `n` passes of the joint body-space Newton solve
-    /// ([`ContactSettings::friction_passes`](vsim_spook_solver::ContactSettings::friction_passes)),
-    /// each with the Coulomb bounds of the previous one; with 0 (default), friction by
-    /// `iterations` Gauss–Seidel sweeps around the exact normals. Carries a heavy sphere on a
-    /// pile through friction (`scenes/rigid_heavy_on_pile.toml`).
-    pub friction_passes: u32,
     /// SPOOK relaxation `d = tau / h` in (sub)steps (docs/physics.md#spook-parameters). Default 2.
     pub relaxation: Real,
     /// SPOOK compliance `eps = 1/k` of the normal rows \[m/N\]; 0 is rigid. Default 0.
@@ -85,7 +78,6 @@ impl Default for RigidConfig {
             warm_start: true,
             solver: ContactMethod::Auto,
             direct_chains: true,
-            friction_passes: 0,
             relaxation: 2.0,
             compliance: 0.0,
             restitution_threshold: 1.0,

@@ -60,7 +60,6 @@ impl RigidSpheres {
             iterations: cfg.iterations,
             warm_start: cfg.warm_start,
             restitution_iterations: cfg.restitution_iterations,
-            friction_passes: cfg.friction_passes,
             ..ContactSettings::default()
         };
         let st = s.solver.solve(&mut s.rows, &mut bodies, &settings);

@@ -169,9 +169,6 @@ pub struct ContactSettings {
     /// -0.1630 to -0.1546 m/s in 16 alternations (free fall -0.1635); the joint row-space
     /// solve of its ~7 800 rows did not finish a step within 10 minutes.
     pub friction_passes: u32,
-    /// The joint solve's rounds take the full Newton step (block pivoting) while it makes
-    /// progress (`contact/primal.rs`). Default `true`.
-    pub block_pivoting: bool,
 }
 
 impl Default for ContactSettings {
@@ -185,7 +182,6 @@ impl Default for ContactSettings {
             sigma_floor: 1e-8,
             max_rounds: 64,
             friction_passes: 0,
-            block_pivoting: true,
         }
     }
 }
@@ -227,8 +223,6 @@ pub struct ContactStats {
     /// Primal islands whose Coulomb bounds `mu lambda_n` had not reached their fixed point
     /// when the passes ran out (the impulses are feasible for the last bounds).
     pub primal_open_bounds: usize,
-    /// Rounds of the joint solve that took the full Newton (block-pivoting) step.
-    pub primal_full_steps: usize,
     /// Gauss–Seidel sweeps run over the rows (`iterations` when any row was swept: the
     /// Gauss–Seidel islands' sweeps and the direct islands' friction sweeps, else 0).
     pub sweeps: u32,
@@ -346,17 +340,6 @@ impl ContactSolver {
     ) -> ContactStats {
         let mut st = ContactStats::default();
         let m = rows.len();
-        let mut settings = *settings;
-        if let Ok(v) = std::env::var("PROBE_BLOCK") {
-            settings.block_pivoting = v == "1";
-        }
-        if let Ok(v) = std::env::var("PROBE_ROUNDS") {
-            settings.max_rounds = v.parse().unwrap();
-        }
-        if let Ok(v) = std::env::var("PROBE_FLOOR") {
-            settings.sigma_floor = v.parse().unwrap();
-        }
-        let settings = &settings;
         rows.prepare(bodies);
         self.pgs_idx.clear();
         if settings.warm_start {
@@ -398,65 +381,24 @@ impl ContactSolver {
             slot += 1;
             let isl = self.islands.rows_of(i);
             let friction = isl.iter().any(|&k| rows.mu[k as usize] > 0.0);
-            static SOLVES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-            let nth = if friction { SOLVES.fetch_add(1, std::sync::atomic::Ordering::Relaxed) } else { 0 };
-            let after: usize = std::env::var("PROBE_AFTER").map_or(0, |v| v.parse().unwrap());
-            if friction && settings.friction_passes > 0 && !bodies.rotates() && nth >= after {
+            if friction && settings.friction_passes > 0 && !bodies.rotates() {
                 // Normals and friction together in body space (`primal.rs`).
                 let pf = &mut self.primal_factors[slot - 1];
-                let o = if std::env::var("PROBE_SM").is_ok() {
-                    primal::solve_smoothed(
-                        rows,
-                        bodies,
-                        isl,
-                        pf,
-                        &mut self.primal_scratch,
-                        settings.sigma_floor,
-                        settings.max_rounds,
-                        settings.friction_passes,
-                    )
-                } else if std::env::var("PROBE_PN").is_ok() {
-                    primal::solve_projected(
-                        rows,
-                        bodies,
-                        isl,
-                        pf,
-                        &mut self.primal_scratch,
-                        settings.sigma_floor,
-                        settings.max_rounds,
-                        settings.friction_passes,
-                    )
-                } else if std::env::var("PROBE_BPP").is_ok() {
-                    primal::solve_pivoting(
-                        rows,
-                        bodies,
-                        isl,
-                        pf,
-                        &mut self.primal_scratch,
-                        settings.sigma_floor,
-                        settings.max_rounds,
-                        settings.friction_passes,
-                    )
-                } else {
-                    primal::solve(
-                        rows,
-                        bodies,
-                        isl,
-                        pf,
-                        &mut self.primal_scratch,
-                        settings.sigma_floor,
-                        settings.max_rounds,
-                        settings.friction_passes,
-                        settings.block_pivoting,
-                        std::env::var("PROBE_BOX").is_ok(),
-                    )
-                };
+                let o = primal::solve(
+                    rows,
+                    bodies,
+                    isl,
+                    pf,
+                    &mut self.primal_scratch,
+                    settings.sigma_floor,
+                    settings.max_rounds,
+                    settings.friction_passes,
+                );
                 st.analyses += usize::from(o.analysed);
                 st.factorisations += o.factorisations as usize;
                 st.rounds += o.rounds as usize;
                 st.max_island_rounds = st.max_island_rounds.max(o.rounds);
                 st.primal_islands += 1;
-                st.primal_full_steps += o.full_steps as usize;
                 if o.converged {
                     pgs::clamp_friction(rows, bodies, isl);
                     st.direct_islands += 1;

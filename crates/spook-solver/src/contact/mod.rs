@@ -167,7 +167,10 @@ pub struct ContactSettings {
     /// default 64 rounds fall back. The earlier row-space attempts: alternating exact
     /// friction-only and normal-only solves moved the heavy sphere's velocity only from
     /// -0.1630 to -0.1546 m/s in 16 alternations (free fall -0.1635); the joint row-space
-    /// solve of its ~7 800 rows did not finish a step within 10 minutes.
+    /// solve of its ~7 800 rows did not finish a step within 10 minutes. Block principal
+    /// pivoting, a proximal point softening, projected Newton on the dual and a smoothing
+    /// Newton method with continuation each settle that island's normals alone in 8–42
+    /// rounds and none converges with friction (figures in `contact/primal.rs`).
     pub friction_passes: u32,
 }
 

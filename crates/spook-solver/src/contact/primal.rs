@@ -71,6 +71,55 @@
 //! yet. On small islands (the incline tests, random islands of 12 bodies) it meets the
 //! contact conditions in a few rounds per pass.
 //!
+//! # Other methods tried on that scene (session 6, not kept)
+//!
+//! Each was run on the first steps of the 1000x sphere at mu = 1 (985 bodies, ~2 470 rows,
+//! the same body-space factor, ~9 ms per factorisation with its solves on the loaded 2-core
+//! machine, load ~10); the code is in the branch history (the commit "experiment (issue 11,
+//! reverted in the next commit)" with `crates/rigid/examples/heavy_probe.rs`):
+//!
+//! - **Block principal pivoting** (Júdice–Pires, `p = 3`, Murty's single change as the
+//!   safeguard) on the regimes of a box friction aligned with the warm start's friction,
+//!   the model solved exactly per round with iterative refinement (the model's gradient
+//!   falls from ~1e7 to ~3e-9 in 1–3 refinement solves, so the regime tests are not
+//!   rounding noise). Frictionless (the first pass, no warm start) it settles in **8 rounds**
+//!   (608, 354, 185, 71, 11, 4, 1, 0 regime changes). With friction it does not: the first
+//!   round flips ~1 740 of ~2 470 contacts (3 300 friction axes leave the sticking set), the
+//!   next ones alternate 700–2 900 axes between sticking and clamped, Murty's rule then
+//!   2-cycles; deferring clamped-to-sticking changes while any axis still clamps only
+//!   brings the count from 1 740 to ~1 040 in 40 rounds.
+//! - **Proximal point** (each row softened by `s_p (w_a + w_b)` around the previous pass's
+//!   impulse, exact at the fixed point): at `s_p` = 0.1 and 1 block pivoting still stalls
+//!   at 50–200 changes per round, and the heavy sphere's load mode has the small Delassus
+//!   eigenvalue of its 1/1000 inverse mass, so the outer iteration would contract by
+//!   ~`s_p / (s_p + 1e-3)` per pass.
+//! - **Projected Newton on the dual** (Bertsekas, as `direct.rs`, box bounds, the free
+//!   face's optimum solved in body space): frictionless it reaches the KKT tolerance in 19
+//!   rounds; with friction ~5 000 rows are free on 2 955 body unknowns, the face's Newton
+//!   step moves the multipliers along that null space (cost only `Sigma |lambda|^2`), the
+//!   feasible ray is ~5e-11 and the accepted projected steps 1e-7..1e-6: the KKT residual
+//!   stays at 0.6–1.0 m/s over 60 rounds (the same at friction floors 1e-5 and 1e-3).
+//! - **Smoothing Newton with continuation** (CHKS smoothing of `max(z, 0)` and of the box
+//!   clamp, width `kappa` shrinking by 10 per level, exact line search): frictionless 42
+//!   rounds from scratch; with friction the exact line search takes steps of 1e-5..1e-4 at
+//!   every level: the smoothing acts in impulse space, so in velocity space the kinks stay
+//!   `kappa Sigma` wide.
+//!
+//! All four settle the normals alone in a few rounds; friction at SPOOK's tiny softness
+//! on a statically indeterminate pile (more sticking rows than body unknowns) defeats each.
+//! What is left untried: an interior-point method on the dual cone program (the oracle's
+//! Clarabel solves the same configuration's statics in ~30 iterations), and static-friction
+//! anchors (a position-level target for sticking contacts, so that a softer friction row
+//! converges without creep).
+//!
+//! # Rotation
+//!
+//! With rotation each body has 6 unknowns `(v, omega)`, a contact's Jacobian gains the
+//! levers `-(r x n)`, `-(r x t)` and the Hessian blocks become 6 x 6 (`H = M + sum Gᵀ C G`
+//! with the inertia in `M`); the body-graph ordering carries over unchanged with block size 6
+//! (`SparseLdl::analyse_blocks(.., 6)`), and rolling friction needs no new row. Not done: the
+//! method does not converge on the pile without rotation yet.
+//!
 //! The impulses are always feasible (`lambda_n >= 0`, `|lambda_t| <= L`) since they are
 //! projections. The passes update `L = mu
 //! lambda_n` (a fixed point for Coulomb's law with the normal impulses it produces); at the

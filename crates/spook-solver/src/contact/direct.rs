@@ -64,6 +64,15 @@ impl IslandFactor {
         &self.key
     }
 
+    /// Whether the cached pattern is the rows `isl` (the same body pairs in the same order).
+    pub fn matches(&self, r: &ContactRows, isl: &[u32]) -> bool {
+        self.key.len() == isl.len()
+            && isl
+                .iter()
+                .zip(&self.key)
+                .all(|(&k, key)| *key == [r.a[k as usize], r.b[k as usize]])
+    }
+
     /// A factor that remembers `pattern` as floored; analysed at its next solve.
     pub fn restored(pattern: &[[u32; 2]]) -> Self {
         Self {
@@ -149,11 +158,7 @@ impl IslandFactor {
         isl: &[u32],
         s: &mut DirectScratch,
     ) -> bool {
-        let same = self.key.len() == isl.len()
-            && isl
-                .iter()
-                .zip(&self.key)
-                .all(|(&k, key)| *key == [r.a[k as usize], r.b[k as usize]]);
+        let same = self.matches(r, isl);
         if same && !self.restored {
             return false;
         }

@@ -377,9 +377,20 @@ impl ContactSolver {
                 self.factors.push(IslandFactor::default());
                 self.primal_factors.push(PrimalFactor::default());
             }
+            let isl = self.islands.rows_of(i);
+            // Factor reuse across steps when islands are renumbered (one appears, splits or
+            // merges ahead of this one): a later slot that holds this island's pattern is
+            // swapped in, so its analysis (and its `floored` flag) follow the island.
+            if !self.factors[slot].matches(rows, isl) {
+                let later =
+                    (slot + 1..self.factors.len()).find(|&s| self.factors[s].matches(rows, isl));
+                if let Some(s) = later {
+                    self.factors.swap(slot, s);
+                    self.primal_factors.swap(slot, s);
+                }
+            }
             let f = &mut self.factors[slot];
             slot += 1;
-            let isl = self.islands.rows_of(i);
             let friction = isl.iter().any(|&k| rows.mu[k as usize] > 0.0);
             if friction && settings.friction_passes > 0 && !bodies.rotates() {
                 // Normals and friction together in body space (`primal.rs`).

@@ -246,22 +246,28 @@ impl SparseLdl {
                     .copied()
                     .filter(|&u| !self.done[u as usize]),
             );
-            // Join the neighbours into a clique: adj(u) <- adj(u) ∪ nbrs \ {p, u}.
+            // Join the neighbours into a clique: adj(u) <- adj(u) ∪ nbrs \ {eliminated, u}.
+            // One pass drops the eliminated nodes (`p` among them: it is marked done above)
+            // and marks the survivors; then the neighbours not yet adjacent are appended.
+            // Eliminated nodes never come back, and `nbrs` holds none, so this is the same
+            // list, in the same order, as removing `p`, appending, then dropping eliminated
+            // nodes (`min_degree_reference` in the tests).
             for &u in &nbrs {
                 let uu = u as usize;
                 let row = &mut self.adj[uu];
-                row.retain(|&x| x != p);
-                for &x in row.iter() {
-                    self.mark[x as usize] = u;
-                }
+                let (done, mark) = (&self.done, &mut self.mark);
+                row.retain(|&x| {
+                    let keep = !done[x as usize];
+                    if keep {
+                        mark[x as usize] = u;
+                    }
+                    keep
+                });
                 for &x in &nbrs {
-                    if x != u && self.mark[x as usize] != u {
+                    if x != u && mark[x as usize] != u {
                         row.push(x);
                     }
                 }
-                // Eliminated nodes never come back: drop them as we go.
-                let done = &self.done;
-                row.retain(|&x| !done[x as usize]);
                 self.heap.push(Reverse((row.len() as u32, u)));
             }
             self.adj[pu].clear();
@@ -493,6 +499,85 @@ mod tests {
             .map(|(p, q)| (p - q).abs())
             .fold(0.0, Real::max);
         assert!(err < 1e-10, "{err}");
+    }
+
+    /// The minimum degree as first written (two `retain` passes per neighbour), kept as the
+    /// oracle of the ordering: same explicit elimination graph, same ties.
+    fn min_degree_reference(a: &SymCsc) -> Vec<u32> {
+        let n = a.n;
+        let mut adj: Vec<Vec<u32>> = (0..n)
+            .map(|j| {
+                (a.col_start[j]..a.col_start[j + 1])
+                    .map(|p| a.row_idx[p])
+                    .filter(|&i| i as usize != j)
+                    .collect()
+            })
+            .collect();
+        let mut mark = vec![NONE; n];
+        let mut done = vec![false; n];
+        let mut heap: BinaryHeap<Reverse<(u32, u32)>> = (0..n)
+            .map(|j| Reverse((adj[j].len() as u32, j as u32)))
+            .collect();
+        let mut perm = Vec::new();
+        while let Some(Reverse((deg, p))) = heap.pop() {
+            let pu = p as usize;
+            if done[pu] || adj[pu].len() as u32 != deg {
+                continue;
+            }
+            done[pu] = true;
+            perm.push(p);
+            let nbrs: Vec<u32> = adj[pu]
+                .iter()
+                .copied()
+                .filter(|&u| !done[u as usize])
+                .collect();
+            for &u in &nbrs {
+                let row = &mut adj[u as usize];
+                row.retain(|&x| x != p);
+                for &x in row.iter() {
+                    mark[x as usize] = u;
+                }
+                for &x in &nbrs {
+                    if x != u && mark[x as usize] != u {
+                        row.push(x);
+                    }
+                }
+                row.retain(|&x| !done[x as usize]);
+                heap.push(Reverse((row.len() as u32, u)));
+            }
+            adj[pu].clear();
+        }
+        perm
+    }
+
+    #[test]
+    fn minimum_degree_ordering_is_the_reference_one() {
+        let mut ldl = SparseLdl::default();
+        for (n, seed) in [(10, 1), (60, 2), (200, 3), (400, 4), (150, 5)] {
+            let m = csc(&random_spd(n, seed));
+            ldl.analyse(&m);
+            assert_eq!(ldl.perm, min_degree_reference(&m), "n {n} seed {seed}");
+        }
+        // A denser one (many ties and large cliques): a 2-D grid Laplacian with diagonals.
+        let side = 12;
+        let n = side * side;
+        let mut a = vec![vec![0.0; n]; n];
+        for i in 0..side {
+            for j in 0..side {
+                let k = i * side + j;
+                a[k][k] = 9.0;
+                for (di, dj) in [(0, 1), (1, 0), (1, 1)] {
+                    if i + di < side && j + dj < side {
+                        let l = (i + di) * side + j + dj;
+                        a[k][l] = -1.0;
+                        a[l][k] = -1.0;
+                    }
+                }
+            }
+        }
+        let m = csc(&a);
+        ldl.analyse(&m);
+        assert_eq!(ldl.perm, min_degree_reference(&m));
     }
 
     #[test]

@@ -61,7 +61,6 @@ use super::rows::{ContactBodies, ContactRows};
 pub(crate) const LANES: usize = 4;
 /// Colours of the graph colouring (one bit each in a body's `u32` mask).
 pub(crate) const COLOURS: usize = 32;
-const NONE: u32 = u32::MAX;
 
 /// A body as the kernel sees it (64 bytes).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -106,7 +105,6 @@ pub(crate) struct Block {
     b: [u32; LANES],
     n: [[Real; LANES]; 3],
     t: [[Real; LANES]; 3],
-    t2: [[Real; LANES]; 3],
     q: [Real; LANES],
     sigma: [Real; LANES],
     inv_dn: [Real; LANES],
@@ -124,15 +122,11 @@ pub(crate) struct Block {
 pub(crate) struct BlockRot {
     ra: [Real; LANES],
     rb: [Real; LANES],
-    ka: [Real; LANES],
-    kb: [Real; LANES],
 }
 
 const NO_ROT: BlockRot = BlockRot {
     ra: [0.0; LANES],
     rb: [0.0; LANES],
-    ka: [0.0; LANES],
-    kb: [0.0; LANES],
 };
 
 /// The constants of a sweep.
@@ -186,8 +180,16 @@ pub(crate) struct Kernel {
     pub blocks: Vec<Block>,
     /// The blocks' rotation terms (empty without rotation).
     rot_blocks: Vec<BlockRot>,
-    /// The row of each lane (`NONE` for padding).
-    lane_rows: Vec<[u32; LANES]>,
+    /// The block position `LANES * block + lane` of each row of the last load (in `idx`
+    /// order).
+    pos: Vec<u32>,
+    /// The rows' solver-body pairs of this load, and those the colouring was made for.
+    pairs: Vec<[u32; 2]>,
+    coloured_pairs: Vec<[u32; 2]>,
+    coloured_trash: usize,
+    /// Colour every load afresh instead of reusing the last colouring for the same pairs (the
+    /// same bits; for benchmarks).
+    pub fresh_colours: bool,
     /// Blocks of colour `c`: `colour_start[c]..colour_start[c + 1]`; group `COLOURS` is the
     /// overflow.
     pub colour_start: Vec<usize>,
@@ -225,6 +227,12 @@ fn dynamic(bodies: &ContactBodies<'_>, i: usize) -> bool {
 
 impl Kernel {
     /// Colours the rows `idx` (prepared, warm start applied) and gathers them and the bodies.
+    ///
+    /// The colouring is a function of the rows' solver-body pairs alone (and of which bodies
+    /// are dynamic, part of the numbering): when that sequence equals the last load's (a
+    /// settled pile from step to step) the last colouring is reused as is. The rows are then
+    /// read once in `idx` order and each written to its lane; the writes go to one cursor per
+    /// colour, so both sides stream.
     pub fn load(&mut self, r: &ContactRows, bodies: &ContactBodies<'_>, idx: &[u32]) {
         let nb = bodies.inv_mass.len();
         self.rot = bodies.rotates();
@@ -273,15 +281,75 @@ impl Kernel {
             };
         }
         let dummy = nb as u32 + 1;
-        // Greedy colouring in row order.
+        self.pairs.clear();
+        self.pairs.extend(
+            idx.iter()
+                .map(|&k| [self.slot[r.a[k as usize] as usize], self.slot[r.b[k as usize] as usize]]),
+        );
+        let same = !self.fresh_colours
+            && !self.pos.is_empty()
+            && self.coloured_trash == self.trash
+            && self.coloured_pairs == self.pairs;
+        if !same {
+            self.colour();
+            std::mem::swap(&mut self.coloured_pairs, &mut self.pairs);
+            self.coloured_trash = self.trash;
+        }
+        let nblocks = self.colour_start[COLOURS + 1];
+        let pad = Block {
+            a: [dummy; LANES],
+            b: [dummy; LANES],
+            ..Block::default()
+        };
+        self.blocks.clear();
+        self.blocks.resize(nblocks, pad);
+        self.rot_blocks.clear();
+        if self.rot {
+            self.rot_blocks.resize(nblocks, NO_ROT);
+        }
+        self.xi.clear();
+        self.xi.resize(nblocks, 0.0);
+        for (&k, &p) in idx.iter().zip(&self.pos) {
+            let (k, p) = (k as usize, p as usize);
+            let (blk, lane) = (p / LANES, p % LANES);
+            let n = r.n[k];
+            let t1 = n.any_orthonormal_pair().0;
+            let t2 = n.cross(t1);
+            let lt = r.lambda_t[k];
+            let bl = &mut self.blocks[blk];
+            bl.a[lane] = self.slot[r.a[k] as usize];
+            bl.b[lane] = self.slot[r.b[k] as usize];
+            for d in 0..3 {
+                bl.n[d][lane] = n[d];
+                bl.t[d][lane] = t1[d];
+            }
+            bl.q[lane] = r.q[k];
+            bl.sigma[lane] = r.sigma[k];
+            bl.inv_dn[lane] = r.inv_dn[k];
+            bl.inv_kt[lane] = r.inv_kt[k];
+            bl.mu[lane] = r.mu[k];
+            bl.ln[lane] = r.lambda_n[k];
+            bl.l1[lane] = lt.dot(t1);
+            bl.l2[lane] = lt.dot(t2);
+            if self.rot {
+                let br = &mut self.rot_blocks[blk];
+                br.ra[lane] = r.ra[k];
+                br.rb[lane] = r.rb[k];
+            }
+        }
+    }
+
+    /// Greedy colouring of the rows' solver-body pairs `self.pairs` in row order: each row's
+    /// block position (`pos`) and the colours' block ranges (`colour_start`).
+    fn colour(&mut self) {
+        let trash = self.trash as u32;
         self.mask.clear();
-        self.mask.resize(nb, 0);
+        self.mask.resize(self.bodies.len(), 0);
         self.colour_of.clear();
         let mut count = [0usize; COLOURS + 1];
-        for &k in idx {
-            let k = k as usize;
-            let (a, b) = (r.a[k] as usize, r.b[k] as usize);
-            let (da, db) = (dynamic(bodies, a), dynamic(bodies, b));
+        for &[a, b] in &self.pairs {
+            let (da, db) = (a < trash, b < trash);
+            let (a, b) = (a as usize, b as usize);
             let used = if da { self.mask[a] } else { 0 } | if db { self.mask[b] } else { 0 };
             let c = (!used).trailing_zeros() as usize;
             if c < COLOURS {
@@ -302,68 +370,15 @@ impl Kernel {
             let last = self.colour_start[c];
             self.colour_start.push(last + nblk);
         }
-        let nblocks = self.colour_start[COLOURS + 1];
-        // Each row's lane (row order within a colour), then the blocks written in order.
-        self.lane_rows.clear();
-        self.lane_rows.resize(nblocks, [NONE; LANES]);
+        // Each row's lane: row order within a colour (the overflow: one row per block).
         self.cursor.clear();
         self.cursor
             .extend(self.colour_start[..=COLOURS].iter().map(|&s| s * LANES));
-        for (j, &k) in idx.iter().enumerate() {
-            let c = self.colour_of[j] as usize;
-            let at = self.cursor[c];
+        self.pos.clear();
+        for &c in &self.colour_of {
+            let c = c as usize;
+            self.pos.push(self.cursor[c] as u32);
             self.cursor[c] += if c < COLOURS { 1 } else { LANES };
-            self.lane_rows[at / LANES][at % LANES] = k;
-        }
-        let pad = Block {
-            a: [dummy; LANES],
-            b: [dummy; LANES],
-            ..Block::default()
-        };
-        self.blocks.clear();
-        self.rot_blocks.clear();
-        self.xi.clear();
-        self.xi.resize(nblocks, 0.0);
-        for lanes in &self.lane_rows {
-            let mut bl = pad;
-            let mut br = NO_ROT;
-            for (lane, &k) in lanes.iter().enumerate() {
-                if k == NONE {
-                    continue;
-                }
-                let k = k as usize;
-                let n = r.n[k];
-                let t1 = n.any_orthonormal_pair().0;
-                let t2 = n.cross(t1);
-                let lt = r.lambda_t[k];
-                let (sa, sb) = (self.slot[r.a[k] as usize], self.slot[r.b[k] as usize]);
-                bl.a[lane] = sa;
-                bl.b[lane] = sb;
-                for d in 0..3 {
-                    bl.n[d][lane] = n[d];
-                    bl.t[d][lane] = t1[d];
-                    bl.t2[d][lane] = t2[d];
-                }
-                bl.q[lane] = r.q[k];
-                bl.sigma[lane] = r.sigma[k];
-                bl.inv_dn[lane] = r.inv_dn[k];
-                bl.inv_kt[lane] = r.inv_kt[k];
-                bl.mu[lane] = r.mu[k];
-                bl.ln[lane] = r.lambda_n[k];
-                bl.l1[lane] = lt.dot(t1);
-                bl.l2[lane] = lt.dot(t2);
-                if self.rot {
-                    let (ra, rb) = (r.ra[k], r.rb[k]);
-                    br.ra[lane] = ra;
-                    br.rb[lane] = rb;
-                    br.ka[lane] = self.bodies[sa as usize].inv_i * ra;
-                    br.kb[lane] = self.bodies[sb as usize].inv_i * rb;
-                }
-            }
-            self.blocks.push(bl);
-            if self.rot {
-                self.rot_blocks.push(br);
-            }
         }
     }
 
@@ -515,20 +530,17 @@ impl Kernel {
         }
     }
 
-    /// Writes the impulses back to the rows and the velocities of the dynamic bodies back.
-    pub fn store(&self, r: &mut ContactRows, bodies: &mut ContactBodies<'_>) {
-        for (blk, lanes) in self.blocks.iter().zip(&self.lane_rows) {
-            for (lane, &k) in lanes.iter().enumerate() {
-                if k == NONE {
-                    continue;
-                }
-                let k = k as usize;
-                let n = Vec3::new(blk.n[0][lane], blk.n[1][lane], blk.n[2][lane]);
-                let t1 = Vec3::new(blk.t[0][lane], blk.t[1][lane], blk.t[2][lane]);
-                let t2 = n.cross(t1);
-                r.lambda_n[k] = blk.ln[lane];
-                r.lambda_t[k] = blk.l1[lane] * t1 + blk.l2[lane] * t2;
-            }
+    /// Writes the impulses back to the rows (in `idx` order, the order of the last
+    /// [`Kernel::load`]) and the velocities of the dynamic bodies back.
+    pub fn store(&self, r: &mut ContactRows, bodies: &mut ContactBodies<'_>, idx: &[u32]) {
+        for (&k, &p) in idx.iter().zip(&self.pos) {
+            let (k, p) = (k as usize, p as usize);
+            let (blk, lane) = (&self.blocks[p / LANES], p % LANES);
+            let n = Vec3::new(blk.n[0][lane], blk.n[1][lane], blk.n[2][lane]);
+            let t1 = Vec3::new(blk.t[0][lane], blk.t[1][lane], blk.t[2][lane]);
+            let t2 = n.cross(t1);
+            r.lambda_n[k] = blk.ln[lane];
+            r.lambda_t[k] = blk.l1[lane] * t1 + blk.l2[lane] * t2;
         }
         let nb = bodies.inv_mass.len();
         for i in 0..nb {
@@ -788,6 +800,19 @@ fn row_impulse<const ROT: bool, const RESID: bool>(
     (new, p1, p2, dp, e2)
 }
 
+/// `a × b` with `glam`'s operations in its order (`Vec3::cross`), for plain arrays or lanes.
+#[inline(always)]
+fn cross<T>(a: [T; 3], b: [T; 3]) -> [T; 3]
+where
+    T: Copy + core::ops::Mul<Output = T> + core::ops::Sub<Output = T>,
+{
+    [
+        a[1] * b[2] - b[1] * a[2],
+        a[2] * b[0] - b[2] * a[0],
+        a[0] * b[1] - b[0] * a[1],
+    ]
+}
+
 /// The angular change direction `n × dP = d1 t2 - d2 t1` (the normal part has none).
 #[inline(always)]
 fn spin(r: &RowIn, d1: Real, d2: Real) -> [Real; 3] {
@@ -798,16 +823,21 @@ fn spin(r: &RowIn, d1: Real, d2: Real) -> [Real; 3] {
     ]
 }
 
+/// Row `l` of a block; `t2 = n × t1` and `r/I` of each side (`inv_i` of `a` and `b`) are
+/// formed here, with the operations of the load's `Vec3::cross` and product (the same bits as
+/// storing them).
 #[inline(always)]
-fn row_in(blk: &Block, br: &BlockRot, l: usize) -> RowIn {
+fn row_in(blk: &Block, br: &BlockRot, l: usize, inv_ia: Real, inv_ib: Real) -> RowIn {
+    let n = [blk.n[0][l], blk.n[1][l], blk.n[2][l]];
+    let t1 = [blk.t[0][l], blk.t[1][l], blk.t[2][l]];
     RowIn {
-        n: [blk.n[0][l], blk.n[1][l], blk.n[2][l]],
-        t1: [blk.t[0][l], blk.t[1][l], blk.t[2][l]],
-        t2: [blk.t2[0][l], blk.t2[1][l], blk.t2[2][l]],
+        n,
+        t1,
+        t2: cross(n, t1),
         ra: br.ra[l],
         rb: br.rb[l],
-        ka: br.ka[l],
-        kb: br.kb[l],
+        ka: inv_ia * br.ra[l],
+        kb: inv_ib * br.rb[l],
         q: blk.q[l],
         sigma: blk.sigma[l],
         inv_dn: blk.inv_dn[l],
@@ -864,7 +894,7 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
     for l in 0..LANES {
         let (ia, ib) = (blk.a[l] as usize, blk.b[l] as usize);
         let (mut ba, mut bb) = (s.get(ia), s.get(ib));
-        let r = row_in(blk, br, l);
+        let r = row_in(blk, br, l, ba.inv_i, bb.inv_i);
         let (du, sw) = rel(&ba, &bb, &r);
         let (ln, p1, p2, dp, e2) = row_impulse::<ROT, RESID>(&r, du, sw, cx.boxed);
         let c = spin(&r, p1 - r.l1, p2 - r.l2);
@@ -1098,7 +1128,7 @@ fn solve_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
     let mut vb = xyz!(d => F::gather(sd, |l| y[l].v[d]));
     let n = xyz!(d => at(&blk.n[d]));
     let t1 = xyz!(d => at(&blk.t[d]));
-    let t2 = xyz!(d => at(&blk.t2[d]));
+    let t2 = cross(n, t1);
     let du = xyz!(d => vb[d] - va[d]);
     let vn = n[0] * du[0] + n[1] * du[1] + n[2] * du[2];
     let mut u1 = t1[0] * du[0] + t1[1] * du[1] + t1[2] * du[2];
@@ -1162,7 +1192,8 @@ fn solve_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
         va[d] = va[d] - ma * dp;
     }
     if ROT {
-        let (ka, kb) = (at(&br.ka), at(&br.kb));
+        let ka = F::gather(sd, |l| x[l].inv_i) * at(&br.ra);
+        let kb = F::gather(sd, |l| y[l].inv_i) * at(&br.rb);
         for d in 0..3 {
             let c = d1 * t2[d] - d2 * t1[d];
             wb[d] = wb[d] - kb * c;
@@ -1255,12 +1286,20 @@ mod tests {
         (r, v, w, om, ii)
     }
 
-    fn run(
-        seed: u64,
-        rot: bool,
-        one_row: bool,
-        narrow: bool,
-    ) -> (Vec<Real>, Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Real) {
+    type Out = (Vec<Real>, Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Real);
+
+    fn run(seed: u64, rot: bool, one_row: bool, narrow: bool) -> Out {
+        let mut k = Kernel {
+            one_row_at_a_time: one_row,
+            narrow,
+            ..Kernel::default()
+        };
+        run_on(&mut k, seed, rot)
+    }
+
+    /// Solves `problem(300, 900, seed)` with the kernel `k` (its buffers and colouring as the
+    /// last solve left them).
+    fn run_on(k: &mut Kernel, seed: u64, rot: bool) -> Out {
         let (mut r, mut v, w, mut om, ii) = problem(300, 900, seed);
         if !rot {
             om.clear();
@@ -1275,11 +1314,6 @@ mod tests {
         r.prepare(&bodies);
         let idx: Vec<u32> = (0..r.len() as u32).collect();
         crate::contact::pgs::warm(&mut r, &mut bodies, &idx);
-        let mut k = Kernel {
-            one_row_at_a_time: one_row,
-            narrow,
-            ..Kernel::default()
-        };
         k.load(&r, &bodies, &idx);
         // Every colour's rows share no dynamic body.
         for c in 0..COLOURS {
@@ -1298,8 +1332,41 @@ mod tests {
             }
         }
         let xi = k.solve(20);
-        k.store(&mut r, &mut bodies);
+        k.store(&mut r, &mut bodies, &idx);
         (r.lambda_n, r.lambda_t, v, om, xi)
+    }
+
+    fn same_bits(a: &Out, b: &Out) -> bool {
+        let bits = |x: &[Real], y: &[Real]| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits());
+        let bits3 = |x: &[Vec3], y: &[Vec3]| {
+            x.len() == y.len() && x.iter().zip(y).all(|(p, q)| bits(&p.to_array(), &q.to_array()))
+        };
+        a.0.len() == b.0.len()
+            && bits(&a.0, &b.0)
+            && bits3(&a.1, &b.1)
+            && bits3(&a.2, &b.2)
+            && bits3(&a.3, &b.3)
+            && a.4.to_bits() == b.4.to_bits()
+    }
+
+    /// A kernel that reuses its colouring (the same rows again) or must not (other rows, the
+    /// same count) gives the bits of a fresh kernel.
+    #[test]
+    fn a_reused_colouring_gives_the_bits_of_a_fresh_one() {
+        for rot in [false, true] {
+            let mut k = Kernel::default();
+            let first = run_on(&mut k, 1, rot);
+            assert!(same_bits(&first, &run(1, rot, false, false)));
+            let pairs = k.coloured_pairs.clone();
+            let again = run_on(&mut k, 1, rot);
+            assert!(same_bits(&again, &first), "rot {rot}: reused");
+            let other = run_on(&mut k, 2, rot);
+            assert_ne!(k.coloured_pairs, pairs);
+            assert!(
+                same_bits(&other, &run(2, rot, false, false)),
+                "rot {rot}: recoloured"
+            );
+        }
     }
 
     #[test]
@@ -1380,7 +1447,7 @@ mod tests {
                     let mut k = Kernel::default();
                     k.load(&r, &bodies, &idx);
                     k.solve(3);
-                    k.store(&mut r, &mut bodies);
+                    k.store(&mut r, &mut bodies, &idx);
                 }
                 (r.lambda_n, r.lambda_t, v, om)
             };

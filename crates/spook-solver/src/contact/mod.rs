@@ -495,7 +495,7 @@ impl ContactSolver {
         } else if !self.pgs_idx.is_empty() && settings.iterations > 0 {
             self.kernel.load(rows, bodies, &self.pgs_idx);
             st.residual = self.kernel.solve(settings.iterations);
-            self.kernel.store(rows, bodies);
+            self.kernel.store(rows, bodies, &self.pgs_idx);
             swept = true;
         }
         if swept {

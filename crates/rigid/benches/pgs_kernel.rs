@@ -9,7 +9,8 @@
 //! (preparation, warm start and restitution only) and at 20 sweeps by three kernels: the
 //! per-row reference in row order (`ContactSolver::set_row_order`), and the coloured block
 //! kernel with its blocks one row at a time (`ContactSolver::set_one_row_at_a_time`) or
-//! lane-parallel (the default; the same bits). A kernel's cost per contact (normal row +
+//! lane-parallel (the default; the same bits), the last also with a fresh colouring at every
+//! solve (`_fresh`; the others solve the same rows again and so reuse theirs). A kernel's cost per contact (normal row +
 //! friction disc) per sweep is `(t(sweeps_20_*) - t(sweeps_0)) / (20 contacts)`, for the
 //! coloured kernel including its colouring, gather and scatter; its sweep alone is
 //! `(t(sweeps_20_coloured_lanes) - t(sweeps_1_coloured_lanes)) / (19 contacts)`. The contact
@@ -70,6 +71,7 @@ fn pgs_kernel(c: &mut Criterion) {
             (1, "sweeps_1_coloured_lanes"),
             (20, "sweeps_20_coloured_one_row"),
             (20, "sweeps_20_coloured_lanes"),
+            (20, "sweeps_20_coloured_lanes_fresh"),
         ] {
             let settings = ContactSettings {
                 method: ContactMethod::Pgs,
@@ -82,6 +84,7 @@ fn pgs_kernel(c: &mut Criterion) {
             let mut solver = ContactSolver::new();
             solver.set_row_order(kernel.ends_with("row_order"));
             solver.set_one_row_at_a_time(kernel.ends_with("one_row"));
+            solver.set_fresh_colours(kernel.ends_with("fresh"));
             let (mut r, mut vel, mut om) = (rows.clone(), v.clone(), omega.clone());
             g.bench_function(kernel, |b| {
                 b.iter_custom(|iters| {

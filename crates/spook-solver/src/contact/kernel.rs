@@ -34,6 +34,10 @@
 //!   body and can be solved in any order or at once. Rows for which every colour is taken go
 //!   to an overflow group of one-row blocks, solved last, in row order. A sweep runs the
 //!   colours in order, each colour's blocks in row order.
+//! - **Load**: the colouring depends on the rows' solver-body pairs alone, so a solve whose
+//!   rows join the same pairs in the same order as the last one (a settled pile from step to
+//!   step) reuses it; the rows are read once in row order and each written to its lane (one
+//!   write cursor per colour), the impulses read back the same way.
 //!
 //! Colouring changes the Gauss–Seidel order from row order to colour order (still a
 //! projected Gauss–Seidel sweep: every row sees the latest velocities of its bodies). The
@@ -105,6 +109,7 @@ pub(crate) struct Block {
     b: [u32; LANES],
     n: [[Real; LANES]; 3],
     t: [[Real; LANES]; 3],
+    t2: [[Real; LANES]; 3],
     q: [Real; LANES],
     sigma: [Real; LANES],
     inv_dn: [Real; LANES],
@@ -122,11 +127,15 @@ pub(crate) struct Block {
 pub(crate) struct BlockRot {
     ra: [Real; LANES],
     rb: [Real; LANES],
+    ka: [Real; LANES],
+    kb: [Real; LANES],
 }
 
 const NO_ROT: BlockRot = BlockRot {
     ra: [0.0; LANES],
     rb: [0.0; LANES],
+    ka: [0.0; LANES],
+    kb: [0.0; LANES],
 };
 
 /// The constants of a sweep.
@@ -282,10 +291,12 @@ impl Kernel {
         }
         let dummy = nb as u32 + 1;
         self.pairs.clear();
-        self.pairs.extend(
-            idx.iter()
-                .map(|&k| [self.slot[r.a[k as usize] as usize], self.slot[r.b[k as usize] as usize]]),
-        );
+        self.pairs.extend(idx.iter().map(|&k| {
+            [
+                self.slot[r.a[k as usize] as usize],
+                self.slot[r.b[k as usize] as usize],
+            ]
+        }));
         let same = !self.fresh_colours
             && !self.pos.is_empty()
             && self.coloured_trash == self.trash
@@ -316,12 +327,14 @@ impl Kernel {
             let t1 = n.any_orthonormal_pair().0;
             let t2 = n.cross(t1);
             let lt = r.lambda_t[k];
+            let (sa, sb) = (self.slot[r.a[k] as usize], self.slot[r.b[k] as usize]);
             let bl = &mut self.blocks[blk];
-            bl.a[lane] = self.slot[r.a[k] as usize];
-            bl.b[lane] = self.slot[r.b[k] as usize];
+            bl.a[lane] = sa;
+            bl.b[lane] = sb;
             for d in 0..3 {
                 bl.n[d][lane] = n[d];
                 bl.t[d][lane] = t1[d];
+                bl.t2[d][lane] = t2[d];
             }
             bl.q[lane] = r.q[k];
             bl.sigma[lane] = r.sigma[k];
@@ -333,8 +346,11 @@ impl Kernel {
             bl.l2[lane] = lt.dot(t2);
             if self.rot {
                 let br = &mut self.rot_blocks[blk];
-                br.ra[lane] = r.ra[k];
-                br.rb[lane] = r.rb[k];
+                let (ra, rb) = (r.ra[k], r.rb[k]);
+                br.ra[lane] = ra;
+                br.rb[lane] = rb;
+                br.ka[lane] = self.bodies[sa as usize].inv_i * ra;
+                br.kb[lane] = self.bodies[sb as usize].inv_i * rb;
             }
         }
     }
@@ -800,19 +816,6 @@ fn row_impulse<const ROT: bool, const RESID: bool>(
     (new, p1, p2, dp, e2)
 }
 
-/// `a × b` with `glam`'s operations in its order (`Vec3::cross`), for plain arrays or lanes.
-#[inline(always)]
-fn cross<T>(a: [T; 3], b: [T; 3]) -> [T; 3]
-where
-    T: Copy + core::ops::Mul<Output = T> + core::ops::Sub<Output = T>,
-{
-    [
-        a[1] * b[2] - b[1] * a[2],
-        a[2] * b[0] - b[2] * a[0],
-        a[0] * b[1] - b[0] * a[1],
-    ]
-}
-
 /// The angular change direction `n × dP = d1 t2 - d2 t1` (the normal part has none).
 #[inline(always)]
 fn spin(r: &RowIn, d1: Real, d2: Real) -> [Real; 3] {
@@ -823,21 +826,16 @@ fn spin(r: &RowIn, d1: Real, d2: Real) -> [Real; 3] {
     ]
 }
 
-/// Row `l` of a block; `t2 = n × t1` and `r/I` of each side (`inv_i` of `a` and `b`) are
-/// formed here, with the operations of the load's `Vec3::cross` and product (the same bits as
-/// storing them).
 #[inline(always)]
-fn row_in(blk: &Block, br: &BlockRot, l: usize, inv_ia: Real, inv_ib: Real) -> RowIn {
-    let n = [blk.n[0][l], blk.n[1][l], blk.n[2][l]];
-    let t1 = [blk.t[0][l], blk.t[1][l], blk.t[2][l]];
+fn row_in(blk: &Block, br: &BlockRot, l: usize) -> RowIn {
     RowIn {
-        n,
-        t1,
-        t2: cross(n, t1),
+        n: [blk.n[0][l], blk.n[1][l], blk.n[2][l]],
+        t1: [blk.t[0][l], blk.t[1][l], blk.t[2][l]],
+        t2: [blk.t2[0][l], blk.t2[1][l], blk.t2[2][l]],
         ra: br.ra[l],
         rb: br.rb[l],
-        ka: inv_ia * br.ra[l],
-        kb: inv_ib * br.rb[l],
+        ka: br.ka[l],
+        kb: br.kb[l],
         q: blk.q[l],
         sigma: blk.sigma[l],
         inv_dn: blk.inv_dn[l],
@@ -894,7 +892,7 @@ pub(crate) fn solve_block<S: Store, const ROT: bool, const RESID: bool>(
     for l in 0..LANES {
         let (ia, ib) = (blk.a[l] as usize, blk.b[l] as usize);
         let (mut ba, mut bb) = (s.get(ia), s.get(ib));
-        let r = row_in(blk, br, l, ba.inv_i, bb.inv_i);
+        let r = row_in(blk, br, l);
         let (du, sw) = rel(&ba, &bb, &r);
         let (ln, p1, p2, dp, e2) = row_impulse::<ROT, RESID>(&r, du, sw, cx.boxed);
         let c = spin(&r, p1 - r.l1, p2 - r.l2);
@@ -1128,7 +1126,7 @@ fn solve_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
     let mut vb = xyz!(d => F::gather(sd, |l| y[l].v[d]));
     let n = xyz!(d => at(&blk.n[d]));
     let t1 = xyz!(d => at(&blk.t[d]));
-    let t2 = cross(n, t1);
+    let t2 = xyz!(d => at(&blk.t2[d]));
     let du = xyz!(d => vb[d] - va[d]);
     let vn = n[0] * du[0] + n[1] * du[1] + n[2] * du[2];
     let mut u1 = t1[0] * du[0] + t1[1] * du[1] + t1[2] * du[2];
@@ -1192,8 +1190,7 @@ fn solve_lanes<S: Store, V: Simd, const ROT: bool, const RESID: bool>(
         va[d] = va[d] - ma * dp;
     }
     if ROT {
-        let ka = F::gather(sd, |l| x[l].inv_i) * at(&br.ra);
-        let kb = F::gather(sd, |l| y[l].inv_i) * at(&br.rb);
+        let (ka, kb) = (at(&br.ka), at(&br.kb));
         for d in 0..3 {
             let c = d1 * t2[d] - d2 * t1[d];
             wb[d] = wb[d] - kb * c;
@@ -1337,9 +1334,13 @@ mod tests {
     }
 
     fn same_bits(a: &Out, b: &Out) -> bool {
-        let bits = |x: &[Real], y: &[Real]| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits());
+        let bits =
+            |x: &[Real], y: &[Real]| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits());
         let bits3 = |x: &[Vec3], y: &[Vec3]| {
-            x.len() == y.len() && x.iter().zip(y).all(|(p, q)| bits(&p.to_array(), &q.to_array()))
+            x.len() == y.len()
+                && x.iter()
+                    .zip(y)
+                    .all(|(p, q)| bits(&p.to_array(), &q.to_array()))
         };
         a.0.len() == b.0.len()
             && bits(&a.0, &b.0)

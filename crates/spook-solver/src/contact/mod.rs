@@ -303,6 +303,13 @@ impl ContactSolver {
         self.kernel.one_row_at_a_time = on;
     }
 
+    /// With `true`, the coloured kernel colours every solve afresh instead of reusing the
+    /// last solve's colouring when its rows join the same body pairs in the same order
+    /// (default `false`); the same bits either way (for benchmarks).
+    pub fn set_fresh_colours(&mut self, on: bool) {
+        self.kernel.fresh_colours = on;
+    }
+
     /// Threads (feature `parallel`): with `true` the coloured kernel runs each colour's
     /// blocks on rayon's current pool (the global one, or the one a caller `install`s) when
     /// the Gauss–Seidel rows fill at least 512 blocks of 4 and the pool has more than one

@@ -211,12 +211,12 @@ fn plan_cloth(dir: &Path, scene: &str, file: &str) -> Result<Chart, String> {
         file,
         &format!("Accuracy planner: {scene}"),
         "Measured: largest particle position error over every output step against a converged \
-         reference (symplectic Euler at dt/128), against the run's cost (counted substeps and CG \
-         iterations x unit costs calibrated in the same run). Points: the brute-force grid \
+         reference (symplectic Euler at dt/128), against the run's cost (work units counted by the \
+         system: substeps x particles and springs, CG iterations x a stiffness product). Points: the brute-force grid \
          (integrator x substeps per output step), labelled by substeps; dashed: its Pareto front; \
          large markers: the planner's choice for each budget (labelled), whose error must be below \
          the budget and cost at most 1.5x the cheapest grid point meeting it. Down-left is better.",
-        Axis::log("cost of the run [s, counted work x calibrated units]"),
+        Axis::log("cost of the run [work units counted by the system]"),
         Axis::log("largest position error [m]"),
     );
     let rows: Vec<_> = t.rows.iter().filter(|r| t.s(r, "scene") == scene).collect();
@@ -312,8 +312,8 @@ fn plan_grid(
     let mut c = Chart::new(
         file,
         &format!("Accuracy planner: {scene}"),
-        "Measured: the largest violation of the exact constraint over every output step of the          whole run, against the run's cost (counted substeps and sweeps x unit costs calibrated          in the same run). Points: the brute-force grid (solver x substeps x sweeps, cheapest          predicted first), labelled substeps x sweeps; dashed: its Pareto front; large markers:          the planner's choice for each budget (labelled), whose violation must be below the          budget and cost at most 1.5x the cheapest grid point meeting it. Down-left is better.",
-        Axis::log("cost of the run [s, counted work x calibrated units]"),
+        "Measured: the largest violation of the exact constraint over every output step of the          whole run, against the run's cost (work units counted by the          system: bodies, rows built and swept, direct factors' nonzeros). Points: the brute-force grid (solver x substeps x sweeps, cheapest          predicted first), labelled substeps x sweeps; dashed: its Pareto front; large markers:          the planner's choice for each budget (labelled), whose violation must be below the          budget and cost at most 1.5x the cheapest grid point meeting it. Down-left is better.",
+        Axis::log("cost of the run [work units counted by the system]"),
         Axis::log(ylabel),
     );
     let rows: Vec<_> = t.rows.iter().filter(|r| t.s(r, "scene") == scene).collect();

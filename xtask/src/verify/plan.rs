@@ -12,10 +12,10 @@
 //!   grid the planner uses) in the same run finds the cheapest setting that meets the budget;
 //!   the planner's run must cost at most 1.5× that (checked on the two cloth scenes; on the
 //!   undamped pendulum the ratio is recorded: the planner's linear error-growth model
-//!   overestimates symplectic Euler's error there, whose O(h) part stays bounded). Costs are counted work (substeps, CG
-//!   iterations) × unit costs calibrated once per scene in this run and given to the planner
-//!   (`plan::plan_with`), so planner and grid price work alike and the ratio does not depend
-//!   on how loaded the machine is. CSV `plan_cloth.csv` (every grid
+//!   overestimates symplectic Euler's error there, whose O(h) part stays bounded). Costs are counted work in work units
+//!   (`plan::work`: substeps × (particles + springs, the implicit Jacobian assembly), CG
+//!   iterations × a stiffness product), the units the planner chooses by, so the ratio is a
+//!   function of the scene: the same on every machine and under any load. CSV `plan_cloth.csv` (every grid
 //!   point, its error and cost, the front and the planner's choices) for the work-precision
 //!   chart.
 
@@ -24,7 +24,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use vsim_math::{Real, Vec3};
 use vsim_sim_runner::plan::UnitCost;
-use vsim_sim_runner::plan::springs::{METHODS, SUBSTEPS, calibrate, unit_of};
+use vsim_sim_runner::plan::springs::{METHODS, SUBSTEPS, counted_units, unit_of};
 use vsim_sim_runner::{Scene, World};
 use vsim_springs::{Integrator, SpringSystem};
 
@@ -91,7 +91,7 @@ struct Outcome {
 }
 
 impl Outcome {
-    /// Counted work × the calibrated unit costs of `integrator`, s.
+    /// Counted work of `integrator`'s run, work units.
     fn cost(&self, units: &[(Integrator, UnitCost)], integrator: Integrator) -> f64 {
         let unit = unit_of(units, integrator);
         self.substeps_total as f64 * unit.base + self.cg_total as f64 * unit.cg
@@ -171,8 +171,8 @@ fn cloth(dir: &Path) -> Rows {
             .clone();
         let dt = scene.dt;
         let r_sub = case.reference;
-        // One set of unit costs for every cost compared in this scene (planned run, grid).
-        let units = calibrate(&sys, dt);
+        // One set of unit costs (counted work) for every cost compared in this scene.
+        let units = counted_units(&sys);
         let units = &units;
         let mut frames = Vec::new();
         run(
@@ -233,7 +233,8 @@ fn cloth(dir: &Path) -> Rows {
         for &budget in &case.budgets {
             let scene = load(case, budget).expect("loaded once already");
             let mut world = World::new(&scene).expect("shipped scene builds");
-            // The planner prices counted work with the same units as the grid below.
+            // The planner prices counted work with the same units as the grid below (its
+            // default; given explicitly so the comparison says so).
             let given = vsim_sim_runner::plan::Units {
                 springs: vec![(case.system, units.clone())],
                 ..Default::default()
@@ -277,16 +278,21 @@ fn cloth(dir: &Path) -> Rows {
             };
             let ratio = chosen.cost(units, integrator) / co.cost(units, ci);
             rows.record(
-                format!("{label}: planned run's cost [s, counted work x calibrated units]"),
+                format!("{label}: planned run's cost [work units counted by the system]"),
                 chosen.cost(units, integrator),
             );
             rows.record(
-                format!("{label}: cheapest on the grid, {} x{cs} [s]", ci.name()),
+                format!(
+                    "{label}: cheapest on the grid, {} x{cs} [work units]",
+                    ci.name()
+                ),
                 co.cost(units, ci),
             );
             if case.ratio_checked {
                 rows.check(
-                    format!("{label}: cost ratio planned / brute-force cheapest"),
+                    format!(
+                        "{label}: cost ratio planned / brute-force cheapest [work units counted by the systems; machine-independent]"
+                    ),
                     ratio,
                     COST_RATIO,
                     Check::AtMost,
@@ -303,7 +309,7 @@ fn cloth(dir: &Path) -> Rows {
             }
             rows.record(
                 format!("{label}: planner's probes' work / the planned run's work"),
-                p.probe_work_seconds / chosen.cost(units, integrator),
+                p.probe_work / chosen.cost(units, integrator),
             );
             for &(gi, gs, go) in &grid {
                 let front = gi == ci && gs == cs;

@@ -18,9 +18,11 @@
 //! cost of the planner's costlier choice, which bounds the cheapest feasible point since the
 //! planner's own points are on the grid; along one solver and substep count the sweeps stop at
 //! the first meeting the tight budget) in the same run finds the cheapest setting that meets
-//! the budget; the planner's run must cost at most 1.5× that. Costs are counted work (substeps, sweeps actually run) × the
-//! unit costs calibrated once per scene in this run, the same units the planner is given to
-//! choose with, so the ratio is one of counted work at fixed prices and load cannot move it. CSVs `plan_contacts.csv`,
+//! the budget; the planner's run must cost at most 1.5× that. Costs are work units counted by
+//! the systems step by step (`plan::work`: bodies, rows built and swept, direct factors'
+//! nonzeros), and the planner chooses by unit costs counted the same way (`counted`), so the
+//! ratio is a function of the scene: the same on every machine and under any load. CSVs
+//! `plan_contacts.csv`,
 //! `plan_ropes.csv` (every grid point, error and cost, the cheapest and the planner's
 //! choice per budget).
 
@@ -30,7 +32,7 @@ use std::path::Path;
 use vsim_math::{Real, Vec3};
 use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres};
 use vsim_sim_runner::plan::grid::{SUBSTEPS, SWEEPS};
-use vsim_sim_runner::plan::{UnitCost, contacts, ropes};
+use vsim_sim_runner::plan::{UnitCost, contacts, ropes, work};
 use vsim_sim_runner::scene::Accuracy;
 use vsim_spook_solver::{RopeDesc, SolverKind};
 
@@ -54,17 +56,17 @@ const COST_RATIO: f64 = 1.5;
 /// choice.
 const SPAN: f64 = 2.0;
 
-/// One grid run: counted work and the largest violation.
+/// One grid run: its work as the system counted it step by step (`plan::work`) and the
+/// largest violation.
 #[derive(Clone, Copy, Debug)]
 struct Outcome {
-    substeps: u64,
-    sweeps: u64,
+    work: f64,
     error: Real,
 }
 
 impl Outcome {
-    fn cost(&self, u: UnitCost) -> f64 {
-        self.substeps as f64 * u.base + self.sweeps as f64 * u.cg
+    fn cost(&self) -> f64 {
+        self.work
     }
 }
 
@@ -79,7 +81,8 @@ trait Subject {
     fn name(&self, m: Self::Method) -> &'static str;
     /// A whole run at `(m, s, k)`: `None` when it diverged.
     fn run(&self, m: Self::Method, s: u32, k: u32, steps: u64) -> Option<Outcome>;
-    fn calibrate(&self, m: Self::Method) -> Option<UnitCost>;
+    /// Unit costs in counted work, the ones the planner is given.
+    fn counted(&self, m: Self::Method) -> Option<UnitCost>;
     /// The planner's choice for `budget` over `steps` with the unit costs `units` (the ones
     /// the grid is priced with), and its probes' work (s).
     fn plan(
@@ -111,21 +114,20 @@ impl Subject for Contacts {
     fn run(&self, m: ContactMethod, s: u32, k: u32, steps: u64) -> Option<Outcome> {
         let mut c = contacts::configured(&self.sys, m, s, k).ok()?;
         let r = contacts::min_radius(&c);
+        let bodies = c.radii().len();
         let mut o = Outcome {
-            substeps: 0,
-            sweeps: 0,
+            work: 0.0,
             error: 0.0,
         };
         for _ in 0..steps {
             let st = c.step(self.dt).ok()?;
-            o.substeps += u64::from(s);
-            o.sweeps += u64::from(st.iterations);
+            o.work += work::rigid_step(&st, bodies, s);
             o.error = o.error.max(st.max_penetration / r);
         }
         Some(o)
     }
-    fn calibrate(&self, m: ContactMethod) -> Option<UnitCost> {
-        contacts::calibrate(&self.sys, m, self.dt, contacts::PROBE_SWEEPS)
+    fn counted(&self, m: ContactMethod) -> Option<UnitCost> {
+        contacts::counted(&self.sys, m, self.dt, contacts::PROBE_SWEEPS)
     }
     fn plan(
         &self,
@@ -138,8 +140,7 @@ impl Subject for Contacts {
             ..Accuracy::default()
         };
         let p = contacts::plan(&self.sys, acc, self.dt, steps, Some(units));
-        p.predicted_seconds
-            .map(|_| (p.chosen, p.probe_work_seconds))
+        p.predicted_work.map(|_| (p.chosen, p.probe_work))
     }
     fn k0(&self) -> u32 {
         contacts::PROBE_SWEEPS
@@ -165,22 +166,21 @@ impl Subject for Ropes {
     fn run(&self, m: SolverKind, s: u32, k: u32, steps: u64) -> Option<Outcome> {
         let rope = self.desc.build().ok()?;
         let mut r = ropes::desc_at(&rope, &self.desc, m, s, k).build().ok()?;
+        let (n, l) = work::rope_size(&r);
         let mut o = Outcome {
-            substeps: 0,
-            sweeps: 0,
+            work: 0.0,
             error: 0.0,
         };
         for _ in 0..steps {
             let st = r.step(self.dt).ok()?;
-            o.substeps += u64::from(s);
-            o.sweeps += u64::from(st.iterations);
+            o.work += work::rope_step(&st, n, l, m == SolverKind::Direct);
             o.error = o.error.max(st.max_rel_violation);
         }
         Some(o)
     }
-    fn calibrate(&self, m: SolverKind) -> Option<UnitCost> {
+    fn counted(&self, m: SolverKind) -> Option<UnitCost> {
         let rope = self.desc.build().ok()?;
-        ropes::calibrate(&rope, &self.desc, m, self.dt, ropes::PROBE_SWEEPS)
+        Some(ropes::counted(&rope, &self.desc, m))
     }
     fn plan(
         &self,
@@ -194,8 +194,7 @@ impl Subject for Ropes {
         };
         let rope = self.desc.build().ok()?;
         let p = ropes::plan(0, &rope, &self.desc, acc, self.dt, steps, Some(units));
-        p.predicted_seconds
-            .map(|_| (p.chosen, p.probe_work_seconds))
+        p.predicted_work.map(|_| (p.chosen, p.probe_work))
     }
     fn k0(&self) -> u32 {
         ropes::PROBE_SWEEPS
@@ -222,7 +221,7 @@ fn verify_case<S: Subject>(rows: &mut Rows, csv: &mut String, case: &Case<S>) {
     let units: Vec<(S::Method, UnitCost)> = sub
         .methods()
         .into_iter()
-        .filter_map(|m| sub.calibrate(m).map(|u| (m, u)))
+        .filter_map(|m| sub.counted(m).map(|u| (m, u)))
         .collect();
     let unit = |m: S::Method| {
         units
@@ -347,42 +346,35 @@ fn verify_case<S: Subject>(rows: &mut Rows, csv: &mut String, case: &Case<S>) {
             .iter()
             .filter_map(|&(gm, gs, gk, o)| o.map(|o| (gm, gs, gk, o)))
             .filter(|(_, _, _, o)| o.error <= budget)
-            .min_by(|a, b| a.3.cost(unit(a.0)).total_cmp(&b.3.cost(unit(b.0))));
+            .min_by(|a, b| a.3.cost().total_cmp(&b.3.cost()));
         let Some((cm, cs, ck, co)) = cheapest else {
             rows.check_true(format!("{bl}: some grid point meets the budget"), false)
                 .oracle();
             continue;
         };
-        let planned_cost = chosen.cost(unit(m));
-        let best_cost = co.cost(unit(cm));
+        let planned_cost = chosen.cost();
+        let best_cost = co.cost();
         rows.record(
-            format!("{bl}: planned run's cost [s, counted work x calibrated units]"),
+            format!("{bl}: planned run's cost [work units counted by the system]"),
             planned_cost,
         );
         rows.record(
-            format!("{bl}: cheapest on the grid, {} {cs}x{ck} [s]", sub.name(cm)),
+            format!(
+                "{bl}: cheapest on the grid, {} {cs}x{ck} [work units]",
+                sub.name(cm)
+            ),
             best_cost,
         );
         let q = format!("{bl}: cost ratio planned / brute-force cheapest");
-        // The planner chose with the same unit costs the grid is priced with (calibrated once
-        // per case, before planning): the ratio is one of counted work (substeps, sweeps run)
-        // at fixed prices, so load on the machine moves the prices of both sides alike, not
-        // the ratio (before, the planner timed its own units and the 1000x column read 1.81
-        // against 1.5 in a loaded clean-clone run, direct planned against auto cheapest).
-        // The report rope 1:1 at its tight budget: the planner's pick sits at the limit (1.50 in
-        // two runs) and went above it in a clean-clone run, because which of two settings
-        // within timing noise is cheaper depends on the calibrated units. Recorded until the
-        // cost model counts work without timed units (issue 14); its budget rows stay checks.
-        const AT_LIMIT: &str = "the pick sits at the 1.5 limit and moves with the calibrated units";
-        let cost_limit = case.known_limit.or_else(|| {
-            (label.starts_with("report rope 1:1") && budget < 1e-3).then_some(AT_LIMIT)
-        });
+        // Both sides are counted work (the planner chose with unit costs counted from the
+        // system, the grid's runs are counted step by step): a function of the scene, the same
+        // on every machine and under any load (before, with timed units, the report rope 1:1 at
+        // its tight budget sat at the limit and went over it in a clean-clone run).
+        let cost_limit = case.known_limit;
         match cost_limit {
             None => rows
                 .check(
-                    format!(
-                        "{q} [counted work x this case's calibrated units, shared with the planner]"
-                    ),
+                    format!("{q} [work units counted by the systems; machine-independent]"),
                     planned_cost / best_cost,
                     COST_RATIO,
                     Check::AtMost,
@@ -398,7 +390,7 @@ fn verify_case<S: Subject>(rows: &mut Rows, csv: &mut String, case: &Case<S>) {
             probe_work / planned_cost,
         );
         for &(gm, gs, gk, o) in &grid {
-            let (err, cost) = o.map_or((-1.0, -1.0), |o| (o.error, o.cost(unit(gm))));
+            let (err, cost) = o.map_or((-1.0, -1.0), |o| (o.error, o.cost()));
             let _ = writeln!(
                 csv,
                 "{},{budget:e},{},{gs},{gk},{err:e},{cost:e},{},{},{}",

@@ -16,10 +16,11 @@
 //!    for `P` output steps (`N / 75`, at least [`MIN_PROBE_STEPS`]: a stack reaches its
 //!    steady penetration within a few relaxation times) at one substep and `k0` sweeps; its
 //!    largest penetration over the output steps is `p0`. A divergent probe rejects the method.
-//! 3. **Cost.** Counted work at unit costs calibrated once per plan ([`calibrate_all`], or
-//!    given by the caller): the fastest of a few timed steps at `k0` and `4 k0` sweeps give
-//!    `t = base + k t_sweep` per substep ([`super::springs::unit_cost`]'s split); a run costs
-//!    `N s (base + k t_sweep)` ([`super::grid::run_cost`]).
+//! 3. **Cost.** Counted work ([`super::work`]) from one step of each solver at `k0` sweeps
+//!    ([`counted_units`], or given by the caller): per substep `base` (bodies, contact rows
+//!    built, the direct islands' factorisations and solves), per sweep `sweep` (the contact
+//!    rows); a run costs `N s (base + k sweep)` work units ([`super::grid::run_cost`]), the
+//!    same on every machine.
 //! 4. **Choice and the monitored stop.** Best first ([`super::grid::Search`]): the pending
 //!    probe whose setting's run is predicted cheapest runs next (a method's first probe at
 //!    its lower bound, one substep and one sweep); a confirming probe at the setting
@@ -34,8 +35,7 @@
 //! foreseen; the plan says what it saw.
 
 use super::UnitCost;
-use super::grid::{GridCandidate, MARGIN, Search, time_fastest};
-use super::springs::unit_cost;
+use super::grid::{GridCandidate, MARGIN, Search};
 use crate::scene::Accuracy;
 use std::time::Instant;
 use vsim_math::Real;
@@ -74,17 +74,17 @@ pub struct ContactPlan {
     pub chosen: (ContactMethod, u32, u32),
     /// Its penetration measured by the confirming probe, fraction of the smallest radius.
     pub predicted_penetration: Option<Real>,
-    /// Its predicted cost, s.
-    pub predicted_seconds: Option<f64>,
+    /// Its predicted cost, work units.
+    pub predicted_work: Option<f64>,
     /// Confirmation probes run.
     pub confirmations: u32,
     /// Wall time of the planning, s.
     pub probe_seconds: f64,
-    /// The probes' work in predicted-cost seconds.
-    pub probe_work_seconds: f64,
-    /// Unit costs per solver (`base` per substep, `cg` per sweep), calibrated once.
+    /// The probes' counted work, work units.
+    pub probe_work: f64,
+    /// Unit costs per solver (`base` per substep, `cg` per sweep), work units.
     pub units: Vec<(ContactMethod, UnitCost)>,
-    /// Wall time of the calibration, s (0 when the caller gave the units).
+    /// Wall time of counting the unit costs, s (0 when the caller gave the units).
     pub calibration_seconds: f64,
     /// Notes (budgets not planned, fallbacks).
     pub notes: Vec<String>,
@@ -148,31 +148,48 @@ pub fn max_penetration(
     Some(p)
 }
 
-/// The unit costs of every method of [`METHODS`] from `sys`'s state, calibrated once per plan
-/// ([`calibrate`] at [`PROBE_SWEEPS`]); a method that cannot step is left out.
+/// The unit costs of every method of [`METHODS`] from `sys`'s state, in counted work
+/// ([`counted`] at [`PROBE_SWEEPS`]); a method that cannot step is left out.
 #[must_use]
-pub fn calibrate_all(sys: &RigidSpheres, dt: Real) -> Vec<(ContactMethod, UnitCost)> {
+pub fn counted_units(sys: &RigidSpheres, dt: Real) -> Vec<(ContactMethod, UnitCost)> {
     METHODS
         .iter()
-        .filter_map(|&m| calibrate(sys, m, dt, PROBE_SWEEPS).map(|u| (m, u)))
+        .filter_map(|&m| counted(sys, m, dt, PROBE_SWEEPS).map(|u| (m, u)))
         .collect()
 }
 
-/// Unit costs of `method` from `sys`'s current state (one substep): the fastest timed steps
-/// at `k0` and `4 k0` sweeps give the cost per substep and per sweep.
+/// Steps of a count ([`counted`]): the last is counted, so that a direct island's symbolic
+/// analysis and first factorisation, which later steps of an unchanged pattern reuse, are
+/// not charged to every step.
+pub const COUNT_STEPS: u32 = 2;
+
+/// Unit costs of `method` in counted work ([`super::work::rigid_step`]) from the last of
+/// [`COUNT_STEPS`] steps of `sys`'s current state at one substep and `k0` sweeps: per substep
+/// its bodies, contact rows built and direct factors' work; per sweep its contact rows.
 #[must_use]
-pub fn calibrate(sys: &RigidSpheres, method: ContactMethod, dt: Real, k0: u32) -> Option<UnitCost> {
-    let mut timings = [(0.0, 0.0); 2];
-    for (slot, k) in timings.iter_mut().zip([k0, 4 * k0]) {
-        let mut c = configured(sys, method, 1, k).ok()?;
-        *slot = time_fastest(|| c.step(dt).ok().map(|s| (1, s.iterations)))?;
+pub fn counted(sys: &RigidSpheres, method: ContactMethod, dt: Real, k0: u32) -> Option<UnitCost> {
+    let mut c = configured(sys, method, 1, k0).ok()?;
+    let mut st = c.step(dt).ok()?;
+    for _ in 1..COUNT_STEPS {
+        st = c.step(dt).ok()?;
     }
-    Some(unit_cost(timings))
+    let swept = super::work::rigid_step(
+        &vsim_rigid::contact::StepStats {
+            iterations: 0,
+            ..st
+        },
+        sys.radii().len(),
+        1,
+    );
+    Some(UnitCost {
+        base: swept,
+        cg: st.contacts as f64 * super::work::ROW_SWEPT,
+    })
 }
 
 /// Plans the rigid spheres for `total` output steps of `dt` under `accuracy` (without a
 /// penetration budget they run as configured). `units`: the unit costs to price counted work
-/// with (calibrated once by the caller); `None` calibrates them here ([`calibrate_all`]).
+/// with (counted once by the caller); `None` counts them here ([`counted_units`]).
 #[must_use]
 pub fn plan(
     sys: &RigidSpheres,
@@ -190,10 +207,10 @@ pub fn plan(
         candidates: Vec::new(),
         chosen: (cfg.solver, cfg.substeps, cfg.iterations),
         predicted_penetration: None,
-        predicted_seconds: None,
+        predicted_work: None,
         confirmations: 0,
         probe_seconds: 0.0,
-        probe_work_seconds: 0.0,
+        probe_work: 0.0,
         units: Vec::new(),
         calibration_seconds: 0.0,
         notes: Vec::new(),
@@ -228,7 +245,7 @@ pub fn plan(
     let units = match units {
         Some(u) => u,
         None => {
-            owned = calibrate_all(sys, dt);
+            owned = counted_units(sys, dt);
             &owned[..]
         }
     };
@@ -249,12 +266,12 @@ pub fn plan(
     out.candidates = g.candidates;
     out.units = g.units;
     out.confirmations = g.confirmations;
-    out.probe_work_seconds = g.probe_work_seconds;
+    out.probe_work = g.probe_work;
     match g.chosen {
         Some(c) => {
             out.chosen = c;
             out.predicted_penetration = g.measured;
-            out.predicted_seconds = g.seconds;
+            out.predicted_work = g.work;
         }
         None => out.notes.push(format!(
             "no solver on the grid met the penetration budget of {budget:.3e} in its probes; runs as configured"

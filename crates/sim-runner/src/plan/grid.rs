@@ -13,12 +13,15 @@
 //! as fast as `1/k` from a warm start (measured: a five-sphere stack at 5, 10, 20, 40 sweeps
 //! penetrates 2.28, 1.07, 0.49, 0.22 of the radius).
 //!
-//! **The cost model** ([`run_cost`]): an output step at `s` substeps and `k` sweeps is counted
-//! as `s` substeps and `s k` sweeps (the sweeps the system reports running), and costs
-//! `s (base + k sweep)` with the method's unit costs ([`UnitCost`]: `base` per substep,
-//! `cg` per sweep) calibrated once, before the search ([`super::contacts::calibrate`],
-//! [`super::ropes::calibrate`]), or given by the caller (the verification passes the units it
-//! judges with, so planner and judge price the same counted work alike).
+//! **The cost model** ([`run_cost`]): an output step at `s` substeps and `k` sweeps costs
+//! `s (base + k sweep)` work units with the method's unit costs ([`UnitCost`]: `base` per
+//! substep, `cg` per sweep) counted from the system once, before the search
+//! ([`super::contacts::counted`]: bodies, contact rows built and swept, direct factors'
+//! nonzeros; [`super::ropes::counted`]: particles, link rows, the chain's solve; see
+//! [`super::work`]), or given by the caller. The verification prices the brute-force grid's
+//! whole runs by the work the systems count step by step ([`super::work::rigid_step`],
+//! [`super::work::rope_step`]), so its cost ratio depends on the scene only, not on the
+//! machine or its load.
 //!
 //! **The search is best first and its own work is priced by the same model**: every pending
 //! probe is keyed by the predicted cost of the run at its setting (a method's first probe by
@@ -58,8 +61,8 @@ pub struct GridCandidate<M> {
     pub settings: Option<(u32, u32)>,
     /// Predicted (for the chosen one: measured by the confirming probe) largest error.
     pub predicted_error: Option<Real>,
-    /// Predicted cost of the run, s on this machine.
-    pub predicted_seconds: Option<f64>,
+    /// Predicted cost of the run, work units ([`super::work`]).
+    pub predicted_work: Option<f64>,
     /// `None` for the chosen one.
     pub rejection: Option<Rejection>,
 }
@@ -73,14 +76,14 @@ pub struct GridOutcome<M> {
     pub chosen: Option<(M, u32, u32)>,
     /// The confirming probe's largest error at the choice.
     pub measured: Option<Real>,
-    /// The choice's predicted cost, s.
-    pub seconds: Option<f64>,
+    /// The choice's predicted cost, work units ([`super::work`]).
+    pub work: Option<f64>,
     /// Confirming probes run.
     pub confirmations: u32,
     /// Unit costs per probed method (`base` per substep, `cg` per sweep).
     pub units: Vec<(M, UnitCost)>,
-    /// The probes' work in predicted-cost seconds.
-    pub probe_work_seconds: f64,
+    /// The probes' counted work, work units.
+    pub probe_work: f64,
     /// Wall time of the search, s.
     pub seconds_spent: f64,
 }
@@ -163,10 +166,10 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             candidates: Vec::new(),
             chosen: None,
             measured: None,
-            seconds: None,
+            work: None,
             confirmations: 0,
             units: self.units.to_vec(),
-            probe_work_seconds: 0.0,
+            probe_work: 0.0,
             seconds_spent: 0.0,
         };
         let n = self.total as f64;
@@ -320,7 +323,7 @@ impl<M: Copy + PartialEq> Search<'_, M> {
                 st.pending = true;
             }
         }
-        out.probe_work_seconds = spent;
+        out.probe_work = spent;
         for (mi, st) in states.iter().enumerate() {
             let m = st.method;
             let lower = {
@@ -332,14 +335,14 @@ impl<M: Copy + PartialEq> Search<'_, M> {
                     method: m,
                     settings: None,
                     predicted_error: None,
-                    predicted_seconds: Some(lower),
+                    predicted_work: Some(lower),
                     rejection: Some(Rejection::CostlierAtLimit),
                 },
                 (Some(None), ..) => GridCandidate {
                     method: m,
                     settings: Some((1, k0)),
                     predicted_error: None,
-                    predicted_seconds: None,
+                    predicted_work: None,
                     rejection: Some(Rejection::ProbeDiverged),
                 },
                 (Some(Some(_)), Some((h, p)), _) => {
@@ -348,7 +351,7 @@ impl<M: Copy + PartialEq> Search<'_, M> {
                         method: m,
                         settings: Some((s, k)),
                         predicted_error: Some(p),
-                        predicted_seconds: Some(run_cost(st.unit, n, s, k)),
+                        predicted_work: Some(run_cost(st.unit, n, s, k)),
                         rejection: if done.is_some_and(|d| d.1 == mi) {
                             None
                         } else {
@@ -362,7 +365,7 @@ impl<M: Copy + PartialEq> Search<'_, M> {
                         method: m,
                         settings: Some((s, k)),
                         predicted_error: Some(e),
-                        predicted_seconds: Some(run_cost(st.unit, n, s, k)),
+                        predicted_work: Some(run_cost(st.unit, n, s, k)),
                         rejection: Some(if st.pending {
                             // Its next confirmation costs more than the choice.
                             Rejection::UnconfirmedCostlier
@@ -387,30 +390,11 @@ impl<M: Copy + PartialEq> Search<'_, M> {
             };
             out.chosen = Some((states[mi].method, s, k));
             out.measured = Some(p);
-            out.seconds = Some(cost);
+            out.work = Some(cost);
         }
         out.seconds_spent = t0.elapsed().as_secs_f64();
         out
     }
-}
-
-/// Timing repeats of a calibration (the fastest kept: the least disturbed by other load).
-pub const REPEATS: u32 = 2;
-
-/// The fastest of [`REPEATS`] calls of `step` (one output step, returning the substeps and
-/// the sweeps it ran, or `None` on failure): seconds and sweeps per substep.
-pub fn time_fastest(mut step: impl FnMut() -> Option<(u32, u32)>) -> Option<(f64, f64)> {
-    let mut best = (f64::INFINITY, 0.0);
-    for _ in 0..REPEATS {
-        let t0 = Instant::now();
-        let (subs, sweeps) = step()?;
-        let subs = f64::from(subs.max(1));
-        let t = t0.elapsed().as_secs_f64() / subs;
-        if t < best.0 {
-            best = (t, f64::from(sweeps) / subs);
-        }
-    }
-    Some(best)
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@
 //! Planned today:
 //! - the spring systems (the cloth and `[springs]`) from `position`: integrator × substeps from
 //!   the stiffness (largest stable step) and a step-doubling error estimate, with costs from
-//!   counted work times unit costs calibrated on the running machine ([`springs`]);
+//!   counted work ([`work`]: the same on every machine) ([`springs`]);
 //! - the rigid spheres' contacts from `penetration`: solver (PGS, auto, direct) × substeps ×
 //!   sweeps ([`contacts`]);
 //! - each rope from `stretch`: solver (Gauss–Seidel, direct) × substeps × sweep cap
@@ -22,6 +22,7 @@ pub mod contacts;
 pub mod grid;
 pub mod ropes;
 pub mod springs;
+pub mod work;
 
 use crate::World;
 use crate::error::RunError;
@@ -30,13 +31,14 @@ use std::fmt::Write as _;
 use vsim_math::Real;
 use vsim_springs::Integrator;
 
-/// Measured cost of one unit of work on this machine, s.
+/// The cost of one substep and of one sweep or CG iteration of a method, in work units
+/// ([`work`]: counted operations at fixed prices, so a plan does not depend on the machine).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct UnitCost {
-    /// One substep without its CG iterations (a force pass and the update; for the implicit
-    /// method the force + Jacobian pass and the CG set-up).
+    /// One substep without its sweeps or CG iterations (a force pass and the update; for the
+    /// implicit method the force + Jacobian pass; rows built, direct factors).
     pub base: f64,
-    /// One CG iteration (implicit only).
+    /// One Gauss–Seidel sweep or CG iteration.
     pub cg: f64,
 }
 
@@ -75,8 +77,8 @@ pub struct Candidate {
     pub substeps: Option<u32>,
     /// Predicted largest position error over the run, m.
     pub predicted_error: Option<Real>,
-    /// Predicted cost of the run, s on this machine.
-    pub predicted_seconds: Option<f64>,
+    /// Predicted cost of the run, work units.
+    pub predicted_work: Option<f64>,
     /// `None` for a candidate that meets the budget (the chosen one, unless `Costlier`).
     pub rejection: Option<Rejection>,
 }
@@ -108,12 +110,12 @@ pub struct SpringPlan {
     pub chosen: (Integrator, u32),
     /// Its predicted error, m (`None` when run as configured).
     pub predicted_error: Option<Real>,
-    /// Its predicted cost, s.
-    pub predicted_seconds: Option<f64>,
+    /// Its predicted cost, work units.
+    pub predicted_work: Option<f64>,
     /// Wall time of the planning (power iteration and probes), s.
     pub probe_seconds: f64,
-    /// The probes' work in predicted-cost seconds (counted work × unit costs).
-    pub probe_work_seconds: f64,
+    /// The probes' counted work, work units.
+    pub probe_work: f64,
     /// Unit costs measured per probed integrator.
     pub units: Vec<(Integrator, UnitCost)>,
     /// Budgets not planned, fallbacks.
@@ -162,14 +164,14 @@ pub struct Units {
 }
 
 /// Plans `world` (built from `scene`) for a run of `steps` output steps. Clones the systems it
-/// probes; `world` is not changed. Unit costs are calibrated once here, per system and method,
-/// and reported in the plan.
+/// probes; `world` is not changed. Unit costs are counted once here, per system and method
+/// ([`work`]), and reported in the plan.
 #[must_use]
 pub fn plan(scene: &Scene, world: &World, steps: u64) -> Plan {
     plan_with(scene, world, steps, None)
 }
 
-/// [`plan`] with the unit costs `units` (a system or method missing from them is calibrated).
+/// [`plan`] with the unit costs `units` (a system or method missing from them is counted).
 #[must_use]
 pub fn plan_with(scene: &Scene, world: &World, steps: u64, units: Option<&Units>) -> Plan {
     let mut out = Plan {
@@ -385,7 +387,7 @@ impl Plan {
                     budget: c.budget,
                     chosen: (contacts::method_name(c.chosen.0), c.chosen.1, c.chosen.2),
                     measured: c.predicted_penetration,
-                    seconds: c.predicted_seconds,
+                    seconds: c.predicted_work,
                     probe_steps: c.probe_steps,
                     confirmations: c.confirmations,
                     calibration_seconds: c.calibration_seconds,
@@ -412,7 +414,7 @@ impl Plan {
                     budget: r.budget,
                     chosen: (ropes::solver_name(r.chosen.0), r.chosen.1, r.chosen.2),
                     measured: r.predicted_stretch,
-                    seconds: r.predicted_seconds,
+                    seconds: r.predicted_work,
                     probe_steps: r.probe_steps,
                     confirmations: r.confirmations,
                     calibration_seconds: r.calibration_seconds,
@@ -475,11 +477,11 @@ fn describe_spring(s: &mut String, p: &SpringPlan) {
         substeps,
         if substeps == 1 { "" } else { "s" }
     );
-    match (p.predicted_error, p.predicted_seconds, p.budget) {
+    match (p.predicted_error, p.predicted_work, p.budget) {
         (Some(e), Some(c), Some(b)) => {
             let _ = writeln!(
                 s,
-                ", predicted error {e:.3e} m (budget {b:.3e} m), predicted cost {c:.3} s"
+                ", predicted error {e:.3e} m (budget {b:.3e} m), predicted cost {c:.4e} work units"
             );
         }
         _ => {
@@ -501,11 +503,11 @@ fn describe_spring(s: &mut String, p: &SpringPlan) {
     for (i, u) in &p.units {
         let _ = writeln!(
             s,
-            "    calibrated {}: {:.3e} s per substep{}",
+            "    counted {}: {:.4e} work units per substep{}",
             i.name(),
             u.base,
             if u.cg > 0.0 {
-                format!(" + {:.3e} s per CG iteration", u.cg)
+                format!(" + {:.4e} per CG iteration", u.cg)
             } else {
                 String::new()
             }
@@ -517,8 +519,8 @@ fn describe_spring(s: &mut String, p: &SpringPlan) {
             .predicted_error
             .map_or(String::new(), |e| format!(", predicted error {e:.3e} m"));
         let cost = c
-            .predicted_seconds
-            .map_or(String::new(), |e| format!(", cost {e:.3} s"));
+            .predicted_work
+            .map_or(String::new(), |e| format!(", cost {e:.4e}"));
         let why = match c.rejection {
             None => "chosen".to_string(),
             Some(Rejection::Unstable { substeps, growth }) => format!(
@@ -566,7 +568,7 @@ fn erase<M>(g: &grid::GridCandidate<M>, name: &'static str) -> grid::GridCandida
         method: name,
         settings: g.settings,
         predicted_error: g.predicted_error,
-        predicted_seconds: g.predicted_seconds,
+        predicted_work: g.predicted_work,
         rejection: g.rejection,
     }
 }
@@ -582,7 +584,7 @@ fn describe_grid(s: &mut String, g: &GridView<'_>) {
         (Some(b), Some(m), Some(c)) => {
             let _ = writeln!(
                 s,
-                ", {} {m:.3e} in the confirming probe (budget {b:.3e}, target {:.3e}), predicted cost {c:.3} s",
+                ", {} {m:.3e} in the confirming probe (budget {b:.3e}, target {:.3e}), predicted cost {c:.4e} work units",
                 g.what,
                 b / grid::MARGIN
             );
@@ -601,14 +603,14 @@ fn describe_grid(s: &mut String, g: &GridView<'_>) {
     if g.budget.is_some() {
         let _ = writeln!(
             s,
-            "    cost model: N x substeps x (unit per substep + sweeps x unit per sweep), counted work at unit costs calibrated once ({:.3} ms)",
+            "    cost model: N x substeps x (unit per substep + sweeps x unit per sweep) in work units counted from the system ({:.3} ms)",
             1e3 * g.calibration_seconds
         );
     }
     for (m, u) in &g.units {
         let _ = writeln!(
             s,
-            "    calibrated {m}: {:.3e} s per substep + {:.3e} s per sweep",
+            "    counted {m}: {:.4e} work units per substep + {:.4e} per sweep",
             u.base, u.cg
         );
     }
@@ -620,8 +622,8 @@ fn describe_grid(s: &mut String, g: &GridView<'_>) {
             .predicted_error
             .map_or(String::new(), |e| format!(", {} {e:.3e}", g.what));
         let cost = c
-            .predicted_seconds
-            .map_or(String::new(), |e| format!(", cost {e:.3} s"));
+            .predicted_work
+            .map_or(String::new(), |e| format!(", cost {e:.4e}"));
         let why = match c.rejection {
             None => "chosen".to_string(),
             Some(Rejection::ProbeDiverged) => "rejected: the probe run diverged".to_string(),

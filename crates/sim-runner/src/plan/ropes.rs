@@ -4,7 +4,7 @@
 //! `|l - l0| / l0` after any output step).
 //!
 //! The search is [`super::grid::Search`] (best first, priced by counted work at unit costs
-//! calibrated once per plan, [`calibrate_all`], or given by the caller): a first probe per
+//! counted once per plan, [`counted_units`], or given by the caller): a first probe per
 //! solver from the rope's current state at one substep and [`PROBE_SWEEPS`] sweeps over
 //! [`probe_steps`] output steps (`N / 75`, at least [`MIN_PROBE_STEPS`] and half the rope's
 //! pendulum period), the violation predicted as `s^-2` in the substeps and `1/k` in the sweeps
@@ -12,12 +12,11 @@
 //! predicted setting confirmed by probes at its own settings, moving up the grid while the
 //! monitored stretch is over the target (budget / [`super::grid::MARGIN`]).
 //! Gauss–Seidel also stops on its own residual tolerance (the scene's) below the cap.
-//! Unit costs are timed steps at one substep and `k0`, `4 k0` sweeps. The rope's remedies
+//! Unit costs are counted work ([`super::work::rope_step`]): the same on every machine. The rope's remedies
 //! (projection, geometric stiffness, implicit steps) are kept as the scene sets them.
 
 use super::UnitCost;
-use super::grid::{GridCandidate, MARGIN, Search, time_fastest};
-use super::springs::unit_cost;
+use super::grid::{GridCandidate, MARGIN, Search};
 use crate::scene::Accuracy;
 use std::time::Instant;
 use vsim_math::Real;
@@ -63,17 +62,17 @@ pub struct RopePlan {
     pub chosen: (SolverKind, u32, u32),
     /// The stretch the confirming probe measured.
     pub predicted_stretch: Option<Real>,
-    /// Predicted cost, s.
-    pub predicted_seconds: Option<f64>,
+    /// Predicted cost, work units.
+    pub predicted_work: Option<f64>,
     /// Confirmation probes run.
     pub confirmations: u32,
     /// Wall time of the planning, s.
     pub probe_seconds: f64,
-    /// The probes' work in predicted-cost seconds.
-    pub probe_work_seconds: f64,
-    /// Unit costs per solver (`base` per substep, `cg` per sweep), calibrated once.
+    /// The probes' counted work, work units.
+    pub probe_work: f64,
+    /// Unit costs per solver (`base` per substep, `cg` per sweep), work units.
     pub units: Vec<(SolverKind, UnitCost)>,
-    /// Wall time of the calibration, s (0 when the caller gave the units).
+    /// Wall time of counting the unit costs, s (0 when the caller gave the units).
     pub calibration_seconds: f64,
     /// Notes.
     pub notes: Vec<String>,
@@ -167,36 +166,46 @@ pub fn max_stretch(desc: &RopeDesc, dt: Real, steps: u64, stop_above: Real) -> O
     Some(p)
 }
 
-/// The unit costs of every solver of [`METHODS`] from `rope`'s state, calibrated once per
-/// plan ([`calibrate`] at [`PROBE_SWEEPS`]).
+/// The unit costs of every solver of [`METHODS`] for `rope` as `desc` configures it, in
+/// counted work ([`counted`]).
 #[must_use]
-pub fn calibrate_all(rope: &Rope, desc: &RopeDesc, dt: Real) -> Vec<(SolverKind, UnitCost)> {
+pub fn counted_units(rope: &Rope, desc: &RopeDesc) -> Vec<(SolverKind, UnitCost)> {
     METHODS
         .iter()
-        .filter_map(|&k| calibrate(rope, desc, k, dt, PROBE_SWEEPS).map(|u| (k, u)))
+        .map(|&k| (k, counted(rope, desc, k)))
         .collect()
 }
 
-/// Unit costs of `solver` from `rope`'s state: timed steps at `k0` and `4 k0` sweeps.
+/// Unit costs of `solver` in counted work ([`super::work::rope_step`]): per substep the
+/// particles and link rows, the direct solve of the chain, and `desc`'s projection
+/// iterations (each one more solve); per Gauss–Seidel sweep the link rows.
 #[must_use]
-pub fn calibrate(
-    rope: &Rope,
-    desc: &RopeDesc,
-    solver: SolverKind,
-    dt: Real,
-    k0: u32,
-) -> Option<UnitCost> {
-    let mut timings = [(0.0, 0.0); 2];
-    for (slot, k) in timings.iter_mut().zip([k0, 4 * k0]) {
-        let mut r = desc_at(rope, desc, solver, 1, k).build().ok()?;
-        *slot = time_fastest(|| r.step(dt).ok().map(|s| (1, s.iterations)))?;
+pub fn counted(rope: &Rope, desc: &RopeDesc, solver: SolverKind) -> UnitCost {
+    let (n, l) = super::work::rope_size(rope);
+    let direct = solver == SolverKind::Direct;
+    let one = vsim_spook_solver::rope::StepStats {
+        iterations: 0,
+        residual: 0.0,
+        stop: vsim_spook_solver::StopReason::Direct,
+        newton_iterations: desc.method.projection_iterations,
+        max_rel_violation: 0.0,
+        kinetic_energy: 0.0,
+        stabilisation_limited: 0,
+        substeps: 1,
+    };
+    UnitCost {
+        base: super::work::rope_step(&one, n, l, direct),
+        cg: if direct {
+            0.0
+        } else {
+            l as f64 * super::work::ROW_SWEPT
+        },
     }
-    Some(unit_cost(timings))
 }
 
 /// Plans rope `index` (built as `rope` from the scene's `desc`) for `total` output steps of
-/// `dt` under `accuracy`. `units`: the unit costs to price counted work with (calibrated once
-/// by the caller); `None` calibrates them here ([`calibrate_all`]).
+/// `dt` under `accuracy`. `units`: the unit costs to price counted work with (counted once by
+/// the caller); `None` counts them here ([`counted_units`]).
 #[must_use]
 pub fn plan(
     index: usize,
@@ -220,10 +229,10 @@ pub fn plan(
             desc.gauss_seidel.max_iterations,
         ),
         predicted_stretch: None,
-        predicted_seconds: None,
+        predicted_work: None,
         confirmations: 0,
         probe_seconds: 0.0,
-        probe_work_seconds: 0.0,
+        probe_work: 0.0,
         units: Vec::new(),
         calibration_seconds: 0.0,
         notes: Vec::new(),
@@ -254,7 +263,7 @@ pub fn plan(
     let units = match units {
         Some(u) => u,
         None => {
-            owned = calibrate_all(rope, desc, dt);
+            owned = counted_units(rope, desc);
             &owned[..]
         }
     };
@@ -275,12 +284,12 @@ pub fn plan(
     out.candidates = g.candidates;
     out.units = g.units;
     out.confirmations = g.confirmations;
-    out.probe_work_seconds = g.probe_work_seconds;
+    out.probe_work = g.probe_work;
     match g.chosen {
         Some(c) => {
             out.chosen = c;
             out.predicted_stretch = g.measured;
-            out.predicted_seconds = g.seconds;
+            out.predicted_work = g.work;
         }
         None => out.notes.push(format!(
             "no solver on the grid met the stretch budget of {budget:.3e} in its probes; runs as configured"

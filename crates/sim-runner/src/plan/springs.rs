@@ -18,15 +18,12 @@
 //!    `e(s) = e(s0) (s0 / s)^p` for other substeps. (Pessimistic where the motion settles, as a
 //!    cloth coming to rest; wrong where the flow is expansive, which the verification would
 //!    show.)
-//! 3. **Cost, from counted work × unit costs measured on this machine.** A substep costs
-//!    `t_base` (the force pass and the update; the force + Jacobian pass for the implicit
-//!    method) plus `I(h) t_cg` (CG iterations, implicit only). The probe times every output
-//!    step of both runs; the fastest of each (the least disturbed by other load) gives the
-//!    time per substep at two iteration counts, and `t = t_base + I t_cg` at both gives the
-//!    two unit costs ([`unit_cost`]). `I(h)` per substep is a power law through the two probe
-//!    points. The predicted cost of a run is `N s (t_base + I(dt/s) t_cg)`: only the unit costs
-//!    are timed, so a loaded machine moves the plan only where two options are within the
-//!    timing noise of each other.
+//! 3. **Cost, from counted work** ([`super::work::spring_substep`], [`counted_units`]). A
+//!    substep costs `base` work units (the particles and a force pass over the springs; the
+//!    force + Jacobian pass for the implicit method) plus `I(h) cg` (CG iterations, implicit
+//!    only: a stiffness product each). `I(h)` per substep is a power law through the two probe
+//!    points. The predicted cost of a run is `N s (base + I(dt/s) cg)`, the same on every
+//!    machine ([`calibrate`] still times unit costs in seconds, for comparisons of speed).
 //! 4. **Choice.** The cheapest (method, substeps) on the grid with `s >= s0` and
 //!    `e(s) <= budget` (a cost within [`TIE`] of a method earlier in [`METHODS`] is a tie,
 //!    won by the earlier). Methods are probed in [`METHODS`] order; a method whose cost at its
@@ -139,14 +136,10 @@ pub struct Probe {
     pub steps: u64,
     /// Richardson estimate of the coarse run's error at the end of the probe, m.
     pub error: Real,
-    /// Unit costs from the probe's fastest output step of each run.
-    pub unit: UnitCost,
     /// CG iterations per substep, coarse and fine run.
     pub cg_per_substep: [Real; 2],
     /// Wall time of the probe, s.
     pub seconds: f64,
-    /// Work of the probe in predicted-cost seconds (counted work × unit costs).
-    pub work_seconds: f64,
 }
 
 /// The size of a system: the diagonal of its bounding box, m.
@@ -236,9 +229,9 @@ fn time_substeps(sys: &SpringSystem, integrator: Integrator, h: Real) -> (f64, f
     best
 }
 
-/// A stand-alone calibration of every method of [`METHODS`] from `sys`'s state (for
-/// comparisons outside the planner, such as the verification's brute-force grid; the planner
-/// itself takes its unit costs from its probes): timings at `dt` and `dt / 16`.
+/// A timed calibration of every method of [`METHODS`] from `sys`'s state, seconds per substep
+/// and per CG iteration on this machine (for readings of speed; the planner chooses by counted
+/// work, [`counted_units`]): timings at `dt` and `dt / 16`.
 #[must_use]
 pub fn calibrate(sys: &SpringSystem, dt: Real) -> Vec<(Integrator, UnitCost)> {
     METHODS
@@ -247,6 +240,21 @@ pub fn calibrate(sys: &SpringSystem, dt: Real) -> Vec<(Integrator, UnitCost)> {
             let a = time_substeps(sys, spec.integrator, dt);
             let b = time_substeps(sys, spec.integrator, dt / 16.0);
             (spec.integrator, unit_cost([a, b]))
+        })
+        .collect()
+}
+
+/// The unit costs of every method of [`METHODS`] for `sys` in counted work
+/// ([`super::work::spring_substep`]): per substep its particles and springs (the implicit
+/// method's Jacobian assembly included), per CG iteration one stiffness product.
+#[must_use]
+pub fn counted_units(sys: &SpringSystem) -> Vec<(Integrator, UnitCost)> {
+    let (p, s) = (sys.positions().len(), sys.springs().len());
+    METHODS
+        .iter()
+        .map(|spec| {
+            let (base, cg) = super::work::spring_substep(p, s, spec.integrator.is_implicit());
+            (spec.integrator, UnitCost { base, cg })
         })
         .collect()
 }
@@ -269,9 +277,6 @@ fn probe(sys: &SpringSystem, spec: &MethodSpec, s0: u32, dt: Real, steps: u64) -
         r.set_integrator(spec.integrator);
     }
     let mut seconds = [0.0f64; 2];
-    // The fastest output step of each run, per substep, with its CG iterations per substep:
-    // the least disturbed timing of the probe (the unit costs).
-    let mut fastest = [(f64::INFINITY, 0.0f64); 2];
     let mut cg = [0u64; 2];
     let mut error: Real = 0.0;
     let richardson = {
@@ -290,10 +295,6 @@ fn probe(sys: &SpringSystem, spec: &MethodSpec, s0: u32, dt: Real, steps: u64) -
             let t = t0.elapsed().as_secs_f64();
             seconds[j] += t;
             cg[j] += iters;
-            let per = t / f64::from(subs[j]);
-            if per < fastest[j].0 {
-                fastest[j] = (per, iters as f64 / f64::from(subs[j]));
-            }
         }
         let mut d: Real = 0.0;
         for (a, b) in runs[0].positions().iter().zip(runs[1].positions()) {
@@ -301,21 +302,17 @@ fn probe(sys: &SpringSystem, spec: &MethodSpec, s0: u32, dt: Real, steps: u64) -
         }
         error = error.max(d * richardson);
     }
-    let unit = unit_cost(fastest);
     let n = [
         steps as f64 * f64::from(subs[0]),
         steps as f64 * f64::from(subs[1]),
     ];
     let i = [cg[0] as f64, cg[1] as f64];
-    let work_seconds = unit.base * (n[0] + n[1]) + unit.cg * (i[0] + i[1]);
     Some(Probe {
         substeps: s0,
         steps,
         error,
-        unit,
         cg_per_substep: [i[0] / n[0], i[1] / n[1]],
         seconds: seconds[0] + seconds[1],
-        work_seconds,
     })
 }
 
@@ -351,8 +348,7 @@ impl Probe {
 
 /// Plans the spring system `name` for a run of `total` output steps of `dt` under `accuracy`.
 /// `configured` is what the scene wrote (kept when there is no position budget). `units`:
-/// unit costs to price counted work with (calibrated once by the caller, e.g. by
-/// [`calibrate`]); `None` takes each integrator's from its own probe.
+/// unit costs to price counted work with; `None` counts them ([`counted_units`]).
 #[must_use]
 pub fn plan(
     name: &'static str,
@@ -364,6 +360,14 @@ pub fn plan(
     units: Option<&[(Integrator, UnitCost)]>,
 ) -> SpringPlan {
     let t0 = Instant::now();
+    let owned;
+    let units = match units {
+        Some(u) => u,
+        None => {
+            owned = counted_units(sys);
+            &owned[..]
+        }
+    };
     let size = size(sys);
     let mut out = SpringPlan {
         system: name,
@@ -378,9 +382,9 @@ pub fn plan(
         candidates: Vec::new(),
         chosen: configured,
         predicted_error: None,
-        predicted_seconds: None,
+        predicted_work: None,
         probe_seconds: 0.0,
-        probe_work_seconds: 0.0,
+        probe_work: 0.0,
         units: Vec::new(),
         notes: Vec::new(),
     };
@@ -419,7 +423,7 @@ pub fn plan(
                 integrator: spec.integrator,
                 substeps: None,
                 predicted_error: None,
-                predicted_seconds: None,
+                predicted_work: None,
                 rejection: Some(Rejection::Unstable {
                     substeps: most,
                     growth: growth(most).exp(),
@@ -435,7 +439,7 @@ pub fn plan(
                 integrator: spec.integrator,
                 substeps: Some(s0),
                 predicted_error: None,
-                predicted_seconds: Some(lower),
+                predicted_work: Some(lower),
                 rejection: Some(Rejection::CostlierAtLimit),
             });
             continue;
@@ -445,17 +449,13 @@ pub fn plan(
                 integrator: spec.integrator,
                 substeps: Some(s0),
                 predicted_error: None,
-                predicted_seconds: None,
+                predicted_work: None,
                 rejection: Some(Rejection::ProbeDiverged),
             });
             continue;
         };
-        let unit = units.map_or(p.unit, |u| unit_of(u, spec.integrator));
-        out.probe_work_seconds += if units.is_some() {
-            p.work(unit)
-        } else {
-            p.work_seconds
-        };
+        let unit = unit_of(units, spec.integrator);
+        out.probe_work += p.work(unit);
         out.units.push((spec.integrator, unit));
         if base_lower == 0.0 || unit.base < base_lower {
             base_lower = unit.base;
@@ -475,7 +475,7 @@ pub fn plan(
                     integrator: spec.integrator,
                     substeps: Some(s),
                     predicted_error: Some(e),
-                    predicted_seconds: Some(c),
+                    predicted_work: Some(c),
                     rejection: None,
                 });
                 if best.is_none_or(|(b, ..)| c < b * (1.0 - TIE)) {
@@ -488,7 +488,7 @@ pub fn plan(
                     integrator: spec.integrator,
                     substeps: Some(s),
                     predicted_error: Some(p.predicted_error(spec.order, s, total)),
-                    predicted_seconds: Some(cost(s)),
+                    predicted_work: Some(cost(s)),
                     rejection: Some(Rejection::TooInaccurate),
                 });
             }
@@ -497,7 +497,7 @@ pub fn plan(
     if let Some((c, integrator, s, e)) = best {
         out.chosen = (integrator, s);
         out.predicted_error = Some(e);
-        out.predicted_seconds = Some(c);
+        out.predicted_work = Some(c);
         for cand in &mut out.candidates {
             if cand.rejection.is_none() && (cand.integrator, cand.substeps) != (integrator, Some(s))
             {

@@ -8,7 +8,8 @@ pub(crate) mod system;
 
 use crate::error::RunError;
 use crate::scene::{BoxKind, Scene};
-use ropes::{RopeOnSphere, Ropes, attached_body};
+pub(crate) use ropes::particle_joint_change;
+use ropes::{RopeOnSphere, Ropes};
 use spheres::{Particles, Rigid};
 use springs::{Kind, Springs};
 use system::{Failure, Others, System};
@@ -131,7 +132,6 @@ impl World {
                 .map_err(|e| rejected(scene, "particles", &e))?;
             systems.push(Box::new(Particles(sys)));
         }
-        let mut rigid = None;
         if let Some(r) = &scene.rigid {
             let config = vsim_rigid::RigidConfig {
                 gravity: scene.gravity,
@@ -144,7 +144,6 @@ impl World {
                 .iter()
                 .map(|s| s.radius)
                 .fold(Real::INFINITY, Real::min);
-            rigid = Some(systems.len());
             systems.push(Box::new(Rigid {
                 sys,
                 min_radius,
@@ -173,20 +172,19 @@ impl World {
             let mut couplings = Vec::with_capacity(scene.couple.len());
             for (i, c) in scene.couple.iter().enumerate() {
                 let field = format!("couple[{i}]");
-                let rb = rigid.and_then(|k| {
-                    (&*systems[k] as &dyn std::any::Any)
-                        .downcast_ref::<Rigid>()
-                        .map(|r| &r.sys)
+                let body = systems.iter().find_map(|s| {
+                    ropes::sphere_body(&**s as &dyn std::any::Any, c.spheres, c.sphere)
                 });
-                let (Some(rb), Some(rope)) = (rb, ropes.get_mut(c.rope)) else {
-                    return Err(rejected(scene, &field, &"no such rope or rigid sphere"));
+                let (Some(body), Some(rope)) = (body, ropes.get_mut(c.rope)) else {
+                    return Err(rejected(scene, &field, &"no such rope or sphere"));
                 };
-                let body = attached_body(rb, c.rigid).map_err(|e| rejected(scene, &field, &e))?;
+                let body = body.map_err(|e| rejected(scene, &field, &e))?;
                 rope.attach_end(c.point, &body)
                     .map_err(|e| rejected(scene, &field, &e))?;
                 couplings.push(RopeOnSphere {
                     rope: c.rope,
-                    sphere: c.rigid,
+                    spheres: c.spheres,
+                    sphere: c.sphere,
                     body,
                 });
             }
@@ -214,7 +212,7 @@ impl World {
                 .map_err(|e| rejected(scene, "obstacles", &e))?;
             systems.push(Box::new(Springs::new(Kind::Springs, sys)));
         }
-        let collide = (!scene.collide.is_empty() && rigid.is_some()).then(|| {
+        let collide = (!scene.collide.is_empty()).then(|| {
             crate::couple::SphereContacts::new(scene.collide.clone(), !scene.couple.is_empty())
         });
         Ok(Self {

@@ -2,17 +2,27 @@
 //! docs/physics.md#particle-sphere-contact).
 //!
 //! - `couple/closed_momentum`: a closed system (no gravity, no obstacles, no per-particle
-//!   drag): a rotating ball thrown off-centre through a free cloth and a free rope into two
-//!   resting spheres. Conserved: total linear and angular momentum (1e-12 relative over 1 000
-//!   steps); energy never above the start (contacts are inelastic; the symplectic cloth's own
-//!   energy error is allowed 1 % of the start). A mutant that drops the sphere's side of each
-//!   impulse (`couple_sphere_side_dropped`) must fail it.
+//!   drag): a rotating rigid ball thrown off-centre through a free cloth and a free rope into
+//!   two resting rigid spheres, and two `[particles]` spheres thrown into the cloth and the
+//!   rope (frictionless: a particle-system sphere does not rotate, so a friction impulse's
+//!   moment about its centre would go nowhere). Conserved: total linear and angular momentum
+//!   (1e-12 relative over 1 000 steps); energy never above the start (contacts are inelastic;
+//!   the symplectic cloth's own energy error is allowed 1 % of the start). Mutants that drop
+//!   the rigid sphere's or the particle-system sphere's side of each impulse
+//!   (`couple_sphere_side_dropped`, `couple_particle_sphere_side_dropped`) must fail it.
 //! - `couple/trampoline`: a ball resting on a cloth pinned along its border, frictionless,
-//!   settled, against the statics of the same spring net solved directly
+//!   settled, the particles alone colliding (`surface = false`: the oracle's contacts), against the statics of the same spring net solved directly
 //!   ([`super::cloth_statics`]: the net's energy minimised with the particles outside the
 //!   sphere, for a given sphere centre) with the centre's height found so the contact forces
 //!   carry the ball's weight (bisection). At the scene's stiffness and at 1000 times it.
-//! - `couple/cloth_on_pile`: a 31x31 cloth dropped on a settled pile of 1 000 rigid spheres:
+//! - `couple/small_ball_on_coarse_net`: a 5 cm ball dropped on a 5×5 net of 0.5 m spacing
+//!   pinned along its border. With the particles alone colliding (`surface = false`) it falls
+//!   between them; with the triangles (`surface = true`, the default) it is held: its centre
+//!   never closer to the cloth's surface than `R + r_p` less 1 % of `R` (brute force: every
+//!   triangle on a fine barycentric grid), at rest at the end. A mutant that drops the sphere's
+//!   side of a surface row (`couple_surface_sphere_side_dropped`) fails `couple/closed_momentum`.
+//! - `couple/cloth_on_pile`: a 31x31 cloth (its particles colliding, `surface = false`: the
+//!   check is on the particles) dropped on a settled pile of 1 000 rigid spheres:
 //!   no cloth particle deeper inside a sphere than 1 % of its radius (brute force over every
 //!   pair), and the pile's penetration near the uncoupled pile's over the same 1.5 s.
 
@@ -31,6 +41,10 @@ pub fn scenarios() -> Vec<Scenario> {
         Scenario {
             name: "couple/trampoline",
             run: trampoline,
+        },
+        Scenario {
+            name: "couple/small_ball_on_coarse_net",
+            run: small_ball_on_coarse_net,
         },
         Scenario {
             name: "couple/cloth_on_pile",
@@ -102,6 +116,35 @@ particles = "rope"
 rope = 0
 radius = 0.01
 friction = 0.3
+
+[particles]
+
+[[particles.spheres]]
+position = [0.3, 0.3, -0.35]
+velocity = [0.0, 0.0, 1.0]
+radius = 0.1
+mass = 0.3
+friction = 0.0
+
+[[particles.spheres]]
+position = [-0.3, 0.6, -0.5]
+velocity = [0.0, -1.0, 0.0]
+radius = 0.1
+mass = 0.3
+friction = 0.0
+
+[[collide]]
+particles = "cloth"
+spheres = "particles"
+radius = 0.01
+friction = 0.0
+
+[[collide]]
+particles = "rope"
+rope = 0
+spheres = "particles"
+radius = 0.01
+friction = 0.0
 "#;
 
 /// Total linear and angular momentum (about the origin) of every body.
@@ -115,6 +158,8 @@ fn momentum(w: &World) -> (Vec3, Vec3) {
     };
     let rb = w.rigid().expect("rigid");
     add(rb.masses(), rb.positions(), rb.velocities());
+    let ps = w.particles().expect("particles");
+    add(ps.masses(), ps.positions(), ps.velocities());
     let c = w.cloth().expect("cloth");
     add(c.masses(), c.positions(), c.velocities());
     for r in w.ropes() {
@@ -201,6 +246,23 @@ fn closed_momentum(_dir: &Path) -> Rows {
         pc.dot(p0) >= 0.01 * p0.length_squared() && pr.dot(p0) >= 0.01 * p0.length_squared(),
     )
     .conserved();
+    // Not vacuous for the particle-system spheres: each was turned by what it hit.
+    let ps = w.particles().expect("particles");
+    let v0 = [Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, -1.0, 0.0)];
+    let change = |i: usize| ps.masses()[i] * (ps.velocities()[i] - v0[i]).length();
+    rows.record(
+        "|m dv| of the [particles] sphere thrown into the cloth, over |P0|",
+        change(0) / p0.length(),
+    );
+    rows.record(
+        "|m dv| of the [particles] sphere thrown into the rope, over |P0|",
+        change(1) / p0.length(),
+    );
+    rows.check_true(
+        "each [particles] sphere's momentum changed by at least 1 % of |P0|",
+        change(0) >= 0.01 * p0.length() && change(1) >= 0.01 * p0.length(),
+    )
+    .conserved();
     rows
 }
 
@@ -252,6 +314,7 @@ pin_indices = [{pins}]
 particles = "cloth"
 radius = {PARTICLE_R:?}
 friction = 0.0
+surface = false
 "#,
         y = BALL_R + PARTICLE_R + 1e-3,
         c = 0.2 * (k / 50.0).sqrt(),
@@ -390,6 +453,130 @@ fn trampoline(_dir: &Path) -> Rows {
     rows
 }
 
+/// `couple/small_ball_on_coarse_net`'s ball radius and the net's half-thickness, m.
+const SMALL_R: Real = 0.05;
+const NET_R: Real = 0.01;
+
+fn coarse_net(surface: bool) -> Scene {
+    let border: Vec<String> = (0..25)
+        .filter(|i| {
+            let (a, b) = (i % 5, i / 5);
+            a == 0 || b == 0 || a == 4 || b == 4
+        })
+        .map(|i: usize| i.to_string())
+        .collect();
+    let text = format!(
+        r#"
+[world]
+dt = 0.002
+steps = 1000
+gravity = [0.0, -9.81, 0.0]
+
+[rigid]
+
+[[rigid.spheres]]
+position = [0.15, 0.5, -0.35]
+radius = {SMALL_R:?}
+mass = 0.1
+friction = 0.5
+
+[cloth]
+nu = 5
+nv = 5
+origin = [-1.0, 0.0, -1.0]
+u_extent = [2.0, 0.0, 0.0]
+v_extent = [0.0, 0.0, 2.0]
+mass = 0.05
+stiffness = 500.0
+damping = 0.5
+integrator = "symplectic_euler"
+pin_indices = [{}]
+
+[[collide]]
+particles = "cloth"
+radius = {NET_R:?}
+surface = {surface}
+"#,
+        border.join(", ")
+    );
+    scene("coarse_net.toml", &text)
+}
+
+/// The smallest distance from `p` to the cloth's triangles, by a barycentric grid of 100
+/// steps per edge on each.
+fn distance_to_cloth(w: &World, p: Vec3) -> Real {
+    let c = w.cloth().expect("cloth");
+    let x = c.positions();
+    let n = 100;
+    let mut best = Real::INFINITY;
+    for t in c.triangles() {
+        let (a, b, d) = (x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]);
+        for i in 0..=n {
+            for j in 0..=(n - i) {
+                let (u, v) = (i as Real / n as Real, j as Real / n as Real);
+                best = best.min((a + u * (b - a) + v * (d - a)).distance(p));
+            }
+        }
+    }
+    best
+}
+
+fn small_ball_on_coarse_net(_dir: &Path) -> Rows {
+    let mut rows = Rows::default();
+    // Particles alone: the ball falls between them (what `surface` mends).
+    let s = coarse_net(false);
+    let mut w = World::new(&s).expect("world");
+    let ok = (0..s.steps).all(|_| w.step().is_ok());
+    let y = w.rigid().expect("rigid").positions()[0].y;
+    rows.record("surface = false: the ball's height after 2 s, m", y);
+    rows.check_true(
+        "surface = false: the ball falls through the net (below -1 m after 2 s)",
+        ok && y < -1.0,
+    )
+    .oracle();
+    // Triangles too: held.
+    let s = coarse_net(true);
+    let mut w = World::new(&s).expect("world");
+    let mut closest = Real::INFINITY;
+    let mut failed = false;
+    for step in 0..s.steps {
+        if w.step().is_err() {
+            failed = true;
+            break;
+        }
+        if step % 20 == 19 {
+            let p = w.rigid().expect("rigid").positions()[0];
+            closest = closest.min(distance_to_cloth(&w, p));
+        }
+    }
+    let rb = w.rigid().expect("rigid");
+    let (p, v) = (rb.positions()[0], rb.velocities()[0]);
+    rows.check_true("surface = true: 1000 steps without divergence", !failed)
+        .oracle();
+    rows.record("surface = true: the ball's height after 2 s, m", p.y);
+    rows.record(
+        "surface = true: the ball's speed after 2 s, m/s",
+        v.length(),
+    );
+    // Set before the run: 1 % of R (the grid's spacing, 5 mm at 0.5 m triangles, costs at
+    // most 3e-5 m of distance at 6 cm).
+    rows.check(
+        "surface = true: min distance of the ball's centre to the cloth (every 20th step) - (R + r_p), over R",
+        (closest - (SMALL_R + NET_R)) / SMALL_R,
+        -1e-2,
+        Check::AtLeast,
+    )
+    .oracle();
+    rows.check(
+        "surface = true: the ball's speed after 2 s, m/s",
+        v.length(),
+        0.05,
+        Check::AtMost,
+    )
+    .oracle();
+    rows
+}
+
 /// Spheres in the pile of `couple/cloth_on_pile`.
 const PILE: usize = 1000;
 /// Cloth particles' collision radius there, m.
@@ -508,6 +695,7 @@ pins = "none"
 particles = "cloth"
 radius = {CLOTH_R:?}
 friction = 0.5
+surface = false
 "#,
         y = top + CLOTH_R + 0.05
     );

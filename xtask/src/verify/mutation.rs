@@ -135,6 +135,16 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         "the particle-sphere contacts' impulse applied to the particles only",
         &["couple/closed_momentum"],
     ),
+    (
+        "couple_particle_sphere_side_dropped",
+        "the particle-sphere contacts' impulse not applied to the [particles] spheres",
+        &["couple/closed_momentum"],
+    ),
+    (
+        "couple_surface_sphere_side_dropped",
+        "the sphere-triangle and sphere-link contacts' impulse applied to the particles only",
+        &["couple/closed_momentum"],
+    ),
 ];
 
 /// Mutants hooked into several systems, and a row name part per system that must fail.

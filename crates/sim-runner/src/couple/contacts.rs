@@ -44,14 +44,15 @@
 
 use vsim_math::{Real, Sphere, Vec3};
 use vsim_octree::{Octree, OctreeConfig};
-use vsim_rigid::{RigidError, RigidSpheres};
+use vsim_rigid::{ParticleSystem, RigidConfig, RigidError, RigidSpheres};
 use vsim_spook_solver::{
     ContactBodies, ContactMethod, ContactRow, ContactRows, ContactSettings, ContactSolver,
     SolverMemory, SpookParams, contact_rhs,
 };
 use vsim_springs::SpringSystem;
 
-use crate::scene::{CollidingParticles, Collision};
+use super::surface::{self, INTERIOR, SurfaceRow, closest_on_segment, closest_on_triangle};
+use crate::scene::{CollidingParticles, Collision, SphereSet};
 use vsim_spook_solver::Rope;
 
 /// The particle–sphere contact pass of a world with `[[collide]]` entries.
@@ -63,9 +64,16 @@ pub(crate) struct SphereContacts {
     late: Vec<bool>,
     /// Whether the ropes step after the spheres.
     ropes_late: bool,
-    /// The spheres at the start of the step.
+    /// Whether an entry collides with the rigid spheres, with the particle-system spheres.
+    uses: [bool; 2],
+    /// The solver's sphere bodies: the rigid spheres (`0..nr`, when an entry uses them), then
+    /// the particle-system spheres (`nr..ns`).
+    nr: usize,
+    ns: usize,
+    /// The spheres at the start of the step, and their radii.
     sx0: Vec<Vec3>,
     sv0: Vec<Vec3>,
+    sr: Vec<Real>,
     /// Each entry's particles at the start of the step (positions, velocities).
     px0: Vec<Vec<Vec3>>,
     pv0: Vec<Vec<Vec3>>,
@@ -86,6 +94,11 @@ pub(crate) struct SphereContacts {
     body_of: Vec<u32>,
     rows: ContactRows,
     solver: ContactSolver,
+    /// Each entry's surface features (`surface = true`): the cloth's triangles and its unique
+    /// edges (`[a, b, u32::MAX]`), or the rope's links; built at the first solve.
+    features: Vec<Vec<[u32; 3]>>,
+    /// The sphere–triangle and sphere–link rows of the step (`surface.rs`).
+    surface: Vec<SurfaceRow>,
     /// Contacts of the last step.
     pub(crate) contacts: usize,
     /// Whether the buffers got their room (at the first solve).
@@ -121,6 +134,66 @@ fn sphere_side() -> bool {
     true
 }
 
+/// Whether the particle-system sphere's side of each impulse is applied (always, but for the
+/// mutant `couple_particle_sphere_side_dropped`).
+#[inline]
+fn particle_sphere_side() -> bool {
+    #[cfg(feature = "mutation")]
+    if vsim_math::mutation::is("couple_particle_sphere_side_dropped") {
+        return false;
+    }
+    true
+}
+
+/// The solver-body lists a gather adds particle bodies to.
+struct BodyLists<'a> {
+    body_of: &'a mut [u32],
+    owner: &'a mut Vec<(u32, u32)>,
+    v: &'a mut Vec<Vec3>,
+    w: &'a mut Vec<Real>,
+    omega: &'a mut Vec<Vec3>,
+    inv_inertia: &'a mut Vec<Real>,
+}
+
+impl BodyLists<'_> {
+    /// The solver body of particle `i` of entry `k`, added (velocity `v`, inverse mass `w`)
+    /// if it has none yet.
+    fn body(&mut self, k: usize, i: usize, v: Vec3, w: Real, rotation: bool) -> u32 {
+        if self.body_of[i] == u32::MAX {
+            self.body_of[i] = self.v.len() as u32;
+            self.owner.push((k as u32, i as u32));
+            self.v.push(v);
+            self.w.push(w);
+            if rotation {
+                self.omega.push(Vec3::ZERO);
+                self.inv_inertia.push(0.0);
+            }
+        }
+        self.body_of[i]
+    }
+}
+
+/// The sphere systems a pass reads and changes (either may be absent).
+pub(crate) struct SphereSystems<'a> {
+    pub(crate) rigid: Option<&'a mut RigidSpheres>,
+    pub(crate) particles: Option<&'a mut ParticleSystem>,
+}
+
+impl SphereSystems<'_> {
+    /// The contact parameters: the rigid system's configuration, or (particle-system spheres
+    /// only) the rigid defaults with the particle system's gravity.
+    fn config(&self) -> RigidConfig {
+        match (&self.rigid, &self.particles) {
+            (Some(rb), _) => *rb.config(),
+            (None, Some(p)) => RigidConfig {
+                gravity: p.config().gravity,
+                ..RigidConfig::default()
+            },
+            (None, None) => RigidConfig::default(),
+        }
+    }
+}
+
 impl SphereContacts {
     /// The pass for `entries` (non-empty); with `ropes_late` (a rope hangs on a sphere) the
     /// ropes step after the spheres.
@@ -131,11 +204,16 @@ impl SphereContacts {
             .map(|e| ropes_late && matches!(e.particles, CollidingParticles::Rope(_)))
             .collect();
         Self {
+            uses: [SphereSet::Rigid, SphereSet::Particles]
+                .map(|set| entries.iter().any(|e| e.spheres == set)),
             entries,
             late,
             ropes_late,
+            nr: 0,
+            ns: 0,
             sx0: Vec::new(),
             sv0: Vec::new(),
+            sr: Vec::new(),
             px0: vec![Vec::new(); n],
             pv0: vec![Vec::new(); n],
             grown: Vec::new(),
@@ -151,6 +229,8 @@ impl SphereContacts {
             body_of: Vec::new(),
             rows: ContactRows::default(),
             solver: ContactSolver::new(),
+            features: vec![Vec::new(); n],
+            surface: Vec::new(),
             contacts: 0,
             reserved: false,
         }
@@ -201,13 +281,18 @@ impl SphereContacts {
     pub(crate) fn solve(
         &mut self,
         h: Real,
-        rb: &mut RigidSpheres,
+        spheres: &mut SphereSystems<'_>,
         cloth: Option<&mut SpringSystem>,
         ropes: &mut [Rope],
     ) -> Result<(), (&'static str, String)> {
-        let ns = rb.len();
-        let rotation = rb.config().rotation;
-        let cfg = *rb.config();
+        let cfg = spheres.config();
+        let rigid = spheres.rigid.as_deref().filter(|_| self.uses[0]);
+        let parts_sys = spheres.particles.as_deref().filter(|_| self.uses[1]);
+        let nr = rigid.map_or(0, RigidSpheres::len);
+        let ns = nr + parts_sys.map_or(0, ParticleSystem::len);
+        self.nr = nr;
+        self.ns = ns;
+        let rotation = rigid.is_some_and(|rb| rb.config().rotation);
         let p = SpookParams::new(h, cfg.compliance, cfg.relaxation).unwrap_or(SpookParams {
             a: 0.0,
             b: 0.0,
@@ -224,50 +309,106 @@ impl SphereContacts {
                 &mut self.v_in,
                 &mut self.omega,
                 &mut self.omega_in,
+                &mut self.sx0,
+                &mut self.sv0,
             ] {
                 v.reserve(nb);
             }
             self.w.reserve(nb);
+            self.sr.reserve(ns);
             self.inv_inertia.reserve(nb);
             self.owner.reserve(np);
             self.found.reserve(64);
             self.rows = ContactRows::with_capacity(4 * np);
+            for (k, e) in self.entries.iter().enumerate() {
+                if !e.surface {
+                    continue;
+                }
+                let f = &mut self.features[k];
+                match e.particles {
+                    CollidingParticles::Cloth => {
+                        if let Some(c) = cloth.as_deref() {
+                            f.extend_from_slice(c.triangles());
+                            let mut edges: Vec<[u32; 3]> = c
+                                .triangles()
+                                .iter()
+                                .flat_map(|t| {
+                                    [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]]
+                                        .map(|[a, b]| [a.min(b), a.max(b), u32::MAX])
+                                })
+                                .collect();
+                            edges.sort_unstable();
+                            edges.dedup();
+                            f.extend_from_slice(&edges);
+                        }
+                    }
+                    CollidingParticles::Rope(r) => {
+                        if let Some(r) = ropes.get(r) {
+                            let n = r.positions().len() as u32;
+                            f.extend((1..n).map(|i| [i - 1, i, u32::MAX]));
+                        }
+                    }
+                }
+            }
+            // About one surface row per particle in contact (a sphere on a cloth touches one
+            // face and a few edges, near as many particles); more grow on demand.
+            if self.features.iter().any(|f| !f.is_empty()) {
+                self.surface.reserve(np);
+            }
             self.reserved = true;
         }
         // The spheres have not stepped: their start state, then `v0 + h g` for the solve.
         self.sx0.clear();
-        self.sx0.extend_from_slice(rb.positions());
         self.sv0.clear();
-        self.sv0.extend_from_slice(rb.velocities());
-        // Solver bodies: the spheres first.
-        self.v.clear();
-        self.v.extend(rb.velocities().iter().map(|&v| v + h * g));
+        self.sr.clear();
         self.w.clear();
-        self.w.extend(rb.masses().iter().map(|m| 1.0 / m));
         self.omega.clear();
         self.inv_inertia.clear();
-        if rotation {
-            self.omega.extend_from_slice(rb.angular_velocities());
-            for i in 0..ns {
-                self.inv_inertia.push(
-                    rb.inverse_inertia(i)
-                        .map_err(|e| ("rigid", e.to_string()))?,
-                );
+        if let Some(rb) = rigid {
+            self.sx0.extend_from_slice(rb.positions());
+            self.sv0.extend_from_slice(rb.velocities());
+            self.sr.extend_from_slice(rb.radii());
+            self.w.extend(rb.masses().iter().map(|m| 1.0 / m));
+            if rotation {
+                self.omega.extend_from_slice(rb.angular_velocities());
+                for i in 0..nr {
+                    self.inv_inertia.push(
+                        rb.inverse_inertia(i)
+                            .map_err(|e| ("rigid", e.to_string()))?,
+                    );
+                }
             }
         }
+        if let Some(ps) = parts_sys {
+            self.sx0.extend_from_slice(ps.positions());
+            self.sv0.extend_from_slice(ps.velocities());
+            self.sr.extend_from_slice(ps.radii());
+            self.w.extend(ps.masses().iter().map(|m| 1.0 / m));
+            if rotation {
+                self.omega.extend((nr..ns).map(|_| Vec3::ZERO));
+                self.inv_inertia.extend((nr..ns).map(|_| 0.0));
+            }
+        }
+        // Solver bodies: the spheres first.
+        self.v.clear();
+        self.v.extend(self.sv0.iter().map(|&v| v + h * g));
         // Each sphere grown by the distance it can cover within the step.
         self.grown.clear();
         for i in 0..ns {
             let speed = self.sv0[i].length().max(self.v[i].length());
             self.grown
-                .push(Sphere::new(self.sx0[i], rb.radii()[i] + h * speed));
+                .push(Sphere::new(self.sx0[i], self.sr[i] + h * speed));
         }
         self.tree.build(&self.grown);
         self.rows.clear();
+        self.surface.clear();
         self.owner.clear();
-        let radii = rb.radii();
         for (k, e) in self.entries.iter().enumerate() {
             let late = self.late[k];
+            let range = match e.spheres {
+                SphereSet::Rigid => 0..nr,
+                SphereSet::Particles => nr..ns,
+            };
             let cloth_ref = cloth.as_deref();
             let inv_c;
             let inv_r;
@@ -305,27 +446,29 @@ impl SphereContacts {
                 self.found.sort_unstable();
                 for &s in &self.found {
                     let s = s as usize;
+                    if !range.contains(&s) {
+                        continue;
+                    }
                     let d = x0 - self.sx0[s];
                     let dist = d.length();
                     if dist.is_nan() || dist <= 0.0 {
                         continue; // a particle at the centre has no normal
                     }
                     let n = d / dist;
-                    let gap = dist - radii[s] - e.radius;
-                    let approach = self.grown[s].radius - radii[s] + reach;
+                    let gap = dist - self.sr[s] - e.radius;
+                    let approach = self.grown[s].radius - self.sr[s] + reach;
                     if gap > approach {
                         continue;
                     }
-                    if self.body_of[i] == u32::MAX {
-                        self.body_of[i] = self.v.len() as u32;
-                        self.owner.push((k as u32, i as u32));
-                        self.v.push(if late { v0 + h * g } else { parts.v[i] });
-                        self.w.push((parts.inv_mass)(i));
-                        if rotation {
-                            self.omega.push(Vec3::ZERO);
-                            self.inv_inertia.push(0.0);
-                        }
-                    }
+                    let mut lists = BodyLists {
+                        body_of: &mut self.body_of,
+                        owner: &mut self.owner,
+                        v: &mut self.v,
+                        w: &mut self.w,
+                        omega: &mut self.omega,
+                        inv_inertia: &mut self.inv_inertia,
+                    };
+                    lists.body(k, i, vp, (parts.inv_mass)(i), rotation);
                     let vn0 = n.dot(v0 - self.sv0[s]);
                     self.rows.push(&ContactRow {
                         a: s as u32,
@@ -342,12 +485,92 @@ impl SphereContacts {
                     });
                 }
             }
+            // The triangles' and links' interiors (`surface.rs`).
+            for f in &self.features[k] {
+                let nv = if f[2] == u32::MAX { 2 } else { 3 };
+                let mut xs = [Vec3::ZERO; 3];
+                let mut vps = [Vec3::ZERO; 3];
+                let mut reach: Real = 0.0;
+                for j in 0..nv {
+                    let i = f[j] as usize;
+                    let v0 = self.pv0[k][i];
+                    xs[j] = parts.x[i];
+                    vps[j] = if late { v0 + h * g } else { parts.v[i] };
+                    reach = reach.max(h * v0.length().max(vps[j].length()));
+                }
+                let centre = xs[..nv].iter().copied().sum::<Vec3>() / nv as Real;
+                let size = xs[..nv]
+                    .iter()
+                    .map(|x| x.distance(centre))
+                    .fold(0.0, Real::max);
+                let q = Sphere::new(centre, size + e.radius + reach);
+                self.tree.query_sphere(&q, &mut self.found);
+                self.found.sort_unstable();
+                for &s in &self.found {
+                    let s = s as usize;
+                    if !range.contains(&s) {
+                        continue;
+                    }
+                    let c = self.sx0[s];
+                    let (xc, weights) = if nv == 3 {
+                        closest_on_triangle(c, xs[0], xs[1], xs[2])
+                    } else {
+                        let (xc, t) = closest_on_segment(c, xs[0], xs[1]);
+                        (xc, [1.0 - t, t, 0.0])
+                    };
+                    if weights[..nv].iter().any(|&w| w <= INTERIOR) {
+                        continue; // a lower feature's (an edge's, a particle's) contact
+                    }
+                    let d = xc - c;
+                    let dist = d.length();
+                    if dist.is_nan() || dist <= 0.0 {
+                        continue;
+                    }
+                    let n = d / dist;
+                    let gap = dist - self.sr[s] - e.radius;
+                    let approach = self.grown[s].radius - self.sr[s] + reach;
+                    if gap > approach {
+                        continue;
+                    }
+                    let mut bodies = [u32::MAX; 3];
+                    let mut v0c = Vec3::ZERO;
+                    let mut lists = BodyLists {
+                        body_of: &mut self.body_of,
+                        owner: &mut self.owner,
+                        v: &mut self.v,
+                        w: &mut self.w,
+                        omega: &mut self.omega,
+                        inv_inertia: &mut self.inv_inertia,
+                    };
+                    for j in 0..nv {
+                        let i = f[j] as usize;
+                        bodies[j] = lists.body(k, i, vps[j], (parts.inv_mass)(i), rotation);
+                        v0c += weights[j] * self.pv0[k][i];
+                    }
+                    if nv == 2 {
+                        bodies[2] = bodies[0];
+                    }
+                    let vn0 = n.dot(v0c - self.sv0[s]);
+                    self.surface.push(SurfaceRow {
+                        sphere: s as u32,
+                        bodies,
+                        weights,
+                        n,
+                        lever: dist,
+                        q: contact_rhs(&p, h, gap, vn0),
+                        sigma: p.sigma,
+                        mu: e.friction,
+                        lambda_n: 0.0,
+                        lambda_t: Vec3::ZERO,
+                    });
+                }
+            }
         }
-        self.contacts = self.rows.len();
-        if self.rows.is_empty() {
+        self.contacts = self.rows.len() + self.surface.len();
+        if self.contacts == 0 {
             return Ok(());
         }
-        self.solve_and_apply(h, rb, cloth, ropes, false)
+        self.solve_and_apply(h, &cfg, spheres, cloth, ropes, false)
     }
 
     /// The second pass, after every system's step: the rows of [`SphereContacts::solve`]
@@ -361,17 +584,24 @@ impl SphereContacts {
     pub(crate) fn settle(
         &mut self,
         h: Real,
-        rb: &mut RigidSpheres,
+        spheres: &mut SphereSystems<'_>,
         cloth: Option<&mut SpringSystem>,
         ropes: &mut [Rope],
     ) -> Result<(), (&'static str, String)> {
-        if self.rows.is_empty() {
+        if self.rows.is_empty() && self.surface.is_empty() {
             return Ok(());
         }
-        let ns = rb.len();
-        self.v[..ns].copy_from_slice(rb.velocities());
-        if !self.omega.is_empty() {
-            self.omega[..ns].copy_from_slice(rb.angular_velocities());
+        let cfg = spheres.config();
+        let (nr, ns) = (self.nr, self.ns);
+        let rotation = !self.omega.is_empty();
+        if let Some(rb) = spheres.rigid.as_deref().filter(|_| self.uses[0]) {
+            self.v[..nr].copy_from_slice(rb.velocities());
+            if rotation {
+                self.omega[..nr].copy_from_slice(rb.angular_velocities());
+            }
+        }
+        if let Some(ps) = spheres.particles.as_deref().filter(|_| self.uses[1]) {
+            self.v[nr..ns].copy_from_slice(ps.velocities());
         }
         for (b, &(k, i)) in self.owner.iter().enumerate() {
             let i = i as usize;
@@ -384,7 +614,7 @@ impl SphereContacts {
                 }
             };
         }
-        self.solve_and_apply(h, rb, cloth, ropes, true)
+        self.solve_and_apply(h, &cfg, spheres, cloth, ropes, true)
     }
 
     /// Solves the rows over the bodies' velocities in `v` (and `omega`) and hands each change
@@ -393,14 +623,14 @@ impl SphereContacts {
     fn solve_and_apply(
         &mut self,
         h: Real,
-        rb: &mut RigidSpheres,
+        cfg: &RigidConfig,
+        spheres: &mut SphereSystems<'_>,
         mut cloth: Option<&mut SpringSystem>,
         ropes: &mut [Rope],
         stepped: bool,
     ) -> Result<(), (&'static str, String)> {
-        let ns = rb.len();
+        let (nr, ns) = (self.nr, self.ns);
         let rotation = !self.omega.is_empty();
-        let cfg = *rb.config();
         self.v_in.clear();
         self.v_in.extend_from_slice(&self.v);
         self.omega_in.clear();
@@ -418,11 +648,29 @@ impl SphereContacts {
             omega: &mut self.omega,
             inv_inertia: &self.inv_inertia,
         };
-        self.solver.solve(&mut self.rows, &mut bodies, &settings);
+        if !self.rows.is_empty() {
+            self.solver.solve(&mut self.rows, &mut bodies, &settings);
+        }
+        if !self.surface.is_empty() {
+            // Each pass from zero impulses, after the particle rows, over the same bodies.
+            for r in &mut self.surface {
+                r.lambda_n = 0.0;
+                r.lambda_t = Vec3::ZERO;
+            }
+            let mut b = surface::Bodies {
+                v: &mut self.v,
+                inv_mass: &self.w,
+                omega: &mut self.omega,
+                inv_inertia: &self.inv_inertia,
+            };
+            surface::solve(&mut self.surface, &mut b, cfg.iterations);
+        }
         // Back to the systems, spheres in index order, then particles in body order.
-        if sphere_side() {
-            let hs = if stepped { h } else { 0.0 };
-            for i in 0..ns {
+        let hs = if stepped { h } else { 0.0 };
+        if let Some(rb) = spheres.rigid.as_deref_mut().filter(|_| self.uses[0])
+            && sphere_side()
+        {
+            for i in 0..nr {
                 let dv = self.v[i] - self.v_in[i];
                 let dw = if rotation {
                     self.omega[i] - self.omega_in[i]
@@ -432,6 +680,17 @@ impl SphereContacts {
                 if dv != Vec3::ZERO || dw != Vec3::ZERO {
                     rb.apply_joint_change(i, dv, dw, hs)
                         .map_err(|e: RigidError| ("rigid", e.to_string()))?;
+                }
+            }
+        }
+        if let Some(ps) = spheres.particles.as_deref_mut().filter(|_| self.uses[1])
+            && particle_sphere_side()
+        {
+            for i in nr..ns {
+                let dv = self.v[i] - self.v_in[i];
+                if dv != Vec3::ZERO {
+                    crate::world::particle_joint_change(ps, i - nr, dv, hs)
+                        .map_err(|e: RigidError| ("particles", e.to_string()))?;
                 }
             }
         }

@@ -3,5 +3,6 @@
 //! `[[couple]]` is solved inside the rope's own step (`vsim_spook_solver::Rope::step_attached`).
 
 pub(crate) mod contacts;
+pub(crate) mod surface;
 
 pub(crate) use contacts::SphereContacts;

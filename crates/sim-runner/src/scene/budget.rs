@@ -13,6 +13,7 @@
 //! | cloth particle, implicit Euler | 1 600 | 1 204–1 221 (same grids) |
 //! | rope particle | 1 250 | 920 (Gauss–Seidel) – 989 (direct), ropes of 10³–10⁵ |
 //! | `[springs]` particle, and link | 160 each | 224 per particle + link (chains of 1 000 and 4 000) |
+//! | particle in a `[[collide]]` entry | 1 150 | 880–914 (`ball_into_cloth` at 21² and 51², triangles on); 693–731 with `surface = false` |
 //!
 //! The per-item figures are those measurements rounded up by about 25 % (they are fitted, on
 //! the sizes named; `tests/memory_estimate.rs` checks the estimate against the measured peak on
@@ -45,6 +46,9 @@ pub const CLOTH_EXPLICIT_BYTES: u64 = 800;
 pub const CLOTH_IMPLICIT_BYTES: u64 = 1_600;
 /// Per rope particle.
 pub const ROPE_BYTES: u64 = 1_250;
+/// Per cloth or rope particle of a `[[collide]]` entry (the contact pass's bodies, rows,
+/// start state and surface features).
+pub const COLLIDE_BYTES: u64 = 1_150;
 /// Per `[springs]` particle and per link.
 pub const SPRING_ITEM_BYTES: u64 = 160;
 

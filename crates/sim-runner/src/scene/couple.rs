@@ -1,6 +1,8 @@
 //! `[[couple]]`: joints between systems. Today: a rope's last particle attached to a rigid
-//! sphere by one more SPOOK distance row (a ball on a rope), solved with the rope's links.
+//! sphere or a particle-system sphere by one more SPOOK distance row (a ball on a rope),
+//! solved with the rope's links.
 
+use super::SphereSet;
 use super::fixed::Fixed;
 use super::validate::{self, Check, invalid};
 use serde::Deserialize;
@@ -13,32 +15,39 @@ pub struct CoupleSection {
     /// Index of the `[[ropes]]` entry (from 0) whose last particle is attached.
     pub rope: u64,
     /// Index of the rigid sphere (from 0, in `[rigid]`'s order: listed spheres, then each
-    /// `random` block's) it is attached to.
-    pub rigid: u64,
+    /// `random` block's) it is attached to; exactly one of `rigid` and `particles`.
+    pub rigid: Option<u64>,
+    /// Index of the `[particles]` sphere (from 0, in `[particles]`' order) it is attached to.
+    pub particles: Option<u64>,
     /// The attachment point in the sphere's own frame, relative to its centre, m; default the
     /// centre. At most the radius from the centre.
     pub point: Option<Fixed<3>>,
 }
 
 /// A validated coupling: rope `rope`'s last particle joined to the point `point` (body frame)
-/// of rigid sphere `rigid`; the link's rest length is their distance at load.
+/// of sphere `sphere` of the sphere system `spheres`; the link's rest length is their
+/// distance at load.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Coupling {
     /// Index into [`crate::Scene::ropes`].
     pub rope: usize,
-    /// Index of the rigid sphere.
-    pub rigid: usize,
+    /// The sphere system: `[rigid]` or `[particles]`.
+    pub spheres: SphereSet,
+    /// Index of the sphere in its system.
+    pub sphere: usize,
     /// Attachment point in the sphere's frame, relative to its centre, m.
     pub point: Vec3,
 }
 
 impl CoupleSection {
-    /// Checks the indices against the scene's ropes and rigid spheres (radii `radii`).
+    /// Checks the indices against the scene's ropes, rigid spheres (radii `rigid`) and
+    /// particle-system spheres (radii `particles`).
     pub(super) fn validate(
         &self,
         i: usize,
         ropes: usize,
-        radii: Option<&[f64]>,
+        rigid: Option<&[f64]>,
+        particles: Option<&[f64]>,
     ) -> Check<Coupling> {
         let f = |name: &str| format!("couple[{i}].{name}");
         if self.rope >= ropes as u64 {
@@ -50,24 +59,45 @@ impl CoupleSection {
                 ),
             );
         }
-        let Some(radii) = radii else {
-            return invalid(f("rigid"), "the scene has no [rigid] spheres to attach to");
+        let (spheres, field, index, radii, section) = match (self.rigid, self.particles) {
+            (Some(k), None) => (SphereSet::Rigid, "rigid", k, rigid, "[rigid]"),
+            (None, Some(k)) => (
+                SphereSet::Particles,
+                "particles",
+                k,
+                particles,
+                "[particles]",
+            ),
+            (Some(_), Some(_)) => {
+                return invalid(
+                    f("particles"),
+                    "give either `rigid` or `particles`, not both (one sphere per rope end)",
+                );
+            }
+            (None, None) => {
+                return invalid(
+                    f("rigid"),
+                    "required: the index of the sphere (`rigid = i` or `particles = i`)",
+                );
+            }
         };
-        if self.rigid >= radii.len() as u64 {
+        let Some(radii) = radii else {
             return invalid(
-                f("rigid"),
-                format!(
-                    "no rigid sphere {} (the scene has {})",
-                    self.rigid,
-                    radii.len()
-                ),
+                f(field),
+                format!("the scene has no {section} spheres to attach to"),
+            );
+        };
+        if index >= radii.len() as u64 {
+            return invalid(
+                f(field),
+                format!("no {field} sphere {index} (the scene has {})", radii.len()),
             );
         }
         let point = match &self.point {
             Some(p) => validate::finite_vec(&f("point"), p.0)?,
             None => Vec3::ZERO,
         };
-        let r = radii[self.rigid as usize];
+        let r = radii[index as usize];
         if point.length() > r * (1.0 + 1e-12) {
             return invalid(
                 f("point"),
@@ -79,7 +109,8 @@ impl CoupleSection {
         }
         Ok(Coupling {
             rope: self.rope as usize,
-            rigid: self.rigid as usize,
+            spheres,
+            sphere: index as usize,
             point,
         })
     }

@@ -22,7 +22,7 @@ pub mod validate;
 pub use accuracy::{Accuracy, AccuracySection, PositionBudget};
 pub use budget::{MemoryEstimate, MemoryLimit};
 pub use cloth::{ClothSection, MAX_CLOTH_PARTICLES};
-pub use collide::{CollideSection, CollidingParticles, Collision};
+pub use collide::{CollideSection, CollidingParticles, Collision, SphereSet};
 pub use couple::{CoupleSection, Coupling};
 pub use obstacles::{BoxDesc, BoxKind, ObstaclesSection, PlaneDesc, SphereObstacleDesc};
 pub use particles::{MAX_SPHERES, OctreeSection, ParticlesSection, RandomSpheres, SphereEntry};
@@ -363,6 +363,17 @@ impl SceneFile {
                 budget::SPRING_ITEM_BYTES,
             );
         }
+        for (i, c) in self.collide.iter().enumerate() {
+            let n = match (c.particles.as_str(), c.rope) {
+                ("cloth", _) => self.cloth.as_ref().map_or(0, |c| c.nu.saturating_mul(c.nv)),
+                (_, Some(r)) => usize::try_from(r)
+                    .ok()
+                    .and_then(|r| self.ropes.get(r))
+                    .map_or(0, |r| r.particles),
+                _ => 0,
+            };
+            e.add(format!("collide[{i}]"), n, budget::COLLIDE_BYTES);
+        }
         (e, capped)
     }
 
@@ -407,9 +418,12 @@ impl SceneFile {
         let radii: Option<Vec<Real>> = rigid
             .as_ref()
             .map(|r| r.spheres.iter().map(|s| s.radius).collect());
+        let particle_radii: Option<Vec<Real>> = particles
+            .as_ref()
+            .map(|p| p.spheres.iter().map(|s| s.radius).collect());
         let mut couple = Vec::with_capacity(self.couple.len());
         for (i, c) in self.couple.iter().enumerate() {
-            let c = c.validate(i, ropes.len(), radii.as_deref())?;
+            let c = c.validate(i, ropes.len(), radii.as_deref(), particle_radii.as_deref())?;
             let (d, m) = (&ropes[c.rope], ropes[c.rope].method);
             if m.substeps != 1
                 || m.projection_iterations != 0
@@ -448,14 +462,20 @@ impl SceneFile {
         }
         let mut collide = Vec::with_capacity(self.collide.len());
         for (i, c) in self.collide.iter().enumerate() {
-            let c = c.validate(i, cloth.is_some(), ropes.len(), rigid.is_some())?;
+            let c = c.validate(
+                i,
+                cloth.is_some(),
+                ropes.len(),
+                rigid.is_some(),
+                particles.is_some(),
+            )?;
             if collide
                 .iter()
-                .any(|o: &Collision| o.particles == c.particles)
+                .any(|o: &Collision| o.particles == c.particles && o.spheres == c.spheres)
             {
                 return invalid(
                     format!("collide[{i}].particles"),
-                    "these particles already collide with the rigid spheres (one entry each)",
+                    "these particles already collide with these spheres (one entry per pair)",
                 );
             }
             collide.push(c);

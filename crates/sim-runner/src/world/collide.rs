@@ -1,31 +1,34 @@
 //! The step of a world with `[[collide]]` (docs/physics.md#particle-sphere-contact): the
 //! systems whose particles collide step first, then the particle–sphere contacts are solved,
-//! then the rigid spheres step (and after them the ropes, when one hangs on a sphere), then the
-//! contacts' second pass.
+//! then the sphere systems step (the particle system's spheres, then the rigid spheres; after
+//! them the ropes, when one hangs on a sphere), then the contacts' second pass.
 
 use super::ropes::Ropes;
-use super::spheres::Rigid;
+use super::spheres::{Particles, Rigid};
 use super::springs::{Kind, Springs};
 use super::system::{Failure, System};
 use super::{StepReport, World};
+use crate::couple::contacts::SphereSystems;
 use std::any::Any;
-use vsim_rigid::RigidSpheres;
+use vsim_rigid::{ParticleSystem, RigidSpheres};
 use vsim_spook_solver::Rope;
 use vsim_springs::SpringSystem;
 
-/// The rigid spheres, the cloth and the ropes of `systems`, each mutably.
+/// The sphere systems, the cloth and the ropes of `systems`, each mutably.
 fn parts(
     systems: &mut [Box<dyn System>],
-) -> (
-    Option<&mut RigidSpheres>,
-    Option<&mut SpringSystem>,
-    &mut [Rope],
-) {
-    let (mut rigid, mut cloth, mut ropes) = (None, None, &mut [][..]);
+) -> (SphereSystems<'_>, Option<&mut SpringSystem>, &mut [Rope]) {
+    let (mut rigid, mut particles, mut cloth, mut ropes) = (None, None, None, &mut [][..]);
     for s in systems.iter_mut() {
         let s = &mut **s as &mut dyn Any;
         if s.is::<Rigid>() {
-            rigid = s.downcast_mut::<Rigid>().map(|r| &mut r.sys);
+            rigid = s
+                .downcast_mut::<Rigid>()
+                .map(|r| &mut r.sys as &mut RigidSpheres);
+        } else if s.is::<Particles>() {
+            particles = s
+                .downcast_mut::<Particles>()
+                .map(|p| &mut p.0 as &mut ParticleSystem);
         } else if s.is::<Springs>() {
             if let Some(c) = s.downcast_mut::<Springs>()
                 && c.kind == Kind::Cloth
@@ -36,7 +39,7 @@ fn parts(
             ropes = &mut r.ropes[..];
         }
     }
-    (rigid, cloth, ropes)
+    (SphereSystems { rigid, particles }, cloth, ropes)
 }
 
 impl World {
@@ -62,23 +65,22 @@ impl World {
         }
         let late_ropes = c.late_ropes();
         let is = |s: &dyn System, name: &str| s.name() == name;
+        let sphere_system = |s: &dyn System| is(s, "rigid") || is(s, "particles");
         // The systems whose particles step before the spheres.
         for i in 0..self.systems.len() {
             let s = &*self.systems[i];
-            if is(s, "rigid") || (late_ropes && is(s, "rope")) {
+            if sphere_system(s) || (late_ropes && is(s, "rope")) {
                 continue;
             }
             self.step_system(i, report)?;
         }
         let fail = |(subsystem, reason): (&'static str, String)| Failure::new(subsystem, reason);
         {
-            let (rigid, cloth, ropes) = parts(&mut self.systems);
-            if let Some(rb) = rigid {
-                c.solve(dt, rb, cloth, ropes).map_err(fail)?;
-                report.contacts += c.contacts;
-            }
+            let (mut spheres, cloth, ropes) = parts(&mut self.systems);
+            c.solve(dt, &mut spheres, cloth, ropes).map_err(fail)?;
+            report.contacts += c.contacts;
         }
-        for name in ["rigid", "rope"] {
+        for name in ["particles", "rigid", "rope"] {
             if name == "rope" && !late_ropes {
                 continue;
             }
@@ -86,10 +88,8 @@ impl World {
                 self.step_system(i, report)?;
             }
         }
-        let (rigid, cloth, ropes) = parts(&mut self.systems);
-        if let Some(rb) = rigid {
-            c.settle(dt, rb, cloth, ropes).map_err(fail)?;
-        }
+        let (mut spheres, cloth, ropes) = parts(&mut self.systems);
+        c.settle(dt, &mut spheres, cloth, ropes).map_err(fail)?;
         Ok(())
     }
 }

@@ -1,19 +1,23 @@
 //! The ropes in the world (`[[ropes]]`), one system for all of them, and their coupling to the
-//! rigid spheres (`[[couple]]`: a rope's last particle on a sphere).
+//! rigid or particle-system spheres (`[[couple]]`: a rope's last particle on a sphere).
 //!
 //! The coupling, in the step's order: before any system steps ([`System::begin_step`]) each
-//! coupled rope records its sphere's state as the joint's start state; the rigid spheres step
+//! coupled rope records its sphere's state as the joint's start state; the sphere systems step
 //! (gravity and contacts); then the rope solves its links and the joint row with the sphere's
 //! new velocity ([`Rope::step_attached`]) and the sphere takes the joint's velocity change
-//! ([`RigidSpheres::apply_joint_change`]) before the next rope steps.
+//! as if it had been in its own step (`v += dv`, `x += h dv`:
+//! [`RigidSpheres::apply_joint_change`]; a particle-system sphere, which does not rotate,
+//! through its setters) before the next rope steps.
 
-use super::spheres::Rigid;
+use super::spheres::{Particles, Rigid};
 use super::system::{Failure, Others, System, energy_failure, energy_finite, refused};
 use super::{Param, PolylineView, StepReport};
 use crate::error::RunError;
+use crate::scene::SphereSet;
 use crate::snapshot::{Snapshot, StateHasher};
+use std::any::Any;
 use vsim_math::{Real, Vec3};
-use vsim_rigid::{RigidError, RigidSpheres};
+use vsim_rigid::{ParticleSystem, RigidError, RigidSpheres};
 use vsim_spook_solver::{AttachedBody, Rope, RopeDesc, SpookError};
 
 /// A rope end attached to a rigid sphere, and the sphere's state at the start of the step in
@@ -21,6 +25,7 @@ use vsim_spook_solver::{AttachedBody, Rope, RopeDesc, SpookError};
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct RopeOnSphere {
     pub(crate) rope: usize,
+    pub(crate) spheres: SphereSet,
     pub(crate) sphere: usize,
     pub(crate) body: AttachedBody,
 }
@@ -48,6 +53,56 @@ pub(crate) fn attached_body(rb: &RigidSpheres, i: usize) -> Result<AttachedBody,
     })
 }
 
+/// Sphere `i` of the particle system as a rope's attached body (no rotation: zero inverse
+/// inertia, so the joint only translates it).
+pub(crate) fn particle_body(p: &ParticleSystem, i: usize) -> Result<AttachedBody, RigidError> {
+    if i >= p.len() {
+        return Err(RigidError::IndexOutOfRange {
+            index: i,
+            len: p.len(),
+        });
+    }
+    Ok(AttachedBody {
+        position: p.positions()[i],
+        orientation: vsim_math::Quat::IDENTITY,
+        velocity_start: p.velocities()[i],
+        angular_velocity_start: Vec3::ZERO,
+        velocity: p.velocities()[i],
+        angular_velocity: Vec3::ZERO,
+        inv_mass: 1.0 / p.masses()[i],
+        inv_inertia: 0.0,
+    })
+}
+
+/// Sphere `i` of `set` as a rope's attached body, if `system` is that sphere system.
+pub(crate) fn sphere_body(
+    system: &dyn Any,
+    set: SphereSet,
+    i: usize,
+) -> Option<Result<AttachedBody, RigidError>> {
+    match set {
+        SphereSet::Rigid => system
+            .downcast_ref::<Rigid>()
+            .map(|r| attached_body(&r.sys, i)),
+        SphereSet::Particles => system
+            .downcast_ref::<Particles>()
+            .map(|p| particle_body(&p.0, i)),
+    }
+}
+
+/// Applies a joint's velocity change `dv` after the particle system's step of length `h`:
+/// `v += dv`, `x += h dv`.
+pub(crate) fn particle_joint_change(
+    p: &mut ParticleSystem,
+    i: usize,
+    dv: Vec3,
+    h: Real,
+) -> Result<(), RigidError> {
+    let (x, v) = (p.positions()[i], p.velocities()[i]);
+    p.set_velocity(i, v + dv)?;
+    p.set_position(i, x + h * dv)
+}
+
 /// Every rope of the scene.
 pub(crate) struct Ropes {
     pub(crate) ropes: Vec<Rope>,
@@ -60,17 +115,81 @@ pub(crate) struct Ropes {
     pub(crate) couplings: Vec<RopeOnSphere>,
 }
 
+/// The subsystem name of a sphere system, for failures.
+fn set_name(set: SphereSet) -> &'static str {
+    match set {
+        SphereSet::Rigid => "rigid",
+        SphereSet::Particles => "particles",
+    }
+}
+
+/// One step of rope `r` hanging on `c`'s sphere, whose system has stepped: the joint solve
+/// with the sphere's new velocity, then the joint's change applied to the sphere. Without the
+/// sphere's system (never, once built) the rope steps alone.
+fn step_coupled(
+    r: &mut Rope,
+    c: &mut RopeOnSphere,
+    dt: Real,
+    others: &mut Others<'_>,
+) -> Result<Result<vsim_spook_solver::StepStats, SpookError>, Failure> {
+    let set = c.spheres;
+    let fail = |e: RigidError| Failure::new(set_name(set), e.to_string());
+    match c.spheres {
+        SphereSet::Rigid => {
+            let Some(Rigid { sys: rb, .. }) = others.get_mut::<Rigid>() else {
+                return Ok(r.step(dt));
+            };
+            // The sphere's step is done: its velocities now hold gravity and contacts.
+            c.body.velocity = rb.velocities()[c.sphere];
+            c.body.angular_velocity = rb
+                .angular_velocities()
+                .get(c.sphere)
+                .copied()
+                .unwrap_or(Vec3::ZERO);
+            let (v, w) = (c.body.velocity, c.body.angular_velocity);
+            let s = r.step_attached(dt, &mut c.body);
+            if s.is_ok() {
+                rb.apply_joint_change(
+                    c.sphere,
+                    c.body.velocity - v,
+                    c.body.angular_velocity - w,
+                    dt,
+                )
+                .map_err(fail)?;
+            }
+            Ok(s)
+        }
+        SphereSet::Particles => {
+            let Some(Particles(p)) = others.get_mut::<Particles>() else {
+                return Ok(r.step(dt));
+            };
+            c.body.velocity = p.velocities()[c.sphere];
+            c.body.angular_velocity = Vec3::ZERO;
+            let v = c.body.velocity;
+            let s = r.step_attached(dt, &mut c.body);
+            if s.is_ok() {
+                particle_joint_change(p, c.sphere, c.body.velocity - v, dt).map_err(fail)?;
+            }
+            Ok(s)
+        }
+    }
+}
+
 impl System for Ropes {
     fn name(&self) -> &'static str {
         "rope"
     }
 
     fn begin_step(&mut self, others: &Others<'_>) -> Result<(), Failure> {
-        if let Some(r) = others.get::<Rigid>() {
-            for c in &mut self.couplings {
-                c.body = attached_body(&r.sys, c.sphere)
-                    .map_err(|e| Failure::new("rigid", e.to_string()))?;
-            }
+        let rigid = others.get::<Rigid>();
+        let particles = others.get::<Particles>();
+        for c in &mut self.couplings {
+            let body = match (c.spheres, rigid, particles) {
+                (SphereSet::Rigid, Some(r), _) => attached_body(&r.sys, c.sphere),
+                (SphereSet::Particles, _, Some(p)) => particle_body(&p.0, c.sphere),
+                _ => continue,
+            };
+            c.body = body.map_err(|e| Failure::new(set_name(c.spheres), e.to_string()))?;
         }
         Ok(())
     }
@@ -81,32 +200,11 @@ impl System for Ropes {
         others: &mut Others<'_>,
         report: &mut StepReport,
     ) -> Result<(), Failure> {
-        let mut rigid = others.get_mut::<Rigid>();
         for (i, r) in self.ropes.iter_mut().enumerate() {
             let coupled = self.couplings.iter_mut().find(|c| c.rope == i);
-            let s = match (coupled, rigid.as_deref_mut()) {
-                (Some(c), Some(Rigid { sys: rb, .. })) => {
-                    // The sphere's step is done: its velocities now hold gravity and contacts.
-                    c.body.velocity = rb.velocities()[c.sphere];
-                    c.body.angular_velocity = rb
-                        .angular_velocities()
-                        .get(c.sphere)
-                        .copied()
-                        .unwrap_or(Vec3::ZERO);
-                    let (v, w) = (c.body.velocity, c.body.angular_velocity);
-                    let s = r.step_attached(dt, &mut c.body);
-                    if s.is_ok() {
-                        rb.apply_joint_change(
-                            c.sphere,
-                            c.body.velocity - v,
-                            c.body.angular_velocity - w,
-                            dt,
-                        )
-                        .map_err(|e| Failure::new("rigid", e.to_string()))?;
-                    }
-                    s
-                }
-                _ => r.step(dt),
+            let s = match coupled {
+                Some(c) => step_coupled(r, c, dt, others)?,
+                None => r.step(dt),
             };
             let s = s.map_err(|e| match e {
                 SpookError::Diverged(d) => {

@@ -5,7 +5,7 @@
 import * as THREE from 'three';
 import { OrbitControls } from '/OrbitControls.js';
 
-const VERSION = 3;
+const VERSION = 4;
 const KIND = { SCENE: 1, FRAME: 2, NOTICE: 3, CATALOG: 4 };
 const CMD = { PLAY: 1, PAUSE: 2, STEP: 3, RESET: 4, SPEED: 5, SET_PARAM: 6, DRAG: 7, RELEASE: 8, LOAD: 9, ACK: 10 };
 const QUANTITY = { PENETRATION: 1, ROPE: 2 };
@@ -76,6 +76,8 @@ function decodeFrame(r) {
     step: r.u64(), time: r.f64(), kinetic: r.f64(), potential: r.f64(), contacts: r.u32(),
     maxPen: r.f64(), maxPenRatio: r.f64(), maxRelViolation: r.f64(), stepSeconds: r.f64(), running: r.u8() !== 0, speed: r.f64(), params: [],
   };
+  f.phases = [];
+  for (let n = r.u8(); n > 0; n--) f.phases.push({ system: r.str8(), broad: r.f64(), narrow: r.f64(), solve: r.f64(), integrate: r.f64() });
   for (let n = r.u16(); n > 0; n--) f.params.push(r.f64());
   f.bodies = r.f32s(r.u32());
   f.meshes = []; for (let n = r.u32(); n > 0; n--) f.meshes.push(r.f32s(r.u32()));
@@ -515,6 +517,12 @@ function onScene(s) {
   status.scene = s.name;
   publish();
 }
+// Each timed system's phases of the last step (broad, narrow, solve, integrate), in ms.
+function phaseLines(phases) {
+  const ms = (x) => (1e3 * x).toPrecision(3);
+  return phases.map((p) => `${p.system.padEnd(9)} broad ${ms(p.broad)} · narrow ${ms(p.narrow)} · solve ${ms(p.solve)} · integrate ${ms(p.integrate)} ms\n`).join('');
+}
+
 function onFrame(f) {
   if (status.frames === 0) status.firstStep = f.step;
   status.frames += 1; status.step = f.step; status.time = f.time; status.running = f.running;
@@ -532,8 +540,10 @@ function onFrame(f) {
     (q & QUANTITY.PENETRATION ? `contacts  ${f.contacts}\nmax pen.  ${f.maxPen.toExponential(3)} m (${(100 * f.maxPenRatio).toFixed(3)} %)\n` : '') +
     (q & QUANTITY.ROPE ? `stretch   ${(100 * f.maxRelViolation).toExponential(3)} %\n` : '') +
     `step took ${(1e3 * f.stepSeconds).toPrecision(3)} ms (wall)\n` +
+    phaseLines(f.phases) +
     `${f.running ? 'running' : 'paused'} at ${f.speed}× real time`;
   status.stepSeconds = f.stepSeconds;
+  status.phases = f.phases;
   publish();
 }
 

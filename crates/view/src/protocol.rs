@@ -39,6 +39,9 @@
 //! u64 step, f64 time, kinetic, potential, u32 contacts, f64 max_penetration,
 //! f64 max_penetration_ratio, f64 max_rel_violation, f64 step_seconds (wall time of the last
 //! step, measured by the viewer), u8 running, f64 speed,
+//! u8 timed     then per system that times its phases (`World::for_each_phase_times`, in the
+//!              world's order): u8 name length, name (UTF-8), f64 broad, narrow, solve,
+//!              integrate (s, the last step's)
 //! u16 params   then f64 value per param (the values the simulation uses now)
 //! u32 bodies   then f32 x, y, z per body
 //! u32 meshes   then per mesh: u32 vertices, then f32 x, y, z per vertex
@@ -62,8 +65,8 @@ use vsim_math::Real;
 
 /// Protocol version, the first byte of every message. 2: the catalog, the load command,
 /// integer and choice parameters, the scene's name and quantities, the rope violation.
-/// 3: the planner's choice in the scene message.
-pub const VERSION: u8 = 3;
+/// 3: the planner's choice in the scene message. 4: each system's phase times in the frame.
+pub const VERSION: u8 = 4;
 /// Kind byte of a scene message.
 pub const KIND_SCENE: u8 = 1;
 /// Kind byte of a frame message.
@@ -368,6 +371,9 @@ pub struct FrameMsg {
     pub running: bool,
     /// Simulated seconds per wall-clock second.
     pub speed: f64,
+    /// Each timed system's phases in the last step: name, then broad, narrow, solve and
+    /// integrate, s (at most 255 systems).
+    pub phases: Vec<(String, [f64; 4])>,
     /// Current parameter values, in the scene message's order.
     pub params: Vec<f64>,
     /// Body centres, m.
@@ -522,6 +528,13 @@ impl FrameMsg {
         }
         out.push(u8::from(self.running));
         out.extend_from_slice(&self.speed.to_le_bytes());
+        out.push(self.phases.len().min(255) as u8);
+        for (name, t) in self.phases.iter().take(255) {
+            put_str8(out, name);
+            for x in t {
+                out.extend_from_slice(&x.to_le_bytes());
+            }
+        }
         out.extend_from_slice(&(self.params.len().min(u16::MAX as usize) as u16).to_le_bytes());
         for v in self.params.iter().take(u16::MAX as usize) {
             out.extend_from_slice(&v.to_le_bytes());
@@ -715,6 +728,11 @@ pub fn decode_server(b: &[u8]) -> Result<ServerMsg, Malformed> {
                 speed: r.f64()?,
                 ..FrameMsg::default()
             };
+            for _ in 0..r.u8()? {
+                let name = r.str8()?;
+                f.phases
+                    .push((name, [r.f64()?, r.f64()?, r.f64()?, r.f64()?]));
+            }
             for _ in 0..r.u16()? {
                 f.params.push(r.f64()?);
             }
@@ -871,6 +889,7 @@ mod tests {
             step_seconds: 1e-4,
             running: true,
             speed: 0.5,
+            phases: vec![("rigid".into(), [1e-5, 2e-5, 3e-5, 4e-6])],
             params: vec![0.01],
             bodies: vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
             meshes: vec![vec![[0.0; 3]; 4]],

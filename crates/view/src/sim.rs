@@ -190,6 +190,8 @@ impl Sim {
         self.scene = entry.scene.clone();
         self.params = params::describe(&self.scene, &world);
         self.world = world;
+        // The page shows each system's phase times live (a clock read per phase and step).
+        self.world.set_timings(true);
         self.current = index;
         self.diverged = false;
         self.held = None;
@@ -223,6 +225,14 @@ impl Sim {
         f.step_seconds = self.step_seconds;
         f.running = self.running;
         f.speed = self.speed;
+        f.phases.clear();
+        self.world.for_each_phase_times(|name, t| {
+            let s = |d: std::time::Duration| d.as_secs_f64();
+            f.phases.push((
+                name.to_string(),
+                [s(t.broad), s(t.narrow), s(t.solve), s(t.integrate)],
+            ));
+        });
         params::values(&self.world, &mut f.params);
         f.bodies.clear();
         self.world.for_each_body(|_, x, _, _| f.bodies.push(v3(x)));
@@ -383,7 +393,8 @@ pub fn run(catalog: Catalog, rx: &Receiver<ToSim>) -> Result<(), vsim_sim_runner
         .ok_or_else(|| vsim_sim_runner::RunError::Usage("no scene to view".into()))?
         .scene
         .clone();
-    let (world, plan) = vsim_sim_runner::plan::planned_world(&scene, scene.steps)?;
+    let (mut world, plan) = vsim_sim_runner::plan::planned_world(&scene, scene.steps)?;
+    world.set_timings(true);
     let params = params::describe(&scene, &world);
     let mut sim = Sim {
         catalog,

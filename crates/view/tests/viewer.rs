@@ -553,6 +553,56 @@ fn cloth_rope_and_rigid_bodies_can_be_dragged_and_pins_are_named() {
 }
 
 #[test]
+fn a_dragged_coupled_body_pulls_the_bodies_joined_to_it_and_phase_times_arrive() {
+    // The ball hung on a rope (`[[couple]]`): rigid sphere 0, then 100 pile spheres, then the
+    // rope's 8 particles (the last one on the ball's top). Pulling the ball 0.5 m up drags the
+    // rope's end with it through the joint.
+    let (server, _) = start("scenes/rope_ball_pile.toml");
+    let mut c = Client::connect(&server);
+    let s = c.scene();
+    let end = s.polylines[0].first_body + 7;
+    assert_eq!(end, 108);
+    let f = c.frame_where(|f| f.step > 0);
+    // Each timed system's phase times of the last step, live: the rigid spheres time theirs.
+    let rigid = f
+        .phases
+        .iter()
+        .find(|(name, _)| name == "rigid")
+        .unwrap_or_else(|| panic!("no rigid phase times in {:?}", f.phases));
+    assert!(
+        rigid.1.iter().all(|t| t.is_finite() && *t >= 0.0) && rigid.1.iter().sum::<f64>() > 0.0,
+        "rigid phases {:?}",
+        rigid.1
+    );
+    let p = f.bodies[0];
+    let target = [f64::from(p[0]), f64::from(p[1]) + 0.5, f64::from(p[2])];
+    let (before, after) = drag_for(&mut c, 0, target, 30);
+    assert!(
+        dist(after, target) < 0.5 * dist(before, target),
+        "the ball went from {before:?} to {after:?}, target {target:?}"
+    );
+    c.send(&Command::Pause);
+    let g = c.frame_where(|g| !g.running);
+    let (ball, rope_end) = (g.bodies[0], g.bodies[end as usize]);
+    // The attachment point is on the ball's surface (0.2 m from its centre, wherever the ball
+    // turned), the joining link 0.05 m: the rope's end within 0.25 m of the centre, up to the
+    // joint's stretch (2 cm allowed).
+    let centre = ball.map(f64::from);
+    let gap = dist(rope_end, centre);
+    assert!(
+        gap < 0.27,
+        "the rope's end {rope_end:?} is {gap} m from the ball's centre {centre:?}"
+    );
+    let moved = f64::from(rope_end[1]) - f64::from(f.bodies[end as usize][1]);
+    assert!(
+        moved > 0.25,
+        "the rope's end rose only {moved} m with the ball"
+    );
+    assert!(c.notices.is_empty(), "{:?}", c.notices);
+    server.shutdown();
+}
+
+#[test]
 fn malformed_and_oversized_messages_are_refused_and_the_simulation_goes_on() {
     let (server, scene) = start("scenes/bounce.toml");
     let mut c = Client::connect(&server);

@@ -419,14 +419,16 @@ fn unconverged_joint_solve_falls_back_to_the_split_solve_exactly() {
     assert_eq!(lt_joint, lt_split);
 }
 
-/// Factor reuse: an island keeps its symbolic analysis while its rows are the same body
-/// pairs, across solves (steps) and when the islands are renumbered (one ahead of it
-/// vanishes), and reusing it gives the bits of a fresh solver's analysis.
+/// Factor reuse: each island keeps its symbolic analysis while its rows are the same body
+/// pairs, across solves (steps), and the reused analysis gives the bits of a fresh one.
+/// (Islands are matched to their cached analysis by slot, the order of the direct islands:
+/// moving analyses between slots when islands are renumbered was tried and dropped, as the
+/// slots' buffers then keep growing and the elastic gas allocated inside steps.)
 #[test]
-fn island_analysis_is_reused_across_solves_and_renumbering() {
+fn island_analysis_is_reused_across_solves() {
     let (mut inv_mass, mut v, x_rows) = random_island(12, 30, 11);
-    // A second island: two more bodies, after the first ones, one row each to the static
-    // body (index 12 of the first island) and one between them.
+    // A second island: two more bodies, one row each to the static body (index 12 of the
+    // first island) and one between them.
     let s = 12u32;
     inv_mass.extend([0.5, 0.25]);
     v.extend([Vec3::new(0.0, -1.0, 0.0), Vec3::new(0.3, -0.5, 0.1)]);
@@ -473,19 +475,15 @@ fn island_analysis_is_reused_across_solves_and_renumbering() {
         let st = solver.solve(&mut r, &mut bodies, &settings);
         (r.lambda_n.clone(), vel, st)
     };
-    // Island y first (slot 0), then x (slot 1).
     let both: Vec<ContactRow> = y_rows.iter().chain(&x_rows).copied().collect();
     let mut solver = ContactSolver::new();
     let (_, _, st) = run(&mut solver, &both);
     assert_eq!((st.direct_islands, st.analyses), (2, 2), "{st:?}");
-    // The same rows again: no analysis.
-    let (_, _, st) = run(&mut solver, &both);
+    // The same rows again: no analysis, and the bits of a fresh solver.
+    let (lam, vel, st) = run(&mut solver, &both);
     assert_eq!(st.analyses, 0, "{st:?}");
-    // Island y gone: x is now the first direct island and finds its analysis in slot 1.
-    let (lam, vel, st) = run(&mut solver, &x_rows);
-    assert_eq!((st.direct_islands, st.analyses), (1, 0), "{st:?}");
-    let (lam0, vel0, st0) = run(&mut ContactSolver::new(), &x_rows);
-    assert_eq!(st0.analyses, 1);
+    let (lam0, vel0, st0) = run(&mut ContactSolver::new(), &both);
+    assert_eq!(st0.analyses, 2);
     assert_eq!(lam, lam0);
     assert_eq!(vel, vel0);
 }

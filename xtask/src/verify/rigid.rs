@@ -11,7 +11,8 @@ use vsim_math::{Real, Vec3};
 use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres, SphereDesc, StaticShape};
 use vsim_testkit::rigid::{RunOutcome, penetration_stats, run_scene};
 use vsim_testkit::scenes::rigid::{
-    RigidScene, column, gas, heavy_on_settled_pile, pit, pyramid_3d, pyramid_321, random_stack,
+    RigidScene, column, gas, heavy_on_settled_pile, pit, pyramid_2d, pyramid_3d, pyramid_321,
+    random_stack,
 };
 
 use super::{Check, Rows, Scenario};
@@ -66,6 +67,10 @@ pub fn scenarios() -> Vec<Scenario> {
         Scenario {
             name: "rigid/pyramid_3d_1000",
             run: pyramid_3d_1000,
+        },
+        Scenario {
+            name: "rigid/pyramid_20_layers_1000",
+            run: pyramid_20_layers,
         },
         Scenario {
             name: "rigid/heavy_on_pile",
@@ -770,6 +775,92 @@ fn pyramid_3d_1000(_: &Path) -> Rows {
         Check::AtMost,
     )
     .closed_form();
+    rows
+}
+
+/// The 20-layer plane pyramid (210 frictionless spheres, ~590 rows in one island, a
+/// hyperstatic packing: `D` is singular without the compliance floor) with a 1000× top, 60 s
+/// at h = 1/60: with `solver = "direct"` the top sinks less than 1 % of r and the kinetic
+/// energy over the last 6 s stays below 1e-8 of the potential scale (issue 11's targets).
+/// Projected Newton at the floor alone does not settle (563 rounds on the first step);
+/// continuation in the floor (1e-2, 1e-4, 1e-6, 1e-8) does. The rounds are recorded: the
+/// first step's and the most of any later step. `solver = "auto"` keeps Gauss–Seidel on
+/// islands above 512 rows, so the pyramid collapses under the shipped defaults: a
+/// documented-defect row that turns red when Auto gets it right.
+fn pyramid_20_layers(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let direct = RigidConfig {
+        solver: ContactMethod::Direct,
+        ..RigidConfig::default()
+    };
+    let sc = pyramid_2d(20, 1000.0, direct);
+    let mut sys = sc.build().expect("builds");
+    let top = sc.spheres.len() - 1;
+    let (y0, r) = (sc.spheres[top].position.y, sc.spheres[top].radius);
+    let scale = sc.potential_scale();
+    let steps = (PYR_SECONDS / sc.h).round() as usize;
+    let (mut sink, mut ke, mut ok) = (0.0 as Real, 0.0 as Real, true);
+    let (mut first_rounds, mut later_rounds, mut fallbacks, mut continued) = (0, 0, 0, 0);
+    for i in 0..steps {
+        let Ok(st) = sys.step(sc.h) else {
+            ok = false;
+            break;
+        };
+        let s = st.solve;
+        if i == 0 {
+            first_rounds = s.rounds;
+        } else {
+            later_rounds = later_rounds.max(s.rounds);
+        }
+        fallbacks += s.fallbacks;
+        continued += s.continued;
+        sink = sink.max((y0 - sys.positions()[top].y) / r);
+        if 10 * i >= 9 * steps {
+            ke = ke.max(sys.kinetic_energy() / scale);
+        }
+    }
+    rows.check_true("direct: no divergence", ok).closed_form();
+    rows.check(
+        "direct: top sink over 60 s / r",
+        sink,
+        PYR_SINK,
+        Check::AtMost,
+    )
+    .closed_form();
+    rows.check(
+        "direct: KE over the last 6 s / PE scale",
+        ke,
+        PYR_KE,
+        Check::AtMost,
+    )
+    .closed_form();
+    rows.check(
+        "direct: islands handed to Gauss-Seidel (rounds ran out) over 60 s",
+        fallbacks as Real,
+        0.0,
+        Check::Exact,
+    )
+    .closed_form();
+    rows.record(
+        "direct: projected-Newton rounds, first step",
+        first_rounds as Real,
+    );
+    rows.record(
+        "direct: most projected-Newton rounds of a later step",
+        later_rounds as Real,
+    );
+    rows.record(
+        "direct: island solves by continuation over 60 s",
+        continued as Real,
+    );
+    let o = outcome(&pyramid_2d(20, 1000.0, RigidConfig::default()), 10.0);
+    rows.check(
+        "auto (Gauss-Seidel above 512 rows): top sink over 10 s / r (fails while >= the target 0.01)",
+        o.top_sink,
+        PYR_SINK,
+        Check::AtLeast,
+    )
+    .regression();
     rows
 }
 

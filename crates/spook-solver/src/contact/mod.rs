@@ -22,7 +22,9 @@
 //!    set; then `iterations` projected Gauss–Seidel sweeps of the friction discs around those
 //!    fixed normals; then the normals again with the same factor (new right-hand side), and
 //!    the friction impulses clamped to the new discs. Dependent rows (a singular `D`) are
-//!    handled by the factorisation's pivot threshold ([`PIVOT_TOL`]).
+//!    handled by the factorisation's pivot threshold ([`PIVOT_TOL`]); an island that does
+//!    not settle at the compliance floor is solved by continuation in the floor
+//!    (`CONTINUATION`), then, if still unsettled, handed to Gauss–Seidel.
 //! 5. **Gauss–Seidel islands**: `iterations` projected sweeps over their rows, normals and
 //!    friction together (docs/physics.md#gauss-seidel), with the residual of the last sweep, by the coloured
 //!    block kernel (`kernel.rs`): solver bodies in one compact array, the rows in
@@ -52,6 +54,13 @@ use primal::{PrimalFactor, PrimalScratch};
 
 /// Projected-Newton rounds of the exact (unfloored) attempt before the compliance floor is tried.
 const EXACT_ROUNDS: u32 = 16;
+
+/// Compliance floors of the continuation of a floored island whose solve did not settle
+/// (relative, like [`ContactSettings::sigma_floor`]), largest first. Measured on the first
+/// step of the 20-layer plane pyramid with a 1000× top (592 rows; issue 11): at the floor
+/// 1e-8 alone projected Newton had not settled after 563 rounds; from 1e-2 down by factors of
+/// 100 the four solves took 44, 6, 1 and 1 rounds (by factors of 10: 44, 9, 6, 2, 1, 1, 1).
+const CONTINUATION: [Real; 3] = [1e-2, 1e-4, 1e-6];
 
 /// How an island's normal rows are solved.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -210,6 +219,10 @@ pub struct ContactStats {
     /// Direct islands whose active set did not settle within `max_rounds` and were handed
     /// to Gauss–Seidel.
     pub fallbacks: usize,
+    /// Floored direct islands whose solve did not settle at `sigma_floor` and were solved
+    /// again by continuation in the floor (1e-2, 1e-4, 1e-6, then `sigma_floor`, each from
+    /// the one before); their rounds are counted in `rounds`.
+    pub continued: usize,
     /// Rows found dependent by the factorisations (pivot threshold).
     pub dependent_rows: usize,
     /// Nonzeros of the direct islands' factors `L`.
@@ -378,17 +391,6 @@ impl ContactSolver {
                 self.primal_factors.push(PrimalFactor::default());
             }
             let isl = self.islands.rows_of(i);
-            // Factor reuse across steps when islands are renumbered (one appears, splits or
-            // merges ahead of this one): a later slot that holds this island's pattern is
-            // swapped in, so its analysis (and its `floored` flag) follow the island.
-            if !self.factors[slot].matches(rows, isl) {
-                let later =
-                    (slot + 1..self.factors.len()).find(|&s| self.factors[s].matches(rows, isl));
-                if let Some(s) = later {
-                    self.factors.swap(slot, s);
-                    self.primal_factors.swap(slot, s);
-                }
-            }
             let f = &mut self.factors[slot];
             slot += 1;
             let friction = isl.iter().any(|&k| rows.mu[k as usize] > 0.0);
@@ -451,6 +453,26 @@ impl ContactSolver {
                 o.factorisations += first;
                 o.rounds += first_rounds;
                 o.analysed |= analysed;
+            }
+            if f.floored && sf > 0.0 && !o.converged {
+                // Continuation in the compliance floor (an ill-conditioned redundant island,
+                // a big pyramid under a heavy top): solved at the floors of `CONTINUATION`
+                // above `sigma_floor`, each warm-started from the one before, then at
+                // `sigma_floor` again.
+                st.continued += 1;
+                let levels = CONTINUATION.iter().copied().filter(|&c| c > sf);
+                for floor in levels.chain(std::iter::once(sf)) {
+                    let how = Attempt {
+                        refill: true,
+                        floor,
+                        max_rounds: settings.max_rounds,
+                    };
+                    let p = direct::solve_normals(rows, bodies, isl, f, sc, how);
+                    o.factorisations += p.factorisations;
+                    o.rounds += p.rounds;
+                    o.converged = p.converged;
+                    o.dependent = p.dependent;
+                }
             }
             let mut converged = o.converged;
             let mut facts = o.factorisations;

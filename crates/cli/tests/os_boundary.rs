@@ -895,15 +895,18 @@ fn progress_is_drawn_on_a_terminal_only() {
         eprintln!("skipped the terminal half: no `script` here");
         return;
     }
-    let cmd = format!("{} run {} --steps 3000000", bin(), scene.display());
+    // A run of about a second on a quiet machine, long enough for indicatif's drawing; the
+    // timeout only guards against a hang (under load the run takes several times longer, and a
+    // tight limit made this test fail for the machine's speed, not the bar).
+    let cmd = format!("{} run {} --steps 300000", bin(), scene.display());
     let o = Command::new("timeout")
-        .args(["60", "script", "-qec", &cmd, "/dev/null"])
+        .args(["600", "script", "-qec", &cmd, "/dev/null"])
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{text}");
     assert!(
-        text.contains("/3000000 steps") && text.contains("/s") && text.contains("left"),
+        text.contains("/300000 steps") && text.contains("/s") && text.contains("left"),
         "{text}"
     );
     let _ = std::io::stderr().flush();

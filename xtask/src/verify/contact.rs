@@ -8,6 +8,11 @@
 //!   momentum; the positions after the impact against the exact motion (contact at its time of
 //!   impact, inside a step), with and without the restitution sweeps; a touching e = 0 impact
 //!   with `restitution_iterations = 0` stops.
+//! - `rigid/clustered_impacts`: impacts in more than one contact and second hits within a
+//!   step, each at its time: Newton's cradle of 3 and 5 touching balls (the last leaves with
+//!   `v0`, the others stop), the same with small gaps (both hits inside one step), a ball
+//!   hitting two touching balls symmetrically (the simultaneous Newton law in closed form,
+//!   `e` = 0, 0.5, 1), with the exact positions and the kinetic energy.
 //! - `rigid/bounce_apex`: a ball dropped on a floor: each apex `e^2` times the last, within a
 //!   bound from the step (symplectic Euler's exact free-flight invariant, the time of impact).
 //! - `rigid/spin_transfer`: an oblique hit with friction between rotating spheres, no gravity
@@ -30,6 +35,10 @@ pub fn scenarios() -> Vec<Scenario> {
         Scenario {
             name: "rigid/restitution_head_on",
             run: restitution_head_on,
+        },
+        Scenario {
+            name: "rigid/clustered_impacts",
+            run: clustered_impacts,
         },
         Scenario {
             name: "rigid/bounce_apex",
@@ -219,6 +228,147 @@ fn inelastic_without_restitution_pass(rows: &mut Rows) {
         Check::Abs(1e-12),
     )
     .conserved();
+}
+
+/// Velocities and positions of a frictionless run without gravity after `steps` steps.
+fn run_free(s: &[SphereDesc], steps: usize) -> (Vec<Vec3>, Vec<Vec3>, usize) {
+    let mut sys = RigidSpheres::new(no_gravity(false), s, &[]).expect("valid");
+    let mut groups = 0;
+    for _ in 0..steps {
+        groups += sys.step(H).expect("no divergence").impacts;
+    }
+    (sys.velocities().to_vec(), sys.positions().to_vec(), groups)
+}
+
+fn kinetic(v: &[Vec3], m: &[Real]) -> Real {
+    v.iter().zip(m).map(|(v, m)| 0.5 * m * v.length_squared()).sum()
+}
+
+/// Impacts in more than one contact and second hits within a step (frictionless, no gravity,
+/// r = 0.1, m = 1, e = 1 unless stated; 30 steps of 1/60 s):
+/// - Newton's cradle: ball 0 at `v0 = 2` m/s hits a row of `N - 1` touching balls at rest
+///   (gap 0.15: `t_1 = 0.075` s, inside step 5). The impulse runs down the row at that
+///   instant: balls `0..N-1` stop, the last leaves with `v0` (a simultaneous solve of the row
+///   gives `(N-1)/N`-type shares instead: 2/3, 2/3 and -1/3 for N = 3). Positions: ball 0
+///   stops at `x_0 + v0 t_1`, the last leaves from its place at `t_1`.
+/// - The same with gaps of 5 mm between the balls: the second hit `0.005 / v0 = 2.5 ms` after
+///   the first, both inside step 5 (a second hit within the step); positions against those
+///   times. (The gap is inside the speculative margin `0.05 (r_a + r_b) = 0.01` m of two balls
+///   at rest: a pair beyond it is not a contact of the step, and a hit on it is found only in
+///   the next step, overlapping.)
+/// - A ball hitting two touching balls symmetrically (centres at `(0, ±0.1)`, the ball on the
+///   axis at `v0`): at contact the three centres form an equilateral triangle, the normals
+///   are at ±30° to the motion. Simultaneous Newton law with equal impulses `J`:
+///   `J = (1 + e) sqrt(3) v0 / 5` along each normal, the striker leaves at `(2 - 3e) v0 / 5`;
+///   kinetic energy `(2 + 3 e^2) / 5` of the start (kept for e = 1). A sequential solution
+///   (one contact, then the other) is asymmetric and fails the y components.
+fn clustered_impacts(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let v0 = 2.0;
+    let steps = 30;
+    let t = Real::from(steps as u32) * H;
+    for (n, gap) in [(3usize, 0.0), (5, 0.0), (3, 0.005)] {
+        let tag = if gap > 0.0 {
+            format!("cradle of {n}, gaps {gap} m")
+        } else {
+            format!("cradle of {n}")
+        };
+        // Ball 0 at -0.35, ball k >= 1 at (k - 1) (0.2 + gap).
+        let x0: Vec<Real> = (0..n)
+            .map(|k| {
+                if k == 0 {
+                    -0.35
+                } else {
+                    (k - 1) as Real * (0.2 + gap)
+                }
+            })
+            .collect();
+        let s: Vec<SphereDesc> = (0..n)
+            .map(|k| {
+                let v = if k == 0 { Vec3::X * v0 } else { Vec3::ZERO };
+                sphere(Vec3::new(x0[k], 0.0, 0.0), v, 1.0, 1.0, 0.0)
+            })
+            .collect();
+        let (v, x, groups) = run_free(&s, steps);
+        // Hit k (ball k-1 on ball k) at t_k = 0.075 + (k - 1) gap / v0.
+        let hit = |k: usize| 0.075 + (k - 1) as Real * gap / v0;
+        for k in 0..n {
+            let (vk, xk) = if k + 1 < n {
+                // Moves from x0 at v0 from the hit before it (ball 0: from the start) to its own.
+                let start = if k == 0 { 0.0 } else { hit(k) };
+                let moved = if k == 0 { v0 * hit(1) } else { v0 * (hit(k + 1) - start) };
+                (0.0, x0[k] + moved)
+            } else {
+                (v0, x0[k] + v0 * (t - hit(k)))
+            };
+            rows.check(format!("{tag}: v{k}' [m/s]"), v[k].x, vk, Check::Abs(1e-12))
+                .closed_form();
+            rows.check(
+                format!("{tag}: x{k} after {steps} steps [m]"),
+                x[k].x,
+                xk,
+                Check::Abs(1e-12),
+            )
+            .closed_form();
+        }
+        let m = vec![1.0; n];
+        rows.check(
+            format!("{tag}: KE after / KE before"),
+            kinetic(&v, &m) / (0.5 * v0 * v0),
+            1.0,
+            Check::Abs(1e-12),
+        )
+        .conserved();
+        rows.record(format!("{tag}: impact groups"), groups as Real);
+    }
+    let s3 = 3.0_f64.sqrt();
+    for e in [0.0, 0.5, 1.0] {
+        let s = [
+            sphere(Vec3::new(-0.4, 0.0, 0.0), Vec3::X * v0, 1.0, e, 0.0),
+            sphere(Vec3::new(0.0, 0.1, 0.0), Vec3::ZERO, 1.0, e, 0.0),
+            sphere(Vec3::new(0.0, -0.1, 0.0), Vec3::ZERO, 1.0, e, 0.0),
+        ];
+        let (v, x, _) = run_free(&s, steps);
+        let j = (1.0 + e) * s3 * v0 / 5.0;
+        // Normals from the striker to the balls at contact: (sqrt(3)/2, ±1/2).
+        let want = [
+            Vec3::X * ((2.0 - 3.0 * e) * v0 / 5.0),
+            Vec3::new(0.5 * s3, 0.5, 0.0) * j,
+            Vec3::new(0.5 * s3, -0.5, 0.0) * j,
+        ];
+        // Contact when the striker's centre is at x = -sqrt(0.2^2 - 0.1^2) = -0.1 sqrt(3).
+        let tc = (0.4 - 0.1 * s3) / v0;
+        let start = [
+            Vec3::new(-0.1 * s3, 0.0, 0.0),
+            Vec3::new(0.0, 0.1, 0.0),
+            Vec3::new(0.0, -0.1, 0.0),
+        ];
+        let tag = format!("ball on two touching balls, e={e}");
+        for k in 0..3 {
+            rows.check(
+                format!("{tag}: |v{k}' - closed form| [m/s]"),
+                (v[k] - want[k]).length(),
+                0.0,
+                Check::Abs(1e-12),
+            )
+            .closed_form();
+            rows.check(
+                format!("{tag}: |x{k} - exact motion| after {steps} steps [m]"),
+                (x[k] - (start[k] + want[k] * (t - tc))).length(),
+                0.0,
+                Check::Abs(1e-12),
+            )
+            .closed_form();
+        }
+        rows.check(
+            format!("{tag}: KE after / KE before = (2 + 3 e^2) / 5"),
+            kinetic(&v, &[1.0; 3]) / (0.5 * v0 * v0),
+            (2.0 + 3.0 * e * e) / 5.0,
+            Check::Abs(1e-12),
+        )
+        .closed_form();
+    }
+    rows
 }
 
 /// A ball (r = 0.1 m) dropped with its bottom `h0 = 1` m above a floor under `g`, `e` in

@@ -460,65 +460,87 @@ fn pit_1000(_: &Path) -> Rows {
     rows
 }
 
-fn gas_1000(_: &Path) -> Rows {
-    let mut rows = Rows::default();
-    let sc = gas(1000, 1.0, RigidConfig::default(), 3);
+/// One run of the elastic gas: the worst `|KE - KE0| / KE0` and the largest gain
+/// `(KE - KE0) / KE0` after each of `marks` steps (ascending), and the impact groups resolved
+/// up to each mark.
+fn gas_run(iterations: u32, marks: &[usize]) -> Vec<(Real, Real, usize)> {
+    let cfg = RigidConfig {
+        restitution_iterations: iterations,
+        ..RigidConfig::default()
+    };
+    let sc = gas(1000, 1.0, cfg, 3);
     let mut sys = sc.build().expect("gas builds");
     let ke0 = sys.kinetic_energy();
-    let (mut worst, mut gain, mut at_1000): (Real, Real, Real) = (0.0, 0.0, 0.0);
-    for k in 0..10_000 {
-        sys.step(sc.h).expect("gas steps");
+    let (mut worst, mut gain, mut groups): (Real, Real, usize) = (0.0, 0.0, 0);
+    let mut out = Vec::new();
+    let last = marks.last().copied().unwrap_or(0);
+    for k in 1..=last {
+        let st = sys.step(sc.h).expect("gas steps");
+        groups += st.impacts;
         let rel = (sys.kinetic_energy() - ke0) / ke0;
         worst = worst.max(rel.abs());
         gain = gain.max(rel);
-        if k == 999 {
-            at_1000 = worst;
+        if marks.contains(&k) {
+            out.push((worst, gain, groups));
         }
     }
-    // The true figure over 10 000 steps (the 1000-step one beside it): SPOOK's elastic
-    // contacts lose energy slowly; they must never add any. An isolated impact meets Newton's
-    // target at its time of impact exactly (rigid/restitution_head_on); the loss comes from
-    // clustered impacts and second hits within a step, whose targets -e u_n0 the restitution
-    // pass (4 Gauss-Seidel sweeps) applies at the start of the step: with 50 sweeps it must
-    // shrink (before the time of impact: 7.1e-4 -> 3.0e-5 over 1000 steps; after: 1.04e-3 ->
-    // 6.1e-4). No first-principles size for it, so the 10 000-step limit is a fit, labelled as
-    // one (set at 2x the 1.07e-2 of the run before the time of impact; 1.57e-2 after).
-    rows.record("e=1, mu=0: max |KE - KE0| / KE0 over 1000 steps", at_1000);
-    rows.check(
-        "e=1, mu=0: max |KE - KE0| / KE0 over 10 000 steps",
-        worst,
-        2e-2,
-        Check::AtMost,
-    )
-    .fitted("2x the 1.07e-2 measured before the time of impact (1.57e-2 after)");
-    let converged = {
-        let cfg = RigidConfig {
-            restitution_iterations: 50,
-            ..RigidConfig::default()
-        };
-        let sc = gas(1000, 1.0, cfg, 3);
-        let mut sys = sc.build().expect("gas builds");
-        let mut w: Real = 0.0;
-        for _ in 0..1000 {
-            sys.step(sc.h).expect("gas steps");
-            w = w.max(((sys.kinetic_energy() - ke0) / ke0).abs());
+    out
+}
+
+fn gas_1000(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    // Prediction, stated before the runs (from the mechanism, not from data). Every impact of
+    // the gas (e = 1, mu = 0, no gravity, threshold 0) is resolved at its time of impact in
+    // time order (vsim-rigid's `impacts`): a pair alone, or a group of contacts meeting at one
+    // instant solved together, undone and resolved one at a time if that would add energy.
+    // In exact arithmetic each resolution keeps the kinetic energy of its bodies (Newton's
+    // e = 1 for a pair; the energy guard for a group), and afterwards every row of the solve is
+    // separating, so the restitution sweeps (which act only on rows with `lambda_n > 0`) never
+    // run and the solve changes nothing. What is left is rounding: an impact group changes its
+    // bodies' energy by at most ~8 ulps of it (the impulse `(1 + e) u / K`, two velocity
+    // updates per body and the normal's rounding), and the bodies' energy is at most the
+    // whole, so after `N` groups (counted by the step statistics)
+    //   worst |KE - KE0| / KE0 <= (8 N + 4) eps,     eps = 2^-52 (the 4: KE's own sum),
+    // at every run length (checked at 1 000, 3 000 and 10 000 steps), and the same figure,
+    // to the bit, with 0 and 50 restitution sweeps as with 4.
+    // (Before the impacts were resolved in time order, the clustered impacts' targets were
+    // applied at the start of the step: 1.04e-3 over 1 000 steps, 1.57e-2 over 10 000, 6.1e-4
+    // with 50 sweeps; that limit was a fit.)
+    let eps = Real::EPSILON;
+    let marks = [1000, 3000, 10_000];
+    let base = gas_run(4, &marks);
+    for (&steps, &(worst, gain, groups)) in marks.iter().zip(&base) {
+        let bound = (8.0 * groups as Real + 4.0) * eps;
+        rows.record(format!("e=1, mu=0: impact groups in {steps} steps"), groups as Real);
+        rows.check(
+            format!("e=1, mu=0: max |KE - KE0| / KE0 over {steps} steps <= (8 N + 4) eps"),
+            worst,
+            bound,
+            Check::AtMost,
+        )
+        .closed_form();
+        if steps == 10_000 {
+            rows.check(
+                "e=1, mu=0: max (KE - KE0) / KE0 over 10 000 steps <= (8 N + 4) eps (no gain)",
+                gain,
+                bound,
+                Check::AtMost,
+            )
+            .conserved();
         }
-        w
-    };
-    rows.check(
-        "e=1, mu=0: max |KE - KE0| / KE0 over 1000 steps, 50 restitution sweeps (below 4 sweeps')",
-        converged,
-        at_1000,
-        Check::AtMost,
-    )
-    .converged("restitution_iterations = 50");
-    rows.check(
-        "e=1, mu=0: max (KE - KE0) / KE0 over 10 000 steps (no gain)",
-        gain,
-        0.0,
-        Check::AtMost,
-    )
-    .conserved();
+    }
+    for sweeps in [0, 50] {
+        let other = gas_run(sweeps, &marks[..1]);
+        rows.check(
+            format!(
+                "e=1, mu=0: max |KE - KE0| / KE0 over 1000 steps, {sweeps} restitution sweeps (= 4 sweeps')"
+            ),
+            other[0].0,
+            base[0].0,
+            Check::Exact,
+        )
+        .closed_form();
+    }
     let sc = gas(1000, 0.5, RigidConfig::default(), 3);
     let mut sys = sc.build().expect("gas builds");
     let mut prev = sys.kinetic_energy();

@@ -28,6 +28,7 @@
 mod config;
 mod contacts;
 mod couple;
+mod impacts;
 mod narrow;
 mod solve;
 mod state;

@@ -25,7 +25,7 @@ fn reach(v: Real, g: Real, h: Real, r: Real) -> Real {
 
 /// Lever from a sphere's centre to the contact point, the midpoint of the two surface points.
 #[inline]
-fn lever(r: Real, gap: Real) -> Real {
+pub(super) fn lever(r: Real, gap: Real) -> Real {
     // Mutant `contact_lever_surface`: each lever to its own surface point.
     #[cfg(feature = "mutation")]
     if vsim_math::mutation::is("contact_lever_surface") {
@@ -37,7 +37,7 @@ fn lever(r: Real, gap: Real) -> Real {
 /// `|d|` without underflow: for tiny vectors (radii of 1e-300) the squared length underflows
 /// to 0 and every pair would look coincident; scaling by the largest component first keeps it.
 #[inline]
-fn length(d: vsim_math::Vec3) -> Real {
+pub(super) fn length(d: vsim_math::Vec3) -> Real {
     let l = d.length();
     if l >= 1e-150 {
         return l;

@@ -22,6 +22,15 @@ pub struct StepStats {
     /// `sqrt(sum_k (D_kk dlambda_k)^2)` over the normal rows of the Gauss–Seidel islands in
     /// the last sweep of the last substep (zero at a fixed point of the projected map).
     pub residual: Real,
+    /// Impact groups resolved at their time of impact in the step (all substeps): each the
+    /// contacts that meet at one instant, solved together (module `impacts`).
+    pub impacts: usize,
+    /// Of those, groups whose simultaneous solution would have added kinetic energy, so only
+    /// their first contact was resolved (alone, then the rest found again).
+    pub impacts_alone: usize,
+    /// Impacts left to the solve's restitution target at the start of the step because the
+    /// substep's budget of `4 K + 16` groups (`K` contacts) was spent.
+    pub impacts_deferred: usize,
     /// Largest penetration (`-gap`, \[m\]) seen by the narrow phase of the last substep.
     pub max_penetration: Real,
     /// Time of each phase over the step's substeps (zero unless

@@ -4,6 +4,7 @@ use vsim_spook_solver::{ContactRows, ContactSolver};
 
 use super::StepStats;
 use super::contacts::Contact;
+use super::impacts::{Event, ImpactRow, Saved};
 use crate::spheres::{Spheres, check_counts};
 use crate::statics::{self, Wall};
 use crate::{RigidConfig, RigidError, SphereDesc, StaticShape};
@@ -62,11 +63,15 @@ pub(crate) struct Scratch {
     pub prev_h: Real,
     /// The contacts as solver rows, and the solver (islands, cached factorisations).
     pub rows: ContactRows,
-    /// Per row: the time of impact within the substep of a speculative contact that bounces
-    /// in it (its impulse acts then, not at the start), else 0.
-    pub toi: Vec<Real>,
-    /// Per body: contact rows in the substep (isolated impacts, `impact_positions`).
-    pub active: Vec<u32>,
+    /// Impacts of the substep (module `impacts`): per contact its next impact and whether it
+    /// had one; the group being solved and its bodies' velocities before it; per body (anchor
+    /// included) the last group it was in and whether an impact moved it.
+    pub events: Vec<Event>,
+    pub hit: Vec<bool>,
+    pub group: Vec<ImpactRow>,
+    pub saved: Vec<Saved>,
+    pub stamp: Vec<u32>,
+    pub moved: Vec<bool>,
     pub solver: ContactSolver,
     pub stats: StepStats,
     /// Step length of the broad phase in progress.
@@ -98,8 +103,12 @@ impl RigidSpheres {
             prev: Vec::with_capacity(cap + n),
             prev_h: 0.0,
             rows: ContactRows::with_capacity(cap + n),
-            toi: Vec::with_capacity(cap + n),
-            active: Vec::with_capacity(n + 1),
+            events: Vec::with_capacity(cap + n),
+            hit: Vec::with_capacity(cap + n),
+            group: Vec::with_capacity(cap + n),
+            saved: Vec::with_capacity(n + 1),
+            stamp: Vec::with_capacity(n + 1),
+            moved: Vec::with_capacity(n + 1),
             solver: ContactSolver::new(),
             stats: StepStats::default(),
             h: 0.0,

@@ -19,6 +19,11 @@ pub(crate) struct Contact {
     pub n: Vec3,
     /// Signed gap `|x_b - x_a| - r_a - r_b` (walls: distance - r) at the start of the substep.
     pub gap: Real,
+    /// The gap a speculative row keeps from closing, `gap` but for a contact whose bodies an
+    /// impact of the substep moved: `gap - T G v`, the gap at the start of the substep of the
+    /// motion the integration will produce (`gap` is then the gap at the time `T` of the pair's
+    /// last impact).
+    pub spec: Real,
     /// Lever lengths (contact point at `r_a n` from `a`, `-r_b n` from `b`).
     pub ra: Real,
     pub rb: Real,

@@ -223,6 +223,8 @@ impl RigidSpheres {
         s.stamp.resize(n + 1, 0);
         s.moved.clear();
         s.moved.resize(n + 1, false);
+        s.t_last.clear();
+        s.t_last.resize(n + 1, 0.0);
         let cap = 4 * k + 16;
         let mut groups = 0;
         loop {
@@ -307,6 +309,7 @@ impl RigidSpheres {
                     b.x[i] -= t * (b.v[i] - sv.v);
                 }
                 s.moved[i] = true;
+                s.t_last[i] = t;
             }
             for (j, c) in s.contacts.iter().enumerate() {
                 let (ia, ib) = (c.a as usize, c.b as usize);
@@ -318,33 +321,43 @@ impl RigidSpheres {
         if groups == 0 {
             return;
         }
-        // The rows see the corrected positions and the new velocities. A contact that had an
-        // impact keeps its normal velocity after it as `G v0` (its row then holds it); the others
-        // keep theirs before gravity's kick (walls; it cancels for pairs).
+        // The rows see the motion the integration will produce. A contact of a body that moved
+        // gets its geometry at the time `T` of the pair's last impact (its real gap there: a
+        // row is touching only if the surfaces touch then) and `spec = gap - T G v`, the gap
+        // at the start of the substep of the corrected motion (`x_end = x + h v` from the
+        // corrected `x`). A contact that had an impact keeps its normal velocity after it as
+        // `G v0`; the others keep theirs before gravity's kick (walls; it cancels for pairs).
         for (j, c) in s.contacts.iter_mut().enumerate() {
             let (ia, ib) = (c.a as usize, c.b as usize);
             if !(s.moved[ib] || (ia < n && s.moved[ia])) {
                 continue;
             }
+            let t = if ia < n {
+                s.t_last[ia].max(s.t_last[ib])
+            } else {
+                s.t_last[ib]
+            };
+            let xb = b.x[ib] + t * b.v[ib];
             if ia >= n {
-                let (nrm, gap) = wall_contact(&walls[wall_of(c, n)], b.x[ib], b.r[ib]);
+                let (nrm, gap) = wall_contact(&walls[wall_of(c, n)], xb, b.r[ib]);
                 c.n = nrm;
                 c.gap = gap;
+                c.spec = gap - t * nrm.dot(b.v[ib]);
                 let kick = if s.hit[j] { Vec3::ZERO } else { gh };
                 c.vn0 = nrm.dot(b.v[ib] - kick);
-                c.lambda_t -= c.n * c.n.dot(c.lambda_t);
-                continue;
+            } else {
+                let d = xb - (b.x[ia] + t * b.v[ia]);
+                let dist = length(d);
+                let gap = dist - b.r[ia] - b.r[ib];
+                if dist > 0.0 {
+                    c.n = d / dist;
+                }
+                c.gap = gap;
+                c.ra = lever(b.r[ia], gap);
+                c.rb = lever(b.r[ib], gap);
+                c.vn0 = c.n.dot(b.v[ib] - b.v[ia]);
+                c.spec = gap - t * c.vn0;
             }
-            let d = b.x[ib] - b.x[ia];
-            let dist = length(d);
-            let gap = dist - b.r[ia] - b.r[ib];
-            if dist > 0.0 {
-                c.n = d / dist;
-            }
-            c.gap = gap;
-            c.ra = lever(b.r[ia], gap);
-            c.rb = lever(b.r[ib], gap);
-            c.vn0 = c.n.dot(b.v[ib] - b.v[ia]);
             c.lambda_t -= c.n * c.n.dot(c.lambda_t);
         }
     }

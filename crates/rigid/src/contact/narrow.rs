@@ -113,6 +113,7 @@ impl RigidSpheres {
                 b: j,
                 n: nrm,
                 gap,
+                spec: gap,
                 // Both levers reach the midpoint of the two surface points, one contact point
                 // for the equal and opposite friction impulses (`r_a n` and `-r_b n` meet only
                 // at gap 0; otherwise they would change the angular momentum by `gap n × p`).
@@ -139,6 +140,7 @@ impl RigidSpheres {
                     b: i as u32,
                     n: nrm,
                     gap,
+                    spec: gap,
                     ra: 0.0,
                     rb: r,
                     vn0: nrm.dot(v),

@@ -125,7 +125,12 @@ impl RigidSpheres {
                 n: c.n,
                 ra: c.ra,
                 rb: c.rb,
-                q: contact_rhs(p, h, c.gap, c.vn0),
+                // Speculative: `G v >= -spec / h` keeps the gap at the end of the substep.
+                q: if c.gap > 0.0 {
+                    -c.spec / h
+                } else {
+                    contact_rhs(p, h, c.gap, c.vn0)
+                },
                 sigma: p.sigma,
                 mu: c.mu,
                 bounce: None,
@@ -198,7 +203,7 @@ fn passes_by(
     h: Real,
 ) -> bool {
     let (a, b) = (c.a as usize, c.b as usize);
-    if a >= n {
+    if a >= n || c.spec <= 0.0 {
         return false;
     }
     let d = x[b] - x[a];
@@ -208,7 +213,8 @@ fn passes_by(
     if qb >= 0.0 {
         return false;
     }
-    let qc = c.gap * (big_r + c.gap + big_r);
+    // `spec`: the gap of the positions `x` (corrected for the substep's impacts).
+    let qc = c.spec * (big_r + c.spec + big_r);
     let disc = qb * qb - qa * qc;
     if disc < 0.0 {
         return true;

@@ -65,13 +65,15 @@ pub(crate) struct Scratch {
     pub rows: ContactRows,
     /// Impacts of the substep (module `impacts`): per contact its next impact and whether it
     /// had one; the group being solved and its bodies' velocities before it; per body (anchor
-    /// included) the last group it was in and whether an impact moved it.
+    /// included) the last group it was in, whether an impact moved it and the time of its
+    /// last impact.
     pub events: Vec<Event>,
     pub hit: Vec<bool>,
     pub group: Vec<ImpactRow>,
     pub saved: Vec<Saved>,
     pub stamp: Vec<u32>,
     pub moved: Vec<bool>,
+    pub t_last: Vec<Real>,
     pub solver: ContactSolver,
     pub stats: StepStats,
     /// Step length of the broad phase in progress.
@@ -109,6 +111,7 @@ impl RigidSpheres {
             saved: Vec::with_capacity(n + 1),
             stamp: Vec::with_capacity(n + 1),
             moved: Vec::with_capacity(n + 1),
+            t_last: Vec::with_capacity(n + 1),
             solver: ContactSolver::new(),
             stats: StepStats::default(),
             h: 0.0,

@@ -502,7 +502,7 @@ fn gas_1000(_: &Path) -> Rows {
     // whole, so after `N` groups (counted by the step statistics)
     //   worst |KE - KE0| / KE0 <= (8 N + 4) eps,     eps = 2^-52 (the 4: KE's own sum),
     // at every run length (checked at 1 000, 3 000 and 10 000 steps), and the same figure,
-    // to the bit, with 0 and 50 restitution sweeps as with 4.
+    // to the bit, with 0 and 50 restitution sweeps as with 4 (over 3 000 steps).
     // (Before the impacts were resolved in time order, the clustered impacts' targets were
     // applied at the start of the step: 1.04e-3 over 1 000 steps, 1.57e-2 over 10 000, 6.1e-4
     // with 50 sweeps; that limit was a fit.)
@@ -530,13 +530,13 @@ fn gas_1000(_: &Path) -> Rows {
         }
     }
     for sweeps in [0, 50] {
-        let other = gas_run(sweeps, &marks[..1]);
+        let other = gas_run(sweeps, &marks[1..2]);
         rows.check(
             format!(
-                "e=1, mu=0: max |KE - KE0| / KE0 over 1000 steps, {sweeps} restitution sweeps (= 4 sweeps')"
+                "e=1, mu=0: max |KE - KE0| / KE0 over 3000 steps, {sweeps} restitution sweeps (= 4 sweeps')"
             ),
             other[0].0,
-            base[0].0,
+            base[1].0,
             Check::Exact,
         )
         .closed_form();
@@ -921,3 +921,4 @@ fn heavy_on_pile_rows(_: &Path) -> Rows {
     }
     rows
 }
+

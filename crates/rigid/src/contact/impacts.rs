@@ -27,15 +27,20 @@
 //!    then, so its position is corrected by `-t* dv` (the step's `x += h v` then gives the
 //!    exact piecewise motion), and the next impacts of its contacts are found again.
 //!
+//! A body that an impact sends faster than it moved when the narrow phase made its contacts
+//! may reach a sphere or a wall beyond its speculative margin: the spheres whose broad-phase
+//! spheres (inflated by the distance each can move in the step) its remaining sweep touches,
+//! and the walls within it, become contacts of the substep (`StepStats::impact_contacts`).
+//!
 //! At most `4 K + 16` groups per substep (`K` contacts): what approaches after that is left to
 //! the solve's restitution target at the start of the step (`RigidConfig::restitution_iterations`),
 //! counted in `StepStats::impacts_deferred`. Finally the contacts of every body that moved get
 //! their gap, normal, levers and normal velocity from the corrected positions and the new
 //! velocities, so the rows see the motion the integration will produce.
 
-use vsim_math::{Real, Vec3};
+use vsim_math::{Real, Sphere, Vec3};
 
-use super::contacts::Contact;
+use super::contacts::{Contact, key};
 use super::narrow::{length, lever};
 use crate::RigidSpheres;
 use crate::spheres::Spheres;
@@ -210,10 +215,14 @@ impl RigidSpheres {
         let thr = self.config.restitution_threshold;
         let gh = h * self.config.gravity;
         let rot = self.config.rotation;
+        let margin = self.config.margin;
         let b = &mut self.b;
         let walls = &self.walls[..];
+        let tree = &self.tree;
         let s = &mut self.s;
         let k = s.contacts.len();
+        s.speed.clear();
+        s.speed.extend(b.v.iter().map(|v| v.length()));
         s.events.clear();
         s.events
             .extend(s.contacts.iter().map(|c| next_impact(c, b, walls, n, 0.0, h, thr, gh)));
@@ -311,6 +320,62 @@ impl RigidSpheres {
                 s.moved[i] = true;
                 s.t_last[i] = t;
             }
+            // A body sent faster than it moved when the narrow phase gave it its contacts may
+            // reach a sphere or wall beyond its speculative margin within the substep: the
+            // broad phase's tree (each sphere inflated by the distance it can move in the step)
+            // gives the spheres its remaining sweep can touch; the new pairs become contacts.
+            for si in 0..s.saved.len() {
+                let i = s.saved[si].i as usize;
+                let sp = b.v[i].length();
+                if !(sp > s.speed[i]) {
+                    continue;
+                }
+                s.speed[i] = sp;
+                let rest = h - t;
+                let xi = b.x[i] + t * b.v[i];
+                let reach = margin * b.r[i] + rest * sp;
+                let q = Sphere::new(xi + (0.5 * rest) * b.v[i], b.r[i] + margin * b.r[i] + 0.5 * rest * sp);
+                tree.query_sphere(&q, &mut s.found);
+                for fj in 0..s.found.len() {
+                    let j = s.found[fj] as usize;
+                    if j == i {
+                        continue;
+                    }
+                    let (lo, hi) = (i.min(j), i.max(j));
+                    let kk = key(lo as u32, hi as u32);
+                    if known(&s.contacts, k, kk) {
+                        continue;
+                    }
+                    s.contacts.push(Contact {
+                        key: kk,
+                        a: lo as u32,
+                        b: hi as u32,
+                        mu: (b.mu[lo] * b.mu[hi]).sqrt(),
+                        e: b.e[lo].max(b.e[hi]),
+                        ..Contact::default()
+                    });
+                    s.events.push(NONE);
+                    s.hit.push(false);
+                    s.stats.impact_contacts += 1;
+                }
+                for (w, wall) in walls.iter().enumerate() {
+                    let kk = key(i as u32, (n + w) as u32);
+                    if known(&s.contacts, k, kk) || wall_contact(wall, xi, b.r[i]).1 >= reach {
+                        continue;
+                    }
+                    s.contacts.push(Contact {
+                        key: kk,
+                        a: n as u32,
+                        b: i as u32,
+                        mu: b.mu[i],
+                        e: b.e[i],
+                        ..Contact::default()
+                    });
+                    s.events.push(NONE);
+                    s.hit.push(false);
+                    s.stats.impact_contacts += 1;
+                }
+            }
             for (j, c) in s.contacts.iter().enumerate() {
                 let (ia, ib) = (c.a as usize, c.b as usize);
                 if s.stamp[ib] == gid || (ia < n && s.stamp[ia] == gid) {
@@ -360,7 +425,18 @@ impl RigidSpheres {
             }
             c.lambda_t -= c.n * c.n.dot(c.lambda_t);
         }
+        if s.contacts.len() > k {
+            s.contacts.sort_unstable_by_key(|c| c.key);
+            s.stats.contacts = s.contacts.len();
+        }
     }
+}
+
+/// Whether a contact with key `key` exists: `contacts[..sorted]` is sorted by key (the narrow
+/// phase's), the rest was found by the impacts.
+fn known(contacts: &[Contact], sorted: usize, key: u64) -> bool {
+    contacts[..sorted].binary_search_by_key(&key, |c| c.key).is_ok()
+        || contacts[sorted..].iter().any(|c| c.key == key)
 }
 
 /// Projected Gauss–Seidel on one impact group to convergence (module docs, step 2): normal

@@ -190,10 +190,12 @@ impl RigidSpheres {
 }
 
 /// Whether a speculative pair (`gap > 0`) that approaches at the normal rate `G v0 < 0` does
-/// not touch within `h` under its free motion `x + t v` (it passes by: the gap closes slower
-/// as the spheres pass): no root of `|d + w t|^2 = R^2`, `R = r_a + r_b`, in `(0, h]`
-/// (`t = C / (-B + sqrt(B^2 - A C))` with `A = w·w`, `B = d·w`, `C = gap (|d| + R)`, no
-/// cancellation for a small gap). Walls never pass by.
+/// not touch again within `h` under its free motion `x + t v` (`x` corrected for the substep's
+/// impacts): it passes by (the gap closes slower as the spheres pass), or it overlaps at
+/// `t = 0` of the corrected motion although it is apart now (it separated already). No root
+/// of `|d + w t|^2 = R^2`, `R = r_a + r_b`, in `(0, h]` (`t = C / (-B + sqrt(B^2 - A C))` with
+/// `A = w·w`, `B = d·w`, `C = (|d| - R)(|d| + R)`, no cancellation for a small gap). Walls
+/// never pass by (their motion towards the wall is linear).
 fn passes_by(
     c: &super::contacts::Contact,
     x: &[Vec3],
@@ -203,18 +205,22 @@ fn passes_by(
     h: Real,
 ) -> bool {
     let (a, b) = (c.a as usize, c.b as usize);
-    if a >= n || c.spec <= 0.0 {
+    if a >= n {
         return false;
     }
     let d = x[b] - x[a];
     let w = v[b] - v[a];
     let big_r = r[a] + r[b];
+    let dist = super::narrow::length(d);
+    let gap = dist - big_r;
+    if gap <= 0.0 {
+        return true;
+    }
     let (qa, qb) = (w.dot(w), d.dot(w));
     if qb >= 0.0 {
-        return false;
+        return true;
     }
-    // `spec`: the gap of the positions `x` (corrected for the substep's impacts).
-    let qc = c.spec * (big_r + c.spec + big_r);
+    let qc = gap * (dist + big_r);
     let disc = qb * qb - qa * qc;
     if disc < 0.0 {
         return true;

@@ -28,6 +28,9 @@ pub struct StepStats {
     /// Of those, groups whose simultaneous solution would have added kinetic energy, so only
     /// their first contact was resolved (alone, then the rest found again).
     pub impacts_alone: usize,
+    /// Contacts the impacts added (a body sent beyond its speculative margin; module
+    /// `impacts`), all substeps.
+    pub impact_contacts: usize,
     /// Impacts left to the solve's restitution target at the start of the step because the
     /// substep's budget of `4 K + 16` groups (`K` contacts) was spent.
     pub impacts_deferred: usize,

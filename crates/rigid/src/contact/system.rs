@@ -74,6 +74,9 @@ pub(crate) struct Scratch {
     pub stamp: Vec<u32>,
     pub moved: Vec<bool>,
     pub t_last: Vec<Real>,
+    /// Per body: the speed its contacts cover (impacts), and the spheres a sweep query found.
+    pub speed: Vec<Real>,
+    pub found: Vec<u32>,
     pub solver: ContactSolver,
     pub stats: StepStats,
     /// Step length of the broad phase in progress.
@@ -112,6 +115,8 @@ impl RigidSpheres {
             stamp: Vec::with_capacity(n + 1),
             moved: Vec::with_capacity(n + 1),
             t_last: Vec::with_capacity(n + 1),
+            speed: Vec::with_capacity(n + 1),
+            found: Vec::with_capacity(n + 1),
             solver: ContactSolver::new(),
             stats: StepStats::default(),
             h: 0.0,

@@ -227,9 +227,11 @@ fn elastic_gas_energy_10k_steps() {
         worst = worst.max((sys.kinetic_energy() - ke0).abs() / ke0);
     }
     println!("elastic gas: max |KE - KE0| / KE0 over 10 000 steps = {worst:e}");
-    // Measured 1.2e-2 before the time of impact, 1.57e-2 after (verify rigid/gas_1000, the
-    // README figure); the bound guards against a regression.
-    assert!(worst < 2e-2);
+    // Every impact is resolved at its time (no energy change in exact arithmetic): the error
+    // is rounding, at most (8 N + 4) eps after N impact groups (verify rigid/gas_1000, where
+    // the bound is derived; about 1.2e5 groups here). Measured 1.8e-16 (1.57e-2 when the
+    // clustered impacts bounced at the start of the step).
+    assert!(worst < 1e-9, "{worst:e}");
 }
 
 #[test]

@@ -26,6 +26,13 @@ pub(crate) fn step(sys: &mut SpringSystem, h: Real) {
                 continue;
             }
             sys.vel[i] += h * (sys.force[i] * w);
+            // Mutant `euler_position_half_step`: the position moved by `h/2 v` (an inconsistent
+            // method: order 0).
+            #[cfg(feature = "mutation")]
+            if vsim_math::mutation::is("euler_position_half_step") {
+                sys.pos[i] += (0.5 * h) * sys.vel[i];
+                continue;
+            }
             sys.pos[i] += h * sys.vel[i];
         }
     }

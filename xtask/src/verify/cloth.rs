@@ -58,6 +58,10 @@ pub fn scenarios() -> Vec<Scenario> {
             run: order_second,
         },
         Scenario {
+            name: "cloth/order_first",
+            run: order_first,
+        },
+        Scenario {
             name: "cloth/cuboid",
             run: cuboid,
         },
@@ -624,11 +628,29 @@ fn accuracy(dir: &Path) -> Rows {
 /// report cloth over the same 10 s, h = 0.0166 / d for d = 1, 2, 4, against Verlet at h/64
 /// (its own error estimated from h/32 and held below a third of the smallest error).
 fn order_second(_: &Path) -> Rows {
+    short_orders(&[Integrator::Verlet, Integrator::Bdf2], 0.2)
+}
+
+/// The first-order methods' observed order, cheaply (for the mutation test), as
+/// [`order_second`]: explicit, symplectic and implicit Euler at h = 0.0166 / d, d = 1, 2, 4,
+/// slope 1 within the 0.1 of `cloth/accuracy` (stated before the run on this shorter range).
+fn order_first(_: &Path) -> Rows {
+    short_orders(
+        &[
+            Integrator::ExplicitEuler,
+            Integrator::SymplecticEuler,
+            Integrator::ImplicitEuler,
+        ],
+        0.1,
+    )
+}
+
+fn short_orders(methods: &[Integrator], tol: f64) -> Rows {
     let mut rows = Rows::default();
     let reference = sampled(Integrator::Verlet, 64).traj;
     let ref_err = traj_error(&sampled(Integrator::Verlet, 32).traj, &reference);
     let mut smallest = f64::INFINITY;
-    for integrator in [Integrator::Verlet, Integrator::Bdf2] {
+    for &integrator in methods {
         let pts: Vec<(f64, f64)> = [1usize, 2, 4]
             .iter()
             .map(|&d| {
@@ -640,8 +662,8 @@ fn order_second(_: &Path) -> Rows {
         rows.check(
             format!("{}: observed order (h/1 .. h/4)", integrator.name()),
             log_slope(&pts),
-            2.0,
-            Check::Abs(0.2),
+            f64::from(integrator.order()),
+            Check::Abs(tol),
         )
         .converged("Verlet at h/64");
     }
@@ -734,7 +756,8 @@ fn cuboid(dir: &Path) -> Rows {
         // Every particle lies on or outside the box after the collision pass (the pass puts
         // it there, so that is no check); what the particle-only collision allows is edges
         // and faces cutting the box's edges and corners, bounded by geometry (mesh_depth.rs):
-        // a spring of length L by L / (2 sqrt 2), a triangle by its circumradius.
+        // a spring of length L by L / (2 sqrt 2), a triangle by sqrt(2/3) times its
+        // circumradius.
         rows.record(
             format!("{name}: deepest particle before projection [m]"),
             pre_depth,
@@ -755,7 +778,7 @@ fn cuboid(dir: &Path) -> Rows {
             mesh.face,
         );
         rows.check(
-            format!("{name}: triangle depth inside the box / circumradius, worst"),
+            format!("{name}: triangle depth inside the box / (sqrt(2/3) circumradius), worst"),
             mesh.face_ratio,
             1.0,
             Check::AtMost,
@@ -903,8 +926,8 @@ fn step_travel_bound(sys: &SpringSystem, h: f64) -> f64 {
 /// `h v_new`, so none can enter the cube deeper than [`step_travel_bound`] before the collision
 /// pass (the depth before projection, `StepStats::max_contact_depth`). The cloth's edges hang
 /// over the cube's edges: a particle-only collision lets springs and triangles cut the cube's
-/// edges and corners, by at most `L / (2 sqrt 2)` for a spring of length `L` and the
-/// circumradius for a triangle while every particle is outside (`mesh_depth.rs`); both are
+/// edges and corners, by at most `L / (2 sqrt 2)` for a spring of length `L` and
+/// `sqrt(2/3)` times the circumradius for a triangle while every particle is outside (`mesh_depth.rs`); both are
 /// checked after every step, the depths recorded.
 fn cuboid_contact(_: &Path) -> Rows {
     let mut rows = Rows::default();
@@ -984,7 +1007,7 @@ fn cuboid_contact(_: &Path) -> Rows {
     .closed_form();
     rows.record("deepest triangle point inside the cube [m]", mesh.face);
     rows.check(
-        "triangle depth inside the cube / circumradius, worst step",
+        "triangle depth inside the cube / (sqrt(2/3) circumradius), worst step",
         mesh.face_ratio,
         1.0,
         Check::AtMost,

@@ -241,7 +241,10 @@ fn run_free(s: &[SphereDesc], steps: usize) -> (Vec<Vec3>, Vec<Vec3>, usize) {
 }
 
 fn kinetic(v: &[Vec3], m: &[Real]) -> Real {
-    v.iter().zip(m).map(|(v, m)| 0.5 * m * v.length_squared()).sum()
+    v.iter()
+        .zip(m)
+        .map(|(v, m)| 0.5 * m * v.length_squared())
+        .sum()
 }
 
 /// Impacts in more than one contact and second hits within a step (frictionless, no gravity,
@@ -296,7 +299,11 @@ fn clustered_impacts(_: &Path) -> Rows {
             let (vk, xk) = if k + 1 < n {
                 // Moves from x0 at v0 from the hit before it (ball 0: from the start) to its own.
                 let start = if k == 0 { 0.0 } else { hit(k) };
-                let moved = if k == 0 { v0 * hit(1) } else { v0 * (hit(k + 1) - start) };
+                let moved = if k == 0 {
+                    v0 * hit(1)
+                } else {
+                    v0 * (hit(k + 1) - start)
+                };
                 (0.0, x0[k] + moved)
             } else {
                 (v0, x0[k] + v0 * (t - hit(k)))
@@ -507,15 +514,57 @@ fn spin_transfer(_: &Path) -> Rows {
             Check::AtMost,
         )
         .conserved();
-        rows.check(
-            format!("{tag}spin of the hit sphere [rad/s]"),
-            w[1].length(),
-            0.0,
-            Check::AtLeast,
-        )
-        .closed_form();
+        if thr < 3.0 {
+            // The impact (faster than the threshold) is one pair impulse at its time of impact:
+            // against its closed form, computed here from the start state.
+            let want = oblique_spins(&s);
+            for k in 0..2 {
+                rows.check(
+                    format!("{tag}|w{k} - closed form| [rad/s] (impulse at the time of impact)"),
+                    (w[k] - want[k]).length(),
+                    0.0,
+                    Check::Abs(1e-9),
+                )
+                .closed_form();
+            }
+        } else {
+            rows.check_true(
+                format!("{tag}friction spins the hit sphere (|w| > 0)"),
+                w[1].length() > 0.0,
+            )
+            .closed_form();
+        }
     }
     rows
+}
+
+/// The spins after the one oblique impact of two spheres moving freely (no gravity, no spin
+/// before; equal radii `r`), from the start state: the time of impact (smaller root of
+/// `|d + w t| = 2 r`), the normal `n` there, the approach `u = -n·w`, Newton's normal impulse
+/// `J_n = (1 + e) u / (1/m_a + 1/m_b)`; the tangential slip `u_t = w - (w·n) n` (no spin yet)
+/// with `K_t = 1/m_a + 1/m_b + r^2 (1/I_a + 1/I_b)`, `I = 2/5 m r^2`: the friction impulse
+/// `J_t = -u_t / K_t`, shortened to `mu J_n` if longer (Coulomb's disc); then
+/// `w_a = -(r n × J) / I_a`, `w_b = (-r n × J) / I_b`, `J = J_n n + J_t` the impulse on `b`.
+fn oblique_spins(s: &[SphereDesc; 2]) -> [Vec3; 2] {
+    let (a, b) = (&s[0], &s[1]);
+    let r = a.radius;
+    let (d, w) = (b.position - a.position, b.velocity - a.velocity);
+    let (qa, qb, qc) = (w.dot(w), d.dot(w), d.dot(d) - 4.0 * r * r);
+    let t = (-qb - (qb * qb - qa * qc).sqrt()) / qa;
+    let n = (d + w * t).normalize();
+    let u = -n.dot(w);
+    let (wa, wb) = (1.0 / a.mass, 1.0 / b.mass);
+    let (ia, ib) = (0.4 * a.mass * r * r, 0.4 * b.mass * r * r);
+    let jn = (1.0 + a.restitution.max(b.restitution)) * u / (wa + wb);
+    let ut = w - n * n.dot(w);
+    let kt = wa + wb + r * r * (1.0 / ia + 1.0 / ib);
+    let mu = (a.friction * b.friction).sqrt();
+    let mut jt = -ut / kt;
+    if jt.length() > mu * jn {
+        jt *= mu * jn / jt.length();
+    }
+    let j = n * jn + jt;
+    [-(r * n).cross(j) / ia, (-r * n).cross(j) / ib]
 }
 
 fn pit_rotation(_: &Path) -> Rows {

@@ -15,9 +15,21 @@
 //!   need `L >=` the extent); at a point of depth `d` on it, with unit direction `u`, the
 //!   distances to the two faces along the chord are at least `d / u_x` and `d / |u_y|`, so
 //!   `L >= d (1/u_x + 1/|u_y|) >= 2 sqrt 2 d` (`u_x^2 + u_y^2 <= 1`);
-//! - a triangle reaches at most its circumradius `R` inside: the ball of radius `d` around its
-//!   deepest point lies in the box and the vertices do not, so that point is at least `d` from
-//!   every vertex, and no point of a triangle is farther than `R` from all three.
+//! - a triangle whose edges are shorter than the box's smallest extent reaches at most
+//!   `sqrt(2/3) R` inside, `R` its circumradius (the bound is met by a triangle with its
+//!   vertices on the three faces at a corner, equilateral about the corner's diagonal). Let
+//!   `P = sum l_i v_i` (barycentric) be its deepest point, at depth `d`, and `u_i = v_i - P`.
+//!   Each vertex is outside through some face `k_i` (inward normal `e_k`): `e_k·u_i <= -d`.
+//!   Two vertices outside through opposite faces would be an extent apart, so the faces used
+//!   lie on distinct axes. With `O` the circumcentre, `sum l_i |v_i - O|^2 = |P - O|^2 +
+//!   sum l_i |u_i|^2`, so `R^2 >= sum l_i |u_i|^2 = sum_k sum_i l_i (e_k·u_i)^2` (the axes
+//!   are orthonormal). For axis `k`, the `z_i = e_k·u_i` have `sum l_i z_i = 0` (P is their
+//!   mean) and `z_i <= -d` on the vertices of weight `L_k` outside through it; the least
+//!   `sum l_i z_i^2` is then `d^2 L_k / (1 - L_k)` (the others at one value). So
+//!   `R^2 >= d^2 sum_k L_k / (1 - L_k)` with `sum_k L_k = 1`, convex, least at `L_k = 1/3` on
+//!   three axes: `R^2 >= 3/2 d^2` (two axes: `2 d^2`, one: impossible, the triangle is then
+//!   outside). A triangle with a longer edge keeps the plain `d <= R` (the ball of radius `d`
+//!   about the deepest point is inside the box, the vertices are not).
 
 use vsim_math::{Aabb, Real, Vec3};
 
@@ -120,6 +132,23 @@ pub fn circumradius(p0: Vec3, p1: Vec3, p2: Vec3) -> Real {
     }
 }
 
+/// The bound on a triangle's depth inside `b` while its vertices are outside (module docs):
+/// `sqrt(2/3) R` when every edge is shorter than the box's smallest extent, else `R`.
+#[must_use]
+pub fn triangle_bound(b: &Aabb, p0: Vec3, p1: Vec3, p2: Vec3) -> Real {
+    let extent = (b.max - b.min).min_element();
+    let r = circumradius(p0, p1, p2);
+    let longest = (p1 - p0)
+        .length()
+        .max((p2 - p1).length())
+        .max((p0 - p2).length());
+    if longest < extent {
+        (2.0 / 3.0 as Real).sqrt() * r
+    } else {
+        r
+    }
+}
+
 /// Slack on each bound for the rounding of the depths and lengths (a spring folded
 /// symmetrically over a box edge meets `L / (2 sqrt 2)` exactly).
 const ROUNDING: Real = 1.0 + 1e-12;
@@ -128,7 +157,8 @@ const ROUNDING: Real = 1.0 + 1e-12;
 /// it: the deepest spring point and the deepest face point, each with its largest
 /// depth / bound; the bound is `L / (2 sqrt 2)` per spring shorter than the box's smallest
 /// extent (`L / 2` for a longer one: a point of depth `d` is at least `d` from both ends) and
-/// the circumradius per triangle (see the module docs), each times `1 + 1e-12` for rounding.
+/// `sqrt(2/3)` times the circumradius per triangle with edges shorter than that extent (the
+/// circumradius for another; see the module docs), each times `1 + 1e-12` for rounding.
 #[must_use]
 pub fn mesh_depths(
     b: &Aabb,
@@ -157,7 +187,9 @@ pub fn mesh_depths(
         let d = triangle_depth(b, p, q, r);
         out.face = out.face.max(d);
         if d > 0.0 {
-            out.face_ratio = out.face_ratio.max(d / (circumradius(p, q, r) * ROUNDING));
+            out.face_ratio = out
+                .face_ratio
+                .max(d / (triangle_bound(b, p, q, r) * ROUNDING));
         }
     }
     out
@@ -172,7 +204,8 @@ pub struct MeshDepths {
     pub edge_ratio: Real,
     /// Deepest point of any triangle inside the box \[m\].
     pub face: Real,
-    /// Largest triangle depth / circumradius.
+    /// Largest triangle depth / its bound ([`triangle_bound`]: `sqrt(2/3)` times the
+    /// circumradius for a triangle smaller than the box).
     pub face_ratio: Real,
 }
 
@@ -221,7 +254,10 @@ mod tests {
             .max(segment_depth(&unit(), p1, p2))
             .max(segment_depth(&unit(), p2, p0));
         assert!(edges < d);
-        assert!(d <= circumradius(p0, p1, p2));
+        // Equilateral about the corner's diagonal, vertices on the faces: the bound is met.
+        let bound = triangle_bound(&unit(), p0, p1, p2);
+        assert!((d / bound - 1.0).abs() < 1e-12, "{}", d / bound);
+        assert!((bound / circumradius(p0, p1, p2) - (2.0 / 3.0 as Real).sqrt()).abs() < 1e-15);
     }
 
     /// The exact depths against dense sampling (never below it, and within the sampling step's
@@ -268,7 +304,7 @@ mod tests {
                 d >= sampled - 1e-12 && d <= sampled + reach,
                 "{d} {sampled}"
             );
-            assert!(d <= circumradius(p[0], p[1], p[2]) * (1.0 + 1e-12));
+            assert!(d <= triangle_bound(&b, p[0], p[1], p[2]) * (1.0 + 1e-12));
             let e = segment_depth(&b, p[0], p[1]);
             if (p[1] - p[0]).length() >= 2.0 {
                 continue; // the segment bound needs an edge shorter than the box

@@ -28,6 +28,7 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
             "particles/bounce_e0.5",
             "particles/head_on",
             "rigid/restitution_head_on",
+            "rigid/clustered_impacts",
         ],
     ),
     (
@@ -47,8 +48,22 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
     ),
     (
         "impact_time_off",
-        "rigid contacts: an isolated speculative impact's impulse at the start of the step, not at its time of impact",
-        &["rigid/restitution_head_on", "rigid/bounce_apex"],
+        "rigid contacts: an impact's impulse at the start of the step, not at its time of impact",
+        &[
+            "rigid/restitution_head_on",
+            "rigid/bounce_apex",
+            "rigid/clustered_impacts",
+        ],
+    ),
+    (
+        "impact_group_split",
+        "rigid contacts: impacts at one instant resolved one at a time, not together",
+        &["rigid/clustered_impacts"],
+    ),
+    (
+        "impact_rescan_off",
+        "rigid contacts: after an impact the contacts of its bodies are not examined again",
+        &["rigid/clustered_impacts"],
     ),
     (
         "contact_lever_surface",
@@ -84,6 +99,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         "symplectic_position_first",
         "symplectic Euler moving positions with the old velocity (explicit Euler)",
         &["cloth/energy"],
+    ),
+    (
+        "euler_position_half_step",
+        "symplectic Euler moving the position by h/2 v (inconsistent, order 0)",
+        &["cloth/order_first"],
     ),
     (
         "verlet_first_order_velocity",
@@ -139,6 +159,10 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
 
 /// Mutants hooked into several systems, and a row name part per system that must fail.
 const MUST_CATCH: &[(&str, &str)] = &[
+    (
+        "euler_position_half_step",
+        "symplectic_euler: observed order",
+    ),
     ("verlet_first_order_velocity", "verlet: observed order"),
     ("bdf2_clamped_rhs", "bdf2: observed order"),
     ("friction_box", "particles: slip direction"),
@@ -149,6 +173,8 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("restitution_squared", "particles/"),
     ("restitution_squared", "rigid/restitution_head_on"),
     ("impact_time_off", "rigid/restitution_head_on"),
+    ("impact_time_off", "rigid/clustered_impacts"),
+    ("restitution_squared", "rigid/clustered_impacts"),
     ("spring_force_sign", "cloth/sphere_statics"),
     ("octree_no_split", "narrow tests per sphere"),
     ("friction_mu_halved", "friction/incline_rigid"),

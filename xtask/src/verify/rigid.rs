@@ -511,7 +511,10 @@ fn gas_1000(_: &Path) -> Rows {
     let base = gas_run(4, &marks);
     for (&steps, &(worst, gain, groups)) in marks.iter().zip(&base) {
         let bound = (8.0 * groups as Real + 4.0) * eps;
-        rows.record(format!("e=1, mu=0: impact groups in {steps} steps"), groups as Real);
+        rows.record(
+            format!("e=1, mu=0: impact groups in {steps} steps"),
+            groups as Real,
+        );
         rows.check(
             format!("e=1, mu=0: max |KE - KE0| / KE0 over {steps} steps <= (8 N + 4) eps"),
             worst,
@@ -921,4 +924,3 @@ fn heavy_on_pile_rows(_: &Path) -> Rows {
     }
     rows
 }
-

@@ -46,13 +46,13 @@ pub struct RigidConfig {
     pub relaxation: Real,
     /// SPOOK compliance `eps = 1/k` of the normal rows \[m/N\]; 0 is rigid. Default 0.
     pub compliance: Real,
-    /// Restitution applies only to contacts approaching faster than this \[m/s\] before the
-    /// solve. Default 1.
+    /// Restitution applies only to contacts approaching faster than this \[m/s\] (their normal
+    /// velocity before gravity's kick of the substep). Default 1.
     pub restitution_threshold: Real,
-    /// Sweeps of the restitution pass after the main solve. An impact's target is in its row's
-    /// right-hand side, so the main solve meets it and these sweeps polish it; only clustered
-    /// speculative impacts and second hits within a step get their target `-e u_n0` from the
-    /// sweeps alone (with 0 they end inelastic). Default 4.
+    /// Sweeps of the restitution pass after the main solve. Impacts are resolved before it, at
+    /// their times of impact (module `impacts`); these sweeps only serve what is left: impacts
+    /// past the substep's budget of impact groups and rows the solve itself makes approach,
+    /// whose target `-e u_n0` they apply (with 0 those end inelastic). Default 4.
     pub restitution_iterations: u32,
     /// Speculative margin relative to the radius: pairs closer than
     /// `margin (r_a + r_b) + reach_a + reach_b` get a row, where

@@ -149,11 +149,7 @@ fn next_impact(
             return NONE;
         }
         let t = if gap <= 0.0 { t0 } else { t0 + gap / u };
-        return if t <= h {
-            Event { t, n: nrm, u }
-        } else {
-            NONE
-        };
+        return if t <= h { Event { t, n: nrm, u } } else { NONE };
     }
     let xa = b.x[ia] + t0 * b.v[ia];
     let (d, w) = (xb - xa, b.v[ib] - b.v[ia]);
@@ -224,8 +220,11 @@ impl RigidSpheres {
         s.speed.clear();
         s.speed.extend(b.v.iter().map(|v| v.length()));
         s.events.clear();
-        s.events
-            .extend(s.contacts.iter().map(|c| next_impact(c, b, walls, n, 0.0, h, thr, gh)));
+        s.events.extend(
+            s.contacts
+                .iter()
+                .map(|c| next_impact(c, b, walls, n, 0.0, h, thr, gh)),
+        );
         s.hit.clear();
         s.hit.resize(k, false);
         s.stamp.clear();
@@ -295,6 +294,12 @@ impl RigidSpheres {
                     .sum::<Real>()
             };
             let before = ke(b, &s.saved);
+            // Mutant `impact_group_split`: only the first contact of a group (one at a time,
+            // in contact order, instead of together).
+            #[cfg(feature = "mutation")]
+            if vsim_math::mutation::is("impact_group_split") {
+                s.group.truncate(1);
+            }
             solve_group(b, &mut s.group, rot);
             if s.group.len() > 1 && ke(b, &s.saved) > before * (1.0 + 1e-12) {
                 // The simultaneous law added energy: undo, and resolve the first contact alone.
@@ -334,7 +339,10 @@ impl RigidSpheres {
                 let rest = h - t;
                 let xi = b.x[i] + t * b.v[i];
                 let reach = margin * b.r[i] + rest * sp;
-                let q = Sphere::new(xi + (0.5 * rest) * b.v[i], b.r[i] + margin * b.r[i] + 0.5 * rest * sp);
+                let q = Sphere::new(
+                    xi + (0.5 * rest) * b.v[i],
+                    b.r[i] + margin * b.r[i] + 0.5 * rest * sp,
+                );
                 tree.query_sphere(&q, &mut s.found);
                 for fj in 0..s.found.len() {
                     let j = s.found[fj] as usize;
@@ -376,8 +384,17 @@ impl RigidSpheres {
                     s.stats.impact_contacts += 1;
                 }
             }
+            // Mutant `impact_rescan_off`: the contacts of the group's bodies are not examined
+            // again (a cradle's impulse stops at the first ball).
+            #[cfg(feature = "mutation")]
+            let rescan = !vsim_math::mutation::is("impact_rescan_off");
+            #[cfg(not(feature = "mutation"))]
+            let rescan = true;
             for (j, c) in s.contacts.iter().enumerate() {
                 let (ia, ib) = (c.a as usize, c.b as usize);
+                if !rescan && !s.hit[j] {
+                    continue;
+                }
                 if s.stamp[ib] == gid || (ia < n && s.stamp[ia] == gid) {
                     s.events[j] = next_impact(c, b, walls, n, t, h, thr, gh);
                 }
@@ -435,7 +452,9 @@ impl RigidSpheres {
 /// Whether a contact with key `key` exists: `contacts[..sorted]` is sorted by key (the narrow
 /// phase's), the rest was found by the impacts.
 fn known(contacts: &[Contact], sorted: usize, key: u64) -> bool {
-    contacts[..sorted].binary_search_by_key(&key, |c| c.key).is_ok()
+    contacts[..sorted]
+        .binary_search_by_key(&key, |c| c.key)
+        .is_ok()
         || contacts[sorted..].iter().any(|c| c.key == key)
 }
 
@@ -471,7 +490,11 @@ fn solve_group(b: &mut Spheres, group: &mut [ImpactRow], rot: bool) {
             let target = r.lt - ut / kt;
             let lim = r.mu * r.ln;
             let len = target.length();
-            let lt = if len > lim { target * (lim / len) } else { target };
+            let lt = if len > lim {
+                target * (lim / len)
+            } else {
+                target
+            };
             let j = lt - r.lt;
             r.lt = lt;
             b.v[bi] += wb * j;

@@ -11,9 +11,10 @@
 //!    - **Solve**: each contact is a non-penetration row `g = |x_b - x_a| - r_a - r_b >= 0`
 //!      with `lambda_n >= 0` and SPOOK stabilisation (docs/physics.md#spook-parameters with
 //!      the contact Jacobian `G = [-n^T, n^T]` of docs/physics.md#contact-rows), plus a friction block of
-//!      two tangent rows bounded by `mu lambda_n`; restitution is Newton's velocity target
-//!      for fast impacts, in the row's right-hand side (an isolated speculative impact at
-//!      its time of impact, its bodies' positions corrected after the solve). The rows go to `vsim-spook-solver`'s
+//!      two tangent rows bounded by `mu lambda_n`. Before it, fast **impacts** are resolved
+//!      in time order at their times of impact (Newton's law, impacts at one instant
+//!      together, never an energy gain; positions corrected for the impulses' times; module
+//!      `impacts`). The rows go to `vsim-spook-solver`'s
 //!      [`ContactSolver`](vsim_spook_solver::ContactSolver), which solves each island by
 //!      projected Gauss–Seidel on the Schur complement (docs/physics.md#gauss-seidel) or exactly (sparse
 //!      `L D Lᵀ` of the normal rows with an active set, friction by Gauss–Seidel around them),

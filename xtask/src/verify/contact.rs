@@ -523,7 +523,7 @@ fn spin_transfer(_: &Path) -> Rows {
                     format!("{tag}|w{k} - closed form| [rad/s] (impulse at the time of impact)"),
                     (w[k] - want[k]).length(),
                     0.0,
-                    Check::Abs(1e-9),
+                    Check::Abs(1e-12),
                 )
                 .closed_form();
             }

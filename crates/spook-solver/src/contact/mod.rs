@@ -303,6 +303,13 @@ impl ContactSolver {
         self.kernel.one_row_at_a_time = on;
     }
 
+    /// With `true`, the coloured kernel colours every solve afresh instead of reusing the
+    /// last solve's colouring when its rows join the same body pairs in the same order
+    /// (default `false`); the same bits either way (for benchmarks).
+    pub fn set_fresh_colours(&mut self, on: bool) {
+        self.kernel.fresh_colours = on;
+    }
+
     /// Threads (feature `parallel`): with `true` the coloured kernel runs each colour's
     /// blocks on rayon's current pool (the global one, or the one a caller `install`s) when
     /// the Gauss–Seidel rows fill at least 512 blocks of 4 and the pool has more than one
@@ -377,9 +384,20 @@ impl ContactSolver {
                 self.factors.push(IslandFactor::default());
                 self.primal_factors.push(PrimalFactor::default());
             }
+            let isl = self.islands.rows_of(i);
+            // Factor reuse across steps when islands are renumbered (one appears, splits or
+            // merges ahead of this one): a later slot that holds this island's pattern is
+            // swapped in, so its analysis (and its `floored` flag) follow the island.
+            if !self.factors[slot].matches(rows, isl) {
+                let later =
+                    (slot + 1..self.factors.len()).find(|&s| self.factors[s].matches(rows, isl));
+                if let Some(s) = later {
+                    self.factors.swap(slot, s);
+                    self.primal_factors.swap(slot, s);
+                }
+            }
             let f = &mut self.factors[slot];
             slot += 1;
-            let isl = self.islands.rows_of(i);
             let friction = isl.iter().any(|&k| rows.mu[k as usize] > 0.0);
             if friction && settings.friction_passes > 0 && !bodies.rotates() {
                 // Normals and friction together in body space (`primal.rs`).
@@ -495,7 +513,7 @@ impl ContactSolver {
         } else if !self.pgs_idx.is_empty() && settings.iterations > 0 {
             self.kernel.load(rows, bodies, &self.pgs_idx);
             st.residual = self.kernel.solve(settings.iterations);
-            self.kernel.store(rows, bodies);
+            self.kernel.store(rows, bodies, &self.pgs_idx);
             swept = true;
         }
         if swept {

@@ -237,7 +237,7 @@ impl RigidSpheres {
         let mut groups = 0;
         loop {
             let t = s.events.iter().map(|e| e.t).fold(Real::INFINITY, Real::min);
-            if !(t <= h) {
+            if t.is_nan() || t > h {
                 break;
             }
             if groups >= cap {
@@ -332,7 +332,7 @@ impl RigidSpheres {
             for si in 0..s.saved.len() {
                 let i = s.saved[si].i as usize;
                 let sp = b.v[i].length();
-                if !(sp > s.speed[i]) {
+                if sp <= s.speed[i] {
                     continue;
                 }
                 s.speed[i] = sp;

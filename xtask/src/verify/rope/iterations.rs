@@ -251,7 +251,7 @@ pub(super) fn iterations_vs_mass_ratio(dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let n = 20;
     let mut csv = format!("mass_ratio,n,h_omega,{STUDY_HEADER}");
-    let mut prev = 0;
+    let mut prev: Option<u32> = None;
     for ratio in [1.0, 10.0, 100.0, 1000.0, 10000.0] {
         let s = study(n, ratio, 300);
         let _ = write!(
@@ -267,14 +267,16 @@ pub(super) fn iterations_vs_mass_ratio(dir: &Path) -> Rows {
         .regression();
         check_plain(&mut rows, &format!("ratio {ratio}"), n, ratio, &s.direct);
         let m = s.gs_min_stiff.unwrap_or(GS_CAP + 1);
-        rows.check(
-            format!("GS + geometric stiffness min iterations to hold, ratio {ratio}"),
-            Real::from(m),
-            Real::from(prev),
-            Check::AtLeast,
-        )
-        .regression();
-        prev = m;
+        // Each at least the last one's (harder); the first has none before it (an
+        // iteration count >= 0 cannot fail), so it is recorded.
+        let q = format!("GS + geometric stiffness min iterations to hold, ratio {ratio}");
+        match prev {
+            None => rows.record(q, Real::from(m)),
+            Some(p) => rows
+                .check(q, Real::from(m), Real::from(p), Check::AtLeast)
+                .regression(),
+        }
+        prev = Some(m);
     }
     write_csv(dir, "rope_iters_mass_ratio.csv", &csv, &mut rows);
     rows
@@ -283,7 +285,7 @@ pub(super) fn iterations_vs_mass_ratio(dir: &Path) -> Rows {
 pub(super) fn iterations_vs_length(dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let mut csv = format!("n,mass_ratio,h_omega,{STUDY_HEADER}");
-    let mut prev = 0u32;
+    let mut prev: Option<u32> = None;
     for n in [4usize, 10, 20, 50, 100, 200] {
         let steps = if n <= 20 { 300 } else { 120 };
         let s = study(n, 1.0, steps);
@@ -295,14 +297,16 @@ pub(super) fn iterations_vs_length(dir: &Path) -> Rows {
         .regression();
         check_plain(&mut rows, &format!("n = {n}"), n, 1.0, &s.direct);
         let m = s.gs_min_stiff.unwrap_or(GS_CAP + 1);
-        rows.check(
-            format!("GS + geometric stiffness min iterations to hold, n = {n}"),
-            Real::from(m),
-            Real::from(prev),
-            Check::AtLeast,
-        )
-        .regression();
-        prev = m;
+        // Each at least the last one's (harder); the first has none before it (an
+        // iteration count >= 0 cannot fail), so it is recorded.
+        let q = format!("GS + geometric stiffness min iterations to hold, n = {n}");
+        match prev {
+            None => rows.record(q, Real::from(m)),
+            Some(p) => rows
+                .check(q, Real::from(m), Real::from(p), Check::AtLeast)
+                .regression(),
+        }
+        prev = Some(m);
     }
     held_out_plain(&mut rows);
     write_csv(dir, "rope_iters_length.csv", &csv, &mut rows);

@@ -31,8 +31,6 @@ pub(crate) struct Contact {
     pub vn0: Real,
     pub mu: Real,
     pub e: Real,
-    /// Whether the contact had an impact in this substep (module `impacts`).
-    pub hit: bool,
     /// Accumulated normal impulse `lambda_n >= 0` \[N s\].
     pub lambda_n: Real,
     /// Accumulated friction impulse (in the tangent plane), `|lambda_t| <= mu lambda_n`.

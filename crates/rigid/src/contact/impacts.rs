@@ -441,7 +441,6 @@ impl RigidSpheres {
                 c.spec = gap - t * c.vn0;
             }
             c.lambda_t -= c.n * c.n.dot(c.lambda_t);
-            c.hit = s.hit[j];
         }
         if s.contacts.len() > k {
             s.contacts.sort_unstable_by_key(|c| c.key);

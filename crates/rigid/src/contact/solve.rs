@@ -137,12 +137,7 @@ impl RigidSpheres {
                 lambda_n: c.lambda_n,
                 lambda_t: c.lambda_t,
             };
-            if c.hit {
-                // An impact of this substep, resolved: the restitution sweeps hold its normal
-                // velocity after it if the solve makes the row active (and its island stays
-                // a bouncing one, solved by Gauss–Seidel as before the impacts moved out).
-                row.bounce = Some(c.vn0.max(0.0));
-            } else if c.gap <= 0.0 {
+            if c.gap <= 0.0 {
                 // A touching impact gets its Newton target, e = 0 included: without it SPOOK's
                 // row of a contact that closed to gap 0 keeps `b G v0` of the approach,
                 // penetrates, and the `-a gap` term then pushes the spheres apart (2/27 m/s

@@ -113,11 +113,17 @@ fn direct_islands(c: &mut Criterion) {
         for _ in 0..10 {
             sys.step(sc.h).expect("pyramid steps");
         }
-        problems.push((format!("pyramid_{layers}"), sys.contact_problem(sc.h)));
+        problems.push((
+            format!("pyramid_{layers}"),
+            sys.contact_problem(sc.h).expect("contact problem"),
+        ));
     }
     for (name, n, half) in [("pit_1k", 1000, 1.5), ("pit_10k", 10_000, 5.0)] {
         let (mut sys, h) = settled(n, half, 4.0);
-        problems.push((name.to_string(), sys.contact_problem(h)));
+        problems.push((
+            name.to_string(),
+            sys.contact_problem(h).expect("contact problem"),
+        ));
     }
     // Steady state: warm-start every problem from its own converged direct solution, as a
     // step after a step solved the same way (the active set then settles in one round).

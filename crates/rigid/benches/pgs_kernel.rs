@@ -42,7 +42,7 @@ fn pgs_kernel(c: &mut Criterion) {
         for _ in 0..(4.0 / sc.h) as usize {
             sys.step(sc.h).expect("pit steps");
         }
-        let (rows, v, w) = sys.contact_problem(sc.h);
+        let (rows, v, w) = sys.contact_problem(sc.h).expect("contact problem");
         let n = sys.len();
         let (omega, inv_i): (Vec<Vec3>, Vec<f64>) = if rotation {
             let mut om = sys.angular_velocities().to_vec();

@@ -10,7 +10,7 @@ mod statics;
 pub mod contact;
 pub mod particles;
 
-pub use contact::{ContactMethod, RigidConfig, RigidSpheres, RigidState};
+pub use contact::{ContactMethod, Relaxation, RigidConfig, RigidSpheres, RigidState};
 pub use desc::SphereDesc;
 pub use error::RigidError;
 pub use particles::{ParticleConfig, ParticleState, ParticleSystem};

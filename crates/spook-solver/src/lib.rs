@@ -24,7 +24,7 @@ pub use dense::{DenseLdl, schur_matrix};
 pub use error::SpookError;
 pub use gauss_seidel::{GsSettings, SweepOrder, projected_residual, residual};
 pub use graph::GraphShape;
-pub use params::SpookParams;
+pub use params::{Relaxation, SpookParams};
 
 pub use rope::{AttachedBody, Rope, RopeDesc, RopeMethod, RopeState, StepStats};
 pub use row::{Block, Bodies, Row};

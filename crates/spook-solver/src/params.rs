@@ -70,6 +70,41 @@ impl SpookParams {
         })
     }
 
+    /// The parameters of one substep `h_s = h / substeps` of a step of length `h`, with
+    /// compliance `eps` and the softness `relaxation` ([`Relaxation::substep_steps`]): the one
+    /// conversion of a physical softness into per-substep coefficients. With
+    /// [`Relaxation::Steps`] and one substep it is `new(h, eps, d)` bit for bit.
+    ///
+    /// ```
+    /// use vsim_spook_solver::{Relaxation, SpookParams};
+    /// // tau = 0.1 s at h = 0.02 in 4 substeps: d = 0.1 / 0.005 = 20 substeps.
+    /// let p = SpookParams::substep(0.02, 4, 0.0, Relaxation::Time(0.1)).unwrap();
+    /// assert!((p.b - 1.0 / 81.0).abs() < 1e-15);
+    /// // Two steps of h = 0.02 in 4 substeps: d = 8 substeps, the same tau = 0.04 s.
+    /// let q = SpookParams::substep(0.02, 4, 0.0, Relaxation::Steps(2.0)).unwrap();
+    /// assert!((q.b - 1.0 / 33.0).abs() < 1e-15);
+    /// ```
+    ///
+    /// # Errors
+    /// [`SpookError::InvalidInput`] when `substeps == 0`, the substep is not finite and `> 0`
+    /// (it may underflow), `eps < 0` or the relaxation is negative or non-finite.
+    pub fn substep(
+        h: Real,
+        substeps: u32,
+        eps: Real,
+        relaxation: Relaxation,
+    ) -> Result<Self, SpookError> {
+        if substeps == 0 {
+            return Err(SpookError::InvalidInput {
+                field: "substeps",
+                reason: "0 (must be >= 1)".into(),
+            });
+        }
+        relaxation.validate("relaxation")?;
+        let hs = h / Real::from(substeps);
+        Self::new(hs, eps, relaxation.substep_steps(h, substeps))
+    }
+
     /// The right-hand side `q = -a g + b (G v0)` of one row (docs/physics.md#spook-parameters).
     #[inline]
     #[must_use]
@@ -80,6 +115,74 @@ impl SpookParams {
             return -self.a * g - self.b * gv0;
         }
         -self.a * g + self.b * gv0
+    }
+}
+
+/// How soft a SPOOK constraint's stabilisation is: the relaxation time `tau` with which a
+/// violation is corrected (docs/physics.md#spook-parameters).
+///
+/// With compliance 0 the SPOOK step's constraint obeys `(h^2/4) dg_dot/dt + tau g_dot = -g` in
+/// the limit of small `h` (for fixed `tau`): a violation decays as `g0 exp(-t/tau)`. The step's
+/// coefficients need `d = tau / h_s` counted in substeps of length `h_s`;
+/// [`SpookParams::substep`] is the one place that converts, so a system's physics does not
+/// depend on how many substeps it takes (only on the step's length when the softness is
+/// counted in steps).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Relaxation {
+    /// `d` steps of the step a system is advanced by (the `h` of its `step(h)`), whatever its
+    /// substeps: `tau = d h`. In a scene, steps of `dt`.
+    Steps(Real),
+    /// A relaxation time `tau` in seconds, independent of the step too.
+    Time(Real),
+}
+
+impl Default for Relaxation {
+    /// Four steps.
+    fn default() -> Self {
+        Self::Steps(4.0)
+    }
+}
+
+impl Relaxation {
+    /// Checks that the value is finite and `>= 0`.
+    ///
+    /// # Errors
+    /// [`SpookError::InvalidInput`] naming `field`.
+    pub fn validate(self, field: &'static str) -> Result<(), SpookError> {
+        let (v, unit) = match self {
+            Self::Steps(d) => (d, "steps"),
+            Self::Time(t) => (t, "s"),
+        };
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(SpookError::InvalidInput {
+                field,
+                reason: format!("{v} {unit} (must be finite and >= 0)"),
+            })
+        }
+    }
+
+    /// The relaxation time `tau` [s] for a step of length `h`.
+    #[must_use]
+    pub fn time(self, h: Real) -> Real {
+        match self {
+            Self::Steps(d) => d * h,
+            Self::Time(t) => t,
+        }
+    }
+
+    /// `d` counted in substeps, for a step of length `h` taken in `substeps` substeps of
+    /// `h_s = h / substeps`: `d · substeps` for [`Relaxation::Steps`] (exactly `d` with one
+    /// substep), `tau / h_s` for [`Relaxation::Time`].
+    #[must_use]
+    pub fn substep_steps(self, h: Real, substeps: u32) -> Real {
+        let k = Real::from(substeps.max(1));
+        match self {
+            Self::Steps(d) => d * k,
+            Self::Time(t) => t / (h / k),
+        }
     }
 }
 

@@ -28,7 +28,7 @@ fn relaxation(_: &Path) -> Rows {
         let mut desc = RopeDesc::straight(2, Vec3::ZERO, Vec3::new(1.0 + g0, 0.0, 0.0), 1.0);
         desc.rest_lengths = vec![1.0];
         desc.gravity = Vec3::ZERO;
-        desc.relaxation = d;
+        desc.relaxation = vsim_spook_solver::Relaxation::Steps(d);
         let mut rope = desc.build().expect("valid rope");
         let gamma = 1.0 / (1.0 + 4.0 * d);
         let (mut g, mut w) = (g0, 0.0);

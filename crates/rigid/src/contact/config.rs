@@ -1,6 +1,6 @@
 use vsim_math::{Real, Vec3};
 use vsim_octree::OctreeConfig;
-use vsim_spook_solver::ContactMethod;
+use vsim_spook_solver::{ContactMethod, Relaxation};
 
 use crate::RigidError;
 use crate::config::{bad, check_world, non_negative, positive};
@@ -42,8 +42,12 @@ pub struct RigidConfig {
     /// two contacts, no cycle: a column) exactly. Ignored by the other methods. Default
     /// `true`.
     pub direct_chains: bool,
-    /// SPOOK relaxation `d = tau / h` in (sub)steps (docs/physics.md#spook-parameters). Default 2.
-    pub relaxation: Real,
+    /// SPOOK softness (docs/physics.md#spook-parameters): a relaxation time in seconds
+    /// ([`Relaxation::Time`]) or in steps of the `h` given to [`step`](crate::RigidSpheres::step)
+    /// ([`Relaxation::Steps`]), converted to each substep's coefficients by
+    /// [`SpookParams::substep`](vsim_spook_solver::SpookParams::substep), so `substeps` does
+    /// not change it. Default `Steps(2)`.
+    pub relaxation: Relaxation,
     /// SPOOK compliance `eps = 1/k` of the normal rows \[m/N\]; 0 is rigid. Default 0.
     pub compliance: Real,
     /// Restitution applies only to contacts approaching faster than this \[m/s\] before the
@@ -78,7 +82,7 @@ impl Default for RigidConfig {
             warm_start: true,
             solver: ContactMethod::Auto,
             direct_chains: true,
-            relaxation: 2.0,
+            relaxation: Relaxation::Steps(2.0),
             compliance: 0.0,
             restitution_threshold: 1.0,
             restitution_iterations: 4,
@@ -122,7 +126,9 @@ impl RigidConfig {
         if self.substeps == 0 || self.substeps > 1000 {
             return bad("substeps", "must be in 1..=1000");
         }
-        non_negative("relaxation", self.relaxation)?;
+        if self.relaxation.validate("relaxation").is_err() {
+            return bad("relaxation", "must be finite and >= 0");
+        }
         non_negative("compliance", self.compliance)?;
         non_negative("restitution_threshold", self.restitution_threshold)?;
         non_negative("margin", self.margin)?;

@@ -40,4 +40,4 @@ pub use narrow::MAX_REACH;
 pub use state::RigidState;
 pub use stats::StepStats;
 pub use system::RigidSpheres;
-pub use vsim_spook_solver::{AutoRule, ContactMethod, ContactStats, IslandInfo};
+pub use vsim_spook_solver::{AutoRule, ContactMethod, ContactStats, IslandInfo, Relaxation};

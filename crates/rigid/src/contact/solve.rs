@@ -7,7 +7,7 @@ use vsim_spook_solver::{
     ContactBodies, ContactRow, ContactRows, ContactSettings, SpookParams, contact_rhs,
 };
 
-use crate::RigidSpheres;
+use crate::{RigidError, RigidSpheres};
 
 /// Whether a touching e = 0 impact gets its target `G v = 0` (always, but for the mutant
 /// `inelastic_target_off`).
@@ -232,15 +232,20 @@ impl RigidSpheres {
     /// receives it: the rows (after the broad and narrow phases of a [`step`](Self::step), with
     /// the warm-start impulses), the velocities
     /// `v + h g` and the inverse masses (the static anchor last). For benchmarks of the
-    /// solver alone; allocates, and advances the contact cache like a step's first substep.
-    pub fn contact_problem(&mut self, h: Real) -> (ContactRows, Vec<Vec3>, Vec<Real>) {
-        let p = SpookParams::new(h, self.config.compliance, self.config.relaxation).unwrap_or(
-            SpookParams {
-                a: 0.0,
-                b: 0.0,
-                sigma: 0.0,
-            },
-        );
+    /// solver alone; allocates, and advances the contact cache like the first substep of a
+    /// step of length `h` taken in one substep (`substeps` is not read).
+    ///
+    /// # Errors
+    /// [`RigidError::InvalidStep`] if `h` is not finite and `> 0` (SPOOK has no parameters for
+    /// it), before the state is touched, as [`step`](Self::step) does.
+    pub fn contact_problem(
+        &mut self,
+        h: Real,
+    ) -> Result<(ContactRows, Vec<Vec3>, Vec<Real>), RigidError> {
+        let Ok(p) = SpookParams::substep(h, 1, self.config.compliance, self.config.relaxation)
+        else {
+            return Err(RigidError::InvalidStep { h });
+        };
         self.broad_phase(h);
         self.narrow_phase(h);
         let n = self.len();
@@ -251,7 +256,7 @@ impl RigidSpheres {
         }
         self.fill_rows(h, &p);
         let v = std::mem::replace(&mut self.b.v, v0);
-        (self.s.rows.clone(), v, self.b.w.clone())
+        Ok((self.s.rows.clone(), v, self.b.w.clone()))
     }
 }
 

@@ -27,7 +27,7 @@ impl RigidSpheres {
         let k = self.config.substeps;
         let hs = h / Real::from(k);
         let cfg = &self.config;
-        let Ok(p) = SpookParams::new(hs, cfg.compliance, cfg.relaxation) else {
+        let Ok(p) = SpookParams::substep(h, k, cfg.compliance, cfg.relaxation) else {
             // The configuration is validated, so only the substep can be refused.
             return Err(RigidError::InvalidStep { h: hs });
         };

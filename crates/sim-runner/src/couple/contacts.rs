@@ -208,7 +208,7 @@ impl SphereContacts {
         let ns = rb.len();
         let rotation = rb.config().rotation;
         let cfg = *rb.config();
-        let p = SpookParams::new(h, cfg.compliance, cfg.relaxation).unwrap_or(SpookParams {
+        let p = SpookParams::substep(h, 1, cfg.compliance, cfg.relaxation).unwrap_or(SpookParams {
             a: 0.0,
             b: 0.0,
             sigma: 0.0,

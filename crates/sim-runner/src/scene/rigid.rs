@@ -41,8 +41,10 @@ pub struct RigidSection {
     /// With `solver = "pgs"`: solve the normal rows of chain-shaped islands exactly; default
     /// true.
     pub direct_chains: Option<bool>,
-    /// SPOOK relaxation `d` in steps; default 2.
+    /// SPOOK relaxation in steps of `dt` (whatever `substeps`); default 2.
     pub relaxation: Option<Real>,
+    /// SPOOK relaxation time, s (instead of `relaxation`).
+    pub relaxation_time: Option<Real>,
     /// Contact compliance, m/N; default 0.
     pub compliance: Option<Real>,
     /// Approach speed above which restitution applies, m/s; default 1.
@@ -109,8 +111,8 @@ impl RigidSection {
         if let Some(b) = self.direct_chains {
             config.direct_chains = b;
         }
-        if let Some(d) = self.relaxation {
-            config.relaxation = validate::non_negative("rigid.relaxation", d)?;
+        if let Some(r) = validate::relaxation("rigid", self.relaxation, self.relaxation_time)? {
+            config.relaxation = r;
         }
         if let Some(c) = self.compliance {
             config.compliance = validate::non_negative("rigid.compliance", c)?;

@@ -44,9 +44,10 @@ pub struct RopeSection {
     /// Compliance `eps = 1/k` of every link, m/N; 0 (default) is inextensible.
     #[serde(default)]
     pub compliance: Real,
-    /// SPOOK relaxation `d` in time steps; default 4.
-    #[serde(default = "d_relaxation")]
-    pub relaxation: Real,
+    /// SPOOK relaxation in steps of `dt` (whatever the substeps); default 4.
+    pub relaxation: Option<Real>,
+    /// SPOOK relaxation time, s (instead of `relaxation`).
+    pub relaxation_time: Option<Real>,
     /// Viscous drag rate on every particle, 1/s; default 0.
     #[serde(default)]
     pub damping: Real,
@@ -87,9 +88,6 @@ pub struct RopeSection {
 
 fn d_pinned() -> String {
     "first".into()
-}
-fn d_relaxation() -> Real {
-    4.0
 }
 fn d_solver() -> String {
     "auto".into()
@@ -200,7 +198,11 @@ impl RopeSection {
             }
         };
         d.compliance = validate::non_negative(&f("compliance"), self.compliance)?;
-        d.relaxation = validate::non_negative(&f("relaxation"), self.relaxation)?;
+        if let Some(r) =
+            validate::relaxation(&format!("ropes[{i}]"), self.relaxation, self.relaxation_time)?
+        {
+            d.relaxation = r;
+        }
         d.damping = validate::non_negative(&f("damping"), self.damping)?;
         d.solver = match self.solver.as_str() {
             "auto" => SolverKind::Auto,

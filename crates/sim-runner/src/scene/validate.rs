@@ -69,6 +69,31 @@ pub fn non_negative(field: &str, x: Real) -> Check<Real> {
     }
 }
 
+/// A section's SPOOK softness from its `relaxation` (steps of `dt`) or `relaxation_time` (s)
+/// under `section`: at most one of them, finite and `>= 0`; `None` when neither is given.
+pub fn relaxation(
+    section: &str,
+    steps: Option<Real>,
+    time: Option<Real>,
+) -> Check<Option<vsim_spook_solver::Relaxation>> {
+    use vsim_spook_solver::Relaxation;
+    match (steps, time) {
+        (Some(_), Some(_)) => invalid(
+            format!("{section}.relaxation_time"),
+            "give either `relaxation` (steps of dt) or `relaxation_time` (seconds), not both",
+        ),
+        (Some(d), None) => Ok(Some(Relaxation::Steps(non_negative(
+            &format!("{section}.relaxation"),
+            d,
+        )?))),
+        (None, Some(t)) => Ok(Some(Relaxation::Time(non_negative(
+            &format!("{section}.relaxation_time"),
+            t,
+        )?))),
+        (None, None) => Ok(None),
+    }
+}
+
 /// `x` is finite and in `[lo, hi]`.
 pub fn in_range(field: &str, x: Real, lo: Real, hi: Real) -> Check<Real> {
     finite(field, x)?;

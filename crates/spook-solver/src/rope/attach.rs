@@ -183,7 +183,7 @@ impl Rope {
                 reason: "the rope is not attached (use Rope::step)".into(),
             });
         };
-        let p = SpookParams::new(h, self.compliance, self.relaxation)?;
+        let p = SpookParams::substep(h, 1, self.compliance, self.relaxation)?;
         let n = self.x.len();
         let gs = self.method.geometric_stiffness;
         self.w_eff.fill(0.0);

@@ -1,6 +1,6 @@
 use vsim_math::{Real, Vec3, is_finite_vec};
 
-use crate::{GsSettings, SolverKind, SpookError};
+use crate::{GsSettings, Relaxation, SolverKind, SpookError};
 
 use super::Rope;
 
@@ -107,8 +107,10 @@ pub struct RopeDesc {
     /// `v* = v / (1 + h c) + h g` (implicit drag; 0 = none). Statics (positions and tensions at
     /// rest) are unaffected.
     pub damping: Real,
-    /// SPOOK relaxation `d` in time steps.
-    pub relaxation: Real,
+    /// SPOOK softness of the links (docs/physics.md#spook-parameters): a relaxation time in
+    /// seconds or in steps of the `h` given to [`Rope::step`](super::Rope::step), whatever
+    /// the substeps (configured or taken by the substep rule).
+    pub relaxation: Relaxation,
     /// Linear solver.
     pub solver: SolverKind,
     /// Gauss–Seidel settings (used when the solver is Gauss–Seidel).
@@ -119,7 +121,7 @@ pub struct RopeDesc {
 
 impl RopeDesc {
     /// `n >= 2` particles of mass `mass` evenly spaced on the segment `start..end`, the first one
-    /// pinned, gravity `-9.81 y`, `eps = 0`, `d = 4`, automatic solver, plain SPOOK.
+    /// pinned, gravity `-9.81 y`, `eps = 0`, relaxation 4 steps, automatic solver, plain SPOOK.
     #[must_use]
     pub fn straight(n: usize, start: Vec3, end: Vec3, mass: Real) -> Self {
         let n = n.max(2);
@@ -135,7 +137,7 @@ impl RopeDesc {
             gravity: Vec3::new(0.0, -9.81, 0.0),
             compliance: 0.0,
             damping: 0.0,
-            relaxation: 4.0,
+            relaxation: Relaxation::Steps(4.0),
             solver: SolverKind::Auto,
             gauss_seidel: GsSettings::default(),
             method: RopeMethod::default(),
@@ -222,12 +224,7 @@ impl RopeDesc {
         if !(self.damping.is_finite() && self.damping >= 0.0) {
             return bad("rope.damping", format!("{} (must be >= 0)", self.damping));
         }
-        if !(self.relaxation.is_finite() && self.relaxation >= 0.0) {
-            return bad(
-                "rope.relaxation",
-                format!("{} (must be >= 0)", self.relaxation),
-            );
-        }
+        self.relaxation.validate("rope.relaxation")?;
         let m = &self.method;
         if m.substeps == 0 {
             return bad("rope.method.substeps", "0 (must be >= 1)".into());

@@ -3,7 +3,7 @@
 
 use vsim_math::{Real, Vec3};
 
-use crate::{GsSettings, SolverKind, SpookError, SweepOrder};
+use crate::{GsSettings, Relaxation, SolverKind, SpookError, SweepOrder};
 
 use super::RopeDesc;
 
@@ -17,7 +17,7 @@ pub fn report_rope(heavy: Real, iterations: u32, d: Real, order: SweepOrder) -> 
     desc.masses[3] = 0.5 * heavy;
     desc.velocities = vec![Vec3::ZERO; 4];
     desc.velocities[3] = Vec3::new(0.1, 0.0, 0.0);
-    desc.relaxation = d;
+    desc.relaxation = Relaxation::Steps(d);
     desc.solver = SolverKind::GaussSeidel;
     desc.gauss_seidel = GsSettings {
         max_iterations: iterations,

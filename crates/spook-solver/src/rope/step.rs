@@ -1,8 +1,8 @@
 use vsim_math::{Divergence, Real, Vec3, is_finite_vec};
 
 use crate::{
-    Block, Bodies, GraphShape, Row, SolveStats, Solver, SolverKind, SpookError, SpookParams,
-    StopReason,
+    Block, Bodies, GraphShape, Relaxation, Row, SolveStats, Solver, SolverKind, SpookError,
+    SpookParams, StopReason,
 };
 
 use super::implicit::{KktLayout, Scheme};
@@ -46,7 +46,7 @@ pub struct Rope {
     pub(super) gravity: Vec3,
     pub(super) compliance: Real,
     pub(super) damping: Real,
-    pub(super) relaxation: Real,
+    pub(super) relaxation: Relaxation,
     pub(super) method: RopeMethod,
     pub(super) rows: Vec<Row>,
     pub(super) proj_rows: Vec<Row>,
@@ -315,6 +315,7 @@ impl Rope {
         }
         let substeps = self.stable_substeps(h);
         let hs = h / Real::from(substeps);
+        let p = SpookParams::substep(h, substeps, self.compliance, self.relaxation)?;
         let mut stats = StepStats {
             iterations: 0,
             residual: 0.0,
@@ -335,7 +336,7 @@ impl Rope {
             } else if self.method.implicit_iterations > 0 {
                 stats.newton_iterations += self.implicit_substep(hs)?;
             } else {
-                let (s, limited) = self.spook_substep(hs)?;
+                let (s, limited) = self.spook_substep(hs, &p)?;
                 stats.stabilisation_limited += u32::from(limited);
                 stats.iterations += s.iterations;
                 stats.residual = s.residual;
@@ -443,9 +444,14 @@ impl Rope {
         (s.min(Real::from(m.max_auto_substeps)) as u32).max(base)
     }
 
-    /// One SPOOK velocity step of size `h` (docs/physics.md#spook-parameters, #schur-complement).
-    fn spook_substep(&mut self, h: Real) -> Result<(SolveStats, bool), SpookError> {
-        let p = SpookParams::new(h, self.compliance, self.relaxation)?;
+    /// One SPOOK velocity step of size `h` with the substep's parameters `p`
+    /// (docs/physics.md#spook-parameters, #schur-complement).
+    fn spook_substep(
+        &mut self,
+        h: Real,
+        p: &SpookParams,
+    ) -> Result<(SolveStats, bool), SpookError> {
+        let p = *p;
         let n = self.x.len();
         let gs = self.method.geometric_stiffness;
         if gs > 0.0 {

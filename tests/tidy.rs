@@ -402,3 +402,57 @@ fn the_citation_check_catches_each_kind_of_break() {
         .is_empty()
     );
 }
+
+/// Lines of a library file's non-test code that build SPOOK parameters from a raw `d` with
+/// `SpookParams::new` instead of `SpookParams::substep` (docs/physics.md#spook-parameters):
+/// the relaxation would count substeps again, and changing `substeps` would change the physics.
+fn raw_spook_params(path: &Path, text: &str) -> Vec<String> {
+    let code = text.split("#[cfg(test)]").next().unwrap_or("");
+    code.lines()
+        .enumerate()
+        .filter(|(_, l)| {
+            let t = l.trim_start();
+            !t.starts_with("//") && t.contains("SpookParams::new(")
+        })
+        .map(|(i, l)| format!("{}:{}: {}", path.display(), i + 1, l.trim()))
+        .collect()
+}
+
+#[test]
+fn spook_parameters_are_built_from_a_softness_in_one_place() {
+    let root = root();
+    let mut all = Vec::new();
+    files(&root.join("crates"), &mut all);
+    let mut bad = Vec::new();
+    for path in &all {
+        let rel = path.strip_prefix(&root).unwrap();
+        let parts: Vec<_> = rel.components().collect();
+        // Library code only: crates/<name>/src/..., not the definition itself.
+        if parts.len() < 4
+            || parts[2].as_os_str() != "src"
+            || rel == Path::new("crates/spook-solver/src/params.rs")
+            || !rel.to_string_lossy().ends_with(".rs")
+        {
+            continue;
+        }
+        let text = std::fs::read_to_string(path).unwrap();
+        bad.extend(raw_spook_params(rel, &text));
+    }
+    assert!(
+        bad.is_empty(),
+        "SPOOK parameters from a raw relaxation (use SpookParams::substep):\n{}",
+        bad.join("\n")
+    );
+    let p = Path::new("x.rs");
+    assert_eq!(
+        raw_spook_params(p, "let p = SpookParams::new(hs, eps, d)?;").len(),
+        1
+    );
+    assert!(
+        raw_spook_params(
+            p,
+            "/// SpookParams::new(h, eps, d)\n#[cfg(test)]\nSpookParams::new("
+        )
+        .is_empty()
+    );
+}

@@ -179,6 +179,15 @@ impl Relaxation {
     #[must_use]
     pub fn substep_steps(self, h: Real, substeps: u32) -> Real {
         let k = Real::from(substeps.max(1));
+        // Mutant `relaxation_per_substep`: the softness counted per substep again (`d` substeps,
+        // `tau / h`): `k` substeps relax `k` times faster.
+        #[cfg(feature = "mutation")]
+        if vsim_math::mutation::is("relaxation_per_substep") {
+            return match self {
+                Self::Steps(d) => d,
+                Self::Time(t) => t / h,
+            };
+        }
         match self {
             Self::Steps(d) => d * k,
             Self::Time(t) => t / (h / k),

@@ -121,6 +121,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["spook/relaxation"],
     ),
     (
+        "relaxation_per_substep",
+        "the SPOOK softness counted per substep again (k substeps relax k times faster)",
+        &["spook/relaxation_time"],
+    ),
+    (
         "plan_substeps_doubled",
         "the constraint planners run twice the substeps their search chose",
         &["plan/ropes"],
@@ -157,6 +162,8 @@ const MUST_CATCH: &[(&str, &str)] = &[
     ("sphere_inertia_shell", "rigid/slide_to_roll"),
     ("cuboid_projection_off", "cloth/cuboid_rest"),
     ("cuboid_projection_off", "cloth/cuboid_contact"),
+    ("relaxation_per_substep", "rope link"),
+    ("relaxation_per_substep", "sphere on a plane"),
 ];
 
 fn run(names: &[&str]) -> Vec<Measurement> {

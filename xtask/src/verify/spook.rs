@@ -6,19 +6,118 @@
 //!   link's line, so the SPOOK step is exact in closed form: the constrained velocity is
 //!   `w_{k+1} = q = -(4 gamma / h) g_k + gamma w_k` (for `eps = 0`, `G v = q`) and
 //!   `g_{k+1} = g_k + h w_{k+1}`, with `gamma = 1/(1 + 4 d)`.
+//! - `spook/relaxation_time`: the softness given as a time (`Relaxation::Time`, and as steps
+//!   of the step, `Relaxation::Steps`) does not depend on the substeps. With `eps = 0` the
+//!   row's violation obeys `(h^2/4) g'' + tau g' = -g` as `h -> 0` at fixed `tau`
+//!   (docs/physics.md#spook-parameters), so it decays as `g0 exp(-t/tau)`; the step is first
+//!   order in `h`. A stretched rope link hanging from its pin and a sphere resting on a plane
+//!   with a penetration (its decay's deceleration `g0/tau^2 = 1 m/s^2` below gravity, so the
+//!   contact keeps pushing) at 1, 2 and 4 substeps. Stated before the runs: each halving of
+//!   the substep halves the error against the closed form (ratio 2, within 0.45 for the O(h)
+//!   remainder at `h/tau <= 1/6`), and 4 substeps are within `h_s/tau · g0` of it.
 
 use std::path::Path;
 
 use vsim_math::{Real, Vec3};
-use vsim_spook_solver::RopeDesc;
+use vsim_rigid::{RigidConfig, RigidSpheres, SphereDesc, StaticShape};
+use vsim_spook_solver::{Relaxation, RopeDesc, SolverKind};
 
 use super::{Check, Rows, Scenario};
 
 pub fn scenarios() -> Vec<Scenario> {
-    vec![Scenario {
-        name: "spook/relaxation",
-        run: relaxation,
-    }]
+    vec![
+        Scenario {
+            name: "spook/relaxation",
+            run: relaxation,
+        },
+        Scenario {
+            name: "spook/relaxation_time",
+            run: relaxation_time,
+        },
+    ]
+}
+
+/// The violation after `steps` steps of `dt` at `substeps`: a rope link stretched by `g0`
+/// (hanging, the link vertical) or a sphere of radius 0.5 resting on a plane `g0` deep.
+fn violation(rope: bool, substeps: u32, r: Relaxation, dt: Real, steps: usize, g0: Real) -> Real {
+    if rope {
+        let mut d = RopeDesc::straight(2, Vec3::ZERO, Vec3::new(0.0, -1.0, 0.0), 1.0);
+        d.rest_lengths = vec![1.0 - g0];
+        d.relaxation = r;
+        d.solver = SolverKind::Direct;
+        d.method.substeps = substeps;
+        d.method.max_auto_substeps = 0;
+        let mut rope = d.build().expect("valid rope");
+        for _ in 0..steps {
+            rope.step(dt).expect("no divergence");
+        }
+        let x = rope.positions();
+        (x[0] - x[1]).length() - (1.0 - g0)
+    } else {
+        let radius = 0.5;
+        let sphere = SphereDesc {
+            position: Vec3::new(0.0, radius - g0, 0.0),
+            velocity: Vec3::ZERO,
+            mass: 1.0,
+            radius,
+            restitution: 0.0,
+            friction: 0.0,
+        };
+        let ground = StaticShape::Plane {
+            normal: Vec3::Y,
+            offset: 0.0,
+        };
+        let config = RigidConfig {
+            substeps,
+            relaxation: r,
+            ..RigidConfig::default()
+        };
+        let mut sys = RigidSpheres::new(config, &[sphere], &[ground]).expect("valid spheres");
+        for _ in 0..steps {
+            sys.step(dt).expect("no divergence");
+        }
+        radius - sys.positions()[0].y
+    }
+}
+
+fn relaxation_time(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let (dt, g0, tau, steps) = (1.0 / 60.0, 0.01, 0.1, 15);
+    let exact = g0 * (-(steps as Real) * dt / tau).exp();
+    for rope in [true, false] {
+        let what = if rope {
+            "rope link"
+        } else {
+            "sphere on a plane"
+        };
+        for (form, r) in [
+            ("tau = 0.1 s", Relaxation::Time(tau)),
+            ("6 steps of dt", Relaxation::Steps(tau / dt)),
+        ] {
+            let e: Vec<Real> = [1, 2, 4]
+                .iter()
+                .map(|&k| (violation(rope, k, r, dt, steps, g0) - exact).abs())
+                .collect();
+            for (i, w) in e.windows(2).enumerate() {
+                let (a, b) = (1 << i, 2 << i);
+                rows.check(
+                    format!("{what}, {form}: error at {a} / at {b} substeps (first order: 2)"),
+                    w[0] / w[1],
+                    2.0,
+                    Check::Abs(0.45),
+                )
+                .closed_form();
+            }
+            rows.check(
+                format!("{what}, {form}: |g - g0 exp(-t/tau)| at 4 substeps, t = 0.25 s [m]"),
+                e[2],
+                dt / 4.0 / tau * g0,
+                Check::AtMost,
+            )
+            .closed_form();
+        }
+    }
+    rows
 }
 
 fn relaxation(_: &Path) -> Rows {

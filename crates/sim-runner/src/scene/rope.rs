@@ -198,9 +198,11 @@ impl RopeSection {
             }
         };
         d.compliance = validate::non_negative(&f("compliance"), self.compliance)?;
-        if let Some(r) =
-            validate::relaxation(&format!("ropes[{i}]"), self.relaxation, self.relaxation_time)?
-        {
+        if let Some(r) = validate::relaxation(
+            &format!("ropes[{i}]"),
+            self.relaxation,
+            self.relaxation_time,
+        )? {
             d.relaxation = r;
         }
         d.damping = validate::non_negative(&f("damping"), self.damping)?;

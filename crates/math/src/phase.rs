@@ -36,6 +36,16 @@ impl PhaseTimes {
     }
 }
 
+impl std::ops::AddAssign for PhaseTimes {
+    /// Adds each phase (substeps of one step, or systems of one world step).
+    fn add_assign(&mut self, t: Self) {
+        self.broad += t.broad;
+        self.narrow += t.narrow;
+        self.solve += t.solve;
+        self.integrate += t.integrate;
+    }
+}
+
 /// A lap clock that reads [`Instant::now`] only when on.
 #[derive(Clone, Copy, Debug)]
 pub struct PhaseClock(Option<Instant>);

@@ -12,7 +12,7 @@ use ropes::{RopeOnSphere, Ropes, attached_body};
 use spheres::{Particles, Rigid};
 use springs::{Kind, Springs};
 use system::{Failure, Others, System};
-use vsim_math::{Real, Vec3};
+use vsim_math::{PhaseTimes, Real, Vec3};
 use vsim_rigid::{ParticleConfig, ParticleSystem, RigidSpheres, StaticShape};
 use vsim_spook_solver::{ContactMethod, Rope};
 use vsim_springs::{Cuboid, Obstacle, SpringSystem, SystemConfig};
@@ -129,7 +129,7 @@ impl World {
             };
             let sys = ParticleSystem::new(config, &p.spheres, &statics)
                 .map_err(|e| rejected(scene, "particles", &e))?;
-            systems.push(Box::new(Particles(sys)));
+            systems.push(Box::new(Particles(sys, PhaseTimes::default())));
         }
         let mut rigid = None;
         if let Some(r) = &scene.rigid {
@@ -195,6 +195,8 @@ impl World {
                 descs,
                 iterations: scene.ropes[0].gauss_seidel.max_iterations,
                 couplings,
+                timings: false,
+                phases: PhaseTimes::default(),
             }));
         } else if !scene.couple.is_empty() {
             return Err(rejected(
@@ -473,8 +475,8 @@ impl World {
     }
 
     /// Switches the timing of every system's step phases on or off (`std::time::Instant`
-    /// around broad phase, narrow phase, solve and integration; today the rigid spheres time
-    /// theirs). Off by default: a step then reads no clock. The physics does not change: a
+    /// around broad phase, narrow phase, solve and integration, as each system's `StepStats`
+    /// documents which phases it has). Off by default: a step then reads no clock. The physics does not change: a
     /// run with timings on gives the same bits.
     pub fn set_timings(&mut self, on: bool) {
         for s in &mut self.systems {

@@ -280,6 +280,11 @@ pub struct StepStats {
     /// The largest depth \[m\] a particle had inside an obstacle after the integration, before
     /// the collision pass moved it out (0 without contacts): how far the step let it in.
     pub max_contact_depth: Real,
+    /// Each phase's time in this step (zero unless [`SpringSystem::set_timings`] is on):
+    /// `solve` the integrator's step (forces, the implicit methods' conjugate gradients and
+    /// the integration, which the integrators fuse), `narrow` the obstacle pass (its index
+    /// query included); `broad` and `integrate` stay zero.
+    pub phases: vsim_math::PhaseTimes,
 }
 
 /// A mass–spring system: particles, springs, gravity, per-particle damping, static obstacles.
@@ -310,6 +315,8 @@ pub struct SpringSystem {
     #[cfg(feature = "parallel")]
     pub(crate) par: Option<crate::parallel::ParallelBuffers>,
     pub(crate) steps: u64,
+    /// Whether a step times its phases ([`SpringSystem::set_timings`]).
+    pub(crate) timings: bool,
 }
 
 impl SpringSystem {
@@ -416,6 +423,7 @@ impl SpringSystem {
             #[cfg(feature = "parallel")]
             par: None,
             steps: 0,
+            timings: false,
         })
     }
 
@@ -493,6 +501,7 @@ impl SpringSystem {
             step: self.steps + 1,
             ..StepStats::default()
         };
+        let mut clock = vsim_math::PhaseClock::start(self.timings);
         match self.config.integrator {
             Integrator::ExplicitEuler => stats.max_strain = self.explicit_step(h, false),
             Integrator::SymplecticEuler => stats.max_strain = self.explicit_step(h, true),
@@ -508,7 +517,9 @@ impl SpringSystem {
                 stats.cg_relative_residual = res;
             }
         }
+        stats.phases.solve = clock.lap();
         (stats.contacts, stats.max_contact_depth) = crate::collide::resolve_all(self);
+        stats.phases.narrow = clock.lap();
         if stats.contacts > 0 {
             // The collision pass moved particles: a non-smooth change that Verlet's stored
             // force and BDF2's history do not know of.
@@ -517,6 +528,13 @@ impl SpringSystem {
         self.steps += 1;
         self.check_divergence(&stats)?;
         Ok(stats)
+    }
+
+    /// Whether each step times its phases into [`StepStats::phases`] (`std::time::Instant`).
+    /// Off by default: a step then reads no clock. Timings never change the physics: the same
+    /// bits either way.
+    pub fn set_timings(&mut self, on: bool) {
+        self.timings = on;
     }
 
     fn check_divergence(&self, stats: &StepStats) -> Result<(), SpringError> {

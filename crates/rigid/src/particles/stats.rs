@@ -30,4 +30,9 @@ pub struct StepStats {
     pub max_penetration_before_projection: Real,
     /// Largest penetration divided by the smaller radius of its contact.
     pub max_penetration_ratio: Real,
+    /// Each phase's time in this step (zero unless
+    /// [`set_timings`](crate::ParticleSystem::set_timings) is on): `broad` the swept spheres
+    /// and the octree's pairs, `narrow` the impact events and their impulses, `integrate` the
+    /// free flight to the end of the step, `solve` the resting pass.
+    pub phases: vsim_math::PhaseTimes,
 }

@@ -4,7 +4,7 @@
 // apply anything.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use vsim_math::{Real, Sphere, Vec3};
+use vsim_math::{PhaseClock, Real, Sphere, Vec3};
 use vsim_octree::CoherentPairs;
 
 use super::StepStats;
@@ -62,6 +62,7 @@ impl ParticleSystem {
         }
         let n = self.b.len();
         let g = self.config.gravity;
+        let mut clock = PhaseClock::start(self.timings);
         let s = &mut self.s;
         // 1. Broad phase over the swept spheres.
         for i in 0..n {
@@ -95,6 +96,7 @@ impl ParticleSystem {
         };
         ctx.stats.candidate_pairs = ctx.s.pairs.len();
         ctx.stats.broad_phase_rebuilt = rebuilt;
+        ctx.stats.phases.broad = clock.lap();
 
         // 2. Event loop.
         for k in 0..ctx.s.pairs.len() {
@@ -107,9 +109,11 @@ impl ParticleSystem {
         while let Some(ev) = ctx.s.heap.pop() {
             ctx.process(ev);
         }
+        ctx.stats.phases.narrow = clock.lap();
         for i in 0..n {
             ctx.advance(i, h);
         }
+        ctx.stats.phases.integrate = clock.lap();
 
         // 3. Resting contacts.
         rest::resolve(
@@ -117,6 +121,7 @@ impl ParticleSystem {
             self.config.contact_iterations,
             self.config.projection_iterations,
         );
+        ctx.stats.phases.solve = clock.lap();
         let stats = ctx.stats;
 
         self.steps += 1;

@@ -40,6 +40,8 @@ pub struct ParticleSystem {
     /// Broad phase over the swept spheres, reused while they stay within its margin.
     pub(crate) tree: CoherentPairs,
     pub(crate) s: Scratch,
+    /// Whether a step times its phases ([`ParticleSystem::set_timings`]).
+    pub(crate) timings: bool,
 }
 
 /// Per-step working buffers, allocated once.
@@ -102,6 +104,15 @@ impl Scratch {
 }
 
 impl ParticleSystem {
+    /// Whether each step times its phases into [`StepStats::phases`](super::StepStats::phases)
+    /// (`broad`: the swept spheres and the octree's pairs; `narrow`: the time-ordered impact
+    /// events, impulses included; `integrate`: the exact free flight to the end of the step;
+    /// `solve`: the resting pass; `std::time::Instant`). Off by default: a step then reads no
+    /// clock. Timings never change the physics: the same bits either way.
+    pub fn set_timings(&mut self, on: bool) {
+        self.timings = on;
+    }
+
     /// Builds a system from sphere descriptions and static shapes.
     ///
     /// # Errors
@@ -125,6 +136,7 @@ impl ParticleSystem {
             b,
             time: 0.0,
             steps: 0,
+            timings: false,
             tree: CoherentPairs::new(
                 config.octree,
                 config.broad_phase_margin

@@ -12,7 +12,7 @@ use super::system::{Failure, Others, System, energy_failure, energy_finite, refu
 use super::{Param, PolylineView, StepReport};
 use crate::error::RunError;
 use crate::snapshot::{Snapshot, StateHasher};
-use vsim_math::{Real, Vec3};
+use vsim_math::{PhaseTimes, Real, Vec3};
 use vsim_rigid::{RigidError, RigidSpheres};
 use vsim_spook_solver::{AttachedBody, Rope, RopeDesc, SpookError};
 
@@ -58,6 +58,11 @@ pub(crate) struct Ropes {
     pub(crate) iterations: u32,
     /// Ropes whose last particle hangs on a rigid sphere; empty: nothing is coupled.
     pub(crate) couplings: Vec<RopeOnSphere>,
+    /// Whether the ropes time their phases (set on every rope before its step, so a rope
+    /// rebuilt by a plan or a method change keeps it).
+    pub(crate) timings: bool,
+    /// The phases' times of the last step, summed over the ropes (zero while timings are off).
+    pub(crate) phases: PhaseTimes,
 }
 
 impl System for Ropes {
@@ -82,7 +87,9 @@ impl System for Ropes {
         report: &mut StepReport,
     ) -> Result<(), Failure> {
         let mut rigid = others.get_mut::<Rigid>();
+        self.phases = PhaseTimes::default();
         for (i, r) in self.ropes.iter_mut().enumerate() {
+            r.set_timings(self.timings);
             let coupled = self.couplings.iter_mut().find(|c| c.rope == i);
             let s = match (coupled, rigid.as_deref_mut()) {
                 (Some(c), Some(Rigid { sys: rb, .. })) => {
@@ -116,8 +123,18 @@ impl System for Ropes {
             })?;
             report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);
             report.iterations += s.iterations;
+            self.phases += s.phases;
         }
+        report.phases += self.phases;
         Ok(())
+    }
+
+    fn set_timings(&mut self, on: bool) {
+        self.timings = on;
+    }
+
+    fn phase_times(&self) -> Option<PhaseTimes> {
+        Some(self.phases)
     }
 
     fn check_energy(&self, g: Vec3) -> Result<(), Failure> {

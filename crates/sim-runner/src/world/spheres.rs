@@ -16,8 +16,9 @@ fn failed(subsystem: &'static str, e: RigidError) -> Failure {
     }
 }
 
-/// `[particles]`: impulses with exact free flight.
-pub(crate) struct Particles(pub(crate) ParticleSystem);
+/// `[particles]`: impulses with exact free flight; the phases' times of the last step (zero
+/// while timings are off).
+pub(crate) struct Particles(pub(crate) ParticleSystem, pub(crate) PhaseTimes);
 
 impl System for Particles {
     fn name(&self) -> &'static str {
@@ -38,7 +39,17 @@ impl System for Particles {
         report.candidate_pairs += s.candidate_pairs;
         report.max_penetration = report.max_penetration.max(s.max_penetration);
         report.max_penetration_ratio = report.max_penetration_ratio.max(s.max_penetration_ratio);
+        self.1 = s.phases;
+        report.phases += s.phases;
         Ok(())
+    }
+
+    fn set_timings(&mut self, on: bool) {
+        self.0.set_timings(on);
+    }
+
+    fn phase_times(&self) -> Option<PhaseTimes> {
+        Some(self.1)
     }
 
     fn check_energy(&self, g: Vec3) -> Result<(), Failure> {
@@ -141,10 +152,7 @@ impl System for Rigid {
         report.iterations += s.iterations;
         report.rigid_solve = Some(s.solve);
         self.phases = s.phases;
-        report.phases.broad += s.phases.broad;
-        report.phases.narrow += s.phases.narrow;
-        report.phases.solve += s.phases.solve;
-        report.phases.integrate += s.phases.integrate;
+        report.phases += s.phases;
         report.max_penetration = report.max_penetration.max(s.max_penetration);
         report.max_penetration_ratio = report
             .max_penetration_ratio

@@ -5,7 +5,7 @@ use super::system::{Failure, Others, System, energy_failure, energy_finite, refu
 use super::{MeshView, Param, StepReport};
 use crate::error::RunError;
 use crate::snapshot::{Snapshot, StateHasher};
-use vsim_math::{Real, Vec3};
+use vsim_math::{PhaseTimes, Real, Vec3};
 use vsim_springs::{Integrator, SpringError, SpringSystem};
 
 /// The cloth integrators by name, in [`Integrator::ALL`]'s order (the `cloth.integrator` values).
@@ -36,6 +36,9 @@ pub(crate) struct Springs {
     pub(crate) substeps: u32,
     /// The cloth's stiffness relative to the scene's (1 for `[springs]`).
     pub(crate) factor: Real,
+    /// The phases' times of the last world step, summed over its substeps (zero while timings
+    /// are off).
+    pub(crate) phases: PhaseTimes,
 }
 
 impl Springs {
@@ -45,6 +48,7 @@ impl Springs {
             sys,
             substeps: 1,
             factor: 1.0,
+            phases: PhaseTimes::default(),
         }
     }
 }
@@ -66,15 +70,26 @@ impl System for Springs {
         let name = self.name();
         let h = dt / Real::from(self.substeps);
         let mut contacts = 0;
+        self.phases = PhaseTimes::default();
         for _ in 0..self.substeps {
             let s = self.sys.step(h).map_err(|e| match e {
                 SpringError::Diverged(d) => Failure::new(name, d.what("particle")),
                 other => Failure::new(name, other.to_string()),
             })?;
             contacts = s.contacts as usize;
+            self.phases += s.phases;
         }
         report.contacts += contacts;
+        report.phases += self.phases;
         Ok(())
+    }
+
+    fn set_timings(&mut self, on: bool) {
+        self.sys.set_timings(on);
+    }
+
+    fn phase_times(&self) -> Option<PhaseTimes> {
+        Some(self.phases)
     }
 
     fn check_energy(&self, g: Vec3) -> Result<(), Failure> {

@@ -3,6 +3,7 @@
 
 use super::Rope;
 use crate::{Block, Bodies, Row, Solver, SpookError, SpookParams, StepStats};
+use vsim_math::PhaseTimes;
 use vsim_math::{Mat3, Quat, Real, Vec3, is_finite_vec};
 
 /// The rigid body a rope's end is attached to, as one step of the rope sees it: its state at
@@ -183,6 +184,7 @@ impl Rope {
                 reason: "the rope is not attached (use Rope::step)".into(),
             });
         };
+        let mut clock = vsim_math::PhaseClock::start(self.timings);
         let p = SpookParams::substep(h, 1, self.compliance, self.relaxation)?;
         let n = self.x.len();
         let gs = self.method.geometric_stiffness;
@@ -285,6 +287,10 @@ impl Rope {
             kinetic_energy: 0.0,
             stabilisation_limited: 0,
             substeps: 1,
+            phases: PhaseTimes {
+                solve: clock.lap(),
+                ..PhaseTimes::default()
+            },
         })
     }
 

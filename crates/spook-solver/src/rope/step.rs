@@ -1,4 +1,4 @@
-use vsim_math::{Divergence, Real, Vec3, is_finite_vec};
+use vsim_math::{Divergence, PhaseClock, PhaseTimes, Real, Vec3, is_finite_vec};
 
 use crate::{
     Block, Bodies, GraphShape, Relaxation, Row, SolveStats, Solver, SolverKind, SpookError,
@@ -32,6 +32,11 @@ pub struct StepStats {
     pub stabilisation_limited: u32,
     /// Substeps taken (`RopeMethod::substeps`, or more by the stability rule).
     pub substeps: u32,
+    /// Each phase's time in this step (zero unless [`Rope::set_timings`] is on): `solve` the
+    /// substep rule, the rows and the velocity solves (with the limiter, the projection, or
+    /// the implicit methods' Newton iterations, which include their integration),
+    /// `integrate` the SPOOK step's `x += h v`; `broad` and `narrow` stay zero.
+    pub phases: PhaseTimes,
 }
 
 /// A rope: particle state (SoA), its constraint rows and its solver. Built by
@@ -68,6 +73,8 @@ pub struct Rope {
     /// Substep length of the last velocity solve (0 before the first): the multipliers'
     /// impulses over it give the tensions of the stability rule.
     pub(super) last_hs: Real,
+    /// Whether a step times its phases ([`Rope::set_timings`]).
+    pub(super) timings: bool,
 }
 
 impl Rope {
@@ -137,6 +144,7 @@ impl Rope {
             steps: 0,
             attach: None,
             last_hs: 0.0,
+            timings: false,
         };
         for i in 0..n {
             if rope.inv_mass[i] == 0.0 {
@@ -259,6 +267,13 @@ impl Rope {
         &mut self.solver
     }
 
+    /// Whether each step times its phases into [`StepStats::phases`] (`std::time::Instant`).
+    /// Off by default: a step then reads no clock. Timings never change the physics: the same
+    /// bits either way.
+    pub fn set_timings(&mut self, on: bool) {
+        self.timings = on;
+    }
+
     /// The step method.
     #[must_use]
     pub fn method(&self) -> RopeMethod {
@@ -313,9 +328,11 @@ impl Rope {
                     .into(),
             });
         }
+        let mut clock = PhaseClock::start(self.timings);
         let substeps = self.stable_substeps(h);
         let hs = h / Real::from(substeps);
         let p = SpookParams::substep(h, substeps, self.compliance, self.relaxation)?;
+        let mut phases = PhaseTimes::default();
         let mut stats = StepStats {
             iterations: 0,
             residual: 0.0,
@@ -325,6 +342,7 @@ impl Rope {
             kinetic_energy: 0.0,
             stabilisation_limited: 0,
             substeps,
+            phases: PhaseTimes::default(),
         };
         for _ in 0..substeps {
             if self.method.implicit_midpoint > 0 {
@@ -336,7 +354,7 @@ impl Rope {
             } else if self.method.implicit_iterations > 0 {
                 stats.newton_iterations += self.implicit_substep(hs)?;
             } else {
-                let (s, limited) = self.spook_substep(hs, &p)?;
+                let (s, limited) = self.spook_substep(hs, &p, &mut clock, &mut phases)?;
                 stats.stabilisation_limited += u32::from(limited);
                 stats.iterations += s.iterations;
                 stats.residual = s.residual;
@@ -346,7 +364,9 @@ impl Rope {
                         self.project(self.method.projection_iterations, 0.0, false)?;
                 }
             }
+            phases.solve += clock.lap();
         }
+        stats.phases = phases;
         self.finish_step(stats)
     }
 
@@ -450,6 +470,8 @@ impl Rope {
         &mut self,
         h: Real,
         p: &SpookParams,
+        clock: &mut PhaseClock,
+        phases: &mut PhaseTimes,
     ) -> Result<(SolveStats, bool), SpookError> {
         let p = *p;
         let n = self.x.len();
@@ -505,9 +527,11 @@ impl Rope {
         )?;
         let limited = self.limit_stabilisation(h);
         self.last_hs = h;
+        phases.solve += clock.lap();
         for i in 0..n {
             self.x[i] += self.v[i] * h;
         }
+        phases.integrate += clock.lap();
         Ok((stats, limited))
     }
 

@@ -239,7 +239,7 @@ fn energy_growth_is_reported_as_divergence() {
     let a = SphereDesc::new(Vec3::ZERO, 0.5, 1.0);
     let b = SphereDesc::new(Vec3::new(0.5, 0.0, 0.0), 0.5, 1.0);
     let cfg = RigidConfig {
-        relaxation: vsim_rigid::Relaxation::Steps(0.0),
+        relaxation: vsim_rigid::Relaxation::Substeps(0.0),
         max_energy_growth: 1e-6,
         ..free(RigidConfig::default())
     };

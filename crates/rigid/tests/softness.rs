@@ -9,9 +9,9 @@
 //! Stated before the run: the error against the closed form halves with each halving of the
 //! substep, the ratio of successive errors 2 within 0.45 (2 for first order, the O(h)
 //! remainder at `h/tau <= 1/6` moving it by less than 25 %), and the 4-substep answer within
-//! `h/tau` of `p0` of the closed form. Before the conversion (relaxation counted in substeps)
-//! the runs at 1, 2 and 4 substeps had relaxation times `tau`, `tau/2` and `tau/4`: answers
-//! `e^-2.5`, `e^-5` and `e^-10` of `p0`.
+//! `h/tau` of `p0` of the closed form. With the relaxation counted in substeps (the report's
+//! form, still the default) the runs at 1, 2 and 4 substeps have relaxation times `tau`,
+//! `tau/2` and `tau/4`: answers `e^-2.5`, `e^-5` and `e^-10` of `p0`.
 
 use vsim_math::{Real, Vec3};
 use vsim_rigid::{Relaxation, RigidConfig, RigidSpheres, SphereDesc, StaticShape};
@@ -72,6 +72,16 @@ fn check_first_order(name: &str, relaxation: Relaxation) {
 #[test]
 fn contact_relaxation_time_converges_over_substeps() {
     check_first_order("Time(0.1 s)", Relaxation::Time(TAU));
-    // Six steps of 1/60 s is the same 0.1 s, counted in steps of the step, not the substep.
-    check_first_order("Steps(6)", Relaxation::Steps(TAU / DT));
+    // The report's form, `d` counted in substeps (the default): three answers, each at its
+    // own relaxation time `tau / k`. Stated before the run: 1 and 4 substeps differ by more
+    // than ten times the time form's 4-substep error (predicted `p0(e^-2.5 - e^-10)`
+    // = 8.2e-4 against 4.3e-5).
+    let d = Relaxation::Substeps(TAU / DT);
+    let spread = (penetration(1, d) - penetration(4, d)).abs();
+    let exact = P0 * (-(STEPS as Real) * DT / TAU).exp();
+    let e4 = (penetration(4, Relaxation::Time(TAU)) - exact).abs();
+    assert!(
+        spread > 10.0 * e4,
+        "substep form: spread {spread:e}, time form's error {e4:e}"
+    );
 }

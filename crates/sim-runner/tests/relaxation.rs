@@ -25,11 +25,11 @@ fn relaxations(s: &Scene) -> (Relaxation, Relaxation) {
 fn relaxation_fields_reach_the_systems() {
     assert_eq!(
         relaxations(&scene("", "")),
-        (Relaxation::Steps(2.0), Relaxation::Steps(4.0))
+        (Relaxation::Substeps(2.0), Relaxation::Substeps(4.0))
     );
     assert_eq!(
         relaxations(&scene("relaxation = 3.0", "relaxation = 5.0")),
-        (Relaxation::Steps(3.0), Relaxation::Steps(5.0))
+        (Relaxation::Substeps(3.0), Relaxation::Substeps(5.0))
     );
     assert_eq!(
         relaxations(&scene("relaxation_time = 0.05", "relaxation_time = 0.2")),

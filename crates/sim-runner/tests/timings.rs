@@ -34,7 +34,10 @@ fn timed(scene: &str, steps: usize) -> (Vec<&'static str>, BTreeMap<&'static str
             *sums.entry(name).or_default() += t;
             step_sum += t;
         });
-        assert_eq!(b.phases, step_sum, "the report's phases are the systems' sum");
+        assert_eq!(
+            b.phases, step_sum,
+            "the report's phases are the systems' sum"
+        );
     }
     on.set_timings(false);
     assert_eq!(on.step().unwrap().phases, PhaseTimes::default());

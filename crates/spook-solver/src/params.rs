@@ -73,16 +73,16 @@ impl SpookParams {
     /// The parameters of one substep `h_s = h / substeps` of a step of length `h`, with
     /// compliance `eps` and the softness `relaxation` ([`Relaxation::substep_steps`]): the one
     /// conversion of a physical softness into per-substep coefficients. With
-    /// [`Relaxation::Steps`] and one substep it is `new(h, eps, d)` bit for bit.
+    /// [`Relaxation::Substeps`] it is `new(h / substeps, eps, d)` bit for bit.
     ///
     /// ```
     /// use vsim_spook_solver::{Relaxation, SpookParams};
     /// // tau = 0.1 s at h = 0.02 in 4 substeps: d = 0.1 / 0.005 = 20 substeps.
     /// let p = SpookParams::substep(0.02, 4, 0.0, Relaxation::Time(0.1)).unwrap();
     /// assert!((p.b - 1.0 / 81.0).abs() < 1e-15);
-    /// // Two steps of h = 0.02 in 4 substeps: d = 8 substeps, the same tau = 0.04 s.
-    /// let q = SpookParams::substep(0.02, 4, 0.0, Relaxation::Steps(2.0)).unwrap();
-    /// assert!((q.b - 1.0 / 33.0).abs() < 1e-15);
+    /// // d = 2 substeps of 0.005 s: tau = 0.01 s, a quarter of what one substep would give.
+    /// let q = SpookParams::substep(0.02, 4, 0.0, Relaxation::Substeps(2.0)).unwrap();
+    /// assert_eq!(q, SpookParams::new(0.005, 0.0, 2.0).unwrap());
     /// ```
     ///
     /// # Errors
@@ -121,26 +121,29 @@ impl SpookParams {
 /// How soft a SPOOK constraint's stabilisation is: the relaxation time `tau` with which a
 /// violation is corrected (docs/physics.md#spook-parameters).
 ///
-/// With compliance 0 the SPOOK step's constraint obeys `(h^2/4) dg_dot/dt + tau g_dot = -g` in
-/// the limit of small `h` (for fixed `tau`): a violation decays as `g0 exp(-t/tau)`. The step's
+/// With compliance 0 the SPOOK step's constraint obeys `(h^2/4) g'' + tau g' = -g` in the
+/// limit of small `h` (for fixed `tau`): a violation decays as `g0 exp(-t/tau)`. The step's
 /// coefficients need `d = tau / h_s` counted in substeps of length `h_s`;
-/// [`SpookParams::substep`] is the one place that converts, so a system's physics does not
-/// depend on how many substeps it takes (only on the step's length when the softness is
-/// counted in steps).
+/// [`SpookParams::substep`] is the one place that converts.
+///
+/// [`Relaxation::Time`] is the physics: its system behaves the same at any substep count (to
+/// the step's first order in `h`). [`Relaxation::Substeps`] is the report's form and the
+/// default: `d` counts substeps, so `k` substeps relax `k` times faster (`tau = d h / k`);
+/// the accuracy planner's `s^-2` model of the constraint error rests on it
+/// (docs/physics.md#spook-parameters).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Relaxation {
-    /// `d` steps of the step a system is advanced by (the `h` of its `step(h)`), whatever its
-    /// substeps: `tau = d h`. In a scene, steps of `dt`.
-    Steps(Real),
-    /// A relaxation time `tau` in seconds, independent of the step too.
+    /// `d` substeps: `tau = d h_s` follows the substep (the report's form).
+    Substeps(Real),
+    /// A relaxation time `tau` in seconds, whatever the step and its substeps.
     Time(Real),
 }
 
 impl Default for Relaxation {
-    /// Four steps.
+    /// Four substeps.
     fn default() -> Self {
-        Self::Steps(4.0)
+        Self::Substeps(4.0)
     }
 }
 
@@ -151,7 +154,7 @@ impl Relaxation {
     /// [`SpookError::InvalidInput`] naming `field`.
     pub fn validate(self, field: &'static str) -> Result<(), SpookError> {
         let (v, unit) = match self {
-            Self::Steps(d) => (d, "steps"),
+            Self::Substeps(d) => (d, "substeps"),
             Self::Time(t) => (t, "s"),
         };
         if v.is_finite() && v >= 0.0 {
@@ -164,33 +167,23 @@ impl Relaxation {
         }
     }
 
-    /// The relaxation time `tau` [s] for a step of length `h`.
-    #[must_use]
-    pub fn time(self, h: Real) -> Real {
-        match self {
-            Self::Steps(d) => d * h,
-            Self::Time(t) => t,
-        }
-    }
-
     /// `d` counted in substeps, for a step of length `h` taken in `substeps` substeps of
-    /// `h_s = h / substeps`: `d · substeps` for [`Relaxation::Steps`] (exactly `d` with one
-    /// substep), `tau / h_s` for [`Relaxation::Time`].
+    /// `h_s = h / substeps`: `d` for [`Relaxation::Substeps`], `tau / h_s` for
+    /// [`Relaxation::Time`].
     #[must_use]
     pub fn substep_steps(self, h: Real, substeps: u32) -> Real {
         let k = Real::from(substeps.max(1));
-        // Mutant `relaxation_per_substep`: the softness counted per substep again (`d` substeps,
-        // `tau / h`): `k` substeps relax `k` times faster.
-        #[cfg(feature = "mutation")]
-        if vsim_math::mutation::is("relaxation_per_substep") {
-            return match self {
-                Self::Steps(d) => d,
-                Self::Time(t) => t / h,
-            };
-        }
         match self {
-            Self::Steps(d) => d * k,
-            Self::Time(t) => t / (h / k),
+            Self::Substeps(d) => d,
+            Self::Time(t) => {
+                // Mutant `relaxation_per_substep`: the time counted against the whole step
+                // (`tau / h`), so `k` substeps relax `k` times faster.
+                #[cfg(feature = "mutation")]
+                if vsim_math::mutation::is("relaxation_per_substep") {
+                    return t / h;
+                }
+                t / (h / k)
+            }
         }
     }
 }

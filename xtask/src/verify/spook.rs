@@ -6,8 +6,8 @@
 //!   link's line, so the SPOOK step is exact in closed form: the constrained velocity is
 //!   `w_{k+1} = q = -(4 gamma / h) g_k + gamma w_k` (for `eps = 0`, `G v = q`) and
 //!   `g_{k+1} = g_k + h w_{k+1}`, with `gamma = 1/(1 + 4 d)`.
-//! - `spook/relaxation_time`: the softness given as a time (`Relaxation::Time`, and as steps
-//!   of the step, `Relaxation::Steps`) does not depend on the substeps. With `eps = 0` the
+//! - `spook/relaxation_time`: the softness given as a time (`Relaxation::Time`) does not
+//!   depend on the substeps (the default, `d` counted in substeps, does: recorded). With `eps = 0` the
 //!   row's violation obeys `(h^2/4) g'' + tau g' = -g` as `h -> 0` at fixed `tau`
 //!   (docs/physics.md#spook-parameters), so it decays as `g0 exp(-t/tau)`; the step is first
 //!   order in `h`. A stretched rope link hanging from its pin and a sphere resting on a plane
@@ -90,10 +90,14 @@ fn relaxation_time(_: &Path) -> Rows {
         } else {
             "sphere on a plane"
         };
-        for (form, r) in [
-            ("tau = 0.1 s", Relaxation::Time(tau)),
-            ("6 steps of dt", Relaxation::Steps(tau / dt)),
-        ] {
+        let d = Relaxation::Substeps(tau / dt);
+        rows.record(
+            format!(
+                "{what}, d = 6 substeps (the report's form): g at 1 / at 4 substeps, t = 0.25 s"
+            ),
+            violation(rope, 1, d, dt, steps, g0) / violation(rope, 4, d, dt, steps, g0),
+        );
+        for (form, r) in [("tau = 0.1 s", Relaxation::Time(tau))] {
             let e: Vec<Real> = [1, 2, 4]
                 .iter()
                 .map(|&k| (violation(rope, k, r, dt, steps, g0) - exact).abs())
@@ -127,7 +131,7 @@ fn relaxation(_: &Path) -> Rows {
         let mut desc = RopeDesc::straight(2, Vec3::ZERO, Vec3::new(1.0 + g0, 0.0, 0.0), 1.0);
         desc.rest_lengths = vec![1.0];
         desc.gravity = Vec3::ZERO;
-        desc.relaxation = vsim_spook_solver::Relaxation::Steps(d);
+        desc.relaxation = vsim_spook_solver::Relaxation::Substeps(d);
         let mut rope = desc.build().expect("valid rope");
         let gamma = 1.0 / (1.0 + 4.0 * d);
         let (mut g, mut w) = (g0, 0.0);

@@ -42,11 +42,11 @@ pub struct RigidConfig {
     /// two contacts, no cycle: a column) exactly. Ignored by the other methods. Default
     /// `true`.
     pub direct_chains: bool,
-    /// SPOOK softness (docs/physics.md#spook-parameters): a relaxation time in seconds
-    /// ([`Relaxation::Time`]) or in steps of the `h` given to [`step`](crate::RigidSpheres::step)
-    /// ([`Relaxation::Steps`]), converted to each substep's coefficients by
-    /// [`SpookParams::substep`](vsim_spook_solver::SpookParams::substep), so `substeps` does
-    /// not change it. Default `Steps(2)`.
+    /// SPOOK softness (docs/physics.md#spook-parameters), converted to each substep's
+    /// coefficients by [`SpookParams::substep`](vsim_spook_solver::SpookParams::substep): a
+    /// relaxation time in seconds ([`Relaxation::Time`]: `substeps` then does not change the
+    /// physics) or `d` counted in substeps ([`Relaxation::Substeps`], `d = tau / h_s`).
+    /// Default `Substeps(2)`.
     pub relaxation: Relaxation,
     /// SPOOK compliance `eps = 1/k` of the normal rows \[m/N\]; 0 is rigid. Default 0.
     pub compliance: Real,
@@ -82,7 +82,7 @@ impl Default for RigidConfig {
             warm_start: true,
             solver: ContactMethod::Auto,
             direct_chains: true,
-            relaxation: Relaxation::Steps(2.0),
+            relaxation: Relaxation::Substeps(2.0),
             compliance: 0.0,
             restitution_threshold: 1.0,
             restitution_iterations: 4,

@@ -82,7 +82,7 @@ pub fn relaxation(
             format!("{section}.relaxation_time"),
             "give either `relaxation` (steps of dt) or `relaxation_time` (seconds), not both",
         ),
-        (Some(d), None) => Ok(Some(Relaxation::Steps(non_negative(
+        (Some(d), None) => Ok(Some(Relaxation::Substeps(non_negative(
             &format!("{section}.relaxation"),
             d,
         )?))),

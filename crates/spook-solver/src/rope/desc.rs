@@ -108,8 +108,8 @@ pub struct RopeDesc {
     /// rest) are unaffected.
     pub damping: Real,
     /// SPOOK softness of the links (docs/physics.md#spook-parameters): a relaxation time in
-    /// seconds or in steps of the `h` given to [`Rope::step`](super::Rope::step), whatever
-    /// the substeps (configured or taken by the substep rule).
+    /// seconds ([`Relaxation::Time`], whatever the substeps, configured or taken by the
+    /// substep rule) or `d` counted in substeps ([`Relaxation::Substeps`]).
     pub relaxation: Relaxation,
     /// Linear solver.
     pub solver: SolverKind,
@@ -121,7 +121,7 @@ pub struct RopeDesc {
 
 impl RopeDesc {
     /// `n >= 2` particles of mass `mass` evenly spaced on the segment `start..end`, the first one
-    /// pinned, gravity `-9.81 y`, `eps = 0`, relaxation 4 steps, automatic solver, plain SPOOK.
+    /// pinned, gravity `-9.81 y`, `eps = 0`, relaxation 4 substeps, automatic solver, plain SPOOK.
     #[must_use]
     pub fn straight(n: usize, start: Vec3, end: Vec3, mass: Real) -> Self {
         let n = n.max(2);
@@ -137,7 +137,7 @@ impl RopeDesc {
             gravity: Vec3::new(0.0, -9.81, 0.0),
             compliance: 0.0,
             damping: 0.0,
-            relaxation: Relaxation::Steps(4.0),
+            relaxation: Relaxation::Substeps(4.0),
             solver: SolverKind::Auto,
             gauss_seidel: GsSettings::default(),
             method: RopeMethod::default(),

@@ -17,7 +17,7 @@ pub fn report_rope(heavy: Real, iterations: u32, d: Real, order: SweepOrder) -> 
     desc.masses[3] = 0.5 * heavy;
     desc.velocities = vec![Vec3::ZERO; 4];
     desc.velocities[3] = Vec3::new(0.1, 0.0, 0.0);
-    desc.relaxation = Relaxation::Steps(d);
+    desc.relaxation = Relaxation::Substeps(d);
     desc.solver = SolverKind::GaussSeidel;
     desc.gauss_seidel = GsSettings {
         max_iterations: iterations,

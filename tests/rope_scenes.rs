@@ -86,7 +86,7 @@ fn slack_chain_scene_settles_on_the_discrete_catenary() {
     for _ in 0..1800 {
         w.step().unwrap();
     }
-    let reference = vsim::spook::rope::scenes::discrete_catenary(50, 0.1, 4.0, 0.1, 9.81);
+    let reference = vsim_testkit::scenes::rope::discrete_catenary(50, 0.1, 4.0, 0.1, 9.81);
     let origin = vsim::math::Vec3::new(-2.0, 3.0, 0.0);
     let err = (0..51)
         .map(|i| (body(&w, i) - (reference[i] + origin)).length())

@@ -8,11 +8,11 @@ use criterion::{BatchSize, Criterion, SamplingMode, Throughput, criterion_group,
 use std::hint::black_box;
 use std::time::Duration;
 use vsim_math::{Real, Vec3};
-use vsim_spook_solver::rope::scenes::heavy_end_rope;
 use vsim_spook_solver::{
     Block, Bodies, GsSettings, Rope, RopeMethod, Row, Solver, SolverKind, SweepOrder,
 };
 use vsim_testkit::cpu::thread_cpu;
+use vsim_testkit::scenes::rope::heavy_end_rope;
 
 const H: Real = 1.0 / 60.0;
 

@@ -2,10 +2,10 @@
 #![allow(clippy::needless_range_loop, clippy::type_complexity, missing_docs)]
 
 use vsim_math::{Real, Vec3};
-use vsim_spook_solver::rope::scenes::{discrete_catenary, heavy_end_rope, hold_test, report_rope};
 use vsim_spook_solver::{
     GraphShape, GsSettings, RopeDesc, RopeMethod, SolverKind, SpookError, SweepOrder,
 };
+use vsim_testkit::scenes::rope::{discrete_catenary, heavy_end_rope, hold_test, report_rope};
 
 /// K(k) by the arithmetic-geometric mean.
 fn elliptic_k(k: Real) -> Real {
@@ -332,7 +332,7 @@ fn implicit_newton_meets_the_heavy_end_accuracy_targets_in_few_iterations() {
 /// independent discrete catenary.
 #[test]
 fn slack_chain_between_pins_settles_on_the_discrete_catenary_with_the_direct_solve() {
-    use vsim_spook_solver::rope::scenes::slack_chain;
+    use vsim_testkit::scenes::rope::slack_chain;
     let (links, l, span, m, g) = (50usize, 0.1, 4.0, 0.1, 9.81);
     let desc = slack_chain(links, l, span, m, 2.0);
     let mut rope = desc.build().unwrap();
@@ -458,7 +458,7 @@ fn implicit_midpoint_conserves_the_pendulum_energy_and_converges_at_second_order
 /// 10 rad/s: no link over 0.1 % in 3 s with BDF2; plain SPOOK tears.
 #[test]
 fn thrown_two_ball_chain_holds_with_bdf2() {
-    use vsim_spook_solver::rope::scenes::two_ball_chain;
+    use vsim_testkit::scenes::rope::two_ball_chain;
     let run = |method: RopeMethod| {
         let mut desc = two_ball_chain(50, 1000.0, Vec3::new(2.0, 8.0, 0.0), 10.0);
         desc.velocities[25] += Vec3::new(0.0, 0.0, 1.0);
@@ -487,7 +487,7 @@ fn thrown_two_ball_chain_holds_with_bdf2() {
 /// chooses 2 substeps there from the tensions (h omega_G = 1.80 at the pins: ceil(1.80 / sqrt 2)).
 #[test]
 fn substep_rule_settles_the_slack_chain_that_one_substep_leaves_cycling() {
-    use vsim_spook_solver::rope::scenes::{discrete_catenary, slack_chain};
+    use vsim_testkit::scenes::rope::{discrete_catenary, slack_chain};
     let reference = discrete_catenary(50, 0.1, 4.0, 0.1, 9.81);
     let run = |rule: bool| {
         let mut desc = slack_chain(50, 0.1, 4.0, 0.1, 2.0);

@@ -20,7 +20,7 @@ use vsim_rigid::{
     ParticleConfig, ParticleSystem, RigidConfig, RigidSpheres, SphereDesc, StaticShape,
 };
 use vsim_spook_solver::RopeMethod;
-use vsim_spook_solver::rope::scenes::heavy_end_rope;
+use vsim_testkit::scenes::rope::heavy_end_rope;
 use vsim_springs::{ClothBuilder, DivergenceLimits, Integrator, PinSet};
 
 const H: f64 = 1.0 / 60.0;

@@ -520,7 +520,7 @@ type RopeCase = (String, RopeDesc, Real, u64, [Real; 2], Option<&'static str>);
 fn rope_cases(dir: &Path) -> Rows {
     let mut rows = Rows::default();
     let mut csv = String::from(CSV_HEAD);
-    use vsim_spook_solver::rope::scenes as ps;
+    use vsim_testkit::scenes::rope as ps;
     // A light rope of 50 hanging straight down at rest, its bottom nudged sideways.
     let mut light =
         RopeDesc::straight(50, Vec3::new(0.0, 5.0, 0.0), Vec3::new(0.0, 0.1, 0.0), 0.05);

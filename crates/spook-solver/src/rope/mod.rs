@@ -7,7 +7,6 @@
 mod attach;
 mod desc;
 mod implicit;
-pub mod scenes;
 mod state;
 mod step;
 

@@ -6,7 +6,7 @@ use crate::verify::{Check, Rows};
 use std::path::Path;
 use vsim_math::{Real, Vec3};
 use vsim_spook_solver::RopeDesc;
-use vsim_spook_solver::rope::scenes::discrete_catenary;
+use vsim_testkit::scenes::rope::discrete_catenary;
 
 /// Complete elliptic integral of the first kind K(k) by the arithmetic-geometric mean.
 fn elliptic_k(k: Real) -> Real {

@@ -7,8 +7,8 @@ use crate::verify::{Check, Rows};
 use std::fmt::Write as _;
 use std::path::Path;
 use vsim_math::{Real, Vec3};
-use vsim_spook_solver::rope::scenes::{heavy_end_rope, two_ball_chain};
 use vsim_spook_solver::{RopeDesc, RopeMethod};
+use vsim_testkit::scenes::rope::{heavy_end_rope, two_ball_chain};
 
 struct MethodResult {
     swing_max: Real,

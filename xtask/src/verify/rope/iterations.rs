@@ -7,10 +7,10 @@ use crate::verify::{Check, Rows};
 use std::fmt::Write as _;
 use std::path::Path;
 use vsim_math::{Real, Vec3};
-use vsim_spook_solver::rope::scenes::{HoldStats, hold_test};
 use vsim_spook_solver::{
     Block, Bodies, GsSettings, RopeDesc, Row, Solver, SolverKind, SpookParams, SweepOrder,
 };
+use vsim_testkit::scenes::rope::{HoldStats, hold_test};
 
 /// A hanging rope of `n` particles (links 0.1 m, masses 0.5, top pinned), the bottom `ratio`
 /// times heavier and nudged sideways at 0.1 m/s; h = 1/60; `stiff` adds geometric stiffness.

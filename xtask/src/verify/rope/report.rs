@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use vsim_math::Real;
 use vsim_spook_solver::SweepOrder;
-use vsim_spook_solver::rope::scenes::{HoldStats, hold_test, report_rope};
+use vsim_testkit::scenes::rope::{HoldStats, hold_test, report_rope};
 
 fn hold(heavy: Real, it: u32, d: Real, order: SweepOrder) -> HoldStats {
     hold_test(&report_rope(heavy, it, d, order), H_REPORT, STEPS_REPORT).expect("valid scene")

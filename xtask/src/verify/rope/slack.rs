@@ -7,8 +7,8 @@ use crate::verify::{Check, Rows};
 use std::fmt::Write as _;
 use std::path::Path;
 use vsim_math::Real;
-use vsim_spook_solver::rope::scenes::{discrete_catenary, slack_chain};
 use vsim_spook_solver::{Rope, RopeMethod, SolverKind};
+use vsim_testkit::scenes::rope::{discrete_catenary, slack_chain};
 
 /// Issue 11: a chain laid straight between two pins with links 25 % longer than the spacing
 /// (50 links of 0.1 m over 4 m, masses 0.1, drag 2/s), `solver = auto`, h = 1/60, 30 s. At

@@ -1,11 +1,9 @@
-//! The rope scenes of docs/physics.md#report-rope-claims and #rope-remedies, written once for tests, verification,
-//! benchmarks and the runner.
+//! The rope scenes of docs/physics.md#report-rope-claims and #rope-remedies, written once for
+//! the tests, the criterion benches, `cargo xtask verify` and the Rapier peer.
 
 use vsim_math::{Real, Vec3};
 
-use crate::{GsSettings, Relaxation, SolverKind, SpookError, SweepOrder};
-
-use super::RopeDesc;
+use vsim_spook_solver::{GsSettings, Relaxation, RopeDesc, SolverKind, SpookError, SweepOrder};
 
 /// The report's rope (§3): 4 particles of mass 0.5, links of 0.1 m, the top one pinned,
 /// hanging straight down at rest, the bottom particle `heavy` times heavier and nudged sideways

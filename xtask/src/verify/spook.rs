@@ -19,8 +19,8 @@
 use std::path::Path;
 
 use vsim_math::{Real, Vec3};
-use vsim_rigid::{RigidConfig, RigidSpheres, SphereDesc, StaticShape};
-use vsim_spook_solver::{Relaxation, RopeDesc, SolverKind};
+use vsim_spook_solver::{Relaxation, RopeDesc};
+use vsim_testkit::scenes::relax::{Relaxing, STUDY, errors_over_substeps, violation};
 
 use super::{Check, Rows, Scenario};
 
@@ -37,89 +37,40 @@ pub fn scenarios() -> Vec<Scenario> {
     ]
 }
 
-/// The violation after `steps` steps of `dt` at `substeps`: a rope link stretched by `g0`
-/// (hanging, the link vertical) or a sphere of radius 0.5 resting on a plane `g0` deep.
-fn violation(rope: bool, substeps: u32, r: Relaxation, dt: Real, steps: usize, g0: Real) -> Real {
-    if rope {
-        let mut d = RopeDesc::straight(2, Vec3::ZERO, Vec3::new(0.0, -1.0, 0.0), 1.0);
-        d.rest_lengths = vec![1.0 - g0];
-        d.relaxation = r;
-        d.solver = SolverKind::Direct;
-        d.method.substeps = substeps;
-        d.method.max_auto_substeps = 0;
-        let mut rope = d.build().expect("valid rope");
-        for _ in 0..steps {
-            rope.step(dt).expect("no divergence");
-        }
-        let x = rope.positions();
-        (x[0] - x[1]).length() - (1.0 - g0)
-    } else {
-        let radius = 0.5;
-        let sphere = SphereDesc {
-            position: Vec3::new(0.0, radius - g0, 0.0),
-            velocity: Vec3::ZERO,
-            mass: 1.0,
-            radius,
-            restitution: 0.0,
-            friction: 0.0,
-        };
-        let ground = StaticShape::Plane {
-            normal: Vec3::Y,
-            offset: 0.0,
-        };
-        let config = RigidConfig {
-            substeps,
-            relaxation: r,
-            ..RigidConfig::default()
-        };
-        let mut sys = RigidSpheres::new(config, &[sphere], &[ground]).expect("valid spheres");
-        for _ in 0..steps {
-            sys.step(dt).expect("no divergence");
-        }
-        radius - sys.positions()[0].y
-    }
-}
-
 fn relaxation_time(_: &Path) -> Rows {
     let mut rows = Rows::default();
-    let (dt, g0, tau, steps) = (1.0 / 60.0, 0.01, 0.1, 15);
-    let exact = g0 * (-(steps as Real) * dt / tau).exp();
-    for rope in [true, false] {
-        let what = if rope {
-            "rope link"
-        } else {
-            "sphere on a plane"
+    let s = STUDY;
+    for what in [Relaxing::RopeLink, Relaxing::Contact] {
+        let name = match what {
+            Relaxing::RopeLink => "rope link",
+            Relaxing::Contact => "sphere on a plane",
         };
-        let d = Relaxation::Substeps(tau / dt);
+        let d = Relaxation::Substeps(s.tau / s.dt);
+        let at = |k| violation(what, k, d, s.dt, s.steps, s.g0);
         rows.record(
             format!(
-                "{what}, d = 6 substeps (the report's form): g at 1 / at 4 substeps, t = 0.25 s"
+                "{name}, d = 6 substeps (the report's form): g at 1 / at 4 substeps, t = 0.25 s"
             ),
-            violation(rope, 1, d, dt, steps, g0) / violation(rope, 4, d, dt, steps, g0),
+            at(1) / at(4),
         );
-        for (form, r) in [("tau = 0.1 s", Relaxation::Time(tau))] {
-            let e: Vec<Real> = [1, 2, 4]
-                .iter()
-                .map(|&k| (violation(rope, k, r, dt, steps, g0) - exact).abs())
-                .collect();
-            for (i, w) in e.windows(2).enumerate() {
-                let (a, b) = (1 << i, 2 << i);
-                rows.check(
-                    format!("{what}, {form}: error at {a} / at {b} substeps (first order: 2)"),
-                    w[0] / w[1],
-                    2.0,
-                    Check::Abs(0.45),
-                )
-                .closed_form();
-            }
+        let (_, e) = errors_over_substeps(what, Relaxation::Time(s.tau));
+        for (i, w) in e.windows(2).enumerate() {
+            let (a, b) = (1 << i, 2 << i);
             rows.check(
-                format!("{what}, {form}: |g - g0 exp(-t/tau)| at 4 substeps, t = 0.25 s [m]"),
-                e[2],
-                dt / 4.0 / tau * g0,
-                Check::AtMost,
+                format!("{name}, tau = 0.1 s: error at {a} / at {b} substeps (first order: 2)"),
+                w[0] / w[1],
+                2.0,
+                Check::Abs(0.45),
             )
             .closed_form();
         }
+        rows.check(
+            format!("{name}, tau = 0.1 s: |g - g0 exp(-t/tau)| at 4 substeps, t = 0.25 s [m]"),
+            e[2],
+            s.dt / 4.0 / s.tau * s.g0,
+            Check::AtMost,
+        )
+        .closed_form();
     }
     rows
 }

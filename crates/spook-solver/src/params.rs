@@ -70,6 +70,41 @@ impl SpookParams {
         })
     }
 
+    /// The parameters of one substep `h_s = h / substeps` of a step of length `h`, with
+    /// compliance `eps` and the softness `relaxation` ([`Relaxation::substep_steps`]): the one
+    /// conversion of a physical softness into per-substep coefficients. With
+    /// [`Relaxation::Substeps`] it is `new(h / substeps, eps, d)` bit for bit.
+    ///
+    /// ```
+    /// use vsim_spook_solver::{Relaxation, SpookParams};
+    /// // tau = 0.1 s at h = 0.02 in 4 substeps: d = 0.1 / 0.005 = 20 substeps.
+    /// let p = SpookParams::substep(0.02, 4, 0.0, Relaxation::Time(0.1)).unwrap();
+    /// assert!((p.b - 1.0 / 81.0).abs() < 1e-15);
+    /// // d = 2 substeps of 0.005 s: tau = 0.01 s, a quarter of what one substep would give.
+    /// let q = SpookParams::substep(0.02, 4, 0.0, Relaxation::Substeps(2.0)).unwrap();
+    /// assert_eq!(q, SpookParams::new(0.005, 0.0, 2.0).unwrap());
+    /// ```
+    ///
+    /// # Errors
+    /// [`SpookError::InvalidInput`] when `substeps == 0`, the substep is not finite and `> 0`
+    /// (it may underflow), `eps < 0` or the relaxation is negative or non-finite.
+    pub fn substep(
+        h: Real,
+        substeps: u32,
+        eps: Real,
+        relaxation: Relaxation,
+    ) -> Result<Self, SpookError> {
+        if substeps == 0 {
+            return Err(SpookError::InvalidInput {
+                field: "substeps",
+                reason: "0 (must be >= 1)".into(),
+            });
+        }
+        relaxation.validate("relaxation")?;
+        let hs = h / Real::from(substeps);
+        Self::new(hs, eps, relaxation.substep_steps(h, substeps))
+    }
+
     /// The right-hand side `q = -a g + b (G v0)` of one row (docs/physics.md#spook-parameters).
     #[inline]
     #[must_use]
@@ -80,6 +115,76 @@ impl SpookParams {
             return -self.a * g - self.b * gv0;
         }
         -self.a * g + self.b * gv0
+    }
+}
+
+/// How soft a SPOOK constraint's stabilisation is: the relaxation time `tau` with which a
+/// violation is corrected (docs/physics.md#spook-parameters).
+///
+/// With compliance 0 the SPOOK step's constraint obeys `(h^2/4) g'' + tau g' = -g` in the
+/// limit of small `h` (for fixed `tau`): a violation decays as `g0 exp(-t/tau)`. The step's
+/// coefficients need `d = tau / h_s` counted in substeps of length `h_s`;
+/// [`SpookParams::substep`] is the one place that converts.
+///
+/// [`Relaxation::Time`] is the physics: its system behaves the same at any substep count (to
+/// the step's first order in `h`). [`Relaxation::Substeps`] is the report's form and the
+/// default: `d` counts substeps, so `k` substeps relax `k` times faster (`tau = d h / k`);
+/// the accuracy planner's `s^-2` model of the constraint error rests on it
+/// (docs/physics.md#spook-parameters).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Relaxation {
+    /// `d` substeps: `tau = d h_s` follows the substep (the report's form).
+    Substeps(Real),
+    /// A relaxation time `tau` in seconds, whatever the step and its substeps.
+    Time(Real),
+}
+
+impl Default for Relaxation {
+    /// Four substeps.
+    fn default() -> Self {
+        Self::Substeps(4.0)
+    }
+}
+
+impl Relaxation {
+    /// Checks that the value is finite and `>= 0`.
+    ///
+    /// # Errors
+    /// [`SpookError::InvalidInput`] naming `field`.
+    pub fn validate(self, field: &'static str) -> Result<(), SpookError> {
+        let (v, unit) = match self {
+            Self::Substeps(d) => (d, "substeps"),
+            Self::Time(t) => (t, "s"),
+        };
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(SpookError::InvalidInput {
+                field,
+                reason: format!("{v} {unit} (must be finite and >= 0)"),
+            })
+        }
+    }
+
+    /// `d` counted in substeps, for a step of length `h` taken in `substeps` substeps of
+    /// `h_s = h / substeps`: `d` for [`Relaxation::Substeps`], `tau / h_s` for
+    /// [`Relaxation::Time`].
+    #[must_use]
+    pub fn substep_steps(self, h: Real, substeps: u32) -> Real {
+        let k = Real::from(substeps.max(1));
+        match self {
+            Self::Substeps(d) => d,
+            Self::Time(t) => {
+                // Mutant `relaxation_per_substep`: the time counted against the whole step
+                // (`tau / h`), so `k` substeps relax `k` times faster.
+                #[cfg(feature = "mutation")]
+                if vsim_math::mutation::is("relaxation_per_substep") {
+                    return t / h;
+                }
+                t / (h / k)
+            }
+        }
     }
 }
 

@@ -293,7 +293,7 @@ impl SphereContacts {
         self.nr = nr;
         self.ns = ns;
         let rotation = rigid.is_some_and(|rb| rb.config().rotation);
-        let p = SpookParams::new(h, cfg.compliance, cfg.relaxation).unwrap_or(SpookParams {
+        let p = SpookParams::substep(h, 1, cfg.compliance, cfg.relaxation).unwrap_or(SpookParams {
             a: 0.0,
             b: 0.0,
             sigma: 0.0,

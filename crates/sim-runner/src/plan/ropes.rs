@@ -192,6 +192,7 @@ pub fn counted(rope: &Rope, desc: &RopeDesc, solver: SolverKind) -> UnitCost {
         kinetic_energy: 0.0,
         stabilisation_limited: 0,
         substeps: 1,
+        phases: vsim_math::PhaseTimes::default(),
     };
     UnitCost {
         base: super::work::rope_step(&one, n, l, direct),

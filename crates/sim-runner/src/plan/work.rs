@@ -126,6 +126,7 @@ mod tests {
             kinetic_energy: 0.0,
             stabilisation_limited: 0,
             substeps: 2,
+            phases: vsim_math::PhaseTimes::default(),
         };
         assert_eq!(
             rope_step(&stats, 5, 4, false),

@@ -16,7 +16,7 @@ use crate::error::RunError;
 use crate::scene::SphereSet;
 use crate::snapshot::{Snapshot, StateHasher};
 use std::any::Any;
-use vsim_math::{Real, Vec3};
+use vsim_math::{PhaseTimes, Real, Vec3};
 use vsim_rigid::{ParticleSystem, RigidError, RigidSpheres};
 use vsim_spook_solver::{AttachedBody, Rope, RopeDesc, SpookError};
 
@@ -113,6 +113,11 @@ pub(crate) struct Ropes {
     pub(crate) iterations: u32,
     /// Ropes whose last particle hangs on a rigid sphere; empty: nothing is coupled.
     pub(crate) couplings: Vec<RopeOnSphere>,
+    /// Whether the ropes time their phases (set on every rope before its step, so a rope
+    /// rebuilt by a plan or a method change keeps it).
+    pub(crate) timings: bool,
+    /// The phases' times of the last step, summed over the ropes (zero while timings are off).
+    pub(crate) phases: PhaseTimes,
 }
 
 /// The subsystem name of a sphere system, for failures.
@@ -160,7 +165,7 @@ fn step_coupled(
             Ok(s)
         }
         SphereSet::Particles => {
-            let Some(Particles(p)) = others.get_mut::<Particles>() else {
+            let Some(Particles(p, _)) = others.get_mut::<Particles>() else {
                 return Ok(r.step(dt));
             };
             c.body.velocity = p.velocities()[c.sphere];
@@ -200,7 +205,9 @@ impl System for Ropes {
         others: &mut Others<'_>,
         report: &mut StepReport,
     ) -> Result<(), Failure> {
+        self.phases = PhaseTimes::default();
         for (i, r) in self.ropes.iter_mut().enumerate() {
+            r.set_timings(self.timings);
             let coupled = self.couplings.iter_mut().find(|c| c.rope == i);
             let s = match coupled {
                 Some(c) => step_coupled(r, c, dt, others)?,
@@ -214,8 +221,18 @@ impl System for Ropes {
             })?;
             report.max_rel_violation = report.max_rel_violation.max(s.max_rel_violation);
             report.iterations += s.iterations;
+            self.phases += s.phases;
         }
+        report.phases += self.phases;
         Ok(())
+    }
+
+    fn set_timings(&mut self, on: bool) {
+        self.timings = on;
+    }
+
+    fn phase_times(&self) -> Option<PhaseTimes> {
+        Some(self.phases)
     }
 
     fn check_energy(&self, g: Vec3) -> Result<(), Failure> {

@@ -49,10 +49,26 @@ pub struct Snapshot {
     pub springs: Option<SpringState>,
     /// One per `[[ropes]]` entry.
     pub ropes: Vec<RopeState>,
+    /// One per `[[ropes]]` entry: the method it runs (a plan's or a viewer's may differ from
+    /// the scene's); restored by rebuilding the rope with it. Empty in a snapshot written
+    /// before it was saved: the scene's.
+    #[serde(default)]
+    pub rope_methods: Vec<RopeMethodState>,
     /// The particle–sphere contacts' solver memory (its floored islands), when the scene has
     /// `[[collide]]`.
     #[serde(default)]
     pub collide: Option<vsim_spook_solver::SolverMemory>,
+}
+
+/// The method a rope runs: what a plan sets ([`crate::World::set_rope_method`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RopeMethodState {
+    /// The linear solver.
+    pub solver: vsim_spook_solver::SolverKind,
+    /// Substeps per step.
+    pub substeps: u32,
+    /// The substep rule's cap (docs/physics.md#rope-substep-rule; 0: off, as a plan sets it).
+    pub max_auto_substeps: u32,
 }
 
 /// The world's own state: its clock and the settings a viewer or a plan may have changed.
@@ -166,6 +182,7 @@ impl World {
             cloth: None,
             springs: None,
             ropes: Vec::new(),
+            rope_methods: Vec::new(),
             collide: self
                 .collide
                 .as_ref()

@@ -617,8 +617,10 @@ impl World {
 
     /// Sets rope `i`'s linear solver, SPOOK substeps per world step and Gauss–Seidel sweep
     /// cap (a plan's choice): the rope is rebuilt from its description at its current
-    /// positions, velocities and rest lengths (the warm-start multipliers and a BDF2 history
-    /// start afresh). Not during a step; allocates the rebuilt rope's buffers once.
+    /// state (positions, velocities, rest lengths, warm-start multipliers, a BDF2 history)
+    /// with the substep rule off, and a `[[couple]]` joint to a sphere is kept at its rest
+    /// length; a snapshot saves the method and a restore rebuilds it. Not during a step;
+    /// allocates the rebuilt rope's buffers once.
     ///
     /// # Errors
     /// [`RunError::Usage`] when there is no rope `i` or it refuses the settings.
@@ -629,22 +631,12 @@ impl World {
         substeps: u32,
         sweeps: u32,
     ) -> Result<(), RunError> {
-        let no_rope = || RunError::Usage(format!("the world has no rope {i}"));
-        let ropes = self.get_mut::<Ropes>().ok_or_else(no_rope)?;
-        let (Some(rope), Some(desc)) = (ropes.ropes.get(i), ropes.descs.get(i)) else {
-            return Err(no_rope());
-        };
-        let d = crate::plan::ropes::desc_at(rope, desc, solver, substeps, sweeps);
-        let built = d
-            .build()
-            .map_err(|e| RunError::Usage(format!("rope {i}: {e}")))?;
-        ropes.ropes[i] = built;
-        let desc = &mut ropes.descs[i];
-        desc.solver = solver;
-        desc.method.substeps = substeps;
-        desc.method.max_auto_substeps = 0;
-        desc.gauss_seidel.max_iterations = sweeps;
-        Ok(())
+        let ropes = self
+            .get_mut::<Ropes>()
+            .ok_or_else(|| RunError::Usage(format!("the world has no rope {i}")))?;
+        ropes
+            .rebuild(i, solver, substeps, sweeps, 0)
+            .map_err(RunError::Usage)
     }
 
     /// The cloth system, when the scene has one.

@@ -266,3 +266,79 @@ fn rigid_and_rope_sections_override_the_scene_budget_field_by_field() {
         .to_string();
     assert!(err.contains("ropes[0].accuracy"), "{err}");
 }
+
+/// `set_rope_method` keeps a `[[couple]]` joint: the rope on a sphere rebuilt with the method
+/// it already runs steps bit-identically to the untouched world, and stays attached; a
+/// snapshot of a re-planned rope restores its method into a world built from the scene.
+#[test]
+fn a_rebuilt_coupled_rope_keeps_its_joint_and_a_snapshot_its_method() {
+    let scene = shipped("rope_ball_pile.toml", "");
+    let mut a = World::new(&scene).unwrap();
+    for _ in 0..20 {
+        a.step().unwrap();
+    }
+    let mut b = World::new(&scene).unwrap();
+    b.restore(&a.snapshot()).unwrap();
+    let (kind, subs, sweeps) = {
+        let r = &b.ropes()[0];
+        (
+            r.solver_kind(),
+            r.method().substeps,
+            b.rope_desc(0).unwrap().gauss_seidel.max_iterations,
+        )
+    };
+    assert!(b.ropes()[0].is_attached());
+    b.set_rope_method(0, kind, subs, sweeps).unwrap();
+    assert!(b.ropes()[0].is_attached(), "the joint was dropped");
+    for i in 0..40 {
+        a.step().unwrap();
+        b.step().unwrap();
+        assert_eq!(a.state_hash(), b.state_hash(), "step {i} after the rebuild");
+    }
+    // Another method (the direct solve of the chain): saved and rebuilt on restore.
+    let other = if kind == vsim_spook_solver::SolverKind::Direct {
+        vsim_spook_solver::SolverKind::GaussSeidel
+    } else {
+        vsim_spook_solver::SolverKind::Direct
+    };
+    b.set_rope_method(0, other, 1, sweeps).unwrap();
+    assert!(b.ropes()[0].is_attached());
+    b.step().unwrap();
+    let snap = b.snapshot();
+    assert_eq!(snap.rope_methods[0].solver, other);
+    let mut c = World::new(&scene).unwrap();
+    c.restore(&snap).unwrap();
+    assert_eq!(c.ropes()[0].solver_kind(), other);
+    assert!(c.ropes()[0].is_attached());
+    for i in 0..20 {
+        b.step().unwrap();
+        c.step().unwrap();
+        assert_eq!(b.state_hash(), c.state_hash(), "step {i} after the restore");
+    }
+}
+
+/// The planner never picks a plan that diverges: on the square pyramid of five layers under
+/// a 1000x top, projected Gauss–Seidel (any setting its probes reach) pumps energy into the
+/// pile and a run planned on penetration alone diverged at step 912 (4 substeps x 5 sweeps:
+/// step 534); the probes now count an energy gain of 1 % of the scale as divergence.
+#[test]
+fn the_pyramid_under_a_heavy_top_is_not_planned_onto_a_diverging_solver() {
+    let scene = shipped("rigid_pyramid_3d.toml", "[accuracy]\npenetration = 5e-2\n");
+    let world = World::new(&scene).unwrap();
+    let sys = world.rigid().unwrap();
+    // The divergence the planner must not pick, in the plain run.
+    let mut c = plan::contacts::configured(sys, vsim_rigid::ContactMethod::Pgs, 4, 5).unwrap();
+    let diverged = (0..600).any(|_| c.step(world.dt()).is_err());
+    assert!(diverged, "pgs 4x5 no longer diverges within 600 steps");
+    // Planned for the scene's own run (its probes: 48 steps).
+    let p = plan::contacts::plan(sys, scene.accuracy, world.dt(), scene.steps, None);
+    let (m, s, k) = p.chosen;
+    assert_ne!(m, vsim_rigid::ContactMethod::Pgs, "{:?}", p.candidates);
+    let mut c = plan::contacts::configured(sys, m, s, k).unwrap();
+    for i in 0..60 {
+        assert!(
+            c.step(world.dt()).is_ok(),
+            "the plan {m:?} {s}x{k} diverged at step {i}"
+        );
+    }
+}

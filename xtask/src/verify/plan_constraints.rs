@@ -106,7 +106,7 @@ impl Subject for Contacts {
         contacts::METHODS.to_vec()
     }
     fn iterative(&self, m: ContactMethod) -> bool {
-        m != ContactMethod::Direct
+        m == ContactMethod::Pgs
     }
     fn name(&self, m: ContactMethod) -> &'static str {
         contacts::method_name(m)
@@ -589,8 +589,8 @@ fn rope_cases(dir: &Path) -> Rows {
             },
         );
     }
-    // A shipped rope scene, shortened (its own run is 1200 steps); it ships without a budget
-    // (a snapshot does not carry a planned rope's method yet), verify gives it two.
+    // A shipped rope scene, shortened (its own run is 1200 steps); it ships with
+    // `stretch = 1e-3`, verify gives it two budgets.
     match shipped("catenary.toml") {
         Ok(world) => {
             let desc = world.rope_desc(0).expect("a rope").clone();

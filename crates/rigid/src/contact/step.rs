@@ -48,8 +48,7 @@ impl RigidSpheres {
 
     fn check_divergence(&self) -> Result<(), RigidError> {
         self.b.check_finite(self.steps)?;
-        let growth =
-            (self.kinetic_energy() + self.potential_energy() - self.energy_ref) / self.energy_scale;
+        let growth = self.energy_growth();
         // NaN growth (non-finite energy) is divergence too.
         if growth.is_nan() || growth > self.config.max_energy_growth {
             return Err(RigidError::Diverged(Divergence::past_limit(

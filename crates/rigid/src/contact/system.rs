@@ -148,6 +148,15 @@ impl RigidSpheres {
         self.energy_scale = s.value().max(1e-300);
     }
 
+    /// The energy gained since the reference, as a fraction of the energy scale:
+    /// `(KE + PE - E_ref) / S` (see `reset_energy_reference`; what a step holds to
+    /// [`max_energy_growth`](crate::RigidConfig::max_energy_growth)). Contacts without
+    /// restitution above 1 only dissipate, so growth is the solver's error.
+    #[must_use]
+    pub fn energy_growth(&self) -> Real {
+        (self.kinetic_energy() + self.potential_energy() - self.energy_ref) / self.energy_scale
+    }
+
     crate::spheres::sphere_accessors!();
 
     /// The configuration.

@@ -8,10 +8,12 @@
 //!    fraction of the gap per step, so the steady penetration scales as `h^2`, i.e. as
 //!    `s^-2` in the substeps `s` (docs/physics.md#spook-parameters). A Gauss–Seidel solve
 //!    stopped after `k` sweeps leaves a residual that, in the slowly converging regime of a
-//!    loaded stack, falls at least as `1/k`, so a Gauss–Seidel method (and the auto rule,
-//!    whose iterative islands sweep) is predicted at `p(s, k) = p0 (k0 / k) / s^2` from a
-//!    probe at `(1, k0)`. The direct method solves the normal rows exactly; its sweeps serve
-//!    friction only and stay at [`PROBE_SWEEPS`]: `p(s) = p0 / s^2`.
+//!    loaded stack, falls at least as `1/k`, so projected Gauss–Seidel
+//!    is predicted at `p(s, k) = p0 (k0 / k) / s^2` from a probe at `(1, k0)`. The direct
+//!    method and the auto rule solve the normal rows of their direct islands exactly; their
+//!    sweeps serve friction (and auto's iterative islands) and stay at [`PROBE_SWEEPS`]:
+//!    `p(s) = p0 / s^2` (with one friction sweep a frictional pyramid under a 1000x top
+//!    slides apart after the probes: 0.9 of a radius over 3600 steps).
 //! 2. **Probe.** A method's first probe runs a clone of the system from its current state
 //!    for `P` output steps (`N / 75`, at least [`MIN_PROBE_STEPS`]: a stack reaches its
 //!    steady penetration within a few relaxation times) at one substep and `k0` sweeps; its
@@ -126,9 +128,19 @@ pub fn min_radius(sys: &RigidSpheres) -> Real {
     sys.radii().iter().copied().fold(Real::INFINITY, Real::min)
 }
 
+/// A probe whose energy grows by more than this fraction of the system's energy scale
+/// ([`RigidSpheres::energy_growth`]: the potential energy the spheres could release plus the
+/// kinetic) counts as diverged. Contacts only dissipate, so a gain is the solver pumping
+/// energy in: a projected Gauss–Seidel solve stopped after a few sweeps on a pyramid under a
+/// 1000x heavier top collapses it and gains 5 % of the scale within 48 steps, then trips the
+/// run's divergence check (growth 1) at step 534, while the exact solve stays within 1e-6.
+/// At 1 % it is a hundredth of that check's limit.
+pub const PROBE_ENERGY_GROWTH: Real = 0.01;
+
 /// Runs `sys` for `steps` output steps of `dt`: the largest penetration over the output steps
-/// (fraction of the smallest radius), or `None` when it diverged. Stops early once the
-/// penetration exceeds `stop_above` (a confirming probe that already missed its target).
+/// (fraction of the smallest radius), or `None` when it diverged or its energy grew by more
+/// than [`PROBE_ENERGY_GROWTH`] of its scale. Stops early once the penetration exceeds
+/// `stop_above` (a confirming probe that already missed its target).
 #[must_use]
 pub fn max_penetration(
     mut sys: RigidSpheres,
@@ -140,6 +152,11 @@ pub fn max_penetration(
     let mut p: Real = 0.0;
     for _ in 0..steps {
         let s = sys.step(dt).ok()?;
+        let growth = sys.energy_growth();
+        // NaN (a non-finite energy) counts as a gain too.
+        if growth.is_nan() || growth > PROBE_ENERGY_GROWTH {
+            return None;
+        }
         p = p.max(s.max_penetration / r);
         if p > stop_above {
             break;
@@ -250,7 +267,7 @@ pub fn plan(
         }
     };
     out.calibration_seconds = t_cal.elapsed().as_secs_f64();
-    let iterative = |m: ContactMethod| m != ContactMethod::Direct;
+    let iterative = |m: ContactMethod| m == ContactMethod::Pgs;
     let g = Search {
         methods: &METHODS,
         iterative: &iterative,

@@ -361,6 +361,14 @@ impl Plan {
         Ok(())
     }
 
+    /// The probes' counted work over every planned system, work units.
+    #[must_use]
+    pub fn probe_work(&self) -> f64 {
+        self.springs.iter().map(|p| p.probe_work).sum::<f64>()
+            + self.contacts.as_ref().map_or(0.0, |c| c.probe_work)
+            + self.ropes.iter().map(|r| r.probe_work).sum::<f64>()
+    }
+
     /// Wall time spent planning, s.
     #[must_use]
     pub fn seconds(&self) -> f64 {
@@ -438,7 +446,20 @@ impl Plan {
                 "  {name}: runs as configured (this planner does not plan {name} yet)"
             );
         }
-        let _ = writeln!(s, "  planning took {:.3} s", self.seconds());
+        let work = self.probe_work();
+        match work::seconds_per_unit(self.seconds(), work) {
+            Some(per) => {
+                let _ = writeln!(
+                    s,
+                    "  planning took {:.3} s; its probes counted {work:.4e} work units ({:.2} ns per work unit on this machine, planning overhead included)",
+                    self.seconds(),
+                    1e9 * per
+                );
+            }
+            None => {
+                let _ = writeln!(s, "  planning took {:.3} s", self.seconds());
+            }
+        }
         s
     }
 }

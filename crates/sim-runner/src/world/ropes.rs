@@ -11,7 +11,7 @@ use super::spheres::Rigid;
 use super::system::{Failure, Others, System, energy_failure, energy_finite, refused};
 use super::{Param, PolylineView, StepReport};
 use crate::error::RunError;
-use crate::snapshot::{Snapshot, StateHasher};
+use crate::snapshot::{RopeMethodState, Snapshot, StateHasher};
 use vsim_math::{Real, Vec3};
 use vsim_rigid::{RigidError, RigidSpheres};
 use vsim_spook_solver::{AttachedBody, Rope, RopeDesc, SpookError};
@@ -46,6 +46,51 @@ pub(crate) fn attached_body(rb: &RigidSpheres, i: usize) -> Result<AttachedBody,
         inv_mass: 1.0 / rb.masses()[i],
         inv_inertia: rb.inverse_inertia(i)?,
     })
+}
+
+impl Ropes {
+    /// Rebuilds rope `i` at its current state with `solver`, `substeps`, the sweep cap
+    /// `sweeps` and the substep rule's cap `max_auto_substeps` (its description follows): its
+    /// multipliers (warm start), history and a `[[couple]]` joint are kept, the joint at its
+    /// rest length.
+    pub(crate) fn rebuild(
+        &mut self,
+        i: usize,
+        solver: vsim_spook_solver::SolverKind,
+        substeps: u32,
+        sweeps: u32,
+        max_auto_substeps: u32,
+    ) -> Result<(), String> {
+        let (Some(rope), Some(desc)) = (self.ropes.get(i), self.descs.get(i)) else {
+            return Err(format!("the world has no rope {i}"));
+        };
+        let mut d = crate::plan::ropes::desc_at(rope, desc, solver, substeps, sweeps);
+        d.method.max_auto_substeps = max_auto_substeps;
+        let mut built = d.build().map_err(|e| format!("rope {i}: {e}"))?;
+        if let Some((point, rest)) = rope.attachment() {
+            let body = self
+                .couplings
+                .iter()
+                .find(|c| c.rope == i)
+                .map(|c| c.body)
+                .ok_or_else(|| format!("rope {i}: attached without a coupling"))?;
+            built
+                .attach_end_with(point, Some(rest), &body)
+                .map_err(|e| format!("rope {i}: {e}"))?;
+        }
+        let mut state = rope.state();
+        state.max_iterations = sweeps;
+        built
+            .set_state(&state)
+            .map_err(|e| format!("rope {i}: {e}"))?;
+        self.ropes[i] = built;
+        let desc = &mut self.descs[i];
+        desc.solver = solver;
+        desc.method.substeps = substeps;
+        desc.method.max_auto_substeps = max_auto_substeps;
+        desc.gauss_seidel.max_iterations = sweeps;
+        Ok(())
+    }
 }
 
 /// Every rope of the scene.
@@ -219,10 +264,34 @@ impl System for Ropes {
 
     fn save(&self, s: &mut Snapshot) {
         s.ropes = self.ropes.iter().map(Rope::state).collect();
+        s.rope_methods = self
+            .ropes
+            .iter()
+            .map(|r| RopeMethodState {
+                solver: r.solver_kind(),
+                substeps: r.method().substeps,
+                max_auto_substeps: r.method().max_auto_substeps,
+            })
+            .collect();
         s.world.rope_iterations = self.iterations;
     }
 
     fn restore(&mut self, s: &Snapshot) -> Result<(), RunError> {
+        for (i, m) in s.rope_methods.iter().enumerate() {
+            let Some(r) = self.ropes.get(i) else {
+                return Err(refused(&format!("rope_methods[{i}]"), &"no such rope"));
+            };
+            let now = (
+                r.solver_kind(),
+                r.method().substeps,
+                r.method().max_auto_substeps,
+            );
+            if now != (m.solver, m.substeps, m.max_auto_substeps) {
+                let sweeps = s.ropes.get(i).map_or(1, |st| st.max_iterations.max(1));
+                self.rebuild(i, m.solver, m.substeps, sweeps, m.max_auto_substeps)
+                    .map_err(|e| refused(&format!("rope_methods[{i}]"), &e))?;
+            }
+        }
         for (i, (r, st)) in self.ropes.iter_mut().zip(&s.ropes).enumerate() {
             r.set_state(st)
                 .map_err(|e| refused(&format!("ropes[{i}]"), &e))?;

@@ -65,6 +65,21 @@ impl Rope {
     /// mass is not positive and finite, or the point is not finite or coincides with the
     /// particle.
     pub fn attach_end(&mut self, point: Vec3, body: &AttachedBody) -> Result<(), SpookError> {
+        self.attach_end_with(point, None, body)
+    }
+
+    /// [`Rope::attach_end`] with the joint's rest length `rest` given (`None`: the current
+    /// distance): what a rope rebuilt with another method from an attached one's state
+    /// ([`Rope::attachment`]) is joined by again.
+    ///
+    /// # Errors
+    /// Those of [`Rope::attach_end`]; also a `rest` that is not finite and `> 0`.
+    pub fn attach_end_with(
+        &mut self,
+        point: Vec3,
+        rest: Option<Real>,
+        body: &AttachedBody,
+    ) -> Result<(), SpookError> {
         let bad = |detail: String| {
             Err(SpookError::InvalidInput {
                 field: "rope attachment",
@@ -103,10 +118,12 @@ impl Rope {
         if !is_finite_vec(point) || !is_finite_vec(body.position) || !body.orientation.is_finite() {
             return bad("the point and the body's pose must be finite".into());
         }
-        let rest = (self.x[n - 1] - (body.position + body.orientation * point)).length();
+        let rest = rest.unwrap_or_else(|| {
+            (self.x[n - 1] - (body.position + body.orientation * point)).length()
+        });
         if !(rest.is_finite() && rest > 0.0) {
             return bad(format!(
-                "the point is {rest} m from the rope's last particle (must be > 0)"
+                "the joint's rest length is {rest} m (the point must not coincide with the rope's last particle)"
             ));
         }
         let row = Row::new(
@@ -286,6 +303,12 @@ impl Rope {
             stabilisation_limited: 0,
             substeps: 1,
         })
+    }
+
+    /// The joint's point in the body's frame and its rest length, m, when attached.
+    #[must_use]
+    pub fn attachment(&self) -> Option<(Vec3, Real)> {
+        self.attach.as_ref().map(|a| (a.point, a.rest))
     }
 
     /// The joining row's multiplier (an impulse, N s), when attached.

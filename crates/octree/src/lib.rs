@@ -9,8 +9,10 @@ mod pairs;
 mod parallel;
 mod query;
 pub mod reference;
+mod sort;
 
 pub use coherent::CoherentPairs;
+pub use sort::PairSort;
 pub use vsim_math::{Aabb, Real, Sphere, Vec3};
 
 /// Largest `max_depth` the tree accepts; [`Octree::new`] clamps larger values to it.

@@ -583,6 +583,8 @@ fn main() {
     let mut quick = false;
     let mut parallel_from: Option<PathBuf> = None;
     let mut threads = 2usize;
+    let mut profile = false;
+    let mut only: Option<String> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -590,10 +592,12 @@ fn main() {
             "--quick" => quick = true,
             "--parallel-from" => parallel_from = args.next().map(PathBuf::from),
             "--threads" => threads = args.next().and_then(|t| t.parse().ok()).unwrap_or(2),
+            "--profile" => profile = true,
+            "--only" => only = args.next(),
             other => {
                 eprintln!(
                     "rapier-compare: unknown argument {other:?} (use --out DIR, --quick, \
-                     --parallel-from FILE, --threads N)"
+                     --parallel-from FILE, --threads N, --profile, --only broad)"
                 );
                 std::process::exit(2);
             }
@@ -607,6 +611,18 @@ fn main() {
         &["rigid_pit_1k.toml", "rigid_pit_10k.toml"]
     };
 
+    if profile {
+        profile_main(&out, &scenes_dir, pit_files);
+        return;
+    }
+    if only.as_deref() == Some("broad") {
+        broad_main(&out, if quick { 10_000 } else { 100_000 }, if quick { 5 } else { 11 });
+        return;
+    }
+    if let Some(o) = only {
+        eprintln!("rapier-compare: --only {o:?}: only `broad` is known");
+        std::process::exit(2);
+    }
     if let Some(best) = parallel_from {
         parallel_main(&out, &scenes_dir, &best, threads);
         return;
@@ -728,6 +744,82 @@ fn main() {
     std::fs::write(out.join("compare.csv"), &csv).expect("write compare.csv");
     std::fs::write(out.join("pits.csv"), &pit_rows).expect("write pits.csv");
     std::fs::write(out.join("rapier_best.csv"), &best_rows).expect("write rapier_best.csv");
+    println!("{md}");
+}
+
+/// `--profile`: each pit with vsim's SPOOK contacts (rotation on and off, the scene's settings,
+/// phase times on) interleaved with Rapier at its defaults (rotation on and off): vsim's phases
+/// and their shares beside Rapier's total step time. Written to `profile.md`.
+fn profile_main(out: &std::path::Path, scenes: &std::path::Path, files: &[&str]) {
+    let mut md = String::from(
+        "# vsim's SPOOK contacts by phase beside Rapier 0.36's step\n\n\
+         Written by `rapier-compare --profile`: per pit, vsim (`RigidSpheres::set_timings`, \
+         the same bits) and Rapier at its defaults (4 iterations, length_unit 1), rotation on \
+         in both and off in both, one thread each, stepped interleaved through the scene. Times: \
+         mean ms per step; a share is of vsim's step (the phases' sum); `/ Rapier`: to Rapier's \
+         step with the same rotation.\n\n\
+         | scene | rotation | engine | step [ms] | broad | narrow | solve | integrate | / Rapier |\n\
+         |---|---|---|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for f in files {
+        let s = pit::PitScene::load(scenes, f);
+        let mut configs = Vec::new();
+        for rotation in [true, false] {
+            configs.push(pit::vsim_rigid(&s, rotation).timed());
+            configs.push(pit::rapier(&s, rotation, 4, 1.0, 1));
+        }
+        let runs = pit::run_interleaved(&s, configs);
+        for pair in runs.chunks(2) {
+            let (v, r) = (&pair[0], &pair[1]);
+            let n = s.steps as f64;
+            let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3 / n;
+            let tot = ms(v.phases.total());
+            let cell = |d: std::time::Duration| format!("{:.3} ({:.0} %)", ms(d), 100.0 * ms(d) / tot);
+            let rot = if v.rotation { "on" } else { "off" };
+            let _ = writeln!(
+                md,
+                "| {f} | {rot} | vsim SPOOK contacts, {} | {:.3} | {} | {} | {} | {} | {:.2} |",
+                v.settings,
+                v.step_s * 1e3,
+                cell(v.phases.broad),
+                cell(v.phases.narrow),
+                cell(v.phases.solve),
+                cell(v.phases.integrate),
+                v.step_s / r.step_s
+            );
+            let _ = writeln!(
+                md,
+                "| {f} | {rot} | Rapier 0.36, {} | {:.3} | | | | | 1 |",
+                r.settings,
+                r.step_s * 1e3
+            );
+        }
+    }
+    std::fs::write(out.join("profile.md"), &md).expect("write profile.md");
+    println!("{md}");
+}
+
+/// `--only broad`: the broad-phase table alone (`broad.md`).
+fn broad_main(out: &std::path::Path, n: usize, reps: usize) {
+    let broad = broad::run(n, reps);
+    let mut md = format!(
+        "# Broad phase, {n} spheres (30 % volume fraction)\n\n\
+         Written by `rapier-compare --only broad`: the octree benchmark's set, build and all \
+         overlapping pairs, median of {reps} repetitions, single thread.\n\n\
+         | method | ms | ns/sphere | pairs | / vsim octree |\n|---|---:|---:|---:|---:|\n"
+    );
+    for b in &broad {
+        let _ = writeln!(
+            md,
+            "| {} | {:.3} | {:.1} | {} | {:.2} |",
+            b.method,
+            b.s * 1e3,
+            b.s * 1e9 / n as f64,
+            b.pairs,
+            b.s / broad[0].s
+        );
+    }
+    std::fs::write(out.join("broad.md"), &md).expect("write broad.md");
     println!("{md}");
 }
 

@@ -22,7 +22,7 @@ use crate::{pct, penetrations, v32, v64};
 use rapier3d::prelude::*;
 use std::path::Path;
 use std::time::Instant;
-use vsim_math::{Aabb, Vec3 as DV};
+use vsim_math::{Aabb, PhaseTimes, Vec3 as DV};
 use vsim_rigid::{ParticleConfig, ParticleSystem, RigidConfig, RigidSpheres, SphereDesc};
 
 /// Settled threshold: every sphere slower than this at the end [m/s].
@@ -103,6 +103,8 @@ pub struct PitRun {
     pub moving: usize,
     /// Rapier grid parameters (iterations, length unit), for `--parallel-from`.
     pub rapier: Option<(usize, f32)>,
+    /// vsim's phase times summed over the run (zero unless [`Config::timed`]).
+    pub phases: PhaseTimes,
 }
 
 impl PitRun {
@@ -142,16 +144,19 @@ enum Sim {
 }
 
 impl Sim {
-    fn step(&mut self, h: f64) {
+    /// One step; vsim's SPOOK contacts also return their phase times (zero unless
+    /// [`Config::timed`]).
+    fn step(&mut self, h: f64) -> Option<PhaseTimes> {
         match self {
             Sim::Rigid(sys) => {
-                sys.step(h).expect("no divergence");
+                return Some(sys.step(h).expect("no divergence").phases);
             }
             Sim::Particles(sys) => {
                 sys.step(h).expect("no divergence");
             }
             Sim::Rapier(w, _) => w.step(),
         }
+        None
     }
     fn positions(&self) -> Vec<DV> {
         match self {
@@ -175,6 +180,17 @@ pub struct Config {
     run: PitRun,
 }
 
+impl Config {
+    /// With vsim's SPOOK contacts: their phase times on (`RigidSpheres::set_timings`, the
+    /// same bits), summed into [`PitRun::phases`].
+    pub fn timed(mut self) -> Self {
+        if let Sim::Rigid(sys) = &mut self.sim {
+            sys.set_timings(true);
+        }
+        self
+    }
+}
+
 fn row(engine: &str, rotation: bool, settings: String, threads: usize) -> PitRun {
     PitRun {
         engine: engine.into(),
@@ -188,6 +204,7 @@ fn row(engine: &str, rotation: bool, settings: String, threads: usize) -> PitRun
         max_run: 0.0,
         moving: 0,
         rapier: None,
+        phases: PhaseTimes::default(),
     }
 }
 
@@ -316,14 +333,26 @@ pub fn run_interleaved(s: &PitScene, mut configs: Vec<Config>) -> Vec<PitRun> {
     let r = s.radii();
     let mut tracks: Vec<Track> = configs.iter().map(|_| Track::new()).collect();
     let mut times = vec![0.0f64; configs.len()];
+    let mut phases = vec![PhaseTimes::default(); configs.len()];
     let mut k0 = 0;
     while k0 < s.steps {
         let k1 = (k0 + ROUND).min(s.steps);
-        for ((c, t), tr) in configs.iter_mut().zip(&mut times).zip(&mut tracks) {
+        for (((c, t), tr), ph) in configs
+            .iter_mut()
+            .zip(&mut times)
+            .zip(&mut tracks)
+            .zip(&mut phases)
+        {
             for k in k0..k1 {
                 let t0 = Instant::now();
-                c.sim.step(s.h);
+                let p = c.sim.step(s.h);
                 *t += t0.elapsed().as_secs_f64();
+                if let Some(p) = p {
+                    ph.broad += p.broad;
+                    ph.narrow += p.narrow;
+                    ph.solve += p.solve;
+                    ph.integrate += p.integrate;
+                }
                 if k % SAMPLE_EVERY == 0 && k + 1 < s.steps {
                     tr.sample(&c.sim.positions(), &r, s.walls, s.min_r);
                 }
@@ -337,7 +366,8 @@ pub fn run_interleaved(s: &PitScene, mut configs: Vec<Config>) -> Vec<PitRun> {
         .into_iter()
         .zip(tracks)
         .zip(times)
-        .map(|((c, mut tr), t)| {
+        .zip(phases)
+        .map(|(((c, mut tr), t), ph)| {
             let (p99_end, max_end) = tr.sample(&c.sim.positions(), &r, s.walls, s.min_r);
             let mut run = c.run;
             run.step_s = t / s.steps as f64;
@@ -346,6 +376,7 @@ pub fn run_interleaved(s: &PitScene, mut configs: Vec<Config>) -> Vec<PitRun> {
             run.p99_run = tr.p99;
             run.max_run = tr.max;
             run.moving = c.sim.moving();
+            run.phases = ph;
             log(&s.file, &run);
             run
         })

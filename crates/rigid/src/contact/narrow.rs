@@ -67,6 +67,8 @@ impl RigidSpheres {
         }
         self.tree.build(&s.inflated);
         self.tree.pairs(&mut s.pairs);
+        // In key order, so that the narrow phase writes its contacts sorted.
+        s.pair_sort.sort(&mut s.pairs, n);
         s.stats.candidate_pairs = s.pairs.len();
         s.h = h;
     }
@@ -76,7 +78,8 @@ impl RigidSpheres {
     /// and every (sphere, wall) whose gap is below `margin r + (|v| + 2 |g| h) h` becomes a
     /// contact (normal from `a` to `b`, gap, levers `r + gap/2` to the midpoint of the two
     /// surface points for a pair, material `mu = sqrt(mu_a mu_b)`,
-    /// `e = max(e_a, e_b)`; a wall contact uses the sphere's own), sorted by key; the impulses
+    /// `e = max(e_a, e_b)`; a wall contact uses the sphere's own), in key order (the pairs are
+    /// sorted, and each sphere's wall contacts follow its pairs with higher ids); the impulses
     /// of the previous substep's contacts with the same key are copied over (scaled by the
     /// ratio of substep lengths) for warm starting.
     pub(crate) fn narrow_phase(&mut self, h: Real) {
@@ -89,8 +92,39 @@ impl RigidSpheres {
         std::mem::swap(&mut s.contacts, &mut s.prev);
         s.contacts.clear();
         let mut max_pen: Real = 0.0;
+        let walls = &self.walls;
+        // The wall contacts of sphere `i` (keys `(i, n + k)`, above every pair key of `i`).
+        let wall_contacts = |i: usize, out: &mut Vec<Contact>, max_pen: &mut Real| {
+            let (x, r, v) = (b.x[i], b.r[i], b.v[i]);
+            let tol = m * r + (v.length() + 2.0 * g * h) * h;
+            for (k, wall) in walls.iter().enumerate() {
+                let (nrm, gap) = wall_contact(wall, x, r);
+                if gap >= tol {
+                    continue;
+                }
+                *max_pen = max_pen.max(-gap);
+                out.push(Contact {
+                    key: key(i as u32, anchor + k as u32),
+                    a: anchor,
+                    b: i as u32,
+                    n: nrm,
+                    gap,
+                    ra: 0.0,
+                    rb: r,
+                    vn0: nrm.dot(v),
+                    mu: b.mu[i],
+                    e: b.e[i],
+                    ..Contact::default()
+                });
+            }
+        };
+        let mut walls_done = 0usize;
         for &[i, j] in &s.pairs {
             let (iu, ju) = (i as usize, j as usize);
+            while walls_done < iu {
+                wall_contacts(walls_done, &mut s.contacts, &mut max_pen);
+                walls_done += 1;
+            }
             let d = b.x[ju] - b.x[iu];
             let dist = length(d);
             let (ri, rj) = (b.r[iu], b.r[ju]);
@@ -124,31 +158,10 @@ impl RigidSpheres {
                 ..Contact::default()
             });
         }
-        for i in 0..n {
-            let (x, r, v) = (b.x[i], b.r[i], b.v[i]);
-            let tol = m * r + (v.length() + 2.0 * g * h) * h;
-            for (k, wall) in self.walls.iter().enumerate() {
-                let (nrm, gap) = wall_contact(wall, x, r);
-                if gap >= tol {
-                    continue;
-                }
-                max_pen = max_pen.max(-gap);
-                s.contacts.push(Contact {
-                    key: key(i as u32, anchor + k as u32),
-                    a: anchor,
-                    b: i as u32,
-                    n: nrm,
-                    gap,
-                    ra: 0.0,
-                    rb: r,
-                    vn0: nrm.dot(v),
-                    mu: b.mu[i],
-                    e: b.e[i],
-                    ..Contact::default()
-                });
-            }
+        for i in walls_done..n {
+            wall_contacts(i, &mut s.contacts, &mut max_pen);
         }
-        s.contacts.sort_unstable_by_key(|c| c.key);
+        debug_assert!(s.contacts.is_sorted_by_key(|c| c.key));
         s.stats.contacts = s.contacts.len();
         s.stats.max_penetration = max_pen;
         s.stats.warm_started = if self.config.warm_start && s.prev_h > 0.0 {

@@ -1,5 +1,5 @@
 use vsim_math::{CompensatedSum, Quat, Real, Sphere, Vec3};
-use vsim_octree::Octree;
+use vsim_octree::{Octree, PairSort};
 use vsim_spook_solver::{ContactRows, ContactSolver};
 
 use super::StepStats;
@@ -53,8 +53,9 @@ pub struct RigidSpheres {
 pub(crate) struct Scratch {
     /// Broad-phase spheres (radius inflated by the step's margin).
     pub inflated: Vec<Sphere>,
-    /// Candidate pairs `i < j`.
+    /// Candidate pairs `i < j`, sorted (by `i`, then `j`: contact key order).
     pub pairs: Vec<[u32; 2]>,
+    pub pair_sort: PairSort,
     /// Contacts of this substep and of the previous one (sorted by key).
     pub contacts: Vec<Contact>,
     pub prev: Vec<Contact>,
@@ -94,6 +95,7 @@ impl RigidSpheres {
         let s = Scratch {
             inflated: vec![Sphere::new(Vec3::ZERO, 0.0); n],
             pairs: Vec::with_capacity(cap),
+            pair_sort: PairSort::default(),
             contacts: Vec::with_capacity(cap + n),
             prev: Vec::with_capacity(cap + n),
             prev_h: 0.0,

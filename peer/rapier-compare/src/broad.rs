@@ -3,13 +3,14 @@
 //! octree's criterion benchmark: `n` spheres, radii uniform in [0.05, 0.15], centres uniform in
 //! a cube sized for a 30 % volume fraction, SplitMix64 seed 1. Both report exactly the pairs
 //! with `|c_i - c_j| <= r_i + r_j` (parry's AABB pairs are filtered by the same exact test, in
-//! f64); the counts are checked equal. Median of `reps` repetitions, single thread.
+//! f64); the counts are checked equal. Mean thread CPU time of `reps` repetitions
+//! ([`crate::thread_cpu`]), single thread.
 
 use rapier3d::parry::bounding_volume::Aabb as PAabb;
 use rapier3d::parry::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
 use rapier3d::prelude::Vector;
 use std::hint::black_box;
-use std::time::Instant;
+use crate::thread_cpu;
 use vsim_math::{Real, Sphere, SplitMix64, Vec3};
 use vsim_octree::{CoherentPairs, Octree, OctreeConfig};
 
@@ -31,14 +32,9 @@ pub fn bench_set(n: usize) -> Vec<Sphere> {
 /// One method's result.
 pub struct BroadRun {
     pub method: String,
-    /// Median seconds per call.
+    /// Mean thread CPU seconds per call.
     pub s: f64,
     pub pairs: usize,
-}
-
-fn median(mut t: Vec<f64>) -> f64 {
-    t.sort_by(f64::total_cmp);
-    t[t.len() / 2]
 }
 
 /// Runs every method `reps` times on `n` spheres.
@@ -48,16 +44,14 @@ pub fn run(n: usize, reps: usize) -> Vec<BroadRun> {
     let mut runs = Vec::new();
     // vsim octree, rebuild + pairs.
     let mut tree = Octree::new(OctreeConfig::default());
-    let mut t = Vec::new();
+    let c0 = thread_cpu();
     for _ in 0..reps {
-        let t0 = Instant::now();
         tree.build(black_box(&spheres));
         tree.pairs(&mut out);
-        t.push(t0.elapsed().as_secs_f64());
     }
     runs.push(BroadRun {
         method: "vsim octree: build + pairs".into(),
-        s: median(t),
+        s: (thread_cpu() - c0) / reps as f64,
         pairs: out.len(),
     });
     // vsim frame-coherent broad phase on a resting set: two copies jittered by 1 % of the
@@ -78,23 +72,20 @@ pub fn run(n: usize, reps: usize) -> Vec<BroadRun> {
         .collect();
     let mut bp = CoherentPairs::new(OctreeConfig::default(), margin);
     bp.pairs(&spheres, &mut out);
-    let mut t = Vec::new();
+    let c0 = thread_cpu();
     for k in 0..reps {
-        let t0 = Instant::now();
         let rebuilt = bp.pairs(black_box(&jittered[k % 2]), &mut out);
-        t.push(t0.elapsed().as_secs_f64());
         assert!(!rebuilt, "a 1 % jitter must not rebuild");
     }
     runs.push(BroadRun {
         method: "vsim CoherentPairs, resting set (reuse: drift check + candidate filter)".into(),
-        s: median(t),
+        s: (thread_cpu() - c0) / reps as f64,
         pairs: out.len(),
     });
     // parry BVH (f32 boxes), build + self traversal, exact test on the pairs.
-    let mut t = Vec::new();
     let mut np = 0;
+    let c0 = thread_cpu();
     for _ in 0..reps {
-        let t0 = Instant::now();
         let boxes: Vec<PAabb> = spheres
             .iter()
             .map(|s| {
@@ -115,13 +106,12 @@ pub fn run(n: usize, reps: usize) -> Vec<BroadRun> {
                 pairs.push([a.min(b), a.max(b)]);
             }
         });
-        t.push(t0.elapsed().as_secs_f64());
         np = pairs.len();
         black_box(pairs);
     }
     runs.push(BroadRun {
         method: "parry 0.31 BVH (binned): build + self traversal".into(),
-        s: median(t),
+        s: (thread_cpu() - c0) / reps as f64,
         pairs: np,
     });
     runs

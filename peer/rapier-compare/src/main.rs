@@ -25,6 +25,22 @@ use vsim_springs::{ClothBuilder, DivergenceLimits, Integrator, PinSet};
 
 const H: f64 = 1.0 / 60.0;
 
+/// CPU time of the calling thread in seconds (`/proc/thread-self/schedstat`, first field;
+/// the wall clock since the first call where that file does not exist). On the shared machine
+/// the wall clock also counts the time a thread waited for a core. The clock advances in
+/// scheduler ticks (~4 ms), so it times batches (a round of pit steps, all repetitions of a
+/// broad phase), never single short calls.
+pub(crate) fn thread_cpu() -> f64 {
+    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or_else(
+            || START.get_or_init(Instant::now).elapsed().as_secs_f64(),
+            |ns| ns as f64 * 1e-9,
+        )
+}
+
 pub(crate) fn v32(v: DV) -> Vector {
     Vector::new(v.x as f32, v.y as f32, v.z as f32)
 }
@@ -489,7 +505,7 @@ fn csv_line(fields: &[String]) -> String {
     l
 }
 
-const PIT_HEADER: &str = "scene,engine,rotation,settings,threads,step_ms,p99_end,max_end,p99_run,max_run,moving_end,settled\n";
+const PIT_HEADER: &str = "scene,engine,rotation,settings,threads,step_ms,p99_end,max_end,p99_run,max_run,moving_end,settled,wall_ms\n";
 
 fn pit_csv(file: &str, r: &pit::PitRun) -> String {
     csv_line(&[
@@ -505,6 +521,7 @@ fn pit_csv(file: &str, r: &pit::PitRun) -> String {
         format!("{:.6e}", r.max_run),
         r.moving.to_string(),
         r.settled().to_string(),
+        format!("{:.6}", r.wall_s * 1e3),
     ])
 }
 
@@ -517,9 +534,10 @@ fn pit_md(md: &mut String, s: &pit::PitScene, runs: &[pit::PitRun]) {
          Penetration relative to the smallest radius ({} m); \"run\" is the largest over the \
          sampled steps; settled: every sphere below {} m/s at the end (count of those still \
          moving otherwise). Best: the fastest settled single-thread Rapier run of the same \
-         rotation mode. The bar of today's 20 sweeps: p99 at the end at most {} %.\n\n\
-         | engine | rotation | settings | threads | step [ms] | p99 end | max end | p99 run | max run | settled | / Rapier defaults | / Rapier best |\n\
-         |---|---|---|---:|---:|---:|---:|---:|---:|---|---:|---:|",
+         rotation mode. The bar of today's 20 sweeps: p99 at the end at most {} %. Step: thread \
+         CPU time (one thread), wall: the wall clock of the same steps.\n\n\
+         | engine | rotation | settings | threads | step [ms] | wall [ms] | p99 end | max end | p99 run | max run | settled | / Rapier defaults | / Rapier best |\n\
+         |---|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|",
         s.file,
         s.spheres.len(),
         s.steps,
@@ -537,12 +555,13 @@ fn pit_md(md: &mut String, s: &pit::PitScene, runs: &[pit::PitRun]) {
         let pc = |x: f64| format!("{:.3} %", x * 100.0);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {:.3} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {} | {} |",
             r.engine,
             if r.rotation { "on" } else { "off" },
             r.settings,
             r.threads,
             r.step_s * 1e3,
+            r.wall_s * 1e3,
             pc(r.p99_end),
             pc(r.max_end),
             pc(r.p99_run),
@@ -661,7 +680,8 @@ fn main() {
         "Written by `cargo xtask compare{}` (peer/rapier-compare) in {:.0} s, both engines in \
          one process, one thread each (Rapier's default features, f32; vsim f64), on a shared \
          machine whose load this run does not control: compare ratios within this file, not \
-         absolute times across runs. Step time: mean wall time of the step calls. Time ratios \
+         absolute times across runs. Step time: mean wall time of the step calls; the pits' \
+         one-thread rows: mean thread CPU time of the steps. Time ratios \
          are vsim / Rapier (< 1: vsim is faster).\n",
         if quick { " --quick" } else { "" },
         t0.elapsed().as_secs_f64()
@@ -684,7 +704,7 @@ fn main() {
         md,
         "## Broad phase, {broad_n} spheres (30 % volume fraction)\n\n\
          The octree benchmark's set (radii 0.05–0.15 m, uniform in a cube, seed 1); build and \
-         all overlapping pairs, median of the repetitions, single thread. parry's boxes are f32 \
+         all overlapping pairs, mean thread CPU time of the repetitions, single thread. parry's boxes are f32 \
          (vsim f64) and its pairs get the same exact sphere test.\n\n\
          | method | ms | ns/sphere | pairs | / vsim octree |\n|---|---:|---:|---:|---:|"
     );
@@ -805,7 +825,7 @@ fn broad_main(out: &std::path::Path, n: usize, reps: usize) {
     let mut md = format!(
         "# Broad phase, {n} spheres (30 % volume fraction)\n\n\
          Written by `rapier-compare --only broad`: the octree benchmark's set, build and all \
-         overlapping pairs, median of {reps} repetitions, single thread.\n\n\
+         overlapping pairs, mean thread CPU time of {reps} repetitions, single thread.\n\n\
          | method | ms | ns/sphere | pairs | / vsim octree |\n|---|---:|---:|---:|---:|\n"
     );
     for b in &broad {
@@ -852,14 +872,15 @@ fn parallel_main(
         .lines()
         .skip(1)
         .filter_map(|l| {
-            // scene,engine,rotation,settings,threads,step_ms,...: settings may be quoted but
-            // holds no comma.
+            // scene,engine,rotation,settings,threads,step_ms,...,wall_ms: settings may be
+            // quoted but holds no comma. The base of a threaded run is the one-thread run's
+            // wall time (a threaded run's step time is its wall time).
             let f: Vec<&str> = l.split(',').collect();
             Some((
                 f.first()?.to_string(),
                 f.get(3)?.to_string(),
                 f.get(2)?.parse().ok()?,
-                f.get(5)?.parse().ok()?,
+                f.get(12)?.parse().ok()?,
                 f.get(1)?.to_string(),
                 f.get(4)?.parse().ok()?,
             ))

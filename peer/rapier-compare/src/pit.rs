@@ -13,8 +13,11 @@
 //! Quality: penetration depth of every sphere pair and sphere–wall contact, as p99 and max
 //! relative to the smallest radius, at the end and over the run (the largest p99 and the
 //! largest depth seen at any sampled step: every 10th step and the last). Settled: every sphere
-//! below 0.1 m/s at the end. Only settled runs count as "best". Step time is the mean wall time
-//! of the step calls alone (sampling is outside the timed region). All configurations of a pit
+//! below 0.1 m/s at the end. Only settled runs count as "best". Step time is the mean time of
+//! the steps alone (sampling is outside the timed region): the stepping thread's CPU time for a
+//! one-thread run ([`crate::thread_cpu`], read around each stretch of steps between samples;
+//! on the shared machine the wall clock also counts the waits for a core), the wall time for a
+//! run on more threads. All configurations of a pit
 //! are built at once and stepped interleaved, in rounds of 20 steps each in turn, so that a
 //! drift of the shared machine's load reaches every configuration alike.
 
@@ -92,8 +95,10 @@ pub struct PitRun {
     /// Settings in words (sweeps, iterations, length unit).
     pub settings: String,
     pub threads: usize,
-    /// Mean wall time per step [s].
+    /// Mean time per step [s]: thread CPU time for one thread, wall time for more.
     pub step_s: f64,
+    /// Mean wall time per step [s].
+    pub wall_s: f64,
     /// Penetration relative to the smallest radius.
     pub p99_end: f64,
     pub max_end: f64,
@@ -198,6 +203,7 @@ fn row(engine: &str, rotation: bool, settings: String, threads: usize) -> PitRun
         settings,
         threads,
         step_s: 0.0,
+        wall_s: 0.0,
         p99_end: 0.0,
         max_end: 0.0,
         p99_run: 0.0,
@@ -333,16 +339,19 @@ pub fn run_interleaved(s: &PitScene, mut configs: Vec<Config>) -> Vec<PitRun> {
     let r = s.radii();
     let mut tracks: Vec<Track> = configs.iter().map(|_| Track::new()).collect();
     let mut times = vec![0.0f64; configs.len()];
+    let mut cpu = vec![0.0f64; configs.len()];
     let mut phases = vec![PhaseTimes::default(); configs.len()];
     let mut k0 = 0;
     while k0 < s.steps {
         let k1 = (k0 + ROUND).min(s.steps);
-        for (((c, t), tr), ph) in configs
+        for ((((c, t), tr), ph), cp) in configs
             .iter_mut()
             .zip(&mut times)
             .zip(&mut tracks)
             .zip(&mut phases)
+            .zip(&mut cpu)
         {
+            let mut c0 = crate::thread_cpu();
             for k in k0..k1 {
                 let t0 = Instant::now();
                 let p = c.sim.step(s.h);
@@ -354,9 +363,12 @@ pub fn run_interleaved(s: &PitScene, mut configs: Vec<Config>) -> Vec<PitRun> {
                     ph.integrate += p.integrate;
                 }
                 if k % SAMPLE_EVERY == 0 && k + 1 < s.steps {
+                    *cp += crate::thread_cpu() - c0;
                     tr.sample(&c.sim.positions(), &r, s.walls, s.min_r);
+                    c0 = crate::thread_cpu();
                 }
             }
+            *cp += crate::thread_cpu() - c0;
         }
         k0 = k1;
         eprint!("\r  {}: {k0}/{} steps", s.file, s.steps);
@@ -367,10 +379,16 @@ pub fn run_interleaved(s: &PitScene, mut configs: Vec<Config>) -> Vec<PitRun> {
         .zip(tracks)
         .zip(times)
         .zip(phases)
-        .map(|(((c, mut tr), t), ph)| {
+        .zip(cpu)
+        .map(|((((c, mut tr), t), ph), cp)| {
             let (p99_end, max_end) = tr.sample(&c.sim.positions(), &r, s.walls, s.min_r);
             let mut run = c.run;
-            run.step_s = t / s.steps as f64;
+            run.wall_s = t / s.steps as f64;
+            run.step_s = if run.threads == 1 {
+                cp / s.steps as f64
+            } else {
+                run.wall_s
+            };
             run.p99_end = p99_end;
             run.max_end = max_end;
             run.p99_run = tr.p99;

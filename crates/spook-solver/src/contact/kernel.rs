@@ -196,6 +196,8 @@ pub(crate) struct Kernel {
     pairs: Vec<[u32; 2]>,
     coloured_pairs: Vec<[u32; 2]>,
     coloured_trash: usize,
+    /// Rows per colour (the overflow last) of the colouring.
+    colour_count: Vec<usize>,
     /// Colour every load afresh instead of reusing the last colouring for the same pairs (the
     /// same bits; for benchmarks).
     pub fresh_colours: bool,
@@ -312,11 +314,54 @@ impl Kernel {
             b: [dummy; LANES],
             ..Block::default()
         };
-        self.blocks.clear();
+        // Every lane is written below: the rows' lanes by the rows, the others (each colour's
+        // last block, the overflow's one-row blocks) as padding. So the blocks are not cleared
+        // first: a settled pile's loads rewrite its blocks in place, with no fill pass over
+        // them.
         self.blocks.resize(nblocks, pad);
-        self.rot_blocks.clear();
         if self.rot {
             self.rot_blocks.resize(nblocks, NO_ROT);
+        } else {
+            self.rot_blocks.clear();
+        }
+        for c in 0..=COLOURS {
+            let (s0, s1) = (
+                self.colour_start[c] * LANES,
+                self.colour_start[c + 1] * LANES,
+            );
+            let used = if c < COLOURS { self.colour_count[c] } else { 1 };
+            let step = if c < COLOURS { s1 - s0 } else { LANES };
+            for first in (s0..s1).step_by(step.max(1)) {
+                for p in first + used..first + step {
+                    let (blk, lane) = (p / LANES, p % LANES);
+                    let bl = &mut self.blocks[blk];
+                    bl.a[lane] = dummy;
+                    bl.b[lane] = dummy;
+                    for d in 0..3 {
+                        bl.n[d][lane] = 0.0;
+                        bl.t[d][lane] = 0.0;
+                        bl.t2[d][lane] = 0.0;
+                    }
+                    for x in [
+                        &mut bl.q,
+                        &mut bl.sigma,
+                        &mut bl.inv_dn,
+                        &mut bl.inv_kt,
+                        &mut bl.mu,
+                        &mut bl.ln,
+                        &mut bl.l1,
+                        &mut bl.l2,
+                    ] {
+                        x[lane] = 0.0;
+                    }
+                    if self.rot {
+                        let br = &mut self.rot_blocks[blk];
+                        for x in [&mut br.ra, &mut br.rb, &mut br.ka, &mut br.kb] {
+                            x[lane] = 0.0;
+                        }
+                    }
+                }
+            }
         }
         self.xi.clear();
         self.xi.resize(nblocks, 0.0);
@@ -379,6 +424,8 @@ impl Kernel {
             self.colour_of.push(c as u8);
             count[c] += 1;
         }
+        self.colour_count.clear();
+        self.colour_count.extend_from_slice(&count);
         self.colour_start.clear();
         self.colour_start.push(0);
         for (c, &n) in count.iter().enumerate() {

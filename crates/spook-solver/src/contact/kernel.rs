@@ -394,8 +394,10 @@ impl Kernel {
                 let (ra, rb) = (r.ra[k], r.rb[k]);
                 br.ra[lane] = ra;
                 br.rb[lane] = rb;
-                br.ka[lane] = self.bodies[sa as usize].inv_i * ra;
-                br.kb[lane] = self.bodies[sb as usize].inv_i * rb;
+                // The solver bodies' `inv_i` are these values; the 8-byte array stays in
+                // cache where the 64-byte bodies do not.
+                br.ka[lane] = bodies.inv_inertia[r.a[k] as usize] * ra;
+                br.kb[lane] = bodies.inv_inertia[r.b[k] as usize] * rb;
             }
         }
     }

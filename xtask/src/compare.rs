@@ -8,6 +8,12 @@
 //! its own target folder, so neither build invalidates the other) reruns those best settings on
 //! a 2-thread pool and appends its table to `compare.md` and its rows to `pits.csv`.
 //!
+//! Two partial runs through the pass-through arguments: `cargo xtask compare --quick
+//! --no-parallel -- --profile` steps the 1k pit (without `--quick` also the 10k) in vsim with
+//! its phase timings on beside Rapier's defaults and writes `profile.md` (vsim's phases and
+//! their shares beside Rapier's step); `-- --only broad` writes the broad-phase table alone
+//! (`broad.md`, 100k spheres; 10k with `--quick`).
+//!
 //! The peer crate is outside the workspace members (the root `Cargo.toml` excludes `peer/`), so
 //! `cargo test` and CI never build Rapier.
 

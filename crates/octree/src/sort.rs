@@ -18,6 +18,16 @@ pub struct PairSort {
 }
 
 impl PairSort {
+    /// A sorter whose buffers already hold `pairs` pairs with ids below `n` (no allocation in
+    /// a sort within those sizes).
+    #[must_use]
+    pub fn with_capacity(pairs: usize, n: usize) -> Self {
+        Self {
+            tmp: Vec::with_capacity(pairs),
+            counts: Vec::with_capacity(n + 1),
+        }
+    }
+
     /// Sorts `pairs`, every id below `n`.
     ///
     /// # Panics

@@ -95,7 +95,7 @@ impl RigidSpheres {
         let s = Scratch {
             inflated: vec![Sphere::new(Vec3::ZERO, 0.0); n],
             pairs: Vec::with_capacity(cap),
-            pair_sort: PairSort::default(),
+            pair_sort: PairSort::with_capacity(cap, n),
             contacts: Vec::with_capacity(cap + n),
             prev: Vec::with_capacity(cap + n),
             prev_h: 0.0,

@@ -292,7 +292,16 @@ impl Kernel {
             };
         }
         let dummy = nb as u32 + 1;
+        // The per-row buffers take the rows' capacity at once (a caller that reserves its rows,
+        // as the rigid systems do, then never sees them grow inside a step).
+        let cap = r.a.capacity();
         self.pairs.clear();
+        self.pairs.reserve(cap);
+        self.coloured_pairs
+            .reserve(cap.saturating_sub(self.coloured_pairs.len()));
+        self.pos.reserve(cap.saturating_sub(self.pos.len()));
+        self.colour_of
+            .reserve(cap.saturating_sub(self.colour_of.len()));
         self.pairs.extend(idx.iter().map(|&k| {
             [
                 self.slot[r.a[k as usize] as usize],
@@ -305,7 +314,9 @@ impl Kernel {
             && self.coloured_pairs == self.pairs;
         if !same {
             self.colour();
-            std::mem::swap(&mut self.coloured_pairs, &mut self.pairs);
+            // A copy, not a swap: each buffer keeps its own capacity (no allocation once both
+            // have grown to the largest solve).
+            self.coloured_pairs.clone_from(&self.pairs);
             self.coloured_trash = self.trash;
         }
         let nblocks = self.colour_start[COLOURS + 1];

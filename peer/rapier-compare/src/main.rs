@@ -25,6 +25,22 @@ use vsim_springs::{ClothBuilder, DivergenceLimits, Integrator, PinSet};
 
 const H: f64 = 1.0 / 60.0;
 
+/// CPU time of the calling thread in seconds (`/proc/thread-self/schedstat`, first field;
+/// the wall clock since the first call where that file does not exist). On the shared machine
+/// the wall clock also counts the time a thread waited for a core. The clock advances in
+/// scheduler ticks (~4 ms), so it times batches (a round of pit steps, all repetitions of a
+/// broad phase), never single short calls.
+pub(crate) fn thread_cpu() -> f64 {
+    static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or_else(
+            || START.get_or_init(Instant::now).elapsed().as_secs_f64(),
+            |ns| ns as f64 * 1e-9,
+        )
+}
+
 pub(crate) fn v32(v: DV) -> Vector {
     Vector::new(v.x as f32, v.y as f32, v.z as f32)
 }
@@ -489,7 +505,7 @@ fn csv_line(fields: &[String]) -> String {
     l
 }
 
-const PIT_HEADER: &str = "scene,engine,rotation,settings,threads,step_ms,p99_end,max_end,p99_run,max_run,moving_end,settled\n";
+const PIT_HEADER: &str = "scene,engine,rotation,settings,threads,step_ms,p99_end,max_end,p99_run,max_run,moving_end,settled,wall_ms\n";
 
 fn pit_csv(file: &str, r: &pit::PitRun) -> String {
     csv_line(&[
@@ -505,6 +521,7 @@ fn pit_csv(file: &str, r: &pit::PitRun) -> String {
         format!("{:.6e}", r.max_run),
         r.moving.to_string(),
         r.settled().to_string(),
+        format!("{:.6}", r.wall_s * 1e3),
     ])
 }
 
@@ -517,9 +534,10 @@ fn pit_md(md: &mut String, s: &pit::PitScene, runs: &[pit::PitRun]) {
          Penetration relative to the smallest radius ({} m); \"run\" is the largest over the \
          sampled steps; settled: every sphere below {} m/s at the end (count of those still \
          moving otherwise). Best: the fastest settled single-thread Rapier run of the same \
-         rotation mode. The bar of today's 20 sweeps: p99 at the end at most {} %.\n\n\
-         | engine | rotation | settings | threads | step [ms] | p99 end | max end | p99 run | max run | settled | / Rapier defaults | / Rapier best |\n\
-         |---|---|---|---:|---:|---:|---:|---:|---:|---|---:|---:|",
+         rotation mode. The bar of today's 20 sweeps: p99 at the end at most {} %. Step: thread \
+         CPU time (one thread), wall: the wall clock of the same steps.\n\n\
+         | engine | rotation | settings | threads | step [ms] | wall [ms] | p99 end | max end | p99 run | max run | settled | / Rapier defaults | / Rapier best |\n\
+         |---|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|",
         s.file,
         s.spheres.len(),
         s.steps,
@@ -537,12 +555,13 @@ fn pit_md(md: &mut String, s: &pit::PitScene, runs: &[pit::PitRun]) {
         let pc = |x: f64| format!("{:.3} %", x * 100.0);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {:.3} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {} | {} |",
             r.engine,
             if r.rotation { "on" } else { "off" },
             r.settings,
             r.threads,
             r.step_s * 1e3,
+            r.wall_s * 1e3,
             pc(r.p99_end),
             pc(r.max_end),
             pc(r.p99_run),
@@ -583,6 +602,8 @@ fn main() {
     let mut quick = false;
     let mut parallel_from: Option<PathBuf> = None;
     let mut threads = 2usize;
+    let mut profile = false;
+    let mut only: Option<String> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -590,10 +611,12 @@ fn main() {
             "--quick" => quick = true,
             "--parallel-from" => parallel_from = args.next().map(PathBuf::from),
             "--threads" => threads = args.next().and_then(|t| t.parse().ok()).unwrap_or(2),
+            "--profile" => profile = true,
+            "--only" => only = args.next(),
             other => {
                 eprintln!(
                     "rapier-compare: unknown argument {other:?} (use --out DIR, --quick, \
-                     --parallel-from FILE, --threads N)"
+                     --parallel-from FILE, --threads N, --profile, --only broad)"
                 );
                 std::process::exit(2);
             }
@@ -607,6 +630,18 @@ fn main() {
         &["rigid_pit_1k.toml", "rigid_pit_10k.toml"]
     };
 
+    if profile {
+        profile_main(&out, &scenes_dir, pit_files);
+        return;
+    }
+    if only.as_deref() == Some("broad") {
+        broad_main(&out, if quick { 10_000 } else { 100_000 }, if quick { 5 } else { 11 });
+        return;
+    }
+    if let Some(o) = only {
+        eprintln!("rapier-compare: --only {o:?}: only `broad` is known");
+        std::process::exit(2);
+    }
     if let Some(best) = parallel_from {
         parallel_main(&out, &scenes_dir, &best, threads);
         return;
@@ -645,7 +680,8 @@ fn main() {
         "Written by `cargo xtask compare{}` (peer/rapier-compare) in {:.0} s, both engines in \
          one process, one thread each (Rapier's default features, f32; vsim f64), on a shared \
          machine whose load this run does not control: compare ratios within this file, not \
-         absolute times across runs. Step time: mean wall time of the step calls. Time ratios \
+         absolute times across runs. Step time: mean wall time of the step calls; the pits' \
+         one-thread rows: mean thread CPU time of the steps. Time ratios \
          are vsim / Rapier (< 1: vsim is faster).\n",
         if quick { " --quick" } else { "" },
         t0.elapsed().as_secs_f64()
@@ -668,7 +704,7 @@ fn main() {
         md,
         "## Broad phase, {broad_n} spheres (30 % volume fraction)\n\n\
          The octree benchmark's set (radii 0.05–0.15 m, uniform in a cube, seed 1); build and \
-         all overlapping pairs, median of the repetitions, single thread. parry's boxes are f32 \
+         all overlapping pairs, mean thread CPU time of the repetitions, single thread. parry's boxes are f32 \
          (vsim f64) and its pairs get the same exact sphere test.\n\n\
          | method | ms | ns/sphere | pairs | / vsim octree |\n|---|---:|---:|---:|---:|"
     );
@@ -731,6 +767,82 @@ fn main() {
     println!("{md}");
 }
 
+/// `--profile`: each pit with vsim's SPOOK contacts (rotation on and off, the scene's settings,
+/// phase times on) interleaved with Rapier at its defaults (rotation on and off): vsim's phases
+/// and their shares beside Rapier's total step time. Written to `profile.md`.
+fn profile_main(out: &std::path::Path, scenes: &std::path::Path, files: &[&str]) {
+    let mut md = String::from(
+        "# vsim's SPOOK contacts by phase beside Rapier 0.36's step\n\n\
+         Written by `rapier-compare --profile`: per pit, vsim (`RigidSpheres::set_timings`, \
+         the same bits) and Rapier at its defaults (4 iterations, length_unit 1), rotation on \
+         in both and off in both, one thread each, stepped interleaved through the scene. Times: \
+         mean ms per step; a share is of vsim's step (the phases' sum); `/ Rapier`: to Rapier's \
+         step with the same rotation.\n\n\
+         | scene | rotation | engine | step [ms] | broad | narrow | solve | integrate | / Rapier |\n\
+         |---|---|---|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for f in files {
+        let s = pit::PitScene::load(scenes, f);
+        let mut configs = Vec::new();
+        for rotation in [true, false] {
+            configs.push(pit::vsim_rigid(&s, rotation).timed());
+            configs.push(pit::rapier(&s, rotation, 4, 1.0, 1));
+        }
+        let runs = pit::run_interleaved(&s, configs);
+        for pair in runs.chunks(2) {
+            let (v, r) = (&pair[0], &pair[1]);
+            let n = s.steps as f64;
+            let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3 / n;
+            let tot = ms(v.phases.total());
+            let cell = |d: std::time::Duration| format!("{:.3} ({:.0} %)", ms(d), 100.0 * ms(d) / tot);
+            let rot = if v.rotation { "on" } else { "off" };
+            let _ = writeln!(
+                md,
+                "| {f} | {rot} | vsim SPOOK contacts, {} | {:.3} | {} | {} | {} | {} | {:.2} |",
+                v.settings,
+                v.step_s * 1e3,
+                cell(v.phases.broad),
+                cell(v.phases.narrow),
+                cell(v.phases.solve),
+                cell(v.phases.integrate),
+                v.step_s / r.step_s
+            );
+            let _ = writeln!(
+                md,
+                "| {f} | {rot} | Rapier 0.36, {} | {:.3} | | | | | 1 |",
+                r.settings,
+                r.step_s * 1e3
+            );
+        }
+    }
+    std::fs::write(out.join("profile.md"), &md).expect("write profile.md");
+    println!("{md}");
+}
+
+/// `--only broad`: the broad-phase table alone (`broad.md`).
+fn broad_main(out: &std::path::Path, n: usize, reps: usize) {
+    let broad = broad::run(n, reps);
+    let mut md = format!(
+        "# Broad phase, {n} spheres (30 % volume fraction)\n\n\
+         Written by `rapier-compare --only broad`: the octree benchmark's set, build and all \
+         overlapping pairs, mean thread CPU time of {reps} repetitions, single thread.\n\n\
+         | method | ms | ns/sphere | pairs | / vsim octree |\n|---|---:|---:|---:|---:|\n"
+    );
+    for b in &broad {
+        let _ = writeln!(
+            md,
+            "| {} | {:.3} | {:.1} | {} | {:.2} |",
+            b.method,
+            b.s * 1e3,
+            b.s * 1e9 / n as f64,
+            b.pairs,
+            b.s / broad[0].s
+        );
+    }
+    std::fs::write(out.join("broad.md"), &md).expect("write broad.md");
+    println!("{md}");
+}
+
 /// The `parallel` build: Rapier's best single-thread settings (from `best`) on a pool of
 /// `threads` threads, appended to `compare.md` and `pits.csv`.
 #[cfg(feature = "parallel")]
@@ -760,14 +872,15 @@ fn parallel_main(
         .lines()
         .skip(1)
         .filter_map(|l| {
-            // scene,engine,rotation,settings,threads,step_ms,...: settings may be quoted but
-            // holds no comma.
+            // scene,engine,rotation,settings,threads,step_ms,...,wall_ms: settings may be
+            // quoted but holds no comma. The base of a threaded run is the one-thread run's
+            // wall time (a threaded run's step time is its wall time).
             let f: Vec<&str> = l.split(',').collect();
             Some((
                 f.first()?.to_string(),
                 f.get(3)?.to_string(),
                 f.get(2)?.parse().ok()?,
-                f.get(5)?.parse().ok()?,
+                f.get(12)?.parse().ok()?,
                 f.get(1)?.to_string(),
                 f.get(4)?.parse().ok()?,
             ))

@@ -13,8 +13,11 @@
 //! Quality: penetration depth of every sphere pair and sphere–wall contact, as p99 and max
 //! relative to the smallest radius, at the end and over the run (the largest p99 and the
 //! largest depth seen at any sampled step: every 10th step and the last). Settled: every sphere
-//! below 0.1 m/s at the end. Only settled runs count as "best". Step time is the mean wall time
-//! of the step calls alone (sampling is outside the timed region). All configurations of a pit
+//! below 0.1 m/s at the end. Only settled runs count as "best". Step time is the mean time of
+//! the steps alone (sampling is outside the timed region): the stepping thread's CPU time for a
+//! one-thread run ([`crate::thread_cpu`], read around each stretch of steps between samples;
+//! on the shared machine the wall clock also counts the waits for a core), the wall time for a
+//! run on more threads. All configurations of a pit
 //! are built at once and stepped interleaved, in rounds of 20 steps each in turn, so that a
 //! drift of the shared machine's load reaches every configuration alike.
 
@@ -22,7 +25,7 @@ use crate::{pct, penetrations, v32, v64};
 use rapier3d::prelude::*;
 use std::path::Path;
 use std::time::Instant;
-use vsim_math::{Aabb, Vec3 as DV};
+use vsim_math::{Aabb, PhaseTimes, Vec3 as DV};
 use vsim_rigid::{ParticleConfig, ParticleSystem, RigidConfig, RigidSpheres, SphereDesc};
 
 /// Settled threshold: every sphere slower than this at the end [m/s].
@@ -92,8 +95,10 @@ pub struct PitRun {
     /// Settings in words (sweeps, iterations, length unit).
     pub settings: String,
     pub threads: usize,
-    /// Mean wall time per step [s].
+    /// Mean time per step [s]: thread CPU time for one thread, wall time for more.
     pub step_s: f64,
+    /// Mean wall time per step [s].
+    pub wall_s: f64,
     /// Penetration relative to the smallest radius.
     pub p99_end: f64,
     pub max_end: f64,
@@ -103,6 +108,8 @@ pub struct PitRun {
     pub moving: usize,
     /// Rapier grid parameters (iterations, length unit), for `--parallel-from`.
     pub rapier: Option<(usize, f32)>,
+    /// vsim's phase times summed over the run (zero unless [`Config::timed`]).
+    pub phases: PhaseTimes,
 }
 
 impl PitRun {
@@ -142,16 +149,19 @@ enum Sim {
 }
 
 impl Sim {
-    fn step(&mut self, h: f64) {
+    /// One step; vsim's SPOOK contacts also return their phase times (zero unless
+    /// [`Config::timed`]).
+    fn step(&mut self, h: f64) -> Option<PhaseTimes> {
         match self {
             Sim::Rigid(sys) => {
-                sys.step(h).expect("no divergence");
+                return Some(sys.step(h).expect("no divergence").phases);
             }
             Sim::Particles(sys) => {
                 sys.step(h).expect("no divergence");
             }
             Sim::Rapier(w, _) => w.step(),
         }
+        None
     }
     fn positions(&self) -> Vec<DV> {
         match self {
@@ -175,6 +185,17 @@ pub struct Config {
     run: PitRun,
 }
 
+impl Config {
+    /// With vsim's SPOOK contacts: their phase times on (`RigidSpheres::set_timings`, the
+    /// same bits), summed into [`PitRun::phases`].
+    pub fn timed(mut self) -> Self {
+        if let Sim::Rigid(sys) = &mut self.sim {
+            sys.set_timings(true);
+        }
+        self
+    }
+}
+
 fn row(engine: &str, rotation: bool, settings: String, threads: usize) -> PitRun {
     PitRun {
         engine: engine.into(),
@@ -182,12 +203,14 @@ fn row(engine: &str, rotation: bool, settings: String, threads: usize) -> PitRun
         settings,
         threads,
         step_s: 0.0,
+        wall_s: 0.0,
         p99_end: 0.0,
         max_end: 0.0,
         p99_run: 0.0,
         max_run: 0.0,
         moving: 0,
         rapier: None,
+        phases: PhaseTimes::default(),
     }
 }
 
@@ -316,18 +339,36 @@ pub fn run_interleaved(s: &PitScene, mut configs: Vec<Config>) -> Vec<PitRun> {
     let r = s.radii();
     let mut tracks: Vec<Track> = configs.iter().map(|_| Track::new()).collect();
     let mut times = vec![0.0f64; configs.len()];
+    let mut cpu = vec![0.0f64; configs.len()];
+    let mut phases = vec![PhaseTimes::default(); configs.len()];
     let mut k0 = 0;
     while k0 < s.steps {
         let k1 = (k0 + ROUND).min(s.steps);
-        for ((c, t), tr) in configs.iter_mut().zip(&mut times).zip(&mut tracks) {
+        for ((((c, t), tr), ph), cp) in configs
+            .iter_mut()
+            .zip(&mut times)
+            .zip(&mut tracks)
+            .zip(&mut phases)
+            .zip(&mut cpu)
+        {
+            let mut c0 = crate::thread_cpu();
             for k in k0..k1 {
                 let t0 = Instant::now();
-                c.sim.step(s.h);
+                let p = c.sim.step(s.h);
                 *t += t0.elapsed().as_secs_f64();
+                if let Some(p) = p {
+                    ph.broad += p.broad;
+                    ph.narrow += p.narrow;
+                    ph.solve += p.solve;
+                    ph.integrate += p.integrate;
+                }
                 if k % SAMPLE_EVERY == 0 && k + 1 < s.steps {
+                    *cp += crate::thread_cpu() - c0;
                     tr.sample(&c.sim.positions(), &r, s.walls, s.min_r);
+                    c0 = crate::thread_cpu();
                 }
             }
+            *cp += crate::thread_cpu() - c0;
         }
         k0 = k1;
         eprint!("\r  {}: {k0}/{} steps", s.file, s.steps);
@@ -337,15 +378,23 @@ pub fn run_interleaved(s: &PitScene, mut configs: Vec<Config>) -> Vec<PitRun> {
         .into_iter()
         .zip(tracks)
         .zip(times)
-        .map(|((c, mut tr), t)| {
+        .zip(phases)
+        .zip(cpu)
+        .map(|((((c, mut tr), t), ph), cp)| {
             let (p99_end, max_end) = tr.sample(&c.sim.positions(), &r, s.walls, s.min_r);
             let mut run = c.run;
-            run.step_s = t / s.steps as f64;
+            run.wall_s = t / s.steps as f64;
+            run.step_s = if run.threads == 1 {
+                cp / s.steps as f64
+            } else {
+                run.wall_s
+            };
             run.p99_end = p99_end;
             run.max_end = max_end;
             run.p99_run = tr.p99;
             run.max_run = tr.max;
             run.moving = c.sim.moving();
+            run.phases = ph;
             log(&s.file, &run);
             run
         })

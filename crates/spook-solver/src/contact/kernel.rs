@@ -196,6 +196,8 @@ pub(crate) struct Kernel {
     pairs: Vec<[u32; 2]>,
     coloured_pairs: Vec<[u32; 2]>,
     coloured_trash: usize,
+    /// Rows per colour (the overflow last) of the colouring.
+    colour_count: Vec<usize>,
     /// Colour every load afresh instead of reusing the last colouring for the same pairs (the
     /// same bits; for benchmarks).
     pub fresh_colours: bool,
@@ -290,7 +292,16 @@ impl Kernel {
             };
         }
         let dummy = nb as u32 + 1;
+        // The per-row buffers take the rows' capacity at once (a caller that reserves its rows,
+        // as the rigid systems do, then never sees them grow inside a step).
+        let cap = r.a.capacity();
         self.pairs.clear();
+        self.pairs.reserve(cap);
+        self.coloured_pairs
+            .reserve(cap.saturating_sub(self.coloured_pairs.len()));
+        self.pos.reserve(cap.saturating_sub(self.pos.len()));
+        self.colour_of
+            .reserve(cap.saturating_sub(self.colour_of.len()));
         self.pairs.extend(idx.iter().map(|&k| {
             [
                 self.slot[r.a[k as usize] as usize],
@@ -303,7 +314,9 @@ impl Kernel {
             && self.coloured_pairs == self.pairs;
         if !same {
             self.colour();
-            std::mem::swap(&mut self.coloured_pairs, &mut self.pairs);
+            // A copy, not a swap: each buffer keeps its own capacity (no allocation once both
+            // have grown to the largest solve).
+            self.coloured_pairs.clone_from(&self.pairs);
             self.coloured_trash = self.trash;
         }
         let nblocks = self.colour_start[COLOURS + 1];
@@ -312,11 +325,54 @@ impl Kernel {
             b: [dummy; LANES],
             ..Block::default()
         };
-        self.blocks.clear();
+        // Every lane is written below: the rows' lanes by the rows, the others (each colour's
+        // last block, the overflow's one-row blocks) as padding. So the blocks are not cleared
+        // first: a settled pile's loads rewrite its blocks in place, with no fill pass over
+        // them.
         self.blocks.resize(nblocks, pad);
-        self.rot_blocks.clear();
         if self.rot {
             self.rot_blocks.resize(nblocks, NO_ROT);
+        } else {
+            self.rot_blocks.clear();
+        }
+        for c in 0..=COLOURS {
+            let (s0, s1) = (
+                self.colour_start[c] * LANES,
+                self.colour_start[c + 1] * LANES,
+            );
+            let used = if c < COLOURS { self.colour_count[c] } else { 1 };
+            let step = if c < COLOURS { s1 - s0 } else { LANES };
+            for first in (s0..s1).step_by(step.max(1)) {
+                for p in first + used..first + step {
+                    let (blk, lane) = (p / LANES, p % LANES);
+                    let bl = &mut self.blocks[blk];
+                    bl.a[lane] = dummy;
+                    bl.b[lane] = dummy;
+                    for d in 0..3 {
+                        bl.n[d][lane] = 0.0;
+                        bl.t[d][lane] = 0.0;
+                        bl.t2[d][lane] = 0.0;
+                    }
+                    for x in [
+                        &mut bl.q,
+                        &mut bl.sigma,
+                        &mut bl.inv_dn,
+                        &mut bl.inv_kt,
+                        &mut bl.mu,
+                        &mut bl.ln,
+                        &mut bl.l1,
+                        &mut bl.l2,
+                    ] {
+                        x[lane] = 0.0;
+                    }
+                    if self.rot {
+                        let br = &mut self.rot_blocks[blk];
+                        for x in [&mut br.ra, &mut br.rb, &mut br.ka, &mut br.kb] {
+                            x[lane] = 0.0;
+                        }
+                    }
+                }
+            }
         }
         self.xi.clear();
         self.xi.resize(nblocks, 0.0);
@@ -349,8 +405,10 @@ impl Kernel {
                 let (ra, rb) = (r.ra[k], r.rb[k]);
                 br.ra[lane] = ra;
                 br.rb[lane] = rb;
-                br.ka[lane] = self.bodies[sa as usize].inv_i * ra;
-                br.kb[lane] = self.bodies[sb as usize].inv_i * rb;
+                // The solver bodies' `inv_i` are these values; the 8-byte array stays in
+                // cache where the 64-byte bodies do not.
+                br.ka[lane] = bodies.inv_inertia[r.a[k] as usize] * ra;
+                br.kb[lane] = bodies.inv_inertia[r.b[k] as usize] * rb;
             }
         }
     }
@@ -379,6 +437,8 @@ impl Kernel {
             self.colour_of.push(c as u8);
             count[c] += 1;
         }
+        self.colour_count.clear();
+        self.colour_count.extend_from_slice(&count);
         self.colour_start.clear();
         self.colour_start.push(0);
         for (c, &n) in count.iter().enumerate() {

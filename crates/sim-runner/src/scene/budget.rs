@@ -38,8 +38,10 @@ pub const PARSE_BYTES_PER_BYTE: u64 = 70;
 pub const FIXED_BYTES: u64 = 256 << 10;
 /// Per particle-system sphere.
 pub const PARTICLE_BYTES: u64 = 6_200;
-/// Per rigid sphere.
-pub const RIGID_BYTES: u64 = 7_000;
+/// Per rigid sphere (raised from 7 000 when the substep's impact buffers and the kernel's
+/// per-row buffers brought a 5 000-sphere rotating pit to 7 100 measured; the `rigid_pit_10k`
+/// ratio above was taken at 7 000).
+pub const RIGID_BYTES: u64 = 8_000;
 /// Per cloth particle with an explicit integrator.
 pub const CLOTH_EXPLICIT_BYTES: u64 = 800;
 /// Per cloth particle with implicit Euler (the sparse matrix and the CG vectors).

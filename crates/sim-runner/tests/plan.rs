@@ -317,10 +317,13 @@ fn a_rebuilt_coupled_rope_keeps_its_joint_and_a_snapshot_its_method() {
     }
 }
 
-/// The planner never picks a plan that diverges: on the square pyramid of five layers under
-/// a 1000x top, projected Gauss–Seidel (any setting its probes reach) pumps energy into the
-/// pile and a run planned on penetration alone diverged at step 912 (4 substeps x 5 sweeps:
-/// step 534); the probes now count an energy gain of 1 % of the scale as divergence.
+/// The planner never picks a plan that fails: on the square pyramid of five layers under a
+/// 1000x top, projected Gauss–Seidel does not hold the pile. Before the substep's impacts were
+/// resolved in time order it pumped energy in and a run planned on penetration alone diverged
+/// at step 912 (4 substeps x 5 sweeps: step 534), so the probes count an energy gain of 1 % of
+/// the scale as divergence; since then 4 x 5 no longer diverges but collapses (penetration
+/// 21 % of the radius against the 5 % budget). Either way the plan must not be Gauss–Seidel,
+/// and it must run 600 steps without a divergence.
 #[test]
 fn the_pyramid_under_a_heavy_top_is_not_planned_onto_a_diverging_solver() {
     let scene = shipped("rigid_pyramid_3d.toml", "[accuracy]\npenetration = 5e-2\n");
@@ -328,14 +331,20 @@ fn the_pyramid_under_a_heavy_top_is_not_planned_onto_a_diverging_solver() {
     let sys = world.rigid().unwrap();
     // The divergence the planner must not pick, in the plain run.
     let mut c = plan::contacts::configured(sys, vsim_rigid::ContactMethod::Pgs, 4, 5).unwrap();
-    let diverged = (0..600).any(|_| c.step(world.dt()).is_err());
-    assert!(diverged, "pgs 4x5 no longer diverges within 600 steps");
+    let mut failed = false;
+    for _ in 0..600 {
+        if c.step(world.dt()).is_err() || c.stats().max_penetration > 5e-2 * 0.5 {
+            failed = true;
+            break;
+        }
+    }
+    assert!(failed, "pgs 4x5 now holds the pyramid within 600 steps");
     // Planned for the scene's own run (its probes: 48 steps).
     let p = plan::contacts::plan(sys, scene.accuracy, world.dt(), scene.steps, None);
     let (m, s, k) = p.chosen;
     assert_ne!(m, vsim_rigid::ContactMethod::Pgs, "{:?}", p.candidates);
     let mut c = plan::contacts::configured(sys, m, s, k).unwrap();
-    for i in 0..60 {
+    for i in 0..600 {
         assert!(
             c.step(world.dt()).is_ok(),
             "the plan {m:?} {s}x{k} diverged at step {i}"

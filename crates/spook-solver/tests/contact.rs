@@ -487,3 +487,40 @@ fn island_analysis_is_reused_across_solves() {
     assert_eq!(lam, lam0);
     assert_eq!(vel, vel0);
 }
+
+/// An anchor solve whose sets do not settle restores the island's entry state and hands it
+/// to the split solve: the result is bit-identical to the split solve alone.
+#[test]
+fn unsettled_friction_anchors_fall_back_to_the_split_solve_exactly() {
+    let (w, v0, mut rows) = random_island(12, 14, 41);
+    for c in &mut rows {
+        c.mu = 0.5;
+        c.lambda_n = 1.0;
+    }
+    let run = |anchors: u32| {
+        let mut r = ContactRows::with_capacity(rows.len());
+        for c in &rows {
+            r.push(c);
+        }
+        let mut v = v0.clone();
+        let mut bodies = ContactBodies {
+            v: &mut v,
+            inv_mass: &w,
+            omega: &mut [],
+            inv_inertia: &[],
+        };
+        let settings = ContactSettings {
+            method: ContactMethod::Direct,
+            anchor_rounds: anchors,
+            ..ContactSettings::default()
+        };
+        let st = ContactSolver::new().solve(&mut r, &mut bodies, &settings);
+        (v, r.lambda_n.clone(), r.lambda_t.clone(), st)
+    };
+    let (v_a, ln_a, lt_a, st) = run(1);
+    assert!(st.anchor_unconverged > 0, "{st:?}");
+    let (v_split, ln_split, lt_split, _) = run(0);
+    assert_eq!(v_a, v_split);
+    assert_eq!(ln_a, ln_split);
+    assert_eq!(lt_a, lt_split);
+}

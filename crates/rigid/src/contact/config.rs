@@ -69,14 +69,6 @@ pub struct RigidConfig {
     /// time or after a setter) by more than `max_energy_growth` times the energy scale
     /// returns [`RigidError::Diverged`] with quantity `energy`. Default 1.
     pub max_energy_growth: Real,
-    /// Friction of the directly solved islands by static-friction anchors (without rotation):
-    /// with `n > 0`, at most `n` exact body-space solves per island with sticking contacts as
-    /// equality rows and sliding ones at `mu lambda_n`, re-classified after each solve; an
-    /// island whose sets still change after `n` solves falls back to Gauss–Seidel friction
-    /// around exact normals
-    /// ([`ContactSettings::anchor_rounds`](vsim_spook_solver::ContactSettings::anchor_rounds)).
-    /// Default 0 (off).
-    pub friction_anchors: u32,
 }
 
 impl Default for RigidConfig {
@@ -96,7 +88,6 @@ impl Default for RigidConfig {
             restitution_iterations: 4,
             margin: 0.05,
             max_energy_growth: 1.0,
-            friction_anchors: 0,
         }
     }
 }

@@ -65,7 +65,6 @@ impl RigidSpheres {
             iterations: cfg.iterations,
             warm_start: cfg.warm_start,
             restitution_iterations: cfg.restitution_iterations,
-            anchor_rounds: cfg.friction_anchors,
             ..ContactSettings::default()
         };
         let st = s.solver.solve(&mut s.rows, &mut bodies, &settings);

@@ -49,9 +49,6 @@ pub struct RigidSection {
     pub compliance: Option<Real>,
     /// Approach speed above which restitution applies, m/s; default 1.
     pub restitution_threshold: Option<Real>,
-    /// Friction of the directly solved islands by static-friction anchors: at most this many
-    /// exact solves per island (0, the default: Gauss–Seidel friction around exact normals).
-    pub friction_anchors: Option<u32>,
 }
 
 /// Validated rigid input.
@@ -123,15 +120,6 @@ impl RigidSection {
         if let Some(t) = self.restitution_threshold {
             config.restitution_threshold =
                 validate::non_negative("rigid.restitution_threshold", t)?;
-        }
-        if let Some(n) = self.friction_anchors {
-            if n > 1000 {
-                return invalid(
-                    "rigid.friction_anchors",
-                    format!("must be in 0..=1000 (got {n})"),
-                );
-            }
-            config.friction_anchors = n;
         }
         let p = ParticlesSection {
             spheres: self.spheres,

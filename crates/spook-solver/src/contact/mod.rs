@@ -34,7 +34,6 @@
 //!    keeps the per-row reference kernel in row order instead.
 //! 6. Restitution sweeps toward `G v = bounce` on the rows that have a target.
 
-mod anchor;
 mod direct;
 mod island;
 mod kernel;
@@ -49,7 +48,6 @@ pub use sparse::{PIVOT_TOL, SparseLdl, SymCsc};
 
 use vsim_math::Real;
 
-use anchor::AnchorScratch;
 use direct::{Attempt, DirectScratch, IslandFactor};
 use island::Islands;
 use primal::{PrimalFactor, PrimalScratch};
@@ -183,13 +181,6 @@ pub struct ContactSettings {
     /// Newton method with continuation each settle that island's normals alone in 8–42
     /// rounds and none converges with friction (figures in `contact/primal.rs`).
     pub friction_passes: u32,
-    /// Friction of the direct islands by **static-friction anchors** (bodies without
-    /// rotation; off by default): with `n > 0`, at most `n` exact body-space solves per
-    /// island with an active set on friction, sticking contacts as equality rows (normal and
-    /// both tangents), sliding ones at `mu lambda_n` (`contact/anchor.rs`); an island whose
-    /// sets still change after `n` solves is restored and solved by the split method.
-    /// Takes precedence over `friction_passes`.
-    pub anchor_rounds: u32,
 }
 
 impl Default for ContactSettings {
@@ -203,7 +194,6 @@ impl Default for ContactSettings {
             sigma_floor: 1e-8,
             max_rounds: 64,
             friction_passes: 0,
-            anchor_rounds: 0,
         }
     }
 }
@@ -249,15 +239,6 @@ pub struct ContactStats {
     /// Primal islands whose Coulomb bounds `mu lambda_n` had not reached their fixed point
     /// when the passes ran out (the impulses are feasible for the last bounds).
     pub primal_open_bounds: usize,
-    /// Direct islands given to the static-friction anchor solve (`anchor_rounds`).
-    pub anchor_islands: usize,
-    /// Anchor islands whose sets had not settled within `anchor_rounds` solves (restored and
-    /// solved by the split method).
-    pub anchor_unconverged: usize,
-    /// Contacts sticking and sliding at the end of the converged anchor solves.
-    pub anchor_sticking: usize,
-    /// See `anchor_sticking`.
-    pub anchor_sliding: usize,
     /// Gauss–Seidel sweeps run over the rows (`iterations` when any row was swept: the
     /// Gauss–Seidel islands' sweeps and the direct islands' friction sweeps, else 0).
     pub sweeps: u32,
@@ -285,7 +266,6 @@ pub struct ContactSolver {
     primal_factors: Vec<PrimalFactor>,
     scratch: DirectScratch,
     primal_scratch: PrimalScratch,
-    anchor_scratch: AnchorScratch,
     pgs_idx: Vec<u32>,
     direct_of_island: Vec<bool>,
     kernel: kernel::Kernel,
@@ -424,34 +404,6 @@ impl ContactSolver {
             let f = &mut self.factors[slot];
             slot += 1;
             let friction = isl.iter().any(|&k| rows.mu[k as usize] > 0.0);
-            if friction && settings.anchor_rounds > 0 && !bodies.rotates() {
-                // Static-friction anchors (`anchor.rs`).
-                let pf = &mut self.primal_factors[slot - 1];
-                let o = anchor::solve(
-                    rows,
-                    bodies,
-                    isl,
-                    pf,
-                    &mut self.primal_scratch,
-                    &mut self.anchor_scratch,
-                    settings.sigma_floor,
-                    settings.anchor_rounds,
-                );
-                st.analyses += usize::from(o.analysed);
-                st.factorisations += o.factorisations as usize;
-                st.rounds += o.rounds as usize;
-                st.max_island_rounds = st.max_island_rounds.max(o.rounds);
-                st.anchor_islands += 1;
-                if o.converged {
-                    pgs::clamp_friction(rows, bodies, isl);
-                    st.direct_islands += 1;
-                    st.factor_nnz += pf.factor_nnz();
-                    st.anchor_sticking += o.sticking;
-                    st.anchor_sliding += o.sliding;
-                    continue;
-                }
-                st.anchor_unconverged += 1;
-            }
             if friction && settings.friction_passes > 0 && !bodies.rotates() {
                 // Normals and friction together in body space (`primal.rs`).
                 let pf = &mut self.primal_factors[slot - 1];

@@ -131,7 +131,7 @@ use vsim_math::{Real, Vec3};
 use super::rows::{ContactBodies, ContactRows};
 use super::sparse::{SparseLdl, SymCsc};
 
-pub(super) const NONE: u32 = u32::MAX;
+const NONE: u32 = u32::MAX;
 /// Convergence of a pass: `|M⁻¹ grad f|_inf <= TOL * scale`.
 const TOL: Real = 1e-9;
 /// The passes stop when no bound `mu lambda_n` moved by more than this share of the largest.
@@ -148,25 +148,25 @@ pub(crate) const MIN_FLOOR: Real = 1e-8;
 /// The analysed body-space pattern of one island and its factor.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct PrimalFactor {
-    pub(super) key: Vec<[u32; 2]>,
+    key: Vec<[u32; 2]>,
     /// Global index of each local dynamic body.
-    pub(super) bodies: Vec<u32>,
+    bodies: Vec<u32>,
     /// Per contact: local a, local b (`NONE` if static).
-    pub(super) la: Vec<u32>,
-    pub(super) lb: Vec<u32>,
+    la: Vec<u32>,
+    lb: Vec<u32>,
     /// Per contact: position of a's / b's block in column a / b, and of the other's.
-    pub(super) paa: Vec<u32>,
-    pub(super) pbb: Vec<u32>,
+    paa: Vec<u32>,
+    pbb: Vec<u32>,
     /// Block (a, b): in column b at `pab`; block (b, a) in column a at `pba`.
-    pub(super) pab: Vec<u32>,
-    pub(super) pba: Vec<u32>,
+    pab: Vec<u32>,
+    pba: Vec<u32>,
     /// Body graph (CSR, sorted, with the diagonal): the neighbours of each local body.
-    pub(super) nb_start: Vec<usize>,
-    pub(super) nb: Vec<u32>,
-    pub(super) graph: SymCsc,
-    pub(super) h: SymCsc,
-    pub(super) ldl: SparseLdl,
-    pub(super) all: Vec<bool>,
+    nb_start: Vec<usize>,
+    nb: Vec<u32>,
+    graph: SymCsc,
+    h: SymCsc,
+    ldl: SparseLdl,
+    all: Vec<bool>,
 }
 
 impl PrimalFactor {
@@ -179,8 +179,8 @@ impl PrimalFactor {
 /// Working buffers of the primal solve.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct PrimalScratch {
-    pub(super) local: Vec<u32>,
-    pub(super) count: Vec<usize>,
+    local: Vec<u32>,
+    count: Vec<usize>,
     /// Local velocities: `v*`, current `v`, direction `d`, gradient.
     vstar: Vec<Vec3>,
     entry: Vec<Vec3>,
@@ -318,7 +318,7 @@ fn rel(f: &PrimalFactor, r: &ContactRows, v: &[Vec3], bv: &[Vec3], c: usize, k: 
 impl PrimalFactor {
     /// Rebuilds the body graph, the pattern of `H` and its analysis if the island's rows
     /// differ from the cached ones; returns whether it did.
-    pub(super) fn ensure_pattern(
+    fn ensure_pattern(
         &mut self,
         r: &ContactRows,
         w: &[Real],
@@ -467,7 +467,7 @@ impl PrimalFactor {
 
     /// Adds the symmetric block `c` (columns) at block position `p` of block column `j`.
     #[inline]
-    pub(super) fn add_block(&mut self, j: u32, p: u32, c: &[Vec3; 3], sign: Real) {
+    fn add_block(&mut self, j: u32, p: u32, c: &[Vec3; 3], sign: Real) {
         for (col, cc) in c.iter().enumerate() {
             let base = self.h.col_start[3 * j as usize + col] + 3 * p as usize;
             self.h.val[base] += sign * cc.x;

@@ -76,6 +76,10 @@ pub fn scenarios() -> Vec<Scenario> {
             name: "rigid/heavy_on_pile",
             run: heavy_on_pile_rows,
         },
+        Scenario {
+            name: "rigid/heavy_on_pile_reference",
+            run: heavy_on_pile_reference,
+        },
     ]
 }
 
@@ -886,6 +890,154 @@ fn pyramid_20_layers(_: &Path) -> Rows {
         Check::AtLeast,
     )
     .regression();
+    rows
+}
+
+/// What a heavy-on-pile run did, split into solver error and rearrangement of the pile.
+#[derive(Clone, Copy, Debug)]
+struct PileRun {
+    /// Sink of the heavy (last) sphere / its radius, largest over the run.
+    sink: Real,
+    /// Largest penetration seen by the narrow phase / the smallest radius (solver error).
+    pen: Real,
+    /// Mean relative tangential displacement at the pairs touching at the start (gap within
+    /// 1e-3 r_min), at the end / r_min: without rotation, the slip at those contacts.
+    slip: Real,
+    /// Change of the mean height of the 50 highest pile spheres, at the end / r_min.
+    height: Real,
+}
+
+/// Runs `sc` (its last sphere the heavy one) for `seconds`, measuring [`PileRun`].
+fn pile_run(sc: &RigidScene, seconds: Real) -> PileRun {
+    let mut sys = sc.build().expect("builds");
+    let k = sc.spheres.len() - 1;
+    let x0: Vec<Vec3> = sc.spheres.iter().map(|s| s.position).collect();
+    let rad: Vec<Real> = sc.spheres.iter().map(|s| s.radius).collect();
+    let r_min = rad.iter().copied().fold(Real::INFINITY, Real::min);
+    let mut pairs = Vec::new();
+    for a in 0..x0.len() {
+        for b in a + 1..x0.len() {
+            if (x0[b] - x0[a]).length() - rad[a] - rad[b] < 1e-3 * r_min {
+                pairs.push((a, b));
+            }
+        }
+    }
+    let top = |x: &[Vec3]| {
+        let mut ys: Vec<Real> = x[..k].iter().map(|p| p.y).collect();
+        ys.sort_by(|a, b| b.total_cmp(a));
+        ys.iter().take(50).sum::<Real>() / 50.0
+    };
+    let (y0, r) = (x0[k].y, rad[k]);
+    let mut out = PileRun {
+        sink: 0.0,
+        pen: 0.0,
+        slip: 0.0,
+        height: 0.0,
+    };
+    for _ in 0..(seconds / sc.h).round() as usize {
+        let st = sys.step(sc.h).expect("no divergence");
+        out.pen = out.pen.max(st.max_penetration / r_min);
+        out.sink = out.sink.max((y0 - sys.positions()[k].y) / r);
+    }
+    let x = sys.positions();
+    let mut slip = 0.0;
+    for &(a, b) in &pairs {
+        let n = (x0[b] - x0[a]).normalize();
+        let d = (x[b] - x0[b]) - (x[a] - x0[a]);
+        slip += (d - n * n.dot(d)).length();
+    }
+    out.slip = slip / pairs.len().max(1) as Real / r_min;
+    out.height = (top(x) - top(&x0)) / r_min;
+    out
+}
+
+/// Seconds of the converged-reference runs of [`heavy_on_pile_reference`] (the sink of the
+/// 1000x sphere is established within 0.1 s at every sweep count; session 7 measured the
+/// 1000-sweep run to 3 s: 0.0657, 0.0658, 0.0659 r at 0.5, 1.5, 3 s).
+const REFERENCE_SECONDS: Real = 0.5;
+
+/// Issue 11, step 1: what of the heavy sphere's sink on the settled 1000-sphere pile is
+/// physics and what is solver error. The same scene as `rigid/heavy_on_pile` (1000x, mu = 1,
+/// which the static-capacity oracle says can rest) is run with projected Gauss-Seidel at
+/// 1 000, 3 000 and 10 000 sweeps (no direct solve: the island has ~2 450 rows), and at 1 000
+/// sweeps with 4 substeps; a 1x run at 10 000 sweeps is the pile's own creep. Measured apart:
+/// the sink, the largest penetration (solver error), the mean slip at the contacts touching at
+/// the start and the height of the pile's top (its rearrangement).
+///
+/// Checks (each can fail): the sink falls with the sweeps (a solver error converging away;
+/// a pile that physically yields would keep a sink as the sweeps grow); the converged run
+/// meets the issue's target 0.01 r; the rearrangement of the converged run is the pile's own
+/// (mean slip at most twice the 1x run's). So the pile does not yield physically at mu = 1:
+/// the requirement stands as written; the shipped solver misses it by solver error alone.
+fn heavy_on_pile_reference(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    let pile = pit(1000, 0.05, 0.15, 1.5, 0.5, RigidConfig::default(), 7);
+    let rest =
+        heavy_on_settled_pile(&pile, 5.0, 3.0, 1.0, RigidConfig::default()).expect("pile settles");
+    let k = rest.spheres.len() - 1;
+    let scene = |ratio: Real, iterations: u32, substeps: u32| {
+        let mut sc = rest.clone();
+        for s in &mut sc.spheres {
+            s.friction = 1.0;
+        }
+        sc.spheres[k].mass *= ratio;
+        sc.config.solver = ContactMethod::Pgs;
+        sc.config.iterations = iterations;
+        sc.config.substeps = substeps;
+        sc
+    };
+    let t = REFERENCE_SECONDS;
+    let runs = [
+        ("1000x, 1 000 sweeps", pile_run(&scene(1000.0, 1000, 1), t)),
+        ("1000x, 3 000 sweeps", pile_run(&scene(1000.0, 3000, 1), t)),
+        (
+            "1000x, 10 000 sweeps",
+            pile_run(&scene(1000.0, 10_000, 1), t),
+        ),
+        (
+            "1000x, 1 000 sweeps x 4 substeps",
+            pile_run(&scene(1000.0, 1000, 4), t),
+        ),
+        ("1x, 10 000 sweeps", pile_run(&scene(1.0, 10_000, 1), t)),
+    ];
+    for (name, o) in &runs {
+        rows.record(format!("{name}: sink over {t} s / r"), o.sink);
+        rows.record(format!("{name}: largest penetration / r_min"), o.pen);
+        rows.record(
+            format!("{name}: mean slip at the initial contacts / r_min"),
+            o.slip,
+        );
+        rows.record(format!("{name}: top height change / r_min"), o.height);
+    }
+    let (s1, s3, s10) = (runs[0].1.sink, runs[1].1.sink, runs[2].1.sink);
+    rows.check(
+        "sink at 3 000 sweeps / sink at 1 000 (< 1: the sink is solver error, it converges away)",
+        s3 / s1,
+        1.0,
+        Check::AtMost,
+    )
+    .converged("3 000 sweeps");
+    rows.check(
+        "sink at 10 000 sweeps / sink at 3 000 (< 1)",
+        s10 / s3,
+        1.0,
+        Check::AtMost,
+    )
+    .converged("10 000 sweeps");
+    rows.check(
+        format!("converged reference (10 000 sweeps): sink over {t} s / r (issue 11 target 0.01)"),
+        s10,
+        0.01,
+        Check::AtMost,
+    )
+    .converged("10 000 sweeps");
+    rows.check(
+        "converged reference: mean slip / the 1x run's (<= 2: the load does not rearrange the pile)",
+        runs[2].1.slip / runs[4].1.slip,
+        2.0,
+        Check::AtMost,
+    )
+    .converged("10 000 sweeps");
     rows
 }
 

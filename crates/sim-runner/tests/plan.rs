@@ -351,3 +351,45 @@ fn the_pyramid_under_a_heavy_top_is_not_planned_onto_a_diverging_solver() {
         );
     }
 }
+
+/// The constraint planners' substep model with a relaxation time
+/// (docs/physics.md#planner-relaxation): the report's rope (4 particles of 0.5 kg, links of
+/// 0.1 m, the bottom nudged at 0.1 m/s, direct solve, `tau = 4 dt` at `dt = 0.02`) run at 1, 4
+/// and 16 substeps. From the one-substep run the model predicts the other two within a factor
+/// 1.5 either way (stated before the run); the `s^-2` model, which a relaxation counted in
+/// substeps follows, predicts over 1.5 times too little at 4 and 16, so the check can tell them
+/// apart.
+#[test]
+fn a_relaxation_time_makes_the_stretch_fall_as_the_substep_model_says() {
+    use vsim_math::{Real, Vec3};
+    use vsim_sim_runner::plan::grid::SubstepModel;
+    use vsim_sim_runner::plan::ropes;
+    use vsim_spook_solver::{Relaxation, RopeDesc, SolverKind};
+    let dt = 0.02;
+    let mut desc = RopeDesc::straight(4, Vec3::ZERO, Vec3::new(0.0, -0.3, 0.0), 0.5);
+    desc.velocities = vec![Vec3::ZERO; 4];
+    desc.velocities[3] = Vec3::new(0.1, 0.0, 0.0);
+    desc.relaxation = Relaxation::Time(4.0 * dt);
+    let rope = desc.build().unwrap();
+    let stretch = |s: u32| {
+        ropes::max_stretch(
+            &ropes::desc_at(&rope, &desc, SolverKind::Direct, s, 5),
+            dt,
+            250,
+            Real::INFINITY,
+        )
+        .unwrap()
+    };
+    let model = SubstepModel::new(desc.relaxation, dt);
+    let p1 = stretch(1);
+    for s in [4, 16] {
+        let p = stretch(s);
+        let ratio = p / (p1 * model.factor(s));
+        assert!(
+            (1.0 / 1.5..=1.5).contains(&ratio),
+            "{s} substeps: measured / predicted {ratio}"
+        );
+        let s2 = p / (p1 / Real::from(s * s));
+        assert!(s2 > 1.5, "{s} substeps: s^-2 is as good ({s2})");
+    }
+}

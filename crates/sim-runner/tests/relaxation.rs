@@ -1,6 +1,6 @@
 //! The scene's SPOOK softness fields reach the systems: `relaxation` in steps of `dt`
-//! (whatever the substeps), `relaxation_time` in seconds, the defaults (2 steps for
-//! `[rigid]`, 4 for `[[ropes]]`). The oracle is the field as written; the physics of the
+//! (whatever the substeps: the time `d dt`), `relaxation_time` in seconds, the defaults (2
+//! steps of `dt` for `[rigid]`, 4 for `[[ropes]]`, as times). The oracle is the field as written; the physics of the
 //! conversion is tested in `vsim-rigid`'s and `vsim-spook-solver`'s `tests/softness.rs`.
 
 use std::path::Path;
@@ -25,11 +25,11 @@ fn relaxations(s: &Scene) -> (Relaxation, Relaxation) {
 fn relaxation_fields_reach_the_systems() {
     assert_eq!(
         relaxations(&scene("", "")),
-        (Relaxation::Substeps(2.0), Relaxation::Substeps(4.0))
+        (Relaxation::Time(2.0 * 0.01), Relaxation::Time(4.0 * 0.01))
     );
     assert_eq!(
         relaxations(&scene("relaxation = 3.0", "relaxation = 5.0")),
-        (Relaxation::Substeps(3.0), Relaxation::Substeps(5.0))
+        (Relaxation::Time(3.0 * 0.01), Relaxation::Time(5.0 * 0.01))
     );
     assert_eq!(
         relaxations(&scene("relaxation_time = 0.05", "relaxation_time = 0.2")),

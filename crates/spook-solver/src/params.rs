@@ -127,10 +127,11 @@ impl SpookParams {
 /// [`SpookParams::substep`] is the one place that converts.
 ///
 /// [`Relaxation::Time`] is the physics: its system behaves the same at any substep count (to
-/// the step's first order in `h`). [`Relaxation::Substeps`] is the report's form and the
-/// default: `d` counts substeps, so `k` substeps relax `k` times faster (`tau = d h / k`);
-/// the accuracy planner's `s^-2` model of the constraint error rests on it
-/// (docs/physics.md#spook-parameters).
+/// the step's first order in `h`), and what a scene's `relaxation` gives (`d` steps of its
+/// `dt`). [`Relaxation::Substeps`] is the report's form and this type's default (a value made
+/// without its step cannot hold a time): `d` counts substeps, so `k` substeps relax `k` times
+/// faster (`tau = d h / k`). The accuracy planner's constraint error falls as `s^-2` in the
+/// substeps for the second and `s^-1` for the first (docs/physics.md#planner-relaxation).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Relaxation {

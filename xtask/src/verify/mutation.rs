@@ -151,6 +151,11 @@ const MUTANTS: &[(&str, &str, &[&str])] = &[
         &["plan/ropes"],
     ),
     (
+        "plan_relaxation_model_s2",
+        "the constraint planners' substep model s^-2 whatever the relaxation (a time's is s^-1)",
+        &["plan/relaxation_model"],
+    ),
+    (
         "attach_lever_sign",
         "the rope-to-sphere joint's angular Jacobian with the wrong sign",
         &["couple/ball_on_rope_period"],

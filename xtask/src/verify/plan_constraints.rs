@@ -31,7 +31,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use vsim_math::{Real, Vec3};
 use vsim_rigid::{ContactMethod, RigidConfig, RigidSpheres};
-use vsim_sim_runner::plan::grid::{SUBSTEPS, SWEEPS};
+use vsim_sim_runner::plan::grid::{REFERENCE_SUBSTEPS, REGIME, SUBSTEPS, SWEEPS};
 use vsim_sim_runner::plan::{UnitCost, contacts, ropes, work};
 use vsim_sim_runner::scene::Accuracy;
 use vsim_spook_solver::{RopeDesc, SolverKind};
@@ -46,8 +46,141 @@ pub fn scenarios() -> Vec<Scenario> {
             name: "plan/ropes",
             run: rope_cases,
         },
+        Scenario {
+            name: "plan/relaxation_model",
+            run: relaxation_model,
+        },
     ]
 }
+
+/// The held-out check of the constraint planners' substep model with a relaxation time
+/// (`plan::grid::SubstepModel`, docs/physics.md#planner-relaxation): from one run at the
+/// reference substeps `s_ref` (as the planner takes it: 1, or the fewest of 2, 4, 8 whose
+/// stretch is inside `grid::REGIME`, 0.1) the model predicts the largest stretch at every other substep
+/// count on the planner's grid as `p(s_ref) factor(s) / factor(s_ref)`; each is run and
+/// compared. Stated before the runs: within a factor [`MODEL_TOLERANCE`] either way
+/// (`|ln(measured / predicted)| <= ln 1.5`). The `s^-2` model of a relaxation counted in
+/// substeps is recorded beside it; at `d_1 = 4` it predicts 8 (s = 4) to 57 (s = 64) times
+/// less than the time model, so a planner on it picks too few substeps (mutant
+/// `plan_relaxation_model_s2`). The ropes run the direct solve (the model is the
+/// stabilisation's; Gauss–Seidel's unconverged part falls faster and is priced by its `1/k`).
+fn relaxation_model(_: &Path) -> Rows {
+    let mut rows = Rows::default();
+    use vsim_sim_runner::plan::grid::SubstepModel;
+    use vsim_spook_solver::Relaxation;
+    use vsim_testkit::scenes::rope as ps;
+    let order = vsim_spook_solver::SweepOrder::Forward;
+    let time = |mut d: RopeDesc, dt: Real| {
+        d.relaxation = Relaxation::Time(4.0 * dt);
+        d
+    };
+    let mut light =
+        RopeDesc::straight(50, Vec3::new(0.0, 5.0, 0.0), Vec3::new(0.0, 0.1, 0.0), 0.05);
+    light.velocities = vec![Vec3::ZERO; 50];
+    light.velocities[49] = Vec3::new(0.5, 0.0, 0.0);
+    // Label, rope, dt, steps.
+    let mut cases: Vec<(String, RopeDesc, Real, u64)> = vec![
+        (
+            "report rope 1:1".into(),
+            time(ps::report_rope(1.0, 10, 4.0, order), 0.02),
+            0.02,
+            250,
+        ),
+        (
+            "report rope, end 100x".into(),
+            time(ps::report_rope(100.0, 10, 4.0, order), 0.02),
+            0.02,
+            250,
+        ),
+        (
+            "light hanging rope of 50".into(),
+            time(light, 1.0 / 60.0),
+            1.0 / 60.0,
+            240,
+        ),
+    ];
+    match shipped("catenary.toml") {
+        Ok(world) => {
+            let desc = world.rope_desc(0).expect("a rope").clone();
+            cases.push(("catenary.toml (shipped)".into(), desc, world.dt(), 300));
+        }
+        Err(e) => {
+            rows.check_true(format!("catenary.toml loads ({e})"), false)
+                .oracle();
+        }
+    }
+    for (label, desc, dt, steps) in cases {
+        let Relaxation::Time(tau) = desc.relaxation else {
+            rows.check_true(format!("{label}: relaxation is a time"), false)
+                .oracle();
+            continue;
+        };
+        rows.record(format!("{label}: relaxation time [s]"), tau);
+        let model = SubstepModel::new(desc.relaxation, dt);
+        let Ok(rope) = desc.build() else {
+            rows.check_true(format!("{label}: builds"), false).oracle();
+            continue;
+        };
+        let run = |s: u32| {
+            ropes::max_stretch(
+                &ropes::desc_at(&rope, &desc, SolverKind::Direct, s, ropes::PROBE_SWEEPS),
+                dt,
+                steps,
+                Real::INFINITY,
+            )
+        };
+        // The reference as the planner takes it: the fewest substeps (1, then
+        // grid::REFERENCE_SUBSTEPS) whose stretch is inside grid::REGIME.
+        let mut reference = None;
+        for s in std::iter::once(1).chain(REFERENCE_SUBSTEPS) {
+            let p = run(s);
+            if let Some(p) = p {
+                reference = Some((s, p));
+            }
+            if p.is_none_or(|p| p <= REGIME) {
+                break;
+            }
+        }
+        let Some((s_ref, p_ref)) = reference else {
+            rows.check_true(format!("{label}: the reference runs"), false)
+                .oracle();
+            continue;
+        };
+        rows.record(
+            format!("{label}: largest stretch at the reference {s_ref} substeps"),
+            p_ref,
+        );
+        for &s in SUBSTEPS.iter().filter(|&&s| s > s_ref) {
+            let Some(p) = run(s) else {
+                rows.check_true(format!("{label}: {s} substeps run"), false)
+                    .oracle();
+                continue;
+            };
+            let predicted = p_ref * model.factor(s) / model.factor(s_ref);
+            let s2 = p_ref * (Real::from(s_ref) / Real::from(s)).powi(2);
+            rows.check(
+                format!(
+                    "{label}, {s} substeps: |ln(measured / predicted)| of the time model \
+                     (predicted {predicted:.3e}, measured {p:.3e})"
+                ),
+                (p / predicted).ln().abs(),
+                MODEL_TOLERANCE.ln(),
+                Check::AtMost,
+            )
+            .closed_form();
+            rows.record(
+                format!(
+                    "{label}, {s} substeps: measured / predicted by s^-2 (the substep-count model)"
+                ),
+                p / s2,
+            );
+        }
+    }
+    rows
+}
+
+/// The time model's prediction must hold within this factor either way.
+const MODEL_TOLERANCE: Real = 1.5;
 
 /// The largest cost ratio allowed (the issue's bound).
 const COST_RATIO: f64 = 1.5;
@@ -448,6 +581,21 @@ fn contact_cases(dir: &Path) -> Rows {
             [2e-2, 2e-3],
         ),
         (
+            "stack of 8, 1:1, relaxation time 2 dt".into(),
+            rs::random_stack(
+                8,
+                0.5,
+                None,
+                RigidConfig {
+                    relaxation: vsim_spook_solver::Relaxation::Time(2.0 * 0.02),
+                    ..cfg
+                },
+                8,
+            ),
+            150,
+            [5e-2, 5e-3],
+        ),
+        (
             "column of 10, top 1000x".into(),
             rs::column(10, 1000.0, cfg),
             180,
@@ -518,6 +666,12 @@ fn rope_cases(dir: &Path) -> Rows {
         RopeDesc::straight(50, Vec3::new(0.0, 5.0, 0.0), Vec3::new(0.0, 0.1, 0.0), 0.05);
     light.velocities = vec![Vec3::ZERO; 50];
     light.velocities[49] = Vec3::new(0.5, 0.0, 0.0);
+    // The same with the scenes' default softness, a relaxation time (`tau = 4 dt`): its stretch
+    // falls as s^-1 in the substeps (plan::grid::SubstepModel).
+    let mut light_time = light.clone();
+    light_time.relaxation = vsim_spook_solver::Relaxation::Time(4.0 / 60.0);
+    let mut report_time = ps::report_rope(1.0, 10, 4.0, vsim_spook_solver::SweepOrder::Forward);
+    report_time.relaxation = vsim_spook_solver::Relaxation::Time(4.0 * 0.02);
     // The stiff rope of docs/physics.md#rope-remedies with its remedies, released horizontal.
     let mut swing = ps::heavy_end_rope(20, 100.0);
     swing.method.geometric_stiffness = 1.0;
@@ -563,6 +717,22 @@ fn rope_cases(dir: &Path) -> Rows {
             light,
             1.0 / 60.0,
             240,
+            [2e-3, 2e-4],
+            None,
+        ),
+        (
+            "light hanging rope of 50, relaxation time 4 dt".into(),
+            light_time,
+            1.0 / 60.0,
+            240,
+            [2e-3, 2e-4],
+            None,
+        ),
+        (
+            "report rope 1:1, relaxation time 4 dt".into(),
+            report_time,
+            0.02,
+            250,
             [2e-3, 2e-4],
             None,
         ),

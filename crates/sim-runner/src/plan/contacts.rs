@@ -5,8 +5,10 @@
 //! The search is [`super::grid::Search`]:
 //! 1. **Error model.** A resting contact under SPOOK penetrates by what one solve leaves
 //!    unresolved: gravity closes `g h^2` per step and the stabilisation gives back a fixed
-//!    fraction of the gap per step, so the steady penetration scales as `h^2`, i.e. as
-//!    `s^-2` in the substeps `s` (docs/physics.md#spook-parameters). A Gauss–Seidel solve
+//!    fraction `4 / (1 + 4 d_s)` of the gap per substep, so the steady penetration scales as
+//!    `s^-2` in the substeps `s` with the relaxation counted in substeps and as `s^-1` with a
+//!    relaxation time ([`super::grid::SubstepModel`], docs/physics.md#planner-relaxation;
+//!    written `1/s^2` below for the first). A Gauss–Seidel solve
 //!    stopped after `k` sweeps leaves a residual that, in the slowly converging regime of a
 //!    loaded stack, falls at least as `1/k`, so projected Gauss–Seidel
 //!    is predicted at `p(s, k) = p0 (k0 / k) / s^2` from a probe at `(1, k0)`. The direct
@@ -37,7 +39,7 @@
 //! foreseen; the plan says what it saw.
 
 use super::UnitCost;
-use super::grid::{GridCandidate, MARGIN, Search};
+use super::grid::{GridCandidate, MARGIN, Search, SubstepModel};
 use crate::scene::Accuracy;
 use std::time::Instant;
 use vsim_math::Real;
@@ -277,6 +279,7 @@ pub fn plan(
         target,
         probe: &probe,
         units,
+        model: SubstepModel::new(cfg.relaxation, dt),
     }
     .run();
 

@@ -1,14 +1,19 @@
 //! The search shared by the constraint planners ([`super::contacts`], [`super::ropes`]): a
-//! method × substeps × sweeps grid, an error measure that falls as `s^-2` in the substeps and
+//! method × substeps × sweeps grid, an error measure that falls as [`SubstepModel`] says in the
+//! substeps (`s^-2` or `s^-1`) and
 //! (for an iterative method) at least as `1/k` in the sweeps, one probe per method at
 //! `(1, k0)`, and a confirming probe of the choice that moves one grid point up while the
 //! monitored error is over the target.
 //!
-//! Why `s^-2`: both constraint systems solve SPOOK velocity steps; what a step leaves
-//! unresolved (gravity and inertia closing a gap or stretching a link within the step) is
-//! `O(h^2)` in position per step while the stabilisation restores a fixed fraction of the
-//! violation per step, so the steady violation scales as `h^2`
-//! (docs/physics.md#spook-parameters). Why `1/k`: projected Gauss–Seidel on a loaded stack or a
+//! Why `s^-2` or `s^-1` ([`SubstepModel`], docs/physics.md#planner-relaxation): both
+//! constraint systems solve SPOOK velocity steps; what a substep of `h_s` leaves unresolved
+//! (a turning link stretching by `h_s^2 |v_perp|^2 / (2 l)`, inertia closing a gap) is
+//! `delta = c h_s^2` in position, while the stabilisation restores the fraction
+//! `4 gamma_s = 4 / (1 + 4 d_s)` of the violation per substep. The violation settles where
+//! the two balance, `g* = delta / (4 gamma_s) = c h_s^2 (1 + 4 d_s) / 4`: with `d` counted in
+//! substeps (`Relaxation::Substeps`) that is `s^-2`; with a relaxation time `tau`
+//! (`Relaxation::Time`, `d_s = tau / h_s`) it is `c h_s (h_s + 4 tau) / 4`, `s^-1` once
+//! `h_s << 4 tau`. Why `1/k`: projected Gauss–Seidel on a loaded stack or a
 //! long chain is in its slow linear regime, where the residual after `k` sweeps falls at least
 //! as fast as `1/k` from a warm start (measured: a five-sphere stack at 5, 10, 20, 40 sweeps
 //! penetrates 2.28, 1.07, 0.49, 0.22 of the radius).
@@ -35,15 +40,63 @@
 use super::{Rejection, UnitCost};
 use std::time::Instant;
 use vsim_math::Real;
+use vsim_spook_solver::Relaxation;
+
+/// How a constraint system's steady violation falls with the substeps `s` of an output step
+/// `h` (docs/physics.md#planner-relaxation): the violation settles at
+/// `g*(s) = c h_s^2 (1 + 4 d_s) / 4`, `h_s = h / s`, `d_s` the relaxation counted in
+/// substeps (`d` for `Relaxation::Substeps(d)`, `tau / h_s` for `Relaxation::Time(tau)`).
+/// [`SubstepModel::factor`] is `g*(s) / g*(1)`: `s^-2` for the first,
+/// `(1 + 4 d_1 s) / ((1 + 4 d_1) s^2)` with `d_1 = tau / h` for the second.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SubstepModel {
+    /// The system's relaxation.
+    pub relaxation: Relaxation,
+    /// The output step, s.
+    pub h: Real,
+}
+
+impl SubstepModel {
+    /// The model of a system with `relaxation` stepped at the output step `h`.
+    #[must_use]
+    pub fn new(relaxation: Relaxation, h: Real) -> Self {
+        Self { relaxation, h }
+    }
+
+    /// The predicted error at `s` substeps relative to one substep, `g*(s) / g*(1)`.
+    #[must_use]
+    pub fn factor(&self, s: u32) -> Real {
+        let s = s.max(1);
+        let d1 = self.relaxation.substep_steps(self.h, 1);
+        let ds = self.relaxation.substep_steps(self.h, s);
+        // Mutant `plan_relaxation_model_s2`: the `s^-2` model whatever the relaxation (the
+        // held-out check of plan/relaxation_model must catch it).
+        #[cfg(feature = "mutation")]
+        if vsim_math::mutation::is("plan_relaxation_model_s2") {
+            return 1.0 / (Real::from(s) * Real::from(s));
+        }
+        (1.0 + 4.0 * ds) / ((1.0 + 4.0 * d1) * Real::from(s) * Real::from(s))
+    }
+}
 
 /// Substeps per output step on the grid.
-pub const SUBSTEPS: [u32; 9] = [1, 2, 3, 4, 6, 8, 12, 16, 24];
+/// Up to 64: with a relaxation time the error falls as `s^-1` ([`SubstepModel`]), and a
+/// decade of it takes ten times the substeps.
+pub const SUBSTEPS: [u32; 12] = [1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64];
 
 /// Gauss–Seidel sweeps per substep on the grid (neighbours at most 4/3 apart above 4).
 pub const SWEEPS: [u32; 26] = [
     1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 128, 160, 192, 256, 320, 384,
     512, 640,
 ];
+
+/// A first probe's error above this (relative: of the smallest radius, of a link's length) is
+/// outside the substep model's regime (a small steady violation); the reference probe then
+/// moves up [`REFERENCE_SUBSTEPS`] until one is inside it.
+pub const REGIME: Real = 0.1;
+
+/// The substeps a reference probe moves up through when the first is outside [`REGIME`].
+pub const REFERENCE_SUBSTEPS: [u32; 3] = [2, 4, 8];
 
 /// The plan aims at the budget divided by this: the probes see the start of the run only.
 pub const MARGIN: Real = 1.5;
@@ -113,6 +166,8 @@ pub struct Search<'a, M> {
     pub probe: &'a dyn Fn(M, u32, u32) -> Option<Real>,
     /// Unit costs per method, calibrated once (a method without one could not be stepped).
     pub units: &'a [(M, UnitCost)],
+    /// How the error falls with the substeps (from the system's relaxation).
+    pub model: SubstepModel,
 }
 
 /// What the search knows about one method.
@@ -232,13 +287,32 @@ impl<M: Copy + PartialEq> Search<'_, M> {
                     continue;
                 };
                 let iterative = st.iterative;
+                let model = self.model;
+                // The model is of a small steady violation: a first probe above [`REGIME`]
+                // (an unstable step, a rope stretched by a tenth) scales nothing, and the
+                // reference moves up the substeps until one is inside it.
+                let (mut s_ref, mut p_ref) = (1, p0);
+                for &s in &REFERENCE_SUBSTEPS {
+                    if p_ref <= REGIME {
+                        break;
+                    }
+                    spent += run_cost(unit, steps, s, k0);
+                    out.confirmations += 1;
+                    match (self.probe)(m, s, k0) {
+                        Some(p) => (s_ref, p_ref) = (s, p),
+                        None => break,
+                    }
+                }
                 let predict = |s: u32, k: u32| {
                     let sweeps = if iterative {
                         Real::from(k0) / Real::from(k)
                     } else {
                         1.0
                     };
-                    p0 * sweeps / Real::from(s * s)
+                    if s < s_ref {
+                        return Real::INFINITY;
+                    }
+                    p_ref * sweeps * model.factor(s) / model.factor(s_ref)
                 };
                 let grid: &[u32] = if iterative { &SWEEPS } else { &[k0] };
                 let mut cheapest: Option<(f64, u32, u32)> = None;
@@ -462,6 +536,7 @@ mod tests {
             target,
             probe: &probe,
             units: &units,
+            model: SubstepModel::new(Relaxation::Substeps(4.0), 0.02),
         }
         .run();
         // Brute force over the grid (the direct method at k0 only).
@@ -497,6 +572,25 @@ mod tests {
             "{:?}",
             g.candidates
         );
+    }
+
+    /// The substep model's closed forms (docs/physics.md#planner-relaxation): a relaxation
+    /// counted in substeps gives `s^-2` exactly; a time gives `(1 + 4 d_1 s) / ((1 + 4 d_1) s^2)`
+    /// (at `d_1 = 4`: 33/68 at 2 substeps), which tends to `s^-1 4 d_1 / (1 + 4 d_1)`.
+    #[test]
+    fn the_substep_model_is_s2_for_substeps_and_s1_for_a_time() {
+        let h = 0.02;
+        let sub = SubstepModel::new(Relaxation::Substeps(4.0), h);
+        for s in [1, 2, 3, 8, 64] {
+            let want = 1.0 / Real::from(s * s);
+            assert!((sub.factor(s) - want).abs() <= 1e-15 * want, "{s}");
+        }
+        let time = SubstepModel::new(Relaxation::Time(4.0 * h), h);
+        assert!((time.factor(1) - 1.0).abs() < 1e-15);
+        assert!((time.factor(2) - 33.0 / 68.0).abs() < 1e-12);
+        let s = 1_000_000;
+        let tail = time.factor(s) * Real::from(s);
+        assert!((tail - 16.0 / 17.0).abs() < 1e-5, "{tail}");
     }
 
     /// The search's tie allowance: a choice within it of the brute-force cheapest is one.

@@ -7,7 +7,8 @@
 //! counted once per plan, [`counted_units`], or given by the caller): a first probe per
 //! solver from the rope's current state at one substep and [`PROBE_SWEEPS`] sweeps over
 //! [`probe_steps`] output steps (`N / 75`, at least [`MIN_PROBE_STEPS`] and half the rope's
-//! pendulum period), the violation predicted as `s^-2` in the substeps and `1/k` in the sweeps
+//! pendulum period), the violation predicted by [`super::grid::SubstepModel`] in the substeps (`s^-2` for a
+//! relaxation counted in substeps, `s^-1` for a time) and `1/k` in the sweeps
 //! for Gauss–Seidel (the direct solve's stretch depends on the substeps only), the cheapest
 //! predicted setting confirmed by probes at its own settings, moving up the grid while the
 //! monitored stretch is over the target (budget / [`super::grid::MARGIN`]).
@@ -16,7 +17,7 @@
 //! (projection, geometric stiffness, implicit steps) are kept as the scene sets them.
 
 use super::UnitCost;
-use super::grid::{GridCandidate, MARGIN, Search};
+use super::grid::{GridCandidate, MARGIN, Search, SubstepModel};
 use crate::scene::Accuracy;
 use std::time::Instant;
 use vsim_math::Real;
@@ -279,6 +280,7 @@ pub fn plan(
         target,
         probe: &probe,
         units,
+        model: SubstepModel::new(desc.relaxation, dt),
     }
     .run();
 

@@ -400,7 +400,7 @@ impl SceneFile {
             .ropes
             .iter()
             .enumerate()
-            .map(|(i, r)| r.validate(i))
+            .map(|(i, r)| r.validate(i, dt))
             .collect::<Check<Vec<_>>>()?;
         let rope_accuracy = self
             .ropes
@@ -414,7 +414,7 @@ impl SceneFile {
             })
             .collect::<Check<Vec<_>>>()?;
         let springs = self.springs.map(|s| s.validate()).transpose()?;
-        let rigid = self.rigid.map(|r| r.validate()).transpose()?;
+        let rigid = self.rigid.map(|r| r.validate(dt)).transpose()?;
         let radii: Option<Vec<Real>> = rigid
             .as_ref()
             .map(|r| r.spheres.iter().map(|s| s.radius).collect());

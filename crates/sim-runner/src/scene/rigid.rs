@@ -41,7 +41,8 @@ pub struct RigidSection {
     /// With `solver = "pgs"`: solve the normal rows of chain-shaped islands exactly; default
     /// true.
     pub direct_chains: Option<bool>,
-    /// SPOOK relaxation in steps of `dt` (whatever `substeps`); default 2.
+    /// SPOOK relaxation in steps of `dt` (a time, `tau = d dt`, whatever `substeps`); default
+    /// [`DEFAULT_RELAXATION`].
     pub relaxation: Option<Real>,
     /// SPOOK relaxation time, s (instead of `relaxation`).
     pub relaxation_time: Option<Real>,
@@ -64,8 +65,11 @@ pub struct Rigid {
     pub accuracy: super::Accuracy,
 }
 
+/// The contacts' SPOOK relaxation when the scene gives none, steps of `dt` (`tau = 2 dt`).
+pub const DEFAULT_RELAXATION: Real = 2.0;
+
 impl RigidSection {
-    pub(super) fn validate(self) -> Check<Rigid> {
+    pub(super) fn validate(self, dt: Real) -> Check<Rigid> {
         let accuracy = self
             .accuracy
             .map(|a| a.validate("rigid.accuracy"))
@@ -111,9 +115,13 @@ impl RigidSection {
         if let Some(b) = self.direct_chains {
             config.direct_chains = b;
         }
-        if let Some(r) = validate::relaxation("rigid", self.relaxation, self.relaxation_time)? {
-            config.relaxation = r;
-        }
+        config.relaxation = validate::relaxation(
+            "rigid",
+            self.relaxation,
+            self.relaxation_time,
+            dt,
+            DEFAULT_RELAXATION,
+        )?;
         if let Some(c) = self.compliance {
             config.compliance = validate::non_negative("rigid.compliance", c)?;
         }

@@ -44,7 +44,8 @@ pub struct RopeSection {
     /// Compliance `eps = 1/k` of every link, m/N; 0 (default) is inextensible.
     #[serde(default)]
     pub compliance: Real,
-    /// SPOOK relaxation in steps of `dt` (whatever the substeps); default 4.
+    /// SPOOK relaxation in steps of `dt` (a time, `tau = d dt`, whatever the substeps);
+    /// default [`DEFAULT_RELAXATION`].
     pub relaxation: Option<Real>,
     /// SPOOK relaxation time, s (instead of `relaxation`).
     pub relaxation_time: Option<Real>,
@@ -105,9 +106,12 @@ fn d_one() -> u32 {
     1
 }
 
+/// A rope's SPOOK relaxation when the scene gives none, steps of `dt` (`tau = 4 dt`).
+pub const DEFAULT_RELAXATION: Real = 4.0;
+
 impl RopeSection {
     /// Validates entry `i` into a rope description (gravity is set by the world).
-    pub(super) fn validate(&self, i: usize) -> Check<RopeDesc> {
+    pub(super) fn validate(&self, i: usize, dt: Real) -> Check<RopeDesc> {
         let f = |name: &str| format!("ropes[{i}].{name}");
         let n = validate::count(&f("particles"), self.particles, MAX_ROPE_PARTICLES)?;
         if n < 2 {
@@ -198,13 +202,13 @@ impl RopeSection {
             }
         };
         d.compliance = validate::non_negative(&f("compliance"), self.compliance)?;
-        if let Some(r) = validate::relaxation(
+        d.relaxation = validate::relaxation(
             &format!("ropes[{i}]"),
             self.relaxation,
             self.relaxation_time,
-        )? {
-            d.relaxation = r;
-        }
+            dt,
+            DEFAULT_RELAXATION,
+        )?;
         d.damping = validate::non_negative(&f("damping"), self.damping)?;
         d.solver = match self.solver.as_str() {
             "auto" => SolverKind::Auto,

@@ -69,28 +69,32 @@ pub fn non_negative(field: &str, x: Real) -> Check<Real> {
     }
 }
 
-/// A section's SPOOK softness from its `relaxation` (steps of `dt`) or `relaxation_time` (s)
-/// under `section`: at most one of them, finite and `>= 0`; `None` when neither is given.
+/// A section's SPOOK softness from its `relaxation` (`d` steps of `dt`) or `relaxation_time`
+/// (s) under `section`: at most one of them, finite and `>= 0`; neither gives `default_steps`
+/// steps of `dt`. Both are a time, `Relaxation::Time(d dt)` or `Relaxation::Time(tau)`, so
+/// substeps (the scene's, the rope's substep rule's or the planner's) refine the same physics
+/// (docs/physics.md#spook-parameters).
 pub fn relaxation(
     section: &str,
     steps: Option<Real>,
     time: Option<Real>,
-) -> Check<Option<vsim_spook_solver::Relaxation>> {
+    dt: Real,
+    default_steps: Real,
+) -> Check<vsim_spook_solver::Relaxation> {
     use vsim_spook_solver::Relaxation;
     match (steps, time) {
         (Some(_), Some(_)) => invalid(
             format!("{section}.relaxation_time"),
             "give either `relaxation` (steps of dt) or `relaxation_time` (seconds), not both",
         ),
-        (Some(d), None) => Ok(Some(Relaxation::Substeps(non_negative(
-            &format!("{section}.relaxation"),
-            d,
-        )?))),
-        (None, Some(t)) => Ok(Some(Relaxation::Time(non_negative(
+        (Some(d), None) => Ok(Relaxation::Time(
+            non_negative(&format!("{section}.relaxation"), d)? * dt,
+        )),
+        (None, Some(t)) => Ok(Relaxation::Time(non_negative(
             &format!("{section}.relaxation_time"),
             t,
-        )?))),
-        (None, None) => Ok(None),
+        )?)),
+        (None, None) => Ok(Relaxation::Time(default_steps * dt)),
     }
 }
 

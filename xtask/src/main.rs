@@ -4,6 +4,8 @@
 //!   writes `target/verify/results.json` (with `--only`, merged: the other scenarios' rows of
 //!   the last run are kept); exits 1 when any scenario fails.
 //! - `cargo xtask fuzz [--cases N] [--seed S]` fuzzes scene parsing and the first steps.
+//! - `cargo xtask-mutation mutants` (the `mutation` feature) breaks each physics on purpose and
+//!   fails unless a verify check catches it (also `cargo test -p xtask --features mutation`).
 //! - `cargo xtask soak [--steps N]` runs a rope, a cloth and a pit for 10^6 steps each.
 //! - `cargo xtask report [--publish]` redraws `target/verify/report.md` (which `verify` also
 //!   writes) from the CSVs without physics; `--publish` copies the key charts to `docs/charts/`.
@@ -61,6 +63,10 @@ enum Command {
         #[arg(long, default_value_t = 5000)]
         limit_ms: u64,
     },
+    /// Break each physics on purpose; fail unless a verify check catches every mutant (built
+    /// with the `mutation` feature: `cargo xtask-mutation mutants`).
+    #[cfg(feature = "mutation")]
+    Mutants,
     /// Render every shipped scene to docs/img/ (PNG; with --gif also an animation).
     Pictures {
         /// Also write an animated GIF per scene.
@@ -106,6 +112,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let (name, outcome) = match cli.command {
         Command::Verify { only, list } => ("verify", verify::main(only.as_deref(), list)),
+        #[cfg(feature = "mutation")]
+        Command::Mutants => ("mutants", verify::mutation::main()),
         Command::Report { publish } => ("report", report::main(publish)),
         Command::Bench { quick, only } => ("bench", bench::main(quick, only.as_deref())),
         Command::Compare {

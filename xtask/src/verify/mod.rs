@@ -18,8 +18,8 @@ mod couple;
 mod couple_contact;
 mod friction;
 mod mesh_depth;
-#[cfg(all(test, feature = "mutation"))]
-mod mutation;
+#[cfg(feature = "mutation")]
+pub mod mutation;
 mod octree;
 mod particles;
 mod pile_statics;

@@ -1,9 +1,11 @@
 //! The mutation test: each physics broken on purpose (the `mutation` feature's named mutants,
 //! see `vsim_math::mutation`) must make at least one verification check fail, and the same
 //! scenarios must pass unbroken. Run with `cargo test -p xtask --features mutation` (about
-//! a minute on 2 loaded cores; `.ci/run` runs it).
+//! a minute on 2 loaded cores), or `cargo xtask-mutation mutants` (the same function from the
+//! binary that `.ci/run` also runs `verify` and `fuzz` with: one release build for the three).
 
 use super::{Measurement, all_scenarios, run_scenario};
+use crate::util::Outcome;
 
 /// Each mutant, what it breaks, and the (cheap) scenarios that must catch it.
 const MUTANTS: &[(&str, &str, &[&str])] = &[
@@ -217,19 +219,19 @@ fn run(names: &[&str]) -> Vec<Measurement> {
     out
 }
 
-#[test]
-fn every_mutant_fails_a_verify_check_its_scenarios_pass_unbroken() {
+/// Runs every mutant's scenarios unbroken (all must pass) and broken (at least one check must
+/// fail, and each system of `MUST_CATCH`); prints one line per mutant. `Err` names the mutants
+/// no check caught and the scenarios that failed unbroken.
+pub fn main() -> Outcome {
     let mut escaped = Vec::new();
+    let mut unbroken_failing = Vec::new();
     for &(mutant, what, scenarios) in MUTANTS {
         let clean = run(scenarios);
-        let failing: Vec<String> = clean
-            .iter()
-            .filter(|m| !m.passed)
-            .map(|m| format!("{}: {}", m.name, m.quantity))
-            .collect();
-        assert!(
-            failing.is_empty(),
-            "unbroken, {scenarios:?} fail: {failing:?}"
+        unbroken_failing.extend(
+            clean
+                .iter()
+                .filter(|m| !m.passed)
+                .map(|m| format!("{}: {}", m.name, m.quantity)),
         );
         let broken = vsim_math::mutation::with(mutant, || run(scenarios));
         let caught: Vec<String> = broken
@@ -252,8 +254,23 @@ fn every_mutant_fails_a_verify_check_its_scenarios_pass_unbroken() {
             }
         }
     }
-    assert!(
-        escaped.is_empty(),
-        "mutants no verify check caught: {escaped:?}"
-    );
+    unbroken_failing.sort();
+    unbroken_failing.dedup();
+    if escaped.is_empty() && unbroken_failing.is_empty() {
+        eprintln!("{} mutants, each caught by a verify check", MUTANTS.len());
+        Ok(())
+    } else {
+        Err(format!(
+            "mutants no verify check caught: {escaped:?}; checks failing unbroken: \
+             {unbroken_failing:?}"
+        ))
+    }
+}
+
+#[cfg(test)]
+#[test]
+fn every_mutant_fails_a_verify_check_its_scenarios_pass_unbroken() {
+    if let Err(e) = main() {
+        panic!("{e}");
+    }
 }

@@ -325,6 +325,15 @@ fn box_300(dir: &Path) -> Rows {
 /// The energy figure for the impulse model: an elastic (e = 1), frictionless gas of
 /// 1 000 spheres in a box without gravity (the same spheres as the rigid-contact gas) keeps its
 /// kinetic energy over 10 000 steps; with e = 0.5 the energy never rises in a step.
+///
+/// The e = 1 bound is predicted from the mechanism, not from the data: without gravity the
+/// free flight leaves every velocity unchanged (bit for bit), and an impact with e = 1 keeps
+/// its pair's kinetic energy in exact arithmetic (Newton's law along the normal; a wall
+/// reflects the normal component). What is left is rounding: an impact changes its bodies'
+/// energy by at most ~8 ulps of it (the impulse, two velocity updates, the normal), at most
+/// the whole, so after `N` impacts `max |KE - KE0| / KE0 <= (8 N + 4) eps` (the 4: KE's own
+/// sum), the bound of the rigid contacts' gas (`rigid/gas_1000`). It is checked over the
+/// whole run, not only at its end; an impact law off by more than a few ulps per impact fails.
 fn elastic_gas(_: &Path) -> Rows {
     let mut rows = Rows::default();
     for (e, steps) in [(1.0, 10_000), (0.5, 2_000)] {
@@ -336,12 +345,14 @@ fn elastic_gas(_: &Path) -> Rows {
         let mut sys = ParticleSystem::new(config, &g.spheres, &g.statics).expect("valid scene");
         let k0 = sys.kinetic_energy();
         let (mut prev, mut rises, mut impacts) = (k0, 0_u32, 0_usize);
+        let mut worst: Real = 0.0;
         for _ in 0..steps {
             impacts += sys.step(H).expect("no divergence").impacts;
             let k = sys.kinetic_energy();
             if k > prev * (1.0 + 1e-12) {
                 rises += 1;
             }
+            worst = worst.max((k - k0).abs() / k0);
             prev = k;
         }
         if e == 1.0 {
@@ -352,13 +363,17 @@ fn elastic_gas(_: &Path) -> Rows {
                 Check::AtLeast,
             )
             .regression();
-            rows.check(
-                "e=1: relative kinetic energy drift over 10 000 steps",
+            rows.record(
+                "e=1: relative kinetic energy drift at 10 000 steps",
                 (sys.kinetic_energy() - k0).abs() / k0,
-                1e-6,
+            );
+            rows.check(
+                "e=1: max |KE - KE0| / KE0 over 10 000 steps <= (8 N + 4) eps",
+                worst,
+                (8.0 * impacts as Real + 4.0) * Real::EPSILON,
                 Check::AtMost,
             )
-            .conserved();
+            .closed_form();
         } else {
             rows.check(
                 "e=0.5: steps in which kinetic energy rose",

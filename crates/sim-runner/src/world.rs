@@ -179,10 +179,11 @@ impl World {
                     return Err(rejected(scene, &field, &"no such rope or sphere"));
                 };
                 let body = body.map_err(|e| rejected(scene, &field, &e))?;
-                rope.attach_end(c.point, &body)
+                rope.attach(c.end, c.point, None, &body)
                     .map_err(|e| rejected(scene, &field, &e))?;
                 couplings.push(RopeOnSphere {
                     rope: c.rope,
+                    end: c.end,
                     spheres: c.spheres,
                     sphere: c.sphere,
                     body,

@@ -26,6 +26,6 @@ pub use gauss_seidel::{GsSettings, SweepOrder, projected_residual, residual};
 pub use graph::GraphShape;
 pub use params::{Relaxation, SpookParams};
 
-pub use rope::{AttachedBody, Rope, RopeDesc, RopeMethod, RopeState, StepStats};
+pub use rope::{AttachedBody, Rope, RopeDesc, RopeEnd, RopeMethod, RopeState, StepStats};
 pub use row::{Block, Bodies, Row};
 pub use solver::{SolveStats, Solver, SolverKind, StopReason};

@@ -32,10 +32,157 @@ use vsim_math::{Real, Vec3};
 use vsim_sim_runner::{Scene, World};
 
 pub fn scenarios() -> Vec<Scenario> {
-    vec![Scenario {
-        name: "couple/ball_on_rope_period",
-        run: ball_on_rope_period,
-    }]
+    vec![
+        Scenario {
+            name: "couple/ball_on_rope_period",
+            run: ball_on_rope_period,
+        },
+        Scenario {
+            name: "couple/two_ball_chain",
+            run: two_ball_chain,
+        },
+    ]
+}
+
+/// Issue 11's two-ball chain through the world (`scenes/chain_two_balls.toml`): two 1000 kg
+/// rigid balls joined by a rope of 49 particles of 1 kg, `[[couple]]` at both ends (one joint
+/// to each ball's centre: 50 links of 0.1 m), thrown at (2, 8, 0) m/s spinning at 3 rad/s,
+/// 3 s at h = 1/60. Every link and both joints measured from the world's positions each step.
+///
+/// - The shipped BDF2 rope: no link or joint over 0.1 % (issue 11's bound).
+/// - The same scene with backward Euler (`implicit_newton`) against the oracle of the
+///   monolithic chain (issue 11's rope with the balls as its end particles, the same method):
+///   the balls' centres in the rope's Newton solve do the monolithic rope's arithmetic, so the
+///   positions agree to the Newton tolerance; a joint solved apart from the links (alternated)
+///   would not.
+/// - The plain SPOOK velocity step (one linear solve of the links and joints, no implicit
+///   terms): recorded, the stretch or the step it tears at.
+///
+/// The bodies take their own system's update (`x += h v`, backward Euler in the rope's
+/// position unknowns), so with BDF2 the coupled system is first order in the balls: its
+/// energy change over 3 s is recorded beside the monolithic BDF2 chain's. Every figure goes to
+/// `couple_two_ball_chain.csv`.
+fn two_ball_chain(dir: &Path) -> Rows {
+    use std::fmt::Write as _;
+    let mut rows = Rows::default();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/chain_two_balls.toml");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        rows.wrote(format!("{} readable", path.display()), false);
+        return rows;
+    };
+    let mut csv = String::from(
+        "method,max_rel_stretch,max_joint_stretch,energy_change_over_kinetic,monolithic_energy_change_over_kinetic,vs_monolithic_m,torn_at_step\n",
+    );
+    let variants: [(&str, String); 3] = [
+        ("implicit BDF2 <=20 (shipped)", text.clone()),
+        (
+            "backward Euler <=30",
+            text.replace("implicit_bdf2 = 20", "implicit_newton = 30"),
+        ),
+        (
+            "plain SPOOK velocity step",
+            text.replace("implicit_bdf2 = 20", ""),
+        ),
+    ];
+    for (name, text) in variants {
+        let mut w =
+            World::new(&Scene::from_bytes(&path, text.as_bytes()).expect("scene")).expect("world");
+        // The monolithic reference: the same method on one rope whose ends are the balls.
+        let method = w.ropes()[0].method();
+        let mut mono =
+            vsim_testkit::scenes::rope::two_ball_chain(50, 1000.0, Vec3::new(2.0, 8.0, 0.0), 3.0);
+        for x in &mut mono.positions {
+            *x += Vec3::new(0.0, 2.0, 0.0);
+        }
+        mono.gravity = Vec3::new(0.0, -G, 0.0);
+        mono.method = method;
+        mono.method.max_auto_substeps = 0;
+        let mut mono = mono.build().expect("monolithic chain");
+        let k0 = w.kinetic_energy();
+        let e0 = k0 + w.potential_energy();
+        let (mk0, me0) = (
+            mono.kinetic_energy(),
+            mono.kinetic_energy() + mono.potential_energy(),
+        );
+        let points = |w: &World| {
+            let b = w.rigid().expect("rigid").positions();
+            let mut p = vec![b[0]];
+            p.extend_from_slice(w.ropes()[0].positions());
+            p.push(b[1]);
+            p
+        };
+        let stretch = |p: &[Vec3]| {
+            p.windows(2)
+                .map(|s| (((s[0] - s[1]).length() - 0.1) / 0.1).abs())
+                .fold(0.0, Real::max)
+        };
+        let (mut worst, mut joints, mut apart, mut torn): (Real, Real, Real, Option<u64>) =
+            (0.0, 0.0, 0.0, None);
+        for _ in 0..180 {
+            if w.step().is_err() {
+                torn = Some(w.step_count() + 1);
+                worst = Real::INFINITY;
+                break;
+            }
+            let p = points(&w);
+            worst = worst.max(stretch(&p));
+            joints = joints.max(stretch(&p[..2]).max(stretch(&p[49..])));
+            if mono.step(1.0 / 60.0).is_ok() {
+                for (a, b) in p.iter().zip(mono.positions()) {
+                    apart = apart.max((*a - *b).length());
+                }
+            } else {
+                apart = Real::INFINITY;
+            }
+        }
+        let de = (w.kinetic_energy() + w.potential_energy() - e0) / k0;
+        let mde = (mono.kinetic_energy() + mono.potential_energy() - me0) / mk0;
+        let _ = writeln!(
+            csv,
+            "{name},{worst:.4e},{joints:.4e},{de:.4e},{mde:.4e},{apart:.4e},{}",
+            torn.map_or(String::new(), |s| s.to_string())
+        );
+        if name.starts_with("implicit BDF2") {
+            rows.check(
+                format!("{name}: largest link or joint stretch in 3 s"),
+                worst,
+                1e-3,
+                Check::AtMost,
+            )
+            .closed_form();
+            rows.check(
+                format!("{name}: largest joint stretch in 3 s"),
+                joints,
+                1e-3,
+                Check::AtMost,
+            )
+            .closed_form();
+            rows.record(format!("{name}: energy change / initial kinetic"), de);
+            rows.record(
+                format!("{name}: the monolithic chain's energy change / initial kinetic"),
+                mde,
+            );
+        } else if name.starts_with("backward Euler") {
+            rows.check(
+                format!("{name}: largest distance from the monolithic chain in 3 s, m"),
+                apart,
+                1e-8,
+                Check::AtMost,
+            )
+            .oracle();
+            rows.record(format!("{name}: energy change / initial kinetic"), de);
+        } else if let Some(step) = torn {
+            rows.record(
+                format!("{name}: torn (stretch over 1000 %) at step"),
+                step as Real,
+            );
+        } else {
+            rows.record(format!("{name}: largest link or joint stretch"), worst);
+        }
+    }
+    let ok = super::write_atomic(&dir.join("couple_two_ball_chain.csv"), csv.as_bytes()).is_ok();
+    rows.wrote("couple_two_ball_chain.csv written", ok);
+    rows
 }
 
 const G: Real = 9.81;

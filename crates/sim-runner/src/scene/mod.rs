@@ -425,35 +425,50 @@ impl SceneFile {
         for (i, c) in self.couple.iter().enumerate() {
             let c = c.validate(i, ropes.len(), radii.as_deref(), particle_radii.as_deref())?;
             let (d, m) = (&ropes[c.rope], ropes[c.rope].method);
+            let implicit = m.implicit_newton + m.implicit_bdf2 + m.implicit_midpoint > 0;
             if m.substeps != 1
                 || m.projection_iterations != 0
                 || m.implicit_iterations != 0
-                || m.implicit_newton != 0
-                || m.implicit_bdf2 != 0
-                || m.implicit_midpoint != 0
+                || (implicit && m.geometric_stiffness != 0.0)
             {
                 return invalid(
                     format!("couple[{i}].rope"),
                     format!(
-                        "rope {} must take the SPOOK velocity step to be attached (substeps = 1, no projection or implicit terms)",
+                        "rope {} must take the SPOOK velocity step or a Newton implicit step (implicit_newton, implicit_bdf2, implicit_midpoint) to be attached (substeps = 1, no projection_iterations or implicit_iterations)",
                         c.rope
                     ),
                 );
             }
-            if d.pinned.contains(&(d.positions.len() - 1)) {
+            if implicit && c.point != Vec3::ZERO {
                 return invalid(
-                    format!("couple[{i}].rope"),
+                    format!("couple[{i}].point"),
                     format!(
-                        "rope {}'s last particle is pinned (pinned = \"both\"); it cannot also hang on a sphere",
+                        "rope {} takes an implicit step, which joins a sphere at its centre: leave `point` out (an off-centre point needs the SPOOK velocity step)",
                         c.rope
                     ),
                 );
             }
-            if couple.iter().any(|o: &Coupling| o.rope == c.rope) {
+            let (end, index) = match c.end {
+                vsim_spook_solver::RopeEnd::First => ("first", 0),
+                vsim_spook_solver::RopeEnd::Last => ("last", d.positions.len() - 1),
+            };
+            if d.pinned.contains(&index) {
                 return invalid(
                     format!("couple[{i}].rope"),
                     format!(
-                        "rope {} is already attached (one body per rope end)",
+                        "rope {}'s {end} particle is pinned; it cannot also hang on a sphere",
+                        c.rope
+                    ),
+                );
+            }
+            if couple
+                .iter()
+                .any(|o: &Coupling| o.rope == c.rope && o.end == c.end)
+            {
+                return invalid(
+                    format!("couple[{i}].rope"),
+                    format!(
+                        "rope {}'s {end} end is already attached (one body per rope end)",
                         c.rope
                     ),
                 );

@@ -1,13 +1,15 @@
 //! The ropes in the world (`[[ropes]]`), one system for all of them, and their coupling to the
-//! rigid or particle-system spheres (`[[couple]]`: a rope's last particle on a sphere).
+//! rigid or particle-system spheres (`[[couple]]`: a rope's first or last particle, or both,
+//! on a sphere).
 //!
 //! The coupling, in the step's order: before any system steps ([`System::begin_step`]) each
-//! coupled rope records its sphere's state as the joint's start state; the sphere systems step
-//! (gravity and contacts); then the rope solves its links and the joint row with the sphere's
-//! new velocity ([`Rope::step_attached`]) and the sphere takes the joint's velocity change
-//! as if it had been in its own step (`v += dv`, `x += h dv`:
-//! [`RigidSpheres::apply_joint_change`]; a particle-system sphere, which does not rotate,
-//! through its setters) before the next rope steps.
+//! coupled rope records its spheres' state as the joints' start state; the sphere systems step
+//! (gravity and contacts); then the rope solves its links and every joint row with the
+//! spheres' new velocities in one solve ([`Rope::step_coupled`]: the SPOOK velocity step's
+//! linear solve, or the implicit steps' Newton solve with the spheres' centres in the chain)
+//! and each sphere takes its joint's velocity change as if it had been in its own step
+//! (`v += dv`, `x += h dv`: [`RigidSpheres::apply_joint_change`]; a particle-system sphere,
+//! which does not rotate, through its setters) before the next rope steps.
 
 use super::spheres::{Particles, Rigid};
 use super::system::{Failure, Others, System, energy_failure, energy_finite, refused};
@@ -18,13 +20,14 @@ use crate::snapshot::{RopeMethodState, Snapshot, StateHasher};
 use std::any::Any;
 use vsim_math::{PhaseTimes, Real, Vec3};
 use vsim_rigid::{ParticleSystem, RigidError, RigidSpheres};
-use vsim_spook_solver::{AttachedBody, Rope, RopeDesc, SpookError};
+use vsim_spook_solver::{AttachedBody, Rope, RopeDesc, RopeEnd, SpookError};
 
 /// A rope end attached to a rigid sphere, and the sphere's state at the start of the step in
 /// progress (written before the rigid step, read by the rope's joint solve).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct RopeOnSphere {
     pub(crate) rope: usize,
+    pub(crate) end: RopeEnd,
     pub(crate) spheres: SphereSet,
     pub(crate) sphere: usize,
     pub(crate) body: AttachedBody,
@@ -39,6 +42,7 @@ pub(crate) fn attached_body(rb: &RigidSpheres, i: usize) -> Result<AttachedBody,
         .unwrap_or(Vec3::ZERO);
     Ok(AttachedBody {
         position: rb.positions()[i],
+        position_stepped: rb.positions()[i],
         orientation: rb
             .orientations()
             .get(i)
@@ -72,15 +76,18 @@ impl Ropes {
         let mut d = crate::plan::ropes::desc_at(rope, desc, solver, substeps, sweeps);
         d.method.max_auto_substeps = max_auto_substeps;
         let mut built = d.build().map_err(|e| format!("rope {i}: {e}"))?;
-        if let Some((point, rest)) = rope.attachment() {
+        for end in rope.attached_ends() {
+            let (point, rest) = rope
+                .attachment_at(end)
+                .ok_or_else(|| format!("rope {i}: no joint at its {end:?} end"))?;
             let body = self
                 .couplings
                 .iter()
-                .find(|c| c.rope == i)
+                .find(|c| c.rope == i && c.end == end)
                 .map(|c| c.body)
                 .ok_or_else(|| format!("rope {i}: attached without a coupling"))?;
             built
-                .attach_end_with(point, Some(rest), &body)
+                .attach(end, point, Some(rest), &body)
                 .map_err(|e| format!("rope {i}: {e}"))?;
         }
         let mut state = rope.state();
@@ -109,6 +116,7 @@ pub(crate) fn particle_body(p: &ParticleSystem, i: usize) -> Result<AttachedBody
     }
     Ok(AttachedBody {
         position: p.positions()[i],
+        position_stepped: p.positions()[i],
         orientation: vsim_math::Quat::IDENTITY,
         velocity_start: p.velocities()[i],
         angular_velocity_start: Vec3::ZERO,
@@ -173,56 +181,119 @@ fn set_name(set: SphereSet) -> &'static str {
     }
 }
 
-/// One step of rope `r` hanging on `c`'s sphere, whose system has stepped: the joint solve
-/// with the sphere's new velocity, then the joint's change applied to the sphere. Without the
-/// sphere's system (never, once built) the rope steps alone.
-fn step_coupled(
-    r: &mut Rope,
-    c: &mut RopeOnSphere,
-    dt: Real,
-    others: &mut Others<'_>,
-) -> Result<Result<vsim_spook_solver::StepStats, SpookError>, Failure> {
-    let set = c.spheres;
-    let fail = |e: RigidError| Failure::new(set_name(set), e.to_string());
+/// The sphere of coupling `c` after its system's step: its velocities (gravity and contacts
+/// in them) and its stepped position, into `c.body`.
+fn read_stepped(c: &mut RopeOnSphere, others: &Others<'_>) -> bool {
     match c.spheres {
         SphereSet::Rigid => {
-            let Some(Rigid { sys: rb, .. }) = others.get_mut::<Rigid>() else {
-                return Ok(r.step(dt));
+            let Some(Rigid { sys: rb, .. }) = others.get::<Rigid>() else {
+                return false;
             };
-            // The sphere's step is done: its velocities now hold gravity and contacts.
             c.body.velocity = rb.velocities()[c.sphere];
+            c.body.position_stepped = rb.positions()[c.sphere];
             c.body.angular_velocity = rb
                 .angular_velocities()
                 .get(c.sphere)
                 .copied()
                 .unwrap_or(Vec3::ZERO);
-            let (v, w) = (c.body.velocity, c.body.angular_velocity);
-            let s = r.step_attached(dt, &mut c.body);
-            if s.is_ok() {
-                rb.apply_joint_change(
-                    c.sphere,
-                    c.body.velocity - v,
-                    c.body.angular_velocity - w,
-                    dt,
-                )
-                .map_err(fail)?;
-            }
-            Ok(s)
         }
         SphereSet::Particles => {
-            let Some(Particles(p, _)) = others.get_mut::<Particles>() else {
-                return Ok(r.step(dt));
+            let Some(Particles(p, _)) = others.get::<Particles>() else {
+                return false;
             };
             c.body.velocity = p.velocities()[c.sphere];
+            c.body.position_stepped = p.positions()[c.sphere];
             c.body.angular_velocity = Vec3::ZERO;
-            let v = c.body.velocity;
-            let s = r.step_attached(dt, &mut c.body);
-            if s.is_ok() {
-                particle_joint_change(p, c.sphere, c.body.velocity - v, dt).map_err(fail)?;
-            }
-            Ok(s)
         }
     }
+    true
+}
+
+/// Applies the joint's change of `c`'s sphere (`body` after the rope's solve, against
+/// `c.body` before it) to the sphere's system after its step of length `dt`.
+fn apply_change(
+    c: &RopeOnSphere,
+    body: &AttachedBody,
+    dt: Real,
+    others: &mut Others<'_>,
+) -> Result<(), Failure> {
+    let set = c.spheres;
+    let fail = |e: RigidError| Failure::new(set_name(set), e.to_string());
+    let dv = body.velocity - c.body.velocity;
+    match c.spheres {
+        SphereSet::Rigid => {
+            if let Some(Rigid { sys: rb, .. }) = others.get_mut::<Rigid>() {
+                let dw = body.angular_velocity - c.body.angular_velocity;
+                rb.apply_joint_change(c.sphere, dv, dw, dt).map_err(fail)?;
+            }
+        }
+        SphereSet::Particles => {
+            if let Some(Particles(p, _)) = others.get_mut::<Particles>() {
+                particle_joint_change(p, c.sphere, dv, dt).map_err(fail)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The joint's relative stretch `| |x_p - (x_b + q point)| - l | / l` of `c` now (after the
+/// change was applied): the joining link's figure beside the rope's own links.
+fn joint_stretch(r: &Rope, c: &RopeOnSphere, others: &Others<'_>) -> Real {
+    let Some((point, rest)) = r.attachment_at(c.end) else {
+        return 0.0;
+    };
+    let (x, q) = match c.spheres {
+        SphereSet::Rigid => match others.get::<Rigid>() {
+            Some(Rigid { sys: rb, .. }) => (
+                rb.positions()[c.sphere],
+                rb.orientations()
+                    .get(c.sphere)
+                    .copied()
+                    .unwrap_or(vsim_math::Quat::IDENTITY),
+            ),
+            None => return 0.0,
+        },
+        SphereSet::Particles => match others.get::<Particles>() {
+            Some(Particles(p, _)) => (p.positions()[c.sphere], vsim_math::Quat::IDENTITY),
+            None => return 0.0,
+        },
+    };
+    let xp = match c.end {
+        RopeEnd::First => r.positions()[0],
+        RopeEnd::Last => r.positions()[r.positions().len() - 1],
+    };
+    (((xp - (x + q * point)).length() - rest) / rest).abs()
+}
+
+/// One step of rope `r` hanging on the spheres of `cs` (its couplings, first end first), whose
+/// systems have stepped: one solve of the links and every joint with the spheres' new
+/// velocities, then each joint's change applied to its sphere; the joints' stretch after the
+/// step is folded into the rope's figure. Without a sphere's system (never, once built) the
+/// rope steps alone.
+fn step_coupled(
+    r: &mut Rope,
+    cs: &mut [&mut RopeOnSphere],
+    dt: Real,
+    others: &mut Others<'_>,
+) -> Result<Result<vsim_spook_solver::StepStats, SpookError>, Failure> {
+    let mut bodies = [cs[0].body; 2];
+    for (k, c) in cs.iter_mut().enumerate() {
+        if !read_stepped(c, others) {
+            return Ok(r.step(dt));
+        }
+        bodies[k] = c.body;
+    }
+    let nb = cs.len();
+    let mut s = r.step_coupled(dt, &mut bodies[..nb]);
+    if let Ok(stats) = &mut s {
+        for (c, body) in cs.iter().zip(&bodies) {
+            apply_change(c, body, dt, others)?;
+        }
+        for c in cs.iter() {
+            stats.max_rel_violation = stats.max_rel_violation.max(joint_stretch(r, c, others));
+        }
+    }
+    Ok(s)
 }
 
 impl System for Ropes {
@@ -253,10 +324,15 @@ impl System for Ropes {
         self.phases = PhaseTimes::default();
         for (i, r) in self.ropes.iter_mut().enumerate() {
             r.set_timings(self.timings);
-            let coupled = self.couplings.iter_mut().find(|c| c.rope == i);
+            let mut coupled: [Option<&mut RopeOnSphere>; 2] = [None, None];
+            for c in self.couplings.iter_mut().filter(|c| c.rope == i) {
+                let k = usize::from(c.end == RopeEnd::Last);
+                coupled[k] = Some(c);
+            }
             let s = match coupled {
-                Some(c) => step_coupled(r, c, dt, others)?,
-                None => r.step(dt),
+                [None, None] => r.step(dt),
+                [Some(a), Some(b)] => step_coupled(r, &mut [a, b], dt, others)?,
+                [Some(a), None] | [None, Some(a)] => step_coupled(r, &mut [a], dt, others)?,
             };
             let s = s.map_err(|e| match e {
                 SpookError::Diverged(d) => {

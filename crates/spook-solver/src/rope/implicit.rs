@@ -103,22 +103,50 @@ impl Rope {
     /// the residuals are exact, so it converges to the exact midpoint step, linearly at a rate
     /// set by the links' rotation over the step.
     pub(super) fn newton_substep(&mut self, h: Real, scheme: Scheme) -> Result<u32, SpookError> {
+        let (scheme, gfac) = self.predict(h, scheme);
+        let params = self.newton_params(h, scheme, gfac);
+        let taken = newton_iterate(
+            &params,
+            &mut self.x,
+            &self.dx,
+            &self.x_old,
+            &self.mass,
+            &self.rest,
+            &mut self.kkt,
+        )?;
+        self.finish_implicit(h, scheme, gfac);
+        Ok(taken)
+    }
+
+    /// The scheme of the rope's Newton implicit method (midpoint, then BDF2, then backward
+    /// Euler, as [`Rope::step`] picks them).
+    pub(super) fn implicit_scheme(&self) -> Scheme {
+        if self.method.implicit_midpoint > 0 {
+            Scheme::Midpoint
+        } else if self.method.implicit_bdf2 > 0 {
+            Scheme::Bdf2
+        } else {
+            Scheme::BackwardEuler
+        }
+    }
+
+    /// The start of a Newton step: `x_old = x`, the prediction `x~` in `dx` and in `x` (the
+    /// first iterate); returns the scheme taken (BDF2's first step is backward Euler) and its
+    /// factor `c` (`mu = h^2 c f`).
+    pub(super) fn predict(&mut self, h: Real, scheme: Scheme) -> (Scheme, Real) {
         let n = self.x.len();
-        let tol = self.method.newton_tolerance;
         // BDF2 needs the previous (sub)step; its first step is backward Euler.
         let scheme = if scheme == Scheme::Bdf2 && !self.has_prev {
             Scheme::BackwardEuler
         } else {
             scheme
         };
-        let midpoint = scheme == Scheme::Midpoint;
         // x~ = x_n + h v_n + (h^2 / gfac_inv) g and mu = h^2 force * gfac (see the docs)
         let gfac = match scheme {
             Scheme::BackwardEuler => 1.0,
             Scheme::Midpoint => 0.5,
             Scheme::Bdf2 => 4.0 / 9.0,
         };
-        let alpha = self.compliance / (h * h * gfac);
         let drag = 1.0 / (1.0 + h * self.damping);
         for i in 0..n {
             self.x_old[i] = self.x[i];
@@ -137,106 +165,32 @@ impl Rope {
                 self.dx[i] = self.x[i];
             }
         }
-        let lmin = self.rest.iter().copied().fold(Real::INFINITY, Real::min);
-        let mut taken = 0;
+        (scheme, gfac)
+    }
+
+    /// The Newton iteration's settings for this rope, step `h` and scheme.
+    pub(super) fn newton_params(&self, h: Real, scheme: Scheme, gfac: Real) -> NewtonParams {
         let cap = match scheme {
             Scheme::Midpoint => self.method.implicit_midpoint,
             Scheme::Bdf2 => self.method.implicit_bdf2,
             Scheme::BackwardEuler if self.method.implicit_bdf2 > 0 => self.method.implicit_bdf2,
             Scheme::BackwardEuler => self.method.implicit_newton,
         };
-        for _ in 0..cap {
-            let kkt = &mut self.kkt;
-            kkt.band.clear();
-            kkt.rhs.fill(0.0);
-            let mut worst: Real = 0.0;
-            // M (x - x~) part of F and K
-            for i in 0..n {
-                let s = kkt.slot_x[i];
-                if s == usize::MAX {
-                    continue;
-                }
-                let m = self.mass[i];
-                let f = (self.x[i] - self.dx[i]) * m;
-                for c in 0..3 {
-                    kkt.rhs[s + c] -= f[c];
-                    kkt.band.add(s + c, s + c, m);
-                }
-            }
-            for k in 0..n - 1 {
-                let r = self.x[k] - self.x[k + 1];
-                let len = r.length();
-                let g = len - self.rest[k];
-                let mu = kkt.mu[k];
-                let (u, c, geo) = if midpoint {
-                    let r0 = self.x_old[k] - self.x_old[k + 1];
-                    let len0 = r0.length();
-                    let s = len + len0;
-                    let c = if self.compliance > 0.0 {
-                        0.5 * (g + len0 - self.rest[k]) + alpha * mu
-                    } else {
-                        g
-                    };
-                    ((r + r0) / s, c, s)
-                } else {
-                    (r / len, g + alpha * mu, len)
-                };
-                worst = worst.max(c.abs() / self.rest[k]);
-                let sm = kkt.slot_mu[k];
-                kkt.rhs[sm] += c;
-                kkt.band.add(sm, sm, -alpha - 1e-14 * h * h);
-                let uh = u.normalize_or_zero();
-                let p = (Mat3::IDENTITY - Mat3::from_cols(uh * uh.x, uh * uh.y, uh * uh.z))
-                    * ((-mu).max(0.0) / geo);
-                let ends = [(k, u), (k + 1, -u)];
-                for (i, gi) in ends {
-                    let s = kkt.slot_x[i];
-                    if s == usize::MAX {
-                        continue;
-                    }
-                    for a in 0..3 {
-                        // -F gets +G^T mu
-                        kkt.rhs[s + a] += gi[a] * mu;
-                        kkt.band.add(sm, s + a, -gi[a]);
-                        for b in 0..3 {
-                            if s + b <= s + a {
-                                kkt.band.add(s + a, s + b, p.col(b)[a]);
-                            }
-                        }
-                    }
-                }
-                let (sa, sb) = (kkt.slot_x[k], kkt.slot_x[k + 1]);
-                if sa != usize::MAX && sb != usize::MAX {
-                    for a in 0..3 {
-                        for b in 0..3 {
-                            kkt.band.add(sb + a, sa + b, -p.col(b)[a]);
-                        }
-                    }
-                }
-            }
-            let fres = (0..n)
-                .filter(|&i| kkt.slot_x[i] != usize::MAX)
-                .map(|i| {
-                    let s = kkt.slot_x[i];
-                    Vec3::new(kkt.rhs[s], kkt.rhs[s + 1], kkt.rhs[s + 2]).length() / self.mass[i]
-                })
-                .fold(0.0, Real::max);
-            if worst <= tol && fres <= tol * lmin {
-                break;
-            }
-            kkt.band.factor()?;
-            kkt.band.solve(&mut kkt.rhs);
-            for i in 0..n {
-                let s = kkt.slot_x[i];
-                if s != usize::MAX {
-                    self.x[i] += Vec3::new(kkt.rhs[s], kkt.rhs[s + 1], kkt.rhs[s + 2]);
-                }
-            }
-            for k in 0..n - 1 {
-                kkt.mu[k] += kkt.rhs[kkt.slot_mu[k]];
-            }
-            taken += 1;
+        NewtonParams {
+            h,
+            tol: self.method.newton_tolerance,
+            alpha: self.compliance / (h * h * gfac),
+            compliance: self.compliance,
+            midpoint: scheme == Scheme::Midpoint,
+            cap,
         }
+    }
+
+    /// The end of a Newton step: the velocities from the positions by the scheme, BDF2's
+    /// history, the rows' impulses from `mu`.
+    pub(super) fn finish_implicit(&mut self, h: Real, scheme: Scheme, gfac: Real) {
+        let n = self.x.len();
+        let drag = 1.0 / (1.0 + h * self.damping);
         for i in 0..n {
             let v = if self.inv_mass[i] == 0.0 {
                 Vec3::ZERO
@@ -258,6 +212,131 @@ impl Rope {
             // mu = h^2 gfac f, impulse h f
             self.rows[k].lambda = self.kkt.mu[k] / (h * gfac);
         }
-        Ok(taken)
     }
+}
+
+/// What [`newton_iterate`] needs of the rope besides its arrays.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct NewtonParams {
+    pub h: Real,
+    pub tol: Real,
+    /// `eps / (h^2 c)`.
+    pub alpha: Real,
+    pub compliance: Real,
+    pub midpoint: bool,
+    pub cap: u32,
+}
+
+/// Newton's iterations on the KKT system of a chain of points (see [`Rope::newton_substep`]):
+/// positions `x` from the prediction `xt` (`x_old` the step's start, read by the midpoint's
+/// discrete gradient), masses `mass` (pinned points have no slot in `kkt`), link rest lengths
+/// `rest`, multipliers in `kkt.mu` (warm start in, solution out). The rope alone, or the rope
+/// with its joined bodies as points at the chain's ends ([`Rope::step_coupled`]). Returns the
+/// iterations taken.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn newton_iterate(
+    prm: &NewtonParams,
+    x: &mut [Vec3],
+    xt: &[Vec3],
+    x_old: &[Vec3],
+    mass: &[Real],
+    rest: &[Real],
+    kkt: &mut KktLayout,
+) -> Result<u32, SpookError> {
+    let n = x.len();
+    let (h, tol, alpha, midpoint) = (prm.h, prm.tol, prm.alpha, prm.midpoint);
+    let lmin = rest.iter().copied().fold(Real::INFINITY, Real::min);
+    let mut taken = 0;
+    for _ in 0..prm.cap {
+        kkt.band.clear();
+        kkt.rhs.fill(0.0);
+        let mut worst: Real = 0.0;
+        // M (x - x~) part of F and K
+        for i in 0..n {
+            let s = kkt.slot_x[i];
+            if s == usize::MAX {
+                continue;
+            }
+            let m = mass[i];
+            let f = (x[i] - xt[i]) * m;
+            for c in 0..3 {
+                kkt.rhs[s + c] -= f[c];
+                kkt.band.add(s + c, s + c, m);
+            }
+        }
+        for k in 0..n - 1 {
+            let r = x[k] - x[k + 1];
+            let len = r.length();
+            let g = len - rest[k];
+            let mu = kkt.mu[k];
+            let (u, c, geo) = if midpoint {
+                let r0 = x_old[k] - x_old[k + 1];
+                let len0 = r0.length();
+                let s = len + len0;
+                let c = if prm.compliance > 0.0 {
+                    0.5 * (g + len0 - rest[k]) + alpha * mu
+                } else {
+                    g
+                };
+                ((r + r0) / s, c, s)
+            } else {
+                (r / len, g + alpha * mu, len)
+            };
+            worst = worst.max(c.abs() / rest[k]);
+            let sm = kkt.slot_mu[k];
+            kkt.rhs[sm] += c;
+            kkt.band.add(sm, sm, -alpha - 1e-14 * h * h);
+            let uh = u.normalize_or_zero();
+            let p = (Mat3::IDENTITY - Mat3::from_cols(uh * uh.x, uh * uh.y, uh * uh.z))
+                * ((-mu).max(0.0) / geo);
+            let ends = [(k, u), (k + 1, -u)];
+            for (i, gi) in ends {
+                let s = kkt.slot_x[i];
+                if s == usize::MAX {
+                    continue;
+                }
+                for a in 0..3 {
+                    // -F gets +G^T mu
+                    kkt.rhs[s + a] += gi[a] * mu;
+                    kkt.band.add(sm, s + a, -gi[a]);
+                    for b in 0..3 {
+                        if s + b <= s + a {
+                            kkt.band.add(s + a, s + b, p.col(b)[a]);
+                        }
+                    }
+                }
+            }
+            let (sa, sb) = (kkt.slot_x[k], kkt.slot_x[k + 1]);
+            if sa != usize::MAX && sb != usize::MAX {
+                for a in 0..3 {
+                    for b in 0..3 {
+                        kkt.band.add(sb + a, sa + b, -p.col(b)[a]);
+                    }
+                }
+            }
+        }
+        let fres = (0..n)
+            .filter(|&i| kkt.slot_x[i] != usize::MAX)
+            .map(|i| {
+                let s = kkt.slot_x[i];
+                Vec3::new(kkt.rhs[s], kkt.rhs[s + 1], kkt.rhs[s + 2]).length() / mass[i]
+            })
+            .fold(0.0, Real::max);
+        if worst <= tol && fres <= tol * lmin {
+            break;
+        }
+        kkt.band.factor()?;
+        kkt.band.solve(&mut kkt.rhs);
+        for i in 0..n {
+            let s = kkt.slot_x[i];
+            if s != usize::MAX {
+                x[i] += Vec3::new(kkt.rhs[s], kkt.rhs[s + 1], kkt.rhs[s + 2]);
+            }
+        }
+        for k in 0..n - 1 {
+            kkt.mu[k] += kkt.rhs[kkt.slot_mu[k]];
+        }
+        taken += 1;
+    }
+    Ok(taken)
 }

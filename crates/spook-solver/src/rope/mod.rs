@@ -10,7 +10,7 @@ mod implicit;
 mod state;
 mod step;
 
-pub use attach::AttachedBody;
+pub use attach::{AttachedBody, RopeEnd};
 pub use desc::{RopeDesc, RopeMethod};
 pub use state::RopeState;
 pub use step::{Rope, StepStats};

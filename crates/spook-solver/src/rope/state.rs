@@ -31,6 +31,11 @@ pub struct RopeState {
     /// ([`Rope::attach_end`]).
     #[cfg_attr(feature = "serde", serde(default))]
     pub attachment: Option<Real>,
+    /// Every joint's multipliers, in [`Rope::attached_ends`] order: the velocity row's and
+    /// the implicit steps' position multiplier (empty in a state saved before joints at both
+    /// ends: then `attachment` is the last end's).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub joints: Vec<[Real; 2]>,
     /// Substep length of the last velocity solve, s (0 before the first): with the
     /// multipliers it gives the tensions that the substep rule reads.
     #[cfg_attr(feature = "serde", serde(default))]
@@ -61,6 +66,11 @@ impl Rope {
             last_substep: self.last_hs,
             max_iterations: self.solver.gs_settings().max_iterations,
             attachment: self.attachment_lambda(),
+            joints: self
+                .attached_ends()
+                .into_iter()
+                .filter_map(|e| self.joint_multipliers(e))
+                .collect(),
         }
     }
 
@@ -102,8 +112,17 @@ impl Rope {
         if s.max_iterations == 0 {
             return bad("the iteration cap is 0");
         }
-        if s.attachment.is_some() != self.is_attached()
+        let ends = self.attached_ends();
+        let fits = if s.joints.is_empty() {
+            // A state from before both-end joints: the last end's multiplier only.
+            s.attachment.is_some() == self.is_attached()
+                && ends.iter().all(|e| *e == super::RopeEnd::Last)
+        } else {
+            s.joints.len() == ends.len()
+        };
+        if !fits
             || s.attachment.is_some_and(|l| !l.is_finite())
+            || s.joints.iter().flatten().any(|l| !l.is_finite())
         {
             return bad(
                 "the attachment's multiplier does not fit this rope (attached or not, finite)",
@@ -127,8 +146,14 @@ impl Rope {
             self.v_prev.copy_from_slice(v);
             self.has_prev = true;
         }
-        if let Some(l) = s.attachment {
-            self.set_attachment_lambda(l);
+        if s.joints.is_empty() {
+            if let Some(l) = s.attachment {
+                self.set_joint_multipliers(super::RopeEnd::Last, [l, 0.0]);
+            }
+        } else {
+            for (e, l) in ends.into_iter().zip(&s.joints) {
+                self.set_joint_multipliers(e, *l);
+            }
         }
         self.steps = s.steps;
         self.last_hs = s.last_substep;

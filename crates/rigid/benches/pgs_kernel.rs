@@ -15,7 +15,9 @@
 //! coloured kernel including its colouring, gather and scatter; its sweep alone is
 //! `(t(sweeps_20_coloured_lanes) - t(sweeps_1_coloured_lanes)) / (19 contacts)`. The contact
 //! count is printed once per problem. Criterion's throughput of the multi-sweep entries
-//! counts contact-sweeps including the fixed part.
+//! counts contact-sweeps including the fixed part. After the rotating group, the sweep alone
+//! with rotation and without it on the same rows, interleaved (`interleaved`): the like for
+//! like ratio when the machine's load drifts between criterion's entries.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -108,7 +110,63 @@ fn pgs_kernel(c: &mut Criterion) {
             });
         }
         g.finish();
+        if rotation {
+            interleaved(&rows, &v, &w, &omega, &inv_i);
+        }
     }
+}
+
+/// The sweep alone, like for like on a loaded machine: on the rotating problem's rows, the
+/// lane-parallel kernel's one-sweep and 20-sweep solves with rotation and with it off (the
+/// same rows, angular velocities and inertias left out), run interleaved in 15 rounds; each
+/// one's fastest round (thread CPU time) gives `(t20 - t1) / (19 contacts)`, printed with
+/// their ratio.
+fn interleaved(
+    rows: &vsim_spook_solver::ContactRows,
+    v: &[Vec3],
+    w: &[f64],
+    omega: &[Vec3],
+    inv_i: &[f64],
+) {
+    let forms = [(1u32, true), (20, true), (1, false), (20, false)];
+    let mut solvers: Vec<ContactSolver> = forms.iter().map(|_| ContactSolver::new()).collect();
+    let mut best = [f64::INFINITY; 4];
+    let (mut r, mut vel, mut om) = (rows.clone(), v.to_vec(), omega.to_vec());
+    for _ in 0..15 {
+        for (k, &(sweeps, rot)) in forms.iter().enumerate() {
+            let settings = ContactSettings {
+                method: ContactMethod::Pgs,
+                iterations: sweeps,
+                ..ContactSettings::default()
+            };
+            r.clone_from(rows);
+            vel.copy_from_slice(v);
+            om.copy_from_slice(omega);
+            let (om, ii): (&mut [Vec3], &[f64]) = if rot {
+                (&mut om, inv_i)
+            } else {
+                (&mut [], &[])
+            };
+            let mut bodies = ContactBodies {
+                v: &mut vel,
+                inv_mass: w,
+                omega: om,
+                inv_inertia: ii,
+            };
+            let t0 = thread_cpu();
+            black_box(solvers[k].solve(&mut r, &mut bodies, &settings));
+            best[k] = best[k].min((thread_cpu() - t0).as_secs_f64());
+        }
+    }
+    let per = |t1: f64, t20: f64| (t20 - t1) / (19.0 * rows.len() as f64) * 1e9;
+    let (rot, lin) = (per(best[0], best[1]), per(best[2], best[3]));
+    println!(
+        "pgs_kernel pit_10k_rot rows ({} contacts), interleaved, fastest of 15 rounds: \
+         coloured lane-parallel sweep {rot:.1} ns per contact per sweep with rotation, \
+         {lin:.1} ns without ({:.2}x)",
+        rows.len(),
+        rot / lin
+    );
 }
 
 /// Threads (feature `parallel`): whole steps of the settled 10k pit (rotation off and on, 20

@@ -1,10 +1,14 @@
-//! No heap allocation inside a step once a scene is built and warmed up: every shipped scene,
-//! through the runner, counted by a counting global allocator.
+//! No heap allocation inside a step once a scene is built: every shipped scene from its first
+//! step, through the runner, counted by a counting global allocator.
 //!
 //! One test in this binary, so no other test's allocations are counted with it.
 
 use std::path::Path;
 use vsim::runner::{Scene, World};
+
+/// Steps of each shipped scene counted from the first (the former warm-up of 240 and 900
+/// steps plus the 60 measured).
+const STEPS: usize = 300;
 
 #[test]
 fn shipped_scenes_step_without_allocating() {
@@ -22,43 +26,37 @@ fn shipped_scenes_step_without_allocating() {
     });
     assert_eq!(probe.count_total, 1);
     let mut report = Vec::new();
+    // From the first step on: every system reserved its buffers from the scene's size when
+    // it was built, so a step allocates nothing, with one stated exception: a step in which
+    // the rigid spheres' contact solver analyses a directly solved island's new contact
+    // pattern (`StepReport::analyses`; the factor's fill depends on the pattern) may grow
+    // that island's factor. Such steps are counted apart and every other step must allocate
+    // nothing. No scene gets a warm-up.
     for path in &names {
         let scene = Scene::load(path).expect("shipped scene");
         let mut world = World::new(&scene).expect("builds");
-        // Warm-up: buffers grow to the scene's working size (a pile's contact count rises while
-        // it forms), then stay. The ball-on-rope pile is still forming at 240 steps (at steps
-        // 240..300 its rigid spheres allocate first-use contact buffers: 4 times coupled, 28
-        // times with the `[[couple]]` removed; both 0 at 900..960): it warms up for 900.
-        // The coupled `ball_into_cloth` and `rope_swing_pile` still meet first contacts at
-        // 240..300 (the ball lands, the draped rope finds new spheres): 900 too. `cloth_on_pile`'s
-        // pile still forms at 240..300 since restitution's time-of-impact rows (2 allocations,
-        // 6 656 bytes: contact buffers reaching a new size); 0 at 900..960.
-        let warm_up = if [
-            "rope_ball_pile.toml",
-            "rope_swing_pile.toml",
-            "ball_into_cloth.toml",
-            "cloth_on_pile.toml",
-        ]
-        .iter()
-        .any(|n| path.ends_with(n))
-        {
-            900
-        } else {
-            240
-        };
-        for _ in 0..warm_up {
-            world.step().expect("no divergence in a shipped scene");
-        }
-        let info = allocation_counter::measure(|| {
-            for _ in 0..60 {
-                world.step().expect("no divergence in a shipped scene");
+        let (mut other, mut other_bytes, mut first) = (0, 0, None);
+        let (mut analysing, mut analysing_allocs) = (0, 0);
+        for step in 0..STEPS {
+            let mut analyses = 0;
+            let info = allocation_counter::measure(|| {
+                let r = world.step().expect("no divergence in a shipped scene");
+                analyses = r.analyses;
+            });
+            if analyses > 0 {
+                analysing += 1;
+                analysing_allocs += info.count_total;
+            } else if info.count_total > 0 {
+                other += info.count_total;
+                other_bytes += info.bytes_total;
+                first.get_or_insert(step + 1);
             }
-        });
+        }
         report.push(format!(
-            "{}: {} allocations, {} bytes over 60 steps",
+            "{}: {other} allocations, {other_bytes} bytes over {STEPS} steps from the first \
+             (first at step {first:?}); {analysing_allocs} allocations in the {analysing} \
+             steps that analysed a new direct-island pattern",
             path.file_name().unwrap().to_string_lossy(),
-            info.count_total,
-            info.bytes_total
         ));
     }
     // A planned scene: the cloth substeps inside each step (the planner allocates while it
@@ -72,19 +70,17 @@ fn shipped_scenes_step_without_allocating() {
         let plan = vsim::runner::plan::plan(&scene, &world, 300);
         plan.apply(&mut world).expect("its own plan");
         assert!(world.spring_method("cloth").is_some_and(|(_, s)| s > 1));
-        for _ in 0..240 {
-            world.step().expect("no divergence");
-        }
         let info = allocation_counter::measure(|| {
-            for _ in 0..60 {
+            for _ in 0..STEPS {
                 world.step().expect("no divergence");
             }
         });
         report.push(format!(
-            "cloth_cuboid.toml planned: {} allocations, {} bytes over 60 steps",
+            "cloth_cuboid.toml planned: {} allocations, {} bytes over {STEPS} steps from the first",
             info.count_total, info.bytes_total
         ));
     }
+    eprintln!("{}", report.join("\n"));
     let bad: Vec<_> = report
         .iter()
         .filter(|r| !r.contains(": 0 allocations"))

@@ -557,8 +557,8 @@ fn scenes_over_the_memory_limit_are_refused_before_allocating() {
     .unwrap();
     for (scene, field) in [
         (&thirty, "ropes[0].particles"),
-        // The largest item is named: the rigid pit (7 000 B a sphere) over the particle one
-        // (6 200 B).
+        // The largest item is named: the rigid pit (10 000 B a sphere) over the particle one
+        // (8 000 B).
         (&caps, "rigid.random[0].count"),
         (&pit, "rigid.random[0].count"),
     ] {

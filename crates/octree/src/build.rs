@@ -15,6 +15,11 @@ const DUP_LIMIT_X4: usize = 8;
 const ENTRY_BUDGET: usize = 6;
 const ENTRY_SLACK: usize = 4096;
 
+/// The most entries a tree over `n` indexed spheres stores: `6 n + 4096`.
+pub(crate) fn entry_budget(n: usize) -> usize {
+    ENTRY_BUDGET.saturating_mul(n).saturating_add(ENTRY_SLACK)
+}
+
 /// `CHILD_SET[bits]`: the set (bit `k` = child `k`) of children a box overlaps, where bit `a` of
 /// `bits` says "box min < mid on axis a" (overlaps the low half) and bit `3 + a` says
 /// "box max >= mid on axis a" (overlaps the high half).
@@ -132,7 +137,7 @@ impl Octree {
         });
         self.scratch_bits.resize(n, 0);
         let mut total = n;
-        let budget = ENTRY_BUDGET.saturating_mul(n).saturating_add(ENTRY_SLACK);
+        let budget = entry_budget(n);
         self.build_node(0, 0, 0, n, &mut total, budget);
     }
 

@@ -181,6 +181,17 @@ impl CoherentPairs {
         }
     }
 
+    /// Room for calls over up to `n` spheres with up to `pairs` candidate pairs (the tree as
+    /// [`Octree::reserve`]; the candidates' and the caller's pair buffers are as large as the
+    /// pairs reported, which only the caller can bound).
+    pub fn reserve(&mut self, n: usize, pairs: usize) {
+        self.tree.reserve(n);
+        self.anchors.reserve(n);
+        self.indexable.reserve(n);
+        self.fat.reserve(n);
+        self.candidates.reserve(pairs);
+    }
+
     fn rebuild(&mut self, spheres: &[Sphere]) {
         self.rebuilds += 1;
         self.anchors.clear();

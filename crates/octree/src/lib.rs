@@ -269,6 +269,34 @@ impl Octree {
         self.parallel = on;
     }
 
+    /// Room for builds over up to `n` spheres, reserved once (for a system that builds its
+    /// tree every step and must not allocate inside a step):
+    /// - exactly the worst case of the per-sphere buffers (keys, boxes, the Z-ordered copies)
+    ///   and of the leaf entries (at most `6 n + 4096`, the build's entry budget);
+    /// - a stated bound of the rest, which a build beyond it grows: `8 s + 1` nodes and
+    ///   `7 s + 1` leaves for `s = 4 ceil(n / (split_threshold + 1)) + 8` splits (a tree whose leaves
+    ///   are a quarter full), and `3 n + 8 (max_depth + 1)` build scratch entries (the path's
+    ///   children at a duplication of 2).
+    ///
+    /// [`Octree::pairs`]' output is the caller's buffer and is not reserved here.
+    pub fn reserve(&mut self, n: usize) {
+        let entries = crate::build::entry_budget(n);
+        let splits = 4 * n.div_ceil(self.config.split_threshold + 1) + 8;
+        let scratch = 3 * n + 8 * (self.config.max_depth as usize + 1);
+        self.keys.reserve(n);
+        self.keys_tmp.reserve(n);
+        self.boxes.reserve(n);
+        self.sorted_spheres.reserve(n);
+        self.sorted_ids.reserve(n);
+        self.leaf_spheres.reserve(entries);
+        self.leaf_ids.reserve(entries);
+        self.leaf_masks.reserve(entries);
+        self.nodes.reserve(8 * splits + 1);
+        self.leaves.reserve(7 * splits + 1);
+        self.scratch_ids.reserve(scratch);
+        self.scratch_bits.reserve(scratch);
+    }
+
     /// An empty octree, rejecting an invalid configuration.
     ///
     /// # Errors

@@ -38,6 +38,10 @@ pub struct StepReport {
     /// What the rigid spheres' contact solver did in the step's last substep (islands, which
     /// were solved directly), when the scene has `[rigid]`.
     pub rigid_solve: Option<vsim_spook_solver::ContactStats>,
+    /// Symbolic analyses of the rigid spheres' directly solved islands in the step (all
+    /// substeps): each a contact pattern new to its cached factor, the one work of a step that
+    /// may allocate (the factor's fill depends on the pattern).
+    pub analyses: usize,
     /// The step's phase times summed over the systems that time them (zero unless
     /// [`World::set_timings`] is on; per system: [`World::for_each_phase_times`]).
     pub phases: vsim_math::PhaseTimes,
@@ -217,7 +221,7 @@ impl World {
         let collide = (!scene.collide.is_empty()).then(|| {
             crate::couple::SphereContacts::new(scene.collide.clone(), !scene.couple.is_empty())
         });
-        Ok(Self {
+        let mut world = Self {
             collide,
             systems,
             dt0: scene.dt,
@@ -229,7 +233,11 @@ impl World {
             time: 0.0,
             time_base: 0.0,
             step_base: 0,
-        })
+        };
+        world
+            .prepare_collide()
+            .map_err(|e| rejected(scene, "collide", &e))?;
+        Ok(world)
     }
 
     /// Advances every system by one time step: each system's `begin_step` in the one order,

@@ -74,6 +74,7 @@ impl RigidSpheres {
         }
         let out = &mut s.stats;
         out.iterations += st.sweeps;
+        out.analyses += st.analyses;
         out.residual = st.residual;
         out.direct_rows = st.direct_rows;
         out.solve = st;

@@ -19,6 +19,11 @@ pub struct StepStats {
     /// What the contact solver did in the last substep: islands, which were solved directly,
     /// symbolic analyses, factorisations, dependent rows, fallbacks.
     pub solve: ContactStats,
+    /// Symbolic analyses of directly solved islands in the step (all substeps): an island
+    /// whose contact pattern is new to its cached factor. The one place a step may allocate
+    /// after the build (the factor's fill depends on the pattern; see
+    /// `ContactSolver::reserve`).
+    pub analyses: usize,
     /// `sqrt(sum_k (D_kk dlambda_k)^2)` over the normal rows of the Gauss–Seidel islands in
     /// the last sweep of the last substep (zero at a fixed point of the projected map).
     pub residual: Real,

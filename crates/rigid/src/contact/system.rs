@@ -119,7 +119,12 @@ impl RigidSpheres {
             t_last: Vec::with_capacity(n + 1),
             speed: Vec::with_capacity(n + 1),
             found: Vec::with_capacity(n + 1),
-            solver: ContactSolver::new(),
+            solver: {
+                // Every contact a row, every sphere and the static anchor a solver body.
+                let mut solver = ContactSolver::new();
+                solver.reserve(cap + n, n + 1, config.method(), config.rotation);
+                solver
+            },
             stats: StepStats::default(),
             h: 0.0,
         };
@@ -130,7 +135,11 @@ impl RigidSpheres {
             b,
             time: 0.0,
             steps: 0,
-            tree: Octree::new(config.octree),
+            tree: {
+                let mut tree = Octree::new(config.octree);
+                tree.reserve(n);
+                tree
+            },
             s,
             energy_ref: 0.0,
             energy_scale: 0.0,

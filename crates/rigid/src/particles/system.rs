@@ -2,7 +2,7 @@ use std::collections::BinaryHeap;
 
 use vsim_math::{Real, Sphere, Vec3};
 use vsim_octree::CoherentPairs;
-use vsim_spook_solver::{ContactRows, ContactSolver};
+use vsim_spook_solver::{ContactMethod, ContactRows, ContactSolver};
 
 use super::events::Event;
 use super::rest::Contact;
@@ -79,6 +79,11 @@ pub(crate) struct Scratch {
 
 impl Scratch {
     fn with_capacity(n: usize, walls: usize) -> Self {
+        // The resting pass's rows and solver bodies: a pair contact for every stored pair
+        // (`8 n`) and a row and a static body for a sphere on each wall.
+        let rows = 8 * n + walls * n.min(1024);
+        let mut solver = ContactSolver::new();
+        solver.reserve(rows, n + walls * n.min(1024), ContactMethod::Pgs, false);
         Self {
             swept: vec![Sphere::new(Vec3::ZERO, 0.0); n],
             pairs: Vec::with_capacity(8 * n),
@@ -95,7 +100,7 @@ impl Scratch {
             query: Vec::with_capacity(64),
             contacts: Vec::with_capacity(8 * n + walls * n.min(1024)),
             rows: ContactRows::with_capacity(8 * n + walls * n.min(1024)),
-            solver: ContactSolver::new(),
+            solver,
             vbuf: Vec::with_capacity(n + walls * n.min(1024)),
             wbuf: Vec::with_capacity(n + walls * n.min(1024)),
             warm: Vec::with_capacity(8 * n + walls * n.min(1024)),
@@ -147,7 +152,15 @@ impl ParticleSystem {
             ),
             s: Scratch::with_capacity(n, walls.len()),
             walls,
-        })
+        }
+        .reserved())
+    }
+
+    /// The broad phase's buffers reserved for the system's spheres and `8 n` pairs.
+    fn reserved(mut self) -> Self {
+        let n = self.len();
+        self.tree.reserve(n, 8 * n);
+        self
     }
 
     crate::spheres::sphere_accessors!();

@@ -55,6 +55,17 @@ use super::surface::{self, INTERIOR, SurfaceRow, closest_on_segment, closest_on_
 use crate::scene::{CollidingParticles, Collision, SphereSet};
 use vsim_spook_solver::Rope;
 
+/// The SPOOK coefficients of the contact rows for a step of length `h`: the rigid system's
+/// `compliance` and `relaxation` over one substep of `h` (docs/physics.md#spook-parameters).
+///
+/// # Errors
+/// The parameter that is out of range, by name (a step length that is not finite and `> 0`,
+/// a negative compliance or relaxation), as the message.
+pub(crate) fn spook_params(h: Real, cfg: &RigidConfig) -> Result<SpookParams, String> {
+    SpookParams::substep(h, 1, cfg.compliance, cfg.relaxation)
+        .map_err(|e| format!("contact rows' SPOOK parameters: {e}"))
+}
+
 /// The particle–sphere contact pass of a world with `[[collide]]` entries.
 #[derive(Debug)]
 pub(crate) struct SphereContacts {
@@ -182,7 +193,7 @@ pub(crate) struct SphereSystems<'a> {
 impl SphereSystems<'_> {
     /// The contact parameters: the rigid system's configuration, or (particle-system spheres
     /// only) the rigid defaults with the particle system's gravity.
-    fn config(&self) -> RigidConfig {
+    pub(crate) fn config(&self) -> RigidConfig {
         match (&self.rigid, &self.particles) {
             (Some(rb), _) => *rb.config(),
             (None, Some(p)) => RigidConfig {
@@ -234,6 +245,94 @@ impl SphereContacts {
             contacts: 0,
             reserved: false,
         }
+    }
+
+    /// Reserves every buffer a pass needs for the world's systems, once, when the world is
+    /// built (so no step allocates them): a body for every sphere and particle, four contact
+    /// rows per particle (a cloth draping over a pile, a rope on several spheres), the
+    /// spheres' broad phase, the contact solver for those rows and bodies, the surface
+    /// features (`surface = true`: the cloth's triangles and unique edges, a rope's links)
+    /// and about one surface row per particle. Four rows per particle is a stated bound: a
+    /// pass with more contacts grows the rows inside its step.
+    pub(crate) fn reserve(
+        &mut self,
+        spheres: &SphereSystems<'_>,
+        cloth: Option<&SpringSystem>,
+        ropes: &[Rope],
+    ) {
+        if self.reserved {
+            return;
+        }
+        let rigid = spheres.rigid.as_deref().filter(|_| self.uses[0]);
+        let parts_sys = spheres.particles.as_deref().filter(|_| self.uses[1]);
+        let rotation = rigid.is_some_and(|rb| rb.config().rotation);
+        let ns = rigid.map_or(0, RigidSpheres::len) + parts_sys.map_or(0, ParticleSystem::len);
+        let mut np = 0;
+        for (k, e) in self.entries.iter().enumerate() {
+            let len = match e.particles {
+                CollidingParticles::Cloth => cloth.map_or(0, |c| c.positions().len()),
+                CollidingParticles::Rope(r) => ropes.get(r).map_or(0, |r| r.positions().len()),
+            };
+            self.px0[k].reserve(len);
+            self.pv0[k].reserve(len);
+            np += len;
+        }
+        let nb = ns + np;
+        for v in [
+            &mut self.v,
+            &mut self.v_in,
+            &mut self.omega,
+            &mut self.omega_in,
+            &mut self.sx0,
+            &mut self.sv0,
+        ] {
+            v.reserve(nb);
+        }
+        self.w.reserve(nb);
+        self.sr.reserve(ns);
+        self.grown.reserve(ns);
+        self.tree.reserve(ns);
+        self.inv_inertia.reserve(nb);
+        self.owner.reserve(np);
+        self.body_of.reserve(np);
+        self.found.reserve(ns.max(64));
+        self.rows = ContactRows::with_capacity(4 * np);
+        self.solver
+            .reserve(4 * np, nb, ContactMethod::Pgs, rotation);
+        for (k, e) in self.entries.iter().enumerate() {
+            if !e.surface {
+                continue;
+            }
+            let f = &mut self.features[k];
+            match e.particles {
+                CollidingParticles::Cloth => {
+                    if let Some(c) = cloth {
+                        f.extend_from_slice(c.triangles());
+                        let mut edges: Vec<[u32; 3]> = c
+                            .triangles()
+                            .iter()
+                            .flat_map(|t| {
+                                [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]]
+                                    .map(|[a, b]| [a.min(b), a.max(b), u32::MAX])
+                            })
+                            .collect();
+                        edges.sort_unstable();
+                        edges.dedup();
+                        f.extend_from_slice(&edges);
+                    }
+                }
+                CollidingParticles::Rope(r) => {
+                    if let Some(r) = ropes.get(r) {
+                        let n = r.positions().len() as u32;
+                        f.extend((1..n).map(|i| [i - 1, i, u32::MAX]));
+                    }
+                }
+            }
+        }
+        if self.features.iter().any(|f| !f.is_empty()) {
+            self.surface.reserve(np);
+        }
+        self.reserved = true;
     }
 
     /// Whether the ropes step after the spheres (a rope hangs on one).
@@ -293,70 +392,8 @@ impl SphereContacts {
         self.nr = nr;
         self.ns = ns;
         let rotation = rigid.is_some_and(|rb| rb.config().rotation);
-        let p = SpookParams::substep(h, 1, cfg.compliance, cfg.relaxation).unwrap_or(SpookParams {
-            a: 0.0,
-            b: 0.0,
-            sigma: 0.0,
-        });
+        let p = spook_params(h, &cfg).map_err(|e| ("collide", e))?;
         let g = cfg.gravity;
-        if !self.reserved {
-            // Room for every particle as a body with four contacts, once: a cloth draping over
-            // a pile grows its contacts for many steps.
-            let np: usize = self.px0.iter().map(Vec::len).sum();
-            let nb = ns + np;
-            for v in [
-                &mut self.v,
-                &mut self.v_in,
-                &mut self.omega,
-                &mut self.omega_in,
-                &mut self.sx0,
-                &mut self.sv0,
-            ] {
-                v.reserve(nb);
-            }
-            self.w.reserve(nb);
-            self.sr.reserve(ns);
-            self.inv_inertia.reserve(nb);
-            self.owner.reserve(np);
-            self.found.reserve(64);
-            self.rows = ContactRows::with_capacity(4 * np);
-            for (k, e) in self.entries.iter().enumerate() {
-                if !e.surface {
-                    continue;
-                }
-                let f = &mut self.features[k];
-                match e.particles {
-                    CollidingParticles::Cloth => {
-                        if let Some(c) = cloth.as_deref() {
-                            f.extend_from_slice(c.triangles());
-                            let mut edges: Vec<[u32; 3]> = c
-                                .triangles()
-                                .iter()
-                                .flat_map(|t| {
-                                    [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]]
-                                        .map(|[a, b]| [a.min(b), a.max(b), u32::MAX])
-                                })
-                                .collect();
-                            edges.sort_unstable();
-                            edges.dedup();
-                            f.extend_from_slice(&edges);
-                        }
-                    }
-                    CollidingParticles::Rope(r) => {
-                        if let Some(r) = ropes.get(r) {
-                            let n = r.positions().len() as u32;
-                            f.extend((1..n).map(|i| [i - 1, i, u32::MAX]));
-                        }
-                    }
-                }
-            }
-            // About one surface row per particle in contact (a sphere on a cloth touches one
-            // face and a few edges, near as many particles); more grow on demand.
-            if self.features.iter().any(|f| !f.is_empty()) {
-                self.surface.reserve(np);
-            }
-            self.reserved = true;
-        }
         // The spheres have not stepped: their start state, then `v0 + h g` for the solve.
         self.sx0.clear();
         self.sv0.clear();
@@ -723,4 +760,41 @@ impl SphereContacts {
         }
         Ok(())
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::spook_params;
+    use vsim_rigid::RigidConfig;
+    use vsim_spook_solver::Relaxation;
+
+    /// An invalid SPOOK parameter is an error naming it (formerly a silent fallback to zero
+    /// stabilisation); valid ones give the rigid system's own coefficients.
+    #[test]
+    fn invalid_spook_parameters_are_named() {
+        let cfg = RigidConfig::default();
+        let p = spook_params(0.01, &cfg).unwrap();
+        assert_eq!(
+            p,
+            vsim_spook_solver::SpookParams::substep(0.01, 1, cfg.compliance, cfg.relaxation)
+                .unwrap()
+        );
+        assert!(p.a > 0.0 && p.b > 0.0);
+        let e = spook_params(0.0, &cfg).unwrap_err();
+        assert!(e.contains("time step h"), "{e}");
+        let bad = RigidConfig {
+            relaxation: Relaxation::Time(-1.0),
+            ..cfg
+        };
+        let e = spook_params(0.01, &bad).unwrap_err();
+        assert!(e.contains("relaxation"), "{e}");
+        let bad = RigidConfig {
+            compliance: Real::NAN,
+            ..cfg
+        };
+        let e = spook_params(0.01, &bad).unwrap_err();
+        assert!(e.contains("compliance"), "{e}");
+    }
+
+    use vsim_math::Real;
 }

@@ -7,18 +7,19 @@
 //!
 //! | item | bytes | measured (peak, counting allocator) |
 //! |---|---|---|
-//! | particle-system sphere | 6 200 | 2 300–2 700 (pits of 2 000–32 000, 5 steps); 3 530 (5 000-sphere pit, 30 steps) and 4 060 (`pit_300`, 60 steps) with the frame-coherent broad phase; 4 100 and 4 960 (the same two) with the resting pass on the contact solver's SoA rows and solver bodies |
-//! | rigid sphere | 7 000 | 3 380–3 480 (pits of 1 000–32 000, with and without rotation); 4 600 (`rigid_pit_10k`) and 4 570 (5 000, rotation) with the contact solver's SoA rows and islands; 5 540 (`rigid_pit_10k`) with the coloured contact kernel's row blocks and solver bodies |
+//! | particle-system sphere | 8 000 | 6 010 (5 000-sphere pit, 30 steps) and 7 780 (`pit_300`, 60 steps) with every buffer reserved at the build (the resting pass's solver and kernel for `8 n` rows plus a row per sphere and wall, the octree's worst-case entries); before: 2 300–2 700 (pits of 2 000–32 000, 5 steps); 3 530 (5 000-sphere pit, 30 steps) and 4 060 (`pit_300`, 60 steps) with the frame-coherent broad phase; 4 100 and 4 960 (the same two) with the resting pass on the contact solver's SoA rows and solver bodies |
+//! | rigid sphere | 10 000 | 8 560 (5 000, rotation) and 8 420 (`rigid_pit_10k`), 30 and 60 steps, with the contact solver, its islands and the kernel's row blocks reserved at the build for `9 n + 64` rows; before: 3 380–3 480 (pits of 1 000–32 000, with and without rotation); 4 600 (`rigid_pit_10k`) and 4 570 (5 000, rotation) with the contact solver's SoA rows and islands; 5 540 (`rigid_pit_10k`) with the coloured contact kernel's row blocks and solver bodies |
 //! | cloth particle, explicit or symplectic Euler | 800 | 618–624 (grids of 50² to 200², bend springs on) |
 //! | cloth particle, implicit Euler | 1 600 | 1 204–1 221 (same grids) |
 //! | rope particle | 1 250 | 920 (Gauss–Seidel) – 989 (direct), ropes of 10³–10⁵ |
 //! | `[springs]` particle, and link | 160 each | 224 per particle + link (chains of 1 000 and 4 000) |
-//! | particle in a `[[collide]]` entry | 1 150 | 880–914 (`ball_into_cloth` at 21² and 51², triangles on); 693–731 with `surface = false` |
+//! | particle in a `[[collide]]` entry | 1 500 | 1 210 (`ball_into_cloth`, 21², with the pass's solver and kernel reserved at the build for 4 rows a particle); before: 880–914 (`ball_into_cloth` at 21² and 51², triangles on); 693–731 with `surface = false` |
 //!
 //! The per-item figures are those measurements rounded up by about 25 % (they are fitted, on
 //! the sizes named; `tests/memory_estimate.rs` checks the estimate against the measured peak on
-//! other sizes and on the shipped scenes). A step allocates nothing, so the peak is reached
-//! when the world is built and the first steps have grown the contact buffers.
+//! other sizes and on the shipped scenes). A step allocates nothing (each system reserves its buffers
+//! from the scene's size when it is built; a directly solved island's new contact pattern is
+//! the stated exception), so the peak is reached when the world is built.
 //!
 //! The estimate is of heap allocated, which bounds the resident set from above: reserved but
 //! untouched capacity is not resident. Peak RSS of `vsim run --steps 5` (release build, loaded
@@ -35,13 +36,14 @@ use std::fmt;
 pub const PARSE_BYTES_PER_BYTE: u64 = 70;
 /// Bytes every world holds whatever its size (measured: 1–60 KiB for the small shipped scenes,
 /// about 0.9 MiB of octree for a 2 000-sphere pit, which the per-sphere figures cover).
-pub const FIXED_BYTES: u64 = 256 << 10;
+pub const FIXED_BYTES: u64 = 512 << 10;
 /// Per particle-system sphere.
-pub const PARTICLE_BYTES: u64 = 6_200;
+pub const PARTICLE_BYTES: u64 = 8_000;
 /// Per rigid sphere (raised from 7 000 when the substep's impact buffers and the kernel's
-/// per-row buffers brought a 5 000-sphere rotating pit to 7 100 measured; the `rigid_pit_10k`
-/// ratio above was taken at 7 000).
-pub const RIGID_BYTES: u64 = 8_000;
+/// per-row buffers brought a 5 000-sphere rotating pit to 7 100 measured, and from 8 000 when
+/// the contact solver's buffers were reserved at the build: 8 560 measured; the
+/// `rigid_pit_10k` RSS ratio above was taken at 7 000).
+pub const RIGID_BYTES: u64 = 10_000;
 /// Per cloth particle with an explicit integrator.
 pub const CLOTH_EXPLICIT_BYTES: u64 = 800;
 /// Per cloth particle with implicit Euler (the sparse matrix and the CG vectors).
@@ -50,7 +52,7 @@ pub const CLOTH_IMPLICIT_BYTES: u64 = 1_600;
 pub const ROPE_BYTES: u64 = 1_250;
 /// Per cloth or rope particle of a `[[collide]]` entry (the contact pass's bodies, rows,
 /// start state and surface features).
-pub const COLLIDE_BYTES: u64 = 1_150;
+pub const COLLIDE_BYTES: u64 = 1_500;
 /// Per `[springs]` particle and per link.
 pub const SPRING_ITEM_BYTES: u64 = 160;
 

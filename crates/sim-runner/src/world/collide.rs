@@ -43,6 +43,19 @@ fn parts(
 }
 
 impl World {
+    /// Reserves the contact pass's buffers for the built systems and checks its SPOOK
+    /// parameters at the scene's step (an error names the parameter).
+    pub(super) fn prepare_collide(&mut self) -> Result<(), String> {
+        let Some(mut c) = self.collide.take() else {
+            return Ok(());
+        };
+        let (spheres, cloth, ropes) = parts(&mut self.systems);
+        let checked = crate::couple::contacts::spook_params(self.dt, &spheres.config()).map(drop);
+        c.reserve(&spheres, cloth.as_deref(), ropes);
+        self.collide = Some(c);
+        checked
+    }
+
     /// The systems' steps around the particle–sphere contacts (module docs).
     pub(super) fn step_colliding(&mut self, report: &mut StepReport) -> Result<(), Failure> {
         let Some(mut c) = self.collide.take() else {

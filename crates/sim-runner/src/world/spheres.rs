@@ -151,6 +151,7 @@ impl System for Rigid {
         report.candidate_pairs += s.candidate_pairs;
         report.iterations += s.iterations;
         report.rigid_solve = Some(s.solve);
+        report.analyses += s.analyses;
         self.phases = s.phases;
         report.phases += s.phases;
         report.max_penetration = report.max_penetration.max(s.max_penetration);

@@ -56,6 +56,19 @@ impl Islands {
         self.info.len()
     }
 
+    /// Room for `rows` rows over `bodies` bodies: every buffer at its largest for that size
+    /// (at most one island per row).
+    pub fn reserve(&mut self, rows: usize, bodies: usize) {
+        for v in [&mut self.parent, &mut self.island_of_root, &mut self.stamp] {
+            v.reserve(bodies);
+        }
+        self.deg.reserve(bodies.max(rows));
+        self.start.reserve(rows + 1);
+        self.rows.reserve(rows);
+        self.row_island.reserve(rows);
+        self.info.reserve(rows);
+    }
+
     /// Rows of island `i`.
     pub fn rows_of(&self, i: usize) -> &[u32] {
         &self.rows[self.start[i]..self.start[i + 1]]

@@ -237,6 +237,31 @@ fn dynamic(bodies: &ContactBodies<'_>, i: usize) -> bool {
 }
 
 impl Kernel {
+    /// Room for a load of `rows` rows over `bodies` bodies: the per-body and per-row buffers
+    /// at their largest for that size, the blocks for every colour's rows packed
+    /// (`rows / LANES + COLOURS + 1`; a load whose rows overflow the 32 colours, one row a
+    /// block, may grow them), with `rotation` the blocks' rotation terms.
+    pub fn reserve(&mut self, rows: usize, bodies: usize, rotation: bool) {
+        self.slot.reserve(bodies);
+        self.bodies.reserve(bodies + 2);
+        self.mask.reserve(bodies + 2);
+        self.lin.reserve(bodies + 2);
+        for v in [&mut self.pairs, &mut self.coloured_pairs] {
+            v.reserve(rows);
+        }
+        self.pos.reserve(rows);
+        self.colour_of.reserve(rows);
+        self.colour_count.reserve(COLOURS + 1);
+        self.colour_start.reserve(COLOURS + 2);
+        self.cursor.reserve(COLOURS + 1);
+        let blocks = rows.div_ceil(LANES) + COLOURS + 1;
+        self.blocks.reserve(blocks);
+        self.xi.reserve(blocks);
+        if rotation {
+            self.rot_blocks.reserve(blocks);
+        }
+    }
+
     /// Colours the rows `idx` (prepared, warm start applied) and gathers them and the bodies.
     ///
     /// The colouring is a function of the rows' solver-body pairs alone (and of which bodies

@@ -279,6 +279,23 @@ impl ContactSolver {
         Self::default()
     }
 
+    /// Room for solves of up to `rows` rows over `bodies` bodies (statics included) by
+    /// `method`, so that such a solve allocates nothing in its islands (not built by
+    /// [`ContactMethod::Pgs`]), its Gauss–Seidel index and the coloured kernel (`rotation`:
+    /// the kernel's rotation terms too). Bounded by the sizes, not by the contact graph: what
+    /// stays unbounded is a directly solved island's analysis (its factor's fill depends on
+    /// the island's pattern; it is made at the first solve of a pattern, counted in
+    /// [`ContactStats::analyses`], and reused while the pattern stays) and a kernel load whose
+    /// rows overflow the 32 colours (one row a block).
+    pub fn reserve(&mut self, rows: usize, bodies: usize, method: ContactMethod, rotation: bool) {
+        if method != ContactMethod::Pgs {
+            self.islands.reserve(rows, bodies);
+            self.direct_of_island.reserve(rows);
+        }
+        self.pgs_idx.reserve(rows);
+        self.kernel.reserve(rows, bodies, rotation);
+    }
+
     /// What the next solve inherits from the previous ones (see [`SolverMemory`]).
     #[must_use]
     pub fn memory(&self) -> SolverMemory {

@@ -613,7 +613,7 @@ fn scenes_over_the_memory_limit_are_refused_before_allocating() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(
-        out.contains("memory: about 119.459 MiB") && out.contains("ropes[0].particles"),
+        out.contains("memory: about 119.709 MiB") && out.contains("ropes[0].particles"),
         "{out}"
     );
     let o = vsim()

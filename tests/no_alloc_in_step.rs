@@ -49,9 +49,14 @@ fn shipped_scenes_step_without_allocating() {
         for _ in 0..warm_up {
             world.step().expect("no divergence in a shipped scene");
         }
+        // Chain islands solved exactly in the window (the elastic gas forms new ones every
+        // step: its pairs and short chains of touching spheres, solved with one factor
+        // reserved from the scene size, `ContactSolver::with_capacity`).
+        let mut chains = 0;
         let info = allocation_counter::measure(|| {
             for _ in 0..60 {
-                world.step().expect("no divergence in a shipped scene");
+                let r = world.step().expect("no divergence in a shipped scene");
+                chains += r.rigid_solve.map_or(0, |c| c.auto_chains);
             }
         });
         report.push(format!(
@@ -60,6 +65,13 @@ fn shipped_scenes_step_without_allocating() {
             info.count_total,
             info.bytes_total
         ));
+        if path.ends_with("rigid_gas.toml") {
+            assert!(
+                chains >= 60,
+                "rigid_gas.toml: {chains} chain islands solved exactly in 60 steps (the case \
+                 this scene covers: new chain islands under the shipped defaults)"
+            );
+        }
     }
     // A planned scene: the cloth substeps inside each step (the planner allocates while it
     // plans, before the first step; the steps do not).

@@ -526,6 +526,16 @@ fn summary(
             r.max_island_rounds,
             r.fallbacks
         );
+        if r.method == "auto" {
+            let c = &r.last;
+            let _ = writeln!(
+                o,
+                "auto         last step: {} chain islands direct, {} priced direct, {} priced \
+                 Gauss-Seidel (direct dearer than Gauss-Seidel converged), {} Gauss-Seidel \
+                 exact at its sweeps or in an impact",
+                c.auto_chains, c.auto_priced_direct, c.auto_priced_pgs, c.auto_pgs_exact
+            );
+        }
     }
     if has("rope") {
         let _ = writeln!(
@@ -578,6 +588,10 @@ fn summary_json(
             "fallbacks": r.fallbacks,
             "rounds": r.rounds,
             "max_island_rounds": r.max_island_rounds,
+            "auto_chains_last": r.last.auto_chains,
+            "auto_priced_direct_last": r.last.auto_priced_direct,
+            "auto_priced_pgs_last": r.last.auto_priced_pgs,
+            "auto_pgs_exact_last": r.last.auto_pgs_exact,
         })
     });
     let plan = s.plan.as_ref().map(|p| {

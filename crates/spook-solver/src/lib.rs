@@ -17,8 +17,8 @@ mod solver;
 mod tree;
 
 pub use contact::{
-    AutoRule, ContactBodies, ContactMethod, ContactRow, ContactRows, ContactSettings,
-    ContactSolver, ContactStats, IslandInfo, SolverMemory, contact_rhs,
+    AutoChoice, AutoPrice, AutoRule, ContactBodies, ContactMethod, ContactRow, ContactRows,
+    ContactSettings, ContactSolver, ContactStats, IslandInfo, SolverMemory, contact_rhs,
 };
 pub use dense::{DenseLdl, schur_matrix};
 pub use error::SpookError;

@@ -3,8 +3,9 @@
 //! complementarity conditions to rounding, and survives redundant rows.
 
 use vsim_math::{Real, SplitMix64, Vec3};
+use vsim_spook_solver::contact::SparseLdl;
 use vsim_spook_solver::{
-    ContactBodies, ContactMethod, ContactRow, ContactRows, ContactSettings, ContactSolver,
+    AutoRule, ContactBodies, ContactMethod, ContactRow, ContactRows, ContactSettings, ContactSolver,
 };
 
 /// A random frictionless island: `n` bodies (masses 1..1000), contacts between random pairs
@@ -207,14 +208,83 @@ fn auto_chooses_by_shape_size_and_mass_ratio() {
             inv_inertia: &[],
         };
         let mut solver = ContactSolver::new();
-        solver.solve(&mut r, &mut bodies, &ContactSettings::default());
+        let st = solver.solve(&mut r, &mut bodies, &ContactSettings::default());
         let (info, direct) = solver
             .islands()
             .max_by_key(|(i, _)| i.rows)
             .expect("an island");
         assert!(info.rows > 300 && !info.chain, "{info:?}");
         assert_eq!(direct, want_direct, "{info:?}");
+        // The run summary's counts: every island is counted once, the direct ones as chains
+        // or priced direct.
+        let counted =
+            st.auto_chains + st.auto_priced_direct + st.auto_priced_pgs + st.auto_pgs_exact;
+        assert_eq!(counted, st.islands, "{st:?}");
+        assert_eq!(
+            st.auto_chains + st.auto_priced_direct,
+            st.direct_islands,
+            "{st:?}"
+        );
+        // The prices (docs/physics.md#auto-cost-model): uniform, Gauss–Seidel is exact at 20
+        // sweeps (2 (1 + 1) = 4); 1000x, it needs 2002 and the direct solve is priced lower.
+        let p = AutoRule::default().price(&info, 20, false, None);
+        if want_direct {
+            assert!(
+                p.pgs_sweeps_needed > 2000.0 && p.direct_work < p.pgs_work,
+                "{p:?}"
+            );
+        } else {
+            assert!((p.pgs_sweeps_needed - 4.0).abs() < 1e-12, "{p:?}");
+        }
     }
+}
+
+/// Auto prices an island from the counted work of its cached analysis once it has one: the
+/// same `F` as a fresh analysis of the matrix the solve factored.
+#[test]
+fn auto_prices_a_cached_island_from_its_counted_factor() {
+    let (mut w, v0, rows) = random_island(200, 400, 8);
+    for x in w.iter_mut().take(200) {
+        *x = 1.0;
+    }
+    w[0] = 1e-3;
+    let mut r = ContactRows::with_capacity(rows.len());
+    for c in &rows {
+        r.push(c);
+    }
+    let mut v = v0.clone();
+    let mut bodies = ContactBodies {
+        v: &mut v,
+        inv_mass: &w,
+        omega: &mut [],
+        inv_inertia: &[],
+    };
+    let mut solver = ContactSolver::new();
+    let st = solver.solve(&mut r, &mut bodies, &ContactSettings::default());
+    assert_eq!(st.auto_priced_direct, 1, "{st:?}");
+    let a = solver.direct_matrix(0).expect("a direct island").clone();
+    let mut ldl = SparseLdl::default();
+    ldl.analyse(&a);
+    let (info, _) = solver.islands().max_by_key(|(i, _)| i.rows).unwrap();
+    // D's entries: the island's estimate is exact here (no two rows join the same pair) or
+    // an upper bound.
+    assert!(
+        info.d_entries >= a.row_idx.len(),
+        "{info:?} {}",
+        a.row_idx.len()
+    );
+    let counted = AutoRule::default().price(
+        &info,
+        20,
+        false,
+        Some((ldl.factor_flops(), ldl.factor_nnz())),
+    );
+    assert!(counted.counted && counted.factor_flops == ldl.factor_flops() as Real);
+    // The estimate is within the stated band of the count (0.24–1.6 on the fitted islands;
+    // this random island is not among them: a factor 10 either way).
+    let est = AutoRule::default().price(&info, 20, false, None);
+    let ratio = counted.factor_flops / est.factor_flops;
+    assert!((0.1..10.0).contains(&ratio), "counted / estimate {ratio}");
 }
 
 /// Exact friction (`friction_passes`) against closed forms: a body on a plane inclined at

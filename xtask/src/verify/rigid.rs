@@ -805,20 +805,16 @@ fn pyramid_3d_1000(_: &Path) -> Rows {
 
 /// The 20-layer plane pyramid (210 frictionless spheres, ~590 rows in one island, a
 /// hyperstatic packing: `D` is singular without the compliance floor) with a 1000× top, 60 s
-/// at h = 1/60: with `solver = "direct"` the top sinks less than 1 % of r and the kinetic
-/// energy over the last 6 s stays below 1e-8 of the potential scale (issue 11's targets).
-/// Projected Newton at the floor alone does not settle (563 rounds on the first step);
-/// continuation in the floor (1e-2, 1e-4, 1e-6, 1e-8) does. The rounds are recorded: the
-/// first step's and the most of any later step. `solver = "auto"` keeps Gauss–Seidel on
-/// islands above 512 rows, so the pyramid collapses under the shipped defaults: a
-/// documented-defect row that turns red when Auto gets it right.
+/// at h = 1/60, **shipped defaults** (`solver = "auto"`): the top sinks less than 1 % of r and
+/// the kinetic energy over the last 6 s stays below 1e-8 of the potential scale (issue 11's
+/// targets). Auto's cost model (docs/physics.md#auto-cost-model) prices the island direct
+/// (Gauss–Seidel needs ~2000 sweeps at a contact mass ratio of 1000; the direct solve costs
+/// ~6e4 row-sweeps against ~1.2e6): checked every step. Projected Newton at the floor alone
+/// does not settle (563 rounds on the first step); continuation in the floor (1e-2, 1e-4, 1e-6,
+/// 1e-8) does. The rounds are recorded: the first step's and the most of any later step.
 fn pyramid_20_layers(_: &Path) -> Rows {
     let mut rows = Rows::default();
-    let direct = RigidConfig {
-        solver: ContactMethod::Direct,
-        ..RigidConfig::default()
-    };
-    let sc = pyramid_2d(20, 1000.0, direct);
+    let sc = pyramid_2d(20, 1000.0, RigidConfig::default());
     let mut sys = sc.build().expect("builds");
     let top = sc.spheres.len() - 1;
     let (y0, r) = (sc.spheres[top].position.y, sc.spheres[top].radius);
@@ -826,6 +822,7 @@ fn pyramid_20_layers(_: &Path) -> Rows {
     let steps = (PYR_SECONDS / sc.h).round() as usize;
     let (mut sink, mut ke, mut ok) = (0.0 as Real, 0.0 as Real, true);
     let (mut first_rounds, mut later_rounds, mut fallbacks, mut continued) = (0, 0, 0, 0);
+    let mut not_direct = 0;
     for i in 0..steps {
         let Ok(st) = sys.step(sc.h) else {
             ok = false;
@@ -839,53 +836,53 @@ fn pyramid_20_layers(_: &Path) -> Rows {
         }
         fallbacks += s.fallbacks;
         continued += s.continued;
+        not_direct += usize::from(s.auto_priced_direct != 1 || s.pgs_rows > 0);
         sink = sink.max((y0 - sys.positions()[top].y) / r);
         if 10 * i >= 9 * steps {
             ke = ke.max(sys.kinetic_energy() / scale);
         }
     }
-    rows.check_true("direct: no divergence", ok).closed_form();
+    rows.check_true("auto: no divergence", ok).closed_form();
     rows.check(
-        "direct: top sink over 60 s / r",
+        "auto: top sink over 60 s / r",
         sink,
         PYR_SINK,
         Check::AtMost,
     )
     .closed_form();
     rows.check(
-        "direct: KE over the last 6 s / PE scale",
+        "auto: KE over the last 6 s / PE scale",
         ke,
         PYR_KE,
         Check::AtMost,
     )
     .closed_form();
     rows.check(
-        "direct: islands handed to Gauss-Seidel (rounds ran out) over 60 s",
+        "auto: steps whose island was not priced direct (or had Gauss-Seidel rows)",
+        not_direct as Real,
+        0.0,
+        Check::Exact,
+    )
+    .regression();
+    rows.check(
+        "auto: islands handed to Gauss-Seidel (rounds ran out) over 60 s",
         fallbacks as Real,
         0.0,
         Check::Exact,
     )
     .closed_form();
     rows.record(
-        "direct: projected-Newton rounds, first step",
+        "auto: projected-Newton rounds, first step",
         first_rounds as Real,
     );
     rows.record(
-        "direct: most projected-Newton rounds of a later step",
+        "auto: most projected-Newton rounds of a later step",
         later_rounds as Real,
     );
     rows.record(
-        "direct: island solves by continuation over 60 s",
+        "auto: island solves by continuation over 60 s",
         continued as Real,
     );
-    let o = outcome(&pyramid_2d(20, 1000.0, RigidConfig::default()), 10.0);
-    rows.check(
-        "auto (Gauss-Seidel above 512 rows): top sink over 10 s / r (fails while >= the target 0.01)",
-        o.top_sink,
-        PYR_SINK,
-        Check::AtLeast,
-    )
-    .regression();
     rows
 }
 

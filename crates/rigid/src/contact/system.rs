@@ -119,7 +119,7 @@ impl RigidSpheres {
             t_last: Vec::with_capacity(n + 1),
             speed: Vec::with_capacity(n + 1),
             found: Vec::with_capacity(n + 1),
-            solver: ContactSolver::new(),
+            solver: ContactSolver::with_capacity(n + 1, cap + n),
             stats: StepStats::default(),
             h: 0.0,
         };

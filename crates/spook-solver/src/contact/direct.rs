@@ -83,6 +83,36 @@ impl IslandFactor {
         }
     }
 
+    /// The counted `(F, nnz(L))` of the cached analysis (multiply–adds of one factorisation,
+    /// entries of `L`) if it is the analysis of the rows `isl`, else `None`.
+    pub fn counted(&self, r: &ContactRows, isl: &[u32]) -> Option<(usize, usize)> {
+        (!self.restored && self.ldl.order() == isl.len() && self.matches(r, isl))
+            .then(|| (self.ldl.factor_flops(), self.ldl.factor_nnz()))
+    }
+
+    /// Forgets the cached pattern, keeping the buffers; with `Some(pattern)`, remembers it as
+    /// floored, to be analysed at the next solve (as [`IslandFactor::restored`]).
+    pub fn reset(&mut self, floored: Option<&[[u32; 2]]>) {
+        self.key.clear();
+        if let Some(p) = floored {
+            self.key.extend_from_slice(p);
+        }
+        self.floored = floored.is_some();
+        self.restored = floored.is_some();
+        self.factored = false;
+    }
+
+    /// Reserves the buffers for chain islands of up to `rows` rows (`D` tridiagonal: at most
+    /// three entries a column, `rows - 1` in `L`).
+    pub fn reserve_chain(&mut self, rows: usize) {
+        self.key.reserve(rows);
+        self.a.col_start.reserve(rows + 1);
+        self.a.row_idx.reserve(3 * rows);
+        self.a.val.reserve(3 * rows);
+        self.factored_active.reserve(rows);
+        self.ldl.reserve(rows, rows, 2);
+    }
+
     /// Nonzeros of `L`.
     pub fn factor_nnz(&self) -> usize {
         self.ldl.factor_nnz()
@@ -113,6 +143,33 @@ pub(crate) struct DirectScratch {
     ds: Vec<Real>,
     dinv: Vec<Real>,
     held: Vec<bool>,
+}
+
+impl DirectScratch {
+    /// Reserves the buffers for `bodies` bodies and direct islands of up to `rows` rows.
+    pub fn reserve(&mut self, bodies: usize, rows: usize) {
+        self.local.reserve(bodies);
+        let nl = bodies.min(2 * rows);
+        self.body_start.reserve(nl + 1);
+        self.body_rows.reserve(2 * rows);
+        self.cursor.reserve(nl);
+        self.bodies.reserve(nl);
+        self.mark.reserve(rows);
+        for v in [
+            &mut self.b,
+            &mut self.x,
+            &mut self.y,
+            &mut self.lam,
+            &mut self.g,
+            &mut self.d,
+            &mut self.ds,
+            &mut self.dinv,
+        ] {
+            v.reserve(rows);
+        }
+        self.active.reserve(rows);
+        self.held.reserve(rows);
+    }
 }
 
 /// How one normal solve runs: with `refill`, the pattern is checked (re-analysed if changed)

@@ -17,6 +17,14 @@ pub struct IslandInfo {
     pub chain: bool,
     /// Largest over smallest mass of the island's dynamic bodies.
     pub mass_ratio: Real,
+    /// Largest mass ratio across one contact, `max m_heavy / m_light` over the rows joining
+    /// two dynamic bodies (1 when there are none): a heavy body on a light support, what
+    /// slows projected Gauss–Seidel (docs/physics.md#auto-cost-model).
+    pub contact_mass_ratio: Real,
+    /// Entries of the normal rows' `D = G M⁻¹ Gᵀ` (both triangles and the diagonal):
+    /// `rows + sum_b deg_b (deg_b - 1)` over the dynamic bodies `b` of degree `deg_b` (exact
+    /// when no two rows join the same pair of bodies, else an upper bound).
+    pub d_entries: usize,
     /// Some row has a restitution target (an impact in progress).
     pub bouncing: bool,
 }
@@ -54,6 +62,24 @@ impl Islands {
     /// Number of islands.
     pub fn len(&self) -> usize {
         self.info.len()
+    }
+
+    /// Reserves the buffers for `bodies` bodies and `rows` rows (at most `min(bodies, rows)`
+    /// islands: each has a row and a dynamic body).
+    pub fn reserve(&mut self, bodies: usize, rows: usize) {
+        for v in [
+            &mut self.parent,
+            &mut self.island_of_root,
+            &mut self.stamp,
+            &mut self.deg,
+        ] {
+            v.reserve(bodies);
+        }
+        let islands = bodies.min(rows);
+        self.start.reserve(islands + 1);
+        self.info.reserve(islands);
+        self.rows.reserve(rows);
+        self.row_island.reserve(rows);
     }
 
     /// Rows of island `i`.
@@ -123,6 +149,8 @@ impl Islands {
             let mut two = 0;
             let mut max_deg = 0;
             let mut bouncing = false;
+            let mut pair_ratio: Real = 1.0;
+            let mut entries = 0;
             for &k in &self.rows[self.start[i]..self.start[i + 1]] {
                 let k = k as usize;
                 bouncing |= !r.bounce[k].is_nan();
@@ -141,16 +169,28 @@ impl Islands {
                         lo = lo.min(mass);
                         hi = hi.max(mass);
                     }
+                    // deg (deg - 1) grows by 2 deg when deg rises by one.
+                    entries += 2 * self.deg[body] as usize;
                     self.deg[body] += 1;
                     max_deg = max_deg.max(self.deg[body]);
                 }
                 if dyn_count == 2 {
                     two += 1;
+                    let (wa, wb) = (
+                        bodies.inv_mass[r.a[k] as usize],
+                        bodies.inv_mass[r.b[k] as usize],
+                    );
+                    if wa > 0.0 && wb > 0.0 {
+                        pair_ratio = pair_ratio.max(wa / wb).max(wb / wa);
+                    }
                 }
+                entries += 1;
             }
             let info = &mut self.info[i];
             info.bodies = nbod;
             info.bouncing = bouncing;
+            info.contact_mass_ratio = pair_ratio;
+            info.d_entries = entries;
             // Connected by construction: a forest iff edges = nodes - 1.
             info.chain = max_deg <= 2 && two + 1 == nbod;
             info.mass_ratio = if lo > 0.0 && lo.is_finite() {

@@ -52,6 +52,9 @@ use direct::{Attempt, DirectScratch, IslandFactor};
 use island::Islands;
 use primal::{PrimalFactor, PrimalScratch};
 
+/// The slot of [`SolverMemory::floored`] that names the chain islands' shared factor.
+const CHAIN_SLOT: u32 = u32::MAX;
+
 /// Projected-Newton rounds of the exact (unfloored) attempt before the compliance floor is tried.
 const EXACT_ROUNDS: u32 = 16;
 
@@ -77,15 +80,38 @@ pub enum ContactMethod {
     Direct,
 }
 
-/// The rule of [`ContactMethod::Auto`]: an island in an impact (a row with a restitution
-/// target) keeps projected Gauss–Seidel (measured on the elastic 1000-sphere gas: sequential
-/// impulses keep `|KE - KE0| / KE0` at 0.99e-3 over 1000 steps, the exact normal solve
-/// followed by the restitution sweeps at 1.2e-3). Any other island is solved directly when it
-/// is a chain (its `D` is tridiagonal: exact in O(n)), or small (at most `small_rows` rows;
-/// off by default), or holds a mass ratio of at least `mass_ratio` with at most `max_rows` rows
-/// (where Gauss–Seidel's convergence collapses: the 3-2-1 pyramid needs 64 warm sweeps at 30×,
-/// more than 2048 at 1000×).
-/// Everything else (big, nearly uniform piles) keeps projected Gauss–Seidel.
+/// The rule of [`ContactMethod::Auto`], a cost model per island (docs/physics.md#auto-cost-model).
+///
+/// An island in an impact (a row with a restitution target) keeps projected Gauss–Seidel
+/// (measured on the elastic 1000-sphere gas: sequential impulses keep `|KE - KE0| / KE0` at
+/// 0.99e-3 over 1000 steps, the exact normal solve followed by the restitution sweeps at
+/// 1.2e-3). A chain (its `D` is tridiagonal: exact in O(n)) and an island of at most
+/// `small_rows` rows are solved directly. Any other island is priced both ways, in row-sweeps
+/// (one Gauss–Seidel update of one contact row), from counted work ([`AutoPrice`]):
+///
+/// ```text
+/// S_need   = sweeps_per_ratio (mu_c + 1)          sweeps Gauss–Seidel needs to be exact
+/// W_pgs    = S_need rows                          (mu_c: IslandInfo::contact_mass_ratio)
+/// W_direct = [friction] iterations rows + (F + 4 nnz(L)) / flops_per_row_sweep
+/// ```
+///
+/// with `F = sum_i nnz(L(:, i))²` the multiply–adds of one numeric factorisation and
+/// `nnz(L)` the factor's entries (one factorisation and one solve per step in steady state;
+/// the friction sweeps of a direct island are the same as a Gauss–Seidel island's). `F` and
+/// `nnz(L)` are the counted ones of the cached analysis when the island's contact pattern is
+/// the cached one, else estimated from the entries `d` of `D`: `F ≈ d² rows^(-2/3)` (fitted
+/// on five islands: the plane pyramids of 10, 20, 50 layers, the 5-layer square pyramid, the
+/// settled 1k pit's island; counted `F` / estimate 0.24–1.6) and `nnz(L) <= sqrt(F rows)`
+/// (Cauchy–Schwarz). The island is solved directly when Gauss–Seidel's budget is short of
+/// exact (`S_need > iterations`) and the direct solve costs less than making Gauss–Seidel
+/// exact (`W_direct < W_pgs`). Everything else keeps Gauss–Seidel at `iterations` sweeps:
+/// nearly uniform islands (exact enough at the budget), and big islands whose direct price
+/// is higher than Gauss–Seidel's converged one (the 1k pit's, mass ratio 27: `W_direct`
+/// about 2.4 times `W_pgs`), where Gauss–Seidel at its budget is the measured better
+/// compromise (the rotating 300-sphere pit of mass ratio 27, ~880 rows: direct 30.5 ms per
+/// step against 4.7 ms for 20-sweep Gauss–Seidel, p99 penetration 0.29 % against 0.019 % of
+/// the smallest radius). The symbolic analysis of a new pattern is not priced: it is
+/// amortised over the steps the pattern lasts.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AutoRule {
@@ -93,36 +119,131 @@ pub struct AutoRule {
     /// the 1k pit, 5th second, solving its small light islands exactly at 16 rows raised the
     /// p99 penetration from 0.085 % to 0.165 % of the smallest radius).
     pub small_rows: usize,
-    /// Largest/smallest mass at or above which an island is solved directly. Default 10.
-    pub mass_ratio: Real,
-    /// Islands above this many rows keep Gauss–Seidel unless they are chains: the cost cap of
-    /// the direct solve, whose cost per row grows with the island (fill, rounds) while a
-    /// sweep's does not. Default 512 (measured in one run on the loaded 2-core machine, the
-    /// rotating 300-sphere pit of mass ratio 27, whose settling island has ~880 rows: direct
-    /// at the former cap of 1024, 30.5 ms per step against 4.7 ms for 20-sweep Gauss–Seidel,
-    /// p99 penetration 0.29 % against 0.019 % of the smallest radius; the largest island
-    /// a shipped scene needs exact, the 5-layer square pyramid, has 245 rows).
-    pub max_rows: usize,
+    /// Warm Gauss–Seidel sweeps needed per unit of `contact mass ratio + 1`. Default 2
+    /// (fitted: the 3-2-1 pyramid needs 64 warm sweeps to hold at a 30× top, more than 2048
+    /// at 1000×; a heavy body of mass ratio `mu` on a light one on the floor is a 2×2 `D`
+    /// whose Gauss–Seidel contraction per sweep is `mu / (mu + 1)`, about `mu + 1` sweeps
+    /// per factor `e`).
+    pub sweeps_per_ratio: Real,
+    /// Factorisation multiply–adds that cost as much as one row-sweep. Default 10 (measured
+    /// in one run on the loaded 2-core machine: a row-sweep 9.4–48 ns, frictionless to
+    /// frictional; one multiply–add of the numeric factorisation 0.8–3.6 ns, over the plane
+    /// pyramids, the square pyramid and the 1k pit).
+    pub flops_per_row_sweep: Real,
 }
 
 impl Default for AutoRule {
     fn default() -> Self {
         Self {
             small_rows: 0,
-            mass_ratio: 10.0,
-            max_rows: 512,
+            sweeps_per_ratio: 2.0,
+            flops_per_row_sweep: 10.0,
         }
     }
 }
 
-impl AutoRule {
-    /// Whether `info`'s island is solved directly.
+/// The two prices of one island ([`AutoRule::price`]), in row-sweeps.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AutoPrice {
+    /// Sweeps Gauss–Seidel needs to be exact on the island.
+    pub pgs_sweeps_needed: Real,
+    /// `pgs_sweeps_needed rows`.
+    pub pgs_work: Real,
+    /// Friction sweeps, one factorisation and one solve.
+    pub direct_work: Real,
+    /// `F` (multiply–adds of one factorisation) priced: counted or estimated.
+    pub factor_flops: Real,
+    /// Whether `factor_flops` is the counted one of a cached analysis.
+    pub counted: bool,
+}
+
+/// What [`AutoRule::choose`] decided for an island, and why.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AutoChoice {
+    /// In an impact: Gauss–Seidel.
+    Bouncing,
+    /// A chain: direct.
+    Chain,
+    /// At most `small_rows` rows: direct.
+    Small,
+    /// Gauss–Seidel is exact at its budget.
+    PgsExact,
+    /// Gauss–Seidel is short of exact and the direct solve is the cheaper exact one.
+    PricedDirect,
+    /// Gauss–Seidel is short of exact and the direct solve costs more than Gauss–Seidel
+    /// converged: Gauss–Seidel at its budget.
+    PricedPgs,
+}
+
+impl AutoChoice {
+    /// Whether the island is solved directly.
     #[must_use]
-    pub fn direct(&self, info: &IslandInfo) -> bool {
-        !info.bouncing
-            && (info.chain
-                || info.rows <= self.small_rows
-                || (info.mass_ratio >= self.mass_ratio && info.rows <= self.max_rows))
+    pub fn direct(self) -> bool {
+        matches!(self, Self::Chain | Self::Small | Self::PricedDirect)
+    }
+}
+
+impl AutoRule {
+    /// The prices of `info`'s island at `iterations` sweeps (`friction`: some row has
+    /// `mu > 0`), with the counted `(F, nnz(L))` of its cached analysis if any.
+    #[must_use]
+    pub fn price(
+        &self,
+        info: &IslandInfo,
+        iterations: u32,
+        friction: bool,
+        counted: Option<(usize, usize)>,
+    ) -> AutoPrice {
+        let rows = info.rows as Real;
+        let need = self.sweeps_per_ratio * (info.contact_mass_ratio + 1.0);
+        let (f, nnz_l) = match counted {
+            Some((f, l)) => (f as Real, l as Real),
+            None => {
+                let d = info.d_entries as Real;
+                let f = d * d * rows.max(1.0).powf(-2.0 / 3.0);
+                (f, (f * rows).sqrt())
+            }
+        };
+        let sweeps = if friction {
+            Real::from(iterations)
+        } else {
+            0.0
+        };
+        AutoPrice {
+            pgs_sweeps_needed: need,
+            pgs_work: need * rows,
+            direct_work: sweeps * rows + (f + 4.0 * nnz_l) / self.flops_per_row_sweep,
+            factor_flops: f,
+            counted: counted.is_some(),
+        }
+    }
+
+    /// The choice for `info`'s island (see [`AutoRule`]).
+    #[must_use]
+    pub fn choose(
+        &self,
+        info: &IslandInfo,
+        iterations: u32,
+        friction: bool,
+        counted: Option<(usize, usize)>,
+    ) -> AutoChoice {
+        if info.bouncing {
+            return AutoChoice::Bouncing;
+        }
+        if info.chain {
+            return AutoChoice::Chain;
+        }
+        if info.rows <= self.small_rows {
+            return AutoChoice::Small;
+        }
+        let p = self.price(info, iterations, friction, counted);
+        if p.pgs_sweeps_needed <= Real::from(iterations) {
+            AutoChoice::PgsExact
+        } else if p.direct_work < p.pgs_work {
+            AutoChoice::PricedDirect
+        } else {
+            AutoChoice::PricedPgs
+        }
     }
 }
 
@@ -244,6 +365,16 @@ pub struct ContactStats {
     pub sweeps: u32,
     /// `sqrt(sum (D_kk dlambda_n)^2)` of the last normal sweep of the Gauss–Seidel islands.
     pub residual: Real,
+    /// What `Auto` chose ([`AutoChoice`]; all 0 under another method): chain islands solved
+    /// directly.
+    pub auto_chains: usize,
+    /// `Auto`: islands solved directly by price (Gauss–Seidel short of exact, direct cheaper),
+    /// small islands included.
+    pub auto_priced_direct: usize,
+    /// `Auto`: islands kept on Gauss–Seidel although short of exact (direct priced higher).
+    pub auto_priced_pgs: usize,
+    /// `Auto`: islands on Gauss–Seidel because it is exact at its budget, or in an impact.
+    pub auto_pgs_exact: usize,
 }
 
 /// What a [`ContactSolver`] carries from one solve to the next that changes results: the
@@ -253,7 +384,8 @@ pub struct ContactStats {
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SolverMemory {
-    /// `(direct island slot, its rows' (a, b) pattern)` of each floored island.
+    /// `(direct island slot, its rows' (a, b) pattern)` of each floored island; the slot
+    /// `u32::MAX` is the factor shared by the chain islands.
     pub floored: Vec<(u32, Vec<[u32; 2]>)>,
 }
 
@@ -263,6 +395,10 @@ pub struct SolverMemory {
 pub struct ContactSolver {
     islands: Islands,
     factors: Vec<IslandFactor>,
+    /// The factor every chain island is solved with (its pattern re-analysed when the chain
+    /// differs from the last one solved: O(n) on a chain).
+    chain: IslandFactor,
+    chain_primal: PrimalFactor,
     primal_factors: Vec<PrimalFactor>,
     scratch: DirectScratch,
     primal_scratch: PrimalScratch,
@@ -279,12 +415,31 @@ impl ContactSolver {
         Self::default()
     }
 
+    /// A solver whose buffers are reserved for up to `bodies` bodies and `rows` contact rows:
+    /// the islands' bookkeeping, the shared scratch of the direct solve and the factor of the
+    /// chain islands (a chain of `n` dynamic bodies has at most `n + 1` rows, each coupled
+    /// with at most two others), so that no solve allocates for a new chain island or a new
+    /// number of islands. Islands solved directly that are not chains (pyramids, piles) keep
+    /// buffers of their own that grow to their size on their first solve.
+    #[must_use]
+    pub fn with_capacity(bodies: usize, rows: usize) -> Self {
+        let mut s = Self::default();
+        s.islands.reserve(bodies, rows);
+        s.direct_of_island.reserve(bodies.min(rows) + 1);
+        s.pgs_idx.reserve(rows);
+        let chain_rows = (bodies + 1).min(rows);
+        s.scratch.reserve(bodies, chain_rows);
+        s.chain.reserve_chain(chain_rows);
+        s
+    }
+
     /// What the next solve inherits from the previous ones (see [`SolverMemory`]).
     #[must_use]
     pub fn memory(&self) -> SolverMemory {
         SolverMemory {
             floored: (0u32..)
                 .zip(&self.factors)
+                .chain(std::iter::once((CHAIN_SLOT, &self.chain)))
                 .filter(|(_, f)| f.floored)
                 .map(|(slot, f)| (slot, f.pattern().to_vec()))
                 .collect(),
@@ -296,7 +451,12 @@ impl ContactSolver {
     /// cached factors are dropped; each is analysed again at its next solve.
     pub fn restore_memory(&mut self, m: &SolverMemory) {
         self.factors.clear();
+        self.chain.reset(None);
         for (slot, pattern) in &m.floored {
+            if *slot == CHAIN_SLOT {
+                self.chain.reset(Some(pattern));
+                continue;
+            }
             let slot = *slot as usize;
             if self.factors.len() <= slot {
                 self.factors.resize_with(slot + 1, IslandFactor::default);
@@ -336,12 +496,18 @@ impl ContactSolver {
         self.kernel.parallel = on;
     }
 
-    /// The matrix `D` of the normal rows of the `slot`-th directly solved island of the last
-    /// solve (in the island's row order), as the direct solve analysed and factored it; `None`
+    /// The matrix `D` of the normal rows of the `slot`-th directly solved island that is not a
+    /// chain of the last solve (in the island's row order), as the direct solve analysed and factored it; `None`
     /// past the last direct island. For benchmarks of the factorisation's parts.
     #[must_use]
     pub fn direct_matrix(&self, slot: usize) -> Option<&SymCsc> {
-        let direct = self.direct_of_island.iter().filter(|&&d| d).count();
+        let direct = self
+            .islands
+            .info
+            .iter()
+            .zip(&self.direct_of_island)
+            .filter(|(i, d)| **d && !i.chain)
+            .count();
         (slot < direct).then(|| self.factors[slot].matrix())
     }
 
@@ -387,7 +553,25 @@ impl ContactSolver {
         for i in 0..ni {
             let info = self.islands.info[i];
             let direct = match settings.method {
-                ContactMethod::Auto => settings.auto.direct(&info),
+                ContactMethod::Auto => {
+                    let isl = self.islands.rows_of(i);
+                    let friction = isl.iter().any(|&k| rows.mu[k as usize] > 0.0);
+                    let counted = if info.chain {
+                        None
+                    } else {
+                        self.factors.get(slot).and_then(|f| f.counted(rows, isl))
+                    };
+                    let c = settings
+                        .auto
+                        .choose(&info, settings.iterations, friction, counted);
+                    match c {
+                        AutoChoice::Chain => st.auto_chains += 1,
+                        AutoChoice::Small | AutoChoice::PricedDirect => st.auto_priced_direct += 1,
+                        AutoChoice::PricedPgs => st.auto_priced_pgs += 1,
+                        AutoChoice::Bouncing | AutoChoice::PgsExact => st.auto_pgs_exact += 1,
+                    }
+                    c.direct()
+                }
                 ContactMethod::Direct => true,
                 ContactMethod::PgsDirectChains => info.chain,
                 ContactMethod::Pgs => false,
@@ -396,17 +580,26 @@ impl ContactSolver {
             if !direct {
                 continue;
             }
-            if self.factors.len() <= slot {
-                self.factors.push(IslandFactor::default());
-                self.primal_factors.push(PrimalFactor::default());
-            }
+            // Chain islands share one factor, reserved from the scene size
+            // ([`ContactSolver::with_capacity`]): a new chain island never allocates. Other
+            // direct islands keep their own cached analysis, by slot.
+            let (f, pf) = if info.chain {
+                (&mut self.chain, &mut self.chain_primal)
+            } else {
+                if self.factors.len() <= slot {
+                    self.factors.push(IslandFactor::default());
+                    self.primal_factors.push(PrimalFactor::default());
+                }
+                slot += 1;
+                (
+                    &mut self.factors[slot - 1],
+                    &mut self.primal_factors[slot - 1],
+                )
+            };
             let isl = self.islands.rows_of(i);
-            let f = &mut self.factors[slot];
-            slot += 1;
             let friction = isl.iter().any(|&k| rows.mu[k as usize] > 0.0);
             if friction && settings.friction_passes > 0 && !bodies.rotates() {
                 // Normals and friction together in body space (`primal.rs`).
-                let pf = &mut self.primal_factors[slot - 1];
                 let o = primal::solve(
                     rows,
                     bodies,
@@ -493,7 +686,6 @@ impl ContactSolver {
             st.direct_rows += isl.len();
             st.factor_nnz += f.factor_nnz();
             if friction {
-                let f = &mut self.factors[slot - 1];
                 for _ in 0..settings.iterations {
                     pgs::sweep(rows, bodies, isl, false);
                 }

@@ -118,6 +118,52 @@ impl SparseLdl {
         self.lp.get(self.n).copied().unwrap_or(0)
     }
 
+    /// Reserves every buffer for patterns of order up to `n` with at most `nnz_l` entries in
+    /// `L` and at most `max_deg` off-diagonal entries per row of the elimination graph at any
+    /// time (a tridiagonal pattern: `n - 1` and 2), so that analysing and factoring such a
+    /// pattern never allocates.
+    pub fn reserve(&mut self, n: usize, nnz_l: usize, max_deg: usize) {
+        for v in [
+            &mut self.perm,
+            &mut self.inv,
+            &mut self.parent,
+            &mut self.flag,
+            &mut self.pattern,
+            &mut self.mark,
+        ] {
+            v.reserve(n);
+        }
+        for v in [&mut self.inv_d, &mut self.y, &mut self.work] {
+            v.reserve(n);
+        }
+        self.lnz.reserve(n);
+        self.lp.reserve(n + 1);
+        self.li.reserve(nnz_l);
+        self.lx.reserve(nnz_l);
+        self.done.reserve(n);
+        if self.adj.len() < n {
+            self.adj.resize_with(n, Vec::new);
+        }
+        for row in &mut self.adj {
+            row.reserve(max_deg);
+        }
+        self.heap.reserve(n * (max_deg + 1) + 1);
+    }
+
+    /// Multiply–adds of one numeric factorisation of the analysed pattern, `sum_i nnz(L(:, i))²`
+    /// (column `i` of `L` updates each of the rows of its own pattern once), plus `n` for
+    /// the pivots: the counted work of [`SparseLdl::factor`].
+    #[must_use]
+    pub fn factor_flops(&self) -> usize {
+        (0..self.n)
+            .map(|i| {
+                let c = self.lp[i + 1] - self.lp[i];
+                c * c
+            })
+            .sum::<usize>()
+            + self.n
+    }
+
     /// Symbolic analysis of the pattern of `a` (values unused): minimum-degree ordering,
     /// elimination tree, column counts of `L`.
     pub fn analyse(&mut self, a: &SymCsc) {

@@ -95,10 +95,7 @@ impl Scratch {
             query: Vec::with_capacity(64),
             contacts: Vec::with_capacity(8 * n + walls * n.min(1024)),
             rows: ContactRows::with_capacity(8 * n + walls * n.min(1024)),
-            solver: ContactSolver::with_capacity(
-                n + walls * n.min(1024),
-                8 * n + walls * n.min(1024),
-            ),
+            solver: ContactSolver::new(),
             vbuf: Vec::with_capacity(n + walls * n.min(1024)),
             wbuf: Vec::with_capacity(n + walls * n.min(1024)),
             warm: Vec::with_capacity(8 * n + walls * n.min(1024)),

@@ -588,6 +588,9 @@ impl ContactSolver {
             } else {
                 if self.factors.len() <= slot {
                     self.factors.push(IslandFactor::default());
+                }
+                if self.primal_factors.len() <= slot {
+                    // (A restored solver has factors without primal ones.)
                     self.primal_factors.push(PrimalFactor::default());
                 }
                 slot += 1;

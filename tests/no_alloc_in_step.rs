@@ -37,11 +37,16 @@ fn shipped_scenes_step_without_allocating() {
         let mut world = World::new(&scene).expect("builds");
         let (mut other, mut other_bytes, mut first) = (0, 0, None);
         let (mut analysing, mut analysing_allocs) = (0, 0);
+        // Chain islands solved exactly (the elastic gas forms new ones every step: its pairs
+        // and short chains of touching spheres, solved with one factor reserved from the scene
+        // size, `ContactSolver::reserve`).
+        let mut chains = 0;
         for step in 0..STEPS {
             let mut analyses = 0;
             let info = allocation_counter::measure(|| {
                 let r = world.step().expect("no divergence in a shipped scene");
                 analyses = r.analyses;
+                chains += r.rigid_solve.map_or(0, |c| c.auto_chains);
             });
             if analyses > 0 {
                 analysing += 1;
@@ -58,6 +63,13 @@ fn shipped_scenes_step_without_allocating() {
              steps that analysed a new direct-island pattern",
             path.file_name().unwrap().to_string_lossy(),
         ));
+        if path.ends_with("rigid_gas.toml") {
+            assert!(
+                chains >= 60,
+                "rigid_gas.toml: {chains} chain islands solved exactly in {STEPS} steps (the case \
+                 this scene covers: new chain islands under the shipped defaults)"
+            );
+        }
     }
     // A planned scene: the cloth substeps inside each step (the planner allocates while it
     // plans, before the first step; the steps do not).

@@ -42,7 +42,7 @@ pub struct RigidSection {
     /// true.
     pub direct_chains: Option<bool>,
     /// SPOOK relaxation in steps of `dt` (a time, `tau = d dt`, whatever `substeps`); default
-    /// [`DEFAULT_RELAXATION`].
+    /// 2 (`DEFAULT_RELAXATION`).
     pub relaxation: Option<Real>,
     /// SPOOK relaxation time, s (instead of `relaxation`).
     pub relaxation_time: Option<Real>,

@@ -45,7 +45,7 @@ pub struct RopeSection {
     #[serde(default)]
     pub compliance: Real,
     /// SPOOK relaxation in steps of `dt` (a time, `tau = d dt`, whatever the substeps);
-    /// default [`DEFAULT_RELAXATION`].
+    /// default 4 (`DEFAULT_RELAXATION`).
     pub relaxation: Option<Real>,
     /// SPOOK relaxation time, s (instead of `relaxation`).
     pub relaxation_time: Option<Real>,

@@ -8,6 +8,7 @@
 //! | item | bytes | measured (peak, counting allocator) |
 //! |---|---|---|
 //! | particle-system sphere | 8 000 | 6 010 (5 000-sphere pit, 30 steps) and 7 780 (`pit_300`, 60 steps) with every buffer reserved at the build (the resting pass's solver and kernel for `8 n` rows plus a row per sphere and wall, the octree's worst-case entries); before: 2 300–2 700 (pits of 2 000–32 000, 5 steps); 3 530 (5 000-sphere pit, 30 steps) and 4 060 (`pit_300`, 60 steps) with the frame-coherent broad phase; 4 100 and 4 960 (the same two) with the resting pass on the contact solver's SoA rows and solver bodies |
+//! | rigid sphere where a non-chain island may be solved directly | 10 000 + 10 200 | 18 140 (`heavy_on_pile`: 1 000 spheres under a 1000× one, one island of about 2 450 rows, 60 steps; the factor is made in the first steps) |
 //! | rigid sphere | 10 000 | 8 560 (5 000, rotation) and 8 420 (`rigid_pit_10k`), 30 and 60 steps, with the contact solver, its islands and the kernel's row blocks reserved at the build for `9 n + 64` rows; before: 3 380–3 480 (pits of 1 000–32 000, with and without rotation); 4 600 (`rigid_pit_10k`) and 4 570 (5 000, rotation) with the contact solver's SoA rows and islands; 5 540 (`rigid_pit_10k`) with the coloured contact kernel's row blocks and solver bodies |
 //! | cloth particle, explicit or symplectic Euler | 800 | 618–624 (grids of 50² to 200², bend springs on) |
 //! | cloth particle, implicit Euler | 1 600 | 1 204–1 221 (same grids) |
@@ -44,6 +45,13 @@ pub const PARTICLE_BYTES: u64 = 8_000;
 /// the contact solver's buffers were reserved at the build: 8 560 measured; the
 /// `rigid_pit_10k` RSS ratio above was taken at 7 000).
 pub const RIGID_BYTES: u64 = 10_000;
+/// Per rigid sphere again where a non-chain island may be factored (`solver = "direct"`, or
+/// `auto` with a mass ratio that makes Gauss–Seidel fall short): the island's sparse `L D Lᵀ`
+/// and its analysis. Measured 8 140 per sphere on `heavy_on_pile` (1 000 spheres and a 1000×
+/// one in one island of about 2 450 rows, 60 steps), rounded up by about 25 %. Fitted on that
+/// size: a factor's fill grows faster than its rows, so a larger island factored directly
+/// needs more per sphere.
+pub const RIGID_DIRECT_BYTES: u64 = 10_200;
 /// Per cloth particle with an explicit integrator.
 pub const CLOTH_EXPLICIT_BYTES: u64 = 800;
 /// Per cloth particle with implicit Euler (the sparse matrix and the CG vectors).

@@ -323,13 +323,36 @@ impl SceneFile {
             );
         }
         if let Some(r) = &self.rigid {
-            capped &= spheres(
-                &mut e,
-                "rigid",
-                r.spheres.len(),
-                &r.random,
-                budget::RIGID_BYTES,
-            );
+            // A directly solved island's factor (fill depends on its pattern) is paid only
+            // where the solver may factor a non-chain island: `solver = "direct"`, or `auto`
+            // when some contact's mass ratio can make Gauss–Seidel need more sweeps than it
+            // has (`2 (mu_c + 1) > iterations`, `mu_c` at most the scene's mass ratio).
+            let masses = r
+                .spheres
+                .iter()
+                .map(|s| s.mass)
+                .chain(r.random.iter().map(|b| b.mass));
+            let (lo, hi) = masses.fold((Real::INFINITY, 0.0 as Real), |(lo, hi), m| {
+                (lo.min(m), hi.max(m))
+            });
+            let ratio = if lo > 0.0 && lo.is_finite() {
+                hi / lo
+            } else {
+                1.0
+            };
+            let iterations = Real::from(r.iterations.unwrap_or(20));
+            let rule = vsim_spook_solver::AutoRule::default();
+            let direct = match r.solver.as_deref() {
+                Some("pgs") => false,
+                Some("direct") => true,
+                _ => rule.sweeps_per_ratio * (ratio + 1.0) > iterations,
+            };
+            let each = if direct {
+                budget::RIGID_BYTES + budget::RIGID_DIRECT_BYTES
+            } else {
+                budget::RIGID_BYTES
+            };
+            capped &= spheres(&mut e, "rigid", r.spheres.len(), &r.random, each);
         }
         if let Some(c) = &self.cloth {
             let n = c.nu.saturating_mul(c.nv);

@@ -1095,8 +1095,9 @@ fn heavy_on_pile_rows(_: &Path) -> Rows {
     // The oracle: capacity at mu = 0.5 (generous contact set: an upper bound) and mu = 1.
     let c05 = super::pile_statics::capacity(&rest, k, mean, 0.5, 1e-2 * r_min, 1e6);
     rows.check_true(
-        "oracle mu 0.5: converged (Solved), own force-balance residual <= 1e-9 of the weight",
-        c05.solved && c05.residual <= 1e-9 && c05.cone_violation <= 1e-9,
+        "oracle mu 0.5: converged (Solved), own force-balance residual <= 1e-9 of the weight, \
+         cone violation <= 1e-8 (the interior point's feasibility tolerance)",
+        c05.solved && c05.residual <= 1e-9 && c05.cone_violation <= 1e-8,
     )
     .closed_form();
     rows.check(
